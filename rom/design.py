@@ -1,0 +1,239 @@
+"""The design of a poppet valve: public parameter names (units in the name), nominal values of
+PHYSICS.md §5, and validation.
+
+Validation is written once, vectorized over columns (`validation_messages`), so that a single
+`Design` raises and a batch can turn invalid rows into status rows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rom.fluid import FLUIDS
+
+
+class InvalidDesignError(ValueError):
+    """A design parameter is outside what the model accepts; the message names the field,
+    the value and the valid range."""
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    name: str
+    default: float
+    lo: float
+    hi: float
+    lo_open: bool  # lo itself is excluded
+    unit: str
+    symbol: str
+    description: str
+    integer: bool = False
+
+    def range_text(self) -> str:
+        left = "(" if self.lo_open else "["
+        return f"{left}{self.lo:g}, {self.hi:g}]"
+
+
+def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, integer=False):
+    return FieldSpec(name, default, lo, hi, lo_open, unit, symbol, description, integer)
+
+
+# Physically admissible ranges (wider than the default design space of configs/default.toml).
+FIELDS: tuple[FieldSpec, ...] = (
+    _f("orifice_diameter_mm", 1.8, 0, 20, "mm", "d_or", "diameter of each return orifice"),
+    _f("orifice_count", 4, 1, 32, "-", "n_or", "number of return orifices", False, True),
+    _f("seat_diameter_mm", 5.0, 0, 100, "mm", "d1", "seat diameter"),
+    _f("cone_half_angle_deg", 30.0, 1, 89, "deg", "alpha", "cone half angle", False),
+    _f("spool_diameter_mm", 8.0, 0, 200, "mm", "d3", "spool (piston) diameter"),
+    _f("spool_mass_g", 8.0, 0, 1e4, "g", "m", "spool mass plus 1/3 of the spring"),
+    _f("spring_rate_n_per_mm", 8.0, 0, 1e4, "N/mm", "K", "spring rate"),
+    _f("spring_preload_mm", 3.0, 0, 100, "mm", "x0", "spring pre-compression"),
+    _f("max_stroke_mm", 1.0, 0, 50, "mm", "X", "stroke limit"),
+    _f("radial_clearance_um", 6.0, 0, 1000, "um", "h", "radial clearance of the guide"),
+    _f("guide_length_mm", 5.0, 0, 1000, "mm", "L2", "guide (cylindrical) length"),
+    _f("damping_length_mm", 5.0, 0, 1000, "mm", "L", "damping length (transient flow force)",
+       False),
+    _f("inlet_volume_cm3", 8.0, 0, 1e4, "cm3", "V1", "inlet chamber volume"),
+    _f("spool_top_volume_cm3", 0.05, 0, 1e3, "cm3", "V2", "spool-top chamber volume"),
+    _f("return_volume_cm3", 10.0, 0, 1e4, "cm3", "V3", "spring/return chamber volume"),
+    _f("return_line_diameter_mm", 6.0, 0, 200, "mm", "d", "return line inner diameter"),
+    _f("return_line_length_m", 2.0, 0, 1000, "m", "l", "return line length"),
+    _f("flow_lpm", 7.0, 0, 1000, "L/min", "Q0", "mean supply flow"),
+    _f("tank_pressure_mpa", 0.5, 0, 50, "MPa", "p_t", "tank (compensator) pressure", False),
+    _f("fluid_temp_c", 38.0, -40, 100, "degC", "T", "fluid temperature", False),
+    _f("bulk_modulus_mpa", 1400.0, 0, 1e5, "MPa", "E", "effective bulk modulus"),
+    _f("ripple_pct", 2.0, 0, 50, "%", "eps", "supply flow ripple amplitude", False),
+    _f("ripple_freq_hz", 600.0, 0, 1e5, "Hz", "f_r", "supply flow ripple frequency"),
+    _f("discharge_coeff", 0.7, 0, 1, "-", "Cd_max", "seat discharge coefficient (turbulent)"),
+    _f("orifice_coeff", 0.7, 0, 1, "-", "Cc_max", "return orifice discharge coefficient"),
+    _f("critical_flow_number", 1000.0, 0, 1e6, "-", "lambda_crit", "critical flow number"),
+    _f("jet_force_coeff", 0.5, 0, 5, "-", "k_jet", "jet (steady flow) force coefficient", False),
+    _f("contact_stiffness_n_per_mm", 20000.0, 0, 1e8, "N/mm", "k_c", "stop contact stiffness"),
+    _f("contact_damping_ratio", 0.3, 0, 10, "-", "zeta_c", "stop contact damping ratio", False),
+    _f("coulomb_friction_n", 0.0, 0, 1e3, "N", "F_c", "Coulomb friction force", False),
+    _f("air_fraction_pct", 0.0, 0, 50, "%", "a0", "entrained air at atmospheric pressure",
+       False),
+)
+FIELD_BY_NAME: dict[str, FieldSpec] = {f.name: f for f in FIELDS}
+NUMERIC_FIELDS: tuple[str, ...] = tuple(f.name for f in FIELDS)
+FLOW_FORCE_MODELS = ("jet", "paper")
+OPTION_FIELDS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "fluid": ("skydrol_ld4", tuple(FLUIDS)),
+    "flow_force": ("jet", FLOW_FORCE_MODELS),
+}
+DESIGN_COLUMNS: tuple[str, ...] = NUMERIC_FIELDS + tuple(OPTION_FIELDS)
+
+
+def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
+    """Validate design columns (arrays of equal length, every field present).
+
+    Returns an object array of messages, "" where the row is valid; each message names the
+    field, the value and what is valid.
+    """
+    n = len(np.atleast_1d(cols[NUMERIC_FIELDS[0]]))
+    msgs = np.full(n, "", dtype=object)
+
+    def flag(bad: np.ndarray, text_of) -> None:
+        for i in np.flatnonzero(bad & (msgs == "")):
+            msgs[i] = text_of(i)
+
+    num = {k: np.atleast_1d(np.asarray(cols[k], dtype=float)) for k in NUMERIC_FIELDS}
+    for spec in FIELDS:
+        v = num[spec.name]
+        flag(~np.isfinite(v), lambda i, s=spec, v=v: (
+            f"{s.name}={v[i]!r} is not a finite number; valid range {s.range_text()} {s.unit}"))
+        with np.errstate(invalid="ignore"):
+            low = (v <= spec.lo) if spec.lo_open else (v < spec.lo)
+            out = low | (v > spec.hi)
+            if spec.integer:
+                out |= v != np.round(v)
+        flag(out, lambda i, s=spec, v=v: (
+            f"{s.name}={v[i]:g} is outside the valid range {s.range_text()} {s.unit}"
+            + (" (an integer)" if s.integer else "")))
+    for key, (_, allowed) in OPTION_FIELDS.items():
+        opt = np.atleast_1d(np.asarray(cols[key], dtype=object))
+        bad = np.array([o not in allowed for o in opt])
+        flag(bad, lambda i, k=key, o=opt, a=allowed: f"{k}={o[i]!r} is not one of {list(a)}")
+
+    d1, d3 = num["seat_diameter_mm"], num["spool_diameter_mm"]
+    flag(d3 <= d1, lambda i: (
+        f"spool_diameter_mm={d3[i]:g} must be larger than seat_diameter_mm={d1[i]:g} "
+        "(p2 acts on the annulus As - A1)"))
+    alpha = np.radians(num["cone_half_angle_deg"])
+    x_max = num["seat_diameter_mm"] / (2 * np.sin(alpha) * np.cos(alpha))
+    stroke = num["max_stroke_mm"]
+    flag(stroke >= x_max, lambda i: (
+        f"max_stroke_mm={stroke[i]:g} must be below {x_max[i]:.3g} mm, where the frustum "
+        "seat area of Eq. (4) stops growing with the opening"))
+    v3 = num["return_volume_cm3"] * 1e3  # mm^3
+    swept = math.pi / 4 * d3**2 * stroke
+    flag(v3 <= 2 * swept, lambda i: (
+        f"return_volume_cm3={num['return_volume_cm3'][i]:g} must exceed twice the volume the "
+        f"spool sweeps over its stroke ({2 * swept[i] / 1e3:.3g} cm3)"))
+    temp = num["fluid_temp_c"]
+    fluid = np.atleast_1d(np.asarray(cols["fluid"], dtype=object))
+    for name, fl in FLUIDS.items():
+        t_lo, t_hi = fl.valid_temp_c
+        bad = (fluid == name) & ((temp < t_lo) | (temp > t_hi))
+        flag(bad, lambda i, n=name, lo=t_lo, hi=t_hi: (
+            f"fluid_temp_c={temp[i]:g} is outside the validity of fluid {n!r}: [{lo:g}, {hi:g}] "
+            "degC (no extrapolation)"))
+    return msgs
+
+
+@dataclass(frozen=True)
+class Design:
+    """One poppet-valve design; every field carries its unit in its name (PHYSICS.md §5).
+
+    >>> Design().replace(orifice_diameter_mm=2.0).orifice_diameter_mm
+    2.0
+    """
+
+    orifice_diameter_mm: float = 1.8
+    orifice_count: int = 4
+    seat_diameter_mm: float = 5.0
+    cone_half_angle_deg: float = 30.0
+    spool_diameter_mm: float = 8.0
+    spool_mass_g: float = 8.0
+    spring_rate_n_per_mm: float = 8.0
+    spring_preload_mm: float = 3.0
+    max_stroke_mm: float = 1.0
+    radial_clearance_um: float = 6.0
+    guide_length_mm: float = 5.0
+    damping_length_mm: float = 5.0
+    inlet_volume_cm3: float = 8.0
+    spool_top_volume_cm3: float = 0.05
+    return_volume_cm3: float = 10.0
+    return_line_diameter_mm: float = 6.0
+    return_line_length_m: float = 2.0
+    flow_lpm: float = 7.0
+    tank_pressure_mpa: float = 0.5
+    fluid_temp_c: float = 38.0
+    bulk_modulus_mpa: float = 1400.0
+    ripple_pct: float = 2.0
+    ripple_freq_hz: float = 600.0
+    discharge_coeff: float = 0.7
+    orifice_coeff: float = 0.7
+    critical_flow_number: float = 1000.0
+    jet_force_coeff: float = 0.5
+    contact_stiffness_n_per_mm: float = 20000.0
+    contact_damping_ratio: float = 0.3
+    coulomb_friction_n: float = 0.0
+    air_fraction_pct: float = 0.0
+    fluid: str = "skydrol_ld4"
+    flow_force: str = "jet"
+
+    def __post_init__(self) -> None:
+        cols = {}
+        for k in NUMERIC_FIELDS:
+            value = getattr(self, k)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+                spec = FIELD_BY_NAME[k]
+                raise InvalidDesignError(
+                    f"{k}={value!r} is not a number; valid range {spec.range_text()} {spec.unit}")
+            cols[k] = [float(value)]
+        cols.update({k: [getattr(self, k)] for k in OPTION_FIELDS})
+        msg = validation_messages(cols)[0]
+        if msg:
+            raise InvalidDesignError(msg)
+
+    def replace(self, **changes: Any) -> Design:
+        """A copy with some fields changed (validated again)."""
+        unknown = set(changes) - set(DESIGN_COLUMNS)
+        if unknown:
+            raise InvalidDesignError(_unknown_text(unknown))
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> Design:
+        """Build from a mapping of public names; unknown keys are an error."""
+        unknown = set(values) - set(DESIGN_COLUMNS)
+        if unknown:
+            raise InvalidDesignError(_unknown_text(unknown))
+        kwargs = {}
+        for k, v in values.items():
+            if k in FIELD_BY_NAME and isinstance(v, (np.integer, np.floating)):
+                v = v.item()
+            if k == "orifice_count" and isinstance(v, float) and v.is_integer():
+                v = int(v)
+            kwargs[k] = v
+        return cls(**kwargs)
+
+
+def _unknown_text(unknown) -> str:
+    import difflib
+
+    parts = []
+    for k in sorted(unknown):
+        close = difflib.get_close_matches(k, DESIGN_COLUMNS, n=1)
+        parts.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return f"unknown design parameter(s): {', '.join(parts)}; valid names: {list(DESIGN_COLUMNS)}"

@@ -1,0 +1,107 @@
+"""Equilibrium of the poppet at the mean flow Q0, no ripple (PHYSICS.md §4), batched.
+
+All flows equal Q0, so p3 follows from the return line (Eq. 10), p2 from the orifices (Eq. 8)
+and, for an opening x, p1 from the seat (Eq. 5). The force balance F(x) = 0 (Eq. 35 with the
+spring, the flow force and the stop's penalty force exactly as in the dynamics) is solved by
+Newton's method safeguarded by a bracket; dF/dx is exact (implicit differentiation of Q12 = Q0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rom.design import Design
+from rom.flows import jet_velocity_for_flow, orifice_flow, seat_area, seat_flow
+from rom.model import flow_force
+from rom.params import ModelParams
+
+_LO_FRACTION = 1e-7  # lower end of the bracket, as a fraction of the stroke
+
+
+@dataclass
+class EquilibriumBatch:
+    """Equilibria of n designs (SI arrays)."""
+
+    x: np.ndarray  # [m]
+    p1: np.ndarray  # [Pa]
+    p2: np.ndarray
+    p3: np.ndarray
+    on_stop: np.ndarray  # bool: resting on the stroke limit
+    converged: np.ndarray  # bool
+
+    @property
+    def y(self) -> np.ndarray:
+        """State vectors (n, 5) with v = 0."""
+        return np.stack([self.x, np.zeros_like(self.x), self.p1, self.p2, self.p3], axis=1)
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Equilibrium of one design."""
+
+    x_mm: float
+    p1_mpa: float
+    p2_mpa: float
+    p3_mpa: float
+    on_stop: bool
+
+
+def _balance(x, p: ModelParams, p2, p3):
+    """Force residual F(x) [N] and dF/dx [N/m] along the steady flow path."""
+    area = seat_area(x, p.d1, p.sa, p.ca)
+    kappa = 4 * p.sa / (p.nu * p.lam_c)
+    u = jet_velocity_for_flow(p.Q0, p.cd_seat * area, kappa * x)
+    dp = 0.5 * p.rho * u * u
+    sf = seat_flow(x, dp, p)
+    g, g_x, g_p = flow_force(sf, dp, p)
+    beyond = np.maximum(x - p.X, 0.0)
+    f = (p.A1 * (p2 + dp) + p.Aa * p2 - p.As * p3 - p.K * (p.x0 + x) - g - p.kc * beyond)
+    ddp_dx = -sf.q_x / sf.q_p
+    df = -p.K - g_x - p.kc * (x > p.X) + (p.A1 - g_p) * ddp_dx
+    return f, df, dp
+
+
+def solve_equilibrium(p: ModelParams, max_iter: int = 200, xtol: float = 1e-15) -> EquilibriumBatch:
+    """Equilibria of the designs `p`; `converged` flags the ones found."""
+    p3 = p.pt + p.Q0 / p.Gret  # Eq. (10)
+    k_or = 2 * p.d_or / (p.nu * p.lam_c)
+    u23 = jet_velocity_for_flow(p.Q0, p.cd_or * p.Aor, k_or)  # Eq. (8) inverted
+    p2 = p3 + 0.5 * p.rho * u23 * u23
+    lo = _LO_FRACTION * p.X
+    f_x, _, _ = _balance(p.X, p, p2, p3)
+    hi = np.where(f_x <= 0, p.X, p.X + 2 * np.maximum(f_x, 0) / p.kc + 1e-12)
+    f_lo, _, _ = _balance(lo, p, p2, p3)
+    f_hi, _, _ = _balance(hi, p, p2, p3)
+    bracketed = (f_lo > 0) & (f_hi <= 0)
+    x = np.where(f_x <= 0, 0.5 * p.X, p.X + np.maximum(f_x, 0) / p.kc)
+    done = ~bracketed
+    for _ in range(max_iter):
+        f, df, _ = _balance(x, p, p2, p3)
+        lo = np.where(f > 0, x, lo)
+        hi = np.where(f <= 0, x, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_new = x - f / df
+        bad = ~np.isfinite(x_new) | (x_new <= lo) | (x_new >= hi)
+        x_new = np.where(bad, 0.5 * (lo + hi), x_new)
+        step = np.abs(x_new - x)
+        x = np.where(done, x, x_new)
+        done |= (step < xtol) | (hi - lo < xtol)
+        if done.all():
+            break
+    f, _, dp = _balance(x, p, p2, p3)
+    scale = p.K * (p.x0 + p.X)
+    converged = bracketed & np.isfinite(f) & (np.abs(f) < 1e-8 * scale)
+    return EquilibriumBatch(x, p2 + dp, p2, p3, x > p.X, converged)
+
+
+def equilibrium(design: Design) -> Equilibrium:
+    """Equilibrium of one design at its mean flow (PHYSICS.md §4)."""
+    from rom.inputs import prepare
+
+    eq = solve_equilibrium(prepare(design, strict=True).params)
+    if not eq.converged[0]:
+        raise RuntimeError(f"no equilibrium found for {design}")
+    return Equilibrium(float(eq.x[0] * 1e3), float(eq.p1[0] / 1e6), float(eq.p2[0] / 1e6),
+                       float(eq.p3[0] / 1e6), bool(eq.on_stop[0]))

@@ -1,0 +1,133 @@
+"""The full nonlinear poppet model (PHYSICS.md §2): vector field and analytic Jacobian.
+
+States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched: y has shape (n, 5).
+This module is the vector field only; solvers live in `simulate_*`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rom.flows import orifice_flow, seat_flow
+from rom.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
+
+N_STATES = 5
+STATE_NAMES = ("x", "v", "p1", "p2", "p3")
+
+
+def supply_flow(t, p: ModelParams):
+    """Qin(t) = Q0 (1 + eps sin(2 pi f_r t)) [m^3/s]: the pump/servo ripple (our addition)."""
+    return p.Q0 * (1 + p.eps * np.sin(p.wr * t))
+
+
+def bulk_modulus(pr, p: ModelParams):
+    """Effective bulk modulus E_e(p) [Pa] and dE_e/dp [-].
+
+    1/E_e = (1 - a)/E + a/(1.4 p), a = a0 (p_atm/p)^(1/1.4); constant E when a0 = 0."""
+    if not np.any(p.a0 > 0):
+        return p.E, 0.0
+    pa = np.maximum(pr, 1e3)
+    a = p.a0 * (P_ATM / pa) ** (1 / GAMMA_AIR)
+    a_p = -a / (GAMMA_AIR * pa)
+    inv = (1 - a) / p.E + a / (GAMMA_AIR * pa)
+    inv_p = -a_p / p.E + a_p / (GAMMA_AIR * pa) - a / (GAMMA_AIR * pa * pa)
+    inv_p = np.where(pr > 1e3, inv_p, 0.0)
+    return 1 / inv, -inv_p / inv**2
+
+
+def flow_force(sf, dp, p: ModelParams):
+    """Steady flow force F_jet (closing) [N] and its partials in x and dp.
+
+    Default: F_jet = k_jet 2 Cd(lam) A(x) dp cos(a) = k_jet cos(a) rho u Q12.
+    Option "paper", Eq. (26): F_F = k_jet rho Q12^2 (1/A1 - sin(a)/Aor)."""
+    kjc = p.kj * p.ca
+    g = kjc * p.rho * sf.u * sf.q
+    g_x = kjc * p.rho * sf.u * sf.q_x
+    g_p = kjc * p.cd_seat * sf.area * (2 * sf.tanh_z + sf.z * sf.sech2_z)
+    if np.any(p.paper_force):
+        geo = p.kj * p.rho * (1 / p.A1 - p.sa / p.Aor)
+        pf = p.paper_force
+        g = np.where(pf, geo * sf.q**2, g)
+        g_x = np.where(pf, 2 * geo * sf.q * sf.q_x, g_x)
+        g_p = np.where(pf, 2 * geo * sf.q * sf.q_p, g_p)
+    return g, g_x, g_p
+
+
+def stop_force(x, v, p: ModelParams):
+    """Penalty contact at the seat (x < 0) and the stroke limit (x > X) [N], with partials.
+
+    F_stop = -k_c delta - 2 zeta_c sqrt(k_c m) v while penetrating by delta."""
+    on_seat = x < 0
+    on_stop = x > p.X
+    contact = on_seat | on_stop
+    pen = np.where(on_seat, x, np.where(on_stop, x - p.X, 0.0))  # signed penetration
+    f = np.where(contact, -p.kc * pen - p.cc * v, 0.0)
+    f_x = np.where(contact, -p.kc, 0.0)
+    f_v = np.where(contact, -p.cc, 0.0)
+    return f, f_x, f_v
+
+
+def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
+    """dy/dt of the 5-state model; with jacobian=True also d(dy/dt)/dy, shape (n, 5, 5).
+
+    t [s] (scalar), y (n, 5); qin [m^3/s] overrides the supply (equilibrium: qin = Q0)."""
+    x, v, p1, p2, p3 = (y[:, i] for i in range(N_STATES))
+    if qin is None:
+        qin = supply_flow(t, p)
+    aa = p.Aa
+    dp12 = p1 - p2
+    sf = seat_flow(x, dp12, p)  # Eq. (3)-(5)
+    q23, q23_p = orifice_flow(p2 - p3, p)  # Eq. (8)
+    qret = p.Gret * (p3 - p.pt)  # Eq. (10)
+    g, g_x, g_p = flow_force(sf, dp12, p)  # Eq. (26)/(31)
+    fs, fs_x, fs_v = stop_force(x, v, p)
+    rl = p.rho * p.L
+    f_tr = rl * sf.q_x * v  # transient flow force, Eq. (33)
+    th = np.tanh(v / COULOMB_VELOCITY_M_S)
+    force = (p.A1 * p1 + aa * p2 - p.As * p3  # Eq. (35)
+             - p.K * (p.x0 + x)  # Eq. (13)
+             - p.cv * v  # Eq. (14), cylindrical part
+             - p.Fc * th - g - f_tr + fs)
+    n1 = qin - sf.q - p.A1 * v
+    n2 = sf.q - q23 - aa * v
+    n3 = q23 + p.As * v - qret
+    v2e = p.V2 + aa * x
+    v3e = p.V3 - p.As * x
+    e1, e1_p = bulk_modulus(p1, p)
+    e2, e2_p = bulk_modulus(p2, p)
+    e3, e3_p = bulk_modulus(p3, p)
+    dy = np.empty_like(y)
+    dy[:, 0] = v
+    dy[:, 1] = force / p.m
+    dy[:, 2] = e1 / p.V1 * n1  # Eq. (6) + displacement flow
+    dy[:, 3] = e2 / v2e * n2  # Eq. (7) + displacement flow
+    dy[:, 4] = e3 / v3e * n3  # Eq. (9) + displacement flow
+    if not jacobian:
+        return dy
+    jac = np.zeros(y.shape + (N_STATES,))
+    jac[:, 0, 1] = 1.0
+    im = 1 / p.m
+    jac[:, 1, 0] = (-p.K - g_x - rl * sf.q_xx * v + fs_x) * im
+    jac[:, 1, 1] = (-p.cv - p.Fc * (1 - th * th) / COULOMB_VELOCITY_M_S - rl * sf.q_x
+                    + fs_v) * im
+    f_p = g_p + rl * sf.q_xp * v
+    jac[:, 1, 2] = (p.A1 - f_p) * im
+    jac[:, 1, 3] = (aa + f_p) * im
+    jac[:, 1, 4] = -p.As * im
+    c1 = e1 / p.V1
+    jac[:, 2, 0] = -c1 * sf.q_x
+    jac[:, 2, 1] = -c1 * p.A1
+    jac[:, 2, 2] = -c1 * sf.q_p + e1_p / p.V1 * n1
+    jac[:, 2, 3] = c1 * sf.q_p
+    c2 = e2 / v2e
+    jac[:, 3, 0] = c2 * (sf.q_x - n2 * aa / v2e)
+    jac[:, 3, 1] = -c2 * aa
+    jac[:, 3, 2] = c2 * sf.q_p
+    jac[:, 3, 3] = -c2 * (sf.q_p + q23_p) + e2_p / v2e * n2
+    jac[:, 3, 4] = c2 * q23_p
+    c3 = e3 / v3e
+    jac[:, 4, 0] = c3 * n3 * p.As / v3e
+    jac[:, 4, 1] = c3 * p.As
+    jac[:, 4, 3] = c3 * q23_p
+    jac[:, 4, 4] = -c3 * (q23_p + p.Gret) + e3_p / v3e * n3
+    return dy, jac
