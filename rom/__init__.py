@@ -1,7 +1,12 @@
 """Poppet-valve workbench: the physics (full model, equilibrium, linearization, the paper's ROM),
-the simulators, the metrics and the design-query face (`Workbench`)."""
+the simulators, the metrics and the design-query face (`Workbench`).
+
+`import rom` pulls in numpy, scipy and pandas only (no torch, optuna or dask)."""
 from rom.design import Design, InvalidDesignError
 from rom.equilibrium import equilibrium
+from rom.evaluation import evaluate
 from rom.linear import linear_stability, paper_rom
+from rom.simulate import simulate
 
-__all__ = ["Design", "InvalidDesignError", "equilibrium", "linear_stability", "paper_rom"]
+__all__ = ["Design", "InvalidDesignError", "equilibrium", "evaluate", "linear_stability",
+           "paper_rom", "simulate"]

@@ -126,7 +126,8 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
         f"spool_diameter_mm={d3[i]:g} must be larger than seat_diameter_mm={d1[i]:g} "
         "(p2 acts on the annulus As - A1)"))
     alpha = np.radians(num["cone_half_angle_deg"])
-    x_max = num["seat_diameter_mm"] / (2 * np.sin(alpha) * np.cos(alpha))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_max = num["seat_diameter_mm"] / (2 * np.sin(alpha) * np.cos(alpha))
     stroke = num["max_stroke_mm"]
     flag(stroke >= x_max, lambda i: (
         f"max_stroke_mm={stroke[i]:g} must be below {x_max[i]:.3g} mm, where the frustum "

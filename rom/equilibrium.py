@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.design import Design
-from rom.flows import jet_velocity_for_flow, orifice_flow, seat_area, seat_flow
+from rom.flows import jet_velocity_for_flow, seat_area, seat_flow
 from rom.model import flow_force
 from rom.params import ModelParams
 
@@ -63,7 +63,7 @@ def _balance(x, p: ModelParams, p2, p3):
     return f, df, dp
 
 
-def solve_equilibrium(p: ModelParams, max_iter: int = 200, xtol: float = 1e-15) -> EquilibriumBatch:
+def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16) -> EquilibriumBatch:
     """Equilibria of the designs `p`; `converged` flags the ones found."""
     p3 = p.pt + p.Q0 / p.Gret  # Eq. (10)
     k_or = 2 * p.d_or / (p.nu * p.lam_c)
@@ -87,7 +87,8 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, xtol: float = 1e-15) 
         x_new = np.where(bad, 0.5 * (lo + hi), x_new)
         step = np.abs(x_new - x)
         x = np.where(done, x, x_new)
-        done |= (step < xtol) | (hi - lo < xtol)
+        xtol = rtol * np.maximum(x, 1e-9)
+        done |= (step <= xtol) | (hi - lo <= xtol)
         if done.all():
             break
     f, _, dp = _balance(x, p, p2, p3)

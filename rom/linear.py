@@ -55,7 +55,8 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None) -> LinearBatch
     """Jacobian and eigen-analysis at equilibrium for the designs `p`."""
     if eq is None:
         eq = solve_equilibrium(p)
-    _, jac = vector_field(0.0, eq.y, p, qin=p.Q0, jacobian=True)
+    _, jac = vector_field(0.0, eq.y.T, p, qin=p.Q0, jacobian=True)
+    jac = np.moveaxis(jac, -1, 0)
     scaled = jac * (_STATE_SCALE[None, None, :] / _STATE_SCALE[None, :, None])
     lam = np.full((p.n, 5), np.nan + 0j)
     ok = eq.converged & np.isfinite(scaled).all(axis=(1, 2))

@@ -1,6 +1,7 @@
 """The full nonlinear poppet model (PHYSICS.md §2): vector field and analytic Jacobian.
 
-States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched: y has shape (n, 5).
+States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched state-major: y has shape (5, n)
+(each state a contiguous row), the Jacobian (5, 5, n).
 This module is the vector field only; solvers live in `simulate_*`.
 """
 
@@ -68,10 +69,10 @@ def stop_force(x, v, p: ModelParams):
 
 
 def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
-    """dy/dt of the 5-state model; with jacobian=True also d(dy/dt)/dy, shape (n, 5, 5).
+    """dy/dt (5, n) of the 5-state model; with jacobian=True also d(dy/dt)/dy, (5, 5, n).
 
-    t [s] (scalar), y (n, 5); qin [m^3/s] overrides the supply (equilibrium: qin = Q0)."""
-    x, v, p1, p2, p3 = (y[:, i] for i in range(N_STATES))
+    t [s] (scalar), y (5, n); qin [m^3/s] overrides the supply (equilibrium: qin = Q0)."""
+    x, v, p1, p2, p3 = y
     if qin is None:
         qin = supply_flow(t, p)
     aa = p.Aa
@@ -97,37 +98,37 @@ def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
     e2, e2_p = bulk_modulus(p2, p)
     e3, e3_p = bulk_modulus(p3, p)
     dy = np.empty_like(y)
-    dy[:, 0] = v
-    dy[:, 1] = force / p.m
-    dy[:, 2] = e1 / p.V1 * n1  # Eq. (6) + displacement flow
-    dy[:, 3] = e2 / v2e * n2  # Eq. (7) + displacement flow
-    dy[:, 4] = e3 / v3e * n3  # Eq. (9) + displacement flow
+    dy[0] = v
+    dy[1] = force / p.m
+    dy[2] = e1 / p.V1 * n1  # Eq. (6) + displacement flow
+    dy[3] = e2 / v2e * n2  # Eq. (7) + displacement flow
+    dy[4] = e3 / v3e * n3  # Eq. (9) + displacement flow
     if not jacobian:
         return dy
-    jac = np.zeros(y.shape + (N_STATES,))
-    jac[:, 0, 1] = 1.0
+    jac = np.zeros((N_STATES,) + y.shape)
+    jac[0, 1] = 1.0
     im = 1 / p.m
-    jac[:, 1, 0] = (-p.K - g_x - rl * sf.q_xx * v + fs_x) * im
-    jac[:, 1, 1] = (-p.cv - p.Fc * (1 - th * th) / COULOMB_VELOCITY_M_S - rl * sf.q_x
+    jac[1, 0] = (-p.K - g_x - rl * sf.q_xx * v + fs_x) * im
+    jac[1, 1] = (-p.cv - p.Fc * (1 - th * th) / COULOMB_VELOCITY_M_S - rl * sf.q_x
                     + fs_v) * im
     f_p = g_p + rl * sf.q_xp * v
-    jac[:, 1, 2] = (p.A1 - f_p) * im
-    jac[:, 1, 3] = (aa + f_p) * im
-    jac[:, 1, 4] = -p.As * im
+    jac[1, 2] = (p.A1 - f_p) * im
+    jac[1, 3] = (aa + f_p) * im
+    jac[1, 4] = -p.As * im
     c1 = e1 / p.V1
-    jac[:, 2, 0] = -c1 * sf.q_x
-    jac[:, 2, 1] = -c1 * p.A1
-    jac[:, 2, 2] = -c1 * sf.q_p + e1_p / p.V1 * n1
-    jac[:, 2, 3] = c1 * sf.q_p
+    jac[2, 0] = -c1 * sf.q_x
+    jac[2, 1] = -c1 * p.A1
+    jac[2, 2] = -c1 * sf.q_p + e1_p / p.V1 * n1
+    jac[2, 3] = c1 * sf.q_p
     c2 = e2 / v2e
-    jac[:, 3, 0] = c2 * (sf.q_x - n2 * aa / v2e)
-    jac[:, 3, 1] = -c2 * aa
-    jac[:, 3, 2] = c2 * sf.q_p
-    jac[:, 3, 3] = -c2 * (sf.q_p + q23_p) + e2_p / v2e * n2
-    jac[:, 3, 4] = c2 * q23_p
+    jac[3, 0] = c2 * (sf.q_x - n2 * aa / v2e)
+    jac[3, 1] = -c2 * aa
+    jac[3, 2] = c2 * sf.q_p
+    jac[3, 3] = -c2 * (sf.q_p + q23_p) + e2_p / v2e * n2
+    jac[3, 4] = c2 * q23_p
     c3 = e3 / v3e
-    jac[:, 4, 0] = c3 * n3 * p.As / v3e
-    jac[:, 4, 1] = c3 * p.As
-    jac[:, 4, 3] = c3 * q23_p
-    jac[:, 4, 4] = -c3 * (q23_p + p.Gret) + e3_p / v3e * n3
+    jac[4, 0] = c3 * n3 * p.As / v3e
+    jac[4, 1] = c3 * p.As
+    jac[4, 3] = c3 * q23_p
+    jac[4, 4] = -c3 * (q23_p + p.Gret) + e3_p / v3e * n3
     return dy, jac

@@ -66,6 +66,10 @@ class ModelParams:
         """Annulus As - A1 on which p2 acts [m^2]."""
         return self.As - self.A1
 
+    def scalar(self, i: int) -> ModelParams:
+        """Design i with Python scalars in every field: the cheap form for one-design solvers."""
+        return ModelParams(**{f.name: getattr(self, f.name)[i].item() for f in fields(self)})
+
     def take(self, idx) -> ModelParams:
         """The parameters of a subset of designs."""
         return ModelParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})

@@ -1,0 +1,118 @@
+"""`evaluate`: every output of PHYSICS.md §4 for a batch of designs, one row per design.
+
+A design that cannot be evaluated (invalid, no equilibrium, solver failure) is a row with a
+non-"ok" `status` and a `message`; the other rows are unaffected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import pandas as pd
+
+from rom.inputs import prepare
+from rom.linear import linearize, paper_rom_batch
+from rom.metrics import FREE_RUN_S, self_excited, window_metrics
+from rom.params import ModelParams
+from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
+
+log = logging.getLogger(__name__)
+
+OUTPUT_COLUMNS = (
+    "status", "message",
+    "x_eq_mm", "p_in_mpa", "on_stop",
+    "stability_margin", "freq_hz", "sigma_max_per_s",
+    "paper_k2_n_per_m", "paper_xi", "paper_omega_hz", "paper_criterion_ok",
+    "x_pp_mm", "impacts", "p2_rms_kpa", "p3_rms_kpa", "oaspl_proxy_db", "band_200_800_db",
+    "peak_freq_hz", "self_excited", "free_run_zeta",
+)
+LINEAR_COLUMNS = ("x_eq_mm", "p_in_mpa", "on_stop", "stability_margin", "freq_hz",
+                  "sigma_max_per_s")
+SIM_COLUMNS = ("x_pp_mm", "impacts", "p2_rms_kpa", "p3_rms_kpa", "oaspl_proxy_db",
+               "band_200_800_db", "peak_freq_hz", "self_excited", "free_run_zeta")
+
+
+def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
+    """Equilibrium, linear stability and paper-ROM columns of designs `p` (batched)."""
+    lin = linearize(p)
+    eq = lin.eq
+    rom37 = paper_rom_batch(p, eq)
+    cols = {
+        "x_eq_mm": eq.x * 1e3, "p_in_mpa": eq.p1 / 1e6, "on_stop": eq.on_stop,
+        "stability_margin": lin.margin, "freq_hz": lin.freq_hz,
+        "sigma_max_per_s": lin.sigma_max_per_s,
+        "paper_k2_n_per_m": rom37["k2_n_per_m"], "paper_xi": rom37["xi"],
+        "paper_omega_hz": rom37["omega_hz"], "paper_criterion_ok": rom37["criterion_ok"],
+    }
+    return cols, lin
+
+
+def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
+                      transmission_loss_db: float, background_db: float, solver_options: dict):
+    base = integrator(method)
+
+    def run_fn(*args, **kwargs):
+        return base(*args, **kwargs, **solver_options)
+
+    forced = run_fn(p, rest_state(p), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
+    y = forced.y
+    cols = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
+                          transmission_loss_db, background_db)
+    ok = forced.status == "ok"
+    y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
+    free_p = dataclasses.replace(p, eps=np.zeros(p.n))
+    free = run_fn(free_p, y_end, t_end_s, t_end_s + FREE_RUN_S, fs_hz)
+    flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
+    cols["self_excited"], cols["free_run_zeta"] = flag, zeta
+    status = np.where(ok, free.status, forced.status)
+    message = np.where(ok, free.message, forced.message)
+    return cols, status, message
+
+
+def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
+             fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
+             background_db: float = 40.0, chunk_size: int = 512,
+             simulate: bool = True, solver_options: dict | None = None) -> pd.DataFrame:
+    """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
+
+    designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
+    method: "fast" (batched ROS2) or "reference" (scipy LSODA).
+    simulate=False gives the linear analysis only (simulation columns NaN).
+    solver_options: passed to the integrator (e.g. {"substeps": 16} for the fast one).
+    """
+    integrator(method)  # fail early on a bad method name
+    batch = prepare(designs)
+    n = len(batch.frame)
+    out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
+    out["status"] = np.where(batch.valid, "ok", "invalid_design").astype(object)
+    out["message"] = batch.messages.astype(object)
+    for c in ("on_stop", "paper_criterion_ok", "self_excited"):
+        out[c] = np.full(n, None, dtype=object)
+    out["impacts"] = np.full(n, -1, dtype=np.int64)
+    valid_idx = np.flatnonzero(batch.valid)
+    for start in range(0, len(valid_idx), chunk_size):
+        idx = valid_idx[start:start + chunk_size]
+        p = batch.params.take(slice(start, start + len(idx)))
+        lin_cols, lin = linear_outputs(p)
+        for c, v in lin_cols.items():
+            out[c][idx] = v
+        ok = lin.eq.converged
+        bad = idx[~ok]
+        out["status"][bad] = "no_equilibrium"
+        out["message"][bad] = "no opening balances the forces at the mean flow"
+        if simulate and ok.any():
+            cols, status, message = _simulate_outputs(
+                p.take(ok), method, t_end_s, fs_hz, transmission_loss_db, background_db,
+                solver_options or {})
+            good = idx[ok]
+            for c, v in cols.items():
+                out[c][good] = np.where(status == "ok", v, out[c][good])
+            out["status"][good] = status
+            out["message"][good] = message
+        log.debug("evaluated designs %d..%d", idx[0], idx[-1])
+    df = batch.frame.copy()
+    for c in OUTPUT_COLUMNS:
+        df[c] = out[c]
+    return df

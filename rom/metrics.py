@@ -1,0 +1,104 @@
+"""Acoustic and motion metrics of a simulated trajectory (PHYSICS.md §4).
+
+A-weighting per IEC 61672-1, Welch PSD (Hann, 50 % overlap), levels re 20 uPa minus the
+fluid-to-air transmission loss, power-summed with the background level.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import welch
+
+P_REF_PA = 20e-6
+OASPL_BAND_HZ = (20.0, 10_000.0)
+# 1/3-octave bands 200..800 Hz: lower edge of the 200 Hz band, upper edge of the 800 Hz band.
+BAND_200_800_HZ = (200.0 / 2 ** (1 / 6), 800.0 * 2 ** (1 / 6))
+WELCH_SEGMENT_S = 0.05  # 20 Hz resolution
+
+
+def a_weighting_db(f_hz):
+    """A-weighting A(f) [dB] = 20 log10 R_A(f) + 2.00 (IEC 61672-1)."""
+    f2 = np.asarray(f_hz, dtype=float) ** 2
+    with np.errstate(divide="ignore"):
+        ra = (12194.0**2 * f2**2) / ((f2 + 20.6**2) * np.sqrt((f2 + 107.7**2) * (f2 + 737.9**2))
+                                     * (f2 + 12194.0**2))
+        return 20 * np.log10(ra) + 2.00
+
+
+def psd(signal, fs_hz: float):
+    """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis."""
+    nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), signal.shape[-1])
+    return welch(signal, fs=fs_hz, window="hann", nperseg=nper, noverlap=nper // 2,
+                 detrend="constant", scaling="density", axis=-1)
+
+
+def parseval_ratio(signal, fs_hz: float):
+    """sum(PSD) df / variance: 1 for a PSD that holds the signal's power."""
+    f, pxx = psd(signal, fs_hz)
+    return pxx.sum(axis=-1) * (f[1] - f[0]) / np.var(signal, axis=-1)
+
+
+def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: float,
+                  weighted: bool = True):
+    """A-weighted level [dB re 20 uPa] of a pressure PSD [Pa^2/Hz] over band_hz, minus the
+    transmission loss, power-summed with the background."""
+    sel = (f >= band_hz[0]) & (f <= band_hz[1])
+    w = 10 ** (a_weighting_db(f[sel]) / 10) if weighted else 1.0
+    power = (pxx[..., sel] * w).sum(axis=-1) * (f[1] - f[0])
+    with np.errstate(divide="ignore"):
+        level = 10 * np.log10(power / P_REF_PA**2) - transmission_loss_db
+    return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))
+
+
+def count_impacts(x, x_max):
+    """Contacts (entries into x < 0 or x > X) along the last axis; x_max broadcast [m]."""
+    contact = (x < 0) | (x > np.asarray(x_max)[..., None])
+    return (contact[..., 1:] & ~contact[..., :-1]).sum(axis=-1) + contact[..., 0]
+
+
+def window_metrics(x, p2, p3, x_max, fs_hz: float, transmission_loss_db: float = 100.0,
+                   background_db: float = 40.0) -> dict[str, np.ndarray]:
+    """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4."""
+    f, pxx = psd(p3, fs_hz)
+    audible = f >= OASPL_BAND_HZ[0]
+    peak = f[audible][np.argmax(pxx[..., audible], axis=-1)]
+    return {
+        "x_pp_mm": (x.max(axis=-1) - x.min(axis=-1)) * 1e3,
+        "impacts": count_impacts(x, x_max),
+        "p2_rms_kpa": p2.std(axis=-1) / 1e3,
+        "p3_rms_kpa": p3.std(axis=-1) / 1e3,
+        "oaspl_proxy_db": band_level_db(f, pxx, OASPL_BAND_HZ, transmission_loss_db,
+                                        background_db),
+        "band_200_800_db": band_level_db(f, pxx, BAND_200_800_HZ, transmission_loss_db,
+                                         background_db),
+        "peak_freq_hz": peak,
+    }
+
+
+# Self-excitation: after the forced window the ripple is switched off and the run continues
+# for FREE_RUN_S. A valve that oscillates by itself keeps oscillating; a stable one decays.
+FREE_RUN_S = 0.05
+_SEG_S = 0.01
+SELF_EXCITED_ZETA = 0.01  # decay slower than a 1 %-damped mode counts as sustained
+SELF_EXCITED_FLOOR_M = 0.5e-6  # rms spool motion below this is a still valve
+
+
+def self_excited(x_free, fs_hz: float):
+    """Whether the motion x_free (n, samples) [m] of the ripple-free continuation is sustained.
+
+    Apparent damping ratio zeta = -ln(rms_late / rms_early) / (2 pi f dt), with f from the
+    zero crossings; self-excited when zeta < 1 % and the late rms is above 0.5 um.
+    Returns (flag, zeta_free)."""
+    seg = int(round(_SEG_S * fs_hz))
+    early, late = x_free[..., :seg], x_free[..., -seg:]
+    rms_e = early.std(axis=-1)
+    rms_l = late.std(axis=-1)
+    c = x_free - x_free.mean(axis=-1, keepdims=True)
+    crossings = (np.signbit(c[..., 1:]) != np.signbit(c[..., :-1])).sum(axis=-1)
+    duration = x_free.shape[-1] / fs_hz
+    f_est = np.maximum(crossings / (2 * duration), 1.0)
+    dt = duration - _SEG_S
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = -np.log(rms_l / rms_e) / (2 * np.pi * f_est * dt)
+    zeta = np.where(np.isfinite(zeta), zeta, 1.0)
+    return (zeta < SELF_EXCITED_ZETA) & (rms_l > SELF_EXCITED_FLOOR_M), zeta

@@ -1,0 +1,88 @@
+import math
+
+import pytest
+
+from rom import Design, InvalidDesignError
+from rom.design import FIELDS, NUMERIC_FIELDS
+
+
+def test_nominal_and_replace():
+    d = Design()
+    assert d.orifice_diameter_mm == 1.8 and d.orifice_count == 4
+    d2 = d.replace(orifice_diameter_mm=2.0)
+    assert d2.orifice_diameter_mm == 2.0 and d.orifice_diameter_mm == 1.8
+    with pytest.raises(AttributeError):
+        d.orifice_diameter_mm = 3.0  # frozen
+
+
+def test_dict_round_trip():
+    d = Design(orifice_diameter_mm=2.2, fluid_temp_c=60.0, flow_force="paper")
+    assert Design.from_dict(d.to_dict()) == d
+
+
+def test_unknown_keys_are_errors():
+    with pytest.raises(InvalidDesignError, match="orifice_diametr_mm.*did you mean"):
+        Design.from_dict({"orifice_diametr_mm": 2.0})
+    with pytest.raises(InvalidDesignError, match="unknown"):
+        Design().replace(colour="red")
+
+
+@pytest.mark.parametrize("spec", FIELDS, ids=lambda s: s.name)
+def test_each_range_rule_names_field_value_and_range(spec):
+    bad = spec.lo - 1 if not spec.lo_open else spec.lo
+    with pytest.raises(InvalidDesignError) as e:
+        Design(**{spec.name: bad})
+    msg = str(e.value)
+    assert spec.name in msg and f"{bad:g}" in msg and spec.range_text() in msg
+    with pytest.raises(InvalidDesignError, match=spec.name):
+        Design(**{spec.name: spec.hi * 2 + 1})
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("name", ["orifice_diameter_mm", "flow_lpm", "ripple_pct"])
+def test_non_finite_values(name, value):
+    with pytest.raises(InvalidDesignError, match=f"{name}=.*not a finite number"):
+        Design(**{name: value})
+
+
+def test_non_numbers_and_non_integers():
+    with pytest.raises(InvalidDesignError, match="orifice_diameter_mm='2'"):
+        Design(orifice_diameter_mm="2")
+    with pytest.raises(InvalidDesignError, match="orifice_count=2.5.*integer"):
+        Design(orifice_count=2.5)
+
+
+def test_spool_must_be_larger_than_seat():
+    with pytest.raises(InvalidDesignError, match="spool_diameter_mm=5 must be larger than "
+                                                 "seat_diameter_mm=6"):
+        Design(seat_diameter_mm=6.0, spool_diameter_mm=5.0)
+
+
+def test_stroke_beyond_frustum_validity():
+    with pytest.raises(InvalidDesignError, match="max_stroke_mm=8 must be below"):
+        Design(max_stroke_mm=8.0, seat_diameter_mm=5.0)
+
+
+def test_return_volume_must_hold_the_stroke():
+    with pytest.raises(InvalidDesignError, match="return_volume_cm3=0.01 must exceed"):
+        Design(return_volume_cm3=0.01)
+
+
+def test_temperature_outside_fluid_validity():
+    with pytest.raises(InvalidDesignError, match=r"fluid_temp_c=-10 .*skydrol_ld4.*\[0, 100\]"):
+        Design(fluid_temp_c=-10.0)
+    Design(fluid_temp_c=-10.0, fluid="mil_prf_5606")  # valid for the mineral oil
+
+
+def test_options_are_checked():
+    with pytest.raises(InvalidDesignError, match="fluid='water'"):
+        Design(fluid="water")
+    with pytest.raises(InvalidDesignError, match="flow_force='cfd'"):
+        Design(flow_force="cfd")
+
+
+def test_every_field_has_a_unit_suffix_or_is_dimensionless():
+    for name in NUMERIC_FIELDS:
+        spec = [f for f in FIELDS if f.name == name][0]
+        assert spec.unit == "-" or name.split("_")[-1] in (
+            "mm", "deg", "g", "um", "cm3", "m", "lpm", "mpa", "c", "pct", "hz", "n", "ratio")
