@@ -50,7 +50,8 @@ def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
 
 
 def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
-                      transmission_loss_db: float, background_db: float, solver_options: dict):
+                      transmission_loss_db: float, background_db: float, solver_options: dict,
+                      free_run_s: float = FREE_RUN_S):
     base = integrator(method)
 
     def run_fn(*args, **kwargs):
@@ -63,7 +64,7 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
     ok = forced.status == "ok"
     y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
     free_p = dataclasses.replace(p, eps=np.zeros(p.n))
-    free = run_fn(free_p, y_end, t_end_s, t_end_s + FREE_RUN_S, fs_hz)
+    free = run_fn(free_p, y_end, t_end_s, t_end_s + free_run_s, fs_hz)
     flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
     cols["self_excited"], cols["free_run_zeta"] = flag, zeta
     status = np.where(ok, free.status, forced.status)
@@ -74,13 +75,15 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
 def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
              background_db: float = 40.0, chunk_size: int = 512,
-             simulate: bool = True, solver_options: dict | None = None) -> pd.DataFrame:
+             simulate: bool = True, solver_options: dict | None = None,
+             free_run_s: float = FREE_RUN_S) -> pd.DataFrame:
     """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
     method: "fast" (batched ROS2) or "reference" (scipy LSODA).
     simulate=False gives the linear analysis only (simulation columns NaN).
     solver_options: passed to the integrator (e.g. {"substeps": 16} for the fast one).
+    free_run_s: length of the ripple-free continuation that decides `self_excited`.
     """
     integrator(method)  # fail early on a bad method name
     batch = prepare(designs)
@@ -105,7 +108,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         if simulate and ok.any():
             cols, status, message = _simulate_outputs(
                 p.take(ok), method, t_end_s, fs_hz, transmission_loss_db, background_db,
-                solver_options or {})
+                solver_options or {}, free_run_s)
             good = idx[ok]
             for c, v in cols.items():
                 out[c][good] = np.where(status == "ok", v, out[c][good])

@@ -1,0 +1,184 @@
+"""Configuration: TOML files override defaults held in frozen dataclasses; unknown keys are
+errors, raised before any work starts."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, validation_messages
+
+DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.toml"
+
+
+class ConfigError(ValueError):
+    """A configuration key or value is wrong; the message says which and what is valid."""
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    name: str = "default"
+    n: int = 4000
+    holdout_fraction: float = 0.25
+    seed: int = 0
+    holdout_seed: int = 1000
+    chunk_size: int = 250
+    scheduler: str = ""
+    workers: int = 0
+    in_process: bool = False
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    method: str = "fast"
+    t_end_s: float = 0.2
+    free_run_s: float = 0.05
+
+
+@dataclass(frozen=True)
+class ParamRange:
+    """A sampled parameter: uniform on [lo, hi], or log-uniform."""
+
+    lo: float
+    hi: float
+    log: bool = False
+
+
+@dataclass(frozen=True)
+class DesignSpace:
+    """Sampled ranges and fixed values, by public parameter name."""
+
+    ranges: dict[str, ParamRange] = field(default_factory=dict)
+    fixed: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.ranges)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: dataclasses.asdict(r) for k, r in self.ranges.items()}
+        out.update(self.fixed)
+        return out
+
+
+@dataclass(frozen=True)
+class Config:
+    dataset: DatasetConfig = DatasetConfig()
+    simulation: SimulationConfig = SimulationConfig()
+    space: DesignSpace = DesignSpace()
+    extra: dict[str, Any] = field(default_factory=dict)  # sections owned by `training`
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"dataset": dataclasses.asdict(self.dataset),
+                "simulation": dataclasses.asdict(self.simulation),
+                "space": self.space.to_dict(), **self.extra}
+
+
+def _typed(section: str, cls, values: dict[str, Any]):
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(values) - set(known)
+    if unknown:
+        raise ConfigError(f"unknown key(s) {sorted(unknown)} in [{section}]; "
+                          f"valid keys: {sorted(known)}")
+    default = cls()
+    out = {}
+    for k, v in values.items():
+        want = type(getattr(default, k))
+        if want is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if not isinstance(v, want) or (want is int and isinstance(v, bool)):
+            raise ConfigError(f"[{section}] {k} = {v!r} must be of type {want.__name__}")
+        out[k] = v
+    return dataclasses.replace(default, **out)
+
+
+def parse_space(table: dict[str, Any]) -> DesignSpace:
+    """Build and check the design space (names, lo <= hi, values Design accepts)."""
+    ranges, fixed = {}, {}
+    for name, spec in table.items():
+        if name not in FIELD_BY_NAME:
+            raise ConfigError(f"unknown design parameter {name!r} in [space]; valid names: "
+                              f"{list(NUMERIC_FIELDS)}")
+        fs = FIELD_BY_NAME[name]
+        if isinstance(spec, dict):
+            bad = set(spec) - {"lo", "hi", "log"}
+            if bad or not {"lo", "hi"} <= set(spec):
+                raise ConfigError(f"[space] {name} must be a value or {{ lo = .., hi = .., "
+                                  f"log = false }}; got {spec!r}")
+            lo, hi, log = float(spec["lo"]), float(spec["hi"]), bool(spec.get("log", False))
+            if not lo <= hi:
+                raise ConfigError(f"[space] {name}: lo = {lo:g} is above hi = {hi:g}")
+            if log and lo <= 0:
+                raise ConfigError(f"[space] {name}: a log range needs lo > 0, got {lo:g}")
+            for end in (lo, hi):
+                _check_value(name, end, fs)
+            ranges[name] = ParamRange(lo, hi, log)
+        else:
+            _check_value(name, spec, fs)
+            fixed[name] = spec
+    return DesignSpace(ranges, fixed)
+
+
+def _check_value(name, value, fs) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"[space] {name} = {value!r} is not a number")
+    cols = {k: [v] for k, v in Design().to_dict().items()}
+    cols[name] = [float(value)]
+    msg = validation_messages(cols)[0]
+    if msg:
+        raise ConfigError(f"[space] {name} = {value:g}: {msg}")
+
+
+def _apply_set(raw: dict[str, Any], assignment: str) -> None:
+    """Apply one `section.key=value` override (value parsed as TOML, else a string)."""
+    if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
+        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
+    path, text = assignment.split("=", 1)
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    *sections, key = path.strip().split(".")
+    node = raw
+    for s in sections:
+        node = node.setdefault(s, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {assignment!r}: {s} is not a section")
+    node[key] = value
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
+    """Read the TOML config (default configs/default.toml), apply --set overrides, validate."""
+    path = Path(path) if path else DEFAULT_CONFIG
+    if not path.exists():
+        raise ConfigError(f"config file {path} does not exist")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    for assignment in overrides or []:
+        _apply_set(raw, assignment)
+    known = {"dataset", "simulation", "space", "training", "search", "nightly"}
+    unknown = set(raw) - known
+    if unknown:
+        raise ConfigError(f"unknown section(s) {sorted(unknown)} in {path}; valid: "
+                          f"{sorted(known)}")
+    ds = _typed("dataset", DatasetConfig, raw.get("dataset", {}))
+    sim = _typed("simulation", SimulationConfig, raw.get("simulation", {}))
+    for k, v in (("n", ds.n), ("chunk_size", ds.chunk_size)):
+        if v < 1:
+            raise ConfigError(f"[dataset] {k} = {v} must be at least 1")
+    if not 0 <= ds.holdout_fraction < 1:
+        raise ConfigError(f"[dataset] holdout_fraction = {ds.holdout_fraction} must be in [0, 1)")
+    if sim.method not in ("fast", "reference"):
+        raise ConfigError(f"[simulation] method = {sim.method!r} must be 'fast' or 'reference'")
+    if not (np.isfinite(sim.t_end_s) and sim.t_end_s > 0 and sim.free_run_s > 0):
+        raise ConfigError("[simulation] t_end_s and free_run_s must be positive")
+    space = parse_space(raw.get("space", {}))
+    extra = {k: raw[k] for k in ("training", "search", "nightly") if k in raw}
+    return Config(ds, sim, space, extra)

@@ -1,0 +1,205 @@
+"""`make paper`: reproduce the paper's observations (Figs. 4, 6, 7 and a stability map) into
+$ARTIFACTS_DIR/paper/, with a table and a summary of where the three models disagree.
+
+    python -m rom.reproduce [--out DIR] [--method fast|reference]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rom.design import Design
+from rom.evaluation import evaluate
+from rom.inputs import prepare
+from rom.linear import linearize
+from rom.metrics import a_weighting_db, psd
+from rom.paths import artifacts_dir
+from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
+from rom.tables import markdown_table
+
+log = logging.getLogger(__name__)
+PAPER_DIAMETERS_MM = (1.8, 2.0, 2.2, 2.5)
+TABLE_COLUMNS = ["orifice_diameter_mm", "stability_margin", "freq_hz", "paper_xi",
+                 "paper_criterion_ok", "x_pp_mm", "impacts", "p2_rms_kpa", "oaspl_proxy_db",
+                 "band_200_800_db", "peak_freq_hz", "self_excited", "status"]
+
+
+def _figure(**kw):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=kw.pop("figsize", (7, 4.5)), layout="constrained", **kw)
+
+
+def fig_p2_time(t, runs, path):
+    """Paper Fig. 4: p2(t) for the four diameters."""
+    fig = _figure(figsize=(8, 7))
+    axes = fig.subplots(len(runs), 1, sharex=True)
+    for ax, (d, y) in zip(axes, runs.items()):
+        ax.plot(t * 1e3, y[:, 3] / 1e6, lw=0.6)
+        ax.set_ylabel("p2 [MPa]")
+        ax.set_title(f"return orifices 4 x {d} mm", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [ms]")
+    fig.savefig(path, dpi=120)
+
+
+def fig_oaspl_sweep(df, path):
+    """Paper Fig. 6: OASPL proxy against orifice diameter."""
+    fig = _figure()
+    ax = fig.subplots()
+    se = df["self_excited"].astype(bool)
+    ax.plot(df["orifice_diameter_mm"], df["oaspl_proxy_db"], "-", color="0.6", lw=1)
+    ax.plot(df["orifice_diameter_mm"][~se], df["oaspl_proxy_db"][~se], "o", label="stable")
+    ax.plot(df["orifice_diameter_mm"][se], df["oaspl_proxy_db"][se], "s",
+            label="self-excited")
+    ax.set_xlabel("return orifice diameter [mm]")
+    ax.set_ylabel("OASPL proxy [dB(A)]")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=120)
+
+
+def fig_spectra(t, runs, path, fs_hz=SAMPLE_RATE_HZ):
+    """Paper Fig. 7: A-weighted p3 spectra, 1.8 against 2.5 mm, 100-1000 Hz."""
+    fig = _figure()
+    ax = fig.subplots()
+    window = t >= t[-1] / 2
+    for d in (1.8, 2.5):
+        f, pxx = psd(runs[d][window, 4], fs_hz)
+        sel = (f >= 100) & (f <= 1000)
+        with np.errstate(divide="ignore"):
+            level = 10 * np.log10(pxx[sel] * (f[1] - f[0]) / 20e-6**2) + a_weighting_db(f[sel])
+        ax.plot(f[sel], level, label=f"4 x {d} mm")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("p3 band level, A-weighted [dB re 20 uPa, per bin]")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.savefig(path, dpi=120)
+
+
+def stability_map(path):
+    """Margin contours over orifice diameter x flow, zero line marked (linearized model)."""
+    d = np.linspace(1.0, 3.0, 81)
+    q = np.linspace(2.0, 12.0, 81)
+    dd, qq = np.meshgrid(d, q)
+    frame = pd.DataFrame({"orifice_diameter_mm": dd.ravel(), "flow_lpm": qq.ravel()})
+    margin = linearize(prepare(frame).params).margin.reshape(dd.shape)
+    fig = _figure()
+    ax = fig.subplots()
+    cs = ax.contourf(dd, qq, margin, levels=np.linspace(-0.15, 0.15, 31), cmap="RdBu",
+                     extend="both")
+    ax.contour(dd, qq, margin, levels=[0.0], colors="k", linewidths=2)
+    fig.colorbar(cs, ax=ax, label="stability margin (min damping ratio)")
+    ax.plot(1.8, 7.0, "k*", ms=12, label="nominal 1.8 mm, 7 L/min")
+    ax.set_xlabel("return orifice diameter [mm]")
+    ax.set_ylabel("flow [L/min]")
+    ax.legend(loc="upper right")
+    fig.savefig(path, dpi=120)
+    return d, q, margin
+
+
+def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map) -> str:
+    d_grid, q_grid, margin = margin_map
+    lines = ["# The paper, reproduced", "",
+             "Nominal design of PHYSICS.md §5 (7 L/min, 1 mm stroke, jet force coefficient 0.5).",
+             "", markdown_table(table), ""]
+    se = table["self_excited"].astype(bool).to_numpy()
+    drop = table["oaspl_proxy_db"].iloc[-1] - table["oaspl_proxy_db"].iloc[0]
+    lines += ["## What each model says", "",
+              "- **Full nonlinear model** (time simulation): "
+              + ", ".join(f"{d} mm {'self-excited' if s else 'stable'}"
+                          for d, s in zip(table['orifice_diameter_mm'], se))
+              + f"; the OASPL proxy falls by {drop:.1f} dB from 2.5 to 1.8 mm "
+                "(paper bench test: over 10 dB).",
+              "- **Linearization** (5-state Jacobian at equilibrium): margins "
+              + ", ".join(f"{m:+.3f}" for m in table["stability_margin"])
+              + ", at " + ", ".join(f"{f:.0f}" for f in table["freq_hz"]) + " Hz.",
+              "- **Paper's ROM, Eq. (37)**: damping ratio xi "
+              + ", ".join(f"{x:.3f}" for x in table["paper_xi"])
+              + ": always positive, so it cannot predict the instability by its damping; its "
+                "criterion Aor < A1 sin(alpha) holds for "
+              + (", ".join(f"{d} mm" for d, c in zip(table["orifice_diameter_mm"],
+                                                   table["paper_criterion_ok"]) if c) or "none")
+              + " of the four.", ""]
+    lines += ["## Where they disagree", ""]
+    crit_vs_full = [f"{d} mm" for d, c, s in zip(table["orifice_diameter_mm"],
+                                                 table["paper_criterion_ok"], se) if c == s]
+    if crit_vs_full:
+        lines.append("- The paper's criterion calls stable a design the full model finds "
+                     "self-excited, or the reverse, at: " + ", ".join(crit_vs_full) + ".")
+    i_cross = np.flatnonzero(np.diff(np.sign(sweep["stability_margin"])))
+    dgrid = sweep["orifice_diameter_mm"].to_numpy()
+    boundary = " and ".join(f"{dgrid[i]:.2f}-{dgrid[i + 1]:.2f}" for i in i_cross) or "nowhere"
+    a1_sin = np.pi * 5.0**2 / 4 * np.sin(np.radians(30))
+    d_crit = np.sqrt(a1_sin / (4 * np.pi / 4))
+    lines.append(f"- The linear margin changes sign between {boundary} mm; "
+                 f"the paper's criterion puts the boundary at d_or = {d_crit:.2f} mm.")
+    ok = sweep["status"].eq("ok")
+    disagree = sweep[ok & ((sweep["stability_margin"] < 0)
+                           != sweep["self_excited"].astype(bool))]
+    if len(disagree):
+        lines.append("- Simulation and linearization disagree at "
+                     + ", ".join(f"{d:.2f} mm (margin {m:+.3f})" for d, m in
+                                 zip(disagree["orifice_diameter_mm"],
+                                     disagree["stability_margin"]))
+                     + ("; all within |margin| <= 0.02 (slow growth or decay over the run)."
+                        if (disagree["stability_margin"].abs() <= 0.02).all() else
+                        "; some beyond |margin| 0.02: a subcritical Hopf bifurcation "
+                        "(a limit cycle beside a stable equilibrium) is the candidate."))
+    else:
+        lines.append("- Over the sweep, the simulation's self-excitation verdict matches the "
+                     "sign of the linear margin everywhere.")
+    stable_flows = q_grid[(margin[:, np.argmin(np.abs(d_grid - 1.8))] > 0)]
+    if len(stable_flows):
+        lines.append(f"- At 1.8 mm the linear model is stable for flows {stable_flows.min():.1f}"
+                     f"-{stable_flows.max():.1f} L/min of 2-12 (see stability_map.png): the "
+                     "cure holds at the nominal flow, not across every operating point.")
+    lines += ["", "Figures: p2_time.png (Fig. 4), oaspl_vs_diameter.png (Fig. 6), "
+              "p3_spectra.png (Fig. 7), stability_map.png.", ""]
+    return "\n".join(lines)
+
+
+def reproduce(out: Path | None = None, method: str = "fast") -> Path:
+    out = Path(out) if out else artifacts_dir() / "paper"
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    sweep_d = np.round(np.linspace(1.0, 3.0, 41), 3)
+    log.info("simulating the 1.0-3.0 mm sweep (%d designs, %s)", len(sweep_d), method)
+    sweep = evaluate([Design(orifice_diameter_mm=float(d)) for d in sweep_d], method=method)
+    sweep.to_csv(out / "oaspl_sweep.csv", index=False)
+    table = sweep[sweep["orifice_diameter_mm"].isin(PAPER_DIAMETERS_MM)][TABLE_COLUMNS]
+    table = table.reset_index(drop=True)
+    table.to_csv(out / "table.csv", index=False)
+    log.info("simulating p2(t) for the four diameters")
+    p = prepare([Design(orifice_diameter_mm=d) for d in PAPER_DIAMETERS_MM]).params
+    run = integrator(method)(p, rest_state(p), 0.0, 0.2, SAMPLE_RATE_HZ)
+    runs = dict(zip(PAPER_DIAMETERS_MM, run.y))
+    fig_p2_time(run.t, runs, out / "p2_time.png")
+    fig_oaspl_sweep(sweep, out / "oaspl_vs_diameter.png")
+    fig_spectra(run.t, runs, out / "p3_spectra.png")
+    margin_map = stability_map(out / "stability_map.png")
+    (out / "summary.md").write_text(summary_text(table, sweep, margin_map))
+    log.info("wrote %s in %.0f s", out, time.perf_counter() - t0)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m rom.reproduce", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--method", choices=["fast", "reference"], default="fast")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    out = reproduce(args.out, args.method)
+    print((out / "summary.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
