@@ -1,0 +1,226 @@
+"""Dataset generation: sample, split into chunks, evaluate chunks in-process or on Dask, write
+one Parquet part per chunk, resume what is missing."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pandas as pd
+from tqdm.auto import tqdm
+
+from data_gen.config import Config, SimulationConfig
+from data_gen.sampling import sample_designs
+from data_gen.store import SPLITS, DatasetError, DatasetStore, units_of
+from rom.design import DESIGN_COLUMNS
+from rom.evaluation import OUTPUT_COLUMNS, evaluate
+
+log = logging.getLogger(__name__)
+
+
+def code_version() -> dict[str, str]:
+    root = Path(__file__).resolve().parent.parent
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "rom", "data_gen"],
+                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        rev, dirty = "", ""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        pkg = version("poppet-workbench")
+    except PackageNotFoundError:
+        pkg = "unknown"
+    return {"git": rev or "unknown", "dirty": bool(dirty.strip()), "package": pkg,
+            "python": sys.version.split()[0]}
+
+
+def fingerprint(cfg: Config) -> str:
+    """What decides the rows: sizes, seeds, chunking, space and simulation settings."""
+    ds = cfg.dataset
+    key = {"n": ds.n, "holdout_fraction": ds.holdout_fraction, "seed": ds.seed,
+           "holdout_seed": ds.holdout_seed, "chunk_size": ds.chunk_size,
+           "space": cfg.space.to_dict(), "simulation": dataclasses.asdict(cfg.simulation)}
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def plan(cfg: Config) -> dict[str, pd.DataFrame]:
+    """All samples of both splits, drawn up front (a resumed run draws the same ones)."""
+    ds = cfg.dataset
+    n_hold = int(round(ds.n * ds.holdout_fraction))
+    return {"train": sample_designs(cfg.space, ds.n, ds.seed, "train"),
+            "holdout": sample_designs(cfg.space, n_hold, ds.holdout_seed, "holdout")}
+
+
+def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
+    """One task: the physics for a chunk of designs (runs on a worker; no file access)."""
+    t0 = time.perf_counter()
+    out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
+                   free_run_s=sim.free_run_s)
+    out.insert(0, "sample_id", frame["sample_id"].to_numpy())
+    out["eval_seconds"] = (time.perf_counter() - t0) / max(len(frame), 1)
+    return out
+
+
+def _chunks(frames: dict[str, pd.DataFrame], size: int):
+    for split in SPLITS:
+        df = frames[split]
+        for i, start in enumerate(range(0, len(df), size)):
+            yield split, i, df.iloc[start:start + size].reset_index(drop=True)
+
+
+class _Executor:
+    """In-process, or Dask distributed (an existing scheduler, or a LocalCluster)."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.client = self.cluster = None
+        ds = cfg.dataset
+        if ds.in_process:
+            return
+        from dask.distributed import Client, LocalCluster
+
+        if ds.scheduler:
+            log.info("connecting to Dask scheduler %s", ds.scheduler)
+            self.client = Client(ds.scheduler, timeout="30s")
+        else:
+            workers = ds.workers or os.cpu_count() or 1
+            log.info("starting a LocalCluster with %d worker processes", workers)
+            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                        processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+
+    def run(self, tasks):
+        """Yield (split, chunk, result frame) as tasks finish."""
+        sim = self.cfg.simulation
+        if self.client is None:
+            for split, i, frame in tasks:
+                yield split, i, evaluate_chunk(frame, sim)
+            return
+        from dask.distributed import as_completed
+
+        futures = {}
+        for split, i, frame in tasks:
+            fut = self.client.submit(evaluate_chunk, frame, sim, pure=False,
+                                     key=f"chunk-{split}-{i}-{time.time_ns()}")
+            futures[fut] = (split, i)
+        for fut in as_completed(futures):
+            split, i = futures[fut]
+            yield split, i, fut.result()
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
+             root: Path | None = None) -> dict:
+    """Create or resume the dataset of `cfg`; returns the final manifest."""
+    store = DatasetStore(cfg.dataset.name, root)
+    fp = fingerprint(cfg)
+    if store.path.exists() and overwrite:
+        shutil.rmtree(store.path)
+    if store.exists():
+        old = store.read_manifest()
+        if old.get("fingerprint") != fp:
+            raise DatasetError(
+                f"dataset {cfg.dataset.name!r} at {store.path} was made with a different "
+                f"config or seed (fingerprint {old.get('fingerprint')} != {fp}); pass "
+                "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
+    frames = plan(cfg)
+    manifest = {
+        "name": cfg.dataset.name, "fingerprint": fp, "complete": False,
+        "config": cfg.to_dict(), "seeds": {"train": cfg.dataset.seed,
+                                           "holdout": cfg.dataset.holdout_seed},
+        "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,
+        "code_version": code_version(),
+        "created": store.read_manifest().get("created") if store.exists() else time.time(),
+    }
+    store.write_manifest(manifest)
+    todo = [(s, i, f) for s, i, f in _chunks(frames, cfg.dataset.chunk_size)
+            if i not in store.done_chunks(s)]
+    n_todo = sum(len(f) for _, _, f in todo)
+    log.info("dataset %s: %d of %d designs to compute in %d chunks", cfg.dataset.name, n_todo,
+             sum(manifest["planned"].values()), len(todo))
+    t0 = time.perf_counter()
+    if todo:
+        ex = _Executor(cfg)
+        try:
+            bar = tqdm(total=n_todo, unit="design", desc=f"dataset {cfg.dataset.name}",
+                       disable=None if progress is None else not progress, smoothing=0.1)
+            for split, i, result in ex.run(todo):
+                store.write_part(split, i, result)
+                bar.update(len(result))
+            bar.close()
+        finally:
+            ex.close()
+    wall = time.perf_counter() - t0
+    return finish_manifest(store, manifest, n_todo, wall)
+
+
+def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: float) -> dict:
+    counts, stable, rows = {}, {}, {}
+    columns = []
+    for split in SPLITS:
+        df = store.read_split(split)
+        rows[split] = len(df)
+        if len(df):
+            columns = list(df.columns)
+            counts[split] = dict(Counter(df["status"]))
+            ok = df["status"] == "ok"
+            stable[split] = float((df.loc[ok, "stability_margin"] > 0).mean()) if ok.any() else 0
+    manifest.update({
+        "complete": all(rows.get(s, 0) == manifest["planned"][s] for s in SPLITS),
+        "rows": rows, "counts_by_status": counts, "stable_fraction": stable,
+        "schema": units_of(columns), "extra_parts": manifest.get("extra_parts", []),
+        "last_run": {"designs_computed": n_computed, "wall_s": round(wall, 2),
+                     "designs_per_s": round(n_computed / wall, 2) if wall > 0 else None,
+                     "finished": time.time()},
+    })
+    store.write_manifest(manifest)
+    return manifest
+
+
+REQUIRED_COLUMNS = ("sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS)
+
+
+def load_dataset(name: str = "default", split: str = "train", root: Path | None = None,
+                 allow_incomplete: bool = False) -> pd.DataFrame:
+    """Read a dataset split, checking it against its manifest and schema."""
+    if split not in SPLITS:
+        raise ValueError(f"split={split!r} must be one of {SPLITS}")
+    store = DatasetStore(name, root)
+    if not store.path.exists():
+        raise DatasetError(f"no dataset {name!r} under {store.path.parent}; run `make dataset`")
+    manifest = store.read_manifest()
+    df = store.read_split(split)
+    planned = manifest.get("planned", {}).get(split)
+    extra = sum(p.get("rows", 0) for p in manifest.get("extra_parts", [])
+                if p.get("split") == split)
+    if planned is None:
+        raise DatasetError(f"{store.manifest_path} has no planned count for split {split!r}")
+    if not allow_incomplete and len(df) < planned + extra:
+        raise DatasetError(f"dataset {name!r} split {split!r} has {len(df)} rows of the "
+                           f"{planned + extra} its manifest plans: an interrupted run; re-run "
+                           "the same `make dataset` command to finish it")
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise DatasetError(f"dataset {name!r} split {split!r} lacks columns {missing}")
+    dup = df["sample_id"].duplicated()
+    if dup.any():
+        raise DatasetError(f"dataset {name!r} split {split!r} has duplicated sample_id "
+                           f"{df['sample_id'][dup].iloc[0]!r}")
+    return df

@@ -1,0 +1,36 @@
+"""Latin hypercube sampling of the design space with stable sample ids."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy.stats import qmc
+
+from data_gen.config import DesignSpace
+from rom.design import FIELD_BY_NAME
+from rom.inputs import design_frame
+
+
+def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str) -> pd.DataFrame:
+    """n designs from an optimized Latin hypercube (scipy.stats.qmc), drawn all up front.
+
+    Columns: sample_id ("<prefix>-<seed>-<i>"), then every design column (fixed and nominal
+    values filled in). The same (space, n, seed) always gives the same frame."""
+    names = space.names
+    frame = pd.DataFrame({k: [v] * n for k, v in space.fixed.items()}, index=range(n))
+    if names:
+        lhs = qmc.LatinHypercube(d=len(names), rng=np.random.default_rng(seed),
+                                 optimization="random-cd")
+        unit = lhs.random(n)
+        for j, name in enumerate(names):
+            r = space.ranges[name]
+            if r.log:
+                col = np.exp(np.log(r.lo) + unit[:, j] * (np.log(r.hi) - np.log(r.lo)))
+            else:
+                col = r.lo + unit[:, j] * (r.hi - r.lo)
+            if FIELD_BY_NAME[name].integer:
+                col = np.round(col)
+            frame[name] = col
+    out = design_frame(frame)
+    out.insert(0, "sample_id", [f"{prefix}-{seed}-{i:06d}" for i in range(n)])
+    return out

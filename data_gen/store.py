@@ -1,0 +1,115 @@
+"""The Parquet dataset store: $ARTIFACTS_DIR/datasets/<name>/ with one part file per chunk
+(written to a temporary name, then renamed into place) and a manifest.json."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from rom.design import FIELD_BY_NAME
+from rom.paths import artifacts_dir
+
+SPLITS = ("train", "holdout")
+OUTPUT_UNITS = {
+    "x_eq_mm": "mm", "p_in_mpa": "MPa", "on_stop": "bool", "stability_margin": "-",
+    "freq_hz": "Hz", "sigma_max_per_s": "1/s", "paper_k2_n_per_m": "N/m", "paper_xi": "-",
+    "paper_omega_hz": "Hz", "paper_criterion_ok": "bool", "x_pp_mm": "mm", "impacts": "count",
+    "p2_rms_kpa": "kPa", "p3_rms_kpa": "kPa", "oaspl_proxy_db": "dB(A) re 20 uPa, proxy",
+    "band_200_800_db": "dB(A) re 20 uPa, proxy", "peak_freq_hz": "Hz", "self_excited": "bool",
+    "free_run_zeta": "-", "status": "code", "message": "text", "sample_id": "id",
+    "fluid": "name", "flow_force": "model",
+}
+
+
+class DatasetError(RuntimeError):
+    """A dataset is missing, damaged or does not match its manifest."""
+
+
+def units_of(columns) -> dict[str, str]:
+    units = {}
+    for c in columns:
+        units[c] = FIELD_BY_NAME[c].unit if c in FIELD_BY_NAME else OUTPUT_UNITS.get(c, "")
+    return units
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json_atomic(path: Path, obj: Any) -> None:
+    _atomic_write_bytes(Path(path), (json.dumps(obj, indent=2, default=str) + "\n").encode())
+
+
+class DatasetStore:
+    """One dataset folder: parts/<split>-<chunk>.parquet and manifest.json."""
+
+    def __init__(self, name: str = "default", root: Path | None = None):
+        self.name = name
+        self.path = (Path(root) if root else artifacts_dir() / "datasets") / name
+
+    @property
+    def manifest_path(self) -> Path:
+        return self.path / "manifest.json"
+
+    def part_path(self, split: str, chunk: int) -> Path:
+        return self.path / "parts" / f"{split}-{chunk:05d}.parquet"
+
+    def exists(self) -> bool:
+        return self.manifest_path.exists()
+
+    def read_manifest(self) -> dict[str, Any]:
+        if not self.manifest_path.exists():
+            raise DatasetError(f"dataset {self.name!r} has no manifest at {self.manifest_path}; "
+                               "run `make dataset` (or `python -m data_gen`) first")
+        try:
+            return json.loads(self.manifest_path.read_text())
+        except json.JSONDecodeError as exc:
+            raise DatasetError(f"{self.manifest_path} is not valid JSON: {exc}") from None
+
+    def write_manifest(self, manifest: dict[str, Any]) -> None:
+        write_json_atomic(self.manifest_path, manifest)
+
+    def done_chunks(self, split: str) -> set[int]:
+        parts = (self.path / "parts").glob(f"{split}-*.parquet")
+        return {int(p.stem.split("-")[-1]) for p in parts}
+
+    def write_part(self, split: str, chunk: int, df: pd.DataFrame) -> Path:
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        meta = dict(table.schema.metadata or {})
+        meta[b"units"] = json.dumps(units_of(df.columns)).encode()
+        table = table.replace_schema_metadata(meta)
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        path = self.part_path(split, chunk)
+        _atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        return path
+
+    def read_split(self, split: str) -> pd.DataFrame:
+        files = sorted((self.path / "parts").glob(f"{split}-*.parquet"))
+        frames = []
+        for f in files:
+            try:
+                frames.append(pq.read_table(f).to_pandas())
+            except Exception as exc:
+                raise DatasetError(f"part file {f} cannot be read ({exc}); delete it and re-run "
+                                   "the same command to recompute that chunk") from None
+        if not frames:
+            return pd.DataFrame()
+        return pd.concat(frames, ignore_index=True)
