@@ -29,6 +29,8 @@ def main(argv=None) -> int:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    import distributed  # noqa: F401  (its import installs its own INFO handlers; quiet them)
+
     for noisy in ("distributed", "tornado"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
     sets = list(args.set)

@@ -76,21 +76,23 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16) 
     f_hi, _, _ = _balance(hi, p, p2, p3)
     bracketed = (f_lo > 0) & (f_hi <= 0)
     x = np.where(f_x <= 0, 0.5 * p.X, p.X + np.maximum(f_x, 0) / p.kc)
-    done = ~bracketed
+    active = np.flatnonzero(bracketed)  # Newton runs on the unconverged designs only
     for _ in range(max_iter):
-        f, df, _ = _balance(x, p, p2, p3)
-        lo = np.where(f > 0, x, lo)
-        hi = np.where(f <= 0, x, hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_new = x - f / df
-        bad = ~np.isfinite(x_new) | (x_new <= lo) | (x_new >= hi)
-        x_new = np.where(bad, 0.5 * (lo + hi), x_new)
-        step = np.abs(x_new - x)
-        x = np.where(done, x, x_new)
-        xtol = rtol * np.maximum(x, 1e-9)
-        done |= (step <= xtol) | (hi - lo <= xtol)
-        if done.all():
+        if active.size == 0:
             break
+        pa = p if active.size == p.n else p.take(active)
+        xa, lo_a, hi_a = x[active], lo[active], hi[active]
+        f, df, _ = _balance(xa, pa, p2[active], p3[active])
+        lo_a = np.where(f > 0, xa, lo_a)
+        hi_a = np.where(f <= 0, xa, hi_a)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_new = xa - f / df
+        bad = ~np.isfinite(x_new) | (x_new <= lo_a) | (x_new >= hi_a)
+        x_new = np.where(bad, 0.5 * (lo_a + hi_a), x_new)
+        xtol = rtol * np.maximum(xa, 1e-9)
+        done = (np.abs(x_new - xa) <= xtol) | (hi_a - lo_a <= xtol)
+        x[active], lo[active], hi[active] = x_new, lo_a, hi_a
+        active = active[~done]
     f, _, dp = _balance(x, p, p2, p3)
     scale = p.K * (p.x0 + p.X)
     converged = bracketed & np.isfinite(f) & (np.abs(f) < 1e-8 * scale)

@@ -21,6 +21,7 @@ from rom.params import ModelParams
 REFERENCE_RTOL = 1e-7
 REFERENCE_ATOL = np.array([1e-10, 1e-7, 1.0, 1.0, 1.0])  # x [m], v [m/s], p [Pa]
 REFERENCE_MAX_STEP_S = 20e-6
+JACOBIAN_EVERY = 2  # steps per Jacobian / LU refresh
 FAST_SUBSTEPS = 8  # ROS2 steps per output sample (50 kHz -> 2.5 us); see benchmarks/
 
 
@@ -104,9 +105,12 @@ GAMMA_ROS2 = 1 + 1 / np.sqrt(2)
 
 
 def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: float,
-                   record_from: float | None = None, substeps: int = FAST_SUBSTEPS) -> Run:
+                   record_from: float | None = None, substeps: int = FAST_SUBSTEPS,
+                   jacobian_every: int = JACOBIAN_EVERY) -> Run:
     """Batched fixed-step ROS2 (Verwer et al. 1999):
-    W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J."""
+    W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J.
+    ROS2 is a W-method (order 2 with any W), so J and its LU are refreshed every
+    `jacobian_every` steps only."""
     t = sample_times(t0, t1, fs_hz)
     keep = t >= (t0 if record_from is None else record_from) - 0.5 / fs_hz
     first = int(np.argmax(keep))
@@ -120,13 +124,18 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     diag = np.arange(N_STATES)
     if first == 0:
         out[0] = y
+    step = 0
     for j in range(1, len(t)):
         for s in range(substeps):
             tn = t[j - 1] + s * h
-            f0, w = vector_field(tn, y, p, jacobian=True)
-            w *= -gh
-            w[diag, diag] += 1.0
-            _lu5(w)
+            if step % jacobian_every == 0:
+                f0, w = vector_field(tn, y, p, jacobian=True)
+                w *= -gh
+                w[diag, diag] += 1.0
+                _lu5(w)
+            else:
+                f0 = vector_field(tn, y, p)
+            step += 1
             k1 = _solve5(w, f0)
             f1 = vector_field(tn + h, y + h * k1, p)
             f1 -= 2 * k1

@@ -1,0 +1,119 @@
+"""Fast (batched ROS2) against reference (scipy LSODA) on the same seeded designs, in one run.
+
+Prints designs/s of each and their ratio, the accuracy figures of issue 3 (self_excited
+verdicts, OASPL proxy within 1.0 dB on self-excited designs and 0.5 dB on the others, x_pp
+within 3 % or 0.005 mm), the same for the fast simulator at half its step, and the batched
+linear analysis (designs/s for 100,000 designs, agreement with linear_stability).
+
+    python benchmarks/bench_simulator.py [--n-ref 64] [--batch 512] [--seed 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pandas as pd
+
+from data_gen.config import load_config
+from data_gen.sampling import sample_designs
+from rom import Design, evaluate, linear_stability
+from rom.design import DESIGN_COLUMNS
+from rom.inputs import prepare
+from rom.linear import linearize
+from rom.solvers import FAST_SUBSTEPS
+
+
+def bench_set(n: int, seed: int) -> pd.DataFrame:
+    space = load_config().space
+    lhs = sample_designs(space, n, seed, "bench")[list(DESIGN_COLUMNS)]
+    paper = pd.DataFrame([Design(orifice_diameter_mm=d).to_dict() for d in (1.8, 2.0, 2.2, 2.5)])
+    return pd.concat([paper, lhs], ignore_index=True)
+
+
+def compare(ref: pd.DataFrame, fast: pd.DataFrame, label: str) -> dict:
+    ok = (ref["status"] == "ok") & (fast["status"] == "ok")
+    se_ref = ref["self_excited"].astype(bool)
+    verdict = (se_ref == fast["self_excited"].astype(bool))[ok]
+    d_db = (fast["oaspl_proxy_db"] - ref["oaspl_proxy_db"]).abs()[ok]
+    tol_db = np.where(se_ref[ok], 1.0, 0.5)
+    dx = (fast["x_pp_mm"] - ref["x_pp_mm"]).abs()[ok]
+    x_ok = (dx <= 0.03 * ref["x_pp_mm"][ok]) | (dx <= 0.005)
+    out = {
+        "designs compared": int(ok.sum()),
+        "self_excited verdicts equal": f"{int(verdict.sum())}/{len(verdict)}",
+        "OASPL max |diff| self-excited [dB]": float(d_db[se_ref[ok]].max()) if se_ref[ok].any()
+        else float("nan"),
+        "OASPL max |diff| others [dB]": float(d_db[~se_ref[ok]].max()),
+        "OASPL within tolerance": f"{int((d_db <= tol_db).sum())}/{len(d_db)}",
+        "x_pp within 3 % or 0.005 mm": f"{int(x_ok.sum())}/{len(x_ok)}",
+    }
+    print(f"\n{label}")
+    for k, v in out.items():
+        print(f"  {k:40s} {v:.3f}" if isinstance(v, float) else f"  {k:40s} {v}")
+    worst = (d_db / tol_db).sort_values(ascending=False).index[:3]
+    cols = ["orifice_diameter_mm", "flow_lpm", "stability_margin"]
+    print("  worst OASPL cases:")
+    for i in worst:
+        print(f"    {ref.loc[i, cols].round(3).to_dict()} ref {ref.loc[i, 'oaspl_proxy_db']:.2f} "
+              f"fast {fast.loc[i, 'oaspl_proxy_db']:.2f} self_excited {bool(se_ref[i])}")
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n-ref", type=int, default=64, help="LHS designs run by both methods")
+    ap.add_argument("--batch", type=int, default=512, help="fast batch size (>= n-ref + 4)")
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--skip-half-step", action="store_true")
+    a = ap.parse_args(argv)
+    common = bench_set(a.n_ref, a.seed)
+    n_common = len(common)
+    filler = sample_designs(load_config().space, max(a.batch - n_common, 0), a.seed + 1,
+                            "fill")[list(DESIGN_COLUMNS)]
+    batch = pd.concat([common, filler], ignore_index=True)
+
+    t0 = time.perf_counter()
+    fast = evaluate(batch, method="fast")
+    t_fast = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ref = evaluate(common, method="reference")
+    t_ref = time.perf_counter() - t0
+    r_fast, r_ref = len(batch) / t_fast, n_common / t_ref
+    print(f"fast      : {len(batch)} designs in {t_fast:.1f} s -> {r_fast:.2f} designs/s "
+          f"({FAST_SUBSTEPS} ROS2 steps per 20 us sample)")
+    print(f"reference : {n_common} designs in {t_ref:.1f} s -> {r_ref:.3f} designs/s "
+          f"({t_ref / n_common:.2f} s per design)")
+    print(f"ratio fast/reference: {r_fast / r_ref:.0f}x")
+    se = ref["self_excited"].astype(bool)
+    print(f"(reference set: {int(se.sum())} self-excited of {n_common})")
+    compare(ref, fast.iloc[:n_common].reset_index(drop=True), "fast against reference")
+    if not a.skip_half_step:
+        t0 = time.perf_counter()
+        half = evaluate(common, solver_options={"substeps": 2 * FAST_SUBSTEPS})
+        print(f"\nfast at half step: {time.perf_counter() - t0:.1f} s for {n_common} designs")
+        compare(fast.iloc[:n_common].reset_index(drop=True), half,
+                "fast at half the step against fast (step halving)")
+        compare(ref, half, "fast at half the step against reference")
+
+    space = load_config().space
+    big = sample_designs(space, 1000, a.seed + 2, "lin").sample(100_000, replace=True,
+                                                                random_state=0)
+    p = prepare(big).params
+    t0 = time.perf_counter()
+    lin = linearize(p)
+    t_lin = time.perf_counter() - t0
+    print(f"\nbatched linear analysis: 100,000 designs in {t_lin:.2f} s -> "
+          f"{1e5 / t_lin:,.0f} designs/s (equilibrium + Jacobian + eigenvalues)")
+    idx = np.random.default_rng(0).choice(len(big), 200, replace=False)
+    one = [linear_stability(Design.from_dict(big.iloc[i][list(DESIGN_COLUMNS)].to_dict())).margin
+           for i in idx]
+    err = np.max(np.abs(np.array(one) - lin.margin[idx]))
+    print(f"  agreement with linear_stability one at a time (200 designs): max |d margin| "
+          f"{err:.2e}")
+
+
+if __name__ == "__main__":
+    main()

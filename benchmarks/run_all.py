@@ -1,0 +1,14 @@
+"""`make bench`: every benchmark, one after the other (each prints its own ratios)."""
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SCRIPTS = ["bench_simulator.py", "bench_dataset.py", "bench_memory.py"]
+
+if __name__ == "__main__":
+    rc = 0
+    for s in SCRIPTS:
+        print(f"\n=== {s} ===", flush=True)
+        rc |= subprocess.call([sys.executable, str(HERE / s), *sys.argv[1:]])
+    sys.exit(rc)
