@@ -75,10 +75,8 @@ def _lu5(w: np.ndarray) -> np.ndarray:
     """In-place batched LU, no pivoting, of W = I - gamma h J stored (5, 5, n); row 0 is
     (1, -gamma h, 0, 0, 0) because dx/dt = v. W is dominated by its diagonal for the steps
     used. Every operation is on a contiguous (n,) row."""
-    w10, w20, w30, w40 = w[1, 0], w[2, 0], w[3, 0], w[4, 0]
-    w01 = w[0, 1]
-    for i, wi0 in ((1, w10), (2, w20), (3, w30), (4, w40)):
-        w[i, 1] -= wi0 * w01  # k = 0: only column 1 fills in
+    for i in range(1, N_STATES):
+        w[i, 1] -= w[i, 0] * w[0, 1]  # k = 0: only column 1 fills in (w[0, 0] = 1)
     for k in range(1, N_STATES - 1):
         inv = 1.0 / w[k, k]
         for i in range(k + 1, N_STATES):
