@@ -79,7 +79,7 @@ class Config:
                 "space": self.space.to_dict(), **self.extra}
 
 
-def _typed(section: str, cls, values: dict[str, Any]):
+def typed_section(section: str, cls, values: dict[str, Any]):
     known = {f.name: f for f in dataclasses.fields(cls)}
     unknown = set(values) - set(known)
     if unknown:
@@ -168,8 +168,8 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     if unknown:
         raise ConfigError(f"unknown section(s) {sorted(unknown)} in {path}; valid: "
                           f"{sorted(known)}")
-    ds = _typed("dataset", DatasetConfig, raw.get("dataset", {}))
-    sim = _typed("simulation", SimulationConfig, raw.get("simulation", {}))
+    ds = typed_section("dataset", DatasetConfig, raw.get("dataset", {}))
+    sim = typed_section("simulation", SimulationConfig, raw.get("simulation", {}))
     for k, v in (("n", ds.n), ("chunk_size", ds.chunk_size)):
         if v < 1:
             raise ConfigError(f"[dataset] {k} = {v} must be at least 1")

@@ -11,16 +11,19 @@ from rom.design import FIELD_BY_NAME
 from rom.inputs import design_frame
 
 
-def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str) -> pd.DataFrame:
+def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
+                   optimization: str | None = "random-cd") -> pd.DataFrame:
     """n designs from an optimized Latin hypercube (scipy.stats.qmc), drawn all up front.
 
     Columns: sample_id ("<prefix>-<seed>-<i>"), then every design column (fixed and nominal
-    values filled in). The same (space, n, seed) always gives the same frame."""
+    values filled in). The same (space, n, seed) always gives the same frame.
+    optimization=None skips qmc's space-filling optimization (it grows fast with n: use None
+    for candidate pools of many thousands)."""
     names = space.names
     frame = pd.DataFrame({k: [v] * n for k, v in space.fixed.items()}, index=range(n))
     if names:
         lhs = qmc.LatinHypercube(d=len(names), rng=np.random.default_rng(seed),
-                                 optimization="random-cd")
+                                 optimization=optimization)
         unit = lhs.random(n)
         for j, name in enumerate(names):
             r = space.ranges[name]

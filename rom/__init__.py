@@ -7,6 +7,7 @@ from rom.equilibrium import equilibrium
 from rom.evaluation import evaluate
 from rom.linear import linear_stability, paper_rom
 from rom.simulate import simulate
+from rom.workbench import Workbench
 
 __all__ = ["Design", "InvalidDesignError", "equilibrium", "evaluate", "linear_stability",
-           "paper_rom", "simulate"]
+           "paper_rom", "simulate", "Workbench"]

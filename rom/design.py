@@ -100,6 +100,8 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     msgs = np.full(n, "", dtype=object)
 
     def flag(bad: np.ndarray, text_of) -> None:
+        if not bad.any():
+            return
         for i in np.flatnonzero(bad & (msgs == "")):
             msgs[i] = text_of(i)
 

@@ -1,0 +1,264 @@
+"""A deep ensemble of MLPs (Lakshminarayanan et al. 2017) in torch, scikit-learn style.
+
+All members train at once as one batched network (weights (M, in, out), `torch.baddbmm`), each
+with its own initialization and minibatch order. Each member predicts, per regression target, a
+mean and a variance (Gaussian NLL) and one logit for the classification label. The predictive
+variance is the mean of the member variances plus the variance of the member means, scaled per
+target so that the 90 % interval covers 90 % of the validation split (post-hoc calibration).
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+
+import numpy as np
+import torch
+from scipy.stats import norm
+from torch import nn
+
+log = logging.getLogger(__name__)
+Z90 = float(norm.ppf(0.95))
+
+
+def pick_device(device: str = "auto") -> torch.device:
+    """CUDA when present (device="auto"), else CPU."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+class _EnsembleLinear(nn.Module):
+    def __init__(self, members: int, n_in: int, n_out: int, gen: torch.Generator):
+        super().__init__()
+        bound = 1 / np.sqrt(n_in)
+        self.weight = nn.Parameter((torch.rand(members, n_in, n_out, generator=gen) * 2 - 1)
+                                   * bound * np.sqrt(3))
+        self.bias = nn.Parameter(torch.zeros(members, 1, n_out))
+
+    def forward(self, x):  # x (M, B, n_in)
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class _EnsembleNet(nn.Module):
+    """M MLPs side by side; buffers hold the input and target scalers."""
+
+    def __init__(self, members: int, n_in: int, n_targets: int, hidden: tuple[int, ...],
+                 seed: int):
+        super().__init__()
+        gen = torch.Generator().manual_seed(seed)
+        sizes = [n_in, *hidden]
+        self.layers = nn.ModuleList(_EnsembleLinear(members, a, b, gen)
+                                    for a, b in zip(sizes[:-1], sizes[1:]))
+        self.head = _EnsembleLinear(members, sizes[-1], 2 * n_targets + 1, gen)
+        self.n_targets = n_targets
+        self.register_buffer("x_mean", torch.zeros(n_in))
+        self.register_buffer("x_scale", torch.ones(n_in))
+        self.register_buffer("y_mean", torch.zeros(n_targets))
+        self.register_buffer("y_scale", torch.ones(n_targets))
+        self.register_buffer("std_calibration", torch.ones(n_targets))
+
+    def forward(self, x):  # x (M, B, n_in), already scaled
+        h = x
+        for layer in self.layers:
+            h = nn.functional.silu(layer(h))
+        out = self.head(h)
+        t = self.n_targets
+        mean, log_var, logit = out[..., :t], out[..., t:2 * t], out[..., 2 * t]
+        return mean, log_var.clamp(-12.0, 6.0), logit
+
+
+class MLPEnsemble:
+    """Deep ensemble regressor with a classification head.
+
+    fit(X, Y, labels=None): X (n, d); Y (n, t) regression targets; labels (n,) 0/1 or None.
+    predict(X, return_std=False) -> mean (n, t) [and std (n, t)];
+    predict_proba(X) -> P(label = 1) (n,), the mean of the members' sigmoids.
+    """
+
+    def __init__(self, n_members: int = 5, hidden: tuple[int, ...] = (128, 128, 128),
+                 epochs: int = 400, batch_size: int = 128, lr: float = 2e-3,
+                 weight_decay: float = 1e-5, patience: int = 40, val_fraction: float = 0.15,
+                 class_weight: float = 1.0, seed: int = 0, device: str = "auto",
+                 progress: bool | None = None):
+        self.n_members = n_members
+        self.hidden = tuple(hidden)
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.patience = patience
+        self.val_fraction = val_fraction
+        self.class_weight = class_weight
+        self.seed = seed
+        self.device = device
+        self.progress = progress
+
+    def get_params(self) -> dict:
+        return {k: getattr(self, k) for k in (
+            "n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
+            "val_fraction", "class_weight", "seed", "device")}
+
+    # ---- fitting -------------------------------------------------------------------------
+    def fit(self, X, Y, labels=None) -> MLPEnsemble:
+        X = np.asarray(X, dtype=np.float32)
+        Y = np.asarray(Y, dtype=np.float32)
+        if Y.ndim == 1:
+            Y = Y[:, None]
+        if not (np.isfinite(X).all() and np.isfinite(Y).all()):
+            raise ValueError("MLPEnsemble.fit: X and Y must be finite (drop failed rows first)")
+        has_labels = labels is not None
+        lab = (np.asarray(labels, dtype=np.float32) if has_labels
+               else np.zeros(len(X), np.float32))
+        rng = np.random.default_rng(self.seed)
+        perm = rng.permutation(len(X))
+        n_val = max(1, int(round(self.val_fraction * len(X))))
+        val, tr = perm[:n_val], perm[n_val:]
+        dev = pick_device(self.device)
+        torch.manual_seed(self.seed)
+        net = _EnsembleNet(self.n_members, X.shape[1], Y.shape[1], self.hidden, self.seed)
+        x_mean, x_scale = X[tr].mean(0), X[tr].std(0)
+        x_scale = np.where(x_scale > 1e-12, x_scale, 1.0)
+        y_mean, y_scale = Y[tr].mean(0), Y[tr].std(0)
+        y_scale = np.where(y_scale > 1e-12, y_scale, 1.0)
+        for name, v in (("x_mean", x_mean), ("x_scale", x_scale), ("y_mean", y_mean),
+                        ("y_scale", y_scale)):
+            getattr(net, name).copy_(torch.as_tensor(v))
+        net.to(dev)
+        xs = torch.as_tensor((X - x_mean) / x_scale, device=dev)
+        ys = torch.as_tensor((Y - y_mean) / y_scale, device=dev)
+        ls = torch.as_tensor(lab, device=dev)
+        opt = torch.optim.AdamW(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=self.epochs,
+                                                           eta_min=self.lr * 0.02)
+        m = self.n_members
+        tr_t = torch.as_tensor(tr, device=dev)
+        val_t = torch.as_tensor(val, device=dev)
+        best = torch.full((m,), float("inf"), device=dev)
+        best_state = copy.deepcopy(net.state_dict())
+        since = 0
+        gen = torch.Generator(device="cpu").manual_seed(self.seed + 1)
+        steps = max(1, len(tr) // self.batch_size)
+        from tqdm.auto import tqdm
+        bar = tqdm(range(self.epochs), desc="ensemble", unit="epoch", leave=False,
+                   disable=True if self.progress is False else None)
+        self.history_ = []
+        n_epochs = 0
+        for _ in bar:
+            n_epochs += 1
+            net.train()
+            order = torch.stack([torch.randperm(len(tr), generator=gen) for _ in range(m)])
+            order = tr_t[order.to(dev)]
+            for s in range(steps):
+                idx = order[:, s * self.batch_size:(s + 1) * self.batch_size]  # (M, B)
+                loss = self._loss(net, xs[idx], ys[idx], ls[idx], has_labels).sum()
+                opt.zero_grad(set_to_none=True)
+                loss.backward()
+                opt.step()
+            sched.step()
+            net.eval()
+            with torch.no_grad():
+                xv = xs[val_t].expand(m, -1, -1)
+                vl = self._loss(net, xv, ys[val_t].expand(m, -1, -1),
+                                ls[val_t].expand(m, -1), has_labels, score=True)
+            improved = vl < best - 1e-4
+            if improved.any():
+                best = torch.where(improved, vl, best)
+                state = net.state_dict()
+                for k, v in state.items():
+                    if v.dim() >= 1 and v.shape[0] == m and k.startswith(("layers", "head")):
+                        best_state[k][improved] = v[improved].detach().clone()
+                since = 0
+            else:
+                since += 1
+            self.history_.append(float(vl.mean()))
+            bar.set_postfix(val=f"{float(vl.mean()):.3f}")
+            if since >= self.patience:
+                break
+        bar.close()
+        net.load_state_dict(best_state)
+        self.net_ = net
+        self.n_epochs_ = n_epochs
+        self.n_features_in_ = X.shape[1]
+        self.n_targets_ = Y.shape[1]
+        self.has_labels_ = has_labels
+        # Post-hoc calibration on the validation split: scale std so that the 90 % interval
+        # covers 90 % there.
+        net.std_calibration.fill_(1.0)
+        mu, sd = self._predict_scaled(X[val])
+        z = np.abs(Y[val] - mu) / np.maximum(sd, 1e-12)
+        scale = np.quantile(z, 0.9, axis=0) / Z90
+        net.std_calibration.copy_(torch.as_tensor(np.clip(scale, 0.2, 20.0), dtype=torch.float32))
+        log.info("ensemble: %d epochs, calibration %s", self.n_epochs_, np.round(scale, 3))
+        return self
+
+    @staticmethod
+    def _loss(net, x, y, lab, has_labels, score=False):
+        """Per-member mean Gaussian NLL, or squared error with score=True (+ BCE), shape (M,)."""
+        mean, log_var, logit = net(x)
+        if score:  # early-stopping score: standardized squared error (+ BCE)
+            nll = ((y - mean) ** 2).mean(dim=(1, 2))
+        else:
+            nll = 0.5 * (log_var + (y - mean) ** 2 / log_var.exp()).mean(dim=(1, 2))
+        if has_labels:
+            nll = nll + nn.functional.binary_cross_entropy_with_logits(
+                logit, lab, reduction="none").mean(dim=1)
+        return nll
+
+    # ---- prediction ----------------------------------------------------------------------
+    def _members(self, X, chunk: int = 8192):
+        """Member means, variances and probabilities, in row chunks (cache-sized)."""
+        net = self.net_
+        dev = net.x_mean.device
+        x_all = torch.as_tensor(np.asarray(X, dtype=np.float32), device=dev)
+        outs = []
+        with torch.inference_mode():
+            for s in range(0, max(len(x_all), 1), chunk):
+                x = ((x_all[s:s + chunk] - net.x_mean) / net.x_scale).expand(
+                    self.n_members, -1, -1)
+                outs.append(net(x))
+        mean, log_var, logit = (torch.cat(o, dim=1) for o in zip(*outs))
+        ys = net.y_scale
+        return (mean * ys + net.y_mean), log_var.exp() * ys**2, torch.sigmoid(logit)
+
+    def _predict_scaled(self, X):
+        mean, var, _ = self._members(X)
+        mu = mean.mean(0)
+        total = var.mean(0) + mean.var(0, unbiased=False)
+        sd = total.sqrt() * self.net_.std_calibration
+        return mu.cpu().numpy().astype(float), sd.cpu().numpy().astype(float)
+
+    def predict(self, X, return_std: bool = False):
+        mu, sd = self._predict_scaled(X)
+        return (mu, sd) if return_std else mu
+
+    def predict_proba(self, X) -> np.ndarray:
+        if not self.has_labels_:
+            raise RuntimeError("this ensemble was fitted without labels")
+        _, _, prob = self._members(X)
+        return prob.mean(0).cpu().numpy().astype(float)
+
+    # ---- persistence ---------------------------------------------------------------------
+    def hyperparameters(self) -> dict:
+        return {**self.get_params(), "hidden": list(self.hidden),
+                "n_features_in": self.n_features_in_, "n_targets": self.n_targets_,
+                "has_labels": self.has_labels_, "n_epochs": self.n_epochs_}
+
+    def state_dict(self) -> dict:
+        return {k: v.detach().cpu() for k, v in self.net_.state_dict().items()}
+
+    @classmethod
+    def from_state(cls, hyper: dict, state: dict, device: str = "auto") -> MLPEnsemble:
+        keys = ("n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
+                "val_fraction", "class_weight", "seed")
+        est = cls(**{k: hyper[k] for k in keys}, device=device)
+        net = _EnsembleNet(est.n_members, hyper["n_features_in"], hyper["n_targets"],
+                           est.hidden, est.seed)
+        net.load_state_dict(state)  # strict: a shape or key mismatch raises
+        net.to(pick_device(device)).eval()
+        est.net_ = net
+        est.n_features_in_ = hyper["n_features_in"]
+        est.n_targets_ = hyper["n_targets"]
+        est.has_labels_ = hyper["has_labels"]
+        est.n_epochs_ = hyper.get("n_epochs", 0)
+        return est

@@ -1,0 +1,139 @@
+"""Surrogate inputs: `params` (the sampled design columns) or `hybrid` (those plus cheap physics
+features from the batched linearized model, PHYSICS.md §4), and the trained-domain check."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from rom.design import Design
+from rom.evaluation import linear_outputs
+from rom.forced import ripple_level_db, ripple_response
+from rom.inputs import design_columns, prepare
+
+INPUT_KINDS = ("params", "hybrid")
+# Physics features of the hybrid inputs, all from one 5x5 linearization per design.
+ROM_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x_eq_mm_rom",
+                "p_in_mpa_rom", "on_stop_rom", "ripple_level_rom_db", "x_ripple_log_mm_rom")
+
+
+class FeatureError(ValueError):
+    """Query inputs cannot be turned into surrogate features; the message says which column."""
+
+
+def rom_features(params) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The ROM feature columns of validated designs and a mask of designs whose equilibrium
+    converged. growth_rate_rom = asinh(sigma_max / 100 s^-1) keeps the huge real poles tame."""
+    cols, lin = linear_outputs(params)
+    forced = ripple_response(params, lin)
+    f_r = params.wr / (2 * np.pi)
+    out = {
+        "stability_margin_rom": cols["stability_margin"],
+        "freq_khz_rom": cols["freq_hz"] / 1e3,
+        "growth_rate_rom": np.arcsinh(cols["sigma_max_per_s"] / 100.0),
+        "x_eq_mm_rom": cols["x_eq_mm"],
+        "p_in_mpa_rom": cols["p_in_mpa"],
+        "on_stop_rom": np.asarray(cols["on_stop"], dtype=float),
+        "ripple_level_rom_db": ripple_level_db(forced["p3_amp_pa"], f_r),
+        "x_ripple_log_mm_rom": np.log10(forced["x_amp_m"] * 1e3 + 1e-6),
+    }
+    return out, lin.eq.converged
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """Which inputs a surrogate reads, and the design domain it was trained on."""
+
+    kind: str
+    design_names: tuple[str, ...]  # the sampled design columns, in order
+    ranges: dict[str, tuple[float, float]]  # trained [lo, hi] of each design name
+    fixed: dict[str, object] = field(default_factory=dict)  # design values held fixed in training
+
+    def __post_init__(self):
+        if self.kind not in INPUT_KINDS:
+            raise ValueError(f"inputs={self.kind!r} must be one of {INPUT_KINDS}")
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.design_names) + (list(ROM_FEATURES) if self.kind == "hybrid" else [])
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "design_names": list(self.design_names),
+                "ranges": {k: list(v) for k, v in self.ranges.items()}, "fixed": self.fixed}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> FeatureSpec:
+        return cls(d["kind"], tuple(d["design_names"]),
+                   {k: (float(v[0]), float(v[1])) for k, v in d["ranges"].items()},
+                   dict(d.get("fixed", {})))
+
+    @classmethod
+    def from_space(cls, kind: str, space_dict: dict) -> FeatureSpec:
+        """From a dataset manifest's space: {name: {lo, hi, log} | value}."""
+        ranges = {k: (float(v["lo"]), float(v["hi"])) for k, v in space_dict.items()
+                  if isinstance(v, dict)}
+        fixed = {k: v for k, v in Design().to_dict().items() if k not in ranges}
+        fixed.update({k: v for k, v in space_dict.items() if not isinstance(v, dict)})
+        return cls(kind, tuple(ranges), ranges, fixed)
+
+    def query_columns(self, designs) -> dict[str, np.ndarray]:
+        """Design columns of a query. A DataFrame must hold every trained column, without NaN;
+        a Design, a dict of overrides or a list of those take the nominal for the rest."""
+        if isinstance(designs, pd.DataFrame):
+            missing = [c for c in self.design_names if c not in designs.columns]
+            if missing:
+                raise FeatureError(f"query lacks the input column(s) {missing}; the surrogate "
+                                   f"reads {list(self.design_names)}")
+            num = designs[list(self.design_names)].apply(pd.to_numeric, errors="coerce")
+            bad = num.isna().any()
+            if bad.any():
+                col = bad[bad].index[0]
+                row = int(np.flatnonzero(num[col].isna().to_numpy())[0])
+                raise FeatureError(f"input column {col!r} is NaN or not a number at row {row} "
+                                   f"(value {designs[col].iloc[row]!r}); valid range "
+                                   f"{self.ranges[col][0]:g}..{self.ranges[col][1]:g}")
+        return design_columns(designs)
+
+    def transform(self, designs):
+        """(X (n, k) float, rom feature dict, usable mask, in_domain mask) of designs (a
+        DataFrame or design_columns). Rows that fail Design validation or have no equilibrium
+        are not usable (X is NaN)."""
+        cols = designs if isinstance(designs, dict) else design_columns(designs)
+        batch = prepare(cols)
+        n = len(cols[self.design_names[0]])
+        x = np.full((n, len(self.names)), np.nan)
+        for j, k in enumerate(self.design_names):
+            x[:, j] = cols[k]
+        usable = batch.valid.copy()
+        rom = {k: np.full(n, np.nan) for k in ROM_FEATURES}
+        if batch.valid.any():
+            feats, conv = rom_features(batch.params)
+            for k, v in feats.items():
+                rom[k][batch.valid] = v
+            usable[batch.valid] &= conv
+        if self.kind == "hybrid":
+            for j, k in enumerate(ROM_FEATURES):
+                x[:, len(self.design_names) + j] = rom[k]
+        usable &= np.isfinite(x).all(axis=1)
+        x[~usable] = np.nan
+        return x, rom, usable, self.in_domain(cols)
+
+    def in_domain(self, cols: dict[str, np.ndarray]) -> np.ndarray:
+        """True where every trained column lies in its trained range and the fixed values match."""
+        ok = np.ones(len(cols[self.design_names[0]]), dtype=bool)
+        with np.errstate(invalid="ignore"):
+            for k, (lo, hi) in self.ranges.items():
+                v = cols[k]
+                tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
+                ok &= (v >= lo - tol) & (v <= hi + tol)
+            for k, fixed in self.fixed.items():
+                if k not in cols:
+                    continue
+                if isinstance(fixed, str):
+                    ok &= cols[k].astype(str) == fixed
+                else:
+                    ok &= np.abs(cols[k] - float(fixed)) <= 1e-9 * abs(float(fixed))
+        return ok
+

@@ -1,0 +1,88 @@
+"""Gaussian-process surrogate: one scikit-learn GP per target, ARD Matern 5/2 plus white noise,
+on standardized inputs, fitted on at most `max_points` rows (a seeded subsample)."""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import norm
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+
+log = logging.getLogger(__name__)
+
+
+class GPSurrogate:
+    """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
+
+    predict_proba is P(Y[:, proba_target] > 0) under the GP's Gaussian predictive
+    distribution (the label of `stable` is margin > 0)."""
+
+    def __init__(self, max_points: int = 1000, nu: float = 2.5, n_restarts: int = 0,
+                 max_iter: int = 60, proba_target: int = 0, seed: int = 0):
+        self.max_points = max_points
+        self.max_iter = max_iter
+        self.nu = nu
+        self.n_restarts = n_restarts
+        self.proba_target = proba_target
+        self.seed = seed
+
+    def get_params(self) -> dict:
+        return {k: getattr(self, k) for k in ("max_points", "nu", "n_restarts", "max_iter",
+                                              "proba_target", "seed")}
+
+    def fit(self, X, Y, labels=None) -> GPSurrogate:
+        X = np.asarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        if Y.ndim == 1:
+            Y = Y[:, None]
+        if not (np.isfinite(X).all() and np.isfinite(Y).all()):
+            raise ValueError("GPSurrogate.fit: X and Y must be finite (drop failed rows first)")
+        rng = np.random.default_rng(self.seed)
+        idx = rng.permutation(len(X))[:self.max_points]
+        self.x_mean_ = X[idx].mean(0)
+        self.x_scale_ = np.where(X[idx].std(0) > 1e-12, X[idx].std(0), 1.0)
+        xs = (X[idx] - self.x_mean_) / self.x_scale_
+        d = X.shape[1]
+        self.gps_ = []
+        for j in range(Y.shape[1]):
+            kernel = (ConstantKernel(1.0, (1e-3, 1e3))
+                      * Matern(length_scale=np.full(d, 2.0), length_scale_bounds=(1e-2, 1e3),
+                               nu=self.nu)
+                      + WhiteKernel(1e-3, (1e-8, 1.0)))
+            gp = GaussianProcessRegressor(kernel, normalize_y=True,
+                                          n_restarts_optimizer=self.n_restarts,
+                                          optimizer=self._optimizer,
+                                          random_state=self.seed)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gp.fit(xs, Y[idx, j])
+            log.info("GP target %d: %s", j, gp.kernel_)
+            self.gps_.append(gp)
+        self.n_features_in_ = d
+        self.n_targets_ = Y.shape[1]
+        self.n_fit_ = len(idx)
+        return self
+
+    def _optimizer(self, obj_func, initial_theta, bounds):
+        """L-BFGS-B on the log marginal likelihood, capped at max_iter iterations (the ARD
+        length scales of 20+ inputs otherwise take minutes per target)."""
+        res = minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
+                       options={"maxiter": self.max_iter})
+        return res.x, res.fun
+
+    def predict(self, X, return_std: bool = False):
+        xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
+        out = [gp.predict(xs, return_std=True) for gp in self.gps_]
+        mu = np.stack([o[0] for o in out], axis=1)
+        sd = np.stack([o[1] for o in out], axis=1)
+        return (mu, sd) if return_std else mu
+
+    def predict_proba(self, X) -> np.ndarray:
+        mu, sd = self.predict(X, return_std=True)
+        j = self.proba_target
+        return norm.cdf(mu[:, j] / np.maximum(sd[:, j], 1e-12))

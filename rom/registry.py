@@ -1,0 +1,66 @@
+"""The model registry, read side: $ARTIFACTS_DIR/models/<name>/versions/<id>/ and the champion
+pointer models/<name>/champion.json ({"version": "<id>", ...}). Writing lives in `training`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rom.paths import artifacts_dir
+from rom.surrogate import RegistryError, Surrogate, read_json
+
+
+def model_dir(name: str = "default", root: Path | None = None) -> Path:
+    return Path(root or artifacts_dir()) / "models" / name
+
+
+def version_dir(name: str, version: str, root: Path | None = None) -> Path:
+    return model_dir(name, root) / "versions" / version
+
+
+def champion_path(name: str = "default", root: Path | None = None) -> Path:
+    return model_dir(name, root) / "champion.json"
+
+
+def read_champion(name: str = "default", root: Path | None = None) -> dict | None:
+    """The champion pointer, or None when no model has been promoted."""
+    path = champion_path(name, root)
+    if not path.exists():
+        return None
+    pointer = read_json(path)
+    if "version" not in pointer:
+        raise RegistryError(f"{path} has no 'version' key")
+    return pointer
+
+
+def list_versions(name: str = "default", root: Path | None = None) -> list[str]:
+    base = model_dir(name, root) / "versions"
+    if not base.exists():
+        return []
+    return sorted(p.name for p in base.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+def load_version(name: str, version: str, root: Path | None = None,
+                 device: str = "auto") -> tuple[Surrogate, dict]:
+    """The surrogate of one version and its manifest, every file checked against the manifest."""
+    folder = version_dir(name, version, root)
+    if not folder.is_dir():
+        known = list_versions(name, root)
+        raise RegistryError(f"no version {version!r} of model {name!r} under {folder.parent}; "
+                            f"known versions: {known or 'none'}")
+    manifest = read_json(folder / "manifest.json")
+    if manifest.get("version") != version:
+        raise RegistryError(f"{folder / 'manifest.json'} describes version "
+                            f"{manifest.get('version')!r}, not {version!r}")
+    files = manifest.get("files")
+    if not isinstance(files, dict) or not files:
+        raise RegistryError(f"{folder / 'manifest.json'} lists no files with their sha256")
+    return Surrogate.load(folder, files, device=device), manifest
+
+
+def load_champion(name: str = "default", root: Path | None = None,
+                  device: str = "auto") -> tuple[Surrogate, dict]:
+    pointer = read_champion(name, root)
+    if pointer is None:
+        raise RegistryError(f"model {name!r} has no champion under {model_dir(name, root)}; "
+                            "run `make train` first")
+    return load_version(name, pointer["version"], root, device)

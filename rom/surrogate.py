@@ -1,0 +1,160 @@
+"""A trained surrogate: its feature spec, its estimator (deep ensemble or GP), the targets it
+predicts; prediction into the public columns, and the files of a registry version folder."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.special import ndtr
+
+from rom.features import FeatureSpec
+
+log = logging.getLogger(__name__)
+
+REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz")
+CLASS_TARGET = "stable"  # stability_margin > 0
+ESTIMATORS = ("ensemble", "gp")
+
+
+class RegistryError(RuntimeError):
+    """A registry file is missing, corrupted or does not match its manifest; names the file."""
+
+
+class OutOfDomainWarning(UserWarning):
+    """A query lies outside the design space the surrogate was trained on."""
+
+
+def sha256_of(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def read_json(path: Path) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise RegistryError(f"{path} is missing") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RegistryError(f"{path} is not valid JSON ({exc})") from None
+
+
+@dataclass
+class Surrogate:
+    """features + estimator; `targets` are the estimator's regression columns, in order."""
+
+    features: FeatureSpec
+    estimator: object
+    kind: str  # "ensemble" | "gp"
+    targets: tuple[str, ...]
+
+    def predict(self, designs, warn: bool = True) -> pd.DataFrame:
+        """<target>_mean, <target>_std, p_stable, stability_margin_rom, in_domain per design.
+
+        Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
+        cols = self.features.query_columns(designs)
+        x, rom, usable, in_domain = self.features.transform(cols)
+        n = len(x)
+        out = {}
+        mu = np.full((n, len(self.targets)), np.nan)
+        sd = np.full((n, len(self.targets)), np.nan)
+        prob = np.full(n, np.nan)
+        if usable.any():
+            mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
+            # P(margin > 0) under the calibrated predictive distribution of the margin (on the
+            # holdout it beat the ensemble's classifier head on accuracy and Brier score).
+            j = self.targets.index("stability_margin")
+            prob[usable] = ndtr(mu[usable, j] / np.maximum(sd[usable, j], 1e-12))
+        for j, t in enumerate(self.targets):
+            out[f"{t}_mean"] = mu[:, j]
+            out[f"{t}_std"] = sd[:, j]
+        out["p_stable"] = prob
+        out["stability_margin_rom"] = rom["stability_margin_rom"]
+        out["in_domain"] = in_domain
+        if warn and not in_domain.all():
+            k = int((~in_domain).sum())
+            warnings.warn(f"{k} of {n} designs lie outside the trained design space "
+                          f"(in_domain=False); the learned predictions there are extrapolations",
+                          OutOfDomainWarning, stacklevel=3)
+        return pd.DataFrame(out)
+
+    # ---- the files of a version folder ---------------------------------------------------
+    def save(self, folder: Path) -> list[str]:
+        """Write model.json, features.json and the weights; returns the file names."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        meta = {"estimator": self.kind, "targets": list(self.targets),
+                "class_target": CLASS_TARGET}
+        files = ["model.json", "features.json"]
+        if self.kind == "ensemble":
+            import torch
+
+            meta["hyperparameters"] = self.estimator.hyperparameters()
+            torch.save(self.estimator.state_dict(), folder / "weights.pt")
+            files.append("weights.pt")
+        else:
+            import joblib
+            import sklearn
+
+            meta["hyperparameters"] = self.estimator.get_params()
+            meta["sklearn_version"] = sklearn.__version__
+            joblib.dump(self.estimator, folder / "gp.joblib")
+            files.append("gp.joblib")
+        (folder / "model.json").write_text(json.dumps(meta, indent=2))
+        (folder / "features.json").write_text(json.dumps(self.features.to_dict(), indent=2))
+        return files
+
+    @classmethod
+    def load(cls, folder: Path, file_hashes: dict[str, str] | None = None,
+             device: str = "auto") -> Surrogate:
+        """Read a version folder; with file_hashes (from its manifest) each file is checked."""
+        folder = Path(folder)
+        for name, digest in (file_hashes or {}).items():
+            path = folder / name
+            if not path.exists():
+                raise RegistryError(f"{path} is missing (listed in {folder / 'manifest.json'})")
+            if sha256_of(path) != digest:
+                raise RegistryError(f"{path} does not match its manifest (sha256 differs): "
+                                    "corrupted or replaced; retrain or restore the file")
+        meta = read_json(folder / "model.json")
+        spec = FeatureSpec.from_dict(read_json(folder / "features.json"))
+        kind = meta.get("estimator")
+        if kind not in ESTIMATORS:
+            raise RegistryError(f"{folder / 'model.json'}: estimator {kind!r} is not one of "
+                                f"{ESTIMATORS}")
+        if kind == "ensemble":
+            import torch
+
+            from rom.ensemble import MLPEnsemble
+
+            path = folder / "weights.pt"
+            try:
+                state = torch.load(path, map_location="cpu", weights_only=True)
+                est = MLPEnsemble.from_state(meta["hyperparameters"], state, device=device)
+            except (RuntimeError, KeyError, OSError, ValueError, EOFError) as exc:
+                raise RegistryError(f"{path} cannot be loaded as the ensemble of "
+                                    f"{folder / 'model.json'} ({exc})") from None
+        else:
+            import joblib
+            import sklearn
+
+            path = folder / "gp.joblib"
+            want = meta.get("sklearn_version")
+            if want != sklearn.__version__:
+                raise RegistryError(f"{path} was saved with scikit-learn {want}; this "
+                                    f"environment has {sklearn.__version__}: retrain, or "
+                                    f"install scikit-learn=={want}")
+            try:
+                est = joblib.load(path)
+            except Exception as exc:  # unpickling errors have no common base class
+                raise RegistryError(f"{path} cannot be loaded ({exc})") from None
+        return cls(spec, est, kind, tuple(meta["targets"]))

@@ -1,0 +1,73 @@
+"""`Workbench`: the single entry point for design queries (learned surrogate + exact ROM +
+the physics)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from rom.evaluation import evaluate
+from rom.registry import load_champion, load_version
+from rom.surrogate import Surrogate
+
+
+class Workbench:
+    """Design queries against a registered surrogate.
+
+    wb = Workbench.load()                  # the champion of model "default"
+    wb.predict({"orifice_diameter_mm": 2.0})
+    wb.verify(designs)                     # the physics, same columns as rom.evaluate
+    wb.optimize(n_trials=200)              # Optuna on the surrogate, then verified
+    """
+
+    def __init__(self, surrogate: Surrogate, manifest: dict, name: str = "default",
+                 root: Path | None = None):
+        self.surrogate = surrogate
+        self.manifest = manifest
+        self.name = name
+        self.root = root
+
+    @classmethod
+    def load(cls, name: str = "default", version: str | None = None,
+             root: Path | None = None, device: str = "auto") -> Workbench:
+        """Load the champion (or a given version) from $ARTIFACTS_DIR/models/<name>/."""
+        if version is None:
+            sur, man = load_champion(name, root, device)
+        else:
+            sur, man = load_version(name, version, root, device)
+        return cls(sur, man, name, root)
+
+    @property
+    def version(self) -> str:
+        return self.manifest["version"]
+
+    @property
+    def targets(self) -> tuple[str, ...]:
+        return self.surrogate.targets
+
+    def predict(self, designs, warn: bool = True) -> pd.DataFrame:
+        """<target>_mean / <target>_std of the learned model, p_stable, the exact ROM's
+        stability_margin_rom, and in_domain (False, with a warning, outside the trained space).
+
+        designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
+        holding every trained design column."""
+        return self.surrogate.predict(designs, warn=warn)
+
+    def verify(self, designs, **evaluate_options) -> pd.DataFrame:
+        """The physics (fast simulator by default): exactly `rom.evaluate`."""
+        return evaluate(designs, **evaluate_options)
+
+    def optimize(self, envelope=None, n_trials: int = 200, constraints=None, **options):
+        """Optuna search on this surrogate over an operating envelope, then the top designs
+        re-verified with the physics; returns a `training.search.SearchResult`."""
+        from training.search import optimize  # optuna is imported only here
+
+        return optimize(self, envelope=envelope, n_trials=n_trials, constraints=constraints,
+                        **options)
+
+    def __repr__(self) -> str:
+        m = self.manifest
+        return (f"Workbench(model={self.name!r}, version={self.version!r}, "
+                f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
+                f"dataset={m.get('dataset', {}).get('name')!r})")

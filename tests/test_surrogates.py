@@ -1,0 +1,215 @@
+"""Surrogates, registry and Workbench: learning a known function, calibrated intervals, the
+registry round trip, corrupted and mismatched files, bad query inputs, the trained domain, and
+the linear forced response against the nonlinear simulation."""
+import json
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from data_gen import generate, load_config
+from rom import Design, Workbench, evaluate
+from rom.ensemble import MLPEnsemble
+from rom.features import FeatureError, FeatureSpec
+from rom.forced import ripple_level_db, ripple_response
+from rom.gp import GPSurrogate
+from rom.inputs import prepare
+from rom.linear import linearize
+from rom.registry import read_champion
+from rom.surrogate import OutOfDomainWarning, RegistryError
+
+TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.01", "dataset.in_process=true",
+        "dataset.n=60", "dataset.chunk_size=60", "dataset.holdout_fraction=0.34",
+        "training.targets=['stability_margin', 'freq_hz', 'oaspl_proxy_db']",
+        "training.compare=['ensemble:hybrid', 'gp:params']", "training.learning_curve=[30, 60]",
+        "training.epochs=60", "training.hidden=[32, 32]", "training.gp_max_points=40",
+        "training.gp_max_iter=10", "training.patience=15", "training.device='cpu'"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny dataset and a registered, promoted model in a module-wide ARTIFACTS_DIR."""
+    import os
+
+    from training.train import train
+
+    root = tmp_path_factory.mktemp("artifacts")
+    old = os.environ.get("ARTIFACTS_DIR")
+    os.environ["ARTIFACTS_DIR"] = str(root)
+    try:
+        cfg = load_config(None, TINY)
+        generate(cfg, progress=False)
+        summary = train(cfg, progress=False)
+    finally:
+        if old is None:
+            os.environ.pop("ARTIFACTS_DIR")
+        else:
+            os.environ["ARTIFACTS_DIR"] = old
+    return root, summary
+
+
+def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
+    x = rng.uniform(-2, 2, size=(1200, 2))
+    noise = 0.05 * (1 + (x[:, 0] > 0))  # heteroscedastic
+    y = np.sin(2 * x[:, 0]) + 0.5 * x[:, 1] ** 2 + noise * rng.standard_normal(1200)
+    est = MLPEnsemble(n_members=5, hidden=(64, 64), epochs=150, patience=30, seed=1,
+                      device="cpu", progress=False).fit(x[:900], y[:900])
+    mu, sd = est.predict(x[900:], return_std=True)
+    truth = np.sin(2 * x[900:, 0]) + 0.5 * x[900:, 1] ** 2
+    assert np.sqrt(np.mean((mu[:, 0] - truth) ** 2)) < 0.1
+    cover = np.mean(np.abs(y[900:] - mu[:, 0]) <= 1.645 * sd[:, 0])
+    assert 0.8 <= cover <= 0.98
+    # the spread knows where it has never seen data
+    far = est.predict(np.array([[6.0, 6.0]]), return_std=True)[1][0, 0]
+    assert far > 3 * np.median(sd)
+
+
+def test_gp_interpolates_and_its_proba_follows_the_sign(rng):
+    x = rng.uniform(-1, 1, size=(150, 3))
+    y = x[:, 0] - 0.3 * x[:, 1]
+    gp = GPSurrogate(max_points=150, max_iter=30).fit(x, y)
+    xt = rng.uniform(-1, 1, size=(50, 3))
+    mu, sd = gp.predict(xt, return_std=True)
+    assert np.max(np.abs(mu[:, 0] - (xt[:, 0] - 0.3 * xt[:, 1]))) < 0.05
+    p = gp.predict_proba(xt)
+    sure = np.abs(mu[:, 0]) > 3 * sd[:, 0]
+    assert np.array_equal(p[sure] > 0.5, mu[sure, 0] > 0)
+
+
+def test_linear_ripple_response_matches_the_nonlinear_simulation_of_a_stable_design():
+    """Small ripple on the stable nominal design: the linear forced level is the OASPL proxy."""
+    d = Design(ripple_pct=0.5)
+    p = prepare(d).params
+    lin = linearize(p)
+    amp = ripple_response(p, lin)["p3_amp_pa"]
+    level = ripple_level_db(amp, d.ripple_freq_hz)[0]
+    sim = evaluate(d)
+    assert sim["status"][0] == "ok" and not sim["self_excited"][0]
+    assert abs(level - sim["oaspl_proxy_db"][0]) < 1.0
+
+
+def test_train_registers_promotes_and_round_trips(trained, monkeypatch):
+    root, summary = trained
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    assert summary["promoted"] and read_champion()["version"] == summary["version"]
+    folder = root / "models" / "default" / "versions" / summary["version"]
+    for f in ("manifest.json", "weights.pt", "model.json", "features.json", "report.md",
+              "comparison.csv", "plots/parity_residuals.png"):
+        assert (folder / f).exists(), f
+    man = json.loads((folder / "manifest.json").read_text())
+    assert man["dataset"]["name"] == "default" and len(man["dataset"]["hash"]) == 16
+    assert {"torch", "scikit-learn"} <= set(man["packages"])
+    wb = Workbench.load(device="cpu")
+    queries = [Design(), Design(orifice_diameter_mm=2.5)]
+    a = wb.predict(queries)
+    b = Workbench.load(device="cpu").predict(queries)
+    pd.testing.assert_frame_equal(a, b)
+    cols = {"stability_margin_mean", "stability_margin_std", "freq_hz_mean", "p_stable",
+            "stability_margin_rom", "in_domain"}
+    assert cols <= set(a.columns)
+    assert (a["stability_margin_std"] > 0).all() and a["p_stable"].between(0, 1).all()
+    # one query form each: a dict of overrides and a DataFrame give the same numbers
+    c = wb.predict({"orifice_diameter_mm": 2.5})
+    frame = pd.DataFrame([Design(orifice_diameter_mm=2.5).to_dict()])
+    pd.testing.assert_frame_equal(c, wb.predict(frame))
+    assert np.isclose(c["stability_margin_rom"][0], a["stability_margin_rom"][1])
+
+
+def test_report_compares_every_variant(trained):
+    root, summary = trained
+    variants = [r["variant"] for r in summary["comparison"]]
+    assert variants == ["ensemble:hybrid", "gp:params"]
+    report = (root / "models/default/versions" / summary["version"] / "report.md").read_text()
+    assert "Learning curve: ensemble:hybrid" in report and "gp:params" in report
+
+
+def test_corrupted_weights_name_the_file(trained, monkeypatch, tmp_path):
+    import shutil
+
+    root, summary = trained
+    copy = tmp_path / "copy"
+    shutil.copytree(root / "models", copy / "models")
+    monkeypatch.setenv("ARTIFACTS_DIR", str(copy))
+    weights = copy / "models/default/versions" / summary["version"] / "weights.pt"
+    weights.write_bytes(weights.read_bytes()[:200])
+    with pytest.raises(RegistryError, match="weights.pt does not match its manifest"):
+        Workbench.load()
+
+
+def test_manifest_that_does_not_match_is_an_error(trained, monkeypatch, tmp_path):
+    import shutil
+
+    root, summary = trained
+    copy = tmp_path / "copy"
+    shutil.copytree(root / "models", copy / "models")
+    monkeypatch.setenv("ARTIFACTS_DIR", str(copy))
+    path = copy / "models/default/versions" / summary["version"] / "manifest.json"
+    man = json.loads(path.read_text())
+    man["version"] = "someone-else"
+    path.write_text(json.dumps(man))
+    with pytest.raises(RegistryError, match="manifest.json describes version 'someone-else'"):
+        Workbench.load()
+    path.write_text("{ not json")
+    with pytest.raises(RegistryError, match="manifest.json is not valid JSON"):
+        Workbench.load()
+
+
+def test_no_champion_is_a_clear_error():
+    with pytest.raises(RegistryError, match="no champion .* run `make train`"):
+        Workbench.load()
+
+
+def test_missing_or_nan_input_column_is_a_clear_error(trained, monkeypatch):
+    root, _ = trained
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    wb = Workbench.load(device="cpu")
+    frame = pd.DataFrame([Design().to_dict()] * 3)
+    with pytest.raises(FeatureError, match=r"lacks the input column\(s\) \['spool_mass_g'\]"):
+        wb.predict(frame.drop(columns="spool_mass_g"))
+    frame.loc[1, "flow_lpm"] = np.nan
+    with pytest.raises(FeatureError, match="'flow_lpm' is NaN or not a number at row 1"):
+        wb.predict(frame)
+
+
+def test_in_domain_is_false_outside_the_trained_space(trained, monkeypatch):
+    root, _ = trained
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    wb = Workbench.load(device="cpu")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inside = wb.predict(Design())
+    assert inside["in_domain"].all()
+    with pytest.warns(OutOfDomainWarning, match="1 of 3 designs lie outside"):
+        out = wb.predict([Design(), Design(flow_lpm=15.0), Design(orifice_diameter_mm=2.0)])
+    assert out["in_domain"].tolist() == [True, False, True]
+    with pytest.warns(OutOfDomainWarning):  # a parameter held fixed in training
+        assert not wb.predict(Design(orifice_count=6))["in_domain"][0]
+
+
+def test_gp_saved_with_another_sklearn_version_is_refused(tmp_path, rng):
+    import sklearn
+
+    from rom.surrogate import Surrogate
+
+    space = load_config().space.to_dict()
+    spec = FeatureSpec.from_space("params", space)
+    x = rng.uniform(size=(30, len(spec.names)))
+    gp = GPSurrogate(max_points=30, max_iter=5).fit(x, x[:, :1])
+    Surrogate(spec, gp, "gp", ("stability_margin",)).save(tmp_path)
+    meta = json.loads((tmp_path / "model.json").read_text())
+    assert meta["sklearn_version"] == sklearn.__version__
+    Surrogate.load(tmp_path)
+    meta["sklearn_version"] = "0.1"
+    (tmp_path / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(RegistryError, match="gp.joblib was saved with scikit-learn 0.1"):
+        Surrogate.load(tmp_path)
+
+
+def test_import_rom_pulls_in_no_torch_optuna_or_dask():
+    import subprocess
+    import sys
+
+    code = ("import sys, rom; bad = [m for m in ('torch', 'optuna', 'dask') if m in "
+            "sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -1,0 +1,54 @@
+"""Plots of a trained surrogate (matplotlib Figure objects, no pyplot state)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+UNITS = {"stability_margin": "-", "oaspl_proxy_db": "dB(A)", "band_200_800_db": "dB(A)",
+         "freq_hz": "Hz"}
+
+
+def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path: Path) -> Path:
+    """Top row: predicted against simulated, with 90 % error bars; bottom: residual / std."""
+    fig = Figure(figsize=(4 * len(targets), 7.5), layout="constrained")
+    axes = fig.subplots(2, len(targets), squeeze=False)
+    for j, t in enumerate(targets):
+        y = truth[t].to_numpy(float)
+        mu = pred[f"{t}_mean"].to_numpy(float)
+        sd = pred[f"{t}_std"].to_numpy(float)
+        ok = np.isfinite(mu)
+        ax = axes[0, j]
+        ax.errorbar(y[ok], mu[ok], yerr=1.645 * sd[ok], fmt=".", ms=2, alpha=0.4, lw=0.5)
+        lo, hi = np.nanmin(y), np.nanmax(y)
+        ax.plot([lo, hi], [lo, hi], "k--", lw=1)
+        ax.set(xlabel=f"simulated {t} [{UNITS.get(t, '')}]", ylabel="predicted",
+               title=t)
+        ax = axes[1, j]
+        ax.scatter(mu[ok], (y[ok] - mu[ok]) / np.maximum(sd[ok], 1e-12), s=3, alpha=0.4)
+        ax.axhline(1.645, color="r", lw=0.8)
+        ax.axhline(-1.645, color="r", lw=0.8)
+        ax.set(xlabel=f"predicted {t}", ylabel="residual / std", ylim=(-6, 6))
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> Path:
+    """Holdout metrics against training size."""
+    df = pd.DataFrame(rows)
+    cols = [c for c in ("stability_margin R2", "oaspl_proxy_db R2", "stable acc")
+            if c in df.columns]
+    fig = Figure(figsize=(5 * len(cols), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(cols), squeeze=False)[0]
+    for ax, c in zip(axes, cols):
+        ax.semilogx(df["n_train"], df[c], "o-")
+        if gates and c in gates:
+            ax.axhline(gates[c], color="r", ls="--", lw=1, label=f"gate {gates[c]}")
+            ax.legend()
+        ax.set(xlabel="training designs", ylabel=c, title=c)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.savefig(path, dpi=110)
+    return path

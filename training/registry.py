@@ -1,0 +1,88 @@
+"""The model registry, write side: a version folder written under a temporary name and renamed
+into place; the champion pointer replaced atomically (write, fsync, rename)."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import sys
+import time
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from data_gen.generate import code_version
+from data_gen.store import DatasetStore, write_json_atomic
+from rom.registry import champion_path, model_dir, read_champion
+from rom.surrogate import Surrogate, sha256_of
+
+PACKAGES = ("numpy", "scipy", "pandas", "scikit-learn", "torch", "pyarrow", "optuna")
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": sys.version.split()[0]}
+    for p in PACKAGES:
+        try:
+            out[p] = version(p)
+        except PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def dataset_hash(name: str, root: Path | None = None) -> str:
+    """sha256 over the dataset's part files (names and contents), in name order."""
+    import hashlib
+
+    store = DatasetStore(name, root)
+    h = hashlib.sha256()
+    for f in sorted((store.path / "parts").glob("*.parquet")):
+        h.update(f.name.encode())
+        h.update(sha256_of(f).encode())
+    return h.hexdigest()[:16]
+
+
+def new_version_id() -> str:
+    return time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + secrets.token_hex(3)
+
+
+def register(name: str, surrogate: Surrogate, manifest: dict, write_extra=None,
+             root: Path | None = None) -> str:
+    """Write a new version of model `name`; returns its id. `write_extra(folder)` may add
+    reports and plots (not hashed). Nothing is visible under versions/ until complete."""
+    vid = new_version_id()
+    base = model_dir(name, root) / "versions"
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = base / f".tmp-{vid}"
+    try:
+        files = surrogate.save(tmp)
+        if write_extra is not None:
+            write_extra(tmp)
+        man = {**manifest, "version": vid, "model_name": name, "created": time.time(),
+               "code_version": code_version(), "packages": package_versions(),
+               "estimator": surrogate.kind, "inputs": surrogate.features.kind,
+               "targets": list(surrogate.targets),
+               "files": {f: sha256_of(tmp / f) for f in files}}
+        (tmp / "manifest.json").write_text(json.dumps(man, indent=2, default=_json_default))
+        os.replace(tmp, base / vid)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return vid
+
+
+def _json_default(o):
+    if hasattr(o, "item"):
+        return o.item()
+    if isinstance(o, (set, tuple)):
+        return list(o)
+    raise TypeError(f"not JSON serializable: {type(o).__name__}")
+
+
+def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:
+    """Make `vid` the champion (atomic replace of champion.json); returns the new pointer."""
+    previous = read_champion(name, root)
+    pointer = {"version": vid, "promoted": time.time(), "reason": reason,
+               "previous": previous["version"] if previous else None, **info}
+    write_json_atomic(champion_path(name, root), pointer)
+    return pointer

@@ -1,0 +1,251 @@
+"""`make train`: fit the surrogate variants on the training split, evaluate them on the holdout
+(never trained on), learning curves, register the configured champion variant, promote it when
+there is no champion yet."""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from data_gen.config import Config
+from data_gen.generate import load_dataset
+from data_gen.store import DatasetStore
+from rom.features import FeatureSpec
+from rom.registry import read_champion
+from rom.surrogate import Surrogate
+from training.config import TrainingConfig, parse_variant, training_config
+from training.metrics import flat_row, surrogate_metrics
+from training.registry import dataset_hash, promote, register
+
+log = logging.getLogger(__name__)
+
+# The acceptance gates of issue #5 (holdout): minimum values, maximum values, coverage window.
+GATES_MIN = {"stable acc": 0.97, "stability_margin R2": 0.95, "oaspl_proxy_db R2": 0.95}
+GATES_MAX = {"margin band RMSE": 0.03}
+COVERAGE_WINDOW = (0.85, 0.95)
+
+
+@dataclass
+class TrainData:
+    train: pd.DataFrame  # ok rows
+    holdout: pd.DataFrame  # ok rows
+    excluded: dict  # failed rows left out, by split and status
+    dataset: str
+    dataset_hash: str
+    space: dict
+
+
+def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None) -> TrainData:
+    name = tc.dataset or cfg.dataset.name
+    manifest = DatasetStore(name, root).read_manifest()
+    frames, excluded = {}, {}
+    for split in ("train", "holdout"):
+        df = load_dataset(name, split, root)
+        ok = df["status"] == "ok"
+        excluded[split] = df.loc[~ok, "status"].value_counts().to_dict()
+        frames[split] = df.loc[ok].reset_index(drop=True)
+        if not len(frames[split]):
+            raise ValueError(f"dataset {name!r} split {split!r} has no ok rows to use")
+    return TrainData(frames["train"], frames["holdout"], excluded, name,
+                     dataset_hash(name, root), manifest["config"]["space"])
+
+
+def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = None):
+    if estimator == "ensemble":
+        from rom.ensemble import MLPEnsemble
+
+        return MLPEnsemble(n_members=tc.members, hidden=tuple(tc.hidden), epochs=tc.epochs,
+                           batch_size=tc.batch_size, lr=tc.lr, weight_decay=tc.weight_decay,
+                           patience=tc.patience, seed=tc.seed, device=tc.device,
+                           progress=progress)
+    from rom.gp import GPSurrogate
+
+    return GPSurrogate(max_points=tc.gp_max_points, max_iter=tc.gp_max_iter, seed=tc.seed)
+
+
+def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfig,
+                  progress: bool | None = None) -> Surrogate:
+    """Fit one variant ("<estimator>:<inputs>") on dataset rows `df`."""
+    estimator, inputs = parse_variant(variant)
+    spec = FeatureSpec.from_space(inputs, space)
+    x, _, usable, _ = spec.transform(df)
+    targets = tuple(tc.targets)
+    y = df[list(targets)].to_numpy(float)
+    usable &= np.isfinite(y).all(axis=1)
+    if usable.sum() < 10:
+        raise ValueError(f"only {int(usable.sum())} usable rows to fit {variant}")
+    labels = (y[:, 0] > 0).astype(float)
+    est = make_estimator(estimator, tc, progress)
+    est.fit(x[usable], y[usable], labels[usable])
+    return Surrogate(spec, est, estimator, targets)
+
+
+def evaluate_surrogate(sur: Surrogate, df: pd.DataFrame, tc: TrainingConfig):
+    pred = sur.predict(df, warn=False)
+    return surrogate_metrics(pred, df, sur.targets, tc.band_halfwidth), pred
+
+
+def gate_report(row: dict, targets) -> list[str]:
+    """Lines saying which gates of issue #5 a comparison row meets."""
+    lines = []
+    for k, lo in GATES_MIN.items():
+        if k in row:
+            ok = row[k] >= lo
+            lines.append(f"{k} = {row[k]:.4f} (gate >= {lo}): {'met' if ok else 'NOT met'}")
+    for k, hi in GATES_MAX.items():
+        if k in row:
+            ok = row[k] <= hi
+            lines.append(f"{k} = {row[k]:.4f} (gate <= {hi}): {'met' if ok else 'NOT met'}")
+    lo, hi = COVERAGE_WINDOW
+    for t in targets:
+        c = row[f"{t} cov90"]
+        lines.append(f"{t} 90 % coverage = {c:.3f} (gate {lo}..{hi}): "
+                     f"{'met' if lo <= c <= hi else 'NOT met'}")
+    return lines
+
+
+def n_to_meet(curve: list[dict], metric: str, gate: float, larger_better: bool = True):
+    """Power-law extrapolation of the learning curve: the N at which `metric` meets `gate`
+    (error = 1 - R2 or 1 - acc, or the RMSE itself, taken as a * N^-b). None if not falling."""
+    pts = [(r["n_train"], r[metric]) for r in curve if np.isfinite(r.get(metric, np.nan))]
+    if len(pts) < 2:
+        return None
+    n = np.array([p[0] for p in pts], float)
+    v = np.array([p[1] for p in pts], float)
+    err, target = (1 - v, 1 - gate) if larger_better else (v, gate)
+    if (err <= target).any():
+        return int(n[np.argmax(err <= target)])
+    if (err <= 0).any():
+        return None
+    b, a = np.polyfit(np.log(n), np.log(err), 1)
+    if b >= 0:
+        return None
+    return int(np.exp((np.log(target) - a) / b))
+
+
+def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
+          promote_if_first: bool = True) -> dict:
+    """Fit, evaluate, register; returns a summary (version, promoted, comparison rows)."""
+    tc = training_config(cfg)
+    data = load_training_data(cfg, tc, root)
+    champion_variant = tc.variant()
+    variants = list(dict.fromkeys([*tc.compare, champion_variant]))
+    log.info("training on %s: %d train / %d holdout rows (excluded %s); variants %s",
+             data.dataset, len(data.train), len(data.holdout), data.excluded, variants)
+    comparison, fitted, preds, timings = [], {}, {}, {}
+    for v in variants:
+        t0 = time.perf_counter()
+        sur = fit_surrogate(v, data.train, data.space, tc, progress)
+        timings[v] = time.perf_counter() - t0
+        metrics, pred = evaluate_surrogate(sur, data.holdout, tc)
+        fitted[v], preds[v] = (sur, metrics), pred
+        comparison.append({**flat_row(v, metrics, tc.targets), "fit_s": round(timings[v], 1)})
+        log.info("%s: fitted in %.1f s; margin R2 %.4f, OASPL R2 %.4f, stable acc %.4f", v,
+                 timings[v], metrics["stability_margin"]["r2"],
+                 metrics.get("oaspl_proxy_db", {}).get("r2", np.nan),
+                 metrics["stable"]["accuracy"])
+    curves = learning_curves(data, tc, fitted, progress)
+    sur, metrics = fitted[champion_variant]
+
+    def write_extra(folder: Path):
+        write_report(folder, tc, data, comparison, curves, champion_variant,
+                     preds[champion_variant])
+
+    manifest = {"dataset": {"name": data.dataset, "hash": data.dataset_hash,
+                            "train_rows": len(data.train), "holdout_rows": len(data.holdout),
+                            "excluded": data.excluded},
+                "config": cfg.to_dict(), "seeds": {"training": tc.seed},
+                "variant": champion_variant, "metrics": metrics,
+                "comparison": comparison, "learning_curves": curves}
+    vid = register(tc.model_name, sur, manifest, write_extra, root)
+    promoted = False
+    if promote_if_first and read_champion(tc.model_name, root) is None:
+        promote(tc.model_name, vid, "first model: no champion yet", root,
+                metrics_holdout=_headline(metrics))
+        promoted = True
+    return {"version": vid, "promoted": promoted, "variant": champion_variant,
+            "comparison": comparison, "metrics": metrics, "dataset": data.dataset,
+            "model_name": tc.model_name}
+
+
+def _headline(m: dict) -> dict:
+    return {"stability_margin_r2": m["stability_margin"]["r2"],
+            "margin_band_rmse": m["stability_margin"]["band_rmse"],
+            "stable_accuracy": m["stable"]["accuracy"]}
+
+
+def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress) -> dict:
+    """Holdout metrics of the ensemble variants at increasing training sizes (first N rows of
+    the Latin hypercube order); the full-size point reuses the fitted model."""
+    curves = {}
+    for v in [c for c in fitted if c.startswith("ensemble:")]:
+        rows = []
+        for n in sorted({min(int(k), len(data.train)) for k in tc.learning_curve}):
+            if n == len(data.train):
+                metrics = fitted[v][1]
+            else:
+                sur = fit_surrogate(v, data.train.iloc[:n], data.space, tc, progress)
+                metrics, _ = evaluate_surrogate(sur, data.holdout, tc)
+            rows.append({"n_train": n, **flat_row(v, metrics, tc.targets)})
+        curves[v] = rows
+    return curves
+
+
+def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
+                 curves: dict, champion_variant: str, pred: pd.DataFrame) -> None:
+    from rom.tables import markdown_table
+    from training.plots import learning_curve, parity_and_residuals
+
+    plots = folder / "plots"
+    plots.mkdir(exist_ok=True)
+    parity_and_residuals(pred, data.holdout, tc.targets, plots / "parity_residuals.png")
+    for v, rows in curves.items():
+        learning_curve(rows, plots / f"learning_curve_{v.replace(':', '_')}.png", GATES_MIN)
+    pd.DataFrame(comparison).to_csv(folder / "comparison.csv", index=False)
+    (folder / "metrics.json").write_text(json.dumps({"comparison": comparison,
+                                                     "learning_curves": curves}, indent=2))
+    champ = next(r for r in comparison if r["variant"] == champion_variant)
+    lines = [f"# Surrogate training report: model `{tc.model_name}`", "",
+             f"Dataset `{data.dataset}` (hash {data.dataset_hash}): {len(data.train)} training "
+             f"and {len(data.holdout)} holdout designs (status ok); failed rows excluded: "
+             f"{data.excluded}.", "",
+             f"Registered variant (the champion's, from config): **{champion_variant}**.", "",
+             "## Holdout comparison (same data for every variant)", "",
+             markdown_table(_short_table(comparison, tc.targets)), "",
+             "## Gates of the registered variant", ""]
+    lines += [f"- {g}" for g in gate_report(champ, tc.targets)]
+    for v, rows in curves.items():
+        lines += ["", f"## Learning curve: {v}", "",
+                  markdown_table(_short_table(rows, tc.targets, first="n_train")), ""]
+        for metric, gate in GATES_MIN.items():
+            need = n_to_meet(rows, metric, gate)
+            lines.append(f"- {metric} >= {gate}: "
+                         + (f"met from N = {need}" if need and need <= rows[-1]["n_train"]
+                            else f"extrapolated N = {need}" if need
+                            else "the curve does not fall toward it"))
+        for metric, gate in GATES_MAX.items():
+            need = n_to_meet(rows, metric, gate, larger_better=False)
+            lines.append(f"- {metric} <= {gate}: "
+                         + (f"met from N = {need}" if need and need <= rows[-1]["n_train"]
+                            else f"extrapolated N = {need}" if need
+                            else "the curve does not fall toward it"))
+        lines.append(f"\n![learning curve](plots/learning_curve_{v.replace(':', '_')}.png)")
+    lines += ["", "## Parity and residuals (registered variant, holdout)", "",
+              "![parity](plots/parity_residuals.png)", ""]
+    (folder / "report.md").write_text("\n".join(lines))
+
+
+def _short_table(rows: list[dict], targets, first: str = "variant") -> pd.DataFrame:
+    cols = [first]
+    for t in targets:
+        cols += [f"{t} R2", f"{t} RMSE", f"{t} cov90"]
+    cols += ["margin band RMSE", "stable acc", "stable bal acc", "stable Brier"]
+    if "fit_s" in rows[0]:
+        cols.append("fit_s")
+    return pd.DataFrame(rows)[cols]
