@@ -148,6 +148,7 @@ def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
         "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,
         "code_version": code_version(),
         "created": store.read_manifest().get("created") if store.exists() else time.time(),
+        "extra_parts": store.read_manifest().get("extra_parts", []) if store.exists() else [],
     }
     store.write_manifest(manifest)
     todo = [(s, i, f) for s, i, f in _chunks(frames, cfg.dataset.chunk_size)
@@ -172,18 +173,19 @@ def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
 
 
 def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: float) -> dict:
-    counts, stable, rows = {}, {}, {}
+    counts, stable, rows, planned_rows = {}, {}, {}, {}
     columns = []
     for split in SPLITS:
         df = store.read_split(split)
         rows[split] = len(df)
+        planned_rows[split] = len(store.read_split(split, extras=False))
         if len(df):
             columns = list(df.columns)
             counts[split] = dict(Counter(df["status"]))
             ok = df["status"] == "ok"
             stable[split] = float((df.loc[ok, "stability_margin"] > 0).mean()) if ok.any() else 0
     manifest.update({
-        "complete": all(rows.get(s, 0) == manifest["planned"][s] for s in SPLITS),
+        "complete": all(planned_rows.get(s, 0) == manifest["planned"][s] for s in SPLITS),
         "rows": rows, "counts_by_status": counts, "stable_fraction": stable,
         "schema": units_of(columns), "extra_parts": manifest.get("extra_parts", []),
         "last_run": {"designs_computed": n_computed, "wall_s": round(wall, 2),

@@ -87,22 +87,59 @@ class DatasetStore:
         write_json_atomic(self.manifest_path, manifest)
 
     def done_chunks(self, split: str) -> set[int]:
+        """Chunks of the planned Latin hypercube already written (not the extra parts)."""
         parts = (self.path / "parts").glob(f"{split}-*.parquet")
-        return {int(p.stem.split("-")[-1]) for p in parts}
+        return {int(p.stem.split("-")[1]) for p in parts if p.stem.split("-")[1].isdigit()}
+
+    def extra_part_path(self, split: str, tag: str) -> Path:
+        return self.path / "parts" / f"{split}-x-{tag}.parquet"
+
+    def write_extra_part(self, split: str, tag: str, df: pd.DataFrame) -> Path | None:
+        """Append rows outside the planned hypercube (search verifications, nightly rounds) as
+        their own part; rows whose sample_id the split already holds are dropped, so a re-run
+        never duplicates. Returns the part written, or None when nothing was new."""
+        if split == "holdout":
+            raise DatasetError("the holdout split is frozen: extra rows go to 'train' only")
+        path = self.extra_part_path(split, tag)
+        if path.exists():
+            return None
+        have = set(self.read_split(split)["sample_id"]) if self.path.exists() else set()
+        new = df.loc[~df["sample_id"].isin(have)].reset_index(drop=True)
+        if new.empty:
+            return None
+        self._write_table(path, new)
+        return path
 
     def write_part(self, split: str, chunk: int, df: pd.DataFrame) -> Path:
+        path = self.part_path(split, chunk)
+        self._write_table(path, df)
+        return path
+
+    def _write_table(self, path: Path, df: pd.DataFrame) -> None:
         table = pa.Table.from_pandas(df, preserve_index=False)
         meta = dict(table.schema.metadata or {})
         meta[b"units"] = json.dumps(units_of(df.columns)).encode()
         table = table.replace_schema_metadata(meta)
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink)
-        path = self.part_path(split, chunk)
         _atomic_write_bytes(path, sink.getvalue().to_pybytes())
-        return path
 
-    def read_split(self, split: str) -> pd.DataFrame:
+    def register_extra(self, split: str, path: Path, source: str, **info) -> None:
+        """Record an extra part in the manifest (atomic rewrite); idempotent per file."""
+        manifest = self.read_manifest()
+        extras = [e for e in manifest.get("extra_parts", []) if e.get("file") != path.name]
+        rows = pq.read_metadata(path).num_rows
+        extras.append({"file": path.name, "split": split, "rows": rows, "source": source,
+                       **info})
+        manifest["extra_parts"] = extras
+        manifest.setdefault("rows", {})[split] = len(self.read_split(split))
+        self.write_manifest(manifest)
+
+    def read_split(self, split: str, extras: bool = True) -> pd.DataFrame:
+        """All parts of a split; extras=False gives the planned hypercube's parts only."""
         files = sorted((self.path / "parts").glob(f"{split}-*.parquet"))
+        if not extras:
+            files = [f for f in files if f.stem.split("-")[1].isdigit()]
         frames = []
         for f in files:
             try:

@@ -58,7 +58,8 @@ class Surrogate:
     targets: tuple[str, ...]
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
-        """<target>_mean, <target>_std, p_stable, stability_margin_rom, in_domain per design.
+        """<target>_mean, <target>_std, p_stable, stability_margin_rom, p_in_mpa_rom and
+        in_domain per design.
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
         cols = self.features.query_columns(designs)
@@ -79,6 +80,7 @@ class Surrogate:
             out[f"{t}_std"] = sd[:, j]
         out["p_stable"] = prob
         out["stability_margin_rom"] = rom["stability_margin_rom"]
+        out["p_in_mpa_rom"] = rom["p_in_mpa_rom"]
         out["in_domain"] = in_domain
         if warn and not in_domain.all():
             k = int((~in_domain).sum())

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from data_gen import generate, load_config
+from data_gen import load_config
 from rom import Design, Workbench, evaluate
 from rom.ensemble import MLPEnsemble
 from rom.features import FeatureError, FeatureSpec
@@ -18,36 +18,6 @@ from rom.inputs import prepare
 from rom.linear import linearize
 from rom.registry import read_champion
 from rom.surrogate import OutOfDomainWarning, RegistryError
-
-TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.01", "dataset.in_process=true",
-        "dataset.n=60", "dataset.chunk_size=60", "dataset.holdout_fraction=0.34",
-        "training.targets=['stability_margin', 'freq_hz', 'oaspl_proxy_db']",
-        "training.compare=['ensemble:hybrid', 'gp:params']", "training.learning_curve=[30, 60]",
-        "training.epochs=60", "training.hidden=[32, 32]", "training.gp_max_points=40",
-        "training.gp_max_iter=10", "training.patience=15", "training.device='cpu'"]
-
-
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A tiny dataset and a registered, promoted model in a module-wide ARTIFACTS_DIR."""
-    import os
-
-    from training.train import train
-
-    root = tmp_path_factory.mktemp("artifacts")
-    old = os.environ.get("ARTIFACTS_DIR")
-    os.environ["ARTIFACTS_DIR"] = str(root)
-    try:
-        cfg = load_config(None, TINY)
-        generate(cfg, progress=False)
-        summary = train(cfg, progress=False)
-    finally:
-        if old is None:
-            os.environ.pop("ARTIFACTS_DIR")
-        else:
-            os.environ["ARTIFACTS_DIR"] = old
-    return root, summary
-
 
 def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
     x = rng.uniform(-2, 2, size=(1200, 2))
