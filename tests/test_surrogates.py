@@ -19,6 +19,7 @@ from rom.linear import linearize
 from rom.registry import read_champion
 from rom.surrogate import OutOfDomainWarning, RegistryError
 
+
 def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
     x = rng.uniform(-2, 2, size=(1200, 2))
     noise = 0.05 * (1 + (x[:, 0] > 0))  # heteroscedastic

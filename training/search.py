@@ -362,8 +362,8 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:
     """Verified points become a training-split part (the next training can use them)."""
     from data_gen.store import DatasetStore
-    from rom.evaluation import OUTPUT_COLUMNS
     from rom.design import DESIGN_COLUMNS
+    from rom.evaluation import OUTPUT_COLUMNS
 
     store = DatasetStore(dataset)
     if not store.exists():

@@ -112,9 +112,9 @@ def _history(trials: pd.DataFrame, sc, path: Path) -> None:
 
 
 def _importances(study, path: Path) -> None:
-    import optuna
-
     import warnings
+
+    import optuna
 
     try:
         with warnings.catch_warnings():  # PED-ANOVA's note that low target values are sought
