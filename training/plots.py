@@ -52,3 +52,22 @@ def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> P
         ax.grid(True, which="both", alpha=0.3)
     fig.savefig(path, dpi=110)
     return path
+
+
+def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
+    """Holdout metrics of champion and challenger across nightly rounds."""
+    pairs = [("margin band RMSE", "champion margin band RMSE", "challenger margin band RMSE"),
+             ("stable acc", "champion stable acc", "challenger stable acc"),
+             ("OASPL RMSE [dB]", "champion OASPL RMSE", "challenger OASPL RMSE")]
+    fig = Figure(figsize=(14, 3.8), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for ax, (title, a, b) in zip(axes, pairs):
+        ax.plot(df["round"], df[a], "o-", label="champion")
+        ax.plot(df["round"], df[b], "s--", label="challenger")
+        promoted = df["promoted"].to_numpy(bool)
+        ax.scatter(df["round"][promoted], df[b][promoted], s=90, facecolors="none",
+                   edgecolors="C2", label="promoted")
+        ax.set(xlabel="round", title=title)
+        ax.legend()
+    fig.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,334 @@
+"""`make nightly`: one retraining round. Grow the training data where the champion is least sure
+(active learning), train a challenger on all of it, compare both on the frozen holdout, promote
+only when no gate regresses, record the decision, report.
+
+Every step leaves a record in models/<name>/nightly/round-<k>/state.json, so a round killed at
+any point is finished by the next run; the champion pointer changes only in the last step, by
+an atomic replace. A lock (flock, released by the kernel when the process dies) refuses a
+second concurrent round."""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import logging
+import os
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from data_gen.config import Config, ConfigError, typed_section
+from data_gen.generate import load_dataset
+from data_gen.sampling import sample_designs
+from data_gen.store import DatasetStore, write_json_atomic
+from rom.design import DESIGN_COLUMNS
+from rom.evaluation import OUTPUT_COLUMNS, evaluate
+from rom.registry import load_version, model_dir, read_champion
+from training.acquisition import select_designs
+from training.config import training_config
+from training.registry import dataset_hash, promote, register
+from training.train import evaluate_surrogate, fit_surrogate
+
+log = logging.getLogger(__name__)
+
+LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
+SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
+
+
+class NightlyLocked(RuntimeError):
+    """Another nightly round holds the lock."""
+
+
+@dataclass(frozen=True)
+class NightlyConfig:
+    n: int = 500  # new designs per round
+    pool: int = 20_000  # fresh LHS candidates scored by the champion
+    boundary_fraction: float = 0.5  # share picked by closeness to the stability boundary
+    seed: int = 7000  # round k draws its pool with seed + k
+    main_metric: str = "oaspl_proxy_db.rmse"  # on the holdout; must not get worse
+    tolerances: dict = field(default_factory=lambda: {
+        "stability_margin.r2": 0.002, "stability_margin.band_rmse": 0.002,
+        "oaspl_proxy_db.r2": 0.005, "band_200_800_db.r2": 0.01, "freq_hz.r2": 0.005,
+        "stable.accuracy": 0.005, "stable.brier": 0.002})
+
+
+def nightly_config(cfg: Config, n: int | None = None) -> NightlyConfig:
+    raw = dict(cfg.extra.get("nightly", {}))
+    if n is not None:
+        raw["n"] = n
+    nc = typed_section("nightly", NightlyConfig, raw)
+    for key in [nc.main_metric, *nc.tolerances]:
+        _metric_direction(key)
+    if nc.n < 1 or nc.pool < nc.n:
+        raise ConfigError(f"[nightly] n = {nc.n} must be >= 1 and pool = {nc.pool} >= n")
+    return nc
+
+
+def _metric_direction(key: str) -> int:
+    """+1 when larger is better, -1 when smaller is better; a clear error otherwise."""
+    _, _, metric = key.partition(".")
+    if metric in LARGER_BETTER:
+        return 1
+    if metric in SMALLER_BETTER:
+        return -1
+    raise ConfigError(f"[nightly] metric {key!r} must be <target>.<metric> with metric in "
+                      f"{sorted(LARGER_BETTER | SMALLER_BETTER)}")
+
+
+def metric_value(metrics: dict, key: str) -> float:
+    """The metric, or NaN when the model does not predict that target."""
+    target, _, metric = key.partition(".")
+    value = metrics.get(target, {}).get(metric)
+    return float("nan") if value is None else float(value)
+
+
+def decide(champion: dict, challenger: dict, nc: NightlyConfig) -> dict:
+    """Promote only if no gated metric regresses beyond its tolerance and the main metric does
+    not get worse (holdout metrics of both)."""
+    checks, ok = [], True
+    for key, tol in nc.tolerances.items():
+        sign = _metric_direction(key)
+        a, b = metric_value(champion, key), metric_value(challenger, key)
+        if not (np.isfinite(a) or np.isfinite(b)):
+            continue  # a target neither model predicts
+        passed = bool(sign * (b - a) >= -tol)
+        ok &= passed
+        checks.append({"metric": key, "champion": a, "challenger": b, "tolerance": tol,
+                       "passed": passed})
+    sign = _metric_direction(nc.main_metric)
+    a, b = metric_value(champion, nc.main_metric), metric_value(challenger, nc.main_metric)
+    main_ok = bool(sign * (b - a) >= 0)
+    checks.append({"metric": nc.main_metric, "champion": a, "challenger": b, "tolerance": 0.0,
+                   "passed": main_ok, "main": True})
+    failed = [c["metric"] for c in checks if not c["passed"]]
+    return {"promote": bool(ok and main_ok), "checks": checks,
+            "reason": "no gate regressed and the main metric did not get worse" if ok and main_ok
+            else f"not promoted: {', '.join(failed)} regressed"}
+
+
+# ---- bookkeeping --------------------------------------------------------------------------
+def nightly_dir(name: str) -> Path:
+    return model_dir(name) / "nightly"
+
+
+def history_path(name: str) -> Path:
+    return nightly_dir(name) / "history.jsonl"
+
+
+def read_history(name: str) -> list[dict]:
+    path = history_path(name)
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut by a crash mid-append
+            log.warning("ignoring a damaged line in %s", path)
+    return out
+
+
+def _append_history(name: str, entry: dict) -> None:
+    path = history_path(name)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as fh:
+        fh.write(json.dumps(entry, default=float) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+@contextmanager
+def round_lock(name: str):
+    """An exclusive, non-blocking flock on models/<name>/nightly.lock."""
+    path = model_dir(name) / "nightly.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        holder = fh.read().strip() or "unknown"
+        fh.close()
+        raise NightlyLocked(f"another nightly round is running ({holder}; lock {path}); this "
+                            "one is refused. Wait for it to finish.") from None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}")
+        fh.flush()
+        yield
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def _pending_round(name: str) -> tuple[int, dict]:
+    """The round to work on: an unfinished one, or the next."""
+    base = nightly_dir(name)
+    rounds = sorted(int(p.name.split("-")[1]) for p in base.glob("round-*")
+                    if p.name.split("-")[1].isdigit()) if base.exists() else []
+    for k in rounds:
+        state = json.loads((base / f"round-{k}" / "state.json").read_text()) \
+            if (base / f"round-{k}" / "state.json").exists() else {"step": "start"}
+        if state.get("step") != "done":
+            return k, state
+    return (rounds[-1] + 1 if rounds else 1), {"step": "start"}
+
+
+# ---- the round ----------------------------------------------------------------------------
+def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
+              _crash_before: str | None = None) -> dict:
+    """One nightly round (or the rest of an interrupted one); returns its history entry.
+
+    _crash_before: a step name at which to stop with an exception (tests of interruption)."""
+    tc = training_config(cfg)
+    nc = nightly_config(cfg, n)
+    name = tc.model_name
+    dataset = tc.dataset or cfg.dataset.name
+    with round_lock(name):
+        k, state = _pending_round(name)
+        folder = nightly_dir(name) / f"round-{k}"
+        folder.mkdir(parents=True, exist_ok=True)
+
+        def save(step: str, **info):
+            state.update(step=step, **info)
+            write_json_atomic(folder / "state.json", state)
+
+        def crash(step: str):
+            if _crash_before == step:
+                raise RuntimeError(f"simulated crash before {step}")
+
+        if state["step"] == "start":
+            pointer = read_champion(name)
+            if pointer is None:
+                raise ConfigError(f"model {name!r} has no champion: run `make train` first")
+            save("select", champion=pointer["version"], started=time.time())
+        store = DatasetStore(dataset)
+        tag = f"nightly-{name}-round{k:04d}"
+        if state["step"] == "select":
+            path = store.extra_part_path("train", tag)
+            if not path.exists():  # an earlier attempt may have written it already
+                champ, _ = load_version(name, state["champion"])
+                new = _grow(champ, cfg, nc, k, progress)
+                crash("write_part")
+                store.write_extra_part("train", tag, new)
+            store.register_extra("train", path, "nightly", round=k)
+            save("train", new_rows=int(pd.read_parquet(path, columns=["sample_id"]).shape[0]))
+        if state["step"] == "train":
+            crash("train")
+            champ_man = load_version(name, state["champion"])[1]
+            train_df = load_dataset(dataset, "train")
+            train_df = train_df[train_df["status"] == "ok"].reset_index(drop=True)
+            space = store.read_manifest()["config"]["space"]
+            sur = fit_surrogate(champ_man["variant"], train_df, space, tc, progress)
+            manifest = {"dataset": {"name": dataset, "hash": dataset_hash(dataset),
+                                    "train_rows": len(train_df)},
+                        "config": cfg.to_dict(), "seeds": {"training": tc.seed},
+                        "variant": champ_man["variant"],
+                        "nightly": {"round": k, "parent": state["champion"]}}
+            vid = register(name, sur, manifest)
+            save("decide", challenger=vid, train_rows=len(train_df))
+        if state["step"] == "decide":
+            crash("decide")
+            entry = _decide_step(name, dataset, state, k, tag, nc, tc)
+            crash("promote")
+            if entry["decision"]["promote"]:
+                current = read_champion(name)
+                if current is None or current["version"] != state["challenger"]:
+                    promote(name, state["challenger"], f"nightly round {k}: "
+                            + entry["decision"]["reason"], round=k)
+            save("done", finished=time.time())
+            write_nightly_report(name)
+            return entry
+    raise RuntimeError(f"round {k} in an unknown state {state}")
+
+
+def _grow(champ, cfg: Config, nc: NightlyConfig, k: int, progress) -> pd.DataFrame:
+    """Select and simulate the round's new designs (sample ids nightly-<k>-<i>)."""
+    pool = sample_designs(cfg.space, nc.pool, nc.seed + k, f"nightly{k}", optimization=None)
+    chosen = select_designs(champ, pool, nc.n, nc.boundary_fraction)
+    log.info("round %d: %d of %d pool designs chosen", k, len(chosen), len(pool))
+    sim = cfg.simulation
+    rows = evaluate(chosen[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
+                    free_run_s=sim.free_run_s)
+    rows.insert(0, "sample_id", chosen["sample_id"].to_numpy())
+    return rows[["sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS]]
+
+
+def _decide_step(name, dataset, state, k, tag, nc, tc) -> dict:
+    done = [h for h in read_history(name) if h.get("round") == k]
+    if done:  # the decision was recorded before a crash; finish from it
+        return done[-1]
+    hold = load_dataset(dataset, "holdout")
+    hold = hold[hold["status"] == "ok"].reset_index(drop=True)
+    new = DatasetStore(dataset).read_split("train")
+    new = new[new["sample_id"].str.startswith(f"nightly{k}-") & (new["status"] == "ok")]
+    new = new.reset_index(drop=True)
+    out = {}
+    for role in ("champion", "challenger"):
+        sur, _ = load_version(name, state[role])
+        m_hold, _ = evaluate_surrogate(sur, hold, tc)
+        m_new = evaluate_surrogate(sur, new, tc)[0] if len(new) > 5 else None
+        out[role] = {"version": state[role], "holdout": m_hold, "new_points": m_new}
+    decision = decide(out["champion"]["holdout"], out["challenger"]["holdout"], nc)
+    entry = {"round": k, "time": time.time(), "champion": state["champion"],
+             "challenger": state["challenger"], "train_rows": state.get("train_rows"),
+             "new_rows": state.get("new_rows"), "decision": decision,
+             "metrics": out}
+    _append_history(name, entry)
+    return entry
+
+
+def write_nightly_report(name: str) -> Path:
+    from rom.tables import markdown_table
+    from training.plots import nightly_rounds
+
+    hist = read_history(name)
+    base = nightly_dir(name)
+    rows = []
+    for h in hist:
+        ch, cl = h["metrics"]["champion"]["holdout"], h["metrics"]["challenger"]["holdout"]
+        rows.append({"round": h["round"], "train rows": h.get("train_rows"),
+                     "promoted": h["decision"]["promote"],
+                     "champion margin band RMSE": ch["stability_margin"]["band_rmse"],
+                     "challenger margin band RMSE": cl["stability_margin"]["band_rmse"],
+                     "champion stable acc": ch["stable"]["accuracy"],
+                     "challenger stable acc": cl["stable"]["accuracy"],
+                     "champion OASPL RMSE": ch.get("oaspl_proxy_db", {}).get("rmse"),
+                     "challenger OASPL RMSE": cl.get("oaspl_proxy_db", {}).get("rmse")})
+    df = pd.DataFrame(rows)
+    if len(df):
+        nightly_rounds(df, base / "rounds.png")
+    last = hist[-1] if hist else None
+    lines = [f"# Nightly retraining: model `{name}`", ""]
+    if last:
+        lines += [f"Round {last['round']}: {last['decision']['reason']}.", "",
+                  markdown_table(pd.DataFrame(last["decision"]["checks"])), ""]
+    lines += ["## All rounds (holdout metrics)", "", markdown_table(df) if len(df) else "none",
+              "", "![metrics across rounds](rounds.png)", ""]
+    path = base / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def run_nightly_cli(cfg: Config, n: int | None = None) -> int:
+    try:
+        entry = run_round(cfg, n)
+    except NightlyLocked as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+    d = entry["decision"]
+    print(f"nightly round {entry['round']}: {'PROMOTED' if d['promote'] else 'kept champion'} "
+          f"({d['reason']}); challenger {entry['challenger']}, champion was "
+          f"{entry['champion']}; report {nightly_dir(training_config(cfg).model_name)}/report.md")
+    for c in d["checks"]:
+        print(f"  {c['metric']:<28} champion {c['champion']:.5g}  challenger "
+              f"{c['challenger']:.5g}  {'ok' if c['passed'] else 'REGRESSED'}")
+    return 0
+
+
