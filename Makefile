@@ -59,7 +59,7 @@ test: $(STAMP)  ## ruff + pytest (slow physics checks in their short form)
 test-full: $(STAMP)  ## the slow physics checks in full
 	$(BIN)/python -m pytest -q --full
 
-all: dataset train  ## set-up, then dataset -> train (-> search once built) on the embedded defaults
+all: dataset train search  ## set-up, then dataset -> train -> search on the embedded defaults
 
 clean:  ## remove generated artifacts (keeps .venv)
 	find artifacts -mindepth 1 ! -name README.md -exec rm -rf {} +
