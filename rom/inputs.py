@@ -26,27 +26,13 @@ def design_frame(designs) -> pd.DataFrame:
     """A DataFrame with exactly the design columns, in order; missing columns take the nominal.
 
     Non-design columns of a DataFrame are ignored. Unknown keys of a dict are an error."""
-    if isinstance(designs, Design):
-        rows = [designs.to_dict()]
-        return pd.DataFrame(rows, columns=list(DESIGN_COLUMNS))
-    if isinstance(designs, Mapping):
-        return design_frame(Design.from_dict(dict(designs)))
     if isinstance(designs, pd.DataFrame):
         df = pd.DataFrame(index=designs.index)
         for k in DESIGN_COLUMNS:
             df[k] = designs[k] if k in designs.columns else _NOMINAL[k]
         return df.reset_index(drop=True)
-    if isinstance(designs, (list, tuple)):
-        rows = []
-        for d in designs:
-            if isinstance(d, Mapping):
-                d = Design.from_dict(dict(d))
-            if not isinstance(d, Design):
-                raise TypeError(f"expected Design or dict of overrides, got {type(d).__name__}")
-            rows.append(d.to_dict())
-        return pd.DataFrame(rows, columns=list(DESIGN_COLUMNS))
-    raise TypeError("designs must be a Design, a dict of overrides, a list of those, or a "
-                    f"DataFrame of design columns; got {type(designs).__name__}")
+    cols = design_columns(designs)
+    return pd.DataFrame({k: cols[k] for k in DESIGN_COLUMNS})
 
 
 class DesignColumns(dict):
