@@ -73,7 +73,10 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16) 
     f_x, _, _ = _balance(p.X, p, p2, p3)
     hi = np.where(f_x <= 0, p.X, p.X + 2 * np.maximum(f_x, 0) / p.kc + 1e-12)
     f_lo, _, _ = _balance(lo, p, p2, p3)
-    f_hi, _, _ = _balance(hi, p, p2, p3)
+    f_hi = f_x.copy()  # hi = X where F(X) <= 0; beyond X only for designs pushed onto the stop
+    beyond = np.flatnonzero(f_x > 0)
+    if beyond.size:
+        f_hi[beyond] = _balance(hi[beyond], p.take(beyond), p2[beyond], p3[beyond])[0]
     bracketed = (f_lo > 0) & (f_hi <= 0)
     x = np.where(f_x <= 0, 0.5 * p.X, p.X + np.maximum(f_x, 0) / p.kc)
     active = np.flatnonzero(bracketed)  # Newton runs on the unconverged designs only

@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 
 from rom.design import Design
-from rom.evaluation import linear_outputs
 from rom.forced import ripple_level_db, ripple_response
 from rom.inputs import design_columns, prepare
+from rom.linear import linearize
 
 INPUT_KINDS = ("params", "hybrid")
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.
@@ -26,16 +26,16 @@ class FeatureError(ValueError):
 def rom_features(params) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The ROM feature columns of validated designs and a mask of designs whose equilibrium
     converged. growth_rate_rom = asinh(sigma_max / 100 s^-1) keeps the huge real poles tame."""
-    cols, lin = linear_outputs(params)
+    lin = linearize(params)
     forced = ripple_response(params, lin)
     f_r = params.wr / (2 * np.pi)
     out = {
-        "stability_margin_rom": cols["stability_margin"],
-        "freq_khz_rom": cols["freq_hz"] / 1e3,
-        "growth_rate_rom": np.arcsinh(cols["sigma_max_per_s"] / 100.0),
-        "x_eq_mm_rom": cols["x_eq_mm"],
-        "p_in_mpa_rom": cols["p_in_mpa"],
-        "on_stop_rom": np.asarray(cols["on_stop"], dtype=float),
+        "stability_margin_rom": lin.margin,
+        "freq_khz_rom": lin.freq_hz / 1e3,
+        "growth_rate_rom": np.arcsinh(lin.sigma_max_per_s / 100.0),
+        "x_eq_mm_rom": lin.eq.x * 1e3,
+        "p_in_mpa_rom": lin.eq.p1 / 1e6,
+        "on_stop_rom": np.asarray(lin.eq.on_stop, dtype=float),
         "ripple_level_rom_db": ripple_level_db(forced["p3_amp_pa"], f_r),
         "x_ripple_log_mm_rom": np.log10(forced["x_amp_m"] * 1e3 + 1e-6),
     }

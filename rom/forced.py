@@ -7,18 +7,15 @@ import numpy as np
 
 from rom.linear import LinearBatch
 from rom.metrics import P_REF_PA, a_weighting_db
-from rom.model import vector_field
+from rom.model import bulk_modulus
 from rom.params import ModelParams
 
 
 def ripple_response(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
     """Amplitudes of x [m] and p3 [Pa] forced by Qin = Q0 eps sin(w_r t) through the Jacobian:
-    v = (j w_r I - J)^-1 B Q0 eps, B = df/dQin (f is affine in Qin)."""
-    y = lin.eq.y.T
-    dq = p.Q0 * 1e-3
-    f0 = vector_field(0.0, y, p, qin=p.Q0)
-    f1 = vector_field(0.0, y, p, qin=p.Q0 + dq)
-    b = ((f1 - f0) / dq).T  # (n, 5), exact up to rounding
+    v = (j w_r I - J)^-1 B Q0 eps, B = df/dQin = E_e(p1) / V1 on the p1 row (Eq. 6)."""
+    b = np.zeros((p.n, 5))
+    b[:, 2] = bulk_modulus(lin.eq.p1, p)[0] / p.V1
     ok = np.isfinite(lin.jacobian).all(axis=(1, 2)) & np.isfinite(b).all(axis=1)
     amp_x = np.full(p.n, np.nan)
     amp_p3 = np.full(p.n, np.nan)

@@ -184,3 +184,17 @@ def test_import_rom_pulls_in_no_torch_optuna_or_dask():
     code = ("import sys, rom; bad = [m for m in ('torch', 'optuna', 'dask') if m in "
             "sys.modules]; print(bad); sys.exit(1 if bad else 0)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+def test_ripple_input_vector_is_the_derivative_of_the_vector_field_in_qin():
+    """B = df/dQin of rom.forced equals a finite difference of the model (f is affine in Qin)."""
+    from rom.model import bulk_modulus, vector_field
+
+    p = prepare([Design(), Design(orifice_diameter_mm=2.5, air_fraction_pct=1.0)]).params
+    lin = linearize(p)
+    y = lin.eq.y.T
+    dq = p.Q0 * 1e-4
+    fd = (vector_field(0.0, y, p, qin=p.Q0 + dq) - vector_field(0.0, y, p, qin=p.Q0)) / dq
+    b = bulk_modulus(lin.eq.p1, p)[0] / p.V1
+    assert np.allclose(fd[2], b, rtol=1e-6)
+    assert np.allclose(np.delete(fd, 2, axis=0), 0.0, atol=1e-6 * b.max())
