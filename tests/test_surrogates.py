@@ -55,7 +55,7 @@ def test_linear_ripple_response_matches_the_nonlinear_simulation_of_a_stable_des
     lin = linearize(p)
     amp = ripple_response(p, lin)["p3_amp_pa"]
     level = ripple_level_db(amp, d.ripple_freq_hz)[0]
-    sim = evaluate(d)
+    sim = evaluate(d, method="reference")  # one design: LSODA is the quick one
     assert sim["status"][0] == "ok" and not sim["self_excited"][0]
     assert abs(level - sim["oaspl_proxy_db"][0]) < 1.0
 
