@@ -5,7 +5,7 @@ verdicts, OASPL proxy within 1.0 dB on self-excited designs and 0.5 dB on the ot
 within 3 % or 0.005 mm), the same for the fast simulator at half its step, and the batched
 linear analysis (designs/s for 100,000 designs, agreement with linear_stability).
 
-    python benchmarks/bench_simulator.py [--n-ref 64] [--batch 512] [--seed 7]
+    python benchmarks/bench_simulator.py [--n-ref 64] [--batch 4096] [--seed 7]
 """
 
 from __future__ import annotations
@@ -65,14 +65,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-ref", type=int, default=64, help="LHS designs run by both methods")
-    ap.add_argument("--batch", type=int, default=512, help="fast batch size (>= n-ref + 4)")
+    ap.add_argument("--batch", type=int, default=4096, help="fast batch size (>= n-ref + 4)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--skip-half-step", action="store_true")
     a = ap.parse_args(argv)
     common = bench_set(a.n_ref, a.seed)
     n_common = len(common)
     filler = sample_designs(load_config().space, max(a.batch - n_common, 0), a.seed + 1,
-                            "fill")[list(DESIGN_COLUMNS)]
+                            "fill", optimization=None)[list(DESIGN_COLUMNS)]
     batch = pd.concat([common, filler], ignore_index=True)
 
     t0 = time.perf_counter()
