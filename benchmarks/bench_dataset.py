@@ -1,6 +1,6 @@
 """Dataset throughput: the same designs in-process against a 2-worker LocalCluster.
 
-    python benchmarks/bench_dataset.py [--n 200] [--chunk 50]
+    python benchmarks/bench_dataset.py [--n 2000] [--chunk 1000]
 """
 import argparse
 import tempfile
@@ -20,9 +20,9 @@ def run(n, chunk, extra, root):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=200)
-    ap.add_argument("--chunk", type=int, default=50)
-    a = ap.parse_args()
+    ap.add_argument("--n", type=int, default=2000)
+    ap.add_argument("--chunk", type=int, default=1000)
+    a, _ = ap.parse_known_args()
     with tempfile.TemporaryDirectory() as tmp:
         r_in = run(a.n, a.chunk, ["dataset.in_process=true", 'dataset.name="a"'], Path(tmp))
         r_dask = run(a.n, a.chunk, ["dataset.workers=2", 'dataset.name="b"'], Path(tmp))
