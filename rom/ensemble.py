@@ -107,6 +107,7 @@ class MLPEnsemble:
             Y = Y[:, None]
         if not (np.isfinite(X).all() and np.isfinite(Y).all()):
             raise ValueError("MLPEnsemble.fit: X and Y must be finite (drop failed rows first)")
+        self._np_ = None  # the numpy copy of the weights, made on first small prediction
         has_labels = labels is not None
         lab = (np.asarray(labels, dtype=np.float32) if has_labels
                else np.zeros(len(X), np.float32))
@@ -206,27 +207,56 @@ class MLPEnsemble:
         return nll
 
     # ---- prediction ----------------------------------------------------------------------
+    SMALL_BATCH = 256  # rows up to which prediction runs in numpy (no torch dispatch/threads)
+
     def _members(self, X, chunk: int = 8192):
-        """Member means, variances and probabilities, in row chunks (cache-sized)."""
+        """Member means, variances and probabilities (numpy, (M, n, t)), in row chunks."""
+        X = np.asarray(X, dtype=np.float32)
+        if len(X) <= self.SMALL_BATCH:
+            return self._members_numpy(X)
         net = self.net_
         dev = net.x_mean.device
-        x_all = torch.as_tensor(np.asarray(X, dtype=np.float32), device=dev)
+        x_all = torch.as_tensor(X, device=dev)
         outs = []
         with torch.inference_mode():
-            for s in range(0, max(len(x_all), 1), chunk):
+            for s in range(0, len(x_all), chunk):
                 x = ((x_all[s:s + chunk] - net.x_mean) / net.x_scale).expand(
                     self.n_members, -1, -1)
                 outs.append(net(x))
-        mean, log_var, logit = (torch.cat(o, dim=1) for o in zip(*outs))
-        ys = net.y_scale
-        return (mean * ys + net.y_mean), log_var.exp() * ys**2, torch.sigmoid(logit)
+        mean, log_var, logit = (torch.cat(o, dim=1).cpu().numpy() for o in zip(*outs))
+        return self._unscale(mean, log_var, logit)
+
+    def _members_numpy(self, X):
+        """The same forward pass in numpy: a single query costs microseconds, not a torch
+        dispatch per layer, and is not slowed by intra-op threads on a busy machine."""
+        if getattr(self, "_np_", None) is None:
+            sd = {k: v.detach().cpu().numpy() for k, v in self.net_.state_dict().items()}
+            n_layers = len(self.net_.layers)
+            self._np_ = (sd, [(sd[f"layers.{i}.weight"], sd[f"layers.{i}.bias"])
+                              for i in range(n_layers)] + [(sd["head.weight"], sd["head.bias"])])
+        sd, layers = self._np_
+        h = ((X - sd["x_mean"]) / sd["x_scale"])[None]
+        for w, b in layers[:-1]:
+            h = h @ w + b
+            h = h / (1 + np.exp(-h))  # SiLU
+        out = h @ layers[-1][0] + layers[-1][1]
+        t = self.n_targets_
+        return self._unscale(out[..., :t], np.clip(out[..., t:2 * t], -12.0, 6.0),
+                             out[..., 2 * t])
+
+    def _unscale(self, mean, log_var, logit):
+        net = self.net_
+        ys = net.y_scale.cpu().numpy()
+        ym = net.y_mean.cpu().numpy()
+        return (mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float), \
+            1 / (1 + np.exp(-logit.astype(float)))
 
     def _predict_scaled(self, X):
         mean, var, _ = self._members(X)
         mu = mean.mean(0)
-        total = var.mean(0) + mean.var(0, unbiased=False)
-        sd = total.sqrt() * self.net_.std_calibration
-        return mu.cpu().numpy().astype(float), sd.cpu().numpy().astype(float)
+        total = var.mean(0) + mean.var(0)
+        sd = np.sqrt(total) * self.net_.std_calibration.cpu().numpy()
+        return mu, sd
 
     def predict(self, X, return_std: bool = False):
         mu, sd = self._predict_scaled(X)
@@ -236,7 +266,7 @@ class MLPEnsemble:
         if not self.has_labels_:
             raise RuntimeError("this ensemble was fitted without labels")
         _, _, prob = self._members(X)
-        return prob.mean(0).cpu().numpy().astype(float)
+        return prob.mean(0)
 
     # ---- persistence ---------------------------------------------------------------------
     def hyperparameters(self) -> dict:
@@ -257,6 +287,7 @@ class MLPEnsemble:
         net.load_state_dict(state)  # strict: a shape or key mismatch raises
         net.to(pick_device(device)).eval()
         est.net_ = net
+        est._np_ = None
         est.n_features_in_ = hyper["n_features_in"]
         est.n_targets_ = hyper["n_targets"]
         est.has_labels_ = hyper["has_labels"]

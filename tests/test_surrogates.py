@@ -31,6 +31,10 @@ def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
     assert np.sqrt(np.mean((mu[:, 0] - truth) ** 2)) < 0.1
     cover = np.mean(np.abs(y[900:] - mu[:, 0]) <= 1.645 * sd[:, 0])
     assert 0.8 <= cover <= 0.98
+    # the numpy path of small queries gives the torch path's numbers
+    small_mu, small_sd = est.predict(x[900:910], return_std=True)
+    assert np.allclose(small_mu, mu[:10], atol=1e-5) and np.allclose(small_sd, sd[:10], rtol=1e-4)
+    assert len(x[900:]) > est.SMALL_BATCH
     # the spread knows where it has never seen data
     far = est.predict(np.array([[6.0, 6.0]]), return_std=True)[1][0, 0]
     assert far > 3 * np.median(sd)
