@@ -5,7 +5,12 @@ verdicts, OASPL proxy within 1.0 dB on self-excited designs and 0.5 dB on the ot
 within 3 % or 0.005 mm), the same for the fast simulator at half its step, and the batched
 linear analysis (designs/s for 100,000 designs, agreement with linear_stability).
 
-    python benchmarks/bench_simulator.py [--n-ref 64] [--batch 4096] [--seed 7]
+Each design's own conditioning is measured too (fast runs with the flow moved by 1e-10): a
+chattering design can be chaotic, and then no solver reproduces another's OASPL to 1 dB. The
+figures are printed for all designs and for the well-conditioned ones; for the chaotic ones the
+check is that the reference lies inside the design's own spread (plus the tolerance).
+
+    python benchmarks/bench_simulator.py [--n-ref 64] [--batch 1024] [--seed 7]
 """
 
 from __future__ import annotations
@@ -32,32 +37,65 @@ def bench_set(n: int, seed: int) -> pd.DataFrame:
     return pd.concat([paper, lhs], ignore_index=True)
 
 
-def compare(ref: pd.DataFrame, fast: pd.DataFrame, label: str) -> dict:
+def sensitivity(designs: pd.DataFrame, rel: float = 1e-10) -> dict:
+    """Range of the fast outputs when the supply flow moves by +-rel and +-2 rel: the design's
+    own conditioning. A chattering design can be chaotic: its OASPL over the 0.1 s window then
+    moves by about 1 dB under a 1e-12 change of anything, whichever solver runs it."""
+    runs = [evaluate(designs)]
+    for k in (-2, -1, 1, 2):
+        d = designs.copy()
+        d["flow_lpm"] = d["flow_lpm"] * (1 + k * rel)
+        runs.append(evaluate(d))
+    out = {}
+    for c in ("oaspl_proxy_db", "x_pp_mm"):
+        v = np.stack([r[c].to_numpy(dtype=float) for r in runs])
+        out[c] = (v.min(axis=0), v.max(axis=0))
+    return out
+
+
+def compare(ref: pd.DataFrame, fast: pd.DataFrame, label: str, sens: dict) -> dict:
     ok = (ref["status"] == "ok") & (fast["status"] == "ok")
     se_ref = ref["self_excited"].astype(bool)
     verdict = (se_ref == fast["self_excited"].astype(bool))[ok]
-    d_db = (fast["oaspl_proxy_db"] - ref["oaspl_proxy_db"]).abs()[ok]
-    tol_db = np.where(se_ref[ok], 1.0, 0.5)
-    dx = (fast["x_pp_mm"] - ref["x_pp_mm"]).abs()[ok]
-    x_ok = (dx <= 0.03 * ref["x_pp_mm"][ok]) | (dx <= 0.005)
+    d_db = (fast["oaspl_proxy_db"] - ref["oaspl_proxy_db"]).abs()
+    tol_db = pd.Series(np.where(se_ref, 1.0, 0.5), index=ref.index)
+    dx = (fast["x_pp_mm"] - ref["x_pp_mm"]).abs()
+    tol_x = np.maximum(0.03 * ref["x_pp_mm"], 0.005)
+    db_ok, x_ok = d_db <= tol_db, dx <= tol_x
+    lo_db, hi_db = sens["oaspl_proxy_db"]
+    lo_x, hi_x = sens["x_pp_mm"]
+    chaotic = pd.Series((hi_db - lo_db > tol_db) | (hi_x - lo_x > tol_x), index=ref.index)
+    r_db, r_x = ref["oaspl_proxy_db"], ref["x_pp_mm"]
+    in_spread = ((r_db >= lo_db - tol_db) & (r_db <= hi_db + tol_db)
+                 & (r_x >= lo_x - tol_x) & (r_x <= hi_x + tol_x))
+    well = ok & ~chaotic
     out = {
         "designs compared": int(ok.sum()),
         "self_excited verdicts equal": f"{int(verdict.sum())}/{len(verdict)}",
-        "OASPL max |diff| self-excited [dB]": float(d_db[se_ref[ok]].max()) if se_ref[ok].any()
+        "OASPL max |diff| self-excited [dB]": float(d_db[ok & se_ref].max()) if (ok & se_ref).any()
         else float("nan"),
-        "OASPL max |diff| others [dB]": float(d_db[~se_ref[ok]].max()),
-        "OASPL within tolerance": f"{int((d_db <= tol_db).sum())}/{len(d_db)}",
-        "x_pp within 3 % or 0.005 mm": f"{int(x_ok.sum())}/{len(x_ok)}",
+        "OASPL max |diff| others [dB]": float(d_db[ok & ~se_ref].max()),
+        "OASPL within tolerance": f"{int(db_ok[ok].sum())}/{int(ok.sum())}",
+        "x_pp within 3 % or 0.005 mm": f"{int(x_ok[ok].sum())}/{int(ok.sum())}",
+        "well-conditioned designs": int(well.sum()),
+        "  OASPL and x_pp within tolerance": f"{int((db_ok & x_ok)[well].sum())}/{int(well.sum())}",
+        "  OASPL max |diff| self-excited [dB]": float(d_db[well & se_ref].max())
+        if (well & se_ref).any() else float("nan"),
+        "chaotic designs (own spread > tolerance)": int((ok & chaotic).sum()),
+        "  other side inside own spread +- tol": f"{int(in_spread[ok & chaotic].sum())}/"
+                                                 f"{int((ok & chaotic).sum())}",
     }
     print(f"\n{label}")
     for k, v in out.items():
-        print(f"  {k:40s} {v:.3f}" if isinstance(v, float) else f"  {k:40s} {v}")
-    worst = (d_db / tol_db).sort_values(ascending=False).index[:3]
+        print(f"  {k:42s} {v:.3f}" if isinstance(v, float) else f"  {k:42s} {v}")
+    worst = (d_db[ok] / tol_db[ok]).sort_values(ascending=False).index[:3]
     cols = ["orifice_diameter_mm", "flow_lpm", "stability_margin"]
     print("  worst OASPL cases:")
     for i in worst:
-        print(f"    {ref.loc[i, cols].round(3).to_dict()} ref {ref.loc[i, 'oaspl_proxy_db']:.2f} "
-              f"fast {fast.loc[i, 'oaspl_proxy_db']:.2f} self_excited {bool(se_ref[i])}")
+        print(f"    {ref.loc[i, cols].round(3).to_dict()} ref {r_db[i]:.2f} "
+              f"fast {fast.loc[i, 'oaspl_proxy_db']:.2f} (own spread {lo_db[i]:.2f}.."
+              f"{hi_db[i]:.2f}) x_pp ref {r_x[i]:.3f} fast {fast.loc[i, 'x_pp_mm']:.3f} "
+              f"self_excited {bool(se_ref[i])}")
     return out
 
 
@@ -65,7 +103,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-ref", type=int, default=64, help="LHS designs run by both methods")
-    ap.add_argument("--batch", type=int, default=4096, help="fast batch size (>= n-ref + 4)")
+    ap.add_argument("--batch", type=int, default=1024, help="fast batch size (>= n-ref + 4)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--skip-half-step", action="store_true")
     a = ap.parse_args(argv)
@@ -89,14 +127,24 @@ def main(argv=None):
     print(f"ratio fast/reference: {r_fast / r_ref:.0f}x")
     se = ref["self_excited"].astype(bool)
     print(f"(reference set: {int(se.sum())} self-excited of {n_common})")
-    compare(ref, fast.iloc[:n_common].reset_index(drop=True), "fast against reference")
+    t0 = time.perf_counter()
+    one = evaluate(common, solver_options={"threads": 1})
+    t_one = time.perf_counter() - t0
+    print(f"fast on one thread: {n_common} designs in {t_one:.1f} s -> {n_common / t_one:.2f} "
+          f"designs/s, ratio {n_common / t_one / r_ref:.0f}x (the reference uses one core)")
+    fast_c = fast.iloc[:n_common].reset_index(drop=True)
+    assert np.allclose(one["oaspl_proxy_db"], fast_c["oaspl_proxy_db"], equal_nan=True)
+    t0 = time.perf_counter()
+    sens = sensitivity(common)
+    print(f"\nconditioning: fast runs with the flow moved by +-1e-10 and +-2e-10 "
+          f"({time.perf_counter() - t0:.1f} s)")
+    compare(ref, fast_c, "fast against reference", sens)
     if not a.skip_half_step:
         t0 = time.perf_counter()
         half = evaluate(common, solver_options={"substeps": 2 * FAST_SUBSTEPS})
         print(f"\nfast at half step: {time.perf_counter() - t0:.1f} s for {n_common} designs")
-        compare(fast.iloc[:n_common].reset_index(drop=True), half,
-                "fast at half the step against fast (step halving)")
-        compare(ref, half, "fast at half the step against reference")
+        compare(fast_c, half, "fast at half the step against fast (step halving)", sens)
+        compare(ref, half, "fast at half the step against reference", sens)
 
     space = load_config().space
     big = sample_designs(space, 1000, a.seed + 2, "lin").sample(100_000, replace=True,

@@ -63,11 +63,24 @@ def plan(cfg: Config) -> dict[str, pd.DataFrame]:
             "holdout": sample_designs(cfg.space, n_hold, ds.holdout_seed, "holdout")}
 
 
+def _worker_threads() -> int | None:
+    """Threads of the Dask worker running this task; None in-process (every core)."""
+    try:
+        from distributed import get_worker
+
+        return int(get_worker().state.nthreads)
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+
 def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
-    """One task: the physics for a chunk of designs (runs on a worker; no file access)."""
+    """One task: the physics for a chunk of designs (runs on a worker; no file access).
+    On a Dask worker the compiled integrator uses the worker's threads, not every core."""
     t0 = time.perf_counter()
+    threads = _worker_threads()
+    options = {"threads": threads} if sim.method == "fast" and threads else None
     out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
-                   free_run_s=sim.free_run_s)
+                   free_run_s=sim.free_run_s, solver_options=options)
     out.insert(0, "sample_id", frame["sample_id"].to_numpy())
     out["eval_seconds"] = (time.perf_counter() - t0) / max(len(frame), 1)
     return out

@@ -74,7 +74,7 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
 
 def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
-             background_db: float = 40.0, chunk_size: int = 4096,
+             background_db: float = 40.0, chunk_size: int = 1024,
              simulate: bool = True, solver_options: dict | None = None,
              free_run_s: float = FREE_RUN_S) -> pd.DataFrame:
     """Design columns followed by the outputs of PHYSICS.md §4, one row per design.

@@ -1,0 +1,237 @@
+"""Compiled (numba) kernel of the fast integrator: the vector field of `rom.model` for one
+design in scalar form, and the fixed-step ROS2 loop, parallel over designs (prange).
+
+The numpy `rom.model.vector_field` stays the definition; `tests/test_fast_kernel.py` checks this
+copy against it (values and Jacobian) on random states.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from rom.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
+
+# Row of each parameter in the packed (N_PARAMS, n) array.
+PARAM_ORDER = ("A1", "As", "Aor", "d1", "d_or", "sa", "ca", "m", "K", "x0", "X", "cv", "L",
+               "V1", "V2", "V3", "Gret", "Q0", "pt", "rho", "nu", "E", "eps", "wr", "cd_seat",
+               "cd_or", "lam_c", "kj", "kc", "cc", "Fc", "a0", "paper_force")
+(A1, AS, AOR, D1, D_OR, SA, CA, M, K, X0, XMAX, CV, L, V1, V2, V3, GRET, Q0, PT, RHO, NU, E,
+ EPS, WR, CD_SEAT, CD_OR, LAM_C, KJ, KC, CC, FC, A0, PAPER) = range(len(PARAM_ORDER))
+_Z_SMALL = 1e-8
+_VC = COULOMB_VELOCITY_M_S
+GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
+
+
+def pack_params(p: ModelParams) -> np.ndarray:
+    """(N_PARAMS, n) float array of the designs, rows in PARAM_ORDER."""
+    return np.ascontiguousarray(np.stack([np.asarray(getattr(p, f), dtype=float)
+                                          for f in PARAM_ORDER]).T)
+
+
+@njit(cache=True, inline="always")
+def _bulk(pr, q):
+    """E_e(p) and dE_e/dp (rom.model.bulk_modulus)."""
+    a0 = q[A0]
+    if a0 <= 0.0:
+        return q[E], 0.0
+    pa = max(pr, 1e3)
+    a = a0 * (P_ATM / pa) ** (1 / GAMMA_AIR)
+    a_p = -a / (GAMMA_AIR * pa)
+    inv = (1 - a) / q[E] + a / (GAMMA_AIR * pa)
+    inv_p = 0.0
+    if pr > 1e3:
+        inv_p = -a_p / q[E] + a_p / (GAMMA_AIR * pa) - a / (GAMMA_AIR * pa * pa)
+    return 1 / inv, -inv_p / (inv * inv)
+
+
+@njit(cache=True, inline="always")
+def vector_field_1(t, y, q, dy, jac, want_jac):
+    """dy/dt of one design (rom.model.vector_field) into dy (5,); the Jacobian into jac (5, 5)
+    when want_jac. y (5,), q: the design's packed parameters."""
+    x, v, p1, p2, p3 = y[0], y[1], y[2], y[3], y[4]
+    qin = q[Q0] * (1 + q[EPS] * math.sin(q[WR] * t))
+    aa = q[AS] - q[A1]
+    rho = q[RHO]
+    # seat flow, Eq. (3)-(5)
+    dp = p1 - p2
+    xs = max(x, 0.0)
+    sa, ca, d1, cd = q[SA], q[CA], q[D1], q[CD_SEAT]
+    kappa = 4 * sa / (q[NU] * q[LAM_C])
+    area = math.pi * xs * sa * (d1 - xs * sa * ca)
+    a_x = math.pi * sa * (d1 - 2 * xs * sa * ca)
+    sgn = 1.0 if dp > 0 else (-1.0 if dp < 0 else 0.0)
+    u = math.sqrt(2 * abs(dp) / rho)
+    z = kappa * xs * u
+    th = math.tanh(z)
+    s = 1 - th * th
+    qs = cd * sgn * u * area * th
+    qs_x = cd * sgn * u * (a_x * th + area * s * kappa * u)
+    # return orifices, Eq. (8)
+    dpo = p2 - p3
+    ko = 2 * q[D_OR] / (q[NU] * q[LAM_C])
+    uo = math.sqrt(2 * abs(dpo) / rho)
+    zo = ko * uo
+    tho = math.tanh(zo)
+    sgo = 1.0 if dpo > 0 else (-1.0 if dpo < 0 else 0.0)
+    coa = q[CD_OR] * q[AOR]
+    q23 = coa * sgo * uo * tho
+    qret = q[GRET] * (p3 - q[PT])  # Eq. (10)
+    # steady flow force, Eq. (26)/(31)
+    paper = q[PAPER] > 0.5
+    if paper:
+        geo = q[KJ] * rho * (1 / q[A1] - sa / q[AOR])
+        g = geo * qs * qs
+    else:
+        kjc = q[KJ] * ca
+        g = kjc * rho * u * qs
+    # contacts
+    xm = q[XMAX]
+    pen = 0.0
+    contact = False
+    if x < 0:
+        pen, contact = x, True
+    elif x > xm:
+        pen, contact = x - xm, True
+    fs = -q[KC] * pen - q[CC] * v if contact else 0.0
+    rl = rho * q[L]
+    thv = math.tanh(v / _VC) if q[FC] != 0.0 else 0.0  # Coulomb friction, smoothed
+    force = (q[A1] * p1 + aa * p2 - q[AS] * p3 - q[K] * (q[X0] + x) - q[CV] * v
+             - q[FC] * thv - g - rl * qs_x * v + fs)  # Eq. (35), (13), (14), (33)
+    n1 = qin - qs - q[A1] * v
+    n2 = qs - q23 - aa * v
+    n3 = q23 + q[AS] * v - qret
+    v2e = q[V2] + aa * x
+    v3e = q[V3] - q[AS] * x
+    e1, e1_p = _bulk(p1, q)
+    e2, e2_p = _bulk(p2, q)
+    e3, e3_p = _bulk(p3, q)
+    im = 1 / q[M]
+    dy[0] = v
+    dy[1] = force * im
+    dy[2] = e1 / q[V1] * n1
+    dy[3] = e2 / v2e * n2
+    dy[4] = e3 / v3e * n3
+    if not want_jac:
+        return
+    a_xx = -2 * math.pi * sa * sa * ca
+    qs_xx = 0.0
+    if x > 0:
+        qs_xx = cd * sgn * u * (a_xx * th + 2 * a_x * s * kappa * u
+                                - 2 * area * th * s * (kappa * u) ** 2)
+    tz = th / z if z > _Z_SMALL else 1.0
+    qs_p = cd * area * kappa * xs * (tz + s) / rho
+    qs_xp = cd / rho * (a_x * kappa * xs * (tz + s) + 2 * area * kappa * s * (1 - z * th))
+    tzo = tho / zo if zo > _Z_SMALL else 1.0
+    q23_p = coa * ko * (tzo + 1 - tho * tho) / rho
+    if paper:
+        g_x = 2 * geo * qs * qs_x
+        g_p = 2 * geo * qs * qs_p
+    else:
+        g_x = kjc * rho * u * qs_x
+        g_p = kjc * cd * area * (2 * th + z * s)
+    fs_x = -q[KC] if contact else 0.0
+    fs_v = -q[CC] if contact else 0.0
+    for i in range(5):
+        for j in range(5):
+            jac[i, j] = 0.0
+    jac[0, 1] = 1.0
+    jac[1, 0] = (-q[K] - g_x - rl * qs_xx * v + fs_x) * im
+    jac[1, 1] = (-q[CV] - q[FC] * (1 - thv * thv) / _VC - rl * qs_x + fs_v) * im
+    f_p = g_p + rl * qs_xp * v
+    jac[1, 2] = (q[A1] - f_p) * im
+    jac[1, 3] = (aa + f_p) * im
+    jac[1, 4] = -q[AS] * im
+    c1 = e1 / q[V1]
+    jac[2, 0] = -c1 * qs_x
+    jac[2, 1] = -c1 * q[A1]
+    jac[2, 2] = -c1 * qs_p + e1_p / q[V1] * n1
+    jac[2, 3] = c1 * qs_p
+    c2 = e2 / v2e
+    jac[3, 0] = c2 * (qs_x - n2 * aa / v2e)
+    jac[3, 1] = -c2 * aa
+    jac[3, 2] = c2 * qs_p
+    jac[3, 3] = -c2 * (qs_p + q23_p) + e2_p / v2e * n2
+    jac[3, 4] = c2 * q23_p
+    c3 = e3 / v3e
+    jac[4, 0] = c3 * n3 * q[AS] / v3e
+    jac[4, 1] = c3 * q[AS]
+    jac[4, 3] = c3 * q23_p
+    jac[4, 4] = -c3 * (q23_p + q[GRET]) + e3_p / v3e * n3
+
+
+@njit(cache=True, inline="always")
+def _lu5(w):
+    """In-place LU of W (5, 5) without pivoting (as rom.solvers._lu5: W = I - g h J is
+    dominated by its diagonal for the steps used)."""
+    for k in range(4):
+        inv = 1.0 / w[k, k]
+        for i in range(k + 1, 5):
+            lik = w[i, k] * inv
+            w[i, k] = lik
+            for j in range(k + 1, 5):
+                w[i, j] -= lik * w[k, j]
+
+
+@njit(cache=True, inline="always")
+def _solve5(w, b):
+    for i in range(1, 5):
+        for j in range(i):
+            b[i] -= w[i, j] * b[j]
+    for i in range(4, -1, -1):
+        for j in range(i + 1, 5):
+            b[i] -= w[i, j] * b[j]
+        b[i] /= w[i, i]
+
+
+@njit(cache=True, parallel=True)
+def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, out, alive):
+    """Fixed-step ROS2 (rom.solvers.integrate_fast) for every design i (prange):
+    W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,
+    J refreshed every `jacobian_every` steps. Sample j (time t0 + j substeps h) goes to
+    out[i, j - first] for j >= first. A non-finite state ends the design: alive[i] = False."""
+    n = params.shape[0]
+    gh = GAMMA_ROS2 * h
+    for i in prange(n):
+        q = params[i]
+        y = y0[i].copy()
+        f0 = np.empty(5)
+        f1 = np.empty(5)
+        yt = np.empty(5)
+        w = np.empty((5, 5))
+        if first == 0:
+            out[i, 0] = y
+        step = 0
+        for j in range(1, n_samples):
+            for s in range(substeps):
+                tn = t0 + ((j - 1) * substeps + s) * h
+                if step % jacobian_every == 0:
+                    vector_field_1(tn, y, q, f0, w, True)
+                    for a in range(5):
+                        for b in range(5):
+                            w[a, b] *= -gh
+                        w[a, a] += 1.0
+                    _lu5(w)
+                else:
+                    vector_field_1(tn, y, q, f0, w, False)
+                step += 1
+                _solve5(w, f0)  # k1
+                for a in range(5):
+                    yt[a] = y[a] + h * f0[a]
+                vector_field_1(tn + h, yt, q, f1, w, False)
+                for a in range(5):
+                    f1[a] -= 2 * f0[a]
+                _solve5(w, f1)  # k2
+                for a in range(5):
+                    y[a] += 1.5 * h * f0[a] + 0.5 * h * f1[a]
+            finite = True
+            for a in range(5):
+                if not math.isfinite(y[a]):
+                    finite = False
+            if not finite:
+                alive[i] = False
+                break
+            if j >= first:
+                out[i, j - first] = y

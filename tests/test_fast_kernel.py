@@ -1,0 +1,70 @@
+"""The compiled fast integrator: its scalar vector field against rom.model (the definition), one
+ROS2 step against the formula done by hand in numpy, second order, thread-count invariance."""
+import numpy as np
+import pytest
+from test_model import STATES, VARIANTS
+
+from rom import Design
+from rom.fast_kernel import GAMMA_ROS2, pack_params, vector_field_1
+from rom.inputs import prepare
+from rom.linear import linearize
+from rom.model import vector_field
+from rom.simulate import rest_state
+from rom.solvers import integrate_fast
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_compiled_vector_field_equals_the_numpy_model(variant):
+    p = prepare(Design(**VARIANTS[variant])).params
+    q = pack_params(p)[0]
+    dy, jac = np.empty(5), np.empty((5, 5))
+    for name, state in STATES.items():
+        y = np.array(state, dtype=float)
+        f_ref, j_ref = vector_field(1.3e-3, y[:, None], p, jacobian=True)
+        vector_field_1(1.3e-3, y, q, dy, jac, True)
+        np.testing.assert_allclose(dy, f_ref[:, 0], rtol=1e-12, atol=1e-12 * np.abs(f_ref).max(),
+                                   err_msg=f"{variant} / {name}: dy/dt")
+        scale = np.abs(j_ref[:, :, 0]).max(axis=1, keepdims=True)
+        np.testing.assert_allclose(jac / scale, j_ref[:, :, 0] / scale, rtol=0, atol=1e-12,
+                                   err_msg=f"{variant} / {name}: Jacobian")
+
+
+def test_one_step_is_the_ros2_formula():
+    p = prepare(Design()).params
+    y0 = np.array(STATES["opening_fast"])
+    fs = 400_000.0
+    h = 1 / fs
+    run = integrate_fast(p, y0[None], 0.0, h, fs, substeps=1, jacobian_every=1)
+    f0, jac = vector_field(0.0, y0[:, None], p, jacobian=True)
+    w = np.eye(5) - GAMMA_ROS2 * h * jac[:, :, 0]
+    k1 = np.linalg.solve(w, f0[:, 0])
+    k2 = np.linalg.solve(w, vector_field(h, (y0 + h * k1)[:, None], p)[:, 0] - 2 * k1)
+    expected = y0 + h * (1.5 * k1 + 0.5 * k2)
+    np.testing.assert_allclose(run.y[0, 1], expected, rtol=1e-11, atol=1e-15)
+
+
+def test_second_order_convergence_on_a_smooth_transient():
+    # the nominal design released 5 % off its equilibrium opening: no contact, smooth
+    p = prepare(Design(flow_lpm=9.0)).params
+    eq = linearize(p).eq
+    y0 = np.array([[eq.x[0] * 1.05, 0.0, eq.p1[0], eq.p2[0], eq.p3[0]]])
+    ends = {k: integrate_fast(p, y0, 0.0, 2e-3, 50_000.0, substeps=k).y[0, -1]
+            for k in (2, 4, 8)}
+    scale = np.array([1e-4, 1e-1, 1e5, 1e5, 1e5])
+    e1 = np.abs((ends[2] - ends[4]) / scale).max()
+    e2 = np.abs((ends[4] - ends[8]) / scale).max()
+    assert 3.0 < e1 / e2 < 5.5, (e1, e2)
+
+
+def test_thread_count_does_not_change_the_result():
+    p = prepare([Design(orifice_diameter_mm=d) for d in (1.8, 2.0, 2.2, 2.5)]).params
+    y0 = rest_state(p)
+    one = integrate_fast(p, y0, 0.0, 0.01, 50_000.0, threads=1)
+    many = integrate_fast(p, y0, 0.0, 0.01, 50_000.0)
+    np.testing.assert_array_equal(one.y, many.y)
+
+
+def test_bad_step_options_are_refused():
+    p = prepare(Design()).params
+    with pytest.raises(ValueError, match="substeps=0"):
+        integrate_fast(p, rest_state(p), 0.0, 1e-3, 50_000.0, substeps=0)
