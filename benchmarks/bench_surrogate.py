@@ -40,10 +40,14 @@ def main():
     base = sample_designs(load_config().space, 2000, 5, "bench", optimization=None)
     big = pd.concat([base] * (a.n // len(base) + 1), ignore_index=True).iloc[:a.n]
     wb.predict(big.iloc[:1000])
-    t0 = time.perf_counter()
-    out = wb.predict(big, warn=False)
-    wall = time.perf_counter() - t0
-    print(f"batch of {a.n}: {wall:.2f} s, {a.n / wall:,.0f} designs/s (target <= 2 s); "
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        out = wb.predict(big, warn=False)
+        walls.append(time.perf_counter() - t0)
+    wall = statistics.median(walls)
+    print(f"batch of {a.n}: median {wall:.2f} s of 3 (first {walls[0]:.2f} s), "
+          f"{a.n / wall:,.0f} designs/s (target <= 2 s); "
           f"{int(out['stability_margin_mean'].notna().sum())} predicted")
     return 0
 

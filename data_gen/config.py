@@ -27,7 +27,7 @@ class DatasetConfig:
     holdout_fraction: float = 0.25
     seed: int = 0
     holdout_seed: int = 1000
-    chunk_size: int = 1000
+    chunk_size: int = 500
     scheduler: str = ""
     workers: int = 0
     in_process: bool = False

@@ -63,8 +63,18 @@ def _balance(x, p: ModelParams, p2, p3):
     return f, df, dp
 
 
-def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16) -> EquilibriumBatch:
-    """Equilibria of the designs `p`; `converged` flags the ones found."""
+def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
+                      compiled: bool = True) -> EquilibriumBatch:
+    """Equilibria of the designs `p`; `converged` flags the ones found.
+
+    compiled: run the numba version (rom.equilibrium_kernel), the same algorithm one design at
+    a time; False runs this numpy one (vectorized over designs), the definition it is tested
+    against."""
+    if compiled:
+        from rom.equilibrium_kernel import solve_equilibrium_compiled
+
+        x, p1, p2, p3, ok = solve_equilibrium_compiled(p, _LO_FRACTION, max_iter, rtol)
+        return EquilibriumBatch(x, p1, p2, p3, x > p.X, ok)
     p3 = p.pt + p.Q0 / p.Gret  # Eq. (10)
     k_or = 2 * p.d_or / (p.nu * p.lam_c)
     u23 = jet_velocity_for_flow(p.Q0, p.cd_or * p.Aor, k_or)  # Eq. (8) inverted

@@ -31,7 +31,7 @@ def pack_params(p: ModelParams) -> np.ndarray:
                                           for f in PARAM_ORDER]).T)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bulk(pr, q):
     """E_e(p) and dE_e/dp (rom.model.bulk_modulus)."""
     a0 = q[A0]
@@ -47,7 +47,7 @@ def _bulk(pr, q):
     return 1 / inv, -inv_p / (inv * inv)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def vector_field_1(t, y, q, dy, jac, want_jac):
     """dy/dt of one design (rom.model.vector_field) into dy (5,); the Jacobian into jac (5, 5)
     when want_jac. y (5,), q: the design's packed parameters."""
@@ -162,7 +162,7 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
     jac[4, 4] = -c3 * (q23_p + q[GRET]) + e3_p / v3e * n3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _lu5(w):
     """In-place LU of W (5, 5) without pivoting (as rom.solvers._lu5: W = I - g h J is
     dominated by its diagonal for the steps used)."""
@@ -175,7 +175,7 @@ def _lu5(w):
                 w[i, j] -= lik * w[k, j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _solve5(w, b):
     for i in range(1, 5):
         for j in range(i):
@@ -186,7 +186,7 @@ def _solve5(w, b):
         b[i] /= w[i, i]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, out, alive):
     """Fixed-step ROS2 (rom.solvers.integrate_fast) for every design i (prange):
     W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,

@@ -68,3 +68,24 @@ def test_bad_step_options_are_refused():
     p = prepare(Design()).params
     with pytest.raises(ValueError, match="substeps=0"):
         integrate_fast(p, rest_state(p), 0.0, 1e-3, 50_000.0, substeps=0)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
+    import rom.equilibrium_kernel as ek
+    from data_gen.config import load_config
+    from data_gen.sampling import sample_designs
+    from rom.design import DESIGN_COLUMNS
+    from rom.equilibrium import solve_equilibrium
+
+    frame = sample_designs(load_config().space, 300, 4, "eq", optimization=None)
+    designs = [Design(**VARIANTS[v]) for v in VARIANTS]
+    p = prepare(list(frame[list(DESIGN_COLUMNS)].to_dict("records")) + designs).params
+    monkeypatch.setattr(ek, "PARALLEL_FROM", 1 if parallel else 10**9)
+    a = solve_equilibrium(p, compiled=False)
+    b = solve_equilibrium(p, compiled=True)
+    np.testing.assert_array_equal(a.converged, b.converged)
+    assert a.converged.mean() > 0.9
+    for f in ("x", "p1", "p2", "p3"):
+        np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=1e-10, err_msg=f)
+    np.testing.assert_array_equal(a.on_stop, b.on_stop)

@@ -1,0 +1,153 @@
+"""Compiled (numba) equilibrium: `rom.equilibrium.solve_equilibrium` one design at a time in
+scalar form, parallel over designs for big batches. In numpy a query of one design pays the
+per-operation overhead on one-element arrays about 400 times (1 ms of a 2 ms query).
+`tests/test_fast_kernel.py` checks it against the numpy version, which stays the definition.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from rom.fast_kernel import (
+    A1,
+    AOR,
+    AS,
+    CA,
+    CD_OR,
+    CD_SEAT,
+    D1,
+    D_OR,
+    GRET,
+    KC,
+    KJ,
+    LAM_C,
+    NU,
+    PAPER,
+    PT,
+    Q0,
+    RHO,
+    SA,
+    X0,
+    XMAX,
+    K,
+    pack_params,
+)
+
+_Z_SMALL = 1e-8
+
+
+@njit(cache=True, error_model="numpy")
+def _jet_velocity(q, cd_area, k):
+    """u > 0 with cd_area u tanh(k u) = q (rom.flows.jet_velocity_for_flow)."""
+    c = q / cd_area
+    s = math.log(max(c, math.sqrt(c / max(k, 1e-300))))
+    target = math.log(c)
+    for _ in range(60):
+        u = math.exp(s)
+        z = k * u
+        t = math.tanh(z)
+        step = (target - (s + math.log(t))) / (1 + z * (1 - t * t) / t)
+        s += step
+        if abs(step) < 1e-14:
+            break
+    return math.exp(s)
+
+
+@njit(cache=True, error_model="numpy")
+def _balance(x, q, p2, p3):
+    """Force residual F(x), dF/dx and dp along the steady flow path (rom.equilibrium._balance)."""
+    sa, ca, d1, cd, rho = q[SA], q[CA], q[D1], q[CD_SEAT], q[RHO]
+    xs = max(x, 0.0)
+    kappa = 4 * sa / (q[NU] * q[LAM_C])
+    area = math.pi * xs * sa * (d1 - xs * sa * ca)
+    u = _jet_velocity(q[Q0], cd * area, kappa * x)
+    dp = 0.5 * rho * u * u
+    # seat flow at (x, dp), Eq. (3)-(5)
+    a_x = math.pi * sa * (d1 - 2 * xs * sa * ca)
+    z = kappa * xs * u
+    th = math.tanh(z)
+    s = 1 - th * th
+    sgn = 1.0 if dp > 0 else 0.0
+    qs = cd * sgn * u * area * th
+    qs_x = cd * sgn * u * (a_x * th + area * s * kappa * u)
+    tz = th / max(z, _Z_SMALL) if z > _Z_SMALL else 1.0
+    qs_p = cd * area * kappa * xs * (tz + s) / rho
+    # steady flow force, Eq. (26)/(31)
+    if q[PAPER] > 0.5:
+        geo = q[KJ] * rho * (1 / q[A1] - sa / q[AOR])
+        g, g_x, g_p = geo * qs * qs, 2 * geo * qs * qs_x, 2 * geo * qs * qs_p
+    else:
+        kjc = q[KJ] * ca
+        g, g_x = kjc * rho * u * qs, kjc * rho * u * qs_x
+        g_p = kjc * cd * area * (2 * th + z * s)
+    aa = q[AS] - q[A1]
+    beyond = max(x - q[XMAX], 0.0)
+    f = (q[A1] * (p2 + dp) + aa * p2 - q[AS] * p3 - q[K] * (q[X0] + x) - g - q[KC] * beyond)
+    df = (-q[K] - g_x - (q[KC] if x > q[XMAX] else 0.0) + (q[A1] - g_p) * (-qs_x / qs_p))
+    return f, df, dp
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_one(q, lo_fraction, max_iter, rtol, out):
+    """out = (x, p1, p2, p3, converged) of the design with packed parameters q: the bracket
+    and safeguarded Newton of rom.equilibrium.solve_equilibrium."""
+    xm = q[XMAX]
+    p3 = q[PT] + q[Q0] / q[GRET]  # Eq. (10)
+    k_or = 2 * q[D_OR] / (q[NU] * q[LAM_C])
+    u23 = _jet_velocity(q[Q0], q[CD_OR] * q[AOR], k_or)  # Eq. (8) inverted
+    p2 = p3 + 0.5 * q[RHO] * u23 * u23
+    lo = lo_fraction * xm
+    f_x = _balance(xm, q, p2, p3)[0]
+    if f_x <= 0:
+        hi, f_hi, x = xm, f_x, 0.5 * xm
+    else:
+        hi = xm + 2 * f_x / q[KC] + 1e-12
+        f_hi = _balance(hi, q, p2, p3)[0]
+        x = xm + f_x / q[KC]
+    f_lo = _balance(lo, q, p2, p3)[0]
+    bracketed = f_lo > 0 and f_hi <= 0
+    if bracketed:
+        for _ in range(max_iter):
+            f, df, _dp = _balance(x, q, p2, p3)
+            if f > 0:
+                lo = x
+            else:
+                hi = x
+            x_new = x - f / df if df != 0 else math.nan
+            if not math.isfinite(x_new) or x_new <= lo or x_new >= hi:
+                x_new = 0.5 * (lo + hi)
+            xtol = rtol * max(x, 1e-9)
+            done = abs(x_new - x) <= xtol or hi - lo <= xtol
+            x = x_new
+            if done:
+                break
+    f, _df, dp = _balance(x, q, p2, p3)
+    scale = q[K] * (q[X0] + xm)
+    out[0], out[1], out[2], out[3] = x, p2 + dp, p2, p3
+    out[4] = 1.0 if bracketed and math.isfinite(f) and abs(f) < 1e-8 * scale else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _serial(params, lo_fraction, max_iter, rtol, out):
+    for i in range(params.shape[0]):
+        _solve_one(params[i], lo_fraction, max_iter, rtol, out[i])
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _parallel(params, lo_fraction, max_iter, rtol, out):
+    for i in prange(params.shape[0]):
+        _solve_one(params[i], lo_fraction, max_iter, rtol, out[i])
+
+
+PARALLEL_FROM = 1024  # designs; below, waking the thread pool costs more than it saves
+
+
+def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float):
+    """(x, p1, p2, p3, converged) arrays of the designs `p` (ModelParams)."""
+    out = np.empty((p.n, 5))
+    run = _parallel if p.n >= PARALLEL_FROM else _serial
+    run(pack_params(p), lo_fraction, max_iter, rtol, out)
+    return out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] > 0.5
