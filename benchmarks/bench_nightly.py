@@ -4,11 +4,13 @@ rounds of 500 fresh LHS designs; holdout RMSE of stability_margin near the bound
 (|margin| < 0.05) and stable accuracy, round by round.
 
     python benchmarks/bench_nightly.py [--inputs params] [--start 1000] [--rounds 3] [--n 500]
+                                       [--repeats 3]
 """
 import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -41,6 +43,35 @@ def simulate(frame, cfg):
     return rows[rows["status"] == "ok"]
 
 
+def one_repeat(rep, a, cfg, tc, base, hold, space, variant) -> list[dict]:
+    """Start model, then `a.rounds` rounds of each arm; seeds shifted by the repeat."""
+    sur0 = fit_surrogate(variant, base, space, tc, progress=False)
+    start = figures(sur0, hold, tc)
+    print(f"[repeat {rep}] start ({len(base)} designs, {variant}): near-boundary margin RMSE "
+          f"{start['near_rmse']:.4f} (n={start['near_n']}), stable accuracy "
+          f"{start['accuracy']:.4f}", flush=True)
+    arms = {"active": (base, sur0), "lhs": (base, sur0)}
+    rows = [{"repeat": rep, "round": 0, "arm": arm, "designs": len(base), **start}
+            for arm in arms]
+    for r in range(1, a.rounds + 1):
+        for arm, (data, sur) in arms.items():
+            if arm == "active":
+                pool = sample_designs(cfg.space, a.pool, 9000 + 100 * rep + r, f"al{rep}-{r}",
+                                      optimization=None)
+                new = select_designs(sur, pool, a.n)
+            else:
+                new = sample_designs(cfg.space, a.n, 8000 + 100 * rep + r, f"lhs{rep}-{r}")
+            data = pd.concat([data, simulate(new, cfg)], ignore_index=True)
+            sur = fit_surrogate(variant, data, space, tc, progress=False)
+            f = figures(sur, hold, tc)
+            arms[arm] = (data, sur)
+            rows.append({"repeat": rep, "round": r, "arm": arm, "designs": len(data), **f})
+            print(f"[repeat {rep}] round {r} {arm:>6}: {len(data)} designs, near-boundary "
+                  f"margin RMSE {f['near_rmse']:.4f}, stable accuracy {f['accuracy']:.4f}",
+                  flush=True)
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--inputs", default="params", choices=["params", "hybrid"])
@@ -48,6 +79,8 @@ def main():
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--n", type=int, default=500)
     ap.add_argument("--pool", type=int, default=20000)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="repeats with other sampling and training seeds")
     a, _ = ap.parse_known_args()
     cfg = load_config()
     tc = training_config(cfg)
@@ -63,29 +96,18 @@ def main():
     hold = hold[hold["status"] == "ok"].reset_index(drop=True)
     variant = f"ensemble:{a.inputs}"
     t0 = time.perf_counter()
-    sur0 = fit_surrogate(variant, base, space, tc, progress=False)
-    start = figures(sur0, hold, tc)
-    print(f"start ({len(base)} designs, {variant}): near-boundary margin RMSE "
-          f"{start['near_rmse']:.4f} (n={start['near_n']}), stable accuracy "
-          f"{start['accuracy']:.4f}", flush=True)
-    arms = {"active": (base, sur0), "lhs": (base, sur0)}
-    rows = [{"round": 0, "arm": arm, "designs": len(base), **start} for arm in arms]
-    for r in range(1, a.rounds + 1):
-        for arm, (data, sur) in arms.items():
-            if arm == "active":
-                pool = sample_designs(cfg.space, a.pool, 9000 + r, f"al{r}", optimization=None)
-                new = select_designs(sur, pool, a.n)
-            else:
-                new = sample_designs(cfg.space, a.n, 8000 + r, f"lhs{r}")
-            data = pd.concat([data, simulate(new, cfg)], ignore_index=True)
-            sur = fit_surrogate(variant, data, space, tc, progress=False)
-            f = figures(sur, hold, tc)
-            arms[arm] = (data, sur)
-            rows.append({"round": r, "arm": arm, "designs": len(data), **f})
-            print(f"round {r} {arm:>6}: {len(data)} designs, near-boundary margin RMSE "
-                  f"{f['near_rmse']:.4f}, stable accuracy {f['accuracy']:.4f}", flush=True)
+    rows = []
+    for rep in range(a.repeats):
+        rows += one_repeat(rep, a, cfg, replace(tc, seed=tc.seed + rep), base, hold, space,
+                           variant)
     df = pd.DataFrame(rows)
-    print(df.pivot(index="round", columns="arm", values=["near_rmse", "accuracy"]).round(4))
+    table = df.groupby(["round", "arm"])[["near_rmse", "accuracy"]].agg(["mean", "std"])
+    print(f"\nover {a.repeats} repeats (sampling and training seeds), mean and std:")
+    print(table.unstack("arm").round(4).to_string())
+    wins = (df.pivot_table(index=["repeat", "round"], columns="arm", values="near_rmse")
+            .query("round > 0"))
+    print(f"active-learning near-boundary RMSE below LHS in {int((wins.active < wins.lhs).sum())}"
+          f" of {len(wins)} (repeat, round) pairs")
     print(f"wall {time.perf_counter() - t0:.0f} s")
     print(json.dumps(rows))
     return 0
