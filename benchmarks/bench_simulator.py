@@ -25,6 +25,7 @@ from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import Design, evaluate, linear_stability
 from rom.design import DESIGN_COLUMNS
+from rom.equilibrium import solve_equilibrium
 from rom.inputs import prepare
 from rom.linear import linearize
 from rom.solvers import FAST_SUBSTEPS
@@ -150,11 +151,18 @@ def main(argv=None):
     big = sample_designs(space, 1000, a.seed + 2, "lin").sample(100_000, replace=True,
                                                                 random_state=0)
     p = prepare(big).params
-    t0 = time.perf_counter()
-    lin = linearize(p)
-    t_lin = time.perf_counter() - t0
-    print(f"\nbatched linear analysis: 100,000 designs in {t_lin:.2f} s -> "
-          f"{1e5 / t_lin:,.0f} designs/s (equilibrium + Jacobian + eigenvalues)")
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        lin = linearize(p)
+        walls.append(time.perf_counter() - t0)
+    t_lin = float(np.median(walls))
+    print(f"\nbatched linear analysis: 100,000 designs in {t_lin:.2f} s (median of 3, first "
+          f"{walls[0]:.2f} s) -> {1e5 / t_lin:,.0f} designs/s (equilibrium + Jacobian + "
+          f"eigenvalues)")
+    ref_eq = linearize(p, solve_equilibrium(p, compiled=False))
+    print(f"  agreement with the numpy equilibrium (the definition): max |d margin| "
+          f"{np.nanmax(np.abs(ref_eq.margin - lin.margin)):.2e}")
     idx = np.random.default_rng(0).choice(len(big), 200, replace=False)
     one = [linear_stability(Design.from_dict(big.iloc[i][list(DESIGN_COLUMNS)].to_dict())).margin
            for i in idx]

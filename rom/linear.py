@@ -3,6 +3,8 @@ batched over designs: Jacobian, eigenvalues, stability margin, and the paper's E
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +16,16 @@ from rom.params import ModelParams
 
 # Diagonal state scaling (m, m/s, MPa x3) before the eigen-solve: a similarity transform.
 _STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])
+THREADED_EIGVALS_FROM = 16384  # designs; LAPACK releases the GIL, so threads split the work
+
+
+def eigvals_batched(mats: np.ndarray) -> np.ndarray:
+    """np.linalg.eigvals of (n, 5, 5), on one thread per core for big batches."""
+    workers = min(os.cpu_count() or 1, len(mats) // (THREADED_EIGVALS_FROM // 2))
+    if workers <= 1:
+        return np.linalg.eigvals(mats)
+    with ThreadPoolExecutor(workers) as ex:
+        return np.concatenate(list(ex.map(np.linalg.eigvals, np.array_split(mats, workers))))
 
 
 @dataclass
@@ -61,7 +73,7 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None) -> LinearBatch
     lam = np.full((p.n, 5), np.nan + 0j)
     ok = eq.converged & np.isfinite(scaled).all(axis=(1, 2))
     if ok.any():
-        lam[ok] = np.linalg.eigvals(scaled[ok])
+        lam[ok] = eigvals_batched(scaled[ok])
     margin, freq, sigma = np.full(p.n, np.nan), np.full(p.n, np.nan), np.full(p.n, np.nan)
     if ok.any():
         margin[ok], freq[ok], sigma[ok] = margins_from_eigenvalues(lam[ok])

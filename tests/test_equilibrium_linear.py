@@ -118,3 +118,10 @@ def test_paper_rom_eq37():
     # its criterion Aor < A1 sin(alpha): 4 x 1.6 mm holes pass, 4 x 1.8 mm do not
     assert paper_rom(d.replace(orifice_diameter_mm=1.6)).criterion_ok
     assert not r.criterion_ok
+
+
+def test_threaded_eigenvalues_equal_the_plain_call():
+    from rom.linear import THREADED_EIGVALS_FROM, eigvals_batched
+
+    mats = np.random.default_rng(3).standard_normal((THREADED_EIGVALS_FROM + 5, 5, 5))
+    np.testing.assert_array_equal(eigvals_batched(mats), np.linalg.eigvals(mats))
