@@ -28,7 +28,14 @@ from rom.design import DESIGN_COLUMNS
 from rom.equilibrium import solve_equilibrium
 from rom.inputs import prepare
 from rom.linear import linearize
-from rom.solvers import FAST_SUBSTEPS
+from rom.simulate import rest_state
+from rom.solvers import (
+    FAST_MAX_SUBSTEPS,
+    FAST_MIN_SUBSTEPS,
+    FAST_TOL,
+    integrate_fast,
+    refined_options,
+)
 
 
 def bench_set(n: int, seed: int) -> pd.DataFrame:
@@ -122,12 +129,18 @@ def main(argv=None):
     t_ref = time.perf_counter() - t0
     r_fast, r_ref = len(batch) / t_fast, n_common / t_ref
     print(f"fast      : {len(batch)} designs in {t_fast:.1f} s -> {r_fast:.2f} designs/s "
-          f"({FAST_SUBSTEPS} ROS2 steps per 20 us sample)")
+          f"(ROS2, {FAST_MIN_SUBSTEPS}..{FAST_MAX_SUBSTEPS} steps per 20 us sample, tol "
+          f"{FAST_TOL:g})")
     print(f"reference : {n_common} designs in {t_ref:.1f} s -> {r_ref:.3f} designs/s "
           f"({t_ref / n_common:.2f} s per design)")
     print(f"ratio fast/reference: {r_fast / r_ref:.0f}x")
     se = ref["self_excited"].astype(bool)
     print(f"(reference set: {int(se.sum())} self-excited of {n_common})")
+    p_common = prepare(common).params
+    forced = integrate_fast(p_common, rest_state(p_common), 0.0, 0.2, 50_000.0, record_from=0.1)
+    se_fast = fast["self_excited"].iloc[:n_common].astype(bool).to_numpy()
+    print(f"  steps per sample over the forced run: mean {forced.steps.mean():.2f} (self-excited "
+          f"{forced.steps[se_fast].mean():.2f}, others {forced.steps[~se_fast].mean():.2f})")
     t0 = time.perf_counter()
     one = evaluate(common, solver_options={"threads": 1})
     t_one = time.perf_counter() - t0
@@ -142,7 +155,7 @@ def main(argv=None):
     compare(ref, fast_c, "fast against reference", sens)
     if not a.skip_half_step:
         t0 = time.perf_counter()
-        half = evaluate(common, solver_options={"substeps": 2 * FAST_SUBSTEPS})
+        half = evaluate(common, solver_options=refined_options())
         print(f"\nfast at half step: {time.perf_counter() - t0:.1f} s for {n_common} designs")
         compare(fast_c, half, "fast at half the step against fast (step halving)", sens)
         compare(ref, half, "fast at half the step against reference", sens)

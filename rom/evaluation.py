@@ -80,9 +80,10 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
-    method: "fast" (batched ROS2) or "reference" (scipy LSODA).
+    method: "fast" (compiled adaptive ROS2, parallel over designs) or "reference" (LSODA).
     simulate=False gives the linear analysis only (simulation columns NaN).
-    solver_options: passed to the integrator (e.g. {"substeps": 16} for the fast one).
+    solver_options: passed to the integrator (fast: tol, min_substeps, max_substeps,
+        substeps, threads; see rom.solvers.integrate_fast).
     free_run_s: length of the ripple-free continuation that decides `self_excited`.
     """
     integrator(method)  # fail early on a bad method name

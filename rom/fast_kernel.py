@@ -187,27 +187,39 @@ def _solve5(w, b):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, out, alive):
-    """Fixed-step ROS2 (rom.solvers.integrate_fast) for every design i (prange):
+def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_every, scale, tol,
+               out, alive, steps):
+    """ROS2 for every design i (prange), m steps of dt/m per output interval dt:
     W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,
-    J refreshed every `jacobian_every` steps. Sample j (time t0 + j substeps h) goes to
-    out[i, j - first] for j >= first. A non-finite state ends the design: alive[i] = False."""
+    J refreshed every `jacobian_every` steps and at each interval's start.
+    m adapts per design and interval among m_min, 2 m_min, ..., m_max (fixed when equal): the
+    local error estimate of the embedded first-order solution y + h k1, |h (k1 + k2)/2|, is
+    held below tol * scale (per state); an interval over it is redone with 2 m, and after an
+    interval below 1/16 of it (one halving of h cuts it about 4x) m halves. Sample j goes to
+    out[i, j - first] for j >= first; steps[i] counts the steps taken (redone ones too). A
+    non-finite state ends the design: alive[i] = False."""
     n = params.shape[0]
-    gh = GAMMA_ROS2 * h
     for i in prange(n):
         q = params[i]
         y = y0[i].copy()
+        y_start = np.empty(5)
         f0 = np.empty(5)
         f1 = np.empty(5)
         yt = np.empty(5)
         w = np.empty((5, 5))
         if first == 0:
             out[i, 0] = y
-        step = 0
-        for j in range(1, n_samples):
-            for s in range(substeps):
-                tn = t0 + ((j - 1) * substeps + s) * h
-                if step % jacobian_every == 0:
+        m = m_max  # start fine: the opening transient
+        taken = 0
+        j = 1
+        while j < n_samples:
+            h = dt / m
+            gh = GAMMA_ROS2 * h
+            y_start[:] = y
+            err = 0.0
+            for s in range(m):
+                tn = t0 + (j - 1) * dt + s * h
+                if s % jacobian_every == 0:
                     vector_field_1(tn, y, q, f0, w, True)
                     for a in range(5):
                         for b in range(5):
@@ -216,7 +228,6 @@ def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, ou
                     _lu5(w)
                 else:
                     vector_field_1(tn, y, q, f0, w, False)
-                step += 1
                 _solve5(w, f0)  # k1
                 for a in range(5):
                     yt[a] = y[a] + h * f0[a]
@@ -226,6 +237,14 @@ def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, ou
                 _solve5(w, f1)  # k2
                 for a in range(5):
                     y[a] += 1.5 * h * f0[a] + 0.5 * h * f1[a]
+                    e = abs(0.5 * h * (f0[a] + f1[a])) / (tol * scale[a])
+                    if e > err:
+                        err = e
+            taken += m
+            if err > 1.0 and 2 * m <= m_max:
+                y[:] = y_start  # redo the interval with steps half as long
+                m *= 2
+                continue
             finite = True
             for a in range(5):
                 if not math.isfinite(y[a]):
@@ -235,3 +254,7 @@ def ros2_batch(params, y0, t0, h, n_samples, first, substeps, jacobian_every, ou
                 break
             if j >= first:
                 out[i, j - first] = y
+            if err < 1.0 / 16 and m // 2 >= m_min:
+                m //= 2
+            j += 1
+        steps[i] = taken

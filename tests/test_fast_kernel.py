@@ -89,3 +89,18 @@ def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
     for f in ("x", "p1", "p2", "p3"):
         np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=1e-10, err_msg=f)
     np.testing.assert_array_equal(a.on_stop, b.on_stop)
+
+
+def test_adaptive_steps_concentrate_where_the_valve_chatters():
+    # 1.8 mm at 7 L/min is stable (a small forced ripple); 2.5 mm chatters on its seat
+    p = prepare([Design(orifice_diameter_mm=d) for d in (1.8, 2.5)]).params
+    y0 = rest_state(p)
+    run = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05)
+    assert np.all((run.steps >= 4) & (run.steps <= 32))
+    assert run.steps[1] > 1.5 * run.steps[0], run.steps
+    tight = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, tol=1e-4)
+    assert np.all(tight.steps > run.steps)
+    fixed = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, substeps=8)
+    np.testing.assert_allclose(fixed.steps, 8.0)
+    with pytest.raises(ValueError, match="min_substeps=8 must not exceed"):
+        integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, min_substeps=8, max_substeps=4)

@@ -7,7 +7,7 @@ import pytest
 from rom import Design, evaluate, simulate
 from rom.inputs import prepare
 from rom.simulate import rest_state
-from rom.solvers import FAST_SUBSTEPS, integrate_fast
+from rom.solvers import integrate_fast, refined_options
 
 pytestmark = pytest.mark.slow
 PAPER = (1.8, 2.0, 2.2, 2.5)
@@ -48,7 +48,7 @@ def test_reference_agrees_with_fast_on_the_nominal(paper_fast):
 def test_halving_the_step_stays_within_tolerance(paper_fast, full):
     pick = [0, 1, 2, 3] if full else [0, 3]
     half = evaluate([Design(orifice_diameter_mm=PAPER[i]) for i in pick],
-                    solver_options={"substeps": 2 * FAST_SUBSTEPS})
+                    solver_options=refined_options())
     base = paper_fast.iloc[pick].reset_index(drop=True)
     assert list(half["self_excited"]) == list(base["self_excited"])
     tol_db = np.where(base["self_excited"].astype(bool), 1.0, 0.5)
