@@ -95,6 +95,15 @@ def test_study_for_another_problem_is_refused(wb):
                  write=False, **QUICK_SIM)
 
 
+def test_default_study_names_keep_problems_apart_and_resume_the_same_one(wb):
+    sc = SearchConfig(**SMALL, top_k=1, prescreen=30, enqueue=2, m_min=0.0)
+    a = optimize(wb, n_trials=2, sc=sc, write=False, **QUICK_SIM)
+    b = optimize(wb, n_trials=2, sc=sc, constraints={"m_min": 0.01}, write=False, **QUICK_SIM)
+    assert a.study != b.study and a.study.startswith(f"{wb.name}-{wb.version}-")
+    again = optimize(wb, n_trials=3, sc=sc, write=False, **QUICK_SIM)
+    assert again.study == a.study and again.n_trials == 3
+
+
 def test_infeasible_problem_ends_with_a_clear_message_and_no_recommendation(wb, tmp_path):
     sc = SearchConfig(**SMALL, top_k=2, prescreen=20, enqueue=2)
     with pytest.raises(SearchInfeasible, match=r"no design is predicted feasible in 5 trials.*"

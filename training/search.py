@@ -191,8 +191,8 @@ def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict
             study.set_user_attr(k, v)
     elif key != sc.problem_key():
         raise ValueError(f"study {name!r} exists for a different problem (key {key} != "
-                         f"{sc.problem_key()}); pass --study NEW or restore the [search] "
-                         "settings it was made with")
+                         f"{sc.problem_key()}); name another study (--study NEW, or "
+                         "study=...) or restore the [search] settings it was made with")
     return study
 
 
@@ -290,7 +290,9 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
     sc = dataclasses.replace(sc, **changes)
     spec = wb.surrogate.features
     bounds = {p: spec.ranges[p] for p in sc.parameters}
-    name = study or sc.study or f"{wb.name}-{wb.version}"
+    # default name: one study per model version and problem (another envelope or constraint
+    # starts its own study; the same problem resumes)
+    name = study or sc.study or f"{wb.name}-{wb.version}-{sc.problem_key()[:8]}"
     t0 = time.perf_counter()
     st = open_study(name, sc, storage or sc.storage, {"model_version": wb.version})
     ran = run_trials(wb, st, sc, bounds, progress)
