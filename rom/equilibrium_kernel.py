@@ -22,10 +22,8 @@ from rom.fast_kernel import (
     D_OR,
     GRET,
     KC,
-    KJ,
     LAM_C,
     NU,
-    PAPER,
     PT,
     Q0,
     RHO,
@@ -33,10 +31,10 @@ from rom.fast_kernel import (
     X0,
     XMAX,
     K,
+    flow_force_1,
     pack_params,
+    seat_flow_1,
 )
-
-_Z_SMALL = 1e-8
 
 
 @njit(cache=True, error_model="numpy")
@@ -59,30 +57,13 @@ def _jet_velocity(q, cd_area, k):
 @njit(cache=True, error_model="numpy")
 def _balance(x, q, p2, p3):
     """Force residual F(x), dF/dx and dp along the steady flow path (rom.equilibrium._balance)."""
-    sa, ca, d1, cd, rho = q[SA], q[CA], q[D1], q[CD_SEAT], q[RHO]
     xs = max(x, 0.0)
-    kappa = 4 * sa / (q[NU] * q[LAM_C])
-    area = math.pi * xs * sa * (d1 - xs * sa * ca)
-    u = _jet_velocity(q[Q0], cd * area, kappa * x)
-    dp = 0.5 * rho * u * u
-    # seat flow at (x, dp), Eq. (3)-(5)
-    a_x = math.pi * sa * (d1 - 2 * xs * sa * ca)
-    z = kappa * xs * u
-    th = math.tanh(z)
-    s = 1 - th * th
-    sgn = 1.0 if dp > 0 else 0.0
-    qs = cd * sgn * u * area * th
-    qs_x = cd * sgn * u * (a_x * th + area * s * kappa * u)
-    tz = th / max(z, _Z_SMALL) if z > _Z_SMALL else 1.0
-    qs_p = cd * area * kappa * xs * (tz + s) / rho
-    # steady flow force, Eq. (26)/(31)
-    if q[PAPER] > 0.5:
-        geo = q[KJ] * rho * (1 / q[A1] - sa / q[AOR])
-        g, g_x, g_p = geo * qs * qs, 2 * geo * qs * qs_x, 2 * geo * qs * qs_p
-    else:
-        kjc = q[KJ] * ca
-        g, g_x = kjc * rho * u * qs, kjc * rho * u * qs_x
-        g_p = kjc * cd * area * (2 * th + z * s)
+    kappa = 4 * q[SA] / (q[NU] * q[LAM_C])
+    area = math.pi * xs * q[SA] * (q[D1] - xs * q[SA] * q[CA])  # Eq. (4)
+    u = _jet_velocity(q[Q0], q[CD_SEAT] * area, kappa * x)
+    dp = 0.5 * q[RHO] * u * u
+    qs, qs_x, qs_p, u, _, _, area, _, z, th, s, _ = seat_flow_1(x, dp, q)
+    g, g_x, g_p = flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q)
     aa = q[AS] - q[A1]
     beyond = max(x - q[XMAX], 0.0)
     f = (q[A1] * (p2 + dp) + aa * p2 - q[AS] * p3 - q[K] * (q[X0] + x) - g - q[KC] * beyond)

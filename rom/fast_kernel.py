@@ -1,5 +1,5 @@
 """Compiled (numba) kernel of the fast integrator: the vector field of `rom.model` for one
-design in scalar form, and the fixed-step ROS2 loop, parallel over designs (prange).
+design in scalar form, and the ROS2 loop with its per-design step, parallel over designs.
 
 The numpy `rom.model.vector_field` stays the definition; `tests/test_fast_kernel.py` checks this
 copy against it (values and Jacobian) on random states.
@@ -48,6 +48,39 @@ def _bulk(pr, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def seat_flow_1(x, dp, q):
+    """Seat flow Q12 and its partials in x and dp (rom.flows.seat_flow, Eq. 3-5), with the
+    pieces the flow force and the second partials reuse:
+    (qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn)."""
+    sa, ca, d1, cd = q[SA], q[CA], q[D1], q[CD_SEAT]
+    xs = max(x, 0.0)
+    kappa = 4 * sa / (q[NU] * q[LAM_C])
+    area = math.pi * xs * sa * (d1 - xs * sa * ca)
+    a_x = math.pi * sa * (d1 - 2 * xs * sa * ca)
+    sgn = 1.0 if dp > 0 else (-1.0 if dp < 0 else 0.0)
+    u = math.sqrt(2 * abs(dp) / q[RHO])
+    z = kappa * xs * u
+    th = math.tanh(z)
+    s = 1 - th * th
+    qs = cd * sgn * u * area * th
+    qs_x = cd * sgn * u * (a_x * th + area * s * kappa * u)
+    tz = th / z if z > _Z_SMALL else 1.0
+    qs_p = cd * area * kappa * xs * (tz + s) / q[RHO]
+    return qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
+    """Steady flow force F_jet [N] and its partials in x and dp (rom.model.flow_force)."""
+    if q[PAPER] > 0.5:  # Eq. (26)
+        geo = q[KJ] * q[RHO] * (1 / q[A1] - q[SA] / q[AOR])
+        return geo * qs * qs, 2 * geo * qs * qs_x, 2 * geo * qs * qs_p
+    kjc = q[KJ] * q[CA]  # Eq. (31)
+    return (kjc * q[RHO] * u * qs, kjc * q[RHO] * u * qs_x,
+            kjc * q[CD_SEAT] * area * (2 * th + z * s))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def vector_field_1(t, y, q, dy, jac, want_jac):
     """dy/dt of one design (rom.model.vector_field) into dy (5,); the Jacobian into jac (5, 5)
     when want_jac. y (5,), q: the design's packed parameters."""
@@ -55,20 +88,7 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
     qin = q[Q0] * (1 + q[EPS] * math.sin(q[WR] * t))
     aa = q[AS] - q[A1]
     rho = q[RHO]
-    # seat flow, Eq. (3)-(5)
-    dp = p1 - p2
-    xs = max(x, 0.0)
-    sa, ca, d1, cd = q[SA], q[CA], q[D1], q[CD_SEAT]
-    kappa = 4 * sa / (q[NU] * q[LAM_C])
-    area = math.pi * xs * sa * (d1 - xs * sa * ca)
-    a_x = math.pi * sa * (d1 - 2 * xs * sa * ca)
-    sgn = 1.0 if dp > 0 else (-1.0 if dp < 0 else 0.0)
-    u = math.sqrt(2 * abs(dp) / rho)
-    z = kappa * xs * u
-    th = math.tanh(z)
-    s = 1 - th * th
-    qs = cd * sgn * u * area * th
-    qs_x = cd * sgn * u * (a_x * th + area * s * kappa * u)
+    qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn = seat_flow_1(x, p1 - p2, q)
     # return orifices, Eq. (8)
     dpo = p2 - p3
     ko = 2 * q[D_OR] / (q[NU] * q[LAM_C])
@@ -79,14 +99,7 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
     coa = q[CD_OR] * q[AOR]
     q23 = coa * sgo * uo * tho
     qret = q[GRET] * (p3 - q[PT])  # Eq. (10)
-    # steady flow force, Eq. (26)/(31)
-    paper = q[PAPER] > 0.5
-    if paper:
-        geo = q[KJ] * rho * (1 / q[A1] - sa / q[AOR])
-        g = geo * qs * qs
-    else:
-        kjc = q[KJ] * ca
-        g = kjc * rho * u * qs
+    g, g_x, g_p = flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q)  # Eq. (26)/(31)
     # contacts
     xm = q[XMAX]
     pen = 0.0
@@ -116,22 +129,16 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
     dy[4] = e3 / v3e * n3
     if not want_jac:
         return
-    a_xx = -2 * math.pi * sa * sa * ca
+    cd = q[CD_SEAT]
+    a_xx = -2 * math.pi * q[SA] * q[SA] * q[CA]
     qs_xx = 0.0
     if x > 0:
         qs_xx = cd * sgn * u * (a_xx * th + 2 * a_x * s * kappa * u
                                 - 2 * area * th * s * (kappa * u) ** 2)
     tz = th / z if z > _Z_SMALL else 1.0
-    qs_p = cd * area * kappa * xs * (tz + s) / rho
     qs_xp = cd / rho * (a_x * kappa * xs * (tz + s) + 2 * area * kappa * s * (1 - z * th))
     tzo = tho / zo if zo > _Z_SMALL else 1.0
     q23_p = coa * ko * (tzo + 1 - tho * tho) / rho
-    if paper:
-        g_x = 2 * geo * qs * qs_x
-        g_p = 2 * geo * qs * qs_p
-    else:
-        g_x = kjc * rho * u * qs_x
-        g_p = kjc * cd * area * (2 * th + z * s)
     fs_x = -q[KC] if contact else 0.0
     fs_v = -q[CC] if contact else 0.0
     for i in range(5):
@@ -164,8 +171,8 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _lu5(w):
-    """In-place LU of W (5, 5) without pivoting (as rom.solvers._lu5: W = I - g h J is
-    dominated by its diagonal for the steps used)."""
+    """In-place LU of W (5, 5) without pivoting: W = I - g h J is dominated by its diagonal
+    for the steps used."""
     for k in range(4):
         inv = 1.0 / w[k, k]
         for i in range(k + 1, 5):
