@@ -45,11 +45,12 @@ def bench_set(n: int, seed: int) -> pd.DataFrame:
     return pd.concat([paper, lhs], ignore_index=True)
 
 
-def sensitivity(designs: pd.DataFrame, rel: float = 1e-10) -> dict:
-    """Range of the fast outputs when the supply flow moves by +-rel and +-2 rel: the design's
-    own conditioning. A chattering design can be chaotic: its OASPL over the 0.1 s window then
-    moves by about 1 dB under a 1e-12 change of anything, whichever solver runs it."""
-    runs = [evaluate(designs)]
+def sensitivity(designs: pd.DataFrame, base: pd.DataFrame, rel: float = 1e-10) -> dict:
+    """Range of the fast outputs (`base`: those of `designs` as they are) when the supply flow
+    moves by +-rel and +-2 rel: the design's own conditioning. A chattering design can be
+    chaotic: its OASPL over the 0.1 s window then moves by about 1 dB under a 1e-12 change of
+    anything, whichever solver runs it."""
+    runs = [base]
     for k in (-2, -1, 1, 2):
         d = designs.copy()
         d["flow_lpm"] = d["flow_lpm"] * (1 + k * rel)
@@ -149,7 +150,7 @@ def main(argv=None):
     fast_c = fast.iloc[:n_common].reset_index(drop=True)
     assert np.allclose(one["oaspl_proxy_db"], fast_c["oaspl_proxy_db"], equal_nan=True)
     t0 = time.perf_counter()
-    sens = sensitivity(common)
+    sens = sensitivity(common, fast_c)
     print(f"\nconditioning: fast runs with the flow moved by +-1e-10 and +-2e-10 "
           f"({time.perf_counter() - t0:.1f} s)")
     compare(ref, fast_c, "fast against reference", sens)
@@ -177,9 +178,9 @@ def main(argv=None):
     print(f"  agreement with the numpy equilibrium (the definition): max |d margin| "
           f"{np.nanmax(np.abs(ref_eq.margin - lin.margin)):.2e}")
     idx = np.random.default_rng(0).choice(len(big), 200, replace=False)
-    one = [linear_stability(Design.from_dict(big.iloc[i][list(DESIGN_COLUMNS)].to_dict())).margin
-           for i in idx]
-    err = np.max(np.abs(np.array(one) - lin.margin[idx]))
+    singles = [linear_stability(Design.from_dict(big.iloc[i][list(DESIGN_COLUMNS)].to_dict()))
+               .margin for i in idx]
+    err = np.max(np.abs(np.array(singles) - lin.margin[idx]))
     print(f"  agreement with linear_stability one at a time (200 designs): max |d margin| "
           f"{err:.2e}")
 
