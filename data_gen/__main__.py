@@ -10,9 +10,9 @@ import argparse
 import logging
 import sys
 
-from data_gen.config import ConfigError, load_config
+from data_gen.config import load_config
 from data_gen.generate import generate
-from data_gen.store import DatasetError
+from rom.errors import LockedError, WorkbenchError
 
 
 def main(argv=None) -> int:
@@ -46,7 +46,10 @@ def main(argv=None) -> int:
     try:
         cfg = load_config(args.config, sets)
         m = generate(cfg, overwrite=args.overwrite)
-    except (ConfigError, DatasetError) as exc:
+    except LockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+    except WorkbenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     run = m["last_run"]

@@ -9,14 +9,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, validation_messages
+from rom.artifacts import safe_name
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, closest_name, validation_messages
+from rom.errors import WorkbenchError
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.toml"
 
 
-class ConfigError(ValueError):
+class ConfigError(WorkbenchError, ValueError):
     """A configuration key or value is wrong; the message says which and what is valid."""
 
 
@@ -83,7 +83,9 @@ def typed_section(section: str, cls, values: dict[str, Any]):
     known = {f.name: f for f in dataclasses.fields(cls)}
     unknown = set(values) - set(known)
     if unknown:
-        raise ConfigError(f"unknown key(s) {sorted(unknown)} in [{section}]; "
+        hints = [f"{k!r}" + (f" (did you mean {c!r}?)" if (c := closest_name(k, known)) else "")
+                 for k in sorted(unknown)]
+        raise ConfigError(f"unknown key(s) {', '.join(hints)} in [{section}]; "
                           f"valid keys: {sorted(known)}")
     default = cls()
     out = {}
@@ -91,7 +93,8 @@ def typed_section(section: str, cls, values: dict[str, Any]):
         want = type(getattr(default, k))
         if want is float and isinstance(v, int) and not isinstance(v, bool):
             v = float(v)
-        if not isinstance(v, want) or (want is int and isinstance(v, bool)):
+        if not isinstance(v, want) or (want is int and isinstance(v, bool)) or (
+                want is float and isinstance(v, bool)):
             raise ConfigError(f"[{section}] {k} = {v!r} must be of type {want.__name__}")
         out[k] = v
     return dataclasses.replace(default, **out)
@@ -100,17 +103,30 @@ def typed_section(section: str, cls, values: dict[str, Any]):
 def parse_space(table: dict[str, Any]) -> DesignSpace:
     """Build and check the design space (names, lo <= hi, values Design accepts)."""
     ranges, fixed = {}, {}
+    if not isinstance(table, dict):
+        raise ConfigError(f"[space] must be a table of parameters, got {table!r}")
     for name, spec in table.items():
         if name not in FIELD_BY_NAME:
-            raise ConfigError(f"unknown design parameter {name!r} in [space]; valid names: "
-                              f"{list(NUMERIC_FIELDS)}")
+            hint = closest_name(name, NUMERIC_FIELDS)
+            raise ConfigError(f"unknown design parameter {name!r} in [space]"
+                              + (f" (did you mean {hint!r}?)" if hint else "")
+                              + f"; valid names: {list(NUMERIC_FIELDS)}")
         fs = FIELD_BY_NAME[name]
         if isinstance(spec, dict):
             bad = set(spec) - {"lo", "hi", "log"}
             if bad or not {"lo", "hi"} <= set(spec):
                 raise ConfigError(f"[space] {name} must be a value or {{ lo = .., hi = .., "
                                   f"log = false }}; got {spec!r}")
-            lo, hi, log = float(spec["lo"]), float(spec["hi"]), bool(spec.get("log", False))
+            for key in ("lo", "hi"):
+                v = spec[key]
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ConfigError(f"[space] {name}.{key} = {v!r} must be a number "
+                                      f"({fs.unit})")
+            log = spec.get("log", False)
+            if not isinstance(log, bool):
+                raise ConfigError(f"[space] {name}.log = {log!r} must be true or false "
+                                  "(a TOML boolean, not a string)")
+            lo, hi = float(spec["lo"]), float(spec["hi"])
             if not lo <= hi:
                 raise ConfigError(f"[space] {name}: lo = {lo:g} is above hi = {hi:g}")
             if log and lo <= 0:
@@ -157,10 +173,16 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     path = Path(path) if path else DEFAULT_CONFIG
     if not path.exists():
         raise ConfigError(f"config file {path} does not exist")
+    if not path.is_file():
+        raise ConfigError(f"config file {path} is not a file")
     try:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not UTF-8 text (a binary file?)") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
     for assignment in overrides or []:
         _apply_set(raw, assignment)
     known = {"dataset", "simulation", "space", "training", "search", "nightly"}
@@ -177,8 +199,16 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
         raise ConfigError(f"[dataset] holdout_fraction = {ds.holdout_fraction} must be in [0, 1)")
     if sim.method not in ("fast", "reference"):
         raise ConfigError(f"[simulation] method = {sim.method!r} must be 'fast' or 'reference'")
-    if not (np.isfinite(sim.t_end_s) and sim.t_end_s > 0 and sim.free_run_s > 0):
-        raise ConfigError("[simulation] t_end_s and free_run_s must be positive")
+    from rom.evaluation import check_run_options
+
+    try:
+        check_run_options(sim.t_end_s, 50_000.0, ds.chunk_size, sim.free_run_s)
+    except ValueError as exc:
+        raise ConfigError(f"[simulation]/[dataset]: {exc}") from None
+    try:
+        safe_name(ds.name, "[dataset] name")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
     space = parse_space(raw.get("space", {}))
     extra = {k: raw[k] for k in ("training", "search", "nightly") if k in raw}
     return Config(ds, sim, space, extra)

@@ -141,18 +141,39 @@ class _Executor:
 
 def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
              root: Path | None = None) -> dict:
-    """Create or resume the dataset of `cfg`; returns the final manifest."""
+    """Create or resume the dataset of `cfg`; returns the final manifest.
+
+    One writer per dataset: a second run on the same name is refused (`LockedError`, naming
+    the holder) while the first runs; temporary files of a writer that died are removed."""
     store = DatasetStore(cfg.dataset.name, root)
+    with store.writing():
+        if overwrite:
+            _remove_dataset(store)
+        return _generate_locked(cfg, store, progress)
+
+
+def _remove_dataset(store: DatasetStore) -> None:
+    """--overwrite: delete the folder only if it is this dataset (its manifest names it)."""
+    if not store.path.exists():
+        return
+    if not store.exists():
+        raise DatasetError(f"--overwrite refused: {store.path} has no manifest.json, so it is "
+                           "not a dataset; nothing was deleted (remove it by hand if you mean "
+                           "to)")
+    if store.read_manifest().get("name") != store.name:
+        raise DatasetError(f"--overwrite refused: {store.manifest_path} does not name dataset "
+                           f"{store.name!r}; nothing was deleted")
+    shutil.rmtree(store.path)
+
+
+def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) -> dict:
     fp = fingerprint(cfg)
-    if store.path.exists() and overwrite:
-        shutil.rmtree(store.path)
-    if store.exists():
-        old = store.read_manifest()
-        if old.get("fingerprint") != fp:
-            raise DatasetError(
-                f"dataset {cfg.dataset.name!r} at {store.path} was made with a different "
-                f"config or seed (fingerprint {old.get('fingerprint')} != {fp}); pass "
-                "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
+    old = store.read_manifest() if store.exists() else None
+    if old is not None and old.get("fingerprint") != fp:
+        raise DatasetError(
+            f"dataset {cfg.dataset.name!r} at {store.path} was made with a different "
+            f"config or seed (fingerprint {old.get('fingerprint')} != {fp}); pass "
+            "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
     frames = plan(cfg)
     manifest = {
         "name": cfg.dataset.name, "fingerprint": fp, "complete": False,
@@ -160,8 +181,8 @@ def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
                                            "holdout": cfg.dataset.holdout_seed},
         "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,
         "code_version": code_version(),
-        "created": store.read_manifest().get("created") if store.exists() else time.time(),
-        "extra_parts": store.read_manifest().get("extra_parts", []) if store.exists() else [],
+        "created": old.get("created") if old else time.time(),
+        "extra_parts": old.get("extra_parts", []) if old else [],
     }
     store.write_manifest(manifest)
     todo = [(s, i, f) for s, i, f in _chunks(frames, cfg.dataset.chunk_size)

@@ -4,8 +4,7 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -13,22 +12,21 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from rom.artifacts import (
+    artifacts_dir,
+    atomic_write_bytes,
+    read_json,
+    remove_stale_temps,
+    safe_name,
+    write_json_atomic,
+    writer_lock,
+)
 from rom.design import FIELD_BY_NAME
-from rom.paths import artifacts_dir
+from rom.errors import WorkbenchError
+from rom.schema import OUTPUT_UNITS
 
 SPLITS = ("train", "holdout")
-OUTPUT_UNITS = {
-    "x_eq_mm": "mm", "p_in_mpa": "MPa", "on_stop": "bool", "stability_margin": "-",
-    "freq_hz": "Hz", "sigma_max_per_s": "1/s", "paper_k2_n_per_m": "N/m", "paper_xi": "-",
-    "paper_omega_hz": "Hz", "paper_criterion_ok": "bool", "x_pp_mm": "mm", "impacts": "count",
-    "p2_rms_kpa": "kPa", "p3_rms_kpa": "kPa", "oaspl_proxy_db": "dB(A) re 20 uPa, proxy",
-    "band_200_800_db": "dB(A) re 20 uPa, proxy", "peak_freq_hz": "Hz", "self_excited": "bool",
-    "free_run_zeta": "-", "status": "code", "message": "text", "sample_id": "id",
-    "fluid": "name", "flow_force": "model",
-}
-
-
-class DatasetError(RuntimeError):
+class DatasetError(WorkbenchError, RuntimeError):
     """A dataset is missing, damaged or does not match its manifest."""
 
 
@@ -39,30 +37,22 @@ def units_of(columns) -> dict[str, str]:
     return units
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def write_json_atomic(path: Path, obj: Any) -> None:
-    _atomic_write_bytes(Path(path), (json.dumps(obj, indent=2, default=str) + "\n").encode())
-
-
 class DatasetStore:
     """One dataset folder: parts/<split>-<chunk>.parquet and manifest.json."""
 
     def __init__(self, name: str = "default", root: Path | None = None):
-        self.name = name
-        self.path = (Path(root) if root else artifacts_dir() / "datasets") / name
+        self.name = safe_name(name, "dataset name")
+        self.path = (Path(root) if root else artifacts_dir() / "datasets") / self.name
+
+    @contextmanager
+    def writing(self, wait_s: float = 0.0):
+        """The dataset's one-writer lock (refused when held after wait_s seconds), then the
+        temporary files of writers that died are removed."""
+        with writer_lock(self.path.parent / f".{self.name}.lock", f"dataset {self.name!r}",
+                         wait_s):
+            remove_stale_temps(self.path)
+            remove_stale_temps(self.path / "parts")
+            yield self
 
     @property
     def manifest_path(self) -> Path:
@@ -78,10 +68,7 @@ class DatasetStore:
         if not self.manifest_path.exists():
             raise DatasetError(f"dataset {self.name!r} has no manifest at {self.manifest_path}; "
                                "run `make dataset` (or `python -m data_gen`) first")
-        try:
-            return json.loads(self.manifest_path.read_text())
-        except json.JSONDecodeError as exc:
-            raise DatasetError(f"{self.manifest_path} is not valid JSON: {exc}") from None
+        return read_json(self.manifest_path, DatasetError)
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         write_json_atomic(self.manifest_path, manifest)
@@ -92,7 +79,7 @@ class DatasetStore:
         return {int(p.stem.split("-")[1]) for p in parts if p.stem.split("-")[1].isdigit()}
 
     def extra_part_path(self, split: str, tag: str) -> Path:
-        return self.path / "parts" / f"{split}-x-{tag}.parquet"
+        return self.path / "parts" / f"{split}-x-{safe_name(tag, 'part tag')}.parquet"
 
     def write_extra_part(self, split: str, tag: str, df: pd.DataFrame) -> Path | None:
         """Append rows outside the planned hypercube (search verifications, nightly rounds) as
@@ -122,7 +109,7 @@ class DatasetStore:
         table = table.replace_schema_metadata(meta)
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink)
-        _atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        atomic_write_bytes(path, sink.getvalue().to_pybytes())
 
     def register_extra(self, split: str, path: Path, source: str, **info) -> None:
         """Record an extra part in the manifest (atomic rewrite); idempotent per file."""

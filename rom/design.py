@@ -8,6 +8,8 @@ Validation is written once, vectorized over columns (`validation_messages`), so 
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -15,12 +17,17 @@ from typing import Any
 
 import numpy as np
 
+from rom.errors import WorkbenchError
 from rom.fluid import FLUIDS
 
 
-class InvalidDesignError(ValueError):
+class InvalidDesignError(WorkbenchError, ValueError):
     """A design parameter is outside what the model accepts; the message names the field,
     the value and the valid range."""
+
+
+class UnknownParameterError(InvalidDesignError, TypeError):
+    """A design parameter name that does not exist (with the closest valid name)."""
 
 
 @dataclass(frozen=True)
@@ -34,14 +41,17 @@ class FieldSpec:
     symbol: str
     description: str
     integer: bool = False
+    reason: str = ""  # why the range ends where it does, when it is not obvious
 
     def range_text(self) -> str:
         left = "(" if self.lo_open else "["
-        return f"{left}{self.lo:g}, {self.hi:g}]"
+        return f"{left}{self.lo:g}, {self.hi:g}]" + (f" ({self.reason})" if self.reason else "")
 
 
-def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, integer=False):
-    return FieldSpec(name, default, lo, hi, lo_open, unit, symbol, description, integer)
+def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, integer=False,
+       reason=""):
+    return FieldSpec(name, default, lo, hi, lo_open, unit, symbol, description, integer,
+                     reason)
 
 
 # Physically admissible ranges (wider than the default design space of configs/default.toml).
@@ -51,7 +61,8 @@ FIELDS: tuple[FieldSpec, ...] = (
     _f("seat_diameter_mm", 5.0, 0, 100, "mm", "d1", "seat diameter"),
     _f("cone_half_angle_deg", 30.0, 1, 89, "deg", "alpha", "cone half angle", False),
     _f("spool_diameter_mm", 8.0, 0, 200, "mm", "d3", "spool (piston) diameter"),
-    _f("spool_mass_g", 8.0, 0, 1e4, "g", "m", "spool mass plus 1/3 of the spring"),
+    _f("spool_mass_g", 8.0, 0.01, 1e4, "g", "m", "spool mass plus 1/3 of the spring", False,
+       reason="a lighter spool makes the contact ring faster than any solver step"),
     _f("spring_rate_n_per_mm", 8.0, 0, 1e4, "N/mm", "K", "spring rate"),
     _f("spring_preload_mm", 3.0, 0, 100, "mm", "x0", "spring pre-compression"),
     _f("max_stroke_mm", 1.0, 0, 50, "mm", "X", "stroke limit"),
@@ -67,7 +78,9 @@ FIELDS: tuple[FieldSpec, ...] = (
     _f("flow_lpm", 7.0, 0, 1000, "L/min", "Q0", "mean supply flow"),
     _f("tank_pressure_mpa", 0.5, 0, 50, "MPa", "p_t", "tank (compensator) pressure", False),
     _f("fluid_temp_c", 38.0, -40, 100, "degC", "T", "fluid temperature", False),
-    _f("bulk_modulus_mpa", 1400.0, 0, 1e5, "MPa", "E", "effective bulk modulus"),
+    _f("bulk_modulus_mpa", 1400.0, 10, 1e5, "MPa", "E", "effective bulk modulus", False,
+       reason="below 10 MPa the liquid is mostly gas, outside the model; entrained air "
+       "belongs in air_fraction_pct"),
     _f("ripple_pct", 2.0, 0, 50, "%", "eps", "supply flow ripple amplitude", False),
     _f("ripple_freq_hz", 600.0, 0, 1e5, "Hz", "f_r", "supply flow ripple frequency"),
     _f("discharge_coeff", 0.7, 0, 1, "-", "Cd_max", "seat discharge coefficient (turbulent)"),
@@ -196,21 +209,21 @@ class Design:
         cols = {}
         for k in NUMERIC_FIELDS:
             value = getattr(self, k)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                spec = FIELD_BY_NAME[k]
-                raise InvalidDesignError(
-                    f"{k}={value!r} is not a number; valid range {spec.range_text()} {spec.unit}")
+            msg = number_message(k, value)
+            if msg:
+                raise InvalidDesignError(msg)
             cols[k] = [float(value)]
-        cols.update({k: [getattr(self, k)] for k in OPTION_FIELDS})
+        for k, (_, allowed) in OPTION_FIELDS.items():
+            value = getattr(self, k)
+            if not isinstance(value, str):
+                raise InvalidDesignError(f"{k}={value!r} must be a string, one of {list(allowed)}")
+            cols[k] = [value]
         msg = validation_messages(cols)[0]
         if msg:
             raise InvalidDesignError(msg)
 
     def replace(self, **changes: Any) -> Design:
         """A copy with some fields changed (validated again)."""
-        unknown = set(changes) - set(DESIGN_COLUMNS)
-        if unknown:
-            raise InvalidDesignError(_unknown_text(unknown))
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -221,7 +234,7 @@ class Design:
         """Build from a mapping of public names; unknown keys are an error."""
         unknown = set(values) - set(DESIGN_COLUMNS)
         if unknown:
-            raise InvalidDesignError(_unknown_text(unknown))
+            raise UnknownParameterError(unknown_text(unknown))
         kwargs = {}
         for k, v in values.items():
             if k in FIELD_BY_NAME and isinstance(v, (np.integer, np.floating)):
@@ -232,11 +245,48 @@ class Design:
         return cls(**kwargs)
 
 
-def _unknown_text(unknown) -> str:
-    import difflib
+_dataclass_init = Design.__init__
 
+
+@functools.wraps(_dataclass_init)
+def _checked_init(self, *args, **kwargs):
+    unknown = set(kwargs) - set(DESIGN_COLUMNS)
+    if unknown:
+        raise UnknownParameterError(unknown_text(unknown))
+    _dataclass_init(self, *args, **kwargs)
+
+
+Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a bare TypeError
+
+
+def number_message(name: str, value: Any) -> str:
+    """'' if `value` is a real number (not a bool, complex or string) that fits a float;
+    otherwise the message naming the field, the value and the valid range."""
+    spec = FIELD_BY_NAME[name]
+    valid = f"valid range {spec.range_text()} {spec.unit}"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        return f"{name}={value!r} is not a real number ({type(value).__name__}); {valid}"
+    try:
+        float(value)
+    except OverflowError:
+        return f"{name}={value!r} is too large for a float; {valid}"
+    return ""
+
+
+def closest_name(name: str, names) -> str | None:
+    """The valid name a typo most likely meant (case-insensitive first)."""
+    names = list(names)
+    lower = {n.lower(): n for n in names}
+    if str(name).lower() in lower:
+        return lower[str(name).lower()]
+    close = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def unknown_text(unknown) -> str:
     parts = []
-    for k in sorted(unknown):
-        close = difflib.get_close_matches(k, DESIGN_COLUMNS, n=1)
-        parts.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    for k in sorted(unknown, key=str):
+        close = closest_name(k, DESIGN_COLUMNS)
+        parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
     return f"unknown design parameter(s): {', '.join(parts)}; valid names: {list(DESIGN_COLUMNS)}"

@@ -14,25 +14,13 @@ import pandas as pd
 
 from rom.inputs import prepare
 from rom.linear import linearize, paper_rom_batch
-from rom.metrics import FREE_RUN_S, self_excited, window_metrics
+from rom.metrics import FREE_RUN_S, MIN_FREE_RUN_S, self_excited, window_metrics
+from rom.options import InvalidOptionError, number_option
 from rom.params import ModelParams
+from rom.schema import OUTPUT_COLUMNS
 from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
 
 log = logging.getLogger(__name__)
-
-OUTPUT_COLUMNS = (
-    "status", "message",
-    "x_eq_mm", "p_in_mpa", "on_stop",
-    "stability_margin", "freq_hz", "sigma_max_per_s",
-    "paper_k2_n_per_m", "paper_xi", "paper_omega_hz", "paper_criterion_ok",
-    "x_pp_mm", "impacts", "p2_rms_kpa", "p3_rms_kpa", "oaspl_proxy_db", "band_200_800_db",
-    "peak_freq_hz", "self_excited", "free_run_zeta",
-)
-LINEAR_COLUMNS = ("x_eq_mm", "p_in_mpa", "on_stop", "stability_margin", "freq_hz",
-                  "sigma_max_per_s")
-SIM_COLUMNS = ("x_pp_mm", "impacts", "p2_rms_kpa", "p3_rms_kpa", "oaspl_proxy_db",
-               "band_200_800_db", "peak_freq_hz", "self_excited", "free_run_zeta")
-
 
 def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
     """Equilibrium, linear stability and paper-ROM columns of designs `p` (batched)."""
@@ -72,6 +60,17 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
     return cols, status, message
 
 
+def check_run_options(t_end_s, fs_hz, chunk_size=1024, free_run_s=FREE_RUN_S):
+    """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one)."""
+    fs_hz = number_option("fs_hz", fs_hz, 20_000, 2e6, unit="Hz (above twice the 10 kHz "
+                          "top of the noise band)")
+    t_end_s = number_option("t_end_s", t_end_s, 0.002, 10, unit="s")
+    chunk_size = number_option("chunk_size", chunk_size, 1, 1_000_000, integer=True)
+    free_run_s = number_option("free_run_s", free_run_s, MIN_FREE_RUN_S, 10,
+                               unit="s (the decay is read from its first and last 10 ms)")
+    return t_end_s, fs_hz, chunk_size, free_run_s
+
+
 def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
              background_db: float = 40.0, chunk_size: int = 1024,
@@ -87,6 +86,15 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     free_run_s: length of the ripple-free continuation that decides `self_excited`.
     """
     integrator(method)  # fail early on a bad method name
+    t_end_s, fs_hz, chunk_size, free_run_s = check_run_options(t_end_s, fs_hz, chunk_size,
+                                                               free_run_s)
+    transmission_loss_db = number_option("transmission_loss_db", transmission_loss_db, -300,
+                                         300, unit="dB")
+    background_db = number_option("background_db", background_db, -300, 300, unit="dB")
+    if not isinstance(simulate, bool):
+        raise InvalidOptionError(f"simulate={simulate!r} must be True or False")
+    if solver_options is not None and not isinstance(solver_options, dict):
+        raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
     batch = prepare(designs)
     n = len(batch.frame)
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
@@ -104,6 +112,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
             out[c][idx] = v
         ok = lin.eq.converged
         bad = idx[~ok]
+        for c in lin_cols:  # a failed row carries NaN, not the solver's last iterate
+            out[c][bad] = None if out[c].dtype == object else np.nan
         out["status"][bad] = "no_equilibrium"
         out["message"][bad] = "no opening balances the forces at the mean flow"
         if simulate and ok.any():
@@ -116,7 +126,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
             out["status"][good] = status
             out["message"][good] = message
         log.debug("evaluated designs %d..%d", idx[0], idx[-1])
-    df = batch.frame.copy()
+    df = batch.frame.copy()  # keeps the input frame's index, so results assign back
     for c in OUTPUT_COLUMNS:
         df[c] = out[c]
     return df

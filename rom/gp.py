@@ -50,11 +50,7 @@ class GPSurrogate:
         d = X.shape[1]
         self.gps_ = []
         for j in range(Y.shape[1]):
-            kernel = (ConstantKernel(1.0, (1e-3, 1e3))
-                      * Matern(length_scale=np.full(d, 2.0), length_scale_bounds=(1e-2, 1e3),
-                               nu=self.nu)
-                      + WhiteKernel(1e-3, (1e-8, 1.0)))
-            gp = GaussianProcessRegressor(kernel, normalize_y=True,
+            gp = GaussianProcessRegressor(self._kernel(d), normalize_y=True,
                                           n_restarts_optimizer=self.n_restarts,
                                           optimizer=self._optimizer,
                                           random_state=self.seed)
@@ -66,6 +62,48 @@ class GPSurrogate:
         self.n_features_in_ = d
         self.n_targets_ = Y.shape[1]
         self.n_fit_ = len(idx)
+        return self
+
+    def _kernel(self, d: int):
+        return (ConstantKernel(1.0, (1e-3, 1e3))
+                * Matern(length_scale=np.full(d, 2.0), length_scale_bounds=(1e-2, 1e3),
+                         nu=self.nu)
+                + WhiteKernel(1e-3, (1e-8, 1.0)))
+
+    # ---- persistence as plain arrays (no pickle: a model folder cannot run code) ---------
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The learned state as arrays: scaling, the (standardized) training inputs, each
+        target's training values and fitted log-hyperparameters (kernel theta)."""
+        return {"x_mean": self.x_mean_, "x_scale": self.x_scale_,
+                "x_train": self.gps_[0].X_train_,
+                "y_train": np.stack([gp.y_train_ * gp._y_train_std + gp._y_train_mean
+                                     for gp in self.gps_], axis=1),
+                "theta": np.stack([gp.kernel_.theta for gp in self.gps_])}
+
+    @classmethod
+    def from_arrays(cls, params: dict, arrays) -> GPSurrogate:
+        """Rebuild from `to_arrays`: the kernel at its fitted hyperparameters, refactorized
+        (Cholesky only, no optimization), so predictions equal the saved model's."""
+        self = cls(**params)
+        self.x_mean_ = np.asarray(arrays["x_mean"], dtype=float)
+        self.x_scale_ = np.asarray(arrays["x_scale"], dtype=float)
+        xs = np.asarray(arrays["x_train"], dtype=float)
+        ys = np.asarray(arrays["y_train"], dtype=float)
+        theta = np.asarray(arrays["theta"], dtype=float)
+        d = xs.shape[1]
+        if (self.x_mean_.shape != (d,) or self.x_scale_.shape != (d,) or ys.ndim != 2
+                or len(ys) != len(xs) or theta.shape[0] != ys.shape[1]):
+            raise ValueError(f"inconsistent GP arrays: x_train {xs.shape}, y_train {ys.shape}, "
+                             f"theta {theta.shape}, x_mean {self.x_mean_.shape}")
+        self.gps_ = []
+        for j in range(ys.shape[1]):
+            kernel = self._kernel(d).clone_with_theta(theta[j])
+            gp = GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None)
+            gp.fit(xs, ys[:, j])
+            self.gps_.append(gp)
+        self.n_features_in_ = d
+        self.n_targets_ = ys.shape[1]
+        self.n_fit_ = len(xs)
         return self
 
     def _optimizer(self, obj_func, initial_theta, bounds):

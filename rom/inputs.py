@@ -15,46 +15,69 @@ from rom.design import (
     OPTION_FIELDS,
     Design,
     InvalidDesignError,
+    UnknownParameterError,
+    closest_name,
+    number_message,
     validation_messages,
 )
 from rom.params import ModelParams, model_params
+from rom.schema import BOOKKEEPING_SCHEMA, OUTPUT_COLUMNS
+
+# Non-design columns a frame of designs may carry (a dataset or an earlier evaluate() result).
+PASSTHROUGH_COLUMNS = frozenset(OUTPUT_COLUMNS) | frozenset(BOOKKEEPING_SCHEMA)
 
 _NOMINAL = Design().to_dict()
+
+
+def check_frame_columns(df: pd.DataFrame, allowed=PASSTHROUGH_COLUMNS) -> None:
+    """Duplicated columns, or columns that are neither design parameters nor `allowed`, are an
+    error (a misspelt column would otherwise silently take the nominal value)."""
+    dup = df.columns[df.columns.duplicated()].unique().tolist()
+    if dup:
+        raise InvalidDesignError(f"the frame has duplicated column(s) {dup}: each design "
+                                 "parameter must appear once")
+    unknown = [c for c in df.columns if c not in DESIGN_COLUMNS and c not in allowed]
+    if unknown:
+        parts = []
+        for c in unknown:
+            close = closest_name(c, DESIGN_COLUMNS)
+            parts.append(f"{c!r}" + (f" (did you mean {close!r}?)" if close else ""))
+        raise UnknownParameterError(
+            f"unknown column(s) in the frame of designs: {', '.join(parts)}; valid: the design "
+            f"parameters {list(DESIGN_COLUMNS)} (and the output columns of evaluate, which are "
+            "ignored); drop other columns first")
 
 
 def design_frame(designs) -> pd.DataFrame:
     """A DataFrame with exactly the design columns, in order; missing columns take the nominal.
 
-    Non-design columns of a DataFrame are ignored. Unknown keys of a dict are an error."""
+    Output columns of an earlier evaluate() are ignored; unknown columns or keys are an error.
+    The frame keeps the input frame's index."""
     if isinstance(designs, pd.DataFrame):
+        check_frame_columns(designs)
         df = pd.DataFrame(index=designs.index)
         for k in DESIGN_COLUMNS:
             df[k] = designs[k] if k in designs.columns else _NOMINAL[k]
-        return df.reset_index(drop=True)
+        return df
     cols = design_columns(designs)
     return pd.DataFrame({k: cols[k] for k in DESIGN_COLUMNS})
 
 
 class DesignColumns(dict):
     """design name -> array; `validated` is True when every row came from a Design (which
-    validates itself on construction)."""
+    validates itself on construction); `type_messages` holds, per row, why a cell is not a
+    value of its column's type ('' where all cells are), for `prepare` to report."""
 
     validated: bool = False
+    type_messages: np.ndarray | None = None
+    index: pd.Index | None = None
 
 
 def design_columns(designs) -> DesignColumns:
     """The design columns as arrays (numeric fields float, options object), the fast form of
     design_frame for queries: no DataFrame is built for a Design, a dict or a list."""
     if isinstance(designs, pd.DataFrame):
-        n = len(designs)
-        cols = DesignColumns()
-        for k in NUMERIC_FIELDS:
-            cols[k] = (pd.to_numeric(designs[k], errors="coerce").to_numpy(dtype=float)
-                       if k in designs.columns else np.full(n, float(_NOMINAL[k])))
-        for k in OPTION_FIELDS:
-            cols[k] = (designs[k].to_numpy(dtype=object) if k in designs.columns
-                       else np.full(n, _NOMINAL[k], dtype=object))
-        return cols
+        return _frame_columns(designs)
     if isinstance(designs, Mapping):
         designs = Design.from_dict(dict(designs))
     if isinstance(designs, Design):
@@ -77,6 +100,47 @@ def design_columns(designs) -> DesignColumns:
     return cols
 
 
+def _frame_columns(df: pd.DataFrame) -> DesignColumns:
+    """Columns of a DataFrame, cell types checked: a bool, complex, string or other object in
+    a numeric column (or a non-string option) makes that row invalid, with a message."""
+    check_frame_columns(df)
+    n = len(df)
+    cols = DesignColumns()
+    msgs = np.full(n, "", dtype=object)
+    for k in NUMERIC_FIELDS:
+        if k not in df.columns:
+            cols[k] = np.full(n, float(_NOMINAL[k]))
+            continue
+        s = df[k]
+        if pd.api.types.is_float_dtype(s) or (pd.api.types.is_integer_dtype(s)
+                                              and not pd.api.types.is_bool_dtype(s)):
+            cols[k] = s.to_numpy(dtype=float)
+            continue
+        values = s.to_numpy(dtype=object)
+        out = np.full(n, np.nan)
+        for i, v in enumerate(values):
+            m = number_message(k, v)
+            if m:
+                msgs[i] = msgs[i] or m
+            else:
+                out[i] = float(v)
+        cols[k] = out
+    for k, (_, allowed) in OPTION_FIELDS.items():
+        if k not in df.columns:
+            cols[k] = np.full(n, _NOMINAL[k], dtype=object)
+            continue
+        values = np.empty(n, dtype=object)
+        values[:] = list(df[k])
+        for i, v in enumerate(values):
+            if not isinstance(v, str):
+                msgs[i] = msgs[i] or f"{k}={v!r} must be a string, one of {list(allowed)}"
+                values[i] = _NOMINAL[k]  # the row is invalid anyway; keeps the column 1-D str
+        cols[k] = values
+    cols.type_messages = msgs
+    cols.index = df.index
+    return cols
+
+
 @dataclass
 class DesignBatch:
     """Validated designs: the columns, per-row validity messages, and SI params of valid rows."""
@@ -85,10 +149,11 @@ class DesignBatch:
     messages: np.ndarray  # "" for valid rows
     valid: np.ndarray  # bool mask
     params: ModelParams  # of the valid rows only
+    index: pd.Index | None = None  # the input frame's index (None: 0..n-1)
 
     @property
     def frame(self) -> pd.DataFrame:
-        return pd.DataFrame({k: self.columns[k] for k in DESIGN_COLUMNS})
+        return pd.DataFrame({k: self.columns[k] for k in DESIGN_COLUMNS}, index=self.index)
 
 
 def prepare(designs, strict: bool = False) -> DesignBatch:
@@ -98,12 +163,15 @@ def prepare(designs, strict: bool = False) -> DesignBatch:
     n = len(cols[NUMERIC_FIELDS[0]])
     msgs = (np.full(n, "", dtype=object) if getattr(cols, "validated", False)
             else validation_messages(cols))
+    typed = getattr(cols, "type_messages", None)
+    if typed is not None:
+        msgs = np.where(typed != "", typed, msgs)
     valid = msgs == ""
     if strict and not valid.all():
         i = int(np.flatnonzero(~valid)[0])
         raise InvalidDesignError(f"design row {i}: {msgs[i]}")
     sub = cols if valid.all() else {k: v[valid] for k, v in cols.items()}
-    return DesignBatch(cols, msgs, valid, model_params(sub))
+    return DesignBatch(cols, msgs, valid, model_params(sub), getattr(cols, "index", None))
 
 
 def _is_columns(d: dict) -> bool:

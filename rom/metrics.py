@@ -79,6 +79,7 @@ def window_metrics(x, p2, p3, x_max, fs_hz: float, transmission_loss_db: float =
 # for FREE_RUN_S. A valve that oscillates by itself keeps oscillating; a stable one decays.
 FREE_RUN_S = 0.05
 _SEG_S = 0.01
+MIN_FREE_RUN_S = 2 * _SEG_S  # early and late segments must not overlap
 SELF_EXCITED_ZETA = 0.01  # decay slower than a 1 %-damped mode counts as sustained
 SELF_EXCITED_FLOOR_M = 0.5e-6  # rms spool motion below this is a still valve
 

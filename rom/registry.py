@@ -1,20 +1,23 @@
 """The model registry, read side: $ARTIFACTS_DIR/models/<name>/versions/<id>/ and the champion
-pointer models/<name>/champion.json ({"version": "<id>", ...}). Writing lives in `training`."""
+pointer models/<name>/champion.json ({"version": "<id>", ...}). Writing lives in `training`.
+
+Model names and version ids are checked by `rom.artifacts.safe_name`, so no pointer or argument
+can reach a folder outside the registry."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from rom.paths import artifacts_dir
+from rom.artifacts import artifacts_dir, safe_name
 from rom.surrogate import RegistryError, Surrogate, read_json
 
 
 def model_dir(name: str = "default", root: Path | None = None) -> Path:
-    return Path(root or artifacts_dir()) / "models" / name
+    return Path(root or artifacts_dir()) / "models" / safe_name(name, "model name")
 
 
 def version_dir(name: str, version: str, root: Path | None = None) -> Path:
-    return model_dir(name, root) / "versions" / version
+    return model_dir(name, root) / "versions" / safe_name(version, "model version")
 
 
 def champion_path(name: str = "default", root: Path | None = None) -> Path:
@@ -22,13 +25,22 @@ def champion_path(name: str = "default", root: Path | None = None) -> Path:
 
 
 def read_champion(name: str = "default", root: Path | None = None) -> dict | None:
-    """The champion pointer, or None when no model has been promoted."""
+    """The champion pointer, or None when no model has been promoted. The pointer must name
+    an existing version folder of this model."""
     path = champion_path(name, root)
     if not path.exists():
         return None
     pointer = read_json(path)
-    if "version" not in pointer:
-        raise RegistryError(f"{path} has no 'version' key")
+    version = pointer.get("version")
+    if not isinstance(version, str):
+        raise RegistryError(f"{path}: 'version' must be a version id string, got {version!r}")
+    try:
+        folder = version_dir(name, version, root)
+    except ValueError as exc:
+        raise RegistryError(f"{path}: {exc}") from None
+    if not folder.is_dir():
+        raise RegistryError(f"{path} names version {version!r}, which has no folder at "
+                            f"{folder}; known versions: {list_versions(name, root) or 'none'}")
     return pointer
 
 
@@ -52,8 +64,11 @@ def load_version(name: str, version: str, root: Path | None = None,
         raise RegistryError(f"{folder / 'manifest.json'} describes version "
                             f"{manifest.get('version')!r}, not {version!r}")
     files = manifest.get("files")
-    if not isinstance(files, dict) or not files:
+    if not isinstance(files, dict) or not files or not all(
+            isinstance(v, str) for v in files.values()):
         raise RegistryError(f"{folder / 'manifest.json'} lists no files with their sha256")
+    for f in files:
+        safe_name(f, f"file name in {folder / 'manifest.json'}")
     return Surrogate.load(folder, files, device=device), manifest
 
 
@@ -61,6 +76,6 @@ def load_champion(name: str = "default", root: Path | None = None,
                   device: str = "auto") -> tuple[Surrogate, dict]:
     pointer = read_champion(name, root)
     if pointer is None:
-        raise RegistryError(f"model {name!r} has no champion under {model_dir(name, root)}; "
-                            "run `make train` first")
+        raise RegistryError(f"model {name!r} has no champion: no {champion_path(name, root)} "
+                            "(ARTIFACTS_DIR decides where models live); run `make train` first")
     return load_version(name, pointer["version"], root, device)

@@ -14,12 +14,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from rom.artifacts import artifacts_dir
 from rom.design import Design
 from rom.evaluation import evaluate
 from rom.inputs import prepare
 from rom.linear import linearize
 from rom.metrics import a_weighting_db, psd
-from rom.paths import artifacts_dir
 from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
 from rom.tables import markdown_table
 

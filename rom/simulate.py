@@ -50,14 +50,19 @@ def integrator(method: str):
     try:
         return INTEGRATORS[method]
     except KeyError:
-        raise ValueError(f"method={method!r} is not one of {sorted(INTEGRATORS)}") from None
+        from rom.options import InvalidOptionError
+
+        raise InvalidOptionError(f"method={method!r} is not one of {sorted(INTEGRATORS)}"
+                                 ) from None
 
 
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
              fs_hz: float = SAMPLE_RATE_HZ) -> Trajectory:
     """Simulate one design over [0, t_end_s], sampled at fs_hz."""
-    if not (np.isfinite(t_end_s) and t_end_s > 0):
-        raise ValueError(f"t_end_s={t_end_s!r} must be a positive number of seconds")
+    from rom.options import number_option
+
+    t_end_s = number_option("t_end_s", t_end_s, 0, 10, lo_open=True, unit="s")
+    fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")
     run_fn = integrator(method)
     p = prepare(design, strict=True).params
     run = run_fn(p, rest_state(p), 0.0, float(t_end_s), fs_hz)

@@ -3,7 +3,6 @@ predicts; prediction into the public columns, and the files of a registry versio
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import warnings
@@ -14,6 +13,9 @@ import numpy as np
 import pandas as pd
 from scipy.special import ndtr
 
+from rom.artifacts import read_json as _read_json
+from rom.artifacts import sha256_of
+from rom.errors import WorkbenchError
 from rom.features import FeatureSpec
 
 log = logging.getLogger(__name__)
@@ -23,7 +25,7 @@ CLASS_TARGET = "stable"  # stability_margin > 0
 ESTIMATORS = ("ensemble", "gp")
 
 
-class RegistryError(RuntimeError):
+class RegistryError(WorkbenchError, RuntimeError):
     """A registry file is missing, corrupted or does not match its manifest; names the file."""
 
 
@@ -31,21 +33,8 @@ class OutOfDomainWarning(UserWarning):
     """A query lies outside the design space the surrogate was trained on."""
 
 
-def sha256_of(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def read_json(path: Path) -> dict:
-    try:
-        return json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise RegistryError(f"{path} is missing") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RegistryError(f"{path} is not valid JSON ({exc})") from None
+    return _read_json(path, RegistryError)
 
 
 @dataclass
@@ -104,13 +93,9 @@ class Surrogate:
             torch.save(self.estimator.state_dict(), folder / "weights.pt")
             files.append("weights.pt")
         else:
-            import joblib
-            import sklearn
-
             meta["hyperparameters"] = self.estimator.get_params()
-            meta["sklearn_version"] = sklearn.__version__
-            joblib.dump(self.estimator, folder / "gp.joblib")
-            files.append("gp.joblib")
+            np.savez(folder / "gp.npz", **self.estimator.to_arrays())
+            files.append("gp.npz")
         (folder / "model.json").write_text(json.dumps(meta, indent=2))
         (folder / "features.json").write_text(json.dumps(self.features.to_dict(), indent=2))
         return files
@@ -142,21 +127,19 @@ class Surrogate:
             try:
                 state = torch.load(path, map_location="cpu", weights_only=True)
                 est = MLPEnsemble.from_state(meta["hyperparameters"], state, device=device)
-            except (RuntimeError, KeyError, OSError, ValueError, EOFError) as exc:
+            except Exception as exc:  # UnpicklingError, RuntimeError, KeyError, ... no base
                 raise RegistryError(f"{path} cannot be loaded as the ensemble of "
-                                    f"{folder / 'model.json'} ({exc})") from None
+                                    f"{folder / 'model.json'} ({type(exc).__name__}: "
+                                    f"{exc})") from None
         else:
-            import joblib
-            import sklearn
+            from rom.gp import GPSurrogate
 
-            path = folder / "gp.joblib"
-            want = meta.get("sklearn_version")
-            if want != sklearn.__version__:
-                raise RegistryError(f"{path} was saved with scikit-learn {want}; this "
-                                    f"environment has {sklearn.__version__}: retrain, or "
-                                    f"install scikit-learn=={want}")
+            path = folder / "gp.npz"
             try:
-                est = joblib.load(path)
-            except Exception as exc:  # unpickling errors have no common base class
-                raise RegistryError(f"{path} cannot be loaded ({exc})") from None
+                with np.load(path, allow_pickle=False) as arrays:
+                    est = GPSurrogate.from_arrays(meta["hyperparameters"], arrays)
+            except Exception as exc:  # a damaged npz: zipfile, numpy, key and shape errors
+                raise RegistryError(f"{path} cannot be loaded as the GP of "
+                                    f"{folder / 'model.json'} ({type(exc).__name__}: "
+                                    f"{exc})") from None
         return cls(spec, est, kind, tuple(meta["targets"]))

@@ -26,7 +26,7 @@ def rng():
     return np.random.default_rng(1234)
 
 
-TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.01", "dataset.in_process=true",
+TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.02", "dataset.in_process=true",
         "dataset.n=60", "dataset.chunk_size=60", "dataset.holdout_fraction=0.34",
         "training.targets=['stability_margin', 'freq_hz', 'oaspl_proxy_db']",
         "training.compare=['ensemble:hybrid', 'gp:params']", "training.learning_curve=[30, 60]",

@@ -15,7 +15,7 @@ from data_gen import ConfigError, DatasetError, generate, load_config, load_data
 from data_gen.sampling import sample_designs
 from rom.design import DESIGN_COLUMNS
 
-QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.01", "dataset.in_process=true"]
+QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.02", "dataset.in_process=true"]
 
 
 def quick_config(n=6, chunk=3, extra=()):
@@ -38,7 +38,7 @@ def test_same_seed_same_designs_different_seed_different():
 
 @pytest.mark.parametrize("sets, match", [
     (["space.orifice_diametr_mm=2.0"], "unknown design parameter 'orifice_diametr_mm'"),
-    (["dataset.colour=1"], r"unknown key\(s\) \['colour'\] in \[dataset\]"),
+    (["dataset.colour=1"], r"unknown key\(s\) 'colour' in \[dataset\]"),
     (["space.flow_lpm={ lo = 9.0, hi = 3.0 }"], "flow_lpm: lo = 9 is above hi = 3"),
     (["space.orifice_diameter_mm={ lo = -1.0, hi = 3.0 }"],
      "orifice_diameter_mm = -1: orifice_diameter_mm=-1 is outside the valid range"),
@@ -129,7 +129,7 @@ def test_dask_scheduler_and_workers_on_loopback_give_the_same_rows(tmp_path):
                 [str(bindir / "dask"), "worker", addr, "--nthreads", "1", "--no-dashboard"],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path))
         base = ["dataset.n=6", "dataset.chunk_size=2", "simulation.t_end_s=0.01",
-                "simulation.free_run_s=0.01"]
+                "simulation.free_run_s=0.02"]
         dask_cfg = load_config(None, [*base, f'dataset.scheduler="{addr}"',
                                       'dataset.name="on_dask"'])
         local_cfg = load_config(None, [*base, "dataset.in_process=true",

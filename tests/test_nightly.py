@@ -90,7 +90,7 @@ def test_worse_challenger_is_not_promoted_and_better_one_is(art):
 def test_a_second_concurrent_round_is_refused(art):
     cfg = load_config(None, NIGHTLY)
     with round_lock("default"):
-        with pytest.raises(NightlyLocked, match="another nightly round is running"):
+        with pytest.raises(NightlyLocked, match="nightly retraining of .* another process"):
             run_round(cfg, progress=False)
     assert read_history("default") == []
 

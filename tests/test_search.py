@@ -17,7 +17,7 @@ from training.search import (
     optimize,
 )
 
-QUICK_SIM = {"t_end_s": 0.02, "free_run_s": 0.01}
+QUICK_SIM = {"t_end_s": 0.02, "free_run_s": 0.02}
 SMALL = {"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,), "ripple_freq_hz": (600.0,)}
 
 

@@ -85,8 +85,10 @@ def test_batch_with_failing_rows_keeps_the_others(monkeypatch):
     assert "orifice_diameter_mm=-1" in df["message"][1]
     assert np.isfinite(df.loc[[0, 2], "oaspl_proxy_db"]).all()
     assert np.isnan(df.loc[[1, 3], "oaspl_proxy_db"]).all()
+    assert df.loc[3, ["x_eq_mm", "p_in_mpa", "stability_margin"]].isna().all()  # NaN, no garbage
     alone = evaluate(frame.iloc[[2]], t_end_s=0.02)
-    assert alone["oaspl_proxy_db"][0] == pytest.approx(df["oaspl_proxy_db"][2], abs=1e-9)
+    assert list(alone.index) == [2]  # the input frame's index is kept
+    assert alone["oaspl_proxy_db"][2] == pytest.approx(df["oaspl_proxy_db"][2], abs=1e-9)
 
 
 def test_fast_integrator_flags_a_diverging_design():

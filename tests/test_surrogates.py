@@ -131,7 +131,7 @@ def test_manifest_that_does_not_match_is_an_error(trained, monkeypatch, tmp_path
 
 
 def test_no_champion_is_a_clear_error():
-    with pytest.raises(RegistryError, match="no champion .* run `make train`"):
+    with pytest.raises(RegistryError, match="no champion: no .*champion.json .* run `make train`"):
         Workbench.load()
 
 
@@ -162,22 +162,30 @@ def test_in_domain_is_false_outside_the_trained_space(trained, monkeypatch):
         assert not wb.predict(Design(orifice_count=6))["in_domain"][0]
 
 
-def test_gp_saved_with_another_sklearn_version_is_refused(tmp_path, rng):
-    import sklearn
+def test_gp_is_saved_as_data_and_rebuilt_with_the_same_predictions(tmp_path, rng):
+    """No pickle: the GP is arrays (npz, allow_pickle=False) + JSON, refactorized on load."""
+    import zipfile
 
     from rom.surrogate import Surrogate
 
     space = load_config().space.to_dict()
     spec = FeatureSpec.from_space("params", space)
     x = rng.uniform(size=(30, len(spec.names)))
-    gp = GPSurrogate(max_points=30, max_iter=5).fit(x, x[:, :1])
-    Surrogate(spec, gp, "gp", ("stability_margin",)).save(tmp_path)
-    meta = json.loads((tmp_path / "model.json").read_text())
-    assert meta["sklearn_version"] == sklearn.__version__
-    Surrogate.load(tmp_path)
-    meta["sklearn_version"] = "0.1"
-    (tmp_path / "model.json").write_text(json.dumps(meta))
-    with pytest.raises(RegistryError, match="gp.joblib was saved with scikit-learn 0.1"):
+    y = np.stack([np.sin(3 * x[:, 0]), x[:, 1] ** 2], axis=1)
+    gp = GPSurrogate(max_points=30, max_iter=5).fit(x, y)
+    files = Surrogate(spec, gp, "gp", ("stability_margin", "freq_hz")).save(tmp_path)
+    assert "gp.npz" in files and not list(tmp_path.glob("*.joblib"))
+    back = Surrogate.load(tmp_path).estimator
+    xq = rng.uniform(size=(7, len(spec.names)))
+    for a, b in zip(gp.predict(xq, return_std=True), back.predict(xq, return_std=True)):
+        np.testing.assert_allclose(a, b, rtol=1e-8, atol=1e-10)
+    # an npz holding a pickled object array is refused, never unpickled
+    np.savez(tmp_path / "gp.npz", x_mean=np.array([object()], dtype=object))
+    with pytest.raises(RegistryError, match="gp.npz cannot be loaded"):
+        Surrogate.load(tmp_path)
+    with zipfile.ZipFile(tmp_path / "gp.npz", "w") as z:
+        z.writestr("x_mean.npy", b"garbage")
+    with pytest.raises(RegistryError, match="gp.npz cannot be loaded"):
         Surrogate.load(tmp_path)
 
 

@@ -11,9 +11,8 @@ import argparse
 import logging
 import sys
 
-from data_gen.config import ConfigError, load_config
-from data_gen.store import DatasetError
-from rom.surrogate import RegistryError
+from data_gen.config import load_config
+from rom.errors import LockedError, WorkbenchError
 
 
 def _common(ap: argparse.ArgumentParser) -> None:
@@ -76,7 +75,10 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     try:
         return args.fn(args)
-    except (ConfigError, DatasetError, RegistryError, ValueError) as exc:
+    except LockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+    except (WorkbenchError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

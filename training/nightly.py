@@ -9,13 +9,11 @@ second concurrent round."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import os
 import sys
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,8 +23,10 @@ import pandas as pd
 from data_gen.config import Config, ConfigError, typed_section
 from data_gen.generate import load_dataset
 from data_gen.sampling import sample_designs
-from data_gen.store import DatasetStore, write_json_atomic
+from data_gen.store import DatasetStore
+from rom.artifacts import write_json_atomic, writer_lock
 from rom.design import DESIGN_COLUMNS
+from rom.errors import LockedError
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
 from rom.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
@@ -40,7 +40,7 @@ LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
 SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
 
 
-class NightlyLocked(RuntimeError):
+class NightlyLocked(LockedError):
     """Another nightly round holds the lock."""
 
 
@@ -142,29 +142,11 @@ def _append_history(name: str, entry: dict) -> None:
         os.fsync(fh.fileno())
 
 
-@contextmanager
 def round_lock(name: str):
-    """An exclusive, non-blocking flock on models/<name>/nightly.lock."""
-    path = model_dir(name) / "nightly.lock"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fh = open(path, "a+")
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.seek(0)
-        holder = fh.read().strip() or "unknown"
-        fh.close()
-        raise NightlyLocked(f"another nightly round is running ({holder}; lock {path}); this "
-                            "one is refused. Wait for it to finish.") from None
-    try:
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"pid {os.getpid()}, started {time.strftime('%Y-%m-%d %H:%M:%S')}")
-        fh.flush()
-        yield
-    finally:
-        fcntl.flock(fh, fcntl.LOCK_UN)
-        fh.close()
+    """An exclusive, non-blocking lock on models/<name>/nightly.lock (released by the OS when
+    the process dies): a second concurrent round is refused, naming the holder."""
+    return writer_lock(model_dir(name) / "nightly.lock", f"nightly retraining of {name!r}",
+                       error=NightlyLocked)
 
 
 def _pending_round(name: str) -> tuple[int, dict]:
@@ -216,8 +198,10 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
                 champ, _ = load_version(name, state["champion"])
                 new = _grow(champ, cfg, nc, k, progress)
                 crash("write_part")
-                store.write_extra_part("train", tag, new)
-            store.register_extra("train", path, "nightly", round=k)
+                with store.writing(wait_s=60):
+                    store.write_extra_part("train", tag, new)
+            with store.writing(wait_s=60):
+                store.register_extra("train", path, "nightly", round=k)
             save("train", new_rows=int(pd.read_parquet(path, columns=["sample_id"]).shape[0]))
         if state["step"] == "train":
             crash("train")

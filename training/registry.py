@@ -9,13 +9,17 @@ import secrets
 import shutil
 import sys
 import time
+from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from data_gen.generate import code_version
-from data_gen.store import DatasetStore, write_json_atomic
+from data_gen.store import DatasetStore
+from rom.artifacts import sha256_of, write_json_atomic, writer_lock
 from rom.registry import champion_path, model_dir, read_champion
-from rom.surrogate import Surrogate, sha256_of
+from rom.surrogate import Surrogate
+
+LOCK_WAIT_S = 120.0  # a second writer of the same registry waits this long, then is refused
 
 PACKAGES = ("numpy", "scipy", "pandas", "scikit-learn", "torch", "pyarrow", "optuna")
 
@@ -46,10 +50,26 @@ def new_version_id() -> str:
     return time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + secrets.token_hex(3)
 
 
+@contextmanager
+def registry_writing(name: str, root: Path | None = None, wait_s: float = LOCK_WAIT_S):
+    """One writer per model registry; then the unfinished version folders of writers that
+    died (versions/.tmp-*) are removed."""
+    base = model_dir(name, root)
+    with writer_lock(base / ".registry.lock", f"model registry {name!r}", wait_s):
+        for stale in (base / "versions").glob(".tmp-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        yield base
+
+
 def register(name: str, surrogate: Surrogate, manifest: dict, write_extra=None,
              root: Path | None = None) -> str:
     """Write a new version of model `name`; returns its id. `write_extra(folder)` may add
     reports and plots (not hashed). Nothing is visible under versions/ until complete."""
+    with registry_writing(name, root):
+        return _register_locked(name, surrogate, manifest, write_extra, root)
+
+
+def _register_locked(name, surrogate, manifest, write_extra, root) -> str:
     vid = new_version_id()
     base = model_dir(name, root) / "versions"
     base.mkdir(parents=True, exist_ok=True)
@@ -81,8 +101,17 @@ def _json_default(o):
 
 def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:
     """Make `vid` the champion (atomic replace of champion.json); returns the new pointer."""
-    previous = read_champion(name, root)
-    pointer = {"version": vid, "promoted": time.time(), "reason": reason,
-               "previous": previous["version"] if previous else None, **info}
-    write_json_atomic(champion_path(name, root), pointer)
+    from rom.registry import version_dir
+    from rom.surrogate import RegistryError
+
+    if not version_dir(name, vid, root).is_dir():
+        raise RegistryError(f"cannot promote {vid!r}: no folder {version_dir(name, vid, root)}")
+    with registry_writing(name, root):
+        try:
+            previous = read_champion(name, root)
+        except RegistryError:  # a damaged pointer is replaced, not followed
+            previous = None
+        pointer = {"version": vid, "promoted": time.time(), "reason": reason,
+                   "previous": previous["version"] if previous else None, **info}
+        write_json_atomic(champion_path(name, root), pointer)
     return pointer

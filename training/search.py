@@ -12,17 +12,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from rom.artifacts import artifacts_dir, safe_name, writer_lock
 from rom.design import Design
+from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from rom.paths import artifacts_dir
 from training.envelope import SearchConfig
 
 log = logging.getLogger(__name__)
 PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
 
 
-class SearchInfeasible(RuntimeError):
+class SearchInfeasible(WorkbenchError, RuntimeError):
     """No design met the constraints (predicted, or verified); the message says how close."""
+
+
+class SearchError(WorkbenchError, ValueError):
+    """A study cannot be opened (bad storage URL, damaged journal, another problem)."""
 
 
 @dataclass
@@ -81,7 +86,7 @@ def _quantile(values: np.ndarray, q: float) -> np.ndarray:
 def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
     """Predicted objective and constraints of each geometry over the envelope (batched)."""
     n_pts = sc.envelope.n
-    pred = wb.predict(envelope_frame(geometries, sc), warn=False)
+    pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False)
     oaspl = pred["oaspl_proxy_db_mean"].to_numpy(float).reshape(-1, n_pts)
     if sc.margin_source == "rom":
         margin = pred["stability_margin_rom"].to_numpy(float)
@@ -169,31 +174,65 @@ def studies_dir() -> Path:
     return artifacts_dir() / "studies"
 
 
+def journal_path(name: str) -> Path:
+    return studies_dir() / f"{safe_name(name, 'study name')}.log"
+
+
+def study_lock(name: str):
+    """One search per study at a time (the journal's RUNNING trials are then known stale)."""
+    return writer_lock(studies_dir() / f".{safe_name(name, 'study name')}.lock",
+                       f"study {name!r}")
+
+
 def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict | None = None):
-    """Create or resume the study; a study made for another problem is refused."""
+    """Create or resume the study; a study made for another problem is refused. Trials left
+    RUNNING by a search that died are marked FAIL (call it holding `study_lock`)."""
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
-    if storage:
-        store = storage
-    else:
-        studies_dir().mkdir(parents=True, exist_ok=True)
-        store = JournalStorage(JournalFileBackend(str(studies_dir() / f"{name}.log")))
+    safe_name(name, "study name")
+    where = storage or str(journal_path(name))
     directions = ["minimize", "minimize"] if sc.multi_objective else ["minimize"]
     sampler = optuna.samplers.TPESampler(seed=sc.seed)
-    study = optuna.create_study(study_name=name, storage=store, sampler=sampler,
-                                directions=directions, load_if_exists=True)
+    try:
+        if storage:
+            store = storage
+        else:
+            studies_dir().mkdir(parents=True, exist_ok=True)
+            store = JournalStorage(JournalFileBackend(where))
+        study = optuna.create_study(study_name=name, storage=store, sampler=sampler,
+                                    directions=directions, load_if_exists=True)
+    except Exception as exc:  # sqlalchemy, json and optuna errors share no base class
+        kind = "storage URL" if storage else "study journal"
+        raise SearchError(f"cannot open study {name!r} from the {kind} {where} "
+                          f"({type(exc).__name__}: {str(exc).splitlines()[0][:300]})") from None
     key = study.user_attrs.get("problem_key")
     if key is None:
         study.set_user_attr("problem_key", sc.problem_key())
         for k, v in (extra_attrs or {}).items():
             study.set_user_attr(k, v)
     elif key != sc.problem_key():
-        raise ValueError(f"study {name!r} exists for a different problem (key {key} != "
-                         f"{sc.problem_key()}); name another study (--study NEW, or "
-                         "study=...) or restore the [search] settings it was made with")
+        raise SearchError(f"study {name!r} exists for a different problem (key {key} != "
+                          f"{sc.problem_key()}); name another study (--study NEW, or "
+                          "study=...) or restore the [search] settings it was made with")
+    if not storage:
+        _fail_stale_trials(study)
     return study
+
+
+def _fail_stale_trials(study) -> int:
+    """RUNNING trials in a journal no live search holds: left by a search that was killed."""
+    import optuna
+
+    stale = [t for t in study.get_trials(deepcopy=False)
+             if t.state == optuna.trial.TrialState.RUNNING]
+    for t in stale:
+        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+    if stale:
+        log.warning("study %s: %d trial(s) left RUNNING by an interrupted search marked FAIL",
+                    study.study_name, len(stale))
+    return len(stale)
 
 
 def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None = None) -> int:
@@ -276,23 +315,76 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
     envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of the search
     settings ({"m_min": 0.1, "p_in_max_mpa": 3.0, "margin_source": "surrogate", ...})."""
     from training.envelope import Envelope
-    from training.search_report import write_outputs
 
     sc = sc or SearchConfig()
-    changes: dict = {"n_trials": n_trials, **(constraints or {})}
+    changes: dict = {"n_trials": n_trials, **_checked_constraints(constraints)}
     if envelope is not None:
-        env = envelope if isinstance(envelope, Envelope) else Envelope(
-            **{k: tuple(v) for k, v in dict(envelope).items()})
+        env = envelope if isinstance(envelope, Envelope) else _envelope_from(envelope)
         changes.update(flow_lpm=env.flow_lpm, fluid_temp_c=env.fluid_temp_c,
                        ripple_freq_hz=env.ripple_freq_hz)
     import dataclasses
 
     sc = dataclasses.replace(sc, **changes)
-    spec = wb.surrogate.features
-    bounds = {p: spec.ranges[p] for p in sc.parameters}
     # default name: one study per model version and problem (another envelope or constraint
     # starts its own study; the same problem resumes)
-    name = study or sc.study or f"{wb.name}-{wb.version}-{sc.problem_key()[:8]}"
+    name = safe_name(study or sc.study or f"{wb.name}-{wb.version}-{sc.problem_key()[:8]}",
+                     "study name")
+    with study_lock(name):
+        return _optimize_locked(wb, name, sc, storage, progress, write, dataset,
+                                evaluate_options)
+
+
+def _envelope_from(envelope):
+    from training.envelope import ENVELOPE_FIELDS, Envelope
+
+    if not isinstance(envelope, dict):
+        raise SearchError(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
+                          f"got {type(envelope).__name__}")
+    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
+    if bad:
+        import difflib
+
+        hints = {k: difflib.get_close_matches(k, ENVELOPE_FIELDS, n=1, cutoff=0.4) for k in bad}
+        text = ", ".join(f"{k!r}" + (f" (did you mean {h[0]!r}?)" if h else "")
+                         for k, h in hints.items())
+        raise SearchError(f"envelope key(s) {text} unknown; valid keys: "
+                          f"{list(ENVELOPE_FIELDS)}")
+    out = {}
+    for k, v in envelope.items():
+        vals = np.atleast_1d(np.asarray(v, dtype=object))
+        if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
+                                     and not isinstance(x, bool) and np.isfinite(x)
+                                     for x in vals):
+            raise SearchError(f"envelope {k} = {v!r} must be a non-empty list of numbers")
+        for x in vals:
+            try:
+                Design(**{k: float(x)})
+            except ValueError as exc:
+                raise SearchError(f"envelope {k}: {exc}") from None
+        out[k] = tuple(float(x) for x in vals)
+    return Envelope(**out)
+
+
+def _checked_constraints(constraints) -> dict:
+    import dataclasses
+
+    if constraints is None:
+        return {}
+    if not isinstance(constraints, dict):
+        raise SearchError(f"constraints must be a dict of [search] settings, got "
+                          f"{type(constraints).__name__}")
+    known = {f.name for f in dataclasses.fields(SearchConfig)}
+    bad = sorted(set(constraints) - known)
+    if bad:
+        raise SearchError(f"unknown search setting(s) {bad}; valid: {sorted(known)}")
+    return dict(constraints)
+
+
+def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_options):
+    from training.search_report import write_outputs
+
+    spec = wb.surrogate.features
+    bounds = {p: spec.ranges[p] for p in sc.parameters}
     t0 = time.perf_counter()
     st = open_study(name, sc, storage or sc.storage, {"model_version": wb.version})
     ran = run_trials(wb, st, sc, bounds, progress)
@@ -364,13 +456,23 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:
     """Verified points become a training-split part (the next training can use them)."""
     from data_gen.store import DatasetStore
-    from rom.design import DESIGN_COLUMNS
-    from rom.evaluation import OUTPUT_COLUMNS
+    from rom.errors import LockedError
 
     store = DatasetStore(dataset)
     if not store.exists():
         log.warning("dataset %s not found: verified points not saved", dataset)
         return
+    try:
+        with store.writing(wait_s=30):
+            _write_verified_part(store, study, rows)
+    except LockedError as exc:
+        log.warning("verified points not saved to the dataset: %s", exc)
+
+
+def _write_verified_part(store, study: str, rows: pd.DataFrame) -> None:
+    from rom.design import DESIGN_COLUMNS
+    from rom.evaluation import OUTPUT_COLUMNS
+
     out = rows[list(DESIGN_COLUMNS) + list(OUTPUT_COLUMNS)].copy()
     key = pd.util.hash_pandas_object(out[list(DESIGN_COLUMNS)], index=False)
     out.insert(0, "sample_id", [f"search-{study}-{h:016x}" for h in key.to_numpy()])

@@ -11,7 +11,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from data_gen.store import write_json_atomic
-from rom.paths import artifacts_dir
+from rom.artifacts import artifacts_dir
 from rom.tables import markdown_table
 
 log = logging.getLogger(__name__)

@@ -1,0 +1,39 @@
+"""The output schema of `evaluate` (PHYSICS.md §4): every column's unit and meaning, in order.
+One home: the dataset store, the docs and the plots read their units from here."""
+
+from __future__ import annotations
+
+PROXY = "dB(A) re 20 uPa, proxy"
+OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
+    "status": ("code", "'ok' or a failure code"),
+    "message": ("text", "why a row failed ('' when ok)"),
+    "x_eq_mm": ("mm", "spool opening at equilibrium (mean flow, no ripple)"),
+    "p_in_mpa": ("MPa", "inlet pressure p1 at equilibrium (cracking pressure plus override)"),
+    "on_stop": ("bool", "the equilibrium lies on the stroke limit"),
+    "stability_margin": ("-", "minimum damping ratio of the linearized 5-state model"),
+    "freq_hz": ("Hz", "frequency of the mode that sets the margin"),
+    "sigma_max_per_s": ("1/s", "largest real part of the eigenvalues"),
+    "paper_k2_n_per_m": ("N/m", "stiffness K2 of the paper's ROM, Eq. (37)"),
+    "paper_xi": ("-", "damping ratio of the paper's ROM, Eq. (37)"),
+    "paper_omega_hz": ("Hz", "natural frequency of the paper's ROM, Eq. (37)"),
+    "paper_criterion_ok": ("bool", "the paper's criterion Aor < A1 sin(alpha)"),
+    "x_pp_mm": ("mm", "peak-to-peak spool travel over the window (run from rest)"),
+    "impacts": ("count", "seat and stop contacts in the window (run from rest)"),
+    "p2_rms_kpa": ("kPa", "rms of the p2 fluctuation (run from rest)"),
+    "p3_rms_kpa": ("kPa", "rms of the p3 fluctuation (run from rest)"),
+    "oaspl_proxy_db": (PROXY, "A-weighted level of p3, 20 Hz-10 kHz (run from rest)"),
+    "band_200_800_db": (PROXY, "A-weighted level of p3, 1/3-octave bands 200-800 Hz"),
+    "peak_freq_hz": ("Hz", "frequency of the largest p3 PSD peak (run from rest)"),
+    "self_excited": ("bool", "the motion is sustained once the ripple is switched off"),
+    "free_run_zeta": ("-", "apparent damping ratio of the ripple-free continuation"),
+}
+OUTPUT_COLUMNS: tuple[str, ...] = tuple(OUTPUT_SCHEMA)
+# Columns a dataset or an evaluate() result carries besides the design and the outputs.
+BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {
+    "sample_id": ("id", "stable id of the sampled design"),
+    "eval_seconds": ("s", "wall time per design of its chunk"),
+    "fluid": ("name", "fluid model"),
+    "flow_force": ("model", "steady flow-force model"),
+}
+OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA,
+                                                     **BOOKKEEPING_SCHEMA}.items()}
