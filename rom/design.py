@@ -44,8 +44,10 @@ class FieldSpec:
     reason: str = ""  # why the range ends where it does, when it is not obvious
 
     def range_text(self) -> str:
+        """'[lo, hi] unit', and the reason for the range where there is one."""
         left = "(" if self.lo_open else "["
-        return f"{left}{self.lo:g}, {self.hi:g}]" + (f" ({self.reason})" if self.reason else "")
+        return (f"{left}{self.lo:g}, {self.hi:g}] {self.unit}"
+                + (f" ({self.reason})" if self.reason else ""))
 
 
 def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, integer=False,
@@ -122,14 +124,14 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     for spec in FIELDS:
         v = num[spec.name]
         flag(~np.isfinite(v), lambda i, s=spec, v=v: (
-            f"{s.name}={v[i]!r} is not a finite number; valid range {s.range_text()} {s.unit}"))
+            f"{s.name}={v[i]!r} is not a finite number; valid range {s.range_text()}"))
         with np.errstate(invalid="ignore"):
             low = (v <= spec.lo) if spec.lo_open else (v < spec.lo)
             out = low | (v > spec.hi)
             if spec.integer:
                 out |= v != np.round(v)
         flag(out, lambda i, s=spec, v=v: (
-            f"{s.name}={v[i]:g} is outside the valid range {s.range_text()} {s.unit}"
+            f"{s.name}={v[i]:g} is outside the valid range {s.range_text()}"
             + (" (an integer)" if s.integer else "")))
     for key, (_, allowed) in OPTION_FIELDS.items():
         opt = np.atleast_1d(np.asarray(cols[key], dtype=object))
@@ -263,7 +265,7 @@ def number_message(name: str, value: Any) -> str:
     """'' if `value` is a real number (not a bool, complex or string) that fits a float;
     otherwise the message naming the field, the value and the valid range."""
     spec = FIELD_BY_NAME[name]
-    valid = f"valid range {spec.range_text()} {spec.unit}"
+    valid = f"valid range {spec.range_text()}"
     if isinstance(value, (bool, np.bool_)) or not isinstance(
             value, (int, float, np.integer, np.floating)):
         return f"{name}={value!r} is not a real number ({type(value).__name__}); {valid}"

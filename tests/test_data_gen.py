@@ -5,7 +5,6 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -88,25 +87,25 @@ def _cli(args, env):
 
 
 @pytest.mark.slow
-def test_sigkill_mid_run_then_resume_loses_nothing(tmp_path):
+def test_sigkill_inside_a_part_write_then_resume_loses_nothing_and_leaves_no_temp(tmp_path):
+    """The kill lands inside the 3rd part's write (after the manifest and two parts), placed by
+    a hook on the atomic rename, not by timing."""
     env = {**os.environ, "ARTIFACTS_DIR": str(tmp_path / "art")}
     args = ["--n", "12", "--set", "dataset.chunk_size=2", "--name", "killed"]
-    proc = subprocess.Popen(_cli(args, env), env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    hook = [sys.executable, str(Path(__file__).parent / "kill_inside_write.py"), "4",
+            "rom.artifacts"]
+    proc = subprocess.run([*hook, *_cli(args, env)[1:]], env=env, capture_output=True,
+                          timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-2000:]
     parts = tmp_path / "art" / "datasets" / "killed" / "parts"
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list(parts.glob("*.parquet"))) < 2:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    n_before = len(list(parts.glob("*.parquet")))
-    assert 2 <= n_before < 8, "the run was not interrupted mid-way"
+    assert len(list(parts.glob("*.parquet"))) == 2
+    assert len(list(parts.glob(".*.tmp"))) == 1  # the write the kill interrupted
     done = subprocess.run(_cli(args, env), env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     df = pd.concat([load_dataset("killed", s, root=tmp_path / "art" / "datasets")
                     for s in ("train", "holdout")])
     assert len(df) == 15 and df["sample_id"].is_unique
-    assert not list(parts.glob(".*.tmp"))
+    assert not list((tmp_path / "art").rglob(".*.tmp"))
 
 
 def _free_port():

@@ -136,3 +136,4 @@ def test_kill_9_during_a_round_then_rerun(art):
     assert train["sample_id"].str.startswith("nightly1-").sum() == 30
     assert json.loads(state.read_text())["step"] == "done"
     assert read_champion()["version"] in (champ, hist[0]["challenger"])
+    assert not list(root.rglob(".*.tmp")) and not list(root.rglob(".tmp-*"))  # no leftovers
