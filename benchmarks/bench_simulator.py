@@ -54,7 +54,7 @@ def sensitivity(designs: pd.DataFrame, base: pd.DataFrame, rel: float = 1e-10) -
     for k in (-2, -1, 1, 2):
         d = designs.copy()
         d["flow_lpm"] = d["flow_lpm"] * (1 + k * rel)
-        runs.append(evaluate(d))
+        runs.append(evaluate(d, hard_excitation=False))
     out = {}
     for c in ("oaspl_proxy_db", "x_pp_mm"):
         v = np.stack([r[c].to_numpy(dtype=float) for r in runs])
@@ -123,10 +123,10 @@ def main(argv=None):
     batch = pd.concat([common, filler], ignore_index=True)
 
     t0 = time.perf_counter()
-    fast = evaluate(batch, method="fast")
+    fast = evaluate(batch, method="fast", hard_excitation=False)
     t_fast = time.perf_counter() - t0
     t0 = time.perf_counter()
-    ref = evaluate(common, method="reference")
+    ref = evaluate(common, method="reference", hard_excitation=False)
     t_ref = time.perf_counter() - t0
     r_fast, r_ref = len(batch) / t_fast, n_common / t_ref
     print(f"fast      : {len(batch)} designs in {t_fast:.1f} s -> {r_fast:.2f} designs/s "
@@ -143,7 +143,7 @@ def main(argv=None):
     print(f"  steps per sample over the forced run: mean {forced.steps.mean():.2f} (self-excited "
           f"{forced.steps[se_fast].mean():.2f}, others {forced.steps[~se_fast].mean():.2f})")
     t0 = time.perf_counter()
-    one = evaluate(common, solver_options={"threads": 1})
+    one = evaluate(common, solver_options={"threads": 1}, hard_excitation=False)
     t_one = time.perf_counter() - t0
     print(f"fast on one thread: {n_common} designs in {t_one:.1f} s -> {n_common / t_one:.2f} "
           f"designs/s, ratio {n_common / t_one / r_ref:.0f}x (the reference uses one core)")
@@ -156,7 +156,7 @@ def main(argv=None):
     compare(ref, fast_c, "fast against reference", sens)
     if not a.skip_half_step:
         t0 = time.perf_counter()
-        half = evaluate(common, solver_options=refined_options())
+        half = evaluate(common, solver_options=refined_options(), hard_excitation=False)
         print(f"\nfast at half step: {time.perf_counter() - t0:.1f} s for {n_common} designs")
         compare(fast_c, half, "fast at half the step against fast (step halving)", sens)
         compare(ref, half, "fast at half the step against reference", sens)

@@ -57,6 +57,8 @@ class _EnsembleNet(nn.Module):
         self.register_buffer("y_mean", torch.zeros(n_targets))
         self.register_buffer("y_scale", torch.ones(n_targets))
         self.register_buffer("std_calibration", torch.ones(n_targets))
+        # Platt scaling of the classifier: p = sigmoid(a * mean member logit + b)
+        self.register_buffer("proba_calibration", torch.tensor([1.0, 0.0]))
 
     def forward(self, x):  # x (M, B, n_in), already scaled
         h = x
@@ -66,6 +68,26 @@ class _EnsembleNet(nn.Module):
         t = self.n_targets
         mean, log_var, logit = out[..., :t], out[..., t:2 * t], out[..., 2 * t]
         return mean, log_var.clamp(-12.0, 6.0), logit
+
+
+def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
+    """(a, b) minimizing the log loss of sigmoid(a logit + b) against 0/1 labels (Platt 1999,
+    with his smoothed targets so that a split without positives stays finite)."""
+    from scipy.optimize import minimize
+
+    logit = np.asarray(logit, float)
+    y = np.asarray(label, float)
+    n_pos, n_neg = y.sum(), len(y) - y.sum()
+    t = np.where(y > 0.5, (n_pos + 1) / (n_pos + 2), 1 / (n_neg + 2))
+
+    def loss(ab):
+        z = ab[0] * logit + ab[1]
+        return float(np.sum(np.logaddexp(0, z) - t * z))
+
+    res = minimize(loss, np.array([1.0, 0.0]), method="Nelder-Mead",
+                   options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 2000})
+    a, b = res.x
+    return (float(a), float(b)) if np.isfinite(res.x).all() else (1.0, 0.0)
 
 
 class MLPEnsemble:
@@ -191,19 +213,23 @@ class MLPEnsemble:
         scale = np.quantile(z, 0.9, axis=0) / Z90
         net.std_calibration.copy_(torch.as_tensor(np.clip(scale, 0.2, 20.0), dtype=torch.float32))
         log.info("ensemble: %d epochs, calibration %s", self.n_epochs_, np.round(scale, 3))
+        if has_labels:
+            a, b = platt_scaling(self._members(X[val])[3].mean(0), lab[val])
+            net.proba_calibration.copy_(torch.tensor([a, b], dtype=torch.float32))
         return self
 
-    @staticmethod
-    def _loss(net, x, y, lab, has_labels, score=False):
-        """Per-member mean Gaussian NLL, or squared error with score=True (+ BCE), shape (M,)."""
+    def _loss(self, net, x, y, lab, has_labels, score=False):
+        """Per-member mean Gaussian NLL, or squared error with score=True (+ BCE with the
+        positive class weighted by class_weight), shape (M,)."""
         mean, log_var, logit = net(x)
         if score:  # early-stopping score: standardized squared error (+ BCE)
             nll = ((y - mean) ** 2).mean(dim=(1, 2))
         else:
             nll = 0.5 * (log_var + (y - mean) ** 2 / log_var.exp()).mean(dim=(1, 2))
         if has_labels:
+            weight = 1.0 + (self.class_weight - 1.0) * lab
             nll = nll + nn.functional.binary_cross_entropy_with_logits(
-                logit, lab, reduction="none").mean(dim=1)
+                logit, lab, weight=weight, reduction="none").mean(dim=1)
         return nll
 
     # ---- prediction ----------------------------------------------------------------------
@@ -245,14 +271,16 @@ class MLPEnsemble:
                              out[..., 2 * t])
 
     def _unscale(self, mean, log_var, logit):
+        """(means, variances, member probabilities, member logits), all (M, n[, t])."""
         net = self.net_
         ys = net.y_scale.cpu().numpy()
         ym = net.y_mean.cpu().numpy()
-        return (mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float), \
-            1 / (1 + np.exp(-logit.astype(float)))
+        logit = logit.astype(float)
+        return ((mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float),
+                1 / (1 + np.exp(-logit)), logit)
 
     def _predict_scaled(self, X):
-        mean, var, _ = self._members(X)
+        mean, var, _, _ = self._members(X)
         mu = mean.mean(0)
         total = var.mean(0) + mean.var(0)
         sd = np.sqrt(total) * self.net_.std_calibration.cpu().numpy()
@@ -263,10 +291,12 @@ class MLPEnsemble:
         return (mu, sd) if return_std else mu
 
     def predict_proba(self, X) -> np.ndarray:
+        """P(label = 1): the members' mean logit, Platt-calibrated on the validation split."""
         if not self.has_labels_:
             raise RuntimeError("this ensemble was fitted without labels")
-        _, _, prob = self._members(X)
-        return prob.mean(0)
+        logit = self._members(X)[3].mean(0)
+        a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
+        return 1 / (1 + np.exp(-(a * logit + b)))
 
     # ---- persistence ---------------------------------------------------------------------
     def hyperparameters(self) -> dict:
@@ -284,6 +314,8 @@ class MLPEnsemble:
         est = cls(**{k: hyper[k] for k in keys}, device=device)
         net = _EnsembleNet(est.n_members, hyper["n_features_in"], hyper["n_targets"],
                            est.hidden, est.seed)
+        state = dict(state)
+        state.setdefault("proba_calibration", torch.tensor([1.0, 0.0]))  # older versions
         net.load_state_dict(state)  # strict: a shape or key mismatch raises
         net.to(pick_device(device)).eval()
         est.net_ = net

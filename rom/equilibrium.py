@@ -31,6 +31,11 @@ class EquilibriumBatch:
     on_stop: np.ndarray  # bool: resting on the stroke limit
     converged: np.ndarray  # bool
 
+    def take(self, idx) -> EquilibriumBatch:
+        """The equilibria of designs `idx` (a mask or indices)."""
+        return EquilibriumBatch(self.x[idx], self.p1[idx], self.p2[idx], self.p3[idx],
+                                self.on_stop[idx], self.converged[idx])
+
     @property
     def y(self) -> np.ndarray:
         """State vectors (n, 5) with v = 0."""

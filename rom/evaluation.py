@@ -12,6 +12,7 @@ import logging
 import numpy as np
 import pandas as pd
 
+from rom.attractors import RELEASED_COLUMNS, released_outputs
 from rom.inputs import prepare
 from rom.linear import linearize, paper_rom_batch
 from rom.metrics import FREE_RUN_S, MIN_FREE_RUN_S, self_excited, window_metrics
@@ -60,6 +61,35 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
     return cols, status, message
 
 
+def _with_released_runs(p, eq, ok, stable, cols, status, message, method, t_end_s, fs_hz,
+                        transmission_loss_db, background_db, solver_options):
+    """Add the released runs of the linearly stable designs among `p` (rom.attractors) and the
+    worst-case noise of every design; a failed released run fails its row."""
+    base = integrator(method)
+
+    def run_fn(*args, **kwargs):
+        return base(*args, **kwargs, **solver_options)
+
+    n = p.n
+    cols = dict(cols)
+    for c in RELEASED_COLUMNS:
+        cols[c] = np.full(n, -1 if c == "released_impacts" else np.nan)
+    cols["hard_excited"] = np.zeros(n, dtype=bool)  # unstable: self-excited, not hard
+    todo = np.flatnonzero(stable & (status == "ok"))
+    if len(todo):
+        rel, st, msg = released_outputs(p.take(todo), eq.take(ok).take(todo), run_fn,
+                                        t_end_s, fs_hz, transmission_loss_db, background_db)
+        for c, v in rel.items():
+            cols[c][todo] = v
+        status = status.copy()
+        message = message.copy()
+        status[todo], message[todo] = st, msg
+    with np.errstate(invalid="ignore"):
+        cols["oaspl_worst_db"] = np.fmax(cols["oaspl_proxy_db"], cols["released_oaspl_db"])
+        cols["band_worst_db"] = np.fmax(cols["band_200_800_db"], cols["released_band_db"])
+    return cols, status, message
+
+
 def check_run_options(t_end_s, fs_hz, chunk_size=1024, free_run_s=FREE_RUN_S):
     """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one)."""
     fs_hz = number_option("fs_hz", fs_hz, 20_000, 2e6, unit="Hz (above twice the 10 kHz "
@@ -75,7 +105,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
              background_db: float = 40.0, chunk_size: int = 1024,
              simulate: bool = True, solver_options: dict | None = None,
-             free_run_s: float = FREE_RUN_S) -> pd.DataFrame:
+             free_run_s: float = FREE_RUN_S, hard_excitation: bool = True) -> pd.DataFrame:
     """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
@@ -84,6 +114,9 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     solver_options: passed to the integrator (fast: tol, min_substeps, max_substeps,
         substeps, threads; see rom.solvers.integrate_fast).
     free_run_s: length of the ripple-free continuation that decides `self_excited`.
+    hard_excitation: the two runs released from the stroke limit of every linearly stable
+        design (rom.attractors): `hard_excited`, `oaspl_worst_db`, `band_worst_db`, the
+        released_* columns. False skips them (those columns NaN / None).
     """
     integrator(method)  # fail early on a bad method name
     t_end_s, fs_hz, chunk_size, free_run_s = check_run_options(t_end_s, fs_hz, chunk_size,
@@ -91,8 +124,9 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     transmission_loss_db = number_option("transmission_loss_db", transmission_loss_db, -300,
                                          300, unit="dB")
     background_db = number_option("background_db", background_db, -300, 300, unit="dB")
-    if not isinstance(simulate, bool):
-        raise InvalidOptionError(f"simulate={simulate!r} must be True or False")
+    for name, flag in (("simulate", simulate), ("hard_excitation", hard_excitation)):
+        if not isinstance(flag, bool):
+            raise InvalidOptionError(f"{name}={flag!r} must be True or False")
     if solver_options is not None and not isinstance(solver_options, dict):
         raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
     batch = prepare(designs)
@@ -100,9 +134,10 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
     out["status"] = np.where(batch.valid, "ok", "invalid_design").astype(object)
     out["message"] = batch.messages.astype(object)
-    for c in ("on_stop", "paper_criterion_ok", "self_excited"):
+    for c in ("on_stop", "paper_criterion_ok", "self_excited", "hard_excited"):
         out[c] = np.full(n, None, dtype=object)
     out["impacts"] = np.full(n, -1, dtype=np.int64)
+    out["released_impacts"] = np.full(n, -1, dtype=np.int64)
     valid_idx = np.flatnonzero(batch.valid)
     for start in range(0, len(valid_idx), chunk_size):
         idx = valid_idx[start:start + chunk_size]
@@ -121,6 +156,10 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
                 p.take(ok), method, t_end_s, fs_hz, transmission_loss_db, background_db,
                 solver_options or {}, free_run_s)
             good = idx[ok]
+            if hard_excitation:
+                cols, status, message = _with_released_runs(
+                    p.take(ok), lin.eq, ok, lin.margin[ok] > 0, cols, status, message, method,
+                    t_end_s, fs_hz, transmission_loss_db, background_db, solver_options or {})
             for c, v in cols.items():
                 out[c][good] = np.where(status == "ok", v, out[c][good])
             out["status"][good] = status

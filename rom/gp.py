@@ -8,7 +8,6 @@ import warnings
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.stats import norm
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
@@ -19,27 +18,38 @@ log = logging.getLogger(__name__)
 class GPSurrogate:
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
 
-    predict_proba is P(Y[:, proba_target] > 0) under the GP's Gaussian predictive
-    distribution (the label of `stable` is margin > 0)."""
+    With labels (0/1), one more GP regresses the label and predict_proba is its mean clipped
+    to [0, 1] (a GP regression of a class label: not calibrated by construction; the training
+    report measures its Brier score and reliability like the ensemble's)."""
 
     def __init__(self, max_points: int = 1000, nu: float = 2.5, n_restarts: int = 0,
-                 max_iter: int = 60, proba_target: int = 0, seed: int = 0):
+                 max_iter: int = 60, seed: int = 0):
         self.max_points = max_points
         self.max_iter = max_iter
         self.nu = nu
         self.n_restarts = n_restarts
-        self.proba_target = proba_target
         self.seed = seed
 
-    def get_params(self) -> dict:
+    def get_params(self, deep: bool = True) -> dict:
         return {k: getattr(self, k) for k in ("max_points", "nu", "n_restarts", "max_iter",
-                                              "proba_target", "seed")}
+                                              "seed")}
+
+    def set_params(self, **params) -> GPSurrogate:
+        for k, v in params.items():
+            if k not in self.get_params():
+                raise ValueError(f"GPSurrogate has no parameter {k!r}")
+            setattr(self, k, v)
+        return self
 
     def fit(self, X, Y, labels=None) -> GPSurrogate:
         X = np.asarray(X, dtype=float)
         Y = np.asarray(Y, dtype=float)
         if Y.ndim == 1:
             Y = Y[:, None]
+        self.n_targets_ = Y.shape[1]
+        self.has_labels_ = labels is not None
+        if self.has_labels_:
+            Y = np.column_stack([Y, np.asarray(labels, dtype=float)])
         if not (np.isfinite(X).all() and np.isfinite(Y).all()):
             raise ValueError("GPSurrogate.fit: X and Y must be finite (drop failed rows first)")
         rng = np.random.default_rng(self.seed)
@@ -50,7 +60,8 @@ class GPSurrogate:
         d = X.shape[1]
         self.gps_ = []
         for j in range(Y.shape[1]):
-            gp = GaussianProcessRegressor(self._kernel(d), normalize_y=True,
+            label = self.has_labels_ and j == Y.shape[1] - 1
+            gp = GaussianProcessRegressor(self._kernel(d, label), normalize_y=True,
                                           n_restarts_optimizer=self.n_restarts,
                                           optimizer=self._optimizer,
                                           random_state=self.seed)
@@ -60,15 +71,16 @@ class GPSurrogate:
             log.info("GP target %d: %s", j, gp.kernel_)
             self.gps_.append(gp)
         self.n_features_in_ = d
-        self.n_targets_ = Y.shape[1]
         self.n_fit_ = len(idx)
         return self
 
-    def _kernel(self, d: int):
+    def _kernel(self, d: int, label: bool = False):
+        """ARD Matern + white noise; for the 0/1 label the noise is capped at 0.1 of the
+        label's variance (an all-noise fit is the likelihood's easy way out of a step)."""
         return (ConstantKernel(1.0, (1e-3, 1e3))
-                * Matern(length_scale=np.full(d, 2.0), length_scale_bounds=(1e-2, 1e3),
-                         nu=self.nu)
-                + WhiteKernel(1e-3, (1e-8, 1.0)))
+                * Matern(length_scale=np.full(d, 1.0 if label else 2.0),
+                         length_scale_bounds=(1e-2, 1e3), nu=self.nu)
+                + WhiteKernel(1e-3, (1e-8, 0.1 if label else 1.0)))
 
     # ---- persistence as plain arrays (no pickle: a model folder cannot run code) ---------
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -78,13 +90,14 @@ class GPSurrogate:
                 "x_train": self.gps_[0].X_train_,
                 "y_train": np.stack([gp.y_train_ * gp._y_train_std + gp._y_train_mean
                                      for gp in self.gps_], axis=1),
-                "theta": np.stack([gp.kernel_.theta for gp in self.gps_])}
+                "theta": np.stack([gp.kernel_.theta for gp in self.gps_]),
+                "has_labels": np.array(self.has_labels_)}
 
     @classmethod
     def from_arrays(cls, params: dict, arrays) -> GPSurrogate:
         """Rebuild from `to_arrays`: the kernel at its fitted hyperparameters, refactorized
         (Cholesky only, no optimization), so predictions equal the saved model's."""
-        self = cls(**params)
+        self = cls(**{k: v for k, v in params.items() if k != "proba_target"})
         self.x_mean_ = np.asarray(arrays["x_mean"], dtype=float)
         self.x_scale_ = np.asarray(arrays["x_scale"], dtype=float)
         xs = np.asarray(arrays["x_train"], dtype=float)
@@ -96,13 +109,16 @@ class GPSurrogate:
             raise ValueError(f"inconsistent GP arrays: x_train {xs.shape}, y_train {ys.shape}, "
                              f"theta {theta.shape}, x_mean {self.x_mean_.shape}")
         self.gps_ = []
+        has_labels = bool(arrays["has_labels"]) if "has_labels" in arrays else False
         for j in range(ys.shape[1]):
-            kernel = self._kernel(d).clone_with_theta(theta[j])
+            label = has_labels and j == ys.shape[1] - 1
+            kernel = self._kernel(d, label).clone_with_theta(theta[j])
             gp = GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None)
             gp.fit(xs, ys[:, j])
             self.gps_.append(gp)
         self.n_features_in_ = d
-        self.n_targets_ = ys.shape[1]
+        self.has_labels_ = has_labels
+        self.n_targets_ = ys.shape[1] - int(self.has_labels_)
         self.n_fit_ = len(xs)
         return self
 
@@ -115,12 +131,13 @@ class GPSurrogate:
 
     def predict(self, X, return_std: bool = False):
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
-        out = [gp.predict(xs, return_std=True) for gp in self.gps_]
+        out = [gp.predict(xs, return_std=True) for gp in self.gps_[:self.n_targets_]]
         mu = np.stack([o[0] for o in out], axis=1)
         sd = np.stack([o[1] for o in out], axis=1)
         return (mu, sd) if return_std else mu
 
     def predict_proba(self, X) -> np.ndarray:
-        mu, sd = self.predict(X, return_std=True)
-        j = self.proba_target
-        return norm.cdf(mu[:, j] / np.maximum(sd[:, j], 1e-12))
+        if not self.has_labels_:
+            raise RuntimeError("this GP was fitted without labels")
+        xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
+        return np.clip(self.gps_[-1].predict(xs), 0.0, 1.0)

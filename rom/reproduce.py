@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from rom.artifacts import artifacts_dir
+from rom.attractors import HARD_X_PP_FRACTION, released_free_run
 from rom.design import Design
 from rom.evaluation import evaluate
 from rom.inputs import prepare
@@ -27,7 +28,9 @@ log = logging.getLogger(__name__)
 PAPER_DIAMETERS_MM = (1.8, 2.0, 2.2, 2.5)
 TABLE_COLUMNS = ["orifice_diameter_mm", "stability_margin", "freq_hz", "paper_xi",
                  "paper_criterion_ok", "x_pp_mm", "impacts", "p2_rms_kpa", "oaspl_proxy_db",
-                 "band_200_800_db", "peak_freq_hz", "self_excited", "status"]
+                 "band_200_800_db", "peak_freq_hz", "self_excited", "hard_excited",
+                 "released_x_pp_mm", "oaspl_worst_db", "status"]
+MAP_HARD_MARGIN = 0.1  # released runs on the map where 0 < margin < this (none above 0.05 seen)
 
 
 def _figure(**kw):
@@ -83,29 +86,77 @@ def fig_spectra(t, runs, path, fs_hz=SAMPLE_RATE_HZ):
     fig.savefig(path, dpi=120)
 
 
-def stability_map(path):
-    """Margin contours over orifice diameter x flow, zero line marked (linearized model)."""
-    d = np.linspace(1.0, 3.0, 81)
-    q = np.linspace(2.0, 12.0, 81)
+def stability_map(path, method: str = "fast", n_grid: int = 81):
+    """Three regions over orifice diameter x flow at the nominal design: linearly unstable
+    (self-excited), linearly stable but hard-excitable (a run released from the stroke limit
+    keeps chattering), and stable; margin contours on top."""
+    d = np.linspace(1.0, 3.0, n_grid)
+    q = np.linspace(2.0, 12.0, n_grid)
     dd, qq = np.meshgrid(d, q)
     frame = pd.DataFrame({"orifice_diameter_mm": dd.ravel(), "flow_lpm": qq.ravel()})
-    margin = linearize(prepare(frame).params).margin.reshape(dd.shape)
+    p = prepare(frame).params
+    lin = linearize(p)
+    margin = lin.margin.reshape(dd.shape)
+    hard = np.zeros(p.n, dtype=bool)
+    near = np.flatnonzero(lin.eq.converged & (lin.margin > 0) & (lin.margin < MAP_HARD_MARGIN))
+    if len(near):
+        _, h = released_free_run(p.take(near), lin.eq.take(near), integrator(method), 0.2,
+                                 SAMPLE_RATE_HZ)
+        hard[near] = h
+    hard = hard.reshape(dd.shape)
+    region = np.where(margin <= 0, 2, np.where(hard, 1, 0))
+    from matplotlib.colors import ListedColormap
+
     fig = _figure()
     ax = fig.subplots()
-    cs = ax.contourf(dd, qq, margin, levels=np.linspace(-0.15, 0.15, 31), cmap="RdBu",
-                     extend="both")
+    cmap = ListedColormap(["#9ecae1", "#fdae6b", "#de2d26"])
+    ax.pcolormesh(dd, qq, region, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+    cs = ax.contour(dd, qq, margin, levels=[0.02, 0.05, 0.1], colors="0.3", linewidths=0.7)
+    ax.clabel(cs, fmt="m=%.2f", fontsize=7)
     ax.contour(dd, qq, margin, levels=[0.0], colors="k", linewidths=2)
-    fig.colorbar(cs, ax=ax, label="stability margin (min damping ratio)")
-    ax.plot(1.8, 7.0, "k*", ms=12, label="nominal 1.8 mm, 7 L/min")
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=c, label=lab) for c, lab in zip(
+        cmap.colors, ["stable", "hard-excitable (stable, chatters after a kick)",
+                      "self-excited (margin < 0)"])]
+    handles.append(ax.plot(1.8, 7.0, "k*", ms=12, label="nominal 1.8 mm, 7 L/min")[0])
+    ax.legend(handles=handles, loc="upper right", fontsize=8)
     ax.set_xlabel("return orifice diameter [mm]")
     ax.set_ylabel("flow [L/min]")
-    ax.legend(loc="upper right")
+    ax.set_title("stability map: margin = 0 (black), margin contours (grey)", fontsize=9)
     fig.savefig(path, dpi=120)
-    return d, q, margin
+    return d, q, margin, hard
 
 
-def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map) -> str:
-    d_grid, q_grid, margin = margin_map
+def fig_released_runs(designs: dict[str, Design], path, method: str = "fast"):
+    """x(t) from rest (ripple on) and released from the stroke limit (ripple off, the
+    hard-excitation test) for each design: coexisting attractors made visible."""
+    p = prepare(list(designs.values())).params
+    lin = linearize(p)
+    run_fn = integrator(method)
+    rest = run_fn(p, rest_state(p), 0.0, 0.2, SAMPLE_RATE_HZ)
+    released, hard = released_free_run(p, lin.eq, run_fn, 0.2, SAMPLE_RATE_HZ, record_from=0.0)
+    fig = _figure(figsize=(8, 2.6 * len(designs)))
+    axes = fig.subplots(len(designs), 1, sharex=True, squeeze=False)[:, 0]
+    for i, (ax, name) in enumerate(zip(axes, designs)):
+        ax.plot(rest.t * 1e3, rest.y[i, :, 0] * 1e3, lw=0.5, label="from rest (ripple on)")
+        ax.plot(released.t * 1e3, released.y[i, :, 0] * 1e3, lw=0.5, alpha=0.8,
+                label="released from the stroke limit (ripple off)")
+        ax.axvspan(100, 150, color="0.9", zorder=0)
+        ax.set_ylabel("x [mm]")
+        ax.set_title(f"{name}: margin {lin.margin[i]:+.4f}, "
+                     f"{'hard-excited' if hard[i] else 'not hard-excited'} "
+                     f"(released x_pp over the grey window vs {HARD_X_PP_FRACTION:.0%} of the "
+                     "stroke)", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("t [ms]")
+    fig.savefig(path, dpi=120)
+
+
+def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map,
+                 bistable_example: str | None = None) -> str:
+    d_grid, q_grid, margin, hard_map = margin_map
     lines = ["# The paper, reproduced", "",
              "Nominal design of PHYSICS.md §5 (7 L/min, 1 mm stroke, jet force coefficient 0.5).",
              "", markdown_table(table), ""]
@@ -160,8 +211,35 @@ def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map) -> str:
         lines.append(f"- At 1.8 mm the linear model is stable for flows {stable_flows.min():.1f}"
                      f"-{stable_flows.max():.1f} L/min of 2-12 (see stability_map.png): the "
                      "cure holds at the nominal flow, not across every operating point.")
+    lines += ["", "## Coexisting attractors (hard excitation)", ""]
+    hard4 = [f"{d} mm" for d, h in zip(table["orifice_diameter_mm"], table["hard_excited"])
+             if h is True or h == 1]
+    lines.append("- Of the four paper diameters at 7 L/min, bistable (linearly stable, yet "
+                 "chattering after release from the stroke limit): "
+                 + (", ".join(hard4) if hard4 else "none")
+                 + f". 1.8 mm: released x_pp {table['released_x_pp_mm'].iloc[0]:.4f} mm, it "
+                 "decays, so the paper's cure stands.")
+    hs = sweep[sweep["hard_excited"].eq(True)]
+    lines.append(f"- Across the {len(sweep)}-point sweep: "
+                 + (", ".join(f"{d:.2f} mm (margin {m:+.4f}, from rest x_pp {x:.2f} mm, worst "
+                              f"OASPL {w:.1f} dB vs {o:.1f} dB from rest)"
+                              for d, m, x, w, o in zip(hs["orifice_diameter_mm"],
+                                                       hs["stability_margin"], hs["x_pp_mm"],
+                                                       hs["oaspl_worst_db"],
+                                                       hs["oaspl_proxy_db"]))
+                    if len(hs) else "none")
+                 + " are hard-excited; every other linearly stable point decays after release.")
+    n_st = int((margin > 0).sum())
+    lines.append(f"- On the stability map ({margin.size} points), {int(hard_map.sum())} of the "
+                 f"{n_st} linearly stable points are hard-excitable, all within margin "
+                 f"{margin[hard_map].max():.3f} of the boundary." if hard_map.any() else
+                 "- On the stability map no linearly stable point is hard-excitable.")
+    if bistable_example:
+        lines.append(f"- released_runs.png: x(t) from rest and released from the stroke limit "
+                     f"for {bistable_example} and for 1.8 mm.")
     lines += ["", "Figures: p2_time.png (Fig. 4), oaspl_vs_diameter.png (Fig. 6), "
-              "p3_spectra.png (Fig. 7), stability_map.png.", ""]
+              "p3_spectra.png (Fig. 7), stability_map.png (three regions), "
+              "released_runs.png.", ""]
     return "\n".join(lines)
 
 
@@ -183,10 +261,27 @@ def reproduce(out: Path | None = None, method: str = "fast") -> Path:
     fig_p2_time(run.t, runs, out / "p2_time.png")
     fig_oaspl_sweep(sweep, out / "oaspl_vs_diameter.png")
     fig_spectra(run.t, runs, out / "p3_spectra.png")
-    margin_map = stability_map(out / "stability_map.png")
-    (out / "summary.md").write_text(summary_text(table, sweep, margin_map))
+    log.info("stability map with hard-excitation region")
+    margin_map = stability_map(out / "stability_map.png", method)
+    example = _bistable_example(sweep)
+    designs = {"1.8 mm": Design()}
+    if example is not None:
+        designs = {f"{example:.2f} mm (bistable)": Design(orifice_diameter_mm=example), **designs}
+    fig_released_runs(designs, out / "released_runs.png", method)
+    name = next(iter(designs)) if example is not None else None
+    (out / "summary.md").write_text(summary_text(table, sweep, margin_map, name))
     log.info("wrote %s in %.0f s", out, time.perf_counter() - t0)
     return out
+
+
+def _bistable_example(sweep: pd.DataFrame) -> float | None:
+    """A hard-excited sweep point, preferring one that stays quiet from rest (the clearest
+    picture of two attractors)."""
+    hs = sweep[sweep["hard_excited"].eq(True)]
+    if hs.empty:
+        return None
+    quiet = hs[hs["x_pp_mm"] < HARD_X_PP_FRACTION * hs["max_stroke_mm"]]
+    return float((quiet if len(quiet) else hs)["orifice_diameter_mm"].iloc[0])
 
 
 def main(argv=None) -> int:

@@ -20,8 +20,9 @@ from rom.features import FeatureSpec
 
 log = logging.getLogger(__name__)
 
-REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz")
-CLASS_TARGET = "stable"  # stability_margin > 0
+REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz",
+                      "oaspl_worst_db", "band_worst_db")
+CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_excited)
 ESTIMATORS = ("ensemble", "gp")
 
 
@@ -47,8 +48,8 @@ class Surrogate:
     targets: tuple[str, ...]
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
-        """<target>_mean, <target>_std, p_stable, stability_margin_rom, p_in_mpa_rom and
-        in_domain per design.
+        """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
+        stability_margin_rom, p_in_mpa_rom and in_domain per design.
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
         cols = self.features.query_columns(designs)
@@ -58,8 +59,12 @@ class Surrogate:
         mu = np.full((n, len(self.targets)), np.nan)
         sd = np.full((n, len(self.targets)), np.nan)
         prob = np.full(n, np.nan)
+        has_hard = bool(getattr(self.estimator, "has_labels_", False))
+        p_hard = np.full(n, np.nan)
         if usable.any():
             mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
+            if has_hard:
+                p_hard[usable] = self.estimator.predict_proba(x[usable])
             # P(margin > 0) under the calibrated predictive distribution of the margin (on the
             # holdout it beat the ensemble's classifier head on accuracy and Brier score).
             j = self.targets.index("stability_margin")
@@ -68,6 +73,8 @@ class Surrogate:
             out[f"{t}_mean"] = mu[:, j]
             out[f"{t}_std"] = sd[:, j]
         out["p_stable"] = prob
+        if has_hard:
+            out["p_hard"] = p_hard
         out["stability_margin_rom"] = rom["stability_margin_rom"]
         out["p_in_mpa_rom"] = rom["p_in_mpa_rom"]
         out["in_domain"] = in_domain

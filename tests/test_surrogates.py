@@ -40,16 +40,32 @@ def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
     assert far > 3 * np.median(sd)
 
 
-def test_gp_interpolates_and_its_proba_follows_the_sign(rng):
+def test_gp_interpolates_and_its_label_model_follows_the_label(rng):
     x = rng.uniform(-1, 1, size=(150, 3))
     y = x[:, 0] - 0.3 * x[:, 1]
-    gp = GPSurrogate(max_points=150, max_iter=30).fit(x, y)
+    gp = GPSurrogate(max_points=150, max_iter=30).fit(x, y, labels=(y > 0.2).astype(float))
     xt = rng.uniform(-1, 1, size=(50, 3))
+    truth = xt[:, 0] - 0.3 * xt[:, 1]
     mu, sd = gp.predict(xt, return_std=True)
-    assert np.max(np.abs(mu[:, 0] - (xt[:, 0] - 0.3 * xt[:, 1]))) < 0.05
+    assert mu.shape == (50, 1) and np.max(np.abs(mu[:, 0] - truth)) < 0.05
     p = gp.predict_proba(xt)
-    sure = np.abs(mu[:, 0]) > 3 * sd[:, 0]
-    assert np.array_equal(p[sure] > 0.5, mu[sure, 0] > 0)
+    assert ((p >= 0) & (p <= 1)).all()
+    far = np.abs(truth - 0.2) > 0.3
+    assert np.array_equal(p[far] > 0.5, truth[far] > 0.2)
+    back = GPSurrogate.from_arrays(gp.get_params(), gp.to_arrays())
+    np.testing.assert_allclose(back.predict_proba(xt), p, atol=1e-8)
+
+
+def test_platt_scaling_recovers_a_known_calibration(rng):
+    """Labels drawn with P = sigmoid(2 z - 1) from logits z: Platt finds a = 2, b = -1."""
+    from rom.ensemble import platt_scaling
+
+    z = rng.normal(0, 2, 20000)
+    lab = rng.uniform(size=z.size) < 1 / (1 + np.exp(-(2 * z - 1)))
+    a, b = platt_scaling(z, lab)
+    assert a == pytest.approx(2.0, abs=0.1) and b == pytest.approx(-1.0, abs=0.1)
+    a0, b0 = platt_scaling(z[:50], np.zeros(50))  # no positives: stays finite
+    assert np.isfinite([a0, b0]).all()
 
 
 def test_linear_ripple_response_matches_the_nonlinear_simulation_of_a_stable_design():

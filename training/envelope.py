@@ -50,6 +50,7 @@ class SearchConfig:
     ripple_freq_hz: tuple = Envelope.ripple_freq_hz
     objective_quantile: float = 1.0  # 1.0 = the worst OASPL proxy over the envelope
     m_min: float = 0.05  # stability margin >= m_min at every envelope point
+    p_hard_max: float = 0.2  # predicted P(hard excitation) <= this at every envelope point
     margin_source: str = "rom"  # "rom" (exact linearization) | "surrogate" (mean - k std)
     k_std: float = 2.0
     rated_flow_lpm: float = 7.0  # where the inlet pressure is specified
@@ -95,6 +96,8 @@ def search_config(cfg: Config, overrides: dict | None = None) -> SearchConfig:
     if sc.margin_source not in ("rom", "surrogate"):
         raise ConfigError(f"[search] margin_source = {sc.margin_source!r} must be 'rom' or "
                           "'surrogate'")
+    if not 0 <= sc.p_hard_max <= 1:
+        raise ConfigError(f"[search] p_hard_max = {sc.p_hard_max} must be in [0, 1]")
     if not 0 < sc.objective_quantile <= 1:
         raise ConfigError(f"[search] objective_quantile = {sc.objective_quantile} must be in "
                           "(0, 1]")

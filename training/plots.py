@@ -8,8 +8,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-UNITS = {"stability_margin": "-", "oaspl_proxy_db": "dB(A)", "band_200_800_db": "dB(A)",
-         "freq_hz": "Hz"}
+from rom.schema import OUTPUT_UNITS as UNITS
 
 
 def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path: Path) -> Path:
@@ -69,5 +68,26 @@ def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
                    edgecolors="C2", label="promoted")
         ax.set(xlabel="round", title=title)
         ax.legend()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def reliability(table: pd.DataFrame, path: Path, title: str = "p_hard") -> Path:
+    """Reliability (calibration) diagram: observed frequency against mean predicted
+    probability per bin, marker area by count."""
+    fig = Figure(figsize=(4.8, 4.5), layout="constrained")
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1], "k--", lw=1, label="perfectly calibrated")
+    if len(table):
+        ax.scatter(table["mean predicted"], table["observed"],
+                   s=20 + 200 * table["n"] / table["n"].max(), alpha=0.7, label="holdout bins")
+        ax.plot(table["mean predicted"], table["observed"], "-", lw=0.8)
+        for _, r in table.iterrows():
+            ax.annotate(str(int(r["n"])), (r["mean predicted"], r["observed"]), fontsize=7,
+                        xytext=(4, -8), textcoords="offset points")
+    ax.set(xlabel=f"predicted {title}", ylabel="observed frequency", xlim=(0, 1),
+           ylim=(-0.02, 1.02), title=f"reliability of {title} (n per bin)")
+    ax.legend(loc="upper left")
+    ax.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
     return path

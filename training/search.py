@@ -87,7 +87,9 @@ def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFr
     """Predicted objective and constraints of each geometry over the envelope (batched)."""
     n_pts = sc.envelope.n
     pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False)
-    oaspl = pred["oaspl_proxy_db_mean"].to_numpy(float).reshape(-1, n_pts)
+    oaspl = pred[f"{noise_target(wb)}_mean"].to_numpy(float).reshape(-1, n_pts)
+    p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
+              if "p_hard" in pred.columns else np.zeros(len(geometries)))
     if sc.margin_source == "rom":
         margin = pred["stability_margin_rom"].to_numpy(float)
     else:
@@ -102,12 +104,20 @@ def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFr
                          "min_margin": np.where(usable, margin.min(axis=1), -1.0),
                          "p_in_rated_mpa": p_in,
                          "dp_rated_mpa": p_in - Design().tank_pressure_mpa,
+                         "max_p_hard": np.where(usable, p_hard, 1.0),
                          "usable": usable})
 
 
-def constraint_values(min_margin: float, p_in: float, sc: SearchConfig) -> dict[str, float]:
+def noise_target(wb) -> str:
+    """The noise the search minimizes: the worst case over both attractors when the model
+    learned it (oaspl_worst_db), else the run from rest (models trained before it existed)."""
+    return "oaspl_worst_db" if "oaspl_worst_db" in wb.targets else "oaspl_proxy_db"
+
+
+def constraint_values(min_margin: float, p_in: float, sc: SearchConfig,
+                      max_p_hard: float = 0.0) -> dict[str, float]:
     """Optuna constraint values (feasible when <= 0)."""
-    c = {"margin": sc.m_min - min_margin}
+    c = {"margin": sc.m_min - min_margin, "p_hard": max_p_hard - sc.p_hard_max}
     p = p_in if np.isfinite(p_in) else 1e3
     if sc.p_in_max_mpa > 0:
         c["p_in_max"] = p - sc.p_in_max_mpa
@@ -123,22 +133,25 @@ def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_option
     rows = evaluate(frame.drop(columns="candidate"), **evaluate_options)
     rows["candidate"] = frame["candidate"].to_numpy()
     ok = (rows["status"] == "ok").to_numpy().reshape(-1, n_pts)
-    oaspl = rows["oaspl_proxy_db"].to_numpy(float).reshape(-1, n_pts)
+    oaspl = rows["oaspl_worst_db"].to_numpy(float).reshape(-1, n_pts)
     margin = rows["stability_margin"].to_numpy(float).reshape(-1, n_pts)
     excited = rows["self_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
+    hard = rows["hard_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
     rated = evaluate(rated_frame(geometries, sc), simulate=False)
     p_in = rated["p_in_mpa"].to_numpy(float)
     figures = []
     for i in range(len(geometries)):
         all_ok = bool(ok[i].all())
         c = constraint_values(float(np.nanmin(margin[i])) if all_ok else -1.0, p_in[i], sc)
-        feasible = all_ok and not excited[i].any() and all(v <= 0 for v in c.values())
+        feasible = (all_ok and not excited[i].any() and not hard[i].any()
+                    and all(v <= 0 for v in c.values()))
         figures.append({
             "worst_oaspl_db": float(np.nanmax(oaspl[i])) if all_ok else None,
             "objective_db": float(_quantile(oaspl[i:i + 1], sc.objective_quantile)[0])
             if all_ok else None,
             "min_margin": float(np.nanmin(margin[i])) if all_ok else None,
             "self_excited_points": int(excited[i].sum()),
+            "hard_excited_points": int(hard[i].sum()),
             "failed_points": int((~ok[i]).sum()),
             "p_in_rated_mpa": float(p_in[i]),
             "feasible": bool(feasible)})
@@ -250,9 +263,10 @@ def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None 
     def objective(trial):
         g = {p: trial.suggest_float(p, *bounds[p]) for p in sc.parameters}
         s = score_surrogate(wb, pd.DataFrame([g]), sc).iloc[0]
-        for k, v in constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc).items():
+        for k, v in constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc,
+                                      s["max_p_hard"]).items():
             trial.set_constraint(k, float(v))
-        for k in ("min_margin", "p_in_rated_mpa", "usable"):
+        for k in ("min_margin", "p_in_rated_mpa", "max_p_hard", "usable"):
             trial.set_user_attr(k, float(s[k]) if k != "usable" else bool(s[k]))
         if sc.multi_objective:
             return float(s["objective_db"]), float(s["dp_rated_mpa"])
@@ -274,7 +288,8 @@ def _enqueue_prescreened(wb, study, sc: SearchConfig, bounds: dict) -> None:
     geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
                           for j, p in enumerate(sc.parameters)})
     s = score_surrogate(wb, geoms, sc)
-    viol = s["min_margin"].rsub(sc.m_min).clip(lower=0)
+    viol = (s["min_margin"].rsub(sc.m_min).clip(lower=0)
+            + (s["max_p_hard"] - sc.p_hard_max).clip(lower=0))
     order = np.lexsort((s["objective_db"].to_numpy(), viol.to_numpy()))
     for i in order[:sc.enqueue]:
         study.enqueue_trial({p: float(geoms[p][i]) for p in sc.parameters})
@@ -302,6 +317,7 @@ def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
                      "dp_rated_mpa": t.values[1] if len(t.values) > 1 else np.nan,
                      "min_margin": t.user_attrs.get("min_margin", np.nan),
                      "p_in_rated_mpa": t.user_attrs.get("p_in_rated_mpa", np.nan),
+                     "max_p_hard": t.user_attrs.get("max_p_hard", np.nan),
                      "feasible": bool(cons) and all(c <= 0 for c in cons)})
     return pd.DataFrame(rows)
 
@@ -428,8 +444,9 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     if ok:
         best = min(ok, key=lambda c: c["verified"]["objective_db"])
         msg = (f"recommended trial {best['trial']}: verified worst-case OASPL proxy "
-               f"{best['verified']['worst_oaspl_db']:.1f} dB, minimum margin "
-               f"{best['verified']['min_margin']:.4f} over {n_pts} envelope points "
+               f"{best['verified']['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
+               f"{best['verified']['min_margin']:.4f}, hard-excited at none of {n_pts} "
+               "envelope points "
                f"({len(ok)} of {len(candidates)} candidates verified feasible)")
         recommended = {**Design().to_dict(), **best["design"]}
         for k in ("flow_lpm", "fluid_temp_c", "ripple_freq_hz"):
@@ -437,7 +454,8 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
         verified = {**best["verified"], "trial": best["trial"]}
     else:
         msg = (f"none of the {len(candidates)} predicted-feasible candidates held up in the "
-               "physics (margin, self-excitation or failed points); nothing is recommended: "
+               "physics (margin, self- or hard excitation, or failed points); nothing is "
+               "recommended: "
                "more trials, a larger top_k or margin_source='surrogate' with a larger k_std")
         recommended, verified = None, None
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),

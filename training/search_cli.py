@@ -24,11 +24,17 @@ def run_search(cfg: Config, trials: int | None = None, storage: str | None = Non
         print(f"search ended without a recommendation: {exc}", file=sys.stderr)
         return 1
     print(r.message)
-    for name, f in r.baselines.items():
-        print(f"  {name:<16} worst OASPL {f['worst_oaspl_db']:.1f} dB, min margin "
-              f"{f['min_margin']:+.4f}, self-excited at {f['self_excited_points']} points")
-    v = r.verified
-    print(f"  {'recommended':<16} worst OASPL {v['worst_oaspl_db']:.1f} dB, min margin "
-          f"{v['min_margin']:+.4f}, self-excited at {v['self_excited_points']} points")
+    for name, f in [*r.baselines.items(), ("recommended", r.verified)]:
+        print(f"  {name:<16} worst OASPL {_db(f['worst_oaspl_db'])} (both attractors), min "
+              f"margin {_num(f['min_margin'])}, self-excited at {f['self_excited_points']} "
+              f"and hard-excited at {f.get('hard_excited_points', '?')} points")
     print(f"  physics simulations {r.physics_simulations}; outputs in {r.folder}")
     return 0
+
+
+def _db(v) -> str:
+    return "n/a" if v is None else f"{v:.1f} dB"
+
+
+def _num(v) -> str:
+    return "n/a" if v is None else f"{v:+.4f}"

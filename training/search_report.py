@@ -77,6 +77,7 @@ def _markdown(result, sc) -> str:
                  "predicted min margin": c["predicted"]["min_margin"],
                  "verified min margin": c["verified"]["min_margin"],
                  "self-excited points": c["verified"]["self_excited_points"],
+                 "hard-excited points": c["verified"].get("hard_excited_points"),
                  "feasible": c["verified"]["feasible"]} for c in result.candidates]
         lines += ["## Candidates: predicted against verified", "",
                   markdown_table(pd.DataFrame(cand)), "",
@@ -92,6 +93,7 @@ def _markdown(result, sc) -> str:
 def _fig_cells(f: dict) -> dict:
     return {"worst OASPL dB": f["worst_oaspl_db"], "objective dB": f["objective_db"],
             "min margin": f["min_margin"], "self-excited points": f["self_excited_points"],
+            "hard-excited points": f.get("hard_excited_points"),
             "p_in at rated flow MPa": f["p_in_rated_mpa"], "feasible": f["feasible"]}
 
 

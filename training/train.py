@@ -18,7 +18,7 @@ from data_gen.generate import load_dataset
 from data_gen.store import DatasetStore
 from rom.features import FeatureSpec
 from rom.registry import read_champion
-from rom.surrogate import Surrogate
+from rom.surrogate import CLASS_TARGET, Surrogate
 from training.config import TrainingConfig, parse_variant, training_config
 from training.metrics import flat_row, surrogate_metrics
 from training.registry import dataset_hash, promote, register
@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 
 # The acceptance gates of issue #5 (holdout): minimum values, maximum values, coverage window.
 GATES_MIN = {"stable acc": 0.97, "stability_margin R2": 0.95, "oaspl_proxy_db R2": 0.95}
-GATES_MAX = {"margin band RMSE": 0.03}
+GATES_MAX = {"margin band RMSE": 0.03, "oaspl_worst_db RMSE near stable": 3.0}
 COVERAGE_WINDOW = (0.85, 0.95)
 
 
@@ -80,9 +80,11 @@ def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfi
     usable &= np.isfinite(y).all(axis=1)
     if usable.sum() < 10:
         raise ValueError(f"only {int(usable.sum())} usable rows to fit {variant}")
-    labels = (y[:, 0] > 0).astype(float)
+    # the classifier learns hard excitation (p_stable comes from the margin's distribution)
+    labels = (df[CLASS_TARGET].fillna(False).astype(bool).to_numpy(float)
+              if CLASS_TARGET in df.columns else None)
     est = make_estimator(estimator, tc, progress)
-    est.fit(x[usable], y[usable], labels[usable])
+    est.fit(x[usable], y[usable], None if labels is None else labels[usable])
     return Surrogate(spec, est, estimator, targets)
 
 
@@ -200,11 +202,28 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
                  curves: dict, champion_variant: str, pred: pd.DataFrame) -> None:
     from rom.tables import markdown_table
-    from training.plots import learning_curve, parity_and_residuals
+    from training.metrics import reliability_table
+    from training.plots import learning_curve, parity_and_residuals, reliability
 
     plots = folder / "plots"
     plots.mkdir(exist_ok=True)
     parity_and_residuals(pred, data.holdout, tc.targets, plots / "parity_residuals.png")
+    hard_lines = []
+    if "p_hard" in pred.columns and CLASS_TARGET in data.holdout.columns:
+        ok = pred["p_hard"].notna().to_numpy()
+        lab = data.holdout[CLASS_TARGET].fillna(False).astype(bool).to_numpy()[ok]
+        table = reliability_table(lab, pred["p_hard"].to_numpy(float)[ok])
+        reliability(table, plots / "reliability_p_hard.png")
+        table.to_csv(folder / "reliability_p_hard.csv", index=False)
+        hard_lines = ["## Hard excitation: p_hard (holdout)", "",
+                      "`p_hard` = P(hard_excited): linearly stable, yet the run released from "
+                      "the stroke limit keeps chattering. The ensemble's classifier head is "
+                      "Platt-calibrated on its validation split; the GP regresses the 0/1 "
+                      "label (clipped). Brier score against the base-rate forecast's:", "",
+                      markdown_table(_hard_table(comparison)), "",
+                      f"Reliability of the registered variant ({int(lab.sum())} hard-excited "
+                      f"of {len(lab)} holdout designs):", "", markdown_table(table), "",
+                      "![reliability](plots/reliability_p_hard.png)", ""]
     for v, rows in curves.items():
         learning_curve(rows, plots / f"learning_curve_{v.replace(':', '_')}.png", GATES_MIN)
     pd.DataFrame(comparison).to_csv(folder / "comparison.csv", index=False)
@@ -218,6 +237,14 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
              f"Registered variant (the champion's, from config): **{champion_variant}**.", "",
              "## Holdout comparison (same data for every variant)", "",
              markdown_table(_short_table(comparison, tc.targets)), "",
+             "## Near the stability boundary (|margin| < "
+             f"{tc.band_halfwidth:g}): RMSE on all, near-boundary and near-boundary stable "
+             "designs", "",
+             "Hard excitation lives here: a design that is linearly stable but near the "
+             "boundary may sit on a full-stroke orbit from rest (oaspl_proxy_db is then a coin "
+             "toss) or after a kick (oaspl_worst_db is the noise to plan for).", "",
+             markdown_table(_near_table(comparison, tc.targets)), "",
+             *hard_lines,
              "## Gates of the registered variant", ""]
     lines += [f"- {g}" for g in gate_report(champ, tc.targets)]
     for v, rows in curves.items():
@@ -239,6 +266,18 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
     lines += ["", "## Parity and residuals (registered variant, holdout)", "",
               "![parity](plots/parity_residuals.png)", ""]
     (folder / "report.md").write_text("\n".join(lines))
+
+
+def _near_table(rows: list[dict], targets) -> pd.DataFrame:
+    cols = ["variant"]
+    for t in targets:
+        cols += [f"{t} RMSE", f"{t} RMSE near", f"{t} RMSE near stable"]
+    return pd.DataFrame(rows)[[c for c in cols if c in rows[0]]]
+
+
+def _hard_table(rows: list[dict]) -> pd.DataFrame:
+    cols = ["variant", "p_hard Brier", "p_hard Brier near stable", "p_hard AUC"]
+    return pd.DataFrame(rows)[[c for c in cols if c in rows[0]]]
 
 
 def _short_table(rows: list[dict], targets, first: str = "variant") -> pd.DataFrame:
