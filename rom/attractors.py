@@ -3,8 +3,12 @@ linearly stable equilibrium can coexist with a full-stroke limit cycle (a subcri
 
 Two runs per linearly stable design, both released from the stroke limit (x = X, v = 0,
 chambers at their equilibrium pressures):
-- ripple off, to 3/4 of t_end (0.15 s), x peak-to-peak over [t_end/2, 3/4 t_end] above 30 % of
-  the stroke: `hard_excited`;
+- ripple off, to 3/4 of t_end (0.15 s): `hard_excited` when x peak-to-peak over the last 10 ms
+  (0.14-0.15 s) is above 30 % of the stroke. PHYSICS.md takes x_pp over all of [0.10, 0.15] s;
+  that also flags a slowly *decaying* oscillation (margin < 0.01: at 1.85 mm, margin +0.007,
+  the released swing falls from 0.35 to 0.1 mm across the window) as a second attractor.
+  A sustained orbit keeps its amplitude to the end, so the end of the window decides; the two
+  criteria agree wherever the margin exceeds 0.01 (benchmarks/bench_attractors.py measures it);
 - ripple on, to t_end, the window metrics of the run from rest: the second noise estimate;
   the worst of it and the run from rest is `oaspl_worst_db` / `band_worst_db`.
 Linearly unstable designs reach their limit cycle from rest: no extra runs, `hard_excited`
@@ -21,6 +25,7 @@ from rom.metrics import window_metrics
 from rom.params import ModelParams
 
 HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones < 0.15 mm
+SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)
 RELEASED_FREE_END = 0.75  # the ripple-off run ends at 3/4 of t_end (0.15 s of 0.2 s)
 RELEASED_COLUMNS = ("released_x_pp_mm", "released_impacts", "released_oaspl_db",
                     "released_band_db")
@@ -37,24 +42,27 @@ def released_state(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
 def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: float,
                       fs_hz: float, record_from: float | None = None):
     """The ripple-off run released from the stroke limit, to 3/4 t_end (recorded from
-    `record_from`, default t_end/2), and its hard-excitation verdict (x_pp > 30 % of X)."""
+    `record_from`, default t_end/2); the x peak-to-peak it sustains [m] (over its last
+    SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X)."""
     free_p = dataclasses.replace(p, eps=np.zeros(p.n))
-    run = run_fn(free_p, released_state(p, eq), 0.0, RELEASED_FREE_END * t_end_s, fs_hz,
+    t1 = RELEASED_FREE_END * t_end_s
+    run = run_fn(free_p, released_state(p, eq), 0.0, t1, fs_hz,
                  record_from=t_end_s / 2 if record_from is None else record_from)
-    window = run.t >= t_end_s / 2 - 0.5 / fs_hz
-    x = run.y[:, window, 0]
-    hard = (x.max(axis=1) - x.min(axis=1)) > HARD_X_PP_FRACTION * p.X
-    return run, hard
+    late = run.t >= max(t1 - SUSTAINED_SEGMENT_S, t_end_s / 2) - 0.5 / fs_hz
+    x = run.y[:, late, 0]
+    sustained = x.max(axis=1) - x.min(axis=1)
+    return run, sustained, sustained > HARD_X_PP_FRACTION * p.X
 
 
 def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: float,
                      fs_hz: float, transmission_loss_db: float, background_db: float):
     """The two released runs of designs `p` (all linearly stable): columns, status, message.
 
-    released_x_pp_mm / released_impacts: the ripple-off run over [t_end/2, 3/4 t_end];
+    released_x_pp_mm: the ripple-off run's sustained x peak-to-peak (its last 10 ms);
+    released_impacts: its contacts over [t_end/2, 3/4 t_end];
     released_oaspl_db / released_band_db: the ripple-on run over [t_end/2, t_end]."""
     y0 = released_state(p, eq)
-    free, hard = released_free_run(p, eq, run_fn, t_end_s, fs_hz)
+    free, sustained, hard = released_free_run(p, eq, run_fn, t_end_s, fs_hz)
     forced = run_fn(p, y0, 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     xf = free.y[:, :, 0]
     m_free = window_metrics(xf, free.y[:, :, 3], free.y[:, :, 4], p.X, fs_hz,
@@ -62,7 +70,7 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
     y = forced.y
     m_forced = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
                               transmission_loss_db, background_db)
-    cols = {"released_x_pp_mm": m_free["x_pp_mm"], "released_impacts": m_free["impacts"],
+    cols = {"released_x_pp_mm": sustained * 1e3, "released_impacts": m_free["impacts"],
             "released_oaspl_db": m_forced["oaspl_proxy_db"],
             "released_band_db": m_forced["band_200_800_db"],
             "hard_excited": hard}

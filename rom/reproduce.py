@@ -100,8 +100,8 @@ def stability_map(path, method: str = "fast", n_grid: int = 81):
     hard = np.zeros(p.n, dtype=bool)
     near = np.flatnonzero(lin.eq.converged & (lin.margin > 0) & (lin.margin < MAP_HARD_MARGIN))
     if len(near):
-        _, h = released_free_run(p.take(near), lin.eq.take(near), integrator(method), 0.2,
-                                 SAMPLE_RATE_HZ)
+        _, _, h = released_free_run(p.take(near), lin.eq.take(near), integrator(method), 0.2,
+                                    SAMPLE_RATE_HZ)
         hard[near] = h
     hard = hard.reshape(dd.shape)
     region = np.where(margin <= 0, 2, np.where(hard, 1, 0))
@@ -135,19 +135,20 @@ def fig_released_runs(designs: dict[str, Design], path, method: str = "fast"):
     lin = linearize(p)
     run_fn = integrator(method)
     rest = run_fn(p, rest_state(p), 0.0, 0.2, SAMPLE_RATE_HZ)
-    released, hard = released_free_run(p, lin.eq, run_fn, 0.2, SAMPLE_RATE_HZ, record_from=0.0)
+    released, sustained, hard = released_free_run(p, lin.eq, run_fn, 0.2, SAMPLE_RATE_HZ,
+                                                  record_from=0.0)
     fig = _figure(figsize=(8, 2.6 * len(designs)))
     axes = fig.subplots(len(designs), 1, sharex=True, squeeze=False)[:, 0]
     for i, (ax, name) in enumerate(zip(axes, designs)):
         ax.plot(rest.t * 1e3, rest.y[i, :, 0] * 1e3, lw=0.5, label="from rest (ripple on)")
         ax.plot(released.t * 1e3, released.y[i, :, 0] * 1e3, lw=0.5, alpha=0.8,
                 label="released from the stroke limit (ripple off)")
-        ax.axvspan(100, 150, color="0.9", zorder=0)
+        ax.axvspan(140, 150, color="0.85", zorder=0)
         ax.set_ylabel("x [mm]")
         ax.set_title(f"{name}: margin {lin.margin[i]:+.4f}, "
-                     f"{'hard-excited' if hard[i] else 'not hard-excited'} "
-                     f"(released x_pp over the grey window vs {HARD_X_PP_FRACTION:.0%} of the "
-                     "stroke)", fontsize=8)
+                     f"{'hard-excited' if hard[i] else 'not hard-excited'}: released x_pp "
+                     f"{sustained[i] * 1e3:.3f} mm over the grey 10 ms vs "
+                     f"{HARD_X_PP_FRACTION:.0%} of the stroke", fontsize=8)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t [ms]")
@@ -227,8 +228,11 @@ def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map,
                                                        hs["stability_margin"], hs["x_pp_mm"],
                                                        hs["oaspl_worst_db"],
                                                        hs["oaspl_proxy_db"]))
-                    if len(hs) else "none")
-                 + " are hard-excited; every other linearly stable point decays after release.")
+                    if len(hs) else "no point")
+                 + (" is" if len(hs) <= 1 else " are") + " hard-excited"
+                 + ("; every other linearly stable point decays after release." if len(hs) else
+                    ": every linearly stable point of it decays after release (the bistable "
+                    "band at 7 L/min is narrower than the 0.05 mm step; see the map)."))
     n_st = int((margin > 0).sum())
     lines.append(f"- On the stability map ({margin.size} points), {int(hard_map.sum())} of the "
                  f"{n_st} linearly stable points are hard-excitable, all within margin "
@@ -263,10 +267,12 @@ def reproduce(out: Path | None = None, method: str = "fast") -> Path:
     fig_spectra(run.t, runs, out / "p3_spectra.png")
     log.info("stability map with hard-excitation region")
     margin_map = stability_map(out / "stability_map.png", method)
-    example = _bistable_example(sweep)
-    designs = {"1.8 mm": Design()}
+    example = _bistable_example(sweep, margin_map)
+    designs = {"1.8 mm, 7 L/min": Design()}
     if example is not None:
-        designs = {f"{example:.2f} mm (bistable)": Design(orifice_diameter_mm=example), **designs}
+        d_ex, q_ex = example
+        designs = {f"{d_ex:.3f} mm, {q_ex:.2f} L/min (bistable)":
+                   Design(orifice_diameter_mm=d_ex, flow_lpm=q_ex), **designs}
     fig_released_runs(designs, out / "released_runs.png", method)
     name = next(iter(designs)) if example is not None else None
     (out / "summary.md").write_text(summary_text(table, sweep, margin_map, name))
@@ -274,14 +280,19 @@ def reproduce(out: Path | None = None, method: str = "fast") -> Path:
     return out
 
 
-def _bistable_example(sweep: pd.DataFrame) -> float | None:
-    """A hard-excited sweep point, preferring one that stays quiet from rest (the clearest
-    picture of two attractors)."""
+def _bistable_example(sweep: pd.DataFrame, margin_map) -> tuple[float, float] | None:
+    """(diameter, flow) of a hard-excited design: from the sweep at 7 L/min, preferring one
+    that stays quiet from rest, else the map's hard-excitable point nearest 7 L/min."""
     hs = sweep[sweep["hard_excited"].eq(True)]
-    if hs.empty:
+    if len(hs):
+        quiet = hs[hs["x_pp_mm"] < HARD_X_PP_FRACTION * hs["max_stroke_mm"]]
+        return float((quiet if len(quiet) else hs)["orifice_diameter_mm"].iloc[0]), 7.0
+    d_grid, q_grid, _, hard = margin_map
+    iq, idd = np.nonzero(hard)
+    if not len(iq):
         return None
-    quiet = hs[hs["x_pp_mm"] < HARD_X_PP_FRACTION * hs["max_stroke_mm"]]
-    return float((quiet if len(quiet) else hs)["orifice_diameter_mm"].iloc[0])
+    k = np.argmin(np.abs(q_grid[iq] - 7.0) + 1e-3 * np.abs(d_grid[idd] - 1.8))
+    return float(d_grid[idd[k]]), float(q_grid[iq[k]])
 
 
 def main(argv=None) -> int:

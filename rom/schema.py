@@ -27,12 +27,13 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "self_excited": ("bool", "the motion is sustained once the ripple is switched off"),
     "free_run_zeta": ("-", "apparent damping ratio of the ripple-free continuation"),
     "hard_excited": ("bool", "linearly stable, yet a run released from the stroke limit with "
-                             "the ripple off keeps chattering (x_pp > 30 % of the stroke)"),
+                             "the ripple off keeps chattering (x_pp over its last 10 ms, at "
+                             "0.15 s, > 30 % of the stroke)"),
     "oaspl_worst_db": (PROXY, "worst OASPL proxy of the run from rest and the run released "
                               "from the stroke limit (ripple on): the noise to plan for"),
     "band_worst_db": (PROXY, "worst 200-800 Hz band level of the same two runs"),
-    "released_x_pp_mm": ("mm", "x peak-to-peak of the ripple-off released run over "
-                               "[t_end/2, 3/4 t_end] (stable designs only)"),
+    "released_x_pp_mm": ("mm", "x peak-to-peak the ripple-off released run sustains (its last "
+                               "10 ms, at 3/4 t_end; linearly stable designs only)"),
     "released_impacts": ("count", "contacts of the ripple-off released run in that window"),
     "released_oaspl_db": (PROXY, "OASPL proxy of the ripple-on released run"),
     "released_band_db": (PROXY, "200-800 Hz band level of the ripple-on released run"),
