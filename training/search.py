@@ -12,22 +12,31 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.artifacts import artifacts_dir, safe_name, writer_lock
+from rom.artifacts import safe_name
 from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
 from training.envelope import SearchConfig
+from training.problem import (
+    baseline_geometries,
+    constraint_values,
+    envelope_frame,
+    quantile_over_points,
+    rated_frame,
+)
+from training.study import (
+    SearchError,
+    open_study,
+    run_trials,
+    study_lock,
+    trials_frame,
+)
 
 log = logging.getLogger(__name__)
-PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
 
 
 class SearchInfeasible(WorkbenchError, RuntimeError):
     """No design met the constraints (predicted, or verified); the message says how close."""
-
-
-class SearchError(WorkbenchError, ValueError):
-    """A study cannot be opened (bad storage URL, damaged journal, another problem)."""
 
 
 @dataclass
@@ -48,82 +57,6 @@ class SearchResult:
                 "candidates": self.candidates, "baselines": self.baselines,
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
                 "message": self.message, "pareto": self.pareto}
-
-
-# ---- the problem --------------------------------------------------------------------------
-def envelope_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Every geometry (rows) at every envelope point: len(geometries) * n_points design rows,
-    candidate-major; fields neither searched nor in the envelope take the nominal."""
-    pts = sc.envelope.points()
-    nominal = Design().to_dict()
-    g = geometries.reset_index(drop=True)
-    rows = pd.DataFrame({k: np.repeat(g[k].to_numpy(), len(pts)) for k in sc.parameters})
-    for k in pts.columns:
-        rows[k] = np.tile(pts[k].to_numpy(), len(g))
-    for k, v in nominal.items():
-        if k not in rows.columns:
-            rows[k] = v
-    rows["candidate"] = np.repeat(np.arange(len(g)), len(pts))
-    return rows
-
-
-def rated_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Each geometry at the rated flow (nominal temperature and ripple)."""
-    nominal = Design().to_dict()
-    rows = geometries[list(sc.parameters)].reset_index(drop=True).copy()
-    for k, v in nominal.items():
-        if k not in rows.columns:
-            rows[k] = v
-    rows["flow_lpm"] = sc.rated_flow_lpm
-    return rows
-
-
-def _quantile(values: np.ndarray, q: float) -> np.ndarray:
-    """Quantile along axis 1 (q = 1: the max); NaN anywhere gives NaN."""
-    return np.quantile(values, q, axis=1) if q < 1 else values.max(axis=1)
-
-
-def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Predicted objective and constraints of each geometry over the envelope (batched)."""
-    n_pts = sc.envelope.n
-    pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False)
-    oaspl = pred[f"{noise_target(wb)}_mean"].to_numpy(float).reshape(-1, n_pts)
-    p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
-              if "p_hard" in pred.columns else np.zeros(len(geometries)))
-    if sc.margin_source == "rom":
-        margin = pred["stability_margin_rom"].to_numpy(float)
-    else:
-        margin = (pred["stability_margin_mean"] - sc.k_std * pred["stability_margin_std"]
-                  ).to_numpy(float)
-    margin = margin.reshape(-1, n_pts)
-    rated = wb.predict(rated_frame(geometries, sc), warn=False)
-    p_in = rated["p_in_mpa_rom"].to_numpy(float)
-    usable = np.isfinite(oaspl).all(axis=1) & np.isfinite(margin).all(axis=1)
-    return pd.DataFrame({"objective_db": np.where(usable, _quantile(oaspl, sc.objective_quantile),
-                                                  PENALTY_DB),
-                         "min_margin": np.where(usable, margin.min(axis=1), -1.0),
-                         "p_in_rated_mpa": p_in,
-                         "dp_rated_mpa": p_in - Design().tank_pressure_mpa,
-                         "max_p_hard": np.where(usable, p_hard, 1.0),
-                         "usable": usable})
-
-
-def noise_target(wb) -> str:
-    """The noise the search minimizes: the worst case over both attractors when the model
-    learned it (oaspl_worst_db), else the run from rest (models trained before it existed)."""
-    return "oaspl_worst_db" if "oaspl_worst_db" in wb.targets else "oaspl_proxy_db"
-
-
-def constraint_values(min_margin: float, p_in: float, sc: SearchConfig,
-                      max_p_hard: float = 0.0) -> dict[str, float]:
-    """Optuna constraint values (feasible when <= 0)."""
-    c = {"margin": sc.m_min - min_margin, "p_hard": max_p_hard - sc.p_hard_max}
-    p = p_in if np.isfinite(p_in) else 1e3
-    if sc.p_in_max_mpa > 0:
-        c["p_in_max"] = p - sc.p_in_max_mpa
-    if sc.p_in_min_mpa > 0:
-        c["p_in_min"] = sc.p_in_min_mpa - p
-    return c
 
 
 def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_options):
@@ -147,7 +80,8 @@ def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_option
                     and all(v <= 0 for v in c.values()))
         figures.append({
             "worst_oaspl_db": float(np.nanmax(oaspl[i])) if all_ok else None,
-            "objective_db": float(_quantile(oaspl[i:i + 1], sc.objective_quantile)[0])
+            "objective_db": float(quantile_over_points(oaspl[i:i + 1],
+                                                       sc.objective_quantile)[0])
             if all_ok else None,
             "min_margin": float(np.nanmin(margin[i])) if all_ok else None,
             "self_excited_points": int(excited[i].sum()),
@@ -173,153 +107,6 @@ def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -
         if len(picked) == k:
             break
     return pd.DataFrame(picked).reset_index(drop=True)
-
-
-def baseline_geometries(sc: SearchConfig) -> pd.DataFrame:
-    nominal = Design().to_dict()
-    rows = [{**{p: nominal[p] for p in sc.parameters}, "orifice_diameter_mm": d}
-            for d in (1.8, 2.5)]
-    return pd.DataFrame(rows, index=["nominal_1.8mm", "baseline_2.5mm"])
-
-
-# ---- Optuna -------------------------------------------------------------------------------
-def studies_dir() -> Path:
-    return artifacts_dir() / "studies"
-
-
-def journal_path(name: str) -> Path:
-    return studies_dir() / f"{safe_name(name, 'study name')}.log"
-
-
-def study_lock(name: str):
-    """One search per study at a time (the journal's RUNNING trials are then known stale)."""
-    return writer_lock(studies_dir() / f".{safe_name(name, 'study name')}.lock",
-                       f"study {name!r}")
-
-
-def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict | None = None):
-    """Create or resume the study; a study made for another problem is refused. Trials left
-    RUNNING by a search that died are marked FAIL (call it holding `study_lock`)."""
-    import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
-
-    safe_name(name, "study name")
-    where = storage or str(journal_path(name))
-    directions = ["minimize", "minimize"] if sc.multi_objective else ["minimize"]
-    sampler = optuna.samplers.TPESampler(seed=sc.seed)
-    try:
-        if storage:
-            store = storage
-        else:
-            studies_dir().mkdir(parents=True, exist_ok=True)
-            store = JournalStorage(JournalFileBackend(where))
-        study = optuna.create_study(study_name=name, storage=store, sampler=sampler,
-                                    directions=directions, load_if_exists=True)
-    except Exception as exc:  # sqlalchemy, json and optuna errors share no base class
-        kind = "storage URL" if storage else "study journal"
-        raise SearchError(f"cannot open study {name!r} from the {kind} {where} "
-                          f"({type(exc).__name__}: {str(exc).splitlines()[0][:300]})") from None
-    key = study.user_attrs.get("problem_key")
-    if key is None:
-        study.set_user_attr("problem_key", sc.problem_key())
-        for k, v in (extra_attrs or {}).items():
-            study.set_user_attr(k, v)
-    elif key != sc.problem_key():
-        raise SearchError(f"study {name!r} exists for a different problem (key {key} != "
-                          f"{sc.problem_key()}); name another study (--study NEW, or "
-                          "study=...) or restore the [search] settings it was made with")
-    if not storage:
-        _fail_stale_trials(study)
-    return study
-
-
-def _fail_stale_trials(study) -> int:
-    """RUNNING trials in a journal no live search holds: left by a search that was killed."""
-    import optuna
-
-    stale = [t for t in study.get_trials(deepcopy=False)
-             if t.state == optuna.trial.TrialState.RUNNING]
-    for t in stale:
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
-    if stale:
-        log.warning("study %s: %d trial(s) left RUNNING by an interrupted search marked FAIL",
-                    study.study_name, len(stale))
-    return len(stale)
-
-
-def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None = None) -> int:
-    """Run trials until the study holds sc.n_trials finished ones (a resumed study continues);
-    returns how many ran now."""
-    import optuna
-
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    todo = sc.n_trials - len(done)
-    if todo <= 0:
-        return 0
-    if not done and sc.prescreen > 0:
-        _enqueue_prescreened(wb, study, sc, bounds)
-
-    def objective(trial):
-        g = {p: trial.suggest_float(p, *bounds[p]) for p in sc.parameters}
-        s = score_surrogate(wb, pd.DataFrame([g]), sc).iloc[0]
-        for k, v in constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc,
-                                      s["max_p_hard"]).items():
-            trial.set_constraint(k, float(v))
-        for k in ("min_margin", "p_in_rated_mpa", "max_p_hard", "usable"):
-            trial.set_user_attr(k, float(s[k]) if k != "usable" else bool(s[k]))
-        if sc.multi_objective:
-            return float(s["objective_db"]), float(s["dp_rated_mpa"])
-        return float(s["objective_db"])
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study.optimize(objective, n_trials=todo, show_progress_bar=progress is not False
-                   and _is_tty())
-    return todo
-
-
-def _enqueue_prescreened(wb, study, sc: SearchConfig, bounds: dict) -> None:
-    """Score a seeded LHS of candidates with the surrogate (batched) and start the study from
-    the best feasible ones (or the closest to feasible)."""
-    from scipy.stats import qmc
-
-    u = qmc.LatinHypercube(d=len(sc.parameters), rng=np.random.default_rng(sc.seed)).random(
-        sc.prescreen)
-    geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
-                          for j, p in enumerate(sc.parameters)})
-    s = score_surrogate(wb, geoms, sc)
-    viol = (s["min_margin"].rsub(sc.m_min).clip(lower=0)
-            + (s["max_p_hard"] - sc.p_hard_max).clip(lower=0))
-    order = np.lexsort((s["objective_db"].to_numpy(), viol.to_numpy()))
-    for i in order[:sc.enqueue]:
-        study.enqueue_trial({p: float(geoms[p][i]) for p in sc.parameters})
-    log.info("prescreen: %d candidates, %d predicted feasible; enqueued %d", sc.prescreen,
-             int((viol == 0).sum()), min(sc.enqueue, len(order)))
-
-
-def _is_tty() -> bool:
-    import sys
-
-    return sys.stderr.isatty()
-
-
-def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
-    import optuna
-
-    rows = []
-    for t in study.trials:
-        if t.state != optuna.trial.TrialState.COMPLETE:
-            continue
-        cons = t.constraints or {}
-        cons = list(cons.values()) if isinstance(cons, dict) else list(cons)
-        rows.append({"trial": t.number, **t.params,
-                     "objective_db": t.values[0],
-                     "dp_rated_mpa": t.values[1] if len(t.values) > 1 else np.nan,
-                     "min_margin": t.user_attrs.get("min_margin", np.nan),
-                     "p_in_rated_mpa": t.user_attrs.get("p_in_rated_mpa", np.nan),
-                     "max_p_hard": t.user_attrs.get("max_p_hard", np.nan),
-                     "feasible": bool(cons) and all(c <= 0 for c in cons)})
-    return pd.DataFrame(rows)
 
 
 def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = None,
