@@ -44,7 +44,7 @@ nightly: $(STAMP)  ## one nightly round: grow the data, train a challenger, gate
 	$(BIN)/python -m training nightly $(if $(N),--n $(N)) $(if $(CONFIG),--config $(CONFIG)) $(foreach s,$(SET),--set $(s))
 
 paper: $(STAMP)  ## reproduce the paper's observations into artifacts/paper/
-	$(BIN)/python -m rom.reproduce
+	$(BIN)/python -m rom.paper
 
 bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
 	$(BIN)/python benchmarks/run_all.py

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from rom import Workbench
-from rom.surrogate import RegistryError
+from rom.surrogate.model import RegistryError
 from training.envelope import SearchConfig
 from training.search import constraint_values, optimize, verify_physics
 

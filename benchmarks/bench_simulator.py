@@ -24,17 +24,17 @@ import pandas as pd
 from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import Design, evaluate, linear_stability
+from rom.batch import prepare
 from rom.design import DESIGN_COLUMNS
-from rom.equilibrium import solve_equilibrium
-from rom.inputs import prepare
-from rom.linear import linearize
-from rom.simulate import rest_state
+from rom.physics.equilibrium import solve_equilibrium
+from rom.physics.stability import linearize
 from rom.solvers import (
     FAST_MAX_SUBSTEPS,
     FAST_MIN_SUBSTEPS,
     FAST_TOL,
     integrate_fast,
     refined_options,
+    rest_state,
 )
 
 

@@ -13,7 +13,7 @@ import pandas as pd
 from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import Design, Workbench
-from rom.surrogate import RegistryError
+from rom.surrogate.model import RegistryError
 
 
 def main():

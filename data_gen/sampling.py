@@ -7,8 +7,8 @@ import pandas as pd
 from scipy.stats import qmc
 
 from data_gen.config import DesignSpace
+from rom.batch import design_frame
 from rom.design import FIELD_BY_NAME
-from rom.inputs import design_frame
 
 
 def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,

@@ -2,12 +2,17 @@
 the simulators, the metrics and the design-query face (`Workbench`).
 
 `import rom` pulls in numpy, scipy, pandas and numba (the compiled kernels), not torch, optuna
-or dask. Every error raised on purpose derives from `rom.WorkbenchError`."""
+or dask. Every error raised on purpose derives from `rom.WorkbenchError`.
+
+Layout: the public face at the top (design, batch, evaluation, schema, workbench, paper,
+artifacts); `rom.physics` (the model and its analyses), `rom.solvers` (reference and fast
+integrators, numba kernels), `rom.surrogate` (features, estimators, registry read side)."""
 from rom.design import Design, InvalidDesignError
-from rom.equilibrium import equilibrium
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from rom.linear import linear_stability, paper_rom
+from rom.physics.equilibrium import equilibrium
+from rom.physics.paper_rom import paper_rom
+from rom.physics.stability import linear_stability
 from rom.simulate import simulate
 from rom.workbench import Workbench
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from rom.errors import WorkbenchError
-from rom.fluid import FLUIDS
+from rom.physics.fluid import FLUIDS
 
 
 class InvalidDesignError(WorkbenchError, ValueError):

@@ -12,14 +12,23 @@ import logging
 import numpy as np
 import pandas as pd
 
-from rom.attractors import RELEASED_COLUMNS, released_outputs
-from rom.inputs import prepare
-from rom.linear import linearize, paper_rom_batch
-from rom.metrics import FREE_RUN_S, MIN_FREE_RUN_S, self_excited, window_metrics
+from rom.batch import prepare
 from rom.options import InvalidOptionError, number_option
-from rom.params import ModelParams
+from rom.physics.acoustics import (
+    BACKGROUND_DB,
+    FREE_RUN_S,
+    MIN_FREE_RUN_S,
+    SAMPLE_RATE_HZ,
+    TRANSMISSION_LOSS_DB,
+    self_excited,
+    window_metrics,
+)
+from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
+from rom.physics.paper_rom import paper_rom_batch
+from rom.physics.params import ModelParams
+from rom.physics.stability import linearize
 from rom.schema import OUTPUT_COLUMNS
-from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
+from rom.solvers import integrator, rest_state
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +72,8 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
 
 def _with_released_runs(p, eq, ok, stable, cols, status, message, method, t_end_s, fs_hz,
                         transmission_loss_db, background_db, solver_options):
-    """Add the released runs of the linearly stable designs among `p` (rom.attractors) and the
+    """Add the released runs of the linearly stable designs among `p` (rom.physics.attractors)
+    and the
     worst-case noise of every design; a failed released run fails its row."""
     base = integrator(method)
 
@@ -102,8 +112,8 @@ def check_run_options(t_end_s, fs_hz, chunk_size=1024, free_run_s=FREE_RUN_S):
 
 
 def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
-             fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = 100.0,
-             background_db: float = 40.0, chunk_size: int = 1024,
+             fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+             background_db: float = BACKGROUND_DB, chunk_size: int = 1024,
              simulate: bool = True, solver_options: dict | None = None,
              free_run_s: float = FREE_RUN_S, hard_excitation: bool = True) -> pd.DataFrame:
     """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
@@ -115,7 +125,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         substeps, threads; see rom.solvers.integrate_fast).
     free_run_s: length of the ripple-free continuation that decides `self_excited`.
     hard_excitation: the two runs released from the stroke limit of every linearly stable
-        design (rom.attractors): `hard_excited`, `oaspl_worst_db`, `band_worst_db`, the
+        design (rom.physics.attractors): `hard_excited`, `oaspl_worst_db`, `band_worst_db`, the
         released_* columns. False skips them (those columns NaN / None).
     """
     integrator(method)  # fail early on a bad method name

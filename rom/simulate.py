@@ -7,12 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.batch import prepare
 from rom.design import Design
-from rom.inputs import prepare
-from rom.params import ModelParams
-from rom.solvers import INTEGRATORS
-
-SAMPLE_RATE_HZ = 50_000.0
+from rom.physics.acoustics import SAMPLE_RATE_HZ
+from rom.solvers import integrator, rest_state
 
 
 @dataclass
@@ -39,21 +37,6 @@ class Trajectory:
     @property
     def p3_mpa(self):
         return self.states[:, 4] / 1e6
-
-
-def rest_state(p: ModelParams) -> np.ndarray:
-    """Closed on the seat, at rest, all chambers at tank pressure: (n, 5)."""
-    return np.stack([np.zeros(p.n), np.zeros(p.n), p.pt, p.pt, p.pt], axis=1)
-
-
-def integrator(method: str):
-    try:
-        return INTEGRATORS[method]
-    except KeyError:
-        from rom.options import InvalidOptionError
-
-        raise InvalidOptionError(f"method={method!r} is not one of {sorted(INTEGRATORS)}"
-                                 ) from None
 
 
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",

@@ -8,8 +8,8 @@ from pathlib import Path
 import pandas as pd
 
 from rom.evaluation import evaluate
-from rom.registry import load_champion, load_version
-from rom.surrogate import Surrogate
+from rom.surrogate.model import Surrogate
+from rom.surrogate.registry import load_champion, load_version
 
 
 class Workbench:

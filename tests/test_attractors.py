@@ -3,11 +3,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import rom.attractors as attractors
+import rom.physics.attractors as attractors
 from rom import Design, evaluate
-from rom.attractors import HARD_X_PP_FRACTION, released_state
-from rom.inputs import prepare
-from rom.linear import linearize
+from rom.batch import prepare
+from rom.physics.attractors import HARD_X_PP_FRACTION, released_state
+from rom.physics.stability import linearize
 from rom.schema import OUTPUT_SCHEMA
 
 # Nominal design at 7 L/min: 1.8 mm decays after release (the paper's cure), 1.86 mm (margin

@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from rom import Design, equilibrium, linear_stability, paper_rom
-from rom.flows import orifice_flow, seat_flow
-from rom.inputs import prepare
-from rom.linear import linearize
-from rom.model import flow_force, vector_field
+from rom.batch import prepare
+from rom.physics.flows import orifice_flow, seat_flow
+from rom.physics.model import flow_force, vector_field
+from rom.physics.stability import linearize
 
 
 def _eq_state(design):
@@ -121,7 +121,7 @@ def test_paper_rom_eq37():
 
 
 def test_threaded_eigenvalues_equal_the_plain_call():
-    from rom.linear import THREADED_EIGVALS_FROM, eigvals_batched
+    from rom.physics.stability import THREADED_EIGVALS_FROM, eigvals_batched
 
     mats = np.random.default_rng(3).standard_normal((THREADED_EIGVALS_FROM + 5, 5, 5))
     np.testing.assert_array_equal(eigvals_batched(mats), np.linalg.eigvals(mats))

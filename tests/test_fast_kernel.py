@@ -1,16 +1,16 @@
-"""The compiled fast integrator: its scalar vector field against rom.model (the definition), one
-ROS2 step against the formula done by hand in numpy, second order, thread-count invariance."""
+"""The compiled fast integrator: its scalar vector field against rom.physics.model (the
+definition), one ROS2 step against the formula done by hand in numpy, second order, thread-count invariance."""
 import numpy as np
 import pytest
 from test_model import STATES, VARIANTS
 
 from rom import Design
-from rom.fast_kernel import GAMMA_ROS2, pack_params, vector_field_1
-from rom.inputs import prepare
-from rom.linear import linearize
-from rom.model import vector_field
-from rom.simulate import rest_state
-from rom.solvers import integrate_fast
+from rom.batch import prepare
+from rom.physics.model import vector_field
+from rom.physics.stability import linearize
+from rom.solvers import integrate_fast, rest_state
+from rom.solvers.kernels.model import pack_params, vector_field_1
+from rom.solvers.kernels.ros2 import GAMMA_ROS2
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
@@ -72,11 +72,11 @@ def test_bad_step_options_are_refused():
 
 @pytest.mark.parametrize("parallel", [False, True])
 def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
-    import rom.equilibrium_kernel as ek
+    import rom.solvers.kernels.equilibrium as ek
     from data_gen.config import load_config
     from data_gen.sampling import sample_designs
     from rom.design import DESIGN_COLUMNS
-    from rom.equilibrium import solve_equilibrium
+    from rom.physics.equilibrium import solve_equilibrium
 
     frame = sample_designs(load_config().space, 300, 4, "eq", optimization=None)
     designs = [Design(**VARIANTS[v]) for v in VARIANTS]

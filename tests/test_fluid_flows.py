@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from rom import Design
-from rom.flows import jet_velocity_for_flow, orifice_flow, seat_area, seat_flow
-from rom.fluid import MIL_PRF_5606, SKYDROL_LD4
-from rom.inputs import prepare
+from rom.batch import prepare
+from rom.physics.flows import jet_velocity_for_flow, orifice_flow, seat_area, seat_flow
+from rom.physics.fluid import MIL_PRF_5606, SKYDROL_LD4
 
 
 @pytest.mark.parametrize("t, nu", [(0, 30.1), (38, 10.8), (80, 5.09), (99, 3.93)])

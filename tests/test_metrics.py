@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from rom.metrics import (
+from rom.physics.acoustics import (
     a_weighting_db,
     band_level_db,
     count_impacts,

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from rom import Design
-from rom.inputs import prepare
-from rom.model import vector_field
+from rom.batch import prepare
+from rom.physics.model import vector_field
 
 STATES = {
     "open": [4.5e-4, 0.03, 1.9e6, 0.71e6, 0.58e6],

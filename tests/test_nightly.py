@@ -12,7 +12,7 @@ import pytest
 from conftest import TINY
 
 from data_gen import load_config, load_dataset
-from rom.registry import read_champion
+from rom.surrogate.registry import read_champion
 from training.nightly import (
     NightlyConfig,
     NightlyLocked,

@@ -20,8 +20,8 @@ from rom import Design, InvalidDesignError, evaluate
 from rom.artifacts import safe_name, writer_lock
 from rom.errors import InvalidNameError, LockedError, WorkbenchError
 from rom.options import InvalidOptionError
-from rom.registry import load_champion, model_dir
-from rom.surrogate import RegistryError
+from rom.surrogate.model import RegistryError
+from rom.surrogate.registry import load_champion, model_dir
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.02", "dataset.in_process=true",

@@ -5,9 +5,8 @@ import pandas as pd
 import pytest
 
 from rom import Design, evaluate, simulate
-from rom.inputs import prepare
-from rom.simulate import rest_state
-from rom.solvers import integrate_fast, refined_options
+from rom.batch import prepare
+from rom.solvers import integrate_fast, refined_options, rest_state
 
 pytestmark = pytest.mark.slow
 PAPER = (1.8, 2.0, 2.2, 2.5)

@@ -10,14 +10,14 @@ import pytest
 
 from data_gen import load_config
 from rom import Design, Workbench, evaluate
-from rom.ensemble import MLPEnsemble
-from rom.features import FeatureError, FeatureSpec
-from rom.forced import ripple_level_db, ripple_response
-from rom.gp import GPSurrogate
-from rom.inputs import prepare
-from rom.linear import linearize
-from rom.registry import read_champion
-from rom.surrogate import OutOfDomainWarning, RegistryError
+from rom.batch import prepare
+from rom.physics.ripple import ripple_level_db, ripple_response
+from rom.physics.stability import linearize
+from rom.surrogate.ensemble import MLPEnsemble
+from rom.surrogate.features import FeatureError, FeatureSpec
+from rom.surrogate.gp import GPSurrogate
+from rom.surrogate.model import OutOfDomainWarning, RegistryError
+from rom.surrogate.registry import read_champion
 
 
 def test_ensemble_learns_a_known_function_with_calibrated_intervals(rng):
@@ -58,7 +58,7 @@ def test_gp_interpolates_and_its_label_model_follows_the_label(rng):
 
 def test_platt_scaling_recovers_a_known_calibration(rng):
     """Labels drawn with P = sigmoid(2 z - 1) from logits z: Platt finds a = 2, b = -1."""
-    from rom.ensemble import platt_scaling
+    from rom.surrogate.ensemble import platt_scaling
 
     z = rng.normal(0, 2, 20000)
     lab = rng.uniform(size=z.size) < 1 / (1 + np.exp(-(2 * z - 1)))
@@ -182,7 +182,7 @@ def test_gp_is_saved_as_data_and_rebuilt_with_the_same_predictions(tmp_path, rng
     """No pickle: the GP is arrays (npz, allow_pickle=False) + JSON, refactorized on load."""
     import zipfile
 
-    from rom.surrogate import Surrogate
+    from rom.surrogate.model import Surrogate
 
     space = load_config().space.to_dict()
     spec = FeatureSpec.from_space("params", space)
@@ -215,8 +215,9 @@ def test_import_rom_pulls_in_no_torch_optuna_or_dask():
 
 
 def test_ripple_input_vector_is_the_derivative_of_the_vector_field_in_qin():
-    """B = df/dQin of rom.forced equals a finite difference of the model (f is affine in Qin)."""
-    from rom.model import bulk_modulus, vector_field
+    """B = df/dQin of rom.physics.ripple equals a finite difference of the model (f is affine in
+    Qin)."""
+    from rom.physics.model import bulk_modulus, vector_field
 
     p = prepare([Design(), Design(orifice_diameter_mm=2.5, air_fraction_pct=1.0)]).params
     lin = linearize(p)

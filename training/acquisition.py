@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from rom.surrogate import Surrogate
+from rom.surrogate.model import Surrogate
 
 
 def acquisition_scores(sur: Surrogate, pool: pd.DataFrame) -> pd.DataFrame:

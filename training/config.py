@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from data_gen.config import Config, ConfigError, typed_section
-from rom.features import INPUT_KINDS
-from rom.surrogate import ESTIMATORS, REGRESSION_TARGETS
+from rom.surrogate.features import INPUT_KINDS
+from rom.surrogate.model import ESTIMATORS, REGRESSION_TARGETS
 
 
 @dataclass(frozen=True)

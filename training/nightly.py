@@ -28,7 +28,7 @@ from rom.artifacts import write_json_atomic, writer_lock
 from rom.design import DESIGN_COLUMNS
 from rom.errors import LockedError
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
-from rom.registry import load_version, model_dir, read_champion
+from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
 from training.config import training_config
 from training.registry import dataset_hash, promote, register

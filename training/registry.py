@@ -16,8 +16,8 @@ from pathlib import Path
 from data_gen.generate import code_version
 from data_gen.store import DatasetStore
 from rom.artifacts import sha256_of, write_json_atomic, writer_lock
-from rom.registry import champion_path, model_dir, read_champion
-from rom.surrogate import Surrogate
+from rom.surrogate.model import Surrogate
+from rom.surrogate.registry import champion_path, model_dir, read_champion
 
 LOCK_WAIT_S = 120.0  # a second writer of the same registry waits this long, then is refused
 
@@ -101,8 +101,8 @@ def _json_default(o):
 
 def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:
     """Make `vid` the champion (atomic replace of champion.json); returns the new pointer."""
-    from rom.registry import version_dir
-    from rom.surrogate import RegistryError
+    from rom.surrogate.model import RegistryError
+    from rom.surrogate.registry import version_dir
 
     if not version_dir(name, vid, root).is_dir():
         raise RegistryError(f"cannot promote {vid!r}: no folder {version_dir(name, vid, root)}")

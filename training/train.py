@@ -16,12 +16,12 @@ import pandas as pd
 from data_gen.config import Config
 from data_gen.generate import load_dataset
 from data_gen.store import DatasetStore
-from rom.features import FeatureSpec
-from rom.registry import read_champion
-from rom.surrogate import CLASS_TARGET, Surrogate
+from rom.surrogate.features import FeatureSpec
+from rom.surrogate.model import CLASS_TARGET, Surrogate
+from rom.surrogate.registry import read_champion
 from training.config import TrainingConfig, parse_variant, training_config
-from training.metrics import flat_row, surrogate_metrics
 from training.registry import dataset_hash, promote, register
+from training.scoring import flat_row, surrogate_metrics
 
 log = logging.getLogger(__name__)
 
@@ -58,13 +58,13 @@ def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None
 
 def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = None):
     if estimator == "ensemble":
-        from rom.ensemble import MLPEnsemble
+        from rom.surrogate.ensemble import MLPEnsemble
 
         return MLPEnsemble(n_members=tc.members, hidden=tuple(tc.hidden), epochs=tc.epochs,
                            batch_size=tc.batch_size, lr=tc.lr, weight_decay=tc.weight_decay,
                            patience=tc.patience, seed=tc.seed, device=tc.device,
                            progress=progress)
-    from rom.gp import GPSurrogate
+    from rom.surrogate.gp import GPSurrogate
 
     return GPSurrogate(max_points=tc.gp_max_points, max_iter=tc.gp_max_iter, seed=tc.seed)
 
@@ -202,8 +202,8 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
                  curves: dict, champion_variant: str, pred: pd.DataFrame) -> None:
     from rom.tables import markdown_table
-    from training.metrics import reliability_table
     from training.plots import learning_curve, parity_and_residuals, reliability
+    from training.scoring import reliability_table
 
     plots = folder / "plots"
     plots.mkdir(exist_ok=True)

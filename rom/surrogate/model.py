@@ -16,7 +16,7 @@ from scipy.special import ndtr
 from rom.artifacts import read_json as _read_json
 from rom.artifacts import sha256_of
 from rom.errors import WorkbenchError
-from rom.features import FeatureSpec
+from rom.surrogate.features import FeatureSpec
 
 log = logging.getLogger(__name__)
 
@@ -128,7 +128,7 @@ class Surrogate:
         if kind == "ensemble":
             import torch
 
-            from rom.ensemble import MLPEnsemble
+            from rom.surrogate.ensemble import MLPEnsemble
 
             path = folder / "weights.pt"
             try:
@@ -139,7 +139,7 @@ class Surrogate:
                                     f"{folder / 'model.json'} ({type(exc).__name__}: "
                                     f"{exc})") from None
         else:
-            from rom.gp import GPSurrogate
+            from rom.surrogate.gp import GPSurrogate
 
             path = folder / "gp.npz"
             try:

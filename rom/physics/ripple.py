@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rom.linear import LinearBatch
-from rom.metrics import P_REF_PA, a_weighting_db
-from rom.model import bulk_modulus
-from rom.params import ModelParams
+from rom.physics.acoustics import BACKGROUND_DB, P_REF_PA, TRANSMISSION_LOSS_DB, a_weighting_db
+from rom.physics.model import bulk_modulus
+from rom.physics.params import ModelParams
+from rom.physics.stability import LinearBatch
 
 
 def ripple_response(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
@@ -27,8 +27,8 @@ def ripple_response(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
     return {"x_amp_m": amp_x, "p3_amp_pa": amp_p3}
 
 
-def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = 100.0,
-                    background_db: float = 40.0):
+def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+                    background_db: float = BACKGROUND_DB):
     """A-weighted level of a p3 sinusoid of amplitude p3_amp_pa at f_hz, as the OASPL proxy
     computes it (rms^2 = a^2/2, minus transmission loss, power-summed with the background)."""
     with np.errstate(divide="ignore"):

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.design import Design
-from rom.flows import jet_velocity_for_flow, seat_area, seat_flow
-from rom.model import flow_force
-from rom.params import ModelParams
+from rom.physics.flows import jet_velocity_for_flow, seat_area, seat_flow
+from rom.physics.model import flow_force
+from rom.physics.params import ModelParams
 
 _LO_FRACTION = 1e-7  # lower end of the bracket, as a fraction of the stroke
 
@@ -72,11 +72,12 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
                       compiled: bool = True) -> EquilibriumBatch:
     """Equilibria of the designs `p`; `converged` flags the ones found.
 
-    compiled: run the numba version (rom.equilibrium_kernel), the same algorithm one design at
+    compiled: run the numba version (rom.solvers.kernels.equilibrium), the same
+    algorithm one design at
     a time; False runs this numpy one (vectorized over designs), the definition it is tested
     against."""
     if compiled:
-        from rom.equilibrium_kernel import solve_equilibrium_compiled
+        from rom.solvers.kernels.equilibrium import solve_equilibrium_compiled
 
         x, p1, p2, p3, ok = solve_equilibrium_compiled(p, _LO_FRACTION, max_iter, rtol)
         return EquilibriumBatch(x, p1, p2, p3, x > p.X, ok)
@@ -119,7 +120,7 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
 
 def equilibrium(design: Design) -> Equilibrium:
     """Equilibrium of one design at its mean flow (PHYSICS.md §4)."""
-    from rom.inputs import prepare
+    from rom.batch import prepare
 
     eq = solve_equilibrium(prepare(design, strict=True).params)
     if not eq.converged[0]:

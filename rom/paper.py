@@ -1,7 +1,7 @@
 """`make paper`: reproduce the paper's observations (Figs. 4, 6, 7 and a stability map) into
 $ARTIFACTS_DIR/paper/, with a table and a summary of where the three models disagree.
 
-    python -m rom.reproduce [--out DIR] [--method fast|reference]
+    python -m rom.paper [--out DIR] [--method fast|reference]
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ import numpy as np
 import pandas as pd
 
 from rom.artifacts import artifacts_dir
-from rom.attractors import HARD_X_PP_FRACTION, released_free_run
+from rom.batch import prepare
 from rom.design import Design
 from rom.evaluation import evaluate
-from rom.inputs import prepare
-from rom.linear import linearize
-from rom.metrics import a_weighting_db, psd
-from rom.simulate import SAMPLE_RATE_HZ, integrator, rest_state
+from rom.physics.acoustics import SAMPLE_RATE_HZ, a_weighting_db, psd
+from rom.physics.attractors import HARD_X_PP_FRACTION, released_free_run
+from rom.physics.stability import linearize
+from rom.solvers import integrator, rest_state
 from rom.tables import markdown_table
 
 log = logging.getLogger(__name__)
@@ -296,7 +296,7 @@ def _bistable_example(sweep: pd.DataFrame, margin_map) -> tuple[float, float] | 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m rom.reproduce", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m rom.paper", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--method", choices=["fast", "reference"], default="fast")

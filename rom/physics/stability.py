@@ -10,9 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from rom.design import Design
-from rom.equilibrium import EquilibriumBatch, solve_equilibrium
-from rom.model import vector_field
-from rom.params import ModelParams
+from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
+from rom.physics.model import vector_field
+from rom.physics.params import ModelParams
 
 # Diagonal state scaling (m, m/s, MPa x3) before the eigen-solve: a similarity transform.
 _STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])
@@ -82,7 +82,7 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None) -> LinearBatch
 
 def linear_stability(design: Design) -> LinearStability:
     """Linear stability of one design: eigenvalues of the 5-state Jacobian at equilibrium."""
-    from rom.inputs import prepare
+    from rom.batch import prepare
 
     lin = linearize(prepare(design, strict=True).params)
     if not lin.eq.converged[0]:
@@ -91,37 +91,3 @@ def linear_stability(design: Design) -> LinearStability:
     return LinearStability(m, float(lin.freq_hz[0]), float(lin.sigma_max_per_s[0]),
                            lin.eigenvalues[0], m > 0, float(lin.eq.x[0] * 1e3),
                            float(lin.eq.p1[0] / 1e6), bool(lin.eq.on_stop[0]))
-
-
-@dataclass(frozen=True)
-class PaperRom:
-    """The paper's second-order ROM, Eq. (37)."""
-
-    k2_n_per_m: float
-    ct_ns_per_m: float
-    xi: float
-    omega_hz: float
-    criterion_ok: bool  # Aor < A1 sin(alpha)
-
-
-def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarray]:
-    """Eq. (37): K2 = K + 2 C X dP12, c_t = mu pi d3 L2/h + L rho Q/X,
-    C = 2 pi^2 (1/A1 - sin(a)/Aor) (Cd d1 sin(a))^2, omega = sqrt(K2/m), xi = c_t/(2 sqrt(m K2))."""
-    c = 2 * np.pi**2 * (1 / p.A1 - p.sa / p.Aor) * (p.cd_seat * p.d1 * p.sa) ** 2
-    k2 = p.K + 2 * c * p.X * (eq.p1 - eq.p2)
-    ct = p.cv + p.L * p.rho * p.Q0 / p.X
-    with np.errstate(invalid="ignore"):
-        omega = np.where(k2 > 0, np.sqrt(np.abs(k2) / p.m), np.nan)
-        xi = np.where(k2 > 0, ct / (2 * np.sqrt(p.m * np.abs(k2))), np.nan)
-    return {"k2_n_per_m": k2, "ct_ns_per_m": ct, "xi": xi, "omega_hz": omega / (2 * np.pi),
-            "criterion_ok": p.Aor < p.A1 * p.sa}
-
-
-def paper_rom(design: Design) -> PaperRom:
-    """The paper's Eq. (37) ROM of one design (p3 constant, no inlet-chamber coupling)."""
-    from rom.inputs import prepare
-
-    p = prepare(design, strict=True).params
-    r = paper_rom_batch(p, solve_equilibrium(p))
-    return PaperRom(float(r["k2_n_per_m"][0]), float(r["ct_ns_per_m"][0]), float(r["xi"][0]),
-                    float(r["omega_hz"][0]), bool(r["criterion_ok"][0]))

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rom.flows import orifice_flow, seat_flow
-from rom.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
+from rom.physics.flows import orifice_flow, seat_flow
+from rom.physics.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
 
 N_STATES = 5
 STATE_NAMES = ("x", "v", "p1", "p2", "p3")

@@ -8,10 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from rom.batch import design_columns, prepare
 from rom.design import Design
-from rom.forced import ripple_level_db, ripple_response
-from rom.inputs import design_columns, prepare
-from rom.linear import linearize
+from rom.physics.ripple import ripple_level_db, ripple_response
+from rom.physics.stability import linearize
 
 INPUT_KINDS = ("params", "hybrid")
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.

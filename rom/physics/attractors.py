@@ -20,9 +20,9 @@ import dataclasses
 
 import numpy as np
 
-from rom.equilibrium import EquilibriumBatch
-from rom.metrics import window_metrics
-from rom.params import ModelParams
+from rom.physics.acoustics import window_metrics
+from rom.physics.equilibrium import EquilibriumBatch
+from rom.physics.params import ModelParams
 
 HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones < 0.15 mm
 SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)

@@ -1,8 +1,8 @@
-"""Compiled (numba) kernel of the fast integrator: the vector field of `rom.model` for one
-design in scalar form, and the ROS2 loop with its per-design step, parallel over designs.
+"""The scalar (one design) copy of the vector field of `rom.physics.model` and its analytic
+Jacobian, for the numba kernels; the parameters packed as rows of one array.
 
-The numpy `rom.model.vector_field` stays the definition; `tests/test_fast_kernel.py` checks this
-copy against it (values and Jacobian) on random states.
+The numpy `rom.physics.model.vector_field` stays the definition; `tests/test_fast_kernel.py`
+checks this copy against it (values and Jacobian) on random states.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from rom.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
+from rom.physics.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
 
 # Row of each parameter in the packed (N_PARAMS, n) array.
 PARAM_ORDER = ("A1", "As", "Aor", "d1", "d_or", "sa", "ca", "m", "K", "x0", "X", "cv", "L",
@@ -22,7 +22,6 @@ PARAM_ORDER = ("A1", "As", "Aor", "d1", "d_or", "sa", "ca", "m", "K", "x0", "X",
  EPS, WR, CD_SEAT, CD_OR, LAM_C, KJ, KC, CC, FC, A0, PAPER) = range(len(PARAM_ORDER))
 _Z_SMALL = 1e-8
 _VC = COULOMB_VELOCITY_M_S
-GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
 
 
 def pack_params(p: ModelParams) -> np.ndarray:
@@ -33,7 +32,7 @@ def pack_params(p: ModelParams) -> np.ndarray:
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _bulk(pr, q):
-    """E_e(p) and dE_e/dp (rom.model.bulk_modulus)."""
+    """E_e(p) and dE_e/dp (rom.physics.model.bulk_modulus)."""
     a0 = q[A0]
     if a0 <= 0.0:
         return q[E], 0.0
@@ -49,7 +48,7 @@ def _bulk(pr, q):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def seat_flow_1(x, dp, q):
-    """Seat flow Q12 and its partials in x and dp (rom.flows.seat_flow, Eq. 3-5), with the
+    """Seat flow Q12 and its partials in x and dp (rom.physics.flows.seat_flow, Eq. 3-5), with the
     pieces the flow force and the second partials reuse:
     (qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn)."""
     sa, ca, d1, cd = q[SA], q[CA], q[D1], q[CD_SEAT]
@@ -71,7 +70,7 @@ def seat_flow_1(x, dp, q):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
-    """Steady flow force F_jet [N] and its partials in x and dp (rom.model.flow_force)."""
+    """Steady flow force F_jet [N] and its partials in x and dp (rom.physics.model.flow_force)."""
     if q[PAPER] > 0.5:  # Eq. (26)
         geo = q[KJ] * q[RHO] * (1 / q[A1] - q[SA] / q[AOR])
         return geo * qs * qs, 2 * geo * qs * qs_x, 2 * geo * qs * qs_p
@@ -82,8 +81,8 @@ def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def vector_field_1(t, y, q, dy, jac, want_jac):
-    """dy/dt of one design (rom.model.vector_field) into dy (5,); the Jacobian into jac (5, 5)
-    when want_jac. y (5,), q: the design's packed parameters."""
+    """dy/dt of one design (rom.physics.model.vector_field) into dy (5,); the Jacobian
+    into jac (5, 5) when want_jac. y (5,), q: the design's packed parameters."""
     x, v, p1, p2, p3 = y[0], y[1], y[2], y[3], y[4]
     qin = q[Q0] * (1 + q[EPS] * math.sin(q[WR] * t))
     aa = q[AS] - q[A1]
@@ -167,101 +166,3 @@ def vector_field_1(t, y, q, dy, jac, want_jac):
     jac[4, 1] = c3 * q[AS]
     jac[4, 3] = c3 * q23_p
     jac[4, 4] = -c3 * (q23_p + q[GRET]) + e3_p / v3e * n3
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _lu5(w):
-    """In-place LU of W (5, 5) without pivoting: W = I - g h J is dominated by its diagonal
-    for the steps used."""
-    for k in range(4):
-        inv = 1.0 / w[k, k]
-        for i in range(k + 1, 5):
-            lik = w[i, k] * inv
-            w[i, k] = lik
-            for j in range(k + 1, 5):
-                w[i, j] -= lik * w[k, j]
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _solve5(w, b):
-    for i in range(1, 5):
-        for j in range(i):
-            b[i] -= w[i, j] * b[j]
-    for i in range(4, -1, -1):
-        for j in range(i + 1, 5):
-            b[i] -= w[i, j] * b[j]
-        b[i] /= w[i, i]
-
-
-@njit(cache=True, error_model="numpy", parallel=True)
-def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_every, scale, tol,
-               out, alive, steps):
-    """ROS2 for every design i (prange), m steps of dt/m per output interval dt:
-    W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,
-    J refreshed every `jacobian_every` steps and at each interval's start.
-    m adapts per design and interval among m_min, 2 m_min, ..., m_max (fixed when equal): the
-    local error estimate of the embedded first-order solution y + h k1, |h (k1 + k2)/2|, is
-    held below tol * scale (per state); an interval over it is redone with 2 m, and after an
-    interval below 1/16 of it (one halving of h cuts it about 4x) m halves. Sample j goes to
-    out[i, j - first] for j >= first; steps[i] counts the steps taken (redone ones too). A
-    non-finite state ends the design: alive[i] = False."""
-    n = params.shape[0]
-    for i in prange(n):
-        q = params[i]
-        y = y0[i].copy()
-        y_start = np.empty(5)
-        f0 = np.empty(5)
-        f1 = np.empty(5)
-        yt = np.empty(5)
-        w = np.empty((5, 5))
-        if first == 0:
-            out[i, 0] = y
-        m = m_max  # start fine: the opening transient
-        taken = 0
-        j = 1
-        while j < n_samples:
-            h = dt / m
-            gh = GAMMA_ROS2 * h
-            y_start[:] = y
-            err = 0.0
-            for s in range(m):
-                tn = t0 + (j - 1) * dt + s * h
-                if s % jacobian_every == 0:
-                    vector_field_1(tn, y, q, f0, w, True)
-                    for a in range(5):
-                        for b in range(5):
-                            w[a, b] *= -gh
-                        w[a, a] += 1.0
-                    _lu5(w)
-                else:
-                    vector_field_1(tn, y, q, f0, w, False)
-                _solve5(w, f0)  # k1
-                for a in range(5):
-                    yt[a] = y[a] + h * f0[a]
-                vector_field_1(tn + h, yt, q, f1, w, False)
-                for a in range(5):
-                    f1[a] -= 2 * f0[a]
-                _solve5(w, f1)  # k2
-                for a in range(5):
-                    y[a] += 1.5 * h * f0[a] + 0.5 * h * f1[a]
-                    e = abs(0.5 * h * (f0[a] + f1[a])) / (tol * scale[a])
-                    if e > err:
-                        err = e
-            taken += m
-            if err > 1.0 and 2 * m <= m_max:
-                y[:] = y_start  # redo the interval with steps half as long
-                m *= 2
-                continue
-            finite = True
-            for a in range(5):
-                if not math.isfinite(y[a]):
-                    finite = False
-            if not finite:
-                alive[i] = False
-                break
-            if j >= first:
-                out[i, j - first] = y
-            if err < 1.0 / 16 and m // 2 >= m_min:
-                m //= 2
-            j += 1
-        steps[i] = taken

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rom.artifacts import artifacts_dir, safe_name
-from rom.surrogate import RegistryError, Surrogate, read_json
+from rom.surrogate.model import RegistryError, Surrogate, read_json
 
 
 def model_dir(name: str = "default", root: Path | None = None) -> Path:

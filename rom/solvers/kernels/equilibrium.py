@@ -1,4 +1,4 @@
-"""Compiled (numba) equilibrium: `rom.equilibrium.solve_equilibrium` one design at a time in
+"""Compiled (numba) equilibrium: `rom.physics.equilibrium.solve_equilibrium` one design at a time in
 scalar form, parallel over designs for big batches. In numpy a query of one design pays the
 per-operation overhead on one-element arrays about 400 times (1 ms of a 2 ms query).
 `tests/test_fast_kernel.py` checks it against the numpy version, which stays the definition.
@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from rom.fast_kernel import (
+from rom.solvers.kernels.model import (
     A1,
     AOR,
     AS,
@@ -39,7 +39,7 @@ from rom.fast_kernel import (
 
 @njit(cache=True, error_model="numpy")
 def _jet_velocity(q, cd_area, k):
-    """u > 0 with cd_area u tanh(k u) = q (rom.flows.jet_velocity_for_flow)."""
+    """u > 0 with cd_area u tanh(k u) = q (rom.physics.flows.jet_velocity_for_flow)."""
     c = q / cd_area
     s = math.log(max(c, math.sqrt(c / max(k, 1e-300))))
     target = math.log(c)
@@ -56,7 +56,8 @@ def _jet_velocity(q, cd_area, k):
 
 @njit(cache=True, error_model="numpy")
 def _balance(x, q, p2, p3):
-    """Force residual F(x), dF/dx and dp along the steady flow path (rom.equilibrium._balance)."""
+    """Force residual F(x), dF/dx and dp along the steady flow path
+    (rom.physics.equilibrium._balance)."""
     xs = max(x, 0.0)
     kappa = 4 * q[SA] / (q[NU] * q[LAM_C])
     area = math.pi * xs * q[SA] * (q[D1] - xs * q[SA] * q[CA])  # Eq. (4)
@@ -74,7 +75,7 @@ def _balance(x, q, p2, p3):
 @njit(cache=True, error_model="numpy")
 def _solve_one(q, lo_fraction, max_iter, rtol, out):
     """out = (x, p1, p2, p3, converged) of the design with packed parameters q: the bracket
-    and safeguarded Newton of rom.equilibrium.solve_equilibrium."""
+    and safeguarded Newton of rom.physics.equilibrium.solve_equilibrium."""
     xm = q[XMAX]
     p3 = q[PT] + q[Q0] / q[GRET]  # Eq. (10)
     k_or = 2 * q[D_OR] / (q[NU] * q[LAM_C])

@@ -11,7 +11,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from rom.fluid import FLUIDS
+from rom.physics.fluid import FLUIDS
 
 P_ATM = 101325.0  # [Pa]
 GAMMA_AIR = 1.4

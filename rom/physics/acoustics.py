@@ -10,6 +10,9 @@ import numpy as np
 from scipy.signal import welch
 
 P_REF_PA = 20e-6
+SAMPLE_RATE_HZ = 50_000.0  # the simulations' output rate (PHYSICS.md: >= 50 kHz)
+TRANSMISSION_LOSS_DB = 100.0  # fluid-to-air constant of the proxies (PHYSICS.md §4)
+BACKGROUND_DB = 40.0  # the bench's pump-only background
 OASPL_BAND_HZ = (20.0, 10_000.0)
 # 1/3-octave bands 200..800 Hz: lower edge of the 200 Hz band, upper edge of the 800 Hz band.
 BAND_200_800_HZ = (200.0 / 2 ** (1 / 6), 800.0 * 2 ** (1 / 6))
@@ -56,8 +59,9 @@ def count_impacts(x, x_max):
     return (contact[..., 1:] & ~contact[..., :-1]).sum(axis=-1) + contact[..., 0]
 
 
-def window_metrics(x, p2, p3, x_max, fs_hz: float, transmission_loss_db: float = 100.0,
-                   background_db: float = 40.0) -> dict[str, np.ndarray]:
+def window_metrics(x, p2, p3, x_max, fs_hz: float,
+                   transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+                   background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
     """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4."""
     f, pxx = psd(p3, fs_hz)
     audible = f >= OASPL_BAND_HZ[0]

@@ -20,7 +20,7 @@ from rom.design import (
     number_message,
     validation_messages,
 )
-from rom.params import ModelParams, model_params
+from rom.physics.params import ModelParams, model_params
 from rom.schema import BOOKKEEPING_SCHEMA, OUTPUT_COLUMNS
 
 # Non-design columns a frame of designs may carry (a dataset or an earlier evaluate() result).

@@ -1,0 +1,32 @@
+"""Time integrators of the full model, one interface for both:
+
+    integrate(p, y0, t0, t1, fs_hz, record_from=None) -> Run
+
+`reference`: scipy `solve_ivp` (LSODA, analytic Jacobian, rtol 1e-7, max step 20 us), one
+design at a time. `fast`: a two-stage Rosenbrock method (ROS2, L-stable, a W-method so its
+order holds with any Jacobian approximation), its step adapted per design and output sample,
+compiled with numba and parallel over the designs of a batch (rom.solvers.kernels.ros2).
+A design that fails is flagged in `status`; the others go on.
+"""
+
+from __future__ import annotations
+
+from rom.options import InvalidOptionError
+from rom.solvers.fast import integrate_fast, refined_options
+from rom.solvers.reference import integrate_reference
+from rom.solvers.run import Run, rest_state, sample_times
+
+INTEGRATORS = {"reference": integrate_reference, "fast": integrate_fast}
+
+
+def integrator(method: str):
+    """The integrator called `method` ("fast" or "reference")."""
+    try:
+        return INTEGRATORS[method]
+    except (KeyError, TypeError):
+        raise InvalidOptionError(f"method={method!r} is not one of {sorted(INTEGRATORS)}"
+                                 ) from None
+
+
+__all__ = ["INTEGRATORS", "Run", "integrate_fast", "integrate_reference", "integrator",
+           "refined_options", "rest_state", "sample_times"]
