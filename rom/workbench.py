@@ -61,7 +61,7 @@ class Workbench:
     def optimize(self, envelope=None, n_trials: int = 200, constraints=None, **options):
         """Optuna search on this surrogate over an operating envelope, then the top designs
         re-verified with the physics; returns a `training.search.SearchResult`."""
-        from training.search import optimize  # optuna is imported only here
+        from training.search.runner import optimize  # optuna is imported only here
 
         return optimize(self, envelope=envelope, n_trials=n_trials, constraints=constraints,
                         **options)

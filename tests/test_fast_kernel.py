@@ -1,5 +1,6 @@
 """The compiled fast integrator: its scalar vector field against rom.physics.model (the
-definition), one ROS2 step against the formula done by hand in numpy, second order, thread-count invariance."""
+definition), one ROS2 step against the formula done by hand in numpy, second order,
+thread-count invariance."""
 import numpy as np
 import pytest
 from test_model import STATES, VARIANTS

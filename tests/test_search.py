@@ -8,8 +8,8 @@ import pytest
 
 from data_gen import load_config, load_dataset
 from rom import Design, Workbench
-from training.envelope import Envelope, SearchConfig, search_config
-from training.search import (
+from training.search.config import Envelope, SearchConfig, search_config
+from training.search.runner import (
     SearchInfeasible,
     constraint_values,
     distinct_top,

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -298,21 +297,3 @@ def write_nightly_report(name: str) -> Path:
     path = base / "report.md"
     path.write_text("\n".join(lines))
     return path
-
-
-def run_nightly_cli(cfg: Config, n: int | None = None) -> int:
-    try:
-        entry = run_round(cfg, n)
-    except NightlyLocked as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
-    d = entry["decision"]
-    print(f"nightly round {entry['round']}: {'PROMOTED' if d['promote'] else 'kept champion'} "
-          f"({d['reason']}); challenger {entry['challenger']}, champion was "
-          f"{entry['champion']}; report {nightly_dir(training_config(cfg).model_name)}/report.md")
-    for c in d["checks"]:
-        print(f"  {c['metric']:<28} champion {c['champion']:.5g}  challenger "
-              f"{c['challenger']:.5g}  {'ok' if c['passed'] else 'REGRESSED'}")
-    return 0
-
-

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from rom.design import Design
-from training.envelope import SearchConfig
+from training.search.config import SearchConfig
 
 PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
 

@@ -16,15 +16,15 @@ from rom.artifacts import safe_name
 from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from training.envelope import SearchConfig
-from training.problem import (
+from training.search.config import SearchConfig
+from training.search.problem import (
     baseline_geometries,
     constraint_values,
     envelope_frame,
     quantile_over_points,
     rated_frame,
 )
-from training.study import (
+from training.search.study import (
     SearchError,
     open_study,
     run_trials,
@@ -117,7 +117,7 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
 
     envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of the search
     settings ({"m_min": 0.1, "p_in_max_mpa": 3.0, "margin_source": "surrogate", ...})."""
-    from training.envelope import Envelope
+    from training.search.config import Envelope
 
     sc = sc or SearchConfig()
     changes: dict = {"n_trials": n_trials, **_checked_constraints(constraints)}
@@ -138,7 +138,7 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
 
 
 def _envelope_from(envelope):
-    from training.envelope import ENVELOPE_FIELDS, Envelope
+    from training.search.config import ENVELOPE_FIELDS, Envelope
 
     if not isinstance(envelope, dict):
         raise SearchError(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
@@ -184,7 +184,7 @@ def _checked_constraints(constraints) -> dict:
 
 
 def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_options):
-    from training.search_report import write_outputs
+    from training.search.report import write_outputs
 
     spec = wb.surrogate.features
     bounds = {p: spec.ranges[p] for p in sc.parameters}

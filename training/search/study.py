@@ -11,8 +11,8 @@ import pandas as pd
 
 from rom.artifacts import artifacts_dir, safe_name, writer_lock
 from rom.errors import WorkbenchError
-from training.envelope import SearchConfig
-from training.problem import constraint_values, score_surrogate
+from training.search.config import SearchConfig
+from training.search.problem import constraint_values, score_surrogate
 
 log = logging.getLogger(__name__)
 
