@@ -9,8 +9,6 @@ import json
 import logging
 import os
 import shutil
-import subprocess
-import sys
 import time
 from collections import Counter
 from pathlib import Path
@@ -21,29 +19,11 @@ from tqdm.auto import tqdm
 from data_gen.config import Config, SimulationConfig
 from data_gen.sampling import sample_designs
 from data_gen.store import SPLITS, DatasetError, DatasetStore, units_of
+from rom.artifacts import code_version
 from rom.design import DESIGN_COLUMNS
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
 
 log = logging.getLogger(__name__)
-
-
-def code_version() -> dict[str, str]:
-    root = Path(__file__).resolve().parent.parent
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
-                             text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "rom", "data_gen"],
-                               cwd=root, capture_output=True, text=True, timeout=10).stdout
-    except (OSError, subprocess.SubprocessError):
-        rev, dirty = "", ""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        pkg = version("poppet-workbench")
-    except PackageNotFoundError:
-        pkg = "unknown"
-    return {"git": rev or "unknown", "dirty": bool(dirty.strip()), "package": pkg,
-            "python": sys.version.split()[0]}
 
 
 def fingerprint(cfg: Config) -> str:
@@ -73,15 +53,23 @@ def _worker_threads() -> int | None:
         return None
 
 
+def simulate_rows(frame: pd.DataFrame, sim: SimulationConfig,
+                  solver_options: dict | None = None) -> pd.DataFrame:
+    """Dataset rows of designs `frame` (a sample_id column and the design columns): sample_id,
+    the design columns and every output, with the simulation settings of `sim`."""
+    out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
+                   free_run_s=sim.free_run_s, solver_options=solver_options)
+    out.insert(0, "sample_id", frame["sample_id"].to_numpy())
+    return out.reset_index(drop=True)
+
+
 def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
     """One task: the physics for a chunk of designs (runs on a worker; no file access).
     On a Dask worker the compiled integrator uses the worker's threads, not every core."""
     t0 = time.perf_counter()
     threads = _worker_threads()
     options = {"threads": threads} if sim.method == "fast" and threads else None
-    out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
-                   free_run_s=sim.free_run_s, solver_options=options)
-    out.insert(0, "sample_id", frame["sample_id"].to_numpy())
+    out = simulate_rows(frame, sim, options)
     out["eval_seconds"] = (time.perf_counter() - t0) / max(len(frame), 1)
     return out
 

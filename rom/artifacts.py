@@ -8,6 +8,7 @@ import json
 import os
 import re
 import socket
+import subprocess
 import sys
 import tempfile
 import time
@@ -34,6 +35,27 @@ def safe_name(value: Any, what: str) -> str:
             "starting with a letter or digit, without '..' (names become folder and file names "
             "under ARTIFACTS_DIR; move the whole tree with ARTIFACTS_DIR instead)")
     return value
+
+
+def code_version() -> dict[str, str]:
+    """Provenance of what produced an artifact: git revision (and whether rom/ or data_gen/
+    had local changes), package version, Python."""
+    root = Path(__file__).resolve().parent.parent  # the checkout, when there is one
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "rom", "data_gen"],
+                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+    except (OSError, subprocess.SubprocessError):
+        rev, dirty = "", ""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        pkg = version("poppet-workbench")
+    except PackageNotFoundError:
+        pkg = "unknown"
+    return {"git": rev or "unknown", "dirty": bool(dirty.strip()), "package": pkg,
+            "python": sys.version.split()[0]}
 
 
 def sha256_of(path: Path) -> str:

@@ -12,5 +12,9 @@ class InvalidNameError(WorkbenchError, ValueError):
     """A dataset, model, study, version or tag name that could escape its folder."""
 
 
+class RegistryError(WorkbenchError, RuntimeError):
+    """A registry file is missing, corrupted or does not match its manifest; names the file."""
+
+
 class LockedError(WorkbenchError, RuntimeError):
     """Another process holds the writer lock of a dataset, model registry or study."""

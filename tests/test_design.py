@@ -86,3 +86,18 @@ def test_every_field_has_a_unit_suffix_or_is_dimensionless():
         spec = [f for f in FIELDS if f.name == name][0]
         assert spec.unit == "-" or name.split("_")[-1] in (
             "mm", "deg", "g", "um", "cm3", "m", "lpm", "mpa", "c", "pct", "hz", "n", "ratio")
+
+
+def test_the_dataclass_defaults_are_the_nominal_values_of_the_field_table():
+    """Each nominal value is written twice in rom/design.py (FIELDS for validation and docs,
+    the dataclass for the constructor): this keeps them from drifting apart."""
+    import dataclasses
+
+    from rom.design import FIELDS, OPTION_FIELDS
+
+    defaults = {f.name: f.default for f in dataclasses.fields(Design)}
+    assert list(defaults) == [f.name for f in FIELDS] + list(OPTION_FIELDS)
+    for spec in FIELDS:
+        assert defaults[spec.name] == spec.default, spec.name
+    for name, (default, _) in OPTION_FIELDS.items():
+        assert defaults[name] == default, name

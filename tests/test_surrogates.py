@@ -227,3 +227,18 @@ def test_ripple_input_vector_is_the_derivative_of_the_vector_field_in_qin():
     b = bulk_modulus(lin.eq.p1, p)[0] / p.V1
     assert np.allclose(fd[2], b, rtol=1e-6)
     assert np.allclose(np.delete(fd, 2, axis=0), 0.0, atol=1e-6 * b.max())
+
+
+def test_estimators_keep_the_protocol_and_sklearn_clone_works():
+    from sklearn.base import clone
+
+    from rom.surrogate.estimator import ESTIMATORS, Estimator, estimator_class
+
+    for kind in ESTIMATORS:
+        cls = estimator_class(kind)
+        est = cls()
+        assert isinstance(est, Estimator) and cls.kind == kind and cls.files
+        twin = clone(est.set_params(seed=3))
+        assert type(twin) is cls and twin.get_params() == est.get_params()
+    with pytest.raises(ValueError, match="no parameter 'colour'"):
+        estimator_class("gp")().set_params(colour=1)

@@ -1,4 +1,4 @@
-"""Training, evaluation, the model registry, design search and the nightly job.
-
-Not built yet: see the open issues (surrogates #5, search #6, nightly #7). The command-line
-entry point says so and exits non-zero, so that no target pretends to have done the work."""
+"""Training and everything that learns or decides: fitting and scoring the surrogates
+(train, scoring, plots), the registry's write side (registry), the design search (search/),
+active learning (acquisition) and the nightly job (nightly). `python -m training` is the
+command-line face."""

@@ -20,13 +20,13 @@ import numpy as np
 import pandas as pd
 
 from data_gen.config import Config, ConfigError, typed_section
-from data_gen.generate import load_dataset
+from data_gen.generate import load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
 from rom.artifacts import write_json_atomic, writer_lock
 from rom.design import DESIGN_COLUMNS
 from rom.errors import LockedError
-from rom.evaluation import OUTPUT_COLUMNS, evaluate
+from rom.evaluation import OUTPUT_COLUMNS
 from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
 from training.config import training_config
@@ -218,7 +218,7 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
             save("decide", challenger=vid, train_rows=len(train_df))
         if state["step"] == "decide":
             crash("decide")
-            entry = _decide_step(name, dataset, state, k, tag, nc, tc)
+            entry = _decide_step(name, dataset, state, k, nc, tc)
             crash("promote")
             if entry["decision"]["promote"]:
                 current = read_champion(name)
@@ -236,14 +236,11 @@ def _grow(champ, cfg: Config, nc: NightlyConfig, k: int, progress) -> pd.DataFra
     pool = sample_designs(cfg.space, nc.pool, nc.seed + k, f"nightly{k}", optimization=None)
     chosen = select_designs(champ, pool, nc.n, nc.boundary_fraction)
     log.info("round %d: %d of %d pool designs chosen", k, len(chosen), len(pool))
-    sim = cfg.simulation
-    rows = evaluate(chosen[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
-                    free_run_s=sim.free_run_s)
-    rows.insert(0, "sample_id", chosen["sample_id"].to_numpy())
-    return rows[["sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS]]
+    return simulate_rows(chosen, cfg.simulation)[["sample_id", *DESIGN_COLUMNS,
+                                                  *OUTPUT_COLUMNS]]
 
 
-def _decide_step(name, dataset, state, k, tag, nc, tc) -> dict:
+def _decide_step(name, dataset, state, k, nc, tc) -> dict:
     done = [h for h in read_history(name) if h.get("round") == k]
     if done:  # the decision was recorded before a crash; finish from it
         return done[-1]

@@ -9,6 +9,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from rom.schema import OUTPUT_UNITS as UNITS
+from rom.surrogate.estimator import Z90
 
 
 def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path: Path) -> Path:
@@ -21,15 +22,15 @@ def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path:
         sd = pred[f"{t}_std"].to_numpy(float)
         ok = np.isfinite(mu)
         ax = axes[0, j]
-        ax.errorbar(y[ok], mu[ok], yerr=1.645 * sd[ok], fmt=".", ms=2, alpha=0.4, lw=0.5)
+        ax.errorbar(y[ok], mu[ok], yerr=Z90 * sd[ok], fmt=".", ms=2, alpha=0.4, lw=0.5)
         lo, hi = np.nanmin(y), np.nanmax(y)
         ax.plot([lo, hi], [lo, hi], "k--", lw=1)
         ax.set(xlabel=f"simulated {t} [{UNITS.get(t, '')}]", ylabel="predicted",
                title=t)
         ax = axes[1, j]
         ax.scatter(mu[ok], (y[ok] - mu[ok]) / np.maximum(sd[ok], 1e-12), s=3, alpha=0.4)
-        ax.axhline(1.645, color="r", lw=0.8)
-        ax.axhline(-1.645, color="r", lw=0.8)
+        ax.axhline(Z90, color="r", lw=0.8)
+        ax.axhline(-Z90, color="r", lw=0.8)
         ax.set(xlabel=f"predicted {t}", ylabel="residual / std", ylim=(-6, 6))
     fig.savefig(path, dpi=110)
     return path

@@ -13,9 +13,8 @@ from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from data_gen.generate import code_version
 from data_gen.store import DatasetStore
-from rom.artifacts import sha256_of, write_json_atomic, writer_lock
+from rom.artifacts import code_version, sha256_of, write_json_atomic, writer_lock
 from rom.surrogate.model import Surrogate
 from rom.surrogate.registry import champion_path, model_dir, read_champion
 

@@ -16,7 +16,7 @@ from sklearn.metrics import (
     roc_auc_score,
 )
 
-Z90 = 1.6448536269514722  # the 95th percentile of N(0, 1): a two-sided 90 % interval
+from rom.surrogate.estimator import Z90
 
 
 def regression_metrics(y, mean, std) -> dict[str, float]:

@@ -56,17 +56,21 @@ def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None
                      dataset_hash(name, root), manifest["config"]["space"])
 
 
+# [training] settings -> constructor arguments, per estimator kind (rom.surrogate.estimator)
+ESTIMATOR_ARGS = {
+    "ensemble": lambda tc, progress: dict(
+        n_members=tc.members, hidden=tuple(tc.hidden), epochs=tc.epochs,
+        batch_size=tc.batch_size, lr=tc.lr, weight_decay=tc.weight_decay,
+        patience=tc.patience, seed=tc.seed, device=tc.device, progress=progress),
+    "gp": lambda tc, progress: dict(max_points=tc.gp_max_points, max_iter=tc.gp_max_iter,
+                                    seed=tc.seed),
+}
+
+
 def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = None):
-    if estimator == "ensemble":
-        from rom.surrogate.ensemble import MLPEnsemble
+    from rom.surrogate.estimator import estimator_class
 
-        return MLPEnsemble(n_members=tc.members, hidden=tuple(tc.hidden), epochs=tc.epochs,
-                           batch_size=tc.batch_size, lr=tc.lr, weight_decay=tc.weight_decay,
-                           patience=tc.patience, seed=tc.seed, device=tc.device,
-                           progress=progress)
-    from rom.surrogate.gp import GPSurrogate
-
-    return GPSurrogate(max_points=tc.gp_max_points, max_iter=tc.gp_max_iter, seed=tc.seed)
+    return estimator_class(estimator)(**ESTIMATOR_ARGS[estimator](tc, progress))
 
 
 def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfig,

@@ -2,7 +2,8 @@
 
 States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched state-major: y has shape (5, n)
 (each state a contiguous row), the Jacobian (5, 5, n).
-This module is the vector field only; solvers live in `simulate_*`.
+This module is the vector field only (the definition); the integrators live in rom.solvers,
+its compiled scalar copy in rom.solvers.kernels.model.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from rom.physics.flows import orifice_flow, seat_flow
 from rom.physics.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
 
 N_STATES = 5
-STATE_NAMES = ("x", "v", "p1", "p2", "p3")
+STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])  # x [m], v [m/s], p [Pa]: 1 mm, 1 m/s, 1 MPa
 
 
 def supply_flow(t, p: ModelParams):

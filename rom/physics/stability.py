@@ -11,11 +11,10 @@ import numpy as np
 
 from rom.design import Design
 from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
-from rom.physics.model import vector_field
+from rom.physics.model import STATE_SCALE, vector_field
 from rom.physics.params import ModelParams
 
 # Diagonal state scaling (m, m/s, MPa x3) before the eigen-solve: a similarity transform.
-_STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])
 THREADED_EIGVALS_FROM = 16384  # designs; LAPACK releases the GIL, so threads split the work
 
 
@@ -69,7 +68,7 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None) -> LinearBatch
         eq = solve_equilibrium(p)
     _, jac = vector_field(0.0, eq.y.T, p, qin=p.Q0, jacobian=True)
     jac = np.moveaxis(jac, -1, 0)
-    scaled = jac * (_STATE_SCALE[None, None, :] / _STATE_SCALE[None, :, None])
+    scaled = jac * (STATE_SCALE[None, None, :] / STATE_SCALE[None, :, None])
     lam = np.full((p.n, 5), np.nan + 0j)
     ok = eq.converged & np.isfinite(scaled).all(axis=(1, 2))
     if ok.any():

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from rom.physics.model import N_STATES
+from rom.physics.model import N_STATES, STATE_SCALE
 from rom.physics.params import ModelParams
 from rom.solvers.kernels.model import pack_params
 from rom.solvers.kernels.ros2 import ros2_batch
@@ -19,7 +19,7 @@ JACOBIAN_EVERY = 2  # steps per Jacobian / LU refresh
 FAST_MIN_SUBSTEPS = 4
 FAST_MAX_SUBSTEPS = 32
 FAST_TOL = 1e-3
-ERROR_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])  # x [m], v [m/s], p [Pa]
+ERROR_SCALE = STATE_SCALE  # the local error is measured in (1 mm, 1 m/s, 1 MPa)
 
 
 def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: float,

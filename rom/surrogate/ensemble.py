@@ -14,11 +14,11 @@ import logging
 
 import numpy as np
 import torch
-from scipy.stats import norm
 from torch import nn
 
+from rom.surrogate.estimator import Z90
+
 log = logging.getLogger(__name__)
-Z90 = float(norm.ppf(0.95))
 
 
 def pick_device(device: str = "auto") -> torch.device:
@@ -91,6 +91,9 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
 
 
 class MLPEnsemble:
+    kind = "ensemble"
+    files = ("weights.pt",)  # what save() writes into a version folder
+
     """Deep ensemble regressor with a classification head.
 
     fit(X, Y, labels=None): X (n, d); Y (n, t) regression targets; labels (n,) 0/1 or None.
@@ -116,10 +119,18 @@ class MLPEnsemble:
         self.device = device
         self.progress = progress
 
-    def get_params(self) -> dict:
-        return {k: getattr(self, k) for k in (
-            "n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
-            "val_fraction", "class_weight", "seed", "device")}
+    _PARAMS = ("n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
+               "val_fraction", "class_weight", "seed", "device", "progress")
+
+    def get_params(self, deep: bool = True) -> dict:
+        return {k: getattr(self, k) for k in self._PARAMS}
+
+    def set_params(self, **params) -> MLPEnsemble:
+        for k, v in params.items():
+            if k not in self._PARAMS:
+                raise ValueError(f"MLPEnsemble has no parameter {k!r}")
+            setattr(self, k, v)
+        return self
 
     # ---- fitting -------------------------------------------------------------------------
     def fit(self, X, Y, labels=None) -> MLPEnsemble:
@@ -299,8 +310,23 @@ class MLPEnsemble:
         return 1 / (1 + np.exp(-(a * logit + b)))
 
     # ---- persistence ---------------------------------------------------------------------
+    def save(self, folder) -> tuple[list[str], dict]:
+        """weights.pt (tensors only, read back with weights_only=True) + hyperparameters."""
+        from pathlib import Path
+
+        torch.save(self.state_dict(), Path(folder) / "weights.pt")
+        return ["weights.pt"], self.hyperparameters()
+
+    @classmethod
+    def load(cls, folder, hyperparameters: dict, device: str = "auto") -> MLPEnsemble:
+        from pathlib import Path
+
+        state = torch.load(Path(folder) / "weights.pt", map_location="cpu", weights_only=True)
+        return cls.from_state(hyperparameters, state, device=device)
+
     def hyperparameters(self) -> dict:
-        return {**self.get_params(), "hidden": list(self.hidden),
+        params = {k: v for k, v in self.get_params().items() if k != "progress"}
+        return {**params, "hidden": list(self.hidden),
                 "n_features_in": self.n_features_in_, "n_targets": self.n_targets_,
                 "has_labels": self.has_labels_, "n_epochs": self.n_epochs_}
 

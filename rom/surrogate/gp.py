@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -16,6 +17,9 @@ log = logging.getLogger(__name__)
 
 
 class GPSurrogate:
+    kind = "gp"
+    files = ("gp.npz",)  # what save() writes into a version folder
+
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
 
     With labels (0/1), one more GP regresses the label and predict_proba is its mean clipped
@@ -83,6 +87,15 @@ class GPSurrogate:
                 + WhiteKernel(1e-3, (1e-8, 0.1 if label else 1.0)))
 
     # ---- persistence as plain arrays (no pickle: a model folder cannot run code) ---------
+    def save(self, folder: Path) -> tuple[list[str], dict]:
+        np.savez(Path(folder) / "gp.npz", **self.to_arrays())
+        return ["gp.npz"], self.get_params()
+
+    @classmethod
+    def load(cls, folder: Path, hyperparameters: dict, device: str = "auto") -> GPSurrogate:
+        with np.load(Path(folder) / "gp.npz", allow_pickle=False) as arrays:
+            return cls.from_arrays(hyperparameters, arrays)
+
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The learned state as arrays: scaling, the (standardized) training inputs, each
         target's training values and fitted log-hyperparameters (kernel theta)."""

@@ -15,7 +15,9 @@ from scipy.special import ndtr
 
 from rom.artifacts import read_json as _read_json
 from rom.artifacts import sha256_of
-from rom.errors import WorkbenchError
+from rom.errors import RegistryError
+from rom.surrogate.estimator import ESTIMATORS as ESTIMATOR_TABLE
+from rom.surrogate.estimator import estimator_class
 from rom.surrogate.features import FeatureSpec
 
 log = logging.getLogger(__name__)
@@ -23,11 +25,7 @@ log = logging.getLogger(__name__)
 REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz",
                       "oaspl_worst_db", "band_worst_db")
 CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_excited)
-ESTIMATORS = ("ensemble", "gp")
-
-
-class RegistryError(WorkbenchError, RuntimeError):
-    """A registry file is missing, corrupted or does not match its manifest; names the file."""
+ESTIMATORS = tuple(ESTIMATOR_TABLE)
 
 
 class OutOfDomainWarning(UserWarning):
@@ -92,17 +90,8 @@ class Surrogate:
         folder.mkdir(parents=True, exist_ok=True)
         meta = {"estimator": self.kind, "targets": list(self.targets),
                 "class_target": CLASS_TARGET}
-        files = ["model.json", "features.json"]
-        if self.kind == "ensemble":
-            import torch
-
-            meta["hyperparameters"] = self.estimator.hyperparameters()
-            torch.save(self.estimator.state_dict(), folder / "weights.pt")
-            files.append("weights.pt")
-        else:
-            meta["hyperparameters"] = self.estimator.get_params()
-            np.savez(folder / "gp.npz", **self.estimator.to_arrays())
-            files.append("gp.npz")
+        written, meta["hyperparameters"] = self.estimator.save(folder)
+        files = ["model.json", "features.json", *written]
         (folder / "model.json").write_text(json.dumps(meta, indent=2))
         (folder / "features.json").write_text(json.dumps(self.features.to_dict(), indent=2))
         return files
@@ -125,28 +114,12 @@ class Surrogate:
         if kind not in ESTIMATORS:
             raise RegistryError(f"{folder / 'model.json'}: estimator {kind!r} is not one of "
                                 f"{ESTIMATORS}")
-        if kind == "ensemble":
-            import torch
-
-            from rom.surrogate.ensemble import MLPEnsemble
-
-            path = folder / "weights.pt"
-            try:
-                state = torch.load(path, map_location="cpu", weights_only=True)
-                est = MLPEnsemble.from_state(meta["hyperparameters"], state, device=device)
-            except Exception as exc:  # UnpicklingError, RuntimeError, KeyError, ... no base
-                raise RegistryError(f"{path} cannot be loaded as the ensemble of "
-                                    f"{folder / 'model.json'} ({type(exc).__name__}: "
-                                    f"{exc})") from None
-        else:
-            from rom.surrogate.gp import GPSurrogate
-
-            path = folder / "gp.npz"
-            try:
-                with np.load(path, allow_pickle=False) as arrays:
-                    est = GPSurrogate.from_arrays(meta["hyperparameters"], arrays)
-            except Exception as exc:  # a damaged npz: zipfile, numpy, key and shape errors
-                raise RegistryError(f"{path} cannot be loaded as the GP of "
-                                    f"{folder / 'model.json'} ({type(exc).__name__}: "
-                                    f"{exc})") from None
+        est_cls = estimator_class(kind)
+        try:
+            est = est_cls.load(folder, meta["hyperparameters"], device=device)
+        except Exception as exc:  # UnpicklingError, zipfile, key and shape errors: no base
+            files = " and ".join(str(folder / f) for f in est_cls.files)
+            raise RegistryError(f"{files} cannot be loaded as the {kind} of "
+                                f"{folder / 'model.json'} ({type(exc).__name__}: "
+                                f"{exc})") from None
         return cls(spec, est, kind, tuple(meta["targets"]))

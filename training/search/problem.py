@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from rom.batch import design_frame
 from rom.design import Design
 from training.search.config import SearchConfig
 
@@ -17,27 +18,20 @@ def envelope_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
     """Every geometry (rows) at every envelope point: len(geometries) * n_points design rows,
     candidate-major; fields neither searched nor in the envelope take the nominal."""
     pts = sc.envelope.points()
-    nominal = Design().to_dict()
     g = geometries.reset_index(drop=True)
     rows = pd.DataFrame({k: np.repeat(g[k].to_numpy(), len(pts)) for k in sc.parameters})
     for k in pts.columns:
         rows[k] = np.tile(pts[k].to_numpy(), len(g))
-    for k, v in nominal.items():
-        if k not in rows.columns:
-            rows[k] = v
+    rows = design_frame(rows)
     rows["candidate"] = np.repeat(np.arange(len(g)), len(pts))
     return rows
 
 
 def rated_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
     """Each geometry at the rated flow (nominal temperature and ripple)."""
-    nominal = Design().to_dict()
-    rows = geometries[list(sc.parameters)].reset_index(drop=True).copy()
-    for k, v in nominal.items():
-        if k not in rows.columns:
-            rows[k] = v
-    rows["flow_lpm"] = sc.rated_flow_lpm
-    return rows
+    rows = geometries[list(sc.parameters)].reset_index(drop=True).assign(
+        flow_lpm=sc.rated_flow_lpm)
+    return design_frame(rows)
 
 
 def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:

@@ -25,7 +25,7 @@ def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
     out = result.to_dict()
     out["settings"] = {k: (list(v) if isinstance(v, tuple) else v)
                        for k, v in sc.__dict__.items()}
-    out["timings"] = getattr(result, "timings", {})
+    out["timings"] = result.timings
     write_json_atomic(folder / "result.json", out)
     if len(trials):
         trials.to_csv(folder / "trials.csv", index=False)

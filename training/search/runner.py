@@ -51,6 +51,7 @@ class SearchResult:
     message: str
     folder: Path | None = None
     pareto: list[dict] = field(default_factory=list)
+    timings: dict = field(default_factory=dict)  # search_s, verify_s, trials_run_now
 
     def to_dict(self) -> dict:
         return {"study": self.study, "recommended": self.recommended, "verified": self.verified,
