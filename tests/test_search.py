@@ -107,7 +107,8 @@ def test_default_study_names_keep_problems_apart_and_resume_the_same_one(wb):
 def test_infeasible_problem_ends_with_a_clear_message_and_no_recommendation(wb, tmp_path):
     sc = SearchConfig(**SMALL, top_k=2, prescreen=20, enqueue=2)
     with pytest.raises(SearchInfeasible, match=r"no design is predicted feasible in 5 trials.*"
-                                               r"below m_min = 0.9.*Nothing is recommended"):
+                                               r"\(m_min = 0.9\).*p_hard_max.*"
+                                               r"Nothing is recommended"):
         optimize(wb, n_trials=5, sc=sc, study="infeasible", constraints={"m_min": 0.9},
                  **QUICK_SIM)
     out = json.loads((tmp_path / "art" / "search" / "infeasible" / "result.json").read_text())

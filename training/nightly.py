@@ -189,33 +189,13 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
             if pointer is None:
                 raise ConfigError(f"model {name!r} has no champion: run `make train` first")
             save("select", champion=pointer["version"], started=time.time())
-        store = DatasetStore(dataset)
-        tag = f"nightly-{name}-round{k:04d}"
         if state["step"] == "select":
-            path = store.extra_part_path("train", tag)
-            if not path.exists():  # an earlier attempt may have written it already
-                champ, _ = load_version(name, state["champion"])
-                new = _grow(champ, cfg, nc, k, progress)
-                crash("write_part")
-                with store.writing(wait_s=60):
-                    store.write_extra_part("train", tag, new)
-            with store.writing(wait_s=60):
-                store.register_extra("train", path, "nightly", round=k)
-            save("train", new_rows=int(pd.read_parquet(path, columns=["sample_id"]).shape[0]))
+            save("train", new_rows=_select_step(cfg, nc, name, dataset, k, state, progress,
+                                                crash))
         if state["step"] == "train":
             crash("train")
-            champ_man = load_version(name, state["champion"])[1]
-            train_df = load_dataset(dataset, "train")
-            train_df = train_df[train_df["status"] == "ok"].reset_index(drop=True)
-            space = store.read_manifest()["config"]["space"]
-            sur = fit_surrogate(champ_man["variant"], train_df, space, tc, progress)
-            manifest = {"dataset": {"name": dataset, "hash": dataset_hash(dataset),
-                                    "train_rows": len(train_df)},
-                        "config": cfg.to_dict(), "seeds": {"training": tc.seed},
-                        "variant": champ_man["variant"],
-                        "nightly": {"round": k, "parent": state["champion"]}}
-            vid = register(name, sur, manifest)
-            save("decide", challenger=vid, train_rows=len(train_df))
+            vid, rows = _train_step(cfg, tc, name, dataset, k, state, progress)
+            save("decide", challenger=vid, train_rows=rows)
         if state["step"] == "decide":
             crash("decide")
             entry = _decide_step(name, dataset, state, k, nc, tc)
@@ -229,6 +209,38 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
             write_nightly_report(name)
             return entry
     raise RuntimeError(f"round {k} in an unknown state {state}")
+
+
+def _select_step(cfg, nc, name, dataset, k, state, progress, crash) -> int:
+    """Grow the training data: the round's designs simulated into their own part (written
+    once: a re-run after a crash finds it), registered in the manifest; returns its rows."""
+    store = DatasetStore(dataset)
+    tag = f"nightly-{name}-round{k:04d}"
+    path = store.extra_part_path("train", tag)
+    if not path.exists():  # an earlier attempt may have written it already
+        champ, _ = load_version(name, state["champion"])
+        new = _grow(champ, cfg, nc, k, progress)
+        crash("write_part")
+        with store.writing(wait_s=60):
+            store.write_extra_part("train", tag, new)
+    with store.writing(wait_s=60):
+        store.register_extra("train", path, "nightly", round=k)
+    return int(pd.read_parquet(path, columns=["sample_id"]).shape[0])
+
+
+def _train_step(cfg, tc, name, dataset, k, state, progress) -> tuple[str, int]:
+    """Train the challenger (the champion's variant) on all training rows; register it."""
+    champ_man = load_version(name, state["champion"])[1]
+    train_df = load_dataset(dataset, "train")
+    train_df = train_df[train_df["status"] == "ok"].reset_index(drop=True)
+    space = DatasetStore(dataset).read_manifest()["config"]["space"]
+    sur = fit_surrogate(champ_man["variant"], train_df, space, tc, progress)
+    manifest = {"dataset": {"name": dataset, "hash": dataset_hash(dataset),
+                            "train_rows": len(train_df)},
+                "config": cfg.to_dict(), "seeds": {"training": tc.seed},
+                "variant": champ_man["variant"],
+                "nightly": {"round": k, "parent": state["champion"]}}
+    return register(name, sur, manifest), len(train_df)
 
 
 def _grow(champ, cfg: Config, nc: NightlyConfig, k: int, progress) -> pd.DataFrame:

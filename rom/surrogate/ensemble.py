@@ -134,6 +134,8 @@ class MLPEnsemble:
 
     # ---- fitting -------------------------------------------------------------------------
     def fit(self, X, Y, labels=None) -> MLPEnsemble:
+        """Train the members at once with early stopping on a validation split, then
+        calibrate the 90 % interval and (with labels) the classifier on that split."""
         X = np.asarray(X, dtype=np.float32)
         Y = np.asarray(Y, dtype=np.float32)
         if Y.ndim == 1:
@@ -144,23 +146,36 @@ class MLPEnsemble:
         has_labels = labels is not None
         lab = (np.asarray(labels, dtype=np.float32) if has_labels
                else np.zeros(len(X), np.float32))
-        rng = np.random.default_rng(self.seed)
-        perm = rng.permutation(len(X))
+        perm = np.random.default_rng(self.seed).permutation(len(X))
         n_val = max(1, int(round(self.val_fraction * len(X))))
         val, tr = perm[:n_val], perm[n_val:]
-        dev = pick_device(self.device)
         torch.manual_seed(self.seed)
+        net = self._scaled_net(X[tr], Y[tr])
+        self.n_epochs_ = self._train(net, X, Y, lab, tr, val, has_labels)
+        self.net_ = net
+        self.n_features_in_ = X.shape[1]
+        self.n_targets_ = Y.shape[1]
+        self.has_labels_ = has_labels
+        self._calibrate(X[val], Y[val], lab[val] if has_labels else None)
+        return self
+
+    def _scaled_net(self, X, Y) -> _EnsembleNet:
+        """A fresh network with the input and target scalers of the training rows."""
         net = _EnsembleNet(self.n_members, X.shape[1], Y.shape[1], self.hidden, self.seed)
-        x_mean, x_scale = X[tr].mean(0), X[tr].std(0)
-        x_scale = np.where(x_scale > 1e-12, x_scale, 1.0)
-        y_mean, y_scale = Y[tr].mean(0), Y[tr].std(0)
-        y_scale = np.where(y_scale > 1e-12, y_scale, 1.0)
-        for name, v in (("x_mean", x_mean), ("x_scale", x_scale), ("y_mean", y_mean),
-                        ("y_scale", y_scale)):
+        x_scale, y_scale = X.std(0), Y.std(0)
+        for name, v in (("x_mean", X.mean(0)), ("x_scale", np.where(x_scale > 1e-12, x_scale,
+                                                                    1.0)),
+                        ("y_mean", Y.mean(0)), ("y_scale", np.where(y_scale > 1e-12, y_scale,
+                                                                    1.0))):
             getattr(net, name).copy_(torch.as_tensor(v))
-        net.to(dev)
-        xs = torch.as_tensor((X - x_mean) / x_scale, device=dev)
-        ys = torch.as_tensor((Y - y_mean) / y_scale, device=dev)
+        return net.to(pick_device(self.device))
+
+    def _train(self, net, X, Y, lab, tr, val, has_labels) -> int:
+        """AdamW with a cosine schedule; each member keeps its best validation state and stops
+        with the others after `patience` epochs without improvement. Returns the epochs run."""
+        dev = net.x_mean.device
+        xs = (torch.as_tensor(X, device=dev) - net.x_mean) / net.x_scale
+        ys = (torch.as_tensor(Y, device=dev) - net.y_mean) / net.y_scale
         ls = torch.as_tensor(lab, device=dev)
         opt = torch.optim.AdamW(net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
         sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=self.epochs,
@@ -192,14 +207,12 @@ class MLPEnsemble:
             sched.step()
             net.eval()
             with torch.no_grad():
-                xv = xs[val_t].expand(m, -1, -1)
-                vl = self._loss(net, xv, ys[val_t].expand(m, -1, -1),
+                vl = self._loss(net, xs[val_t].expand(m, -1, -1), ys[val_t].expand(m, -1, -1),
                                 ls[val_t].expand(m, -1), has_labels, score=True)
             improved = vl < best - 1e-4
             if improved.any():
                 best = torch.where(improved, vl, best)
-                state = net.state_dict()
-                for k, v in state.items():
+                for k, v in net.state_dict().items():
                     if v.dim() >= 1 and v.shape[0] == m and k.startswith(("layers", "head")):
                         best_state[k][improved] = v[improved].detach().clone()
                 since = 0
@@ -211,23 +224,21 @@ class MLPEnsemble:
                 break
         bar.close()
         net.load_state_dict(best_state)
-        self.net_ = net
-        self.n_epochs_ = n_epochs
-        self.n_features_in_ = X.shape[1]
-        self.n_targets_ = Y.shape[1]
-        self.has_labels_ = has_labels
-        # Post-hoc calibration on the validation split: scale std so that the 90 % interval
-        # covers 90 % there.
+        return n_epochs
+
+    def _calibrate(self, X_val, Y_val, lab_val) -> None:
+        """Scale the std so that the 90 % interval covers 90 % of the validation split; Platt-
+        scale the classifier on it."""
+        net = self.net_
         net.std_calibration.fill_(1.0)
-        mu, sd = self._predict_scaled(X[val])
-        z = np.abs(Y[val] - mu) / np.maximum(sd, 1e-12)
+        mu, sd = self._predict_scaled(X_val)
+        z = np.abs(Y_val - mu) / np.maximum(sd, 1e-12)
         scale = np.quantile(z, 0.9, axis=0) / Z90
         net.std_calibration.copy_(torch.as_tensor(np.clip(scale, 0.2, 20.0), dtype=torch.float32))
         log.info("ensemble: %d epochs, calibration %s", self.n_epochs_, np.round(scale, 3))
-        if has_labels:
-            a, b = platt_scaling(self._members(X[val])[3].mean(0), lab[val])
+        if lab_val is not None:
+            a, b = platt_scaling(self._members(X_val)[3].mean(0), lab_val)
             net.proba_calibration.copy_(torch.tensor([a, b], dtype=torch.float32))
-        return self
 
     def _loss(self, net, x, y, lab, has_labels, score=False):
         """Per-member mean Gaussian NLL, or squared error with score=True (+ BCE with the

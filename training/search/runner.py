@@ -185,10 +185,10 @@ def _checked_constraints(constraints) -> dict:
 
 
 def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_options):
+    """Search (resuming the study), verify the baselines and the distinct top-k, recommend."""
     from training.search.report import write_outputs
 
-    spec = wb.surrogate.features
-    bounds = {p: spec.ranges[p] for p in sc.parameters}
+    bounds = {p: wb.surrogate.features.ranges[p] for p in sc.parameters}
     t0 = time.perf_counter()
     st = open_study(name, sc, storage or sc.storage, {"model_version": wb.version})
     ran = run_trials(wb, st, sc, bounds, progress)
@@ -197,59 +197,30 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     feasible = trials[trials["feasible"]].sort_values("objective_db") if len(trials) else trials
     n_pts = sc.envelope.n
     base_fig, base_rows = verify_physics(baseline_geometries(sc), sc, **evaluate_options)
-    baselines = {k: f for k, f in zip(("nominal_1.8mm", "baseline_2.5mm"), base_fig)}
-    sims = {"search": 0, "baselines": 2 * n_pts}
+    baselines = dict(zip(("nominal_1.8mm", "baseline_2.5mm"), base_fig))
+    sims = {"search": 0, "baselines": 2 * n_pts, "verification": 0}
     if feasible.empty:
-        best = trials["min_margin"].max() if len(trials) else float("nan")
-        msg = (f"no design is predicted feasible in {len(trials)} trials: the largest minimum "
-               f"margin over the envelope was {best:.4f}, below m_min = {sc.m_min}; lower m_min, "
-               "relax the inlet-pressure bounds or widen the space. Nothing is recommended.")
-        result = SearchResult(name, None, None, [], baselines, len(trials),
-                              {**sims, "verification": 0}, msg)
+        msg = _none_predicted_feasible(trials, sc)
+        result = SearchResult(name, None, None, [], baselines, len(trials), sims, msg)
         if write:
             result.folder = write_outputs(result, st, trials, sc, pd.DataFrame(), base_rows)
         raise SearchInfeasible(msg)
     pool = feasible
-    if sc.multi_objective:
+    if sc.multi_objective:  # the Pareto front first
         pareto_ids = {t.number for t in st.best_trials}
         pool = pd.concat([feasible[feasible["trial"].isin(pareto_ids)],
                           feasible[~feasible["trial"].isin(pareto_ids)]])
     top = distinct_top(pool, sc, bounds, sc.top_k)
     t1 = time.perf_counter()
     figures, rows = verify_physics(top[list(sc.parameters)], sc, **evaluate_options)
-    verify_s = time.perf_counter() - t1
     sims["verification"] = len(top) * n_pts
-    candidates = []
-    for i, f in enumerate(figures):
-        candidates.append({"trial": int(top["trial"][i]),
-                           "design": {p: float(top[p][i]) for p in sc.parameters},
-                           "predicted": {"objective_db": float(top["objective_db"][i]),
-                                         "min_margin": float(top["min_margin"][i]),
-                                         "p_in_rated_mpa": float(top["p_in_rated_mpa"][i])},
-                           "verified": f})
-    ok = [c for c in candidates if c["verified"]["feasible"]]
-    pareto = [c for c in candidates if sc.multi_objective]
-    if ok:
-        best = min(ok, key=lambda c: c["verified"]["objective_db"])
-        msg = (f"recommended trial {best['trial']}: verified worst-case OASPL proxy "
-               f"{best['verified']['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
-               f"{best['verified']['min_margin']:.4f}, hard-excited at none of {n_pts} "
-               "envelope points "
-               f"({len(ok)} of {len(candidates)} candidates verified feasible)")
-        recommended = {**Design().to_dict(), **best["design"]}
-        for k in ("flow_lpm", "fluid_temp_c", "ripple_freq_hz"):
-            recommended.pop(k, None)
-        verified = {**best["verified"], "trial": best["trial"]}
-    else:
-        msg = (f"none of the {len(candidates)} predicted-feasible candidates held up in the "
-               "physics (margin, self- or hard excitation, or failed points); nothing is "
-               "recommended: "
-               "more trials, a larger top_k or margin_source='surrogate' with a larger k_std")
-        recommended, verified = None, None
+    candidates = _candidates(top, figures, sc)
+    recommended, verified, msg = _recommend(candidates, n_pts)
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),
-                          sims, msg, pareto=pareto)
-    result.timings = {"search_s": round(search_s, 2), "verify_s": round(verify_s, 2),
-                      "trials_run_now": ran}
+                          sims, msg, pareto=candidates if sc.multi_objective else [],
+                          timings={"search_s": round(search_s, 2),
+                                   "verify_s": round(time.perf_counter() - t1, 2),
+                                   "trials_run_now": ran})
     if write:
         result.folder = write_outputs(result, st, trials, sc, rows, base_rows)
         if dataset:
@@ -257,6 +228,47 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     if recommended is None:
         raise SearchInfeasible(msg)
     return result
+
+
+def _none_predicted_feasible(trials: pd.DataFrame, sc: SearchConfig) -> str:
+    best = trials["min_margin"].max() if len(trials) else float("nan")
+    p_hard = trials["max_p_hard"].min() if len(trials) else float("nan")
+    return (f"no design is predicted feasible in {len(trials)} trials: the largest minimum "
+            f"margin over the envelope was {best:.4f} (m_min = {sc.m_min}) and the smallest "
+            f"worst-point p_hard {p_hard:.3f} (p_hard_max = {sc.p_hard_max}); lower m_min, "
+            "raise p_hard_max, relax the inlet-pressure bounds or widen the space. Nothing is "
+            "recommended.")
+
+
+def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> list[dict]:
+    """Each verified candidate: its trial, design, predicted and verified figures."""
+    return [{"trial": int(top["trial"][i]),
+             "design": {p: float(top[p][i]) for p in sc.parameters},
+             "predicted": {"objective_db": float(top["objective_db"][i]),
+                           "min_margin": float(top["min_margin"][i]),
+                           "p_in_rated_mpa": float(top["p_in_rated_mpa"][i])},
+             "verified": f} for i, f in enumerate(figures)]
+
+
+def _recommend(candidates: list[dict], n_pts: int):
+    """(recommended design, its verified figures, message): the best verified-feasible one."""
+    ok = [c for c in candidates if c["verified"]["feasible"]]
+    if not ok:
+        return None, None, (
+            f"none of the {len(candidates)} predicted-feasible candidates held up in the "
+            "physics (margin, self- or hard excitation, or failed points); nothing is "
+            "recommended: more trials, a larger top_k or margin_source='surrogate' with a "
+            "larger k_std")
+    best = min(ok, key=lambda c: c["verified"]["objective_db"])
+    v = best["verified"]
+    msg = (f"recommended trial {best['trial']}: verified worst-case OASPL proxy "
+           f"{v['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
+           f"{v['min_margin']:.4f}, hard-excited at none of {n_pts} envelope points "
+           f"({len(ok)} of {len(candidates)} candidates verified feasible)")
+    recommended = {**Design().to_dict(), **best["design"]}
+    for k in ("flow_lpm", "fluid_temp_c", "ripple_freq_hz"):
+        recommended.pop(k, None)
+    return recommended, {**v, "trial": best["trial"]}, msg
 
 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:
