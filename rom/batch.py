@@ -72,6 +72,14 @@ class DesignColumns(dict):
     type_messages: np.ndarray | None = None
     index: pd.Index | None = None
 
+    def copy(self) -> DesignColumns:
+        """A copy that keeps what was checked (a plain dict(...) copy forgets it, and then
+        `prepare` validates again: safe, only slower and with less precise messages)."""
+        out = DesignColumns({k: v.copy() for k, v in self.items()})
+        out.validated, out.type_messages, out.index = (self.validated, self.type_messages,
+                                                       self.index)
+        return out
+
 
 def design_columns(designs) -> DesignColumns:
     """The design columns as arrays (numeric fields float, options object), the fast form of

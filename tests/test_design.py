@@ -101,3 +101,16 @@ def test_the_dataclass_defaults_are_the_nominal_values_of_the_field_table():
         assert defaults[spec.name] == spec.default, spec.name
     for name, (default, _) in OPTION_FIELDS.items():
         assert defaults[name] == default, name
+
+
+def test_design_columns_keep_their_checks_on_copy():
+    import pandas as pd
+
+    from rom.batch import design_columns, prepare
+
+    cols = design_columns(pd.DataFrame({"orifice_diameter_mm": [True, 2.0]}, index=[5, 9]))
+    twin = cols.copy()
+    assert list(twin.index) == [5, 9] and twin.type_messages[0].startswith(
+        "orifice_diameter_mm=True")
+    assert list(prepare(twin).valid) == [False, True]
+    assert design_columns([Design()]).copy().validated
