@@ -23,7 +23,7 @@ from data_gen.config import Config, ConfigError, typed_section
 from data_gen.generate import load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
-from rom.artifacts import write_json_atomic, writer_lock
+from rom.artifacts import read_json, write_json_atomic, writer_lock
 from rom.design import DESIGN_COLUMNS
 from rom.errors import LockedError
 from rom.evaluation import OUTPUT_COLUMNS
@@ -154,7 +154,7 @@ def _pending_round(name: str) -> tuple[int, dict]:
     rounds = sorted(int(p.name.split("-")[1]) for p in base.glob("round-*")
                     if p.name.split("-")[1].isdigit()) if base.exists() else []
     for k in rounds:
-        state = json.loads((base / f"round-{k}" / "state.json").read_text()) \
+        state = read_json(base / f"round-{k}" / "state.json") \
             if (base / f"round-{k}" / "state.json").exists() else {"step": "start"}
         if state.get("step") != "done":
             return k, state

@@ -3,7 +3,6 @@ into place; the champion pointer replaced atomically (write, fsync, rename)."""
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
 import shutil
@@ -82,20 +81,12 @@ def _register_locked(name, surrogate, manifest, write_extra, root) -> str:
                "estimator": surrogate.kind, "inputs": surrogate.features.kind,
                "targets": list(surrogate.targets),
                "files": {f: sha256_of(tmp / f) for f in files}}
-        (tmp / "manifest.json").write_text(json.dumps(man, indent=2, default=_json_default))
+        write_json_atomic(tmp / "manifest.json", man)
         os.replace(tmp, base / vid)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return vid
-
-
-def _json_default(o):
-    if hasattr(o, "item"):
-        return o.item()
-    if isinstance(o, (set, tuple)):
-        return list(o)
-    raise TypeError(f"not JSON serializable: {type(o).__name__}")
 
 
 def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:

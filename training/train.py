@@ -4,7 +4,6 @@ there is no champion yet."""
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ import pandas as pd
 from data_gen.config import Config
 from data_gen.generate import load_dataset
 from data_gen.store import DatasetStore
+from rom.artifacts import write_json_atomic
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
 from rom.surrogate.registry import read_champion
@@ -231,8 +231,8 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
     for v, rows in curves.items():
         learning_curve(rows, plots / f"learning_curve_{v.replace(':', '_')}.png", GATES_MIN)
     pd.DataFrame(comparison).to_csv(folder / "comparison.csv", index=False)
-    (folder / "metrics.json").write_text(json.dumps({"comparison": comparison,
-                                                     "learning_curves": curves}, indent=2))
+    write_json_atomic(folder / "metrics.json", {"comparison": comparison,
+                                                "learning_curves": curves})
     champ = next(r for r in comparison if r["variant"] == champion_variant)
     lines = [f"# Surrogate training report: model `{tc.model_name}`", "",
              f"Dataset `{data.dataset}` (hash {data.dataset_hash}): {len(data.train)} training "

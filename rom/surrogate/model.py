@@ -3,7 +3,6 @@ predicts; prediction into the public columns, and the files of a registry versio
 
 from __future__ import annotations
 
-import json
 import logging
 import warnings
 from dataclasses import dataclass
@@ -14,7 +13,7 @@ import pandas as pd
 from scipy.special import ndtr
 
 from rom.artifacts import read_json as _read_json
-from rom.artifacts import sha256_of
+from rom.artifacts import sha256_of, write_json_atomic
 from rom.errors import RegistryError
 from rom.surrogate.estimator import ESTIMATORS as ESTIMATOR_TABLE
 from rom.surrogate.estimator import estimator_class
@@ -92,8 +91,8 @@ class Surrogate:
                 "class_target": CLASS_TARGET}
         written, meta["hyperparameters"] = self.estimator.save(folder)
         files = ["model.json", "features.json", *written]
-        (folder / "model.json").write_text(json.dumps(meta, indent=2))
-        (folder / "features.json").write_text(json.dumps(self.features.to_dict(), indent=2))
+        write_json_atomic(folder / "model.json", meta)
+        write_json_atomic(folder / "features.json", self.features.to_dict())
         return files
 
     @classmethod
