@@ -125,3 +125,19 @@ def test_threaded_eigenvalues_equal_the_plain_call():
 
     mats = np.random.default_rng(3).standard_normal((THREADED_EIGVALS_FROM + 5, 5, 5))
     np.testing.assert_array_equal(eigvals_batched(mats), np.linalg.eigvals(mats))
+
+
+def test_paper_rom_refuses_a_design_without_equilibrium(monkeypatch):
+    import rom.physics.paper_rom as pr
+    from rom.physics.paper_rom import NoEquilibriumError
+
+    real = pr.solve_equilibrium
+
+    def none_found(p):
+        eq = real(p)
+        eq.converged[:] = False
+        return eq
+
+    monkeypatch.setattr(pr, "solve_equilibrium", none_found)
+    with pytest.raises(NoEquilibriumError, match="no opening balances the forces"):
+        paper_rom(Design())
