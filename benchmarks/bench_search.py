@@ -37,7 +37,8 @@ def direct(sc: SearchConfig, bounds: dict, trials: int, batch: int):
         for t, f in zip(ts, figs):
             margin = f["min_margin"] if f["min_margin"] is not None else -1.0
             for k, v in constraint_values(margin, f["p_in_rated_mpa"], sc).items():
-                t.set_constraint(k, float(v) + (1.0 if f["self_excited_points"] else 0.0))
+                excited = f["self_excited_points"] or f["hard_excited_points"]
+                t.set_constraint(k, float(v) + (1.0 if excited else 0.0))
             obj = f["objective_db"] if f["objective_db"] is not None else 200.0
             study.tell(t, obj)
             if f["feasible"]:
