@@ -110,9 +110,11 @@ def test_train_registers_promotes_and_round_trips(trained, monkeypatch):
 def test_report_compares_every_variant(trained):
     root, summary = trained
     variants = [r["variant"] for r in summary["comparison"]]
-    assert variants == ["ensemble:hybrid", "gp:params"]
+    assert variants == ["ensemble:hybrid", "gp:params", "ensemble:released"]  # + the champion
+    assert summary["variant"] == "ensemble:released"
     report = (root / "models/default/versions" / summary["version"] / "report.md").read_text()
     assert "Learning curve: ensemble:hybrid" in report and "gp:params" in report
+    assert "Learning curve: ensemble:released" in report and "p_hard" in report
 
 
 def test_corrupted_weights_name_the_file(trained, monkeypatch, tmp_path):
@@ -242,3 +244,29 @@ def test_estimators_keep_the_protocol_and_sklearn_clone_works():
         assert type(twin) is cls and twin.get_params() == est.get_params()
     with pytest.raises(ValueError, match="no parameter 'colour'"):
         estimator_class("gp")().set_params(colour=1)
+
+
+def test_learning_curve_extrapolation_of_a_barely_falling_curve_is_none_not_a_crash():
+    from training.train import n_to_meet
+
+    curve = [{"n_train": 30, "x": 7.0}, {"n_train": 60, "x": 6.9999}]
+    assert n_to_meet(curve, "x", 3.0, larger_better=False) is None
+    curve = [{"n_train": 500, "x": 8.0}, {"n_train": 4000, "x": 4.0}]
+    assert 8000 < n_to_meet(curve, "x", 3.0, larger_better=False) < 20000
+
+
+def test_released_features_see_the_second_attractor_and_cost_nothing_off_the_band():
+    """1.875 mm at 7 L/min (margin +0.001) keeps its full-stroke swing after release; 1.8 mm
+    (margin +0.02) decays; 1.0 mm (margin far above the band) gets no runs (zeros)."""
+    from rom.batch import prepare
+    from rom.physics.stability import linearize
+    from rom.surrogate.released import RELEASED_FEATURES, released_features
+
+    p = prepare([Design(orifice_diameter_mm=d) for d in (1.875, 1.8, 1.0)]).params
+    lin = linearize(p)
+    assert 0 < lin.margin[0] < lin.margin[1] < 0.1 < lin.margin[2]
+    f = released_features(p, lin)
+    assert set(f) == set(RELEASED_FEATURES)
+    assert f["released_sustain_off"][0] > 0.3 and f["released_sustain_off"][1] < 0.01
+    assert f["released_oaspl_on"][0] > f["released_oaspl_on"][1] + 1.0  # 10 dB louder
+    assert all(f[k][2] == 0.0 for k in RELEASED_FEATURES)

@@ -15,8 +15,9 @@ class TrainingConfig:
     dataset: str = ""  # "" = [dataset] name
     targets: tuple = tuple(REGRESSION_TARGETS)  # regression targets (stable is always added)
     estimator: str = "ensemble"  # the champion's estimator: "ensemble" | "gp"
-    inputs: str = "hybrid"  # the champion's inputs: "params" | "hybrid"
-    compare: tuple = ("ensemble:params", "ensemble:hybrid", "gp:params", "gp:hybrid")
+    inputs: str = "released"  # the champion's inputs: "params" | "hybrid" | "released"
+    compare: tuple = ("ensemble:params", "ensemble:hybrid", "ensemble:released", "gp:params",
+                      "gp:hybrid")
     learning_curve: tuple = (500, 1000, 2000, 4000)  # training sizes for the champion variant
     seed: int = 0
     device: str = "auto"  # torch device: "auto" = CUDA when present

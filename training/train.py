@@ -132,7 +132,8 @@ def n_to_meet(curve: list[dict], metric: str, gate: float, larger_better: bool =
     b, a = np.polyfit(np.log(n), np.log(err), 1)
     if b >= 0:
         return None
-    return int(np.exp((np.log(target) - a) / b))
+    log_n = (np.log(target) - a) / b
+    return int(np.exp(log_n)) if np.isfinite(log_n) and log_n < np.log(1e12) else None
 
 
 def train(cfg: Config, root: Path | None = None, progress: bool | None = None,

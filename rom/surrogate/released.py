@@ -1,0 +1,66 @@
+"""Nonlinear surrogate inputs (`released`): two short runs released from the stroke limit for
+the designs near the stability boundary, where hard excitation lives (PHYSICS.md, "Coexisting
+attractors"). The linear features cannot tell a design that rests on its equilibrium from one
+that chatters on a full-stroke orbit; 80 ms of the nonlinear model can, and its noise level
+is close to the big orbit's.
+
+For designs with 0 < linear margin < RELEASED_BAND (others: zeros), each run 80 ms from
+x = X, v = 0, the equilibrium pressures:
+- ripple off: x peak-to-peak of the last 5 ms / X, and its log ratio to the 5 ms before
+  (sustained or decaying);
+- ripple on: the same two, and the OASPL and 200-800 Hz proxies over its last 40 ms
+  ((level - 60 dB) / 10).
+Cost: about 5 ms per design in the band (two threads), nothing outside it."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from rom.physics.acoustics import SAMPLE_RATE_HZ, window_metrics
+from rom.physics.attractors import released_state
+from rom.physics.params import ModelParams
+from rom.physics.stability import LinearBatch
+
+RELEASED_FEATURES = ("released_sustain_off", "released_decay_off", "released_sustain_on",
+                     "released_decay_on", "released_oaspl_on", "released_band_on")
+RELEASED_BAND = 0.1  # linear margin above which no hard excitation was ever seen (0.05)
+RELEASED_RUN_S = 0.08
+
+
+def _swing(x, late):
+    """x peak-to-peak over the `late` samples and over the others, per design."""
+    return x[:, late].max(axis=1) - x[:, late].min(axis=1), \
+        x[:, ~late].max(axis=1) - x[:, ~late].min(axis=1)
+
+
+def released_features(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
+    """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band)."""
+    from rom.solvers import integrate_fast
+
+    out = {k: np.zeros(p.n) for k in RELEASED_FEATURES}
+    band = np.flatnonzero(lin.eq.converged & (lin.margin > 0) & (lin.margin < RELEASED_BAND))
+    if not len(band):
+        return out
+    pb, eqb = p.take(band), lin.eq.take(band)
+    y0 = released_state(pb, eqb)
+    t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
+    for ripple, suffix in ((False, "off"), (True, "on")):
+        pr = pb if ripple else dataclasses.replace(pb, eps=np.zeros(pb.n))
+        run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - (0.04 if ripple else 0.01))
+        x = run.y[:, :, 0]
+        late = run.t >= t1 - 0.005 - 0.5 / fs
+        recent = run.t >= t1 - 0.01 - 0.5 / fs
+        a_late, _ = _swing(x, late)
+        a_prev = x[:, recent & ~late].max(axis=1) - x[:, recent & ~late].min(axis=1)
+        out[f"released_sustain_{suffix}"][band] = a_late / pb.X
+        out[f"released_decay_{suffix}"][band] = np.log((a_late / pb.X + 1e-4)
+                                                       / (a_prev / pb.X + 1e-4))
+        if ripple:
+            m = window_metrics(x, run.y[:, :, 3], run.y[:, :, 4], pb.X, fs)
+            out["released_oaspl_on"][band] = (m["oaspl_proxy_db"] - 60.0) / 10.0
+            out["released_band_on"][band] = (m["band_200_800_db"] - 60.0) / 10.0
+    for k in out:
+        out[k] = np.nan_to_num(out[k], nan=0.0, posinf=0.0, neginf=0.0)  # a diverged run
+    return out
