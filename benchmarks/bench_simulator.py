@@ -28,14 +28,8 @@ from rom.batch import prepare
 from rom.design import DESIGN_COLUMNS
 from rom.physics.equilibrium import solve_equilibrium
 from rom.physics.stability import linearize
-from rom.solvers import (
-    FAST_MAX_SUBSTEPS,
-    FAST_MIN_SUBSTEPS,
-    FAST_TOL,
-    integrate_fast,
-    refined_options,
-    rest_state,
-)
+from rom.solvers import integrate_fast, refined_options, rest_state
+from rom.solvers.fast import FAST_MAX_SUBSTEPS, FAST_MIN_SUBSTEPS, FAST_TOL
 
 
 def bench_set(n: int, seed: int) -> pd.DataFrame:
