@@ -10,7 +10,14 @@ from pathlib import Path
 from typing import Any
 
 from rom.artifacts import safe_name
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, closest_name, validation_messages
+from rom.design import (
+    FIELD_BY_NAME,
+    NUMERIC_FIELDS,
+    Design,
+    closest_name,
+    validation_messages,
+    with_suggestions,
+)
 from rom.errors import WorkbenchError
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.toml"
@@ -83,9 +90,8 @@ def typed_section(section: str, cls, values: dict[str, Any]):
     known = {f.name: f for f in dataclasses.fields(cls)}
     unknown = set(values) - set(known)
     if unknown:
-        hints = [f"{k!r}" + (f" (did you mean {c!r}?)" if (c := closest_name(k, known)) else "")
-                 for k in sorted(unknown)]
-        raise ConfigError(f"unknown key(s) {', '.join(hints)} in [{section}]; "
+        raise ConfigError(f"unknown key(s) {with_suggestions(sorted(unknown), known)} in "
+                          f"[{section}]; "
                           f"valid keys: {sorted(known)}")
     default = cls()
     out = {}
@@ -200,9 +206,10 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     if sim.method not in ("fast", "reference"):
         raise ConfigError(f"[simulation] method = {sim.method!r} must be 'fast' or 'reference'")
     from rom.evaluation import check_run_options
+    from rom.physics.acoustics import SAMPLE_RATE_HZ
 
     try:
-        check_run_options(sim.t_end_s, 50_000.0, ds.chunk_size, sim.free_run_s)
+        check_run_options(sim.t_end_s, SAMPLE_RATE_HZ, ds.chunk_size, sim.free_run_s)
     except ValueError as exc:
         raise ConfigError(f"[simulation]/[dataset]: {exc}") from None
     try:

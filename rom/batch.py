@@ -16,9 +16,9 @@ from rom.design import (
     Design,
     InvalidDesignError,
     UnknownParameterError,
-    closest_name,
     number_message,
     validation_messages,
+    with_suggestions,
 )
 from rom.physics.params import ModelParams, model_params
 from rom.schema import BOOKKEEPING_SCHEMA, OUTPUT_COLUMNS
@@ -38,12 +38,9 @@ def check_frame_columns(df: pd.DataFrame, allowed=PASSTHROUGH_COLUMNS) -> None:
                                  "parameter must appear once")
     unknown = [c for c in df.columns if c not in DESIGN_COLUMNS and c not in allowed]
     if unknown:
-        parts = []
-        for c in unknown:
-            close = closest_name(c, DESIGN_COLUMNS)
-            parts.append(f"{c!r}" + (f" (did you mean {close!r}?)" if close else ""))
         raise UnknownParameterError(
-            f"unknown column(s) in the frame of designs: {', '.join(parts)}; valid: the design "
+            f"unknown column(s) in the frame of designs: "
+            f"{with_suggestions(unknown, DESIGN_COLUMNS)}; valid: the design "
             f"parameters {list(DESIGN_COLUMNS)} (and the output columns of evaluate, which are "
             "ignored); drop other columns first")
 

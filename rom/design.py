@@ -286,9 +286,15 @@ def closest_name(name: str, names) -> str | None:
     return close[0] if close else None
 
 
-def unknown_text(unknown) -> str:
+def with_suggestions(names, valid) -> str:
+    """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
     parts = []
-    for k in sorted(unknown, key=str):
-        close = closest_name(k, DESIGN_COLUMNS)
+    for k in names:
+        close = closest_name(k, valid)
         parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
-    return f"unknown design parameter(s): {', '.join(parts)}; valid names: {list(DESIGN_COLUMNS)}"
+    return ", ".join(parts)
+
+
+def unknown_text(unknown) -> str:
+    names = with_suggestions(sorted(unknown, key=str), DESIGN_COLUMNS)
+    return f"unknown design parameter(s): {names}; valid names: {list(DESIGN_COLUMNS)}"

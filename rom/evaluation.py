@@ -6,7 +6,7 @@ non-"ok" `status` and a `message`; the other rows are unaffected.
 
 from __future__ import annotations
 
-import dataclasses
+import functools
 import logging
 
 import numpy as np
@@ -47,22 +47,17 @@ def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
     return cols, lin
 
 
-def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
-                      transmission_loss_db: float, background_db: float, solver_options: dict,
+def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
+                      transmission_loss_db: float, background_db: float,
                       free_run_s: float = FREE_RUN_S):
-    base = integrator(method)
-
-    def run_fn(*args, **kwargs):
-        return base(*args, **kwargs, **solver_options)
-
+    """The run from rest (window metrics) and its ripple-free continuation (self_excited)."""
     forced = run_fn(p, rest_state(p), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
     cols = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
                           transmission_loss_db, background_db)
     ok = forced.status == "ok"
     y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
-    free_p = dataclasses.replace(p, eps=np.zeros(p.n))
-    free = run_fn(free_p, y_end, t_end_s, t_end_s + free_run_s, fs_hz)
+    free = run_fn(p.without_ripple(), y_end, t_end_s, t_end_s + free_run_s, fs_hz)
     flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
     cols["self_excited"], cols["free_run_zeta"] = flag, zeta
     status = np.where(ok, free.status, forced.status)
@@ -70,16 +65,10 @@ def _simulate_outputs(p: ModelParams, method: str, t_end_s: float, fs_hz: float,
     return cols, status, message
 
 
-def _with_released_runs(p, eq, ok, stable, cols, status, message, method, t_end_s, fs_hz,
-                        transmission_loss_db, background_db, solver_options):
+def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, fs_hz,
+                        transmission_loss_db, background_db):
     """Add the released runs of the linearly stable designs among `p` (rom.physics.attractors)
-    and the
-    worst-case noise of every design; a failed released run fails its row."""
-    base = integrator(method)
-
-    def run_fn(*args, **kwargs):
-        return base(*args, **kwargs, **solver_options)
-
+    and the worst-case noise of every design; a failed released run fails its row."""
     n = p.n
     cols = dict(cols)
     for c in RELEASED_COLUMNS:
@@ -87,7 +76,7 @@ def _with_released_runs(p, eq, ok, stable, cols, status, message, method, t_end_
     cols["hard_excited"] = np.zeros(n, dtype=bool)  # unstable: self-excited, not hard
     todo = np.flatnonzero(stable & (status == "ok"))
     if len(todo):
-        rel, st, msg = released_outputs(p.take(todo), eq.take(ok).take(todo), run_fn,
+        rel, st, msg = released_outputs(p.take(todo), eq.take(todo), run_fn,
                                         t_end_s, fs_hz, transmission_loss_db, background_db)
         for c, v in rel.items():
             cols[c][todo] = v
@@ -139,6 +128,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
             raise InvalidOptionError(f"{name}={flag!r} must be True or False")
     if solver_options is not None and not isinstance(solver_options, dict):
         raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
+    run_fn = functools.partial(integrator(method), **(solver_options or {}))
     batch = prepare(designs)
     n = len(batch.frame)
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
@@ -162,14 +152,14 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         out["status"][bad] = "no_equilibrium"
         out["message"][bad] = "no opening balances the forces at the mean flow"
         if simulate and ok.any():
+            p_ok = p.take(ok)
             cols, status, message = _simulate_outputs(
-                p.take(ok), method, t_end_s, fs_hz, transmission_loss_db, background_db,
-                solver_options or {}, free_run_s)
+                p_ok, run_fn, t_end_s, fs_hz, transmission_loss_db, background_db, free_run_s)
             good = idx[ok]
             if hard_excitation:
                 cols, status, message = _with_released_runs(
-                    p.take(ok), lin.eq, ok, lin.margin[ok] > 0, cols, status, message, method,
-                    t_end_s, fs_hz, transmission_loss_db, background_db, solver_options or {})
+                    p_ok, lin.eq.take(ok), lin.margin[ok] > 0, cols, status, message, run_fn,
+                    t_end_s, fs_hz, transmission_loss_db, background_db)
             for c, v in cols.items():
                 out[c][good] = np.where(status == "ok", v, out[c][good])
             out["status"][good] = status

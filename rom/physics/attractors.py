@@ -16,11 +16,9 @@ False, the worst noise is that of the run from rest."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
-from rom.physics.acoustics import window_metrics
+from rom.physics.acoustics import count_impacts, window_metrics
 from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.params import ModelParams
 
@@ -44,9 +42,8 @@ def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: flo
     """The ripple-off run released from the stroke limit, to 3/4 t_end (recorded from
     `record_from`, default t_end/2); the x peak-to-peak it sustains [m] (over its last
     SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X)."""
-    free_p = dataclasses.replace(p, eps=np.zeros(p.n))
     t1 = RELEASED_FREE_END * t_end_s
-    run = run_fn(free_p, released_state(p, eq), 0.0, t1, fs_hz,
+    run = run_fn(p.without_ripple(), released_state(p, eq), 0.0, t1, fs_hz,
                  record_from=t_end_s / 2 if record_from is None else record_from)
     late = run.t >= max(t1 - SUSTAINED_SEGMENT_S, t_end_s / 2) - 0.5 / fs_hz
     x = run.y[:, late, 0]
@@ -61,16 +58,13 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
     released_x_pp_mm: the ripple-off run's sustained x peak-to-peak (its last 10 ms);
     released_impacts: its contacts over [t_end/2, 3/4 t_end];
     released_oaspl_db / released_band_db: the ripple-on run over [t_end/2, t_end]."""
-    y0 = released_state(p, eq)
     free, sustained, hard = released_free_run(p, eq, run_fn, t_end_s, fs_hz)
-    forced = run_fn(p, y0, 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
-    xf = free.y[:, :, 0]
-    m_free = window_metrics(xf, free.y[:, :, 3], free.y[:, :, 4], p.X, fs_hz,
-                            transmission_loss_db, background_db)
+    forced = run_fn(p, released_state(p, eq), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
     m_forced = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
                               transmission_loss_db, background_db)
-    cols = {"released_x_pp_mm": sustained * 1e3, "released_impacts": m_free["impacts"],
+    cols = {"released_x_pp_mm": sustained * 1e3,
+            "released_impacts": count_impacts(free.y[:, :, 0], p.X),
             "released_oaspl_db": m_forced["oaspl_proxy_db"],
             "released_band_db": m_forced["band_200_800_db"],
             "hard_excited": hard}

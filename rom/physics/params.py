@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -73,6 +73,10 @@ class ModelParams:
     def take(self, idx) -> ModelParams:
         """The parameters of a subset of designs."""
         return ModelParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
+
+    def without_ripple(self) -> ModelParams:
+        """The same designs with the supply ripple off (Qin = Q0): free runs, released runs."""
+        return replace(self, eps=np.zeros(self.n))
 
 
 def model_params(cols: Mapping[str, np.ndarray]) -> ModelParams:

@@ -14,8 +14,6 @@ Cost: about 5 ms per design in the band (two threads), nothing outside it."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from rom.physics.acoustics import SAMPLE_RATE_HZ, window_metrics
@@ -29,10 +27,9 @@ RELEASED_BAND = 0.1  # linear margin above which no hard excitation was ever see
 RELEASED_RUN_S = 0.08
 
 
-def _swing(x, late):
-    """x peak-to-peak over the `late` samples and over the others, per design."""
-    return x[:, late].max(axis=1) - x[:, late].min(axis=1), \
-        x[:, ~late].max(axis=1) - x[:, ~late].min(axis=1)
+def _swing(x, samples):
+    """x peak-to-peak over the chosen samples, per design."""
+    return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)
 
 
 def released_features(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
@@ -47,13 +44,12 @@ def released_features(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]
     y0 = released_state(pb, eqb)
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
     for ripple, suffix in ((False, "off"), (True, "on")):
-        pr = pb if ripple else dataclasses.replace(pb, eps=np.zeros(pb.n))
+        pr = pb if ripple else pb.without_ripple()
         run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - (0.04 if ripple else 0.01))
         x = run.y[:, :, 0]
         late = run.t >= t1 - 0.005 - 0.5 / fs
         recent = run.t >= t1 - 0.01 - 0.5 / fs
-        a_late, _ = _swing(x, late)
-        a_prev = x[:, recent & ~late].max(axis=1) - x[:, recent & ~late].min(axis=1)
+        a_late, a_prev = _swing(x, late), _swing(x, recent & ~late)
         out[f"released_sustain_{suffix}"][band] = a_late / pb.X
         out[f"released_decay_{suffix}"][band] = np.log((a_late / pb.X + 1e-4)
                                                        / (a_prev / pb.X + 1e-4))

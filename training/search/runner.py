@@ -146,13 +146,10 @@ def _envelope_from(envelope):
                           f"got {type(envelope).__name__}")
     bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
     if bad:
-        import difflib
+        from rom.design import with_suggestions
 
-        hints = {k: difflib.get_close_matches(k, ENVELOPE_FIELDS, n=1, cutoff=0.4) for k in bad}
-        text = ", ".join(f"{k!r}" + (f" (did you mean {h[0]!r}?)" if h else "")
-                         for k, h in hints.items())
-        raise SearchError(f"envelope key(s) {text} unknown; valid keys: "
-                          f"{list(ENVELOPE_FIELDS)}")
+        raise SearchError(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)} unknown; "
+                          f"valid keys: {list(ENVELOPE_FIELDS)}")
     out = {}
     for k, v in envelope.items():
         vals = np.atleast_1d(np.asarray(v, dtype=object))
