@@ -9,6 +9,7 @@ import pandas as pd
 
 from rom.batch import design_frame
 from rom.design import Design
+from rom.evaluation import evaluate
 from training.search.config import SearchConfig
 
 PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
@@ -52,8 +53,9 @@ def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFr
         margin = (pred["stability_margin_mean"] - sc.k_std * pred["stability_margin_std"]
                   ).to_numpy(float)
     margin = margin.reshape(-1, n_pts)
-    rated = wb.predict(rated_frame(geometries, sc), warn=False)
-    p_in = rated["p_in_mpa_rom"].to_numpy(float)
+    # the inlet pressure at rated flow is the equilibrium's: the exact linear analysis, no
+    # surrogate (with `released` inputs a predict would also run the nonlinear band runs)
+    p_in = evaluate(rated_frame(geometries, sc), simulate=False)["p_in_mpa"].to_numpy(float)
     usable = np.isfinite(oaspl).all(axis=1) & np.isfinite(margin).all(axis=1)
     objective = quantile_over_points(oaspl, sc.objective_quantile)
     return pd.DataFrame({"objective_db": np.where(usable, objective, PENALTY_DB),
