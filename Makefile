@@ -11,17 +11,21 @@ SCHEDULER ?=
 STORAGE ?=
 CONFIG ?=
 SET ?=
+NAME ?=
+STUDY ?=
+MULTI ?=
 
-# Pass-through options for the entry points (empty ones are left out).
-OPTS = $(if $(N),--n $(N)) $(if $(SEED),--seed $(SEED)) $(if $(CONFIG),--config $(CONFIG)) \
-       $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(foreach s,$(SET),--set $(s))
+# Pass-through options for the `poppet` entry points (empty ones are left out). SET goes as
+# one string: a new override starts at each `section.key=`, so values may hold spaces.
+CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)')
 
 .DEFAULT_GOAL := help
 .PHONY: help setup dataset train search paper nightly bench test test-full lint all clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
-	@echo "  variables: N= SEED= TRIALS= SCHEDULER= STORAGE= CONFIG= SET=\"section.key=value ...\""
+	@echo "  variables: N= SEED= NAME= (dataset) TRIALS= STORAGE= STUDY= MULTI=1 (search)"
+	@echo "             SCHEDULER= CONFIG=file.toml SET=\"section.key=value section.key={ lo = 1, hi = 2 }\""
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -32,28 +36,30 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)  ## create .venv and install the project
 
 dataset: $(STAMP)  ## simulate the Latin hypercube into artifacts/datasets/ (N=, SEED=, SCHEDULER=)
-	$(BIN)/python -m data_gen $(OPTS)
+	$(BIN)/poppet dataset $(if $(N),--n $(N)) $(if $(SEED),--seed $(SEED)) \
+	  $(if $(NAME),--name $(NAME)) $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(CFG)
 
 train: $(STAMP)  ## fit, evaluate and register the surrogates
-	$(BIN)/python -m training train $(if $(CONFIG),--config $(CONFIG)) $(foreach s,$(SET),--set $(s))
+	$(BIN)/poppet train $(CFG)
 
 search: $(STAMP)  ## Optuna design search on the surrogate, verified with the physics (TRIALS=, STORAGE=)
-	$(BIN)/python -m training search $(if $(TRIALS),--trials $(TRIALS)) $(if $(STORAGE),--storage $(STORAGE)) $(if $(CONFIG),--config $(CONFIG)) $(foreach s,$(SET),--set $(s))
+	$(BIN)/poppet search $(if $(TRIALS),--trials $(TRIALS)) $(if $(STORAGE),--storage $(STORAGE)) \
+	  $(if $(STUDY),--study $(STUDY)) $(if $(MULTI),--multi-objective) $(CFG)
 
 nightly: $(STAMP)  ## one nightly round: grow the data, train a challenger, gated promotion (N=)
-	$(BIN)/python -m training nightly $(if $(N),--n $(N)) $(if $(CONFIG),--config $(CONFIG)) $(foreach s,$(SET),--set $(s))
+	$(BIN)/poppet nightly $(if $(N),--n $(N)) $(CFG)
 
 paper: $(STAMP)  ## reproduce the paper's observations into artifacts/paper/
-	$(BIN)/python -m rom.paper
+	$(BIN)/poppet paper
 
 bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/poppet bench
 
 lint: $(STAMP)
-	$(BIN)/ruff check rom data_gen training tests benchmarks
+	$(BIN)/ruff check rom data_gen training poppet tests benchmarks
 
 test: $(STAMP)  ## ruff + pytest (slow physics checks in their short form)
-	$(BIN)/ruff check rom data_gen training tests benchmarks
+	$(BIN)/ruff check rom data_gen training poppet tests benchmarks
 	$(BIN)/python -m pytest -q
 
 test-full: $(STAMP)  ## the slow physics checks in full

@@ -4,8 +4,10 @@ errors, raised before any work starts."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import tomllib
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +22,13 @@ from rom.design import (
 )
 from rom.errors import WorkbenchError
 
-DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "default.toml"
+# The embedded defaults ship inside the package (`poppet config` prints them).
+DEFAULT_CONFIG_NAME = "default.toml"
+
+
+def default_config_text() -> str:
+    """The embedded default config (package data), as text."""
+    return resources.files("data_gen").joinpath(DEFAULT_CONFIG_NAME).read_text(encoding="utf-8")
 
 
 class ConfigError(WorkbenchError, ValueError):
@@ -174,15 +182,34 @@ def _apply_set(raw: dict[str, Any], assignment: str) -> None:
     node[key] = value
 
 
+# A new assignment starts where whitespace (or ';') is followed by `section.key=`.
+_ASSIGNMENT_START = re.compile(r"(?:\s*;\s*|\s+)(?=[A-Za-z_][\w-]*(?:\.[\w-]+)+\s*=)")
+
+
+def split_assignments(text: str) -> list[str]:
+    """Split `SET="a.b=1 c.d={ lo = 1, hi = 2 }"` into its `section.key=value` assignments.
+
+    A value may contain spaces (an inline table, a list); a new assignment starts only at a
+    dotted key followed by '='. ';' also separates."""
+    parts = _ASSIGNMENT_START.split(text.strip().strip(";"))
+    return [p.strip() for p in parts if p.strip()]
+
+
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
-    """Read the TOML config (default configs/default.toml), apply --set overrides, validate."""
-    path = Path(path) if path else DEFAULT_CONFIG
-    if not path.exists():
-        raise ConfigError(f"config file {path} does not exist")
-    if not path.is_file():
-        raise ConfigError(f"config file {path} is not a file")
+    """Read the TOML config (default: the embedded data_gen/default.toml), apply --set
+    overrides, validate."""
+    if path:
+        path = Path(path)
+        if not path.exists():
+            raise ConfigError(f"config file {path.resolve()} does not exist")
+        if not path.is_file():
+            raise ConfigError(f"config file {path.resolve()} is not a file")
     try:
-        raw = tomllib.loads(path.read_text())
+        if path:
+            text = path.read_text()
+        else:
+            text, path = default_config_text(), Path("<embedded default.toml>")
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     except UnicodeDecodeError:

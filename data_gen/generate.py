@@ -14,12 +14,12 @@ from collections import Counter
 from pathlib import Path
 
 import pandas as pd
-from tqdm.auto import tqdm
 
 from data_gen.config import Config, SimulationConfig
 from data_gen.sampling import sample_designs
-from data_gen.store import SPLITS, DatasetError, DatasetStore, units_of
-from rom.artifacts import code_version
+from data_gen.store import SPLITS, DatasetConflict, DatasetError, DatasetStore, units_of
+from rom.artifacts import artifacts_origin, code_version
+from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
 
@@ -74,6 +74,15 @@ def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
     return out
 
 
+# Designs per task: a chunk (one stored Parquet part) is computed as blocks of this many, so
+# progress moves every second or two and a cluster balances its load; rows do not depend on it.
+BLOCK_SIZE = 50
+
+
+def _blocks(frame: pd.DataFrame, size: int = BLOCK_SIZE) -> list[pd.DataFrame]:
+    return [frame.iloc[s:s + size] for s in range(0, len(frame), size)]
+
+
 def _chunks(frames: dict[str, pd.DataFrame], size: int):
     for split in SPLITS:
         df = frames[split]
@@ -103,22 +112,25 @@ class _Executor:
             self.client = Client(self.cluster)
 
     def run(self, tasks):
-        """Yield (split, chunk, result frame) as tasks finish."""
+        """Yield (split, chunk, block, blocks in the chunk, result frame) as blocks finish."""
         sim = self.cfg.simulation
         if self.client is None:
             for split, i, frame in tasks:
-                yield split, i, evaluate_chunk(frame, sim)
+                blocks = _blocks(frame)
+                for b, block in enumerate(blocks):
+                    yield split, i, b, len(blocks), evaluate_chunk(block, sim)
             return
         from dask.distributed import as_completed
 
         futures = {}
         for split, i, frame in tasks:
-            fut = self.client.submit(evaluate_chunk, frame, sim, pure=False,
-                                     key=f"chunk-{split}-{i}-{time.time_ns()}")
-            futures[fut] = (split, i)
+            blocks = _blocks(frame)
+            for b, block in enumerate(blocks):
+                fut = self.client.submit(evaluate_chunk, block, sim, pure=False,
+                                         key=f"block-{split}-{i}-{b}-{time.time_ns()}")
+                futures[fut] = (split, i, b, len(blocks))
         for fut in as_completed(futures):
-            split, i = futures[fut]
-            yield split, i, fut.result()
+            yield *futures.pop(fut), fut.result()
 
     def close(self):
         if self.client is not None:
@@ -145,11 +157,11 @@ def _remove_dataset(store: DatasetStore) -> None:
     if not store.path.exists():
         return
     if not store.exists():
-        raise DatasetError(f"--overwrite refused: {store.path} has no manifest.json, so it is "
+        raise DatasetConflict(f"--overwrite refused: {store.path} has no manifest.json, so it is "
                            "not a dataset; nothing was deleted (remove it by hand if you mean "
                            "to)")
     if store.read_manifest().get("name") != store.name:
-        raise DatasetError(f"--overwrite refused: {store.manifest_path} does not name dataset "
+        raise DatasetConflict(f"--overwrite refused: {store.manifest_path} does not name dataset "
                            f"{store.name!r}; nothing was deleted")
     shutil.rmtree(store.path)
 
@@ -158,7 +170,7 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) ->
     fp = fingerprint(cfg)
     old = store.read_manifest() if store.exists() else None
     if old is not None and old.get("fingerprint") != fp:
-        raise DatasetError(
+        raise DatasetConflict(
             f"dataset {cfg.dataset.name!r} at {store.path} was made with a different "
             f"config or seed (fingerprint {old.get('fingerprint')} != {fp}); pass "
             "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
@@ -181,14 +193,21 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) ->
     t0 = time.perf_counter()
     if todo:
         ex = _Executor(cfg)
+        parts: dict[tuple[str, int], dict[int, pd.DataFrame]] = {}
+        bar = Progress(n_todo, f"dataset {cfg.dataset.name}", "designs", enabled=progress)
+        stored = 0
         try:
-            bar = tqdm(total=n_todo, unit="design", desc=f"dataset {cfg.dataset.name}",
-                       disable=None if progress is None else not progress, smoothing=0.1)
-            for split, i, result in ex.run(todo):
-                store.write_part(split, i, result)
-                bar.update(len(result))
-            bar.close()
+            for split, i, b, n_blocks, result in ex.run(todo):
+                got = parts.setdefault((split, i), {})
+                got[b] = result
+                if len(got) == n_blocks:  # the chunk is whole: store it (resumable unit)
+                    chunk = pd.concat([got[k] for k in range(n_blocks)], ignore_index=True)
+                    store.write_part(split, i, chunk)
+                    del parts[(split, i)]
+                    stored += 1
+                bar.update(len(result), f"{stored}/{len(todo)} chunks stored")
         finally:
+            bar.close()
             ex.close()
     wall = time.perf_counter() - t0
     return finish_manifest(store, manifest, n_todo, wall)
@@ -228,7 +247,9 @@ def load_dataset(name: str = "default", split: str = "train", root: Path | None 
         raise ValueError(f"split={split!r} must be one of {SPLITS}")
     store = DatasetStore(name, root)
     if not store.path.exists():
-        raise DatasetError(f"no dataset {name!r} under {store.path.parent}; run `make dataset`")
+        where = f"root {root}" if root else artifacts_origin()
+        raise DatasetError(f"no dataset {name!r}: looked for {store.path} ({where}); run "
+                           "`poppet dataset` (`make dataset`) first")
     manifest = store.read_manifest()
     df = store.read_split(split)
     planned = manifest.get("planned", {}).get(split)

@@ -30,6 +30,11 @@ class DatasetError(WorkbenchError, RuntimeError):
     """A dataset is missing, damaged or does not match its manifest."""
 
 
+class DatasetConflict(DatasetError, ValueError):
+    """The request conflicts with the dataset on disk (another config under the same name, an
+    --overwrite of a folder that is not this dataset): a usage error, nothing was changed."""
+
+
 def units_of(columns) -> dict[str, str]:
     units = {}
     for c in columns:

@@ -27,6 +27,15 @@ def artifacts_dir() -> Path:
     return Path(os.environ.get("ARTIFACTS_DIR", "artifacts")).resolve()
 
 
+def artifacts_origin() -> str:
+    """How artifacts_dir() was chosen, for "not found" messages."""
+    env = os.environ.get("ARTIFACTS_DIR")
+    if env:
+        return f"ARTIFACTS_DIR={env!r} -> {artifacts_dir()}"
+    return (f"ARTIFACTS_DIR is not set, so ./artifacts of the current folder: {artifacts_dir()}"
+            "; set ARTIFACTS_DIR to use another folder")
+
+
 def safe_name(value: Any, what: str) -> str:
     """`value` if it is a safe single path component (`what` names it in the error)."""
     if not isinstance(value, str) or not NAME_PATTERN.fullmatch(value) or ".." in value:

@@ -231,6 +231,36 @@ class Design:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def changes(self) -> dict[str, Any]:
+        """The values that differ from the nominal design."""
+        nominal = Design().to_dict()
+        return {k: v for k, v in self.to_dict().items() if v != nominal[k]}
+
+    def describe(self) -> str:
+        """Every parameter: name, symbol, value, unit, nominal, valid range, meaning; '*'
+        marks the values that differ from nominal."""
+        rows = []
+        for spec in FIELDS:
+            v = getattr(self, spec.name)
+            left = "(" if spec.lo_open else "["
+            rows.append((spec.name, spec.symbol, f"{v:g}", spec.unit, f"{spec.default:g}",
+                         f"{left}{spec.lo:g}, {spec.hi:g}]", spec.description,
+                         "*" if v != spec.default else ""))
+        for key, (default, allowed) in OPTION_FIELDS.items():
+            v = getattr(self, key)
+            rows.append((key, "", v, "", default, "|".join(allowed), f"{key} model",
+                         "*" if v != default else ""))
+        head = ("parameter", "symbol", "value", "unit", "nominal", "valid range", "meaning", "")
+        w = [max(len(str(r[j])) for r in [head, *rows]) for j in range(7)]
+        return "\n".join(f"{r[7]:1} " + "  ".join(str(c).ljust(w[j]) for j, c in
+                                                 enumerate(r[:7])).rstrip()
+                         for r in [head, *rows])
+
+    def __repr__(self) -> str:
+        """Design() for the nominal; otherwise only what differs from it."""
+        args = ", ".join(f"{k}={v!r}" for k, v in self.changes().items())
+        return f"Design({args})"
+
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Design:
         """Build from a mapping of public names; unknown keys are an error."""
@@ -259,6 +289,20 @@ def _checked_init(self, *args, **kwargs):
 
 
 Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a bare TypeError
+
+
+def parameters_markdown() -> str:
+    """The design parameters as a Markdown table (docs/outputs.md)."""
+    lines = ["| parameter | symbol | unit | nominal | valid range | meaning |",
+             "|---|---|---|---|---|---|"]
+    for f in FIELDS:
+        why = f" ({f.reason})" if f.reason else ""
+        left = "(" if f.lo_open else "["
+        lines.append(f"| `{f.name}` | {f.symbol} | {f.unit} | {f.default:g} | "
+                     f"{left}{f.lo:g}, {f.hi:g}] | {f.description}{why} |")
+    for key, (default, allowed) in OPTION_FIELDS.items():
+        lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | {key} model |")
+    return "\n".join(lines)
 
 
 def number_message(name: str, value: Any) -> str:

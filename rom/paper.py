@@ -16,13 +16,13 @@ import pandas as pd
 
 from rom.artifacts import artifacts_dir
 from rom.batch import prepare
+from rom.console import markdown_table
 from rom.design import Design
 from rom.evaluation import evaluate
 from rom.physics.acoustics import SAMPLE_RATE_HZ, a_weighting_db, psd
 from rom.physics.attractors import HARD_X_PP_FRACTION, released_free_run
 from rom.physics.stability import linearize
 from rom.solvers import integrator, rest_state
-from rom.tables import markdown_table
 
 log = logging.getLogger(__name__)
 PAPER_DIAMETERS_MM = (1.8, 2.0, 2.2, 2.5)

@@ -48,3 +48,35 @@ BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {
 }
 OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA,
                                                      **BOOKKEEPING_SCHEMA}.items()}
+
+
+def _output_rows() -> list[tuple[str, str, str]]:
+    return [(name, unit, meaning) for name, (unit, meaning) in
+            {**OUTPUT_SCHEMA, **BOOKKEEPING_SCHEMA}.items()]
+
+
+def describe_outputs() -> str:
+    """Every output column of `evaluate` and the dataset, with its unit and meaning."""
+    rows = _output_rows()
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    return "\n".join(f"{n:<{w0}}  {u:<{w1}}  {m}" for n, u, m in rows)
+
+
+def outputs_markdown() -> str:
+    """docs/outputs.md (generated: `poppet describe outputs --markdown > docs/outputs.md`; a
+    test keeps the file equal to this)."""
+    from rom.design import parameters_markdown
+
+    lines = ["# Outputs and design parameters", "",
+             "Generated from `rom/schema.py` and `rom/design.py` by "
+             "`poppet describe outputs --markdown > docs/outputs.md`; do not edit by hand "
+             "(a test compares the two). The model behind them: [model.md](model.md).", "",
+             "## Output columns of `evaluate()` and of the dataset", "",
+             "Levels marked *proxy* are A-weighted levels of the return-chamber pressure p3 "
+             "minus a constant transmission loss of 100 dB, plus a 40 dB background: "
+             "uncalibrated, meaningful as differences between designs.", "",
+             "| column | unit | meaning |", "|---|---|---|"]
+    lines += [f"| `{n}` | {u} | {m} |" for n, u, m in _output_rows()]
+    lines += ["", "## Design parameters", "", parameters_markdown(), ""]
+    return "\n".join(lines)

@@ -6,16 +6,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from rom.batch import prepare
 from rom.design import Design
 from rom.physics.acoustics import SAMPLE_RATE_HZ
 from rom.solvers import integrator, rest_state
 
+# The five states: name in the public units, SI column of `states`, factor from SI.
+STATES: tuple[tuple[str, str, float], ...] = (
+    ("x_mm", "mm", 1e3), ("v_mm_per_s", "mm/s", 1e3), ("p1_mpa", "MPa", 1e-6),
+    ("p2_mpa", "MPa", 1e-6), ("p3_mpa", "MPa", 1e-6))
 
-@dataclass
+
+@dataclass(repr=False)
 class Trajectory:
-    """Sampled trajectory of one design: t [s], states (T, 5) = x [m], v [m/s], p1..p3 [Pa]."""
+    """Sampled trajectory of one design. `t` [s] and `states` (T, 5) in SI (x [m], v [m/s],
+    p1, p2, p3 [Pa]) are what the solvers work in; the named accessors (`x_mm`,
+    `v_mm_per_s`, `p1_mpa` ... `p3_mpa`, `t_ms`) and `to_frame()` are in the public units."""
 
     t: np.ndarray
     states: np.ndarray
@@ -23,8 +31,16 @@ class Trajectory:
     message: str
 
     @property
+    def t_ms(self):
+        return self.t * 1e3
+
+    @property
     def x_mm(self):
         return self.states[:, 0] * 1e3
+
+    @property
+    def v_mm_per_s(self):
+        return self.states[:, 1] * 1e3
 
     @property
     def p1_mpa(self):
@@ -37,6 +53,25 @@ class Trajectory:
     @property
     def p3_mpa(self):
         return self.states[:, 4] / 1e6
+
+    def to_frame(self) -> pd.DataFrame:
+        """t_ms and the five named states in mm, mm/s and MPa (units in .attrs["units"])."""
+        df = pd.DataFrame({"t_ms": self.t_ms, **{name: self.states[:, j] * k for j, (name, _, k)
+                                                 in enumerate(STATES)}})
+        df.attrs["units"] = {"t_ms": "ms", **{name: unit for name, unit, _ in STATES}}
+        return df
+
+    def __repr__(self) -> str:
+        if not len(self.t):
+            return f"Trajectory(status={self.status!r}, no samples; {self.message})"
+        fs = (len(self.t) - 1) / (self.t[-1] - self.t[0]) if len(self.t) > 1 else float("nan")
+        x = self.x_mm
+        tail = f", message={self.message!r}" if self.message else ""
+        return (f"Trajectory(status={self.status!r}, {len(self.t)} samples over "
+                f"{self.t[0] * 1e3:.4g}-{self.t[-1] * 1e3:.4g} ms at {fs / 1e3:.4g} kHz; "
+                f"x_mm {np.nanmin(x):.4g}..{np.nanmax(x):.4g}, p1_mpa "
+                f"{np.nanmin(self.p1_mpa):.4g}..{np.nanmax(self.p1_mpa):.4g}; .to_frame() "
+                f"for the states in mm, mm/s, MPa{tail})")
 
 
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",

@@ -5,11 +5,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
+from rom.batch import design_frame
+from rom.design import FIELD_BY_NAME, FIELDS
 from rom.evaluation import evaluate
+from rom.schema import OUTPUT_UNITS
 from rom.surrogate.model import Surrogate
 from rom.surrogate.registry import load_champion, load_version
+
+INTEGER_FIELDS = tuple(f.name for f in FIELDS if f.integer)
 
 
 class Workbench:
@@ -46,13 +52,30 @@ class Workbench:
     def targets(self) -> tuple[str, ...]:
         return self.surrogate.targets
 
-    def predict(self, designs, warn: bool = True) -> pd.DataFrame:
-        """<target>_mean / <target>_std of the learned model, p_stable, the exact ROM's
-        stability_margin_rom, and in_domain (False, with a warning, outside the trained space).
+    def predict(self, designs, warn: bool = True, with_design: bool = True) -> pd.DataFrame:
+        """The design columns, then <target>_mean / <target>_std of the learned model,
+        p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, and in_domain
+        (False, with a warning, outside the trained space). Units in `.attrs["units"]`; a
+        DataFrame query keeps its index.
 
         designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
-        holding every trained design column."""
-        return self.surrogate.predict(designs, warn=warn)
+        holding every trained design column. with_design=False leaves the design columns out
+        (the search's batched calls)."""
+        pred = self.surrogate.predict(designs, warn=warn)
+        units = prediction_units(pred.columns)
+        if with_design:
+            design = design_frame(designs)
+            for k in INTEGER_FIELDS:  # one dtype whatever the query's form
+                if np.isfinite(design[k].to_numpy(float)).all():
+                    design[k] = design[k].astype("int64")
+            pred.index = design.index
+            units = {**{k: FIELD_BY_NAME[k].unit for k in design.columns
+                        if k in FIELD_BY_NAME}, **units}
+            pred = pd.concat([design, pred], axis=1)
+        elif isinstance(designs, pd.DataFrame):
+            pred.index = designs.index
+        pred.attrs["units"] = units
+        return pred
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
         """The physics (fast simulator by default): exactly `rom.evaluate`."""
@@ -71,3 +94,18 @@ class Workbench:
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "
                 f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
                 f"dataset={m.get('dataset', {}).get('name')!r})")
+
+
+def prediction_units(columns) -> dict[str, str]:
+    """Units of predict()'s columns: a target's mean and std share the target's unit."""
+    units = {}
+    for c in columns:
+        base = c.rsplit("_", 1)[0] if c.endswith(("_mean", "_std")) else c
+        base = base.removesuffix("_rom")
+        if base in OUTPUT_UNITS:
+            units[c] = OUTPUT_UNITS[base]
+        elif c.startswith("p_") and not c.endswith("_mpa_rom"):
+            units[c] = "probability"
+        elif c == "in_domain":
+            units[c] = "bool"
+    return units

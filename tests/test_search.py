@@ -78,7 +78,7 @@ def test_resumed_study_continues_and_recommends_a_verified_design(wb, tmp_path):
     assert r2.verified["min_margin"] >= 0.0 and r2.verified["self_excited_points"] == 0
     out = json.loads((tmp_path / "art" / "search" / "resume" / "result.json").read_text())
     assert set(out) >= {"recommended", "verified", "candidates"}
-    assert out["recommended"]["orifice_diameter_mm"] == r2.recommended["orifice_diameter_mm"]
+    assert out["recommended"]["orifice_diameter_mm"] == r2.recommended.orifice_diameter_mm
     assert r2.physics_simulations["search"] == 0
     assert r2.physics_simulations["verification"] == len(r2.candidates) * 2
     # the verified points of the first run became a training part, without duplicates

@@ -277,7 +277,7 @@ def _decide_step(name, dataset, state, k, nc, tc) -> dict:
 
 
 def write_nightly_report(name: str) -> Path:
-    from rom.tables import markdown_table
+    from rom.console import markdown_table
     from training.plots import nightly_rounds
 
     hist = read_history(name)
@@ -287,8 +287,8 @@ def write_nightly_report(name: str) -> Path:
         ch, cl = h["metrics"]["champion"]["holdout"], h["metrics"]["challenger"]["holdout"]
         rows.append({"round": h["round"], "train rows": h.get("train_rows"),
                      "promoted": h["decision"]["promote"],
-                     "champion margin band RMSE": ch["stability_margin"]["band_rmse"],
-                     "challenger margin band RMSE": cl["stability_margin"]["band_rmse"],
+                     "champion margin RMSE |m|<0.1": ch["stability_margin"]["band_rmse"],
+                     "challenger margin RMSE |m|<0.1": cl["stability_margin"]["band_rmse"],
                      "champion stable acc": ch["stable"]["accuracy"],
                      "challenger stable acc": cl["stable"]["accuracy"],
                      "champion OASPL RMSE": ch.get("oaspl_proxy_db", {}).get("rmse"),

@@ -56,7 +56,7 @@ def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> P
 
 def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
     """Holdout metrics of champion and challenger across nightly rounds."""
-    pairs = [("margin band RMSE", "champion margin band RMSE", "challenger margin band RMSE"),
+    pairs = [("margin RMSE |m|<0.1", "champion margin RMSE |m|<0.1", "challenger margin RMSE |m|<0.1"),
              ("stable acc", "champion stable acc", "challenger stable acc"),
              ("OASPL RMSE [dB]", "champion OASPL RMSE", "challenger OASPL RMSE")]
     fig = Figure(figsize=(14, 3.8), layout="constrained")

@@ -111,7 +111,7 @@ def flat_row(variant: str, metrics: dict, targets) -> dict:
         row[f"{t} R2"] = metrics[t]["r2"]
         row[f"{t} RMSE"] = metrics[t]["rmse"]
         row[f"{t} cov90"] = metrics[t]["coverage90"]
-    row["margin band RMSE"] = metrics["stability_margin"]["band_rmse"]
+    row["margin RMSE |m|<0.1"] = metrics["stability_margin"]["band_rmse"]
     row["stable acc"] = metrics["stable"]["accuracy"]
     row["stable bal acc"] = metrics["stable"]["balanced_accuracy"]
     row["stable Brier"] = metrics["stable"]["brier"]

@@ -18,7 +18,7 @@ from data_gen.store import DatasetStore
 from rom.artifacts import write_json_atomic
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
-from rom.surrogate.registry import read_champion
+from rom.surrogate.registry import read_champion, version_dir
 from training.config import TrainingConfig, parse_variant, training_config
 from training.registry import dataset_hash, promote, register
 from training.scoring import flat_row, surrogate_metrics
@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 
 # The acceptance gates of issue #5 (holdout): minimum values, maximum values, coverage window.
 GATES_MIN = {"stable acc": 0.97, "stability_margin R2": 0.95, "oaspl_proxy_db R2": 0.95}
-GATES_MAX = {"margin band RMSE": 0.03, "oaspl_worst_db RMSE near stable": 3.0}
+GATES_MAX = {"margin RMSE |m|<0.1": 0.03, "oaspl_worst_db RMSE near stable": 3.0}
 COVERAGE_WINDOW = (0.85, 0.95)
 
 
@@ -88,6 +88,7 @@ def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfi
     labels = (df[CLASS_TARGET].fillna(False).astype(bool).to_numpy(float)
               if CLASS_TARGET in df.columns else None)
     est = make_estimator(estimator, tc, progress)
+    est.feature_names, est.target_names = list(spec.names), list(targets)  # for the logs
     est.fit(x[usable], y[usable], None if labels is None else labels[usable])
     return Surrogate(spec, est, estimator, targets)
 
@@ -146,7 +147,8 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
     log.info("training on %s: %d train / %d holdout rows (excluded %s); variants %s",
              data.dataset, len(data.train), len(data.holdout), data.excluded, variants)
     comparison, fitted, preds, timings = [], {}, {}, {}
-    for v in variants:
+    for k, v in enumerate(variants, 1):
+        log.info("variant %d/%d: fitting %s on %d rows", k, len(variants), v, len(data.train))
         t0 = time.perf_counter()
         sur = fit_surrogate(v, data.train, data.space, tc, progress)
         timings[v] = time.perf_counter() - t0
@@ -178,7 +180,7 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
         promoted = True
     return {"version": vid, "promoted": promoted, "variant": champion_variant,
             "comparison": comparison, "metrics": metrics, "dataset": data.dataset,
-            "model_name": tc.model_name}
+            "model_name": tc.model_name, "folder": version_dir(tc.model_name, vid, root)}
 
 
 def _headline(m: dict) -> dict:
@@ -191,12 +193,18 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
     """Holdout metrics of the ensemble variants at increasing training sizes (first N rows of
     the Latin hypercube order); the full-size point reuses the fitted model."""
     curves = {}
-    for v in [c for c in fitted if c.startswith("ensemble:")]:
+    ensembles = [c for c in fitted if c.startswith("ensemble:")]
+    sizes = sorted({min(int(k), len(data.train)) for k in tc.learning_curve})
+    todo = [(v, n) for v in ensembles for n in sizes if n < len(data.train)]
+    step = 0
+    for v in ensembles:
         rows = []
-        for n in sorted({min(int(k), len(data.train)) for k in tc.learning_curve}):
+        for n in sizes:
             if n == len(data.train):
                 metrics = fitted[v][1]
             else:
+                step += 1
+                log.info("learning curve %d/%d: %s on the first %d rows", step, len(todo), v, n)
                 sur = fit_surrogate(v, data.train.iloc[:n], data.space, tc, progress)
                 metrics, _ = evaluate_surrogate(sur, data.holdout, tc)
             rows.append({"n_train": n, **flat_row(v, metrics, tc.targets)})
@@ -206,7 +214,7 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
                  curves: dict, champion_variant: str, pred: pd.DataFrame) -> None:
-    from rom.tables import markdown_table
+    from rom.console import markdown_table
     from training.plots import learning_curve, parity_and_residuals, reliability
     from training.scoring import reliability_table
 
@@ -242,6 +250,7 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
              f"Registered variant (the champion's, from config): **{champion_variant}**.", "",
              "## Holdout comparison (same data for every variant)", "",
              markdown_table(_short_table(comparison, tc.targets)), "",
+             *READING_NOTES,
              "## Near the stability boundary (|margin| < "
              f"{tc.band_halfwidth:g}): RMSE on all, near-boundary and near-boundary stable "
              "designs", "",
@@ -273,6 +282,29 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
     (folder / "report.md").write_text("\n".join(lines))
 
 
+# What the comparison's columns mean and where they hold by construction (issue #15).
+READING_NOTES = [
+    "How to read this table:", "",
+    "- The variant is `<estimator>:<inputs>`. `params`: the sampled design columns only. "
+    "`hybrid`: those plus the exact linearization of each design (stability_margin_rom, "
+    "freq_khz_rom, growth rate, equilibrium opening and inlet pressure, the linear ripple "
+    "response). The hybrid inputs contain the exact margin and frequency, so their margin R2 "
+    "of about 1 holds by construction; what they must learn is the nonlinear noise. "
+    "`released`: hybrid plus two 80 ms runs released from the stroke limit for designs with "
+    "0 < margin < 0.1 (the hard-excitation features).",
+    "- `margin RMSE |m|<0.1` is the RMSE of the stability margin on the holdout designs whose "
+    "true margin lies within +-0.1 (where the verdict is decided); it is not the error of "
+    "`band_200_800_db` (the 200-800 Hz band level).",
+    "- `freq_hz` is the frequency of the least-damped linear mode. Across the space that mode "
+    "switches between the spool mode (0.2-1.5 kHz) and a chamber mode (6-11 kHz; 22 % of the "
+    "default training designs) where two "
+    "damping ratios cross, so the target jumps by kHz between neighbouring designs: the "
+    "`params` RMSE of about 1.7 kHz is those jumps. The hybrid inputs carry the exact "
+    "frequency.",
+    "- `cov90` is the fraction of holdout designs inside the predicted 90 % interval (0.9 is "
+    "calibrated).", ""]
+
+
 def _near_table(rows: list[dict], targets) -> pd.DataFrame:
     cols = ["variant"]
     for t in targets:
@@ -289,7 +321,7 @@ def _short_table(rows: list[dict], targets, first: str = "variant") -> pd.DataFr
     cols = [first]
     for t in targets:
         cols += [f"{t} R2", f"{t} RMSE", f"{t} cov90"]
-    cols += ["margin band RMSE", "stable acc", "stable bal acc", "stable Brier"]
+    cols += ["margin RMSE |m|<0.1", "stable acc", "stable bal acc", "stable Brier"]
     if "fit_s" in rows[0]:
         cols.append("fit_s")
     return pd.DataFrame(rows)[cols]

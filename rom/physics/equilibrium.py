@@ -52,6 +52,11 @@ class Equilibrium:
     p3_mpa: float
     on_stop: bool
 
+    def __repr__(self) -> str:
+        stop = ", on the stroke limit" if self.on_stop else ""
+        return (f"Equilibrium(x_mm={self.x_mm:.4g}, p1_mpa={self.p1_mpa:.4g}, "
+                f"p2_mpa={self.p2_mpa:.4g}, p3_mpa={self.p3_mpa:.4g}{stop})")
+
 
 def _balance(x, p: ModelParams, p2, p3):
     """Force residual F(x) [N] and dF/dx [N/m] along the steady flow path."""

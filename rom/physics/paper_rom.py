@@ -28,6 +28,12 @@ class PaperRom:
     omega_hz: float
     criterion_ok: bool  # Aor < A1 sin(alpha)
 
+    def __repr__(self) -> str:
+        ok = "met" if self.criterion_ok else "NOT met"
+        return (f"PaperRom(xi={self.xi:.4g}, omega_hz={self.omega_hz:.4g}, "
+                f"k2_n_per_m={self.k2_n_per_m:.4g}, ct_ns_per_m={self.ct_ns_per_m:.4g}; "
+                f"criterion Aor < A1 sin(alpha) {ok})")
+
 
 def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarray]:
     """Eq. (37): K2 = K + 2 C X dP12, c_t = mu pi d3 L2/h + L rho Q/X,

@@ -8,6 +8,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from rom.design import Design
 from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
@@ -51,6 +52,25 @@ class LinearStability:
     x_eq_mm: float
     p_in_mpa: float
     on_stop: bool
+
+    def modes(self) -> pd.DataFrame:
+        """The eigenvalues as a table: real part [1/s], frequency [Hz], damping ratio, least
+        damped first."""
+        lam = np.asarray(self.eigenvalues)
+        mag = np.abs(lam)
+        zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
+        df = pd.DataFrame({"real_per_s": lam.real, "freq_hz": np.abs(lam.imag) / (2 * np.pi),
+                           "damping_ratio": zeta}).sort_values("damping_ratio")
+        df.attrs["units"] = {"real_per_s": "1/s", "freq_hz": "Hz", "damping_ratio": "-"}
+        return df.reset_index(drop=True)
+
+    def __repr__(self) -> str:
+        verdict = "stable" if self.stable else "UNSTABLE"
+        stop = ", on the stroke limit" if self.on_stop else ""
+        return (f"LinearStability({verdict}: margin={self.margin:+.4f} (min damping ratio) at "
+                f"{self.freq_hz:.4g} Hz, sigma_max={self.sigma_max_per_s:.4g} 1/s, "
+                f"x_eq_mm={self.x_eq_mm:.4g}, p_in_mpa={self.p_in_mpa:.4g}{stop}; "
+                f"{len(self.eigenvalues)} eigenvalues in .eigenvalues, .modes())")
 
 
 def margins_from_eigenvalues(lam: np.ndarray):

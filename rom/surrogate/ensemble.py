@@ -92,6 +92,8 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
 
 class MLPEnsemble:
     kind = "ensemble"
+    feature_names = None  # set before fit for readable logs (not saved)
+    target_names = None
     files = ("weights.pt",)  # what save() writes into a version folder
 
     """Deep ensemble regressor with a classification head.
@@ -235,7 +237,9 @@ class MLPEnsemble:
         z = np.abs(Y_val - mu) / np.maximum(sd, 1e-12)
         scale = np.quantile(z, 0.9, axis=0) / Z90
         net.std_calibration.copy_(torch.as_tensor(np.clip(scale, 0.2, 20.0), dtype=torch.float32))
-        log.info("ensemble: %d epochs, calibration %s", self.n_epochs_, np.round(scale, 3))
+        names = self.target_names or [f"target {j}" for j in range(len(scale))]
+        log.info("ensemble: %d epochs; std scale for 90 %% coverage on the validation split: "
+                 "%s", self.n_epochs_, ", ".join(f"{n} {v:.3g}" for n, v in zip(names, scale)))
         if lab_val is not None:
             a, b = platt_scaling(self._members(X_val)[3].mean(0), lab_val)
             net.proba_calibration.copy_(torch.tensor([a, b], dtype=torch.float32))

@@ -21,6 +21,9 @@ class Estimator(Protocol):
 
     kind: ClassVar[str]
     files: ClassVar[tuple[str, ...]]
+    # optional, set before fit: names of the X columns and Y targets, for the logs only
+    feature_names: Any = None
+    target_names: Any = None
 
     def fit(self, X: np.ndarray, Y: np.ndarray, labels: np.ndarray | None = None) -> Any: ...
 

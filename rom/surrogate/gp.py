@@ -18,6 +18,8 @@ log = logging.getLogger(__name__)
 
 class GPSurrogate:
     kind = "gp"
+    feature_names = None  # set before fit for readable logs (not saved)
+    target_names = None
     files = ("gp.npz",)  # what save() writes into a version folder
 
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
@@ -72,11 +74,18 @@ class GPSurrogate:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
                 gp.fit(xs, Y[idx, j])
-            log.info("GP target %d: %s", j, gp.kernel_)
+            log.info("GP %s: %s", self._target_name(j, label), kernel_summary(
+                gp.kernel_, self.feature_names))
             self.gps_.append(gp)
         self.n_features_in_ = d
         self.n_fit_ = len(idx)
         return self
+
+    def _target_name(self, j: int, label: bool) -> str:
+        if label:
+            return "p_hard (classifier label)"
+        names = self.target_names or ()
+        return names[j] if j < len(names) else f"target {j}"
 
     def _kernel(self, d: int, label: bool = False):
         """ARD Matern + white noise; for the 0/1 label the noise is capped at 0.1 of the
@@ -154,3 +163,20 @@ class GPSurrogate:
             raise RuntimeError("this GP was fitted without labels")
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
         return np.clip(self.gps_[-1].predict(xs), 0.0, 1.0)
+
+
+def kernel_summary(kernel, feature_names=None, shown: int = 6) -> str:
+    """A fitted kernel in words: amplitude, noise, and the shortest length scales (the most
+    relevant standardized inputs) by name; scales at the upper bound count as irrelevant."""
+    params = kernel.get_params()
+    ls = next((np.atleast_1d(v) for k, v in params.items() if k.endswith("length_scale")
+               and not k.endswith("_bounds")), np.array([]))
+    amp = next((v for k, v in params.items() if k.endswith("constant_value")), np.nan)
+    noise = next((v for k, v in params.items() if k.endswith("noise_level")), np.nan)
+    names = list(feature_names or [f"x{i}" for i in range(len(ls))])
+    order = np.argsort(ls)
+    top = ", ".join(f"{names[i]} {ls[i]:.3g}" for i in order[:shown])
+    flat = int((ls >= 0.99 * ls.max()).sum()) if len(ls) and ls.max() >= 900 else 0
+    return (f"amplitude {np.sqrt(amp):.3g}, noise {noise:.3g}; shortest length scales "
+            f"(standardized inputs): {top}" + (f"; {flat} of {len(ls)} inputs at the bound "
+                                              "(irrelevant)" if flat else ""))

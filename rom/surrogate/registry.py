@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rom.artifacts import artifacts_dir, safe_name
+from rom.artifacts import artifacts_dir, artifacts_origin, safe_name
 from rom.surrogate.model import RegistryError, Surrogate, read_json
 
 
@@ -76,6 +76,9 @@ def load_champion(name: str = "default", root: Path | None = None,
                   device: str = "auto") -> tuple[Surrogate, dict]:
     pointer = read_champion(name, root)
     if pointer is None:
-        raise RegistryError(f"model {name!r} has no champion: no {champion_path(name, root)} "
-                            "(ARTIFACTS_DIR decides where models live); run `make train` first")
+        where = f"root {root}" if root else artifacts_origin()
+        raise RegistryError(f"model {name!r} has no champion: looked for "
+                            f"{champion_path(name, root)} ({where}); run `poppet train` "
+                            "(`make train`) first, or point ARTIFACTS_DIR at the folder that "
+                            "holds models/")
     return load_version(name, pointer["version"], root, device)

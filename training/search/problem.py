@@ -43,7 +43,8 @@ def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:
 def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
     """Predicted objective and constraints of each geometry over the envelope (batched)."""
     n_pts = sc.envelope.n
-    pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False)
+    pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False,
+                      with_design=False)
     oaspl = pred[f"{noise_target(wb)}_mean"].to_numpy(float).reshape(-1, n_pts)
     p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
               if "p_hard" in pred.columns else np.zeros(len(geometries)))

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from data_gen.store import write_json_atomic
 from rom.artifacts import artifacts_dir
-from rom.tables import markdown_table
+from rom.console import markdown_table
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +61,7 @@ def _markdown(result, sc) -> str:
              "", f"Physics simulations: {result.physics_simulations}.", ""]
     if result.recommended is not None:
         lines += ["## Recommended design (verified)", "",
-                  markdown_table(pd.DataFrame([{k: result.recommended[k]
+                  markdown_table(pd.DataFrame([{k: getattr(result.recommended, k)
                                                 for k in sc.parameters}]).T.reset_index()
                                  .rename(columns={"index": "parameter", 0: "value"})), ""]
     table = []

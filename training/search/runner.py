@@ -35,6 +35,10 @@ from training.search.study import (
 log = logging.getLogger(__name__)
 
 
+# The operating point: set by the envelope, not part of a recommended geometry.
+OPERATING = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
+
+
 class SearchInfeasible(WorkbenchError, RuntimeError):
     """No design met the constraints (predicted, or verified); the message says how close."""
 
@@ -42,7 +46,7 @@ class SearchInfeasible(WorkbenchError, RuntimeError):
 @dataclass
 class SearchResult:
     study: str
-    recommended: dict | None  # design parameters (public names) of the best verified design
+    recommended: Design | None  # the best verified design (at the nominal operating point)
     verified: dict | None  # its verified figures over the envelope
     candidates: list[dict]  # the verified top-k
     baselines: dict  # nominal 1.8 mm and the 2.5 mm baseline, verified over the envelope
@@ -53,8 +57,43 @@ class SearchResult:
     pareto: list[dict] = field(default_factory=list)
     timings: dict = field(default_factory=dict)  # search_s, verify_s, trials_run_now
 
+    def recommended_geometry(self) -> dict | None:
+        """The recommended design's parameters without the operating point (the envelope
+        sets flow, temperature and ripple frequency)."""
+        if self.recommended is None:
+            return None
+        return {k: v for k, v in self.recommended.to_dict().items() if k not in OPERATING}
+
+    def to_frame(self) -> pd.DataFrame:
+        """The verified figures over the envelope: the baselines, the recommendation and
+        every verified candidate, a row each."""
+        rows = [{"design": name, **f} for name, f in self.baselines.items()]
+        if self.verified is not None:
+            rows.append({"design": f"recommended (trial {self.verified['trial']})",
+                         **self.verified})
+        rows += [{"design": f"candidate (trial {c['trial']})", **c["verified"]}
+                 for c in self.candidates]
+        cols = ["design", "worst_oaspl_db", "objective_db", "min_margin",
+                "self_excited_points", "hard_excited_points", "failed_points",
+                "p_in_rated_mpa", "feasible"]
+        df = pd.DataFrame(rows).reindex(columns=cols)
+        df.attrs["units"] = {"worst_oaspl_db": "dB(A) proxy", "objective_db": "dB(A) proxy",
+                             "min_margin": "-", "p_in_rated_mpa": "MPa"}
+        return df
+
+    def __repr__(self) -> str:
+        head = f"SearchResult(study={self.study!r}, {self.n_trials} trials"
+        if self.verified is None:
+            return f"{head}, nothing recommended; .message says why)"
+        v = self.verified
+        return (f"{head}; recommended {self.recommended!r}: worst OASPL "
+                f"{v['worst_oaspl_db']:.1f} dB, min margin {v['min_margin']:+.4f}, hard-excited "
+                f"at {v['hard_excited_points']} points; .to_frame() for the verified table, "
+                f"outputs in {self.folder})")
+
     def to_dict(self) -> dict:
-        return {"study": self.study, "recommended": self.recommended, "verified": self.verified,
+        return {"study": self.study, "recommended": self.recommended_geometry(),
+                "verified": self.verified,
                 "candidates": self.candidates, "baselines": self.baselines,
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
                 "message": self.message, "pareto": self.pareto}
@@ -193,6 +232,8 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     search_s = time.perf_counter() - t0
     feasible = trials[trials["feasible"]].sort_values("objective_db") if len(trials) else trials
     n_pts = sc.envelope.n
+    log.info("search %s: %d trials done in %.1f s; physics of the 2 baselines at %d envelope "
+             "points", name, len(trials), search_s, n_pts)
     base_fig, base_rows = verify_physics(baseline_geometries(sc), sc, **evaluate_options)
     baselines = dict(zip(("nominal_1.8mm", "baseline_2.5mm"), base_fig))
     sims = {"search": 0, "baselines": 2 * n_pts, "verification": 0}
@@ -209,7 +250,10 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
                           feasible[~feasible["trial"].isin(pareto_ids)]])
     top = distinct_top(pool, sc, bounds, sc.top_k)
     t1 = time.perf_counter()
+    log.info("search %s: verifying the top %d distinct candidates with the physics (%d runs)",
+             name, len(top), len(top) * n_pts)
     figures, rows = verify_physics(top[list(sc.parameters)], sc, **evaluate_options)
+    log.info("search %s: verified in %.1f s", name, time.perf_counter() - t1)
     sims["verification"] = len(top) * n_pts
     candidates = _candidates(top, figures, sc)
     recommended, verified, msg = _recommend(candidates, n_pts)
@@ -262,10 +306,8 @@ def _recommend(candidates: list[dict], n_pts: int):
            f"{v['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
            f"{v['min_margin']:.4f}, hard-excited at none of {n_pts} envelope points "
            f"({len(ok)} of {len(candidates)} candidates verified feasible)")
-    recommended = {**Design().to_dict(), **best["design"]}
-    for k in ("flow_lpm", "fluid_temp_c", "ripple_freq_hz"):
-        recommended.pop(k, None)
-    return recommended, {**v, "trial": best["trial"]}, msg
+    geometry = {k: v for k, v in best["design"].items() if k not in OPERATING}
+    return Design.from_dict(geometry), {**v, "trial": best["trial"]}, msg
 
 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:

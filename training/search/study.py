@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from rom.artifacts import artifacts_dir, safe_name, writer_lock
+from rom.console import Progress
 from rom.errors import WorkbenchError
 from training.search.config import SearchConfig
 from training.search.problem import constraint_values, score_surrogate
@@ -98,12 +99,17 @@ def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None 
     if not done and sc.prescreen > 0:
         _enqueue_prescreened(wb, study, sc, bounds)
 
+    best = {"db": float("inf"), "feasible": 0}
+
     def objective(trial):
         g = {p: trial.suggest_float(p, *bounds[p]) for p in sc.parameters}
         s = score_surrogate(wb, pd.DataFrame([g]), sc).iloc[0]
-        for k, v in constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc,
-                                      s["max_p_hard"]).items():
+        c = constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc, s["max_p_hard"])
+        for k, v in c.items():
             trial.set_constraint(k, float(v))
+        if all(v <= 0 for v in c.values()):
+            best["feasible"] += 1
+            best["db"] = min(best["db"], float(s["objective_db"]))
         for k in ("min_margin", "p_in_rated_mpa", "max_p_hard", "usable"):
             trial.set_user_attr(k, float(s[k]) if k != "usable" else bool(s[k]))
         if sc.multi_objective:
@@ -111,8 +117,15 @@ def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None 
         return float(s["objective_db"])
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study.optimize(objective, n_trials=todo, show_progress_bar=progress is not False
-                   and _is_tty())
+    bar = Progress(todo, f"search {study.study_name}", "trials", enabled=progress)
+
+    def tick(_study, _trial):
+        found = (f"best predicted-feasible {best['db']:.1f} dB, {best['feasible']} feasible"
+                 if best["feasible"] else "none predicted feasible yet")
+        bar.update(1, found)
+
+    with bar:
+        study.optimize(objective, n_trials=todo, callbacks=[tick])
     return todo
 
 
@@ -133,12 +146,6 @@ def _enqueue_prescreened(wb, study, sc: SearchConfig, bounds: dict) -> None:
         study.enqueue_trial({p: float(geoms[p][i]) for p in sc.parameters})
     log.info("prescreen: %d candidates, %d predicted feasible; enqueued %d", sc.prescreen,
              int((viol == 0).sum()), min(sc.enqueue, len(order)))
-
-
-def _is_tty() -> bool:
-    import sys
-
-    return sys.stderr.isatty()
 
 
 def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:

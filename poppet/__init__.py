@@ -1,0 +1,2 @@
+"""The `poppet` command: one entry point for dataset, train, search, nightly, paper, bench and
+the inspection commands (`poppet --help`)."""

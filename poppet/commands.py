@@ -1,0 +1,189 @@
+"""The `poppet` subcommands: each turns parsed arguments into one library call and prints a
+short summary table; the work and its progress live in the library."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from rom.console import text_table
+
+
+def _with(sets: list[str], pairs) -> list[str]:
+    """--set assignments for the dedicated options that were given."""
+    out = list(sets)
+    for key, val in pairs:
+        if val is None or val is False:
+            continue
+        out.append(f"{key}={json.dumps(val)}")  # JSON strings, ints and bools are TOML too
+    return out
+
+
+def _progress(args) -> bool | None:
+    return False if args.no_progress else None
+
+
+def dataset(args) -> int:
+    from data_gen.config import load_config
+    from data_gen.generate import generate
+
+    sets = _with(args.set, [("dataset.n", args.n), ("dataset.seed", args.seed),
+                            ("dataset.workers", args.workers), ("dataset.name", args.name),
+                            ("dataset.scheduler", args.scheduler),
+                            ("dataset.in_process", args.in_process or None)])
+    cfg = load_config(args.config, sets)
+    m = generate(cfg, overwrite=args.overwrite, progress=_progress(args))
+    run = m["last_run"]
+    rows = pd.DataFrame([{"split": s, "rows": m["rows"].get(s, 0),
+                          "planned": m["planned"][s],
+                          "stable fraction": m["stable_fraction"].get(s, float("nan")),
+                          "by status": ", ".join(f"{k} {v}" for k, v in
+                                                 m["counts_by_status"].get(s, {}).items())}
+                         for s in m["planned"]])
+    print(f"dataset {m['name']} ({'complete' if m['complete'] else 'INCOMPLETE'}): computed "
+          f"{run['designs_computed']} designs in {run['wall_s']} s "
+          f"({run['designs_per_s']} designs/s)")
+    print(text_table(rows, ".3f"))
+    from data_gen.store import DatasetStore
+
+    print(f"  stored in {DatasetStore(m['name']).path}")
+    return 0 if m["complete"] else 1
+
+
+def train(args) -> int:
+    from data_gen.config import load_config
+    from training.train import train as run_train
+
+    s = run_train(load_config(args.config, args.set), progress=_progress(args))
+    print(f"registered {s['variant']} as version {s['version']} of model {s['model_name']!r} "
+          f"({'promoted to champion' if s['promoted'] else 'not promoted: a champion exists'})")
+    cols = {"variant": "variant", "stability_margin R2": "margin R2",
+            "margin RMSE |m|<0.1": "margin RMSE |m|<0.1",
+            "oaspl_proxy_db R2": "OASPL R2",
+            "oaspl_worst_db RMSE near stable": "worst OASPL RMSE near-boundary stable [dB]",
+            "p_hard Brier": "p_hard Brier", "stable acc": "stable acc", "fit_s": "fit [s]"}
+    frame = pd.DataFrame(s["comparison"])
+    frame = frame[[c for c in cols if c in frame.columns]].rename(columns=cols)
+    print(text_table(frame, ".4g"))
+    print(f"  report: {s['folder'] / 'report.md'}")
+    return 0
+
+
+def search(args) -> int:
+    from data_gen.config import load_config
+    from rom.workbench import Workbench
+    from training.config import training_config
+    from training.search import SearchInfeasible, optimize, search_config
+
+    cfg = load_config(args.config, args.set)
+    tc = training_config(cfg)
+    sc = search_config(cfg, {"n_trials": args.trials, "storage": args.storage,
+                             "study": args.study,
+                             "multi_objective": args.multi_objective or None})
+    wb = Workbench.load(tc.model_name)
+    try:
+        r = optimize(wb, n_trials=sc.n_trials, sc=sc, study=sc.study or None,
+                     storage=sc.storage, dataset=tc.dataset or cfg.dataset.name,
+                     progress=_progress(args))
+    except SearchInfeasible as exc:
+        print(f"search ended without a recommendation: {exc}", file=sys.stderr)
+        return 1
+    print(r.message)
+    print(text_table(r.to_frame(), ".4g"))
+    print(f"  physics simulations {r.physics_simulations}; outputs in {r.folder}")
+    return 0
+
+
+def nightly(args) -> int:
+    from data_gen.config import load_config
+    from training.config import training_config
+    from training.nightly import nightly_dir, run_round
+
+    cfg = load_config(args.config, args.set)
+    entry = run_round(cfg, args.n, progress=_progress(args))
+    d = entry["decision"]
+    print(f"nightly round {entry['round']}: {'PROMOTED' if d['promote'] else 'kept champion'} "
+          f"({d['reason']}); challenger {entry['challenger']}, champion was "
+          f"{entry['champion']}")
+    checks = pd.DataFrame([{"metric": c["metric"], "champion": c["champion"],
+                            "challenger": c["challenger"],
+                            "verdict": "ok" if c["passed"] else "REGRESSED"}
+                           for c in d["checks"]])
+    if len(checks):
+        print(text_table(checks, ".5g"))
+    print(f"  report: {nightly_dir(training_config(cfg).model_name) / 'report.md'}")
+    return 0
+
+
+def paper(args) -> int:
+    from rom.paper import reproduce
+
+    out = reproduce(Path(args.out) if args.out else None, args.method)
+    print((out / "summary.md").read_text())
+    print(f"figures and tables in {out}")
+    return 0
+
+
+def _bench_script() -> tuple[Path | None, list[Path]]:
+    here = Path(__file__).resolve().parent.parent / "benchmarks" / "run_all.py"
+    cwd = Path.cwd() / "benchmarks" / "run_all.py"
+    looked = list(dict.fromkeys([cwd, here]))
+    return next((p for p in looked if p.is_file()), None), looked
+
+
+def bench(args) -> int:
+    from rom.errors import WorkbenchError
+
+    script, looked = _bench_script()
+    if script is None:
+        raise WorkbenchError(
+            "the benchmarks are part of a source checkout, not of the installed package; "
+            f"looked for {' and '.join(map(str, looked))}. Run `poppet bench` in a clone")
+    extra = [a for a in args.args if a != "--"]
+    return subprocess.call([sys.executable, str(script), *extra])
+
+
+def config(args) -> int:
+    from data_gen.config import default_config_text, load_config
+
+    cfg = load_config(args.config, args.set)  # validates either way
+    if not args.config and not args.set:
+        print(default_config_text(), end="")
+    else:
+        print(json.dumps(cfg.to_dict(), indent=2))
+    return 0
+
+
+def describe(args) -> int:
+    if args.what == "design":
+        from rom.design import Design
+
+        print(Design().describe())
+    else:
+        from rom.schema import describe_outputs
+
+        print(describe_outputs())
+    return 0
+
+
+def where(args) -> int:
+    from rom.artifacts import artifacts_dir
+
+    env = os.environ.get("ARTIFACTS_DIR")
+    root = artifacts_dir()
+    how = (f"$ARTIFACTS_DIR={env!r}" if env else
+           "./artifacts of the current folder ($ARTIFACTS_DIR is not set)")
+    print(f"artifacts: {root}  (from {how})")
+    for sub, what in (("datasets", "datasets (Parquet parts + manifest.json)"),
+                      ("models", "registered surrogates, champion tags, nightly history"),
+                      ("studies", "Optuna journals of the searches"),
+                      ("search", "search outputs (result.json, report.md, plots)"),
+                      ("paper", "`poppet paper` figures")):
+        path = root / sub
+        print(f"  {str(path):<60} {'exists' if path.exists() else 'absent'}  {what}")
+    return 0

@@ -1,0 +1,139 @@
+"""What the workbench shows a person: Markdown and text tables, progress that a terminal
+draws as a bar and a log file gets as periodic lines, and the one log format."""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+
+import pandas as pd
+
+LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
+LOG_DATEFMT = "%Y-%m-%d %H:%M:%S"
+_NOISY = ("distributed", "tornado", "bokeh", "numba", "matplotlib", "PIL")
+
+log = logging.getLogger("rom.progress")
+
+
+def configure_logging(level: int = logging.INFO) -> None:
+    """One format for everything on stderr: the workbench's loggers, Dask's and Optuna's
+    (Optuna's own handler is replaced by propagation to the root logger)."""
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        root.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(LOG_FORMAT, LOG_DATEFMT))
+    root.addHandler(handler)
+    root.setLevel(level)
+    for name in _NOISY:
+        logging.getLogger(name).setLevel(logging.WARNING)
+    try:
+        import optuna
+    except ImportError:
+        return
+    optuna.logging.disable_default_handler()
+    optuna.logging.enable_propagation()
+    optuna.logging.set_verbosity(logging.WARNING)  # per-trial lines: the bar / progress log
+
+
+def _cell(v, floatfmt: str) -> str:
+    if isinstance(v, float):
+        return format(v, floatfmt)
+    return str(v)
+
+
+def markdown_table(df: pd.DataFrame, floatfmt: str = ".4g") -> str:
+    head = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    rows = ["| " + " | ".join(_cell(v, floatfmt) for v in row) + " |"
+            for row in df.itertuples(index=False)]
+    return "\n".join([head, rule, *rows])
+
+
+def text_table(df: pd.DataFrame, floatfmt: str = ".4g", indent: str = "  ") -> str:
+    """Aligned plain-text table (for terminal summaries): numbers right, text left."""
+    cells = [[_cell(v, floatfmt) for v in row] for row in df.itertuples(index=False)]
+    cols = [str(c) for c in df.columns]
+    width = [max([len(c), *(len(r[j]) for r in cells)]) for j, c in enumerate(cols)]
+    numeric = [pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])
+               for c in df.columns]
+
+    def line(vals):
+        return indent + "  ".join(v.rjust(w) if num else v.ljust(w)
+                                  for v, w, num in zip(vals, width, numeric)).rstrip()
+
+    return "\n".join([line(cols), indent + "  ".join("-" * w for w in width),
+                      *(line(r) for r in cells)])
+
+
+def _duration(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
+
+
+class Progress:
+    """A tqdm bar on a terminal; elsewhere (cron, a log file) an INFO line every
+    `interval_s` and one at the end, with the rate and the time left.
+
+    enabled: None = automatic (bar on a terminal, lines otherwise), False = silent."""
+
+    def __init__(self, total: int | None, desc: str, unit: str = "it",
+                 enabled: bool | None = None, interval_s: float = 15.0, stream=None):
+        self.total, self.desc, self.unit = total, desc, unit
+        self.n = 0
+        self.t0 = self._last = time.perf_counter()
+        self.interval_s = interval_s
+        self.postfix = ""
+        stream = stream or sys.stderr
+        self.silent = enabled is False
+        self.bar = None
+        if not self.silent and (enabled or _is_terminal(stream)):
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, unit=unit, file=stream, smoothing=0.1,
+                            dynamic_ncols=True)
+
+    def update(self, n: int = 1, postfix: str = "") -> None:
+        self.n += n
+        self.postfix = postfix or self.postfix
+        if self.bar is not None:
+            if postfix:
+                self.bar.set_postfix_str(postfix, refresh=False)
+            self.bar.update(n)
+        elif not self.silent and time.perf_counter() - self._last >= self.interval_s:
+            self._log()
+
+    def _log(self, final: bool = False) -> None:
+        self._last = now = time.perf_counter()
+        el = now - self.t0
+        rate = self.n / el if el > 0 else 0.0
+        done = f"{self.n}/{self.total}" if self.total else f"{self.n}"
+        pct = f" ({100 * self.n / self.total:.0f}%)" if self.total else ""
+        left = ""
+        if not final and self.total and rate > 0:
+            left = f", about {_duration((self.total - self.n) / rate)} left"
+        tail = f"; {self.postfix}" if self.postfix else ""
+        log.info("%s: %s %s%s in %s, %.3g %s/s%s%s", self.desc, done, self.unit, pct,
+                 _duration(el), rate, self.unit, left, tail)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+        elif not self.silent and self.n:
+            self._log(final=True)
+        self.silent = True
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False
