@@ -79,7 +79,7 @@ def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
 BLOCK_SIZE = 50
 
 
-def _blocks(frame: pd.DataFrame, size: int = BLOCK_SIZE) -> list[pd.DataFrame]:
+def blocks(frame: pd.DataFrame, size: int = BLOCK_SIZE) -> list[pd.DataFrame]:
     return [frame.iloc[s:s + size] for s in range(0, len(frame), size)]
 
 
@@ -116,19 +116,19 @@ class _Executor:
         sim = self.cfg.simulation
         if self.client is None:
             for split, i, frame in tasks:
-                blocks = _blocks(frame)
-                for b, block in enumerate(blocks):
-                    yield split, i, b, len(blocks), evaluate_chunk(block, sim)
+                pieces = blocks(frame)
+                for b, block in enumerate(pieces):
+                    yield split, i, b, len(pieces), evaluate_chunk(block, sim)
             return
         from dask.distributed import as_completed
 
         futures = {}
         for split, i, frame in tasks:
-            blocks = _blocks(frame)
-            for b, block in enumerate(blocks):
+            pieces = blocks(frame)
+            for b, block in enumerate(pieces):
                 fut = self.client.submit(evaluate_chunk, block, sim, pure=False,
                                          key=f"block-{split}-{i}-{b}-{time.time_ns()}")
-                futures[fut] = (split, i, b, len(blocks))
+                futures[fut] = (split, i, b, len(pieces))
         for fut in as_completed(futures):
             yield *futures.pop(fut), fut.result()
 

@@ -14,6 +14,7 @@ import pyarrow.parquet as pq
 
 from rom.artifacts import (
     artifacts_dir,
+    artifacts_origin,
     atomic_write_bytes,
     read_json,
     remove_stale_temps,
@@ -21,9 +22,8 @@ from rom.artifacts import (
     write_json_atomic,
     writer_lock,
 )
-from rom.design import FIELD_BY_NAME
 from rom.errors import WorkbenchError
-from rom.schema import OUTPUT_UNITS
+from rom.schema import units_of  # noqa: F401  (re-exported: data_gen.store.units_of)
 
 SPLITS = ("train", "holdout")
 class DatasetError(WorkbenchError, RuntimeError):
@@ -35,18 +35,12 @@ class DatasetConflict(DatasetError, ValueError):
     --overwrite of a folder that is not this dataset): a usage error, nothing was changed."""
 
 
-def units_of(columns) -> dict[str, str]:
-    units = {}
-    for c in columns:
-        units[c] = FIELD_BY_NAME[c].unit if c in FIELD_BY_NAME else OUTPUT_UNITS.get(c, "")
-    return units
-
-
 class DatasetStore:
     """One dataset folder: parts/<split>-<chunk>.parquet and manifest.json."""
 
     def __init__(self, name: str = "default", root: Path | None = None):
         self.name = safe_name(name, "dataset name")
+        self.root = root
         self.path = (Path(root) if root else artifacts_dir() / "datasets") / self.name
 
     @contextmanager
@@ -71,8 +65,9 @@ class DatasetStore:
 
     def read_manifest(self) -> dict[str, Any]:
         if not self.manifest_path.exists():
-            raise DatasetError(f"dataset {self.name!r} has no manifest at {self.manifest_path}; "
-                               "run `make dataset` (or `python -m data_gen`) first")
+            where = "" if self.root else f" ({artifacts_origin()})"
+            raise DatasetError(f"no dataset {self.name!r}: looked for {self.manifest_path}"
+                               f"{where}; run `poppet dataset` (`make dataset`) first")
         return read_json(self.manifest_path, DatasetError)
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:

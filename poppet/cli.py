@@ -46,7 +46,8 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
   poppet dataset --config my.toml""",
     "describe": """examples:
   poppet describe design              # every design parameter: unit, nominal, valid range
-  poppet describe outputs             # every output column of evaluate() and the dataset""",
+  poppet describe outputs             # every output column of evaluate() and the dataset
+  poppet describe outputs --markdown > docs/outputs.md""",
 }
 
 
@@ -126,6 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("describe", "the design parameters or the output columns, with units and meaning",
             commands.describe)
     p.add_argument("what", choices=["design", "outputs"])
+    p.add_argument("--markdown", action="store_true",
+                   help="outputs as Markdown: docs/outputs.md is this output")
 
     add("where", "the folders the workbench reads and writes, and how they were chosen",
         commands.where)

@@ -164,6 +164,10 @@ def describe(args) -> int:
         from rom.design import Design
 
         print(Design().describe())
+    elif args.markdown:
+        from rom.schema import outputs_markdown
+
+        print(outputs_markdown(), end="")
     else:
         from rom.schema import describe_outputs
 

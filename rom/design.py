@@ -257,8 +257,10 @@ class Design:
                          for r in [head, *rows])
 
     def __repr__(self) -> str:
-        """Design() for the nominal; otherwise only what differs from it."""
-        args = ", ".join(f"{k}={v!r}" for k, v in self.changes().items())
+        """Design() for the nominal; otherwise only what differs from it, numbers to 6
+        significant digits (`to_dict()` keeps every digit)."""
+        args = ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v!r}"
+                         for k, v in self.changes().items())
         return f"Design({args})"
 
     @classmethod

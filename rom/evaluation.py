@@ -27,7 +27,7 @@ from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
 from rom.physics.paper_rom import paper_rom_batch
 from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
-from rom.schema import OUTPUT_COLUMNS
+from rom.schema import OUTPUT_COLUMNS, units_of
 from rom.solvers import integrator, rest_state
 
 log = logging.getLogger(__name__)
@@ -168,4 +168,5 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     df = batch.frame.copy()  # keeps the input frame's index, so results assign back
     for c in OUTPUT_COLUMNS:
         df[c] = out[c]
+    df.attrs["units"] = units_of(df.columns)
     return df

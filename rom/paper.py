@@ -39,16 +39,29 @@ def _figure(**kw):
     return Figure(figsize=kw.pop("figsize", (7, 4.5)), layout="constrained", **kw)
 
 
+P2_ZOOM_MS = 10.0  # the right-hand column of fig_p2_time: the last 10 ms, cycles visible
+
+
 def fig_p2_time(t, runs, path):
-    """Paper Fig. 4: p2(t) for the four diameters."""
-    fig = _figure(figsize=(8, 7))
-    axes = fig.subplots(len(runs), 1, sharex=True)
-    for ax, (d, y) in zip(axes, runs.items()):
-        ax.plot(t * 1e3, y[:, 3] / 1e6, lw=0.6)
-        ax.set_ylabel("p2 [MPa]")
-        ax.set_title(f"return orifices 4 x {d} mm", fontsize=9)
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t [ms]")
+    """Paper Fig. 4: p2(t) for the four diameters; left the whole run (the envelope), right
+    its last 10 ms (the waveform: 5-8 cycles of a 500-800 Hz oscillation)."""
+    fig = _figure(figsize=(11, 8))
+    axes = fig.subplots(len(runs), 2, sharex="col", width_ratios=[1.4, 1])
+    t_ms = t * 1e3
+    zoom = t_ms >= t_ms[-1] - P2_ZOOM_MS
+    for row, (d, y) in zip(axes, runs.items()):
+        p2 = y[:, 3] / 1e6
+        row[0].plot(t_ms, p2, lw=0.4)
+        row[0].axvspan(t_ms[zoom][0], t_ms[-1], color="0.85", zorder=0)
+        row[1].plot(t_ms[zoom], p2[zoom], lw=0.9)
+        row[1].set_ylim(p2[zoom].min() - 0.02, p2[zoom].max() + 0.02)
+        row[0].set_ylabel("p2 [MPa]")
+        row[0].set_title(f"return orifices 4 x {d} mm: whole run", fontsize=9)
+        row[1].set_title(f"4 x {d} mm: last {P2_ZOOM_MS:g} ms (grey band)", fontsize=9)
+        for ax in row:
+            ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [ms]")
+    axes[-1, 1].set_xlabel("t [ms]")
     fig.savefig(path, dpi=120)
 
 
@@ -69,20 +82,31 @@ def fig_oaspl_sweep(df, path):
 
 
 def fig_spectra(t, runs, path, fs_hz=SAMPLE_RATE_HZ):
-    """Paper Fig. 7: A-weighted p3 spectra, 1.8 against 2.5 mm, 100-1000 Hz."""
+    """Paper Fig. 7: A-weighted p3 spectra, 1.8 against 2.5 mm, 100-1000 Hz: the power
+    spectral density of the fluid pressure p3 (before the proxies' transmission loss), so the
+    curve does not depend on the Welch resolution."""
+    from matplotlib.ticker import ScalarFormatter
+
     fig = _figure()
     ax = fig.subplots()
     window = t >= t[-1] / 2
+    df_hz = np.nan
     for d in (1.8, 2.5):
         f, pxx = psd(runs[d][window, 4], fs_hz)
+        df_hz = f[1] - f[0]
         sel = (f >= 100) & (f <= 1000)
         with np.errstate(divide="ignore"):
-            level = 10 * np.log10(pxx[sel] * (f[1] - f[0]) / 20e-6**2) + a_weighting_db(f[sel])
-        ax.plot(f[sel], level, label=f"4 x {d} mm")
+            level = 10 * np.log10(pxx[sel] / 20e-6**2) + a_weighting_db(f[sel])
+        ax.semilogx(f[sel], level, label=f"4 x {d} mm")
+    ax.axvspan(200, 800, color="0.92", zorder=0, label="cockpit band 200-800 Hz")
+    ax.set_xticks([100, 200, 300, 500, 800, 1000])
+    ax.xaxis.set_major_formatter(ScalarFormatter())
     ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("p3 band level, A-weighted [dB re 20 uPa, per bin]")
-    ax.legend()
-    ax.grid(alpha=0.3)
+    ax.set_ylabel("A-weighted PSD of p3 [dB re (20 uPa)^2/Hz]")
+    ax.set_title(f"fluid pressure p3 in the return chamber; Welch, resolution {df_hz:.1f} Hz",
+                 fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
     fig.savefig(path, dpi=120)
 
 

@@ -10,7 +10,8 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "x_eq_mm": ("mm", "spool opening at equilibrium (mean flow, no ripple)"),
     "p_in_mpa": ("MPa", "inlet pressure p1 at equilibrium (cracking pressure plus override)"),
     "on_stop": ("bool", "the equilibrium lies on the stroke limit"),
-    "stability_margin": ("-", "minimum damping ratio of the linearized 5-state model"),
+    "stability_margin": ("-", "minimum damping ratio -Re(lambda)/|lambda| over the eigenvalues of "
+                               "the linearized 5-state model (> 0: linearly stable)"),
     "freq_hz": ("Hz", "frequency of the mode that sets the margin"),
     "sigma_max_per_s": ("1/s", "largest real part of the eigenvalues"),
     "paper_k2_n_per_m": ("N/m", "stiffness K2 of the paper's ROM, Eq. (37)"),
@@ -48,6 +49,14 @@ BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {
 }
 OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA,
                                                      **BOOKKEEPING_SCHEMA}.items()}
+
+
+def units_of(columns) -> dict[str, str]:
+    """Unit of each column: design parameters from the field table, outputs from here."""
+    from rom.design import FIELD_BY_NAME
+
+    return {c: FIELD_BY_NAME[c].unit if c in FIELD_BY_NAME else OUTPUT_UNITS.get(c, "")
+            for c in columns}
 
 
 def _output_rows() -> list[tuple[str, str, str]]:

@@ -122,3 +122,44 @@ def test_multi_objective_mode_writes_a_pareto_front(wb, tmp_path):
     assert (tmp_path / "art" / "search" / "mo" / "plots" / "pareto.png").exists()
     assert r.recommended is not None
     assert np.isfinite(r.verified["p_in_rated_mpa"])
+
+
+def test_optuna_dashboard_opens_the_study_a_search_wrote(wb, tmp_path):
+    """The command the README gives (`optuna-dashboard <journal>`) resolves our journal file
+    to a storage, and the dashboard's own WSGI app lists the study with its trials."""
+    from wsgiref.util import setup_testing_defaults
+
+    import optuna_dashboard
+    from optuna_dashboard._storage_url import get_storage  # what its CLI calls on the path
+
+    sc = SearchConfig(**SMALL, top_k=1, prescreen=20, enqueue=2, m_min=0.0)
+    optimize(wb, n_trials=4, sc=sc, study="dash", **QUICK_SIM)
+    journal = tmp_path / "art" / "studies" / "dash.log"
+    storage = get_storage(str(journal))
+    assert [s.study_name for s in storage.get_all_studies()] == ["dash"]
+    app = optuna_dashboard.wsgi(storage)
+
+    def get(path):
+        environ = {"PATH_INFO": path, "REQUEST_METHOD": "GET"}
+        setup_testing_defaults(environ)
+        status = []
+        body = b"".join(app(environ, lambda s, h, exc=None: status.append(s)))
+        assert status[0].startswith("200"), (path, status, body[:300])
+        return json.loads(body)
+
+    studies = get("/api/studies")["study_summaries"]
+    assert [s["study_name"] for s in studies] == ["dash"]
+    detail = get(f"/api/studies/{studies[0]['study_id']}")
+    assert len(detail["trials"]) >= 4
+
+
+def test_search_result_reads_as_a_design_and_a_table(wb):
+    sc = SearchConfig(**SMALL, top_k=2, prescreen=30, enqueue=2, m_min=0.0)
+    r = optimize(wb, n_trials=5, sc=sc, study="table", write=False, **QUICK_SIM)
+    assert isinstance(r.recommended, Design)
+    assert r.recommended.flow_lpm == Design().flow_lpm  # the envelope sets the operating point
+    frame = r.to_frame()
+    assert list(frame["design"][:2]) == ["nominal_1.8mm", "baseline_2.5mm"]
+    assert frame["design"].str.startswith("recommended").sum() == 1
+    assert len(frame) == 3 + len(r.candidates)
+    assert len(repr(r)) < 600 and "worst OASPL" in repr(r)

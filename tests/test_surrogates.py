@@ -149,7 +149,8 @@ def test_manifest_that_does_not_match_is_an_error(trained, monkeypatch, tmp_path
 
 
 def test_no_champion_is_a_clear_error():
-    with pytest.raises(RegistryError, match="no champion: looked for .*champion.json .*ARTIFACTS_DIR.* run `poppet train`"):
+    with pytest.raises(RegistryError, match="no champion: looked for .*champion.json "
+                                            ".*ARTIFACTS_DIR.* run `poppet train`"):
         Workbench.load()
 
 

@@ -20,10 +20,11 @@ import numpy as np
 import pandas as pd
 
 from data_gen.config import Config, ConfigError, typed_section
-from data_gen.generate import load_dataset, simulate_rows
+from data_gen.generate import blocks, load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
 from rom.artifacts import read_json, write_json_atomic, writer_lock
+from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
 from rom.errors import LockedError
 from rom.evaluation import OUTPUT_COLUMNS
@@ -246,10 +247,16 @@ def _train_step(cfg, tc, name, dataset, k, state, progress) -> tuple[str, int]:
 def _grow(champ, cfg: Config, nc: NightlyConfig, k: int, progress) -> pd.DataFrame:
     """Select and simulate the round's new designs (sample ids nightly-<k>-<i>)."""
     pool = sample_designs(cfg.space, nc.pool, nc.seed + k, f"nightly{k}", optimization=None)
+    log.info("round %d: scoring a pool of %d designs with the champion", k, len(pool))
     chosen = select_designs(champ, pool, nc.n, nc.boundary_fraction)
     log.info("round %d: %d of %d pool designs chosen", k, len(chosen), len(pool))
-    return simulate_rows(chosen, cfg.simulation)[["sample_id", *DESIGN_COLUMNS,
-                                                  *OUTPUT_COLUMNS]]
+    rows = []
+    with Progress(len(chosen), f"nightly round {k}: physics", "designs",
+                  enabled=progress) as bar:
+        for block in blocks(chosen):
+            rows.append(simulate_rows(block, cfg.simulation))
+            bar.update(len(block))
+    return pd.concat(rows, ignore_index=True)[["sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS]]
 
 
 def _decide_step(name, dataset, state, k, nc, tc) -> dict:

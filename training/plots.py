@@ -20,13 +20,19 @@ def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path:
         y = truth[t].to_numpy(float)
         mu = pred[f"{t}_mean"].to_numpy(float)
         sd = pred[f"{t}_std"].to_numpy(float)
-        ok = np.isfinite(mu)
+        ok = np.isfinite(mu) & np.isfinite(y)
         ax = axes[0, j]
         ax.errorbar(y[ok], mu[ok], yerr=Z90 * sd[ok], fmt=".", ms=2, alpha=0.4, lw=0.5)
         lo, hi = np.nanmin(y), np.nanmax(y)
+        pad = 0.08 * (hi - lo if hi > lo else 1.0)
         ax.plot([lo, hi], [lo, hi], "k--", lw=1)
-        ax.set(xlabel=f"simulated {t} [{UNITS.get(t, '')}]", ylabel="predicted",
-               title=t)
+        # the axes follow the data, not the widest error bar (a few +-100 dB intervals of
+        # designs near a band edge would squash everything else)
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.set_ylim(min(lo, np.nanmin(mu[ok])) - pad, max(hi, np.nanmax(mu[ok])) + pad)
+        rmse = float(np.sqrt(np.mean((mu[ok] - y[ok]) ** 2))) if ok.any() else np.nan
+        ax.set(xlabel=f"simulated {t} [{UNITS.get(t, '')}]", ylabel="predicted (90 % bars)",
+               title=f"{t}: RMSE {rmse:.3g}")
         ax = axes[1, j]
         ax.scatter(mu[ok], (y[ok] - mu[ok]) / np.maximum(sd[ok], 1e-12), s=3, alpha=0.4)
         ax.axhline(Z90, color="r", lw=0.8)
@@ -43,8 +49,12 @@ def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> P
             if c in df.columns]
     fig = Figure(figsize=(5 * len(cols), 3.8), layout="constrained")
     axes = fig.subplots(1, len(cols), squeeze=False)[0]
+    from matplotlib.ticker import NullFormatter
+
     for ax, c in zip(axes, cols):
         ax.semilogx(df["n_train"], df[c], "o-")
+        ax.set_xticks(df["n_train"], [f"{n:,}" for n in df["n_train"]], rotation=30)
+        ax.xaxis.set_minor_formatter(NullFormatter())
         if gates and c in gates:
             ax.axhline(gates[c], color="r", ls="--", lw=1, label=f"gate {gates[c]}")
             ax.legend()
@@ -56,7 +66,8 @@ def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> P
 
 def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
     """Holdout metrics of champion and challenger across nightly rounds."""
-    pairs = [("margin RMSE |m|<0.1", "champion margin RMSE |m|<0.1", "challenger margin RMSE |m|<0.1"),
+    pairs = [("margin RMSE |m|<0.1", "champion margin RMSE |m|<0.1",
+              "challenger margin RMSE |m|<0.1"),
              ("stable acc", "champion stable acc", "challenger stable acc"),
              ("OASPL RMSE [dB]", "champion OASPL RMSE", "challenger OASPL RMSE")]
     fig = Figure(figsize=(14, 3.8), layout="constrained")

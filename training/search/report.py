@@ -40,6 +40,7 @@ def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
         if result.verified is not None:
             best = rows[rows["candidate"] == _index_of(result)]
             _margin_map(best, sc, plots / "recommended_margin.png")
+            _noise_over_envelope(best, base_rows, sc, plots / "noise_over_envelope.png")
     (folder / "report.md").write_text(_markdown(result, sc))
     log.info("search outputs in %s", folder)
     return folder
@@ -84,7 +85,8 @@ def _markdown(result, sc) -> str:
                   "![predicted vs verified](plots/predicted_vs_verified.png)", ""]
     lines += ["![history](plots/history.png) ![importances](plots/importances.png)", ""]
     if result.verified is not None:
-        lines += ["![margin over the envelope](plots/recommended_margin.png)", ""]
+        lines += ["![margin over the envelope](plots/recommended_margin.png)",
+                  "![noise over the envelope](plots/noise_over_envelope.png)", ""]
     if sc.multi_objective:
         lines += ["![Pareto front](plots/pareto.png)", ""]
     return "\n".join(lines)
@@ -180,4 +182,34 @@ def _margin_map(rows: pd.DataFrame, sc, path: Path) -> None:
     ax.set(xlabel="flow [L/min]", ylabel="stability margin (verified)",
            title="recommended design over the envelope")
     ax.legend()
+    fig.savefig(path, dpi=110)
+
+
+def _noise_over_envelope(best: pd.DataFrame, base_rows: pd.DataFrame, sc, path: Path) -> None:
+    """Verified worst-attractor OASPL proxy over flow, recommendation against the two
+    baselines: one panel per temperature, the worst over ripple frequency; open markers where
+    the valve is self- or hard-excited."""
+    designs = [("recommended", best, "C2")]
+    if len(base_rows):
+        designs += [("nominal 1.8 mm", base_rows[base_rows["candidate"] == 0], "C0"),
+                    ("baseline 2.5 mm", base_rows[base_rows["candidate"] == 1], "C3")]
+    temps = list(sc.fluid_temp_c)
+    fig = Figure(figsize=(4.2 * len(temps), 3.8), layout="constrained")
+    axes = fig.subplots(1, len(temps), sharey=True, squeeze=False)[0]
+    for ax, t in zip(axes, temps):
+        for name, rows, color in designs:
+            sub = rows[rows["fluid_temp_c"] == t]
+            g = sub.groupby("flow_lpm")
+            level = g["oaspl_worst_db"].max()
+            bad = (g["self_excited"].apply(lambda s: s.fillna(True).astype(bool).any())
+                   | g["hard_excited"].apply(lambda s: s.fillna(True).astype(bool).any()))
+            ax.plot(level.index, level.to_numpy(), "-", color=color, label=name)
+            ax.plot(level.index[~bad], level[~bad], "o", color=color)
+            ax.plot(level.index[bad], level[bad], "o", mfc="none", color=color)
+        ax.set(xlabel="flow [L/min]", title=f"{t:g} degC")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("worst OASPL proxy, both attractors [dB(A)]")
+    axes[-1].plot([], [], "ko", mfc="none", label="self- or hard-excited")
+    axes[-1].legend(fontsize=8)
+    fig.suptitle("verified noise over the envelope (worst over ripple frequency)", fontsize=10)
     fig.savefig(path, dpi=110)

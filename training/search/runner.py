@@ -88,8 +88,8 @@ class SearchResult:
         v = self.verified
         return (f"{head}; recommended {self.recommended!r}: worst OASPL "
                 f"{v['worst_oaspl_db']:.1f} dB, min margin {v['min_margin']:+.4f}, hard-excited "
-                f"at {v['hard_excited_points']} points; .to_frame() for the verified table, "
-                f"outputs in {self.folder})")
+                f"at {v['hard_excited_points']} points; .to_frame() for the verified table"
+                + (f", outputs in {self.folder})" if self.folder else ")"))
 
     def to_dict(self) -> dict:
         return {"study": self.study, "recommended": self.recommended_geometry(),

@@ -138,6 +138,8 @@ def _enqueue_prescreened(wb, study, sc: SearchConfig, bounds: dict) -> None:
         sc.prescreen)
     geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
                           for j, p in enumerate(sc.parameters)})
+    log.info("prescreen: scoring %d candidates x %d envelope points on the surrogate",
+             sc.prescreen, sc.envelope.n)
     s = score_surrogate(wb, geoms, sc)
     viol = (s["min_margin"].rsub(sc.m_min).clip(lower=0)
             + (s["max_p_hard"] - sc.p_hard_max).clip(lower=0))
