@@ -218,7 +218,8 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
         raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
     for assignment in overrides or []:
         _apply_set(raw, assignment)
-    known = {"dataset", "simulation", "space", "training", "search", "nightly"}
+    known = {"dataset", "simulation", "space", "training", "search", "nightly", "analyses",
+             "tolerances"}
     unknown = set(raw) - known
     if unknown:
         raise ConfigError(f"unknown section(s) {sorted(unknown)} in {path}; valid: "
@@ -244,5 +245,6 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     space = parse_space(raw.get("space", {}))
-    extra = {k: raw[k] for k in ("training", "search", "nightly") if k in raw}
+    extra = {k: raw[k] for k in ("training", "search", "nightly", "analyses", "tolerances")
+             if k in raw}
     return Config(ds, sim, space, extra)

@@ -101,6 +101,10 @@ class _Executor:
             return
         from dask.distributed import Client, LocalCluster
 
+        from rom.console import quiet_noisy_loggers
+
+        quiet_noisy_loggers()  # distributed's import set its loggers to INFO
+
         if ds.scheduler:
             log.info("connecting to Dask scheduler %s", ds.scheduler)
             self.client = Client(ds.scheduler, timeout="30s")

@@ -44,6 +44,20 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
   poppet config > my.toml             # the embedded defaults, to copy and edit
   poppet config --set dataset.n=100   # the resolved config after overrides
   poppet dataset --config my.toml""",
+    "check": """examples:
+  poppet check nominal
+  poppet check artifacts/search/<study>/recommended.toml --flow 2 7 12 --temp 40""",
+    "compare": """examples:
+  poppet compare nominal orifice_diameter_mm=2.5 artifacts/search/<study>/recommended.toml""",
+    "map": """examples:
+  poppet map orifice_diameter_mm flow_lpm                 # the paper's map, exact ROM
+  poppet map spring_rate_n_per_mm inlet_volume_cm3 --base my.toml --source surrogate""",
+    "sensitivity": """examples:
+  poppet sensitivity                                      # Sobol, n = 512
+  poppet sensitivity --method morris --n 50 --target p_hard""",
+    "tolerance": """examples:
+  poppet tolerance nominal --flow 7 --temp 38 --ripple 600 --n 1000 --verify 50
+  poppet tolerance artifacts/search/<study>/recommended.toml""",
     "describe": """examples:
   poppet describe design              # every design parameter: unit, nominal, valid range
   poppet describe outputs             # every output column of evaluate() and the dataset
@@ -59,6 +73,19 @@ def _config_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sets", default="", metavar="'A.B=1 C.D={ lo = 1, hi = 2 }'",
                    help="several overrides in one string (how `make ... SET=` passes them): "
                         "a new one starts at each `section.key=`; ';' also separates")
+
+
+DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
+               "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
+
+
+def _analysis_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--flow", type=float, nargs="+", metavar="LPM",
+                   help="envelope flows (default: the search envelope)")
+    p.add_argument("--temp", type=float, nargs="+", metavar="DEGC", help="envelope temperatures")
+    p.add_argument("--ripple", type=float, nargs="+", metavar="HZ",
+                   help="envelope ripple frequencies")
+    p.add_argument("--name", help="report folder name under analyses/ (default kind-time)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -132,6 +159,43 @@ def build_parser() -> argparse.ArgumentParser:
 
     add("where", "the folders the workbench reads and writes, and how they were chosen",
         commands.where)
+
+    p = add("check", "one design through the physics over the operating envelope: a verdict",
+            commands.check)
+    p.add_argument("design", help=DESIGN_HELP)
+    _analysis_options(p)
+    p = add("compare", "several designs side by side over the envelope, with their spectra",
+            commands.compare)
+    p.add_argument("designs", nargs="+", metavar="design", help=DESIGN_HELP)
+    _analysis_options(p)
+    p = add("map", "stability map of any two parameters (exact ROM, surrogate or physics)",
+            commands.stability_map)
+    p.add_argument("x", help="parameter on the x axis, e.g. orifice_diameter_mm")
+    p.add_argument("y", help="parameter on the y axis, e.g. flow_lpm")
+    p.add_argument("--base", default="nominal", help=f"the other parameters: {DESIGN_HELP}")
+    p.add_argument("--source", choices=["rom", "surrogate", "physics"], default="rom")
+    p.add_argument("--grid", type=int, nargs="+", default=[41], metavar="N",
+                   help="points per side (N, or NX NY); default 41")
+    p.add_argument("--x-range", type=float, nargs=2, metavar=("LO", "HI"))
+    p.add_argument("--y-range", type=float, nargs=2, metavar=("LO", "HI"))
+    p.add_argument("--name", help="report folder name under analyses/")
+    p = add("sensitivity", "global sensitivity (SALib Sobol or Morris) on the surrogate",
+            commands.sensitivity)
+    p.add_argument("--target", action="append", dest="targets", metavar="TARGET",
+                   help="stability_margin, oaspl_worst_db, p_hard, ... (repeatable; default "
+                        "stability_margin and oaspl_worst_db)")
+    p.add_argument("--method", choices=["sobol", "morris"], default="sobol")
+    p.add_argument("--n", type=int, default=512,
+                   help="Sobol base samples (a power of 2) or Morris trajectories")
+    p.add_argument("--name", help="report folder name under analyses/")
+    p = add("tolerance", "manufacturing-tolerance yield (Monte Carlo on the surrogate, "
+            "verified by the physics)", commands.tolerance)
+    p.add_argument("design", help=DESIGN_HELP)
+    p.add_argument("--n", type=int, help="Monte Carlo samples ([analyses] tolerance_samples)")
+    p.add_argument("--verify", type=int, help="samples re-run with the physics "
+                   "([analyses] verify_samples)")
+    p.add_argument("--noise-limit-db", type=float, help="[analyses] noise_limit_db")
+    _analysis_options(p)
     return ap
 
 

@@ -191,3 +191,102 @@ def where(args) -> int:
         path = root / sub
         print(f"  {str(path):<60} {'exists' if path.exists() else 'absent'}  {what}")
     return 0
+
+
+# ---- analyses -------------------------------------------------------------------------------
+def _design(text: str):
+    """A design argument: a .toml file, 'nominal', or k=v,k=v overrides."""
+    from rom.design import Design
+
+    if text == "nominal":
+        return Design()
+    if text.endswith(".toml") or Path(text).exists():
+        return text  # the analysis reads it and labels it by its file name
+    values = {}
+    for part in text.split(","):
+        key, sep, val = part.partition("=")
+        if not sep:
+            from rom.design import InvalidDesignError
+
+            raise InvalidDesignError(f"design {text!r}: expected a .toml file, 'nominal' or "
+                                     "key=value pairs separated by ','")
+        try:
+            values[key.strip()] = float(val) if key.strip() not in ("fluid", "flow_force") \
+                else val.strip()
+        except ValueError:
+            from rom.design import InvalidDesignError
+
+            raise InvalidDesignError(f"design {text!r}: {key}={val!r} is not a number") \
+                from None
+    return values
+
+
+def _envelope(args):
+    env = {k: v for k, v in (("flow_lpm", args.flow), ("fluid_temp_c", args.temp),
+                             ("ripple_freq_hz", args.ripple)) if v}
+    return env or None
+
+
+def _print_result(r) -> None:
+    print(text_table(r.table if r.kind == "compare" else pd.DataFrame([{
+        k: (v if not isinstance(v, (dict, tuple, list)) else
+            " - ".join(f"{x:.4g}" for x in v) if isinstance(v, tuple) else str(v))
+        for k, v in r.summary.items()}]).T.reset_index().set_axis(["figure", "value"], axis=1),
+        ".4g"))
+    if r.folder:
+        print(f"  report: {r.folder / 'report.md'}")
+
+
+def check(args) -> int:
+    from training.analyses import check as run
+
+    _print_result(run(_design(args.design), _envelope(args), name=args.name))
+    return 0
+
+
+def compare(args) -> int:
+    from training.analyses import compare as run
+
+    _print_result(run([_design(d) for d in args.designs], _envelope(args), name=args.name))
+    return 0
+
+
+def stability_map(args) -> int:
+    from training.analyses import stability_map as run
+
+    wb = None
+    if args.source == "surrogate":
+        from rom.workbench import Workbench
+
+        wb = Workbench.load()
+    grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
+    r = run(args.x, args.y, _design(args.base), args.source, grid, x_range=args.x_range,
+            y_range=args.y_range, wb=wb, name=args.name)
+    _print_result(r)
+    return 0
+
+
+def sensitivity(args) -> int:
+    from rom.workbench import Workbench
+    from training.analyses import sensitivity as run
+
+    targets = args.targets or ("stability_margin", "oaspl_worst_db")
+    r = run(Workbench.load(), targets, args.method, args.n, name=args.name)
+    key = "ST" if args.method == "sobol" else "mu_star"
+    print(f"{r.summary['surrogate_calls']:,} surrogate calls in {r.summary['seconds']} s")
+    for t in r.table["target"].unique():
+        sub = r.table[r.table["target"] == t].head(6).drop(columns="target")
+        print(f"{t} (top 6 by {key}):")
+        print(text_table(sub, ".3g"))
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+def tolerance(args) -> int:
+    from rom.workbench import Workbench
+    from training.analyses import tolerance as run
+
+    r = run(Workbench.load(), _design(args.design), n=args.n, envelope=_envelope(args),
+            noise_limit_db=args.noise_limit_db, verify=args.verify, name=args.name)
+    _print_result(r)
+    return 0

@@ -26,8 +26,7 @@ def configure_logging(level: int = logging.INFO) -> None:
     handler.setFormatter(logging.Formatter(LOG_FORMAT, LOG_DATEFMT))
     root.addHandler(handler)
     root.setLevel(level)
-    for name in _NOISY:
-        logging.getLogger(name).setLevel(logging.WARNING)
+    quiet_noisy_loggers()
     try:
         import optuna
     except ImportError:
@@ -35,6 +34,13 @@ def configure_logging(level: int = logging.INFO) -> None:
     optuna.logging.disable_default_handler()
     optuna.logging.enable_propagation()
     optuna.logging.set_verbosity(logging.WARNING)  # per-trial lines: the bar / progress log
+
+
+def quiet_noisy_loggers() -> None:
+    """Warnings only from Dask, tornado, numba and matplotlib (call again after importing
+    `distributed`: its import installs INFO handlers of its own)."""
+    for name in _NOISY:
+        logging.getLogger(name).setLevel(logging.WARNING)
 
 
 def _cell(v, floatfmt: str) -> str:

@@ -13,6 +13,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -255,6 +256,20 @@ class Design:
         return "\n".join(f"{r[7]:1} " + "  ".join(str(c).ljust(w[j]) for j, c in
                                                  enumerate(r[:7])).rstrip()
                          for r in [head, *rows])
+
+    def to_toml(self, path, note: str = "") -> Path:
+        """Write the values that differ from nominal to a TOML file (unit-suffixed keys), with
+        a header: what wrote it, when, `note` (e.g. the study and its verified figures)."""
+        from rom.design_file import write_design
+
+        return write_design(self, path, note)
+
+    @classmethod
+    def from_toml(cls, path) -> Design:
+        """Read a design file (what `to_toml` writes; unknown keys are an error naming them)."""
+        from rom.design_file import read_design
+
+        return read_design(path)
 
     def __repr__(self) -> str:
         """Design() for the nominal; otherwise only what differs from it, numbers to 6

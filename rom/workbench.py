@@ -89,6 +89,39 @@ class Workbench:
         return optimize(self, envelope=envelope, n_trials=n_trials, constraints=constraints,
                         **options)
 
+    # ---- engineering analyses (training.analyses; reports under $ARTIFACTS_DIR/analyses/) ---
+    def check(self, design, envelope=None, **options):
+        """The physics of one design over the envelope: a table per point and a verdict."""
+        from training.analyses import check
+
+        return check(design, envelope, **options)
+
+    def compare(self, designs, envelope=None, **options):
+        """Several designs side by side over the envelope, with their spectra."""
+        from training.analyses import compare
+
+        return compare(designs, envelope, **options)
+
+    def stability_map(self, x: str, y: str, base=None, source: str = "rom", grid=41,
+                      **options):
+        """The margin over two parameters: "rom" (exact), "surrogate" or "physics"."""
+        from training.analyses import stability_map
+
+        return stability_map(x, y, base, source, grid, wb=self, **options)
+
+    def sensitivity(self, targets=("stability_margin", "oaspl_worst_db"),
+                    method: str = "sobol", n: int = 512, **options):
+        """SALib Sobol or Morris indices of the surrogate over the trained space."""
+        from training.analyses import sensitivity
+
+        return sensitivity(self, targets, method, n, **options)
+
+    def tolerance(self, design, tolerances=None, n: int | None = None, **options):
+        """Monte Carlo yield under manufacturing tolerances, verified on a sample."""
+        from training.analyses import tolerance
+
+        return tolerance(self, design, tolerances, n, **options)
+
     def __repr__(self) -> str:
         m = self.manifest
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "

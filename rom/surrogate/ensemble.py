@@ -14,6 +14,7 @@ import logging
 
 import numpy as np
 import torch
+from scipy.special import expit
 from torch import nn
 
 from rom.surrogate.estimator import Z90
@@ -303,7 +304,7 @@ class MLPEnsemble:
         ym = net.y_mean.cpu().numpy()
         logit = logit.astype(float)
         return ((mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float),
-                1 / (1 + np.exp(-logit)), logit)
+                expit(logit), logit)
 
     def _predict_scaled(self, X):
         mean, var, _, _ = self._members(X)

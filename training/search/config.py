@@ -61,6 +61,9 @@ class SearchConfig:
     min_distance: float = 0.05  # distinct: this far apart in the unit cube of the parameters
     prescreen: int = 2000  # surrogate-scored LHS candidates; the best start the study (0 = off)
     enqueue: int = 10  # how many of them are enqueued
+    min_yield: float = 0.0  # > 0: recommend only candidates whose predicted tolerance yield
+    #   ([tolerances] table, [analyses] limits) is at least this (0 = off)
+    yield_samples: int = 200  # Monte Carlo samples per candidate for min_yield
 
     @property
     def envelope(self) -> Envelope:
@@ -101,6 +104,10 @@ def search_config(cfg: Config, overrides: dict | None = None) -> SearchConfig:
     if not 0 < sc.objective_quantile <= 1:
         raise ConfigError(f"[search] objective_quantile = {sc.objective_quantile} must be in "
                           "(0, 1]")
+    if not 0 <= sc.min_yield <= 1:
+        raise ConfigError(f"[search] min_yield = {sc.min_yield} must be in [0, 1]")
+    if sc.yield_samples < 10:
+        raise ConfigError(f"[search] yield_samples = {sc.yield_samples} must be at least 10")
     if sc.n_trials < 1 or sc.top_k < 1:
         raise ConfigError("[search] n_trials and top_k must be at least 1")
     for k in ENVELOPE_FIELDS:

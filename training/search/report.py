@@ -41,6 +41,13 @@ def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
             best = rows[rows["candidate"] == _index_of(result)]
             _margin_map(best, sc, plots / "recommended_margin.png")
             _noise_over_envelope(best, base_rows, sc, plots / "noise_over_envelope.png")
+    if result.recommended is not None:
+        v = result.verified
+        result.recommended.to_toml(
+            folder / "recommended.toml",
+            note=f"recommended by search {result.study} (trial {v['trial']}): verified worst "
+                 f"OASPL {v['worst_oaspl_db']:.1f} dB, min margin {v['min_margin']:+.4f} over "
+                 f"{sc.envelope.n} envelope points; operating point set by the envelope")
     (folder / "report.md").write_text(_markdown(result, sc))
     log.info("search outputs in %s", folder)
     return folder
@@ -61,10 +68,19 @@ def _markdown(result, sc) -> str:
              + (f", mean - {sc.k_std} std" if sc.margin_source == "surrogate" else "") + ").",
              "", f"Physics simulations: {result.physics_simulations}.", ""]
     if result.recommended is not None:
-        lines += ["## Recommended design (verified)", "",
-                  markdown_table(pd.DataFrame([{k: getattr(result.recommended, k)
-                                                for k in sc.parameters}]).T.reset_index()
-                                 .rename(columns={"index": "parameter", 0: "value"})), ""]
+        edges = result.on_bounds()
+        rec = pd.DataFrame([{"parameter": k, "value": getattr(result.recommended, k),
+                             "searched range": "{:g}-{:g}".format(*result.bounds[k])
+                             if k in result.bounds else "",
+                             "on a bound": edges.get(k, "")} for k in sc.parameters])
+        lines += ["## Recommended design (verified)", "", markdown_table(rec), "",
+                  "Design file: [recommended.toml](recommended.toml) (`Design.from_toml`, or "
+                  "pass it to `poppet check`).", ""]
+        if edges:
+            lines += [f"**{len(edges)} parameter(s) sit on a bound of the searched space** ("
+                      + ", ".join(f"{k} {v}" for k, v in edges.items())
+                      + "): the optimum may lie outside it. Widen `[space]` there (and "
+                      "retrain) if the design allows.", ""]
     table = []
     for name, f in result.baselines.items():
         table.append({"design": name, **_fig_cells(f)})
@@ -79,7 +95,9 @@ def _markdown(result, sc) -> str:
                  "verified min margin": c["verified"]["min_margin"],
                  "self-excited points": c["verified"]["self_excited_points"],
                  "hard-excited points": c["verified"].get("hard_excited_points"),
-                 "feasible": c["verified"]["feasible"]} for c in result.candidates]
+                 "feasible": c["verified"]["feasible"],
+                 **({"predicted yield": c["verified"].get("predicted_yield")}
+                    if sc.min_yield > 0 else {})} for c in result.candidates]
         lines += ["## Candidates: predicted against verified", "",
                   markdown_table(pd.DataFrame(cand)), "",
                   "![predicted vs verified](plots/predicted_vs_verified.png)", ""]

@@ -56,6 +56,21 @@ class SearchResult:
     folder: Path | None = None
     pareto: list[dict] = field(default_factory=list)
     timings: dict = field(default_factory=dict)  # search_s, verify_s, trials_run_now
+    bounds: dict = field(default_factory=dict)  # searched parameter -> (lo, hi)
+
+    def on_bounds(self, fraction: float = 0.01) -> dict[str, str]:
+        """Recommended parameters within `fraction` of the span from a bound of the searched
+        space: where an engineer asks to widen the space."""
+        out = {}
+        if self.recommended is None:
+            return out
+        for k, (lo, hi) in self.bounds.items():
+            v, tol = getattr(self.recommended, k), fraction * (hi - lo)
+            if v <= lo + tol:
+                out[k] = f"at the lower bound {lo:g}"
+            elif v >= hi - tol:
+                out[k] = f"at the upper bound {hi:g}"
+        return out
 
     def recommended_geometry(self) -> dict | None:
         """The recommended design's parameters without the operating point (the envelope
@@ -93,6 +108,7 @@ class SearchResult:
 
     def to_dict(self) -> dict:
         return {"study": self.study, "recommended": self.recommended_geometry(),
+                "on_bounds": self.on_bounds(),
                 "verified": self.verified,
                 "candidates": self.candidates, "baselines": self.baselines,
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
@@ -239,7 +255,8 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     sims = {"search": 0, "baselines": 2 * n_pts, "verification": 0}
     if feasible.empty:
         msg = _none_predicted_feasible(trials, sc)
-        result = SearchResult(name, None, None, [], baselines, len(trials), sims, msg)
+        result = SearchResult(name, None, None, [], baselines, len(trials), sims, msg,
+                              bounds=bounds)
         if write:
             result.folder = write_outputs(result, st, trials, sc, pd.DataFrame(), base_rows)
         raise SearchInfeasible(msg)
@@ -256,12 +273,14 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     log.info("search %s: verified in %.1f s", name, time.perf_counter() - t1)
     sims["verification"] = len(top) * n_pts
     candidates = _candidates(top, figures, sc)
-    recommended, verified, msg = _recommend(candidates, n_pts)
+    if sc.min_yield > 0:
+        _add_yields(wb, candidates, sc)
+    recommended, verified, msg = _recommend(candidates, n_pts, sc.min_yield)
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),
                           sims, msg, pareto=candidates if sc.multi_objective else [],
                           timings={"search_s": round(search_s, 2),
                                    "verify_s": round(time.perf_counter() - t1, 2),
-                                   "trials_run_now": ran})
+                                   "trials_run_now": ran}, bounds=bounds)
     if write:
         result.folder = write_outputs(result, st, trials, sc, rows, base_rows)
         if dataset:
@@ -291,15 +310,37 @@ def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> lis
              "verified": f} for i, f in enumerate(figures)]
 
 
-def _recommend(candidates: list[dict], n_pts: int):
-    """(recommended design, its verified figures, message): the best verified-feasible one."""
+def _add_yields(wb, candidates: list[dict], sc: SearchConfig) -> None:
+    """The predicted tolerance yield of each verified-feasible candidate (surrogate Monte
+    Carlo over the [tolerances] table at every envelope point)."""
+    from training.analyses.common import settings
+    from training.analyses.tolerance import predicted_yield, tolerance_table
+
+    table, s = tolerance_table(), settings()
+    for c in candidates:
+        if c["verified"]["feasible"]:
+            d = Design.from_dict({k: v for k, v in c["design"].items() if k not in OPERATING})
+            c["verified"]["predicted_yield"] = predicted_yield(
+                wb, d, table, sc.yield_samples, sc.envelope, s.noise_limit_db, s.m_min,
+                sc.seed)
+    log.info("tolerance yields of the feasible candidates: %s",
+             [round(c["verified"].get("predicted_yield", float("nan")), 3) for c in candidates])
+
+
+def _recommend(candidates: list[dict], n_pts: int, min_yield: float = 0.0):
+    """(recommended design, its verified figures, message): the best verified-feasible one
+    (with min_yield > 0: among those whose predicted tolerance yield reaches it)."""
     ok = [c for c in candidates if c["verified"]["feasible"]]
+    if min_yield > 0:
+        ok = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= min_yield]
     if not ok:
+        why = (f" with a predicted tolerance yield of at least {min_yield:g}"
+               if min_yield > 0 else "")
         return None, None, (
             f"none of the {len(candidates)} predicted-feasible candidates held up in the "
-            "physics (margin, self- or hard excitation, or failed points); nothing is "
-            "recommended: more trials, a larger top_k or margin_source='surrogate' with a "
-            "larger k_std")
+            f"physics{why} (margin, self- or hard excitation, failed points or yield); nothing "
+            "is recommended: more trials, a larger top_k, a lower min_yield or "
+            "margin_source='surrogate' with a larger k_std")
     best = min(ok, key=lambda c: c["verified"]["objective_db"])
     v = best["verified"]
     msg = (f"recommended trial {best['trial']}: verified worst-case OASPL proxy "
