@@ -95,7 +95,12 @@ def search(args) -> int:
         return 1
     print(r.message)
     print(text_table(r.to_frame(), ".4g"))
+    edges = r.on_bounds()
+    if edges:
+        print("  on a bound of the searched space (widen [space] there?): "
+              + ", ".join(f"{k} {v}" for k, v in edges.items()))
     print(f"  physics simulations {r.physics_simulations}; outputs in {r.folder}")
+    print(f"  design file: {r.folder / 'recommended.toml'}")
     return 0
 
 
