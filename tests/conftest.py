@@ -54,3 +54,17 @@ def trained(tmp_path_factory):
         else:
             os.environ["ARTIFACTS_DIR"] = old
     return root, summary
+
+
+@pytest.fixture
+def wb(trained, tmp_path, monkeypatch):
+    """The trained model, loaded from a private copy of its artifacts (searches and analyses
+    write into that copy, under tmp_path / "art")."""
+    import shutil
+
+    from rom import Workbench
+
+    root, _ = trained
+    shutil.copytree(root, tmp_path / "art")
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
+    return Workbench.load(device="cpu")

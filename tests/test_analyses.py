@@ -1,7 +1,6 @@
 """Engineering analyses: design files, envelope check and comparison, stability maps (against
 the paper's map), sensitivity (against analytic Sobol indices), tolerance yield (against the
 physics), the search's yield option and bound flags, and their bad arguments."""
-import shutil
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -10,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from rom import Design, Workbench
+from rom import Design
 from rom.design_file import DesignFileError
 from training.analyses import (
     AnalysisError,
@@ -24,14 +23,6 @@ from training.analyses.tolerance import sample_designs
 
 QUICK = {"t_end_s": 0.02, "free_run_s": 0.02}
 POINT = {"flow_lpm": [7.0], "fluid_temp_c": [38.0], "ripple_freq_hz": [600.0]}
-
-
-@pytest.fixture
-def wb(trained, tmp_path, monkeypatch):
-    root, _ = trained
-    shutil.copytree(root, tmp_path / "art")
-    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
-    return Workbench.load(device="cpu")
 
 
 def test_design_file_round_trip_and_errors(tmp_path):

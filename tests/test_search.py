@@ -1,13 +1,12 @@
 """Design search: problem construction, resume, infeasible problems, verified outputs."""
 import json
-import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from data_gen import load_config, load_dataset
-from rom import Design, Workbench
+from rom import Design
 from training.search.config import Envelope, SearchConfig, search_config
 from training.search.runner import (
     SearchInfeasible,
@@ -19,15 +18,6 @@ from training.search.runner import (
 
 QUICK_SIM = {"t_end_s": 0.02, "free_run_s": 0.02}
 SMALL = {"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,), "ripple_freq_hz": (600.0,)}
-
-
-@pytest.fixture
-def wb(trained, tmp_path, monkeypatch):
-    """A private copy of the trained artifacts (searches write into it)."""
-    root, _ = trained
-    shutil.copytree(root, tmp_path / "art")
-    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
-    return Workbench.load(device="cpu")
 
 
 def test_envelope_frame_is_every_geometry_at_every_point():

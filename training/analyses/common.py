@@ -97,30 +97,10 @@ def check_parameter(name, what: str, allowed=NUMERIC_FIELDS) -> str:
 def envelope_of(envelope=None, cfg=None):
     """The search envelope of the config (default), or {"flow_lpm": [...], ...}."""
     from data_gen.config import load_config
-    from training.search.config import ENVELOPE_FIELDS, Envelope, search_config
+    from training.search.config import envelope_from, search_config
 
     base = search_config(cfg or load_config()).envelope
-    if envelope is None:
-        return base
-    if isinstance(envelope, Envelope):
-        return envelope
-    if not isinstance(envelope, dict):
-        raise AnalysisError(f"envelope must be a dict of {list(ENVELOPE_FIELDS)}, got "
-                            f"{type(envelope).__name__}")
-    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
-    if bad:
-        raise AnalysisError(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)}; "
-                            f"valid: {list(ENVELOPE_FIELDS)}")
-    values = {}
-    for k in ENVELOPE_FIELDS:
-        v = envelope.get(k, getattr(base, k))
-        v = (v,) if isinstance(v, (int, float)) else tuple(float(x) for x in v)
-        if not v:
-            raise AnalysisError(f"envelope {k} is empty; give at least one value")
-        for x in v:
-            Design(**{k: x})  # InvalidDesignError names the value and the range
-        values[k] = v
-    return Envelope(**values)
+    return base if envelope is None else envelope_from(envelope, base, AnalysisError)
 
 
 def at_envelope(designs: list[Design], env) -> pd.DataFrame:

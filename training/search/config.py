@@ -38,6 +38,39 @@ class Envelope:
         return len(self.flow_lpm) * len(self.fluid_temp_c) * len(self.ripple_freq_hz)
 
 
+def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> Envelope:
+    """An Envelope, or {"flow_lpm": [...], ...} (missing keys from `base`, default the
+    built-in envelope); unknown keys, empty lists, non-numbers and values a Design rejects
+    are `error`s naming them."""
+    import numpy as np
+
+    from rom.design import with_suggestions
+
+    if isinstance(envelope, Envelope):
+        return envelope
+    if not isinstance(envelope, dict):
+        raise error(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
+                    f"got {type(envelope).__name__}")
+    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
+    if bad:
+        raise error(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)} unknown; "
+                    f"valid keys: {list(ENVELOPE_FIELDS)}")
+    out = {k: getattr(base or Envelope(), k) for k in ENVELOPE_FIELDS}
+    for k, v in envelope.items():
+        vals = np.atleast_1d(np.asarray(v, dtype=object))
+        if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
+                                     and not isinstance(x, bool) and np.isfinite(x)
+                                     for x in vals):
+            raise error(f"envelope {k} = {v!r} must be a non-empty list of numbers")
+        for x in vals:
+            try:
+                Design(**{k: float(x)})
+            except ValueError as exc:
+                raise error(f"envelope {k}: {exc}") from None
+        out[k] = tuple(float(x) for x in vals)
+    return Envelope(**out)
+
+
 @dataclass(frozen=True)
 class SearchConfig:
     study: str = ""  # "" = "<model>-<champion version>"

@@ -16,7 +16,7 @@ from rom.artifacts import safe_name
 from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from training.search.config import SearchConfig
+from training.search.config import SearchConfig, envelope_from
 from training.search.problem import (
     baseline_geometries,
     constraint_values,
@@ -173,12 +173,11 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
 
     envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of the search
     settings ({"m_min": 0.1, "p_in_max_mpa": 3.0, "margin_source": "surrogate", ...})."""
-    from training.search.config import Envelope
 
     sc = sc or SearchConfig()
     changes: dict = {"n_trials": n_trials, **_checked_constraints(constraints)}
     if envelope is not None:
-        env = envelope if isinstance(envelope, Envelope) else _envelope_from(envelope)
+        env = envelope_from(envelope, error=SearchError)
         changes.update(flow_lpm=env.flow_lpm, fluid_temp_c=env.fluid_temp_c,
                        ripple_freq_hz=env.ripple_freq_hz)
     import dataclasses
@@ -191,34 +190,6 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
     with study_lock(name):
         return _optimize_locked(wb, name, sc, storage, progress, write, dataset,
                                 evaluate_options)
-
-
-def _envelope_from(envelope):
-    from training.search.config import ENVELOPE_FIELDS, Envelope
-
-    if not isinstance(envelope, dict):
-        raise SearchError(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
-                          f"got {type(envelope).__name__}")
-    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
-    if bad:
-        from rom.design import with_suggestions
-
-        raise SearchError(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)} unknown; "
-                          f"valid keys: {list(ENVELOPE_FIELDS)}")
-    out = {}
-    for k, v in envelope.items():
-        vals = np.atleast_1d(np.asarray(v, dtype=object))
-        if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
-                                     and not isinstance(x, bool) and np.isfinite(x)
-                                     for x in vals):
-            raise SearchError(f"envelope {k} = {v!r} must be a non-empty list of numbers")
-        for x in vals:
-            try:
-                Design(**{k: float(x)})
-            except ValueError as exc:
-                raise SearchError(f"envelope {k}: {exc}") from None
-        out[k] = tuple(float(x) for x in vals)
-    return Envelope(**out)
 
 
 def _checked_constraints(constraints) -> dict:
