@@ -1,5 +1,5 @@
 """The design of a poppet valve: public parameter names (units in the name), nominal values of
-PHYSICS.md §5, and validation.
+PHYSICS.md §5 (docs/outputs.md), and validation.
 
 Validation is written once, vectorized over columns (`validation_messages`), so that a single
 `Design` raises and a batch can turn invalid rows into status rows.
@@ -168,7 +168,8 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Design:
-    """One poppet-valve design; every field carries its unit in its name (PHYSICS.md §5).
+    """One poppet-valve design; every field carries its unit in its name (docs/outputs.md
+    lists them, `Design().describe()` prints them).
 
     >>> Design().replace(orifice_diameter_mm=2.0).orifice_diameter_mm
     2.0

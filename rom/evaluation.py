@@ -1,4 +1,4 @@
-"""`evaluate`: every output of PHYSICS.md §4 for a batch of designs, one row per design.
+"""`evaluate`: every output (docs/outputs.md) for a batch of designs, one row per design.
 
 A design that cannot be evaluated (invalid, no equilibrium, solver failure) is a row with a
 non-"ok" `status` and a `message`; the other rows are unaffected.
@@ -105,7 +105,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              background_db: float = BACKGROUND_DB, chunk_size: int = 1024,
              simulate: bool = True, solver_options: dict | None = None,
              free_run_s: float = FREE_RUN_S, hard_excitation: bool = True) -> pd.DataFrame:
-    """Design columns followed by the outputs of PHYSICS.md §4, one row per design.
+    """Design columns followed by the outputs (docs/outputs.md), one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
     method: "fast" (compiled adaptive ROS2, parallel over designs) or "reference" (LSODA).

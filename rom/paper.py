@@ -183,7 +183,7 @@ def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map,
                  bistable_example: str | None = None) -> str:
     d_grid, q_grid, margin, hard_map = margin_map
     lines = ["# The paper, reproduced", "",
-             "Nominal design of PHYSICS.md §5 (7 L/min, 1 mm stroke, jet force coefficient 0.5).",
+             "Nominal design (docs/model.md; 7 L/min, 1 mm stroke, jet force coefficient 0.5).",
              "", markdown_table(table), ""]
     se = table["self_excited"].astype(bool).to_numpy()
     drop = table["oaspl_proxy_db"].iloc[-1] - table["oaspl_proxy_db"].iloc[0]

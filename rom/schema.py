@@ -1,4 +1,4 @@
-"""The output schema of `evaluate` (PHYSICS.md §4): every column's unit and meaning, in order.
+"""The output schema of `evaluate` (docs/outputs.md): every column's unit and meaning, in order.
 One home: the dataset store, the docs and the plots read their units from here."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Nonlinear time simulation of one design (PHYSICS.md §4): from rest on the seat with
+"""Nonlinear time simulation of one design (docs/model.md): from rest on the seat with
 p1 = p2 = p3 = p_t, supply Qin(t) from t = 0."""
 
 from __future__ import annotations
