@@ -99,7 +99,8 @@ def search(args) -> int:
     if edges:
         print("  on a bound of the searched space (widen [space] there?): "
               + ", ".join(f"{k} {v}" for k, v in edges.items()))
-    print(f"  physics simulations {r.physics_simulations}; outputs in {r.folder}")
+    sims = ", ".join(f"{v} {k}" for k, v in r.physics_simulations.items())
+    print(f"  physics simulations: {sims}; outputs in {r.folder}")
     print(f"  design file: {r.folder / 'recommended.toml'}")
     return 0
 
