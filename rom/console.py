@@ -111,13 +111,14 @@ class Progress:
             self._log()
 
     def _log(self, final: bool = False) -> None:
+        self._logged_n = self.n
         self._last = now = time.perf_counter()
         el = now - self.t0
         rate = self.n / el if el > 0 else 0.0
         done = f"{self.n}/{self.total}" if self.total else f"{self.n}"
         pct = f" ({100 * self.n / self.total:.0f}%)" if self.total else ""
         left = ""
-        if not final and self.total and rate > 0:
+        if not final and self.total and rate > 0 and self.n < self.total:
             left = f", about {_duration((self.total - self.n) / rate)} left"
         tail = f"; {self.postfix}" if self.postfix else ""
         log.info("%s: %s %s%s in %s, %.3g %s/s%s%s", self.desc, done, self.unit, pct,
@@ -127,7 +128,7 @@ class Progress:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
-        elif not self.silent and self.n:
+        elif not self.silent and self.n and getattr(self, "_logged_n", None) != self.n:
             self._log(final=True)
         self.silent = True
 

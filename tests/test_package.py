@@ -141,7 +141,7 @@ def test_progress_is_periodic_log_lines_without_a_terminal(caplog):
             for _ in range(4):
                 bar.update(25, "2/4 chunks stored")
     lines = [r.getMessage() for r in caplog.records]
-    assert len(lines) == 5  # every update (interval 0) and the final one
+    assert len(lines) == 4  # every update (interval 0); the last one is not repeated
     assert lines[0].startswith("dataset demo: 25/100 designs (25%)") and "left" in lines[0]
     assert lines[-1].startswith("dataset demo: 100/100 designs (100%)")
     assert stream.getvalue() == ""  # no bar drawn
