@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from rom.batch import prepare
-from rom.options import InvalidOptionError, number_option
+from rom.errors import InvalidOptionError, number_option
 from rom.physics.acoustics import (
     BACKGROUND_DB,
     FREE_RUN_S,

@@ -77,7 +77,7 @@ class Trajectory:
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
              fs_hz: float = SAMPLE_RATE_HZ) -> Trajectory:
     """Simulate one design over [0, t_end_s], sampled at fs_hz."""
-    from rom.options import number_option
+    from rom.errors import number_option
 
     t_end_s = number_option("t_end_s", t_end_s, 0, 10, lo_open=True, unit="s")
     fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")

@@ -18,8 +18,7 @@ from data_gen import ConfigError, generate, load_config
 from data_gen.store import DatasetStore
 from rom import Design, InvalidDesignError, evaluate
 from rom.artifacts import safe_name, writer_lock
-from rom.errors import InvalidNameError, LockedError, WorkbenchError
-from rom.options import InvalidOptionError
+from rom.errors import InvalidNameError, InvalidOptionError, LockedError, WorkbenchError
 from rom.surrogate.model import RegistryError
 from rom.surrogate.registry import load_champion, model_dir
 

@@ -11,7 +11,7 @@ A design that fails is flagged in `status`; the others go on.
 
 from __future__ import annotations
 
-from rom.options import InvalidOptionError
+from rom.errors import InvalidOptionError
 from rom.solvers.fast import integrate_fast, refined_options
 from rom.solvers.reference import integrate_reference
 from rom.solvers.run import Run, rest_state, sample_times
