@@ -44,6 +44,9 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
   poppet config > my.toml             # the embedded defaults, to copy and edit
   poppet config --set dataset.n=100   # the resolved config after overrides
   poppet dataset --config my.toml""",
+    "where": """examples:
+  poppet where                        # ./artifacts of this folder, or $ARTIFACTS_DIR
+  ARTIFACTS_DIR=/data/poppet poppet where""",
     "check": """examples:
   poppet check nominal
   poppet check artifacts/search/<study>/recommended.toml --flow 2 7 12 --temp 40""",
