@@ -19,7 +19,13 @@ from rom.batch import prepare
 from rom.console import markdown_table
 from rom.design import Design
 from rom.evaluation import evaluate
-from rom.physics.acoustics import SAMPLE_RATE_HZ, a_weighting_db, psd
+from rom.physics.acoustics import (
+    BACKGROUND_DB,
+    SAMPLE_RATE_HZ,
+    TRANSMISSION_LOSS_DB,
+    a_weighting_db,
+    psd,
+)
 from rom.physics.attractors import HARD_X_PP_FRACTION, released_free_run
 from rom.physics.stability import linearize
 from rom.solvers import integrator, rest_state
@@ -108,6 +114,55 @@ def fig_spectra(t, runs, path, fs_hz=SAMPLE_RATE_HZ):
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, which="both")
     fig.savefig(path, dpi=120)
+
+
+COCKPIT_BANDS_HZ = (200, 250, 315, 400, 500, 630, 800)
+
+
+def fig_third_octave(t, runs, path, fs_hz=SAMPLE_RATE_HZ) -> pd.DataFrame:
+    """1/3-octave spectra (A-weighted proxy levels, rom.physics.bands) of 1.8 against 2.5 mm
+    at 7 L/min, the cockpit bands shaded; returns the levels (band_hz x diameter)."""
+    from rom.physics.bands import NOMINAL_HZ, band_levels_db
+
+    window = t >= t[-1] / 2
+    table = pd.DataFrame({"band_hz": NOMINAL_HZ})
+    for d in (1.8, 2.5):
+        f, pxx = psd(runs[d][window, 4], fs_hz)
+        table[f"{d} mm"] = band_levels_db(f, pxx, TRANSMISSION_LOSS_DB)
+    fig = _figure(figsize=(9, 4.2))
+    ax = fig.subplots()
+    pos = np.arange(len(NOMINAL_HZ))
+    cockpit = np.isin(table["band_hz"], COCKPIT_BANDS_HZ)
+    ax.axvspan(pos[cockpit][0] - 0.5, pos[cockpit][-1] + 0.5, color="0.92", zorder=0,
+               label="cockpit bands 200-800 Hz")
+    for k, d in enumerate((1.8, 2.5)):
+        lev = table[f"{d} mm"].to_numpy()
+        ax.bar(pos + (k - 0.5) * 0.4, np.where(np.isfinite(lev), lev, np.nan) + 20, 0.4,
+               bottom=-20, label=f"4 x {d} mm")
+    ax.axhline(BACKGROUND_DB, color="k", ls=":", lw=1, label=f"background {BACKGROUND_DB:g} dB")
+    ax.set_xticks(pos, [f"{b:g}" for b in NOMINAL_HZ], rotation=60, fontsize=7)
+    ax.set(xlabel="1/3-octave band, nominal centre [Hz]", ylim=(-20, None),
+           ylabel="A-weighted band level, proxy [dB(A)]",
+           title="p3 1/3-octave spectra at 7 L/min (transmission loss applied, no background)")
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    fig.savefig(path, dpi=120)
+    return table
+
+
+def third_octave_lines(toct: pd.DataFrame) -> list[str]:
+    from rom.physics.bands import broadband_db
+
+    lev = {d: toct[f"{d} mm"].to_numpy() for d in (1.8, 2.5)}
+    band = {d: broadband_db(v, BACKGROUND_DB, COCKPIT_BANDS_HZ) for d, v in lev.items()}
+    total = {d: broadband_db(v, BACKGROUND_DB) for d, v in lev.items()}
+    return ["", "## 1/3-octave spectra (third_octave.png, third_octave.csv)", "",
+            f"- At 7 L/min the cockpit bands 200-800 Hz fall by {band[2.5] - band[1.8]:.1f} dB "
+            f"from 2.5 to 1.8 mm ({band[2.5]:.1f} to {band[1.8]:.1f} dB), the OASPL proxy by "
+            f"{total[2.5] - total[1.8]:.1f} dB ({total[2.5]:.1f} to {total[1.8]:.1f} dB); the "
+            "paper's cockpit result: more than 20 dB(A) less in 200-800 Hz. The power sums of "
+            "the bands are the table's band_200_800_db and oaspl_proxy_db."]
 
 
 def stability_map(path, method: str = "fast", n_grid: int = 81):
@@ -289,6 +344,8 @@ def reproduce(out: Path | None = None, method: str = "fast") -> Path:
     fig_p2_time(run.t, runs, out / "p2_time.png")
     fig_oaspl_sweep(sweep, out / "oaspl_vs_diameter.png")
     fig_spectra(run.t, runs, out / "p3_spectra.png")
+    toct = fig_third_octave(run.t, runs, out / "third_octave.png")
+    toct.to_csv(out / "third_octave.csv", index=False)
     log.info("stability map with hard-excitation region")
     margin_map = stability_map(out / "stability_map.png", method)
     example = _bistable_example(sweep, margin_map)
@@ -299,7 +356,8 @@ def reproduce(out: Path | None = None, method: str = "fast") -> Path:
                    Design(orifice_diameter_mm=d_ex, flow_lpm=q_ex), **designs}
     fig_released_runs(designs, out / "released_runs.png", method)
     name = next(iter(designs)) if example is not None else None
-    (out / "summary.md").write_text(summary_text(table, sweep, margin_map, name))
+    (out / "summary.md").write_text(summary_text(table, sweep, margin_map, name)
+                                    + "\n".join(third_octave_lines(toct)) + "\n")
     log.info("wrote %s in %.0f s", out, time.perf_counter() - t0)
     return out
 
