@@ -8,8 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.batch import design_frame
-from rom.design import FIELD_BY_NAME, FIELDS
+from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, FIELDS
 from rom.evaluation import evaluate
 from rom.schema import OUTPUT_UNITS
 from rom.surrogate.model import Surrogate
@@ -61,21 +60,20 @@ class Workbench:
         designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
         holding every trained design column. with_design=False leaves the design columns out
         (the search's batched calls)."""
-        pred = self.surrogate.predict(designs, warn=warn)
-        units = prediction_units(pred.columns)
+        cols = self.surrogate.features.query_columns(designs)
+        pred = self.surrogate.predict_columns(cols, warn=warn)
+        units = prediction_units(pred)
         if with_design:
-            design = design_frame(designs)
+            design = {k: cols[k] for k in DESIGN_COLUMNS}
             for k in INTEGER_FIELDS:  # one dtype whatever the query's form
-                if np.isfinite(design[k].to_numpy(float)).all():
+                if np.isfinite(design[k]).all():
                     design[k] = design[k].astype("int64")
-            pred.index = design.index
-            units = {**{k: FIELD_BY_NAME[k].unit for k in design.columns
-                        if k in FIELD_BY_NAME}, **units}
-            pred = pd.concat([design, pred], axis=1)
-        elif isinstance(designs, pd.DataFrame):
-            pred.index = designs.index
-        pred.attrs["units"] = units
-        return pred
+            units = {**{k: FIELD_BY_NAME[k].unit for k in design if k in FIELD_BY_NAME},
+                     **units}
+            pred = {**design, **pred}
+        out = pd.DataFrame(pred, index=getattr(cols, "index", None))
+        out.attrs["units"] = units
+        return out
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
         """The physics (fast simulator by default): exactly `rom.evaluate`."""

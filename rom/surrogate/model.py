@@ -49,7 +49,10 @@ class Surrogate:
         stability_margin_rom, p_in_mpa_rom and in_domain per design.
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
-        cols = self.features.query_columns(designs)
+        return pd.DataFrame(self.predict_columns(self.features.query_columns(designs), warn))
+
+    def predict_columns(self, cols, warn: bool = True) -> dict[str, np.ndarray]:
+        """predict() on design columns (features.query_columns), as a dict of arrays."""
         x, rom, usable, in_domain = self.features.transform(cols)
         n = len(x)
         out = {}
@@ -79,8 +82,8 @@ class Surrogate:
             k = int((~in_domain).sum())
             warnings.warn(f"{k} of {n} designs lie outside the trained design space "
                           f"(in_domain=False); the learned predictions there are extrapolations",
-                          OutOfDomainWarning, stacklevel=3)
-        return pd.DataFrame(out)
+                          OutOfDomainWarning, stacklevel=4)
+        return out
 
     # ---- the files of a version folder ---------------------------------------------------
     def save(self, folder: Path) -> list[str]:
