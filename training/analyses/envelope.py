@@ -138,12 +138,12 @@ def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float, m_min: float) 
     for j, t in enumerate(temps):
         for k, (label, r) in enumerate(rows[rows["fluid_temp_c"] == t].groupby(
                 "design", sort=False)):
-            g = r.groupby("flow_lpm")
+            excited = (r["self_excited"].fillna(True).astype(bool)
+                       | r["hard_excited"].fillna(False).astype(bool))
+            g = r.assign(excited=excited).groupby("flow_lpm")
             margin = g["stability_margin"].min()
             noise = g["oaspl_worst_db"].max()
-            bad = g.apply(lambda s: bool(s["self_excited"].fillna(True).astype(bool).any()
-                                         or s["hard_excited"].fillna(False).astype(bool).any()),
-                          include_groups=False)
+            bad = g["excited"].any()
             for ax, y in ((axes[0, j], margin), (axes[1, j], noise)):
                 ax.plot(y.index, y.to_numpy(), "-", color=f"C{k}", label=label)
                 ax.plot(y.index[~bad], y[~bad], "o", color=f"C{k}")

@@ -217,10 +217,11 @@ def _noise_over_envelope(best: pd.DataFrame, base_rows: pd.DataFrame, sc, path: 
     for ax, t in zip(axes, temps):
         for name, rows, color in designs:
             sub = rows[rows["fluid_temp_c"] == t]
-            g = sub.groupby("flow_lpm")
+            excited = (sub["self_excited"].fillna(True).astype(bool)
+                       | sub["hard_excited"].fillna(True).astype(bool))
+            g = sub.assign(excited=excited).groupby("flow_lpm")
             level = g["oaspl_worst_db"].max()
-            bad = (g["self_excited"].apply(lambda s: s.fillna(True).astype(bool).any())
-                   | g["hard_excited"].apply(lambda s: s.fillna(True).astype(bool).any()))
+            bad = g["excited"].any()
             ax.plot(level.index, level.to_numpy(), "-", color=color, label=name)
             ax.plot(level.index[~bad], level[~bad], "o", color=color)
             ax.plot(level.index[bad], level[bad], "o", mfc="none", color=color)
