@@ -24,6 +24,7 @@ from rom.physics.acoustics import (
     window_metrics,
 )
 from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
+from rom.physics.bands import spectrum_columns
 from rom.physics.paper_rom import paper_rom_batch
 from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
@@ -60,6 +61,8 @@ def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
     free = run_fn(p.without_ripple(), y_end, t_end_s, t_end_s + free_run_s, fs_hz)
     flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
     cols["self_excited"], cols["free_run_zeta"] = flag, zeta
+    cols.update(spectrum_columns(y[:, :, 0], y[:, :, 4], fs_hz, p.wr / (2 * np.pi),
+                                 transmission_loss_db, flag))
     status = np.where(ok, free.status, forced.status)
     message = np.where(ok, free.message, forced.message)
     return cols, status, message

@@ -3,6 +3,8 @@ One home: the dataset store, the docs and the plots read their units from here."
 
 from __future__ import annotations
 
+from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
+
 PROXY = "dB(A) re 20 uPa, proxy"
 OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "status": ("code", "'ok' or a failure code"),
@@ -39,6 +41,22 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "released_oaspl_db": (PROXY, "OASPL proxy of the ripple-on released run"),
     "released_band_db": (PROXY, "200-800 Hz band level of the ripple-on released run"),
 }
+# The p3 spectrum of the run from rest (rom.physics.bands): 1/3-octave band levels and tones.
+SPECTRUM_SCHEMA: dict[str, tuple[str, str]] = {
+    **{name: (PROXY, f"A-weighted level of p3 in the 1/3-octave band {nominal:g} Hz (IEC "
+                     "61260-1, base 10), no background (a broadband level adds it once); "
+                     "floored at -20 dB")
+       for name, nominal in zip(BAND_COLUMNS, NOMINAL_HZ)},
+    "tone_freq_hz": ("Hz", "fundamental of the limit cycle (largest peak of the spool motion's "
+                           "PSD, refined); self-excited designs only"),
+    "tone_h1_db": (PROXY, "level of the limit cycle's fundamental line in p3 (+-2 Welch bins, "
+                          "+-40 Hz: a line closer than that to another includes it)"),
+    "tone_h2_db": (PROXY, "level of its second harmonic"),
+    "tone_h3_db": (PROXY, "level of its third harmonic"),
+    "ripple_line_db": (PROXY, "level of the p3 line at the ripple frequency (every design)"),
+}
+OUTPUT_SCHEMA.update(SPECTRUM_SCHEMA)
+SPECTRUM_COLUMNS: tuple[str, ...] = tuple(SPECTRUM_SCHEMA)
 OUTPUT_COLUMNS: tuple[str, ...] = tuple(OUTPUT_SCHEMA)
 # Columns a dataset or an evaluate() result carries besides the design and the outputs.
 BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {

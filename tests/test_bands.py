@@ -83,3 +83,36 @@ def test_paper_cockpit_bands_fall_by_over_20_db_from_2_5_to_1_8_mm(tmp_path):
     assert cockpit[2.5] - cockpit[1.8] > 20.0
     ev = evaluate(designs, hard_excitation=False)
     np.testing.assert_allclose([cockpit[1.8], cockpit[2.5]], ev["band_200_800_db"], atol=1e-6)
+
+
+def test_evaluate_carries_the_spectrum_and_it_sums_to_the_proxies(trained, monkeypatch):
+    from data_gen import load_dataset
+    from data_gen.generate import REQUIRED_COLUMNS
+    from rom import Design, evaluate
+    from rom.physics.bands import BAND_FLOOR_DB, TONE_COLUMNS
+    from rom.schema import SPECTRUM_COLUMNS
+
+    df = evaluate([Design(orifice_diameter_mm=d) for d in (1.8, 2.0, 2.5)])
+    levels = df[list(BAND_COLUMNS)].to_numpy(float)
+    assert (levels >= BAND_FLOOR_DB).all()
+    cockpit = broadband_db(levels, 40.0, (200, 250, 315, 400, 500, 630, 800))
+    np.testing.assert_allclose(cockpit, df["band_200_800_db"], atol=1e-3)
+    np.testing.assert_allclose(broadband_db(levels, 40.0), df["oaspl_proxy_db"], atol=0.2)
+    se = df["self_excited"].astype(bool).to_numpy()
+    assert list(se) == [False, True, True]
+    assert np.isnan(df["tone_freq_hz"][0])  # a stable valve has no limit cycle
+    # the limit cycle's fundamental: near the linear frequency, and its line is the loudest
+    # thing in its band (2.5 mm: 881 Hz, in the 800 Hz band just below its 891 Hz edge)
+    f0 = df["tone_freq_hz"].to_numpy()[se]
+    assert np.all(np.abs(f0 / df["freq_hz"].to_numpy()[se] - 1) < 0.5)
+    assert 860 < f0[-1] < 891
+    assert df["tone_h1_db"][2] == pytest.approx(df["toct_800hz_db"][2], abs=1.5)
+    # the stable valve's noise is its ripple line (600 Hz, in the 630 Hz band)
+    assert df["ripple_line_db"][0] == pytest.approx(df["toct_630hz_db"][0], abs=0.1)
+    assert df["ripple_line_db"][0] == pytest.approx(df["oaspl_proxy_db"][0], abs=0.5)
+    # the dataset keeps them; datasets made before them still load
+    assert set(SPECTRUM_COLUMNS) == set(BAND_COLUMNS) | set(TONE_COLUMNS)
+    assert not set(SPECTRUM_COLUMNS) & set(REQUIRED_COLUMNS)
+    monkeypatch.setenv("ARTIFACTS_DIR", str(trained[0]))
+    train = load_dataset("default", "train")
+    assert set(SPECTRUM_COLUMNS) <= set(train.columns)

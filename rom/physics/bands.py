@@ -23,6 +23,12 @@ def band_name(nominal_hz: float) -> str:
 
 
 BAND_COLUMNS = tuple(band_name(f) for f in NOMINAL_HZ)
+# The stored band levels are floored here (dB(A) proxy): a band holding no PSD bin or no power
+# reads this, not -inf; 27 floored bands add 1e-4 dB to a 40 dB background.
+BAND_FLOOR_DB = -20.0
+TONE_COLUMNS = ("tone_freq_hz", "tone_h1_db", "tone_h2_db", "tone_h3_db", "ripple_line_db")
+HARMONICS = 3
+_LINE_HALF_BINS = 2  # a Hann-windowed line spreads over +-2 bins
 
 
 def band_index(f_hz: np.ndarray) -> np.ndarray:
@@ -60,3 +66,56 @@ def broadband_db(levels_db, background_db: float, bands=None) -> np.ndarray:
     if bands is not None:
         levels = levels[..., [NOMINAL_HZ.index(b) for b in bands]]
     return 10 * np.log10((10 ** (levels / 10)).sum(axis=-1) + 10 ** (background_db / 10))
+
+
+def line_level_db(f, pxx, f_line, transmission_loss_db: float) -> np.ndarray:
+    """A-weighted level [dB re 20 uPa] minus the transmission loss of the spectral line at
+    f_line (per design; NaN where not finite or beyond the PSD): the power of the Welch bins
+    within +-2 bins of it."""
+    df = f[1] - f[0]
+    f_line = np.asarray(f_line, dtype=float)
+    centre = np.where(np.isfinite(f_line), np.round(f_line / df), -1).astype(int)
+    w = 10 ** (a_weighting_db(f) / 10)
+    power = np.zeros(len(f_line))
+    for o in range(-_LINE_HALF_BINS, _LINE_HALF_BINS + 1):
+        j = centre + o
+        inside = (j >= 1) & (j < len(f))
+        idx = np.where(inside, j, 0)
+        power += np.where(inside, pxx[np.arange(len(f_line)), idx] * w[idx], 0.0)
+    with np.errstate(divide="ignore"):
+        level = 10 * np.log10(power * df / P_REF_PA**2) - transmission_loss_db
+    return np.where((centre >= 1) & (centre < len(f)), level, np.nan)
+
+
+def fundamental_hz(x, fs_hz: float) -> np.ndarray:
+    """Frequency of the largest peak of the spool motion's PSD (20 Hz and up), refined by a
+    parabola through the log PSD of its three bins: the limit cycle's fundamental."""
+    from rom.physics.acoustics import psd
+
+    f, pxx = psd(x, fs_hz)
+    start = int(np.searchsorted(f, 20.0))
+    k = start + np.argmax(pxx[:, start:-1], axis=1)
+    rows = np.arange(len(k))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b, c = (np.log(pxx[rows, k + o]) for o in (-1, 0, 1))
+        shift = np.clip(0.5 * (a - c) / (a - 2 * b + c), -0.5, 0.5)
+    return f[k] + np.where(np.isfinite(shift), shift, 0.0) * (f[1] - f[0])
+
+
+def spectrum_columns(x, p3, fs_hz: float, ripple_hz, transmission_loss_db: float,
+                     self_excited) -> dict[str, np.ndarray]:
+    """The 1/3-octave band levels (floored at BAND_FLOOR_DB) of p3 over the window, the limit
+    cycle's fundamental and its first harmonics' levels (self-excited designs; NaN
+    otherwise), and the level of the ripple line (every design)."""
+    from rom.physics.acoustics import psd
+
+    f, pxx = psd(p3, fs_hz)
+    levels = np.maximum(band_levels_db(f, pxx, transmission_loss_db), BAND_FLOOR_DB)
+    out = {name: levels[:, j] for j, name in enumerate(BAND_COLUMNS)}
+    se = np.asarray(self_excited, dtype=bool)
+    f0 = np.where(se, fundamental_hz(x, fs_hz), np.nan)
+    out["tone_freq_hz"] = f0
+    for h in range(1, HARMONICS + 1):
+        out[f"tone_h{h}_db"] = line_level_db(f, pxx, h * f0, transmission_loss_db)
+    out["ripple_line_db"] = line_level_db(f, pxx, ripple_hz, transmission_loss_db)
+    return out
