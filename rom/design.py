@@ -150,8 +150,9 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     flag(stroke >= x_max, lambda i: (
         f"max_stroke_mm={stroke[i]:g} must be below {x_max[i]:.3g} mm, where the frustum "
         "seat area of Eq. (4) stops growing with the opening"))
-    v3 = num["return_volume_cm3"] * 1e3  # mm^3
-    swept = math.pi / 4 * d3**2 * stroke
+    with np.errstate(over="ignore", invalid="ignore"):  # out-of-range rows are flagged above
+        v3 = num["return_volume_cm3"] * 1e3  # mm^3
+        swept = math.pi / 4 * d3**2 * stroke
     flag(v3 <= 2 * swept, lambda i: (
         f"return_volume_cm3={num['return_volume_cm3'][i]:g} must exceed twice the volume the "
         f"spool sweeps over its stroke ({2 * swept[i] / 1e3:.3g} cm3)"))
