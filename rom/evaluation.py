@@ -20,6 +20,7 @@ from rom.physics.acoustics import (
     MIN_FREE_RUN_S,
     SAMPLE_RATE_HZ,
     TRANSMISSION_LOSS_DB,
+    psd,
     self_excited,
     window_metrics,
 )
@@ -54,14 +55,15 @@ def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
     """The run from rest (window metrics) and its ripple-free continuation (self_excited)."""
     forced = run_fn(p, rest_state(p), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
+    p3_psd = psd(y[:, :, 4], fs_hz)  # shared by the broadband proxies and the bands
     cols = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
-                          transmission_loss_db, background_db)
+                          transmission_loss_db, background_db, p3_psd)
     ok = forced.status == "ok"
     y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
     free = run_fn(p.without_ripple(), y_end, t_end_s, t_end_s + free_run_s, fs_hz)
     flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
     cols["self_excited"], cols["free_run_zeta"] = flag, zeta
-    cols.update(spectrum_columns(y[:, :, 0], y[:, :, 4], fs_hz, p.wr / (2 * np.pi),
+    cols.update(spectrum_columns(y[:, :, 0], p3_psd, fs_hz, p.wr / (2 * np.pi),
                                  transmission_loss_db, flag))
     status = np.where(ok, free.status, forced.status)
     message = np.where(ok, free.message, forced.message)

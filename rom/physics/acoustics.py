@@ -61,9 +61,11 @@ def count_impacts(x, x_max):
 
 def window_metrics(x, p2, p3, x_max, fs_hz: float,
                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
-                   background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
-    """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4."""
-    f, pxx = psd(p3, fs_hz)
+                   background_db: float = BACKGROUND_DB,
+                   p3_psd=None) -> dict[str, np.ndarray]:
+    """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4.
+    p3_psd: psd(p3, fs_hz) when the caller has it already (it is not computed again)."""
+    f, pxx = psd(p3, fs_hz) if p3_psd is None else p3_psd
     audible = f >= OASPL_BAND_HZ[0]
     peak = f[audible][np.argmax(pxx[..., audible], axis=-1)]
     return {

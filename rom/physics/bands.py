@@ -102,14 +102,13 @@ def fundamental_hz(x, fs_hz: float) -> np.ndarray:
     return f[k] + np.where(np.isfinite(shift), shift, 0.0) * (f[1] - f[0])
 
 
-def spectrum_columns(x, p3, fs_hz: float, ripple_hz, transmission_loss_db: float,
+def spectrum_columns(x, p3_psd, fs_hz: float, ripple_hz, transmission_loss_db: float,
                      self_excited) -> dict[str, np.ndarray]:
-    """The 1/3-octave band levels (floored at BAND_FLOOR_DB) of p3 over the window, the limit
-    cycle's fundamental and its first harmonics' levels (self-excited designs; NaN
-    otherwise), and the level of the ripple line (every design)."""
-    from rom.physics.acoustics import psd
-
-    f, pxx = psd(p3, fs_hz)
+    """From the spool motion x and the window's p3 PSD (f, pxx) = psd(p3, fs_hz): the
+    1/3-octave band levels (floored at BAND_FLOOR_DB), the limit cycle's fundamental and its
+    first harmonics' levels (self-excited designs; NaN otherwise), and the level of the ripple
+    line (every design)."""
+    f, pxx = p3_psd
     levels = np.maximum(band_levels_db(f, pxx, transmission_loss_db), BAND_FLOOR_DB)
     out = {name: levels[:, j] for j, name in enumerate(BAND_COLUMNS)}
     se = np.asarray(self_excited, dtype=bool)

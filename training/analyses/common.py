@@ -8,6 +8,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from rom.artifacts import artifacts_dir, safe_name
@@ -103,15 +104,17 @@ def envelope_of(envelope=None, cfg=None):
     return base if envelope is None else envelope_from(envelope, base, AnalysisError)
 
 
-def at_envelope(designs: list[Design], env) -> pd.DataFrame:
-    """Every design at every envelope point (design-major), with a `design_index` column."""
+def at_envelope(designs, env) -> pd.DataFrame:
+    """Every design (a list of Designs, or a frame of full design rows) at every envelope
+    point, design-major, with a `design_index` column."""
+    frame = (pd.DataFrame([d.to_dict() for d in designs]) if isinstance(designs, list)
+             else designs.reset_index(drop=True))
     pts = env.points()
-    rows = []
-    for i, d in enumerate(designs):
-        base = d.to_dict()
-        for _, pt in pts.iterrows():
-            rows.append({**base, **pt.to_dict(), "design_index": i})
-    return pd.DataFrame(rows)
+    rows = frame.loc[frame.index.repeat(len(pts))].reset_index(drop=True)
+    for c in pts.columns:
+        rows[c] = np.tile(pts[c].to_numpy(), len(frame))
+    rows["design_index"] = np.repeat(np.arange(len(frame)), len(pts))
+    return rows
 
 
 def unit(name: str) -> str:

@@ -21,6 +21,7 @@ from training.analyses.common import (
     AnalysisResult,
     analysis_folder,
     as_design,
+    at_envelope,
     check_parameter,
     design_label,
     envelope_of,
@@ -96,7 +97,7 @@ def _wilson(k: int, n: int) -> tuple[float, float]:
 def predicted_pass(wb, samples: pd.DataFrame, env, limit_db: float, m_min: float):
     """Per sample: passes at every envelope point (exact ROM margin > m_min, p_hard < 0.5,
     predicted worst noise <= limit), its min margin and worst predicted noise."""
-    frame = _expand(samples, env)
+    frame = at_envelope(samples, env)
     pred = wb.predict(frame.drop(columns="design_index"), warn=False, with_design=False)
     k = env.n
     margin = pred["stability_margin_rom"].to_numpy(float).reshape(-1, k)
@@ -108,15 +109,6 @@ def predicted_pass(wb, samples: pd.DataFrame, env, limit_db: float, m_min: float
     ok = np.isfinite(margin).all(1) & np.isfinite(noise).all(1)
     passed = ok & (margin > m_min).all(1) & (hard < 0.5).all(1) & (noise <= limit_db).all(1)
     return passed, np.nanmin(margin, 1), np.nanmax(noise, 1)
-
-
-def _expand(samples: pd.DataFrame, env) -> pd.DataFrame:
-    pts = env.points()
-    rows = samples.loc[samples.index.repeat(len(pts))].reset_index(drop=True)
-    for c in pts.columns:
-        rows[c] = np.tile(pts[c].to_numpy(), len(samples))
-    rows["design_index"] = np.repeat(np.arange(len(samples)), len(pts))
-    return rows
 
 
 def predicted_yield(wb, design: Design, table: dict, n: int, env, limit_db: float,
@@ -135,7 +127,7 @@ def _worst_corner(design: Design, table: dict, env):
     corners = pd.DataFrame([base] * len(signs))
     for j, k in enumerate(names):
         corners[k] = base[k] + signs[:, j] * _half_width(design, k, table[k])
-    r = evaluate(_expand(corners, env).drop(columns="design_index"), simulate=False)
+    r = evaluate(at_envelope(corners, env).drop(columns="design_index"), simulate=False)
     m = r["stability_margin"].to_numpy(float).reshape(len(corners), env.n)
     worst = int(np.nanargmin(np.nanmin(m, 1)))
     return ({k: ("+" if signs[worst, j] > 0 else "-") for j, k in enumerate(names)},
@@ -172,7 +164,7 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     ver = pd.DataFrame()
     if verify:
         sub = samples.iloc[:verify]
-        rows = evaluate(_expand(sub, env).drop(columns="design_index"), **evaluate_options)
+        rows = evaluate(at_envelope(sub, env).drop(columns="design_index"), **evaluate_options)
         kk = env.n
         sim_ok = rows["status"].eq("ok").to_numpy().reshape(-1, kk).all(1)
         sim_pass = (sim_ok
