@@ -32,7 +32,8 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
     "search": """examples:
   poppet search --trials 200
   poppet search --trials 100 --multi-objective --study pareto
-  poppet search --set search.m_min=0.1 --set search.p_in_max_mpa=3.0""",
+  poppet search --set search.m_min=0.1 --set search.p_in_max_mpa=3.0
+  poppet search --objective band:200-800    # the cockpit band instead of the OASPL""",
     "nightly": """examples:
   poppet nightly --n 500              # cron: one round per night; exits 3 if a round runs""",
     "paper": """examples:
@@ -58,6 +59,9 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
     "sensitivity": """examples:
   poppet sensitivity                                      # Sobol, n = 512
   poppet sensitivity --method morris --n 50 --target p_hard""",
+    "spectrum": """examples:
+  poppet spectrum nominal
+  poppet spectrum orifice_diameter_mm=2.5,flow_lpm=7 --name cockpit-2.5mm""",
     "tolerance": """examples:
   poppet tolerance nominal --flow 7 --temp 38 --ripple 600 --n 1000 --verify 50
   poppet tolerance artifacts/search/<study>/recommended.toml""",
@@ -135,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study", help="study name (search.study); an existing one is resumed")
     p.add_argument("--multi-objective", action="store_true",
                    help="noise against inlet pressure: a Pareto front")
+    p.add_argument("--objective", help="the noise minimized (search.objective): 'oaspl' "
+                   "(default, both attractors) or 'band:LO-HI' in Hz, e.g. band:200-800")
 
     p = add("nightly", "one retraining round: grow the data, train a challenger, gated "
             "promotion", commands.nightly)
@@ -190,6 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=["sobol", "morris"], default="sobol")
     p.add_argument("--n", type=int, default=512,
                    help="Sobol base samples (a power of 2) or Morris trajectories")
+    p.add_argument("--name", help="report folder name under analyses/")
+    p = add("spectrum", "the predicted 1/3-octave spectrum of a design (intervals) against the "
+            "simulated one", commands.spectrum)
+    p.add_argument("design", help=DESIGN_HELP)
+    p.add_argument("--no-simulate", action="store_true", help="the prediction only")
     p.add_argument("--name", help="report folder name under analyses/")
     p = add("tolerance", "manufacturing-tolerance yield (Monte Carlo on the surrogate, "
             "verified by the physics)", commands.tolerance)

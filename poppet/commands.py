@@ -84,7 +84,8 @@ def search(args) -> int:
     tc = training_config(cfg)
     sc = search_config(cfg, {"n_trials": args.trials, "storage": args.storage,
                              "study": args.study,
-                             "multi_objective": args.multi_objective or None})
+                             "multi_objective": args.multi_objective or None,
+                             "objective": args.objective})
     wb = Workbench.load(tc.model_name)
     try:
         r = optimize(wb, n_trials=sc.n_trials, sc=sc, study=sc.study or None,
@@ -284,6 +285,19 @@ def sensitivity(args) -> int:
         sub = r.table[r.table["target"] == t].head(6).drop(columns="target")
         print(f"{t} (top 6 by {key}):")
         print(text_table(sub, ".3g"))
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+def spectrum(args) -> int:
+    from rom.workbench import Workbench
+    from training.analyses import spectrum as run
+
+    r = run(Workbench.load(), _design(args.design), simulate=not args.no_simulate,
+            name=args.name)
+    for k, v in r.summary.items():
+        print(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
+    print(text_table(r.table, ".1f"))
     print(f"  report: {r.folder / 'report.md'}")
     return 0
 

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, FIELDS
+from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
 from rom.schema import OUTPUT_UNITS
 from rom.surrogate.model import Surrogate
@@ -51,7 +52,8 @@ class Workbench:
     def targets(self) -> tuple[str, ...]:
         return self.surrogate.targets
 
-    def predict(self, designs, warn: bool = True, with_design: bool = True) -> pd.DataFrame:
+    def predict(self, designs, warn: bool = True, with_design: bool = True,
+                spectrum: bool = False) -> pd.DataFrame:
         """The design columns, then <target>_mean / <target>_std of the learned model,
         p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, and in_domain
         (False, with a warning, outside the trained space). Units in `.attrs["units"]`; a
@@ -59,9 +61,21 @@ class Workbench:
 
         designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
         holding every trained design column. with_design=False leaves the design columns out
-        (the search's batched calls)."""
+        (the search's batched calls).
+
+        spectrum=True adds the spectrum model's 1/3-octave band levels toct_<f>hz_db_mean /
+        _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its
+        band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
+        report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1, about
+        5 ms each; the default path does not."""
         cols = self.surrogate.features.query_columns(designs)
         pred = self.surrogate.predict_columns(cols, warn=warn)
+        if spectrum:
+            if self.surrogate.spectrum is None:
+                raise WorkbenchError(f"model {self.name!r} version {self.version} has no "
+                                     "spectrum model (trained before it, or with [training] "
+                                     "spectrum = false); retrain with `make train`")
+            pred.update(self.surrogate.spectrum.predict_columns(cols))
         units = prediction_units(pred)
         if with_design:
             design = {k: cols[k] for k in DESIGN_COLUMNS}
@@ -114,6 +128,13 @@ class Workbench:
 
         return sensitivity(self, targets, method, n, **options)
 
+    def spectrum(self, design, simulate: bool = True, **options):
+        """The predicted 1/3-octave spectrum of one design (5-95 % intervals), against the
+        simulated one with `simulate`: a table, the cockpit band and OASPL, a plot."""
+        from training.analyses import spectrum
+
+        return spectrum(self, design, simulate, **options)
+
     def tolerance(self, design, tolerances=None, n: int | None = None, **options):
         """Monte Carlo yield under manufacturing tolerances, verified on a sample."""
         from training.analyses import tolerance
@@ -131,7 +152,7 @@ def prediction_units(columns) -> dict[str, str]:
     """Units of predict()'s columns: a target's mean and std share the target's unit."""
     units = {}
     for c in columns:
-        base = c.rsplit("_", 1)[0] if c.endswith(("_mean", "_std")) else c
+        base = c.rsplit("_", 1)[0] if c.endswith(("_mean", "_std", "_p05", "_p95")) else c
         base = base.removesuffix("_rom")
         if base in OUTPUT_UNITS:
             units[c] = OUTPUT_UNITS[base]

@@ -31,6 +31,7 @@ class TrainingConfig:
     gp_max_points: int = 800
     gp_max_iter: int = 60
     band_halfwidth: float = 0.1  # |margin| <= this is the band that decides designs
+    spectrum: bool = True  # also fit the spectrum model (issue #16; needs the band columns)
 
     def variant(self) -> str:
         return f"{self.estimator}:{self.inputs}"

@@ -32,6 +32,7 @@ from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
 from training.config import training_config
 from training.registry import dataset_hash, promote, register
+from training.spectrum_fit import fit_spectrum, has_spectrum_columns
 from training.train import evaluate_surrogate, fit_surrogate
 
 log = logging.getLogger(__name__)
@@ -236,6 +237,8 @@ def _train_step(cfg, tc, name, dataset, k, state, progress) -> tuple[str, int]:
     train_df = train_df[train_df["status"] == "ok"].reset_index(drop=True)
     space = DatasetStore(dataset).read_manifest()["config"]["space"]
     sur = fit_surrogate(champ_man["variant"], train_df, space, tc, progress)
+    if tc.spectrum and has_spectrum_columns(train_df):  # the challenger keeps a spectrum model
+        sur.spectrum = fit_spectrum(train_df, space, tc, progress)
     manifest = {"dataset": {"name": dataset, "hash": dataset_hash(dataset),
                             "train_rows": len(train_df)},
                 "config": cfg.to_dict(), "seeds": {"training": tc.seed},

@@ -22,6 +22,13 @@ from rom.surrogate.registry import read_champion, version_dir
 from training.config import TrainingConfig, parse_variant, training_config
 from training.registry import dataset_hash, promote, register
 from training.scoring import flat_row, surrogate_metrics
+from training.spectrum_fit import (
+    fit_spectrum,
+    has_spectrum_columns,
+    per_band_plot,
+    report_lines,
+    spectrum_metrics,
+)
 
 log = logging.getLogger(__name__)
 
@@ -161,17 +168,25 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
                  metrics["stable"]["accuracy"])
     curves = learning_curves(data, tc, fitted, progress)
     sur, metrics = fitted[champion_variant]
+    spectrum = None
+    if tc.spectrum and has_spectrum_columns(data.train):
+        sur.spectrum = fit_spectrum(data.train, data.space, tc, progress)
+        if sur.spectrum is not None:
+            spectrum = spectrum_metrics(sur.spectrum, data.holdout, preds[champion_variant])
+    elif tc.spectrum:
+        log.warning("dataset %s has no 1/3-octave columns (generated before them): no "
+                    "spectrum model; regenerate it for one", data.dataset)
 
     def write_extra(folder: Path):
         write_report(folder, tc, data, comparison, curves, champion_variant,
-                     preds[champion_variant])
+                     preds[champion_variant], spectrum)
 
     manifest = {"dataset": {"name": data.dataset, "hash": data.dataset_hash,
                             "train_rows": len(data.train), "holdout_rows": len(data.holdout),
                             "excluded": data.excluded},
                 "config": cfg.to_dict(), "seeds": {"training": tc.seed},
                 "variant": champion_variant, "metrics": metrics,
-                "comparison": comparison, "learning_curves": curves}
+                "comparison": comparison, "learning_curves": curves, "spectrum": spectrum}
     vid = register(tc.model_name, sur, manifest, write_extra, root)
     promoted = False
     if promote_if_first and read_champion(tc.model_name, root) is None:
@@ -213,7 +228,8 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 
 
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
-                 curves: dict, champion_variant: str, pred: pd.DataFrame) -> None:
+                 curves: dict, champion_variant: str, pred: pd.DataFrame,
+                 spectrum: dict | None = None) -> None:
     from rom.console import markdown_table
     from training.plots import learning_curve, parity_and_residuals, reliability
     from training.scoring import reliability_table
@@ -279,6 +295,9 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
         lines.append(f"\n![learning curve](plots/learning_curve_{v.replace(':', '_')}.png)")
     lines += ["", "## Parity and residuals (registered variant, holdout)", "",
               "![parity](plots/parity_residuals.png)", ""]
+    if spectrum is not None:
+        per_band_plot(spectrum, plots / "spectrum_rmse_per_band.png")
+        lines += report_lines(spectrum, "spectrum_rmse_per_band.png")
     (folder / "report.md").write_text("\n".join(lines))
 
 

@@ -11,6 +11,7 @@ from rom.physics.model import N_STATES, STATE_SCALE
 from rom.physics.params import ModelParams
 from rom.solvers.kernels.model import pack_params
 from rom.solvers.kernels.ros2 import ros2_batch
+from rom.solvers.kernels.ros2_free import ros2_free_batch
 from rom.solvers.run import Run, sample_times
 
 JACOBIAN_EVERY = 2  # steps per Jacobian / LU refresh
@@ -19,6 +20,8 @@ JACOBIAN_EVERY = 2  # steps per Jacobian / LU refresh
 FAST_MIN_SUBSTEPS = 4
 FAST_MAX_SUBSTEPS = 32
 FAST_TOL = 1e-3
+STEPPINGS = ("free", "grid")
+FREE_MAX_STEP_SAMPLES = 2.0  # free stepping: the longest step, in output samples
 ERROR_SCALE = STATE_SCALE  # the local error is measured in (1 mm, 1 m/s, 1 MPa)
 
 
@@ -26,7 +29,8 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
                    record_from: float | None = None, tol: float = FAST_TOL,
                    min_substeps: int = FAST_MIN_SUBSTEPS, max_substeps: int = FAST_MAX_SUBSTEPS,
                    substeps: int | None = None, jacobian_every: int = JACOBIAN_EVERY,
-                   threads: int | None = None) -> Run:
+                   threads: int | None = None, stepping: str = "grid",
+                   max_step_samples: float = FREE_MAX_STEP_SAMPLES) -> Run:
     """ROS2 (Verwer et al. 1999), L-stable, a W-method (order 2 with any W, so J and its LU
     are refreshed every `jacobian_every` steps only), compiled (rom.solvers.kernels.ros2)
     and parallel
@@ -46,6 +50,12 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
                          f"max_substeps={max_substeps}")
     if not (np.isfinite(tol) and tol > 0):
         raise ValueError(f"tol={tol!r} must be a positive number")
+    if stepping not in STEPPINGS:
+        raise ValueError(f"stepping={stepping!r} must be one of {STEPPINGS}")
+    if not (np.isfinite(max_step_samples) and max_step_samples > 0):
+        raise ValueError(f"max_step_samples={max_step_samples!r} must be a positive number")
+    if substeps is not None:
+        stepping = "grid"
     t = sample_times(t0, t1, fs_hz)
     keep = t >= (t0 if record_from is None else record_from) - 0.5 / fs_hz
     first = int(np.argmax(keep))
@@ -57,9 +67,15 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     if threads is not None:
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
     try:
-        ros2_batch(pack_params(p), y0, float(t0), 1.0 / fs_hz, len(t), first,
-                   int(min_substeps), int(max_substeps), int(jacobian_every), ERROR_SCALE,
-                   float(tol), out, alive, steps)
+        dt = 1.0 / fs_hz
+        if stepping == "free":
+            ros2_free_batch(pack_params(p), y0, float(t0), dt, len(t), first,
+                            dt / max_substeps, dt * max_step_samples, dt / max_substeps,
+                            ERROR_SCALE, float(tol), out, alive, steps)
+        else:
+            ros2_batch(pack_params(p), y0, float(t0), dt, len(t), first,
+                       int(min_substeps), int(max_substeps), int(jacobian_every), ERROR_SCALE,
+                       float(tol), out, alive, steps)
     finally:
         numba.set_num_threads(previous)
     status = np.where(alive, "ok", "diverged").astype(object)

@@ -291,7 +291,8 @@ class MLPEnsemble:
         h = ((X - sd["x_mean"]) / sd["x_scale"])[None]
         for w, b in layers[:-1]:
             h = h @ w + b
-            h = h / (1 + np.exp(-h))  # SiLU
+            with np.errstate(over="ignore"):  # exp(-h) = inf gives the right limit, -0
+                h = h / (1 + np.exp(-h))  # SiLU
         out = h @ layers[-1][0] + layers[-1][1]
         t = self.n_targets_
         return self._unscale(out[..., :t], np.clip(out[..., t:2 * t], -12.0, 6.0),

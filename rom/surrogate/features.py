@@ -1,7 +1,9 @@
 """Surrogate inputs: `params` (the sampled design columns), `hybrid` (those plus cheap physics
 features from the batched linearized model, PHYSICS.md §4) or `released` (hybrid plus two short
 nonlinear runs released from the stroke limit for the designs near the boundary,
-rom.surrogate.released), and the trained-domain check."""
+rom.surrogate.released) or `limit_cycle` (released, with the ripple-on run extended to the
+self-excited designs and its spectrum read: the spectrum model's inputs), and the
+trained-domain check."""
 
 from __future__ import annotations
 
@@ -14,9 +16,9 @@ from rom.batch import design_columns, prepare
 from rom.design import Design
 from rom.physics.ripple import ripple_level_db, ripple_response
 from rom.physics.stability import linearize
-from rom.surrogate.released import RELEASED_FEATURES, released_features
+from rom.surrogate.released import RELEASED_FEATURES, SPECTRAL_FEATURES, released_features
 
-INPUT_KINDS = ("params", "hybrid", "released")
+INPUT_KINDS = ("params", "hybrid", "released", "limit_cycle")
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.
 ROM_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x_eq_mm_rom",
                 "p_in_mpa_rom", "on_stop_rom", "ripple_level_rom_db", "x_ripple_log_mm_rom")
@@ -26,7 +28,8 @@ class FeatureError(ValueError):
     """Query inputs cannot be turned into surrogate features; the message says which column."""
 
 
-def rom_features(params, released: bool = False) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def rom_features(params, released: bool = False,
+                 spectral: bool = False) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The ROM feature columns of validated designs (and, with `released`, the released-run
     ones) and a mask of designs whose equilibrium converged.
     growth_rate_rom = asinh(sigma_max / 100 s^-1) keeps the huge real poles tame."""
@@ -43,8 +46,8 @@ def rom_features(params, released: bool = False) -> tuple[dict[str, np.ndarray],
         "ripple_level_rom_db": ripple_level_db(forced["p3_amp_pa"], f_r),
         "x_ripple_log_mm_rom": np.log10(forced["x_amp_m"] * 1e3 + 1e-6),
     }
-    if released:
-        out.update(released_features(params, lin))
+    if released or spectral:
+        out.update(released_features(params, lin, spectral=spectral))
     return out, lin.eq.converged
 
 
@@ -69,7 +72,8 @@ class FeatureSpec:
     def physics_names(self) -> tuple[str, ...]:
         """The physics feature columns after the design columns (none for `params`)."""
         return {"params": (), "hybrid": ROM_FEATURES,
-                "released": ROM_FEATURES + RELEASED_FEATURES}[self.kind]
+                "released": ROM_FEATURES + RELEASED_FEATURES,
+                "limit_cycle": ROM_FEATURES + RELEASED_FEATURES + SPECTRAL_FEATURES}[self.kind]
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "design_names": list(self.design_names),
@@ -121,7 +125,8 @@ class FeatureSpec:
         usable = batch.valid.copy()
         rom = {k: np.full(n, np.nan) for k in ROM_FEATURES + self.physics_names}
         if batch.valid.any():
-            feats, conv = rom_features(batch.params, released=self.kind == "released")
+            feats, conv = rom_features(batch.params, released=self.kind == "released",
+                                       spectral=self.kind == "limit_cycle")
             for k, v in feats.items():
                 rom[k][batch.valid] = v
             usable[batch.valid] &= conv

@@ -43,6 +43,7 @@ class Surrogate:
     estimator: object
     kind: str  # "ensemble" | "gp"
     targets: tuple[str, ...]
+    spectrum: object = None  # rom.surrogate.spectrum.SpectrumModel, when trained with one
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
         """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
@@ -94,6 +95,9 @@ class Surrogate:
                 "class_target": CLASS_TARGET}
         written, meta["hyperparameters"] = self.estimator.save(folder)
         files = ["model.json", "features.json", *written]
+        if self.spectrum is not None:
+            files += self.spectrum.save(folder)
+            meta["spectrum"] = True
         write_json_atomic(folder / "model.json", meta)
         write_json_atomic(folder / "features.json", self.features.to_dict())
         return files
@@ -124,4 +128,15 @@ class Surrogate:
             raise RegistryError(f"{files} cannot be loaded as the {kind} of "
                                 f"{folder / 'model.json'} ({type(exc).__name__}: "
                                 f"{exc})") from None
-        return cls(spec, est, kind, tuple(meta["targets"]))
+        spectrum = None
+        if meta.get("spectrum"):
+            from rom.surrogate.spectrum import SpectrumModel
+
+            try:
+                spectrum = SpectrumModel.load(folder, device=device)
+            except Exception as exc:
+                raise RegistryError(f"{folder / 'spectrum.json'} and its spectrum_*.pt cannot be "
+                                    "loaded as the spectrum "
+                                    f"model of {folder / 'model.json'} ({type(exc).__name__}: "
+                                    f"{exc})") from None
+        return cls(spec, est, kind, tuple(meta["targets"]), spectrum)

@@ -10,14 +10,22 @@ x = X, v = 0, the equilibrium pressures:
   (sustained or decaying);
 - ripple on: the same two, and the OASPL and 200-800 Hz proxies over its last 40 ms
   ((level - 60 dB) / 10).
-Cost: about 5 ms per design in the band (two threads), nothing outside it."""
+Cost: about 5 ms per design in the band (two threads), nothing outside it.
+
+With `spectral` (the `limit_cycle` inputs of the spectrum model, rom.surrogate.spectrum) the
+ripple-on run also covers the self-excited side (margin < RELEASED_BAND): a linearly unstable
+valve is on its limit cycle within it, and SPECTRAL_FEATURES read that cycle: its fundamental
+(log10 kHz) and the 1/3-octave band levels of its last 40 ms ((level - 60 dB) / 10). 80 ms from
+the stroke limit puts the 200-800 Hz band of the 0.2 s run from rest within 1.2 dB RMSE on the
+self-excited holdout (0.5 dB at p90); 40-50 ms runs do not settle (2.4-3.7 dB)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from rom.physics.acoustics import SAMPLE_RATE_HZ, window_metrics
+from rom.physics.acoustics import SAMPLE_RATE_HZ, TRANSMISSION_LOSS_DB, psd, window_metrics
 from rom.physics.attractors import released_state
+from rom.physics.bands import BAND_FLOOR_DB, NOMINAL_HZ, band_levels_db, fundamental_hz
 from rom.physics.params import ModelParams
 from rom.physics.stability import LinearBatch
 
@@ -25,6 +33,8 @@ RELEASED_FEATURES = ("released_sustain_off", "released_decay_off", "released_sus
                      "released_decay_on", "released_oaspl_on", "released_band_on")
 RELEASED_BAND = 0.1  # linear margin above which no hard excitation was ever seen (0.05)
 RELEASED_RUN_S = 0.08
+SPECTRAL_FEATURES = ("released_f0_log_khz",
+                     *(f"released_toct_{f:g}hz".replace(".", "p") for f in NOMINAL_HZ))
 
 
 def _swing(x, samples):
@@ -32,18 +42,22 @@ def _swing(x, samples):
     return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)
 
 
-def released_features(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
-    """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band)."""
+def released_features(p: ModelParams, lin: LinearBatch,
+                      spectral: bool = False) -> dict[str, np.ndarray]:
+    """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band), with
+    `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too)."""
     from rom.solvers import integrate_fast
 
-    out = {k: np.zeros(p.n) for k in RELEASED_FEATURES}
-    band = np.flatnonzero(lin.eq.converged & (lin.margin > 0) & (lin.margin < RELEASED_BAND))
-    if not len(band):
-        return out
-    pb, eqb = p.take(band), lin.eq.take(band)
-    y0 = released_state(pb, eqb)
+    names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
+    out = {k: np.zeros(p.n) for k in names}
+    near = lin.eq.converged & (lin.margin < RELEASED_BAND)
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
     for ripple, suffix in ((False, "off"), (True, "on")):
+        band = np.flatnonzero(near & ((lin.margin > 0) | (ripple and spectral)))
+        if not len(band):
+            continue
+        pb, eqb = p.take(band), lin.eq.take(band)
+        y0 = released_state(pb, eqb)
         pr = pb if ripple else pb.without_ripple()
         run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - (0.04 if ripple else 0.01))
         x = run.y[:, :, 0]
@@ -54,9 +68,16 @@ def released_features(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]
         out[f"released_decay_{suffix}"][band] = np.log((a_late / pb.X + 1e-4)
                                                        / (a_prev / pb.X + 1e-4))
         if ripple:
-            m = window_metrics(x, run.y[:, :, 3], run.y[:, :, 4], pb.X, fs)
+            p3_psd = psd(run.y[:, :, 4], fs)
+            m = window_metrics(x, run.y[:, :, 3], run.y[:, :, 4], pb.X, fs, p3_psd=p3_psd)
             out["released_oaspl_on"][band] = (m["oaspl_proxy_db"] - 60.0) / 10.0
             out["released_band_on"][band] = (m["band_200_800_db"] - 60.0) / 10.0
+            if spectral:
+                levels = np.maximum(band_levels_db(*p3_psd, TRANSMISSION_LOSS_DB),
+                                    BAND_FLOOR_DB)
+                for j, k in enumerate(SPECTRAL_FEATURES[1:]):
+                    out[k][band] = (levels[:, j] - 60.0) / 10.0
+                out["released_f0_log_khz"][band] = np.log10(fundamental_hz(x, fs) / 1e3)
     for k in out:
         out[k] = np.nan_to_num(out[k], nan=0.0, posinf=0.0, neginf=0.0)  # a diverged run
     return out

@@ -81,7 +81,8 @@ class SearchConfig:
     flow_lpm: tuple = Envelope.flow_lpm
     fluid_temp_c: tuple = Envelope.fluid_temp_c
     ripple_freq_hz: tuple = Envelope.ripple_freq_hz
-    objective_quantile: float = 1.0  # 1.0 = the worst OASPL proxy over the envelope
+    objective: str = "oaspl"  # "oaspl" (both attractors) | "band:LO-HI" Hz (issue #16)
+    objective_quantile: float = 1.0  # 1.0 = the worst level over the envelope
     m_min: float = 0.05  # stability margin >= m_min at every envelope point
     p_hard_max: float = 0.2  # predicted P(hard excitation) <= this at every envelope point
     margin_source: str = "rom"  # "rom" (exact linearization) | "surrogate" (mean - k std)
@@ -134,6 +135,9 @@ def search_config(cfg: Config, overrides: dict | None = None) -> SearchConfig:
                           "'surrogate'")
     if not 0 <= sc.p_hard_max <= 1:
         raise ConfigError(f"[search] p_hard_max = {sc.p_hard_max} must be in [0, 1]")
+    from training.search.objective import parse_objective
+
+    parse_objective(sc.objective, ConfigError)
     if not 0 < sc.objective_quantile <= 1:
         raise ConfigError(f"[search] objective_quantile = {sc.objective_quantile} must be in "
                           "(0, 1]")

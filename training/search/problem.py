@@ -11,6 +11,7 @@ from rom.batch import design_frame
 from rom.design import Design
 from rom.evaluation import evaluate
 from training.search.config import SearchConfig
+from training.search.objective import parse_objective
 
 PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
 
@@ -43,9 +44,9 @@ def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:
 def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
     """Predicted objective and constraints of each geometry over the envelope (batched)."""
     n_pts = sc.envelope.n
-    pred = wb.predict(envelope_frame(geometries, sc).drop(columns="candidate"), warn=False,
-                      with_design=False)
-    oaspl = pred[f"{noise_target(wb)}_mean"].to_numpy(float).reshape(-1, n_pts)
+    objective = parse_objective(sc.objective)
+    pred = objective.predicted(wb, envelope_frame(geometries, sc).drop(columns="candidate"))
+    oaspl = objective.from_prediction(pred, wb).reshape(-1, n_pts)
     p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
               if "p_hard" in pred.columns else np.zeros(len(geometries)))
     if sc.margin_source == "rom":
@@ -65,12 +66,6 @@ def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFr
                          "dp_rated_mpa": p_in - Design().tank_pressure_mpa,
                          "max_p_hard": np.where(usable, p_hard, 1.0),
                          "usable": usable})
-
-
-def noise_target(wb) -> str:
-    """The noise the search minimizes: the worst case over both attractors when the model
-    learned it (oaspl_worst_db), else the run from rest (models trained before it existed)."""
-    return "oaspl_worst_db" if "oaspl_worst_db" in wb.targets else "oaspl_proxy_db"
 
 
 def constraint_values(min_margin: float, p_in: float, sc: SearchConfig,

@@ -17,6 +17,7 @@ from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
 from training.search.config import SearchConfig, envelope_from
+from training.search.objective import parse_objective
 from training.search.problem import (
     baseline_geometries,
     constraint_values,
@@ -123,6 +124,7 @@ def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_option
     rows["candidate"] = frame["candidate"].to_numpy()
     ok = (rows["status"] == "ok").to_numpy().reshape(-1, n_pts)
     oaspl = rows["oaspl_worst_db"].to_numpy(float).reshape(-1, n_pts)
+    level = parse_objective(sc.objective).from_physics(rows).reshape(-1, n_pts)
     margin = rows["stability_margin"].to_numpy(float).reshape(-1, n_pts)
     excited = rows["self_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
     hard = rows["hard_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
@@ -136,7 +138,7 @@ def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_option
                     and all(v <= 0 for v in c.values()))
         figures.append({
             "worst_oaspl_db": float(np.nanmax(oaspl[i])) if all_ok else None,
-            "objective_db": float(quantile_over_points(oaspl[i:i + 1],
+            "objective_db": float(quantile_over_points(level[i:i + 1],
                                                        sc.objective_quantile)[0])
             if all_ok else None,
             "min_margin": float(np.nanmin(margin[i])) if all_ok else None,
@@ -183,6 +185,11 @@ def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = 
     import dataclasses
 
     sc = dataclasses.replace(sc, **changes)
+    objective = parse_objective(sc.objective, SearchError)
+    if objective.bands is not None and wb.surrogate.spectrum is None:
+        raise SearchError(f"objective = {sc.objective!r} needs the spectrum model, which model "
+                          f"{wb.name!r} version {wb.version} lacks; retrain with `make train` "
+                          "or use objective = 'oaspl'")
     # default name: one study per model version and problem (another envelope or constraint
     # starts its own study; the same problem resumes)
     name = safe_name(study or sc.study or f"{wb.name}-{wb.version}-{sc.problem_key()[:8]}",

@@ -1,0 +1,223 @@
+"""The spectrum model (issue #16): the 1/3-octave spectrum of p3, the cockpit band and the
+OASPL of a design, two ways, on the `limit_cycle` inputs (rom.surrogate.features):
+
+- structured: two deep ensembles predict the parts (rom.surrogate.spectrum_parts): `tonal`
+  (fit on self-excited designs) the limit cycle's fundamental, its three harmonic levels and
+  the broadband remainder of each band; `quiet` (the others) the ripple line and the remainder.
+  Samples of each (a member, then its Gaussian, with the calibrated spread) are composed into
+  band levels with the band rule of the data; the two branches are mixed per sample with the
+  classifier's P(self-excited). A tone that straddles a band edge (the cockpit band's 891 Hz)
+  moves its power between bands instead of being smoothed over by a regression.
+- direct: one ensemble regresses the 27 band levels, band_200_800_db and oaspl_proxy_db (and
+  classifies self-excitation: the P(self-excited) of the structured mix).
+
+Which of the two answers each target is chosen when fitting, on a selection split the
+ensembles never saw (`choice`); the training report has both on the holdout."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+
+from rom.physics.acoustics import BACKGROUND_DB
+from rom.surrogate.ensemble import MLPEnsemble
+from rom.surrogate.features import FeatureSpec
+from rom.surrogate.spectrum_parts import (
+    LEVEL_TARGETS,
+    QUIET_TARGETS,
+    TONAL_TARGETS,
+    compose_quiet,
+    compose_tonal,
+    level_targets,
+    quiet_targets,
+    tonal_targets,
+)
+
+SOURCES = ("structured", "direct")
+PARTS = ("tonal", "quiet", "direct")
+Z90 = 1.6448536269514722
+SELECT_FRACTION = 0.15
+MIN_PART_ROWS = 8  # fewer self-excited (or quiet) training rows: no spectrum model
+
+
+def ensemble_samples(est: MLPEnsemble, x, n_samples: int, rng) -> np.ndarray:
+    """(S, n, t) draws of an ensemble's calibrated predictive distribution: a member, then a
+    Gaussian with its variance; deviations from the ensemble mean scaled by the calibration,
+    so the draws' spread is the calibrated std (correlated across targets through the member)."""
+    mean, var, _, _ = est._members(x)
+    scale = est.net_.std_calibration.cpu().numpy().astype(float)
+    mu = mean.mean(0)
+    m = rng.integers(0, mean.shape[0], size=(n_samples, mean.shape[1]))
+    rows = np.arange(mean.shape[1])
+    z = rng.standard_normal((n_samples, *mu.shape))
+    return mu + scale * (mean[m, rows] - mu + np.sqrt(var[m, rows]) * z)
+
+
+@dataclass
+class SpectrumModel:
+    features: FeatureSpec
+    tonal: MLPEnsemble
+    quiet: MLPEnsemble
+    direct: MLPEnsemble
+    choice: dict  # target -> "structured" | "direct"
+    selection: dict = field(default_factory=dict)  # target -> {source: RMSE on selection}
+    n_samples: int = 64
+    seed: int = 0
+    background_db: float = BACKGROUND_DB
+
+    def f0_ref_log10_hz(self, x) -> np.ndarray:
+        """log10 [Hz] of the short limit-cycle run's fundamental (0 outside its band: the
+        ensemble then learns the fundamental itself)."""
+        j = self.features.names.index("released_f0_log_khz")
+        return np.where(x[:, j] != 0, x[:, j] + 3.0, 0.0)
+
+    def line_ref_db(self, x) -> np.ndarray:
+        """The ripple line of the linear forced response (the hybrid inputs' feature)."""
+        return x[:, self.features.names.index("ripple_level_rom_db")]
+
+    # ---- fitting -------------------------------------------------------------------------
+    @classmethod
+    def fit(cls, features: FeatureSpec, x: np.ndarray, df: pd.DataFrame, new_ensemble,
+            seed: int = 0, log=None) -> SpectrumModel:
+        """Fit on featurized dataset rows (x = features.transform(df)[0], NaN rows skipped);
+        `new_ensemble()` makes an unfitted MLPEnsemble. SELECT_FRACTION of the rows is held
+        back to choose the source of each target."""
+        ok = np.isfinite(x).all(axis=1) & np.isfinite(df[list(LEVEL_TARGETS)].to_numpy(float)
+                                                       ).all(axis=1)
+        se = df["self_excited"].fillna(False).astype(bool).to_numpy()
+        perm = np.random.default_rng(seed).permutation(len(df))
+        select = np.zeros(len(df), bool)
+        select[perm[:int(round(SELECT_FRACTION * len(df)))]] = True
+        fit_rows = ok & ~select
+        parts = {}
+        bare = SimpleNamespace(features=features)
+        f0_ref, line_ref = cls.f0_ref_log10_hz(bare, x), cls.line_ref_db(bare, x)
+        for name, rows, targets in (
+                ("tonal", fit_rows & se, lambda d, r: tonal_targets(d, f0_ref[r])),
+                ("quiet", fit_rows & ~se, lambda d, r: quiet_targets(d, line_ref[r]))):
+            y = np.full((len(df), len(TONAL_TARGETS if name == "tonal" else QUIET_TARGETS)),
+                        np.nan)
+            if rows.any():
+                y[rows] = targets(df[rows], rows)
+            rows = rows & np.isfinite(y).all(axis=1)
+            if rows.sum() < MIN_PART_ROWS:
+                raise ValueError(f"spectrum model: only {int(rows.sum())} {name} rows to fit")
+            if log:
+                log.info("spectrum model: fitting the %s parts on %d rows", name, rows.sum())
+            est = new_ensemble()
+            est.target_names = list(TONAL_TARGETS if name == "tonal" else QUIET_TARGETS)
+            parts[name] = est.fit(x[rows], y[rows])
+        if log:
+            log.info("spectrum model: fitting the direct band levels on %d rows", fit_rows.sum())
+        est = new_ensemble()
+        est.target_names = list(LEVEL_TARGETS)
+        parts["direct"] = est.fit(x[fit_rows], df.loc[fit_rows, list(LEVEL_TARGETS)]
+                                  .to_numpy(float), se[fit_rows].astype(float))
+        model = cls(features, parts["tonal"], parts["quiet"], parts["direct"], {}, seed=seed)
+        sel = ok & select
+        both = model.predict_sources(x[sel], df.loc[sel, "ripple_freq_hz"].to_numpy(float))
+        for t in LEVEL_TARGETS:
+            truth = df.loc[sel, t].to_numpy(float)
+            rmse = {s: float(np.sqrt(np.mean((both[s][t][0] - truth) ** 2))) for s in SOURCES}
+            model.selection[t] = rmse
+            model.choice[t] = min(rmse, key=rmse.get)
+        return model
+
+    # ---- prediction ----------------------------------------------------------------------
+    def predict_sources(self, x, ripple_hz, chunk: int = 4096) -> dict:
+        """{source: {target: (mean, std, p05, p95)}} and "p_self_excited", "tone_freq_hz"
+        on usable feature rows x (n, k) at ripple frequencies (n,)."""
+        n = len(x)
+        ripple_hz = np.broadcast_to(np.asarray(ripple_hz, float), (n,))
+        out = {s: {t: tuple(np.full(n, np.nan) for _ in range(4)) for t in LEVEL_TARGETS}
+               for s in SOURCES}
+        p_se = np.full(n, np.nan)
+        f0 = np.full(n, np.nan)
+        rng = np.random.default_rng(self.seed)
+        for s in range(0, n, chunk):
+            sl = slice(s, min(s + chunk, n))
+            xs = x[sl]
+            mu, sd = self.direct.predict(xs, return_std=True)
+            for j, t in enumerate(LEVEL_TARGETS):
+                for k, v in enumerate((mu[:, j], sd[:, j], mu[:, j] - Z90 * sd[:, j],
+                                       mu[:, j] + Z90 * sd[:, j])):
+                    out["direct"][t][k][sl] = v
+            p = self.direct.predict_proba(xs)
+            p_se[sl] = p
+            yt = ensemble_samples(self.tonal, xs, self.n_samples, rng)
+            yq = ensemble_samples(self.quiet, xs, self.n_samples, rng)
+            f0[sl] = 10 ** (np.median(yt[..., 0], axis=0) + self.f0_ref_log10_hz(xs))
+            tonal = level_targets(compose_tonal(yt, self.f0_ref_log10_hz(xs)[None]),
+                                  self.background_db)
+            quiet = level_targets(compose_quiet(yq, ripple_hz[sl], self.line_ref_db(xs)[None]),
+                                  self.background_db)
+            pick = rng.random((self.n_samples, len(xs))) < p
+            for t in LEVEL_TARGETS:
+                draws = np.where(pick, tonal[t], quiet[t])
+                q05, q50, q95 = np.quantile(draws, (0.05, 0.5, 0.95), axis=0)
+                for k, v in enumerate((q50, draws.std(0), q05, q95)):
+                    out["structured"][t][k][sl] = v
+        out["p_self_excited"] = p_se
+        out["tone_freq_hz"] = np.where(p_se >= 0.5, f0, np.nan)  # none for a quiet valve
+        return out
+
+    def predict_columns(self, cols: dict, source: str = "chosen") -> dict[str, np.ndarray]:
+        """<target>_mean/_std/_p05/_p95 of every LEVEL_TARGETS column (from the chosen
+        source, or `source` for all), p_self_excited and tone_freq_hz_mean (the limit cycle's
+        fundamental where P(self-excited) >= 0.5, else NaN) for design columns; NaN where not
+        usable."""
+        if source not in ("chosen", *SOURCES):
+            raise ValueError(f"source={source!r} must be 'chosen' or one of {SOURCES}")
+        x, _, usable, _ = self.features.transform(cols)
+        n = len(x)
+        res = self.predict_sources(x[usable], np.asarray(cols["ripple_freq_hz"], float)[usable])
+        out = {}
+        for t in LEVEL_TARGETS:
+            src = self.choice.get(t, "structured") if source == "chosen" else source
+            for k, suffix in enumerate(("mean", "std", "p05", "p95")):
+                v = np.full(n, np.nan)
+                v[usable] = res[src][t][k]
+                out[f"{t}_{suffix}"] = v
+        for k, name in (("p_self_excited", "p_self_excited"),
+                        ("tone_freq_hz", "tone_freq_hz_mean")):
+            v = np.full(n, np.nan)
+            v[usable] = res[k]
+            out[name] = v
+        return out
+
+    # ---- files ---------------------------------------------------------------------------
+    def save(self, folder: Path) -> list[str]:
+        """spectrum_<part>.pt (tensors only) and spectrum.json in the version folder."""
+        import torch
+
+        folder = Path(folder)
+        files, hyper = [], {}
+        for part in PARTS:
+            est = getattr(self, part)
+            torch.save(est.state_dict(), folder / f"spectrum_{part}.pt")
+            hyper[part] = est.hyperparameters()
+            files.append(f"spectrum_{part}.pt")
+        meta = {"features": self.features.to_dict(), "choice": self.choice,
+                "selection": self.selection, "n_samples": self.n_samples, "seed": self.seed,
+                "background_db": self.background_db, "hyperparameters": hyper}
+        (folder / "spectrum.json").write_text(json.dumps(meta, indent=1))
+        return [*files, "spectrum.json"]
+
+    @classmethod
+    def load(cls, folder: Path, device: str = "auto") -> SpectrumModel:
+        import torch
+
+        folder = Path(folder)
+        meta = json.loads((folder / "spectrum.json").read_text())
+        parts = {p: MLPEnsemble.from_state(
+            meta["hyperparameters"][p],
+            torch.load(folder / f"spectrum_{p}.pt", map_location="cpu", weights_only=True),
+            device=device) for p in PARTS}
+        return cls(FeatureSpec.from_dict(meta["features"]), parts["tonal"], parts["quiet"],
+                   parts["direct"], meta["choice"], meta.get("selection", {}),
+                   meta["n_samples"], meta["seed"], meta["background_db"])

@@ -1,0 +1,140 @@
+"""The parts a 1/3-octave spectrum is built from (issue #16), and how they add up.
+
+A band's power is the tonal lines that fall in it plus a broadband remainder:
+- a self-excited valve: the limit cycle's fundamental f0 and its harmonics 2 f0, 3 f0 (levels
+  tone_h1..h3_db: the Welch bins within +-2 bins of each line, rom.physics.bands);
+- a quiet valve: the ripple line at the pump's ripple frequency (ripple_line_db);
+- the remainder of each band: its power minus the lines whose frequency it holds (floored at
+  BAND_FLOOR_DB where a line's +-2 bins hold more than the band, at a band edge).
+Composing spreads each line over its +-2 Welch bins as the Hann window does (the power of a
+sinusoid between bins, |W(k - delta)|^2), puts each bin into the band that holds its centre
+(the rule of the band levels) and adds the remainder; a broadband level then sums bands with
+the background once (bands.broadband_db), as the proxies do. Round trip on the dataset: the
+bands within 0.1 dB where the line dominates (tested)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rom.physics.acoustics import BACKGROUND_DB, WELCH_SEGMENT_S
+from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB, NOMINAL_HZ, band_index, broadband_db
+
+COCKPIT_BANDS_HZ = tuple(f for f in NOMINAL_HZ if 200 <= f <= 800)  # band_200_800_db's bands
+LEVEL_TARGETS = (*BAND_COLUMNS, "band_200_800_db", "oaspl_proxy_db")
+REMAINDER_COLUMNS = tuple(c.replace("toct_", "rest_") for c in BAND_COLUMNS)
+TONAL_TARGETS = ("tone_freq_log10_ratio", "tone_h1_db", "tone_h2_db", "tone_h3_db",
+                 *REMAINDER_COLUMNS)
+QUIET_TARGETS = ("ripple_line_over_linear_db", *REMAINDER_COLUMNS)
+N_BANDS = len(NOMINAL_HZ)
+
+
+BIN_HZ = 1.0 / WELCH_SEGMENT_S  # the Welch resolution of the stored spectra
+_OFFSETS = np.arange(-2, 3)  # a line's level is the power of its +-2 bins
+
+
+def hann_line_weights(delta) -> np.ndarray:
+    """(..., 5) share of a sinusoid's power in the bins -2..2 around the nearest one, for a
+    frequency `delta` bins off it (|delta| <= 0.5): the Hann kernel |W(k - delta)|^2."""
+    nu = _OFFSETS - np.asarray(delta, float)[..., None]
+    w = 0.5 * np.sinc(nu) + 0.25 * np.sinc(nu - 1) + 0.25 * np.sinc(nu + 1)
+    w = w * w
+    return w / w.sum(axis=-1, keepdims=True)
+
+
+def line_powers(freqs_hz, levels_db, bin_hz: float = BIN_HZ) -> np.ndarray:
+    """(..., 27) power (10^(L/10)) of the lines (..., k) spread over the bands of their +-2
+    bins; lines outside 25 Hz - 10 kHz or not finite add nothing."""
+    freqs = np.asarray(freqs_hz, dtype=float)
+    ok = np.isfinite(freqs) & np.isfinite(levels_db)
+    power = np.where(ok, 10 ** (np.where(ok, levels_db, 0.0) / 10), 0.0)
+    pos = np.where(ok, freqs, -1e9) / bin_hz
+    centre = np.round(pos)
+    weights = hann_line_weights(pos - centre)  # (..., k, 5)
+    idx = band_index(np.clip(centre[..., None] + _OFFSETS, -1, None) * bin_hz)  # (..., k, 5)
+    out = np.zeros((*freqs.shape[:-1], N_BANDS))
+    bands = np.arange(N_BANDS)
+    for i in range(freqs.shape[-1]):
+        for o in range(len(_OFFSETS)):
+            out += (idx[..., i, o, None] == bands) * (power[..., i] * weights[..., i, o])[..., None]
+    return out
+
+
+REST_BELOW_DB = 20.0  # a remainder this far under its band's level changes it by <= 0.04 dB
+
+
+def remainder_db(levels_db, freqs_hz, line_levels_db) -> np.ndarray:
+    """(..., 27) broadband remainder of band levels once the lines are taken out, but not
+    below the band level - REST_BELOW_DB: under a line the remainder is noise of no
+    consequence, and a regression target that jumps to the floor there would cost accuracy."""
+    levels = np.asarray(levels_db, float)
+    rest = 10 ** (levels / 10) - line_powers(freqs_hz, line_levels_db)
+    rest_db = 10 * np.log10(np.maximum(rest, 10 ** (BAND_FLOOR_DB / 10)))
+    return np.maximum(rest_db, levels - REST_BELOW_DB)
+
+
+LEVEL_RANGE_DB = (-100.0, 250.0)  # composed draws are clipped to it (a wild ensemble draw)
+
+
+def compose_db(rest_db, freqs_hz, line_levels_db) -> np.ndarray:
+    """(..., 27) band levels of a remainder plus lines (the inverse of remainder_db)."""
+    rest = np.clip(np.asarray(rest_db, float), *LEVEL_RANGE_DB)
+    lines = np.clip(np.asarray(line_levels_db, float), *LEVEL_RANGE_DB)
+    power = 10 ** (rest / 10) + line_powers(freqs_hz, lines)
+    return np.maximum(10 * np.log10(power), BAND_FLOOR_DB)
+
+
+def band_nominals(lo_hz: float, hi_hz: float) -> tuple:
+    """The nominal centres in [lo_hz, hi_hz]; a ValueError names the valid range when none."""
+    sel = tuple(f for f in NOMINAL_HZ if lo_hz <= f <= hi_hz)
+    if not sel:
+        raise ValueError(f"band {lo_hz:g}-{hi_hz:g} Hz holds no 1/3-octave centre; centres run "
+                         f"{NOMINAL_HZ[0]}..{NOMINAL_HZ[-1]} Hz")
+    return sel
+
+
+def level_targets(levels_db, background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
+    """LEVEL_TARGETS of band levels (..., 27): the bands, the cockpit band and the OASPL."""
+    out = {c: levels_db[..., j] for j, c in enumerate(BAND_COLUMNS)}
+    out["band_200_800_db"] = broadband_db(levels_db, background_db, COCKPIT_BANDS_HZ)
+    out["oaspl_proxy_db"] = broadband_db(levels_db, background_db)
+    return out
+
+
+def band_levels(df: pd.DataFrame) -> np.ndarray:
+    return df[list(BAND_COLUMNS)].to_numpy(float)
+
+
+def harmonic_freqs(f0_hz) -> np.ndarray:
+    """(..., 3): f0, 2 f0, 3 f0."""
+    return np.asarray(f0_hz, float)[..., None] * np.arange(1, 4)
+
+
+def tonal_targets(df: pd.DataFrame, f0_ref_log10_hz=0.0) -> np.ndarray:
+    """TONAL_TARGETS of self-excited dataset rows (n, 31); the fundamental as log10 f0 minus
+    a reference (the short limit-cycle run's, rom.surrogate.released)."""
+    f0 = df["tone_freq_hz"].to_numpy(float)
+    lines = df[["tone_h1_db", "tone_h2_db", "tone_h3_db"]].to_numpy(float)
+    rest = remainder_db(band_levels(df), harmonic_freqs(f0), lines)
+    return np.column_stack([np.log10(f0) - f0_ref_log10_hz, lines, rest])
+
+
+def quiet_targets(df: pd.DataFrame, line_ref_db=0.0) -> np.ndarray:
+    """QUIET_TARGETS of dataset rows that do not oscillate by themselves (n, 28); the ripple
+    line minus a reference (the linear forced response's, rom.physics.ripple)."""
+    line = df["ripple_line_db"].to_numpy(float)
+    rest = remainder_db(band_levels(df), df["ripple_freq_hz"].to_numpy(float)[:, None],
+                        line[:, None])
+    return np.column_stack([line - line_ref_db, rest])
+
+
+def compose_tonal(y, f0_ref_log10_hz=0.0) -> np.ndarray:
+    """Band levels (..., 27) of TONAL_TARGETS values (..., 31)."""
+    f0 = 10 ** np.clip(y[..., 0] + f0_ref_log10_hz, 0.0, 5.0)  # 1 Hz - 100 kHz
+    return compose_db(y[..., 4:], harmonic_freqs(f0), y[..., 1:4])
+
+
+def compose_quiet(y, ripple_hz, line_ref_db=0.0) -> np.ndarray:
+    """Band levels (..., 27) of QUIET_TARGETS values (..., 28) at ripple frequencies (n,)."""
+    f = np.broadcast_to(np.asarray(ripple_hz, float), y.shape[:-1])[..., None]
+    return compose_db(y[..., 1:], f, y[..., :1] + np.asarray(line_ref_db)[..., None])

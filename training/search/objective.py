@@ -1,0 +1,72 @@
+"""The noise a search minimizes (issue #16): `objective` of [search] or optimize().
+
+- "oaspl": the worst OASPL proxy over both attractors (oaspl_worst_db), as before;
+- "band:LO-HI": the A-weighted level of the 1/3-octave bands whose nominal centres lie in
+  [LO, HI] Hz, the background added once ("band:200-800" is band_200_800_db, the paper's
+  cockpit band), from the run from rest; the surrogate answers it with its spectrum model.
+The physics verification reads the same level from the simulated bands."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from rom.physics.acoustics import BACKGROUND_DB
+from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ, broadband_db
+from rom.surrogate.spectrum_parts import COCKPIT_BANDS_HZ, band_nominals
+
+_BAND = re.compile(r"^band:\s*([0-9.]+)\s*-\s*([0-9.]+)$")
+
+
+@dataclass(frozen=True)
+class Objective:
+    text: str
+    bands: tuple | None = None  # nominal centres; None = the OASPL
+
+    @property
+    def label(self) -> str:
+        if self.bands is None:
+            return "worst OASPL proxy, both attractors"
+        return f"{self.bands[0]:g}-{self.bands[-1]:g} Hz band level (run from rest)"
+
+    def predicted(self, wb, query: pd.DataFrame) -> pd.DataFrame:
+        """wb.predict of the query with what this objective needs (the spectrum model for a
+        band)."""
+        return wb.predict(query, warn=False, with_design=False, spectrum=self.bands is not None)
+
+    def from_prediction(self, pred: pd.DataFrame, wb) -> np.ndarray:
+        if self.bands is None:
+            noise = "oaspl_worst_db" if "oaspl_worst_db" in wb.targets else "oaspl_proxy_db"
+            return pred[f"{noise}_mean"].to_numpy(float)
+        if self.bands == COCKPIT_BANDS_HZ:
+            return pred["band_200_800_db_mean"].to_numpy(float)
+        levels = pred[[f"{c}_mean" for c in self._columns()]].to_numpy(float)
+        return broadband_db(levels, BACKGROUND_DB)
+
+    def from_physics(self, rows: pd.DataFrame) -> np.ndarray:
+        if self.bands is None:
+            return rows["oaspl_worst_db"].to_numpy(float)
+        return broadband_db(rows[list(self._columns())].to_numpy(float), BACKGROUND_DB)
+
+    def _columns(self) -> tuple:
+        return tuple(BAND_COLUMNS[NOMINAL_HZ.index(f)] for f in self.bands)
+
+
+def parse_objective(text: str, error=ValueError) -> Objective:
+    """"oaspl" or "band:LO-HI" (Hz); anything else is an `error` naming the valid forms."""
+    t = str(text).strip().lower()
+    if t == "oaspl":
+        return Objective("oaspl")
+    m = _BAND.match(t)
+    if not m:
+        raise error(f"objective = {text!r} must be 'oaspl' or 'band:LO-HI' in Hz, e.g. "
+                    f"'band:200-800' (the cockpit band); centres {NOMINAL_HZ[0]}.."
+                    f"{NOMINAL_HZ[-1]} Hz")
+    lo, hi = float(m.group(1)), float(m.group(2))
+    try:
+        return Objective(f"band:{lo:g}-{hi:g}", band_nominals(min(lo, hi), max(lo, hi)))
+    except ValueError as exc:
+        raise error(f"objective = {text!r}: {exc}") from None
