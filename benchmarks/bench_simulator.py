@@ -1,4 +1,5 @@
-"""Fast (batched ROS2) against reference (scipy LSODA) on the same seeded designs, in one run.
+"""Fast (batched ROS34PW2, free steps) against reference (scipy LSODA) on the same seeded designs,
+in one run; the previous fast integrator (ROS2 on the output grid) timed on the same batch.
 
 Prints designs/s of each and their ratio, the accuracy figures of issue 3 (self_excited
 verdicts, OASPL proxy within 1.0 dB on self-excited designs and 0.5 dB on the others, x_pp
@@ -29,7 +30,14 @@ from rom.design import DESIGN_COLUMNS
 from rom.physics.equilibrium import solve_equilibrium
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast, refined_options, rest_state
-from rom.solvers.fast import FAST_MAX_SUBSTEPS, FAST_MIN_SUBSTEPS, FAST_TOL
+from rom.solvers.fast import (
+    FAST_MAX_SUBSTEPS,
+    FAST_MIN_SUBSTEPS,
+    FAST_TOL,
+    FREE_MAX_STEP_SAMPLES,
+    FREE_MAX_SUBSTEPS,
+    FREE_TOL,
+)
 
 
 def bench_set(n: int, seed: int) -> pd.DataFrame:
@@ -120,22 +128,33 @@ def main(argv=None):
     fast = evaluate(batch, method="fast", hard_excitation=False)
     t_fast = time.perf_counter() - t0
     t0 = time.perf_counter()
+    old = evaluate(batch, method="fast", hard_excitation=False,
+                   solver_options={"stepping": "ros2"})
+    t_old = time.perf_counter() - t0
+    t0 = time.perf_counter()
     ref = evaluate(common, method="reference", hard_excitation=False)
     t_ref = time.perf_counter() - t0
-    r_fast, r_ref = len(batch) / t_fast, n_common / t_ref
+    r_fast, r_ref, r_old = len(batch) / t_fast, n_common / t_ref, len(batch) / t_old
     print(f"fast      : {len(batch)} designs in {t_fast:.1f} s -> {r_fast:.2f} designs/s "
+          f"(ROS34PW2, free steps {1e6 / 50e3 / FREE_MAX_SUBSTEPS:.3g}-"
+          f"{FREE_MAX_STEP_SAMPLES * 20:g} us, tol {FREE_TOL:g})")
+    print(f"previous  : {len(batch)} designs in {t_old:.1f} s -> {r_old:.2f} designs/s "
           f"(ROS2, {FAST_MIN_SUBSTEPS}..{FAST_MAX_SUBSTEPS} steps per 20 us sample, tol "
-          f"{FAST_TOL:g})")
+          f"{FAST_TOL:g}); fast/previous {r_fast / r_old:.2f}x")
     print(f"reference : {n_common} designs in {t_ref:.1f} s -> {r_ref:.3f} designs/s "
           f"({t_ref / n_common:.2f} s per design)")
     print(f"ratio fast/reference: {r_fast / r_ref:.0f}x")
     se = ref["self_excited"].astype(bool)
     print(f"(reference set: {int(se.sum())} self-excited of {n_common})")
     p_common = prepare(common).params
-    forced = integrate_fast(p_common, rest_state(p_common), 0.0, 0.2, 50_000.0, record_from=0.1)
     se_fast = fast["self_excited"].iloc[:n_common].astype(bool).to_numpy()
-    print(f"  steps per sample over the forced run: mean {forced.steps.mean():.2f} (self-excited "
-          f"{forced.steps[se_fast].mean():.2f}, others {forced.steps[~se_fast].mean():.2f})")
+    for label, stepping in (("fast", "ros34pw2"), ("previous", "ros2")):
+        forced = integrate_fast(p_common, rest_state(p_common), 0.0, 0.2, 50_000.0,
+                                record_from=0.1, stepping=stepping)
+        print(f"  {label}: steps per sample over the forced run: mean {forced.steps.mean():.2f} "
+              f"(self-excited {forced.steps[se_fast].mean():.2f}, others "
+              f"{forced.steps[~se_fast].mean():.2f})")
+    old_c = old.iloc[:n_common].reset_index(drop=True)
     t0 = time.perf_counter()
     one = evaluate(common, solver_options={"threads": 1}, hard_excitation=False)
     t_one = time.perf_counter() - t0
@@ -148,6 +167,7 @@ def main(argv=None):
     print(f"\nconditioning: fast runs with the flow moved by +-1e-10 and +-2e-10 "
           f"({time.perf_counter() - t0:.1f} s)")
     compare(ref, fast_c, "fast against reference", sens)
+    compare(ref, old_c, "previous (ROS2 on the grid) against reference", sens)
     if not a.skip_half_step:
         t0 = time.perf_counter()
         half = evaluate(common, solver_options=refined_options(), hard_excitation=False)

@@ -116,3 +116,17 @@ def test_evaluate_carries_the_spectrum_and_it_sums_to_the_proxies(trained, monke
     monkeypatch.setenv("ARTIFACTS_DIR", str(trained[0]))
     train = load_dataset("default", "train")
     assert set(SPECTRUM_COLUMNS) <= set(train.columns)
+
+
+@pytest.mark.parametrize("n", [5001, 5000, 2501, 999])
+def test_psd_is_scipy_welch(n):
+    """rom.physics.acoustics.psd computes Welch directly (issue #17): the same numbers as
+    scipy.signal.welch with its settings, for window lengths on and off the segment grid."""
+    rng = np.random.default_rng(n)
+    x = rng.standard_normal((3, n)) + 5.0
+    nper = min(2500, n)
+    f0, p0 = welch(x, fs=50_000.0, window="hann", nperseg=nper, noverlap=nper // 2,
+                   detrend="constant", scaling="density", axis=-1)
+    f1, p1 = psd(x, 50_000.0)
+    np.testing.assert_allclose(f1, f0, rtol=1e-13)
+    np.testing.assert_allclose(p1, p0, rtol=1e-9, atol=1e-12 * p0.max())  # DC: ~0 after detrend

@@ -92,16 +92,63 @@ def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
     np.testing.assert_array_equal(a.on_stop, b.on_stop)
 
 
-def test_adaptive_steps_concentrate_where_the_valve_chatters():
+@pytest.mark.parametrize("stepping, lo, hi", [("ros34pw2", 0.25, 256), ("ros2", 4, 32)])
+def test_adaptive_steps_concentrate_where_the_valve_chatters(stepping, lo, hi):
     # 1.8 mm at 7 L/min is stable (a small forced ripple); 2.5 mm chatters on its seat
     p = prepare([Design(orifice_diameter_mm=d) for d in (1.8, 2.5)]).params
     y0 = rest_state(p)
-    run = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05)
-    assert np.all((run.steps >= 4) & (run.steps <= 32))
+    run = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, stepping=stepping)
+    assert np.all((run.steps >= lo) & (run.steps <= hi)), run.steps
     assert run.steps[1] > 1.5 * run.steps[0], run.steps
-    tight = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, tol=1e-4)
+    tight = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, stepping=stepping,
+                           tol=1e-5)
     assert np.all(tight.steps > run.steps)
-    fixed = integrate_fast(p, y0, 0.0, 0.1, 50_000.0, record_from=0.05, substeps=8)
+
+
+def test_fixed_substeps_and_step_options():
+    p = prepare(Design()).params
+    y0 = rest_state(p)
+    fixed = integrate_fast(p, y0, 0.0, 0.01, 50_000.0, substeps=8)
     np.testing.assert_allclose(fixed.steps, 8.0)
     with pytest.raises(ValueError, match="min_substeps=8 must not exceed"):
-        integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, min_substeps=8, max_substeps=4)
+        integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, stepping="ros2", min_substeps=8,
+                       max_substeps=4)
+    with pytest.raises(ValueError, match="stepping='rk4' must be one of"):
+        integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, stepping="rk4")
+    with pytest.raises(ValueError, match="max_step_samples=0"):
+        integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, max_step_samples=0)
+
+
+def test_ros34pw2_is_third_order_once_the_pressure_modes_are_resolved():
+    """Fixed steps (h_min = h_max) of 0.6 us down to 0.08 us on a smooth transient with the
+    ripple on (the explicit time derivative term): the error falls toward 8x per halving.
+    Coarser steps (h lambda >> 1 for the chamber pressures) show the usual Rosenbrock order
+    reduction in the stiff transient; the dense output does not enter (the end is a step
+    end)."""
+    p = prepare(Design(flow_lpm=9.0)).params
+    eq = linearize(p).eq
+    y0 = np.array([[eq.x[0] * 1.05, 0.0, eq.p1[0], eq.p2[0], eq.p3[0]]])
+    scale = np.array([1e-4, 1e-1, 1e5, 1e5, 1e5])
+
+    def end(k):
+        return integrate_fast(p, y0, 0.0, 1e-3, 50_000.0, tol=1e9, max_substeps=k,
+                              max_step_samples=1 / k).y[0, -1]
+
+    ref = end(4096)
+    e = [np.abs((end(k) - ref) / scale).max() for k in (64, 128, 256)]
+    assert 6.0 < e[1] / e[2] < 9.0 and e[0] / e[1] > 5.0, e
+
+
+def test_ros34pw2_samples_between_steps_are_interpolated_smoothly():
+    """A quiet design takes up to four samples per step; the interpolated samples agree with a
+    run whose steps are 32x shorter within the local error tolerance (1e-3 of the state
+    scale): the dense output adds no error of its own."""
+    p = prepare(Design(orifice_diameter_mm=1.6)).params
+    y0 = rest_state(p)
+    coarse = integrate_fast(p, y0, 0.0, 0.05, 50_000.0, record_from=0.04)
+    fine = integrate_fast(p, y0, 0.0, 0.05, 50_000.0, record_from=0.04, tol=1e-8,
+                          max_step_samples=1 / 8)
+    assert fine.steps[0] > 8.0
+    assert coarse.steps[0] < 1.0
+    scale = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])
+    assert np.abs((coarse.y - fine.y) / scale).max() < 1e-3

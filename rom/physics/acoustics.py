@@ -7,7 +7,8 @@ fluid-to-air transmission loss, power-summed with the background level.
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import welch
+import scipy.fft
+from scipy.signal import get_window
 
 P_REF_PA = 20e-6
 SAMPLE_RATE_HZ = 50_000.0  # the simulations' output rate (PHYSICS.md: >= 50 kHz)
@@ -29,10 +30,23 @@ def a_weighting_db(f_hz):
 
 
 def psd(signal, fs_hz: float):
-    """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis."""
-    nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), signal.shape[-1])
-    return welch(signal, fs=fs_hz, window="hann", nperseg=nper, noverlap=nper // 2,
-                 detrend="constant", scaling="density", axis=-1)
+    """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis:
+    exactly scipy.signal.welch(window="hann", nperseg=WELCH_SEGMENT_S fs, noverlap=nperseg//2,
+    detrend="constant", scaling="density") (tested), done directly: scipy's general path costs
+    5x more on a batch (issue #17)."""
+    x = np.asarray(signal, dtype=float)
+    nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), x.shape[-1])
+    step = nper - nper // 2
+    n_seg = (x.shape[-1] - nper) // step + 1
+    win = get_window("hann", nper)
+    seg = np.lib.stride_tricks.sliding_window_view(x, nper, axis=-1)[..., ::step, :][
+        ..., :n_seg, :]  # (..., n_seg, nper), a view
+    # detrend then window, by linearity: rfft((s - mean) w) = rfft(s w) - mean rfft(w)
+    spec = scipy.fft.rfft(seg * win, axis=-1, workers=-1)
+    spec -= seg.mean(axis=-1, keepdims=True) * scipy.fft.rfft(win)
+    pxx = (spec.real ** 2 + spec.imag ** 2) / (fs_hz * (win * win).sum())
+    pxx[..., 1:nper - nper // 2 if nper % 2 == 0 else None] *= 2  # one-sided (not DC, Nyquist)
+    return np.fft.rfftfreq(nper, 1.0 / fs_hz), pxx.mean(axis=-2)
 
 
 def parseval_ratio(signal, fs_hz: float):
