@@ -3,9 +3,9 @@
     integrate(p, y0, t0, t1, fs_hz, record_from=None) -> Run
 
 `reference`: scipy `solve_ivp` (LSODA, analytic Jacobian, rtol 1e-7, max step 20 us), one
-design at a time. `fast`: a two-stage Rosenbrock method (ROS2, L-stable, a W-method so its
-order holds with any Jacobian approximation), its step adapted per design and output sample,
-compiled with numba and parallel over the designs of a batch (rom.solvers.kernels.ros2).
+design at a time. `fast`: ROS34PW2, a third-order L-stable Rosenbrock W-method with free steps
+per design and dense output (or, with stepping="ros2", the two-stage ROS2 on the output grid),
+compiled with numba and parallel over the designs of a batch (rom.solvers.kernels).
 A design that fails is flagged in `status`; the others go on.
 """
 
