@@ -141,3 +141,23 @@ def test_paper_rom_refuses_a_design_without_equilibrium(monkeypatch):
     monkeypatch.setattr(pr, "solve_equilibrium", none_found)
     with pytest.raises(NoEquilibriumError, match="no opening balances the forces"):
         paper_rom(Design())
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_compiled_jacobian_linearization_equals_the_numpy_model(parallel, monkeypatch):
+    """linearize takes the Jacobian from the scalar kernel (issue #17): the same Jacobians,
+    eigenvalues and margins as the numpy model (the definition) on 300 LHS designs."""
+    import rom.solvers.kernels.equilibrium as ek
+    from data_gen.config import load_config
+    from data_gen.sampling import sample_designs
+    from rom.batch import prepare
+    from rom.design import DESIGN_COLUMNS
+
+    monkeypatch.setattr(ek, "PARALLEL_FROM", 1 if parallel else 10**9)
+    frame = sample_designs(load_config().space, 300, 9, "jac", optimization=None)
+    p = prepare(frame[list(DESIGN_COLUMNS)]).params
+    a, b = linearize(p, compiled=False), linearize(p, compiled=True)
+    ok = a.eq.converged
+    scale = np.abs(a.jacobian[ok]).max(axis=2, keepdims=True)
+    np.testing.assert_allclose(b.jacobian[ok] / scale, a.jacobian[ok] / scale, atol=1e-12)
+    np.testing.assert_allclose(b.margin[ok], a.margin[ok], atol=1e-10)

@@ -17,11 +17,12 @@ from rom.physics.params import ModelParams
 
 # Diagonal state scaling (m, m/s, MPa x3) before the eigen-solve: a similarity transform.
 THREADED_EIGVALS_FROM = 16384  # designs; LAPACK releases the GIL, so threads split the work
+_CPUS = os.cpu_count() or 1
 
 
 def eigvals_batched(mats: np.ndarray) -> np.ndarray:
     """np.linalg.eigvals of (n, 5, 5), on one thread per core for big batches."""
-    workers = min(os.cpu_count() or 1, len(mats) // (THREADED_EIGVALS_FROM // 2))
+    workers = min(_CPUS, len(mats) // (THREADED_EIGVALS_FROM // 2))
     if workers <= 1:
         return np.linalg.eigvals(mats)
     with ThreadPoolExecutor(workers) as ex:
@@ -82,12 +83,20 @@ def margins_from_eigenvalues(lam: np.ndarray):
     return zeta[rows, i], np.abs(lam[rows, i].imag) / (2 * np.pi), lam.real.max(axis=1)
 
 
-def linearize(p: ModelParams, eq: EquilibriumBatch | None = None) -> LinearBatch:
-    """Jacobian and eigen-analysis at equilibrium for the designs `p`."""
+def linearize(p: ModelParams, eq: EquilibriumBatch | None = None,
+              compiled: bool = True) -> LinearBatch:
+    """Jacobian and eigen-analysis at equilibrium for the designs `p`. compiled: the Jacobian
+    from the scalar kernel (rom.solvers.kernels, tested against rom.physics.model; 0.3 ms less
+    per single query); False: from the numpy model, the definition."""
     if eq is None:
         eq = solve_equilibrium(p)
-    _, jac = vector_field(0.0, eq.y.T, p, qin=p.Q0, jacobian=True)
-    jac = np.moveaxis(jac, -1, 0)
+    if compiled:
+        from rom.solvers.kernels.equilibrium import jacobians_compiled
+
+        jac = jacobians_compiled(p, eq.y)
+    else:
+        _, jac = vector_field(0.0, eq.y.T, p, qin=p.Q0, jacobian=True)
+        jac = np.moveaxis(jac, -1, 0)
     scaled = jac * (STATE_SCALE[None, None, :] / STATE_SCALE[None, :, None])
     lam = np.full((p.n, 5), np.nan + 0j)
     ok = eq.converged & np.isfinite(scaled).all(axis=(1, 2))

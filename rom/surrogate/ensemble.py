@@ -318,6 +318,14 @@ class MLPEnsemble:
         mu, sd = self._predict_scaled(X)
         return (mu, sd) if return_std else mu
 
+    def predict_with_proba(self, X):
+        """(mean, std, P(label = 1)) from one forward pass (predict(return_std=True) and
+        predict_proba together run the members twice)."""
+        mean, var, _, logit = self._members(X)
+        sd = np.sqrt(var.mean(0) + mean.var(0)) * self.net_.std_calibration.cpu().numpy()
+        a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
+        return mean.mean(0), sd, 1 / (1 + np.exp(-(a * logit.mean(0) + b)))
+
     def predict_proba(self, X) -> np.ndarray:
         """P(label = 1): the members' mean logit, Platt-calibrated on the validation split."""
         if not self.has_labels_:

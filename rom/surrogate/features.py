@@ -138,13 +138,14 @@ class FeatureSpec:
         return x, rom, usable, self.in_domain(cols)
 
     def in_domain(self, cols: dict[str, np.ndarray]) -> np.ndarray:
-        """True where every trained column lies in its trained range and the fixed values match."""
-        ok = np.ones(len(cols[self.design_names[0]]), dtype=bool)
+        """True where every trained column lies in its trained range and the fixed values match
+        (one comparison over the stacked columns: a single query costs microseconds)."""
+        names = list(self.ranges)
+        lo, hi = (np.array([self.ranges[k][i] for k in names]) for i in (0, 1))
+        tol = 1e-9 * np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1.0)
+        v = np.column_stack([np.asarray(cols[k], dtype=float) for k in names])
         with np.errstate(invalid="ignore"):
-            for k, (lo, hi) in self.ranges.items():
-                v = cols[k]
-                tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
-                ok &= (v >= lo - tol) & (v <= hi + tol)
+            ok = ((v >= lo - tol) & (v <= hi + tol)).all(axis=1)
             for k, fixed in self.fixed.items():
                 if k not in cols:
                     continue
@@ -153,4 +154,3 @@ class FeatureSpec:
                 else:
                     ok &= np.abs(cols[k] - float(fixed)) <= 1e-9 * abs(float(fixed))
         return ok
-

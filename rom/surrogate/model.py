@@ -63,9 +63,13 @@ class Surrogate:
         has_hard = bool(getattr(self.estimator, "has_labels_", False))
         p_hard = np.full(n, np.nan)
         if usable.any():
-            mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
-            if has_hard:
-                p_hard[usable] = self.estimator.predict_proba(x[usable])
+            if has_hard and hasattr(self.estimator, "predict_with_proba"):
+                mu[usable], sd[usable], p_hard[usable] = \
+                    self.estimator.predict_with_proba(x[usable])
+            else:
+                mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
+                if has_hard:
+                    p_hard[usable] = self.estimator.predict_proba(x[usable])
             # P(margin > 0) under the calibrated predictive distribution of the margin (on the
             # holdout it beat the ensemble's classifier head on accuracy and Brier score).
             j = self.targets.index("stability_margin")

@@ -34,6 +34,7 @@ from rom.solvers.kernels.model import (
     flow_force_1,
     pack_params,
     seat_flow_1,
+    vector_field_1,
 )
 
 
@@ -133,3 +134,26 @@ def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float
     run = _parallel if p.n >= PARALLEL_FROM else _serial
     run(pack_params(p), lo_fraction, max_iter, rtol, out)
     return out[:, 0], out[:, 1], out[:, 2], out[:, 3], out[:, 4] > 0.5
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobians_serial(params, y, out):
+    dy = np.empty(5)
+    for i in range(params.shape[0]):
+        vector_field_1(0.0, y[i], params[i], dy, out[i], True)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _jacobians_parallel(params, y, out):
+    for i in prange(params.shape[0]):
+        dy = np.empty(5)
+        vector_field_1(0.0, y[i], params[i], dy, out[i], True)
+
+
+def jacobians_compiled(p, y: np.ndarray) -> np.ndarray:
+    """(n, 5, 5) Jacobians of the designs `p` at states y (n, 5), at t = 0 (the supply at its
+    mean: sin(0) = 0), from the scalar kernel (tested against rom.physics.model)."""
+    out = np.empty((p.n, 5, 5))
+    run = _jacobians_parallel if p.n >= PARALLEL_FROM else _jacobians_serial
+    run(pack_params(p), np.ascontiguousarray(y, dtype=float), out)
+    return out
