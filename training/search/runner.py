@@ -253,7 +253,8 @@ def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_o
     candidates = _candidates(top, figures, sc)
     if sc.min_yield > 0:
         _add_yields(wb, candidates, sc)
-    recommended, verified, msg = _recommend(candidates, n_pts, sc.min_yield)
+    recommended, verified, msg = _recommend(candidates, n_pts, sc.min_yield,
+                                            parse_objective(sc.objective).text)
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),
                           sims, msg, pareto=candidates if sc.multi_objective else [],
                           timings={"search_s": round(search_s, 2),
@@ -305,7 +306,8 @@ def _add_yields(wb, candidates: list[dict], sc: SearchConfig) -> None:
              [round(c["verified"].get("predicted_yield", float("nan")), 3) for c in candidates])
 
 
-def _recommend(candidates: list[dict], n_pts: int, min_yield: float = 0.0):
+def _recommend(candidates: list[dict], n_pts: int, min_yield: float = 0.0,
+               objective: str = "oaspl"):
     """(recommended design, its verified figures, message): the best verified-feasible one
     (with min_yield > 0: among those whose predicted tolerance yield reaches it)."""
     ok = [c for c in candidates if c["verified"]["feasible"]]
@@ -321,7 +323,9 @@ def _recommend(candidates: list[dict], n_pts: int, min_yield: float = 0.0):
             "margin_source='surrogate' with a larger k_std")
     best = min(ok, key=lambda c: c["verified"]["objective_db"])
     v = best["verified"]
-    msg = (f"recommended trial {best['trial']}: verified worst-case OASPL proxy "
+    level = ("" if objective == "oaspl" else
+             f"objective {objective} {v['objective_db']:.1f} dB (run from rest), ")
+    msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
            f"{v['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
            f"{v['min_margin']:.4f}, hard-excited at none of {n_pts} envelope points "
            f"({len(ok)} of {len(candidates)} candidates verified feasible)")
