@@ -69,13 +69,16 @@ class Workbench:
         report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1, about
         5 ms each; the default path does not."""
         cols = self.surrogate.features.query_columns(designs)
-        pred = self.surrogate.predict_columns(cols, warn=warn)
-        if spectrum:
-            if self.surrogate.spectrum is None:
-                raise WorkbenchError(f"model {self.name!r} version {self.version} has no "
-                                     "spectrum model (trained before it, or with [training] "
-                                     "spectrum = false); retrain with `make train`")
-            pred.update(self.surrogate.spectrum.predict_columns(cols))
+        if not spectrum:
+            pred = self.surrogate.predict_columns(cols, warn=warn)
+        elif self.surrogate.spectrum is None:
+            raise WorkbenchError(f"model {self.name!r} version {self.version} has no "
+                                 "spectrum model (trained before it, or with [training] "
+                                 "spectrum = false); retrain with `make train`")
+        else:  # the nonlinear runs once, for both models
+            shared = self.surrogate.spectrum.features.physics_inputs(cols)
+            pred = self.surrogate.predict_columns(cols, warn=warn, shared=shared)
+            pred.update(self.surrogate.spectrum.predict_columns(cols, shared=shared))
         units = prediction_units(pred)
         if with_design:
             design = {k: cols[k] for k in DESIGN_COLUMNS}

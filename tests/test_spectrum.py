@@ -127,3 +127,24 @@ def test_search_on_the_cockpit_band(wb):
     v = r.candidates[0]["verified"]
     row = r.to_frame()
     assert np.isfinite(v["objective_db"]) and len(row)
+
+
+def test_spectrum_query_runs_the_physics_once_and_changes_nothing_else(wb, monkeypatch):
+    """predict(spectrum=True) featurizes once for both models: the champion's own columns are
+    those of a plain predict, bit for bit (the released inputs derived from the shared runs),
+    and the nonlinear runs happen once."""
+    import rom.surrogate.features as features
+
+    designs = [{"orifice_diameter_mm": d, "flow_lpm": f} for d in (1.6, 1.9, 2.2, 2.6)
+               for f in (3.0, 7.0)]
+    plain = wb.predict(designs, warn=False)
+    calls = []
+    real = features.rom_features
+    monkeypatch.setattr(features, "rom_features",
+                        lambda *a, **k: calls.append(k) or real(*a, **k))
+    both = wb.predict(designs, warn=False, spectrum=True)
+    assert calls == [{"spectral": True}]
+    for c in plain.columns:
+        if c.startswith(("band_200_800_db", "oaspl_proxy_db")):
+            continue  # answered by the spectrum model
+        np.testing.assert_array_equal(both[c].to_numpy(), plain[c].to_numpy(), err_msg=c)

@@ -16,7 +16,12 @@ from rom.batch import design_columns, prepare
 from rom.design import Design
 from rom.physics.ripple import ripple_level_db, ripple_response
 from rom.physics.stability import linearize
-from rom.surrogate.released import RELEASED_FEATURES, SPECTRAL_FEATURES, released_features
+from rom.surrogate.released import (
+    RELEASED_FEATURES,
+    SPECTRAL_FEATURES,
+    released_features,
+    released_view,
+)
 
 INPUT_KINDS = ("params", "hybrid", "released", "limit_cycle")
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.
@@ -112,10 +117,20 @@ class FeatureSpec:
                                    f"{self.ranges[col][0]:g}..{self.ranges[col][1]:g}")
         return design_columns(designs)
 
-    def transform(self, designs):
+    def physics_inputs(self, designs):
+        """(feature dict, converged mask) of the valid designs, every kind's physics inputs at
+        once (the `limit_cycle` runs): one computation that `transform(..., shared=)` of any
+        kind reuses (Workbench.predict(spectrum=True) featurizes once for both models)."""
+        cols = designs if isinstance(designs, dict) else design_columns(designs)
+        batch = prepare(cols)
+        if not batch.valid.any():
+            return {}, np.zeros(0, dtype=bool)
+        return rom_features(batch.params, spectral=True)
+
+    def transform(self, designs, shared=None):
         """(X (n, k) float, rom feature dict, usable mask, in_domain mask) of designs (a
         DataFrame or design_columns). Rows that fail Design validation or have no equilibrium
-        are not usable (X is NaN)."""
+        are not usable (X is NaN). shared: physics_inputs() of the same designs."""
         cols = designs if isinstance(designs, dict) else design_columns(designs)
         batch = prepare(cols)
         n = len(cols[self.design_names[0]])
@@ -125,10 +140,15 @@ class FeatureSpec:
         usable = batch.valid.copy()
         rom = {k: np.full(n, np.nan) for k in ROM_FEATURES + self.physics_names}
         if batch.valid.any():
-            feats, conv = rom_features(batch.params, released=self.kind == "released",
-                                       spectral=self.kind == "limit_cycle")
-            for k, v in feats.items():
-                rom[k][batch.valid] = v
+            if shared is not None:
+                feats, conv = shared
+                if self.kind == "released":
+                    feats = released_view(feats, feats["stability_margin_rom"])
+            else:
+                feats, conv = rom_features(batch.params, released=self.kind == "released",
+                                           spectral=self.kind == "limit_cycle")
+            for k in rom:
+                rom[k][batch.valid] = feats[k]
             usable[batch.valid] &= conv
         if self.physics_names:
             for j, k in enumerate(self.physics_names):

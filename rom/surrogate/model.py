@@ -52,9 +52,10 @@ class Surrogate:
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
         return pd.DataFrame(self.predict_columns(self.features.query_columns(designs), warn))
 
-    def predict_columns(self, cols, warn: bool = True) -> dict[str, np.ndarray]:
-        """predict() on design columns (features.query_columns), as a dict of arrays."""
-        x, rom, usable, in_domain = self.features.transform(cols)
+    def predict_columns(self, cols, warn: bool = True, shared=None) -> dict[str, np.ndarray]:
+        """predict() on design columns (features.query_columns), as a dict of arrays;
+        shared: features.physics_inputs() of the same designs, computed once elsewhere."""
+        x, rom, usable, in_domain = self.features.transform(cols, shared)
         n = len(x)
         out = {}
         mu = np.full((n, len(self.targets)), np.nan)

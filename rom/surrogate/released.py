@@ -37,6 +37,17 @@ SPECTRAL_FEATURES = ("released_f0_log_khz",
                      *(f"released_toct_{f:g}hz".replace(".", "p") for f in NOMINAL_HZ))
 
 
+def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str, np.ndarray]:
+    """The `released` inputs from `spectral` ones (the same runs, design by design): the
+    ripple-on columns zeroed where the released inputs never run it (margin <= 0)."""
+    out = dict(feats)
+    quiet = ~(np.asarray(margin) > 0)
+    for k in RELEASED_FEATURES:
+        if k.endswith("_on"):
+            out[k] = np.where(quiet, 0.0, feats[k])
+    return out
+
+
 def _swing(x, samples):
     """x peak-to-peak over the chosen samples, per design."""
     return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)

@@ -166,14 +166,15 @@ class SpectrumModel:
         out["tone_freq_hz"] = np.where(p_se >= 0.5, f0, np.nan)  # none for a quiet valve
         return out
 
-    def predict_columns(self, cols: dict, source: str = "chosen") -> dict[str, np.ndarray]:
+    def predict_columns(self, cols: dict, source: str = "chosen",
+                        shared=None) -> dict[str, np.ndarray]:
         """<target>_mean/_std/_p05/_p95 of every LEVEL_TARGETS column (from the chosen
         source, or `source` for all), p_self_excited and tone_freq_hz_mean (the limit cycle's
         fundamental where P(self-excited) >= 0.5, else NaN) for design columns; NaN where not
         usable."""
         if source not in ("chosen", *SOURCES):
             raise ValueError(f"source={source!r} must be 'chosen' or one of {SOURCES}")
-        x, _, usable, _ = self.features.transform(cols)
+        x, _, usable, _ = self.features.transform(cols, shared)
         n = len(x)
         res = self.predict_sources(x[usable], np.asarray(cols["ripple_freq_hz"], float)[usable])
         out = {}
