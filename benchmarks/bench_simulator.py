@@ -124,6 +124,8 @@ def main(argv=None):
                             "fill", optimization=None)[list(DESIGN_COLUMNS)]
     batch = pd.concat([common, filler], ignore_index=True)
 
+    for stepping in ("ros34pw2", "ros2"):  # compile (or load from numba's cache) untimed
+        evaluate(batch.iloc[:2], hard_excitation=False, solver_options={"stepping": stepping})
     t0 = time.perf_counter()
     fast = evaluate(batch, method="fast", hard_excitation=False)
     t_fast = time.perf_counter() - t0

@@ -51,6 +51,14 @@ def _hermite(s, h, ya, fa, yb, fb, dst):
         dst[a] = h00 * ya[a] + h10 * h * fa[a] + h01 * yb[a] + h11 * h * fb[a]
 
 
+@njit(cache=True, error_model="numpy")
+def _field_and_jacobian(t, y, q, dy, jac):
+    """f and J behind a call, not inlined: a fourth inlined copy of the model (the largest,
+    with its Jacobian) made the kernel's first compile take 54 s instead of 33 s; the call
+    costs no measurable time."""
+    vector_field_1(t, y, q, dy, jac, True)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _dp1_dt(t, p1, q):
     """d/dt of dp1/dt at fixed state: E_e(p1) / V1 * dQin/dt."""
@@ -104,7 +112,7 @@ def ros34pw2_batch(params, y0, t0, dt, n_samples, first, h_min, h_max, h_start, 
         h = h_start
         taken = 0
         j = 1
-        vector_field_1(t, y, q, f0, jac, True)
+        _field_and_jacobian(t, y, q, f0, jac)
         while j < n_samples:
             if t + h > t_end:
                 h = max(t_end - t, 1e-3 * h_min)
@@ -155,7 +163,7 @@ def ros34pw2_batch(params, y0, t0, dt, n_samples, first, h_min, h_max, h_start, 
             fp[:] = f0
             y[:] = yn
             t = tp + hp
-            vector_field_1(t, y, q, f0, jac, True)
+            _field_and_jacobian(t, y, q, f0, jac)
             while j < n_samples and t0 + j * dt <= t + 1e-9 * dt:
                 if j >= first:
                     s = (t0 + j * dt - tp) / hp
