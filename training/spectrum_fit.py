@@ -12,6 +12,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
+from rom.surrogate.estimator import Z90
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.spectrum import SOURCES, SpectrumModel
 from rom.surrogate.spectrum_parts import LEVEL_TARGETS
@@ -68,8 +69,8 @@ def spectrum_metrics(model: SpectrumModel, holdout: pd.DataFrame,
         if t in HEADLINE and f"{t}_mean" in champion_pred.columns:
             mu = champion_pred[f"{t}_mean"].to_numpy(float)[usable]
             sd = champion_pred[f"{t}_std"].to_numpy(float)[usable]
-            sources["champion (direct, released inputs)"] = (mu, sd, mu - 1.645 * sd,
-                                                             mu + 1.645 * sd)
+            sources["champion (direct, released inputs)"] = (mu, sd, mu - Z90 * sd,
+                                                             mu + Z90 * sd)
         for s, (mean, _, lo, hi) in sources.items():
             row = {"target": t, "source": s, "chosen": model.choice.get(t) == s,
                    "RMSE": _rmse(mean, truth), "RMSE self-excited": _rmse(mean[se], truth[se]),

@@ -307,12 +307,16 @@ class MLPEnsemble:
         return ((mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float),
                 expit(logit), logit)
 
-    def _predict_scaled(self, X):
-        mean, var, _, _ = self._members(X)
-        mu = mean.mean(0)
+    def _predict_scaled(self, X, members=None):
+        """(mean, calibrated std) of the members' mixture (`members`: _members(X) already)."""
+        mean, var, _, _ = self._members(X) if members is None else members
         total = var.mean(0) + mean.var(0)
-        sd = np.sqrt(total) * self.net_.std_calibration.cpu().numpy()
-        return mu, sd
+        return mean.mean(0), np.sqrt(total) * self.net_.std_calibration.cpu().numpy()
+
+    def _proba(self, logit) -> np.ndarray:
+        """Platt-calibrated P(label = 1) of the members' logits (M, n)."""
+        a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
+        return 1 / (1 + np.exp(-(a * logit.mean(0) + b)))
 
     def predict(self, X, return_std: bool = False):
         mu, sd = self._predict_scaled(X)
@@ -321,18 +325,26 @@ class MLPEnsemble:
     def predict_with_proba(self, X):
         """(mean, std, P(label = 1)) from one forward pass (predict(return_std=True) and
         predict_proba together run the members twice)."""
-        mean, var, _, logit = self._members(X)
-        sd = np.sqrt(var.mean(0) + mean.var(0)) * self.net_.std_calibration.cpu().numpy()
-        a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
-        return mean.mean(0), sd, 1 / (1 + np.exp(-(a * logit.mean(0) + b)))
+        members = self._members(X)
+        return (*self._predict_scaled(X, members), self._proba(members[3]))
 
     def predict_proba(self, X) -> np.ndarray:
         """P(label = 1): the members' mean logit, Platt-calibrated on the validation split."""
         if not self.has_labels_:
             raise RuntimeError("this ensemble was fitted without labels")
-        logit = self._members(X)[3].mean(0)
-        a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
-        return 1 / (1 + np.exp(-(a * logit + b)))
+        return self._proba(self._members(X)[3])
+
+    def sample(self, X, n_samples: int, rng) -> np.ndarray:
+        """(S, n, t) draws of the calibrated predictive distribution: a member, then a Gaussian
+        with its variance; deviations from the ensemble mean scaled by the calibration, so the
+        draws' spread is the calibrated std (correlated across targets through the member)."""
+        mean, var, _, _ = self._members(X)
+        scale = self.net_.std_calibration.cpu().numpy().astype(float)
+        mu = mean.mean(0)
+        m = rng.integers(0, mean.shape[0], size=(n_samples, mean.shape[1]))
+        rows = np.arange(mean.shape[1])
+        z = rng.standard_normal((n_samples, *mu.shape))
+        return mu + scale * (mean[m, rows] - mu + np.sqrt(var[m, rows]) * z)
 
     # ---- persistence ---------------------------------------------------------------------
     def save(self, folder) -> tuple[list[str], dict]:

@@ -19,13 +19,13 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 
 from rom.physics.acoustics import BACKGROUND_DB
 from rom.surrogate.ensemble import MLPEnsemble
+from rom.surrogate.estimator import Z90
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.spectrum_parts import (
     LEVEL_TARGETS,
@@ -40,22 +40,20 @@ from rom.surrogate.spectrum_parts import (
 
 SOURCES = ("structured", "direct")
 PARTS = ("tonal", "quiet", "direct")
-Z90 = 1.6448536269514722
 SELECT_FRACTION = 0.15
 MIN_PART_ROWS = 8  # fewer self-excited (or quiet) training rows: no spectrum model
 
 
-def ensemble_samples(est: MLPEnsemble, x, n_samples: int, rng) -> np.ndarray:
-    """(S, n, t) draws of an ensemble's calibrated predictive distribution: a member, then a
-    Gaussian with its variance; deviations from the ensemble mean scaled by the calibration,
-    so the draws' spread is the calibrated std (correlated across targets through the member)."""
-    mean, var, _, _ = est._members(x)
-    scale = est.net_.std_calibration.cpu().numpy().astype(float)
-    mu = mean.mean(0)
-    m = rng.integers(0, mean.shape[0], size=(n_samples, mean.shape[1]))
-    rows = np.arange(mean.shape[1])
-    z = rng.standard_normal((n_samples, *mu.shape))
-    return mu + scale * (mean[m, rows] - mu + np.sqrt(var[m, rows]) * z)
+def f0_ref_log10_hz(features: FeatureSpec, x) -> np.ndarray:
+    """log10 [Hz] of the short limit-cycle run's fundamental (0 outside its band: the
+    ensemble then learns the fundamental itself)."""
+    j = features.names.index("released_f0_log_khz")
+    return np.where(x[:, j] != 0, x[:, j] + 3.0, 0.0)
+
+
+def line_ref_db(features: FeatureSpec, x) -> np.ndarray:
+    """The ripple line of the linear forced response (the hybrid inputs' feature)."""
+    return x[:, features.names.index("ripple_level_rom_db")]
 
 
 @dataclass
@@ -69,16 +67,6 @@ class SpectrumModel:
     n_samples: int = 64
     seed: int = 0
     background_db: float = BACKGROUND_DB
-
-    def f0_ref_log10_hz(self, x) -> np.ndarray:
-        """log10 [Hz] of the short limit-cycle run's fundamental (0 outside its band: the
-        ensemble then learns the fundamental itself)."""
-        j = self.features.names.index("released_f0_log_khz")
-        return np.where(x[:, j] != 0, x[:, j] + 3.0, 0.0)
-
-    def line_ref_db(self, x) -> np.ndarray:
-        """The ripple line of the linear forced response (the hybrid inputs' feature)."""
-        return x[:, self.features.names.index("ripple_level_rom_db")]
 
     # ---- fitting -------------------------------------------------------------------------
     @classmethod
@@ -95,8 +83,7 @@ class SpectrumModel:
         select[perm[:int(round(SELECT_FRACTION * len(df)))]] = True
         fit_rows = ok & ~select
         parts = {}
-        bare = SimpleNamespace(features=features)
-        f0_ref, line_ref = cls.f0_ref_log10_hz(bare, x), cls.line_ref_db(bare, x)
+        f0_ref, line_ref = f0_ref_log10_hz(features, x), line_ref_db(features, x)
         for name, rows, targets in (
                 ("tonal", fit_rows & se, lambda d, r: tonal_targets(d, f0_ref[r])),
                 ("quiet", fit_rows & ~se, lambda d, r: quiet_targets(d, line_ref[r]))):
@@ -149,13 +136,14 @@ class SpectrumModel:
                     out["direct"][t][k][sl] = v
             p = self.direct.predict_proba(xs)
             p_se[sl] = p
-            yt = ensemble_samples(self.tonal, xs, self.n_samples, rng)
-            yq = ensemble_samples(self.quiet, xs, self.n_samples, rng)
-            f0[sl] = 10 ** (np.median(yt[..., 0], axis=0) + self.f0_ref_log10_hz(xs))
-            tonal = level_targets(compose_tonal(yt, self.f0_ref_log10_hz(xs)[None]),
-                                  self.background_db)
-            quiet = level_targets(compose_quiet(yq, ripple_hz[sl], self.line_ref_db(xs)[None]),
-                                  self.background_db)
+            yt = self.tonal.sample(xs, self.n_samples, rng)
+            yq = self.quiet.sample(xs, self.n_samples, rng)
+            ref = f0_ref_log10_hz(self.features, xs)
+            f0[sl] = 10 ** (np.median(yt[..., 0], axis=0) + ref)
+            tonal = level_targets(compose_tonal(yt, ref[None]), self.background_db)
+            quiet = level_targets(
+                compose_quiet(yq, ripple_hz[sl], line_ref_db(self.features, xs)[None]),
+                self.background_db)
             pick = rng.random((self.n_samples, len(xs))) < p
             for t in LEVEL_TARGETS:
                 draws = np.where(pick, tonal[t], quiet[t])

@@ -26,12 +26,6 @@ class Objective:
     text: str
     bands: tuple | None = None  # nominal centres; None = the OASPL
 
-    @property
-    def label(self) -> str:
-        if self.bands is None:
-            return "worst OASPL proxy, both attractors"
-        return f"{self.bands[0]:g}-{self.bands[-1]:g} Hz band level (run from rest)"
-
     def predicted(self, wb, query: pd.DataFrame) -> pd.DataFrame:
         """wb.predict of the query with what this objective needs (the spectrum model for a
         band)."""
