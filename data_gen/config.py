@@ -20,7 +20,7 @@ from rom.design import (
     validation_messages,
     with_suggestions,
 )
-from rom.errors import WorkbenchError
+from rom.errors import ConfigError
 
 # The embedded defaults ship inside the package (`poppet config` prints them).
 DEFAULT_CONFIG_NAME = "default.toml"
@@ -28,11 +28,8 @@ DEFAULT_CONFIG_NAME = "default.toml"
 
 def default_config_text() -> str:
     """The embedded default config (package data), as text."""
-    return resources.files("data_gen").joinpath(DEFAULT_CONFIG_NAME).read_text(encoding="utf-8")
-
-
-class ConfigError(WorkbenchError, ValueError):
-    """A configuration key or value is wrong; the message says which and what is valid."""
+    return resources.files("rom.config").joinpath(DEFAULT_CONFIG_NAME).read_text(
+        encoding="utf-8")
 
 
 @dataclass(frozen=True)
@@ -219,7 +216,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     for assignment in overrides or []:
         _apply_set(raw, assignment)
     known = {"dataset", "simulation", "space", "training", "search", "nightly", "analyses",
-             "tolerances"}
+             "tolerances", "spec"}
     unknown = set(raw) - known
     if unknown:
         raise ConfigError(f"unknown section(s) {sorted(unknown)} in {path}; valid: "
@@ -245,6 +242,6 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     space = parse_space(raw.get("space", {}))
-    extra = {k: raw[k] for k in ("training", "search", "nightly", "analyses", "tolerances")
-             if k in raw}
+    extra = {k: raw[k] for k in ("training", "search", "nightly", "analyses", "tolerances",
+                                 "spec") if k in raw}
     return Config(ds, sim, space, extra)

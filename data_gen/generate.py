@@ -22,7 +22,7 @@ from rom.artifacts import artifacts_origin, code_version
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
-from rom.schema import SPECTRUM_COLUMNS
+from rom.schema import OPTIONAL_COLUMNS
 
 log = logging.getLogger(__name__)
 
@@ -242,9 +242,9 @@ def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: 
     return manifest
 
 
-# The spectrum columns are optional: datasets made before them still load (NaN there).
+# The spectrum and function columns are optional: datasets made before them still load.
 REQUIRED_COLUMNS = ("sample_id", *DESIGN_COLUMNS,
-                    *(c for c in OUTPUT_COLUMNS if c not in SPECTRUM_COLUMNS))
+                    *(c for c in OUTPUT_COLUMNS if c not in OPTIONAL_COLUMNS))
 
 
 def load_dataset(name: str = "default", split: str = "train", root: Path | None = None,

@@ -25,6 +25,10 @@ class RegistryError(WorkbenchError, RuntimeError):
 class LockedError(WorkbenchError, RuntimeError):
     """Another process holds the writer lock of a dataset, model registry or study."""
 
+class ConfigError(WorkbenchError, ValueError):
+    """A configuration key or value is wrong; the message says which and what is valid."""
+
+
 class InvalidOptionError(WorkbenchError, ValueError):
     """A numeric option is of the wrong type or outside its range."""
 

@@ -26,11 +26,13 @@ from rom.physics.acoustics import (
 )
 from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
 from rom.physics.bands import spectrum_columns
+from rom.physics.function import cracking_pressure, margin_mode, stroke_reserve
 from rom.physics.paper_rom import paper_rom_batch
 from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
-from rom.schema import OUTPUT_COLUMNS, units_of
+from rom.schema import OUTPUT_COLUMNS, TRANSIENT_SCHEMA, units_of
 from rom.solvers import integrator, rest_state
+from rom.transient import OPENING_DURATION_MS, OPENING_RISE_MS, step_columns
 
 log = logging.getLogger(__name__)
 
@@ -41,6 +43,8 @@ def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
     rom37 = paper_rom_batch(p, eq)
     cols = {
         "x_eq_mm": eq.x * 1e3, "p_in_mpa": eq.p1 / 1e6, "on_stop": eq.on_stop,
+        "cracking_pressure_mpa": cracking_pressure(p) / 1e6,
+        "stroke_reserve": stroke_reserve(p, eq), "margin_mode": margin_mode(eq),
         "stability_margin": lin.margin, "freq_hz": lin.freq_hz,
         "sigma_max_per_s": lin.sigma_max_per_s,
         "paper_k2_n_per_m": rom37["k2_n_per_m"], "paper_xi": rom37["xi"],
@@ -94,6 +98,19 @@ def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, f
     return cols, status, message
 
 
+def _transient_outputs(p: ModelParams, rows: np.ndarray, out: dict, run_fn, fs_hz: float):
+    """The opening transient of designs `p` (rows `rows` of `out`), in place."""
+    cols, status, message, _ = step_columns(p.without_ripple(), np.zeros(p.n), p.Q0,
+                                            OPENING_RISE_MS / 1e3, OPENING_DURATION_MS / 1e3,
+                                            run_fn, fs_hz)
+    ok = status == "ok"
+    for c in TRANSIENT_SCHEMA:
+        out[c][rows[ok]] = cols[c][ok]
+    fails = ~ok & (out["status"][rows] == "ok")  # the first failure of a row is its status
+    out["status"][rows[fails]] = status[fails]
+    out["message"][rows[fails]] = [f"opening transient: {m}" for m in message[fails]]
+
+
 def check_run_options(t_end_s, fs_hz, chunk_size=1024, free_run_s=FREE_RUN_S):
     """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one)."""
     fs_hz = number_option("fs_hz", fs_hz, 20_000, 2e6, unit="Hz (above twice the 10 kHz "
@@ -109,7 +126,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
              background_db: float = BACKGROUND_DB, chunk_size: int = 1024,
              simulate: bool = True, solver_options: dict | None = None,
-             free_run_s: float = FREE_RUN_S, hard_excitation: bool = True) -> pd.DataFrame:
+             free_run_s: float = FREE_RUN_S, hard_excitation: bool = True,
+             transient: bool = False) -> pd.DataFrame:
     """Design columns followed by the outputs (docs/outputs.md), one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
@@ -121,6 +139,9 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     hard_excitation: the two runs released from the stroke limit of every linearly stable
         design (rom.physics.attractors): `hard_excited`, `oaspl_worst_db`, `band_worst_db`, the
         released_* columns. False skips them (those columns NaN / None).
+    transient: also the opening transient of every row (rom.transient: 0 -> its flow in
+        1 ms from rest, ripple off, 100 ms): overshoot_pct, rise_ms, settling_ms, settled,
+        p1_peak_mpa (docs/outputs.md); a failed transient fails its row.
     """
     integrator(method)  # fail early on a bad method name
     t_end_s, fs_hz, chunk_size, free_run_s = check_run_options(t_end_s, fs_hz, chunk_size,
@@ -128,7 +149,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     transmission_loss_db = number_option("transmission_loss_db", transmission_loss_db, -300,
                                          300, unit="dB")
     background_db = number_option("background_db", background_db, -300, 300, unit="dB")
-    for name, flag in (("simulate", simulate), ("hard_excitation", hard_excitation)):
+    for name, flag in (("simulate", simulate), ("hard_excitation", hard_excitation),
+                       ("transient", transient)):
         if not isinstance(flag, bool):
             raise InvalidOptionError(f"{name}={flag!r} must be True or False")
     if solver_options is not None and not isinstance(solver_options, dict):
@@ -139,10 +161,13 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
     out["status"] = np.where(batch.valid, "ok", "invalid_design").astype(object)
     out["message"] = batch.messages.astype(object)
-    for c in ("on_stop", "paper_criterion_ok", "self_excited", "hard_excited"):
+    for c in ("on_stop", "margin_mode", "paper_criterion_ok", "self_excited", "hard_excited"):
         out[c] = np.full(n, None, dtype=object)
     out["impacts"] = np.full(n, -1, dtype=np.int64)
     out["released_impacts"] = np.full(n, -1, dtype=np.int64)
+    if transient:
+        out.update({c: np.full(n, np.nan) for c in TRANSIENT_SCHEMA})
+        out["settled"] = np.full(n, None, dtype=object)
     valid_idx = np.flatnonzero(batch.valid)
     for start in range(0, len(valid_idx), chunk_size):
         idx = valid_idx[start:start + chunk_size]
@@ -169,9 +194,11 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
                 out[c][good] = np.where(status == "ok", v, out[c][good])
             out["status"][good] = status
             out["message"][good] = message
+        if transient and ok.any():
+            _transient_outputs(p.take(ok), idx[ok], out, run_fn, fs_hz)
         log.debug("evaluated designs %d..%d", idx[0], idx[-1])
     df = batch.frame.copy()  # keeps the input frame's index, so results assign back
-    for c in OUTPUT_COLUMNS:
+    for c in OUTPUT_COLUMNS + (tuple(TRANSIENT_SCHEMA) if transient else ()):
         df[c] = out[c]
     df.attrs["units"] = units_of(df.columns)
     return df

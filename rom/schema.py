@@ -12,6 +12,14 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "x_eq_mm": ("mm", "spool opening at equilibrium (mean flow, no ripple)"),
     "p_in_mpa": ("MPa", "inlet pressure p1 at equilibrium (cracking pressure plus override)"),
     "on_stop": ("bool", "the equilibrium lies on the stroke limit"),
+    "cracking_pressure_mpa": ("MPa", "p_t + K x0 / A1: the inlet pressure at which the spool "
+                                     "leaves the seat at vanishing flow (PHYSICS.md §4b)"),
+    "stroke_reserve": ("-", "1 - x_eq / X at the row's flow: how far the spool stays off its "
+                            "stroke limit (<= 0: on it, a fixed orifice that no longer "
+                            "regulates)"),
+    "margin_mode": ("mode", "'valve' or 'contact': the mode the stability margin comes from; "
+                            "on a stop it is the penalty contact's, whose damping is "
+                            "contact_damping_ratio's, not the valve's"),
     "stability_margin": ("-", "minimum damping ratio -Re(lambda)/|lambda| over the eigenvalues of "
                                "the linearized 5-state model (> 0: linearly stable)"),
     "freq_hz": ("Hz", "frequency of the mode that sets the margin"),
@@ -58,6 +66,20 @@ SPECTRUM_SCHEMA: dict[str, tuple[str, str]] = {
 OUTPUT_SCHEMA.update(SPECTRUM_SCHEMA)
 SPECTRUM_COLUMNS: tuple[str, ...] = tuple(SPECTRUM_SCHEMA)
 OUTPUT_COLUMNS: tuple[str, ...] = tuple(OUTPUT_SCHEMA)
+# Columns added after datasets existed: older datasets still load without them.
+FUNCTION_COLUMNS = ("cracking_pressure_mpa", "stroke_reserve", "margin_mode")
+OPTIONAL_COLUMNS: tuple[str, ...] = (*SPECTRUM_COLUMNS, *FUNCTION_COLUMNS)
+# The opening transient (rom.transient; evaluate(transient=True), the spec check): not in
+# the datasets.
+TRANSIENT_SCHEMA: dict[str, tuple[str, str]] = {
+    "overshoot_pct": ("%", "opening transient (0 -> the row's flow in 1 ms from rest, ripple "
+                           "off): 100 (max p1 - p1_eq) / (p1_eq - p_t)"),
+    "rise_ms": ("ms", "opening transient: p1 from 10 % to 90 % of p1_eq - p_t"),
+    "settling_ms": ("ms", "opening transient: the last time |p1 - p1_eq| exceeds 2 % of "
+                          "p1_eq - p_t (NaN: still oscillating at 100 ms)"),
+    "settled": ("bool", "opening transient: p1 is inside the 2 % band at the end of the run"),
+    "p1_peak_mpa": ("MPa", "opening transient: the highest inlet pressure"),
+}
 # Columns a dataset or an evaluate() result carries besides the design and the outputs.
 BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {
     "sample_id": ("id", "stable id of the sampled design"),
@@ -65,7 +87,7 @@ BOOKKEEPING_SCHEMA: dict[str, tuple[str, str]] = {
     "fluid": ("name", "fluid model"),
     "flow_force": ("model", "steady flow-force model"),
 }
-OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA,
+OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA, **TRANSIENT_SCHEMA,
                                                      **BOOKKEEPING_SCHEMA}.items()}
 
 
@@ -79,7 +101,7 @@ def units_of(columns) -> dict[str, str]:
 
 def _output_rows() -> list[tuple[str, str, str]]:
     return [(name, unit, meaning) for name, (unit, meaning) in
-            {**OUTPUT_SCHEMA, **BOOKKEEPING_SCHEMA}.items()]
+            {**OUTPUT_SCHEMA, **TRANSIENT_SCHEMA, **BOOKKEEPING_SCHEMA}.items()]
 
 
 def describe_outputs() -> str:

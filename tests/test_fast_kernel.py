@@ -10,7 +10,7 @@ from rom.batch import prepare
 from rom.physics.model import vector_field
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast, rest_state
-from rom.solvers.kernels.model import pack_params, vector_field_1
+from rom.solvers.kernels.model import Q0, pack_params, vector_field_1
 from rom.solvers.kernels.ros2 import GAMMA_ROS2
 
 
@@ -22,7 +22,7 @@ def test_compiled_vector_field_equals_the_numpy_model(variant):
     for name, state in STATES.items():
         y = np.array(state, dtype=float)
         f_ref, j_ref = vector_field(1.3e-3, y[:, None], p, jacobian=True)
-        vector_field_1(1.3e-3, y, q, dy, jac, True)
+        vector_field_1(1.3e-3, y, q, q[Q0], dy, jac, True)
         np.testing.assert_allclose(dy, f_ref[:, 0], rtol=1e-12, atol=1e-12 * np.abs(f_ref).max(),
                                    err_msg=f"{variant} / {name}: dy/dt")
         scale = np.abs(j_ref[:, :, 0]).max(axis=1, keepdims=True)

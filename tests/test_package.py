@@ -37,8 +37,8 @@ def wheel(tmp_path_factory):
 def test_wheel_carries_the_config_licence_types_and_the_command(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
-        assert "data_gen/default.toml" in names
-        assert z.read("data_gen/default.toml").decode() == default_config_text()
+        assert "rom/config/default.toml" in names
+        assert z.read("rom/config/default.toml").decode() == default_config_text()
         for pkg in ("rom", "data_gen", "training", "poppet"):
             assert f"{pkg}/py.typed" in names
         info = next(n.split("/")[0] for n in names if n.endswith(".dist-info/METADATA"))

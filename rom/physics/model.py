@@ -12,14 +12,10 @@ import numpy as np
 
 from rom.physics.flows import orifice_flow, seat_flow
 from rom.physics.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
+from rom.physics.supply import supply_flow
 
 N_STATES = 5
 STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])  # x [m], v [m/s], p [Pa]: 1 mm, 1 m/s, 1 MPa
-
-
-def supply_flow(t, p: ModelParams):
-    """Qin(t) = Q0 (1 + eps sin(2 pi f_r t)) [m^3/s]: the pump/servo ripple (our addition)."""
-    return p.Q0 * (1 + p.eps * np.sin(p.wr * t))
 
 
 def bulk_modulus(pr, p: ModelParams):
@@ -72,7 +68,8 @@ def stop_force(x, v, p: ModelParams):
 def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
     """dy/dt (5, n) of the 5-state model; with jacobian=True also d(dy/dt)/dy, (5, 5, n).
 
-    t [s] (scalar), y (5, n); qin [m^3/s] overrides the supply (equilibrium: qin = Q0)."""
+    t [s] (scalar), y (5, n); qin [m^3/s] overrides the supply Q0 (1 + eps sin w_r t)
+    (equilibrium: qin = Q0; a flow profile: rom.physics.supply)."""
     x, v, p1, p2, p3 = y
     if qin is None:
         qin = supply_flow(t, p)

@@ -16,10 +16,11 @@ import numpy as np
 
 from rom.physics.model import N_STATES, STATE_SCALE
 from rom.physics.params import ModelParams
+from rom.physics.supply import FlowProfile, profile_for
 from rom.solvers.kernels.model import pack_params
 from rom.solvers.kernels.ros2 import ros2_batch
 from rom.solvers.kernels.ros34pw2 import ros34pw2_batch
-from rom.solvers.run import Run, sample_times
+from rom.solvers.run import Run, recorded_samples
 
 STEPPINGS = ("ros34pw2", "ros2")
 ERROR_SCALE = STATE_SCALE  # the local error is measured in (1 mm, 1 m/s, 1 MPa)
@@ -43,7 +44,7 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
                    max_substeps: int | None = None, substeps: int | None = None,
                    jacobian_every: int = JACOBIAN_EVERY,
                    max_step_samples: float = FREE_MAX_STEP_SAMPLES,
-                   threads: int | None = None) -> Run:
+                   threads: int | None = None, profile: FlowProfile | None = None) -> Run:
     """Integrate designs `p` from y0 at t0 to t1, sampled at fs_hz (from `record_from`),
     in parallel over designs on `threads` threads (None: numba's default, one per core).
 
@@ -52,7 +53,9 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     1e-3) x (1 mm, 1 m/s, 1 MPa). stepping="ros2": m steps per output sample, m adapting per sample
     between min_substeps and max_substeps (default 32) to hold the estimate below tol
     (default 1e-3) x the same scale; `substeps=k` fixes m = k (and selects ros2), J refreshed
-    every `jacobian_every` steps. `Run.steps` is the mean number of steps per sample."""
+    every `jacobian_every` steps. `Run.steps` is the mean number of steps per sample.
+    profile: the mean supply flow as a piecewise-linear FlowProfile (None: constant Q0);
+    ros34pw2 lands a step on each of its breakpoints."""
     if stepping not in STEPPINGS:
         raise ValueError(f"stepping={stepping!r} must be one of {STEPPINGS}")
     if substeps is not None:
@@ -73,9 +76,8 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
         raise ValueError(f"tol={tol!r} must be a positive number")
     if not (np.isfinite(max_step_samples) and max_step_samples > 0):
         raise ValueError(f"max_step_samples={max_step_samples!r} must be a positive number")
-    t = sample_times(t0, t1, fs_hz)
-    keep = t >= (t0 if record_from is None else record_from) - 0.5 / fs_hz
-    first = int(np.argmax(keep))
+    t, keep, first = recorded_samples(t0, t1, fs_hz, record_from)
+    prof = profile_for(p, profile)
     y0 = np.ascontiguousarray(np.asarray(y0, dtype=float).reshape(p.n, N_STATES))
     out = np.empty((p.n, int(keep.sum()), N_STATES))  # every sample is written; dead: NaN below
     alive = np.ones(p.n, dtype=bool)
@@ -87,11 +89,12 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
         dt = 1.0 / fs_hz
         if free:
             h_min = dt / max_substeps
-            ros34pw2_batch(pack_params(p), y0, float(t0), dt, len(t), first, h_min,
+            ros34pw2_batch(pack_params(p), prof.t, prof.q, y0, float(t0), dt, len(t), first,
+                           h_min,
                            max(dt * max_step_samples, h_min), h_min, ERROR_SCALE, float(tol),
                            out, alive, steps)
         else:
-            ros2_batch(pack_params(p), y0, float(t0), dt, len(t), first,
+            ros2_batch(pack_params(p), prof.t, prof.q, y0, float(t0), dt, len(t), first,
                        int(min_substeps), int(max_substeps), int(jacobian_every), ERROR_SCALE,
                        float(tol), out, alive, steps)
     finally:

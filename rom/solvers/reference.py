@@ -8,7 +8,8 @@ from scipy.integrate import solve_ivp
 
 from rom.physics.model import N_STATES, vector_field
 from rom.physics.params import ModelParams
-from rom.solvers.run import Run, sample_times
+from rom.physics.supply import FlowProfile, profile_for, supply_flow
+from rom.solvers.run import Run, recorded_samples
 
 REFERENCE_RTOL = 1e-7
 REFERENCE_ATOL = np.array([1e-10, 1e-7, 1.0, 1.0, 1.0])  # x [m], v [m/s], p [Pa]
@@ -16,31 +17,59 @@ REFERENCE_MAX_STEP_S = 20e-6
 
 
 def integrate_reference(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: float,
-                        record_from: float | None = None) -> Run:
-    """scipy LSODA, one design after the other."""
-    t = sample_times(t0, t1, fs_hz)
-    keep = t >= (t0 if record_from is None else record_from) - 0.5 / fs_hz
-    y = np.full((p.n, int(keep.sum()), N_STATES), np.nan)
+                        record_from: float | None = None,
+                        profile: FlowProfile | None = None) -> Run:
+    """scipy LSODA, one design after the other. profile: the mean supply flow as a
+    piecewise-linear FlowProfile (None: constant Q0); the run restarts at each of its
+    breakpoints, so no step crosses a kink of Qin(t)."""
+    t, keep, _ = recorded_samples(t0, t1, fs_hz, record_from)
+    prof = profile_for(p, profile)
+    t_rec = t[keep]
+    y = np.full((p.n, len(t_rec), N_STATES), np.nan)
     status = np.full(p.n, "ok", dtype=object)
     message = np.full(p.n, "", dtype=object)
     for i in range(p.n):
         pi = p.scalar(i)
+        ti, qi = prof.t[i], prof.q[i]
+
+        def qin(tt, pi=pi, ti=ti, qi=qi):
+            return supply_flow(tt, pi, float(np.interp(tt, ti, qi)))
 
         def fun(tt, yy, pi=pi):
-            return vector_field(tt, yy, pi)
+            return vector_field(tt, yy, pi, qin=qin(tt))
 
         def jac(tt, yy, pi=pi):
-            return vector_field(tt, yy, pi, jacobian=True)[1]
+            return vector_field(tt, yy, pi, qin=qin(tt), jacobian=True)[1]
 
         try:
-            sol = solve_ivp(fun, (t0, t1), y0[i], method="LSODA", jac=jac, t_eval=t[keep],
-                            rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL,
-                            max_step=REFERENCE_MAX_STEP_S)
+            y[i] = _segmented(fun, jac, y0[i], float(t0), float(t[-1]), t_rec,
+                              prof.breakpoints(i, float(t0), float(t[-1])))
+        except _Failed as exc:
+            status[i], message[i] = "solver_failed", str(exc)
         except Exception as exc:  # a failure is a status, never a crash of the batch
             status[i], message[i] = "solver_failed", f"{type(exc).__name__}: {exc}"
-            continue
-        if sol.status != 0 or sol.y.shape[1] != keep.sum() or not np.isfinite(sol.y).all():
-            status[i], message[i] = "solver_failed", str(sol.message)
-            continue
-        y[i] = sol.y.T
-    return Run(t[keep], y, status, message)
+    return Run(t_rec, y, status, message)
+
+
+class _Failed(Exception):
+    pass
+
+
+def _segmented(fun, jac, y0, t0, t1, t_rec, kinks) -> np.ndarray:
+    """LSODA from t0 to t1 in segments between the kinks; the states at t_rec (T, 5)."""
+    edges = np.concatenate([[t0], kinks, [t1]])
+    out = np.full((len(t_rec), N_STATES), np.nan)
+    state = np.asarray(y0, dtype=float)
+    for a, b in zip(edges[:-1], edges[1:]):
+        last = b == edges[-1]
+        sel = (t_rec >= a) & ((t_rec <= b) if last else (t_rec < b))
+        sol = solve_ivp(fun, (a, b), state, method="LSODA", jac=jac,
+                        t_eval=np.concatenate([t_rec[sel], [b]]) if not last else t_rec[sel],
+                        rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL, max_step=REFERENCE_MAX_STEP_S)
+        n_eval = int(sel.sum()) + (0 if last else 1)
+        if sol.status != 0 or sol.y.shape[1] != n_eval or not np.isfinite(sol.y).all():
+            raise _Failed(str(sol.message))
+        out[sel] = sol.y[:, :int(sel.sum())].T
+        if not last:
+            state = sol.y[:, -1]
+    return out

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.errors import InvalidOptionError
 from rom.physics.params import ModelParams
 
 
@@ -24,6 +25,28 @@ class Run:
 def sample_times(t0: float, t1: float, fs_hz: float) -> np.ndarray:
     n = int(round((t1 - t0) * fs_hz)) + 1
     return t0 + np.arange(n) / fs_hz
+
+
+def recorded_samples(t0: float, t1: float, fs_hz: float, record_from: float | None):
+    """(t, keep, first): the output times over [t0, t1], which of them are kept (from
+    `record_from`, default t0) and the index of the first kept one. At least one sample is
+    kept: a `record_from` that is not a number within [t0, t1] is an InvalidOptionError."""
+    for name, v in (("t0", t0), ("t1", t1), ("fs_hz", fs_hz)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                or not np.isfinite(v):
+            raise InvalidOptionError(f"{name}={v!r} must be a finite number")
+    if not t1 > t0 or not fs_hz > 0:
+        raise InvalidOptionError(f"a run needs t1 > t0 and fs_hz > 0, got t0={t0!r}, "
+                                 f"t1={t1!r}, fs_hz={fs_hz!r}")
+    t = sample_times(float(t0), float(t1), float(fs_hz))
+    start = t0 if record_from is None else record_from
+    if (isinstance(start, bool) or not isinstance(start, (int, float, np.floating, np.integer))
+            or not np.isfinite(start) or not t[0] - 0.5 / fs_hz <= start <= t[-1]):
+        raise InvalidOptionError(f"record_from={record_from!r} must be a number of seconds "
+                                 f"within the run [{t0:g}, {t[-1]:g}] s (at least one sample "
+                                 "is recorded)")
+    keep = t >= start - 0.5 / fs_hz
+    return t, keep, int(np.argmax(keep))
 
 
 def rest_state(p: ModelParams) -> np.ndarray:

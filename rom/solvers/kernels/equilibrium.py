@@ -140,14 +140,14 @@ def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float
 def _jacobians_serial(params, y, out):
     dy = np.empty(5)
     for i in range(params.shape[0]):
-        vector_field_1(0.0, y[i], params[i], dy, out[i], True)
+        vector_field_1(0.0, y[i], params[i], params[i][Q0], dy, out[i], True)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _jacobians_parallel(params, y, out):
     for i in prange(params.shape[0]):
         dy = np.empty(5)
-        vector_field_1(0.0, y[i], params[i], dy, out[i], True)
+        vector_field_1(0.0, y[i], params[i], params[i][Q0], dy, out[i], True)
 
 
 def jacobians_compiled(p, y: np.ndarray) -> np.ndarray:

@@ -80,11 +80,35 @@ def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def vector_field_1(t, y, q, dy, jac, want_jac):
+def profile_segment(t, pt, k):
+    """The segment of a flow profile (breakpoint times pt, K of them) that holds t, searched
+    forward from segment k: the largest j >= k with pt[j] <= t (0 before the first)."""
+    last = pt.shape[0] - 1
+    while k < last and pt[k + 1] <= t:
+        k += 1
+    return k
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def profile_value(t, pt, pq, k):
+    """Mean flow Q(t) [m^3/s] and dQ/dt of the piecewise-linear profile (pt, pq) on its
+    segment k (rom.physics.supply.FlowProfile): constant outside the breakpoints."""
+    if k >= pt.shape[0] - 1 or t < pt[0]:
+        return pq[min(k, pt.shape[0] - 1)] if t >= pt[0] else pq[0], 0.0
+    span = pt[k + 1] - pt[k]
+    if span <= 0.0:
+        return pq[k + 1], 0.0
+    slope = (pq[k + 1] - pq[k]) / span
+    return pq[k] + slope * (t - pt[k]), slope
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def vector_field_1(t, y, q, q_mean, dy, jac, want_jac):
     """dy/dt of one design (rom.physics.model.vector_field) into dy (5,); the Jacobian
-    into jac (5, 5) when want_jac. y (5,), q: the design's packed parameters."""
+    into jac (5, 5) when want_jac. y (5,), q: the design's packed parameters, q_mean: the
+    mean supply flow at t [m^3/s] (q[Q0], or a flow profile's value)."""
     x, v, p1, p2, p3 = y[0], y[1], y[2], y[3], y[4]
-    qin = q[Q0] * (1 + q[EPS] * math.sin(q[WR] * t))
+    qin = q_mean * (1 + q[EPS] * math.sin(q[WR] * t))
     aa = q[AS] - q[A1]
     rho = q[RHO]
     qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn = seat_flow_1(x, p1 - p2, q)

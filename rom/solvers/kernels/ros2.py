@@ -9,14 +9,14 @@ import numpy as np
 from numba import njit, prange
 
 from rom.solvers.kernels.linalg import _lu5, _solve5
-from rom.solvers.kernels.model import vector_field_1
+from rom.solvers.kernels.model import profile_segment, profile_value, vector_field_1
 
 GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_every, scale, tol,
-               out, alive, steps):
+def ros2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, m_min, m_max,
+               jacobian_every, scale, tol, out, alive, steps):
     """ROS2 for every design i (prange), m steps of dt/m per output interval dt:
     W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,
     J refreshed every `jacobian_every` steps and at each interval's start.
@@ -25,17 +25,21 @@ def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_ever
     held below tol * scale (per state); an interval over it is redone with 2 m, and after an
     interval below 1/16 of it (one halving of h cuts it about 4x) m halves. Sample j goes to
     out[i, j - first] for j >= first; steps[i] counts the steps taken (redone ones too). A
-    non-finite state ends the design: alive[i] = False."""
+    non-finite state ends the design: alive[i] = False. The mean supply flow follows design
+    i's piecewise-linear profile (prof_t[i], prof_q[i]), evaluated at each stage time."""
     n = params.shape[0]
     for i in prange(n):
         q = params[i]
+        pt = prof_t[i]
+        pq = prof_q[i]
+        seg = 0
         y = y0[i].copy()
         y_start = np.empty(5)
         f0 = np.empty(5)
         f1 = np.empty(5)
         yt = np.empty(5)
         w = np.empty((5, 5))
-        if first == 0:
+        if first == 0 and out.shape[1] > 0:
             out[i, 0] = y
         m = m_max  # start fine: the opening transient
         taken = 0
@@ -47,19 +51,22 @@ def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_ever
             err = 0.0
             for s in range(m):
                 tn = t0 + (j - 1) * dt + s * h
+                seg = profile_segment(tn, pt, seg if tn >= pt[min(seg, pt.shape[0] - 1)] else 0)
+                qm = profile_value(tn, pt, pq, seg)[0]
+                qm1 = profile_value(tn + h, pt, pq, profile_segment(tn + h, pt, seg))[0]
                 if s % jacobian_every == 0:
-                    vector_field_1(tn, y, q, f0, w, True)
+                    vector_field_1(tn, y, q, qm, f0, w, True)
                     for a in range(5):
                         for b in range(5):
                             w[a, b] *= -gh
                         w[a, a] += 1.0
                     _lu5(w)
                 else:
-                    vector_field_1(tn, y, q, f0, w, False)
+                    vector_field_1(tn, y, q, qm, f0, w, False)
                 _solve5(w, f0)  # k1
                 for a in range(5):
                     yt[a] = y[a] + h * f0[a]
-                vector_field_1(tn + h, yt, q, f1, w, False)
+                vector_field_1(tn + h, yt, q, qm1, f1, w, False)
                 for a in range(5):
                     f1[a] -= 2 * f0[a]
                 _solve5(w, f1)  # k2
@@ -80,7 +87,7 @@ def ros2_batch(params, y0, t0, dt, n_samples, first, m_min, m_max, jacobian_ever
             if not finite:
                 alive[i] = False
                 break
-            if j >= first:
+            if first <= j < first + out.shape[1]:  # never past the buffer
                 out[i, j - first] = y
             if err < 1.0 / 16 and m // 2 >= m_min:
                 m //= 2

@@ -18,7 +18,15 @@ import numpy as np
 from numba import njit, prange
 
 from rom.solvers.kernels.linalg import _lu5, _solve5
-from rom.solvers.kernels.model import EPS, Q0, V1, WR, _bulk, vector_field_1
+from rom.solvers.kernels.model import (
+    EPS,
+    V1,
+    WR,
+    _bulk,
+    profile_segment,
+    profile_value,
+    vector_field_1,
+)
 
 GAMMA = 4.3586652150845900e-01
 A21 = 8.7173304301691801e-01
@@ -52,18 +60,21 @@ def _hermite(s, h, ya, fa, yb, fb, dst):
 
 
 @njit(cache=True, error_model="numpy")
-def _field_and_jacobian(t, y, q, dy, jac):
+def _field_and_jacobian(t, y, q, q_mean, dy, jac):
     """f and J behind a call, not inlined: a fourth inlined copy of the model (the largest,
     with its Jacobian) made the kernel's first compile take 54 s instead of 33 s; the call
     costs no measurable time."""
-    vector_field_1(t, y, q, dy, jac, True)
+    vector_field_1(t, y, q, q_mean, dy, jac, True)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dp1_dt(t, p1, q):
-    """d/dt of dp1/dt at fixed state: E_e(p1) / V1 * dQin/dt."""
+def _dp1_dt(t, p1, q, q_mean, slope):
+    """d/dt of dp1/dt at fixed state: E_e(p1) / V1 * dQin/dt, Qin = Q(t) (1 + eps sin w t)
+    with Q(t) = q_mean and dQ/dt = slope on the profile's segment."""
     e1, _ = _bulk(p1, q)
-    return e1 / q[V1] * q[Q0] * q[EPS] * q[WR] * math.cos(q[WR] * t)
+    w = q[WR]
+    return e1 / q[V1] * (slope * (1 + q[EPS] * math.sin(w * t))
+                         + q_mean * q[EPS] * w * math.cos(w * t))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -79,19 +90,25 @@ def _stage(w, jac, rhs, h, comb, gsum_h2_ft2, out):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ros34pw2_batch(params, y0, t0, dt, n_samples, first, h_min, h_max, h_start, scale, tol,
-                   out, alive, steps):
+def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, h_max,
+                   h_start, scale, tol, out, alive, steps):
     """ROS34PW2 for every design i (prange) from t0 over n_samples output samples dt apart.
     The error estimate (max over states of |y+ - yhat+| / (tol * scale)) decides: above 1 the
     step is redone shorter (unless h is at h_min, then it is kept); the next h is
     h * clip(0.9 err^(-1/3), 0.2, 3) within [h_min, h_max]; the first is h_start. J is the
     exact Jacobian at the step's start. Sample j (t0 + j dt) is interpolated from the step
     that passes it and goes to out[i, j - first] for j >= first; steps[i] counts every step
-    tried. A non-finite state ends the design: alive[i] = False."""
+    tried. A non-finite state ends the design: alive[i] = False.
+    The mean supply flow follows design i's piecewise-linear profile (prof_t[i], prof_q[i]);
+    a step never crosses one of its breakpoints (it is shortened to land on it), so every
+    stage sees one linear segment and df/dt is exact."""
     n = params.shape[0]
     t_end = t0 + (n_samples - 1) * dt
     for i in prange(n):
         q = params[i]
+        pt = prof_t[i]
+        pq = prof_q[i]
+        n_break = pt.shape[0]
         y = y0[i].copy()
         yp = np.empty(5)
         fp = np.empty(5)
@@ -106,39 +123,55 @@ def ros34pw2_batch(params, y0, t0, dt, n_samples, first, h_min, h_max, h_start, 
         yn = np.empty(5)
         jac = np.empty((5, 5))
         w = np.empty((5, 5))
-        if first == 0:
+        if first == 0 and out.shape[1] > 0:
             out[i, 0] = y
         t = t0
         h = h_start
         taken = 0
         j = 1
-        _field_and_jacobian(t, y, q, f0, jac)
+        seg = profile_segment(t, pt, 0)
+        kink = t
+        qm, slope = profile_value(t, pt, pq, seg)
+        _field_and_jacobian(t, y, q, qm, f0, jac)
         while j < n_samples:
             if t + h > t_end:
                 h = max(t_end - t, 1e-3 * h_min)
+            landing = False
+            if seg < n_break - 1 and t >= pt[0]:
+                kink = pt[seg + 1]
+                if t + h > kink and kink - t > 1e-3 * h_min:
+                    h = kink - t
+                    landing = True
+            elif t < pt[0] and t + h > pt[0] and pt[0] - t > 1e-3 * h_min:
+                kink = pt[0]
+                h = kink - t
+                landing = True
             gh = GAMMA * h
             for a in range(5):
                 for b in range(5):
                     w[a, b] = -gh * jac[a, b]
                 w[a, a] += 1.0
             _lu5(w)
-            ft = _dp1_dt(t, y[2], q) * h * h
+            ft = _dp1_dt(t, y[2], q, qm, slope) * h * h
             comb[:] = 0.0
             _stage(w, jac, f0, h, comb, GAMMA * ft, k1)
             for a in range(5):
                 ys[a] = y[a] + A21 * k1[a]
                 comb[a] = G21 * k1[a]
-            vector_field_1(t + C2 * h, ys, q, fs, jac, False)
+            vector_field_1(t + C2 * h, ys, q, profile_value(t + C2 * h, pt, pq, seg)[0], fs,
+                           jac, False)
             _stage(w, jac, fs, h, comb, GS2 * ft, k2)
             for a in range(5):
                 ys[a] = y[a] + A31 * k1[a] + A32 * k2[a]
                 comb[a] = G31 * k1[a] + G32 * k2[a]
-            vector_field_1(t + C3 * h, ys, q, fs, jac, False)
+            vector_field_1(t + C3 * h, ys, q, profile_value(t + C3 * h, pt, pq, seg)[0], fs,
+                           jac, False)
             _stage(w, jac, fs, h, comb, GS3 * ft, k3)
             for a in range(5):
                 ys[a] = y[a] + A41 * k1[a] + A42 * k2[a] + A43 * k3[a]
                 comb[a] = G41 * k1[a] + G42 * k2[a] + G43 * k3[a]
-            vector_field_1(t + C4 * h, ys, q, fs, jac, False)
+            vector_field_1(t + C4 * h, ys, q, profile_value(t + C4 * h, pt, pq, seg)[0], fs,
+                           jac, False)
             _stage(w, jac, fs, h, comb, GS4 * ft, k4)
             err = 0.0
             finite = True
@@ -162,10 +195,12 @@ def ros34pw2_batch(params, y0, t0, dt, n_samples, first, h_min, h_max, h_start, 
             yp[:] = y
             fp[:] = f0
             y[:] = yn
-            t = tp + hp
-            _field_and_jacobian(t, y, q, f0, jac)
+            t = kink if landing else tp + hp
+            seg = profile_segment(t, pt, seg)
+            qm, slope = profile_value(t, pt, pq, seg)
+            _field_and_jacobian(t, y, q, qm, f0, jac)
             while j < n_samples and t0 + j * dt <= t + 1e-9 * dt:
-                if j >= first:
+                if first <= j < first + out.shape[1]:  # never past the buffer
                     s = (t0 + j * dt - tp) / hp
                     _hermite(s, hp, yp, fp, y, f0, out[i, j - first])
                 j += 1

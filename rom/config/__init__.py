@@ -1,0 +1,1 @@
+"""The configuration: the embedded default.toml, the section schema (`Section`)."""

@@ -1,0 +1,88 @@
+"""The schema of a config section: a pydantic model (types, ranges, finiteness, enums, no
+unknown keys), validated at load and at every override; errors name the key, the value and
+what is valid. Each package declares its own section as a `Section` subclass."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+
+from rom.errors import ConfigError
+
+
+class Section(BaseModel):
+    """A config section: frozen, strict (no "1" -> 1, no bool for a number), finite floats,
+    unknown keys refused. Lists from TOML become tuples. `moved` maps a key that lives
+    elsewhere now to its new home, for the error message."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False,
+                              validate_default=True)
+    section: ClassVar[str] = ""
+    moved: ClassVar[dict[str, str]] = {}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lists_to_tuples(cls, values: Any) -> Any:
+        if isinstance(values, dict):
+            return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+        return values
+
+    @classmethod
+    def parse(cls, raw: dict | None = None, **overrides):
+        """The section from a raw table (and keyword overrides), or ConfigError."""
+        values = dict(raw or {})
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        try:
+            return cls(**values) if isinstance(values, dict) else cls()
+        except ValidationError as exc:
+            raise ConfigError(section_error(cls, exc, values)) from None
+        except TypeError as exc:  # a non-string key
+            raise ConfigError(f"[{cls.section}]: {exc}") from None
+
+    def replace(self, **changes):
+        """A copy with `changes`, validated like the config (ConfigError)."""
+        return type(self).parse({**self.model_dump(), **changes})
+
+
+def _valid_text(cls, key: str) -> str:
+    from rom.design import with_suggestions  # noqa: F401 (kept light for import time)
+
+    f = cls.model_fields.get(key)
+    if f is None:
+        return ""
+    parts = []
+    for m in f.metadata:
+        for attr, sym in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
+            v = getattr(m, attr, None)
+            if v is not None:
+                parts.append(f"{sym} {v:g}" if isinstance(v, (int, float)) else f"{sym} {v}")
+    ann = f.annotation
+    kind = getattr(ann, "__name__", str(ann)).replace("typing.", "")
+    unit = (f.json_schema_extra or {}).get("unit", "") if isinstance(f.json_schema_extra,
+                                                                      dict) else ""
+    rng = f" {' and '.join(parts)}" if parts else ""
+    return f"{kind}{rng}{f' [{unit}]' if unit and unit != '-' else ''}"
+
+
+def section_error(cls, exc: ValidationError, values: dict) -> str:
+    """One message for all of a section's errors: key, value, what is valid."""
+    from rom.design import with_suggestions
+
+    msgs = []
+    for err in exc.errors():
+        loc = err.get("loc", ())
+        key = str(loc[0]) if loc else ""
+        if err.get("type") == "extra_forbidden":
+            if key in cls.moved:
+                msgs.append(f"[{cls.section}] {key} moved to {cls.moved[key]}")
+                continue
+            msgs.append(f"unknown key {with_suggestions([key], cls.model_fields)} in "
+                        f"[{cls.section}]; valid keys: {sorted(cls.model_fields)}")
+            continue
+        where = ".".join(str(x) for x in loc) if loc else "(section)"
+        value = values.get(key, err.get("input")) if key else err.get("input")
+        valid = _valid_text(cls, key)
+        msgs.append(f"[{cls.section}] {where} = {value!r}: {err.get('msg', 'invalid')}"
+                    + (f" (valid: {valid})" if valid else ""))
+    return "; ".join(msgs)

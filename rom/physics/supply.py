@@ -1,0 +1,98 @@
+"""The supply flow Qin(t) (PHYSICS.md §2, our addition): a mean flow, constant (Q0) or a
+piecewise-linear profile Q(t), with the pump/servo ripple on top,
+
+    Qin(t) = Q(t) (1 + eps sin(2 pi f_r t)).
+
+`FlowProfile` holds the profile of n designs as breakpoints (t_k, Q_k), the same number K
+for every design; Q is constant before the first and after the last breakpoint. The opening
+transient (a 1 ms ramp from zero), the rig's staircases, ramps and steps are profiles."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rom.errors import InvalidOptionError
+from rom.physics.params import ModelParams
+
+LPM = 1 / 60e3  # [m^3/s] per L/min
+
+
+@dataclass(frozen=True)
+class FlowProfile:
+    """Piecewise-linear mean supply flow of n designs: t (n, K) [s], q (n, K) [m^3/s]."""
+
+    t: np.ndarray
+    q: np.ndarray
+
+    def __post_init__(self):
+        t, q = np.asarray(self.t, dtype=float), np.asarray(self.q, dtype=float)
+        if t.ndim != 2 or t.shape != q.shape or t.shape[1] < 1:
+            raise InvalidOptionError(f"a flow profile needs t and q of one shape (n, K >= 1), "
+                                     f"got {t.shape} and {q.shape}")
+        if not (np.isfinite(t).all() and np.isfinite(q).all()):
+            raise InvalidOptionError("a flow profile's times and flows must be finite")
+        if (np.diff(t, axis=1) < 0).any():
+            raise InvalidOptionError("a flow profile's breakpoint times must not decrease")
+        if (q < 0).any():
+            raise InvalidOptionError(f"a flow profile's flows must be >= 0, got "
+                                     f"{q.min() / LPM:g} L/min")
+        object.__setattr__(self, "t", np.ascontiguousarray(t))
+        object.__setattr__(self, "q", np.ascontiguousarray(q))
+
+    @property
+    def n(self) -> int:
+        return self.t.shape[0]
+
+    @classmethod
+    def constant(cls, p: ModelParams) -> FlowProfile:
+        """Q(t) = Q0 of each design: the steady supply."""
+        return cls(np.zeros((p.n, 1)), np.asarray(p.Q0, dtype=float)[:, None])
+
+    @classmethod
+    def shared(cls, t_s, q_m3_s, n: int) -> FlowProfile:
+        """One profile (breakpoints t_s [s], flows q_m3_s [m^3/s]) for all n designs."""
+        t = np.broadcast_to(np.asarray(t_s, dtype=float)[None], (n, len(t_s)))
+        q = np.broadcast_to(np.asarray(q_m3_s, dtype=float)[None], (n, len(q_m3_s)))
+        return cls(t.copy(), q.copy())
+
+    @classmethod
+    def ramp(cls, q_from, q_to, t_start_s: float, t_rise_s: float) -> FlowProfile:
+        """Q from q_from (n,) to q_to (n,) [m^3/s] linearly over [t_start, t_start + t_rise]."""
+        q_from, q_to = np.broadcast_arrays(np.asarray(q_from, dtype=float),
+                                           np.asarray(q_to, dtype=float))
+        n = q_from.shape[0]
+        t = np.tile([t_start_s, t_start_s + t_rise_s], (n, 1))
+        return cls(t, np.stack([q_from, q_to], axis=1))
+
+    def take(self, idx) -> FlowProfile:
+        return FlowProfile(self.t[idx], self.q[idx])
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Q(t) of every design [m^3/s], (n,)."""
+        return np.array([np.interp(t, ti, qi) for ti, qi in zip(self.t, self.q)])
+
+    def breakpoints(self, i: int, t0: float, t1: float) -> np.ndarray:
+        """Design i's breakpoint times strictly inside (t0, t1): where Q(t) has a kink."""
+        b = np.unique(self.t[i])
+        return b[(b > t0) & (b < t1)]
+
+
+def profile_for(p: ModelParams, profile: FlowProfile | None) -> FlowProfile:
+    """`profile`, checked against the n designs of `p`, or the constant Q0 when None."""
+    if profile is None:
+        return FlowProfile.constant(p)
+    if not isinstance(profile, FlowProfile):
+        raise InvalidOptionError(f"profile must be a rom.physics.supply.FlowProfile, got "
+                                 f"{type(profile).__name__}")
+    if profile.n != p.n:
+        raise InvalidOptionError(f"the flow profile is for {profile.n} designs, the run has "
+                                 f"{p.n}")
+    return profile
+
+
+def supply_flow(t, p: ModelParams, mean=None):
+    """Qin(t) = Q (1 + eps sin(2 pi f_r t)) [m^3/s], Q = `mean` (default Q0)."""
+    q = p.Q0 if mean is None else mean
+    return q * (1 + p.eps * np.sin(p.wr * t))

@@ -1,0 +1,157 @@
+"""Steps of the supply flow (PHYSICS.md §4b "Opening transient"), batched: the flow goes from
+A to B linearly within a rise time, and p1 is read for overshoot, rise and settling time.
+
+- `opening_transient`: the paper's step test (0 -> 8 mA): from rest on the seat, every
+  chamber at p_t, the flow ramps from 0 to the design's own flow in 1 ms, ripple off, 100 ms;
+- `flow_step`: any A -> B. From A > 0 it starts from the steady state at A: the equilibrium,
+  or, where A is linearly unstable, the limit cycle (a settling run at A first).
+The 2 % band is taken on p1_eq(B) - p1_eq(A) (p_t from rest)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from rom.batch import prepare
+from rom.errors import InvalidOptionError, number_option
+from rom.physics.acoustics import SAMPLE_RATE_HZ
+from rom.physics.function import step_figures
+from rom.physics.params import ModelParams
+from rom.physics.stability import linearize
+from rom.physics.supply import LPM, FlowProfile
+from rom.solvers import integrator, rest_state
+
+OPENING_RISE_MS = 1.0
+OPENING_DURATION_MS = 100.0
+LIMIT_CYCLE_SETTLE_S = 0.1  # an unstable start point runs this long at A before the step
+TRANSIENT_COLUMNS = ("overshoot_pct", "rise_ms", "settling_ms", "settled", "p1_peak_mpa")
+
+
+@dataclass
+class StepRun:
+    """A flow step of n designs: the figures (a frame, one row per design) and the sampled
+    traces t [s] (T,), y (n, T, 5) in SI (x, v, p1, p2, p3), from the step's start."""
+
+    figures: pd.DataFrame
+    t: np.ndarray
+    y: np.ndarray
+
+    def trace(self, i: int = 0) -> pd.DataFrame:
+        """Design i's trace in public units: t_ms, x_mm, p1_mpa, p2_mpa, p3_mpa."""
+        y = self.y[i]
+        return pd.DataFrame({"t_ms": self.t * 1e3, "x_mm": y[:, 0] * 1e3,
+                             "p1_mpa": y[:, 2] / 1e6, "p2_mpa": y[:, 3] / 1e6,
+                             "p3_mpa": y[:, 4] / 1e6})
+
+
+def _start_state(p_a: ModelParams, run_fn, fs_hz: float):
+    """The steady state at flow A of designs p_a (ripple as in p_a): the equilibrium, or the
+    state after LIMIT_CYCLE_SETTLE_S from a nudged equilibrium where A is linearly unstable;
+    (states (n, 5), p1_eq (n,), ok (n,))."""
+    lin = linearize(p_a)
+    y0 = lin.eq.y.copy()
+    ok = lin.eq.converged.copy()
+    unstable = np.flatnonzero(ok & (lin.margin <= 0))
+    if unstable.size:
+        p_u = p_a.take(unstable)
+        start = y0[unstable].copy()
+        start[:, 0] = np.minimum(start[:, 0] + 0.02 * p_u.X, p_u.X)  # a nudge off equilibrium
+        run = run_fn(p_u, start, 0.0, LIMIT_CYCLE_SETTLE_S, fs_hz,
+                     record_from=LIMIT_CYCLE_SETTLE_S)
+        y0[unstable] = run.y[:, -1]
+        ok[unstable] &= run.status == "ok"
+    return y0, lin.eq.p1, ok
+
+
+def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float, run_fn,
+                 fs_hz: float = SAMPLE_RATE_HZ):
+    """The step of designs `p` (ripple as in p) from mean flow q_from to q_to (n,) [m^3/s]
+    within rise_s, run for duration_s: (figure columns, status, message, the Run)."""
+    p_b = replace(p, Q0=np.asarray(q_to, dtype=float))
+    eq_b = linearize(p_b).eq
+    q_from = np.asarray(q_from, dtype=float)
+    y0 = rest_state(p_b)
+    p1_a = p_b.pt.copy()
+    ok = eq_b.converged.copy()
+    moving = np.flatnonzero(q_from > 0)
+    if moving.size:
+        ya, p1a, oka = _start_state(replace(p.take(moving), Q0=q_from[moving]), run_fn, fs_hz)
+        y0[moving], p1_a[moving] = ya, p1a
+        ok[moving] &= oka
+    y0 = np.where(np.isfinite(y0), y0, rest_state(p_b))
+    run = run_fn(p_b, y0, 0.0, duration_s, fs_hz,
+                 profile=FlowProfile.ramp(q_from, p_b.Q0, 0.0, rise_s))
+    ok &= run.status == "ok"
+    f = step_figures(run.t, run.y[:, :, 2], p1_a, eq_b.p1)
+    f["p1_peak_mpa"] = np.nanmax(run.y[:, :, 2], axis=1) / 1e6
+    cols = {c: (v & ok) if c == "settled" else np.where(ok, v, np.nan) for c, v in f.items()}
+    cols["p1_from_mpa"] = np.where(ok, p1_a / 1e6, np.nan)
+    cols["p1_to_mpa"] = np.where(eq_b.converged, eq_b.p1 / 1e6, np.nan)
+    status = np.where(ok, "ok", np.where(eq_b.converged, "solver_failed", "no_equilibrium"))
+    message = np.where(ok, "", np.where(eq_b.converged, run.message,
+                                        "no opening balances the forces at the final flow"))
+    return cols, status.astype(object), message.astype(object), run
+
+
+def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPENING_RISE_MS,
+              duration_ms: float = OPENING_DURATION_MS, ripple: bool = False,
+              method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
+              solver_options: dict | None = None) -> StepRun:
+    """The supply flow steps from flow_from_lpm to flow_to_lpm (default: each design's own
+    flow_lpm) within rise_ms; duration_ms of p1 from the start of the step.
+
+    ripple=False (default) switches the supply ripple off for the whole run. A design that
+    is invalid, has no equilibrium or fails in the solver is a row with its status."""
+    rise_s = number_option("rise_ms", rise_ms, 0, 1e4, unit="ms") / 1e3
+    duration_s = number_option("duration_ms", duration_ms, 1, 1e5, unit="ms") / 1e3
+    if rise_s >= duration_s:
+        raise InvalidOptionError(f"rise_ms={rise_ms!r} must be shorter than "
+                                 f"duration_ms={duration_ms!r}")
+    if not isinstance(ripple, bool):
+        raise InvalidOptionError(f"ripple={ripple!r} must be True or False")
+    run_fn = integrator(method)
+    if solver_options:
+        import functools
+
+        run_fn = functools.partial(run_fn, **solver_options)
+    batch = prepare(designs)
+    n = len(batch.frame)
+    q_b = batch.frame["flow_lpm"].to_numpy(float) if flow_to_lpm is None else \
+        np.broadcast_to(np.asarray(flow_to_lpm, dtype=float), (n,))
+    q_a = np.broadcast_to(np.asarray(flow_from_lpm, dtype=float), (n,))
+    for name, q in (("flow_from_lpm", q_a), ("flow_to_lpm", q_b)):
+        if not (np.isfinite(q).all() and (q >= 0).all()):
+            raise InvalidOptionError(f"{name}={q.tolist()!r} must be flows >= 0 L/min")
+    figures = {c: np.full(n, np.nan) for c in (*TRANSIENT_COLUMNS, "p1_from_mpa",
+                                                "p1_to_mpa")}
+    figures["settled"] = np.zeros(n, dtype=bool)
+    status = np.where(batch.valid, "ok", "invalid_design").astype(object)
+    message = batch.messages.astype(object).copy()
+    t = np.arange(int(round(duration_s * fs_hz)) + 1) / fs_hz
+    y_all = np.full((n, len(t), 5), np.nan)
+    idx = np.flatnonzero(batch.valid)
+    if idx.size:
+        p = batch.params if ripple else batch.params.without_ripple()
+        cols, st, msg, run = step_columns(p, q_a[idx] * LPM, q_b[idx] * LPM, rise_s,
+                                          duration_s, run_fn, fs_hz)
+        for c, v in cols.items():
+            figures[c][idx] = v
+        status[idx], message[idx] = st, msg
+        y_all[idx] = run.y
+    frame = batch.frame.copy()
+    frame["flow_from_lpm"], frame["flow_to_lpm"] = q_a, q_b
+    for c, v in figures.items():
+        frame[c] = v
+    frame["status"], frame["message"] = status, message
+    return StepRun(frame, t, y_all)
+
+
+def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
+                      duration_ms: float = OPENING_DURATION_MS, method: str = "fast",
+                      **options) -> StepRun:
+    """The paper's step test (0 -> 8 mA): from rest on the seat, the supply ramps from 0 to
+    each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
+    PHYSICS.md §4b: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms."""
+    return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, **options)

@@ -1,0 +1,105 @@
+"""What the applications share: the operating envelope and the forms a design is given in
+(a Design, a dict of overrides, a design file)."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rom.design import Design
+from rom.errors import ConfigError, WorkbenchError
+
+ENVELOPE_FIELDS = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Operating points: the full grid of the listed values (other fields from the design)."""
+
+    flow_lpm: tuple = (2.0, 4.5, 7.0, 9.5, 12.0)
+    fluid_temp_c: tuple = (0.0, 40.0, 80.0)
+    ripple_freq_hz: tuple = (400.0, 600.0, 800.0)
+
+    def points(self) -> pd.DataFrame:
+        grid = itertools.product(self.flow_lpm, self.fluid_temp_c, self.ripple_freq_hz)
+        return pd.DataFrame(list(grid), columns=list(ENVELOPE_FIELDS))
+
+    def steady_points(self) -> pd.DataFrame:
+        """The (flow, temperature) pairs: the ripple frequency moves no equilibrium."""
+        grid = itertools.product(self.flow_lpm, self.fluid_temp_c)
+        return pd.DataFrame(list(grid), columns=["flow_lpm", "fluid_temp_c"])
+
+    @property
+    def n(self) -> int:
+        return len(self.flow_lpm) * len(self.fluid_temp_c) * len(self.ripple_freq_hz)
+
+
+def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> Envelope:
+    """An Envelope, or {"flow_lpm": [...], ...} (missing keys from `base`, default the
+    built-in envelope); unknown keys, empty lists, non-numbers and values a Design rejects
+    are `error`s naming them."""
+    from rom.design import with_suggestions
+
+    if isinstance(envelope, Envelope):
+        return envelope
+    if not isinstance(envelope, dict):
+        raise error(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
+                    f"got {type(envelope).__name__}")
+    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
+    if bad:
+        raise error(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)} unknown; "
+                    f"valid keys: {list(ENVELOPE_FIELDS)}")
+    out = {k: getattr(base or Envelope(), k) for k in ENVELOPE_FIELDS}
+    for k, v in envelope.items():
+        vals = np.atleast_1d(np.asarray(v, dtype=object))
+        if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
+                                     and not isinstance(x, bool) and np.isfinite(x)
+                                     for x in vals):
+            raise error(f"envelope {k} = {v!r} must be a non-empty list of numbers")
+        for x in vals:
+            try:
+                Design(**{k: float(x)})
+            except ValueError as exc:
+                raise error(f"envelope {k}: {exc}") from None
+        out[k] = tuple(float(x) for x in vals)
+    return Envelope(**out)
+
+
+def at_points(designs: pd.DataFrame, points: pd.DataFrame) -> pd.DataFrame:
+    """Every design (a frame of full design rows) at every point (a frame of some design
+    columns), design-major, with a `design_index` column."""
+    frame = designs.reset_index(drop=True)
+    rows = frame.loc[frame.index.repeat(len(points))].reset_index(drop=True)
+    for c in points.columns:
+        rows[c] = np.tile(points[c].to_numpy(), len(frame))
+    rows["design_index"] = np.repeat(np.arange(len(frame)), len(points))
+    return rows
+
+
+def design_rows(designs) -> pd.DataFrame:
+    """Full design rows (every design column) of a Design, a list of them, or a frame."""
+    from rom.batch import design_frame
+
+    if isinstance(designs, Design):
+        designs = [designs]
+    if isinstance(designs, list):
+        return pd.DataFrame([d.to_dict() for d in designs])
+    return design_frame(designs).reset_index(drop=True)
+
+
+def as_design(value, what: str = "design", error=WorkbenchError) -> Design:
+    """A Design, a dict of overrides of the nominal, or the path of a design file."""
+    if isinstance(value, Design):
+        return value
+    if isinstance(value, dict):
+        return Design.from_dict(value)
+    if isinstance(value, (str, Path)):
+        if str(value) == "nominal":
+            return Design()
+        return Design.from_toml(value)
+    raise error(f"{what}: expected a Design, a dict of parameters or a design file path, "
+                f"got {type(value).__name__}")

@@ -1,0 +1,61 @@
+"""The [spec] section: what a design must do to be a working valve (PHYSICS.md §4b), and the
+limits every search and analysis judges it by. Relative limits are taken on a reference
+design (the nominal, unless `reference` or a search's --base names another)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from pydantic import Field
+
+from rom.config.section import Section
+
+
+def _f(default, description: str, unit: str = "-", **bounds):
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
+
+
+class SpecConfig(Section):
+    section: ClassVar[str] = "spec"
+    moved: ClassVar[dict[str, str]] = {}
+
+    reference: str = _f("nominal", "the design the relative limits are taken on: 'nominal' "
+                        "or a design file (.toml)", "name")
+    rated_flow_lpm: float = _f(7.0, "rated flow: the regulation band's centre, the stroke "
+                               "reserve and the opening transient are read here", "L/min",
+                               gt=0, le=100)
+    rated_temp_c: float = _f(40.0, "temperature of the rated pressure and of the opening "
+                             "transient", "degC", ge=0, le=100)
+    regulation_pct: float = _f(15.0, "steady inlet pressure within +-this % of the "
+                               "reference's at rated flow and temperature, at every envelope "
+                               "point", "%", gt=0, le=100)
+    p_in_min_mpa: float = _f(0.0, "absolute lower bound of the regulation band instead "
+                             "(0 = from regulation_pct)", "MPa", ge=0, le=100)
+    p_in_max_mpa: float = _f(0.0, "absolute upper bound of the regulation band instead "
+                             "(0 = from regulation_pct)", "MPa", ge=0, le=100)
+    stroke_reserve_min: float = _f(0.10, "1 - x_eq / stroke at rated flow, at every "
+                                   "envelope temperature, at least this (on the stop: <= 0)",
+                                   "-", ge=0, lt=1)
+    cracking_pct: float = _f(10.0, "cracking pressure p_t + K x0 / A1 within +-this % of the "
+                             "reference's", "%", gt=0, le=100)
+    transient: bool = _f(True, "check the opening transient (0 -> rated flow in 1 ms, ripple "
+                         "off) where the physics verifies: search verification, check, "
+                         "compare", "bool")
+    overshoot_max_pct: float = _f(0.0, "opening-transient overshoot at most this (0 = no "
+                                  "worse than the reference's)", "%", ge=0, le=10000)
+    settling_ratio_max: float = _f(1.5, "opening-transient settling time at most this times "
+                                   "the reference's", "-", gt=0, le=100)
+    noise_limit_db: float = _f(0.0, "absolute limit on the worst OASPL proxy over the envelope "
+                               "(0 = relative: noise_below_reference_db)", "dB(A) proxy",
+                               ge=0, le=200)
+    noise_below_reference_db: float = _f(20.0, "quiet = the worst OASPL proxy at least this "
+                                         "far under the reference's worst over the envelope "
+                                         "(the proxy is meaningful as a difference)",
+                                         "dB", ge=0, le=200)
+    p_hard_max: float = _f(0.2, "hard excitation: predicted P(hard) at most this at every "
+                           "envelope point (search, tolerance); verified: never", "-",
+                           ge=0, le=1)
+    require_stable: bool = _f(False, "also require the linear margin above m_min at every "
+                              "envelope point (with the function held, few designs can; the "
+                              "self-excited points are always counted)", "bool")
+    m_min: float = _f(0.0, "the margin require_stable asks for", "-", ge=-1, le=1)

@@ -1,0 +1,162 @@
+"""The spec resolved to numbers for one job: the reference design's figures (rated inlet
+pressure, cracking pressure, opening transient, worst noise over the envelope) turned into
+the limits a design is judged by."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from rom.design import Design
+from rom.evaluation import evaluate
+from rom.physics.function import cracking_pressure
+from rom.physics.params import model_params
+from rom.transient import opening_transient
+from studies.common import Envelope, as_design, at_points, design_rows
+from studies.spec.config import SpecConfig
+
+
+@dataclass(frozen=True)
+class SpecLimits:
+    """Numbers of the spec (MPa, %, ms, dB); NaN where a figure is not asked for."""
+
+    spec: SpecConfig
+    reference: Design
+    reference_label: str
+    p_in_ref_mpa: float  # the reference at rated flow and temperature
+    p_in_lo_mpa: float
+    p_in_hi_mpa: float
+    crack_ref_mpa: float
+    crack_lo_mpa: float
+    crack_hi_mpa: float
+    overshoot_ref_pct: float = float("nan")
+    settling_ref_ms: float = float("nan")
+    noise_ref_db: float = float("nan")  # the reference's worst OASPL proxy over the envelope
+
+    @property
+    def rated_flow_lpm(self) -> float:
+        return self.spec.rated_flow_lpm
+
+    @property
+    def rated_temp_c(self) -> float:
+        return self.spec.rated_temp_c
+
+    @property
+    def overshoot_max_pct(self) -> float:
+        return self.spec.overshoot_max_pct or self.overshoot_ref_pct
+
+    @property
+    def settling_max_ms(self) -> float:
+        return self.spec.settling_ratio_max * self.settling_ref_ms
+
+    @property
+    def noise_limit_db(self) -> float:
+        if self.spec.noise_limit_db > 0:
+            return self.spec.noise_limit_db
+        return self.noise_ref_db - self.spec.noise_below_reference_db
+
+    def with_noise_reference(self, worst_db: float) -> SpecLimits:
+        return replace(self, noise_ref_db=float(worst_db))
+
+    def rows(self) -> list[dict]:
+        """The requirements as a table: requirement, limit, from (how it was derived)."""
+        s = self.spec
+        ref = self.reference_label
+        band = ("absolute" if s.p_in_min_mpa or s.p_in_max_mpa else
+                f"+-{s.regulation_pct:g} % of {ref}'s {self.p_in_ref_mpa:.3f} MPa at "
+                f"{s.rated_flow_lpm:g} L/min, {s.rated_temp_c:g} degC")
+        out = [
+            {"requirement": "regulation", "limit": f"p_in {self.p_in_lo_mpa:.3f}-"
+             f"{self.p_in_hi_mpa:.3f} MPa at every envelope point", "from": band},
+            {"requirement": "stroke reserve", "limit": f"1 - x_eq/X >= "
+             f"{s.stroke_reserve_min:g} at {s.rated_flow_lpm:g} L/min, every temperature",
+             "from": "[spec] stroke_reserve_min"},
+            {"requirement": "cracking pressure", "limit": f"{self.crack_lo_mpa:.3f}-"
+             f"{self.crack_hi_mpa:.3f} MPa", "from": f"+-{s.cracking_pct:g} % of {ref}'s "
+             f"{self.crack_ref_mpa:.3f} MPa"},
+        ]
+        if s.transient:
+            out.append({"requirement": "opening transient", "limit":
+                        f"overshoot <= {self.overshoot_max_pct:.0f} %, settled within "
+                        f"{self.settling_max_ms:.1f} ms",
+                        "from": f"{ref}: {self.overshoot_ref_pct:.0f} %, "
+                        f"{self.settling_ref_ms:.1f} ms; x{s.settling_ratio_max:g}"})
+        if np.isfinite(self.noise_limit_db):
+            src = ("[spec] noise_limit_db" if s.noise_limit_db > 0 else
+                   f"{s.noise_below_reference_db:g} dB under {ref}'s "
+                   f"{self.noise_ref_db:.1f} dB")
+            out.append({"requirement": "quiet", "limit": f"worst OASPL proxy <= "
+                        f"{self.noise_limit_db:.1f} dB over the envelope", "from": src})
+        out.append({"requirement": "no hard excitation", "limit":
+                    f"predicted P(hard) <= {s.p_hard_max:g}; verified: at no point",
+                    "from": "[spec] p_hard_max"})
+        if s.require_stable:
+            out.append({"requirement": "linearly stable", "limit": f"margin > {s.m_min:g} "
+                        "at every point", "from": "[spec] require_stable"})
+        return out
+
+
+def reference_of(spec: SpecConfig, base=None) -> tuple[Design, str]:
+    """The reference design and its label: spec.reference when it names a file, else the
+    search's base design, else the nominal."""
+    if spec.reference != "nominal":
+        from pathlib import Path
+
+        return as_design(spec.reference, "[spec] reference"), Path(spec.reference).stem
+    if base is not None:
+        d = as_design(base, "base design")
+        return d, ("base" if d != Design() else "nominal")
+    return Design(), "nominal"
+
+
+def rated(design: Design, spec: SpecConfig) -> Design:
+    return design.replace(flow_lpm=spec.rated_flow_lpm, fluid_temp_c=spec.rated_temp_c)
+
+
+def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient: bool = True,
+            noise: bool = False, **evaluate_options) -> SpecLimits:
+    """The limits of `spec` on its reference (see reference_of). transient: run the
+    reference's opening transient (when spec.transient); noise: the reference's worst noise
+    over `env` through the physics (when the noise limit is relative)."""
+    ref, label = reference_of(spec, base)
+    p_ref = float(evaluate(rated(ref, spec), simulate=False)["p_in_mpa"].iloc[0])
+    if not np.isfinite(p_ref):
+        raise ValueError(f"the reference design {label} has no equilibrium at the rated point")
+    lo = spec.p_in_min_mpa or p_ref * (1 - spec.regulation_pct / 100)
+    hi = spec.p_in_max_mpa or p_ref * (1 + spec.regulation_pct / 100)
+    crack = float(cracking_pressure(model_params(design_rows(ref).iloc[[0]].to_dict("list")))[0]
+                  / 1e6)
+    tol = spec.cracking_pct / 100
+    limits = SpecLimits(spec, ref, label, p_ref, lo, hi, crack, crack * (1 - tol),
+                        crack * (1 + tol))
+    if transient and spec.transient:
+        f = _reference_transient(rated(ref, spec))
+        limits = replace(limits, overshoot_ref_pct=f[0], settling_ref_ms=f[1])
+    if noise and spec.noise_limit_db <= 0 and env is not None:
+        limits = limits.with_noise_reference(reference_noise_db(ref, env, **evaluate_options))
+    return limits
+
+
+@functools.lru_cache(maxsize=16)
+def _reference_transient(design: Design) -> tuple[float, float]:
+    f = opening_transient(design).figures.iloc[0]
+    if f["status"] != "ok" or not f["settled"]:
+        raise ValueError(f"the reference design's opening transient does not settle "
+                         f"({f['status']}): give [spec] overshoot_max_pct and another "
+                         "reference")
+    return float(f["overshoot_pct"]), float(f["settling_ms"])
+
+
+def reference_noise_db(design: Design, env: Envelope, **evaluate_options) -> float:
+    """The worst OASPL proxy (both attractors) of `design` over the envelope (physics)."""
+    key = tuple(sorted(evaluate_options.items()))
+    return _reference_noise(design, env, key)
+
+
+@functools.lru_cache(maxsize=16)
+def _reference_noise(design: Design, env: Envelope, options: tuple) -> float:
+    rows = evaluate(at_points(design_rows(design), env.points()).drop(columns="design_index"),
+                    **dict(options))
+    return float(rows["oaspl_worst_db"].max())
