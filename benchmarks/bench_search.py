@@ -17,8 +17,8 @@ import pandas as pd
 
 from rom import Workbench
 from rom.surrogate.model import RegistryError
-from training.search.config import SearchConfig
-from training.search.runner import constraint_values, optimize, verify_physics
+from studies.search.config import SearchConfig
+from studies.search.runner import constraint_values, optimize, verify_physics
 
 
 def direct(sc: SearchConfig, bounds: dict, trials: int, batch: int):

@@ -78,7 +78,7 @@ def search(args) -> int:
     from data_gen.config import load_config
     from rom.workbench import Workbench
     from training.config import training_config
-    from training.search import SearchInfeasible, optimize, search_config
+    from studies.search import SearchInfeasible, optimize, search_config
 
     cfg = load_config(args.config, args.set)
     tc = training_config(cfg)
@@ -128,7 +128,7 @@ def nightly(args) -> int:
 
 
 def paper(args) -> int:
-    from rom.paper import reproduce
+    from studies.paper import reproduce
 
     out = reproduce(Path(args.out) if args.out else None, args.method)
     print((out / "summary.md").read_text())
@@ -245,21 +245,21 @@ def _print_result(r) -> None:
 
 
 def check(args) -> int:
-    from training.analyses import check as run
+    from studies.analyses import check as run
 
     _print_result(run(_design(args.design), _envelope(args), name=args.name))
     return 0
 
 
 def compare(args) -> int:
-    from training.analyses import compare as run
+    from studies.analyses import compare as run
 
     _print_result(run([_design(d) for d in args.designs], _envelope(args), name=args.name))
     return 0
 
 
 def stability_map(args) -> int:
-    from training.analyses import stability_map as run
+    from studies.analyses import stability_map as run
 
     wb = None
     if args.source == "surrogate":
@@ -275,7 +275,7 @@ def stability_map(args) -> int:
 
 def sensitivity(args) -> int:
     from rom.workbench import Workbench
-    from training.analyses import sensitivity as run
+    from studies.analyses import sensitivity as run
 
     targets = args.targets or ("stability_margin", "oaspl_worst_db")
     r = run(Workbench.load(), targets, args.method, args.n, name=args.name)
@@ -291,7 +291,7 @@ def sensitivity(args) -> int:
 
 def spectrum(args) -> int:
     from rom.workbench import Workbench
-    from training.analyses import spectrum as run
+    from studies.analyses import spectrum as run
 
     r = run(Workbench.load(), _design(args.design), simulate=not args.no_simulate,
             name=args.name)
@@ -304,7 +304,7 @@ def spectrum(args) -> int:
 
 def tolerance(args) -> int:
     from rom.workbench import Workbench
-    from training.analyses import tolerance as run
+    from studies.analyses import tolerance as run
 
     r = run(Workbench.load(), _design(args.design), n=args.n, envelope=_envelope(args),
             noise_limit_db=args.noise_limit_db, verify=args.verify, name=args.name)

@@ -98,49 +98,49 @@ class Workbench:
 
     def optimize(self, envelope=None, n_trials: int = 200, constraints=None, **options):
         """Optuna search on this surrogate over an operating envelope, then the top designs
-        re-verified with the physics; returns a `training.search.SearchResult`."""
-        from training.search.runner import optimize  # optuna is imported only here
+        re-verified with the physics; returns a `studies.search.SearchResult`."""
+        from studies.search.runner import optimize  # optuna is imported only here
 
         return optimize(self, envelope=envelope, n_trials=n_trials, constraints=constraints,
                         **options)
 
-    # ---- engineering analyses (training.analyses; reports under $ARTIFACTS_DIR/analyses/) ---
+    # ---- engineering analyses (studies.analyses; reports under $ARTIFACTS_DIR/analyses/) ---
     def check(self, design, envelope=None, **options):
         """The physics of one design over the envelope: a table per point and a verdict."""
-        from training.analyses import check
+        from studies.analyses import check
 
         return check(design, envelope, **options)
 
     def compare(self, designs, envelope=None, **options):
         """Several designs side by side over the envelope, with their spectra."""
-        from training.analyses import compare
+        from studies.analyses import compare
 
         return compare(designs, envelope, **options)
 
     def stability_map(self, x: str, y: str, base=None, source: str = "rom", grid=41,
                       **options):
         """The margin over two parameters: "rom" (exact), "surrogate" or "physics"."""
-        from training.analyses import stability_map
+        from studies.analyses import stability_map
 
         return stability_map(x, y, base, source, grid, wb=self, **options)
 
     def sensitivity(self, targets=("stability_margin", "oaspl_worst_db"),
                     method: str = "sobol", n: int = 512, **options):
         """SALib Sobol or Morris indices of the surrogate over the trained space."""
-        from training.analyses import sensitivity
+        from studies.analyses import sensitivity
 
         return sensitivity(self, targets, method, n, **options)
 
     def spectrum(self, design, simulate: bool = True, **options):
         """The predicted 1/3-octave spectrum of one design (5-95 % intervals), against the
         simulated one with `simulate`: a table, the cockpit band and OASPL, a plot."""
-        from training.analyses import spectrum
+        from studies.analyses import spectrum
 
         return spectrum(self, design, simulate, **options)
 
     def tolerance(self, design, tolerances=None, n: int | None = None, **options):
         """Monte Carlo yield under manufacturing tolerances, verified on a sample."""
-        from training.analyses import tolerance
+        from studies.analyses import tolerance
 
         return tolerance(self, design, tolerances, n, **options)
 

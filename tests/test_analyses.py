@@ -11,7 +11,7 @@ import pytest
 
 from rom import Design
 from rom.design_file import DesignFileError
-from training.analyses import (
+from studies.analyses import (
     AnalysisError,
     check,
     compare,
@@ -19,7 +19,7 @@ from training.analyses import (
     stability_map,
     tolerance_table,
 )
-from training.analyses.tolerance import sample_designs
+from studies.analyses.tolerance import sample_designs
 
 QUICK = {"t_end_s": 0.02, "free_run_s": 0.02}
 POINT = {"flow_lpm": [7.0], "fluid_temp_c": [38.0], "ripple_freq_hz": [600.0]}
@@ -67,7 +67,7 @@ def test_compare_side_by_side_with_spectra():
 
 
 def test_rom_map_reproduces_the_paper_boundary(tmp_path):
-    from rom.paper import stability_map as paper_map
+    from studies.paper import stability_map as paper_map
 
     d, q, margin, _ = paper_map(tmp_path / "paper.png", n_grid=11)
     r = stability_map("orifice_diameter_mm", "flow_lpm", source="rom", grid=11,
@@ -191,8 +191,8 @@ def test_tolerance_yield_is_verified_by_the_physics(wb):
 
 
 def test_search_with_a_yield_floor_writes_a_design_file_and_flags_bounds(wb, tmp_path):
-    from training.search.config import SearchConfig
-    from training.search.runner import optimize
+    from studies.search.config import SearchConfig
+    from studies.search.runner import optimize
 
     sc = SearchConfig(**{"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,),
                          "ripple_freq_hz": (600.0,)}, top_k=2, prescreen=30, enqueue=2,

@@ -71,7 +71,7 @@ def test_paper_cockpit_bands_fall_by_over_20_db_from_2_5_to_1_8_mm(tmp_path):
     """The paper's cockpit result (> 20 dB(A) less in 200-800 Hz) in the 1/3-octave spectra
     that `make paper` draws, and those bands power-sum to evaluate's band_200_800_db."""
     from rom import Design, evaluate
-    from rom.paper import COCKPIT_BANDS_HZ, fig_third_octave
+    from studies.paper import COCKPIT_BANDS_HZ, fig_third_octave
 
     designs = [Design(orifice_diameter_mm=d) for d in (1.8, 2.5)]
     p = prepare(designs).params

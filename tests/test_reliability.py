@@ -73,7 +73,7 @@ def test_overwrite_deletes_only_a_folder_that_is_that_dataset(tmp_path):
 
 
 def test_study_name_with_a_slash_is_refused_before_anything_is_written(tmp_path):
-    from training.search.study import journal_path, study_lock
+    from studies.search.study import journal_path, study_lock
 
     with pytest.raises(InvalidNameError, match="study name 'team/alice'"):
         journal_path("team/alice")
@@ -193,9 +193,9 @@ def test_a_trial_left_running_by_a_killed_search_is_failed_on_resume(trained, tm
                                                                      monkeypatch):
     import optuna
 
-    from training.search.config import SearchConfig
-    from training.search.runner import optimize
-    from training.search.study import open_study
+    from studies.search.config import SearchConfig
+    from studies.search.runner import optimize
+    from studies.search.study import open_study
 
     root, _ = trained
     shutil.copytree(root, tmp_path / "art")
@@ -217,9 +217,9 @@ def test_a_trial_left_running_by_a_killed_search_is_failed_on_resume(trained, tm
 
 def test_bad_storage_url_garbage_journal_and_bad_envelope_are_clear(trained, tmp_path,
                                                                      monkeypatch):
-    from training.search.config import SearchConfig
-    from training.search.runner import optimize
-    from training.search.study import SearchError, journal_path, open_study
+    from studies.search.config import SearchConfig
+    from studies.search.runner import optimize
+    from studies.search.study import SearchError, journal_path, open_study
 
     root, _ = trained
     shutil.copytree(root, tmp_path / "art")
@@ -364,8 +364,8 @@ def test_a_manifest_that_is_a_json_list_names_the_file():
 def test_every_error_class_derives_from_the_base():
     from data_gen.store import DatasetError
     from training.nightly import NightlyLocked
-    from training.search.runner import SearchInfeasible
-    from training.search.study import SearchError
+    from studies.search.runner import SearchInfeasible
+    from studies.search.study import SearchError
 
     for cls, builtin in [(InvalidDesignError, ValueError), (ConfigError, ValueError),
                          (DatasetError, RuntimeError), (RegistryError, RuntimeError),

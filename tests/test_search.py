@@ -7,8 +7,8 @@ import pytest
 
 from data_gen import load_config, load_dataset
 from rom import Design
-from training.search.config import Envelope, SearchConfig, search_config
-from training.search.runner import (
+from studies.search.config import Envelope, SearchConfig, search_config
+from studies.search.runner import (
     SearchInfeasible,
     constraint_values,
     distinct_top,

@@ -14,7 +14,7 @@ from rom.surrogate.spectrum_parts import (
     level_targets,
     remainder_db,
 )
-from training.search.objective import parse_objective
+from studies.search.objective import parse_objective
 
 TL = 100.0
 
@@ -78,7 +78,7 @@ def test_objective_parsing():
 
 def test_search_config_rejects_a_bad_objective():
     from data_gen.config import ConfigError, load_config
-    from training.search import search_config
+    from studies.search import search_config
 
     with pytest.raises(ConfigError, match="objective"):
         search_config(load_config(None, ["search.objective='loud'"]))

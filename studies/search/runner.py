@@ -16,16 +16,16 @@ from rom.artifacts import safe_name
 from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from training.search.config import SearchConfig, envelope_from
-from training.search.objective import parse_objective
-from training.search.problem import (
+from studies.search.config import SearchConfig, envelope_from
+from studies.search.objective import parse_objective
+from studies.search.problem import (
     baseline_geometries,
     constraint_values,
     envelope_frame,
     quantile_over_points,
     rated_frame,
 )
-from training.search.study import (
+from studies.search.study import (
     SearchError,
     open_study,
     run_trials,
@@ -216,7 +216,7 @@ def _checked_constraints(constraints) -> dict:
 
 def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_options):
     """Search (resuming the study), verify the baselines and the distinct top-k, recommend."""
-    from training.search.report import write_outputs
+    from studies.search.report import write_outputs
 
     bounds = {p: wb.surrogate.features.ranges[p] for p in sc.parameters}
     t0 = time.perf_counter()
@@ -292,8 +292,8 @@ def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> lis
 def _add_yields(wb, candidates: list[dict], sc: SearchConfig) -> None:
     """The predicted tolerance yield of each verified-feasible candidate (surrogate Monte
     Carlo over the [tolerances] table at every envelope point)."""
-    from training.analyses.common import settings
-    from training.analyses.tolerance import predicted_yield, tolerance_table
+    from studies.analyses.common import settings
+    from studies.analyses.tolerance import predicted_yield, tolerance_table
 
     table, s = tolerance_table(), settings()
     for c in candidates:

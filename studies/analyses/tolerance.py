@@ -16,7 +16,7 @@ from scipy.stats import binomtest
 from rom.console import markdown_table
 from rom.design import FIELD_BY_NAME, Design
 from rom.evaluation import evaluate
-from training.analyses.common import (
+from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,

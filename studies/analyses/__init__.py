@@ -5,12 +5,12 @@ the simulated one) and `tolerance` (Monte Carlo yield on the surrogate,
 verified by the physics). Each writes report.md, tables and plots under
 $ARTIFACTS_DIR/analyses/<name>/ and returns an `AnalysisResult`."""
 
-from training.analyses.common import AnalysisError, AnalysisResult
-from training.analyses.envelope import check, compare
-from training.analyses.maps import stability_map
-from training.analyses.sensitivity import sensitivity
-from training.analyses.spectrum import spectrum
-from training.analyses.tolerance import tolerance, tolerance_table
+from studies.analyses.common import AnalysisError, AnalysisResult
+from studies.analyses.envelope import check, compare
+from studies.analyses.maps import stability_map
+from studies.analyses.sensitivity import sensitivity
+from studies.analyses.spectrum import spectrum
+from studies.analyses.tolerance import tolerance, tolerance_table
 
 __all__ = ["AnalysisError", "AnalysisResult", "check", "compare", "sensitivity",
            "spectrum", "stability_map", "tolerance", "tolerance_table"]

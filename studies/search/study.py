@@ -12,8 +12,8 @@ import pandas as pd
 from rom.artifacts import artifacts_dir, safe_name, writer_lock
 from rom.console import Progress
 from rom.errors import WorkbenchError
-from training.search.config import SearchConfig
-from training.search.problem import constraint_values, score_surrogate
+from studies.search.config import SearchConfig
+from studies.search.problem import constraint_values, score_surrogate
 
 log = logging.getLogger(__name__)
 

@@ -10,8 +10,8 @@ import pandas as pd
 from rom.batch import design_frame
 from rom.design import Design
 from rom.evaluation import evaluate
-from training.search.config import SearchConfig
-from training.search.objective import parse_objective
+from studies.search.config import SearchConfig
+from studies.search.objective import parse_objective
 
 PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
 

@@ -1,7 +1,7 @@
 """`make paper`: reproduce the paper's observations (Figs. 4, 6, 7 and a stability map) into
 $ARTIFACTS_DIR/paper/, with a table and a summary of where the three models disagree.
 
-    python -m rom.paper [--out DIR] [--method fast|reference]
+    python -m studies.paper [--out DIR] [--method fast|reference]
 """
 
 from __future__ import annotations
@@ -378,7 +378,7 @@ def _bistable_example(sweep: pd.DataFrame, margin_map) -> tuple[float, float] | 
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m rom.paper", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m studies.paper", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--method", choices=["fast", "reference"], default="fast")

@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 
 from rom.batch import design_frame
 from rom.console import markdown_table
-from training.analyses.common import (
+from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,

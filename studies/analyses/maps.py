@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from rom.batch import design_frame
 from rom.console import markdown_table
 from rom.evaluation import evaluate
-from training.analyses.common import (
+from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,

@@ -2,9 +2,9 @@
 search and its physics verification (optimize), the outputs (report), the [search] settings
 (config)."""
 
-from training.search.config import Envelope, SearchConfig, search_config
-from training.search.runner import SearchInfeasible, SearchResult, optimize, verify_physics
-from training.search.study import SearchError
+from studies.search.config import Envelope, SearchConfig, search_config
+from studies.search.runner import SearchInfeasible, SearchResult, optimize, verify_physics
+from studies.search.study import SearchError
 
 __all__ = ["Envelope", "SearchConfig", "SearchError", "SearchInfeasible", "SearchResult",
            "optimize", "search_config", "verify_physics"]

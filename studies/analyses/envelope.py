@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from rom.console import markdown_table
 from rom.design import Design
 from rom.evaluation import evaluate
-from training.analyses.common import (
+from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,

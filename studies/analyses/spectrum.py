@@ -9,7 +9,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
-from training.analyses.common import AnalysisResult, analysis_folder, as_design
+from studies.analyses.common import AnalysisResult, analysis_folder, as_design
 
 LEVELS = ("band_200_800_db", "oaspl_proxy_db")
 

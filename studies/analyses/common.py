@@ -98,7 +98,7 @@ def check_parameter(name, what: str, allowed=NUMERIC_FIELDS) -> str:
 def envelope_of(envelope=None, cfg=None):
     """The search envelope of the config (default), or {"flow_lpm": [...], ...}."""
     from data_gen.config import load_config
-    from training.search.config import envelope_from, search_config
+    from studies.search.config import envelope_from, search_config
 
     base = search_config(cfg or load_config()).envelope
     return base if envelope is None else envelope_from(envelope, base, AnalysisError)

@@ -135,7 +135,7 @@ def search_config(cfg: Config, overrides: dict | None = None) -> SearchConfig:
                           "'surrogate'")
     if not 0 <= sc.p_hard_max <= 1:
         raise ConfigError(f"[search] p_hard_max = {sc.p_hard_max} must be in [0, 1]")
-    from training.search.objective import parse_objective
+    from studies.search.objective import parse_objective
 
     parse_objective(sc.objective, ConfigError)
     if not 0 < sc.objective_quantile <= 1:
