@@ -77,8 +77,8 @@ def train(args) -> int:
 def search(args) -> int:
     from data_gen.config import load_config
     from rom.workbench import Workbench
-    from training.config import training_config
     from studies.search import SearchInfeasible, optimize, search_config
+    from training.config import training_config
 
     cfg = load_config(args.config, args.set)
     tc = training_config(cfg)

@@ -363,9 +363,9 @@ def test_a_manifest_that_is_a_json_list_names_the_file():
 
 def test_every_error_class_derives_from_the_base():
     from data_gen.store import DatasetError
-    from training.nightly import NightlyLocked
     from studies.search.runner import SearchInfeasible
     from studies.search.study import SearchError
+    from training.nightly import NightlyLocked
 
     for cls, builtin in [(InvalidDesignError, ValueError), (ConfigError, ValueError),
                          (DatasetError, RuntimeError), (RegistryError, RuntimeError),
