@@ -1,5 +1,6 @@
-"""Surrogate route against the direct route: the same objective and constraints optimised by
-Optuna (TPE, same seed) on the surrogate (then top-k verified) and directly on the physics.
+"""Surrogate route against the direct route: the same objective and spec optimised by Optuna
+(TPE, same seed) on the surrogate (then top-k verified) and directly on the physics (each
+trial verified like a candidate: envelope, spec, opening transient).
 
     python benchmarks/bench_search.py [--trials 200] [--batch 8]
 
@@ -18,27 +19,28 @@ import pandas as pd
 from rom import Workbench
 from rom.surrogate.model import RegistryError
 from studies.search.config import SearchConfig
-from studies.search.runner import constraint_values, optimize, verify_physics
+from studies.search.runner import make_problem, optimize
+from studies.search.verify import verify_physics
+from studies.spec import SpecConfig
 
 
-def direct(sc: SearchConfig, bounds: dict, trials: int, batch: int):
+def direct(prob, trials: int, batch: int):
     import optuna
 
+    sc, bounds = prob.sc, prob.bounds
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=sc.seed))
+    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=sc.seed,
+                                                                   multivariate=True))
     best, sims = np.inf, 0
     done = 0
     while done < trials:
         ts = [study.ask() for _ in range(min(batch, trials - done))]
         geoms = pd.DataFrame([{p: t.suggest_float(p, *bounds[p]) for p in sc.parameters}
                               for t in ts])
-        figs, _ = verify_physics(geoms, sc)
+        figs, _ = verify_physics(prob.designs(geoms), prob)
         sims += len(ts) * sc.envelope.n
         for t, f in zip(ts, figs):
-            margin = f["min_margin"] if f["min_margin"] is not None else -1.0
-            for k, v in constraint_values(margin, f["p_in_rated_mpa"], sc).items():
-                excited = f["self_excited_points"] or f["hard_excited_points"]
-                t.set_constraint(k, float(v) + (1.0 if excited else 0.0))
+            t.set_constraint("spec", 0.0 if f["feasible"] else float(len(f["failures"])))
             obj = f["objective_db"] if f["objective_db"] is not None else 200.0
             study.tell(t, obj)
             if f["feasible"]:
@@ -59,7 +61,7 @@ def main():
         print(f"skipped: {exc}")
         return 0
     sc = SearchConfig(n_trials=a.trials)
-    bounds = {p: wb.surrogate.features.ranges[p] for p in sc.parameters}
+    prob = make_problem(wb, sc, SpecConfig())
     os.environ["ARTIFACTS_DIR"] = tempfile.mkdtemp(prefix="bench-search-")
     t0 = time.perf_counter()
     r = optimize(wb, n_trials=a.trials, sc=sc, study="bench", write=False)
@@ -70,7 +72,7 @@ def main():
           f"{sur_best:.2f} dB; physics simulations: {r.physics_simulations['search']} at "
           f"search time + {r.physics_simulations['verification']} verification")
     t0 = time.perf_counter()
-    dir_best, dir_sims = direct(sc, bounds, a.trials, a.batch)
+    dir_best, dir_sims = direct(prob, a.trials, a.batch)
     t_dir = time.perf_counter() - t0
     print(f"direct route: {a.trials} trials in {t_dir:.0f} s; best verified objective "
           f"{dir_best:.2f} dB; physics simulations {dir_sims}")

@@ -32,7 +32,8 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
     "search": """examples:
   poppet search --trials 200
   poppet search --trials 100 --multi-objective --study pareto
-  poppet search --set search.m_min=0.1 --set search.p_in_max_mpa=3.0
+  poppet search --base nominal --vary orifice_diameter_mm   # the paper's retrofit question
+  poppet search --set spec.regulation_pct=10 --set spec.require_stable=true
   poppet search --objective band:200-800    # the cockpit band instead of the OASPL""",
     "nightly": """examples:
   poppet nightly --n 500              # cron: one round per night; exits 3 if a round runs""",
@@ -138,7 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Optuna storage URL (default: a journal file under studies/)")
     p.add_argument("--study", help="study name (search.study); an existing one is resumed")
     p.add_argument("--multi-objective", action="store_true",
-                   help="noise against inlet pressure: a Pareto front")
+                   help="noise against the regulation spread (p_in max - min): a Pareto front")
+    p.add_argument("--base", help=f"the design the unsearched parameters come from (and the "
+                   f"spec's reference): {DESIGN_HELP}")
+    p.add_argument("--vary", metavar="P1,P2", help="search only these parameters "
+                   "(search.parameters), e.g. orifice_diameter_mm: a retrofit of --base")
+    p.add_argument("--no-append", action="store_true", help="do not add the verified points "
+                   "to the training dataset (search.append_verified = false)")
     p.add_argument("--objective", help="the noise minimized (search.objective): 'oaspl' "
                    "(default, both attractors) or 'band:LO-HI' in Hz, e.g. band:200-800")
 

@@ -78,21 +78,30 @@ def search(args) -> int:
     from data_gen.config import load_config
     from rom.workbench import Workbench
     from studies.search import SearchInfeasible, optimize, search_config
+    from studies.spec.config import spec_config
     from training.config import training_config
 
     cfg = load_config(args.config, args.set)
     tc = training_config(cfg)
+    vary = tuple(v.strip() for v in args.vary.split(",") if v.strip()) if args.vary else None
     sc = search_config(cfg, {"n_trials": args.trials, "storage": args.storage,
                              "study": args.study,
                              "multi_objective": args.multi_objective or None,
-                             "objective": args.objective})
+                             "objective": args.objective, "parameters": vary,
+                             "append_verified": False if args.no_append else None})
+    spec = spec_config(cfg)
     wb = Workbench.load(tc.model_name)
+    base = _design(args.base) if args.base else None
     try:
-        r = optimize(wb, n_trials=sc.n_trials, sc=sc, study=sc.study or None,
-                     storage=sc.storage, dataset=tc.dataset or cfg.dataset.name,
-                     progress=_progress(args))
+        r = optimize(wb, n_trials=sc.n_trials, sc=sc, spec=spec, base=base,
+                     study=sc.study or None, storage=sc.storage,
+                     dataset=tc.dataset or cfg.dataset.name, progress=_progress(args))
     except SearchInfeasible as exc:
         print(f"search ended without a recommendation: {exc}", file=sys.stderr)
+        if exc.result is not None:
+            print(text_table(exc.result.to_frame(), ".4g"))
+            if exc.result.folder:
+                print(f"  report: {exc.result.folder / 'report.md'}")
         return 1
     print(r.message)
     print(text_table(r.to_frame(), ".4g"))

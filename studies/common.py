@@ -13,7 +13,12 @@ import pandas as pd
 from rom.design import Design
 from rom.errors import ConfigError, WorkbenchError
 
-ENVELOPE_FIELDS = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
+OPERATING_FIELDS = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
+# Installation conditions an envelope may also span (empty: the design's own value). Neither
+# moves the equilibrium (the effective bulk modulus enters the dynamics only; the ripple
+# amplitude is zero at equilibrium), so the static spec reads the (flow, temperature) points.
+INSTALLATION_FIELDS = ("bulk_modulus_mpa", "ripple_pct")
+ENVELOPE_FIELDS = OPERATING_FIELDS + INSTALLATION_FIELDS
 
 
 @dataclass(frozen=True)
@@ -23,19 +28,32 @@ class Envelope:
     flow_lpm: tuple = (2.0, 4.5, 7.0, 9.5, 12.0)
     fluid_temp_c: tuple = (0.0, 40.0, 80.0)
     ripple_freq_hz: tuple = (400.0, 600.0, 800.0)
+    bulk_modulus_mpa: tuple = ()
+    ripple_pct: tuple = ()
+
+    @property
+    def axes(self) -> dict[str, tuple]:
+        """The fields the grid spans, with their values (empty installation fields left out)."""
+        return {k: getattr(self, k) for k in ENVELOPE_FIELDS if len(getattr(self, k))}
 
     def points(self) -> pd.DataFrame:
-        grid = itertools.product(self.flow_lpm, self.fluid_temp_c, self.ripple_freq_hz)
-        return pd.DataFrame(list(grid), columns=list(ENVELOPE_FIELDS))
+        axes = self.axes
+        return pd.DataFrame(list(itertools.product(*axes.values())), columns=list(axes))
 
     def steady_points(self) -> pd.DataFrame:
-        """The (flow, temperature) pairs: the ripple frequency moves no equilibrium."""
+        """The (flow, temperature) pairs: nothing else of the envelope moves an equilibrium."""
         grid = itertools.product(self.flow_lpm, self.fluid_temp_c)
         return pd.DataFrame(list(grid), columns=["flow_lpm", "fluid_temp_c"])
 
     @property
     def n(self) -> int:
-        return len(self.flow_lpm) * len(self.fluid_temp_c) * len(self.ripple_freq_hz)
+        return int(np.prod([len(v) for v in self.axes.values()]))
+
+    def describe(self) -> str:
+        units = {"flow_lpm": "L/min", "fluid_temp_c": "degC", "ripple_freq_hz": "Hz",
+                 "bulk_modulus_mpa": "MPa", "ripple_pct": "%"}
+        return " x ".join(f"{k.rsplit('_', 1)[0].replace('_', ' ')} {list(v)} {units[k]}"
+                          for k, v in self.axes.items())
 
 
 def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> Envelope:
@@ -56,6 +74,9 @@ def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> 
     out = {k: getattr(base or Envelope(), k) for k in ENVELOPE_FIELDS}
     for k, v in envelope.items():
         vals = np.atleast_1d(np.asarray(v, dtype=object))
+        if k in INSTALLATION_FIELDS and vals.size == 0:
+            out[k] = ()
+            continue
         if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
                                      and not isinstance(x, bool) and np.isfinite(x)
                                      for x in vals):

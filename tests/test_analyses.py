@@ -46,13 +46,26 @@ def test_check_gives_a_verdict_that_follows_the_points(tmp_path):
     env = {"flow_lpm": [4.0, 9.0], "fluid_temp_c": [38.0], "ripple_freq_hz": [600.0]}
     r = check({"orifice_diameter_mm": 2.5}, env, name="c25", **QUICK)
     assert len(r.table) == 2 and r.summary["points"] == 2
-    assert r.summary["min_margin"] == pytest.approx(r.table["stability_margin"].min())
+    assert r.summary["min_valve_margin"] == pytest.approx(r.table["stability_margin"].min())
     assert r.summary["verdict"] == "FAIL" and r.summary["self_excited_points"] >= 1
+    assert "opening transient still oscillating" in r.summary["failures"]
     assert (r.folder / "report.md").exists() and (r.folder / "plots" / "envelope.png").exists()
+    assert (r.folder / "plots" / "pq_characteristic.png").exists()
     assert Design.from_toml(r.folder / "design.toml") == Design(orifice_diameter_mm=2.5)
-    path = Design(orifice_diameter_mm=1.4).to_toml(tmp_path / "small.toml")
-    r2 = check(path, POINT, write=False, **QUICK)
-    assert r2.summary["design"] == "small" and r2.summary["verdict"] == "PASS"
+    path = Design().to_toml(tmp_path / "nominal.toml")
+    r2 = check(path, POINT, write=False)  # full-length runs: the release decays by 0.15 s
+    assert r2.summary["design"] == "nominal" and r2.summary["verdict"] == "PASS"
+
+
+def test_a_valve_that_stopped_regulating_fails_check_with_the_requirement_named():
+    """The old search's answer: quiet because pinned to its stroke limit."""
+    pinned = Design(orifice_diameter_mm=1.2, max_stroke_mm=0.5, seat_diameter_mm=4.2)
+    env = {"flow_lpm": [2.0, 7.0, 12.0], "fluid_temp_c": [40.0], "ripple_freq_hz": [600.0]}
+    r = check(pinned, env, write=False, **QUICK)
+    assert r.summary["verdict"] == "FAIL"
+    why = r.summary["failures"]
+    assert "at 12 L/min, 40 degC > 2.18 MPa" in why and "on its stroke limit at 7 L/min" in why
+    assert r.summary["on_stop_points"] >= 1
 
 
 def test_compare_side_by_side_with_spectra():
@@ -99,7 +112,13 @@ def test_map_bad_arguments():
 def test_surrogate_and_physics_maps_have_regions(wb):
     r = wb.stability_map("orifice_diameter_mm", "flow_lpm", source="surrogate", grid=(5, 4),
                          name="ms")
-    assert r.table.shape == (20, 5) and r.table["oaspl_worst_db"].notna().all()
+    assert r.table.shape == (20, 6) and r.table["oaspl_worst_db"].notna().all()
+    assert r.table["on_stop"].dtype == bool and r.summary["extrapolated"] == []
+    wide = wb.stability_map("orifice_diameter_mm", "flow_lpm", source="surrogate", grid=3,
+                            x_range=(0.5, 3.0), write=False)
+    assert "beyond the trained" in wide.summary["extrapolated"][0]
+    with pytest.raises(AnalysisError, match="leaves the valid range"):
+        wb.stability_map("orifice_diameter_mm", "flow_lpm", x_range=(-1, 3))
     r = stability_map("orifice_diameter_mm", "flow_lpm", source="physics", grid=3,
                       write=False, **QUICK)
     assert set(r.table.columns) >= {"stability_margin", "p_hard", "oaspl_worst_db"}
@@ -177,8 +196,10 @@ def test_tolerance_yield_is_verified_by_the_physics(wb):
     r = wb.tolerance(Design(), {"orifice_diameter_mm": {"abs": 0.1}}, n=60, envelope=POINT,
                      verify=4, name="tol", **QUICK)
     s = r.summary
-    assert 0 <= s["yield_predicted"] <= 1
-    assert s["yield_ci95"][0] <= s["yield_predicted"] <= s["yield_ci95"][1]
+    assert 0 <= s["yield"] <= 1
+    assert s["yield_ci95"][0] <= s["yield"] <= s["yield_ci95"][1]
+    assert s["cracking_mpa"]["p05"] <= s["cracking_mpa"]["p50"] <= s["cracking_mpa"]["p95"]
+    assert s["out_of_spec_samples"] >= 0
     assert s["verified_samples"] == 4 and 0 <= s["yield_simulated_on_verified"] <= 1
     ver = r.extra["verification"]
     assert len(ver) == 4 and s["agreement"] == (ver["predicted_pass"]
@@ -193,20 +214,24 @@ def test_tolerance_yield_is_verified_by_the_physics(wb):
 def test_search_with_a_yield_floor_writes_a_design_file_and_flags_bounds(wb, tmp_path):
     from studies.search.config import SearchConfig
     from studies.search.runner import optimize
+    from studies.spec import SpecConfig
 
     sc = SearchConfig(**{"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,),
                          "ripple_freq_hz": (600.0,)}, top_k=2, prescreen=30, enqueue=2,
-                      m_min=0.0, min_yield=0.01, yield_samples=10)
-    r = optimize(wb, n_trials=5, sc=sc, study="yield", **QUICK)
+                      min_yield=0.01, yield_samples=10, robustness_samples=0,
+                      parameters=("radial_clearance_um", "guide_length_mm", "spool_mass_g"),
+                      ranges={"spool_mass_g": (4.0, 7.0)})
+    r = optimize(wb, n_trials=5, sc=sc, spec=SpecConfig(p_hard_max=1.0, noise_limit_db=150.0),
+                 study="yield", **QUICK)
     feasible = [c for c in r.candidates if c["verified"]["feasible"]]
     assert all("predicted_yield" in c["verified"] for c in feasible)
     assert r.verified["predicted_yield"] >= 0.01
     loaded = Design.from_toml(tmp_path / "art" / "search" / "yield" / "recommended.toml")
     assert loaded == r.recommended
-    lo, hi = r.bounds["orifice_diameter_mm"]
-    edge = r.recommended.replace(orifice_diameter_mm=lo)
+    lo, hi = r.bounds["guide_length_mm"]
+    edge = r.recommended.replace(guide_length_mm=lo)
     r.recommended = edge
-    assert r.on_bounds()["orifice_diameter_mm"].startswith("at the lower bound")
+    assert r.on_bounds()["guide_length_mm"].startswith("at the lower bound")
 
 
 def test_analysis_commands_and_their_exit_codes(tmp_path):
@@ -214,7 +239,7 @@ def test_analysis_commands_and_their_exit_codes(tmp_path):
         return subprocess.run([sys.executable, "-m", "poppet", *args], capture_output=True,
                               text=True, timeout=300)
 
-    r = poppet("check", "orifice_diameter_mm=1.5", "--flow", "7", "--temp", "38", "--ripple",
+    r = poppet("check", "nominal", "--flow", "7", "--temp", "38", "--ripple",
                "600", "--name", "cli")
     assert r.returncode == 0, r.stderr
     assert "verdict" in r.stdout and "PASS" in r.stdout and "report:" in r.stdout

@@ -91,9 +91,9 @@ def test_exit_codes_and_messages(tmp_path):
 
 
 def test_set_string_splits_at_each_dotted_key():
-    assert split_assignments("dataset.n=5 space.flow_lpm={ lo = 2, hi = 5 }; search.m_min=0.1"
+    assert split_assignments("dataset.n=5 space.flow_lpm={ lo = 2, hi = 5 }; spec.m_min=0.1"
                              ) == ["dataset.n=5", "space.flow_lpm={ lo = 2, hi = 5 }",
-                                   "search.m_min=0.1"]
+                                   "spec.m_min=0.1"]
     assert split_assignments('dataset.name="a b" dataset.seed=3') == ['dataset.name="a b"',
                                                                       "dataset.seed=3"]
     assert split_assignments("") == []

@@ -194,8 +194,9 @@ def test_a_trial_left_running_by_a_killed_search_is_failed_on_resume(trained, tm
     import optuna
 
     from studies.search.config import SearchConfig
-    from studies.search.runner import optimize
+    from studies.search.runner import SearchInfeasible, make_problem, optimize, study_key
     from studies.search.study import open_study
+    from studies.spec import SpecConfig
 
     root, _ = trained
     shutil.copytree(root, tmp_path / "art")
@@ -203,13 +204,17 @@ def test_a_trial_left_running_by_a_killed_search_is_failed_on_resume(trained, tm
     wb = rom.Workbench.load(device="cpu")
     env = {"flow_lpm": [7.0], "fluid_temp_c": [40.0], "ripple_freq_hz": [600.0]}
     sc = SearchConfig(n_trials=4, flow_lpm=(7.0,), fluid_temp_c=(40.0,),
-                      ripple_freq_hz=(600.0,), prescreen=0, top_k=2, m_min=-1.0)
-    study = open_study("crashy", sc)
+                      ripple_freq_hz=(600.0,), prescreen=0, top_k=2, robustness_samples=0)
+    key = study_key(make_problem(wb, sc, SpecConfig()))
+    study = open_study("crashy", sc, key)
     study.ask()  # a search killed mid-trial leaves exactly this: a RUNNING trial
     assert [t.state for t in study.trials] == [optuna.trial.TrialState.RUNNING]
-    optimize(wb, envelope=env, n_trials=4, study="crashy", sc=sc, t_end_s=0.02,
-             free_run_s=0.02)
-    states = [t.state for t in open_study("crashy", sc).trials]
+    try:
+        optimize(wb, envelope=env, n_trials=4, study="crashy", sc=sc, t_end_s=0.02,
+                 free_run_s=0.02)
+    except SearchInfeasible:
+        pass  # what the tiny model finds does not matter here
+    states = [t.state for t in open_study("crashy", sc, key).trials]
     assert states[0] == optuna.trial.TrialState.FAIL
     assert optuna.trial.TrialState.RUNNING not in states
     assert states.count(optuna.trial.TrialState.COMPLETE) == 4
@@ -226,11 +231,11 @@ def test_bad_storage_url_garbage_journal_and_bad_envelope_are_clear(trained, tmp
     monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
     sc = SearchConfig(n_trials=2)
     with pytest.raises(SearchError, match="storage URL nosuchdb://x"):
-        open_study("s", sc, storage="nosuchdb://x")
+        open_study("s", sc, "k", storage="nosuchdb://x")
     journal_path("broken").parent.mkdir(parents=True, exist_ok=True)
     journal_path("broken").write_text("{not json at all\n")
     with pytest.raises(SearchError, match="study journal .*broken.log"):
-        open_study("broken", sc)
+        open_study("broken", sc, "k")
     wb = rom.Workbench.load(device="cpu")
     with pytest.raises(SearchError, match="'flow' \\(did you mean 'flow_lpm'\\?\\)"):
         optimize(wb, envelope={"flow": [7.0]}, n_trials=2)

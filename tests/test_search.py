@@ -1,4 +1,6 @@
-"""Design search: problem construction, resume, infeasible problems, verified outputs."""
+"""Design search under the functional spec: the problem, what it refuses (a valve on its stop,
+p_in out of the band), resume, retrofits and sweeps, infeasible problems with a verified
+compromise, verified outputs and the datasheet."""
 import json
 
 import numpy as np
@@ -7,36 +9,56 @@ import pytest
 
 from data_gen import load_config, load_dataset
 from rom import Design
+from rom.errors import ConfigError
 from studies.search.config import Envelope, SearchConfig, search_config
-from studies.search.runner import (
-    SearchInfeasible,
-    constraint_values,
-    distinct_top,
-    envelope_frame,
-    optimize,
-)
+from studies.search.runner import SearchInfeasible, distinct_top, make_problem, optimize
+from studies.spec import SpecConfig
 
 QUICK_SIM = {"t_end_s": 0.02, "free_run_s": 0.02}
 SMALL = {"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,), "ripple_freq_hz": (600.0,)}
+# a retrofit of the nominal in parameters that move no equilibrium (friction and mass): the
+# static spec holds everywhere, so tiny searches find feasible designs; the tiny test model's
+# P(hard) is poor, so its threshold is off (the physics still refuses hard excitation)
+NEAR = {"parameters": ("guide_length_mm", "radial_clearance_um", "spool_mass_g"),
+        "ranges": {"guide_length_mm": (5.0, 8.0), "radial_clearance_um": (4.0, 6.0),
+                   "spool_mass_g": (4.0, 7.0)},  # lighter: a smaller opening spike
+        "prescreen": 60, "prescreen_scored": 20, "robustness_samples": 4}
+TEST_SPEC = SpecConfig(p_hard_max=1.0)
 
 
-def test_envelope_frame_is_every_geometry_at_every_point():
-    sc = SearchConfig(**SMALL)
-    geoms = pd.DataFrame([{p: Design().to_dict()[p] for p in sc.parameters}] * 3)
-    geoms["orifice_diameter_mm"] = [1.0, 1.5, 2.0]
-    f = envelope_frame(geoms, sc)
+def _sc(**kw) -> SearchConfig:
+    return SearchConfig(**{**SMALL, **NEAR, **kw})
+
+
+def test_envelope_frame_holds_the_base_design_outside_the_searched_parameters(wb):
+    base = Design(inlet_volume_cm3=5.0, tank_pressure_mpa=0.4)
+    prob = make_problem(wb, _sc(), SpecConfig(), base)
+    geoms = pd.DataFrame({"guide_length_mm": [3.0, 4.0, 5.0], "radial_clearance_um": 6.0,
+                          "spool_mass_g": 8.0})
+    f = prob.envelope_frame(geoms)
     assert len(f) == 3 * 2
-    assert f["orifice_diameter_mm"].tolist() == [1.0, 1.0, 1.5, 1.5, 2.0, 2.0]
+    assert f["guide_length_mm"].tolist() == [3.0, 3.0, 4.0, 4.0, 5.0, 5.0]
     assert f["flow_lpm"].tolist() == [4.0, 10.0] * 3
-    assert (f["tank_pressure_mpa"] == Design().tank_pressure_mpa).all()
+    assert (f["inlet_volume_cm3"] == 5.0).all() and (f["tank_pressure_mpa"] == 0.4).all()
     assert Envelope().n == 45
 
 
-def test_constraints_are_feasible_when_nonpositive():
-    sc = SearchConfig(m_min=0.05, p_in_max_mpa=3.0)
-    assert all(v <= 0 for v in constraint_values(0.06, 2.0, sc).values())
-    c = constraint_values(0.01, 3.5, sc)
-    assert c["margin"] == pytest.approx(0.04) and c["p_in_max"] == pytest.approx(0.5)
+def test_the_search_refuses_a_valve_on_its_stop_and_one_out_of_the_band(wb):
+    """Today's kind of answer: quiet because pinned to the stroke limit at rated flow, or an
+    inlet pressure that leaves the regulation band somewhere in the envelope."""
+    sc = SearchConfig()
+    prob = make_problem(wb, sc, SpecConfig())
+    nominal = {k: getattr(Design(), k) for k in sc.parameters}
+    pinned = {**nominal, "orifice_diameter_mm": 1.2, "max_stroke_mm": 0.5,
+              "seat_diameter_mm": 4.2}
+    drifting = {**nominal, "orifice_diameter_mm": 2.5}  # p_in 2.48 MPa at 12 L/min, 0 degC
+    s = prob.score(wb, pd.DataFrame([nominal, pinned, drifting]))
+    c = prob.constraints(s)
+    assert s["feasible"].tolist()[1:] == [False, False]
+    assert c["stroke_reserve"][1] > 0 and s["stroke_reserve_rated"][1] <= 0
+    assert c["regulation"][2] > 0 and s["p_in_max_mpa"][2] > prob.limits.p_in_hi_mpa
+    assert c["regulation"][0] <= 0 and c["stroke_reserve"][0] <= 0
+    assert not s["scored"][1]  # out of the static spec: the surrogate is not even asked
 
 
 def test_distinct_top_skips_near_duplicates():
@@ -47,27 +69,38 @@ def test_distinct_top_skips_near_duplicates():
 
 
 def test_search_config_errors_name_the_key():
-    with pytest.raises(ValueError, match="margin_source = 'exact' must be"):
+    with pytest.raises(ConfigError, match=r"margin_source = 'exact'.*'rom' or 'surrogate'"):
         search_config(load_config(None, ["search.margin_source='exact'"]))
     with pytest.raises(ValueError, match=r"parameters \['orifice_count'\] are not sampled"):
         search_config(load_config(None, ["search.parameters=['orifice_count']"]))
+    with pytest.raises(ConfigError, match=r"\[search\] m_min moved to \[spec\] m_min"):
+        SearchConfig.parse({"m_min": 0.05})
+    with pytest.raises(ConfigError, match="flow_lpm"):
+        SearchConfig.parse({"flow_lpm": [True]})
+    with pytest.raises(ConfigError, match="envelope fields"):
+        SearchConfig.parse({"parameters": ["flow_lpm"]})
 
 
-def test_resumed_study_continues_and_recommends_a_verified_design(wb, tmp_path):
-    sc = SearchConfig(**SMALL, top_k=2, prescreen=50, enqueue=3, m_min=0.0)
-    r1 = optimize(wb, n_trials=6, sc=sc, study="resume", dataset="default", **QUICK_SIM)
+def test_resumed_study_continues_and_recommends_a_verified_design_in_spec(wb, tmp_path):
+    sc = _sc(top_k=2, enqueue=3)
+    r1 = optimize(wb, n_trials=6, sc=sc, spec=TEST_SPEC, study="resume", dataset="default",
+                  **QUICK_SIM)
     log = tmp_path / "art" / "studies" / "resume.log"
     assert log.exists() and r1.n_trials == 6
     first = pd.read_csv(tmp_path / "art" / "search" / "resume" / "trials.csv")
-    r2 = optimize(wb, n_trials=9, sc=sc, study="resume", **QUICK_SIM)
+    r2 = optimize(wb, n_trials=9, sc=sc, spec=TEST_SPEC, study="resume", **QUICK_SIM)
     assert r2.n_trials == 9 and r2.timings["trials_run_now"] == 3
     again = pd.read_csv(tmp_path / "art" / "search" / "resume" / "trials.csv")
     pd.testing.assert_frame_equal(first, again.iloc[:6])  # the first trials are kept as they were
-    # the recommendation is a verified design, verified feasible
-    assert r2.recommended is not None and r2.verified["feasible"]
-    assert r2.verified["min_margin"] >= 0.0 and r2.verified["self_excited_points"] == 0
+    # the recommendation is a verified design, in spec by the physics
+    v = r2.verified
+    assert r2.recommended is not None and v["feasible"] and v["in_spec"]
+    lim = make_problem(wb, sc, TEST_SPEC).limits
+    assert lim.p_in_lo_mpa <= v["p_in_min_mpa"] <= v["p_in_max_mpa"] <= lim.p_in_hi_mpa
+    assert v["stroke_reserve_rated"] >= 0.1 and v["hard_excited_points"] == 0
+    assert v["overshoot_pct"] <= lim.overshoot_max_pct
     out = json.loads((tmp_path / "art" / "search" / "resume" / "result.json").read_text())
-    assert set(out) >= {"recommended", "verified", "candidates"}
+    assert set(out) >= {"recommended", "verified", "candidates", "spec"}
     assert out["recommended"]["orifice_diameter_mm"] == r2.recommended.orifice_diameter_mm
     assert r2.physics_simulations["search"] == 0
     assert r2.physics_simulations["verification"] == len(r2.candidates) * 2
@@ -75,43 +108,89 @@ def test_resumed_study_continues_and_recommends_a_verified_design(wb, tmp_path):
     train = load_dataset("default", "train")
     assert train["sample_id"].str.startswith("search-resume-").sum() == len(r1.candidates) * 2
     assert train["sample_id"].is_unique
+    # the report is a datasheet: p-Q characteristic and opening transient
+    folder = tmp_path / "art" / "search" / "resume"
+    assert (folder / "plots" / "pq_characteristic.png").exists()
+    assert (folder / "plots" / "opening_transient.png").exists()
+    assert "cracking pressure" in (folder / "report.md").read_text()
+
+
+def test_no_append_keeps_the_dataset_as_it_was(wb):
+    before = len(load_dataset("default", "train"))
+    optimize(wb, n_trials=3, sc=_sc(top_k=1, append_verified=False), spec=TEST_SPEC,
+             study="noappend",
+             dataset="default", **QUICK_SIM)
+    assert len(load_dataset("default", "train")) == before
 
 
 def test_study_for_another_problem_is_refused(wb):
-    sc = SearchConfig(**SMALL, top_k=1, prescreen=30, enqueue=2, m_min=0.0)
+    sc = _sc(top_k=1, enqueue=2)
     optimize(wb, n_trials=2, sc=sc, study="other", write=False, **QUICK_SIM)
     with pytest.raises(ValueError, match="exists for a different problem"):
-        optimize(wb, n_trials=2, sc=sc, study="other", constraints={"m_min": 0.01},
+        optimize(wb, n_trials=2, sc=sc, study="other", constraints={"regulation_pct": 10.0},
                  write=False, **QUICK_SIM)
 
 
 def test_default_study_names_keep_problems_apart_and_resume_the_same_one(wb):
-    sc = SearchConfig(**SMALL, top_k=1, prescreen=30, enqueue=2, m_min=0.0)
+    sc = _sc(top_k=1, enqueue=2)
     a = optimize(wb, n_trials=2, sc=sc, write=False, **QUICK_SIM)
-    b = optimize(wb, n_trials=2, sc=sc, constraints={"m_min": 0.01}, write=False, **QUICK_SIM)
+    b = optimize(wb, n_trials=2, sc=sc, constraints={"stroke_reserve_min": 0.2}, write=False,
+                 **QUICK_SIM)
     assert a.study != b.study and a.study.startswith(f"{wb.name}-{wb.version}-")
     again = optimize(wb, n_trials=3, sc=sc, write=False, **QUICK_SIM)
     assert again.study == a.study and again.n_trials == 3
 
 
-def test_infeasible_problem_ends_with_a_clear_message_and_no_recommendation(wb, tmp_path):
-    sc = SearchConfig(**SMALL, top_k=2, prescreen=20, enqueue=2)
-    with pytest.raises(SearchInfeasible, match=r"no design is predicted feasible in 5 trials.*"
-                                               r"\(m_min = 0.9\).*p_hard_max.*"
-                                               r"Nothing is recommended"):
-        optimize(wb, n_trials=5, sc=sc, study="infeasible", constraints={"m_min": 0.9},
-                 **QUICK_SIM)
+def test_an_infeasible_spec_ends_with_the_binding_requirement_and_a_verified_compromise(
+        wb, tmp_path):
+    sc = _sc(top_k=2, enqueue=2)
+    with pytest.raises(SearchInfeasible, match=r"binding requirement is regulation.*Best "
+                                               r"compromise.*Nothing is recommended") as exc:
+        optimize(wb, n_trials=5, sc=sc, spec=TEST_SPEC, study="infeasible",
+                 constraints={"regulation_pct": 0.2}, **QUICK_SIM)
+    r = exc.value.result
+    assert r.recommended is None and r.compromise is not None
+    assert any("p_in" in f for f in r.compromise["verified"]["failures"])
     out = json.loads((tmp_path / "art" / "search" / "infeasible" / "result.json").read_text())
-    assert out["recommended"] is None and out["candidates"] == []
+    assert out["recommended"] is None and out["compromise"]["trial"] == r.compromise["trial"]
 
 
-def test_multi_objective_mode_writes_a_pareto_front(wb, tmp_path):
-    sc = SearchConfig(**SMALL, top_k=2, prescreen=30, enqueue=3, m_min=0.0,
-                      multi_objective=True)
-    r = optimize(wb, n_trials=8, sc=sc, study="mo", **QUICK_SIM)
+def test_settings_through_the_api_are_checked_like_the_config(wb):
+    for bad, word in (({"margin_source": "bogus"}, "margin_source"),
+                      ({"p_hard_max": 5}, "p_hard_max"), ({"top_k": 0}, "top_k"),
+                      ({"parameters": ("flow_lpm",)}, "envelope fields")):
+        with pytest.raises(ConfigError, match=word):
+            optimize(wb, n_trials=2, sc=_sc(), constraints=bad, write=False, **QUICK_SIM)
+    with pytest.raises(ConfigError, match="n_trials"):
+        optimize(wb, n_trials=0, sc=_sc(), write=False, **QUICK_SIM)
+
+
+def test_a_one_parameter_retrofit_is_a_sweep_with_real_baselines(wb):
+    sc = SearchConfig(**SMALL, sweep_points=9, robustness_samples=0)
+    try:
+        r = optimize(wb, sc=sc, spec=TEST_SPEC, base=Design(), vary=["orifice_diameter_mm"],
+                     study="retrofit", write=False, **QUICK_SIM)
+    except SearchInfeasible as exc:  # the tiny model's picks may fail the transient
+        r = exc.result
+    assert r.n_trials == 9 and r.timings["trials_run_now"] == 9  # the grid, no TPE
+    assert set(r.bounds) == {"orifice_diameter_mm"}
+    if r.recommended is not None:  # only the orifice differs from the base
+        assert set(r.recommended.changes()) <= {"orifice_diameter_mm"}
+    # the 2.5 mm baseline is the 2.5 mm valve even though the orifice is the searched one
+    assert r.baselines["baseline_2.5mm"]["p_in_max_mpa"] != \
+        r.baselines["nominal_1.8mm"]["p_in_max_mpa"]
+
+
+def test_multi_objective_mode_writes_a_pareto_front_against_the_regulation_spread(
+        wb, tmp_path):
+    sc = _sc(top_k=2, enqueue=3, multi_objective=True)
+    try:
+        optimize(wb, n_trials=8, sc=sc, spec=TEST_SPEC, study="mo", **QUICK_SIM)
+    except SearchInfeasible:
+        pass  # the front is of the predicted trials
     assert (tmp_path / "art" / "search" / "mo" / "plots" / "pareto.png").exists()
-    assert r.recommended is not None
-    assert np.isfinite(r.verified["p_in_rated_mpa"])
+    trials = pd.read_csv(tmp_path / "art" / "search" / "mo" / "trials.csv")
+    assert np.isfinite(trials["p_in_spread_mpa"]).any()
 
 
 def test_optuna_dashboard_opens_the_study_a_search_wrote(wb, tmp_path):
@@ -122,8 +201,11 @@ def test_optuna_dashboard_opens_the_study_a_search_wrote(wb, tmp_path):
     import optuna_dashboard
     from optuna_dashboard._storage_url import get_storage  # what its CLI calls on the path
 
-    sc = SearchConfig(**SMALL, top_k=1, prescreen=20, enqueue=2, m_min=0.0)
-    optimize(wb, n_trials=4, sc=sc, study="dash", **QUICK_SIM)
+    sc = _sc(top_k=1, enqueue=2)
+    try:
+        optimize(wb, n_trials=4, sc=sc, study="dash", **QUICK_SIM)
+    except SearchInfeasible:
+        pass  # the journal is what the dashboard reads
     journal = tmp_path / "art" / "studies" / "dash.log"
     storage = get_storage(str(journal))
     assert [s.study_name for s in storage.get_all_studies()] == ["dash"]
@@ -144,12 +226,14 @@ def test_optuna_dashboard_opens_the_study_a_search_wrote(wb, tmp_path):
 
 
 def test_search_result_reads_as_a_design_and_a_table(wb):
-    sc = SearchConfig(**SMALL, top_k=2, prescreen=30, enqueue=2, m_min=0.0)
-    r = optimize(wb, n_trials=5, sc=sc, study="table", write=False, **QUICK_SIM)
+    r = optimize(wb, n_trials=5, sc=_sc(top_k=2, enqueue=2), spec=TEST_SPEC, study="table",
+                 write=False, **QUICK_SIM)
     assert isinstance(r.recommended, Design)
     assert r.recommended.flow_lpm == Design().flow_lpm  # the envelope sets the operating point
     frame = r.to_frame()
     assert list(frame["design"][:2]) == ["nominal_1.8mm", "baseline_2.5mm"]
     assert frame["design"].str.startswith("recommended").sum() == 1
     assert len(frame) == 3 + len(r.candidates)
+    assert {"p_in_min_mpa", "stroke_reserve_rated", "overshoot_pct"} <= set(frame.columns)
     assert len(repr(r)) < 600 and "worst OASPL" in repr(r)
+

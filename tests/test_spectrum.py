@@ -119,11 +119,17 @@ def test_a_model_without_spectrum_says_so(wb):
 def test_search_on_the_cockpit_band(wb):
     """objective = band:200-800: the trials are scored by the spectrum model and the verified
     objective is the simulated cockpit band level."""
-    r = wb.optimize(n_trials=4, constraints={"objective": "band:200-800", "top_k": 1,
-                                             "prescreen": 0, "m_min": -1.0, "p_hard_max": 1.0},
-                    envelope={"flow_lpm": [7.0], "fluid_temp_c": [40.0],
-                              "ripple_freq_hz": [600.0]}, write=False, t_end_s=0.02,
-                    free_run_s=0.02)
+    from studies.search import SearchInfeasible
+
+    try:
+        r = wb.optimize(n_trials=4, constraints={"objective": "band:200-800", "top_k": 1,
+                                                 "prescreen": 100, "p_hard_max": 1.0,
+                                                 "robustness_samples": 0},
+                        envelope={"flow_lpm": [7.0], "fluid_temp_c": [40.0],
+                                  "ripple_freq_hz": [600.0]}, write=False, t_end_s=0.02,
+                        free_run_s=0.02)
+    except SearchInfeasible as exc:  # the verified candidate is what this test reads
+        r = exc.result
     v = r.candidates[0]["verified"]
     row = r.to_frame()
     assert np.isfinite(v["objective_db"]) and len(row)

@@ -24,9 +24,7 @@ class Section(BaseModel):
     @model_validator(mode="before")
     @classmethod
     def _lists_to_tuples(cls, values: Any) -> Any:
-        if isinstance(values, dict):
-            return {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-        return values
+        return _tuples(values) if isinstance(values, dict) else values
 
     @classmethod
     def parse(cls, raw: dict | None = None, **overrides):
@@ -43,6 +41,12 @@ class Section(BaseModel):
     def replace(self, **changes):
         """A copy with `changes`, validated like the config (ConfigError)."""
         return type(self).parse({**self.model_dump(), **changes})
+
+
+def _tuples(values: dict) -> dict:
+    """TOML lists as tuples, inside inline tables too."""
+    return {k: tuple(v) if isinstance(v, list) else _tuples(v) if isinstance(v, dict) else v
+            for k, v in values.items()}
 
 
 def _valid_text(cls, key: str) -> str:

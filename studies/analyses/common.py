@@ -7,13 +7,17 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
-import numpy as np
 import pandas as pd
+from pydantic import Field
 
 from rom.artifacts import artifacts_dir, safe_name
+from rom.config.section import Section
 from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, with_suggestions
 from rom.errors import WorkbenchError
+from studies.common import as_design as common_as_design
+from studies.common import at_points, design_rows, envelope_from
 
 
 class AnalysisError(WorkbenchError, ValueError):
@@ -41,19 +45,48 @@ def _short(v):
     return f"{v:.4g}" if isinstance(v, float) else repr(v)
 
 
-@dataclass(frozen=True)
-class AnalysisSettings:
-    noise_limit_db: float = 70.0
-    m_min: float = 0.0
-    tolerance_samples: int = 1000
-    verify_samples: int = 20
+class AnalysisSettings(Section):
+    """[analyses]: the sizes of the Monte Carlo analyses (their limits are [spec]'s)."""
+
+    section: ClassVar[str] = "analyses"
+    moved: ClassVar[dict[str, str]] = {
+        "noise_limit_db": "[spec] noise_limit_db (or noise_below_reference_db)",
+        "m_min": "[spec] m_min (with [spec] require_stable = true)"}
+
+    tolerance_samples: int = Field(1000, ge=10, le=10_000_000, description="Monte Carlo "
+                                   "samples of a tolerance analysis (on the surrogate)",
+                                   json_schema_extra={"unit": "count"})
+    verify_samples: int = Field(20, ge=0, le=100_000, description="of those, re-run with "
+                                "the physics at every envelope point",
+                                json_schema_extra={"unit": "count"})
 
 
 def settings(cfg=None) -> AnalysisSettings:
-    from data_gen.config import load_config, typed_section
+    from data_gen.config import load_config
 
     cfg = cfg or load_config()
-    return typed_section("analyses", AnalysisSettings, cfg.extra.get("analyses", {}))
+    return AnalysisSettings.parse(cfg.extra.get("analyses", {}))
+
+
+def spec_limits(envelope, cfg=None, base=None, noise: bool = True,
+                spec_overrides: dict | None = None, **evaluate_options):
+    """The [spec] of the config (with `spec_overrides`; None values ignored) resolved on its
+    reference; a relative noise limit comes from the reference's physics over the config's
+    search envelope (the spec's own), whatever `envelope` the analysis looks at."""
+    from data_gen.config import load_config
+    from studies.spec import resolve
+    from studies.spec.config import spec_config
+
+    cfg = cfg or load_config()
+    spec = spec_config(cfg)
+    changes = {k: v for k, v in (spec_overrides or {}).items() if v is not None}
+    try:
+        spec = spec.replace(**changes) if changes else spec
+        return resolve(spec, base, envelope_of(None, cfg), noise=noise, **evaluate_options)
+    except ValueError as exc:
+        if isinstance(exc, AnalysisError):
+            raise
+        raise AnalysisError(f"the spec cannot be resolved: {exc}") from None
 
 
 def analysis_folder(kind: str, name: str | None, write: bool) -> Path | None:
@@ -67,14 +100,7 @@ def analysis_folder(kind: str, name: str | None, write: bool) -> Path | None:
 
 def as_design(value, what: str = "design") -> Design:
     """A Design, a dict of overrides of the nominal, or the path of a design file."""
-    if isinstance(value, Design):
-        return value
-    if isinstance(value, dict):
-        return Design.from_dict(value)
-    if isinstance(value, (str, Path)):
-        return Design.from_toml(value)
-    raise AnalysisError(f"{what}: expected a Design, a dict of parameters or a design file "
-                        f"path, got {type(value).__name__}")
+    return common_as_design(value, what, AnalysisError)
 
 
 def design_label(value, design: Design) -> str:
@@ -98,7 +124,7 @@ def check_parameter(name, what: str, allowed=NUMERIC_FIELDS) -> str:
 def envelope_of(envelope=None, cfg=None):
     """The search envelope of the config (default), or {"flow_lpm": [...], ...}."""
     from data_gen.config import load_config
-    from studies.search.config import envelope_from, search_config
+    from studies.search.config import search_config
 
     base = search_config(cfg or load_config()).envelope
     return base if envelope is None else envelope_from(envelope, base, AnalysisError)
@@ -107,14 +133,7 @@ def envelope_of(envelope=None, cfg=None):
 def at_envelope(designs, env) -> pd.DataFrame:
     """Every design (a list of Designs, or a frame of full design rows) at every envelope
     point, design-major, with a `design_index` column."""
-    frame = (pd.DataFrame([d.to_dict() for d in designs]) if isinstance(designs, list)
-             else designs.reset_index(drop=True))
-    pts = env.points()
-    rows = frame.loc[frame.index.repeat(len(pts))].reset_index(drop=True)
-    for c in pts.columns:
-        rows[c] = np.tile(pts[c].to_numpy(), len(frame))
-    rows["design_index"] = np.repeat(np.arange(len(frame)), len(pts))
-    return rows
+    return at_points(design_rows(designs), env.points())
 
 
 def unit(name: str) -> str:

@@ -1,7 +1,8 @@
-"""`check` and `compare`: designs through the physics at every envelope point; a verdict per
-design (minimum margin, self- and hard-excited points, worst noise, inlet pressure at rated
-flow), plots of margin and noise over the envelope and, for a comparison, the p3 spectra of
-each design at its worst point."""
+"""`check` and `compare`: designs through the physics at every envelope point, judged against
+the functional spec ([spec]: regulation, stroke reserve, cracking pressure, opening
+transient, no hard excitation, the noise limit); a verdict per design whose FAIL names each
+requirement, point and value; the datasheet (p-Q characteristic, opening transient); margin
+and noise over the envelope and, for a comparison, the p3 spectra at each worst point."""
 
 from __future__ import annotations
 
@@ -20,38 +21,32 @@ from studies.analyses.common import (
     at_envelope,
     design_label,
     envelope_of,
-    settings,
+    spec_limits,
     write_report,
 )
+from studies.common import design_rows
+from studies.spec.verdict import verdicts
 
-RATED_FLOW_LPM = 7.0
 POINT_COLUMNS = ["design", "flow_lpm", "fluid_temp_c", "ripple_freq_hz", "stability_margin",
-                 "freq_hz", "self_excited", "hard_excited", "oaspl_worst_db", "band_worst_db",
-                 "x_pp_mm", "p_in_mpa", "status"]
+                 "margin_mode", "freq_hz", "self_excited", "hard_excited", "oaspl_worst_db",
+                 "band_worst_db", "x_pp_mm", "p_in_mpa", "stroke_reserve", "status"]
+VERDICT_COLUMNS = ["design", "verdict", "failures", "worst_oaspl_db", "worst_point",
+                   "self_excited_points", "hard_excited_points", "on_stop_points",
+                   "min_valve_margin", "p_in_min_mpa", "p_in_max_mpa", "p_in_rated_mpa",
+                   "stroke_reserve_rated", "cracking_pressure_mpa", "override_mpa",
+                   "overshoot_pct", "settling_ms", "failed_points", "points"]
 
 
-def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], limit_db: float,
-              m_min: float) -> pd.DataFrame:
-    rated = evaluate([d.replace(flow_lpm=RATED_FLOW_LPM) for d in designs], simulate=False)
+def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], env,
+              limits) -> tuple[pd.DataFrame, list[dict]]:
+    figures = verdicts(design_rows(designs), rows.rename(columns={"design_index":
+                                                                  "candidate"}), env, limits)
     out = []
-    for i, label in enumerate(labels):
-        r = rows[rows["design_index"] == i]
-        ok = r["status"].eq("ok")
-        worst = r.loc[r["oaspl_worst_db"].idxmax()] if ok.any() else None
-        se = int(r["self_excited"].fillna(True).astype(bool).sum())
-        he = int(r["hard_excited"].fillna(False).astype(bool).sum())
-        m = float(r["stability_margin"].min())
-        noise = float(r["oaspl_worst_db"].max())
-        passed = bool(ok.all() and m > m_min and se == 0 and he == 0 and noise <= limit_db)
-        out.append({"design": label, "verdict": "PASS" if passed else "FAIL",
-                    "min_margin": m, "self_excited_points": se, "hard_excited_points": he,
-                    "worst_oaspl_db": noise,
-                    "worst_point": ("" if worst is None else
-                                    f"{worst['flow_lpm']:g} L/min, {worst['fluid_temp_c']:g} "
-                                    f"degC, {worst['ripple_freq_hz']:g} Hz"),
-                    "p_in_rated_mpa": float(rated["p_in_mpa"].iloc[i]),
-                    "failed_points": int((~ok).sum()), "points": len(r)})
-    return pd.DataFrame(out)
+    for label, f in zip(labels, figures):
+        out.append({"design": label, "verdict": "PASS" if f["passed"] else "FAIL",
+                    **{k: f.get(k) for k in VERDICT_COLUMNS[3:]},
+                    "failures": "; ".join(f["failures"])})
+    return pd.DataFrame(out).reindex(columns=VERDICT_COLUMNS), figures
 
 
 def _run(designs_in, envelope, labels, name, kind, write, **evaluate_options):
@@ -66,35 +61,45 @@ def _run(designs_in, envelope, labels, name, kind, write, **evaluate_options):
     if len(set(labels)) != len(labels):
         labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
     env = envelope_of(envelope)
-    s = settings()
+    limits = spec_limits(env, **evaluate_options)
     frame = at_envelope(designs, env)
     rows = evaluate(frame.drop(columns="design_index"), **evaluate_options)
     rows["design_index"] = frame["design_index"].to_numpy()
     rows["design"] = [labels[i] for i in rows["design_index"]]
-    verdicts = _verdicts(rows, designs, labels, s.noise_limit_db, s.m_min)
+    table, figures = _verdicts(rows, designs, labels, env, limits)
     folder = analysis_folder(kind, name, write)
+    sheet = []
     if folder is not None:
         rows[POINT_COLUMNS].to_csv(folder / "points.csv", index=False)
-        verdicts.to_csv(folder / "verdicts.csv", index=False)
+        table.to_csv(folder / "verdicts.csv", index=False)
         for d, lab in zip(designs, labels):
             if len(designs) > 1:
                 d.to_toml(folder / f"design-{labels.index(lab)}.toml", note=lab)
             else:
                 d.to_toml(folder / "design.toml", note=lab)
-        plot_envelope(rows, env, folder / "plots" / "envelope.png", s.noise_limit_db, s.m_min)
-    return designs, labels, env, rows, verdicts, folder, s
+        plot_envelope(rows, env, folder / "plots" / "envelope.png", limits.noise_limit_db)
+        from studies.spec import datasheet
+
+        sheet_designs, sheet_figs = dict(zip(labels, designs)), dict(zip(labels, figures))
+        if limits.reference not in designs:
+            sheet_designs = {limits.reference_label: limits.reference, **sheet_designs}
+        sheet = datasheet.draw(sheet_designs, sheet_figs, limits, env, folder)
+    return designs, labels, env, rows, table, folder, limits, sheet
 
 
 def check(design, envelope=None, name: str | None = None, write: bool = True,
           **evaluate_options) -> AnalysisResult:
-    """The physics of one design at every envelope point (default: the search envelope): the
-    table per point, a verdict and the plot of margin and noise over the envelope."""
-    designs, labels, env, rows, verdicts, folder, s = _run(
+    """The physics of one design at every envelope point (default: the search envelope)
+    against the spec: the table per point, a verdict that names every failure, the
+    datasheet (p-Q characteristic, opening transient) and margin and noise over the
+    envelope."""
+    designs, labels, env, rows, table, folder, limits, sheet = _run(
         [design], envelope, None, name, "check", write, **evaluate_options)
-    v = verdicts.iloc[0].to_dict()
-    lines = [f"# Envelope check: {labels[0]}", "", _criteria(env, s), "",
-             f"**Verdict: {v['verdict']}**", "", markdown_table(verdicts.drop(columns="design")),
-             "", "## Every envelope point", "", markdown_table(rows[POINT_COLUMNS[1:]]), "",
+    v = table.iloc[0].to_dict()
+    lines = [f"# Envelope check: {labels[0]}", "", _criteria(env, limits), "",
+             f"**Verdict: {v['verdict']}**" + (f": {v['failures']}" if v["failures"] else ""),
+             "", markdown_table(table.drop(columns=["design", "failures"])), "", *sheet,
+             "## Every envelope point", "", markdown_table(rows[POINT_COLUMNS[1:]]), "",
              "![margin and noise over the envelope](plots/envelope.png)", "",
              "Design file: [design.toml](design.toml)."]
     write_report(folder, lines)
@@ -103,33 +108,35 @@ def check(design, envelope=None, name: str | None = None, write: bool = True,
 
 def compare(designs, envelope=None, labels=None, name: str | None = None, write: bool = True,
             **evaluate_options) -> AnalysisResult:
-    """Several designs side by side over the envelope, and their p3 spectra at each one's
-    worst point on one plot."""
-    designs, labels, env, rows, verdicts, folder, s = _run(
+    """Several designs side by side over the envelope against the spec, their datasheets,
+    and their p3 spectra at each one's worst point on one plot."""
+    designs, labels, env, rows, table, folder, limits, sheet = _run(
         designs, envelope, labels, name, "compare", write, **evaluate_options)
     if folder is not None:
         plot_spectra(designs, labels, rows, folder / "plots" / "spectra.png")
-    lines = [f"# Comparison over the envelope: {', '.join(labels)}", "", _criteria(env, s), "",
-             markdown_table(verdicts), "",
+    lines = [f"# Comparison over the envelope: {', '.join(labels)}", "",
+             _criteria(env, limits), "", markdown_table(table), "", *sheet,
              "![margin and noise over the envelope](plots/envelope.png)", "",
              "![p3 spectra at each design's worst point](plots/spectra.png)", "",
              "Per-point figures: points.csv; design files: design-<i>.toml."]
     write_report(folder, lines)
-    return AnalysisResult("compare", {"designs": labels,
-                                      "best": verdicts.sort_values("worst_oaspl_db")
-                                      ["design"].iloc[0]},
-                          verdicts, folder, {"points": rows[POINT_COLUMNS]})
+    best = table[table["verdict"] == "PASS"]
+    best = (best if len(best) else table).sort_values("worst_oaspl_db")["design"].iloc[0]
+    return AnalysisResult("compare", {"designs": labels, "best": best}, table, folder,
+                          {"points": rows[POINT_COLUMNS]})
 
 
-def _criteria(env, s) -> str:
-    return (f"Physics (fast simulator, both attractors) at {env.n} envelope points: flow "
-            f"{list(env.flow_lpm)} L/min x temperature {list(env.fluid_temp_c)} degC x ripple "
-            f"{list(env.ripple_freq_hz)} Hz. PASS = every point ok, margin > {s.m_min:g}, "
-            f"neither self- nor hard-excited, worst OASPL proxy <= {s.noise_limit_db:g} dB "
-            f"([analyses] of the config). Inlet pressure at {RATED_FLOW_LPM:g} L/min.")
+def _criteria(env, limits) -> str:
+    req = "; ".join(f"{r['requirement']}: {r['limit']}" for r in limits.rows())
+    return (f"Physics (fast simulator, both attractors) at {env.n} envelope points: "
+            f"{env.describe()}. PASS = every point simulated and every requirement of "
+            f"[spec] held ({req}). Self-excited points are counted"
+            + (" and refused." if limits.spec.require_stable else
+               "; they fail only through the noise limit.")
+            + f" Relative limits are taken on {limits.reference_label}.")
 
 
-def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float, m_min: float) -> None:
+def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float) -> None:
     """Margin (top) and worst noise (bottom) over flow, a panel per temperature (worst over
     ripple frequency), a line per design; open markers: self- or hard-excited."""
     temps = list(env.fluid_temp_c)
@@ -148,8 +155,10 @@ def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float, m_min: float) 
                 ax.plot(y.index, y.to_numpy(), "-", color=f"C{k}", label=label)
                 ax.plot(y.index[~bad], y[~bad], "o", color=f"C{k}")
                 ax.plot(y.index[bad], y[bad], "o", mfc="none", color=f"C{k}")
-        axes[0, j].axhline(m_min, color="k", lw=0.8)
-        axes[1, j].axhline(limit_db, color="r", ls="--", lw=0.8, label=f"limit {limit_db:g} dB")
+        axes[0, j].axhline(0.0, color="k", lw=0.8)
+        if np.isfinite(limit_db):
+            axes[1, j].axhline(limit_db, color="r", ls="--", lw=0.8,
+                               label=f"limit {limit_db:.1f} dB")
         axes[0, j].set_title(f"{t:g} degC")
         axes[1, j].set_xlabel("flow [L/min]")
         for ax in axes[:, j]:

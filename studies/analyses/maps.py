@@ -18,7 +18,6 @@ from studies.analyses.common import (
     as_design,
     check_parameter,
     design_label,
-    settings,
     unit,
     write_report,
 )
@@ -38,8 +37,20 @@ def _grid(grid) -> tuple[int, int]:
 
 
 def _range(name, given, wb):
+    from rom.design import FIELD_BY_NAME
+
     if given is not None:
-        lo, hi = (float(v) for v in given)
+        try:
+            lo, hi = (float(v) for v in given)
+        except (TypeError, ValueError):
+            raise AnalysisError(f"range of {name} {given!r}: give two numbers (lo, hi)") from None
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise AnalysisError(f"range of {name} [{lo:g}, {hi:g}] must be finite")
+        f = FIELD_BY_NAME[name]
+        if lo < f.lo or (f.lo_open and lo <= f.lo) or hi > f.hi:
+            raise AnalysisError(f"range of {name} [{lo:g}, {hi:g}] leaves the valid range "
+                                f"{f.range_text()}: those points would be invalid designs, "
+                                "not unstable ones")
     elif wb is not None and name in wb.surrogate.features.ranges:
         lo, hi = wb.surrogate.features.ranges[name]
     else:
@@ -74,15 +85,19 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
     nx, ny = _grid(grid)
     base_d = as_design(base) if base is not None else as_design({})
     (x0, x1), (y0, y1) = _range(x, x_range, wb), _range(y, y_range, wb)
+    outside = _extrapolation(wb, base_d, {x: (x0, x1), y: (y0, y1)}) \
+        if source == "surrogate" else []
+    th, noise_limit = _limits(source)
     xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
     xx, yy = np.meshgrid(xs, ys)
     frame = design_frame(pd.DataFrame({**{k: [v] * xx.size for k, v in
                                           base_d.to_dict().items()},
                                        x: xx.ravel(), y: yy.ravel()}))
     out = pd.DataFrame({x: xx.ravel(), y: yy.ravel()})
+    lin = evaluate(frame, simulate=False)  # exact: the equilibrium, on the stop or not
+    out["on_stop"] = lin["on_stop"].fillna(False).astype(bool).to_numpy()
     if source == "rom":
-        r = evaluate(frame, simulate=False)
-        out["stability_margin"] = r["stability_margin"].to_numpy(float)
+        out["stability_margin"] = lin["stability_margin"].to_numpy(float)
     elif source == "surrogate":
         p = wb.predict(frame, warn=False, with_design=False)
         out["stability_margin"] = p["stability_margin_mean"].to_numpy(float)
@@ -97,17 +112,25 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
     m = out["stability_margin"].to_numpy().reshape(ny, nx)
     boundary = _boundary(xs, ys, m)
     folder = analysis_folder(f"map-{x}-{y}", name, write)
+    valve = ~out["on_stop"].to_numpy().reshape(ny, nx)
     summary = {"x": x, "y": y, "source": source, "points": int(xx.size),
-               "stable_fraction": float(np.nanmean(m > 0)),
+               "extrapolated": outside,
+               "stable_fraction": float(np.nanmean((m > 0)[valve])) if valve.any() else 0.0,
+               "on_stop_fraction": float(np.mean(~valve)),
                "base": design_label(base, base_d) if base is not None else "nominal"}
     if folder is not None:
         out.to_csv(folder / "map.csv", index=False)
         boundary.to_csv(folder / "boundary.csv", index=False)
-        _plot(out, xs, ys, x, y, source, folder / "plots" / "map.png", summary["base"])
+        _plot(out, xs, ys, x, y, source, folder / "plots" / "map.png", summary["base"], th,
+              noise_limit, outside)
         write_report(folder, [
             f"# Stability map: {x} x {y} ({source})", "",
-            f"Around {summary['base']}; {nx} x {ny} points; {summary['stable_fraction']:.1%} "
-            "linearly stable.", "", "![map](plots/map.png)", "",
+            f"Around {summary['base']}; {nx} x {ny} points; {summary['on_stop_fraction']:.1%} "
+            "on the stroke limit (grey: a fixed orifice, its margin is the contact's), "
+            f"{summary['stable_fraction']:.1%} of the others linearly stable.", "",
+            *(["**Extrapolated: the surrogate was not trained there:** "
+               + "; ".join(outside), ""] if outside else []),
+            "![map](plots/map.png)", "",
             f"## The boundary (margin = 0): {x} where the margin changes sign, per {y}", "",
             markdown_table(boundary) if len(boundary) else "No sign change on this grid.",
             "", "Values: map.csv."])
@@ -125,29 +148,76 @@ def _boundary(xs, ys, m) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["y", "x_boundary"])
 
 
-def _plot(out, xs, ys, x, y, source, path, base_label) -> None:
-    s = settings()
+def _extrapolation(wb, base, ranges) -> list[str]:
+    """Where a surrogate map leaves the trained space: a sentence each (logged as a
+    warning)."""
+    import logging
+
+    trained = wb.surrogate.features.ranges
+    out = []
+    for k, (lo, hi) in ranges.items():
+        if k not in trained:
+            out.append(f"{k} was held fixed in training")
+        elif lo < trained[k][0] or hi > trained[k][1]:
+            out.append(f"{k} [{lo:g}, {hi:g}] beyond the trained [{trained[k][0]:g}, "
+                       f"{trained[k][1]:g}]")
+    for k, (lo, hi) in trained.items():
+        v = getattr(base, k)
+        if k not in ranges and not lo <= v <= hi:
+            out.append(f"the base design's {k} = {v:g} outside the trained [{lo:g}, {hi:g}]")
+    for m in out:
+        logging.getLogger(__name__).warning("surrogate map extrapolates: %s", m)
+    return out
+
+
+def _limits(source):
+    """The spec's hard-excitation threshold and noise limit (the latter only where a map
+    shows noise)."""
+    from data_gen.config import load_config
+    from studies.spec.config import spec_config
+
+    spec = spec_config(load_config())
+    if source == "rom":
+        return spec.p_hard_max, float("nan")
+    from studies.analyses.common import envelope_of, spec_limits
+
+    return spec.p_hard_max, spec_limits(envelope_of()).noise_limit_db
+
+
+def _plot(out, xs, ys, x, y, source, path, base_label, p_hard_max, noise_limit_db,
+          outside) -> None:
     nx, ny = len(xs), len(ys)
     m = out["stability_margin"].to_numpy().reshape(ny, nx)
     fig = Figure(figsize=(7.5, 5.2), layout="constrained")
     ax = fig.subplots()
-    lim = np.nanmax(np.abs(m)) or 1.0
-    mesh = ax.pcolormesh(xs, ys, m, cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest")
+    stop = out["on_stop"].to_numpy().reshape(ny, nx)
+    shown = np.where(stop, np.nan, m)
+    lim = np.nanmax(np.abs(shown)) if np.isfinite(shown).any() else 1.0
+    mesh = ax.pcolormesh(xs, ys, shown, cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest")
     fig.colorbar(mesh, ax=ax, label="stability margin (min damping ratio)")
-    ax.contour(xs, ys, m, levels=[0.0], colors="k", linewidths=2)
+    if stop.any():  # its own region: the contact mode's damping is not the valve's
+        ax.pcolormesh(xs, ys, np.where(stop, 1.0, np.nan), cmap="Greys", vmin=0, vmax=2.5,
+                      shading="nearest")
+        ax.contour(xs, ys, stop.astype(float), levels=[0.5], colors="0.3", linewidths=1)
+        ax.plot([], [], "s", color="0.6", label="on the stroke limit (no regulation)")
+        ax.legend(fontsize=7, loc="upper right")
+    ax.contour(xs, ys, np.where(stop, np.nan, m), levels=[0.0], colors="k", linewidths=2)
     if "p_hard" in out and np.isfinite(out["p_hard"]).any():
         h = out["p_hard"].to_numpy().reshape(ny, nx)
-        if np.nanmax(h) >= 0.5:
-            ax.contourf(xs, ys, np.where(m > 0, h, 0), levels=[0.5, 1.01], colors="none",
+        th = p_hard_max
+        if np.nanmax(h) >= th:
+            ax.contourf(xs, ys, np.where(m > 0, h, 0), levels=[th, 1.01], colors="none",
                         hatches=["xx"])
-            ax.contour(xs, ys, np.where(m > 0, h, 0), levels=[0.5], colors="darkorange")
+            ax.contour(xs, ys, np.where(m > 0, h, 0), levels=[th], colors="darkorange")
         noise = out["oaspl_worst_db"].to_numpy().reshape(ny, nx)
-        cs = ax.contour(xs, ys, noise, levels=[s.noise_limit_db], colors="purple",
-                        linestyles="--")
-        ax.clabel(cs, fmt="%g dB", fontsize=7)
+        if np.isfinite(noise_limit_db) and np.nanmin(noise) < noise_limit_db < np.nanmax(noise):
+            cs = ax.contour(xs, ys, noise, levels=[noise_limit_db], colors="purple",
+                            linestyles="--")
+            ax.clabel(cs, fmt="%.1f dB", fontsize=7)
     ax.set(xlabel=f"{x} [{unit(x)}]", ylabel=f"{y} [{unit(y)}]",
            title=f"{source}: margin = 0 (black)"
-           + ("; hatched: hard-excitable; dashed: noise limit" if source != "rom" else "")
+           + (f"; hatched: P(hard) >= {p_hard_max:g}; dashed: noise limit"
+              if source != "rom" else "") + ("; EXTRAPOLATED" if outside else "")
            + f"; others at {base_label}")
     ax.title.set_fontsize(8)
     fig.savefig(path, dpi=110)

@@ -1,8 +1,9 @@
 """`tolerance`: what manufacturing tolerances do to a design. Monte Carlo over the tolerance
-table at every envelope point on the surrogate (the exact ROM for the margin), giving the
-yield P(stable and not hard-excited and quiet at every point) with its confidence interval,
-the worst corner of the tolerance box (exact ROM), and a physics verification of a sample
-(predicted against simulated yield on the same designs)."""
+table at every envelope point: the spec (exact), the noise and hard excitation (surrogate,
+with its uncertainty), a physics verification of a sample; the yield P(in spec, quiet, never
+hard-excited) with an interval that holds the surrogate's error (prediction-powered
+inference on the verified samples), the spread of the cracking pressure and of p_in at rated
+flow, and the worst corner of the tolerance box (exact ROM)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,9 @@ import itertools
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
+from scipy.special import ndtr
 from scipy.stats import binomtest
 
-from rom.console import markdown_table
 from rom.design import FIELD_BY_NAME, Design
 from rom.evaluation import evaluate
 from studies.analyses.common import (
@@ -26,7 +26,6 @@ from studies.analyses.common import (
     design_label,
     envelope_of,
     settings,
-    write_report,
 )
 
 DISTRIBUTIONS = ("uniform", "normal")
@@ -94,29 +93,67 @@ def _wilson(k: int, n: int) -> tuple[float, float]:
     return float(ci.low), float(ci.high)
 
 
-def predicted_pass(wb, samples: pd.DataFrame, env, limit_db: float, m_min: float):
-    """Per sample: passes at every envelope point (exact ROM margin > m_min, p_hard < 0.5,
-    predicted worst noise <= limit), its min margin and worst predicted noise."""
+def predicted_pass(wb, samples: pd.DataFrame, env, limits) -> pd.DataFrame:
+    """Per sample: the static spec (exact equilibrium), the exact-ROM minimum margin, the
+    predicted worst noise and its P(pass): P(no hard excitation) x P(worst point within the
+    noise limit) (its predictive Gaussian), 0 out of the static spec, 0 where the spec
+    requires stability and the exact margin is short; and the 0/1 verdict of the means
+    (p_hard <= the spec's p_hard_max)."""
+    from studies.spec import static_check
+
+    static = static_check(samples, env, limits, with_text=False)
     frame = at_envelope(samples, env)
     pred = wb.predict(frame.drop(columns="design_index"), warn=False, with_design=False)
     k = env.n
     margin = pred["stability_margin_rom"].to_numpy(float).reshape(-1, k)
-    noise_col = ("oaspl_worst_db_mean" if "oaspl_worst_db_mean" in pred
-                 else "oaspl_proxy_db_mean")
-    noise = pred[noise_col].to_numpy(float).reshape(-1, k)
+    noise_col = "oaspl_worst_db" if "oaspl_worst_db_mean" in pred else "oaspl_proxy_db"
+    mu = pred[f"{noise_col}_mean"].to_numpy(float).reshape(-1, k)
+    sd = pred[f"{noise_col}_std"].to_numpy(float).reshape(-1, k)
     hard = (pred["p_hard"].to_numpy(float).reshape(-1, k) if "p_hard" in pred
-            else np.zeros_like(noise))
-    ok = np.isfinite(margin).all(1) & np.isfinite(noise).all(1)
-    passed = ok & (margin > m_min).all(1) & (hard < 0.5).all(1) & (noise <= limit_db).all(1)
-    return passed, np.nanmin(margin, 1), np.nanmax(noise, 1)
+            else np.zeros_like(mu))
+    spec, limit = limits.spec, limits.noise_limit_db
+    ok = np.isfinite(margin).all(1) & np.isfinite(mu).all(1)
+    worst = np.nanargmax(np.where(np.isfinite(mu), mu, -np.inf), axis=1)
+    rows = np.arange(len(mu))
+    p_quiet = (ndtr((limit - mu[rows, worst]) / np.maximum(sd[rows, worst], 1e-6))
+               if np.isfinite(limit) else np.ones(len(mu)))
+    stable = (margin > spec.m_min).all(1) if spec.require_stable else np.ones(len(mu), bool)
+    static_ok = static["static_ok"].to_numpy(bool)
+    p_pass = np.where(ok & static_ok & stable, (1 - hard.max(1)) * p_quiet, 0.0)
+    passed = (ok & static_ok & stable & (hard <= spec.p_hard_max).all(1)
+              & ((mu <= limit).all(1) if np.isfinite(limit) else True))
+    return static.assign(min_margin_rom=np.nanmin(margin, 1), worst_noise_db=np.nanmax(mu, 1),
+                         max_p_hard=hard.max(1), p_pass=p_pass, passed=passed)
 
 
-def predicted_yield(wb, design: Design, table: dict, n: int, env, limit_db: float,
-                    m_min: float, seed: int = 0) -> float:
+def yield_interval(p_pass: np.ndarray, verified: np.ndarray | None = None,
+                   simulated: np.ndarray | None = None, z: float = 1.96):
+    """The yield and its 95 % interval. Surrogate only: the mean of the per-sample P(pass),
+    with its Monte Carlo error. With physics verdicts on some samples (`verified` indices,
+    `simulated` 0/1), prediction-powered inference (Angelopoulos et al. 2023): the mean
+    P(pass) of the other samples plus the mean of (simulated - P(pass)) on the verified
+    ones, the variances of both terms added: the interval then holds the surrogate's own
+    error, not only the sampling."""
+    p = np.asarray(p_pass, dtype=float)
+    if verified is None or not len(verified):
+        est, var = p.mean(), p.var(ddof=1) / len(p) if len(p) > 1 else 0.0
+    else:
+        rest = np.setdiff1d(np.arange(len(p)), verified)
+        f = p[rest] if len(rest) else p
+        r = np.asarray(simulated, dtype=float) - p[verified]
+        est = f.mean() + r.mean()
+        var = (f.var(ddof=1) / len(f) if len(f) > 1 else 0.0) + \
+            (r.var(ddof=1) / len(r) if len(r) > 1 else 0.25)
+    half = z * np.sqrt(var)
+    return float(np.clip(est, 0, 1)), (float(np.clip(est - half, 0, 1)),
+                                       float(np.clip(est + half, 0, 1)))
+
+
+def predicted_yield(wb, design: Design, table: dict, n: int, env, limits,
+                    seed: int = 0) -> float:
     """The surrogate's yield alone (what the search's tolerance option ranks by)."""
-    passed, _, _ = predicted_pass(wb, sample_designs(design, table, n, seed), env, limit_db,
-                                  m_min)
-    return float(passed.mean())
+    r = predicted_pass(wb, sample_designs(design, table, n, seed), env, limits)
+    return float(r["p_pass"].mean())
 
 
 def _worst_corner(design: Design, table: dict, env):
@@ -134,109 +171,97 @@ def _worst_corner(design: Design, table: dict, env):
             float(np.nanmin(m[worst])), float(np.nanmin(m)), len(corners))
 
 
+def _spread(values: np.ndarray) -> dict:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    q = np.percentile(v, [1, 5, 50, 95, 99]) if len(v) else [np.nan] * 5
+    return {"mean": float(v.mean()) if len(v) else np.nan,
+            "sd": float(v.std(ddof=1)) if len(v) > 1 else np.nan,
+            **{f"p{p:02d}": float(x) for p, x in zip((1, 5, 50, 95, 99), q)}}
+
+
 def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
-              noise_limit_db: float | None = None, m_min: float | None = None,
-              verify: int | None = None, seed: int = 0, name: str | None = None,
-              write: bool = True, **evaluate_options) -> AnalysisResult:
-    """Monte Carlo yield of `design` under the tolerance table, verified on `verify` samples
-    with the physics (the defaults come from [analyses] and [tolerances] of the config)."""
+              noise_limit_db: float | None = None, verify: int | None = None, seed: int = 0,
+              name: str | None = None, write: bool = True, **evaluate_options
+              ) -> AnalysisResult:
+    """Monte Carlo yield of `design` under the tolerance table: a sample passes when it holds
+    the spec ([spec]: regulation, stroke reserve, cracking pressure, exact) and is quiet and
+    never hard-excited (surrogate, with its uncertainty); `verify` samples re-run with the
+    physics (the full verdict, opening transient included) correct the estimate by
+    prediction-powered inference. Also the spread of the cracking pressure and of p_in at
+    rated flow, and the worst corner of the tolerance box (exact ROM)."""
+    from studies.analyses.common import spec_limits
+    from studies.analyses.tolerance_report import plot, report
+    from studies.spec.verdict import physics_rows, verdicts
+
     s = settings()
     d = as_design(design)
     table = tolerance_table(tolerances)
     n = s.tolerance_samples if n is None else n
     verify = s.verify_samples if verify is None else verify
-    limit = s.noise_limit_db if noise_limit_db is None else float(noise_limit_db)
-    m_min = s.m_min if m_min is None else float(m_min)
     for key, v, lo in (("n", n, 10), ("verify", verify, 0)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
             raise AnalysisError(f"{key}={v!r} must be an integer of at least {lo}")
+    if noise_limit_db is not None and not (isinstance(noise_limit_db, (int, float))
+                                           and not isinstance(noise_limit_db, bool)
+                                           and 0 < noise_limit_db < 200):
+        raise AnalysisError(f"noise_limit_db={noise_limit_db!r} must be a level in (0, 200) "
+                            "dB")
     verify = min(verify, n)
     env = envelope_of(envelope)
+    limits = spec_limits(env, spec_overrides={"noise_limit_db": noise_limit_db},
+                         **evaluate_options)
+    untrained = [k for k in table if k not in wb.surrogate.features.ranges]
     samples = sample_designs(d, table, n, seed)
-    passed, min_m, worst_db = predicted_pass(wb, samples, env, limit, m_min)
-    k = int(passed.sum())
-    lo, hi = _wilson(k, n)
-    corner, corner_m, _, n_corners = _worst_corner(d, table, env)
-    summary = {"design": design_label(design, d), "yield_predicted": k / n,
-               "yield_ci95": (lo, hi), "samples": n, "envelope_points": env.n,
-               "worst_corner_margin": corner_m, "worst_corner": corner,
-               "noise_limit_db": limit, "m_min": m_min}
+    pred = predicted_pass(wb, samples, env, limits)
+    summary = {"design": design_label(design, d)}
     ver = pd.DataFrame()
+    verified = simulated = None
     if verify:
-        sub = samples.iloc[:verify]
-        rows = evaluate(at_envelope(sub, env).drop(columns="design_index"), **evaluate_options)
-        kk = env.n
-        sim_ok = rows["status"].eq("ok").to_numpy().reshape(-1, kk).all(1)
-        sim_pass = (sim_ok
-                    & (rows["stability_margin"].to_numpy(float).reshape(-1, kk) > m_min).all(1)
-                    & ~rows["self_excited"].fillna(True).astype(bool).to_numpy()
-                    .reshape(-1, kk).any(1)
-                    & ~rows["hard_excited"].fillna(False).astype(bool).to_numpy()
-                    .reshape(-1, kk).any(1)
-                    & (rows["oaspl_worst_db"].to_numpy(float).reshape(-1, kk)
-                       <= limit).all(1))
-        ver = pd.DataFrame({"sample": np.arange(verify), "predicted_pass": passed[:verify],
-                            "simulated_pass": sim_pass,
-                            "predicted_worst_db": worst_db[:verify],
-                            "simulated_worst_db": np.nanmax(
-                                rows["oaspl_worst_db"].to_numpy(float).reshape(-1, kk), 1)})
+        sub = samples.iloc[:verify].reset_index(drop=True)
+        figs = verdicts(sub, physics_rows(sub, env, **evaluate_options), env, limits)
+        simulated = np.array([f["passed"] for f in figs], dtype=float)
+        verified = np.arange(verify)
+        ver = pd.DataFrame({"sample": verified, "predicted_p_pass": pred["p_pass"][:verify],
+                            "predicted_pass": pred["passed"][:verify],
+                            "simulated_pass": simulated.astype(bool),
+                            "predicted_worst_db": pred["worst_noise_db"][:verify],
+                            "simulated_worst_db": [f["worst_oaspl_db"] for f in figs],
+                            "simulated_failures": ["; ".join(f["failures"]) for f in figs]})
+    est, ci = yield_interval(pred["p_pass"].to_numpy(), verified, simulated)
+    corner, corner_m, _, _ = _worst_corner(d, table, env)
+    static = pred
+    summary.update({
+        "yield": est, "yield_ci95": ci, "samples": n, "envelope_points": env.n,
+        "yield_surrogate_only": float(pred["p_pass"].mean()),
+        "out_of_spec_samples": int((~pred["static_ok"]).sum()),
+        "out_of_regulation": int((~pred["regulation_ok"]).sum()),
+        "short_stroke_reserve": int((~pred["reserve_ok"]).sum()),
+        "cracking_out_of_band": int((~pred["cracking_ok"]).sum()),
+        "cracking_mpa": _spread(static["cracking_pressure_mpa"]),
+        "p_in_rated_mpa": _spread(static["p_in_rated_mpa"]),
+        "worst_corner_margin": corner_m, "worst_corner": corner,
+        "noise_limit_db": limits.noise_limit_db, "p_hard_max": limits.spec.p_hard_max,
+        "untrained_parameters": untrained})
+    if verify:
         summary.update({"verified_samples": verify,
-                        "yield_predicted_on_verified": float(passed[:verify].mean()),
-                        "yield_simulated_on_verified": float(sim_pass.mean()),
-                        "yield_simulated_ci95": _wilson(int(sim_pass.sum()), verify),
-                        "agreement": float((passed[:verify] == sim_pass).mean()),
+                        "yield_predicted_on_verified": float(pred["p_pass"][:verify].mean()),
+                        "yield_simulated_on_verified": float(simulated.mean()),
+                        "yield_simulated_ci95": _wilson(int(simulated.sum()), verify),
+                        "agreement": float((pred["passed"][:verify].to_numpy()
+                                            == simulated.astype(bool)).mean()),
                         "physics_runs": verify * env.n})
-    table_df = samples[list(table)].assign(min_margin_rom=min_m, worst_noise_db=worst_db,
-                                           passed=passed)
+    table_df = pd.concat([samples[list(table)].reset_index(drop=True),
+                          pred[["cracking_pressure_mpa", "p_in_rated_mpa", "p_in_min_mpa",
+                                "p_in_max_mpa", "stroke_reserve_rated", "static_ok",
+                                "min_margin_rom", "worst_noise_db", "max_p_hard", "p_pass",
+                                "passed"]].reset_index(drop=True)], axis=1)
     folder = analysis_folder("tolerance", name, write)
     if folder is not None:
         table_df.to_csv(folder / "samples.csv", index=False)
         if len(ver):
             ver.to_csv(folder / "verification.csv", index=False)
         d.to_toml(folder / "design.toml", note=summary["design"])
-        _plot(table_df, limit, m_min, folder / "plots" / "tolerance.png")
-        _report(folder, summary, table, env)
+        plot(table_df, limits, folder / "plots" / "tolerance.png")
+        report(folder, summary, table, env, limits)
     return AnalysisResult("tolerance", summary, table_df, folder, {"verification": ver})
-
-
-def _report(folder, summary, table, env) -> None:
-    tol = pd.DataFrame([{"parameter": k, "tolerance": (f"+-{v['abs']:g}" if "abs" in v
-                                                       else f"+-{100 * v['rel']:g} %"),
-                         "distribution": v["dist"] + (" (sigma = tol/3)" if v["dist"] ==
-                                                      "normal" else "")}
-                        for k, v in table.items()])
-    lo, hi = summary["yield_ci95"]
-    lines = [f"# Tolerance analysis: {summary['design']}", "",
-             f"{summary['samples']} Monte Carlo samples x {env.n} envelope points on the "
-             "surrogate. A sample passes when at every point the exact-ROM margin exceeds "
-             f"{summary['m_min']:g}, the predicted P(hard) is below 0.5 and the predicted "
-             f"worst OASPL proxy is at most {summary['noise_limit_db']:g} dB.", "",
-             f"**Predicted yield {summary['yield_predicted']:.1%}** (95 % Wilson interval "
-             f"{lo:.1%}-{hi:.1%}).", "",
-             f"Worst corner of the tolerance box (exact ROM, every envelope point): minimum "
-             f"margin {summary['worst_corner_margin']:+.4f} at "
-             + ", ".join(f"{k} {s}" for k, s in summary["worst_corner"].items()) + ".", ""]
-    if "verified_samples" in summary:
-        a, b = summary["yield_simulated_ci95"]
-        lines += [f"Physics verification of the first {summary['verified_samples']} samples "
-                  f"({summary['physics_runs']} runs): predicted yield "
-                  f"{summary['yield_predicted_on_verified']:.1%}, simulated "
-                  f"{summary['yield_simulated_on_verified']:.1%} (95 % {a:.1%}-{b:.1%}); "
-                  f"verdicts agree on {summary['agreement']:.0%} of them "
-                  "(verification.csv).", ""]
-    lines += ["## Tolerance table", "", markdown_table(tol), "",
-              "![samples](plots/tolerance.png)"]
-    write_report(folder, lines)
-
-
-def _plot(samples: pd.DataFrame, limit: float, m_min: float, path) -> None:
-    fig = Figure(figsize=(10, 3.8), layout="constrained")
-    a, b = fig.subplots(1, 2)
-    a.hist(samples["min_margin_rom"], bins=40)
-    a.axvline(m_min, color="r", ls="--")
-    a.set(xlabel="min margin over the envelope (exact ROM)", ylabel="samples")
-    b.hist(samples["worst_noise_db"], bins=40)
-    b.axvline(limit, color="r", ls="--", label=f"limit {limit:g} dB")
-    b.set(xlabel="worst predicted OASPL proxy over the envelope [dB(A)]")
-    b.legend()
-    fig.savefig(path, dpi=110)

@@ -1,156 +1,165 @@
-"""The design-search problem: the operating envelope, the searched geometry, the objective and
-its constraints (the [search] section of the config)."""
+"""The [search] section: the searched geometry (all of it, or a retrofit of a base design),
+the operating envelope, the objective and how the search runs. What a design must hold (the
+regulation band, stroke reserve, hard-excitation threshold ...) is the [spec] section's."""
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
-import itertools
 import json
-from dataclasses import dataclass
+from typing import ClassVar, Literal
 
-import pandas as pd
+from pydantic import Field, field_validator
 
-from data_gen.config import Config, ConfigError, typed_section
+from rom.config.section import Section
 from rom.design import Design
+from rom.errors import ConfigError
+from studies.common import ENVELOPE_FIELDS, Envelope, envelope_from
 
 GEOMETRY = ("orifice_diameter_mm", "seat_diameter_mm", "cone_half_angle_deg",
             "spool_diameter_mm", "spool_mass_g", "spring_rate_n_per_mm", "spring_preload_mm",
             "max_stroke_mm", "radial_clearance_um", "guide_length_mm", "damping_length_mm",
             "inlet_volume_cm3")
-ENVELOPE_FIELDS = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
+_SPEC = "[spec]"
 
 
-@dataclass(frozen=True)
-class Envelope:
-    """Operating points: the full grid of the listed values (other fields nominal)."""
-
-    flow_lpm: tuple = (2.0, 4.5, 7.0, 9.5, 12.0)
-    fluid_temp_c: tuple = (0.0, 40.0, 80.0)
-    ripple_freq_hz: tuple = (400.0, 600.0, 800.0)
-
-    def points(self) -> pd.DataFrame:
-        grid = itertools.product(self.flow_lpm, self.fluid_temp_c, self.ripple_freq_hz)
-        return pd.DataFrame(list(grid), columns=list(ENVELOPE_FIELDS))
-
-    @property
-    def n(self) -> int:
-        return len(self.flow_lpm) * len(self.fluid_temp_c) * len(self.ripple_freq_hz)
+def _f(default, description: str, unit: str = "-", **bounds):
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
-def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> Envelope:
-    """An Envelope, or {"flow_lpm": [...], ...} (missing keys from `base`, default the
-    built-in envelope); unknown keys, empty lists, non-numbers and values a Design rejects
-    are `error`s naming them."""
-    import numpy as np
+class SearchConfig(Section):
+    section: ClassVar[str] = "search"
+    moved: ClassVar[dict[str, str]] = {
+        "m_min": f"{_SPEC} m_min (used with {_SPEC} require_stable = true)",
+        "p_hard_max": f"{_SPEC} p_hard_max", "rated_flow_lpm": f"{_SPEC} rated_flow_lpm",
+        "p_in_min_mpa": f"{_SPEC} p_in_min_mpa (or the relative band regulation_pct)",
+        "p_in_max_mpa": f"{_SPEC} p_in_max_mpa (or the relative band regulation_pct)"}
 
-    from rom.design import with_suggestions
+    study: str = _f("", "study name ('' = <model>-<champion version>-<problem key>)", "name")
+    n_trials: int = _f(200, "Optuna trials on the surrogate (a resumed study continues)",
+                       "count", ge=1, le=1_000_000)
+    seed: int = _f(0, "seed of the sampler and the prescreen", "-", ge=0, le=2**32 - 1)
+    storage: str = _f("", "Optuna storage URL ('' = a JournalStorage file under "
+                      "$ARTIFACTS_DIR/studies/)", "URL")
+    parameters: tuple[str, ...] = _f(GEOMETRY, "the searched design parameters, over the "
+                                     "trained ranges (a retrofit names a few: --vary)", "names",
+                                     min_length=1)
+    ranges: dict[str, tuple[float, float]] = _f(
+        {}, "narrower search ranges than the trained ones, e.g. { orifice_diameter_mm = "
+        "[1.6, 2.2] } (what manufacturing allows)", "unit of each")
+    base: str = _f("", "the design the unsearched parameters come from: '' (the nominal) or "
+                   "a design file; it is also the spec's reference unless [spec] reference "
+                   "names one", "file")
+    flow_lpm: tuple[float, ...] = _f(Envelope.flow_lpm, "envelope: supply flows", "L/min",
+                                     min_length=1)
+    fluid_temp_c: tuple[float, ...] = _f(Envelope.fluid_temp_c, "envelope: fluid "
+                                         "temperatures", "degC", min_length=1)
+    ripple_freq_hz: tuple[float, ...] = _f(Envelope.ripple_freq_hz, "envelope: ripple "
+                                           "frequencies", "Hz", min_length=1)
+    bulk_modulus_mpa: tuple[float, ...] = _f((), "envelope: effective bulk moduli of the "
+                                             "installation (empty = the design's own)", "MPa")
+    ripple_pct: tuple[float, ...] = _f((), "envelope: ripple amplitudes of the installation "
+                                       "(empty = the design's own)", "%")
+    objective: str = _f("oaspl", "'oaspl' (worst OASPL proxy, both attractors) or "
+                        "'band:LO-HI' (1/3-octave bands LO..HI Hz)", "name")
+    objective_quantile: float = _f(1.0, "quantile of the noise over the envelope (1 = the "
+                                   "worst point)", "-", gt=0, le=1)
+    margin_source: Literal["rom", "surrogate"] = _f(
+        "rom", "where the margin comes from: 'rom' (exact) or 'surrogate' (mean - k_std std)")
+    k_std: float = _f(2.0, "standard deviations off the surrogate's margin", "-", ge=0, le=10)
+    multi_objective: bool = _f(False, "a Pareto front of the noise against the regulation "
+                               "spread (p_in max - min over the envelope)", "bool")
+    top_k: int = _f(10, "distinct candidates re-verified with the physics", "count", ge=1,
+                    le=200)
+    min_distance: float = _f(0.05, "candidates this far apart (unit cube, inf-norm)", "-",
+                             ge=0, le=1)
+    prescreen: int = _f(4000, "LHS candidates checked against the static spec (exact, cheap) "
+                        "before the trials; the feasible ones are scored on the surrogate",
+                        "count", ge=0, le=1_000_000)
+    prescreen_scored: int = _f(400, "of the statically feasible prescreen candidates, how "
+                               "many the surrogate scores", "count", ge=0, le=100_000)
+    enqueue: int = _f(10, "the best prescreened candidates that start the study", "count",
+                      ge=0, le=10_000)
+    sweep_max_parameters: int = _f(2, "a search of this many parameters or fewer is a grid "
+                                   "sweep, not an Optuna study", "count", ge=0, le=3)
+    sweep_points: int = _f(41, "grid points per swept parameter", "count", ge=3, le=401)
+    min_yield: float = _f(0.0, "recommend only candidates whose predicted tolerance yield "
+                          "reaches this (0 = off)", "-", ge=0, le=1)
+    yield_samples: int = _f(200, "Monte Carlo samples per candidate for min_yield", "count",
+                            ge=10, le=100_000)
+    robustness_samples: int = _f(64, "physics runs per verified candidate at random "
+                                 "installation conditions, tolerances and operating points "
+                                 "(0 = off)", "count", ge=0, le=100_000)
+    append_verified: bool = _f(True, "add the verified points to the training dataset "
+                               "(--no-append)", "bool")
 
-    if isinstance(envelope, Envelope):
-        return envelope
-    if not isinstance(envelope, dict):
-        raise error(f"envelope must be an Envelope or a dict of {list(ENVELOPE_FIELDS)}, "
-                    f"got {type(envelope).__name__}")
-    bad = [k for k in envelope if k not in ENVELOPE_FIELDS]
-    if bad:
-        raise error(f"envelope key(s) {with_suggestions(bad, ENVELOPE_FIELDS)} unknown; "
-                    f"valid keys: {list(ENVELOPE_FIELDS)}")
-    out = {k: getattr(base or Envelope(), k) for k in ENVELOPE_FIELDS}
-    for k, v in envelope.items():
-        vals = np.atleast_1d(np.asarray(v, dtype=object))
-        if vals.size == 0 or not all(isinstance(x, (int, float, np.number))
-                                     and not isinstance(x, bool) and np.isfinite(x)
-                                     for x in vals):
-            raise error(f"envelope {k} = {v!r} must be a non-empty list of numbers")
-        for x in vals:
+    @field_validator("flow_lpm", "fluid_temp_c", "ripple_freq_hz", "bulk_modulus_mpa",
+                     "ripple_pct")
+    @classmethod
+    def _in_design_range(cls, v, info):
+        for x in v:
             try:
-                Design(**{k: float(x)})
+                Design(**{info.field_name: float(x)})
             except ValueError as exc:
-                raise error(f"envelope {k}: {exc}") from None
-        out[k] = tuple(float(x) for x in vals)
-    return Envelope(**out)
+                raise ValueError(str(exc)) from None
+        return tuple(float(x) for x in v)
 
+    @field_validator("parameters")
+    @classmethod
+    def _known_parameters(cls, v):
+        from rom.design import NUMERIC_FIELDS, with_suggestions
 
-@dataclass(frozen=True)
-class SearchConfig:
-    study: str = ""  # "" = "<model>-<champion version>"
-    n_trials: int = 200
-    seed: int = 0
-    storage: str = ""  # "" = JournalStorage file under $ARTIFACTS_DIR/studies/
-    parameters: tuple = GEOMETRY  # searched, over the dataset's ranges
-    flow_lpm: tuple = Envelope.flow_lpm
-    fluid_temp_c: tuple = Envelope.fluid_temp_c
-    ripple_freq_hz: tuple = Envelope.ripple_freq_hz
-    objective: str = "oaspl"  # "oaspl" (both attractors) | "band:LO-HI" Hz (issue #16)
-    objective_quantile: float = 1.0  # 1.0 = the worst level over the envelope
-    m_min: float = 0.05  # stability margin >= m_min at every envelope point
-    p_hard_max: float = 0.2  # predicted P(hard excitation) <= this at every envelope point
-    margin_source: str = "rom"  # "rom" (exact linearization) | "surrogate" (mean - k std)
-    k_std: float = 2.0
-    rated_flow_lpm: float = 7.0  # where the inlet pressure is specified
-    p_in_min_mpa: float = 0.0  # 0 = no bound
-    p_in_max_mpa: float = 0.0  # 0 = no bound
-    multi_objective: bool = False  # noise proxy against inlet pressure drop: a Pareto front
-    top_k: int = 10  # distinct feasible designs re-verified with the physics
-    min_distance: float = 0.05  # distinct: this far apart in the unit cube of the parameters
-    prescreen: int = 2000  # surrogate-scored LHS candidates; the best start the study (0 = off)
-    enqueue: int = 10  # how many of them are enqueued
-    min_yield: float = 0.0  # > 0: recommend only candidates whose predicted tolerance yield
-    #   ([tolerances] table, [analyses] limits) is at least this (0 = off)
-    yield_samples: int = 200  # Monte Carlo samples per candidate for min_yield
+        bad = [p for p in v if p not in NUMERIC_FIELDS]
+        if bad:
+            raise ValueError(f"unknown parameter(s) {with_suggestions(bad, NUMERIC_FIELDS)}")
+        clash = sorted(set(v) & set(ENVELOPE_FIELDS))
+        if clash:
+            raise ValueError(f"{clash} are envelope fields, not searched parameters")
+        if len(set(v)) != len(v):
+            raise ValueError("a parameter is listed twice")
+        return v
+
+    @field_validator("ranges")
+    @classmethod
+    def _ranges(cls, v):
+        for k, (lo, hi) in v.items():
+            if not lo < hi:
+                raise ValueError(f"range of {k} [{lo:g}, {hi:g}]: lo must be below hi")
+        return v
+
+    @field_validator("objective")
+    @classmethod
+    def _objective(cls, v):
+        from studies.search.objective import parse_objective
+
+        parse_objective(v, ValueError)
+        return v
 
     @property
     def envelope(self) -> Envelope:
-        return Envelope(tuple(self.flow_lpm), tuple(self.fluid_temp_c),
-                        tuple(self.ripple_freq_hz))
+        return Envelope(self.flow_lpm, self.fluid_temp_c, self.ripple_freq_hz,
+                        self.bulk_modulus_mpa, self.ripple_pct)
 
-    def problem_key(self) -> str:
-        """What decides the objective landscape: a study resumes only under the same key."""
-        keep = {k: v for k, v in dataclasses.asdict(self).items()
-                if k not in ("study", "n_trials", "storage", "top_k", "min_distance")}
-        return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
+    def problem_key(self, extra: dict | None = None) -> str:
+        """What decides the objective landscape (with the spec's limits in `extra`): a study
+        resumes only under the same key."""
+        keep = {k: v for k, v in self.model_dump().items()
+                if k not in ("study", "n_trials", "storage", "top_k", "min_distance",
+                             "robustness_samples", "append_verified", "min_yield",
+                             "yield_samples")}
+        keep.update(extra or {})
+        return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()
+                              ).hexdigest()[:16]
 
 
-_LISTS = ("parameters", "flow_lpm", "fluid_temp_c", "ripple_freq_hz")
-
-
-def search_config(cfg: Config, overrides: dict | None = None) -> SearchConfig:
-    raw = dict(cfg.extra.get("search", {}))
-    raw.update({k: v for k, v in (overrides or {}).items() if v is not None})
-    for k in _LISTS:
-        if k in raw:
-            if not isinstance(raw[k], (list, tuple)) or not raw[k]:
-                raise ConfigError(f"[search] {k} must be a non-empty list, got {raw[k]!r}")
-            raw[k] = tuple(float(v) if k != "parameters" else v for v in raw[k])
-    sc = typed_section("search", SearchConfig, raw)
+def search_config(cfg, overrides: dict | None = None) -> SearchConfig:
+    """[search] of the config with `overrides` (None values ignored), checked against the
+    trained design space: a searched parameter must be a sampled range of [space]."""
+    sc = SearchConfig.parse(cfg.extra.get("search", {}), **(overrides or {}))
     bad = [p for p in sc.parameters if p not in cfg.space.ranges]
     if bad:
         raise ConfigError(f"[search] parameters {bad} are not sampled ranges of [space] "
                           f"(the surrogate knows only those); sampled: {cfg.space.names}")
-    clash = set(sc.parameters) & set(ENVELOPE_FIELDS)
-    if clash:
-        raise ConfigError(f"[search] parameters {sorted(clash)} are envelope fields")
-    if sc.margin_source not in ("rom", "surrogate"):
-        raise ConfigError(f"[search] margin_source = {sc.margin_source!r} must be 'rom' or "
-                          "'surrogate'")
-    if not 0 <= sc.p_hard_max <= 1:
-        raise ConfigError(f"[search] p_hard_max = {sc.p_hard_max} must be in [0, 1]")
-    from studies.search.objective import parse_objective
-
-    parse_objective(sc.objective, ConfigError)
-    if not 0 < sc.objective_quantile <= 1:
-        raise ConfigError(f"[search] objective_quantile = {sc.objective_quantile} must be in "
-                          "(0, 1]")
-    if not 0 <= sc.min_yield <= 1:
-        raise ConfigError(f"[search] min_yield = {sc.min_yield} must be in [0, 1]")
-    if sc.yield_samples < 10:
-        raise ConfigError(f"[search] yield_samples = {sc.yield_samples} must be at least 10")
-    if sc.n_trials < 1 or sc.top_k < 1:
-        raise ConfigError("[search] n_trials and top_k must be at least 1")
-    for k in ENVELOPE_FIELDS:
-        for v in getattr(sc, k):
-            try:
-                Design(**{k: v})
-            except ValueError as exc:
-                raise ConfigError(f"[search] {k}: {exc}") from None
     return sc
+
+
+__all__ = ["GEOMETRY", "Envelope", "SearchConfig", "envelope_from", "search_config"]

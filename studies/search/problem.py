@@ -1,39 +1,118 @@
-"""The design-search problem on the surrogate: every geometry at every envelope point, the
-predicted objective (worst-case noise) and the constraint values (margin, p_hard, inlet
-pressure)."""
+"""The design-search problem: the searched parameters over their trained ranges, the rest
+held at a base design, every candidate judged at every envelope point.
+
+Formulation (issue #22): minimize the worst noise over the envelope (both attractors) subject
+to the functional spec (regulation band at every point, stroke reserve at rated flow,
+cracking pressure: the exact equilibrium, cheap) and the hard-excitation threshold (the
+surrogate's P(hard) at every point). Linear stability at every point is not required by
+default: with the function held, hardly any design of the space has it (none of 6,000
+random ones); self-excited points are counted and reported, and they count in the noise."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from rom.batch import design_frame
 from rom.design import Design
-from rom.evaluation import evaluate
+from studies.common import at_points, design_rows
 from studies.search.config import SearchConfig
 from studies.search.objective import parse_objective
+from studies.spec import SpecLimits, static_check, static_constraints
 
-PENALTY_DB = 200.0  # objective of a candidate the model cannot evaluate (invalid geometry)
-
-
-def envelope_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Every geometry (rows) at every envelope point: len(geometries) * n_points design rows,
-    candidate-major; fields neither searched nor in the envelope take the nominal."""
-    pts = sc.envelope.points()
-    g = geometries.reset_index(drop=True)
-    rows = pd.DataFrame({k: np.repeat(g[k].to_numpy(), len(pts)) for k in sc.parameters})
-    for k in pts.columns:
-        rows[k] = np.tile(pts[k].to_numpy(), len(g))
-    rows = design_frame(rows)
-    rows["candidate"] = np.repeat(np.arange(len(g)), len(pts))
-    return rows
+INSTABILITY_MARGIN = 0.03  # the prescreen's ranking: margin shortfall below this
+PENALTY_DB = 200.0  # objective of a candidate not scored (out of the static spec, invalid)
 
 
-def rated_frame(geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Each geometry at the rated flow (nominal temperature and ripple)."""
-    rows = geometries[list(sc.parameters)].reset_index(drop=True).assign(
-        flow_lpm=sc.rated_flow_lpm)
-    return design_frame(rows)
+@dataclass(frozen=True)
+class Problem:
+    """The search's settings, its resolved spec, the base design and the searched ranges."""
+
+    sc: SearchConfig
+    limits: SpecLimits
+    base: Design
+    bounds: dict  # searched parameter -> (lo, hi), the trained ranges
+
+    def designs(self, geometries: pd.DataFrame) -> pd.DataFrame:
+        """Full design rows: the base design with the searched parameters of each row."""
+        g = geometries.reset_index(drop=True)
+        rows = design_rows(self.base).loc[[0] * len(g)].reset_index(drop=True)
+        for k in self.sc.parameters:
+            rows[k] = g[k].to_numpy(float)
+        return rows
+
+    def envelope_frame(self, geometries: pd.DataFrame) -> pd.DataFrame:
+        """Every geometry at every envelope point, candidate-major, with `candidate`."""
+        rows = at_points(self.designs(geometries), self.sc.envelope.points())
+        return rows.rename(columns={"design_index": "candidate"})
+
+    def constraints(self, scores: pd.DataFrame) -> pd.DataFrame:
+        """Optuna constraint values per candidate (feasible when every one is <= 0)."""
+        s = self.limits.spec
+        c = pd.DataFrame(static_constraints(scores, self.limits), index=scores.index)
+        c["p_hard"] = scores["max_p_hard"].to_numpy(float) - s.p_hard_max
+        if s.require_stable:
+            c["margin"] = s.m_min - scores["min_margin"].to_numpy(float)
+        return c.fillna(1e3)
+
+    def instability(self, geometries: pd.DataFrame) -> np.ndarray:
+        """The exact linear analysis' cheap stand-in for the noise: the mean shortfall of the
+        margin below INSTABILITY_MARGIN over the envelope's (flow, temperature) points (0
+        for a design comfortably stable everywhere); what the prescreen ranks by."""
+        from rom.evaluation import evaluate
+
+        pts = self.sc.envelope.steady_points()
+        rows = at_points(self.designs(geometries), pts)
+        m = evaluate(rows.drop(columns="design_index"), simulate=False)[
+            "stability_margin"].to_numpy(float).reshape(len(geometries), len(pts))
+        with np.errstate(invalid="ignore"):
+            short = np.where(np.isfinite(m), np.maximum(INSTABILITY_MARGIN - m, 0.0), 1.0)
+        return short.mean(axis=1)
+
+    def score(self, wb, geometries: pd.DataFrame) -> pd.DataFrame:
+        """The static spec of every geometry (exact), and the surrogate's objective, minimum
+        margin and P(hard) over the envelope for the statically feasible ones (the others
+        get PENALTY_DB: the surrogate is the expensive part)."""
+        sc = self.sc
+        static = static_check(self.designs(geometries), sc.envelope, self.limits,
+                              with_text=False)
+        n = len(geometries)
+        objective = np.full(n, PENALTY_DB)
+        margin = np.full(n, -1.0)
+        p_hard = np.full(n, 1.0)
+        spread = (static["p_in_max_mpa"] - static["p_in_min_mpa"]).to_numpy(float)
+        todo = np.flatnonzero(static["static_ok"].to_numpy(bool))
+        if todo.size:
+            o, m, h = self._surrogate(wb, geometries.iloc[todo])
+            objective[todo], margin[todo], p_hard[todo] = o, m, h
+        out = static.assign(objective_db=objective, min_margin=margin, max_p_hard=p_hard,
+                            p_in_spread_mpa=np.where(np.isfinite(spread), spread, 1e3),
+                            scored=np.isin(np.arange(n), todo))
+        c = self.constraints(out)
+        out["violation"] = c.clip(lower=0).sum(axis=1).to_numpy()
+        out["feasible"] = (c <= 0).all(axis=1).to_numpy()
+        return out
+
+    def _surrogate(self, wb, geometries: pd.DataFrame):
+        sc = self.sc
+        n_pts = sc.envelope.n
+        objective = parse_objective(sc.objective)
+        frame = self.envelope_frame(geometries).drop(columns="candidate")
+        pred = objective.predicted(wb, frame)
+        noise = objective.from_prediction(pred, wb).reshape(-1, n_pts)
+        p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
+                  if "p_hard" in pred.columns else np.zeros(len(geometries)))
+        if sc.margin_source == "rom":
+            margin = pred["stability_margin_rom"].to_numpy(float)
+        else:
+            margin = (pred["stability_margin_mean"] - sc.k_std * pred["stability_margin_std"]
+                      ).to_numpy(float)
+        margin = margin.reshape(-1, n_pts)
+        usable = np.isfinite(noise).all(axis=1) & np.isfinite(margin).all(axis=1)
+        level = quantile_over_points(noise, sc.objective_quantile)
+        return (np.where(usable, level, PENALTY_DB), np.where(usable, margin.min(axis=1), -1.0),
+                np.where(usable, p_hard, 1.0))
 
 
 def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:
@@ -41,49 +120,10 @@ def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:
     return np.quantile(values, q, axis=1) if q < 1 else values.max(axis=1)
 
 
-def score_surrogate(wb, geometries: pd.DataFrame, sc: SearchConfig) -> pd.DataFrame:
-    """Predicted objective and constraints of each geometry over the envelope (batched)."""
-    n_pts = sc.envelope.n
-    objective = parse_objective(sc.objective)
-    pred = objective.predicted(wb, envelope_frame(geometries, sc).drop(columns="candidate"))
-    oaspl = objective.from_prediction(pred, wb).reshape(-1, n_pts)
-    p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
-              if "p_hard" in pred.columns else np.zeros(len(geometries)))
-    if sc.margin_source == "rom":
-        margin = pred["stability_margin_rom"].to_numpy(float)
-    else:
-        margin = (pred["stability_margin_mean"] - sc.k_std * pred["stability_margin_std"]
-                  ).to_numpy(float)
-    margin = margin.reshape(-1, n_pts)
-    # the inlet pressure at rated flow is the equilibrium's: the exact linear analysis, no
-    # surrogate (with `released` inputs a predict would also run the nonlinear band runs)
-    p_in = evaluate(rated_frame(geometries, sc), simulate=False)["p_in_mpa"].to_numpy(float)
-    usable = np.isfinite(oaspl).all(axis=1) & np.isfinite(margin).all(axis=1)
-    objective = quantile_over_points(oaspl, sc.objective_quantile)
-    return pd.DataFrame({"objective_db": np.where(usable, objective, PENALTY_DB),
-                         "min_margin": np.where(usable, margin.min(axis=1), -1.0),
-                         "p_in_rated_mpa": p_in,
-                         "dp_rated_mpa": p_in - Design().tank_pressure_mpa,
-                         "max_p_hard": np.where(usable, p_hard, 1.0),
-                         "usable": usable})
-
-
-def constraint_values(min_margin: float, p_in: float, sc: SearchConfig,
-                      max_p_hard: float = 0.0) -> dict[str, float]:
-    """Optuna constraint values (feasible when <= 0)."""
-    c = {"margin": sc.m_min - min_margin, "p_hard": max_p_hard - sc.p_hard_max}
-    p = p_in if np.isfinite(p_in) else 1e3
-    if sc.p_in_max_mpa > 0:
-        c["p_in_max"] = p - sc.p_in_max_mpa
-    if sc.p_in_min_mpa > 0:
-        c["p_in_min"] = sc.p_in_min_mpa - p
-    return c
-
-
-def baseline_geometries(sc: SearchConfig) -> pd.DataFrame:
-    nominal = Design().to_dict()
-    rows = [{**{p: nominal[p] for p in sc.parameters}, "orifice_diameter_mm": d}
-            for d in (1.8, 2.5)]
-    return pd.DataFrame(rows, index=["nominal_1.8mm", "baseline_2.5mm"])
-
-
+def baseline_designs(base: Design) -> dict[str, Design]:
+    """The designs every search is measured against: the nominal 1.8 mm valve, the paper's
+    2.5 mm one, and the search's base design when it is another."""
+    out = {"nominal_1.8mm": Design(), "baseline_2.5mm": Design(orifice_diameter_mm=2.5)}
+    if base != Design() and base not in out.values():
+        out["base"] = base
+    return out

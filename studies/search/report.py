@@ -17,14 +17,14 @@ from rom.console import markdown_table
 log = logging.getLogger(__name__)
 
 
-def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
+def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFrame,
                   base_rows: pd.DataFrame) -> Path:
+    sc = problem.sc
     folder = artifacts_dir() / "search" / result.study
     plots = folder / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     out = result.to_dict()
-    out["settings"] = {k: (list(v) if isinstance(v, tuple) else v)
-                       for k, v in sc.__dict__.items()}
+    out["settings"] = {"search": sc.model_dump(), "spec": problem.limits.spec.model_dump()}
     out["timings"] = result.timings
     write_json_atomic(folder / "result.json", out)
     if len(trials):
@@ -35,9 +35,10 @@ def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
         _predicted_vs_verified(result.candidates, sc, plots / "predicted_vs_verified.png")
     if sc.multi_objective and len(trials):
         _pareto(trials, result.candidates, plots / "pareto.png")
+    chosen = result.verified or (result.compromise or {}).get("verified")
     if len(rows):
         rows.to_parquet(folder / "verified_rows.parquet", index=False)
-        if result.verified is not None:
+        if chosen is not None:
             best = rows[rows["candidate"] == _index_of(result)]
             _margin_map(best, sc, plots / "recommended_margin.png")
             _noise_over_envelope(best, base_rows, sc, plots / "noise_over_envelope.png")
@@ -46,30 +47,70 @@ def write_outputs(result, study, trials: pd.DataFrame, sc, rows: pd.DataFrame,
         result.recommended.to_toml(
             folder / "recommended.toml",
             note=f"recommended by search {result.study} (trial {v['trial']}): verified worst "
-                 f"OASPL {v['worst_oaspl_db']:.1f} dB, min margin {v['min_margin']:+.4f} over "
-                 f"{sc.envelope.n} envelope points; operating point set by the envelope")
-    (folder / "report.md").write_text(_markdown(result, sc))
+                 f"OASPL {v['worst_oaspl_db']:.1f} dB, p_in {v['p_in_min_mpa']:.2f}-"
+                 f"{v['p_in_max_mpa']:.2f} MPa over {sc.envelope.n} envelope points, in spec; "
+                 "operating point set by the envelope")
+    sheet = _datasheet(result, problem, folder)
+    (folder / "report.md").write_text(_markdown(result, sc, problem, sheet))
     log.info("search outputs in %s", folder)
     return folder
 
 
+def _chosen(result):
+    """(label, Design, figures) of the recommendation, or of the best compromise."""
+    from rom.design import Design
+
+    if result.recommended is not None:
+        return (f"recommended (trial {result.verified['trial']})", result.recommended,
+                result.verified)
+    if result.compromise is not None:
+        c = result.compromise
+        d = Design.from_dict({**(result.base or Design()).to_dict(), **c["design"]})
+        return f"best compromise (trial {c['trial']})", d, c["verified"]
+    return None
+
+
+def _datasheet(result, problem, folder) -> list[str]:
+    from studies.search.problem import baseline_designs
+    from studies.spec import datasheet
+
+    designs = dict(baseline_designs(problem.base))
+    figures = dict(result.baselines)
+    chosen = _chosen(result)
+    if chosen is not None:
+        designs[chosen[0]] = chosen[1]
+        figures[chosen[0]] = chosen[2]
+    return datasheet.draw(designs, figures, problem.limits, problem.sc.envelope, folder)
+
+
 def _index_of(result) -> int:
-    return next(i for i, c in enumerate(result.candidates)
-                if c["trial"] == result.verified["trial"])
+    trial = (result.verified or result.compromise)["trial"]
+    return next(i for i, c in enumerate(result.candidates) if c["trial"] == trial)
 
 
-def _markdown(result, sc) -> str:
+def _markdown(result, sc, problem, sheet: list[str]) -> str:
+    lim = problem.limits
+    base = ("" if result.base is None or not result.base.changes() else
+            " Unsearched parameters from the base design: "
+            + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                        for k, v in result.base.changes().items()) + ".")
+    kind = "grid points" if len(sc.parameters) <= sc.sweep_max_parameters else "trials"
     lines = [f"# Design search `{result.study}`", "", result.message, "",
-             f"{result.n_trials} trials on the surrogate; envelope {sc.envelope.n} points "
+             f"{result.n_trials} {kind} "
+             f"on the surrogate over {list(sc.parameters)}; envelope {sc.envelope.n} points "
              f"(flow {list(sc.flow_lpm)} L/min x temperature {list(sc.fluid_temp_c)} degC x "
              f"ripple {list(sc.ripple_freq_hz)} Hz); objective: quantile "
-             f"{sc.objective_quantile} of the OASPL proxy over the envelope; constraint: "
-             f"margin >= {sc.m_min} at every point ({sc.margin_source}"
-             + (f", mean - {sc.k_std} std" if sc.margin_source == "surrogate" else "") + ").",
-             "", f"Physics simulations: {result.physics_simulations}.", ""]
+             f"{sc.objective_quantile} of the noise over the envelope ({sc.objective}).{base}",
+             "", f"Physics simulations: {result.physics_simulations}.", "",
+             "## The spec (`[spec]`)", "", markdown_table(pd.DataFrame(result.spec)), "",
+             "The static parts constrain the search (exact equilibrium); the opening transient "
+             "and the absence of hard excitation are checked in the verification. "
+             f"Self-excited points are counted{' and refused' if lim.spec.require_stable else ''}"
+             "; their noise is in the objective.", ""]
     if result.recommended is not None:
         edges = result.on_bounds()
         rec = pd.DataFrame([{"parameter": k, "value": getattr(result.recommended, k),
+                             "base / nominal": getattr(result.base, k) if result.base else "",
                              "searched range": "{:g}-{:g}".format(*result.bounds[k])
                              if k in result.bounds else "",
                              "on a bound": edges.get(k, "")} for k in sc.parameters])
@@ -81,28 +122,37 @@ def _markdown(result, sc) -> str:
                       + ", ".join(f"{k} {v}" for k, v in edges.items())
                       + "): the optimum may lie outside it. Widen `[space]` there (and "
                       "retrain) if the design allows.", ""]
-    table = []
-    for name, f in result.baselines.items():
-        table.append({"design": name, **_fig_cells(f)})
-    if result.verified is not None:
-        table.append({"design": f"recommended (trial {result.verified['trial']})",
-                      **_fig_cells(result.verified)})
+    elif result.compromise is not None:
+        lines += ["## Best compromise (verified, NOT in spec)", "",
+                  *[f"- {f}" for f in result.compromise["verified"]["failures"]], ""]
+    table = [{"design": name, **_fig_cells(f)} for name, f in result.baselines.items()]
+    chosen = _chosen(result)
+    if chosen is not None:
+        table.append({"design": chosen[0], **_fig_cells(chosen[2])})
     lines += ["## Verified over the envelope", "", markdown_table(pd.DataFrame(table)), ""]
+    lines += sheet
     if result.candidates:
         cand = [{"trial": c["trial"], "predicted objective dB": c["predicted"]["objective_db"],
                  "verified objective dB": c["verified"]["objective_db"],
-                 "predicted min margin": c["predicted"]["min_margin"],
-                 "verified min margin": c["verified"]["min_margin"],
                  "self-excited points": c["verified"]["self_excited_points"],
                  "hard-excited points": c["verified"].get("hard_excited_points"),
+                 "p_in MPa": f"{c['verified']['p_in_min_mpa']:.2f}-"
+                             f"{c['verified']['p_in_max_mpa']:.2f}",
+                 "robust worst dB": (c["verified"].get("robustness") or {}).get("worst_db"),
+                 "robust hard": (c["verified"].get("robustness") or {}).get("hard_excited"),
                  "feasible": c["verified"]["feasible"],
+                 "fails": "; ".join(c["verified"]["failures"][:2]),
                  **({"predicted yield": c["verified"].get("predicted_yield")}
                     if sc.min_yield > 0 else {})} for c in result.candidates]
         lines += ["## Candidates: predicted against verified", "",
                   markdown_table(pd.DataFrame(cand)), "",
+                  "Robust: the physics at random installation conditions (inlet volume "
+                  "x0.75-1.25, bulk modulus 800-1600 MPa, tank pressure 0.3-0.7 MPa, ripple "
+                  "0.5-5 %), a [tolerances] draw and a random operating point in the "
+                  "envelope's box.", "",
                   "![predicted vs verified](plots/predicted_vs_verified.png)", ""]
     lines += ["![history](plots/history.png) ![importances](plots/importances.png)", ""]
-    if result.verified is not None:
+    if chosen is not None and result.candidates:
         lines += ["![margin over the envelope](plots/recommended_margin.png)",
                   "![noise over the envelope](plots/noise_over_envelope.png)", ""]
     if sc.multi_objective:
@@ -112,9 +162,12 @@ def _markdown(result, sc) -> str:
 
 def _fig_cells(f: dict) -> dict:
     return {"worst OASPL dB": f["worst_oaspl_db"], "objective dB": f["objective_db"],
-            "min margin": f["min_margin"], "self-excited points": f["self_excited_points"],
+            "self-excited points": f["self_excited_points"],
             "hard-excited points": f.get("hard_excited_points"),
-            "p_in at rated flow MPa": f["p_in_rated_mpa"], "feasible": f["feasible"]}
+            "p_in MPa": f"{f['p_in_min_mpa']:.2f}-{f['p_in_max_mpa']:.2f}",
+            "stroke reserve": f["stroke_reserve_rated"],
+            "overshoot %": f.get("overshoot_pct"), "settling ms": f.get("settling_ms"),
+            "in spec": f["in_spec"], "feasible": f["feasible"]}
 
 
 def _history(trials: pd.DataFrame, sc, path: Path) -> None:
@@ -167,7 +220,7 @@ def _predicted_vs_verified(cands: list[dict], sc, path: Path) -> None:
         lo, hi = ax.get_xlim()
         ax.plot([lo, hi], [lo, hi], "k--", lw=1)
         ax.set(xlabel=f"predicted {label}", ylabel=f"verified {label}")
-    b.axhline(sc.m_min, color="r", lw=0.8)
+    b.axhline(0.0, color="r", lw=0.8)
     a.set_title("green: verified feasible, red: not")
     fig.savefig(path, dpi=110)
 
@@ -176,13 +229,13 @@ def _pareto(trials: pd.DataFrame, cands: list[dict], path: Path) -> None:
     fig = Figure(figsize=(7, 4.5), layout="constrained")
     ax = fig.subplots()
     feas = trials["feasible"].to_numpy(bool)
-    ax.scatter(trials["dp_rated_mpa"][feas], trials["objective_db"][feas], s=8, c="C0",
+    ax.scatter(trials["p_in_spread_mpa"][feas], trials["objective_db"][feas], s=8, c="C0",
                label="feasible trials")
-    f = trials[feas].sort_values("dp_rated_mpa")
+    f = trials[feas].sort_values("p_in_spread_mpa")
     front = f[f["objective_db"] <= f["objective_db"].cummin()]
-    ax.step(front["dp_rated_mpa"], front["objective_db"], "C3", where="post",
+    ax.step(front["p_in_spread_mpa"], front["objective_db"], "C3", where="post",
             label="Pareto front (predicted)")
-    ax.set(xlabel="inlet pressure drop at rated flow [MPa]",
+    ax.set(xlabel="regulation spread: p_in max - min over the envelope [MPa]",
            ylabel="predicted objective [dB(A)]")
     ax.legend()
     fig.savefig(path, dpi=110)
@@ -196,7 +249,7 @@ def _margin_map(rows: pd.DataFrame, sc, path: Path) -> None:
     for t in sc.fluid_temp_c:
         sub = rows[rows["fluid_temp_c"] == t].groupby("flow_lpm")["stability_margin"].min()
         ax.plot(sub.index, sub.to_numpy(), "o-", label=f"{t:g} degC")
-    ax.axhline(sc.m_min, color="r", ls="--", lw=1, label=f"m_min = {sc.m_min}")
+    ax.axhline(0.0, color="r", ls="--", lw=1, label="stability boundary")
     ax.set(xlabel="flow [L/min]", ylabel="stability margin (verified)",
            title="recommended design over the envelope")
     ax.legend()

@@ -1,153 +1,35 @@
-"""Design search: Optuna on the surrogate over the operating envelope, then the top-k distinct
-feasible designs re-verified with the physics (fast simulator). The recommendation is the best
-verified design, never an unverified one."""
+"""Design search: Optuna on the surrogate (or a grid sweep for one or two parameters) over the
+operating envelope under the functional spec, then the top-k distinct candidates re-verified
+with the physics (envelope, spec, opening transient, robustness). The recommendation is the
+best verified in-spec design, never an unverified one; with none, the best compromise and the
+requirement that binds."""
 
 from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections import Counter
 
 import numpy as np
 import pandas as pd
 
 from rom.artifacts import safe_name
 from rom.design import Design
-from rom.errors import WorkbenchError
-from rom.evaluation import evaluate
+from studies.common import as_design
 from studies.search.config import SearchConfig, envelope_from
 from studies.search.objective import parse_objective
-from studies.search.problem import (
-    baseline_geometries,
-    constraint_values,
-    envelope_frame,
-    quantile_over_points,
-    rated_frame,
-)
-from studies.search.study import (
-    SearchError,
-    open_study,
-    run_trials,
-    study_lock,
-    trials_frame,
-)
+from studies.search.problem import Problem, baseline_designs
+from studies.search.result import OPERATING, SearchInfeasible, SearchResult
+from studies.search.study import SearchError, open_study, run_trials, study_lock, trials_frame
+from studies.search.verify import robustness, verify_physics
+from studies.spec import SpecConfig, resolve
+from studies.spec.verdict import apply_noise_limit
 
 log = logging.getLogger(__name__)
-
-
-# The operating point: set by the envelope, not part of a recommended geometry.
-OPERATING = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
-
-
-class SearchInfeasible(WorkbenchError, RuntimeError):
-    """No design met the constraints (predicted, or verified); the message says how close."""
-
-
-@dataclass
-class SearchResult:
-    study: str
-    recommended: Design | None  # the best verified design (at the nominal operating point)
-    verified: dict | None  # its verified figures over the envelope
-    candidates: list[dict]  # the verified top-k
-    baselines: dict  # nominal 1.8 mm and the 2.5 mm baseline, verified over the envelope
-    n_trials: int
-    physics_simulations: dict  # {"search": 0, "verification": k * points, ...}
-    message: str
-    folder: Path | None = None
-    pareto: list[dict] = field(default_factory=list)
-    timings: dict = field(default_factory=dict)  # search_s, verify_s, trials_run_now
-    bounds: dict = field(default_factory=dict)  # searched parameter -> (lo, hi)
-
-    def on_bounds(self, fraction: float = 0.01) -> dict[str, str]:
-        """Recommended parameters within `fraction` of the span from a bound of the searched
-        space: where an engineer asks to widen the space."""
-        out = {}
-        if self.recommended is None:
-            return out
-        for k, (lo, hi) in self.bounds.items():
-            v, tol = getattr(self.recommended, k), fraction * (hi - lo)
-            if v <= lo + tol:
-                out[k] = f"at the lower bound {lo:g}"
-            elif v >= hi - tol:
-                out[k] = f"at the upper bound {hi:g}"
-        return out
-
-    def recommended_geometry(self) -> dict | None:
-        """The recommended design's parameters without the operating point (the envelope
-        sets flow, temperature and ripple frequency)."""
-        if self.recommended is None:
-            return None
-        return {k: v for k, v in self.recommended.to_dict().items() if k not in OPERATING}
-
-    def to_frame(self) -> pd.DataFrame:
-        """The verified figures over the envelope: the baselines, the recommendation and
-        every verified candidate, a row each."""
-        rows = [{"design": name, **f} for name, f in self.baselines.items()]
-        if self.verified is not None:
-            rows.append({"design": f"recommended (trial {self.verified['trial']})",
-                         **self.verified})
-        rows += [{"design": f"candidate (trial {c['trial']})", **c["verified"]}
-                 for c in self.candidates]
-        cols = ["design", "worst_oaspl_db", "objective_db", "min_margin",
-                "self_excited_points", "hard_excited_points", "failed_points",
-                "p_in_rated_mpa", "feasible"]
-        df = pd.DataFrame(rows).reindex(columns=cols)
-        df.attrs["units"] = {"worst_oaspl_db": "dB(A) proxy", "objective_db": "dB(A) proxy",
-                             "min_margin": "-", "p_in_rated_mpa": "MPa"}
-        return df
-
-    def __repr__(self) -> str:
-        head = f"SearchResult(study={self.study!r}, {self.n_trials} trials"
-        if self.verified is None:
-            return f"{head}, nothing recommended; .message says why)"
-        v = self.verified
-        return (f"{head}; recommended {self.recommended!r}: worst OASPL "
-                f"{v['worst_oaspl_db']:.1f} dB, min margin {v['min_margin']:+.4f}, hard-excited "
-                f"at {v['hard_excited_points']} points; .to_frame() for the verified table"
-                + (f", outputs in {self.folder})" if self.folder else ")"))
-
-    def to_dict(self) -> dict:
-        return {"study": self.study, "recommended": self.recommended_geometry(),
-                "on_bounds": self.on_bounds(),
-                "verified": self.verified,
-                "candidates": self.candidates, "baselines": self.baselines,
-                "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
-                "message": self.message, "pareto": self.pareto}
-
-
-def verify_physics(geometries: pd.DataFrame, sc: SearchConfig, **evaluate_options):
-    """Physics over the envelope for each geometry: per-candidate figures and the rows."""
-    n_pts = sc.envelope.n
-    frame = envelope_frame(geometries, sc)
-    rows = evaluate(frame.drop(columns="candidate"), **evaluate_options)
-    rows["candidate"] = frame["candidate"].to_numpy()
-    ok = (rows["status"] == "ok").to_numpy().reshape(-1, n_pts)
-    oaspl = rows["oaspl_worst_db"].to_numpy(float).reshape(-1, n_pts)
-    level = parse_objective(sc.objective).from_physics(rows).reshape(-1, n_pts)
-    margin = rows["stability_margin"].to_numpy(float).reshape(-1, n_pts)
-    excited = rows["self_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
-    hard = rows["hard_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
-    rated = evaluate(rated_frame(geometries, sc), simulate=False)
-    p_in = rated["p_in_mpa"].to_numpy(float)
-    figures = []
-    for i in range(len(geometries)):
-        all_ok = bool(ok[i].all())
-        c = constraint_values(float(np.nanmin(margin[i])) if all_ok else -1.0, p_in[i], sc)
-        feasible = (all_ok and not excited[i].any() and not hard[i].any()
-                    and all(v <= 0 for v in c.values()))
-        figures.append({
-            "worst_oaspl_db": float(np.nanmax(oaspl[i])) if all_ok else None,
-            "objective_db": float(quantile_over_points(level[i:i + 1],
-                                                       sc.objective_quantile)[0])
-            if all_ok else None,
-            "min_margin": float(np.nanmin(margin[i])) if all_ok else None,
-            "self_excited_points": int(excited[i].sum()),
-            "hard_excited_points": int(hard[i].sum()),
-            "failed_points": int((~ok[i]).sum()),
-            "p_in_rated_mpa": float(p_in[i]),
-            "feasible": bool(feasible)})
-    return figures, rows
+REQUIREMENTS = (("p_in", "regulation"), ("stroke", "stroke reserve"),
+                ("cracking", "cracking pressure"), ("opening", "opening transient"),
+                ("hard-excited", "hard excitation"), ("margin", "linear stability"),
+                ("physics failed", "failed simulations"))
 
 
 def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -> pd.DataFrame:
@@ -167,116 +49,177 @@ def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -
     return pd.DataFrame(picked).reset_index(drop=True)
 
 
-def optimize(wb, envelope=None, n_trials: int = 200, constraints: dict | None = None,
+def checked_settings(sc: SearchConfig, spec: SpecConfig, constraints) -> tuple:
+    """(sc, spec) with `constraints` applied: keys of [search] or [spec], each checked by its
+    section's schema (a ConfigError names the key, the value and what is valid)."""
+    if constraints is None:
+        return sc, spec
+    if not isinstance(constraints, dict):
+        raise SearchError(f"constraints must be a dict of [search] or [spec] settings, got "
+                          f"{type(constraints).__name__}")
+    from rom.design import with_suggestions
+
+    s_keys, p_keys = set(SearchConfig.model_fields), set(SpecConfig.model_fields)
+    bad = sorted(set(constraints) - s_keys - p_keys)
+    if bad:
+        raise SearchError(f"unknown search setting(s) {with_suggestions(bad, s_keys | p_keys)}"
+                          f"; valid: [search] {sorted(s_keys)}, [spec] {sorted(p_keys)}")
+    return (sc.replace(**{k: v for k, v in constraints.items() if k in s_keys}),
+            spec.replace(**{k: v for k, v in constraints.items() if k in p_keys}))
+
+
+def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None) -> Problem:
+    """The problem of this search: the base design (its unsearched parameters must lie in the
+    trained space), the spec resolved on its reference, the trained ranges."""
+    ranges = wb.surrogate.features.ranges
+    missing = [p for p in sc.parameters if p not in ranges]
+    if missing:
+        raise SearchError(f"parameters {missing} were held fixed in training (model "
+                          f"{wb.name!r}); searchable: {sorted(ranges)}")
+    base_d = as_design(base if base is not None else (sc.base or Design()), "base design",
+                       SearchError)
+    for k, (lo, hi) in ranges.items():
+        v = getattr(base_d, k)
+        if k not in sc.parameters and k not in OPERATING and not lo <= v <= hi:
+            raise SearchError(f"the base design's {k} = {v:g} is outside the trained range "
+                              f"[{lo:g}, {hi:g}]: the surrogate would extrapolate; search it "
+                              "(--vary) or retrain over a wider [space]")
+    bounds = {p: ranges[p] for p in sc.parameters}
+    for k, (lo, hi) in sc.ranges.items():
+        if k not in bounds:
+            raise SearchError(f"[search] ranges names {k!r}, which is not searched; searched: "
+                              f"{list(sc.parameters)}")
+        if lo < ranges[k][0] or hi > ranges[k][1]:
+            raise SearchError(f"[search] ranges: {k} [{lo:g}, {hi:g}] leaves the trained "
+                              f"[{ranges[k][0]:g}, {ranges[k][1]:g}]")
+        bounds[k] = (float(lo), float(hi))
+    try:
+        limits = resolve(spec, base_d, sc.envelope)
+    except ValueError as exc:
+        raise SearchError(f"the spec cannot be resolved: {exc}") from None
+    return Problem(sc, limits, base_d, bounds)
+
+
+def study_key(problem: Problem) -> str:
+    """What decides a study's landscape: [search], the spec's limits and the base design; a
+    study resumes only under the same key."""
+    return problem.sc.problem_key({"limits": [r["limit"] for r in problem.limits.rows()],
+                                   "base": problem.base.changes(),
+                                   "spec": problem.limits.spec.model_dump()})
+
+
+def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict | None = None,
              study: str | None = None, storage: str = "", sc: SearchConfig | None = None,
+             spec: SpecConfig | None = None, base=None, vary=None,
              progress: bool | None = None, write: bool = True, dataset: str | None = None,
              **evaluate_options) -> SearchResult:
     """Search on the surrogate, verify the top-k with the physics, write the outputs.
 
-    envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of the search
-    settings ({"m_min": 0.1, "p_in_max_mpa": 3.0, "margin_source": "surrogate", ...})."""
-
+    envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of [search]
+    or [spec] settings ({"require_stable": True, "p_in_max_mpa": 2.1, ...}); base: the design
+    the unsearched parameters come from (a Design, a dict or a design file); vary: the
+    parameters to search (a retrofit); raises SearchInfeasible (with `.result`) when no
+    verified design holds the spec."""
     sc = sc or SearchConfig()
-    changes: dict = {"n_trials": n_trials, **_checked_constraints(constraints)}
+    spec = spec or SpecConfig()
+    changes: dict = {"n_trials": n_trials}
+    if vary is not None:
+        changes["parameters"] = tuple([vary] if isinstance(vary, str) else vary)
     if envelope is not None:
         env = envelope_from(envelope, error=SearchError)
-        changes.update(flow_lpm=env.flow_lpm, fluid_temp_c=env.fluid_temp_c,
-                       ripple_freq_hz=env.ripple_freq_hz)
-    import dataclasses
-
-    sc = dataclasses.replace(sc, **changes)
+        changes.update(env.__dict__)
+    sc = sc.replace(**{k: v for k, v in changes.items() if v is not None})
+    sc, spec = checked_settings(sc, spec, constraints)
     objective = parse_objective(sc.objective, SearchError)
     if objective.bands is not None and wb.surrogate.spectrum is None:
         raise SearchError(f"objective = {sc.objective!r} needs the spectrum model, which model "
                           f"{wb.name!r} version {wb.version} lacks; retrain with `make train` "
                           "or use objective = 'oaspl'")
-    # default name: one study per model version and problem (another envelope or constraint
+    problem = make_problem(wb, sc, spec, base)
+    key = study_key(problem)
+    # default name: one study per model version and problem (another envelope, spec or base
     # starts its own study; the same problem resumes)
-    name = safe_name(study or sc.study or f"{wb.name}-{wb.version}-{sc.problem_key()[:8]}",
-                     "study name")
+    name = safe_name(study or sc.study or f"{wb.name}-{wb.version}-{key[:8]}", "study name")
     with study_lock(name):
-        return _optimize_locked(wb, name, sc, storage, progress, write, dataset,
+        return _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
                                 evaluate_options)
 
 
-def _checked_constraints(constraints) -> dict:
-    import dataclasses
-
-    if constraints is None:
-        return {}
-    if not isinstance(constraints, dict):
-        raise SearchError(f"constraints must be a dict of [search] settings, got "
-                          f"{type(constraints).__name__}")
-    known = {f.name for f in dataclasses.fields(SearchConfig)}
-    bad = sorted(set(constraints) - known)
-    if bad:
-        raise SearchError(f"unknown search setting(s) {bad}; valid: {sorted(known)}")
-    return dict(constraints)
-
-
-def _optimize_locked(wb, name, sc, storage, progress, write, dataset, evaluate_options):
-    """Search (resuming the study), verify the baselines and the distinct top-k, recommend."""
+def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
+                     evaluate_options):
     from studies.search.report import write_outputs
 
-    bounds = {p: wb.surrogate.features.ranges[p] for p in sc.parameters}
+    sc = problem.sc
     t0 = time.perf_counter()
-    st = open_study(name, sc, storage or sc.storage, {"model_version": wb.version})
-    ran = run_trials(wb, st, sc, bounds, progress)
+    st = open_study(name, sc, key, storage or sc.storage, {"model_version": wb.version})
+    ran = run_trials(wb, st, problem, progress)
     trials = trials_frame(st, sc)
     search_s = time.perf_counter() - t0
-    feasible = trials[trials["feasible"]].sort_values("objective_db") if len(trials) else trials
     n_pts = sc.envelope.n
-    log.info("search %s: %d trials done in %.1f s; physics of the 2 baselines at %d envelope "
-             "points", name, len(trials), search_s, n_pts)
-    base_fig, base_rows = verify_physics(baseline_geometries(sc), sc, **evaluate_options)
-    baselines = dict(zip(("nominal_1.8mm", "baseline_2.5mm"), base_fig))
-    sims = {"search": 0, "baselines": 2 * n_pts, "verification": 0}
-    if feasible.empty:
-        msg = _none_predicted_feasible(trials, sc)
-        result = SearchResult(name, None, None, [], baselines, len(trials), sims, msg,
-                              bounds=bounds)
-        if write:
-            result.folder = write_outputs(result, st, trials, sc, pd.DataFrame(), base_rows)
-        raise SearchInfeasible(msg)
+    base_designs = baseline_designs(problem.base)
+    log.info("search %s: %d trials done in %.1f s; physics of the %d baselines at %d envelope "
+             "points", name, len(trials), search_s, len(base_designs), n_pts)
+    base_frame = pd.DataFrame([d.to_dict() for d in base_designs.values()])
+    base_fig, base_rows = verify_physics(base_frame, problem, **evaluate_options)
+    baselines = dict(zip(base_designs, base_fig))
+    problem = _with_noise_reference(problem, baselines, base_designs, evaluate_options)
+    apply_noise_limit(list(baselines.values()), problem.limits.noise_limit_db)
+    sims = {"search": 0, "baselines": len(base_designs) * n_pts, "verification": 0}
+    feasible = trials[trials["feasible"]].sort_values("objective_db") if len(trials) else trials
     pool = feasible
-    if sc.multi_objective:  # the Pareto front first
+    if feasible.empty and len(trials):  # verify the closest ones: a real compromise
+        pool = trials.sort_values(["violation", "objective_db"])
+    elif sc.multi_objective:  # the Pareto front first
         pareto_ids = {t.number for t in st.best_trials}
         pool = pd.concat([feasible[feasible["trial"].isin(pareto_ids)],
                           feasible[~feasible["trial"].isin(pareto_ids)]])
-    top = distinct_top(pool, sc, bounds, sc.top_k)
+    if len(sc.parameters) <= sc.sweep_max_parameters:  # a sweep: neighbours are distinct
+        sc_top = sc.replace(min_distance=min(sc.min_distance, 0.5 / (sc.sweep_points - 1)))
+    else:
+        sc_top = sc
+    top = distinct_top(pool, sc_top, problem.bounds, sc.top_k) if len(pool) else pool
     t1 = time.perf_counter()
-    log.info("search %s: verifying the top %d distinct candidates with the physics (%d runs)",
-             name, len(top), len(top) * n_pts)
-    figures, rows = verify_physics(top[list(sc.parameters)], sc, **evaluate_options)
+    candidates, rows = [], pd.DataFrame()
+    if len(top):
+        log.info("search %s: verifying the top %d distinct candidates with the physics (%d "
+                 "runs, and the opening transient)", name, len(top), len(top) * n_pts)
+        figures, rows = verify_physics(problem.designs(top), problem, **evaluate_options)
+        sims["verification"] = len(top) * n_pts
+        candidates = _candidates(top, figures, sc)
+        sims["robustness"] = _add_robustness(candidates, problem, evaluate_options)
+        if sc.min_yield > 0:
+            _add_yields(wb, candidates, problem)
     log.info("search %s: verified in %.1f s", name, time.perf_counter() - t1)
-    sims["verification"] = len(top) * n_pts
-    candidates = _candidates(top, figures, sc)
-    if sc.min_yield > 0:
-        _add_yields(wb, candidates, sc)
-    recommended, verified, msg = _recommend(candidates, n_pts, sc.min_yield,
-                                            parse_objective(sc.objective).text)
+    recommended, verified, compromise, msg = _recommend(candidates, trials, problem)
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),
                           sims, msg, pareto=candidates if sc.multi_objective else [],
                           timings={"search_s": round(search_s, 2),
                                    "verify_s": round(time.perf_counter() - t1, 2),
-                                   "trials_run_now": ran}, bounds=bounds)
+                                   "trials_run_now": ran}, bounds=problem.bounds,
+                          compromise=compromise, spec=problem.limits.rows(), base=problem.base)
     if write:
-        result.folder = write_outputs(result, st, trials, sc, rows, base_rows)
-        if dataset:
+        result.folder = write_outputs(result, st, trials, problem, rows, base_rows)
+        if dataset and sc.append_verified and len(rows):
             _save_verified_rows(dataset, name, rows)
     if recommended is None:
-        raise SearchInfeasible(msg)
+        raise SearchInfeasible(msg, result)
     return result
 
 
-def _none_predicted_feasible(trials: pd.DataFrame, sc: SearchConfig) -> str:
-    best = trials["min_margin"].max() if len(trials) else float("nan")
-    p_hard = trials["max_p_hard"].min() if len(trials) else float("nan")
-    return (f"no design is predicted feasible in {len(trials)} trials: the largest minimum "
-            f"margin over the envelope was {best:.4f} (m_min = {sc.m_min}) and the smallest "
-            f"worst-point p_hard {p_hard:.3f} (p_hard_max = {sc.p_hard_max}); lower m_min, "
-            "raise p_hard_max, relax the inlet-pressure bounds or widen the space. Nothing is "
-            "recommended.")
+def _with_noise_reference(problem, baselines, designs, evaluate_options):
+    """The spec's relative noise limit from the reference's verified worst noise (a baseline
+    when the reference is one of them)."""
+    from dataclasses import replace
+
+    from studies.spec.limits import reference_noise_db
+
+    lim = problem.limits
+    for label, d in designs.items():
+        if d == lim.reference and baselines[label]["worst_oaspl_db"] is not None:
+            return replace(problem, limits=lim.with_noise_reference(
+                baselines[label]["worst_oaspl_db"]))
+    return replace(problem, limits=lim.with_noise_reference(
+        reference_noise_db(lim.reference, problem.sc.envelope, **evaluate_options)))
 
 
 def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> list[dict]:
@@ -285,52 +228,121 @@ def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> lis
              "design": {p: float(top[p][i]) for p in sc.parameters},
              "predicted": {"objective_db": float(top["objective_db"][i]),
                            "min_margin": float(top["min_margin"][i]),
-                           "p_in_rated_mpa": float(top["p_in_rated_mpa"][i])},
+                           "max_p_hard": float(top["max_p_hard"][i]),
+                           "p_in_rated_mpa": float(top["p_in_rated_mpa"][i]),
+                           "feasible": bool(top["feasible"][i])},
              "verified": f} for i, f in enumerate(figures)]
 
 
-def _add_yields(wb, candidates: list[dict], sc: SearchConfig) -> None:
+def _add_robustness(candidates: list[dict], problem: Problem, evaluate_options) -> int:
+    """The robustness run of every verified-feasible candidate; returns the physics runs."""
+    n = problem.sc.robustness_samples
+    todo = [c for c in candidates if c["verified"]["feasible"]]
+    if not n or not todo:
+        return 0
+    from studies.analyses.tolerance import tolerance_table
+
+    try:
+        table = tolerance_table()
+    except ValueError:
+        table = {}
+    frame = problem.designs(pd.DataFrame([c["design"] for c in todo]))
+    log.info("robustness: %d candidates x %d runs at random installation conditions, "
+             "tolerances and operating points", len(todo), n)
+    for c, r in zip(todo, robustness(frame, problem, n, table, problem.sc.seed,
+                                     **evaluate_options)):
+        c["verified"]["robustness"] = r
+    return n * len(todo)
+
+
+def _add_yields(wb, candidates: list[dict], problem: Problem) -> None:
     """The predicted tolerance yield of each verified-feasible candidate (surrogate Monte
     Carlo over the [tolerances] table at every envelope point)."""
-    from studies.analyses.common import settings
     from studies.analyses.tolerance import predicted_yield, tolerance_table
 
-    table, s = tolerance_table(), settings()
+    table, sc = tolerance_table(), problem.sc
     for c in candidates:
         if c["verified"]["feasible"]:
-            d = Design.from_dict({k: v for k, v in c["design"].items() if k not in OPERATING})
+            d = Design.from_dict({**problem.base.to_dict(), **c["design"]})
             c["verified"]["predicted_yield"] = predicted_yield(
-                wb, d, table, sc.yield_samples, sc.envelope, s.noise_limit_db, s.m_min,
-                sc.seed)
+                wb, d, table, sc.yield_samples, sc.envelope, problem.limits, sc.seed)
     log.info("tolerance yields of the feasible candidates: %s",
              [round(c["verified"].get("predicted_yield", float("nan")), 3) for c in candidates])
 
 
-def _recommend(candidates: list[dict], n_pts: int, min_yield: float = 0.0,
-               objective: str = "oaspl"):
-    """(recommended design, its verified figures, message): the best verified-feasible one
-    (with min_yield > 0: among those whose predicted tolerance yield reaches it)."""
+def binding_requirement(failures: list[list[str]]) -> str:
+    """The requirement most candidates fail, by the words of their failure sentences."""
+    counts = Counter()
+    for fails in failures:
+        hit = {label for f in fails for word, label in REQUIREMENTS if word in f}
+        counts.update(hit)
+    if not counts:
+        return "none"
+    label, k = counts.most_common(1)[0]
+    return f"{label} ({k} of {len(failures)} candidates fail it)"
+
+
+def _robust_rank(c: dict) -> tuple:
+    """Rank of a feasible candidate: never hard-excited in the robustness run first, then
+    its verified objective."""
+    r = c["verified"].get("robustness") or {}
+    return (r.get("hard_excited", 0) > 0, c["verified"]["objective_db"])
+
+
+def _recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
+    """(recommended design, its verified figures, compromise, message)."""
+    sc, n_pts = problem.sc, problem.sc.envelope.n
     ok = [c for c in candidates if c["verified"]["feasible"]]
-    if min_yield > 0:
-        ok = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= min_yield]
+    if sc.min_yield > 0:
+        ok = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
     if not ok:
-        why = (f" with a predicted tolerance yield of at least {min_yield:g}"
-               if min_yield > 0 else "")
-        return None, None, (
-            f"none of the {len(candidates)} predicted-feasible candidates held up in the "
-            f"physics{why} (margin, self- or hard excitation, failed points or yield); nothing "
-            "is recommended: more trials, a larger top_k, a lower min_yield or "
-            "margin_source='surrogate' with a larger k_std")
-    best = min(ok, key=lambda c: c["verified"]["objective_db"])
+        return (None, None, *_compromise(candidates, trials, problem))
+    best = min(ok, key=_robust_rank)
     v = best["verified"]
+    objective = parse_objective(sc.objective).text
     level = ("" if objective == "oaspl" else
              f"objective {objective} {v['objective_db']:.1f} dB (run from rest), ")
+    lim = problem.limits
+    quiet = ("" if not np.isfinite(lim.noise_limit_db) or v["worst_oaspl_db"]
+             <= lim.noise_limit_db else f" (NOT quiet by the spec's "
+             f"{lim.noise_limit_db:.1f} dB)")
+    robust = v.get("robustness")
+    rob = (f"; at {robust['samples']} random installations, tolerances and operating points "
+           f"worst {robust['worst_db']:.1f} dB, hard-excited {robust['hard_excited']} times"
+           if robust and robust.get("worst_db") is not None else "")
     msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
-           f"{v['worst_oaspl_db']:.1f} dB (both attractors), minimum margin "
-           f"{v['min_margin']:.4f}, hard-excited at none of {n_pts} envelope points "
-           f"({len(ok)} of {len(candidates)} candidates verified feasible)")
-    geometry = {k: v for k, v in best["design"].items() if k not in OPERATING}
-    return Design.from_dict(geometry), {**v, "trial": best["trial"]}, msg
+           f"{v['worst_oaspl_db']:.1f} dB (both attractors){quiet}, in spec: p_in "
+           f"{v['p_in_min_mpa']:.2f}-{v['p_in_max_mpa']:.2f} MPa over the envelope, stroke "
+           f"reserve {v['stroke_reserve_rated']:.2f} at rated flow, cracking "
+           f"{v['cracking_pressure_mpa']:.2f} MPa"
+           + (f", opening overshoot {v['overshoot_pct']:.0f} % settling in "
+              f"{v['settling_ms']:.1f} ms" if "overshoot_pct" in v else "")
+           + f"; self-excited at {v['self_excited_points']} and hard-excited at none of "
+           f"{n_pts} envelope points{rob} ({len(ok)} of {len(candidates)} candidates verified "
+           "feasible)")
+    geometry = {k: val for k, val in {**problem.base.to_dict(), **best["design"]}.items()
+                if k not in OPERATING}
+    return Design.from_dict(geometry), {**v, "trial": best["trial"]}, None, msg
+
+
+def _compromise(candidates, trials, problem):
+    """(compromise, message) when no verified candidate holds the spec."""
+    if not candidates:
+        best_v = trials["violation"].min() if len(trials) else float("nan")
+        return None, (f"no design was scored in {len(trials)} trials: the smallest "
+                      f"static-spec violation was {best_v:.3g}; relax [spec], widen the space "
+                      "or search more parameters. Nothing is recommended.")
+    fails = [c["verified"]["failures"] for c in candidates]
+    best = min(candidates, key=lambda c: (len(c["verified"]["failures"]),
+                                          c["verified"]["objective_db"] or 1e9))
+    binding = binding_requirement(fails)
+    pred = sum(c["predicted"]["feasible"] for c in candidates)
+    msg = (f"no verified design holds the spec: {pred} of the {len(candidates)} verified "
+           f"candidates were predicted feasible. The binding requirement is {binding}. Best "
+           f"compromise: trial {best['trial']} ("
+           + "; ".join(best["verified"]["failures"][:4]) + "). Nothing is recommended: relax "
+           "[spec] there, search more parameters or widen the space.")
+    return best, msg
 
 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:

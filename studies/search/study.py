@@ -13,7 +13,6 @@ from rom.artifacts import artifacts_dir, safe_name, writer_lock
 from rom.console import Progress
 from rom.errors import WorkbenchError
 from studies.search.config import SearchConfig
-from studies.search.problem import constraint_values, score_surrogate
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +35,8 @@ def study_lock(name: str):
                        f"study {name!r}")
 
 
-def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict | None = None):
+def open_study(name: str, sc: SearchConfig, key: str, storage: str = "",
+               extra_attrs: dict | None = None):
     """Create or resume the study; a study made for another problem is refused. Trials left
     RUNNING by a search that died are marked FAIL (call it holding `study_lock`)."""
     import optuna
@@ -46,7 +46,7 @@ def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict
     safe_name(name, "study name")
     where = storage or str(journal_path(name))
     directions = ["minimize", "minimize"] if sc.multi_objective else ["minimize"]
-    sampler = optuna.samplers.TPESampler(seed=sc.seed)
+    sampler = optuna.samplers.TPESampler(seed=sc.seed, multivariate=True)
     try:
         if storage:
             store = storage
@@ -59,15 +59,15 @@ def open_study(name: str, sc: SearchConfig, storage: str = "", extra_attrs: dict
         kind = "storage URL" if storage else "study journal"
         raise SearchError(f"cannot open study {name!r} from the {kind} {where} "
                           f"({type(exc).__name__}: {str(exc).splitlines()[0][:300]})") from None
-    key = study.user_attrs.get("problem_key")
-    if key is None:
-        study.set_user_attr("problem_key", sc.problem_key())
+    stored = study.user_attrs.get("problem_key")
+    if stored is None:
+        study.set_user_attr("problem_key", key)
         for k, v in (extra_attrs or {}).items():
             study.set_user_attr(k, v)
-    elif key != sc.problem_key():
-        raise SearchError(f"study {name!r} exists for a different problem (key {key} != "
-                          f"{sc.problem_key()}); name another study (--study NEW, or "
-                          "study=...) or restore the [search] settings it was made with")
+    elif stored != key:
+        raise SearchError(f"study {name!r} exists for a different problem (key {stored} != "
+                          f"{key}); name another study (--study NEW, or study=...) or "
+                          "restore the [search] and [spec] settings it was made with")
     if not storage:
         _fail_stale_trials(study)
     return study
@@ -87,33 +87,37 @@ def _fail_stale_trials(study) -> int:
     return len(stale)
 
 
-def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None = None) -> int:
+def run_trials(wb, study, problem, progress: bool | None = None) -> int:
     """Run trials until the study holds sc.n_trials finished ones (a resumed study continues);
-    returns how many ran now."""
+    returns how many ran now. A search of sweep_max_parameters parameters or fewer is a grid
+    sweep instead, scored in one batch and stored as the study's trials."""
     import optuna
 
+    sc, bounds = problem.sc, problem.bounds
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if len(sc.parameters) <= sc.sweep_max_parameters:
+        return 0 if done else _sweep(wb, study, problem)
     todo = sc.n_trials - len(done)
     if todo <= 0:
         return 0
     if not done and sc.prescreen > 0:
-        _enqueue_prescreened(wb, study, sc, bounds)
+        _enqueue_prescreened(wb, study, problem)
 
     best = {"db": float("inf"), "feasible": 0}
 
     def objective(trial):
         g = {p: trial.suggest_float(p, *bounds[p]) for p in sc.parameters}
-        s = score_surrogate(wb, pd.DataFrame([g]), sc).iloc[0]
-        c = constraint_values(s["min_margin"], s["p_in_rated_mpa"], sc, s["max_p_hard"])
+        s = problem.score(wb, pd.DataFrame([g]))
+        c = problem.constraints(s).iloc[0]
+        s = s.iloc[0]
         for k, v in c.items():
             trial.set_constraint(k, float(v))
-        if all(v <= 0 for v in c.values()):
+        if (c <= 0).all():
             best["feasible"] += 1
             best["db"] = min(best["db"], float(s["objective_db"]))
-        for k in ("min_margin", "p_in_rated_mpa", "max_p_hard", "usable"):
-            trial.set_user_attr(k, float(s[k]) if k != "usable" else bool(s[k]))
+        _set_attrs(trial, s)
         if sc.multi_objective:
-            return float(s["objective_db"]), float(s["dp_rated_mpa"])
+            return float(s["objective_db"]), float(s["p_in_spread_mpa"])
         return float(s["objective_db"])
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -129,28 +133,87 @@ def run_trials(wb, study, sc: SearchConfig, bounds: dict, progress: bool | None 
     return todo
 
 
-def _enqueue_prescreened(wb, study, sc: SearchConfig, bounds: dict) -> None:
-    """Score a seeded LHS of candidates with the surrogate (batched) and start the study from
-    the best feasible ones (or the closest to feasible)."""
+USER_ATTRS = ("min_margin", "p_in_rated_mpa", "p_in_min_mpa", "p_in_max_mpa",
+              "stroke_reserve_rated", "cracking_pressure_mpa", "max_p_hard", "violation")
+
+
+def _set_attrs(trial, s) -> None:
+    for k in USER_ATTRS:
+        trial.set_user_attr(k, float(s[k]))
+    trial.set_user_attr("in_static_spec", bool(s["static_ok"]))
+
+
+def _sweep(wb, study, problem) -> int:
+    """A grid over the searched parameters (sweep_points each), scored in one batch and
+    added to the study as completed trials (with their constraints)."""
+    import itertools
+
+    import optuna
+
+    sc, bounds = problem.sc, problem.bounds
+    axes = [np.linspace(*bounds[p], sc.sweep_points) for p in sc.parameters]
+    geoms = pd.DataFrame(list(itertools.product(*axes)), columns=list(sc.parameters))
+    log.info("sweep: %d grid points of %s x %d envelope points", len(geoms),
+             list(sc.parameters), sc.envelope.n)
+    s = problem.score(wb, geoms)
+    c = problem.constraints(s)
+    dist = {p: optuna.distributions.FloatDistribution(*bounds[p]) for p in sc.parameters}
+    trials = []
+    for i in range(len(geoms)):
+        values = [float(s["objective_db"].iloc[i])]
+        if sc.multi_objective:
+            values.append(float(s["p_in_spread_mpa"].iloc[i]))
+        t = optuna.trial.create_trial(
+            params={p: float(geoms[p].iloc[i]) for p in sc.parameters}, distributions=dist,
+            values=values, constraints={k: float(v) for k, v in c.iloc[i].items()},
+            user_attrs={**{k: float(s[k].iloc[i]) for k in USER_ATTRS},
+                        "in_static_spec": bool(s["static_ok"].iloc[i])})
+        trials.append(t)
+    study.add_trials(trials)
+    log.info("sweep: %d of %d grid points predicted feasible", int(s["feasible"].sum()),
+             len(geoms))
+    return len(trials)
+
+
+def _enqueue_prescreened(wb, study, problem) -> None:
+    """A seeded LHS of `prescreen` candidates against the static spec (exact equilibria,
+    cheap); the statically feasible ones ranked by the exact linear analysis' instability
+    (Problem.instability); the best `prescreen_scored` scored on the surrogate (batched); the
+    best `enqueue` of those (or, with none feasible, the closest to feasible) start the
+    study."""
     from scipy.stats import qmc
 
+    from studies.spec import static_check, static_constraints
+
+    sc, bounds = problem.sc, problem.bounds
     u = qmc.LatinHypercube(d=len(sc.parameters), rng=np.random.default_rng(sc.seed)).random(
         sc.prescreen)
     geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
                           for j, p in enumerate(sc.parameters)})
-    log.info("prescreen: scoring %d candidates x %d envelope points on the surrogate",
-             sc.prescreen, sc.envelope.n)
-    s = score_surrogate(wb, geoms, sc)
-    viol = (s["min_margin"].rsub(sc.m_min).clip(lower=0)
-            + (s["max_p_hard"] - sc.p_hard_max).clip(lower=0))
-    order = np.lexsort((s["objective_db"].to_numpy(), viol.to_numpy()))
-    for i in order[:sc.enqueue]:
-        study.enqueue_trial({p: float(geoms[p][i]) for p in sc.parameters})
-    log.info("prescreen: %d candidates, %d predicted feasible; enqueued %d", sc.prescreen,
-             int((viol == 0).sum()), min(sc.enqueue, len(order)))
+    static = static_check(problem.designs(geoms), sc.envelope, problem.limits,
+                          with_text=False)
+    viol = pd.DataFrame(static_constraints(static, problem.limits)).clip(lower=0).sum(
+        axis=1).to_numpy()
+    ok = np.flatnonzero(viol == 0)
+    rank = np.full(len(geoms), np.inf)
+    if ok.size:
+        rank[ok] = problem.instability(geoms.iloc[ok])
+    order = np.lexsort((rank, viol))
+    pick = order[:max(sc.prescreen_scored, sc.enqueue)]
+    log.info("prescreen: %d candidates, %d in the static spec; the %d least unstable (exact "
+             "linear analysis) scored on the surrogate (x %d envelope points)", sc.prescreen,
+             ok.size, len(pick), sc.envelope.n)
+    s = problem.score(wb, geoms.iloc[pick].reset_index(drop=True))
+    best = np.lexsort((s["objective_db"].to_numpy(), s["violation"].to_numpy()))
+    for i in best[:sc.enqueue]:
+        study.enqueue_trial({p: float(geoms[p].iloc[pick[i]]) for p in sc.parameters})
+    log.info("prescreen: %d predicted feasible of %d scored; enqueued %d, best predicted "
+             "%.1f dB", int(s["feasible"].sum()), len(pick), min(sc.enqueue, len(best)),
+             float(s["objective_db"].iloc[best[0]]) if len(best) else float("nan"))
 
 
 def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
+    """The completed trials: parameters, objective(s), the stored figures, feasibility."""
     import optuna
 
     rows = []
@@ -161,11 +224,8 @@ def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
         cons = list(cons.values()) if isinstance(cons, dict) else list(cons)
         rows.append({"trial": t.number, **t.params,
                      "objective_db": t.values[0],
-                     "dp_rated_mpa": t.values[1] if len(t.values) > 1 else np.nan,
-                     "min_margin": t.user_attrs.get("min_margin", np.nan),
-                     "p_in_rated_mpa": t.user_attrs.get("p_in_rated_mpa", np.nan),
-                     "max_p_hard": t.user_attrs.get("max_p_hard", np.nan),
+                     "p_in_spread_mpa": t.values[1] if len(t.values) > 1 else np.nan,
+                     **{k: t.user_attrs.get(k, np.nan) for k in USER_ATTRS},
+                     "in_static_spec": bool(t.user_attrs.get("in_static_spec", False)),
                      "feasible": bool(cons) and all(c <= 0 for c in cons)})
     return pd.DataFrame(rows)
-
-

@@ -59,3 +59,8 @@ class SpecConfig(Section):
                               "envelope point (with the function held, few designs can; the "
                               "self-excited points are always counted)", "bool")
     m_min: float = _f(0.0, "the margin require_stable asks for", "-", ge=-1, le=1)
+
+
+def spec_config(cfg) -> SpecConfig:
+    """[spec] of a loaded config."""
+    return SpecConfig.parse(cfg.extra.get("spec", {}))
