@@ -72,10 +72,10 @@ class SearchConfig(Section):
                     le=200)
     min_distance: float = _f(0.05, "candidates this far apart (unit cube, inf-norm)", "-",
                              ge=0, le=1)
-    prescreen: int = _f(4000, "LHS candidates checked against the static spec (exact, cheap) "
+    prescreen: int = _f(20000, "LHS candidates checked against the static spec (exact, cheap) "
                         "before the trials; the feasible ones are scored on the surrogate",
                         "count", ge=0, le=1_000_000)
-    prescreen_scored: int = _f(400, "of the statically feasible prescreen candidates, how "
+    prescreen_scored: int = _f(200, "of the statically feasible prescreen candidates, how "
                                "many the surrogate scores", "count", ge=0, le=100_000)
     enqueue: int = _f(10, "the best prescreened candidates that start the study", "count",
                       ge=0, le=10_000)
