@@ -1,55 +1,88 @@
-"""Configuration: TOML files override defaults held in frozen dataclasses; unknown keys are
-errors, raised before any work starts."""
+"""The sections data generation owns: [dataset], [simulation] and [space] (the design space:
+a range or a fixed value per public parameter). The loader is rom.config's; it is re-exported
+here for existing code (`from data_gen import load_config`)."""
 
 from __future__ import annotations
 
 import dataclasses
-import re
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Literal
+
+from pydantic import Field, field_validator
 
 from rom.artifacts import safe_name
+from rom.config.loader import Config, default_config_text, load_config, split_assignments
+from rom.config.section import Section
 from rom.design import (
     FIELD_BY_NAME,
     NUMERIC_FIELDS,
     Design,
     closest_name,
     validation_messages,
-    with_suggestions,
 )
 from rom.errors import ConfigError
 
-# The embedded defaults ship inside the package (`poppet config` prints them).
-DEFAULT_CONFIG_NAME = "default.toml"
+
+def _f(default, description: str, unit: str = "-", **bounds):
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
-def default_config_text() -> str:
-    """The embedded default config (package data), as text."""
-    return resources.files("rom.config").joinpath(DEFAULT_CONFIG_NAME).read_text(
-        encoding="utf-8")
+class DatasetConfig(Section):
+    """The dataset `poppet dataset` writes (make dataset N=... SEED=... NAME=...)."""
+
+    section: ClassVar[str] = "dataset"
+    order: ClassVar[int] = 10
+
+    name: str = _f("default", "dataset name: $ARTIFACTS_DIR/datasets/<name>/", "name")
+    n: int = _f(4000, "training designs", "count", ge=1, le=10_000_000)
+    holdout_fraction: float = _f(0.25, "holdout size as a fraction of n, drawn with its own "
+                                 "seed", "-", ge=0, lt=1)
+    seed: int = _f(0, "sampling seed of the training designs", "-", ge=0, le=2**32 - 1)
+    holdout_seed: int = _f(1000, "sampling seed of the holdout", "-", ge=0, le=2**32 - 1)
+    chunk_size: int = _f(500, "designs per task and Parquet part", "count", ge=1,
+                         le=1_000_000)
+    scheduler: str = _f("", "'' = a LocalCluster on this machine; 'tcp://host:port' = an "
+                        "existing Dask scheduler", "URL")
+    workers: int = _f(0, "LocalCluster worker processes; 0 = one per core", "count", ge=0,
+                      le=1024)
+    in_process: bool = _f(False, "true = no Dask at all", "bool")
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        safe_name(v, "[dataset] name")
+        return v
+
+    @field_validator("scheduler")
+    @classmethod
+    def _scheduler(cls, v):
+        if v and "://" not in v:
+            raise ValueError("an address such as tcp://host:8786, or '' for a LocalCluster")
+        return v
 
 
-@dataclass(frozen=True)
-class DatasetConfig:
-    name: str = "default"
-    n: int = 4000
-    holdout_fraction: float = 0.25
-    seed: int = 0
-    holdout_seed: int = 1000
-    chunk_size: int = 500
-    scheduler: str = ""
-    workers: int = 0
-    in_process: bool = False
+class SimulationConfig(Section):
+    """How every design of a dataset is simulated (rom.evaluate)."""
 
+    section: ClassVar[str] = "simulation"
+    order: ClassVar[int] = 11
 
-@dataclass(frozen=True)
-class SimulationConfig:
-    method: str = "fast"
-    t_end_s: float = 0.2
-    free_run_s: float = 0.05
+    method: Literal["fast", "reference"] = _f("fast", "'fast' (compiled ROS34PW2) or "
+                                              "'reference' (scipy LSODA)", "name")
+    t_end_s: float = _f(0.2, "end of the run from rest (metrics over its second half)", "s",
+                        ge=0.002, le=10)
+    free_run_s: float = _f(0.05, "ripple-free continuation that decides self_excited", "s",
+                           ge=0.02, le=10)
+
+    def cross_check(self, cfg) -> None:
+        from rom.evaluation import check_run_options
+        from rom.physics.acoustics import SAMPLE_RATE_HZ
+
+        try:
+            check_run_options(self.t_end_s, SAMPLE_RATE_HZ, cfg.dataset.chunk_size,
+                              self.free_run_s)
+        except ValueError as exc:
+            raise ConfigError(f"[simulation]/[dataset]: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -61,12 +94,31 @@ class ParamRange:
     log: bool = False
 
 
+DEFAULT_SPACE: dict[str, Any] = {
+    "orifice_diameter_mm": {"lo": 1.0, "hi": 3.0}, "seat_diameter_mm": {"lo": 4.0, "hi": 6.0},
+    "cone_half_angle_deg": {"lo": 20.0, "hi": 45.0},
+    "spool_diameter_mm": {"lo": 7.0, "hi": 10.0}, "spool_mass_g": {"lo": 4.0, "hi": 12.0},
+    "spring_rate_n_per_mm": {"lo": 4.0, "hi": 12.0},
+    "spring_preload_mm": {"lo": 2.0, "hi": 4.0}, "max_stroke_mm": {"lo": 0.5, "hi": 1.5},
+    "radial_clearance_um": {"lo": 4.0, "hi": 8.0}, "guide_length_mm": {"lo": 3.0, "hi": 8.0},
+    "damping_length_mm": {"lo": 2.0, "hi": 10.0}, "inlet_volume_cm3": {"lo": 4.0, "hi": 15.0},
+    "flow_lpm": {"lo": 2.0, "hi": 12.0}, "tank_pressure_mpa": {"lo": 0.3, "hi": 0.7},
+    "fluid_temp_c": {"lo": 0.0, "hi": 80.0}, "bulk_modulus_mpa": {"lo": 800.0, "hi": 1600.0},
+    "ripple_pct": {"lo": 0.5, "hi": 5.0}, "ripple_freq_hz": {"lo": 400.0, "hi": 800.0},
+    "orifice_count": 4, "spool_top_volume_cm3": 0.05, "return_volume_cm3": 10.0,
+    "return_line_diameter_mm": 6.0, "return_line_length_m": 2.0}
+
+
 @dataclass(frozen=True)
 class DesignSpace:
-    """Sampled ranges and fixed values, by public parameter name."""
+    """The design space: per public parameter a range { lo, hi, log = false } or a fixed
+    value; what a config lists replaces that parameter's default, parameters in neither keep
+    their nominal value (PHYSICS.md §5)."""
 
     ranges: dict[str, ParamRange] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
+    section: ClassVar[str] = "space"
+    order: ClassVar[int] = 12
 
     @property
     def names(self) -> list[str]:
@@ -77,38 +129,25 @@ class DesignSpace:
         out.update(self.fixed)
         return out
 
+    @classmethod
+    def parse(cls, raw: dict | None) -> DesignSpace:
+        """The default space with the raw [space] table's entries over it, parameter by
+        parameter (a range samples it, a value fixes it)."""
+        if raw is not None and not isinstance(raw, dict):
+            raise ConfigError(f"[space] must be a table of parameters, got {raw!r}")
+        return parse_space({**DEFAULT_SPACE, **(raw or {})})
 
-@dataclass(frozen=True)
-class Config:
-    dataset: DatasetConfig = DatasetConfig()
-    simulation: SimulationConfig = SimulationConfig()
-    space: DesignSpace = DesignSpace()
-    extra: dict[str, Any] = field(default_factory=dict)  # sections owned by `training`
+    def cross_check(self, cfg) -> None:
+        pass
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"dataset": dataclasses.asdict(self.dataset),
-                "simulation": dataclasses.asdict(self.simulation),
-                "space": self.space.to_dict(), **self.extra}
-
-
-def typed_section(section: str, cls, values: dict[str, Any]):
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(values) - set(known)
-    if unknown:
-        raise ConfigError(f"unknown key(s) {with_suggestions(sorted(unknown), known)} in "
-                          f"[{section}]; "
-                          f"valid keys: {sorted(known)}")
-    default = cls()
-    out = {}
-    for k, v in values.items():
-        want = type(getattr(default, k))
-        if want is float and isinstance(v, int) and not isinstance(v, bool):
-            v = float(v)
-        if not isinstance(v, want) or (want is int and isinstance(v, bool)) or (
-                want is float and isinstance(v, bool)):
-            raise ConfigError(f"[{section}] {k} = {v!r} must be of type {want.__name__}")
-        out[k] = v
-    return dataclasses.replace(default, **out)
+    @classmethod
+    def documented(cls) -> list[tuple[str, Any, str]]:
+        out = []
+        for k, v in DEFAULT_SPACE.items():
+            f = FIELD_BY_NAME[k]
+            kind = "sampled" if isinstance(v, dict) else "fixed"
+            out.append((k, v, f"{kind}: {f.description} [{f.unit}]"))
+        return out
 
 
 def parse_space(table: dict[str, Any]) -> DesignSpace:
@@ -161,87 +200,6 @@ def _check_value(name, value, fs) -> None:
         raise ConfigError(f"[space] {name} = {value:g}: {msg}")
 
 
-def _apply_set(raw: dict[str, Any], assignment: str) -> None:
-    """Apply one `section.key=value` override (value parsed as TOML, else a string)."""
-    if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
-        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
-    path, text = assignment.split("=", 1)
-    try:
-        value = tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = text
-    *sections, key = path.strip().split(".")
-    node = raw
-    for s in sections:
-        node = node.setdefault(s, {})
-        if not isinstance(node, dict):
-            raise ConfigError(f"--set {assignment!r}: {s} is not a section")
-    node[key] = value
-
-
-# A new assignment starts where whitespace (or ';') is followed by `section.key=`.
-_ASSIGNMENT_START = re.compile(r"(?:\s*;\s*|\s+)(?=[A-Za-z_][\w-]*(?:\.[\w-]+)+\s*=)")
-
-
-def split_assignments(text: str) -> list[str]:
-    """Split `SET="a.b=1 c.d={ lo = 1, hi = 2 }"` into its `section.key=value` assignments.
-
-    A value may contain spaces (an inline table, a list); a new assignment starts only at a
-    dotted key followed by '='. ';' also separates."""
-    parts = _ASSIGNMENT_START.split(text.strip().strip(";"))
-    return [p.strip() for p in parts if p.strip()]
-
-
-def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
-    """Read the TOML config (default: the embedded data_gen/default.toml), apply --set
-    overrides, validate."""
-    if path:
-        path = Path(path)
-        if not path.exists():
-            raise ConfigError(f"config file {path.resolve()} does not exist")
-        if not path.is_file():
-            raise ConfigError(f"config file {path.resolve()} is not a file")
-    try:
-        if path:
-            text = path.read_text()
-        else:
-            text, path = default_config_text(), Path("<embedded default.toml>")
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"config file {path} is not UTF-8 text (a binary file?)") from None
-    except OSError as exc:
-        raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
-    for assignment in overrides or []:
-        _apply_set(raw, assignment)
-    known = {"dataset", "simulation", "space", "training", "search", "nightly", "analyses",
-             "tolerances", "spec"}
-    unknown = set(raw) - known
-    if unknown:
-        raise ConfigError(f"unknown section(s) {sorted(unknown)} in {path}; valid: "
-                          f"{sorted(known)}")
-    ds = typed_section("dataset", DatasetConfig, raw.get("dataset", {}))
-    sim = typed_section("simulation", SimulationConfig, raw.get("simulation", {}))
-    for k, v in (("n", ds.n), ("chunk_size", ds.chunk_size)):
-        if v < 1:
-            raise ConfigError(f"[dataset] {k} = {v} must be at least 1")
-    if not 0 <= ds.holdout_fraction < 1:
-        raise ConfigError(f"[dataset] holdout_fraction = {ds.holdout_fraction} must be in [0, 1)")
-    if sim.method not in ("fast", "reference"):
-        raise ConfigError(f"[simulation] method = {sim.method!r} must be 'fast' or 'reference'")
-    from rom.evaluation import check_run_options
-    from rom.physics.acoustics import SAMPLE_RATE_HZ
-
-    try:
-        check_run_options(sim.t_end_s, SAMPLE_RATE_HZ, ds.chunk_size, sim.free_run_s)
-    except ValueError as exc:
-        raise ConfigError(f"[simulation]/[dataset]: {exc}") from None
-    try:
-        safe_name(ds.name, "[dataset] name")
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    space = parse_space(raw.get("space", {}))
-    extra = {k: raw[k] for k in ("training", "search", "nightly", "analyses", "tolerances",
-                                 "spec") if k in raw}
-    return Config(ds, sim, space, extra)
+__all__ = ["Config", "ConfigError", "DatasetConfig", "DesignSpace", "ParamRange",
+           "SimulationConfig", "default_config_text", "load_config", "parse_space",
+           "split_assignments"]

@@ -3,7 +3,6 @@ one Parquet part per chunk, resume what is missing."""
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import logging
@@ -15,10 +14,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from data_gen.config import Config, SimulationConfig
+from data_gen.config import SimulationConfig
 from data_gen.sampling import sample_designs
 from data_gen.store import SPLITS, DatasetConflict, DatasetError, DatasetStore, units_of
 from rom.artifacts import artifacts_origin, code_version
+from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
 from rom.evaluation import OUTPUT_COLUMNS, evaluate
@@ -32,7 +32,7 @@ def fingerprint(cfg: Config) -> str:
     ds = cfg.dataset
     key = {"n": ds.n, "holdout_fraction": ds.holdout_fraction, "seed": ds.seed,
            "holdout_seed": ds.holdout_seed, "chunk_size": ds.chunk_size,
-           "space": cfg.space.to_dict(), "simulation": dataclasses.asdict(cfg.simulation)}
+           "space": cfg.space.to_dict(), "simulation": cfg.simulation.to_dict()}
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -49,23 +49,6 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
     "where": """examples:
   poppet where                        # ./artifacts of this folder, or $ARTIFACTS_DIR
   ARTIFACTS_DIR=/data/poppet poppet where""",
-    "check": """examples:
-  poppet check nominal
-  poppet check artifacts/search/<study>/recommended.toml --flow 2 7 12 --temp 40""",
-    "compare": """examples:
-  poppet compare nominal orifice_diameter_mm=2.5 artifacts/search/<study>/recommended.toml""",
-    "map": """examples:
-  poppet map orifice_diameter_mm flow_lpm                 # the paper's map, exact ROM
-  poppet map spring_rate_n_per_mm inlet_volume_cm3 --base my.toml --source surrogate""",
-    "sensitivity": """examples:
-  poppet sensitivity                                      # Sobol, n = 512
-  poppet sensitivity --method morris --n 50 --target p_hard""",
-    "spectrum": """examples:
-  poppet spectrum nominal
-  poppet spectrum orifice_diameter_mm=2.5,flow_lpm=7 --name cockpit-2.5mm""",
-    "tolerance": """examples:
-  poppet tolerance nominal --flow 7 --temp 38 --ripple 600 --n 1000 --verify 50
-  poppet tolerance artifacts/search/<study>/recommended.toml""",
     "describe": """examples:
   poppet describe design              # every design parameter: unit, nominal, valid range
   poppet describe outputs             # every output column of evaluate() and the dataset
@@ -87,13 +70,21 @@ DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write),
                "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
 
 
-def _analysis_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--flow", type=float, nargs="+", metavar="LPM",
-                   help="envelope flows (default: the search envelope)")
-    p.add_argument("--temp", type=float, nargs="+", metavar="DEGC", help="envelope temperatures")
-    p.add_argument("--ripple", type=float, nargs="+", metavar="HZ",
-                   help="envelope ripple frequencies")
-    p.add_argument("--name", help="report folder name under analyses/ (default kind-time)")
+COMMAND_GROUP = "poppet_workbench.commands"
+
+
+def application_commands() -> list:
+    """The subcommands the applications declare (entry points COMMAND_GROUP, each a
+    rom.console.Command), in their registration order."""
+    from importlib.metadata import entry_points
+
+    return [ep.load() for ep in entry_points(group=COMMAND_GROUP)]
+
+
+def _run_command(cmd):
+    def run(args):
+        return cmd.run(args)
+    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -108,9 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="no progress bar or progress lines")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def add(name: str, helptext: str, fn):
+    def add(name: str, helptext: str, fn, examples: str | None = None):
         p = sub.add_parser(name, help=helptext, description=helptext,
-                           epilog=EXAMPLES.get(name),
+                           epilog=examples or EXAMPLES.get(name),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         p.set_defaults(fn=fn)
         return p
@@ -163,9 +154,11 @@ def build_parser() -> argparse.ArgumentParser:
             commands.bench)
     p.add_argument("args", nargs=argparse.REMAINDER, help="passed to each benchmark")
 
-    p = add("config", "print the config in effect (the embedded defaults unless --config)",
+    p = add("config", "print the config: every key with its default, unit and meaning (or, "
+            "with --config/--set/--json, the resolved values as JSON); checks it",
             commands.config)
     _config_options(p)
+    p.add_argument("--json", action="store_true", help="the resolved values as JSON")
 
     p = add("describe", "the design parameters or the output columns, with units and meaning",
             commands.describe)
@@ -176,47 +169,10 @@ def build_parser() -> argparse.ArgumentParser:
     add("where", "the folders the workbench reads and writes, and how they were chosen",
         commands.where)
 
-    p = add("check", "one design through the physics over the operating envelope: a verdict",
-            commands.check)
-    p.add_argument("design", help=DESIGN_HELP)
-    _analysis_options(p)
-    p = add("compare", "several designs side by side over the envelope, with their spectra",
-            commands.compare)
-    p.add_argument("designs", nargs="+", metavar="design", help=DESIGN_HELP)
-    _analysis_options(p)
-    p = add("map", "stability map of any two parameters (exact ROM, surrogate or physics)",
-            commands.stability_map)
-    p.add_argument("x", help="parameter on the x axis, e.g. orifice_diameter_mm")
-    p.add_argument("y", help="parameter on the y axis, e.g. flow_lpm")
-    p.add_argument("--base", default="nominal", help=f"the other parameters: {DESIGN_HELP}")
-    p.add_argument("--source", choices=["rom", "surrogate", "physics"], default="rom")
-    p.add_argument("--grid", type=int, nargs="+", default=[41], metavar="N",
-                   help="points per side (N, or NX NY); default 41")
-    p.add_argument("--x-range", type=float, nargs=2, metavar=("LO", "HI"))
-    p.add_argument("--y-range", type=float, nargs=2, metavar=("LO", "HI"))
-    p.add_argument("--name", help="report folder name under analyses/")
-    p = add("sensitivity", "global sensitivity (SALib Sobol or Morris) on the surrogate",
-            commands.sensitivity)
-    p.add_argument("--target", action="append", dest="targets", metavar="TARGET",
-                   help="stability_margin, oaspl_worst_db, p_hard, ... (repeatable; default "
-                        "stability_margin and oaspl_worst_db)")
-    p.add_argument("--method", choices=["sobol", "morris"], default="sobol")
-    p.add_argument("--n", type=int, default=512,
-                   help="Sobol base samples (a power of 2) or Morris trajectories")
-    p.add_argument("--name", help="report folder name under analyses/")
-    p = add("spectrum", "the predicted 1/3-octave spectrum of a design (intervals) against the "
-            "simulated one", commands.spectrum)
-    p.add_argument("design", help=DESIGN_HELP)
-    p.add_argument("--no-simulate", action="store_true", help="the prediction only")
-    p.add_argument("--name", help="report folder name under analyses/")
-    p = add("tolerance", "manufacturing-tolerance yield (Monte Carlo on the surrogate, "
-            "verified by the physics)", commands.tolerance)
-    p.add_argument("design", help=DESIGN_HELP)
-    p.add_argument("--n", type=int, help="Monte Carlo samples ([analyses] tolerance_samples)")
-    p.add_argument("--verify", type=int, help="samples re-run with the physics "
-                   "([analyses] verify_samples)")
-    p.add_argument("--noise-limit-db", type=float, help="[analyses] noise_limit_db")
-    _analysis_options(p)
+    for cmd in application_commands():  # declared by the packages that own them
+        p = add(cmd.name, cmd.help, _run_command(cmd), cmd.examples)
+        _config_options(p)
+        cmd.arguments(p)
     return ap
 
 
@@ -226,7 +182,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     configure_logging(logging.WARNING if args.quiet else logging.INFO)
     if hasattr(args, "sets"):
-        from data_gen.config import split_assignments
+        from rom.config import split_assignments
 
         args.set = [*split_assignments(args.sets), *args.set]
     try:

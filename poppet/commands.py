@@ -29,8 +29,8 @@ def _progress(args) -> bool | None:
 
 
 def dataset(args) -> int:
-    from data_gen.config import load_config
     from data_gen.generate import generate
+    from rom.config import load_config
 
     sets = _with(args.set, [("dataset.n", args.n), ("dataset.seed", args.seed),
                             ("dataset.workers", args.workers), ("dataset.name", args.name),
@@ -56,7 +56,7 @@ def dataset(args) -> int:
 
 
 def train(args) -> int:
-    from data_gen.config import load_config
+    from rom.config import load_config
     from training.train import train as run_train
 
     s = run_train(load_config(args.config, args.set), progress=_progress(args))
@@ -75,8 +75,8 @@ def train(args) -> int:
 
 
 def search(args) -> int:
-    from data_gen.config import load_config
-    from rom.workbench import Workbench
+    from rom import Workbench
+    from rom.config import load_config
     from studies.search import SearchInfeasible, optimize, search_config
     from studies.spec.config import spec_config
     from training.config import training_config
@@ -91,10 +91,13 @@ def search(args) -> int:
                              "append_verified": False if args.no_append else None})
     spec = spec_config(cfg)
     wb = Workbench.load(tc.model_name)
-    base = _design(args.base) if args.base else None
+    from studies.common import parse_design_arg
+
+    base = parse_design_arg(args.base) if args.base else None
     try:
         r = optimize(wb, n_trials=sc.n_trials, sc=sc, spec=spec, base=base,
-                     study=sc.study or None, storage=sc.storage,
+                     tolerances=dict(cfg.tolerances.table), study=sc.study or None,
+                     storage=sc.storage,
                      dataset=tc.dataset or cfg.dataset.name, progress=_progress(args))
     except SearchInfeasible as exc:
         print(f"search ended without a recommendation: {exc}", file=sys.stderr)
@@ -116,7 +119,7 @@ def search(args) -> int:
 
 
 def nightly(args) -> int:
-    from data_gen.config import load_config
+    from rom.config import load_config
     from training.config import training_config
     from training.nightly import nightly_dir, run_round
 
@@ -165,10 +168,10 @@ def bench(args) -> int:
 
 
 def config(args) -> int:
-    from data_gen.config import default_config_text, load_config
+    from rom.config import default_config_text, load_config
 
-    cfg = load_config(args.config, args.set)  # validates either way
-    if not args.config and not args.set:
+    cfg = load_config(args.config, args.set)  # validates either way: a typo is an error
+    if not args.config and not args.set and not args.json:
         print(default_config_text(), end="")
     else:
         print(json.dumps(cfg.to_dict(), indent=2))
@@ -206,116 +209,4 @@ def where(args) -> int:
                       ("paper", "`poppet paper` figures")):
         path = root / sub
         print(f"  {str(path):<60} {'exists' if path.exists() else 'absent'}  {what}")
-    return 0
-
-
-# ---- analyses -------------------------------------------------------------------------------
-def _design(text: str):
-    """A design argument: a .toml file, 'nominal', or k=v,k=v overrides."""
-    from rom.design import Design
-
-    if text == "nominal":
-        return Design()
-    if text.endswith(".toml") or Path(text).exists():
-        return text  # the analysis reads it and labels it by its file name
-    values = {}
-    for part in text.split(","):
-        key, sep, val = part.partition("=")
-        if not sep:
-            from rom.design import InvalidDesignError
-
-            raise InvalidDesignError(f"design {text!r}: expected a .toml file, 'nominal' or "
-                                     "key=value pairs separated by ','")
-        try:
-            values[key.strip()] = float(val) if key.strip() not in ("fluid", "flow_force") \
-                else val.strip()
-        except ValueError:
-            from rom.design import InvalidDesignError
-
-            raise InvalidDesignError(f"design {text!r}: {key}={val!r} is not a number") \
-                from None
-    return values
-
-
-def _envelope(args):
-    env = {k: v for k, v in (("flow_lpm", args.flow), ("fluid_temp_c", args.temp),
-                             ("ripple_freq_hz", args.ripple)) if v}
-    return env or None
-
-
-def _print_result(r) -> None:
-    print(text_table(r.table if r.kind == "compare" else pd.DataFrame([{
-        k: (v if not isinstance(v, (dict, tuple, list)) else
-            " - ".join(f"{x:.4g}" for x in v) if isinstance(v, tuple) else str(v))
-        for k, v in r.summary.items()}]).T.reset_index().set_axis(["figure", "value"], axis=1),
-        ".4g"))
-    if r.folder:
-        print(f"  report: {r.folder / 'report.md'}")
-
-
-def check(args) -> int:
-    from studies.analyses import check as run
-
-    _print_result(run(_design(args.design), _envelope(args), name=args.name))
-    return 0
-
-
-def compare(args) -> int:
-    from studies.analyses import compare as run
-
-    _print_result(run([_design(d) for d in args.designs], _envelope(args), name=args.name))
-    return 0
-
-
-def stability_map(args) -> int:
-    from studies.analyses import stability_map as run
-
-    wb = None
-    if args.source == "surrogate":
-        from rom.workbench import Workbench
-
-        wb = Workbench.load()
-    grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
-    r = run(args.x, args.y, _design(args.base), args.source, grid, x_range=args.x_range,
-            y_range=args.y_range, wb=wb, name=args.name)
-    _print_result(r)
-    return 0
-
-
-def sensitivity(args) -> int:
-    from rom.workbench import Workbench
-    from studies.analyses import sensitivity as run
-
-    targets = args.targets or ("stability_margin", "oaspl_worst_db")
-    r = run(Workbench.load(), targets, args.method, args.n, name=args.name)
-    key = "ST" if args.method == "sobol" else "mu_star"
-    print(f"{r.summary['surrogate_calls']:,} surrogate calls in {r.summary['seconds']} s")
-    for t in r.table["target"].unique():
-        sub = r.table[r.table["target"] == t].head(6).drop(columns="target")
-        print(f"{t} (top 6 by {key}):")
-        print(text_table(sub, ".3g"))
-    print(f"  report: {r.folder / 'report.md'}")
-    return 0
-
-
-def spectrum(args) -> int:
-    from rom.workbench import Workbench
-    from studies.analyses import spectrum as run
-
-    r = run(Workbench.load(), _design(args.design), simulate=not args.no_simulate,
-            name=args.name)
-    for k, v in r.summary.items():
-        print(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
-    print(text_table(r.table, ".1f"))
-    print(f"  report: {r.folder / 'report.md'}")
-    return 0
-
-
-def tolerance(args) -> int:
-    from rom.workbench import Workbench
-    from studies.analyses import tolerance as run
-
-    r = run(Workbench.load(), _design(args.design), n=args.n, envelope=_envelope(args),
-            noise_limit_db=args.noise_limit_db, verify=args.verify, name=args.name)
-    _print_result(r)
     return 0

@@ -6,6 +6,8 @@ from __future__ import annotations
 import logging
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import pandas as pd
 
@@ -27,13 +29,19 @@ def configure_logging(level: int = logging.INFO) -> None:
     root.addHandler(handler)
     root.setLevel(level)
     quiet_noisy_loggers()
-    try:
-        import optuna
-    except ImportError:
-        return
+    if "optuna" in sys.modules:  # otherwise the search routes it when it imports optuna
+        route_optuna_logging()
+
+
+def route_optuna_logging() -> None:
+    """Optuna's lines through the root logger (its own handler off), warnings only: the
+    per-trial lines are the search's bar / progress log. Called where optuna is imported,
+    so that other commands do not pay for importing it."""
+    import optuna
+
     optuna.logging.disable_default_handler()
     optuna.logging.enable_propagation()
-    optuna.logging.set_verbosity(logging.WARNING)  # per-trial lines: the bar / progress log
+    optuna.logging.set_verbosity(logging.WARNING)
 
 
 def quiet_noisy_loggers() -> None:
@@ -144,3 +152,17 @@ def _is_terminal(stream) -> bool:
         return stream.isatty()
     except (AttributeError, ValueError):
         return False
+
+
+@dataclass(frozen=True)
+class Command:
+    """A `poppet` subcommand an application declares (entry point group
+    `poppet_workbench.commands`): its name, one-line help, examples, how it adds its
+    arguments to an argparse parser, and what it runs (returning the exit code). The CLI
+    adds --config/--set to every one."""
+
+    name: str
+    help: str
+    arguments: Callable
+    run: Callable
+    examples: str = ""

@@ -52,6 +52,25 @@ class Workbench:
     def targets(self) -> tuple[str, ...]:
         return self.surrogate.targets
 
+    # ---- what the studies need of a model (studies.protocol.Model) ----------------------
+    @property
+    def trained_ranges(self) -> dict[str, tuple[float, float]]:
+        """{parameter: (lo, hi)} of the design space the model was trained on."""
+        return dict(self.surrogate.features.ranges)
+
+    @property
+    def fixed_values(self) -> dict[str, float]:
+        """{parameter: value} held fixed in training: elsewhere the model extrapolates."""
+        return dict(self.surrogate.features.fixed)
+
+    @property
+    def has_spectrum(self) -> bool:
+        return self.surrogate.spectrum is not None
+
+    @property
+    def kind(self) -> str:
+        return f"{self.surrogate.kind}, {self.surrogate.features.kind} inputs"
+
     def predict(self, designs, warn: bool = True, with_design: bool = True,
                 spectrum: bool = False) -> pd.DataFrame:
         """The design columns, then <target>_mean / <target>_std of the learned model,

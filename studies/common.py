@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -124,3 +125,39 @@ def as_design(value, what: str = "design", error=WorkbenchError) -> Design:
         return Design.from_toml(value)
     raise error(f"{what}: expected a Design, a dict of parameters or a design file path, "
                 f"got {type(value).__name__}")
+
+
+_NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+TEXT_FIELDS = ("fluid", "flow_force")
+
+
+def parse_design_arg(text: str):
+    """A design on the command line: 'nominal' (the nominal Design), a design file (its
+    path, read where it is used, so that reports are labelled by its name), or overrides
+    `key=value,key=value` (plain decimal numbers only: `1_5` or `0x1` are refused, not
+    read as 15 or 1)."""
+    from rom.design import InvalidDesignError
+
+    text = str(text).strip()
+    if text == "nominal":
+        return Design()
+    if text.endswith(".toml") or Path(text).exists():
+        return text
+    values = {}
+    for part in text.split(","):
+        key, sep, val = part.partition("=")
+        key, val = key.strip(), val.strip()
+        if not sep or not key:
+            raise InvalidDesignError(f"design {text!r}: expected a .toml file, 'nominal' or "
+                                     "key=value pairs separated by ','")
+        if key in values:
+            raise InvalidDesignError(f"design {text!r}: {key} is given twice")
+        if key in TEXT_FIELDS:
+            values[key] = val
+        elif _NUMBER.match(val):
+            values[key] = float(val)
+        else:
+            raise InvalidDesignError(f"design {text!r}: {key}={val!r} is not a number (a "
+                                     "plain decimal such as 1.5 or 2e-3)")
+    Design.from_dict(values)  # unknown names and invalid values are refused here
+    return values

@@ -3,7 +3,6 @@ the paper's map), sensitivity (against analytic Sobol indices), tolerance yield 
 physics), the search's yield option and bound flags, and their bad arguments."""
 import subprocess
 import sys
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -125,23 +124,24 @@ def test_surrogate_and_physics_maps_have_regions(wb):
 
 
 class _Linear:
-    """A stand-in surrogate: y = 3 a + 1 b (+ 0 c) on uniform [0, 1]^3: S1 = (0.9, 0.1, 0)."""
+    """A stand-in model (studies.protocol.Model): y = 3 a + 1 b (+ 0 c) on uniform [0, 1]^3:
+    S1 = (0.9, 0.1, 0)."""
 
     targets = ("y",)
-    name, version = "stub", "0"
+    name, version, kind, has_spectrum = "stub", "0", "stub", False
+    trained_ranges = {"orifice_diameter_mm": (1.0, 2.0), "flow_lpm": (2.0, 3.0),
+                      "spool_mass_g": (4.0, 5.0)}
+    fixed_values: dict = {}
 
-    def __init__(self):
-        f = SimpleNamespace(design_names=("orifice_diameter_mm", "flow_lpm", "spool_mass_g"),
-                            ranges={"orifice_diameter_mm": (1.0, 2.0), "flow_lpm": (2.0, 3.0),
-                                    "spool_mass_g": (4.0, 5.0)}, fixed={}, kind="stub")
-        self.surrogate = SimpleNamespace(features=f, kind="stub")
-
-    def predict(self, frame, warn=True, with_design=True):
+    def predict(self, frame, warn=True, with_design=True, spectrum=False):
         y = 3 * frame["orifice_diameter_mm"] + frame["flow_lpm"] + 0 * frame["spool_mass_g"]
         return pd.DataFrame({"y_mean": y.to_numpy(float)})
 
 
 def test_sobol_indices_match_the_analytic_ones():
+    from studies.protocol import Model
+
+    assert isinstance(_Linear(), Model)  # the analyses need no more of a model than this
     r = sensitivity(_Linear(), "y", "sobol", 1024, write=False)
     t = r.table.set_index("parameter")
     assert t.loc["orifice_diameter_mm", "S1"] == pytest.approx(0.9, abs=0.05)

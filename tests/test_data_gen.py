@@ -37,13 +37,14 @@ def test_same_seed_same_designs_different_seed_different():
 
 @pytest.mark.parametrize("sets, match", [
     (["space.orifice_diametr_mm=2.0"], "unknown design parameter 'orifice_diametr_mm'"),
-    (["dataset.colour=1"], r"unknown key\(s\) 'colour' in \[dataset\]"),
+    (["dataset.colour=1"], r"unknown key 'colour' in \[dataset\]"),
     (["space.flow_lpm={ lo = 9.0, hi = 3.0 }"], "flow_lpm: lo = 9 is above hi = 3"),
     (["space.orifice_diameter_mm={ lo = -1.0, hi = 3.0 }"],
      "orifice_diameter_mm = -1: orifice_diameter_mm=-1 is outside the valid range"),
     (["space.fluid_temp_c={ lo = -20.0, hi = 80.0 }"], "outside the validity of fluid"),
-    (["dataset.n=0"], "n = 0 must be at least 1"),
-    (["nonsense.key=1"], r"unknown section\(s\) \['nonsense'\]"),
+    (["dataset.n=0"], r"\[dataset\] n = 0: Input should be greater than or equal to 1"),
+    (["dataset.workers=-1"], r"\[dataset\] workers = -1: .*greater than or equal to 0"),
+    (["nonsense.key=1"], r"unknown section\(s\) 'nonsense'"),
 ])
 def test_config_errors_are_clear_and_early(sets, match, tmp_path):
     with pytest.raises(ConfigError, match=match):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from data_gen.config import ConfigError, default_config_text, load_config, split_assignments
+from rom.config import ConfigError, default_config_text, load_config, split_assignments
 from rom import Design, describe_outputs, equilibrium, linear_stability, simulate
 from rom.console import Progress, text_table
 from rom.schema import OUTPUT_SCHEMA, outputs_markdown
@@ -37,9 +37,13 @@ def wheel(tmp_path_factory):
 def test_wheel_carries_the_config_licence_types_and_the_command(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
-        assert "rom/config/default.toml" in names
-        assert z.read("rom/config/default.toml").decode() == default_config_text()
-        for pkg in ("rom", "data_gen", "training", "poppet"):
+        entry = z.read(next(n for n in names if n.endswith(".dist-info/entry_points.txt")))
+        entry = entry.decode()
+        # the config sections and the application commands are declared, not listed in code
+        assert "[poppet_workbench.config_sections]" in entry and "spec = " in entry
+        assert "[poppet_workbench.commands]" in entry and "check = " in entry
+        assert "[spec]" in default_config_text()
+        for pkg in ("rom", "data_gen", "training", "studies", "poppet"):
             assert f"{pkg}/py.typed" in names
         info = next(n.split("/")[0] for n in names if n.endswith(".dist-info/METADATA"))
         meta = z.read(f"{info}/METADATA").decode()
@@ -78,7 +82,8 @@ def test_exit_codes_and_messages(tmp_path):
     r = _poppet(["--help"])
     assert r.returncode == 0 and "exit codes" in r.stdout
     for sub in ("dataset", "train", "search", "nightly", "paper", "bench", "config",
-                "describe", "where"):
+                "describe", "where", "check", "compare", "map", "sensitivity", "spectrum",
+                "tolerance"):
         r = _poppet([sub, "--help"])
         assert r.returncode == 0 and "usage: poppet " + sub in r.stdout, sub
     assert _poppet(["dataset", "--no-such-option"]).returncode == 2

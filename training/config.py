@@ -1,40 +1,27 @@
-"""The [training] section of the config: a frozen dataclass, strict keys (data_gen's rules)."""
+"""The sections training owns: [training] (the surrogates, their variants and sizes) and
+[nightly] (the retraining round), checked at load: names, sizes and rates with their valid
+ranges, variants and metrics by name."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import ClassVar
 
-from data_gen.config import Config, ConfigError, typed_section
+from pydantic import Field, field_validator, model_validator
+
+from rom.artifacts import safe_name
+from rom.config.section import Section
+from rom.errors import ConfigError
 from rom.surrogate.features import INPUT_KINDS
 from rom.surrogate.model import ESTIMATORS, REGRESSION_TARGETS
 
+LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
+SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
+MAX_WIDTH = 4096  # units per hidden layer: beyond, a model costs minutes of allocation
+MAX_LAYERS = 16
 
-@dataclass(frozen=True)
-class TrainingConfig:
-    model_name: str = "default"  # registry name: $ARTIFACTS_DIR/models/<model_name>/
-    dataset: str = ""  # "" = [dataset] name
-    targets: tuple = tuple(REGRESSION_TARGETS)  # regression targets (stable is always added)
-    estimator: str = "ensemble"  # the champion's estimator: "ensemble" | "gp"
-    inputs: str = "released"  # the champion's inputs: "params" | "hybrid" | "released"
-    compare: tuple = ("ensemble:params", "ensemble:hybrid", "ensemble:released", "gp:params",
-                      "gp:hybrid")
-    learning_curve: tuple = (500, 1000, 2000, 4000)  # training sizes for the champion variant
-    seed: int = 0
-    device: str = "auto"  # torch device: "auto" = CUDA when present
-    members: int = 5
-    hidden: tuple = (128, 128, 128)
-    epochs: int = 400
-    patience: int = 40
-    batch_size: int = 128
-    lr: float = 2e-3
-    weight_decay: float = 1e-5
-    gp_max_points: int = 800
-    gp_max_iter: int = 60
-    band_halfwidth: float = 0.1  # |margin| <= this is the band that decides designs
-    spectrum: bool = True  # also fit the spectrum model (issue #16; needs the band columns)
 
-    def variant(self) -> str:
-        return f"{self.estimator}:{self.inputs}"
+def _f(default, description: str, unit: str = "-", **bounds):
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 def parse_variant(text: str) -> tuple[str, str]:
@@ -45,27 +32,152 @@ def parse_variant(text: str) -> tuple[str, str]:
     return est, inputs
 
 
-def training_config(cfg: Config) -> TrainingConfig:
-    raw = dict(cfg.extra.get("training", {}))
-    for k in ("targets", "compare", "learning_curve", "hidden"):
-        if k in raw and not isinstance(raw[k], list):
-            raise ConfigError(f"[training] {k} must be a list, got {raw[k]!r}")
-    for k in ("targets", "compare", "learning_curve", "hidden"):
-        if k in raw:
-            raw[k] = tuple(raw[k])
-    tc = typed_section("training", TrainingConfig, raw)
-    bad = [t for t in tc.targets if t not in REGRESSION_TARGETS]
-    if bad or not tc.targets:
-        raise ConfigError(f"[training] targets {bad or '[]'} not valid; choose from "
-                          f"{list(REGRESSION_TARGETS)}")
-    if tc.targets[0] != "stability_margin":
-        raise ConfigError("[training] targets must start with 'stability_margin' (the stable "
-                          f"label and the search constraint read it); got {tc.targets}")
-    parse_variant(tc.variant())
-    for v in tc.compare:
-        parse_variant(v)
-    if tc.members < 1 or tc.epochs < 1 or tc.gp_max_points < 10:
-        raise ConfigError("[training] members and epochs must be >= 1, gp_max_points >= 10")
-    if any(int(n) < 20 for n in tc.learning_curve):
-        raise ConfigError(f"[training] learning_curve sizes {tc.learning_curve} must be >= 20")
-    return tc
+class TrainingConfig(Section):
+    """The surrogates `poppet train` fits: the champion is `estimator:inputs`; every variant
+    of `compare` is fitted and scored on the same holdout."""
+
+    section: ClassVar[str] = "training"
+    order: ClassVar[int] = 20
+
+    model_name: str = _f("default", "registry name: $ARTIFACTS_DIR/models/<model_name>/",
+                         "name")
+    dataset: str = _f("", "dataset to train on ('' = [dataset] name)", "name")
+    targets: tuple[str, ...] = _f(tuple(REGRESSION_TARGETS), "regression targets (the "
+                                  "stable label is always added; the first is "
+                                  "stability_margin)", "names", min_length=1)
+    estimator: str = _f("ensemble", f"the champion's estimator: {' | '.join(ESTIMATORS)}",
+                        "name")
+    inputs: str = _f("released", f"the champion's inputs: {' | '.join(INPUT_KINDS)}", "name")
+    compare: tuple[str, ...] = _f(("ensemble:params", "ensemble:hybrid", "ensemble:released",
+                                   "gp:params", "gp:hybrid"), "variants fitted and compared "
+                                  "on the holdout", "estimator:inputs")
+    learning_curve: tuple[int, ...] = _f((500, 1000, 2000, 4000), "training sizes of the "
+                                         "champion variant's learning curve", "rows")
+    seed: int = _f(0, "seed of the fits", "-", ge=0, le=2**32 - 1)
+    device: str = _f("auto", "torch device: 'auto' (CUDA when present), 'cpu', 'cuda', "
+                     "'cuda:N'", "name")
+    members: int = _f(5, "deep-ensemble members", "count", ge=1, le=64)
+    hidden: tuple[int, ...] = _f((128, 128, 128), "hidden layer widths", "units",
+                                 min_length=1, max_length=MAX_LAYERS)
+    epochs: int = _f(400, "maximum epochs", "count", ge=1, le=100_000)
+    patience: int = _f(40, "early-stopping patience", "epochs", ge=1, le=100_000)
+    batch_size: int = _f(128, "minibatch size", "rows", ge=1, le=1_000_000)
+    lr: float = _f(2e-3, "Adam learning rate", "-", gt=0, le=1)
+    weight_decay: float = _f(1e-5, "Adam weight decay", "-", ge=0, le=1)
+    gp_max_points: int = _f(800, "GP: training points kept (a subset beyond)", "count",
+                            ge=10, le=20_000)
+    gp_max_iter: int = _f(60, "GP: hyperparameter optimiser iterations", "count", ge=1,
+                          le=10_000)
+    band_halfwidth: float = _f(0.1, "|margin| <= this is the band that decides designs", "-",
+                               gt=0, le=1)
+    spectrum: bool = _f(True, "also fit the 1/3-octave spectrum model", "bool")
+
+    def variant(self) -> str:
+        return f"{self.estimator}:{self.inputs}"
+
+    @field_validator("model_name")
+    @classmethod
+    def _model_name(cls, v):
+        safe_name(v, "[training] model_name")
+        return v
+
+    @field_validator("dataset")
+    @classmethod
+    def _dataset(cls, v):
+        if v:
+            safe_name(v, "[training] dataset")
+        return v
+
+    @field_validator("targets")
+    @classmethod
+    def _targets(cls, v):
+        bad = [t for t in v if t not in REGRESSION_TARGETS]
+        if bad:
+            raise ValueError(f"{bad} are not targets; choose from {list(REGRESSION_TARGETS)}")
+        if v[0] != "stability_margin":
+            raise ValueError("must start with 'stability_margin' (the stable label and the "
+                             "search read it)")
+        return v
+
+    @field_validator("hidden")
+    @classmethod
+    def _hidden(cls, v):
+        if any(w < 1 or w > MAX_WIDTH for w in v):
+            raise ValueError(f"every width must be in [1, {MAX_WIDTH}]")
+        return v
+
+    @field_validator("learning_curve")
+    @classmethod
+    def _curve(cls, v):
+        if any(n < 20 for n in v):
+            raise ValueError("every size must be >= 20")
+        return v
+
+    @field_validator("device")
+    @classmethod
+    def _device(cls, v):
+        if v not in ("auto", "cpu", "cuda") and not (v.startswith("cuda:")
+                                                     and v[5:].isdigit()):
+            raise ValueError("'auto', 'cpu', 'cuda' or 'cuda:N'")
+        return v
+
+    @model_validator(mode="after")
+    def _variants(self):
+        parse_variant(self.variant())
+        for v in self.compare:
+            parse_variant(v)
+        return self
+
+
+def metric_direction(key: str) -> int:
+    """+1 when larger is better, -1 when smaller is better; a clear error otherwise."""
+    target, _, metric = str(key).partition(".")
+    if metric in LARGER_BETTER | SMALLER_BETTER and (target in REGRESSION_TARGETS
+                                                      or target in ("stable", "p_hard")):
+        return 1 if metric in LARGER_BETTER else -1
+    raise ConfigError(f"[nightly] metric {key!r} must be <target>.<metric> with target in "
+                      f"{[*REGRESSION_TARGETS, 'stable', 'p_hard']} and metric in "
+                      f"{sorted(LARGER_BETTER | SMALLER_BETTER)}")
+
+
+class NightlyConfig(Section):
+    """One retraining round (`poppet nightly`): grow the data where the champion is least
+    sure, train a challenger, promote it only when no gate regresses."""
+
+    section: ClassVar[str] = "nightly"
+    order: ClassVar[int] = 21
+
+    n: int = _f(500, "new designs per round", "count", ge=1, le=1_000_000)
+    pool: int = _f(20_000, "fresh LHS candidates scored by the champion", "count", ge=1,
+                   le=10_000_000)
+    boundary_fraction: float = _f(0.5, "share picked by closeness to the stability boundary "
+                                  "(the rest by predictive spread)", "-", ge=0, le=1)
+    seed: int = _f(7000, "round k draws its pool with seed + k", "-", ge=0, le=2**32 - 1)
+    main_metric: str = _f("oaspl_proxy_db.rmse", "holdout metric that must not get worse",
+                          "target.metric")
+    tolerances: dict[str, float] = _f(
+        {"stability_margin.r2": 0.002, "stability_margin.band_rmse": 0.002,
+         "oaspl_proxy_db.r2": 0.005, "band_200_800_db.r2": 0.01, "freq_hz.r2": 0.005,
+         "stable.accuracy": 0.005, "stable.brier": 0.002},
+        "allowed regression of each gated holdout metric", "metric units")
+
+    @model_validator(mode="after")
+    def _checks(self):
+        if self.pool < self.n:
+            raise ValueError(f"pool = {self.pool} must be >= n = {self.n}")
+        for key in [self.main_metric, *self.tolerances]:
+            metric_direction(key)
+        for key, tol in self.tolerances.items():
+            if not (tol >= 0):
+                raise ValueError(f"tolerance of {key} = {tol} must be >= 0")
+        return self
+
+
+def training_config(cfg) -> TrainingConfig:
+    """[training] of a loaded config."""
+    return cfg.training
+
+
+def nightly_config(cfg, n: int | None = None) -> NightlyConfig:
+    """[nightly] of a loaded config, with `n` (a --n) checked by the same schema."""
+    return cfg.nightly if n is None else cfg.nightly.replace(n=n)

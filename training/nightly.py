@@ -13,72 +13,32 @@ import json
 import logging
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from data_gen.config import Config, ConfigError, typed_section
 from data_gen.generate import blocks, load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
 from rom.artifacts import read_json, write_json_atomic, writer_lock
+from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
-from rom.errors import LockedError
+from rom.errors import ConfigError, LockedError
 from rom.evaluation import OUTPUT_COLUMNS
 from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
-from training.config import training_config
+from training.config import NightlyConfig, metric_direction, nightly_config, training_config
 from training.registry import dataset_hash, promote, register
 from training.spectrum_fit import fit_spectrum, has_spectrum_columns
 from training.train import evaluate_surrogate, fit_surrogate
 
 log = logging.getLogger(__name__)
 
-LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
-SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
-
 
 class NightlyLocked(LockedError):
     """Another nightly round holds the lock."""
-
-
-@dataclass(frozen=True)
-class NightlyConfig:
-    n: int = 500  # new designs per round
-    pool: int = 20_000  # fresh LHS candidates scored by the champion
-    boundary_fraction: float = 0.5  # share picked by closeness to the stability boundary
-    seed: int = 7000  # round k draws its pool with seed + k
-    main_metric: str = "oaspl_proxy_db.rmse"  # on the holdout; must not get worse
-    tolerances: dict = field(default_factory=lambda: {
-        "stability_margin.r2": 0.002, "stability_margin.band_rmse": 0.002,
-        "oaspl_proxy_db.r2": 0.005, "band_200_800_db.r2": 0.01, "freq_hz.r2": 0.005,
-        "stable.accuracy": 0.005, "stable.brier": 0.002})
-
-
-def nightly_config(cfg: Config, n: int | None = None) -> NightlyConfig:
-    raw = dict(cfg.extra.get("nightly", {}))
-    if n is not None:
-        raw["n"] = n
-    nc = typed_section("nightly", NightlyConfig, raw)
-    for key in [nc.main_metric, *nc.tolerances]:
-        _metric_direction(key)
-    if nc.n < 1 or nc.pool < nc.n:
-        raise ConfigError(f"[nightly] n = {nc.n} must be >= 1 and pool = {nc.pool} >= n")
-    return nc
-
-
-def _metric_direction(key: str) -> int:
-    """+1 when larger is better, -1 when smaller is better; a clear error otherwise."""
-    _, _, metric = key.partition(".")
-    if metric in LARGER_BETTER:
-        return 1
-    if metric in SMALLER_BETTER:
-        return -1
-    raise ConfigError(f"[nightly] metric {key!r} must be <target>.<metric> with metric in "
-                      f"{sorted(LARGER_BETTER | SMALLER_BETTER)}")
 
 
 def metric_value(metrics: dict, key: str) -> float:
@@ -93,7 +53,7 @@ def decide(champion: dict, challenger: dict, nc: NightlyConfig) -> dict:
     not get worse (holdout metrics of both)."""
     checks, ok = [], True
     for key, tol in nc.tolerances.items():
-        sign = _metric_direction(key)
+        sign = metric_direction(key)
         a, b = metric_value(champion, key), metric_value(challenger, key)
         if not (np.isfinite(a) or np.isfinite(b)):
             continue  # a target neither model predicts
@@ -101,7 +61,7 @@ def decide(champion: dict, challenger: dict, nc: NightlyConfig) -> dict:
         ok &= passed
         checks.append({"metric": key, "champion": a, "challenger": b, "tolerance": tol,
                        "passed": passed})
-    sign = _metric_direction(nc.main_metric)
+    sign = metric_direction(nc.main_metric)
     a, b = metric_value(champion, nc.main_metric), metric_value(challenger, nc.main_metric)
     main_ok = bool(sign * (b - a) >= 0)
     checks.append({"metric": nc.main_metric, "champion": a, "challenger": b, "tolerance": 0.0,

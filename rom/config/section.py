@@ -20,6 +20,7 @@ class Section(BaseModel):
                               validate_default=True)
     section: ClassVar[str] = ""
     moved: ClassVar[dict[str, str]] = {}
+    order: ClassVar[int] = 50  # where the section stands in `poppet config`
 
     @model_validator(mode="before")
     @classmethod
@@ -31,8 +32,10 @@ class Section(BaseModel):
         """The section from a raw table (and keyword overrides), or ConfigError."""
         values = dict(raw or {})
         values.update({k: v for k, v in overrides.items() if v is not None})
+        if not isinstance(raw or {}, dict):
+            raise ConfigError(f"[{cls.section}] must be a table of keys, got {raw!r}")
         try:
-            return cls(**values) if isinstance(values, dict) else cls()
+            return cls(**values)
         except ValidationError as exc:
             raise ConfigError(section_error(cls, exc, values)) from None
         except TypeError as exc:  # a non-string key
@@ -41,6 +44,34 @@ class Section(BaseModel):
     def replace(self, **changes):
         """A copy with `changes`, validated like the config (ConfigError)."""
         return type(self).parse({**self.model_dump(), **changes})
+
+    def cross_check(self, cfg) -> None:
+        """Checks against the other sections of the loaded config (ConfigError); none by
+        default."""
+
+    def to_dict(self) -> dict:
+        """Plain values (tuples as lists): what JSON and TOML hold."""
+        return _plain(self.model_dump())
+
+    @classmethod
+    def documented(cls) -> list[tuple[str, Any, str]]:
+        """(key, default, "meaning [unit]") of every key, for the generated config text."""
+        out = []
+        for name, f in cls.model_fields.items():
+            extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
+            unit = extra.get("unit", "")
+            text = (f.description or "") + (f" [{unit}]" if unit and unit not in ("-", "bool",
+                                                                                 "name") else "")
+            out.append((name, _plain(f.get_default(call_default_factory=True)), text))
+        return out
+
+
+def _plain(v):
+    if isinstance(v, (tuple, list)):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    return v
 
 
 def _tuples(values: dict) -> dict:

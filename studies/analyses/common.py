@@ -46,9 +46,11 @@ def _short(v):
 
 
 class AnalysisSettings(Section):
-    """[analyses]: the sizes of the Monte Carlo analyses (their limits are [spec]'s)."""
+    """The engineering analyses (`poppet check|compare|map|sensitivity|tolerance`): the sizes
+    of their Monte Carlo runs; their limits are [spec]'s, their envelope [search]'s."""
 
     section: ClassVar[str] = "analyses"
+    order: ClassVar[int] = 41
     moved: ClassVar[dict[str, str]] = {
         "noise_limit_db": "[spec] noise_limit_db (or noise_below_reference_db)",
         "m_min": "[spec] m_min (with [spec] require_stable = true)"}
@@ -62,10 +64,9 @@ class AnalysisSettings(Section):
 
 
 def settings(cfg=None) -> AnalysisSettings:
-    from data_gen.config import load_config
+    from rom.config import load_config
 
-    cfg = cfg or load_config()
-    return AnalysisSettings.parse(cfg.extra.get("analyses", {}))
+    return (cfg or load_config()).analyses
 
 
 def spec_limits(envelope, cfg=None, base=None, noise: bool = True,
@@ -73,12 +74,11 @@ def spec_limits(envelope, cfg=None, base=None, noise: bool = True,
     """The [spec] of the config (with `spec_overrides`; None values ignored) resolved on its
     reference; a relative noise limit comes from the reference's physics over the config's
     search envelope (the spec's own), whatever `envelope` the analysis looks at."""
-    from data_gen.config import load_config
+    from rom.config import load_config
     from studies.spec import resolve
-    from studies.spec.config import spec_config
 
     cfg = cfg or load_config()
-    spec = spec_config(cfg)
+    spec = cfg.spec
     changes = {k: v for k, v in (spec_overrides or {}).items() if v is not None}
     try:
         spec = spec.replace(**changes) if changes else spec
@@ -123,10 +123,9 @@ def check_parameter(name, what: str, allowed=NUMERIC_FIELDS) -> str:
 
 def envelope_of(envelope=None, cfg=None):
     """The search envelope of the config (default), or {"flow_lpm": [...], ...}."""
-    from data_gen.config import load_config
-    from studies.search.config import search_config
+    from rom.config import load_config
 
-    base = search_config(cfg or load_config()).envelope
+    base = (cfg or load_config()).search.envelope
     return base if envelope is None else envelope_from(envelope, base, AnalysisError)
 
 

@@ -49,7 +49,7 @@ def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], env,
     return pd.DataFrame(out).reindex(columns=VERDICT_COLUMNS), figures
 
 
-def _run(designs_in, envelope, labels, name, kind, write, **evaluate_options):
+def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_options):
     if not isinstance(designs_in, (list, tuple)) or not designs_in:
         raise AnalysisError(f"{kind}: give at least one design (a Design, a dict or a design "
                             "file)")
@@ -60,8 +60,8 @@ def _run(designs_in, envelope, labels, name, kind, write, **evaluate_options):
         raise AnalysisError(f"labels: {len(labels)} for {len(designs)} designs")
     if len(set(labels)) != len(labels):
         labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
-    env = envelope_of(envelope)
-    limits = spec_limits(env, **evaluate_options)
+    env = envelope_of(envelope, cfg)
+    limits = spec_limits(env, cfg, **evaluate_options)
     frame = at_envelope(designs, env)
     rows = evaluate(frame.drop(columns="design_index"), **evaluate_options)
     rows["design_index"] = frame["design_index"].to_numpy()
@@ -87,14 +87,14 @@ def _run(designs_in, envelope, labels, name, kind, write, **evaluate_options):
     return designs, labels, env, rows, table, folder, limits, sheet
 
 
-def check(design, envelope=None, name: str | None = None, write: bool = True,
+def check(design, envelope=None, name: str | None = None, write: bool = True, cfg=None,
           **evaluate_options) -> AnalysisResult:
     """The physics of one design at every envelope point (default: the search envelope)
     against the spec: the table per point, a verdict that names every failure, the
     datasheet (p-Q characteristic, opening transient) and margin and noise over the
-    envelope."""
+    envelope. cfg: a loaded config (default: the embedded one) for [spec] and [search]."""
     designs, labels, env, rows, table, folder, limits, sheet = _run(
-        [design], envelope, None, name, "check", write, **evaluate_options)
+        [design], envelope, None, name, "check", write, cfg, **evaluate_options)
     v = table.iloc[0].to_dict()
     lines = [f"# Envelope check: {labels[0]}", "", _criteria(env, limits), "",
              f"**Verdict: {v['verdict']}**" + (f": {v['failures']}" if v["failures"] else ""),
@@ -107,11 +107,11 @@ def check(design, envelope=None, name: str | None = None, write: bool = True,
 
 
 def compare(designs, envelope=None, labels=None, name: str | None = None, write: bool = True,
-            **evaluate_options) -> AnalysisResult:
+            cfg=None, **evaluate_options) -> AnalysisResult:
     """Several designs side by side over the envelope against the spec, their datasheets,
     and their p3 spectra at each one's worst point on one plot."""
     designs, labels, env, rows, table, folder, limits, sheet = _run(
-        designs, envelope, labels, name, "compare", write, **evaluate_options)
+        designs, envelope, labels, name, "compare", write, cfg, **evaluate_options)
     if folder is not None:
         plot_spectra(designs, labels, rows, folder / "plots" / "spectra.png")
     lines = [f"# Comparison over the envelope: {', '.join(labels)}", "",

@@ -36,7 +36,7 @@ def _grid(grid) -> tuple[int, int]:
     return int(g[0]), int(g[1])
 
 
-def _range(name, given, wb):
+def _range(name, given, wb, cfg=None):
     from rom.design import FIELD_BY_NAME
 
     if given is not None:
@@ -51,12 +51,12 @@ def _range(name, given, wb):
             raise AnalysisError(f"range of {name} [{lo:g}, {hi:g}] leaves the valid range "
                                 f"{f.range_text()}: those points would be invalid designs, "
                                 "not unstable ones")
-    elif wb is not None and name in wb.surrogate.features.ranges:
-        lo, hi = wb.surrogate.features.ranges[name]
+    elif wb is not None and name in wb.trained_ranges:
+        lo, hi = wb.trained_ranges[name]
     else:
-        from data_gen.config import load_config
+        from rom.config import load_config
 
-        space = load_config().space.ranges
+        space = (cfg or load_config()).space.ranges
         if name not in space:
             raise AnalysisError(f"{name} is fixed in the design space: give its range "
                                 "(x_range= / y_range=, or --x-range LO HI)")
@@ -68,7 +68,7 @@ def _range(name, given, wb):
 
 def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_range=None,
                   y_range=None, wb=None, name: str | None = None, write: bool = True,
-                  **evaluate_options) -> AnalysisResult:
+                  cfg=None, **evaluate_options) -> AnalysisResult:
     """The stability margin over parameters x and y (ranges: given, else the trained or the
     configured design space) with every other parameter at `base` (default nominal).
 
@@ -84,10 +84,10 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
         raise AnalysisError("source='surrogate' needs a trained model (Workbench.load())")
     nx, ny = _grid(grid)
     base_d = as_design(base) if base is not None else as_design({})
-    (x0, x1), (y0, y1) = _range(x, x_range, wb), _range(y, y_range, wb)
+    (x0, x1), (y0, y1) = _range(x, x_range, wb, cfg), _range(y, y_range, wb, cfg)
     outside = _extrapolation(wb, base_d, {x: (x0, x1), y: (y0, y1)}) \
         if source == "surrogate" else []
-    th, noise_limit = _limits(source)
+    th, noise_limit = _limits(source, cfg)
     xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
     xx, yy = np.meshgrid(xs, ys)
     frame = design_frame(pd.DataFrame({**{k: [v] * xx.size for k, v in
@@ -153,7 +153,7 @@ def _extrapolation(wb, base, ranges) -> list[str]:
     warning)."""
     import logging
 
-    trained = wb.surrogate.features.ranges
+    trained = wb.trained_ranges
     out = []
     for k, (lo, hi) in ranges.items():
         if k not in trained:
@@ -170,18 +170,16 @@ def _extrapolation(wb, base, ranges) -> list[str]:
     return out
 
 
-def _limits(source):
+def _limits(source, cfg=None):
     """The spec's hard-excitation threshold and noise limit (the latter only where a map
     shows noise)."""
-    from data_gen.config import load_config
-    from studies.spec.config import spec_config
-
-    spec = spec_config(load_config())
-    if source == "rom":
-        return spec.p_hard_max, float("nan")
+    from rom.config import load_config
     from studies.analyses.common import envelope_of, spec_limits
 
-    return spec.p_hard_max, spec_limits(envelope_of()).noise_limit_db
+    cfg = cfg or load_config()
+    if source == "rom":
+        return cfg.spec.p_hard_max, float("nan")
+    return cfg.spec.p_hard_max, spec_limits(envelope_of(None, cfg), cfg).noise_limit_db
 
 
 def _plot(out, xs, ys, x, y, source, path, base_label, p_hard_max, noise_limit_db,

@@ -22,8 +22,19 @@ from studies.analyses.common import (
 METHODS = ("sobol", "morris")
 
 
+EXACT = {"p_in_mpa": "p_in_mpa_rom", "stability_margin_rom": "stability_margin_rom"}
+
+
+def _column(t: str, wb) -> str:
+    """The predict() column of target t: a learned target's mean, a probability, or an
+    exact-ROM column (p_in_mpa: the exact equilibrium's inlet pressure)."""
+    if t in wb.targets:
+        return f"{t}_mean"
+    return EXACT.get(t, t)
+
+
 def _targets(wb, targets) -> list[str]:
-    valid = [*wb.targets, "p_hard", "p_stable"]
+    valid = [*wb.targets, "p_hard", "p_stable", *EXACT]
     targets = [targets] if isinstance(targets, str) else list(targets)
     if not targets:
         raise AnalysisError(f"targets is empty; choose from {valid}")
@@ -56,21 +67,24 @@ def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str 
     if method == "sobol" and n & (n - 1):
         raise AnalysisError(f"n={n} must be a power of 2 for Sobol sampling (e.g. 256, 512)")
     targets = _targets(wb, targets)
-    feats = wb.surrogate.features
-    names = list(feats.design_names)
+    ranges = wb.trained_ranges
+    names = list(ranges)
     problem = {"num_vars": len(names), "names": names,
-               "bounds": [list(feats.ranges[k]) for k in names]}
+               "bounds": [list(ranges[k]) for k in names]}
     if method == "sobol":
         X = sobol_sample.sample(problem, int(n), calc_second_order=False, seed=seed)
     else:
         X = morris_sample.sample(problem, int(n), num_levels=4, seed=seed)
-    frame = design_frame(pd.DataFrame(X, columns=names).assign(**feats.fixed))
+    frame = design_frame(pd.DataFrame(X, columns=names).assign(**wb.fixed_values))
     t0 = time.perf_counter()
     pred = wb.predict(frame, warn=False, with_design=False)
     wall = time.perf_counter() - t0
     rows, invalid = [], {}
     for t in targets:
-        yv = pred[t if t.startswith("p_") else f"{t}_mean"].to_numpy(float)
+        if _column(t, wb) not in pred.columns:
+            raise AnalysisError(f"target {t!r}: the model's predictions have no column "
+                                f"{_column(t, wb)!r}")
+        yv = pred[_column(t, wb)].to_numpy(float)
         bad = ~np.isfinite(yv)
         invalid[t] = int(bad.sum())
         yv = np.where(bad, np.nanmean(yv), yv)  # rows the model cannot featurize
@@ -98,8 +112,8 @@ def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str 
     if folder is not None:
         table.to_csv(folder / "indices.csv", index=False)
         lines = [f"# Global sensitivity ({method}) on the surrogate", "",
-                 f"Model `{wb.name}` version {wb.version} ({wb.surrogate.kind}, "
-                 f"{feats.kind} inputs); {len(names)} parameters over their trained ranges; "
+                 f"Model `{wb.name}` version {wb.version} ({wb.kind}); {len(names)} "
+                 "parameters over their trained ranges; "
                  f"{len(X):,} surrogate calls in {wall:.1f} s (SALib "
                  + ("Saltelli/Sobol sampling, 95 % bootstrap intervals" if method == "sobol"
                     else "Morris, 4 levels") + ").", ""]

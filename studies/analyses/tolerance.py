@@ -14,7 +14,7 @@ import pandas as pd
 from scipy.special import ndtr
 from scipy.stats import binomtest
 
-from rom.design import FIELD_BY_NAME, Design
+from rom.design import Design
 from rom.evaluation import evaluate
 from studies.analyses.common import (
     AnalysisError,
@@ -22,13 +22,13 @@ from studies.analyses.common import (
     analysis_folder,
     as_design,
     at_envelope,
-    check_parameter,
     design_label,
     envelope_of,
     settings,
 )
+from studies.tolerances import half_width as _half_width
+from studies.tolerances import parse_tolerances, sample_designs
 
-DISTRIBUTIONS = ("uniform", "normal")
 MAX_CORNER_PARAMETERS = 12  # 2^12 corners at every envelope point, exact ROM only
 
 
@@ -36,56 +36,10 @@ def tolerance_table(tolerances=None, cfg=None) -> dict[str, dict]:
     """{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}, checked; default
     the [tolerances] table of the config."""
     if tolerances is None:
-        from data_gen.config import load_config
+        from rom.config import load_config
 
-        tolerances = (cfg or load_config()).extra.get("tolerances", {})
-    if not isinstance(tolerances, dict) or not tolerances:
-        raise AnalysisError("the tolerance table is empty: give at least one parameter, e.g. "
-                            "{'orifice_diameter_mm': {'abs': 0.02}}")
-    out = {}
-    for name, spec in tolerances.items():
-        check_parameter(name, "tolerance of")
-        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
-            spec = {"abs": float(spec)}
-        if not isinstance(spec, dict):
-            raise AnalysisError(f"tolerance of {name}: expected {{abs = x}} or {{rel = r}}, "
-                                f"got {spec!r}")
-        unknown = set(spec) - {"abs", "rel", "dist"}
-        kinds = [k for k in ("abs", "rel") if k in spec]
-        if unknown or len(kinds) != 1:
-            raise AnalysisError(f"tolerance of {name} = {spec!r}: give exactly one of abs or "
-                                "rel, and optionally dist")
-        value = spec[kinds[0]]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise AnalysisError(f"tolerance of {name}: {kinds[0]} = {value!r} must be a "
-                                "positive number")
-        dist = spec.get("dist", "uniform")
-        if dist not in DISTRIBUTIONS:
-            raise AnalysisError(f"tolerance of {name}: dist = {dist!r} must be one of "
-                                f"{list(DISTRIBUTIONS)}")
-        out[name] = {kinds[0]: float(value), "dist": dist}
-    return out
-
-
-def _half_width(design: Design, name: str, spec: dict) -> float:
-    return spec["abs"] if "abs" in spec else spec["rel"] * abs(getattr(design, name))
-
-
-def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFrame:
-    """n perturbed copies of `design` (uniform on +-tol, or normal with sigma = tol/3),
-    clipped to each parameter's admissible range."""
-    rng = np.random.default_rng(seed)
-    base = design.to_dict()
-    cols = {k: np.full(n, v, dtype=object if isinstance(v, str) else float)
-            for k, v in base.items()}
-    for name, spec in table.items():
-        h = _half_width(design, name, spec)
-        d = (rng.uniform(-h, h, n) if spec["dist"] == "uniform" else
-             rng.normal(0.0, h / 3.0, n))
-        f = FIELD_BY_NAME[name]
-        lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
-        cols[name] = np.clip(base[name] + d, lo, f.hi)
-    return pd.DataFrame(cols)
+        return dict((cfg or load_config()).tolerances.table)
+    return parse_tolerances(tolerances, AnalysisError)
 
 
 def _wilson(k: int, n: int) -> tuple[float, float]:
@@ -182,7 +136,7 @@ def _spread(values: np.ndarray) -> dict:
 
 def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
               noise_limit_db: float | None = None, verify: int | None = None, seed: int = 0,
-              name: str | None = None, write: bool = True, **evaluate_options
+              name: str | None = None, write: bool = True, cfg=None, **evaluate_options
               ) -> AnalysisResult:
     """Monte Carlo yield of `design` under the tolerance table: a sample passes when it holds
     the spec ([spec]: regulation, stroke reserve, cracking pressure, exact) and is quiet and
@@ -194,9 +148,9 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     from studies.analyses.tolerance_report import plot, report
     from studies.spec.verdict import physics_rows, verdicts
 
-    s = settings()
+    s = settings(cfg)
     d = as_design(design)
-    table = tolerance_table(tolerances)
+    table = tolerance_table(tolerances, cfg)
     n = s.tolerance_samples if n is None else n
     verify = s.verify_samples if verify is None else verify
     for key, v, lo in (("n", n, 10), ("verify", verify, 0)):
@@ -208,10 +162,10 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
         raise AnalysisError(f"noise_limit_db={noise_limit_db!r} must be a level in (0, 200) "
                             "dB")
     verify = min(verify, n)
-    env = envelope_of(envelope)
-    limits = spec_limits(env, spec_overrides={"noise_limit_db": noise_limit_db},
+    env = envelope_of(envelope, cfg)
+    limits = spec_limits(env, cfg, spec_overrides={"noise_limit_db": noise_limit_db},
                          **evaluate_options)
-    untrained = [k for k in table if k not in wb.surrogate.features.ranges]
+    untrained = [k for k in table if k not in wb.trained_ranges]
     samples = sample_designs(d, table, n, seed)
     pred = predicted_pass(wb, samples, env, limits)
     summary = {"design": design_label(design, d)}

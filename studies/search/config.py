@@ -27,7 +27,11 @@ def _f(default, description: str, unit: str = "-", **bounds):
 
 
 class SearchConfig(Section):
+    """The design search (`poppet search`): the worst noise over the envelope minimized under
+    [spec]; `--base FILE --vary a,b` is a retrofit."""
+
     section: ClassVar[str] = "search"
+    order: ClassVar[int] = 40
     moved: ClassVar[dict[str, str]] = {
         "m_min": f"{_SPEC} m_min (used with {_SPEC} require_stable = true)",
         "p_hard_max": f"{_SPEC} p_hard_max", "rated_flow_lpm": f"{_SPEC} rated_flow_lpm",
@@ -134,6 +138,14 @@ class SearchConfig(Section):
         parse_objective(v, ValueError)
         return v
 
+    def cross_check(self, cfg) -> None:
+        """A searched parameter must be a sampled range of [space]: the surrogate knows only
+        those."""
+        bad = [p for p in self.parameters if p not in cfg.space.ranges]
+        if bad:
+            raise ConfigError(f"[search] parameters {bad} are not sampled ranges of [space] "
+                              f"(the surrogate knows only those); sampled: {cfg.space.names}")
+
     @property
     def envelope(self) -> Envelope:
         return Envelope(self.flow_lpm, self.fluid_temp_c, self.ripple_freq_hz,
@@ -154,11 +166,9 @@ class SearchConfig(Section):
 def search_config(cfg, overrides: dict | None = None) -> SearchConfig:
     """[search] of the config with `overrides` (None values ignored), checked against the
     trained design space: a searched parameter must be a sampled range of [space]."""
-    sc = SearchConfig.parse(cfg.extra.get("search", {}), **(overrides or {}))
-    bad = [p for p in sc.parameters if p not in cfg.space.ranges]
-    if bad:
-        raise ConfigError(f"[search] parameters {bad} are not sampled ranges of [space] "
-                          f"(the surrogate knows only those); sampled: {cfg.space.names}")
+    changes = {k: v for k, v in (overrides or {}).items() if v is not None}
+    sc = cfg.search.replace(**changes) if changes else cfg.search
+    sc.cross_check(cfg)
     return sc
 
 

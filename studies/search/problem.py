@@ -33,6 +33,7 @@ class Problem:
     limits: SpecLimits
     base: Design
     bounds: dict  # searched parameter -> (lo, hi), the trained ranges
+    tolerances: dict  # the [tolerances] table: the robustness run's and the yield's
 
     def designs(self, geometries: pd.DataFrame) -> pd.DataFrame:
         """Full design rows: the base design with the searched parameters of each row."""

@@ -68,10 +68,11 @@ def checked_settings(sc: SearchConfig, spec: SpecConfig, constraints) -> tuple:
             spec.replace(**{k: v for k, v in constraints.items() if k in p_keys}))
 
 
-def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None) -> Problem:
+def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
+                 tolerances: dict | None = None) -> Problem:
     """The problem of this search: the base design (its unsearched parameters must lie in the
     trained space), the spec resolved on its reference, the trained ranges."""
-    ranges = wb.surrogate.features.ranges
+    ranges = wb.trained_ranges
     missing = [p for p in sc.parameters if p not in ranges]
     if missing:
         raise SearchError(f"parameters {missing} were held fixed in training (model "
@@ -97,7 +98,11 @@ def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None) -> Problem:
         limits = resolve(spec, base_d, sc.envelope)
     except ValueError as exc:
         raise SearchError(f"the spec cannot be resolved: {exc}") from None
-    return Problem(sc, limits, base_d, bounds)
+    if tolerances is None:
+        from rom.config import load_config
+
+        tolerances = dict(load_config().tolerances.table)
+    return Problem(sc, limits, base_d, bounds, tolerances)
 
 
 def study_key(problem: Problem) -> str:
@@ -111,14 +116,16 @@ def study_key(problem: Problem) -> str:
 def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict | None = None,
              study: str | None = None, storage: str = "", sc: SearchConfig | None = None,
              spec: SpecConfig | None = None, base=None, vary=None,
-             progress: bool | None = None, write: bool = True, dataset: str | None = None,
+             tolerances: dict | None = None, progress: bool | None = None,
+             write: bool = True, dataset: str | None = None,
              **evaluate_options) -> SearchResult:
     """Search on the surrogate, verify the top-k with the physics, write the outputs.
 
     envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of [search]
     or [spec] settings ({"require_stable": True, "p_in_max_mpa": 2.1, ...}); base: the design
     the unsearched parameters come from (a Design, a dict or a design file); vary: the
-    parameters to search (a retrofit); raises SearchInfeasible (with `.result`) when no
+    parameters to search (a retrofit); tolerances: the [tolerances] table of the robustness
+    run (default: the config's); raises SearchInfeasible (with `.result`) when no
     verified design holds the spec."""
     sc = sc or SearchConfig()
     spec = spec or SpecConfig()
@@ -131,11 +138,11 @@ def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict |
     sc = sc.replace(**{k: v for k, v in changes.items() if v is not None})
     sc, spec = checked_settings(sc, spec, constraints)
     objective = parse_objective(sc.objective, SearchError)
-    if objective.bands is not None and wb.surrogate.spectrum is None:
+    if objective.bands is not None and not wb.has_spectrum:
         raise SearchError(f"objective = {sc.objective!r} needs the spectrum model, which model "
                           f"{wb.name!r} version {wb.version} lacks; retrain with `make train` "
                           "or use objective = 'oaspl'")
-    problem = make_problem(wb, sc, spec, base)
+    problem = make_problem(wb, sc, spec, base, tolerances)
     key = study_key(problem)
     # default name: one study per model version and problem (another envelope, spec or base
     # starts its own study; the same problem resumes)
@@ -240,12 +247,7 @@ def _add_robustness(candidates: list[dict], problem: Problem, evaluate_options) 
     todo = [c for c in candidates if c["verified"]["feasible"]]
     if not n or not todo:
         return 0
-    from studies.analyses.tolerance import tolerance_table
-
-    try:
-        table = tolerance_table()
-    except ValueError:
-        table = {}
+    table = problem.tolerances
     frame = problem.designs(pd.DataFrame([c["design"] for c in todo]))
     log.info("robustness: %d candidates x %d runs at random installation conditions, "
              "tolerances and operating points", len(todo), n)
@@ -258,9 +260,9 @@ def _add_robustness(candidates: list[dict], problem: Problem, evaluate_options) 
 def _add_yields(wb, candidates: list[dict], problem: Problem) -> None:
     """The predicted tolerance yield of each verified-feasible candidate (surrogate Monte
     Carlo over the [tolerances] table at every envelope point)."""
-    from studies.analyses.tolerance import predicted_yield, tolerance_table
+    from studies.analyses.tolerance import predicted_yield
 
-    table, sc = tolerance_table(), problem.sc
+    table, sc = problem.tolerances, problem.sc
     for c in candidates:
         if c["verified"]["feasible"]:
             d = Design.from_dict({**problem.base.to_dict(), **c["design"]})

@@ -41,6 +41,10 @@ def open_study(name: str, sc: SearchConfig, key: str, storage: str = "",
     RUNNING by a search that died are marked FAIL (call it holding `study_lock`)."""
     import optuna
     from optuna.storages import JournalStorage
+
+    from rom.console import route_optuna_logging
+
+    route_optuna_logging()
     from optuna.storages.journal import JournalFileBackend
 
     safe_name(name, "study name")

@@ -40,7 +40,7 @@ def robustness(designs: pd.DataFrame, problem: Problem, n: int, tolerances: dict
     """Per design: n physics runs, each at random installation conditions (INSTALLATION),
     a tolerance draw ([tolerances]) and a random operating point inside the envelope's box;
     the worst and the 95th-percentile noise, the self- and hard-excited counts."""
-    from studies.analyses.tolerance import sample_designs
+    from studies.tolerances import sample_designs
 
     env = problem.sc.envelope
     rng = np.random.default_rng(seed)

@@ -16,7 +16,11 @@ def _f(default, description: str, unit: str = "-", **bounds):
 
 
 class SpecConfig(Section):
+    """What a design must do to be a working valve (PHYSICS.md §4b), read by the search and
+    every analysis; relative limits are taken on the reference design."""
+
     section: ClassVar[str] = "spec"
+    order: ClassVar[int] = 30
     moved: ClassVar[dict[str, str]] = {}
 
     reference: str = _f("nominal", "the design the relative limits are taken on: 'nominal' "
@@ -63,4 +67,4 @@ class SpecConfig(Section):
 
 def spec_config(cfg) -> SpecConfig:
     """[spec] of a loaded config."""
-    return SpecConfig.parse(cfg.extra.get("spec", {}))
+    return cfg.spec

@@ -1,0 +1,159 @@
+"""The configuration: sections declared by the packages that own them, found as entry points
+(group `poppet_workbench.config_sections` in pyproject.toml: no list of sections here), read
+from a TOML file over their defaults, overridden with `--set section.key=value`, each validated
+by its own schema at load and at every override. `poppet config` prints the documented
+defaults of every key, generated from the schemas."""
+
+from __future__ import annotations
+
+import functools
+import re
+import tomllib
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+from rom.config.section import Section
+from rom.config.toml_text import toml_value
+from rom.errors import ConfigError
+
+SECTION_GROUP = "poppet_workbench.config_sections"
+
+
+@functools.cache
+def sections() -> dict[str, type]:
+    """Every declared section: name -> its schema class (a Section, or a class with the same
+    parse/to_dict/documented face), in `poppet config` order."""
+    found = {}
+    for ep in entry_points(group=SECTION_GROUP):
+        cls = ep.load()
+        if getattr(cls, "section", None) != ep.name:
+            raise ConfigError(f"config section entry point {ep.name!r} loads {cls!r}, whose "
+                              f"section is {getattr(cls, 'section', None)!r}")
+        found[ep.name] = cls
+    if not found:
+        raise ConfigError(f"no config sections are registered (entry points {SECTION_GROUP}): "
+                          "is the package installed? (pip install -e .)")
+    return dict(sorted(found.items(), key=lambda kv: (kv[1].order, kv[0])))
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every section of a loaded config, validated: `cfg.dataset`, `cfg.search`, ... (or
+    `cfg.section(name)`); `raw` is what the file and the overrides said."""
+
+    values: dict[str, Any]
+    raw: dict[str, Any]
+    source: str = "<embedded defaults>"
+
+    def __getattr__(self, name: str):
+        values = self.__dict__.get("values", {})
+        if name in values:
+            return values[name]
+        raise AttributeError(f"the config has no section {name!r}; sections: {list(values)}")
+
+    def section(self, name: str):
+        return self.values[name]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: v.to_dict() for k, v in self.values.items()}
+
+
+def default_config_text() -> str:
+    """The documented defaults of every key of every section, as TOML (generated from the
+    schemas: what `poppet config` prints, a file to copy and edit)."""
+    lines = ["# The poppet workbench's configuration: every key with its default, unit and",
+             "# meaning (generated from the section schemas). Save it, edit it, pass it with",
+             "# --config my.toml; override single keys with --set section.key=value",
+             "# (make ... SET=\"dataset.n=200 search.n_trials=50\"). Unknown keys are errors."]
+    for name, cls in sections().items():
+        lines += ["", *[f"# {t}" for t in _doc_lines(cls)], f"[{name}]"]
+        for key, default, text in cls.documented():
+            value = toml_value(default)
+            line = f"{key} = {value}"
+            lines.append(f"{line:<40} # {text}" if text else line)
+    return "\n".join(lines) + "\n"
+
+
+def _doc_lines(cls) -> list[str]:
+    doc = (cls.__doc__ or "").strip().split("\n\n")[0]
+    return [" ".join(doc.split())] if doc else []
+
+
+def _apply_set(raw: dict[str, Any], assignment: str) -> None:
+    """Apply one `section.key=value` override (value parsed as TOML, else a string)."""
+    if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
+        raise ConfigError(f"--set {assignment!r}: expected section.key=value")
+    path, text = assignment.split("=", 1)
+    if "\n" in text or "\r" in text:
+        raise ConfigError(f"--set {assignment!r}: a value must be on one line")
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text.strip()
+    *heads, key = path.strip().split(".")
+    node = raw
+    for s in heads:
+        node = node.setdefault(s, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {assignment!r}: {s} is not a section")
+    node[key] = value
+
+
+# A new assignment starts where whitespace (or ';') is followed by `section.key=`.
+_ASSIGNMENT_START = re.compile(r"(?:\s*;\s*|\s+)(?=[A-Za-z_][\w-]*(?:\.[\w-]+)+\s*=)")
+
+
+def split_assignments(text: str) -> list[str]:
+    """Split `SET="a.b=1 c.d={ lo = 1, hi = 2 }"` into its `section.key=value` assignments.
+
+    A value may contain spaces (an inline table, a list); a new assignment starts only at a
+    dotted key followed by '='. ';' also separates."""
+    parts = _ASSIGNMENT_START.split(text.strip().strip(";"))
+    return [p.strip() for p in parts if p.strip()]
+
+
+def _read(path) -> tuple[dict, str]:
+    if not path:
+        return {}, "<embedded defaults>"
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"config file {path.resolve()} does not exist")
+    if not path.is_file():
+        raise ConfigError(f"config file {path.resolve()} is not a file")
+    try:
+        return tomllib.loads(path.read_text()), str(path)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {path} is not UTF-8 text (a binary file?)") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
+    """Read the TOML config (default: every section's defaults), apply --set overrides,
+    validate every section by its schema, then the checks across sections."""
+    from rom.design import with_suggestions
+
+    raw, source = _read(path)
+    for assignment in overrides or []:
+        _apply_set(raw, assignment)
+    known = sections()
+    unknown = [k for k in raw if k not in known]
+    if unknown:
+        raise ConfigError(f"unknown section(s) {with_suggestions(unknown, known)} in "
+                          f"{source}; valid: {list(known)}")
+    bad = [k for k, v in raw.items() if not isinstance(v, dict)]
+    if bad:
+        raise ConfigError(f"{bad} must be sections ([name] tables), not values")
+    cfg = Config({name: cls.parse(raw.get(name, {})) for name, cls in known.items()}, raw,
+                 source)
+    for sec in cfg.values.values():
+        sec.cross_check(cfg)
+    return cfg
+
+
+__all__ = ["Config", "ConfigError", "Section", "default_config_text", "load_config",
+           "sections", "split_assignments"]

@@ -1,0 +1,210 @@
+"""The analyses on the command line (`poppet check | compare | map | sensitivity | spectrum
+| tolerance`): each a rom.console.Command, declared to `poppet` as an entry point
+(pyproject.toml, group poppet_workbench.commands). Every one takes --config/--set."""
+
+from __future__ import annotations
+
+import argparse
+
+import pandas as pd
+
+from rom.console import Command, text_table
+from studies.common import parse_design_arg
+
+DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
+               "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
+
+
+def envelope_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--flow", type=float, nargs="+", metavar="LPM",
+                   help="envelope flows (default: the search envelope)")
+    p.add_argument("--temp", type=float, nargs="+", metavar="DEGC", help="envelope temperatures")
+    p.add_argument("--ripple", type=float, nargs="+", metavar="HZ",
+                   help="envelope ripple frequencies")
+    p.add_argument("--name", help="report folder name under analyses/ (default kind-time)")
+
+
+def envelope_of_args(args):
+    env = {k: v for k, v in (("flow_lpm", args.flow), ("fluid_temp_c", args.temp),
+                             ("ripple_freq_hz", args.ripple)) if v}
+    return env or None
+
+
+def load(args):
+    from rom.config import load_config
+
+    return load_config(args.config, args.set)
+
+
+def model(cfg):
+    from rom import Workbench
+
+    return Workbench.load(cfg.training.model_name)
+
+
+def print_result(r) -> None:
+    if r.kind == "compare":
+        table = r.table.drop(columns=["failures"], errors="ignore")
+        print(text_table(table, ".4g"))
+        for _, row in r.table.iterrows():
+            if row.get("failures"):
+                print(f"  {row['design']} FAILS: {row['failures']}")
+    else:
+        rows = [{"figure": k, "value": (v if not isinstance(v, (dict, tuple, list)) else
+                                        " - ".join(f"{x:.4g}" for x in v)
+                                        if isinstance(v, tuple) else str(v))}
+                for k, v in r.summary.items()]
+        print(text_table(pd.DataFrame(rows), ".4g"))
+    if r.folder:
+        print(f"  report: {r.folder / 'report.md'}")
+
+
+def _check_args(p):
+    p.add_argument("design", help=DESIGN_HELP)
+    envelope_options(p)
+
+
+def _check(args) -> int:
+    from studies.analyses import check
+
+    r = check(parse_design_arg(args.design), envelope_of_args(args), name=args.name,
+              cfg=load(args))
+    print_result(r)
+    return 0
+
+
+def _compare_args(p):
+    p.add_argument("designs", nargs="+", metavar="design", help=DESIGN_HELP)
+    envelope_options(p)
+
+
+def _compare(args) -> int:
+    from studies.analyses import compare
+
+    print_result(compare([parse_design_arg(d) for d in args.designs], envelope_of_args(args),
+                         name=args.name, cfg=load(args)))
+    return 0
+
+
+def _map_args(p):
+    p.add_argument("x", help="parameter on the x axis, e.g. orifice_diameter_mm")
+    p.add_argument("y", help="parameter on the y axis, e.g. flow_lpm")
+    p.add_argument("--base", default="nominal", help=f"the other parameters: {DESIGN_HELP}")
+    p.add_argument("--source", choices=["rom", "surrogate", "physics"], default="rom")
+    p.add_argument("--grid", type=int, nargs="+", default=[41], metavar="N",
+                   help="points per side (N, or NX NY); default 41")
+    p.add_argument("--x-range", type=float, nargs=2, metavar=("LO", "HI"))
+    p.add_argument("--y-range", type=float, nargs=2, metavar=("LO", "HI"))
+    p.add_argument("--name", help="report folder name under analyses/")
+
+
+def _map(args) -> int:
+    from studies.analyses import stability_map
+
+    cfg = load(args)
+    wb = model(cfg) if args.source == "surrogate" else None
+    grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
+    print_result(stability_map(args.x, args.y, parse_design_arg(args.base), args.source, grid,
+                               x_range=args.x_range, y_range=args.y_range, wb=wb,
+                               name=args.name, cfg=cfg))
+    return 0
+
+
+def _sensitivity_args(p):
+    p.add_argument("--target", action="append", dest="targets", metavar="TARGET",
+                   help="any output the model predicts: stability_margin, oaspl_worst_db, "
+                        "p_hard, p_in_mpa (exact), ... (repeatable; default stability_margin "
+                        "and oaspl_worst_db)")
+    p.add_argument("--method", choices=["sobol", "morris"], default="sobol")
+    p.add_argument("--n", type=int, default=512,
+                   help="Sobol base samples (a power of 2) or Morris trajectories")
+    p.add_argument("--name", help="report folder name under analyses/")
+
+
+def _sensitivity(args) -> int:
+    from studies.analyses import sensitivity
+
+    targets = args.targets or ("stability_margin", "oaspl_worst_db")
+    r = sensitivity(model(load(args)), targets, args.method, args.n, name=args.name)
+    key = "ST" if args.method == "sobol" else "mu_star"
+    print(f"{r.summary['surrogate_calls']:,} surrogate calls in {r.summary['seconds']} s")
+    for t in r.table["target"].unique():
+        sub = r.table[r.table["target"] == t].head(6).drop(columns="target")
+        print(f"{t} (top 6 by {key}):")
+        print(text_table(sub, ".3g"))
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+def _spectrum_args(p):
+    p.add_argument("design", help=DESIGN_HELP)
+    p.add_argument("--flow", type=float, metavar="LPM", help="operating flow (default: the "
+                   "design's flow_lpm)")
+    p.add_argument("--temp", type=float, metavar="DEGC", help="fluid temperature (default: "
+                   "the design's fluid_temp_c)")
+    p.add_argument("--no-simulate", action="store_true", help="the prediction only")
+    p.add_argument("--name", help="report folder name under analyses/")
+
+
+def _spectrum(args) -> int:
+    from studies.analyses import spectrum
+    from studies.common import as_design
+
+    d = as_design(parse_design_arg(args.design))
+    point = {k: v for k, v in (("flow_lpm", args.flow), ("fluid_temp_c", args.temp))
+             if v is not None}
+    r = spectrum(model(load(args)), d.replace(**point) if point else d,
+                 simulate=not args.no_simulate, name=args.name)
+    for k, v in r.summary.items():
+        print(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
+    print(text_table(r.table, ".1f"))
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+def _tolerance_args(p):
+    p.add_argument("design", help=DESIGN_HELP)
+    p.add_argument("--n", type=int, help="Monte Carlo samples ([analyses] tolerance_samples)")
+    p.add_argument("--verify", type=int, help="samples re-run with the physics "
+                   "([analyses] verify_samples)")
+    p.add_argument("--noise-limit-db", type=float, help="an absolute noise limit instead of "
+                   "[spec]'s")
+    envelope_options(p)
+
+
+def _tolerance(args) -> int:
+    from studies.analyses import tolerance
+
+    cfg = load(args)
+    print_result(tolerance(model(cfg), parse_design_arg(args.design), n=args.n,
+                           envelope=envelope_of_args(args),
+                           noise_limit_db=args.noise_limit_db, verify=args.verify,
+                           name=args.name, cfg=cfg))
+    return 0
+
+
+CHECK = Command("check", "one design through the physics over the operating envelope: a "
+                "verdict against [spec]", _check_args, _check, """examples:
+  poppet check nominal
+  poppet check artifacts/search/<study>/recommended.toml --flow 2 7 12 --temp 40
+  poppet check nominal --set spec.regulation_pct=10""")
+COMPARE = Command("compare", "several designs side by side over the envelope, with their "
+                  "datasheets and spectra", _compare_args, _compare, """examples:
+  poppet compare nominal orifice_diameter_mm=2.5 artifacts/search/<study>/recommended.toml""")
+MAP = Command("map", "stability map of any two parameters (exact ROM, surrogate or physics)",
+              _map_args, _map, """examples:
+  poppet map orifice_diameter_mm flow_lpm                 # the paper's map, exact ROM
+  poppet map spring_rate_n_per_mm inlet_volume_cm3 --base my.toml --source surrogate""")
+SENSITIVITY = Command("sensitivity", "global sensitivity (SALib Sobol or Morris) on the "
+                      "surrogate", _sensitivity_args, _sensitivity, """examples:
+  poppet sensitivity                                      # Sobol, n = 512
+  poppet sensitivity --method morris --n 50 --target p_hard --target p_in_mpa""")
+SPECTRUM = Command("spectrum", "the predicted 1/3-octave spectrum of a design (intervals) "
+                   "against the simulated one", _spectrum_args, _spectrum, """examples:
+  poppet spectrum nominal --flow 4.5 --temp 0
+  poppet spectrum orifice_diameter_mm=2.5,flow_lpm=7 --name cockpit-2.5mm""")
+TOLERANCE = Command("tolerance", "manufacturing-tolerance yield against [spec] (Monte Carlo "
+                    "on the surrogate, corrected by the physics)", _tolerance_args,
+                    _tolerance, """examples:
+  poppet tolerance nominal --flow 7 --temp 38 --ripple 600 --n 1000 --verify 50
+  poppet tolerance my.toml --set 'tolerances.spring_preload_mm={ abs = 0.1 }'""")

@@ -1,0 +1,119 @@
+"""Manufacturing tolerances: the [tolerances] section (per parameter an absolute or relative
+half-width and a distribution) and the perturbed copies of a design they give; the tolerance
+analysis and the search's robustness run both draw them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, with_suggestions
+from rom.errors import ConfigError
+
+DISTRIBUTIONS = ("uniform", "normal")
+DEFAULT_TOLERANCES = {
+    "orifice_diameter_mm": {"abs": 0.02, "dist": "uniform"},
+    "radial_clearance_um": {"abs": 1.0, "dist": "uniform"},
+    "spring_rate_n_per_mm": {"rel": 0.05, "dist": "normal"},
+    "spring_preload_mm": {"abs": 0.05, "dist": "uniform"},
+    "seat_diameter_mm": {"abs": 0.01, "dist": "uniform"},
+    "spool_diameter_mm": {"abs": 0.01, "dist": "uniform"},
+    "cone_half_angle_deg": {"abs": 0.25, "dist": "uniform"},
+    "spool_mass_g": {"rel": 0.02, "dist": "normal"},
+    "max_stroke_mm": {"abs": 0.02, "dist": "uniform"}}
+
+
+def parse_tolerances(tolerances, error=ConfigError) -> dict[str, dict]:
+    """{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}, checked (a bare
+    number is an absolute tolerance); anything else is an `error` naming it."""
+    if not isinstance(tolerances, dict) or not tolerances:
+        raise error("the tolerance table is empty: give at least one parameter, e.g. "
+                    "{'orifice_diameter_mm': {'abs': 0.02}}")
+    out = {}
+    for name, spec in tolerances.items():
+        if name not in NUMERIC_FIELDS:
+            raise error(f"tolerance of {with_suggestions([name], NUMERIC_FIELDS)} is not a "
+                        f"numeric design parameter; valid: {list(NUMERIC_FIELDS)}")
+        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+            spec = {"abs": float(spec)}
+        if not isinstance(spec, dict):
+            raise error(f"tolerance of {name}: expected {{abs = x}} or {{rel = r}}, got "
+                        f"{spec!r}")
+        unknown = set(spec) - {"abs", "rel", "dist"}
+        kinds = [k for k in ("abs", "rel") if k in spec]
+        if unknown or len(kinds) != 1:
+            raise error(f"tolerance of {name} = {spec!r}: give exactly one of abs or rel, and "
+                        "optionally dist")
+        value = spec[kinds[0]]
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or not value > 0):
+            raise error(f"tolerance of {name}: {kinds[0]} = {value!r} must be a positive "
+                        "finite number")
+        f = FIELD_BY_NAME[name]
+        if kinds[0] == "abs" and value > f.hi - f.lo:
+            raise error(f"tolerance of {name}: abs = {value!r} is wider than the parameter's "
+                        f"valid range {f.range_text()}")
+        if kinds[0] == "rel" and value >= 1:
+            raise error(f"tolerance of {name}: rel = {value!r} must be below 1 (a fraction)")
+        dist = spec.get("dist", "uniform")
+        if dist not in DISTRIBUTIONS:
+            raise error(f"tolerance of {name}: dist = {dist!r} must be one of "
+                        f"{list(DISTRIBUTIONS)}")
+        out[name] = {kinds[0]: float(value), "dist": dist}
+    return out
+
+
+@dataclass(frozen=True)
+class ToleranceTable:
+    """Manufacturing tolerances: abs (in the parameter's unit) or rel (a fraction of the
+    value); dist uniform (on +-tol) or normal (sigma = tol/3); entries replace the defaults
+    parameter by parameter."""
+
+    table: dict = field(default_factory=lambda: dict(DEFAULT_TOLERANCES))
+    section: ClassVar[str] = "tolerances"
+    order: ClassVar[int] = 42
+
+    @classmethod
+    def parse(cls, raw: dict | None) -> ToleranceTable:
+        """The default table with the raw [tolerances] entries over it, parameter by
+        parameter."""
+        if raw is not None and not isinstance(raw, dict):
+            raise ConfigError(f"[tolerances] must be a table of parameters, got {raw!r}")
+        return cls(parse_tolerances({**DEFAULT_TOLERANCES, **(raw or {})}))
+
+    def cross_check(self, cfg) -> None:
+        pass
+
+    def to_dict(self) -> dict:
+        return {k: dict(v) for k, v in self.table.items()}
+
+    @classmethod
+    def documented(cls) -> list:
+        return [(k, v, f"{FIELD_BY_NAME[k].description}; abs in {FIELD_BY_NAME[k].unit}"
+                 if "abs" in v else f"{FIELD_BY_NAME[k].description}; rel: a fraction")
+                for k, v in DEFAULT_TOLERANCES.items()]
+
+
+def half_width(design: Design, name: str, spec: dict) -> float:
+    return spec["abs"] if "abs" in spec else spec["rel"] * abs(getattr(design, name))
+
+
+def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFrame:
+    """n perturbed copies of `design` (uniform on +-tol, or normal with sigma = tol/3),
+    clipped to each parameter's admissible range."""
+    rng = np.random.default_rng(seed)
+    base = design.to_dict()
+    cols = {k: np.full(n, v, dtype=object if isinstance(v, str) else float)
+            for k, v in base.items()}
+    for name, spec in table.items():
+        h = half_width(design, name, spec)
+        d = (rng.uniform(-h, h, n) if spec["dist"] == "uniform" else
+             rng.normal(0.0, h / 3.0, n))
+        f = FIELD_BY_NAME[name]
+        lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
+        cols[name] = np.clip(base[name] + d, lo, f.hi)
+    return pd.DataFrame(cols)
