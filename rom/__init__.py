@@ -1,29 +1,33 @@
 """Poppet-valve workbench: the physics (full model, equilibrium, linearization, the paper's ROM),
-the simulators, the metrics and the design-query face (`Workbench`).
+the simulators, the metrics, the surrogate classes queries load, and the public face.
 
 `import rom` pulls in numpy, scipy, pandas and numba (the compiled kernels), not torch, optuna
 or dask. Every error raised on purpose derives from `rom.WorkbenchError`.
 
-Layout: the public face at the top (design, batch, evaluation, schema, workbench, paper,
-artifacts); `rom.physics` (the model and its analyses), `rom.solvers` (reference and fast
-integrators, numba kernels), `rom.surrogate` (features, estimators, registry read side)."""
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _version
-
+Floors, bottom up: the base (errors, artifacts, console, status, config); `rom.physics` (the
+model on batched SI parameters, its compiled copy in rom.physics.compiled); `rom.solvers`
+(reference and fast integrators); the face (design, batch, evaluation, schema, simulate,
+transient, queries); `rom.surrogate` (features, estimators, registry read side). `Workbench`
+lives above (studies.workbench) and is re-exported here lazily."""
+from rom.artifacts import package_version
 from rom.design import Design, InvalidDesignError
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
-from rom.physics.equilibrium import equilibrium
-from rom.physics.paper_rom import paper_rom
-from rom.physics.stability import linear_stability
+from rom.queries import equilibrium, linear_stability, paper_rom
 from rom.schema import describe_outputs
 from rom.simulate import simulate
-from rom.workbench import Workbench
 
-try:
-    __version__ = _version("poppet-workbench")
-except PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0+unknown"
+__version__ = package_version()
+
+
+def __getattr__(name: str):
+    """`rom.Workbench`: the facade lives above rom (studies.workbench), which it composes;
+    this is the one lazy re-export that keeps `from rom import Workbench` working."""
+    if name == "Workbench":
+        from studies.workbench import Workbench
+
+        return Workbench
+    raise AttributeError(f"module 'rom' has no attribute {name!r}")
 
 __all__ = ["Design", "InvalidDesignError", "WorkbenchError", "__version__", "describe_outputs",
            "equilibrium", "evaluate", "linear_stability", "paper_rom", "simulate", "Workbench"]

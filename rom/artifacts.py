@@ -46,6 +46,16 @@ def safe_name(value: Any, what: str) -> str:
     return value
 
 
+def package_version() -> str:
+    """The installed poppet-workbench version ("0+unknown" in a tree never installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("poppet-workbench")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
 def code_version() -> dict[str, str]:
     """Provenance of what produced an artifact: git revision (and whether rom/ or data_gen/
     had local changes), package version, Python."""

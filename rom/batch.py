@@ -69,6 +69,22 @@ class DesignColumns(dict):
     type_messages: np.ndarray | None = None
     index: pd.Index | None = None
 
+    def at_points(self, points) -> DesignColumns:
+        """Every design (row) at every point (a frame or dict of design columns, K values
+        each), design-major: n K rows. The proof of validation is kept when each point's
+        values were checked alone (an Envelope's are): no cross-field rule of
+        rom.design.validation_messages couples an operating field with a geometric one,
+        except the fluid's temperature range, and a point's temperature is checked against
+        the narrowest fluid range (skydrol_ld4's, 0-100 degC) before it is kept."""
+        pts = {k: np.asarray(points[k]) for k in points}
+        k = len(next(iter(pts.values())))
+        n = len(self[NUMERIC_FIELDS[0]])
+        out = DesignColumns({c: np.repeat(v, k) for c, v in self.items()})
+        for c, v in pts.items():
+            out[c] = np.tile(v.astype(out[c].dtype), n)
+        out.validated = self.validated and _points_valid(pts)
+        return out
+
     def copy(self) -> DesignColumns:
         """A copy that keeps what was checked (a plain dict(...) copy forgets it, and then
         `prepare` validates again: safe, only slower and with less precise messages)."""
@@ -78,9 +94,33 @@ class DesignColumns(dict):
         return out
 
 
+def _points_valid(pts: dict) -> bool:
+    """Each point's values valid on their own, temperatures within every fluid's range."""
+    if any(k in OPTION_FIELDS for k in pts):
+        return False
+    cols = {k: np.full(len(next(iter(pts.values()))), v, dtype=object if k in OPTION_FIELDS
+                       else float) for k, v in _NOMINAL.items()}
+    cols.update({k: np.asarray(v, dtype=float) for k, v in pts.items()})
+    return bool((validation_messages(cols) == "").all())
+
+
+def checked_columns(designs) -> DesignColumns:
+    """The design columns of `designs` (any accepted form), validated once; an invalid row
+    is an InvalidDesignError naming it. The result carries the proof (`validated`), so
+    evaluate() and its expansions at envelope points do not validate again."""
+    cols = design_columns(designs)
+    if not cols.validated:
+        batch = prepare(cols, strict=True)
+        cols = DesignColumns({k: batch.columns[k] for k in DESIGN_COLUMNS})
+        cols.validated = True
+    return cols
+
+
 def design_columns(designs) -> DesignColumns:
     """The design columns as arrays (numeric fields float, options object), the fast form of
     design_frame for queries: no DataFrame is built for a Design, a dict or a list."""
+    if isinstance(designs, DesignColumns):
+        return designs
     if isinstance(designs, pd.DataFrame):
         return _frame_columns(designs)
     if isinstance(designs, Mapping):

@@ -8,9 +8,10 @@ Validation is written once, vectorized over columns (`validation_messages`), so 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
+import json
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from rom.errors import WorkbenchError
+from rom.errors import WorkbenchError, closest_name, with_suggestions  # noqa: F401
 from rom.physics.fluid import FLUIDS
 
 
@@ -262,15 +263,11 @@ class Design:
     def to_toml(self, path, note: str = "") -> Path:
         """Write the values that differ from nominal to a TOML file (unit-suffixed keys), with
         a header: what wrote it, when, `note` (e.g. the study and its verified figures)."""
-        from rom.design_file import write_design
-
         return write_design(self, path, note)
 
     @classmethod
     def from_toml(cls, path) -> Design:
         """Read a design file (what `to_toml` writes; unknown keys are an error naming them)."""
-        from rom.design_file import read_design
-
         return read_design(path)
 
     def __repr__(self) -> str:
@@ -310,20 +307,6 @@ def _checked_init(self, *args, **kwargs):
 Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a bare TypeError
 
 
-def parameters_markdown() -> str:
-    """The design parameters as a Markdown table (docs/outputs.md)."""
-    lines = ["| parameter | symbol | unit | nominal | valid range | meaning |",
-             "|---|---|---|---|---|---|"]
-    for f in FIELDS:
-        why = f" ({f.reason})" if f.reason else ""
-        left = "(" if f.lo_open else "["
-        lines.append(f"| `{f.name}` | {f.symbol} | {f.unit} | {f.default:g} | "
-                     f"{left}{f.lo:g}, {f.hi:g}] | {f.description}{why} |")
-    for key, (default, allowed) in OPTION_FIELDS.items():
-        lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | {key} model |")
-    return "\n".join(lines)
-
-
 def number_message(name: str, value: Any) -> str:
     """'' if `value` is a real number (not a bool, complex or string) that fits a float;
     otherwise the message naming the field, the value and the valid range."""
@@ -339,25 +322,70 @@ def number_message(name: str, value: Any) -> str:
     return ""
 
 
-def closest_name(name: str, names) -> str | None:
-    """The valid name a typo most likely meant (case-insensitive first)."""
-    names = list(names)
-    lower = {n.lower(): n for n in names}
-    if str(name).lower() in lower:
-        return lower[str(name).lower()]
-    close = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.6)
-    return close[0] if close else None
-
-
-def with_suggestions(names, valid) -> str:
-    """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
-    parts = []
-    for k in names:
-        close = closest_name(k, valid)
-        parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
-    return ", ".join(parts)
-
-
 def unknown_text(unknown) -> str:
     names = with_suggestions(sorted(unknown, key=str), DESIGN_COLUMNS)
     return f"unknown design parameter(s): {names}; valid names: {list(DESIGN_COLUMNS)}"
+
+
+# ---- design files: a Design as TOML, to hand it to a colleague and load it back -------
+class DesignFileError(WorkbenchError, ValueError):
+    """A design file is missing, not TOML, or holds an unknown or invalid parameter."""
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise DesignFileError(f"cannot write the non-finite value {v!r}")
+        return repr(v)  # round-trips exactly
+    return str(v)
+
+
+def write_design(design: Design, path, note: str = "") -> Path:
+    """The design file of `design`: the values that differ from nominal, unit-suffixed keys,
+    a provenance header (Design.to_toml)."""
+    from rom.artifacts import atomic_write_bytes, package_version
+
+    path = Path(path)
+    lines = ["# Poppet valve design (load with rom.Design.from_toml, or pass the file to any",
+             "# `poppet` analysis). Parameters not listed take the nominal value.",
+             f"# written {time.strftime('%Y-%m-%d %H:%M:%S')} by poppet-workbench "
+             f"{package_version()}"]
+    lines += [f"# {line}" for line in note.splitlines() if line.strip()]
+    lines += ["", "[design]"]
+    for k, v in design.changes().items():
+        spec = FIELD_BY_NAME.get(k)
+        unit = "" if not spec or spec.unit == "-" else f" {spec.unit}"
+        tail = f"  # {spec.description}, nominal {spec.default:g}{unit}" if spec else ""
+        lines.append(f"{k} = {_toml_value(v)}{tail}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
+
+
+def read_design(path) -> Design:
+    """The Design of a design file (Design.from_toml); unknown keys: "did you mean"."""
+    import tomllib
+
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise DesignFileError(f"design file {path.resolve()} does not exist") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DesignFileError(f"design file {path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise DesignFileError(f"design file {path} cannot be read ({exc.strerror})") from None
+    extra = set(raw) - {"design"}
+    if extra or not isinstance(raw.get("design", {}), dict):
+        raise DesignFileError(f"design file {path}: expected one [design] table of parameters, "
+                              f"found {sorted(raw)}")
+    values = raw.get("design", {})
+    unknown = set(values) - set(DESIGN_COLUMNS)
+    if unknown:
+        raise DesignFileError(f"design file {path}: {unknown_text(unknown)}")
+    try:
+        return Design.from_dict(values)
+    except InvalidDesignError as exc:
+        raise DesignFileError(f"design file {path}: {exc}") from None

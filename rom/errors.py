@@ -6,6 +6,7 @@ naming the option, the value and the valid range."""
 
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Any
 
@@ -52,3 +53,22 @@ def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
     if x < lo or (lo_open and x == lo) or x > hi:
         raise InvalidOptionError(f"{name}={value!r} is outside the valid range {valid}")
     return int(round(x)) if integer else x
+
+
+def closest_name(name: str, names) -> str | None:
+    """The valid name a typo most likely meant (case-insensitive first)."""
+    names = list(names)
+    lower = {n.lower(): n for n in names}
+    if str(name).lower() in lower:
+        return lower[str(name).lower()]
+    close = difflib.get_close_matches(str(name).lower(), names, n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+def with_suggestions(names, valid) -> str:
+    """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
+    parts = []
+    for k in names:
+        close = closest_name(k, valid)
+        parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
+    return ", ".join(parts)

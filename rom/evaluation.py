@@ -32,6 +32,7 @@ from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
 from rom.schema import OUTPUT_COLUMNS, TRANSIENT_SCHEMA, units_of
 from rom.solvers import integrator, rest_state
+from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK, STATUS
 from rom.transient import OPENING_DURATION_MS, OPENING_RISE_MS, step_columns
 
 log = logging.getLogger(__name__)
@@ -62,7 +63,7 @@ def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
     p3_psd = psd(y[:, :, 4], fs_hz)  # shared by the broadband proxies and the bands
     cols = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
                           transmission_loss_db, background_db, p3_psd)
-    ok = forced.status == "ok"
+    ok = forced.status == OK
     y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
     free = run_fn(p.without_ripple(), y_end, t_end_s, t_end_s + free_run_s, fs_hz)
     flag, zeta = self_excited(free.y[:, 1:, 0], fs_hz)
@@ -83,7 +84,7 @@ def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, f
     for c in RELEASED_COLUMNS:
         cols[c] = np.full(n, -1 if c == "released_impacts" else np.nan)
     cols["hard_excited"] = np.zeros(n, dtype=bool)  # unstable: self-excited, not hard
-    todo = np.flatnonzero(stable & (status == "ok"))
+    todo = np.flatnonzero(stable & (status == OK))
     if len(todo):
         rel, st, msg = released_outputs(p.take(todo), eq.take(todo), run_fn,
                                         t_end_s, fs_hz, transmission_loss_db, background_db)
@@ -103,10 +104,10 @@ def _transient_outputs(p: ModelParams, rows: np.ndarray, out: dict, run_fn, fs_h
     cols, status, message, _ = step_columns(p.without_ripple(), np.zeros(p.n), p.Q0,
                                             OPENING_RISE_MS / 1e3, OPENING_DURATION_MS / 1e3,
                                             run_fn, fs_hz)
-    ok = status == "ok"
+    ok = status == OK
     for c in TRANSIENT_SCHEMA:
         out[c][rows[ok]] = cols[c][ok]
-    fails = ~ok & (out["status"][rows] == "ok")  # the first failure of a row is its status
+    fails = ~ok & (out["status"][rows] == OK)  # the first failure of a row is its status
     out["status"][rows[fails]] = status[fails]
     out["message"][rows[fails]] = [f"opening transient: {m}" for m in message[fails]]
 
@@ -159,7 +160,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     batch = prepare(designs)
     n = len(batch.frame)
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}
-    out["status"] = np.where(batch.valid, "ok", "invalid_design").astype(object)
+    out["status"] = np.where(batch.valid, OK, INVALID_DESIGN).astype(object)
     out["message"] = batch.messages.astype(object)
     for c in ("on_stop", "margin_mode", "paper_criterion_ok", "self_excited", "hard_excited"):
         out[c] = np.full(n, None, dtype=object)
@@ -179,8 +180,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         bad = idx[~ok]
         for c in lin_cols:  # a failed row carries NaN, not the solver's last iterate
             out[c][bad] = None if out[c].dtype == object else np.nan
-        out["status"][bad] = "no_equilibrium"
-        out["message"][bad] = "no opening balances the forces at the mean flow"
+        out["status"][bad] = NO_EQUILIBRIUM
+        out["message"][bad] = STATUS[NO_EQUILIBRIUM]
         if simulate and ok.any():
             p_ok = p.take(ok)
             cols, status, message = _simulate_outputs(
@@ -191,7 +192,7 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
                     p_ok, lin.eq.take(ok), lin.margin[ok] > 0, cols, status, message, run_fn,
                     t_end_s, fs_hz, transmission_loss_db, background_db)
             for c, v in cols.items():
-                out[c][good] = np.where(status == "ok", v, out[c][good])
+                out[c][good] = np.where(status == OK, v, out[c][good])
             out["status"][good] = status
             out["message"][good] = message
         if transient and ok.any():

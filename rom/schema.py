@@ -4,10 +4,11 @@ One home: the dataset store, the docs and the plots read their units from here."
 from __future__ import annotations
 
 from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
+from rom.status import describe as describe_status
 
 PROXY = "dB(A) re 20 uPa, proxy"
 OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
-    "status": ("code", "'ok' or a failure code"),
+    "status": ("code", describe_status()),
     "message": ("text", "why a row failed ('' when ok)"),
     "x_eq_mm": ("mm", "spool opening at equilibrium (mean flow, no ripple)"),
     "p_in_mpa": ("MPa", "inlet pressure p1 at equilibrium (cracking pressure plus override)"),
@@ -115,8 +116,6 @@ def describe_outputs() -> str:
 def outputs_markdown() -> str:
     """docs/outputs.md (generated: `poppet describe outputs --markdown > docs/outputs.md`; a
     test keeps the file equal to this)."""
-    from rom.design import parameters_markdown
-
     lines = ["# Outputs and design parameters", "",
              "Generated from `rom/schema.py` and `rom/design.py` by "
              "`poppet describe outputs --markdown > docs/outputs.md`; do not edit by hand "
@@ -128,4 +127,20 @@ def outputs_markdown() -> str:
              "| column | unit | meaning |", "|---|---|---|"]
     lines += [f"| `{n}` | {u} | {m} |" for n, u, m in _output_rows()]
     lines += ["", "## Design parameters", "", parameters_markdown(), ""]
+    return "\n".join(lines)
+
+
+def parameters_markdown() -> str:
+    """The design parameters as a Markdown table (docs/outputs.md)."""
+    from rom.design import FIELDS, OPTION_FIELDS
+
+    lines = ["| parameter | symbol | unit | nominal | valid range | meaning |",
+             "|---|---|---|---|---|---|"]
+    for f in FIELDS:
+        why = f" ({f.reason})" if f.reason else ""
+        left = "(" if f.lo_open else "["
+        lines.append(f"| `{f.name}` | {f.symbol} | {f.unit} | {f.default:g} | "
+                     f"{left}{f.lo:g}, {f.hi:g}] | {f.description}{why} |")
+    for key, (default, allowed) in OPTION_FIELDS.items():
+        lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | {key} model |")
     return "\n".join(lines)

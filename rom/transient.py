@@ -22,6 +22,7 @@ from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
 from rom.physics.supply import LPM, FlowProfile
 from rom.solvers import integrator, rest_state
+from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK
 
 OPENING_RISE_MS = 1.0
 OPENING_DURATION_MS = 100.0
@@ -61,7 +62,7 @@ def _start_state(p_a: ModelParams, run_fn, fs_hz: float):
         run = run_fn(p_u, start, 0.0, LIMIT_CYCLE_SETTLE_S, fs_hz,
                      record_from=LIMIT_CYCLE_SETTLE_S)
         y0[unstable] = run.y[:, -1]
-        ok[unstable] &= run.status == "ok"
+        ok[unstable] &= run.status == OK
     return y0, lin.eq.p1, ok
 
 
@@ -83,13 +84,13 @@ def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float,
     y0 = np.where(np.isfinite(y0), y0, rest_state(p_b))
     run = run_fn(p_b, y0, 0.0, duration_s, fs_hz,
                  profile=FlowProfile.ramp(q_from, p_b.Q0, 0.0, rise_s))
-    ok &= run.status == "ok"
+    ok &= run.status == OK
     f = step_figures(run.t, run.y[:, :, 2], p1_a, eq_b.p1)
     f["p1_peak_mpa"] = np.nanmax(run.y[:, :, 2], axis=1) / 1e6
     cols = {c: (v & ok) if c == "settled" else np.where(ok, v, np.nan) for c, v in f.items()}
     cols["p1_from_mpa"] = np.where(ok, p1_a / 1e6, np.nan)
     cols["p1_to_mpa"] = np.where(eq_b.converged, eq_b.p1 / 1e6, np.nan)
-    status = np.where(ok, "ok", np.where(eq_b.converged, "solver_failed", "no_equilibrium"))
+    status = np.where(ok, OK, np.where(eq_b.converged, run.status, NO_EQUILIBRIUM))
     message = np.where(ok, "", np.where(eq_b.converged, run.message,
                                         "no opening balances the forces at the final flow"))
     return cols, status.astype(object), message.astype(object), run
@@ -127,7 +128,7 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
     figures = {c: np.full(n, np.nan) for c in (*TRANSIENT_COLUMNS, "p1_from_mpa",
                                                 "p1_to_mpa")}
     figures["settled"] = np.zeros(n, dtype=bool)
-    status = np.where(batch.valid, "ok", "invalid_design").astype(object)
+    status = np.where(batch.valid, OK, INVALID_DESIGN).astype(object)
     message = batch.messages.astype(object).copy()
     t = np.arange(int(round(duration_s * fs_hz)) + 1) / fs_hz
     y_all = np.full((n, len(t), 5), np.nan)

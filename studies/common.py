@@ -102,6 +102,18 @@ def at_points(designs: pd.DataFrame, points: pd.DataFrame) -> pd.DataFrame:
     return rows
 
 
+def points_columns(designs, points: pd.DataFrame):
+    """(columns, design_index): every design at every point as validated design columns
+    (rom.batch.DesignColumns: the designs are validated once, the expansion keeps the proof),
+    design-major, for evaluate(); and which design each row is."""
+    from rom.batch import checked_columns
+
+    cols = checked_columns(designs if not isinstance(designs, Design) else [designs])
+    n = len(cols["orifice_diameter_mm"])
+    return (cols.at_points({c: points[c].to_numpy() for c in points.columns}),
+            np.repeat(np.arange(n), len(points)))
+
+
 def design_rows(designs) -> pd.DataFrame:
     """Full design rows (every design column) of a Design, a list of them, or a frame."""
     from rom.batch import design_frame

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from rom import Design
-from rom.design_file import DesignFileError
+from rom.design import DesignFileError
 from studies.analyses import (
     AnalysisError,
     check,
@@ -175,7 +175,7 @@ def test_tolerance_table_errors():
         tolerance_table({"radial_clearence_um": {"abs": 1.0}})
     with pytest.raises(AnalysisError, match="exactly one of abs or rel"):
         tolerance_table({"spring_rate_n_per_mm": {"abs": 1.0, "rel": 0.05}})
-    with pytest.raises(AnalysisError, match="must be a positive number"):
+    with pytest.raises(AnalysisError, match="must be a positive finite number"):
         tolerance_table({"spring_rate_n_per_mm": {"rel": -0.05}})
     with pytest.raises(AnalysisError, match="dist = 'triangular'"):
         tolerance_table({"spring_rate_n_per_mm": {"rel": 0.05, "dist": "triangular"}})

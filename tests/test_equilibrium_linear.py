@@ -128,8 +128,8 @@ def test_threaded_eigenvalues_equal_the_plain_call():
 
 
 def test_paper_rom_refuses_a_design_without_equilibrium(monkeypatch):
-    import rom.physics.paper_rom as pr
-    from rom.physics.paper_rom import NoEquilibriumError
+    import rom.queries as pr
+    from rom.queries import NoEquilibriumError
 
     real = pr.solve_equilibrium
 
@@ -147,7 +147,7 @@ def test_paper_rom_refuses_a_design_without_equilibrium(monkeypatch):
 def test_compiled_jacobian_linearization_equals_the_numpy_model(parallel, monkeypatch):
     """linearize takes the Jacobian from the scalar kernel (issue #17): the same Jacobians,
     eigenvalues and margins as the numpy model (the definition) on 300 LHS designs."""
-    import rom.solvers.kernels.equilibrium as ek
+    import rom.physics.compiled.equilibrium as ek
     from data_gen.config import load_config
     from data_gen.sampling import sample_designs
     from rom.batch import prepare

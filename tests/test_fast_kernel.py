@@ -10,7 +10,7 @@ from rom.batch import prepare
 from rom.physics.model import vector_field
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast, rest_state
-from rom.solvers.kernels.model import Q0, pack_params, vector_field_1
+from rom.physics.compiled.model import Q0, pack_params, vector_field_1
 from rom.solvers.kernels.ros2 import GAMMA_ROS2
 
 
@@ -73,7 +73,7 @@ def test_bad_step_options_are_refused():
 
 @pytest.mark.parametrize("parallel", [False, True])
 def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
-    import rom.solvers.kernels.equilibrium as ek
+    import rom.physics.compiled.equilibrium as ek
     from data_gen.config import load_config
     from data_gen.sampling import sample_designs
     from rom.design import DESIGN_COLUMNS

@@ -243,7 +243,7 @@ def test_estimators_keep_the_protocol_and_sklearn_clone_works():
         assert isinstance(est, Estimator) and cls.kind == kind and cls.files
         twin = clone(est.set_params(seed=3))
         assert type(twin) is cls and twin.get_params() == est.get_params()
-    with pytest.raises(ValueError, match="no parameter 'colour'"):
+    with pytest.raises(ValueError, match="Invalid parameter 'colour'"):  # sklearn's own
         estimator_class("gp")().set_params(colour=1)
 
 

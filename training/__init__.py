@@ -1,4 +1,4 @@
-"""Training and everything that learns or decides: fitting and scoring the surrogates
-(train, scoring, plots), the registry's write side (registry), the design search (search/),
-active learning (acquisition) and the nightly job (nightly). `python -m training` is the
-command-line face."""
+"""Training: fitting and scoring the surrogates (train, estimators, spectrum_fit, scoring,
+plots), the registry's write side (registry), active learning (acquisition) and the nightly
+job (nightly); its config sections (config). The applications of the models (search,
+analyses, ...) are in `studies`. `python -m training` is a shim for the command line."""

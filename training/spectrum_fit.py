@@ -30,7 +30,7 @@ def has_spectrum_columns(df: pd.DataFrame) -> bool:
 def fit_spectrum(train: pd.DataFrame, space: dict, tc, progress=None) -> SpectrumModel | None:
     """The spectrum model on the training rows (limit_cycle inputs, the [training] ensemble
     settings); None, with a warning, when the rows are too few for one of its parts."""
-    from training.train import make_estimator
+    from training.estimators import make_estimator
 
     spec = FeatureSpec.from_space("limit_cycle", space)
     log.info("spectrum model: limit-cycle features of %d training designs", len(train))

@@ -20,6 +20,7 @@ from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
 from rom.surrogate.registry import read_champion, version_dir
 from training.config import TrainingConfig, parse_variant, training_config
+from training.estimators import make_estimator
 from training.registry import dataset_hash, promote, register
 from training.scoring import flat_row, surrogate_metrics
 from training.spectrum_fit import (
@@ -61,23 +62,6 @@ def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None
             raise ValueError(f"dataset {name!r} split {split!r} has no ok rows to use")
     return TrainData(frames["train"], frames["holdout"], excluded, name,
                      dataset_hash(name, root), manifest["config"]["space"])
-
-
-# [training] settings -> constructor arguments, per estimator kind (rom.surrogate.estimator)
-ESTIMATOR_ARGS = {
-    "ensemble": lambda tc, progress: dict(
-        n_members=tc.members, hidden=tuple(tc.hidden), epochs=tc.epochs,
-        batch_size=tc.batch_size, lr=tc.lr, weight_decay=tc.weight_decay,
-        patience=tc.patience, seed=tc.seed, device=tc.device, progress=progress),
-    "gp": lambda tc, progress: dict(max_points=tc.gp_max_points, max_iter=tc.gp_max_iter,
-                                    seed=tc.seed),
-}
-
-
-def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = None):
-    from rom.surrogate.estimator import estimator_class
-
-    return estimator_class(estimator)(**ESTIMATOR_ARGS[estimator](tc, progress))
 
 
 def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfig,

@@ -16,7 +16,7 @@ from typing import Any
 
 from rom.config.section import Section
 from rom.config.toml_text import toml_value
-from rom.errors import ConfigError
+from rom.errors import ConfigError, with_suggestions
 
 SECTION_GROUP = "poppet_workbench.config_sections"
 
@@ -135,8 +135,6 @@ def _read(path) -> tuple[dict, str]:
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
     """Read the TOML config (default: every section's defaults), apply --set overrides,
     validate every section by its schema, then the checks across sections."""
-    from rom.design import with_suggestions
-
     raw, source = _read(path)
     for assignment in overrides or []:
         _apply_set(raw, assignment)

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
-from rom.errors import ConfigError
+from rom.errors import ConfigError, with_suggestions
 
 
 class Section(BaseModel):
@@ -81,8 +81,6 @@ def _tuples(values: dict) -> dict:
 
 
 def _valid_text(cls, key: str) -> str:
-    from rom.design import with_suggestions  # noqa: F401 (kept light for import time)
-
     f = cls.model_fields.get(key)
     if f is None:
         return ""
@@ -102,8 +100,6 @@ def _valid_text(cls, key: str) -> str:
 
 def section_error(cls, exc: ValidationError, values: dict) -> str:
     """One message for all of a section's errors: key, value, what is valid."""
-    from rom.design import with_suggestions
-
     msgs = []
     for err in exc.errors():
         loc = err.get("loc", ())

@@ -21,6 +21,7 @@ import numpy as np
 from rom.physics.acoustics import count_impacts, window_metrics
 from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.params import ModelParams
+from rom.status import OK
 
 HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones < 0.15 mm
 SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)
@@ -68,7 +69,7 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
             "released_oaspl_db": m_forced["oaspl_proxy_db"],
             "released_band_db": m_forced["band_200_800_db"],
             "hard_excited": hard}
-    ok_free = free.status == "ok"
+    ok_free = free.status == OK
     status = np.where(ok_free, forced.status, free.status)
     message = np.where(ok_free, forced.message, free.message)
     message = np.array([f"run released from the stroke limit: {m}" if m else ""

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rom.design import Design
 from rom.physics.flows import jet_velocity_for_flow, seat_area, seat_flow
 from rom.physics.model import flow_force
 from rom.physics.params import ModelParams
@@ -42,22 +41,6 @@ class EquilibriumBatch:
         return np.stack([self.x, np.zeros_like(self.x), self.p1, self.p2, self.p3], axis=1)
 
 
-@dataclass(frozen=True)
-class Equilibrium:
-    """Equilibrium of one design."""
-
-    x_mm: float
-    p1_mpa: float
-    p2_mpa: float
-    p3_mpa: float
-    on_stop: bool
-
-    def __repr__(self) -> str:
-        stop = ", on the stroke limit" if self.on_stop else ""
-        return (f"Equilibrium(x_mm={self.x_mm:.4g}, p1_mpa={self.p1_mpa:.4g}, "
-                f"p2_mpa={self.p2_mpa:.4g}, p3_mpa={self.p3_mpa:.4g}{stop})")
-
-
 def _balance(x, p: ModelParams, p2, p3):
     """Force residual F(x) [N] and dF/dx [N/m] along the steady flow path."""
     area = seat_area(x, p.d1, p.sa, p.ca)
@@ -77,12 +60,12 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
                       compiled: bool = True) -> EquilibriumBatch:
     """Equilibria of the designs `p`; `converged` flags the ones found.
 
-    compiled: run the numba version (rom.solvers.kernels.equilibrium), the same
+    compiled: run the numba version (rom.physics.compiled.equilibrium), the same
     algorithm one design at
     a time; False runs this numpy one (vectorized over designs), the definition it is tested
     against."""
     if compiled:
-        from rom.solvers.kernels.equilibrium import solve_equilibrium_compiled
+        from rom.physics.compiled.equilibrium import solve_equilibrium_compiled
 
         x, p1, p2, p3, ok = solve_equilibrium_compiled(p, _LO_FRACTION, max_iter, rtol)
         return EquilibriumBatch(x, p1, p2, p3, x > p.X, ok)
@@ -121,14 +104,3 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
     scale = p.K * (p.x0 + p.X)
     converged = bracketed & np.isfinite(f) & (np.abs(f) < 1e-8 * scale)
     return EquilibriumBatch(x, p2 + dp, p2, p3, x > p.X, converged)
-
-
-def equilibrium(design: Design) -> Equilibrium:
-    """Equilibrium of one design at its mean flow (PHYSICS.md §4)."""
-    from rom.batch import prepare
-
-    eq = solve_equilibrium(prepare(design, strict=True).params)
-    if not eq.converged[0]:
-        raise RuntimeError(f"no equilibrium found for {design}")
-    return Equilibrium(float(eq.x[0] * 1e3), float(eq.p1[0] / 1e6), float(eq.p2[0] / 1e6),
-                       float(eq.p3[0] / 1e6), bool(eq.on_stop[0]))

@@ -3,7 +3,7 @@
 States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched state-major: y has shape (5, n)
 (each state a contiguous row), the Jacobian (5, 5, n).
 This module is the vector field only (the definition); the integrators live in rom.solvers,
-its compiled scalar copy in rom.solvers.kernels.model.
+its compiled scalar copy in rom.physics.compiled.model.
 """
 
 from __future__ import annotations

@@ -4,35 +4,10 @@ damping ratio is always positive: kept for comparison with the full linearizatio
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from rom.design import Design
-from rom.errors import WorkbenchError
-from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
+from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.params import ModelParams
-
-
-class NoEquilibriumError(WorkbenchError, ValueError):
-    """No opening balances the forces at the mean flow."""
-
-
-@dataclass(frozen=True)
-class PaperRom:
-    """The paper's second-order ROM, Eq. (37)."""
-
-    k2_n_per_m: float
-    ct_ns_per_m: float
-    xi: float
-    omega_hz: float
-    criterion_ok: bool  # Aor < A1 sin(alpha)
-
-    def __repr__(self) -> str:
-        ok = "met" if self.criterion_ok else "NOT met"
-        return (f"PaperRom(xi={self.xi:.4g}, omega_hz={self.omega_hz:.4g}, "
-                f"k2_n_per_m={self.k2_n_per_m:.4g}, ct_ns_per_m={self.ct_ns_per_m:.4g}; "
-                f"criterion Aor < A1 sin(alpha) {ok})")
 
 
 def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarray]:
@@ -46,17 +21,3 @@ def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarra
         xi = np.where(k2 > 0, ct / (2 * np.sqrt(p.m * np.abs(k2))), np.nan)
     return {"k2_n_per_m": k2, "ct_ns_per_m": ct, "xi": xi, "omega_hz": omega / (2 * np.pi),
             "criterion_ok": p.Aor < p.A1 * p.sa}
-
-
-def paper_rom(design: Design) -> PaperRom:
-    """The paper's Eq. (37) ROM of one design (p3 constant, no inlet-chamber coupling)."""
-    from rom.batch import prepare
-
-    p = prepare(design, strict=True).params
-    eq = solve_equilibrium(p)
-    if not eq.converged[0]:
-        raise NoEquilibriumError("paper_rom: no opening balances the forces at the mean flow "
-                                 f"({design!r}); Eq. (37) is taken at the equilibrium")
-    r = paper_rom_batch(p, eq)
-    return PaperRom(float(r["k2_n_per_m"][0]), float(r["ct_ns_per_m"][0]), float(r["xi"][0]),
-                    float(r["omega_hz"][0]), bool(r["criterion_ok"][0]))

@@ -8,9 +8,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
-from rom.design import Design
 from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
 from rom.physics.model import STATE_SCALE, vector_field
 from rom.physics.params import ModelParams
@@ -41,39 +39,6 @@ class LinearBatch:
     sigma_max_per_s: np.ndarray  # max Re
 
 
-@dataclass(frozen=True)
-class LinearStability:
-    """Linear stability of one design."""
-
-    margin: float
-    freq_hz: float
-    sigma_max_per_s: float
-    eigenvalues: np.ndarray
-    stable: bool
-    x_eq_mm: float
-    p_in_mpa: float
-    on_stop: bool
-
-    def modes(self) -> pd.DataFrame:
-        """The eigenvalues as a table: real part [1/s], frequency [Hz], damping ratio, least
-        damped first."""
-        lam = np.asarray(self.eigenvalues)
-        mag = np.abs(lam)
-        zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
-        df = pd.DataFrame({"real_per_s": lam.real, "freq_hz": np.abs(lam.imag) / (2 * np.pi),
-                           "damping_ratio": zeta}).sort_values("damping_ratio")
-        df.attrs["units"] = {"real_per_s": "1/s", "freq_hz": "Hz", "damping_ratio": "-"}
-        return df.reset_index(drop=True)
-
-    def __repr__(self) -> str:
-        verdict = "stable" if self.stable else "UNSTABLE"
-        stop = ", on the stroke limit" if self.on_stop else ""
-        return (f"LinearStability({verdict}: margin={self.margin:+.4f} (min damping ratio) at "
-                f"{self.freq_hz:.4g} Hz, sigma_max={self.sigma_max_per_s:.4g} 1/s, "
-                f"x_eq_mm={self.x_eq_mm:.4g}, p_in_mpa={self.p_in_mpa:.4g}{stop}; "
-                f"{len(self.eigenvalues)} eigenvalues in .eigenvalues, .modes())")
-
-
 def margins_from_eigenvalues(lam: np.ndarray):
     """(margin, freq_hz, sigma_max) from eigenvalues (n, k): zeta_i = -Re/|.|, margin = min."""
     mag = np.abs(lam)
@@ -86,12 +51,12 @@ def margins_from_eigenvalues(lam: np.ndarray):
 def linearize(p: ModelParams, eq: EquilibriumBatch | None = None,
               compiled: bool = True) -> LinearBatch:
     """Jacobian and eigen-analysis at equilibrium for the designs `p`. compiled: the Jacobian
-    from the scalar kernel (rom.solvers.kernels, tested against rom.physics.model; 0.3 ms less
+    from the scalar kernel (rom.physics.compiled, tested against rom.physics.model; 0.3 ms less
     per single query); False: from the numpy model, the definition."""
     if eq is None:
         eq = solve_equilibrium(p)
     if compiled:
-        from rom.solvers.kernels.equilibrium import jacobians_compiled
+        from rom.physics.compiled.equilibrium import jacobians_compiled
 
         jac = jacobians_compiled(p, eq.y)
     else:
@@ -106,16 +71,3 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None,
     if ok.any():
         margin[ok], freq[ok], sigma[ok] = margins_from_eigenvalues(lam[ok])
     return LinearBatch(eq, jac, lam, margin, freq, sigma)
-
-
-def linear_stability(design: Design) -> LinearStability:
-    """Linear stability of one design: eigenvalues of the 5-state Jacobian at equilibrium."""
-    from rom.batch import prepare
-
-    lin = linearize(prepare(design, strict=True).params)
-    if not lin.eq.converged[0]:
-        raise RuntimeError(f"no equilibrium found for {design}")
-    m = float(lin.margin[0])
-    return LinearStability(m, float(lin.freq_hz[0]), float(lin.sigma_max_per_s[0]),
-                           lin.eigenvalues[0], m > 0, float(lin.eq.x[0] * 1e3),
-                           float(lin.eq.p1[0] / 1e6), bool(lin.eq.on_stop[0]))

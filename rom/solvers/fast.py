@@ -14,13 +14,14 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from rom.physics.compiled.model import pack_params
 from rom.physics.model import N_STATES, STATE_SCALE
 from rom.physics.params import ModelParams
 from rom.physics.supply import FlowProfile, profile_for
-from rom.solvers.kernels.model import pack_params
 from rom.solvers.kernels.ros2 import ros2_batch
 from rom.solvers.kernels.ros34pw2 import ros34pw2_batch
 from rom.solvers.run import Run, recorded_samples
+from rom.status import DIVERGED, OK, STATUS
 
 STEPPINGS = ("ros34pw2", "ros2")
 ERROR_SCALE = STATE_SCALE  # the local error is measured in (1 mm, 1 m/s, 1 MPa)
@@ -99,8 +100,8 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
                        float(tol), out, alive, steps)
     finally:
         numba.set_num_threads(previous)
-    status = np.where(alive, "ok", "diverged").astype(object)
-    message = np.where(alive, "", "the fast integrator produced a non-finite state").astype(object)
+    status = np.where(alive, OK, DIVERGED).astype(object)
+    message = np.where(alive, "", STATUS[DIVERGED]).astype(object)
     out[~alive] = np.nan
     return Run(t[keep], out, status, message, steps / max(len(t) - 1, 1))
 

@@ -10,6 +10,7 @@ from rom.physics.model import N_STATES, vector_field
 from rom.physics.params import ModelParams
 from rom.physics.supply import FlowProfile, profile_for, supply_flow
 from rom.solvers.run import Run, recorded_samples
+from rom.status import OK, SOLVER_FAILED
 
 REFERENCE_RTOL = 1e-7
 REFERENCE_ATOL = np.array([1e-10, 1e-7, 1.0, 1.0, 1.0])  # x [m], v [m/s], p [Pa]
@@ -26,7 +27,7 @@ def integrate_reference(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs
     prof = profile_for(p, profile)
     t_rec = t[keep]
     y = np.full((p.n, len(t_rec), N_STATES), np.nan)
-    status = np.full(p.n, "ok", dtype=object)
+    status = np.full(p.n, OK, dtype=object)
     message = np.full(p.n, "", dtype=object)
     for i in range(p.n):
         pi = p.scalar(i)
@@ -45,9 +46,9 @@ def integrate_reference(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs
             y[i] = _segmented(fun, jac, y0[i], float(t0), float(t[-1]), t_rec,
                               prof.breakpoints(i, float(t0), float(t[-1])))
         except _Failed as exc:
-            status[i], message[i] = "solver_failed", str(exc)
+            status[i], message[i] = SOLVER_FAILED, str(exc)
         except Exception as exc:  # a failure is a status, never a crash of the batch
-            status[i], message[i] = "solver_failed", f"{type(exc).__name__}: {exc}"
+            status[i], message[i] = SOLVER_FAILED, f"{type(exc).__name__}: {exc}"
     return Run(t_rec, y, status, message)
 
 

@@ -15,6 +15,7 @@ import logging
 import numpy as np
 import torch
 from scipy.special import expit
+from sklearn.base import BaseEstimator
 from torch import nn
 
 from rom.surrogate.estimator import Z90
@@ -91,7 +92,7 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
     return (float(a), float(b)) if np.isfinite(res.x).all() else (1.0, 0.0)
 
 
-class MLPEnsemble:
+class MLPEnsemble(BaseEstimator):
     kind = "ensemble"
     feature_names = None  # set before fit for readable logs (not saved)
     target_names = None
@@ -110,7 +111,7 @@ class MLPEnsemble:
                  class_weight: float = 1.0, seed: int = 0, device: str = "auto",
                  progress: bool | None = None):
         self.n_members = n_members
-        self.hidden = tuple(hidden)
+        self.hidden = hidden
         self.epochs = epochs
         self.batch_size = batch_size
         self.lr = lr
@@ -121,19 +122,6 @@ class MLPEnsemble:
         self.seed = seed
         self.device = device
         self.progress = progress
-
-    _PARAMS = ("n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
-               "val_fraction", "class_weight", "seed", "device", "progress")
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {k: getattr(self, k) for k in self._PARAMS}
-
-    def set_params(self, **params) -> MLPEnsemble:
-        for k, v in params.items():
-            if k not in self._PARAMS:
-                raise ValueError(f"MLPEnsemble has no parameter {k!r}")
-            setattr(self, k, v)
-        return self
 
     # ---- fitting -------------------------------------------------------------------------
     def fit(self, X, Y, labels=None) -> MLPEnsemble:
@@ -164,7 +152,8 @@ class MLPEnsemble:
 
     def _scaled_net(self, X, Y) -> _EnsembleNet:
         """A fresh network with the input and target scalers of the training rows."""
-        net = _EnsembleNet(self.n_members, X.shape[1], Y.shape[1], self.hidden, self.seed)
+        net = _EnsembleNet(self.n_members, X.shape[1], Y.shape[1], tuple(self.hidden),
+                           self.seed)
         x_scale, y_scale = X.std(0), Y.std(0)
         for name, v in (("x_mean", X.mean(0)), ("x_scale", np.where(x_scale > 1e-12, x_scale,
                                                                     1.0)),

@@ -16,7 +16,8 @@ from rom.errors import WorkbenchError
 class Estimator(Protocol):
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False) -> mean [, std] (n, t);
     predict_proba(X) -> P(label) (n,) when fitted with labels (`has_labels_`); the
-    constructor only stores arguments (get_params/set_params, so sklearn.base.clone works);
+    constructor only stores arguments (sklearn.base.BaseEstimator gives get_params and
+    set_params, so sklearn.base.clone works);
     save(folder) writes plain data (no pickle) and load(folder, hyperparameters) reads it."""
 
     kind: ClassVar[str]

@@ -9,14 +9,17 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
+from sklearn.base import BaseEstimator
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
+from rom.surrogate.bounds import check_gp_arrays
+
 log = logging.getLogger(__name__)
 
 
-class GPSurrogate:
+class GPSurrogate(BaseEstimator):
     kind = "gp"
     feature_names = None  # set before fit for readable logs (not saved)
     target_names = None
@@ -35,17 +38,6 @@ class GPSurrogate:
         self.nu = nu
         self.n_restarts = n_restarts
         self.seed = seed
-
-    def get_params(self, deep: bool = True) -> dict:
-        return {k: getattr(self, k) for k in ("max_points", "nu", "n_restarts", "max_iter",
-                                              "seed")}
-
-    def set_params(self, **params) -> GPSurrogate:
-        for k, v in params.items():
-            if k not in self.get_params():
-                raise ValueError(f"GPSurrogate has no parameter {k!r}")
-            setattr(self, k, v)
-        return self
 
     def fit(self, X, Y, labels=None) -> GPSurrogate:
         X = np.asarray(X, dtype=float)
@@ -102,6 +94,7 @@ class GPSurrogate:
 
     @classmethod
     def load(cls, folder: Path, hyperparameters: dict, device: str = "auto") -> GPSurrogate:
+        check_gp_arrays(Path(folder) / "gp.npz")  # sizes from the headers, before reading
         with np.load(Path(folder) / "gp.npz", allow_pickle=False) as arrays:
             return cls.from_arrays(hyperparameters, arrays)
 

@@ -18,13 +18,12 @@ from studies.analyses.common import (
     AnalysisResult,
     analysis_folder,
     as_design,
-    at_envelope,
     design_label,
     envelope_of,
     spec_limits,
     write_report,
 )
-from studies.common import design_rows
+from studies.common import design_rows, points_columns
 from studies.spec.verdict import verdicts
 
 POINT_COLUMNS = ["design", "flow_lpm", "fluid_temp_c", "ripple_freq_hz", "stability_margin",
@@ -62,9 +61,9 @@ def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_o
         labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
     env = envelope_of(envelope, cfg)
     limits = spec_limits(env, cfg, **evaluate_options)
-    frame = at_envelope(designs, env)
-    rows = evaluate(frame.drop(columns="design_index"), **evaluate_options)
-    rows["design_index"] = frame["design_index"].to_numpy()
+    cols, index = points_columns(designs, env.points())  # validated once
+    rows = evaluate(cols, **evaluate_options)
+    rows["design_index"] = index
     rows["design"] = [labels[i] for i in rows["design_index"]]
     table, figures = _verdicts(rows, designs, labels, env, limits)
     folder = analysis_folder(kind, name, write)

@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from rom.batch import prepare
+from rom.batch import DesignColumns, prepare
 from rom.physics.equilibrium import solve_equilibrium
 from rom.physics.function import cracking_pressure
 from rom.transient import opening_transient
-from studies.common import Envelope, at_points, design_rows
+from studies.common import Envelope, design_rows
 from studies.spec.limits import SpecLimits
 
 STATIC_COLUMNS = ("p_in_min_mpa", "p_in_max_mpa", "p_in_rated_mpa", "stroke_reserve_rated",
@@ -37,12 +37,14 @@ def static_check(designs, env: Envelope, limits: SpecLimits, with_text: bool = T
     temps = sorted(set(env.fluid_temp_c) | {limits.rated_temp_c})
     rated = pd.DataFrame({"flow_lpm": limits.rated_flow_lpm, "fluid_temp_c": temps})
     pts = pd.concat([steady, rated], ignore_index=True)
-    rows = at_points(frame, pts)
-    batch = prepare(rows.drop(columns="design_index"))
+    designs_batch = prepare(frame)  # the designs validated once; invalid rows stay NaN
+    cols = DesignColumns({c: v for c, v in designs_batch.columns.items()})
+    cols.validated = bool(designs_batch.valid.all())
+    batch = prepare(cols.at_points({c: pts[c].to_numpy() for c in pts.columns}))
     k = len(pts)
-    p1 = np.full(len(rows), np.nan)
-    x = np.full(len(rows), np.nan)
-    stop = np.zeros(len(rows), dtype=bool)
+    p1 = np.full(n * k, np.nan)
+    x = np.full(n * k, np.nan)
+    stop = np.zeros(n * k, dtype=bool)
     if batch.valid.any():
         eq = solve_equilibrium(batch.params)
         good = np.flatnonzero(batch.valid)
@@ -55,10 +57,7 @@ def static_check(designs, env: Envelope, limits: SpecLimits, with_text: bool = T
     reserve = 1.0 - x[:, ns:]  # at rated flow, per temperature
     at_rated_temp = temps.index(limits.rated_temp_c)
     crack = np.full(n, np.nan)
-    valid_designs = batch.valid.reshape(n, k).all(axis=1)
-    if valid_designs.any():
-        crack[valid_designs] = cracking_pressure(
-            prepare(frame[valid_designs]).params) / 1e6
+    crack[designs_batch.valid] = cracking_pressure(designs_batch.params) / 1e6
     top = steady["flow_lpm"].to_numpy() == max(env.flow_lpm)
     with np.errstate(invalid="ignore"):
         finite = np.isfinite(p_st).all(axis=1)

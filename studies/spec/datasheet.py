@@ -13,7 +13,7 @@ from rom.batch import prepare
 from rom.design import Design
 from rom.physics.equilibrium import solve_equilibrium
 from rom.transient import opening_transient
-from studies.common import at_points, design_rows
+from studies.common import design_rows, points_columns
 from studies.spec.limits import SpecLimits
 
 PQ_FLOWS_LPM = np.linspace(0.25, 12.0, 48)
@@ -31,11 +31,11 @@ def pq_curves(designs: dict[str, Design], temps, flows=PQ_FLOWS_LPM) -> pd.DataF
     temperature (the exact equilibrium)."""
     pts = pd.DataFrame([(q, t) for t in temps for q in flows],
                        columns=["flow_lpm", "fluid_temp_c"])
-    frame = at_points(design_rows(list(designs.values())), pts)
-    eq = solve_equilibrium(prepare(frame.drop(columns="design_index")).params)
+    cols, index = points_columns(list(designs.values()), pts)  # validated once
+    eq = solve_equilibrium(prepare(cols).params)
     labels = list(designs)
-    return pd.DataFrame({"design": [labels[i] for i in frame["design_index"]],
-                         "flow_lpm": frame["flow_lpm"], "fluid_temp_c": frame["fluid_temp_c"],
+    return pd.DataFrame({"design": [labels[i] for i in index],
+                         "flow_lpm": cols["flow_lpm"], "fluid_temp_c": cols["fluid_temp_c"],
                          "p_in_mpa": np.where(eq.converged, eq.p1 / 1e6, np.nan),
                          "on_stop": eq.on_stop})
 

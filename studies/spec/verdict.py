@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from studies.common import at_points
+from studies.common import points_columns
 from studies.spec.check import static_check, transient_check
 from studies.spec.limits import SpecLimits
 
@@ -17,9 +17,9 @@ def physics_rows(designs: pd.DataFrame, env, **evaluate_options) -> pd.DataFrame
     """evaluate() of every design (full rows) at every envelope point, with `candidate`."""
     from rom.evaluation import evaluate
 
-    frame = at_points(designs, env.points()).rename(columns={"design_index": "candidate"})
-    rows = evaluate(frame.drop(columns="candidate"), **evaluate_options)
-    rows["candidate"] = frame["candidate"].to_numpy()
+    cols, index = points_columns(designs, env.points())  # validated once
+    rows = evaluate(cols, **evaluate_options)
+    rows["candidate"] = index
     return rows
 
 

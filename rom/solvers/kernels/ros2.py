@@ -8,8 +8,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from rom.solvers.kernels.linalg import _lu5, _solve5
-from rom.solvers.kernels.model import profile_segment, profile_value, vector_field_1
+from rom.physics.compiled.linalg import _lu5, _solve5
+from rom.physics.compiled.model import profile_segment, profile_value, vector_field_1
 
 GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
 

@@ -17,8 +17,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from rom.solvers.kernels.linalg import _lu5, _solve5
-from rom.solvers.kernels.model import (
+from rom.physics.compiled.linalg import _lu5, _solve5
+from rom.physics.compiled.model import (
     EPS,
     V1,
     WR,

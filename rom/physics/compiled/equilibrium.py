@@ -11,7 +11,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from rom.solvers.kernels.model import (
+from rom.physics.compiled.model import (
     A1,
     AOR,
     AS,

@@ -1,5 +1,6 @@
 """`Workbench`: the single entry point for design queries (learned surrogate + exact ROM +
-the physics)."""
+the physics) and the applications on them (search, analyses). It sits at the top of the
+house, above what it composes; `from rom import Workbench` still works (a lazy re-export)."""
 
 from __future__ import annotations
 
