@@ -132,7 +132,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     """Design columns followed by the outputs (docs/outputs.md), one row per design.
 
     designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
-    method: "fast" (compiled adaptive ROS2, parallel over designs) or "reference" (LSODA).
+    method: "fast" (compiled ROS34PW2 with free steps, parallel over designs) or
+        "reference" (scipy LSODA, one design after the other).
     simulate=False gives the linear analysis only (simulation columns NaN).
     solver_options: passed to the integrator (fast: tol, min_substeps, max_substeps,
         substeps, threads; see rom.solvers.integrate_fast).

@@ -1,6 +1,6 @@
-"""The contract every surrogate estimator keeps (scikit-learn style), and the table of the
-estimators by kind. A new estimator is one class that keeps it and one line in ESTIMATORS."""
-
+"""The contract every surrogate estimator keeps (scikit-learn style, on
+sklearn.base.BaseEstimator), and the table of the estimators by kind (ensemble, gp). A new
+estimator is one class that keeps it and one line in ESTIMATORS."""
 from __future__ import annotations
 
 import importlib

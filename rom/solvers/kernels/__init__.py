@@ -1,2 +1,2 @@
-"""numba kernels, one design per call and parallel over a batch: the scalar copy of the model
-(tested against rom.physics.model), the ROS2 integrator, the equilibrium."""
+"""The numba integrator kernels, one design per call and parallel over a batch: ROS34PW2 (the
+default) and ROS2. The compiled model they step is rom.physics.compiled."""
