@@ -17,12 +17,12 @@ import pandas as pd
 from data_gen.config import SimulationConfig
 from data_gen.sampling import sample_designs
 from data_gen.store import SPLITS, DatasetConflict, DatasetError, DatasetStore, units_of
+from data_gen.verify import REQUIRED_COLUMNS  # noqa: F401  (re-exported)
 from rom.artifacts import artifacts_origin, code_version
 from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
-from rom.evaluation import OUTPUT_COLUMNS, evaluate
-from rom.schema import OPTIONAL_COLUMNS
+from rom.evaluation import evaluate
 
 log = logging.getLogger(__name__)
 
@@ -145,36 +145,84 @@ class _Executor:
 
 
 def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
-             root: Path | None = None) -> dict:
+             root: Path | None = None, drop_extras: bool = False) -> dict:
     """Create or resume the dataset of `cfg`; returns the final manifest.
+
+    overwrite: replace the dataset of that name (only a folder whose manifest names it); it
+    logs (a warning) what it deletes and records that in the manifest's `overwrite`. The extra
+    parts (search verifications, nightly rounds) are kept and carried into the new dataset
+    unless drop_extras; an extra part that does not fit the new dataset (its [space], the
+    checks of data_gen.verify) refuses the overwrite before anything is deleted.
 
     One writer per dataset: a second run on the same name is refused (`LockedError`, naming
     the holder) while the first runs; temporary files of a writer that died are removed."""
     store = DatasetStore(cfg.dataset.name, root)
     with store.writing():
-        if overwrite:
-            _remove_dataset(store)
-        return _generate_locked(cfg, store, progress)
+        fresh = _remove_dataset(store, cfg, drop_extras) if overwrite else None
+        return _generate_locked(cfg, store, progress, fresh)
 
 
-def _remove_dataset(store: DatasetStore) -> None:
-    """--overwrite: delete the folder only if it is this dataset (its manifest names it)."""
+def _remove_dataset(store: DatasetStore, cfg: Config, drop_extras: bool) -> dict | None:
+    """--overwrite: delete the folder's contents only if it is this dataset (its manifest
+    names it), keeping its extra parts unless drop_extras; returns the start of the new
+    manifest (the kept extra parts, what was deleted), None when there was nothing."""
     if not store.path.exists():
-        return
+        return None
     if not store.exists():
         raise DatasetConflict(f"--overwrite refused: {store.path} has no manifest.json, so it is "
-                           "not a dataset; nothing was deleted (remove it by hand if you mean "
-                           "to)")
-    if store.read_manifest().get("name") != store.name:
+                              "not a dataset; nothing was deleted (remove it by hand if you "
+                              "mean to)")
+    old = store.read_manifest()
+    if old.get("name") != store.name:
         raise DatasetConflict(f"--overwrite refused: {store.manifest_path} does not name dataset "
-                           f"{store.name!r}; nothing was deleted")
-    shutil.rmtree(store.path)
+                              f"{store.name!r}; nothing was deleted")
+    extras = [e for e in old.get("extra_parts") or [] if isinstance(e, dict)
+              and isinstance(e.get("file"), str) and (store.parts / e["file"]).is_file()]
+    kept, problems = [], []
+    if extras and not drop_extras:
+        space = store.space({"config": {"space": cfg.space.to_dict()}})
+        for e in extras:
+            try:
+                store.read_part(old, {**e, "extra": True}, space)
+                kept.append({**e, "sha256": store.file_sha256(e["file"])})
+            except DatasetError as exc:
+                problems.append(str(exc))
+    if problems:
+        raise DatasetConflict(
+            f"--overwrite refused: {len(problems)} of the {len(extras)} extra parts of dataset "
+            f"{store.name!r} (search verifications, nightly rounds) do not fit the new "
+            f"dataset, so they cannot be kept: {problems[0]}. Pass drop_extras=True "
+            "(--drop-extras) to delete them too, or --name NEW to keep both; nothing was "
+            "deleted")
+    keep = {e["file"] for e in kept}
+    gone = [f for f in store.part_files() if f not in keep]
+    dropped = [e for e in extras if e["file"] not in keep]
+    rows = sum(store.file_rows(f) for f in gone)
+    log.warning("--overwrite of dataset %r at %s: deleting manifest.json and %d part file(s) "
+                "(%d rows)%s; %s", store.name, store.path, len(gone), rows,
+                f", {len(dropped)} of them extra parts ("
+                f"{sum(int(e.get('rows', 0)) for e in dropped)} verified rows: "
+                f"{', '.join(e['file'] for e in dropped)})" if dropped else "",
+                f"keeping {len(kept)} extra part(s) ({sum(int(e['rows']) for e in kept)} rows: "
+                f"{', '.join(sorted(keep))}; drop_extras=True deletes them too)"
+                if kept else "no extra parts to keep")
+    for f in gone:
+        (store.parts / f).unlink()
+    for p in store.path.iterdir():  # anything else in the folder but the manifest and parts/
+        if p.name not in ("manifest.json", "parts"):
+            shutil.rmtree(p) if p.is_dir() and not p.is_symlink() else p.unlink()
+    info = {"time": time.time(), "deleted_part_files": len(gone), "deleted_rows": rows,
+            "deleted_extra_parts": [e["file"] for e in dropped],
+            "kept_extra_parts": sorted(keep)}
+    return {"extra_parts": kept, "overwrite": info}
 
 
-def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) -> dict:
+def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None,
+                     fresh: dict | None = None) -> dict:
+    """fresh: the start of a new manifest after --overwrite (its old one is ignored)."""
     fp = fingerprint(cfg)
-    old = store.read_manifest() if store.exists() else None
-    if old is not None and old.get("fingerprint") != fp:
+    old = fresh or (store.read_manifest() if store.exists() else None)
+    if fresh is None and old is not None and old.get("fingerprint") != fp:
         raise DatasetConflict(
             f"dataset {cfg.dataset.name!r} at {store.path} was made with a different "
             f"config or seed (fingerprint {old.get('fingerprint')} != {fp}); pass "
@@ -186,9 +234,11 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) ->
                                            "holdout": cfg.dataset.holdout_seed},
         "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,
         "code_version": code_version(),
-        "created": old.get("created") if old else time.time(),
-        "extra_parts": old.get("extra_parts", []) if old else [],
+        "created": old.get("created", time.time()) if old else time.time(),
     }
+    if old and old.get("overwrite"):
+        manifest["overwrite"] = old["overwrite"]
+    store.record_parts(old, manifest, frames)  # what is on disk, checked; anything else: refused
     store.write_manifest(manifest)
     todo = [(s, i, f) for s, i, f in _chunks(frames, cfg.dataset.chunk_size)
             if i not in store.done_chunks(s)]
@@ -215,16 +265,19 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None) ->
             bar.close()
             ex.close()
     wall = time.perf_counter() - t0
-    return finish_manifest(store, manifest, n_todo, wall)
+    return finish_manifest(store, manifest, n_todo, wall, frames)
 
 
-def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: float) -> dict:
+def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: float,
+                    frames: dict[str, pd.DataFrame]) -> dict:
+    """Record the chunks this run wrote (checked against the plan `frames`) and the counts."""
+    store.record_parts(manifest, manifest, frames)
     counts, stable, rows, planned_rows = {}, {}, {}, {}
     columns = []
     for split in SPLITS:
-        df = store.read_split(split)
+        df = store.read_split(split, manifest=manifest)
         rows[split] = len(df)
-        planned_rows[split] = len(store.read_split(split, extras=False))
+        planned_rows[split] = sum(e["rows"] for e in manifest["parts"] if e["split"] == split)
         if len(df):
             columns = list(df.columns)
             counts[split] = dict(Counter(df["status"]))
@@ -233,7 +286,7 @@ def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: 
     manifest.update({
         "complete": all(planned_rows.get(s, 0) == manifest["planned"][s] for s in SPLITS),
         "rows": rows, "counts_by_status": counts, "stable_fraction": stable,
-        "schema": units_of(columns), "extra_parts": manifest.get("extra_parts", []),
+        "schema": units_of(columns),
         "last_run": {"designs_computed": n_computed, "wall_s": round(wall, 2),
                      "designs_per_s": round(n_computed / wall, 2) if wall > 0 else None,
                      "finished": time.time()},
@@ -242,14 +295,13 @@ def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: 
     return manifest
 
 
-# The spectrum and function columns are optional: datasets made before them still load.
-REQUIRED_COLUMNS = ("sample_id", *DESIGN_COLUMNS,
-                    *(c for c in OUTPUT_COLUMNS if c not in OPTIONAL_COLUMNS))
-
-
 def load_dataset(name: str = "default", split: str = "train", root: Path | None = None,
                  allow_incomplete: bool = False) -> pd.DataFrame:
-    """Read a dataset split, checking it against its manifest and schema."""
+    """Read a dataset split, checked: only the parts its manifest lists, each against its
+    sha256 and row count, its columns and dtypes, design values that are valid designs inside
+    the recorded [space], finite outputs in ok rows (data_gen.store, data_gen.verify); a file
+    the manifest does not list refuses the load. Anything wrong is a DatasetError naming the
+    part and the problem. allow_incomplete: an unfinished dataset reads the parts recorded."""
     if split not in SPLITS:
         raise ValueError(f"split={split!r} must be one of {SPLITS}")
     store = DatasetStore(name, root)
@@ -258,19 +310,20 @@ def load_dataset(name: str = "default", split: str = "train", root: Path | None 
         raise DatasetError(f"no dataset {name!r}: looked for {store.path} ({where}); run "
                            "`poppet dataset` (`make dataset`) first")
     manifest = store.read_manifest()
-    df = store.read_split(split)
-    planned = manifest.get("planned", {}).get(split)
-    extra = sum(p.get("rows", 0) for p in manifest.get("extra_parts", [])
-                if p.get("split") == split)
-    if planned is None:
-        raise DatasetError(f"{store.manifest_path} has no planned count for split {split!r}")
+    planned = manifest.get("planned")
+    planned = planned.get(split) if isinstance(planned, dict) else None
+    if not isinstance(planned, int) or isinstance(planned, bool) or planned < 0:
+        raise DatasetError(f"{store.manifest_path} has no planned count for split {split!r} "
+                           f"(got {planned!r})")
+    df = store.read_split(split, manifest=manifest, skip_unrecorded=allow_incomplete)
+    extra = sum(int(p.get("rows", 0)) for p in manifest.get("extra_parts") or []
+                if isinstance(p, dict) and p.get("split") == split)
     if not allow_incomplete and len(df) < planned + extra:
         raise DatasetError(f"dataset {name!r} split {split!r} has {len(df)} rows of the "
                            f"{planned + extra} its manifest plans: an interrupted run; re-run "
                            "the same `make dataset` command to finish it")
-    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
-    if missing:
-        raise DatasetError(f"dataset {name!r} split {split!r} lacks columns {missing}")
+    if df.empty:
+        return pd.DataFrame(columns=list(REQUIRED_COLUMNS))
     dup = df["sample_id"].duplicated()
     if dup.any():
         raise DatasetError(f"dataset {name!r} split {split!r} has duplicated sample_id "

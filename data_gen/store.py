@@ -1,9 +1,21 @@
 """The Parquet dataset store: $ARTIFACTS_DIR/datasets/<name>/ with one part file per chunk
-(written to a temporary name, then renamed into place) and a manifest.json."""
+(written to a temporary name, then renamed into place) and a manifest.json.
+
+The manifest is the source of truth for what belongs (issue #24): it lists every part with its
+row count and sha256 (`parts`: the planned Latin hypercube's chunks, `extra_parts`: search
+verifications and nightly rounds), and only listed parts are read, each checked against its
+hash and row count and by data_gen.verify (dtypes, valid designs inside the recorded [space],
+finite ok rows). A file in parts/ that the manifest does not list is refused.
+
+Extra parts are announced, written and listed by data_gen.extras (a kill at any point is
+settled by whoever next takes the lock). Planned chunks are recorded when the run that wrote
+them finishes, or by the next run, which checks each unrecorded chunk against the plan (sample
+ids and design values) before it records it."""
 
 from __future__ import annotations
 
 import json
+import logging
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -12,6 +24,14 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from data_gen.verify import (
+    SPLITS,  # noqa: F401  (re-exported: data_gen.store.SPLITS)
+    Space,
+    chunk_ids,
+    part_kind,
+    part_problem,
+    plan_mismatch,
+)
 from rom.artifacts import (
     artifacts_dir,
     artifacts_origin,
@@ -19,13 +39,18 @@ from rom.artifacts import (
     read_json,
     remove_stale_temps,
     safe_name,
+    sha256_of,
     write_json_atomic,
     writer_lock,
 )
 from rom.errors import WorkbenchError
 from rom.schema import units_of  # noqa: F401  (re-exported: data_gen.store.units_of)
 
-SPLITS = ("train", "holdout")
+log = logging.getLogger(__name__)
+
+MANIFEST_FORMAT = 2  # 2: parts listed with their sha256; manifests without `format` are older
+
+
 class DatasetError(WorkbenchError, RuntimeError):
     """A dataset is missing, damaged or does not match its manifest."""
 
@@ -35,22 +60,33 @@ class DatasetConflict(DatasetError, ValueError):
     --overwrite of a folder that is not this dataset): a usage error, nothing was changed."""
 
 
+RECOMPUTE = "delete it and re-run the same `poppet dataset` command to recompute that chunk"
+NOT_OURS = ("remove it (or restore the manifest.json that lists it); `poppet dataset "
+            "--overwrite` replaces the whole dataset")
+
+
 class DatasetStore:
-    """One dataset folder: parts/<split>-<chunk>.parquet and manifest.json."""
+    """One dataset folder: parts/<split>-<chunk>.parquet, parts/<split>-x-<tag>.parquet and
+    manifest.json."""
 
     def __init__(self, name: str = "default", root: Path | None = None):
         self.name = safe_name(name, "dataset name")
         self.root = root
         self.path = (Path(root) if root else artifacts_dir() / "datasets") / self.name
+        self.parts = self.path / "parts"
 
     @contextmanager
     def writing(self, wait_s: float = 0.0):
         """The dataset's one-writer lock (refused when held after wait_s seconds), then the
-        temporary files of writers that died are removed."""
+        temporary files of writers that died are removed and their announced extra parts
+        settled."""
         with writer_lock(self.path.parent / f".{self.name}.lock", f"dataset {self.name!r}",
                          wait_s):
             remove_stale_temps(self.path)
-            remove_stale_temps(self.path / "parts")
+            remove_stale_temps(self.parts)
+            from data_gen.extras import settle_pending
+
+            settle_pending(self)
             yield self
 
     @property
@@ -58,7 +94,7 @@ class DatasetStore:
         return self.path / "manifest.json"
 
     def part_path(self, split: str, chunk: int) -> Path:
-        return self.path / "parts" / f"{split}-{chunk:05d}.parquet"
+        return self.parts / f"{split}-{chunk:05d}.parquet"
 
     def exists(self) -> bool:
         return self.manifest_path.exists()
@@ -73,67 +109,229 @@ class DatasetStore:
     def write_manifest(self, manifest: dict[str, Any]) -> None:
         write_json_atomic(self.manifest_path, manifest)
 
+    def part_files(self) -> list[str]:
+        """The names of the Parquet files in parts/ (temporary dot-files excluded)."""
+        if not self.parts.is_dir():
+            return []
+        return sorted(p.name for p in self.parts.glob("*.parquet") if not p.name.startswith("."))
+
+    def file_sha256(self, file: str) -> str:
+        return sha256_of(self.parts / file)
+
+    def file_rows(self, file: str) -> int:
+        """Rows of a part file by its footer (0 when it cannot be read)."""
+        try:
+            return pq.read_metadata(self.parts / file).num_rows
+        except Exception:
+            return 0
+
     def done_chunks(self, split: str) -> set[int]:
-        """Chunks of the planned Latin hypercube already written (not the extra parts)."""
-        parts = (self.path / "parts").glob(f"{split}-*.parquet")
-        return {int(p.stem.split("-")[1]) for p in parts if p.stem.split("-")[1].isdigit()}
+        """Chunks of the planned Latin hypercube on disk (not the extra parts)."""
+        kinds = [part_kind(f) for f in self.part_files()]
+        return {k[2] for k in kinds if k and k[0] == "planned" and k[1] == split}
 
     def extra_part_path(self, split: str, tag: str) -> Path:
-        return self.path / "parts" / f"{split}-x-{safe_name(tag, 'part tag')}.parquet"
+        return self.parts / f"{split}-x-{safe_name(tag, 'part tag')}.parquet"
+
+    def space(self, manifest: dict) -> Space:
+        try:
+            return Space(manifest["config"]["space"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DatasetError(f"{self.manifest_path} has no usable design space "
+                               f"(config.space: {exc})") from None
+
+    # ---- writing ------------------------------------------------------------------------
+    def write_part(self, split: str, chunk: int, df: pd.DataFrame) -> Path:
+        """A planned chunk (recorded in the manifest when the run finishes: finish_manifest)."""
+        path = self.part_path(split, chunk)
+        atomic_write_bytes(path, table_bytes(df))
+        return path
 
     def write_extra_part(self, split: str, tag: str, df: pd.DataFrame) -> Path | None:
-        """Append rows outside the planned hypercube (search verifications, nightly rounds) as
-        their own part; rows whose sample_id the split already holds are dropped, so a re-run
-        never duplicates. Returns the part written, or None when nothing was new."""
-        if split == "holdout":
-            raise DatasetError("the holdout split is frozen: extra rows go to 'train' only")
-        path = self.extra_part_path(split, tag)
-        if path.exists():
-            return None
-        have = set(self.read_split(split)["sample_id"]) if self.path.exists() else set()
-        new = df.loc[~df["sample_id"].isin(have)].reset_index(drop=True)
-        if new.empty:
-            return None
-        self._write_table(path, new)
-        return path
+        """Append rows outside the planned hypercube as their own part (data_gen.extras)."""
+        from data_gen.extras import write_extra_part
 
-    def write_part(self, split: str, chunk: int, df: pd.DataFrame) -> Path:
-        path = self.part_path(split, chunk)
-        self._write_table(path, df)
-        return path
-
-    def _write_table(self, path: Path, df: pd.DataFrame) -> None:
-        table = pa.Table.from_pandas(df, preserve_index=False)
-        meta = dict(table.schema.metadata or {})
-        meta[b"units"] = json.dumps(units_of(df.columns)).encode()
-        table = table.replace_schema_metadata(meta)
-        sink = pa.BufferOutputStream()
-        pq.write_table(table, sink)
-        atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        return write_extra_part(self, split, tag, df)
 
     def register_extra(self, split: str, path: Path, source: str, **info) -> None:
-        """Record an extra part in the manifest (atomic rewrite); idempotent per file."""
-        manifest = self.read_manifest()
-        extras = [e for e in manifest.get("extra_parts", []) if e.get("file") != path.name]
-        rows = pq.read_metadata(path).num_rows
-        extras.append({"file": path.name, "split": split, "rows": rows, "source": source,
-                       **info})
-        manifest["extra_parts"] = extras
-        manifest.setdefault("rows", {})[split] = len(self.read_split(split))
-        self.write_manifest(manifest)
+        """Record where an extra part came from (data_gen.extras)."""
+        from data_gen.extras import register_extra
 
-    def read_split(self, split: str, extras: bool = True) -> pd.DataFrame:
-        """All parts of a split; extras=False gives the planned hypercube's parts only."""
-        files = sorted((self.path / "parts").glob(f"{split}-*.parquet"))
-        if not extras:
-            files = [f for f in files if f.stem.split("-")[1].isdigit()]
-        frames = []
-        for f in files:
+        register_extra(self, split, path, source, **info)
+
+    def record_parts(self, old: dict | None, manifest: dict,
+                     frames: dict[str, pd.DataFrame]) -> None:
+        """`manifest`'s parts and extra_parts from the files on disk (generate, under the
+        lock): a chunk the old manifest lists must still match its hash; an unrecorded one (a
+        run killed before it finished, a manifest older than hashes) must be the plan's chunk
+        (`frames`: its sample ids and design values) and pass the checks; an extra part keeps
+        its entry once it passes them (its hash recorded). Anything else: DatasetError."""
+        old = old or {}
+        legacy = old.get("format") is None
+        recorded = {} if legacy else {e["file"]: e for e in entries(old.get("parts"))}
+        extras = {e["file"]: e for e in entries(old.get("extra_parts"))}
+        pending = {e["file"] for e in entries(old.get("pending_parts"))}
+        size, space = int(manifest["chunk_size"]), self.space(manifest)
+        parts, kept = [], []
+        for f, e in extras.items():
+            entry = {k: v for k, v in e.items() if k != "extra"}
+            self.read_part(old, {**entry, "extra": True}, space)
+            kept.append({**entry, "sha256": sha256_of(self.parts / f)})
+        for f in self.part_files():
+            path, kind = self.parts / f, part_kind(f)
+            if f in extras or f in pending:
+                continue
+            if kind is None or kind[0] != "planned":
+                raise DatasetError(f"{path} is not listed in {self.manifest_path}: not part of "
+                                   f"this dataset; {NOT_OURS}")
+            split, chunk = kind[1], kind[2]
+            want = frames[split].iloc[chunk * size:(chunk + 1) * size].reset_index(drop=True)
+            if want.empty:
+                raise DatasetError(f"{path}: chunk {chunk} is not in the plan of split "
+                                   f"{split!r} ({len(frames[split])} designs in chunks of "
+                                   f"{size}): not part of this dataset; {NOT_OURS}")
+            if f in recorded:
+                if sha256_of(path) != recorded[f].get("sha256"):
+                    raise DatasetError(f"{path} does not match the sha256 {self.manifest_path} "
+                                       f"records for it: changed since it was written; "
+                                       f"{RECOMPUTE}")
+                parts.append(recorded[f])
+                continue
             try:
-                frames.append(pq.read_table(f).to_pandas())
+                df = pq.read_table(path).to_pandas()
             except Exception as exc:
-                raise DatasetError(f"part file {f} cannot be read ({exc}); delete it and re-run "
-                                   "the same command to recompute that chunk") from None
+                raise DatasetError(f"part file {path} cannot be read ({exc}); "
+                                   f"{RECOMPUTE}") from None
+            problem = (part_problem(df, space, want["sample_id"].tolist())
+                       or plan_mismatch(df, want))
+            if problem:
+                raise DatasetError(f"{path}: {problem}; it is not the planned chunk: "
+                                   f"{RECOMPUTE}")
+            parts.append({"file": f, "split": split, "chunk": chunk, "rows": len(df),
+                          "sha256": sha256_of(path)})
+        manifest["parts"], manifest["extra_parts"] = parts, kept
+        manifest["format"] = MANIFEST_FORMAT
+
+    # ---- reading ------------------------------------------------------------------------
+    def listed(self, manifest: dict, split: str, extras: bool = True, strict: bool = True,
+               skip_unrecorded: bool = False) -> list[dict]:
+        """The manifest's entries of `split` (file, split, rows[, chunk, sha256]), in file
+        order. strict: a file in parts/ the manifest does not list is a DatasetError;
+        skip_unrecorded: except the planned chunks of an unfinished run (not read)."""
+        legacy = manifest.get("format") is None
+        if not legacy and manifest.get("format") != MANIFEST_FORMAT:
+            raise DatasetError(f"{self.manifest_path} has format {manifest.get('format')!r}; "
+                               f"this version reads format {MANIFEST_FORMAT} (and older "
+                               "manifests without one)")
+        planned = manifest.get("planned") if isinstance(manifest.get("planned"), dict) else {}
+        size = manifest.get("chunk_size")
+        listed: dict[str, dict] = {}
+        if legacy:  # before hashes: the planned chunks are the files of the plan's names
+            for f in self.part_files():
+                kind = part_kind(f)
+                if kind and kind[0] == "planned" and isinstance(size, int) and size > 0 \
+                        and kind[2] * size < int(planned.get(kind[1], 0)):
+                    rows = min(size, int(planned[kind[1]]) - kind[2] * size)
+                    listed[f] = {"file": f, "split": kind[1], "chunk": kind[2], "rows": rows}
+        else:
+            listed.update({e["file"]: e for e in entries(manifest.get("parts"))})
+        listed.update({e["file"]: {**e, "extra": True}
+                       for e in entries(manifest.get("extra_parts"))})
+        pending = {e.get("file") for e in entries(manifest.get("pending_parts"))}
+        for f in self.part_files() if strict else ():
+            if f in listed or f in pending:
+                continue
+            kind = part_kind(f)
+            unfinished = (kind is not None and kind[0] == "planned"
+                          and not manifest.get("complete"))
+            if unfinished and skip_unrecorded:
+                continue
+            why = ("written by a run that has not finished, so not yet checked and recorded: "
+                   "re-run the same `poppet dataset` command to finish it" if unfinished
+                   else f"not part of this dataset; {NOT_OURS}")
+            raise DatasetError(f"{self.parts / f} is not listed in {self.manifest_path}: {why}")
+        for f, e in listed.items():
+            kind = part_kind(f)
+            if kind is None or e.get("split") != kind[1] or (
+                    kind[0] == "planned") != (not e.get("extra")):
+                raise DatasetError(f"{self.manifest_path} lists part {f!r} as "
+                                   f"{e.get('split')!r} {'extra' if e.get('extra') else 'planned'}"
+                                   ": its name says otherwise")
+        return [listed[f] for f in sorted(listed) if listed[f]["split"] == split
+                and (extras or not listed[f].get("extra"))]
+
+    def read_part(self, manifest: dict, entry: dict, space: Space | None = None) -> pd.DataFrame:
+        """One listed part, checked: present, its sha256 (format 2), its row count, and
+        data_gen.verify (a planned chunk also against its planned sample ids)."""
+        path = self.parts / entry["file"]
+        extra = entry.get("extra", False)
+        redo = NOT_OURS if extra else RECOMPUTE
+        if not path.is_file():
+            raise DatasetError(f"{path} is listed in {self.manifest_path} but missing; "
+                               + ("restore it, or remove its entry from the manifest" if extra
+                                  else "re-run the same `poppet dataset` command to recompute "
+                                       "it"))
+        if manifest.get("format") is not None and sha256_of(path) != entry.get("sha256"):
+            raise DatasetError(f"{path} does not match the sha256 {self.manifest_path} records "
+                               f"for it: changed since it was written; {redo}")
+        try:
+            df = pq.read_table(path).to_pandas()
+        except Exception as exc:
+            raise DatasetError(f"part file {path} cannot be read ({exc}); {redo}") from None
+        if len(df) != entry.get("rows"):
+            raise DatasetError(f"{path} holds {len(df)} rows where {self.manifest_path} "
+                               f"records {entry.get('rows')!r}; {redo}")
+        ids = None
+        if not extra:
+            try:
+                ids = chunk_ids(entry["split"], manifest["seeds"][entry["split"]],
+                                part_kind(path.name)[2], int(manifest["chunk_size"]),
+                                int(manifest["planned"][entry["split"]]))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise DatasetError(f"{self.manifest_path} lacks the seeds, chunk size or "
+                                   f"planned counts that name the planned chunks ({exc!r})") \
+                    from None
+        problem = part_problem(df, space or self.space(manifest), ids)
+        if problem:
+            raise DatasetError(f"{path}: {problem}; the part does not hold what this dataset's "
+                               f"writer wrote: {redo}")
+        return df
+
+    def read_split(self, split: str, extras: bool = True, manifest: dict | None = None,
+                   skip_unrecorded: bool = False) -> pd.DataFrame:
+        """The listed parts of a split, each checked; extras=False gives the planned
+        hypercube's parts only."""
+        manifest = self.read_manifest() if manifest is None else manifest
+        entries = self.listed(manifest, split, extras, skip_unrecorded=skip_unrecorded)
+        if manifest.get("format") is None and entries:
+            log.warning("dataset %s was written before part hashes (its manifest lists none): "
+                        "its parts were checked for names, row counts, sample ids and content, "
+                        "not against hashes; re-run the same `poppet dataset` command to "
+                        "record them", self.name)
+        space = self.space(manifest) if entries else None
+        frames = [self.read_part(manifest, e, space) for e in entries]
         if not frames:
             return pd.DataFrame()
         return pd.concat(frames, ignore_index=True)
+
+
+def table_bytes(df: pd.DataFrame) -> bytes:
+    """A frame as Parquet bytes, with the units in the schema metadata."""
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[b"units"] = json.dumps(units_of(df.columns)).encode()
+    table = table.replace_schema_metadata(meta)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
+
+
+def entries(value) -> list[dict]:
+    """The well-formed entries of a manifest list (a dict with a str `file` each)."""
+    if not isinstance(value, list):
+        return []
+    return [e for e in value if isinstance(e, dict) and isinstance(e.get("file"), str)]
+
+
+def others(value, file: str) -> list[dict]:
+    return [e for e in entries(value) if e["file"] != file]

@@ -76,11 +76,14 @@ def test_damaged_dataset_is_reported():
     generate(quick_config(), progress=False)
     parts = sorted(Path(os.environ["ARTIFACTS_DIR"]).glob("datasets/default/parts/train-*"))
     parts[0].write_bytes(b"not parquet")
-    with pytest.raises(DatasetError, match=f"{parts[0].name}.*cannot be read"):
+    with pytest.raises(DatasetError, match=f"{parts[0].name} does not match the sha256"):
         load_dataset("default", "train")
     parts[0].unlink()
-    with pytest.raises(DatasetError, match="has 3 rows of the 6 .*interrupted run"):
+    with pytest.raises(DatasetError, match=f"{parts[0].name} is listed in .*manifest.json but "
+                                           "missing.*re-run the same `poppet dataset`"):
         load_dataset("default", "train")
+    generate(quick_config(), progress=False)  # recomputes exactly that chunk
+    assert len(load_dataset("default", "train")) == 6
 
 
 def _cli(args, env):

@@ -1,0 +1,134 @@
+"""Extra parts of a dataset (search verifications, nightly rounds): rows outside the planned
+hypercube, each its own part, listed in the manifest with its hash. A part is announced before
+it is written (`pending_parts`, with its sha256), renamed into place, then listed; whoever next
+takes the dataset's lock finishes an announcement a kill interrupted (`settle_pending`: the
+file is there with that hash, so it is listed; it is not, so it is forgotten). Rows that do not
+belong in the dataset (data_gen.verify) are left out with a warning, never written."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+
+from data_gen.store import (
+    MANIFEST_FORMAT,
+    NOT_OURS,
+    DatasetError,
+    DatasetStore,
+    entries,
+    others,
+    table_bytes,
+)
+from data_gen.verify import column_problem, row_problems
+from rom.artifacts import atomic_write_bytes, sha256_of
+
+log = logging.getLogger(__name__)
+
+
+def write_extra_part(store: DatasetStore, split: str, tag: str, df: pd.DataFrame) -> Path | None:
+    """Append rows outside the planned hypercube (search verifications, nightly rounds) as
+    their own part, listed with its hash; rows whose sample_id the split already holds are
+    dropped (a re-run never duplicates), and so are rows that do not belong in this
+    dataset (outside its [space], invalid, non-finite ok outputs: a warning says how many
+    and why). Returns the part written, or None when nothing was new. Hold `writing()`."""
+    if split == "holdout":
+        raise DatasetError("the holdout split is frozen: extra rows go to 'train' only")
+    path = store.extra_part_path(split, tag)
+    if path.exists():
+        return None
+    manifest = store.read_manifest()
+    have = sample_ids(store, manifest, split)
+    new = df.loc[~df["sample_id"].isin(have)].reset_index(drop=True)
+    problem = column_problem(new)
+    if problem:
+        raise DatasetError(f"rows for {path} do not have the dataset's columns: {problem}")
+    why = row_problems(new, store.space(manifest))
+    if (why != "").any():
+        first = next(w for w in why if w)
+        log.warning("dataset %s: %d of %d new rows for %s are left out (they do not belong "
+                    "in it); the first: %s", store.name, int((why != "").sum()), len(new),
+                    path.name, first)
+        new = new.loc[why == ""].reset_index(drop=True)
+    if new.empty:
+        return None
+    data = table_bytes(new)
+    entry = {"file": path.name, "split": split, "rows": len(new),
+             "sha256": hashlib.sha256(data).hexdigest()}
+    manifest["pending_parts"] = [*others(manifest.get("pending_parts"), path.name), entry]
+    store.write_manifest(manifest)  # announced: a kill from here on is settled by the lock
+    atomic_write_bytes(path, data)
+    manifest["pending_parts"] = others(manifest["pending_parts"], path.name)
+    manifest["extra_parts"] = [*others(manifest.get("extra_parts"), path.name),
+                               {**entry, "source": None}]
+    count_rows(manifest, split)
+    store.write_manifest(manifest)
+    return path
+
+
+def register_extra(store: DatasetStore, split: str, path: Path, source: str, **info) -> None:
+    """Record where an extra part came from (atomic rewrite); idempotent per file. The
+    part must be one write_extra_part wrote (listed, or announced with its hash)."""
+    manifest = store.read_manifest()
+    name = Path(path).name
+    listed = {e.get("file"): e for e in entries(manifest.get("extra_parts"))}
+    pending = {e.get("file"): e for e in entries(manifest.get("pending_parts"))}
+    if name not in listed and name in pending and Path(path).is_file() \
+            and sha256_of(path) == pending[name].get("sha256"):
+        listed[name] = pending[name]
+        manifest["pending_parts"] = others(manifest.get("pending_parts"), name)
+    if name not in listed:
+        if not Path(path).exists():
+            raise DatasetError(f"{path} was not written (no new row of it belongs in dataset "
+                               f"{store.name!r}; see the warning before): nothing to record")
+        raise DatasetError(f"{path} was not written by this dataset's writer (its manifest "
+                           f"neither lists nor announced it): not recorded; {NOT_OURS}")
+    entry = {**listed[name], "split": split, "source": source, **info}
+    manifest["extra_parts"] = [*others(manifest.get("extra_parts"), name), entry]
+    count_rows(manifest, split)
+    store.write_manifest(manifest)
+
+
+def settle_pending(store: DatasetStore) -> None:
+    """Finish the extra-part writes a killed writer announced (called under the lock)."""
+    try:
+        manifest = store.read_manifest() if store.exists() else {}
+    except DatasetError:
+        return  # a damaged manifest is reported by whoever reads it
+    pending = entries(manifest.get("pending_parts"))
+    if not pending:
+        return
+    for e in pending:
+        path = store.parts / str(e.get("file"))
+        if path.is_file() and sha256_of(path) == e.get("sha256"):
+            manifest["extra_parts"] = [*others(manifest.get("extra_parts"), path.name),
+                                       {**e, "source": None}]
+            count_rows(manifest, e.get("split", "train"))
+            log.info("dataset %s: %s, written by a writer that died, is now listed",
+                     store.name, path.name)
+        elif path.exists():
+            log.warning("dataset %s: %s does not match the hash its writer announced; it "
+                        "stays unlisted (and refused)", store.name, path.name)
+    manifest["pending_parts"] = []
+    store.write_manifest(manifest)
+
+
+def count_rows(manifest: dict, split: str) -> None:
+    rows = manifest.setdefault("rows", {})
+    if manifest.get("format") == MANIFEST_FORMAT:
+        rows[split] = sum(int(e.get("rows", 0)) for key in ("parts", "extra_parts")
+                          for e in entries(manifest.get(key)) if e.get("split") == split)
+
+
+def sample_ids(store: DatasetStore, manifest: dict, split: str) -> set[str]:
+    """The sample ids the split's listed parts hold (read without the checks)."""
+    ids: set[str] = set()
+    for e in store.listed(manifest, split, strict=False):
+        path = store.parts / e["file"]
+        if path.is_file():
+            ids.update(pq.read_table(path, columns=["sample_id"]).column(0).to_pylist())
+    return ids
+

@@ -1,0 +1,220 @@
+"""What a dataset part must hold to be read (issue #24): the known columns with their dtypes,
+design values that are valid `Design`s inside the dataset's recorded [space], and finite outputs
+in every ok row (except the columns that are NaN by definition for some designs). The store
+(data_gen.store) calls these on every part it reads and on every extra part before it is
+written, so a tampered or foreign part is refused naming the part and the problem."""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rom.design import (
+    DESIGN_COLUMNS,
+    FIELD_BY_NAME,
+    NUMERIC_FIELDS,
+    OPTION_FIELDS,
+    Design,
+    validation_messages,
+)
+from rom.schema import BOOKKEEPING_SCHEMA, OPTIONAL_COLUMNS, OUTPUT_COLUMNS, OUTPUT_SCHEMA
+
+SPLITS = ("train", "holdout")
+PLANNED_PART = re.compile(r"(train|holdout)-(\d{5})\.parquet")
+EXTRA_PART = re.compile(r"(train|holdout)-x-([A-Za-z0-9][A-Za-z0-9._-]*)\.parquet")
+
+# The spectrum and function columns are optional: datasets made before them still load.
+REQUIRED_COLUMNS = ("sample_id", *DESIGN_COLUMNS,
+                    *(c for c in OUTPUT_COLUMNS if c not in OPTIONAL_COLUMNS))
+KNOWN_COLUMNS = frozenset(("sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS, *BOOKKEEPING_SCHEMA))
+TEXT_COLUMNS = ("sample_id", "status", "message", "margin_mode", *OPTION_FIELDS)
+BOOL_COLUMNS = tuple(c for c, (unit, _) in OUTPUT_SCHEMA.items() if unit == "bool")
+# Outputs that are NaN in ok rows by definition: the paper's ROM where its K2 <= 0, the runs
+# released from the stroke limit of linearly unstable designs (not run), the limit cycle's tone
+# of designs that are not self-excited; eval_seconds is absent from extra parts.
+NULLABLE = frozenset(("paper_xi", "paper_omega_hz", "released_x_pp_mm", "released_oaspl_db",
+                      "released_band_db", "tone_freq_hz", "tone_h1_db", "tone_h2_db",
+                      "tone_h3_db", "eval_seconds"))
+_NOMINAL = Design().to_dict()
+
+
+def part_kind(file: str) -> tuple[str, str, int | str] | None:
+    """("planned", split, chunk) or ("extra", split, tag) from a part's file name; None when the
+    name is neither."""
+    m = PLANNED_PART.fullmatch(file)
+    if m:
+        return "planned", m.group(1), int(m.group(2))
+    m = EXTRA_PART.fullmatch(file)
+    if m and ".." not in m.group(2):
+        return "extra", m.group(1), m.group(2)
+    return None
+
+
+def chunk_ids(split: str, seed: int, chunk: int, chunk_size: int, planned: int) -> list[str]:
+    """The sample ids of a planned chunk (data_gen.sampling: "<split>-<seed>-<i:06d>")."""
+    start = chunk * chunk_size
+    return [f"{split}-{seed}-{i:06d}" for i in range(start, min(start + chunk_size, planned))]
+
+
+class Space:
+    """The recorded design space of a manifest: [lo, hi] per sampled parameter, a value per
+    fixed one (the nominal for parameters the space does not list)."""
+
+    def __init__(self, space: Any):
+        if not isinstance(space, dict):
+            raise ValueError(f"the recorded [space] is a {type(space).__name__}, not a table")
+        self.ranges: dict[str, tuple[float, float]] = {}
+        self.fixed: dict[str, Any] = dict(_NOMINAL)
+        for name, spec in space.items():
+            if name not in DESIGN_COLUMNS:
+                raise ValueError(f"the recorded [space] names {name!r}, not a design parameter")
+            if isinstance(spec, dict):
+                lo, hi = spec.get("lo"), spec.get("hi")
+                if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and math.isfinite(v) for v in (lo, hi)) or lo > hi:
+                    raise ValueError(f"the recorded [space] range of {name} is {spec!r}")
+                if FIELD_BY_NAME[name].integer:  # sampling rounds: round() is monotone
+                    lo, hi = float(np.round(lo)), float(np.round(hi))
+                self.ranges[name] = (float(lo), float(hi))
+                self.fixed.pop(name)
+            elif isinstance(spec, str) or (isinstance(spec, (int, float))
+                                           and not isinstance(spec, bool)):
+                self.fixed[name] = spec
+            else:
+                raise ValueError(f"the recorded [space] value of {name} is {spec!r}")
+
+    def outside(self, name: str, values: np.ndarray) -> np.ndarray:
+        """Mask of values of parameter `name` outside the space (NaN is outside)."""
+        if name in self.ranges:
+            lo, hi = self.ranges[name]
+            tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
+            v = np.asarray(values, dtype=float)
+            with np.errstate(invalid="ignore"):
+                return ~((v >= lo - tol) & (v <= hi + tol))
+        fixed = self.fixed[name]
+        if name in OPTION_FIELDS or isinstance(fixed, str):
+            return np.array([v != fixed for v in values], dtype=bool)
+        v = np.asarray(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return ~(np.abs(v - float(fixed)) <= 1e-9 * max(abs(float(fixed)), 1.0))
+
+    def text(self, name: str) -> str:
+        if name in self.ranges:
+            lo, hi = self.ranges[name]
+            return f"the dataset's [space] range [{lo:g}, {hi:g}]"
+        return f"the dataset's fixed value {self.fixed[name]!r}"
+
+
+def _py(x):
+    """A numpy scalar as the Python value (its repr in messages: 55.0, not np.float64(55.0))."""
+    return x.item() if isinstance(x, np.generic) else x
+
+
+def _is_text(s: pd.Series) -> bool:
+    return pd.api.types.is_string_dtype(s) or s.dtype == object
+
+
+def column_problem(df: pd.DataFrame) -> str:
+    """'' when the frame has the dataset's columns with their dtypes; else the first problem."""
+    dup = df.columns[df.columns.duplicated()].unique().tolist()
+    if dup:
+        return f"duplicated column(s) {dup}"
+    unknown = [c for c in df.columns if c not in KNOWN_COLUMNS]
+    if unknown:
+        return f"unknown column(s) {unknown[:5]} (not in the dataset schema, rom.schema)"
+    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        return f"lacks the column(s) {missing[:5]}"
+    for c in df.columns:
+        s = df[c]
+        if c in TEXT_COLUMNS:
+            if not _is_text(s):
+                return f"column {c!r} has dtype {s.dtype} (expected text)"
+            must = s if c in ("sample_id", "status", *OPTION_FIELDS) else s[s.notna()]
+            bad = [v for v in must.to_numpy(dtype=object) if not isinstance(v, str)]
+            if bad:
+                return f"column {c!r} holds {bad[0]!r} (expected text)"
+        elif c in BOOL_COLUMNS:
+            if not (pd.api.types.is_bool_dtype(s) or s.dtype == object):
+                return f"column {c!r} has dtype {s.dtype} (expected bool)"
+        elif not (pd.api.types.is_numeric_dtype(s) and not pd.api.types.is_bool_dtype(s)):
+            kinds = sorted({type(v).__name__ for v in s.to_numpy(dtype=object)[:50]})
+            return f"column {c!r} has dtype {s.dtype} holding {kinds} (expected numbers)"
+    return ""
+
+
+def row_problems(df: pd.DataFrame, space: Space) -> np.ndarray:
+    """Per row, '' or why it does not belong in the dataset: a design value outside the
+    recorded space, a design that is not a valid Design (rows recorded as invalid_design
+    excepted), a non-finite output in an ok row, a non-bool flag in an ok row. The frame must
+    pass column_problem first."""
+    n = len(df)
+    msgs = np.full(n, "", dtype=object)
+
+    def flag(bad: np.ndarray, text_of) -> None:
+        for i in np.flatnonzero(np.asarray(bad, dtype=bool) & (msgs == "")):
+            msgs[i] = text_of(i)
+
+    cols = {k: df[k].to_numpy(dtype=float) for k in NUMERIC_FIELDS}
+    cols.update({k: df[k].to_numpy(dtype=object) for k in OPTION_FIELDS})
+    for k in DESIGN_COLUMNS:
+        flag(space.outside(k, cols[k]), lambda i, k=k: (
+            f"{k}={_py(cols[k][i])!r} is outside {space.text(k)}"))
+    status = df["status"].to_numpy(dtype=object)
+    why = validation_messages(cols)
+    flag((why != "") & (status != "invalid_design"), lambda i: f"not a valid design: {why[i]}")
+    ok = status == "ok"
+    for c in df.columns:
+        if c in NULLABLE or c in TEXT_COLUMNS or c in DESIGN_COLUMNS:
+            continue
+        if c in BOOL_COLUMNS:
+            v = df[c].to_numpy(dtype=object)
+            bad = ok & np.array([not isinstance(x, (bool, np.bool_)) for x in v], dtype=bool)
+            flag(bad, lambda i, c=c, v=v: f"{c}={_py(v[i])!r} in an ok row (expected "
+                                          "True/False)")
+            continue
+        v = df[c].to_numpy(dtype=float)
+        flag(ok & ~np.isfinite(v), lambda i, c=c, v=v: f"{c}={_py(v[i])!r} in an ok row is "
+                                                        "not finite")
+    return msgs
+
+
+def part_problem(df: pd.DataFrame, space: Space, ids: list[str] | None = None) -> str:
+    """'' or the first problem of a whole part: its columns, then (with `ids`, a planned
+    chunk's sample ids) its sample ids, then its rows."""
+    problem = column_problem(df)
+    if problem:
+        return problem
+    if ids is not None and df["sample_id"].tolist() != ids:
+        got = df["sample_id"].tolist()
+        first = next((i for i, (a, b) in enumerate(zip(got, ids)) if a != b), min(len(got),
+                                                                                   len(ids)))
+        return (f"its sample ids are not the planned chunk's ({len(got)} rows, {len(ids)} "
+                f"planned; row {first}: {got[first] if first < len(got) else None!r} where the "
+                f"plan has {ids[first] if first < len(ids) else None!r})")
+    msgs = row_problems(df, space)
+    bad = np.flatnonzero(msgs != "")
+    if len(bad):
+        i = int(bad[0])
+        return (f"row {i} (sample_id {df['sample_id'].iloc[i]!r}): {msgs[i]}"
+                + (f"; {len(bad)} of {len(df)} rows have problems" if len(bad) > 1 else ""))
+    return ""
+
+
+def plan_mismatch(df: pd.DataFrame, want: pd.DataFrame) -> str:
+    """'' when the design columns of `df` are the planned ones of `want` (same length)."""
+    for k in DESIGN_COLUMNS:
+        a, b = df[k].to_numpy(), want[k].to_numpy()
+        if k in OPTION_FIELDS:
+            diff = a != b
+        else:
+            a, b = a.astype(float), b.astype(float)
+            diff = ~(np.abs(a - b) <= 1e-12 * np.maximum(np.abs(b), 1e-300))
+        if diff.any():
+            i = int(np.flatnonzero(diff)[0])
+            return f"row {i}: {k}={_py(a[i])!r} where the plan has {_py(b[i])!r}"
+    return ""
