@@ -18,6 +18,7 @@ from scipy.special import expit
 from sklearn.base import BaseEstimator
 from torch import nn
 
+from rom.surrogate.bounds import check_architecture
 from rom.surrogate.estimator import Z90
 
 log = logging.getLogger(__name__)
@@ -361,6 +362,7 @@ class MLPEnsemble(BaseEstimator):
 
     @classmethod
     def from_state(cls, hyper: dict, state: dict, device: str = "auto") -> MLPEnsemble:
+        check_architecture(hyper, state)  # model.json's sizes, before anything is allocated
         keys = ("n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
                 "val_fraction", "class_weight", "seed")
         est = cls(**{k: hyper[k] for k in keys}, device=device)

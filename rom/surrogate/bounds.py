@@ -1,0 +1,95 @@
+"""The sizes a stored model may have (issue #24): a version folder whose model.json or gp.npz
+describes an absurd architecture (hidden [200000, 200000]: minutes and tens of GB of
+allocation) is refused with a RegistryError before anything is allocated. The bounds are the
+[training] schema's (training.config); the ensemble's layer shapes must also be those of its
+weights file, whose size the manifest's sha256 bounds."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from rom.errors import RegistryError
+
+MAX_MEMBERS, MAX_WIDTH, MAX_LAYERS, MAX_FEATURES, MAX_TARGETS = 64, 4096, 16, 4096, 1024
+MAX_GP_POINTS = 20_000  # [training] gp_max_points: the GP refactorizes n x n on load
+
+
+def _whole(where: str, key: str, value, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
+        raise RegistryError(f"{where}: {key}={value!r} must be a whole number in [1, {hi}]; "
+                            "refused before allocating the model")
+    return value
+
+
+def check_architecture(hyper, state) -> None:
+    """A RegistryError unless every size of `hyper` (the ensemble's hyperparameters in
+    model.json) is a whole number in its range and the layer shapes they imply are those of
+    `state` (the tensors of weights.pt)."""
+    where = "model.json"
+    if not isinstance(hyper, dict):
+        raise RegistryError(f"{where}: the hyperparameters must be an object, got "
+                            f"{type(hyper).__name__}")
+    members = _whole(where, "n_members", hyper.get("n_members"), MAX_MEMBERS)
+    hidden = hyper.get("hidden")
+    if not isinstance(hidden, (list, tuple)) or not 1 <= len(hidden) <= MAX_LAYERS:
+        raise RegistryError(f"{where}: hidden={hidden!r} must be a list of 1 to {MAX_LAYERS} "
+                            "layer widths; refused before allocating the model")
+    widths = [_whole(where, f"hidden[{i}]", w, MAX_WIDTH) for i, w in enumerate(hidden)]
+    sizes = [_whole(where, "n_features_in", hyper.get("n_features_in"), MAX_FEATURES), *widths]
+    n_out = 2 * _whole(where, "n_targets", hyper.get("n_targets"), MAX_TARGETS) + 1
+    want = {f"layers.{i}.weight": (members, a, b)
+            for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:]))}
+    want["head.weight"] = (members, sizes[-1], n_out)
+    for key, shape in want.items():
+        got = tuple(getattr(state.get(key), "shape", ())) if isinstance(state, dict) else ()
+        if got != shape:
+            raise RegistryError(f"{where} describes {key} of shape {shape} (n_members="
+                                f"{members}, hidden={widths}, n_features_in={sizes[0]}), but "
+                                f"weights.pt holds {got or 'no such tensor'}: the two files "
+                                "do not belong together; refused before allocating the model")
+
+
+def npz_shapes(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """(shape, dtype) of every array of an .npz, read from the headers only."""
+    out = {}
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            with zf.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0)
+                shape, _, dtype = read(fh)
+            out[info.filename.removesuffix(".npy")] = (tuple(shape), dtype)
+    return out
+
+
+def check_gp_arrays(path: Path) -> None:
+    """A RegistryError unless gp.npz holds the GP's arrays with bounded, consistent shapes
+    (at most MAX_GP_POINTS training points), judged from the headers before reading."""
+    try:
+        shapes = npz_shapes(path)
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise RegistryError(f"{path} is not a valid .npz of arrays ({exc})") from None
+    need = ("x_mean", "x_scale", "x_train", "y_train", "theta")
+    missing = [k for k in need if k not in shapes]
+    if missing:
+        raise RegistryError(f"{path} lacks the array(s) {missing}")
+    for k, (_, dtype) in shapes.items():
+        if dtype.kind not in "fiub":
+            raise RegistryError(f"{path}: array {k!r} has dtype {dtype} (expected numbers)")
+    xs, ys, theta = (shapes[k][0] for k in ("x_train", "y_train", "theta"))
+    if len(xs) != 2 or len(ys) != 2 or len(theta) != 2:
+        raise RegistryError(f"{path}: x_train {xs}, y_train {ys} and theta {theta} must be "
+                            "2-D")
+    where = str(path)
+    n = _whole(where, "training points (x_train rows)", xs[0], MAX_GP_POINTS)
+    d = _whole(where, "features (x_train columns)", xs[1], MAX_FEATURES)
+    t = _whole(where, "targets (y_train columns)", ys[1], MAX_TARGETS + 1)
+    if ys[0] != n or theta[0] != t or theta[1] > d + 3 or shapes["x_mean"][0] != (d,) \
+            or shapes["x_scale"][0] != (d,):
+        raise RegistryError(f"{path}: inconsistent GP arrays (x_train {xs}, y_train {ys}, "
+                            f"theta {theta}, x_mean {shapes['x_mean'][0]}, x_scale "
+                            f"{shapes['x_scale'][0]}); refused before allocating the model")
