@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 from typing import Any
 
 
@@ -34,6 +35,28 @@ class InvalidOptionError(WorkbenchError, ValueError):
     """A numeric option is of the wrong type or outside its range."""
 
 
+def _show(value: Any) -> str:
+    """repr(value), cut to 60 characters (a 400-digit integer is not a message)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _is_real(value: Any) -> bool:
+    """A real number: int, float, Fraction, Decimal, a numpy integer or float scalar or 0-d
+    array; never a bool, a complex of any kind (np.complex64 too: float() would drop its
+    imaginary part), a string, or an array of several values."""
+    if isinstance(value, bool) or type(value).__name__ in ("bool_", "bool"):
+        return False
+    dtype = getattr(value, "dtype", None)
+    if dtype is not None:  # numpy scalars and arrays
+        return getattr(dtype, "kind", "") in "iuf" and getattr(value, "ndim", 0) == 0
+    if isinstance(value, numbers.Real):
+        return True
+    if isinstance(value, numbers.Complex) or isinstance(value, (str, bytes)):
+        return False
+    return isinstance(value, numbers.Number) and hasattr(value, "__float__")
+
+
 def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
                   integer: bool = False, lo_open: bool = False, unit: str = "") -> float | int:
     """`value` as a float (int when `integer`) if it is a finite real number in [lo, hi]
@@ -41,17 +64,17 @@ def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
     left = "(" if lo_open else "["
     valid = f"{left}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
     kind = "a whole number" if integer else "a finite number"
-    if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(
-            value, "__float__") or isinstance(value, complex):
-        raise InvalidOptionError(f"{name}={value!r} must be {kind} in {valid}")
+    if not _is_real(value):
+        raise InvalidOptionError(f"{name}={_show(value)} must be {kind} in {valid} (got "
+                                 f"{type(value).__name__})")
     try:
         x = float(value)
     except (OverflowError, TypeError, ValueError):
-        raise InvalidOptionError(f"{name}={value!r} must be {kind} in {valid}") from None
+        raise InvalidOptionError(f"{name}={_show(value)} must be {kind} in {valid}") from None
     if not math.isfinite(x) or (integer and x != round(x)):
-        raise InvalidOptionError(f"{name}={value!r} must be {kind} in {valid}")
+        raise InvalidOptionError(f"{name}={_show(value)} must be {kind} in {valid}")
     if x < lo or (lo_open and x == lo) or x > hi:
-        raise InvalidOptionError(f"{name}={value!r} is outside the valid range {valid}")
+        raise InvalidOptionError(f"{name}={_show(value)} is outside the valid range {valid}")
     return int(round(x)) if integer else x
 
 

@@ -76,9 +76,20 @@ class Trajectory:
 
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
              fs_hz: float = SAMPLE_RATE_HZ) -> Trajectory:
-    """Simulate one design over [0, t_end_s], sampled at fs_hz."""
+    """Simulate one design (a Design or a dict of overrides of the nominal) over
+    [0, t_end_s], sampled at fs_hz. Several designs are refused (InvalidDesignError): simulate
+    each one, or use `evaluate` for a batch."""
+    from collections.abc import Mapping
+
+    from rom.design import InvalidDesignError
     from rom.errors import number_option
 
+    if not isinstance(design, (Design, Mapping)):
+        what = (f"a {type(design).__name__} of {len(design)}" if hasattr(design, "__len__")
+                else f"a {type(design).__name__}")
+        raise InvalidDesignError(f"simulate takes one design (a Design or a dict of overrides "
+                                 f"of the nominal), got {what}: call it once per design, or "
+                                 "use rom.evaluate for a batch")
     t_end_s = number_option("t_end_s", t_end_s, 0, 10, lo_open=True, unit="s")
     fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")
     run_fn = integrator(method)

@@ -13,6 +13,7 @@ import json
 import logging
 import os
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ import pandas as pd
 from data_gen.generate import blocks, load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
-from rom.artifacts import read_json, write_json_atomic, writer_lock
+from rom.artifacts import read_json, remove_stale_temps, write_json_atomic, writer_lock
 from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
@@ -103,11 +104,18 @@ def _append_history(name: str, entry: dict) -> None:
         os.fsync(fh.fileno())
 
 
+@contextmanager
 def round_lock(name: str):
     """An exclusive, non-blocking lock on models/<name>/nightly.lock (released by the OS when
-    the process dies): a second concurrent round is refused, naming the holder."""
-    return writer_lock(model_dir(name) / "nightly.lock", f"nightly retraining of {name!r}",
-                       error=NightlyLocked)
+    the process dies): a second concurrent round is refused, naming the holder. Whoever gets
+    it removes the temporary files a killed round left (round-<k>/.state.json.*.tmp, and any
+    .*.tmp of the nightly folder), as the dataset and registry locks do."""
+    with writer_lock(model_dir(name) / "nightly.lock", f"nightly retraining of {name!r}",
+                     error=NightlyLocked):
+        base = nightly_dir(name)
+        for folder in [base, *base.glob("round-*")] if base.is_dir() else []:
+            remove_stale_temps(folder)
+        yield
 
 
 def _pending_round(name: str) -> tuple[int, dict]:

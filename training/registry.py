@@ -12,8 +12,14 @@ from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from data_gen.store import DatasetStore
-from rom.artifacts import code_version, sha256_of, write_json_atomic, writer_lock
+from data_gen.store import SPLITS, DatasetStore
+from rom.artifacts import (
+    code_version,
+    remove_stale_temps,
+    sha256_of,
+    write_json_atomic,
+    writer_lock,
+)
 from rom.surrogate.model import Surrogate
 from rom.surrogate.registry import champion_path, model_dir, read_champion
 
@@ -33,14 +39,16 @@ def package_versions() -> dict[str, str]:
 
 
 def dataset_hash(name: str, root: Path | None = None) -> str:
-    """sha256 over the dataset's part files (names and contents), in name order."""
+    """sha256 over the part files the dataset's manifest lists (names and contents), in name
+    order: the data a model was trained on (load_dataset reads exactly those)."""
     import hashlib
 
     store = DatasetStore(name, root)
+    manifest = store.read_manifest()
     h = hashlib.sha256()
-    for f in sorted((store.path / "parts").glob("*.parquet")):
-        h.update(f.name.encode())
-        h.update(sha256_of(f).encode())
+    for f in sorted({e["file"] for split in SPLITS for e in store.listed(manifest, split)}):
+        h.update(f.encode())
+        h.update(sha256_of(store.parts / f).encode())
     return h.hexdigest()[:16]
 
 
@@ -50,12 +58,14 @@ def new_version_id() -> str:
 
 @contextmanager
 def registry_writing(name: str, root: Path | None = None, wait_s: float = LOCK_WAIT_S):
-    """One writer per model registry; then the unfinished version folders of writers that
-    died (versions/.tmp-*) are removed."""
+    """One writer per model registry; then what writers that died left is removed: the
+    unfinished version folders (versions/.tmp-*) and the temporary files of the champion
+    pointer (.champion.json.*.tmp)."""
     base = model_dir(name, root)
     with writer_lock(base / ".registry.lock", f"model registry {name!r}", wait_s):
         for stale in (base / "versions").glob(".tmp-*"):
             shutil.rmtree(stale, ignore_errors=True)
+        remove_stale_temps(base)
         yield base
 
 
@@ -92,9 +102,9 @@ def _register_locked(name, surrogate, manifest, write_extra, root) -> str:
 def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:
     """Make `vid` the champion (atomic replace of champion.json); returns the new pointer."""
     from rom.surrogate.model import RegistryError
-    from rom.surrogate.registry import version_dir
+    from rom.surrogate.registry import real_version_dir, version_dir
 
-    if not version_dir(name, vid, root).is_dir():
+    if real_version_dir(name, vid, root) is None:
         raise RegistryError(f"cannot promote {vid!r}: no folder {version_dir(name, vid, root)}")
     with registry_writing(name, root):
         try:

@@ -20,6 +20,18 @@ def version_dir(name: str, version: str, root: Path | None = None) -> Path:
     return model_dir(name, root) / "versions" / safe_name(version, "model version")
 
 
+def real_version_dir(name: str, version: str, root: Path | None = None) -> Path | None:
+    """The version's folder if it is a real folder inside the registry (not a symlink, not
+    resolving anywhere else); None when there is none; a RegistryError when it is a link."""
+    folder = version_dir(name, version, root)
+    if folder.is_symlink() or (folder.exists() and folder.resolve().parent
+                               != folder.parent.resolve()):
+        raise RegistryError(f"{folder} is a symbolic link (to {folder.resolve()}), not a "
+                            "version folder of the registry: refused (a version is a real "
+                            f"folder under {folder.parent}; copy it there instead)")
+    return folder if folder.is_dir() else None
+
+
 def champion_path(name: str = "default", root: Path | None = None) -> Path:
     return model_dir(name, root) / "champion.json"
 
@@ -36,9 +48,10 @@ def read_champion(name: str = "default", root: Path | None = None) -> dict | Non
         raise RegistryError(f"{path}: 'version' must be a version id string, got {version!r}")
     try:
         folder = version_dir(name, version, root)
-    except ValueError as exc:
+        real = real_version_dir(name, version, root)
+    except (ValueError, RegistryError) as exc:
         raise RegistryError(f"{path}: {exc}") from None
-    if not folder.is_dir():
+    if real is None:
         raise RegistryError(f"{path} names version {version!r}, which has no folder at "
                             f"{folder}; known versions: {list_versions(name, root) or 'none'}")
     return pointer
@@ -48,14 +61,16 @@ def list_versions(name: str = "default", root: Path | None = None) -> list[str]:
     base = model_dir(name, root) / "versions"
     if not base.exists():
         return []
-    return sorted(p.name for p in base.iterdir() if p.is_dir() and not p.name.startswith("."))
+    return sorted(p.name for p in base.iterdir() if p.is_dir() and not p.is_symlink()
+                  and not p.name.startswith("."))
 
 
 def load_version(name: str, version: str, root: Path | None = None,
                  device: str = "auto") -> tuple[Surrogate, dict]:
-    """The surrogate of one version and its manifest, every file checked against the manifest."""
+    """The surrogate of one version and its manifest, every file checked against the manifest;
+    the folder and its files must be real ones inside the registry (no symbolic links)."""
     folder = version_dir(name, version, root)
-    if not folder.is_dir():
+    if real_version_dir(name, version, root) is None:
         known = list_versions(name, root)
         raise RegistryError(f"no version {version!r} of model {name!r} under {folder.parent}; "
                             f"known versions: {known or 'none'}")
@@ -69,6 +84,9 @@ def load_version(name: str, version: str, root: Path | None = None,
         raise RegistryError(f"{folder / 'manifest.json'} lists no files with their sha256")
     for f in files:
         safe_name(f, f"file name in {folder / 'manifest.json'}")
+        if (folder / f).is_symlink():
+            raise RegistryError(f"{folder / f} is a symbolic link: refused (the files of a "
+                                "version are its own)")
     return Surrogate.load(folder, files, device=device), manifest
 
 
