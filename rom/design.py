@@ -126,7 +126,7 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     for spec in FIELDS:
         v = num[spec.name]
         flag(~np.isfinite(v), lambda i, s=spec, v=v: (
-            f"{s.name}={v[i]!r} is not a finite number; valid range {s.range_text()}"))
+            f"{s.name}={float(v[i])!r} is not a finite number; valid range {s.range_text()}"))
         with np.errstate(invalid="ignore"):
             low = (v <= spec.lo) if spec.lo_open else (v < spec.lo)
             out = low | (v > spec.hi)

@@ -75,13 +75,19 @@ class Workbench:
     def predict(self, designs, warn: bool = True, with_design: bool = True,
                 spectrum: bool = False) -> pd.DataFrame:
         """The design columns, then <target>_mean / <target>_std of the learned model,
-        p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, and in_domain
-        (False, with a warning, outside the trained space). Units in `.attrs["units"]`; a
-        DataFrame query keeps its index.
+        p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, in_domain
+        (False, with a warning, outside the trained space) and invalid_reason. Units in
+        `.attrs["units"]`; a DataFrame query keeps its index.
 
         designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
-        holding every trained design column. with_design=False leaves the design columns out
-        (the search's batched calls).
+        of design columns, by the rule of `evaluate`: a design column the frame lacks takes
+        the nominal value (so does every parameter a dict leaves out); an unknown or
+        duplicated column is an error. A row that cannot be predicted (a NaN, string, bool or
+        out-of-range cell, a combination Design refuses, no equilibrium) gets NaN predictions
+        and its reason in invalid_reason (the validation message; a warning counts them); an
+        out-of-domain row keeps its extrapolated predictions and invalid_reason names the
+        parameter outside the trained range; '' where the row is fine. with_design=False
+        leaves the design columns out (the search's batched calls).
 
         spectrum=True adds the spectrum model's 1/3-octave band levels toct_<f>hz_db_mean /
         _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its

@@ -14,7 +14,7 @@ from rom.batch import prepare
 from rom.physics.ripple import ripple_level_db, ripple_response
 from rom.physics.stability import linearize
 from rom.surrogate.ensemble import MLPEnsemble
-from rom.surrogate.features import FeatureError, FeatureSpec
+from rom.surrogate.features import FeatureSpec
 from rom.surrogate.gp import GPSurrogate
 from rom.surrogate.model import OutOfDomainWarning, RegistryError
 from rom.surrogate.registry import read_champion
@@ -154,16 +154,34 @@ def test_no_champion_is_a_clear_error():
         Workbench.load()
 
 
-def test_missing_or_nan_input_column_is_a_clear_error(trained, monkeypatch):
+def test_missing_columns_take_the_nominal_and_bad_cells_give_a_reason(trained, monkeypatch):
+    """The rule of evaluate: a missing design column takes the nominal; a NaN or string cell
+    makes its row NaN with the reason in invalid_reason (issue #24), never a whole-query
+    error."""
+    from rom.surrogate.model import InvalidQueryWarning
+
     root, _ = trained
     monkeypatch.setenv("ARTIFACTS_DIR", str(root))
     wb = Workbench.load(device="cpu")
     frame = pd.DataFrame([Design().to_dict()] * 3)
-    with pytest.raises(FeatureError, match=r"lacks the input column\(s\) \['spool_mass_g'\]"):
-        wb.predict(frame.drop(columns="spool_mass_g"))
+    full = wb.predict(frame)
+    dropped = wb.predict(frame.drop(columns=["spool_mass_g", "fluid"]))
+    pd.testing.assert_frame_equal(full, dropped)
+    assert (full["invalid_reason"] == "").all()
     frame.loc[1, "flow_lpm"] = np.nan
-    with pytest.raises(FeatureError, match="'flow_lpm' is NaN or not a number at row 1"):
-        wb.predict(frame)
+    frame["spool_mass_g"] = frame["spool_mass_g"].astype(object)
+    frame.loc[2, "spool_mass_g"] = "heavy"
+    with pytest.warns(InvalidQueryWarning, match="2 of 3 designs cannot be predicted"):
+        out = wb.predict(frame)
+    assert out["invalid_reason"][0] == "" and np.isfinite(out["stability_margin_mean"][0])
+    assert out["invalid_reason"][1].startswith("flow_lpm=nan is not a finite number")
+    assert "spool_mass_g='heavy' is not a real number" in out["invalid_reason"][2]
+    assert out.loc[1:, "stability_margin_mean"].isna().all()
+    with pytest.warns(OutOfDomainWarning):  # an extrapolation keeps its prediction, says why
+        ood = wb.predict(Design(flow_lpm=15.0))
+    assert ood["invalid_reason"][0] == ("extrapolation: flow_lpm=15 is outside the trained "
+                                        "range [2, 12]")
+    assert np.isfinite(ood["stability_margin_mean"][0])
 
 
 def test_in_domain_is_false_outside_the_trained_space(trained, monkeypatch):

@@ -10,10 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from rom.batch import design_columns, prepare
-from rom.design import Design
+from rom.design import DESIGN_COLUMNS, Design
 from rom.physics.ripple import ripple_level_db, ripple_response
 from rom.physics.stability import linearize
 from rom.surrogate.released import (
@@ -27,6 +26,10 @@ INPUT_KINDS = ("params", "hybrid", "released", "limit_cycle")
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.
 ROM_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x_eq_mm_rom",
                 "p_in_mpa_rom", "on_stop_rom", "ripple_level_rom_db", "x_ripple_log_mm_rom")
+
+
+NO_EQUILIBRIUM = ("no equilibrium: the operating point does not converge for this design "
+                  "(evaluate gives it status no_equilibrium)")
 
 
 class FeatureError(ValueError):
@@ -100,21 +103,10 @@ class FeatureSpec:
         return cls(kind, tuple(ranges), ranges, fixed)
 
     def query_columns(self, designs) -> dict[str, np.ndarray]:
-        """Design columns of a query. A DataFrame must hold every trained column, without NaN;
-        a Design, a dict of overrides or a list of those take the nominal for the rest."""
-        if isinstance(designs, pd.DataFrame):
-            missing = [c for c in self.design_names if c not in designs.columns]
-            if missing:
-                raise FeatureError(f"query lacks the input column(s) {missing}; the surrogate "
-                                   f"reads {list(self.design_names)}")
-            num = designs[list(self.design_names)].apply(pd.to_numeric, errors="coerce")
-            bad = num.isna().any()
-            if bad.any():
-                col = bad[bad].index[0]
-                row = int(np.flatnonzero(num[col].isna().to_numpy())[0])
-                raise FeatureError(f"input column {col!r} is NaN or not a number at row {row} "
-                                   f"(value {designs[col].iloc[row]!r}); valid range "
-                                   f"{self.ranges[col][0]:g}..{self.ranges[col][1]:g}")
+        """Design columns of a query, by evaluate's rule: a Design, a dict of overrides, a list
+        of those, or a DataFrame whose missing design columns take the nominal value. A cell
+        that is not a valid value (NaN, a string, out of range) makes its row invalid (NaN
+        predictions, the reason in `invalid_reason`), never a value."""
         return design_columns(designs)
 
     def physics_inputs(self, designs):
@@ -131,13 +123,20 @@ class FeatureSpec:
         """(X (n, k) float, rom feature dict, usable mask, in_domain mask) of designs (a
         DataFrame or design_columns). Rows that fail Design validation or have no equilibrium
         are not usable (X is NaN). shared: physics_inputs() of the same designs."""
+        return self.featurize(designs, shared)[:4]
+
+    def featurize(self, designs, shared=None):
+        """transform(), plus per row why it cannot be predicted or is an extrapolation ('' where
+        neither): the validation message, no equilibrium, a non-finite physics feature, or the
+        first parameter outside the trained domain."""
         cols = designs if isinstance(designs, dict) else design_columns(designs)
         batch = prepare(cols)
-        n = len(cols[self.design_names[0]])
+        n = len(cols[DESIGN_COLUMNS[0]])
         x = np.full((n, len(self.names)), np.nan)
         for j, k in enumerate(self.design_names):
             x[:, j] = cols[k]
         usable = batch.valid.copy()
+        reason = np.where(batch.valid, "", batch.messages).astype(object)
         rom = {k: np.full(n, np.nan) for k in ROM_FEATURES + self.physics_names}
         if batch.valid.any():
             if shared is not None:
@@ -150,12 +149,45 @@ class FeatureSpec:
             for k in rom:
                 rom[k][batch.valid] = feats[k]
             usable[batch.valid] &= conv
+        reason[batch.valid & ~usable] = NO_EQUILIBRIUM
         if self.physics_names:
             for j, k in enumerate(self.physics_names):
                 x[:, len(self.design_names) + j] = rom[k]
-        usable &= np.isfinite(x).all(axis=1)
+        finite = np.isfinite(x)
+        for i in np.flatnonzero(usable & ~finite.all(axis=1)):
+            bad = [k for k, f in zip(self.names, finite[i]) if not f]
+            reason[i] = f"the surrogate input(s) {bad[:3]} are not finite for this design"
+        usable &= finite.all(axis=1)
         x[~usable] = np.nan
-        return x, rom, usable, self.in_domain(cols)
+        in_domain = self.in_domain(cols)
+        outside = usable & ~in_domain
+        if outside.any():
+            reason[outside] = self.outside_text(cols, outside)
+        return x, rom, usable, in_domain, reason
+
+    def outside_text(self, cols: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
+        """Per row of `rows` (a mask), the first parameter outside the trained domain."""
+        idx = np.flatnonzero(rows)
+        out = np.full(len(idx), "", dtype=object)
+        for k, (lo, hi) in self.ranges.items():
+            v = np.asarray(cols[k], dtype=float)[idx]
+            tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
+            with np.errstate(invalid="ignore"):
+                bad = (out == "") & ~((v >= lo - tol) & (v <= hi + tol))
+            for i in np.flatnonzero(bad):
+                out[i] = (f"extrapolation: {k}={v[i]:g} is outside the trained range "
+                          f"[{lo:g}, {hi:g}]")
+        for k, fixed in self.fixed.items():
+            if k not in cols:
+                continue
+            v = np.asarray(cols[k], dtype=object)[idx]
+            for i in np.flatnonzero(out == ""):
+                same = (v[i] == fixed if isinstance(fixed, str)
+                        else abs(float(v[i]) - float(fixed)) <= 1e-9 * abs(float(fixed)))
+                if not same:
+                    out[i] = (f"extrapolation: {k}={v[i]!r} where the training held it at "
+                              f"{fixed!r}")
+        return out
 
     def in_domain(self, cols: dict[str, np.ndarray]) -> np.ndarray:
         """True where every trained column lies in its trained range and the fixed values match

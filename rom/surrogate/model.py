@@ -14,6 +14,7 @@ from scipy.special import ndtr
 
 from rom.artifacts import read_json as _read_json
 from rom.artifacts import sha256_of, write_json_atomic
+from rom.design import DESIGN_COLUMNS
 from rom.errors import RegistryError
 from rom.surrogate.estimator import ESTIMATORS as ESTIMATOR_TABLE
 from rom.surrogate.estimator import estimator_class
@@ -29,6 +30,10 @@ ESTIMATORS = tuple(ESTIMATOR_TABLE)
 
 class OutOfDomainWarning(UserWarning):
     """A query lies outside the design space the surrogate was trained on."""
+
+
+class InvalidQueryWarning(UserWarning):
+    """Some designs of a query cannot be predicted (invalid, no equilibrium): NaN rows."""
 
 
 def read_json(path: Path) -> dict:
@@ -47,15 +52,17 @@ class Surrogate:
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
         """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
-        stability_margin_rom, p_in_mpa_rom and in_domain per design.
+        stability_margin_rom, p_in_mpa_rom, in_domain and invalid_reason per design.
 
-        Rows that cannot be featurized (invalid design, no equilibrium) are NaN."""
+        Rows that cannot be featurized (invalid design, no equilibrium) are NaN, with the
+        reason in invalid_reason ('' where the row is fine; the out-of-domain text where the
+        prediction is an extrapolation)."""
         return pd.DataFrame(self.predict_columns(self.features.query_columns(designs), warn))
 
     def predict_columns(self, cols, warn: bool = True, shared=None) -> dict[str, np.ndarray]:
         """predict() on design columns (features.query_columns), as a dict of arrays;
         shared: features.physics_inputs() of the same designs, computed once elsewhere."""
-        x, rom, usable, in_domain = self.features.transform(cols, shared)
+        x, rom, usable, in_domain, reason = self.features.featurize(cols, shared)
         n = len(x)
         out = {}
         mu = np.full((n, len(self.targets)), np.nan)
@@ -84,11 +91,17 @@ class Surrogate:
         out["stability_margin_rom"] = rom["stability_margin_rom"]
         out["p_in_mpa_rom"] = rom["p_in_mpa_rom"]
         out["in_domain"] = in_domain
+        out["invalid_reason"] = reason
         if warn and not in_domain.all():
             k = int((~in_domain).sum())
             warnings.warn(f"{k} of {n} designs lie outside the trained design space "
                           f"(in_domain=False); the learned predictions there are extrapolations",
                           OutOfDomainWarning, stacklevel=4)
+        if warn and not usable.all():
+            k = int((~usable).sum())
+            first = reason[np.flatnonzero(~usable)[0]]
+            warnings.warn(f"{k} of {n} designs cannot be predicted (NaN; invalid_reason says "
+                          f"why), the first: {first}", InvalidQueryWarning, stacklevel=4)
         return out
 
     # ---- the files of a version folder ---------------------------------------------------
@@ -120,7 +133,16 @@ class Surrogate:
                 raise RegistryError(f"{path} does not match its manifest (sha256 differs): "
                                     "corrupted or replaced; retrain or restore the file")
         meta = read_json(folder / "model.json")
-        spec = FeatureSpec.from_dict(read_json(folder / "features.json"))
+        try:
+            spec = FeatureSpec.from_dict(read_json(folder / "features.json"))
+            unknown = [k for k in (*spec.design_names, *spec.ranges, *spec.fixed)
+                       if k not in DESIGN_COLUMNS]
+            if unknown or set(spec.ranges) != set(spec.design_names):
+                raise ValueError(f"design names {unknown or list(spec.design_names)} do not "
+                                 "match the design parameters and the trained ranges")
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise RegistryError(f"{folder / 'features.json'} is not a feature spec "
+                                f"({type(exc).__name__}: {exc})") from None
         kind = meta.get("estimator")
         if kind not in ESTIMATORS:
             raise RegistryError(f"{folder / 'model.json'}: estimator {kind!r} is not one of "
@@ -133,6 +155,18 @@ class Surrogate:
             raise RegistryError(f"{files} cannot be loaded as the {kind} of "
                                 f"{folder / 'model.json'} ({type(exc).__name__}: "
                                 f"{exc})") from None
+        targets = meta.get("targets")
+        if not isinstance(targets, list) or "stability_margin" not in targets or not all(
+                isinstance(t, str) for t in targets):
+            raise RegistryError(f"{folder / 'model.json'}: targets={targets!r} must be a list of "
+                                "output names holding 'stability_margin'")
+        if (getattr(est, "n_features_in_", None) != len(spec.names)
+                or getattr(est, "n_targets_", None) != len(targets)):
+            raise RegistryError(f"{folder / 'model.json'}: the {kind} reads "
+                                f"{getattr(est, 'n_features_in_', None)} inputs and predicts "
+                                f"{getattr(est, 'n_targets_', None)} targets, but "
+                                f"features.json names {len(spec.names)} inputs and model.json "
+                                f"{len(targets)} targets: the files do not belong together")
         spectrum = None
         if meta.get("spectrum"):
             from rom.surrogate.spectrum import SpectrumModel
@@ -144,4 +178,4 @@ class Surrogate:
                                     "loaded as the spectrum "
                                     f"model of {folder / 'model.json'} ({type(exc).__name__}: "
                                     f"{exc})") from None
-        return cls(spec, est, kind, tuple(meta["targets"]), spectrum)
+        return cls(spec, est, kind, tuple(targets), spectrum)
