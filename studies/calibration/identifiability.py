@@ -1,0 +1,97 @@
+"""What the data can and cannot tell: singular values of the Jacobian of the whitened
+residuals in prior-width-scaled coordinates (at the least-squares fit), posterior
+correlations, and the parameters held only by their prior or by a bound, each said in words
+("bulk_modulus_mpa and air_fraction_pct are not separable from these data")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+CORRELATED = 0.9  # |posterior correlation| above this: a pair the data do not separate
+PRIOR_HELD = 0.7  # posterior 90 % width / prior 90 % width above this: held by the prior
+IDENTIFIED = 0.5  # ... below this: identified by the data
+WEAK_SINGULAR = 1.0  # moving along the direction over the prior box moves the fit < 1 sigma
+BOUND_ZONE = 0.02  # a 5 %/95 % quantile this close (of the width) to a bound: held by it
+
+
+def analyze(problem, theta_map, jac, samples: pd.DataFrame, summary: pd.DataFrame) -> dict:
+    names = list(problem.names)
+    n_prior_rows = sum(p.kind != "uniform" for p in problem.priors)
+    j = np.asarray(jac, float)
+    j = j[: j.shape[0] - n_prior_rows] if n_prior_rows else j
+    sv, vt = _svd(j, len(names))
+    directions = []
+    for k in np.argsort(sv):
+        v = vt[k]
+        top = np.argsort(-np.abs(v))[:3]
+        directions.append({"singular_value": float(sv[k]),
+                           "combination": {names[i]: round(float(v[i]), 3) for i in top
+                                           if abs(v[i]) >= 0.2}})
+    corr = samples[names].corr().to_numpy() if len(samples) > 2 else np.eye(len(names))
+    corr = np.nan_to_num(corr)
+    pairs = []
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            if abs(corr[a, b]) > CORRELATED:
+                pairs.append({"a": names[a], "b": names[b], "corr": float(corr[a, b])})
+    status, sentences = {}, []
+    s = summary.set_index("parameter")
+    for i, name in enumerate(names):
+        p = problem.priors[i]
+        row = s.loc[name]
+        ratio = float(row["width_ratio"])
+        width = p.hi - p.lo
+        at_hi = row["q95"] >= p.hi - BOUND_ZONE * width
+        at_lo = row["q05"] <= p.lo + BOUND_ZONE * width and not p.p_zero
+        if at_hi or at_lo:
+            where = f"upper bound {p.hi:g}" if at_hi else f"lower bound {p.lo:g}"
+            status[name] = "held by a bound"
+            sentences.append(f"{name} is held by its prior's {where}: the data push it "
+                             "there, so the prior range (or the model) may be too narrow")
+        elif ratio > PRIOR_HELD:
+            status[name] = "not identified (prior)"
+            sentences.append(f"{name} is held by its prior: the data narrow its 90 % "
+                             f"interval to {ratio:.0%} of the prior's only; do not read its "
+                             "posterior as a measurement")
+        elif ratio > IDENTIFIED:
+            status[name] = "weakly identified"
+        else:
+            status[name] = "identified"
+        if p.p_zero:
+            pz = float(row.get("p_at_lower", np.nan))
+            sentences.append(f"P({name} = {p.lo:g} | data) = {pz:.2f} (prior {p.p_zero:.2f})")
+    for pair in pairs:
+        sentences.append(f"{pair['a']} and {pair['b']} are not separable from these data "
+                         f"(posterior correlation {pair['corr']:+.2f}): the data fix a "
+                         "combination of them")
+        for n in (pair["a"], pair["b"]):
+            if status[n] == "identified":
+                status[n] = "weakly identified"
+    for d in directions:
+        if d["singular_value"] < WEAK_SINGULAR and len(d["combination"]) > 1:
+            combo = " and ".join(d["combination"])
+            if not any({x["a"], x["b"]} <= set(d["combination"]) for x in pairs):
+                sentences.append(f"{combo} are not separable from these data: along "
+                                 f"{_combo_text(d['combination'])} the fit changes by less "
+                                 f"than one sigma over the whole prior box (singular value "
+                                 f"{d['singular_value']:.2g})")
+    return {"singular_values": sorted((float(x) for x in sv), reverse=True),
+            "directions": directions, "correlated_pairs": pairs, "status": status,
+            "sentences": sentences,
+            "correlation": pd.DataFrame(corr, index=names, columns=names)}
+
+
+def _svd(j: np.ndarray, d: int):
+    if j.size == 0 or not np.isfinite(j).all():
+        return np.zeros(d), np.eye(d)
+    _, sv, vt = np.linalg.svd(j, full_matrices=False)
+    if len(sv) < d:  # fewer residuals than parameters: the rest are null directions
+        _, _, vt_full = np.linalg.svd(np.vstack([j, np.zeros((d - len(sv), d))]))
+        sv = np.concatenate([sv, np.zeros(d - len(sv))])
+        vt = vt_full
+    return sv, vt
+
+
+def _combo_text(combo: dict) -> str:
+    return " ".join(f"{v:+.2f} {n}" for n, v in combo.items())

@@ -1,0 +1,128 @@
+"""The physics of a calibration: every measured point at many coefficient vectors, in one
+batched `rom.evaluate` call, and the predictions the likelihood reads.
+
+`Prediction` is what both routes give the likelihood, per coefficient vector (walker) w and
+measured point i: the probability that the model is self-excited there, and per regime
+("se": self-excited, "st": stable) the model's value of each measured output with the
+standard deviation of its surrogate error (zero for the physics itself)."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from rom.evaluation import evaluate
+from studies.measurements import MODEL_COLUMN, Measurements
+
+log = logging.getLogger(__name__)
+
+REGIMES = ("se", "st")  # self-excited, stable
+
+
+@dataclass
+class Prediction:
+    """Model predictions for W coefficient vectors at n points."""
+
+    p_in: np.ndarray | None  # (W, n) [MPa], or None when p_in is not measured
+    pi_se: np.ndarray  # (W, n) P(model self-excited)
+    mean: dict[str, dict[str, np.ndarray]]  # regime -> output -> (W, n); NaN: no such value
+    err: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # same, sd
+    p_in_err: np.ndarray | float = 0.0
+
+
+def dynamic_outputs(outputs) -> tuple[str, ...]:
+    """The measured outputs that need the nonlinear simulation."""
+    return tuple(o for o in outputs if o != "p_in_mpa")
+
+
+def design_rows(meas: Measurements, names, theta: np.ndarray) -> pd.DataFrame:
+    """K x n design rows (coefficient-vector-major): the measured points' designs with the
+    coefficients `names` set to each row of theta (K, len(names))."""
+    theta = np.atleast_2d(theta)
+    k, n = len(theta), meas.n
+    rows = meas.designs.loc[np.tile(np.arange(n), k)].reset_index(drop=True)
+    for j, name in enumerate(names):
+        rows[name] = np.repeat(theta[:, j], n)
+    return rows
+
+
+@dataclass
+class Runs:
+    """Physics outputs of K coefficient vectors at n points (arrays (K, n), bands (K, n, b))."""
+
+    theta: np.ndarray  # (K, d)
+    ok: np.ndarray  # (K, n) the run succeeded
+    values: dict[str, np.ndarray]  # measured output -> model column values
+    se: np.ndarray  # (K, n) bool: self-excited (False where not simulated)
+    seconds: float = 0.0
+
+    def extend(self, other: Runs) -> Runs:
+        vals = {k: np.concatenate([v, other.values[k]]) for k, v in self.values.items()}
+        return Runs(np.concatenate([self.theta, other.theta]),
+                    np.concatenate([self.ok, other.ok]), vals,
+                    np.concatenate([self.se, other.se]), self.seconds + other.seconds)
+
+    @property
+    def k(self) -> int:
+        return len(self.theta)
+
+
+def run_physics(meas: Measurements, names, theta: np.ndarray, outputs,
+                method: str = "fast", chunk_size: int = 4096) -> Runs:
+    """The physics at every point for every coefficient vector: the outputs the likelihood
+    needs (measured ones; the simulation only when a dynamic output is measured)."""
+    theta = np.atleast_2d(np.asarray(theta, dtype=float))
+    rows = design_rows(meas, names, theta)
+    simulate = bool(dynamic_outputs(outputs))
+    t0 = time.perf_counter()
+    out = evaluate(rows, method=method, simulate=simulate, hard_excitation=False,
+                   chunk_size=chunk_size)
+    seconds = time.perf_counter() - t0
+    k, n = len(theta), meas.n
+    ok = (out["status"] == "ok").to_numpy().reshape(k, n)
+    values = {o: out[MODEL_COLUMN[o]].to_numpy(dtype=float).reshape(k, n)
+              for o in outputs if o != "self_excited"}
+    se = (out["self_excited"].to_numpy(dtype=object) == True).reshape(k, n)  # noqa: E712
+    if not ok.all():
+        bad = out.loc[out["status"] != "ok", ["status", "message"]].head(3)
+        log.info("%d of %d physics runs failed (first: %s)", int((~ok).sum()), ok.size,
+                 "; ".join(f"{s}: {m}" for s, m in bad.itertuples(index=False)))
+    log.debug("physics: %d designs in %.1f s", ok.size, seconds)
+    return Runs(theta, ok, values, se, seconds)
+
+
+def runs_prediction(runs: Runs, outputs) -> Prediction:
+    """The physics as a Prediction: the regime it lands in has probability 1 (a failed run
+    has NaN values, which the likelihood reads as impossible)."""
+    se = runs.se.astype(float)
+    se[~runs.ok] = np.nan
+    mean: dict[str, dict[str, np.ndarray]] = {r: {} for r in REGIMES}
+    for o in dynamic_outputs(outputs):
+        if o == "self_excited":
+            continue
+        v = np.where(runs.ok, runs.values[o], np.nan)
+        mean["se"][o] = np.where(runs.se, v, np.nan)
+        if o != "tone_freq_hz":
+            mean["st"][o] = np.where(runs.se, np.nan, v)
+    p_in = (np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
+            if "p_in_mpa" in outputs else None)
+    return Prediction(p_in, se, mean)
+
+
+class PhysicsModel:
+    """The physics route: each call runs every point for every walker (one batch)."""
+
+    def __init__(self, meas: Measurements, names, outputs, method: str = "fast"):
+        self.meas, self.names, self.outputs, self.method = meas, tuple(names), outputs, method
+        self.calls, self.designs, self.seconds = 0, 0, 0.0
+
+    def predict(self, theta: np.ndarray) -> Prediction:
+        runs = run_physics(self.meas, self.names, theta, self.outputs, self.method)
+        self.calls += 1
+        self.designs += runs.ok.size
+        self.seconds += runs.seconds
+        return runs_prediction(runs, self.outputs)

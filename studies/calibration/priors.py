@@ -1,0 +1,339 @@
+"""Calibration parameters and their priors: a TOML table, command-line specs or a dict.
+
+A parameter is a numeric design field (the uncertain coefficients by default) or the level
+offset `level_offset_db` (measured SPL and band levels = model + offset). Each has a prior:
+
+    uniform(lo, hi)                       flat on [lo, hi]
+    uniform(lo, hi, p_zero=0.2)           and a point mass p_zero at lo (the "absent" value:
+                                          no entrained air, no Coulomb friction)
+    normal(mean, sd)[lo, hi]              truncated normal (bounds default mean +- 4 sd)
+    lognormal(median, sd_log)[lo, hi]     truncated lognormal (bounds default median e^+-4sd)
+
+Bounds must lie inside the design field's valid range (`poppet describe design`). In a TOML
+file each parameter is a table (optionally under [parameters]):
+
+    [parameters.discharge_coeff]
+    prior = "normal"
+    mean = 0.7
+    sd = 0.05
+    bounds = [0.5, 0.9]
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, closest_name
+from rom.errors import WorkbenchError
+
+OFFSET = "level_offset_db"
+OFFSET_RANGE = (-200.0, 200.0)  # dB: valid range of the level offset
+KINDS = ("uniform", "normal", "lognormal")
+
+
+class PriorError(WorkbenchError, ValueError):
+    """A parameter or prior specification is wrong; the message names the parameter, the
+    value and what is valid."""
+
+
+@dataclass(frozen=True)
+class Prior:
+    """One parameter's prior. Sampling works on a latent u: for p_zero > 0, u is uniform on
+    [lo - p_zero/(1 - p_zero) (hi - lo), hi] and the value is max(u, lo)."""
+
+    name: str
+    kind: str
+    lo: float
+    hi: float
+    loc: float = math.nan  # normal: mean; lognormal: median
+    scale: float = math.nan  # normal: sd; lognormal: sd of ln
+    p_zero: float = 0.0
+
+    @property
+    def width(self) -> float:
+        return self.hi - self.lo
+
+    @property
+    def latent_lo(self) -> float:
+        return self.lo - self.p_zero / (1 - self.p_zero) * self.width if self.p_zero else self.lo
+
+    def value(self, u: np.ndarray) -> np.ndarray:
+        return np.maximum(u, self.lo) if self.p_zero else u
+
+    def logpdf(self, u: np.ndarray) -> np.ndarray:
+        """Log density of the latent u (up to a constant), -inf outside its bounds."""
+        u = np.asarray(u, dtype=float)
+        inside = (u >= self.latent_lo) & (u <= self.hi)
+        if self.kind == "uniform":
+            lp = np.zeros_like(u)
+        elif self.kind == "normal":
+            lp = -0.5 * ((u - self.loc) / self.scale) ** 2
+        else:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lu = np.log(np.where(u > 0, u, np.nan))
+            lp = -0.5 * ((lu - math.log(self.loc)) / self.scale) ** 2 - lu
+        return np.where(inside, np.nan_to_num(lp, nan=-np.inf), -np.inf)
+
+    def ppf(self, q: np.ndarray) -> np.ndarray:
+        """Values at prior quantiles q in [0, 1] (the point mass first)."""
+        q = np.asarray(q, dtype=float)
+        if self.kind == "uniform":
+            lu = self.latent_lo
+            return self.value(lu + q * (self.hi - lu))
+        if self.kind == "normal":
+            a, b = (self.lo - self.loc) / self.scale, (self.hi - self.loc) / self.scale
+            return stats.truncnorm.ppf(q, a, b, loc=self.loc, scale=self.scale)
+        ml = math.log(self.loc)
+        a, b = (math.log(self.lo) - ml) / self.scale, (math.log(self.hi) - ml) / self.scale
+        return np.exp(stats.truncnorm.ppf(q, a, b, loc=ml, scale=self.scale))
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return self.ppf(rng.uniform(size=n))
+
+    def interval(self, level: float = 0.9) -> tuple[float, float]:
+        a = (1 - level) / 2
+        lo, hi = self.ppf(np.array([a, 1 - a]))
+        return float(lo), float(hi)
+
+    def describe(self) -> str:
+        if self.kind == "uniform":
+            text = f"uniform({self.lo:g}, {self.hi:g})"
+            return text + (f" with P(= {self.lo:g}) = {self.p_zero:g}" if self.p_zero else "")
+        what = "normal(mean" if self.kind == "normal" else "lognormal(median"
+        sd = "sd" if self.kind == "normal" else "sd_log"
+        return (f"{what} {self.loc:g}, {sd} {self.scale:g}) on [{self.lo:g}, "
+                f"{self.hi:g}]")
+
+
+# The default set: the coefficients nobody measured for the user's valve, and the level
+# offset. Ranges wide enough to hold any plausible valve; the "absent" value of air and
+# friction keeps a prior mass (the paper's choice, 0, stays a hypothesis the data can test).
+DEFAULT_SPECS = {
+    "discharge_coeff": "uniform(0.5, 0.9)",
+    "orifice_coeff": "uniform(0.5, 0.9)",
+    "jet_force_coeff": "uniform(0.2, 1.0)",
+    "bulk_modulus_mpa": "uniform(800, 2000)",
+    "air_fraction_pct": "uniform(0, 2, p_zero=0.2)",
+    "coulomb_friction_n": "uniform(0, 1, p_zero=0.2)",
+    OFFSET: "uniform(-40, 40)",
+}
+DEFAULT_PARAMETERS = tuple(DEFAULT_SPECS)
+_SPEC = re.compile(r"^\s*(?P<kind>[a-z]+)\s*\((?P<args>[^)]*)\)\s*"
+                   r"(\[\s*(?P<lo>[^,\]]+)\s*,\s*(?P<hi>[^\]]+)\])?\s*$")
+
+
+def valid_names() -> tuple[str, ...]:
+    return (*NUMERIC_FIELDS, OFFSET)
+
+
+def check_name(name) -> str:
+    if name not in valid_names():
+        close = closest_name(str(name), valid_names())
+        hint = f" (did you mean {close!r}?)" if close else ""
+        raise PriorError(f"calibration parameter {name!r}{hint} is not a numeric design field "
+                         f"nor {OFFSET!r}; the default set is {list(DEFAULT_PARAMETERS)}")
+    return name
+
+
+def _number(name: str, what: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise PriorError(f"prior of {name}: {what} = {v!r} must be a finite number")
+    return float(v)
+
+
+def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
+               p_zero=0.0) -> Prior:
+    """A checked Prior: bounds inside the field's valid range, loc inside the bounds."""
+    check_name(name)
+    if kind not in KINDS:
+        raise PriorError(f"prior of {name}: kind {kind!r} unknown; valid: {list(KINDS)}")
+    spec = FIELD_BY_NAME.get(name)
+    vlo, vhi = (spec.lo, spec.hi) if spec else OFFSET_RANGE
+    lo_open = bool(spec and spec.lo_open)
+    valid = spec.range_text() if spec else f"[{vlo:g}, {vhi:g}] dB"
+    if kind == "uniform":
+        if lo is None or hi is None:
+            raise PriorError(f"prior of {name}: uniform needs its bounds, uniform(lo, hi)")
+    else:
+        loc = _number(name, "mean" if kind == "normal" else "median", loc)
+        scale = _number(name, "sd" if kind == "normal" else "sd_log", scale)
+        if scale <= 0:
+            raise PriorError(f"prior of {name}: the spread {scale:g} must be positive")
+        if kind == "lognormal" and loc <= 0:
+            raise PriorError(f"prior of {name}: a lognormal median must be positive, got "
+                             f"{loc:g}")
+        if lo is None:
+            lo = loc - 4 * scale if kind == "normal" else loc * math.exp(-4 * scale)
+            lo = max(lo, vlo + (1e-9 * max(abs(vlo), 1) if lo_open else 0.0))
+        if hi is None:
+            hi = min(loc + 4 * scale if kind == "normal" else loc * math.exp(4 * scale), vhi)
+    lo, hi = _number(name, "lower bound", lo), _number(name, "upper bound", hi)
+    for which, b in (("lower bound", lo), ("upper bound", hi)):
+        if b < vlo or b > vhi or (lo_open and b == vlo):
+            raise PriorError(f"prior of {name}: {which} {b:g} is outside the valid range "
+                             f"{valid} of {name}")
+    if not lo < hi:
+        raise PriorError(f"prior of {name}: bounds [{lo:g}, {hi:g}] must have lo < hi")
+    if kind == "lognormal" and lo <= 0:
+        raise PriorError(f"prior of {name}: a lognormal needs a positive lower bound, got "
+                         f"{lo:g}")
+    if kind != "uniform" and not lo <= loc <= hi:
+        raise PriorError(f"prior of {name}: {'mean' if kind == 'normal' else 'median'} "
+                         f"{loc:g} is outside its bounds [{lo:g}, {hi:g}]")
+    p_zero = _number(name, "p_zero", p_zero)
+    if not 0 <= p_zero < 1 or (p_zero and kind != "uniform"):
+        raise PriorError(f"prior of {name}: p_zero = {p_zero:g} must be in [0, 1), and only "
+                         "a uniform prior takes one (a point mass at its lower bound)")
+    return Prior(name, kind, lo, hi, math.nan if loc is None else float(loc),
+                 math.nan if scale is None else float(scale), p_zero)
+
+
+def parse_prior(text: str) -> Prior:
+    """'name=uniform(lo, hi[, p_zero=q])', 'name=normal(mean, sd)[lo, hi]',
+    'name=lognormal(median, sd_log)[lo, hi]'."""
+    if "=" not in text:
+        raise PriorError(f"prior {text!r}: expected NAME=KIND(...), e.g. "
+                         "discharge_coeff=normal(0.7, 0.05)[0.5, 0.9]")
+    name, spec = (s.strip() for s in text.split("=", 1))
+    return prior_from_text(check_name(name), spec)
+
+
+def prior_from_text(name: str, spec: str) -> Prior:
+    m = _SPEC.match(spec)
+    if not m:
+        raise PriorError(f"prior of {name}: {spec!r} is not KIND(a, b)[lo, hi] with KIND one "
+                         f"of {list(KINDS)}")
+    args, kw = [], {}
+    for part in (p.strip() for p in m["args"].split(",") if p.strip()):
+        key, _, val = part.rpartition("=")
+        try:
+            num = float(val)
+        except ValueError:
+            raise PriorError(f"prior of {name}: {part!r} is not a number") from None
+        if key:
+            kw[key.strip()] = num
+        else:
+            args.append(num)
+    if set(kw) - {"p_zero"} or len(args) != 2:
+        raise PriorError(f"prior of {name}: {spec!r} needs two numbers (and optionally "
+                         "p_zero=q for a uniform)")
+    try:
+        bounds = (float(m["lo"]), float(m["hi"])) if m["lo"] is not None else (None, None)
+    except ValueError:
+        raise PriorError(f"prior of {name}: bounds in {spec!r} are not numbers") from None
+    if m["kind"] == "uniform":
+        if bounds[0] is not None:
+            raise PriorError(f"prior of {name}: a uniform's bounds are its two numbers")
+        return make_prior(name, "uniform", args[0], args[1], p_zero=kw.get("p_zero", 0.0))
+    return make_prior(name, m["kind"], *bounds, loc=args[0], scale=args[1],
+                      p_zero=kw.get("p_zero", 0.0))
+
+
+def prior_from_table(name: str, table) -> Prior:
+    if isinstance(table, str):
+        return prior_from_text(name, table)
+    if not isinstance(table, dict):
+        raise PriorError(f"prior of {name}: expected a table, got {table!r}")
+    keys = {"prior", "bounds", "mean", "sd", "median", "sd_log", "p_zero"}
+    unknown = set(table) - keys
+    if unknown:
+        raise PriorError(f"prior of {name}: unknown key(s) {sorted(unknown)}; valid: "
+                         f"{sorted(keys)}")
+    kind = table.get("prior", "uniform")
+    bounds = table.get("bounds")
+    if bounds is not None and (not isinstance(bounds, list) or len(bounds) != 2):
+        raise PriorError(f"prior of {name}: bounds = {bounds!r} must be [lo, hi]")
+    lo, hi = bounds if bounds is not None else (None, None)
+    loc = table.get("mean" if kind == "normal" else "median")
+    scale = table.get("sd" if kind == "normal" else "sd_log")
+    return make_prior(name, kind, lo, hi, loc, scale, table.get("p_zero", 0.0))
+
+
+def read_prior_file(path) -> dict[str, Prior]:
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise PriorError(f"prior file {path.resolve()} does not exist") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise PriorError(f"prior file {path}: not valid TOML ({exc})") from None
+    table = raw.get("parameters", raw)
+    if not isinstance(table, dict) or not table:
+        raise PriorError(f"prior file {path}: expected one table per parameter, e.g. "
+                         "[parameters.discharge_coeff]")
+    out = {}
+    for name, spec in table.items():
+        try:
+            out[check_name(name)] = prior_from_table(name, spec)
+        except PriorError as exc:
+            raise PriorError(f"prior file {path}: {exc}") from None
+    return out
+
+
+def as_priors(priors) -> dict[str, Prior]:
+    """{name: Prior} from None, a TOML path, a dict (Prior, spec text or table), or a list
+    of 'name=...' specs and TOML paths."""
+    if priors is None:
+        return {}
+    if isinstance(priors, (str, Path)) and str(priors).endswith(".toml"):
+        return read_prior_file(priors)
+    if isinstance(priors, str):
+        priors = [priors]
+    if isinstance(priors, dict):
+        out = {}
+        for name, spec in priors.items():
+            check_name(name)
+            out[name] = spec if isinstance(spec, Prior) else prior_from_table(name, spec)
+        return out
+    out = {}
+    for item in priors:
+        if isinstance(item, Prior):
+            out[item.name] = item
+        elif str(item).endswith(".toml") and "=" not in str(item):
+            out.update(read_prior_file(item))
+        else:
+            p = parse_prior(str(item))
+            out[p.name] = p
+    return out
+
+
+def parameter_table(params=None, priors=None) -> tuple[dict[str, Prior], set[str]]:
+    """(the calibrated parameters in order with their priors, the names asked for
+    explicitly). params: names or 'a,b' (default: the default set plus every name given a
+    prior); priors: see as_priors. A parameter with no default prior needs one given."""
+    given = as_priors(priors)
+    if isinstance(params, str):
+        params = [p.strip() for p in params.split(",") if p.strip()]
+    if params is not None and not len(params):
+        raise PriorError("no calibration parameters given")
+    if params is None:
+        names = list(DEFAULT_PARAMETERS) + [n for n in given if n not in DEFAULT_SPECS]
+        explicit = set(given)
+    else:
+        names = [check_name(n) for n in params]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise PriorError(f"calibration parameter(s) {dup} listed twice")
+        explicit = set(names)
+        extra = [n for n in given if n not in names]
+        if extra:
+            raise PriorError(f"prior(s) given for {extra}, which are not among the "
+                             f"calibrated parameters {names}")
+    table = {}
+    for n in names:
+        if n in given:
+            table[n] = given[n]
+        elif n in DEFAULT_SPECS:
+            table[n] = prior_from_text(n, DEFAULT_SPECS[n])
+        else:
+            raise PriorError(f"calibration parameter {n} has no default prior: give one, e.g. "
+                             f"--prior '{n}=uniform(lo, hi)' (valid range "
+                             f"{FIELD_BY_NAME[n].range_text()})")
+    return table, explicit

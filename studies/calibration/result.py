@@ -1,0 +1,329 @@
+"""What a calibration gives: the posterior samples and their summary, the posterior
+predictive (credible and prediction intervals kept apart), the physics check of the
+surrogate, the identifiability analysis, the calibrated design; and `posterior_designs`, the
+bridge to analyses that propagate the calibration's uncertainty through the physics."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rom.design import FIELD_BY_NAME, Design
+from rom.errors import WorkbenchError
+from studies.calibration.physics import Runs, run_physics, runs_prediction
+from studies.calibration.priors import OFFSET
+from studies.measurements import (
+    DEFAULT_SIGMA,
+    LEVEL_OUTPUTS,
+    MEASURED_OUTPUTS,
+    Measurements,
+)
+
+log = logging.getLogger(__name__)
+
+MAX_SAMPLES = 20_000  # posterior samples kept (thinned further if the chain gave more)
+
+
+@dataclass
+class CalibrationResult:
+    """A finished calibration (see `calibrate`); `folder` holds its files when written."""
+
+    name: str
+    names: tuple[str, ...]
+    priors: dict
+    samples: pd.DataFrame  # one row per posterior sample: the parameters, log_posterior
+    summary: pd.DataFrame  # per parameter: mean, sd, q01..q99, width_ratio, ess, rhat, ...
+    diagnostics: dict
+    predictive: pd.DataFrame  # per measured value: measured, median, credible, prediction
+    identifiability: dict
+    design: Design  # the base design with the posterior medians
+    base: Design
+    measurements: Measurements
+    heldout: pd.DataFrame | None = None
+    physics_check: dict = field(default_factory=dict)
+    surrogate_rounds: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    timing: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    model_error: dict = field(default_factory=dict)
+    folder: Path | None = None
+    chain: np.ndarray | None = field(default=None, repr=False)  # latent (steps, walkers, D)
+
+    def interval(self, name: str, level: float = 0.98) -> tuple[float, float]:
+        """The central `level` posterior interval of a parameter (quantiles of the samples;
+        a point mass at a bound belongs to the interval when it holds the tail)."""
+        if name not in self.names:
+            raise WorkbenchError(f"{name!r} was not calibrated; calibrated: {list(self.names)}")
+        a = (1 - level) / 2
+        lo, hi = np.quantile(self.samples[name].to_numpy(float), [a, 1 - a])
+        return float(lo), float(hi)
+
+    def posterior_designs(self, n: int | None = 200, design=None, seed: int = 0):
+        """Full design rows of `design` (default the base) with posterior coefficients."""
+        return posterior_designs(self.samples, design or self.base, n, seed)
+
+    def predict(self, points, n: int = 200, seed: int = 0, method: str = "fast"):
+        """The posterior predictive at other points (a Measurements, a measurement file, or
+        a frame of design rows): the physics at n posterior draws."""
+        from studies.calibration.core import as_measurements
+        from studies.measurements import measurements_from_frame
+
+        if isinstance(points, pd.DataFrame) and not any(
+                o in points.columns for o in MEASURED_OUTPUTS):
+            frame = points.copy()
+            frame["p_in_mpa"] = 1.0  # placeholders: outputs are predicted, not compared
+            meas = measurements_from_frame(frame, self.base, source="points")
+            meas.values = meas.values.iloc[:, :0]
+            outputs = _predictable(self.names)
+        else:
+            meas = as_measurements(points, self.base)
+            outputs = meas.outputs
+        rng = np.random.default_rng(seed)
+        return predict_points(self.samples, self.names, meas, outputs, n, rng, method,
+                              self.model_error, self.options.get("regime_error", 0.05))
+
+    def __repr__(self) -> str:
+        med = ", ".join(f"{r.parameter}={r.q50:.4g}" for r in self.summary.itertuples())
+        where = f"; files in {self.folder}" if self.folder else ""
+        return (f"CalibrationResult({self.name}: {len(self.samples)} samples; medians {med}"
+                f"{where})")
+
+
+def _predictable(names) -> tuple[str, ...]:
+    base = ("p_in_mpa", "self_excited", "tone_freq_hz")
+    return base + (("spl_db",) if OFFSET in names else ())
+
+
+def read_posterior(path) -> pd.DataFrame:
+    path = Path(path)
+    try:
+        return pd.read_parquet(path)
+    except FileNotFoundError:
+        raise WorkbenchError(f"posterior samples {path.resolve()} do not exist (a "
+                             "calibration writes calibration/<name>/samples.parquet)") from None
+    except Exception as exc:  # noqa: BLE001 - pyarrow raises several kinds
+        raise WorkbenchError(f"posterior samples {path}: not a Parquet table ({exc})") from None
+
+
+def posterior_designs(samples, design=None, n: int | None = 200, seed: int = 0) -> pd.DataFrame:
+    """n full design rows of `design` (a Design, dict or design file; default nominal) whose
+    calibrated coefficients are posterior draws (rows of `samples`: a DataFrame, the path of
+    samples.parquet, or a CalibrationResult); n=None keeps every sample. Pass the frame to
+    rom.evaluate (directly, or at every envelope point with studies.common.at_points): each
+    row is one plausible valve, so a verdict's frequency over the rows is its posterior
+    probability. The draws' level offsets (if calibrated) are in attrs['level_offset_db']."""
+    from studies.common import as_design
+
+    if isinstance(samples, CalibrationResult):
+        samples = samples.samples
+    elif isinstance(samples, (str, Path)):
+        samples = read_posterior(samples)
+    if not isinstance(samples, pd.DataFrame) or samples.empty:
+        raise WorkbenchError("posterior_designs: samples must be a non-empty frame of "
+                             "posterior draws (calibration/<name>/samples.parquet)")
+    fields = [c for c in samples.columns if c in FIELD_BY_NAME]
+    if not fields and OFFSET not in samples.columns:
+        raise WorkbenchError(f"posterior_designs: no calibrated design field among the "
+                             f"columns {list(samples.columns)}")
+    d = as_design(design, "design") if design is not None else Design()
+    rng = np.random.default_rng(seed)
+    if n is None or n >= len(samples):
+        pick = np.arange(len(samples)) if n is None else rng.choice(len(samples), n)
+    else:
+        pick = rng.choice(len(samples), n, replace=False)
+    draws = samples.iloc[pick].reset_index(drop=True)
+    rows = pd.DataFrame([d.to_dict()] * len(draws))
+    for c in fields:
+        rows[c] = draws[c].to_numpy(float)
+    if OFFSET in draws:
+        rows.attrs[OFFSET] = draws[OFFSET].to_numpy(float)
+    return rows
+
+
+def predict_points(samples: pd.DataFrame, names, meas: Measurements, outputs, n: int, rng,
+                   method: str, model_error: dict, regime_error: float) -> pd.DataFrame:
+    """The physics at n posterior draws at every point of `meas`: the predictive table."""
+    phys = [c for c in names if c != OFFSET]
+    pick = rng.choice(len(samples), size=min(n, len(samples)), replace=False)
+    draws = samples.iloc[pick]
+    theta = draws[phys].to_numpy(float) if phys else np.zeros((len(draws), 0))
+    runs = run_physics(meas, phys, theta, outputs, method)
+    off = draws[OFFSET].to_numpy(float) if OFFSET in draws else None
+    return predictive_table(meas, outputs, runs, off, model_error, regime_error, rng)
+
+
+def predictive_table(meas: Measurements, outputs, runs: Runs, offset, model_error: dict,
+                     regime_error: float, rng) -> pd.DataFrame:
+    """Per point and output: the 5-95 % credible interval of the model (the coefficients'
+    uncertainty only) and the 5-95 % prediction interval of a new measurement (plus its
+    sigma and the model error), the predictive median, and where measured the measurement,
+    z = (median - measured) / sigma and whether |z| <= 2. self_excited: the posterior
+    probability that the model oscillates, and of the rig reporting it."""
+    pred = runs_prediction(runs, outputs)
+    k = runs.k
+    off = np.zeros(k) if offset is None else np.asarray(offset, float)
+    rows = []
+    for o in outputs:
+        for i in range(meas.n):
+            y = float(meas.values[o].iloc[i]) if o in meas.values else np.nan
+            s = (float(meas.sigmas[o].iloc[i]) if o in meas.sigmas and np.isfinite(y)
+                 else DEFAULT_SIGMA.get(o, np.nan))
+            rec = {"point_id": meas.point_id.iloc[i], "row": i, "output": o, "measured": y,
+                   "sigma": s}
+            se = pred.pi_se[:, i]
+            p = float(np.nanmean(se)) if np.isfinite(se).any() else np.nan
+            rec["p_self_excited"] = p
+            if o == "self_excited":
+                q = (1 - regime_error) * p + regime_error * (1 - p)
+                rec.update(median=float(q >= 0.5), cred_lo=p, cred_hi=p, pred_lo=q,
+                           pred_hi=q)
+                if np.isfinite(y):
+                    rec.update(z=np.nan, within_2sigma=bool(rec["median"] == y))
+                rows.append(rec)
+                continue
+            if o == "p_in_mpa":
+                v = pred.p_in[:, i]
+            else:
+                v = np.where(se == 1, pred.mean["se"][o][:, i],
+                             pred.mean["st"].get(o, np.full((k, meas.n), np.nan))[:, i])
+            if o in LEVEL_OUTPUTS:
+                v = v + off
+            v = v[np.isfinite(v)]
+            if not len(v):
+                rec.update(median=np.nan, cred_lo=np.nan, cred_hi=np.nan, pred_lo=np.nan,
+                           pred_hi=np.nan)
+                rows.append(rec)
+                continue
+            noise = np.sqrt(s**2 + model_error.get(o, 0.0) ** 2)
+            draws = np.repeat(v, 20) + noise * rng.standard_normal(20 * len(v))
+            c_lo, c_hi = np.quantile(v, [0.05, 0.95])
+            p_lo, med, p_hi = np.quantile(draws, [0.05, 0.5, 0.95])
+            rec.update(median=float(med), cred_lo=float(c_lo), cred_hi=float(c_hi),
+                       pred_lo=float(p_lo), pred_hi=float(p_hi), n_model=len(v))
+            if np.isfinite(y):
+                z = (med - y) / s
+                rec.update(z=float(z), within_2sigma=bool(abs(z) <= 2))
+            rows.append(rec)
+    return pd.DataFrame(rows)
+
+
+def heldout_summary(table: pd.DataFrame) -> dict:
+    """The fraction of held-out measured values whose predictive median lies within 2 sigma
+    (self_excited: equals the measurement), overall and per output."""
+    t = table[table["measured"].notna()]
+    if t.empty:
+        return {"values": 0}
+    hit = t["within_2sigma"].astype(bool)
+    return {"values": int(len(t)), "within_2sigma": float(hit.mean()),
+            "by_output": {o: float(g["within_2sigma"].astype(bool).mean())
+                          for o, g in t.groupby("output")}}
+
+
+def posterior_frame(problem, chain, rng) -> pd.DataFrame:
+    """The chain's post-burn-in, thinned samples as parameter values (at most
+    MAX_SAMPLES), with their log posterior."""
+    flat, lp = chain.flat()
+    if len(flat) > MAX_SAMPLES:
+        keep = rng.choice(len(flat), MAX_SAMPLES, replace=False)
+        flat, lp = flat[keep], lp[keep]
+    samples = pd.DataFrame(problem.values(flat), columns=list(problem.names))
+    samples["log_posterior"] = lp
+    return samples
+
+
+def finish(*, meas, held, base, problem, chain, samples, check, pred_table, theta_map, jac,
+           cost, runs, history, notes, opt, model_error, timing, t_start, name, write,
+           rng) -> CalibrationResult:
+    """Summary, held-out predictive, identifiability, design, files."""
+    from studies.calibration import identifiability, report
+
+    names = problem.names
+    summary = report.summary_table(problem, samples, theta_map, chain)
+    heldout = None
+    if held is not None:
+        heldout = predict_points(samples, names, held, held.outputs, opt["check_runs"], rng,
+                                 opt["method"], model_error, opt["regime_error"])
+        check["heldout"] = heldout_summary(heldout)
+    ident = identifiability.analyze(problem, theta_map, jac, samples, summary)
+    phys = {n: float(summary.set_index("parameter").loc[n, "q50"])
+            for n in problem.phys}
+    phys = {n: (int(round(v)) if FIELD_BY_NAME[n].integer else v) for n, v in phys.items()}
+    design = base.replace(**phys) if phys else base
+    diagnostics = {"steps": chain.steps, "walkers": int(chain.chain.shape[1]),
+                   "burn": chain.burn, "thin": chain.thin, "acceptance": chain.acceptance,
+                   "converged": chain.converged, "tau": dict(zip(names, chain.tau.tolist())),
+                   "ess": dict(zip(names, chain.ess.tolist())),
+                   "rhat": dict(zip(names, chain.rhat.tolist())),
+                   "least_squares_cost": cost, "physics_runs": int(
+                       (runs.ok.size if runs is not None else 0)
+                       + check.get("physics_runs", 0))}
+    timing["total_s"] = time.perf_counter() - t_start
+    res = CalibrationResult(
+        name=name or f"calibration-{time.strftime('%Y%m%dT%H%M%S')}", names=names,
+        priors=dict(problem.table), samples=samples, summary=summary,
+        diagnostics=diagnostics, predictive=pred_table, identifiability=ident, design=design,
+        base=base, measurements=meas, heldout=heldout, physics_check=check,
+        surrogate_rounds=history or [], notes=notes, timing=timing,
+        options={k: v for k, v in opt.items()}, model_error=model_error,
+        chain=chain.chain)
+    if write:
+        res.folder = report.write_all(res)
+    return res
+
+
+def physics_check(problem, samples, meas, opt, model_error, rng):
+    """The physics at check_runs posterior draws: the posterior predictive at the measured
+    points and, on the surrogate route, the surrogate's error there and the efficiency of
+    importance weights physics / surrogate likelihood (1: the surrogate changes nothing)."""
+    n = min(opt["check_runs"], len(samples))
+    pick = rng.choice(len(samples), n, replace=False)
+    draws = samples.iloc[pick]
+    phys = list(problem.phys)
+    theta = draws[phys].to_numpy(float) if phys else np.zeros((n, 0))
+    off = draws[OFFSET].to_numpy(float) if problem.has_offset else None
+    runs = run_physics(meas, phys, theta, meas.outputs, opt["method"])
+    table = predictive_table(meas, meas.outputs, runs, off, model_error,
+                             opt["regime_error"], rng)
+    check = {"physics_runs": int(runs.ok.size), "draws": n,
+             "failed_runs": int((~runs.ok).sum())}
+    model = problem.model
+    if hasattr(model, "check") and phys:
+        chk = model.check(runs)
+        rel = {}
+        for r, per in chk["rms"].items():
+            for o, rms in per.items():
+                if np.isfinite(rms).any():
+                    s = meas.sigmas[o].to_numpy(float)
+                    rel[f"{o} ({r})"] = float(np.sqrt(np.nanmean((rms / s) ** 2)))
+        if "p_in_rms" in chk:
+            rel["p_in_mpa"] = float(np.sqrt(np.nanmean(
+                (chk["p_in_rms"] / meas.sigmas["p_in_mpa"].to_numpy(float)) ** 2)))
+        check["surrogate_rms_over_sigma"] = rel
+        worst = {}
+        for r, per in chk["rms"].items():
+            for o, rms in per.items():
+                rel_i = rms / meas.sigmas[o].to_numpy(float)
+                if np.isfinite(rel_i).any():
+                    i = int(np.nanargmax(rel_i))
+                    worst[f"{o} ({r})"] = {"point_id": str(meas.point_id.iloc[i]),
+                                           "rms_over_sigma": float(rel_i[i])}
+        check["surrogate_worst_point"] = worst
+        check["regime_misclassified"] = chk.get("regime", {}).get("misclassified")
+        ll_phys = problem.lik(runs_prediction(runs, meas.outputs), off)
+        ll_sur = problem.lik(model.predict(theta), off)
+        lw = np.where(np.isfinite(ll_phys), ll_phys - ll_sur, -np.inf)
+        if np.isfinite(lw).any():
+            w = np.exp(lw - lw[np.isfinite(lw)].max())
+            check["importance_efficiency"] = float(w.sum() ** 2 / (w**2).sum() / n)
+        else:
+            check["importance_efficiency"] = 0.0
+        if check["importance_efficiency"] < 0.3:
+            log.warning("the physics disagrees with the surrogate at the posterior draws "
+                        "(importance efficiency %.2f): more rounds (rounds=) or "
+                        "route='physics'", check["importance_efficiency"])
+    return check, table, runs
