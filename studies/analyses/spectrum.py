@@ -1,15 +1,22 @@
 """`spectrum`: the predicted 1/3-octave spectrum of one design (the spectrum model of the
 champion, 5-95 % intervals) against the simulated one (the physics, run from rest), with the
-cockpit band and the OASPL of both; a table and a plot."""
+cockpit band and the OASPL of both; a table and a plot. A design outside the trained space is
+an extrapolation: the summary, the report and the log say so; a simulated band outside its
+predicted interval is flagged in the table."""
 
 from __future__ import annotations
+
+import logging
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from rom.console import markdown_table
 from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
 from studies.analyses.common import AnalysisResult, analysis_folder, as_design
+
+log = logging.getLogger(__name__)
 
 LEVELS = ("band_200_800_db", "oaspl_proxy_db")
 
@@ -17,7 +24,10 @@ LEVELS = ("band_200_800_db", "oaspl_proxy_db")
 def spectrum(wb, design, simulate: bool = True, name: str | None = None,
              write: bool = True) -> AnalysisResult:
     """Predicted (and, with `simulate`, simulated) band levels of `design` (a Design or a
-    dict of overrides); summary: the cockpit band and OASPL, predicted and simulated."""
+    dict of overrides); summary: the cockpit band and OASPL, predicted and simulated, whether
+    the design is inside the trained space (`in_domain`, and a `warning` when it is not or
+    when the model cannot predict it) and, simulated, how many bands fall outside their
+    predicted 5-95 % interval (the table's `flag`)."""
     d = as_design(design)
     pred = wb.predict(d, spectrum=True, warn=False, with_design=False).iloc[0]
     table = pd.DataFrame({"band_hz": NOMINAL_HZ,
@@ -28,7 +38,8 @@ def spectrum(wb, design, simulate: bool = True, name: str | None = None,
                "tone_freq_hz_predicted": float(pred["tone_freq_hz_mean"])}
     for t in LEVELS:
         summary[f"{t}_predicted"] = float(pred[f"{t}_mean"])
-    sim = None
+    summary["in_domain"] = bool(pred.get("in_domain", True))
+    warning = _warning(pred, summary["in_domain"], simulate)
     if simulate:
         sim = wb.verify(d).iloc[0]
         table["simulated_db"] = [float(sim[c]) for c in BAND_COLUMNS]
@@ -36,16 +47,48 @@ def spectrum(wb, design, simulate: bool = True, name: str | None = None,
             summary[f"{t}_simulated"] = float(sim[t])
         summary["self_excited"] = bool(sim["self_excited"])
         summary["tone_freq_hz_simulated"] = float(sim["tone_freq_hz"])
+        sim_db = table["simulated_db"].to_numpy(float)
+        with np.errstate(invalid="ignore"):
+            table["flag"] = np.where(sim_db > table["p95_db"].to_numpy(float), "above p95",
+                                     np.where(sim_db < table["p05_db"].to_numpy(float),
+                                              "below p05", ""))
+        summary["bands_outside_interval"] = int((table["flag"] != "").sum())
+    if warning:
+        summary["warning"] = warning
+        log.warning("spectrum of %s: %s", d, warning)
     folder = analysis_folder("spectrum", name, write)
     if folder is not None:
         table.to_csv(folder / "spectrum.csv", index=False)
         plot_spectrum(table, summary, folder / "plots" / "spectrum.png")
-        lines = ["# Predicted 1/3-octave spectrum", "", f"Design: {d.describe()}", "",
-                 *(f"- {k}: {v:.4g}" if isinstance(v, float) else f"- {k}: {v}"
-                   for k, v in summary.items()), "",
-                 "![spectrum](plots/spectrum.png)", ""]
+        lines = ["# Predicted 1/3-octave spectrum", ""]
+        if warning:
+            lines += [f"> **Warning:** {warning}", ""]
+        lines += [f"Design: {d.describe()}", "",
+                  *(f"- {k}: {v:.4g}" if isinstance(v, float) else f"- {k}: {v}"
+                    for k, v in summary.items() if k != "warning"), "",
+                  "## Band levels [dB]", "",
+                  "Predicted mean and 5-95 % interval" + (", simulated (run from rest); "
+                                                          "`flag`: the simulated level "
+                                                          "outside the interval"
+                                                          if simulate else "") + ".", "",
+                  markdown_table(table, ".1f"), "",
+                  "![spectrum](plots/spectrum.png)", ""]
         (folder / "report.md").write_text("\n".join(lines))
     return AnalysisResult("spectrum", summary, table, folder)
+
+
+def _warning(pred, in_domain: bool, simulate: bool) -> str:
+    """'' or why the prediction is not to be trusted: no prediction at all, or an
+    extrapolation outside the trained space."""
+    reason = str(pred.get("invalid_reason", "") or "")
+    if not np.isfinite(pred["band_200_800_db_mean"]):
+        return f"the model cannot predict this design ({reason or 'NaN predictions'})"
+    if in_domain:
+        return ""
+    return (f"the surrogate extrapolates: the design lies outside the space it was trained on "
+            f"({reason or 'in_domain is False'}); the predicted levels and intervals there are "
+            "not backed by data" + ("; compare with the simulated levels" if simulate else
+                                    "; run without --no-simulate to check them"))
 
 
 def plot_spectrum(table: pd.DataFrame, summary: dict, path) -> None:
