@@ -47,7 +47,7 @@ class StepRun:
                              "p3_mpa": y[:, 4] / 1e6})
 
 
-def _start_state(p_a: ModelParams, run_fn, fs_hz: float):
+def steady_start(p_a: ModelParams, run_fn, fs_hz: float):
     """The steady state at flow A of designs p_a (ripple as in p_a): the equilibrium, or the
     state after LIMIT_CYCLE_SETTLE_S from a nudged equilibrium where A is linearly unstable;
     (states (n, 5), p1_eq (n,), ok (n,))."""
@@ -78,7 +78,7 @@ def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float,
     ok = eq_b.converged.copy()
     moving = np.flatnonzero(q_from > 0)
     if moving.size:
-        ya, p1a, oka = _start_state(replace(p.take(moving), Q0=q_from[moving]), run_fn, fs_hz)
+        ya, p1a, oka = steady_start(replace(p.take(moving), Q0=q_from[moving]), run_fn, fs_hz)
         y0[moving], p1_a[moving] = ya, p1a
         ok[moving] &= oka
     y0 = np.where(np.isfinite(y0), y0, rest_state(p_b))

@@ -170,6 +170,23 @@ class Workbench:
 
         return tolerance(self, design, tolerances, n, **options)
 
+    # ---- the virtual test rig (studies.rig; reports under $ARTIFACTS_DIR/rig/) -----------
+    def rig(self, procedure: str, designs="nominal", **options):
+        """The paper's bench procedures simulated: "staircase" (flows held in turn),
+        "ramp" (A -> B -> A: onset, quench, hysteresis), "step" (A -> B: overshoot,
+        settling), "paper" (all of them for the four pistons); options as in
+        studies.rig.bench (flows_lpm=, flow_a_lpm=, rate_lpm_per_s=, measured=, ...)."""
+        from studies.rig import bench
+
+        runs = {"staircase": bench.rig_staircase, "ramp": bench.rig_ramp,
+                "step": bench.rig_step}
+        if procedure == "paper":
+            return bench.rig_paper(**options)
+        if procedure not in runs:
+            raise WorkbenchError(f"procedure={procedure!r} is not one of "
+                                 f"{[*runs, 'paper']}")
+        return runs[procedure](designs, **options)
+
     def __repr__(self) -> str:
         m = self.manifest
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "

@@ -1,0 +1,223 @@
+"""The rig as a user runs it (`poppet rig ...`, Workbench.rig_*): a procedure on designs in
+the rig's units (servo commands in mA through the [rig] map, or flows), its outputs under
+$ARTIFACTS_DIR/rig/<name>/ (the time series decimated to Parquet, the derived figures as CSV
+and JSON and in the measurement format of docs/measurements.md, the plots, report.md), and
+measured points drawn over the simulated curves (`measured=`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rom.artifacts import artifacts_dir, safe_name, write_json_atomic
+from rom.console import markdown_table
+from rom.design import Design
+from studies.common import as_design
+from studies.rig import plots
+from studies.rig.procedures import hopf_flows, ramp, staircase, step
+
+MEASURED_COLUMNS = ("p_in_mpa", "tone_freq_hz", "self_excited", "spl_db")
+
+
+@dataclass
+class RigResult:
+    kind: str
+    figures: pd.DataFrame
+    folder: Path | None = None
+    extra: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        where = f"; report {self.folder / 'report.md'}" if self.folder else ""
+        return f"RigResult({self.kind}: {len(self.figures)} rows{where})"
+
+
+def _designs(designs) -> tuple[list[Design], list[str]]:
+    items = designs if isinstance(designs, (list, tuple)) else [designs]
+    ds = [as_design(d, f"rig design {i}") for i, d in enumerate(items)]
+    labels = []
+    for v, d in zip(items, ds):
+        changes = d.changes()
+        labels.append(Path(v).stem if isinstance(v, (str, Path)) and str(v) != "nominal" else
+                      ", ".join(f"{k}={x:g}" for k, x in list(changes.items())[:2]
+                                if isinstance(x, float)) or "nominal")
+    return ds, labels
+
+
+def _folder(kind: str, name: str | None, write: bool) -> Path | None:
+    if not write:
+        return None
+    folder = artifacts_dir() / "rig" / safe_name(name or f"{kind}-{time.strftime('%Y%m%dT%H%M%S')}",
+                                                 "rig run name")
+    (folder / "plots").mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def as_measurements(steps: pd.DataFrame, designs: list[Design]) -> pd.DataFrame:
+    """A staircase's steps in the measurement-file format (docs/measurements.md): the
+    design fields that differ from nominal, the operating point, the figures a rig measures
+    (spl_db: the OASPL proxy, no microphone offset). Steps at zero flow (a closed valve, 0
+    mA) are not operating points and are left out."""
+    from rom.physics.bands import BAND_COLUMNS
+
+    rows = []
+    for _, s in steps[steps["flow_lpm"] > 0].iterrows():
+        d = designs[int(s["design"])]
+        rows.append({"point_id": f"d{int(s['design'])}-step{int(s['step'])}",
+                     **{k: v for k, v in d.changes().items() if k not in ("flow_lpm",)},
+                     "flow_lpm": s["flow_lpm"], "fluid_temp_c": d.fluid_temp_c,
+                     "p_in_mpa": s["p_in_mpa"],
+                     "tone_freq_hz": s["tone_freq_hz"] if s["self_excited"] else np.nan,
+                     "self_excited": int(bool(s["self_excited"])), "spl_db": s["oaspl_proxy_db"],
+                     **{c: s[c] for c in BAND_COLUMNS}})
+    return pd.DataFrame(rows)
+
+
+def _report(folder, title: str, lines: list[str]) -> None:
+    if folder is not None:
+        (folder / "report.md").write_text("\n".join([f"# {title}", "", *lines]) + "\n")
+
+
+def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None,
+                  ripple: bool = True, measured=None, name: str | None = None,
+                  write: bool = True, progress: bool | None = None) -> RigResult:
+    """The steady-flow test: each flow (default: the [rig] staircase commands through the
+    command -> flow map) held in turn, one continuous run per design."""
+    from studies.measurements import read_measurements, write_measurements
+
+    rc = rc or _rig_config()
+    ds, labels = _designs(designs)
+    flows = rc.flow_lpm(rc.staircase_ma) if flows_lpm is None else np.asarray(flows_lpm, float)
+    r = staircase(ds, flows, rc.dwell_s if dwell_s is None else dwell_s, ripple=ripple,
+                  method=rc.method, progress=progress)
+    m = read_measurements(measured, base=ds[0]) if measured is not None else None
+    folder = _folder("staircase", name, write)
+    if folder is not None:
+        r.steps.assign(label=[labels[i] for i in r.steps["design"]]).to_csv(
+            folder / "steps.csv", index=False)
+        write_measurements(as_measurements(r.steps, ds), folder / "measurements.csv")
+        r.run.traces.to_parquet(folder / "traces.parquet", index=False)
+        plots.staircase(r.steps, labels, folder / "plots" / "pq_staircase.png", m)
+        show = r.steps[["design", "flow_lpm", "p_in_mpa", "oaspl_proxy_db", "band_200_800_db",
+                        "x_pp_mm", "self_excited", "tone_freq_hz"]]
+        _report(folder, f"Rig: staircase of {', '.join(labels)}", [
+            f"{len(flows)} steps of {r.steps['flow_lpm'].nunique()} flows, {rc.dwell_s:g} s "
+            f"each, ripple {'on' if ripple else 'off'}, one continuous run per design; "
+            "figures over each step's settled second half.", "",
+            "![p-Q](plots/pq_staircase.png)", "", markdown_table(show), "",
+            "Files: steps.csv, measurements.csv (the measurement format), traces.parquet."])
+    return RigResult("staircase", r.steps, folder, {"run": r.run, "measured": m})
+
+
+def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None = None,
+             rate_lpm_per_s: float | None = None, rc=None, ripple: bool = True,
+             name: str | None = None, write: bool = True,
+             progress: bool | None = None) -> RigResult:
+    """The dynamic-flow test: A -> B -> A at a rate (default: the [rig] round trip at its
+    first rate); onset and quench flows per leg, the hysteresis, against the exact Hopf."""
+    rc = rc or _rig_config()
+    ds, labels = _designs(designs)
+    a = rc.flow_lpm(rc.ramp_ma[1]).item() if flow_a_lpm is None else flow_a_lpm
+    b = rc.flow_lpm(0.0).item() if flow_b_lpm is None else flow_b_lpm
+    rate = (rate_lpm_per_s if rate_lpm_per_s is not None else
+            rc.ramp_rates_ma_per_s[0] * _lpm_per_ma(rc))
+    r = ramp(ds, a, b, rate, ripple=ripple, method=rc.method, progress=progress,
+             window_s=rc.window_s, hop_s=rc.hop_s)
+    lo, hi = sorted((a, b))
+    figures = r.figures.assign(label=labels, hopf_lpm=[
+        ", ".join(f"{h:.2f}" for h in hopf_flows(d, max(lo, 0.25), hi)) for d in ds])
+    folder = _folder("ramp", name, write)
+    if folder is not None:
+        figures.to_csv(folder / "figures.csv", index=False)
+        r.events.to_csv(folder / "events.csv", index=False)
+        r.run.windows.to_parquet(folder / "windows.parquet", index=False)
+        r.run.traces.to_parquet(folder / "traces.parquet", index=False)
+        write_json_atomic(folder / "figures.json", figures.to_dict("records"))
+        lines = [f"{a:g} -> {b:g} -> {a:g} L/min at {rate:g} L/min per s, ripple "
+                 f"{'on' if ripple else 'off'}; windows of {rc.window_s:g} s every "
+                 f"{rc.hop_s:g} s. Self-excited: spool motion away from the ripple lines "
+                 "over 1 % of the stroke rms, or a swing over 40 % of it (studies.rig."
+                 "signals).", "", markdown_table(figures), ""]
+        for i, label in enumerate(labels):
+            plots.hysteresis(r, i, folder / "plots" / f"hysteresis-{i}.png")
+            plots.spectrogram(r.run, i, folder / "plots" / f"spectrogram-{i}.png",
+                              f"{label}: p3 spectrogram, flow in cyan")
+            lines += [f"## {label}", "", f"![loop](plots/hysteresis-{i}.png)",
+                      f"![spectrogram](plots/spectrogram-{i}.png)", ""]
+        _report(folder, f"Rig: ramp of {', '.join(labels)}", lines)
+    return RigResult("ramp", figures, folder, {"ramp": r})
+
+
+def rig_step(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None = None,
+             rc=None, rise_ms: float | None = None, duration_ms: float | None = None,
+             ripple: bool = False, name: str | None = None, write: bool = True) -> RigResult:
+    """The step test: flow A -> B within the rise time (default: the [rig] step commands),
+    ripple off; overshoot, rise and settling time (the spec's figures, rom.transient)."""
+    rc = rc or _rig_config()
+    ds, labels = _designs(designs)
+    a = rc.flow_lpm(rc.step_ma[0]).item() if flow_a_lpm is None else flow_a_lpm
+    b = rc.flow_lpm(rc.step_ma[1]).item() if flow_b_lpm is None else flow_b_lpm
+    r = step(ds, a, b, rc.step_rise_ms if rise_ms is None else rise_ms,
+             rc.step_duration_ms if duration_ms is None else duration_ms, ripple, rc.method)
+    figures = r.figures.assign(label=labels)
+    folder = _folder("step", name, write)
+    if folder is not None:
+        cols = ["label", "flow_from_lpm", "flow_to_lpm", "overshoot_pct", "rise_ms",
+                "settling_ms", "settled", "p1_peak_mpa", "p1_from_mpa", "p1_to_mpa", "status"]
+        figures[cols].to_csv(folder / "figures.csv", index=False)
+        pd.concat([r.trace(i).assign(design=i) for i in range(len(ds))]).to_parquet(
+            folder / "traces.parquet", index=False)
+        plots.step(r, labels, folder / "plots" / "step.png")
+        _report(folder, f"Rig: step of {', '.join(labels)}", [
+            f"{a:g} -> {b:g} L/min in {rise_ms or rc.step_rise_ms:g} ms, ripple "
+            f"{'on' if ripple else 'off'}; the 2 % band is taken on p1_eq(B) - p1_eq(A).", "",
+            markdown_table(figures[cols]), "", "![step](plots/step.png)"])
+    return RigResult("step", figures, folder, {"step": r})
+
+
+def _lpm_per_ma(rc) -> float:
+    """The map's flow per mA at its top (L/min per mA): converts ramp rates."""
+    return float((rc.command_flow_lpm[-1] - rc.command_flow_lpm[0])
+                 / (rc.command_ma[-1] - rc.command_ma[0]))
+
+
+def _rig_config():
+    from rom.config import load_config
+
+    return load_config().rig
+
+
+def rig_paper(rc=None, name: str | None = None, write: bool = True,
+              progress: bool | None = None) -> RigResult:
+    """The paper's bench for its four pistons ([rig] orifices_mm at fluid_temp_c): the
+    staircase, the ramps at each rate, the step; one report."""
+    rc = rc or _rig_config()
+    ds = [Design(orifice_diameter_mm=d, fluid_temp_c=rc.fluid_temp_c) for d in rc.orifices_mm]
+    folder = _folder("paper", name, write)
+    sub = (lambda k: f"{folder.name}-{k}") if folder is not None else (lambda k: None)
+    st = rig_staircase(ds, rc=rc, name=sub("staircase"), write=write, progress=progress)
+    ramps = [rig_ramp(ds, rate_lpm_per_s=r * _lpm_per_ma(rc), rc=rc, name=sub(f"ramp-{r:g}"),
+                      write=write, progress=progress) for r in rc.ramp_rates_ma_per_s]
+    sp = rig_step(ds, rc=rc, name=sub("step"), write=write)
+    fig = pd.concat([f.figures.assign(rate_ma_per_s=r) for f, r in
+                     zip(ramps, rc.ramp_rates_ma_per_s)], ignore_index=True)
+    if folder is not None:
+        fig.to_csv(folder / "ramps.csv", index=False)
+        rel = [f"../{r.folder.name}/report.md" for r in (st, *ramps, sp)]
+        quiet = st.figures.groupby("design")["oaspl_proxy_db"].max()
+        _report(folder, "Rig: the paper's bench, four pistons", [
+            f"Orifices {list(rc.orifices_mm)} mm at {rc.fluid_temp_c:g} degC; commands "
+            f"through the map {list(rc.command_ma)} mA -> {list(rc.command_flow_lpm)} L/min.",
+            "", "| procedure | report |", "|---|---|",
+            *[f"| {k} | [{p}]({p}) |" for k, p in zip(
+                ["staircase", *[f"ramp {r:g} mA/s" for r in rc.ramp_rates_ma_per_s], "step"],
+                rel)], "",
+            "Loudest staircase step per piston (OASPL proxy): " + ", ".join(
+                f"{rc.orifices_mm[int(d)]:g} mm {v:.1f} dB" for d, v in quiet.items()) + ".",
+            "", "## Ramps", "", markdown_table(fig), "",
+            "## Step", "", markdown_table(sp.figures[["label", "overshoot_pct", "rise_ms",
+                                                      "settling_ms", "settled"]])])
+    return RigResult("paper", fig, folder, {"staircase": st, "ramps": ramps, "step": sp})

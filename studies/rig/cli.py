@@ -1,0 +1,63 @@
+"""`poppet rig staircase|ramp|step|paper`: the virtual test rig on the command line."""
+
+from __future__ import annotations
+
+from rom.console import Command, text_table
+from studies.common import parse_design_arg
+
+HELP = ("a design file (.toml), 'nominal', or overrides such as orifice_diameter_mm=2.5 "
+        "(several: one run, batched)")
+
+
+def _arguments(p) -> None:
+    p.add_argument("procedure", choices=["staircase", "ramp", "step", "paper"])
+    p.add_argument("designs", nargs="*", metavar="design", help=HELP)
+    p.add_argument("--flows", type=float, nargs="+", metavar="LPM",
+                   help="staircase: the flows held in turn (default: [rig] staircase_ma "
+                        "through the command -> flow map)")
+    p.add_argument("--from", dest="flow_a", type=float, metavar="LPM",
+                   help="ramp / step: flow A (default from [rig])")
+    p.add_argument("--to", dest="flow_b", type=float, metavar="LPM",
+                   help="ramp / step: flow B (default from [rig])")
+    p.add_argument("--rate", type=float, metavar="LPM_PER_S", help="ramp rate (default: the "
+                   "first [rig] ramp_rates_ma_per_s through the map)")
+    p.add_argument("--ripple", choices=["on", "off"], help="default: on for the staircase "
+                   "and ramps, off for the step")
+    p.add_argument("--measured", metavar="FILE.csv", help="a measurement file "
+                   "(docs/measurements.md) drawn over the staircase")
+    p.add_argument("--name", help="output folder under rig/ (default procedure-time)")
+
+
+def _run(args) -> int:
+    from rom.config import load_config
+    from studies.rig import bench
+
+    cfg = load_config(args.config, args.set)
+    rc = cfg.rig
+    designs = [parse_design_arg(d) for d in args.designs] or ["nominal"]
+    ripple = None if args.ripple is None else args.ripple == "on"
+    progress = False if args.no_progress else None
+    if args.procedure == "paper":
+        r = bench.rig_paper(rc, args.name, progress=progress)
+    elif args.procedure == "staircase":
+        r = bench.rig_staircase(designs, args.flows, rc, ripple=ripple is not False,
+                                measured=args.measured, name=args.name, progress=progress)
+    elif args.procedure == "ramp":
+        r = bench.rig_ramp(designs, args.flow_a, args.flow_b, args.rate, rc,
+                           ripple=ripple is not False, name=args.name, progress=progress)
+    else:
+        r = bench.rig_step(designs, args.flow_a, args.flow_b, rc, ripple=bool(ripple),
+                           name=args.name)
+    show = r.figures.drop(columns=[c for c in r.figures.columns if c.startswith("toct_")])
+    print(text_table(show, ".4g"))
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+RIG = Command("rig", "the virtual test rig: the paper's staircase, ramps and steps as "
+              "simulations", _arguments, _run, """examples:
+  poppet rig staircase nominal orifice_diameter_mm=2.5
+  poppet rig ramp nominal --from 9 --to 4 --rate 0.5
+  poppet rig step nominal --from 0 --to 7
+  poppet rig staircase nominal --measured bench.csv
+  poppet rig paper                      # the four pistons: staircase, 3 ramps, step""")

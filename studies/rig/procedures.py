@@ -1,0 +1,182 @@
+"""The paper's bench procedures as simulations (issue #25), batched over designs:
+
+- `staircase`: flows held for a dwell each, in one continuous run (history counts); per step
+  the figures a rig reads over the settled second half of the dwell;
+- `ramp`: A -> B -> A at a rate, from the steady state at A; short-time figures in sliding
+  windows, where the sustained oscillation starts and stops on each leg, the hysteresis;
+- `hysteresis_slow_limit`: the width as the rate is halved until it changes < 0.1 L/min;
+- `step`: rom.transient.flow_step (the functional spec's opening transient is its 0 -> rated
+  case): one implementation serves both;
+- `hopf_flows`: where the exact linearization changes sign along the flow (the reference the
+  ramps are checked against)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from rom.batch import prepare
+from rom.errors import InvalidOptionError, number_option
+from rom.evaluation import evaluate
+from rom.physics.acoustics import SAMPLE_RATE_HZ
+from rom.physics.bands import BAND_COLUMNS
+from rom.physics.supply import LPM, FlowProfile
+from rom.solvers import integrator
+from rom.transient import StepRun, flow_step, steady_start
+from studies.common import design_rows
+from studies.rig.run import RigRun, run_profile
+from studies.rig.transitions import onset_quench, transitions
+
+WIDTH_TOL_LPM = 0.1  # the slow limit: halving the rate moves the width less than this
+
+
+def _flows(values, name: str) -> np.ndarray:
+    v = np.atleast_1d(np.asarray(values, dtype=float))
+    if not v.size or not np.isfinite(v).all() or (v < 0).any() or (v > 1000).any():
+        raise InvalidOptionError(f"{name}={values!r} must be flows in [0, 1000] L/min")
+    return v
+
+
+def _start(designs, flow_lpm: float, ripple: bool, method: str, fs_hz: float):
+    """(design rows at flow A, the steady state there: equilibrium or limit cycle)."""
+    frame = design_rows(designs).assign(flow_lpm=float(flow_lpm))
+    p = prepare(frame, strict=True).params
+    if not ripple:
+        p = p.without_ripple()
+    y0, _, ok = steady_start(p, integrator(method), fs_hz)
+    if not ok.all():
+        raise InvalidOptionError(f"no steady state at {flow_lpm:g} L/min for design(s) "
+                                 f"{np.flatnonzero(~ok).tolist()}")
+    return frame, y0
+
+
+@dataclass
+class Staircase:
+    """steps: one row per design and step (the rig's reading of it); run: the whole RigRun."""
+
+    steps: pd.DataFrame
+    run: RigRun
+
+
+def staircase(designs, flows_lpm, dwell_s: float = 0.5, rise_s: float = 0.02,
+              ripple: bool = True, method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
+              progress: bool | None = None) -> Staircase:
+    """Each flow of `flows_lpm` held for dwell_s (reached within rise_s), one continuous run
+    from the steady state at the first flow. Per step, over the second half of its dwell:
+    mean inlet pressure, OASPL proxy and 1/3-octave bands (windows power-averaged), x_pp
+    (largest), self-excited (most windows), the oscillation's frequency."""
+    flows = _flows(flows_lpm, "flows_lpm")
+    dwell_s = number_option("dwell_s", dwell_s, 0.1, 600, unit="s")
+    rise_s = number_option("rise_s", rise_s, 0, dwell_s / 2, unit="s")
+    frame, y0 = _start(designs, flows[0], ripple, method, fs_hz)
+    t, q = [0.0], [flows[0]]
+    for k, f in enumerate(flows[1:], start=1):
+        t += [k * dwell_s, k * dwell_s + rise_s]
+        q += [flows[k - 1], f]
+    prof = FlowProfile.shared(t, np.array(q) * LPM, len(frame))
+    run = run_profile(frame, prof, len(flows) * dwell_s, y0=y0, ripple=ripple,
+                      method=method, fs_hz=fs_hz, progress=progress, label="staircase")
+    return Staircase(_steps(run.windows, flows, dwell_s), run)
+
+
+def _power_mean_db(v: pd.Series) -> float:
+    return float(10 * np.log10(np.mean(10 ** (v.to_numpy(float) / 10))))
+
+
+def _steps(w: pd.DataFrame, flows, dwell_s: float) -> pd.DataFrame:
+    rows = []
+    for k, f in enumerate(flows):
+        sel = w[(w["t_s"] >= (k + 0.5) * dwell_s) & (w["t_s"] <= (k + 1) * dwell_s)]
+        for d, g in sel.groupby("design"):
+            se = bool(g["self_excited"].mean() > 0.5)
+            rows.append({"design": int(d), "step": k, "flow_lpm": float(f),
+                         "p_in_mpa": float(g["p_in_mpa"].mean()),
+                         "oaspl_proxy_db": _power_mean_db(g["oaspl_proxy_db"]),
+                         "band_200_800_db": _power_mean_db(g["band_200_800_db"]),
+                         "x_pp_mm": float(g["x_pp_mm"].max()), "self_excited": se,
+                         "tone_freq_hz": float(g["tone_freq_hz"].median()) if se else np.nan,
+                         **{c: _power_mean_db(g[c]) for c in BAND_COLUMNS}})
+    return pd.DataFrame(rows)
+
+
+@dataclass
+class Ramp:
+    """windows and events (onset / quench, per leg) of a ramp run; figures: per design the
+    first onset on the way down, the last quench on the way up, the hysteresis width."""
+
+    run: RigRun
+    events: pd.DataFrame
+    figures: pd.DataFrame
+    rate_lpm_per_s: float
+    legs: list
+
+
+def ramp(designs, flow_a_lpm: float, flow_b_lpm: float, rate_lpm_per_s: float,
+         ripple: bool = True, method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
+         progress: bool | None = None, **window_options) -> Ramp:
+    """Flow from A to B and back at rate_lpm_per_s, from the steady state at A."""
+    a, b = (float(v) for v in _flows([flow_a_lpm, flow_b_lpm], "flow_a_lpm, flow_b_lpm"))
+    if a == b:
+        raise InvalidOptionError(f"a ramp needs two flows, got A = B = {a:g} L/min")
+    rate = number_option("rate_lpm_per_s", rate_lpm_per_s, 1e-3, 1e4, lo_open=True,
+                         unit="L/min per s")
+    half = abs(a - b) / rate
+    frame, y0 = _start(designs, a, ripple, method, fs_hz)
+    prof = FlowProfile.shared([0.0, half, 2 * half], np.array([a, b, a]) * LPM, len(frame))
+    run = run_profile(frame, prof, 2 * half, y0=y0, ripple=ripple, method=method, fs_hz=fs_hz,
+                      progress=progress, label=f"ramp {rate:g} L/min/s", **window_options)
+    names = ("down", "up") if b < a else ("up", "down")
+    legs = [(0.0, half, names[0]), (half, 2 * half, names[1])]
+    events = transitions(run.windows, legs)
+    figures = pd.DataFrame([{"design": i, "rate_lpm_per_s": rate, **onset_quench(events, i)}
+                            for i in range(len(frame))])
+    return Ramp(run, events, figures, rate, legs)
+
+
+def hysteresis_slow_limit(designs, flow_a_lpm: float, flow_b_lpm: float,
+                          rate_lpm_per_s: float = 1.0, max_halvings: int = 5,
+                          tol_lpm: float = WIDTH_TOL_LPM, **ramp_options) -> pd.DataFrame:
+    """The ramp repeated with the rate halved until every design's hysteresis width changes
+    by less than tol_lpm (or max_halvings): one row per design and rate, `converged` on the
+    last rate of a design that met the tolerance."""
+    rows, last = [], None
+    rate = rate_lpm_per_s
+    for _ in range(max_halvings + 1):
+        f = ramp(designs, flow_a_lpm, flow_b_lpm, rate, **ramp_options).figures
+        if last is not None:
+            change = (f["width_lpm"].fillna(0) - last["width_lpm"].fillna(0)).abs()
+            f = f.assign(change_lpm=change.to_numpy(), converged=(change < tol_lpm).to_numpy())
+        else:
+            f = f.assign(change_lpm=np.nan, converged=False)
+        rows.append(f)
+        if last is not None and f["converged"].all():
+            break
+        last, rate = f, rate / 2
+    return pd.concat(rows, ignore_index=True)
+
+
+def step(designs, flow_a_lpm: float, flow_b_lpm: float, rise_ms: float = 1.0,
+         duration_ms: float = 100.0, ripple: bool = False, method: str = "fast") -> StepRun:
+    """Flow from A to B within rise_ms (ripple off by default), from the steady state at A
+    (at rest on the seat when A = 0): overshoot, rise and settling time (rom.transient)."""
+    return flow_step(designs, flow_a_lpm, flow_b_lpm, rise_ms, duration_ms, ripple, method)
+
+
+def hopf_flows(design, lo_lpm: float = 0.5, hi_lpm: float = 12.0, n: int = 400) -> list[float]:
+    """The flows where the exact linearization's margin changes sign (linear interpolation on
+    an n-point grid), ignoring on-stop points (their margin is the contact's)."""
+    q = np.linspace(lo_lpm, hi_lpm, n)
+    rows = design_rows(design).loc[[0] * n].reset_index(drop=True).assign(flow_lpm=q)
+    lin = evaluate(rows, simulate=False)
+    m = np.where(lin["on_stop"].fillna(True).astype(bool), np.nan,
+                 lin["stability_margin"].to_numpy(float))
+    out = []
+    for i in np.flatnonzero(np.sign(m[:-1]) * np.sign(m[1:]) < 0):
+        out.append(float(q[i] + m[i] / (m[i] - m[i + 1]) * (q[i + 1] - q[i])))
+    return out
+
+
+__all__ = ["Ramp", "Staircase", "hopf_flows", "hysteresis_slow_limit", "ramp", "staircase",
+           "step"]

@@ -1,0 +1,76 @@
+"""What the rig reads off a window of the sampled states, as a bench would: mean inlet
+pressure, x peak-to-peak, the OASPL proxy and 1/3-octave bands of p3, and whether the spool
+oscillates by itself while the ripple drives it.
+
+Self-excitation under a ripple, spectrally: the forced response of a stable valve is lines at
+the ripple frequency and its harmonics. The spool motion's power away from those lines (and
+above 40 Hz, where the ramp's own drift of the equilibrium lies) is the part the valve makes
+itself: a window is self-excited when that part's rms exceeds OSC_RMS_FRACTION of the stroke,
+or when x swings over LOCKED_X_PP_FRACTION of it (a cycle locked onto the ripple hides its
+lines under the ripple's). A peak-to-peak criterion alone mistakes the forced response for an
+oscillation (the nominal's forced x_pp is ~0.1 mm at 2 % ripple)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.signal import detrend
+
+from rom.physics.acoustics import (
+    BACKGROUND_DB,
+    TRANSMISSION_LOSS_DB,
+    a_weighting_db,
+    psd,
+    window_metrics,
+)
+from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB, band_levels_db, fundamental_hz
+
+OSC_RMS_FRACTION = 0.01  # 1 % of the stroke rms away from the ripple lines: self-excited
+# ... or a swing no forced response reaches (a cycle locked onto the ripple lines hides from
+# the spectral test; the forced x_pp of the designs measured stays under 0.25 mm at 5 %)
+LOCKED_X_PP_FRACTION = 0.4
+RIPPLE_HALF_WIDTH_HZ = 45.0  # +-2 Welch bins of 20 Hz around each ripple harmonic, and Hann
+RIPPLE_HARMONICS = 3
+DRIFT_HZ = 40.0
+SPECTROGRAM_MAX_HZ = 5000.0
+
+
+def oscillation_rms(x, fs_hz: float, ripple_hz) -> tuple[np.ndarray, np.ndarray]:
+    """(rms [m] of x away from the ripple lines, its strongest frequency [Hz]) per design;
+    x (n, T) [m], ripple_hz (n,) (0 or NaN: no ripple)."""
+    f, pxx = psd(detrend(x, axis=-1, type="linear"), fs_hz)
+    keep = f >= DRIFT_HZ
+    r = np.nan_to_num(np.asarray(ripple_hz, dtype=float))[:, None]
+    for k in range(1, RIPPLE_HARMONICS + 1):
+        keep = keep & ((np.abs(f[None, :] - k * r) > RIPPLE_HALF_WIDTH_HZ) | (r <= 0))
+    power = np.where(keep, pxx, 0.0)
+    peak = f[np.argmax(power, axis=-1)]
+    return np.sqrt(power.sum(axis=-1) * (f[1] - f[0])), peak
+
+
+def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
+                   transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+                   background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
+    """The figures of one window of states y (n, T, 5) [SI]: p_in_mpa (mean p1), x_pp_mm,
+    oaspl_proxy_db, band_200_800_db, the 27 toct_* bands, osc_rms_um and osc_freq_hz (the
+    motion away from the ripple lines), tone_freq_hz (the largest line of the spool motion,
+    refined: a limit cycle's fundamental), self_excited; and the A-weighted p3 PSD (the
+    spectrogram's column) with its frequencies."""
+    x, p2, p3 = y[:, :, 0], y[:, :, 3], y[:, :, 4]
+    f, pxx = psd(p3, fs_hz)
+    out = window_metrics(x, p2, p3, x_max, fs_hz, transmission_loss_db, background_db,
+                         (f, pxx))
+    osc, freq = oscillation_rms(x, fs_hz, np.where(ripple_on, ripple_hz, 0.0))
+    swing = x.max(axis=-1) - x.min(axis=-1)
+    out.update({"p_in_mpa": y[:, :, 2].mean(axis=-1) / 1e6, "osc_rms_um": osc * 1e6,
+                "osc_freq_hz": freq,
+                "tone_freq_hz": fundamental_hz(detrend(x, axis=-1), fs_hz),
+                "self_excited": (osc > OSC_RMS_FRACTION * x_max)
+                | (swing > LOCKED_X_PP_FRACTION * x_max)})
+    levels = np.maximum(band_levels_db(f, pxx, transmission_loss_db), BAND_FLOOR_DB)
+
+    out.update({c: levels[:, j] for j, c in enumerate(BAND_COLUMNS)})
+    sel = (f >= 20) & (f <= SPECTROGRAM_MAX_HZ)
+    with np.errstate(divide="ignore"):
+        spec = 10 * np.log10(np.maximum(pxx[:, sel], 1e-30) / 20e-6**2) + a_weighting_db(f[sel]) \
+            - transmission_loss_db
+    return out, (f[sel], spec)
