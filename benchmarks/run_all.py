@@ -5,7 +5,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SCRIPTS = ["bench_surrogate.py", "bench_simulator.py", "bench_attractors.py", "bench_transient.py",
-           "bench_search.py", "bench_recommendation.py",
+           "bench_rig.py", "bench_search.py", "bench_recommendation.py",
            "bench_dataset.py",
            "bench_memory.py"]
 

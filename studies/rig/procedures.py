@@ -23,7 +23,7 @@ from rom.evaluation import evaluate
 from rom.physics.acoustics import SAMPLE_RATE_HZ
 from rom.physics.bands import BAND_COLUMNS
 from rom.physics.supply import LPM, FlowProfile
-from rom.solvers import integrator
+from rom.solvers import integrator, rest_state
 from rom.transient import StepRun, flow_step, steady_start
 from studies.common import design_rows
 from studies.rig.run import RigRun, run_profile
@@ -40,8 +40,12 @@ def _flows(values, name: str) -> np.ndarray:
 
 
 def _start(designs, flow_lpm: float, ripple: bool, method: str, fs_hz: float):
-    """(design rows at flow A, the steady state there: equilibrium or limit cycle)."""
-    frame = design_rows(designs).assign(flow_lpm=float(flow_lpm))
+    """(design rows at flow A, the steady state there: equilibrium or limit cycle; at zero
+    flow, at rest on the seat with every chamber at tank pressure)."""
+    frame = design_rows(designs)
+    if flow_lpm <= 0:
+        return frame, rest_state(prepare(frame, strict=True).params)
+    frame = frame.assign(flow_lpm=float(flow_lpm))
     p = prepare(frame, strict=True).params
     if not ripple:
         p = p.without_ripple()
@@ -62,13 +66,15 @@ class Staircase:
 
 def staircase(designs, flows_lpm, dwell_s: float = 0.5, rise_s: float = 0.02,
               ripple: bool = True, method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
-              progress: bool | None = None) -> Staircase:
+              progress: bool | None = None, window_s: float = 0.1) -> Staircase:
     """Each flow of `flows_lpm` held for dwell_s (reached within rise_s), one continuous run
     from the steady state at the first flow. Per step, over the second half of its dwell:
     mean inlet pressure, OASPL proxy and 1/3-octave bands (windows power-averaged), x_pp
     (largest), self-excited (most windows), the oscillation's frequency."""
     flows = _flows(flows_lpm, "flows_lpm")
-    dwell_s = number_option("dwell_s", dwell_s, 0.1, 600, unit="s")
+    window_s = number_option("window_s", window_s, 0.02, 10, unit="s")
+    dwell_s = number_option("dwell_s", dwell_s, 2 * window_s, 600,
+                            unit="s (at least two windows: the figures are the second half's)")
     rise_s = number_option("rise_s", rise_s, 0, dwell_s / 2, unit="s")
     frame, y0 = _start(designs, flows[0], ripple, method, fs_hz)
     t, q = [0.0], [flows[0]]
@@ -77,18 +83,22 @@ def staircase(designs, flows_lpm, dwell_s: float = 0.5, rise_s: float = 0.02,
         q += [flows[k - 1], f]
     prof = FlowProfile.shared(t, np.array(q) * LPM, len(frame))
     run = run_profile(frame, prof, len(flows) * dwell_s, y0=y0, ripple=ripple,
-                      method=method, fs_hz=fs_hz, progress=progress, label="staircase")
-    return Staircase(_steps(run.windows, flows, dwell_s), run)
+                      window_s=window_s, hop_s=window_s / 2, method=method, fs_hz=fs_hz,
+                      progress=progress, label="staircase")
+    return Staircase(_steps(run.windows, flows, dwell_s, window_s), run)
 
 
 def _power_mean_db(v: pd.Series) -> float:
     return float(10 * np.log10(np.mean(10 ** (v.to_numpy(float) / 10))))
 
 
-def _steps(w: pd.DataFrame, flows, dwell_s: float) -> pd.DataFrame:
+def _steps(w: pd.DataFrame, flows, dwell_s: float, window_s: float) -> pd.DataFrame:
+    """Per step, the windows wholly inside the second half of its dwell."""
     rows = []
+    eps = 1e-4  # window centres sit half a sample off the grid
     for k, f in enumerate(flows):
-        sel = w[(w["t_s"] >= (k + 0.5) * dwell_s) & (w["t_s"] <= (k + 1) * dwell_s)]
+        sel = w[(w["t_s"] - window_s / 2 >= (k + 0.5) * dwell_s - eps)
+                & (w["t_s"] + window_s / 2 <= (k + 1) * dwell_s + eps)]
         for d, g in sel.groupby("design"):
             se = bool(g["self_excited"].mean() > 0.5)
             rows.append({"design": int(d), "step": k, "flow_lpm": float(f),
