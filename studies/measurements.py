@@ -17,6 +17,7 @@ ignored. Anything else is an error naming the column and the nearest valid name.
 
 from __future__ import annotations
 
+import csv
 import logging
 import math
 from dataclasses import dataclass, field
@@ -146,6 +147,11 @@ def read_measurements(path, base: Design | None = None,
     except OSError as exc:
         raise MeasurementError(f"measurement file {path} cannot be read "
                                f"({exc.strerror or exc})") from None
+    with open(path, newline="", encoding="utf-8", errors="replace") as fh:
+        header = [c.strip() for c in next(csv.reader(fh), [])]
+    dup = sorted({c for c in header if header.count(c) > 1})
+    if dup:  # pandas would rename the second one 'name.1'
+        raise MeasurementError(f"measurement file {path}: duplicated column(s) {dup}")
     return measurements_from_frame(frame, base, default_sigma, source=str(path), first_line=2)
 
 

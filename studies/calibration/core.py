@@ -45,6 +45,7 @@ MODEL_ERROR = {"p_in_mpa": 0.0005, "tone_freq_hz": 3.0, "spl_db": 0.5,
                **{b: 1.0 for b in LEVEL_OUTPUTS if b != "spl_db"}}
 DEFAULTS = dict(route="surrogate", method="fast", walkers=32, initial_runs=None,
                 round_runs=None, rounds=4, check_runs=100, max_steps=10_000, final_refits=1,
+                round_steps=1500,
                 outlier_fraction=0.05, regime_error=0.05, seed=0, time_limit_s=None)
 
 
@@ -189,7 +190,9 @@ def calibrate(measured, base=None, params=None, priors=None, *, name: str | None
     model_error: {output: sd} replacing entries of MODEL_ERROR.
     options: route ('surrogate' | 'physics'), method ('fast' | 'reference': the physics the
         model is), walkers, initial_runs, round_runs, rounds, check_runs, max_steps,
-        outlier_fraction, regime_error, seed, time_limit_s (of the final MCMC).
+        outlier_fraction, regime_error, seed, time_limit_s (of the final MCMC),
+        final_refits (physics checks that may add a round), round_steps (of each round's
+        short MCMC).
     Writes samples, tables, plots, a report and the calibrated design under
     $ARTIFACTS_DIR/calibration/<name>/ unless write=False."""
     from threadpoolctl import threadpool_limits
@@ -359,7 +362,7 @@ def _round_draws(problem: Problem, rng, opt, runs) -> np.ndarray:
     cand = np.vstack([_prior_latent(problem, rng, 100), _latent_of(problem, runs.theta)])
     theta_map, _, jac, _ = _fit_start(problem, cand)
     p0 = _walkers(problem, theta_map, jac, opt["walkers"], rng)
-    chain = run_mcmc(problem.log_prob, p0, 1500, min_steps=1500,
+    chain = run_mcmc(problem.log_prob, p0, opt["round_steps"], min_steps=opt["round_steps"],
                      seed=int(rng.integers(2**31)))
     flat, _ = chain.flat()
     pick = rng.choice(len(flat), size=min(m - 1, len(flat)), replace=False)

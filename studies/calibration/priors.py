@@ -157,7 +157,8 @@ def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
     spec = FIELD_BY_NAME.get(name)
     vlo, vhi = (spec.lo, spec.hi) if spec else OFFSET_RANGE
     lo_open = bool(spec and spec.lo_open)
-    valid = spec.range_text() if spec else f"[{vlo:g}, {vhi:g}] dB"
+    valid = (spec.range_text().replace("] - ", "] ").removesuffix(" -") if spec
+             else f"[{vlo:g}, {vhi:g}] dB")
     if kind == "uniform":
         if lo is None or hi is None:
             raise PriorError(f"prior of {name}: uniform needs its bounds, uniform(lo, hi)")
