@@ -1,0 +1,1 @@
+"""The design explorer (`poppet explore`)."""

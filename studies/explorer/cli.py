@@ -1,0 +1,87 @@
+"""`poppet explore`: serve the design explorer on this machine (127.0.0.1) and open it in the
+browser. `add_arguments(parser)` declares the options, `run(args)` serves until Ctrl-C and
+returns the exit code (0 stopped, 1 cannot serve, 2 bad input). Also runnable as
+`python -m studies.explorer.cli`."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import webbrowser
+
+from rom import Design
+from rom.errors import WorkbenchError
+
+log = logging.getLogger(__name__)
+
+EXAMPLES = """examples:
+  poppet explore                              # the champion of model 'default', port 5006
+  poppet explore --design artifacts/search/<study>/recommended.toml
+  poppet explore --model small --port 0 --no-browser   # a free port; prints the address"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--model", default="default", metavar="NAME",
+                        help="registered model whose champion predicts (default: 'default'); "
+                        "without one the page still shows the exact ROM and the physics")
+    parser.add_argument("--port", type=int, default=5006, metavar="N",
+                        help="port on 127.0.0.1 (default 5006; 0 picks a free one)")
+    parser.add_argument("--design", metavar="FILE",
+                        help="start from this design file (.toml, as Design.to_toml and the "
+                        "search write) instead of the nominal")
+    parser.add_argument("--no-browser", action="store_true",
+                        help="do not open a browser; just print the address")
+
+
+def run(args) -> int:
+    from studies.explorer.params import ExplorerError
+    from studies.explorer.server import ExplorerServer
+
+    design = None
+    if getattr(args, "design", None):
+        try:
+            design = Design.from_toml(args.design)
+        except WorkbenchError as exc:
+            print(f"error: --design: {exc}", file=sys.stderr)
+            return 2
+    try:
+        server = ExplorerServer(model=args.model, design=design, port=args.port)
+    except ExplorerError as exc:
+        print(f"error: --port: {exc}", file=sys.stderr)
+        return 2
+    try:
+        server.start()
+    except OSError as exc:
+        print(f"error: {exc.strerror or exc} (another program on port {server.port}? give "
+              "another with --port, or --port 0 for a free one)", file=sys.stderr)
+        return 1
+    if server.workbench() is None:
+        print(f"warning: model {args.model!r} does not load (the page says why): the "
+              "learned predictions are off; the exact ROM and the physics still work",
+              file=sys.stderr)
+    print(f"poppet explore: serving {server.url} (Ctrl-C stops)", flush=True)
+    if not args.no_browser:
+        webbrowser.open(server.url)
+    try:
+        server.wait()
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+    finally:
+        server.stop()
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="poppet explore", description=__doc__.split("\n")[0],
+                                     epilog=EXAMPLES,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)-7s %(name)s: "
+                        "%(message)s", datefmt="%Y-%m-%d %H:%M:%S")
+    return run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,269 @@
+"""`Explorer`: the design explorer's view-model. It holds the state of one page (the model,
+the current design, the map's axes, the saved designs A/B/C) and turns it into tables and
+data for figures; every action either applies or raises an ExplorerError whose message the
+page shows. No browser, no Panel: tests drive it directly.
+
+    ex = Explorer("default")                       # or Explorer(wb), Explorer(None)
+    ex.set_value("orifice_diameter_mm", 2.2)       # validated; outside the trained range: flagged
+    ex.predictions().rows                          # margin +- std, P(stable), P(hard), noise...
+    ex.set_axes("orifice_diameter_mm", "spool_mass_g"); ex.exact_map(); ex.hard_band()
+    ex.verify()                                    # the physics over the envelope (seconds)
+    ex.save("A"); ex.comparison()
+    ex.load_design_file(data, "recommended.toml"); ex.design_file()
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from rom import Design
+from rom.errors import WorkbenchError
+from studies.explorer import model as models
+from studies.explorer.params import ExplorerError, ParamSpec, parameter_specs, with_value
+from studies.explorer.predictions import Predictions, predict, spec_limits
+from studies.explorer.verify import Verification, verify
+from studies.explorer.views import HardBand, MapData, exact_map, hard_band, map_key, pq_data
+
+log = logging.getLogger(__name__)
+
+SLOTS = ("A", "B", "C")
+PREFERRED_AXES = ("orifice_diameter_mm", "spring_rate_n_per_mm", "spool_mass_g", "flow_lpm")
+COMPARED = ("margin", "margin_rom", "p_stable", "p_hard", "noise", "band", "p_in_rated")
+MAX_FILE_BYTES = 1_000_000
+
+
+@dataclass(frozen=True)
+class Saved:
+    """A design saved in a slot, with what the page knew of it then."""
+
+    slot: str
+    design: Design
+    predictions: Predictions
+    verification: Verification | None = None
+
+
+class _Cache:
+    """A small thread-safe LRU (the page's thread and the background workers share it)."""
+
+    def __init__(self, size: int):
+        self.size, self.data, self.lock = size, OrderedDict(), threading.Lock()
+
+    def get(self, key, make):
+        with self.lock:
+            if key in self.data:
+                self.data.move_to_end(key)
+                return self.data[key]
+        value = make()
+        with self.lock:
+            self.data[key] = value
+            while len(self.data) > self.size:
+                self.data.popitem(last=False)
+        return value
+
+    def peek(self, key):
+        with self.lock:
+            return self.data.get(key)
+
+    def clear(self):
+        with self.lock:
+            self.data.clear()
+
+
+class Explorer:
+    """The state of one explorer page and everything it shows (see the module docstring)."""
+
+    def __init__(self, model="default", design: Design | None = None, device: str = "cpu"):
+        self.device = device
+        self.wb = None
+        self.model_error = ""
+        if isinstance(model, str):
+            try:
+                self.wb = models.load_model(model, device)
+            except ExplorerError as exc:
+                self.model_error = str(exc)
+                log.warning("%s", exc)
+        else:
+            self.wb = model
+        self.limits = spec_limits()
+        self.design = design if design is not None else Design()
+        self.saved: dict[str, Saved] = {}
+        self._predictions = _Cache(64)
+        self._maps = _Cache(16)
+        self._verified = _Cache(16)
+        self._configure()
+
+    # ---- the model -----------------------------------------------------------------------
+    def _configure(self) -> None:
+        self.ranges = models.trained_ranges(self.wb) or models.configured_ranges()
+        self.specs: list[ParamSpec] = parameter_specs(models.trained_ranges(self.wb),
+                                                      models.configured_ranges())
+        choices = self.axis_choices
+        pick = list(dict.fromkeys([a for a in PREFERRED_AXES if a in choices] + choices))
+        self.x, self.y = (pick if len(pick) >= 2 else list(PREFERRED_AXES))[:2]
+
+    @property
+    def model_label(self) -> str:
+        return models.model_label(self.wb)
+
+    def load_model(self, name: str) -> None:
+        """Switch to model `name`; on an error the current one stays and the error is raised."""
+        wb = models.load_model(name, self.device)
+        self.wb, self.model_error = wb, ""
+        for cache in (self._predictions, self._maps):
+            cache.clear()
+        self._configure()
+
+    # ---- the design ----------------------------------------------------------------------
+    @property
+    def spec_by_name(self) -> dict[str, ParamSpec]:
+        return {s.name: s for s in self.specs}
+
+    def set_value(self, name: str, value) -> Design:
+        """One parameter of the current design; an out-of-range value is an ExplorerError
+        (the design is kept), a value beyond the trained range is applied and flagged."""
+        self.design = with_value(self.design, name, value)
+        return self.design
+
+    def set_design(self, design: Design) -> Design:
+        if not isinstance(design, Design):
+            raise ExplorerError(f"not a design: {design!r}")
+        self.design = design
+        return design
+
+    def starting_points(self) -> dict[str, Design]:
+        return models.starting_points()
+
+    def start_from(self, label: str) -> Design:
+        points = self.starting_points()
+        if label not in points:
+            raise ExplorerError(f"no starting point {label!r}; there are {list(points)}")
+        return self.set_design(points[label])
+
+    def outside(self, design: Design | None = None) -> dict[str, str]:
+        """{parameter: sentence} where the design leaves what the model was trained on."""
+        pred = self.predictions(design)
+        return {s.split(" ", 1)[0]: s for s in pred.outside}
+
+    # ---- what the page shows -------------------------------------------------------------
+    def _current(self, design: Design | None) -> Design:
+        return self.design if design is None else design
+
+    def predictions(self, design: Design | None = None) -> Predictions:
+        design = self._current(design)
+        return self._predictions.get((id(self.wb), design),
+                                     lambda: predict(self.wb, design, self.limits))
+
+    @property
+    def axis_choices(self) -> list[str]:
+        """The parameters a map can span: those with a slider."""
+        return [s.name for s in self.specs if s.lo < s.hi]
+
+    def set_axes(self, x: str, y: str) -> None:
+        for what, name in (("x", x), ("y", y)):
+            if name not in self.axis_choices:
+                raise ExplorerError(f"map {what}: {name!r} has no range to map; choose one of "
+                                    f"{self.axis_choices}")
+        if x == y:
+            raise ExplorerError(f"the map's x and y are both {x!r}: choose two parameters")
+        self.x, self.y = x, y
+
+    def exact_map(self, design: Design | None = None, x: str | None = None,
+                  y: str | None = None) -> MapData:
+        """The exact ROM's stability map (cached: moving the design along x or y only moves
+        its marker)."""
+        design, x, y = self._current(design), x or self.x, y or self.y
+        key = ("exact", *map_key(design, x, y, self.ranges))
+        return self._maps.get(key, lambda: exact_map(design, x, y, self.wb, self.ranges))
+
+    def hard_band(self, design: Design | None = None, x: str | None = None,
+                  y: str | None = None) -> HardBand:
+        """The surrogate's P(hard) over the same map (coarser; where it was trained)."""
+        design, x, y = self._current(design), x or self.x, y or self.y
+        key = ("hard", id(self.wb), *map_key(design, x, y, self.ranges))
+        return self._maps.get(key, lambda: hard_band(design, x, y, self.wb,
+                                                     self.limits.p_hard_max, self.ranges))
+
+    def map_cached(self, design: Design | None = None, x: str | None = None,
+                   y: str | None = None) -> tuple[bool, bool]:
+        """Whether the exact map and the P(hard) band of these axes are already computed."""
+        design, x, y = self._current(design), x or self.x, y or self.y
+        key = map_key(design, x, y, self.ranges)
+        return (self._maps.peek(("exact", *key)) is not None,
+                self._maps.peek(("hard", id(self.wb), *key)) is not None)
+
+    def pq(self, design: Design | None = None) -> pd.DataFrame:
+        """The p-Q characteristic of the design and the saved ones (exact equilibrium)."""
+        saved = {slot: s.design for slot, s in self.saved.items()}
+        return pq_data(self._current(design), saved, self.limits)
+
+    def verify(self, design: Design | None = None) -> Verification:
+        """The physics over the envelope (seconds; the page runs it in the background)."""
+        design = self._current(design)
+        pred = self.predictions(design)
+        return self._verified.get(design, lambda: verify(design, pred))
+
+    def verification(self, design: Design | None = None) -> Verification | None:
+        """The verification of the design if it has run (None otherwise)."""
+        return self._verified.peek(self._current(design))
+
+    # ---- saved designs -------------------------------------------------------------------
+    def save(self, slot: str) -> Saved:
+        if slot not in SLOTS:
+            raise ExplorerError(f"slot {slot!r}: choose one of {list(SLOTS)}")
+        saved = Saved(slot, self.design, self.predictions(), self.verification())
+        self.saved[slot] = saved
+        return saved
+
+    def comparison(self) -> pd.DataFrame:
+        """The saved designs side by side: a column per slot; rows: what differs from the
+        nominal, the predicted figures (as the page shows them), in domain, the verdict."""
+        if not self.saved:
+            return pd.DataFrame()
+        cols = {}
+        for slot, s in sorted(self.saved.items()):
+            changes = s.design.changes()
+            col = {"design": ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                                       for k, v in changes.items()) or "nominal"}
+            for key in COMPARED:
+                if key in s.predictions.rows.index:
+                    col[s.predictions.rows.loc[key, "quantity"]] = s.predictions.text(key)
+            col["in the trained space"] = "yes" if s.predictions.in_domain else "no"
+            v = s.verification or self.verification(s.design)
+            col["verdict (physics)"] = v.verdict if v else "not verified"
+            cols[slot] = col
+        return pd.DataFrame(cols).fillna("n/a")
+
+    # ---- design files --------------------------------------------------------------------
+    def design_file(self, design: Design | None = None) -> bytes:
+        """The design as TOML (exactly `Design.to_toml`)."""
+        with tempfile.TemporaryDirectory() as tmp:
+            path = self._current(design).to_toml(Path(tmp) / "design.toml",
+                                                   note=f"saved by poppet explore "
+                                                   f"({self.model_label})")
+            return path.read_bytes()
+
+    def load_design_file(self, data: bytes, filename: str = "design.toml") -> Design:
+        """Read an uploaded design file (what `Design.to_toml` writes) and make it current;
+        an ExplorerError naming the file and what is wrong otherwise."""
+        name = Path(str(filename or "design.toml")).name
+        if not data:
+            raise ExplorerError(f"design file {name} is empty")
+        if len(data) > MAX_FILE_BYTES:
+            raise ExplorerError(f"design file {name} is {len(data)} bytes: a design file is "
+                                "a few lines of TOML")
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / name
+            path.write_bytes(data)
+            try:
+                design = Design.from_toml(path)
+            except WorkbenchError as exc:
+                raise ExplorerError(str(exc).replace(str(path), name)
+                                    .replace(str(Path(tmp)), "")) from None
+        return self.set_design(design)

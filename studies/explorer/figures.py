@@ -1,0 +1,241 @@
+"""The explorer's Bokeh figures, each built once and updated in place from the view-model's
+data (only the data sources change, so a page update is a few kilobytes): the stability map,
+the predicted 1/3-octave spectrum with 5-95 % bars, and the pressure-flow characteristic."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from bokeh.models import (
+    ColorBar,
+    ColumnDataSource,
+    HoverTool,
+    Legend,
+    LegendItem,
+    LinearColorMapper,
+    Range1d,
+)
+from bokeh.palettes import Category10, RdBu11, interp_palette
+from bokeh.plotting import figure
+
+from studies.explorer.predictions import Limits, Predictions
+from studies.explorer.views import HardBand, MapData
+
+SLOT_COLORS = {"A": Category10[10][1], "B": Category10[10][2], "C": Category10[10][4]}
+TEMP_COLORS = Category10[10][:3] + Category10[10][5:]
+HARD_COLOR = "#ff8c00"
+MARGIN_PALETTE = interp_palette(tuple(reversed(RdBu11)), 255)  # red: unstable, blue: stable
+
+
+def _image(xs: np.ndarray, ys: np.ndarray, z: np.ndarray) -> dict:
+    """An image glyph's data: z over cell-centred xs (columns) and ys (rows)."""
+    dx = (xs[-1] - xs[0]) / max(len(xs) - 1, 1)
+    dy = (ys[-1] - ys[0]) / max(len(ys) - 1, 1)
+    return {"image": [z], "x": [xs[0] - dx / 2], "y": [ys[0] - dy / 2],
+            "dw": [xs[-1] - xs[0] + dx], "dh": [ys[-1] - ys[0] + dy]}
+
+
+def _cells(xs: np.ndarray, ys: np.ndarray, mask: np.ndarray) -> dict:
+    """The grid cells (quads) where mask (rows: ys, columns: xs) is True."""
+    dx = (xs[-1] - xs[0]) / max(len(xs) - 1, 1)
+    dy = (ys[-1] - ys[0]) / max(len(ys) - 1, 1)
+    j, i = np.nonzero(mask)
+    return {"left": xs[i] - dx / 2, "right": xs[i] + dx / 2, "bottom": ys[j] - dy / 2,
+            "top": ys[j] + dy / 2}
+
+
+def _one_color(color: str) -> LinearColorMapper:
+    """Every finite value in `color`, NaN transparent (a region drawn as a mask)."""
+    return LinearColorMapper(palette=[color], low=0.0, high=2.0, nan_color=TRANSPARENT)
+
+
+TRANSPARENT = (0, 0, 0, 0.0)
+EMPTY_IMAGE = {"image": [], "x": [], "y": [], "dw": [], "dh": []}
+
+
+class MapFigure:
+    """The exact ROM's margin over two parameters (red: unstable, blue: stable, grey: on a
+    stop), the margin = 0 boundary, the P(hard) band in orange, the current design (x) and
+    the saved ones (A, B, C)."""
+
+    def __init__(self, width: int = 560, height: int = 430):
+        self.mapper = LinearColorMapper(palette=MARGIN_PALETTE, low=-0.3, high=0.3,
+                                        nan_color=TRANSPARENT)
+        f = figure(width=width, height=height, x_range=Range1d(0, 1), y_range=Range1d(0, 1),
+                   tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="below",
+                   title="stability margin (exact ROM)")
+        self.margin = ColumnDataSource(dict(EMPTY_IMAGE))
+        self.stop = ColumnDataSource(dict(EMPTY_IMAGE))
+        self.hard = ColumnDataSource({"left": [], "right": [], "bottom": [], "top": []})
+        self.boundary = ColumnDataSource({"x": [], "y": []})
+        self.point = ColumnDataSource({"x": [], "y": []})
+        self.saved = ColumnDataSource({"x": [], "y": [], "slot": [], "color": []})
+        img = f.image("image", "x", "y", "dw", "dh", source=self.margin,
+                      color_mapper=self.mapper)
+        stop = f.image("image", "x", "y", "dw", "dh", source=self.stop, alpha=0.9,
+                       color_mapper=_one_color("#bdbdbd"))
+        hard = f.quad("left", "right", "top", "bottom", source=self.hard, fill_alpha=0,
+                      line_alpha=0, hatch_pattern="/", hatch_color=HARD_COLOR,
+                      hatch_alpha=0.9, hatch_scale=8, hatch_weight=1.5)
+        edge = f.scatter("x", "y", source=self.boundary, size=3, color="black")
+        me = f.scatter("x", "y", source=self.point, marker="x", size=18, line_width=3,
+                       color="black")
+        f.text("x", "y", text="slot", source=self.saved, text_color="color",
+               text_font_style="bold", text_align="center", text_baseline="middle")
+        f.add_tools(HoverTool(renderers=[img], tooltips=[("margin", "@image{0.000}")]))
+        f.add_layout(ColorBar(color_mapper=self.mapper, title="margin", width=10), "right")
+        self.hard_item = LegendItem(label="P(hard) band", renderers=[hard])
+        f.add_layout(Legend(items=[LegendItem(label="margin = 0", renderers=[edge]),
+                                   LegendItem(label="on a stop", renderers=[stop]),
+                                   self.hard_item,
+                                   LegendItem(label="this design", renderers=[me])],
+                            location="top_right", label_text_font_size="8pt",
+                            background_fill_alpha=0.7), "center")
+        self.figure = f
+
+    def update(self, data: MapData, band: HardBand | None = None) -> None:
+        """A new map (new axes or base design): the images, boundary, ranges and labels."""
+        f = self.figure
+        finite = data.margin[np.isfinite(data.margin)]
+        lim = float(np.max(np.abs(finite))) if finite.size else 0.3
+        self.mapper.update(low=-max(lim, 1e-3), high=max(lim, 1e-3))
+        self.margin.data = _image(data.xs, data.ys, data.margin)
+        self.stop.data = _image(data.xs, data.ys, np.where(data.on_stop, 1.0, np.nan))
+        self.boundary.data = {"x": data.boundary["x_boundary"].to_numpy(float),
+                              "y": data.boundary["y"].to_numpy(float)}
+        img = self.margin.data
+        f.x_range.update(start=img["x"][0], end=img["x"][0] + img["dw"][0])
+        f.y_range.update(start=img["y"][0], end=img["y"][0] + img["dh"][0])
+        f.xaxis.axis_label, f.yaxis.axis_label = data.x, data.y
+        self.update_band(band)
+
+    def update_band(self, band: HardBand | None) -> None:
+        if band is None or band.hard is None:
+            self.hard.data = {"left": [], "right": [], "bottom": [], "top": []}
+            self.hard_item.label = {"value": "P(hard) band: none"}
+            return
+        self.hard.data = _cells(band.xs, band.ys, band.hard)
+        self.hard_item.label = {"value": f"P(hard) > {band.threshold:g} (surrogate)"}
+
+    def mark(self, x: float, y: float, saved: dict[str, tuple[float, float]]) -> None:
+        """The current design's marker and the saved designs' letters."""
+        self.point.data = {"x": [x], "y": [y]}
+        slots = sorted(saved)
+        self.saved.data = {"x": [saved[s][0] for s in slots], "y": [saved[s][1] for s in slots],
+                           "slot": slots, "color": [SLOT_COLORS.get(s, "black") for s in slots]}
+
+
+class SpectrumFigure:
+    """The predicted 1/3-octave spectrum (mean, 5-95 % bars) of the current design, the saved
+    designs' means, and the simulated bands once the design is verified."""
+
+    def __init__(self, width: int = 560, height: int = 330):
+        f = figure(width=width, height=height, x_axis_type="log", x_range=Range1d(20, 12500),
+                   y_range=Range1d(-25, 130), tools="pan,wheel_zoom,reset,save",
+                   title="predicted 1/3-octave spectrum of p3 (5-95 % bars)",
+                   toolbar_location="below",
+                   x_axis_label="band centre [Hz]", y_axis_label="level [dB(A)]")
+        f.varea(x=[178, 891], y1=[-30, -30], y2=[160, 160], fill_color="#eeeeee",
+                level="underlay")
+        self.current = ColumnDataSource({"f": [], "mean": [], "p05": [], "p95": []})
+        self.sim = ColumnDataSource({"f": [], "level": []})
+        self.slots = {s: ColumnDataSource({"f": [], "mean": []}) for s in SLOT_COLORS}
+        bars = f.segment("f", "p05", "f", "p95", source=self.current, line_width=6,
+                         color=Category10[10][0], alpha=0.35)
+        line = f.line("f", "mean", source=self.current, color=Category10[10][0], line_width=2)
+        f.scatter("f", "mean", source=self.current, color=Category10[10][0], size=5)
+        sim = f.line("f", "level", source=self.sim, color="black", line_dash="dashed",
+                     line_width=2)
+        self.slot_renderers = {s: f.line("f", "mean", source=src, color=SLOT_COLORS[s],
+                                         line_width=2, line_dash="dotdash")
+                               for s, src in self.slots.items()}
+        self.base_items = [LegendItem(label="this design", renderers=[line]),
+                           LegendItem(label="5-95 %", renderers=[bars])]
+        self.sim_item = LegendItem(label="simulated (verify)", renderers=[sim])
+        self.legend = Legend(items=list(self.base_items), location="top_right",
+                             label_text_font_size="8pt", background_fill_alpha=0.7)
+        f.add_layout(self.legend, "center")
+        self.figure = f
+
+    def update(self, pred: Predictions | None, saved: dict[str, Predictions],
+               simulated: pd.DataFrame | None = None) -> None:
+        s = pred.spectrum if pred is not None else None
+        self.current.data = ({"f": [], "mean": [], "p05": [], "p95": []} if s is None else
+                             {"f": s["freq_hz"].to_numpy(), "mean": s["mean"].to_numpy(),
+                              "p05": s["p05"].to_numpy(), "p95": s["p95"].to_numpy()})
+        items = list(self.base_items)
+        for slot, src in self.slots.items():
+            sp = saved[slot].spectrum if slot in saved else None
+            src.data = ({"f": [], "mean": []} if sp is None else
+                        {"f": sp["freq_hz"].to_numpy(), "mean": sp["mean"].to_numpy()})
+            if sp is not None:
+                items.append(LegendItem(label=f"saved {slot}",
+                                        renderers=[self.slot_renderers[slot]]))
+        self.sim.data = ({"f": [], "level": []} if simulated is None else
+                         {"f": simulated["freq_hz"].to_numpy(),
+                          "level": simulated["level_db"].to_numpy()})
+        if simulated is not None:
+            items.append(self.sim_item)
+        self.legend.items = items
+        self.figure.title.text = ("predicted 1/3-octave spectrum of p3 (5-95 % bars)"
+                                  if s is not None else "no predicted spectrum (the model has "
+                                  "no spectrum model)")
+
+
+class PQFigure:
+    """p_in over flow from the exact equilibrium, a line per envelope temperature for the
+    current design, the saved designs at the rated temperature, the regulation band of the
+    spec over the envelope's flows, crosses where the spool is on its stop."""
+
+    def __init__(self, limits: Limits, width: int = 560, height: int = 430):
+        f = figure(width=width, height=height, tools="pan,wheel_zoom,reset,save",
+                   toolbar_location="below", x_axis_label="flow [L/min]",
+                   y_axis_label="steady inlet pressure p_in [MPa]",
+                   title="pressure-flow characteristic (exact equilibrium)")
+        band = f.quad(left=[min(limits.env_flows)], right=[max(limits.env_flows)],
+                      bottom=[limits.p_in_lo_mpa], top=[limits.p_in_hi_mpa], color="#2ca02c",
+                      alpha=0.15, level="underlay")
+        self.temps = list(limits.env_temps)
+        self.lines = {t: ColumnDataSource({"q": [], "p": []}) for t in self.temps}
+        self.stops = ColumnDataSource({"q": [], "p": []})
+        self.slots = {s: ColumnDataSource({"q": [], "p": []}) for s in SLOT_COLORS}
+        self.rated = ColumnDataSource({"q": [], "p": []})
+        items = [LegendItem(label=f"regulation band {limits.p_in_lo_mpa:.2f}-"
+                            f"{limits.p_in_hi_mpa:.2f} MPa", renderers=[band])]
+        for j, t in enumerate(self.temps):
+            r = f.line("q", "p", source=self.lines[t], color=TEMP_COLORS[j % len(TEMP_COLORS)],
+                       line_width=2)
+            items.append(LegendItem(label=f"{t:g} degC", renderers=[r]))
+        stop = f.scatter("q", "p", source=self.stops, marker="x", size=8, color="black")
+        rated = f.scatter("q", "p", source=self.rated, marker="circle", size=9,
+                          fill_color="white", line_color="black", line_width=2)
+        self.slot_renderers = {s: f.line("q", "p", source=src, color=SLOT_COLORS[s],
+                                         line_dash="dotdash", line_width=2)
+                               for s, src in self.slots.items()}
+        self.base_items = items + [LegendItem(label="on the stroke limit", renderers=[stop]),
+                                   LegendItem(label="rated point", renderers=[rated])]
+        self.legend = Legend(items=list(self.base_items), location="top_left",
+                             label_text_font_size="8pt", background_fill_alpha=0.7)
+        f.add_layout(self.legend, "center")
+        self.limits = limits
+        self.figure = f
+
+    def update(self, curves: pd.DataFrame, rated_p_in: float | None = None) -> None:
+        cur = curves[curves["design"] == "current"]
+        for t, src in self.lines.items():
+            g = cur[cur["fluid_temp_c"] == t]
+            src.data = {"q": g["flow_lpm"].to_numpy(float), "p": g["p_in_mpa"].to_numpy(float)}
+        stop = cur[cur["on_stop"].astype(bool)]
+        self.stops.data = {"q": stop["flow_lpm"].to_numpy(float),
+                           "p": stop["p_in_mpa"].to_numpy(float)}
+        items = list(self.base_items)
+        for slot, src in self.slots.items():
+            g = curves[curves["design"] == slot]
+            src.data = {"q": g["flow_lpm"].to_numpy(float), "p": g["p_in_mpa"].to_numpy(float)}
+            if len(g):
+                items.append(LegendItem(label=f"saved {slot} at {self.limits.rated_temp_c:g} "
+                                        "degC", renderers=[self.slot_renderers[slot]]))
+        self.legend.items = items
+        self.rated.data = ({"q": [], "p": []} if rated_p_in is None or
+                           not np.isfinite(rated_p_in) else
+                           {"q": [self.limits.rated_flow_lpm], "p": [rated_p_in]})

@@ -1,0 +1,99 @@
+"""What the explorer needs of a trained model and of the artifacts folder: loading a model by
+name (a missing one is a message, not a traceback), its trained ranges and whether it has a
+spectrum model, and the one-click starting points (the nominal, the paper's designs, the
+latest search's recommendation)."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from rom import Design, Workbench
+from rom.artifacts import artifacts_dir
+from rom.errors import WorkbenchError
+from studies.explorer.params import ExplorerError
+
+log = logging.getLogger(__name__)
+
+PAPER_ORIFICES_MM = (1.8, 2.0, 2.2, 2.5)  # the paper's designs: the nominal with these
+
+
+def load_model(name: str, device: str = "cpu") -> Workbench:
+    """The champion of model `name` in $ARTIFACTS_DIR; an ExplorerError saying where it
+    looked and how to make one otherwise."""
+    name = str(name).strip()
+    if not name:
+        raise ExplorerError("give a model name (the registry's default is 'default')")
+    try:
+        return Workbench.load(name=name, device=device)
+    except WorkbenchError as exc:
+        raise ExplorerError(f"model {name!r} cannot be loaded: {exc}") from None
+    except (OSError, ValueError) as exc:  # a name that is not a folder name, a torn file
+        raise ExplorerError(f"model {name!r} cannot be loaded: {exc}") from None
+
+
+def trained_ranges(wb) -> dict[str, tuple[float, float]]:
+    """{parameter: (lo, hi)} the model was trained over ({} without a model)."""
+    if wb is None:
+        return {}
+    ranges = getattr(wb, "trained_ranges", None)
+    if ranges is None:
+        ranges = wb.surrogate.features.ranges
+    return {k: (float(lo), float(hi)) for k, (lo, hi) in dict(ranges).items()}
+
+
+def has_spectrum(wb) -> bool:
+    if wb is None:
+        return False
+    flag = getattr(wb, "has_spectrum", None)
+    if flag is not None:
+        return bool(flag)
+    return getattr(wb.surrogate, "spectrum", None) is not None
+
+
+def model_label(wb) -> str:
+    """'default 20261216T055424-dfda5b (ensemble, released inputs)'."""
+    if wb is None:
+        return "no model"
+    try:
+        kind = f"{wb.surrogate.kind}, {wb.surrogate.features.kind} inputs"
+    except AttributeError:
+        kind = str(getattr(wb, "kind", ""))
+    return f"{wb.name} {wb.version} ({kind})"
+
+
+def configured_ranges() -> dict[str, tuple[float, float]]:
+    """The configured design space (the slider ranges when there is no model)."""
+    try:
+        from data_gen import load_config
+
+        space = load_config().space.ranges
+        return {k: (float(r.lo), float(r.hi)) for k, r in space.items()}
+    except Exception as exc:  # the explorer still works on the physical ranges
+        log.warning("no configured design space (%s): every parameter gets a box", exc)
+        return {}
+
+
+def latest_recommendation() -> tuple[Path, Design] | None:
+    """The newest $ARTIFACTS_DIR/search/<study>/recommended.toml and its design (None when
+    there is no search, or its file does not load: that is logged)."""
+    files = sorted((artifacts_dir() / "search").glob("*/recommended.toml"),
+                   key=lambda p: p.stat().st_mtime, reverse=True)
+    for path in files:
+        try:
+            return path, Design.from_toml(path)
+        except WorkbenchError as exc:
+            log.warning("skipping %s: %s", path, exc)
+    return None
+
+
+def starting_points() -> dict[str, Design]:
+    """The one-click starting points, by label: the nominal, the paper's four orifice
+    diameters and, when a search has run, its recommendation ('latest search: <study>')."""
+    out = {"nominal": Design()}
+    for d in PAPER_ORIFICES_MM:
+        out[f"paper {d:g} mm"] = Design(orifice_diameter_mm=d)
+    latest = latest_recommendation()
+    if latest is not None:
+        out[f"latest search: {latest[0].parent.name}"] = latest[1]
+    return out

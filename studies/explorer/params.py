@@ -1,0 +1,107 @@
+"""The design parameters as the explorer shows them: a slider over the model's trained range
+for each parameter the model was trained on, a box for the others (held fixed in training:
+any other value there is an extrapolation), and the checks a typed value goes through."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from rom import Design
+from rom.design import FIELD_BY_NAME, FIELDS, OPTION_FIELDS
+from rom.errors import WorkbenchError
+
+
+class ExplorerError(WorkbenchError, ValueError):
+    """Bad input in the explorer (a value, a file, a model name): the message is shown on the
+    page as it is, so it names what was given and what is valid."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One design parameter of the page. lo/hi: the slider's range (the trained range, or the
+    configured design space without a model); `trained`: whether the model was trained over
+    it (False: a box, the model saw only its nominal value)."""
+
+    name: str
+    unit: str
+    description: str
+    lo: float
+    hi: float
+    step: float
+    trained: bool
+    integer: bool = False
+
+    def in_range(self, value: float) -> bool:
+        return self.lo <= value <= self.hi
+
+    def outside_text(self, value: float) -> str:
+        """'orifice_diameter_mm = 3.2 outside the trained [1, 3]'."""
+        what = "trained" if self.trained else "configured"
+        return f"{self.name} = {value:g} outside the {what} [{self.lo:g}, {self.hi:g}]"
+
+
+def nice_step(lo: float, hi: float, integer: bool = False) -> float:
+    """About a two-hundredth of the range, rounded to 1, 2 or 5 times a power of ten."""
+    if integer:
+        return 1.0
+    raw = (hi - lo) / 200 if hi > lo else 0.01
+    power = 10 ** math.floor(math.log10(raw))
+    for m in (1, 2, 5, 10):
+        if raw <= m * power:
+            return float(m * power)
+    return float(10 * power)
+
+
+def parameter_specs(trained: dict[str, tuple[float, float]],
+                    configured: dict[str, tuple[float, float]] | None = None
+                    ) -> list[ParamSpec]:
+    """A ParamSpec per numeric design parameter: sliders first (the trained ones, in the
+    design's order), then the boxes. `configured`: the design space to use for sliders when
+    there is no model (trained is empty)."""
+    ranges = trained or configured or {}
+    sliders, boxes = [], []
+    for f in FIELDS:
+        if f.name in ranges:
+            lo, hi = (float(v) for v in ranges[f.name])
+            sliders.append(ParamSpec(f.name, f.unit, f.description, lo, hi,
+                                     nice_step(lo, hi, f.integer), bool(trained), f.integer))
+        else:
+            nominal = float(f.default)
+            boxes.append(ParamSpec(f.name, f.unit, f.description, nominal, nominal,
+                                   nice_step(0, abs(nominal) * 2 or 1, f.integer), False,
+                                   f.integer))
+    return sliders + boxes
+
+
+def option_choices() -> dict[str, tuple[str, ...]]:
+    """The non-numeric design fields (fluid, flow-force model) and their allowed values."""
+    return {k: tuple(allowed) for k, (_, allowed) in OPTION_FIELDS.items()}
+
+
+def valid_range_text(name: str) -> str:
+    return FIELD_BY_NAME[name].range_text() if name in FIELD_BY_NAME else ""
+
+
+def with_value(design: Design, name: str, value) -> Design:
+    """`design` with one parameter changed, validated; an ExplorerError naming the parameter,
+    the value and the valid range otherwise (a value the model was not trained on is valid:
+    it is flagged, not refused)."""
+    if name not in FIELD_BY_NAME and name not in OPTION_FIELDS:
+        raise ExplorerError(f"unknown design parameter {name!r}")
+    if name in FIELD_BY_NAME:
+        spec = FIELD_BY_NAME[name]
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ExplorerError(f"{name}: {value!r} is not a number; valid range "
+                                f"{spec.range_text()}") from None
+        if spec.integer:
+            if value != round(value):
+                raise ExplorerError(f"{name} = {value:g} must be an integer; valid range "
+                                    f"{spec.range_text()}")
+            value = int(round(value))
+    try:
+        return design.replace(**{name: value})
+    except WorkbenchError as exc:  # InvalidDesignError: names the field, value and range
+        raise ExplorerError(str(exc)) from None

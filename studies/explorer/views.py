@@ -1,0 +1,130 @@
+"""The explorer's two maps of the design: the stability map of any two parameters (the exact
+ROM's margin, the on-stop region, the margin = 0 boundary, and the band where the surrogate
+predicts hard excitation, where it was trained) and the pressure-flow characteristic of the
+exact equilibrium against the spec's regulation band."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from rom import Design
+from studies.analyses import stability_map
+from studies.explorer.model import trained_ranges
+from studies.explorer.predictions import Limits, outside_domain
+from studies.spec.datasheet import pq_curves
+
+MAP_GRID = 41  # exact ROM points a side (about 0.2 s)
+HARD_GRID = 17  # surrogate points a side for the P(hard) band (about 0.5 s)
+
+
+@dataclass(frozen=True)
+class MapData:
+    """The exact ROM's margin over x (columns) and y (rows) around a base design; NaN where the
+    spool sits on a stop (on_stop), whose least-damped mode is the contact's."""
+
+    x: str
+    y: str
+    xs: np.ndarray
+    ys: np.ndarray
+    margin: np.ndarray
+    on_stop: np.ndarray
+    boundary: pd.DataFrame
+    stable_fraction: float
+
+
+@dataclass(frozen=True)
+class HardBand:
+    """The surrogate's P(hard) on a coarse grid over the same axes (NaN where it was not
+    trained), and the threshold of the spec; `note` says why there is none."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    p_hard: np.ndarray | None
+    threshold: float
+    note: str = ""
+
+    @property
+    def hard(self) -> np.ndarray | None:
+        """True where P(hard) exceeds the threshold."""
+        if self.p_hard is None:
+            return None
+        with np.errstate(invalid="ignore"):
+            return self.p_hard > self.threshold
+
+
+def axis_range(name: str, design: Design, ranges: dict[str, tuple[float, float]]
+               ) -> tuple[float, float] | None:
+    """The map's range of `name`: the trained (or configured) range, widened to hold the
+    design's own value so that its marker is on the map; None to let the analysis choose."""
+    if name not in ranges:
+        return None
+    lo, hi = ranges[name]
+    v = float(getattr(design, name))
+    return min(lo, v), max(hi, v)
+
+
+def map_key(design: Design, x: str, y: str, ranges) -> tuple:
+    """What a map depends on: the axes, their ranges and every other parameter (moving the
+    design along x or y only moves its marker)."""
+    nominal = Design()
+    base = design.replace(**{x: getattr(nominal, x), y: getattr(nominal, y)})
+    return x, y, axis_range(x, design, ranges), axis_range(y, design, ranges), base
+
+
+def exact_map(design: Design, x: str, y: str, wb=None, ranges=None,
+              grid: int = MAP_GRID) -> MapData:
+    """The exact ROM's stability map of x and y with every other parameter at `design`."""
+    ranges = ranges if ranges is not None else trained_ranges(wb)
+    r = stability_map(x, y, design, source="rom", grid=grid, wb=wb, write=False,
+                      x_range=axis_range(x, design, ranges),
+                      y_range=axis_range(y, design, ranges))
+    t = r.table
+    xs, ys = np.unique(t[x].to_numpy(float)), np.unique(t[y].to_numpy(float))
+    shape = (len(ys), len(xs))
+    stop = t["on_stop"].to_numpy(bool).reshape(shape)
+    margin = np.where(stop, np.nan, t["stability_margin"].to_numpy(float).reshape(shape))
+    return MapData(x, y, xs, ys, margin, stop, r.extra["boundary"],
+                   float(r.summary["stable_fraction"]))
+
+
+def hard_band(design: Design, x: str, y: str, wb, threshold: float, ranges=None,
+              grid: int = HARD_GRID) -> HardBand:
+    """P(hard) of the surrogate over the map, masked where the model was not trained (the
+    base design outside its space: no band at all)."""
+    empty = np.array([])
+    if wb is None:
+        return HardBand(empty, empty, None, threshold, "no model: no P(hard) band")
+    trained = trained_ranges(wb)
+    ranges = ranges if ranges is not None else trained
+    base_outside = [s for s in outside_domain(wb, design) if s.split(" ", 1)[0] not in (x, y)]
+    if base_outside:
+        return HardBand(empty, empty, None, threshold, "no P(hard) band: the surrogate was "
+                        "not trained here (" + "; ".join(base_outside) + ")")
+    r = stability_map(x, y, design, source="surrogate", grid=grid, wb=wb, write=False,
+                      x_range=axis_range(x, design, ranges),
+                      y_range=axis_range(y, design, ranges))
+    t = r.table
+    if "p_hard" not in t or not np.isfinite(t["p_hard"].to_numpy(float)).any():
+        return HardBand(empty, empty, None, threshold, "the model does not predict P(hard)")
+    xs, ys = np.unique(t[x].to_numpy(float)), np.unique(t[y].to_numpy(float))
+    p = t["p_hard"].to_numpy(float).reshape(len(ys), len(xs))
+    known = np.ones_like(p, dtype=bool)
+    for name, values, axis in ((x, xs, 1), (y, ys, 0)):
+        if name in trained:
+            lo, hi = trained[name]
+            inside = (values >= lo) & (values <= hi)
+            known &= inside[None, :] if axis == 1 else inside[:, None]
+    return HardBand(xs, ys, np.where(known, p, np.nan), threshold)
+
+
+def pq_data(design: Design, saved: dict[str, Design], limits: Limits) -> pd.DataFrame:
+    """The steady p_in over flow: the design at every envelope temperature ('current'), each
+    saved design at the rated temperature; columns design, flow_lpm, fluid_temp_c, p_in_mpa,
+    on_stop."""
+    parts = [pq_curves({"current": design}, limits.env_temps)]
+    if saved:
+        parts.append(pq_curves(dict(saved), [limits.rated_temp_c]))
+    return pd.concat(parts, ignore_index=True)
