@@ -112,6 +112,9 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
                                  f"duration_ms={duration_ms!r}")
     if not isinstance(ripple, bool):
         raise InvalidOptionError(f"ripple={ripple!r} must be True or False")
+    fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")
+    if solver_options is not None and not isinstance(solver_options, dict):
+        raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
     run_fn = integrator(method)
     if solver_options:
         import functools
@@ -120,11 +123,8 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
     batch = prepare(designs)
     n = len(batch.frame)
     q_b = batch.frame["flow_lpm"].to_numpy(float) if flow_to_lpm is None else \
-        np.broadcast_to(np.asarray(flow_to_lpm, dtype=float), (n,))
-    q_a = np.broadcast_to(np.asarray(flow_from_lpm, dtype=float), (n,))
-    for name, q in (("flow_from_lpm", q_a), ("flow_to_lpm", q_b)):
-        if not (np.isfinite(q).all() and (q >= 0).all()):
-            raise InvalidOptionError(f"{name}={q.tolist()!r} must be flows >= 0 L/min")
+        _flows("flow_to_lpm", flow_to_lpm, n)
+    q_a = _flows("flow_from_lpm", flow_from_lpm, n)
     figures = {c: np.full(n, np.nan) for c in (*TRANSIENT_COLUMNS, "p1_from_mpa",
                                                 "p1_to_mpa")}
     figures["settled"] = np.zeros(n, dtype=bool)
@@ -147,6 +147,18 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
         frame[c] = v
     frame["status"], frame["message"] = status, message
     return StepRun(frame, t, y_all)
+
+
+def _flows(name: str, value, n: int) -> np.ndarray:
+    """A flow [L/min] for every one of n designs: one real number in [0, 1000], or one per
+    design (a bool, a string or a complex number is refused, never converted)."""
+    many = isinstance(value, (list, tuple, np.ndarray, pd.Series)) and np.ndim(value) > 0
+    values = list(np.asarray(value, dtype=object).ravel()) if many else [value]
+    if many and len(values) not in (1, n):
+        raise InvalidOptionError(f"{name} has {len(values)} flows for {n} designs: give one "
+                                 "flow, or one per design")
+    q = np.array([number_option(name, v, 0, 1000, unit="L/min") for v in values], dtype=float)
+    return np.broadcast_to(q, (n,)).copy() if len(q) == 1 else q
 
 
 def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,

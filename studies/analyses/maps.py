@@ -26,7 +26,12 @@ SOURCES = ("rom", "surrogate", "physics")
 
 
 def _grid(grid) -> tuple[int, int]:
-    g = (grid, grid) if isinstance(grid, (int, np.integer)) else tuple(grid)
+    if isinstance(grid, (int, np.integer)) and not isinstance(grid, (bool, np.bool_)):
+        g = (grid, grid)
+    elif isinstance(grid, (tuple, list)):
+        g = tuple(grid)
+    else:
+        raise AnalysisError(f"grid={grid!r}: give an integer or (nx, ny) integers")
     if len(g) != 2 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool)
                               for v in g):
         raise AnalysisError(f"grid={grid!r}: give an integer or (nx, ny) integers")
