@@ -293,6 +293,9 @@ def test_the_page_object_shows_messages_not_tracebacks(ex):
     page.upload.filename = "bad.toml"
     page._on_upload(argparse.Namespace(new=b"[design"))
     assert "bad.toml: not valid TOML" in page.alert.object
+    page.x_select.value = "spring_rate_n_per_mm"  # the map's y: the axes swap
+    assert (ex.x, ex.y) == ("spring_rate_n_per_mm", "orifice_diameter_mm")
+    assert page.y_select.value == "orifice_diameter_mm"
     page.model_input.value = "no-such-model"
     page._on_model()
     assert "cannot be loaded" in page.alert.object and ex.wb is not None

@@ -28,6 +28,10 @@ BAND_DELAY_S = 0.4  # and the P(hard) band (seconds of surrogate work) this long
 FLAG_STYLE = {"background": "#fff3e0", "border-left": "3px solid #ff8c00"}
 
 
+def _reraise(exc: BaseException):
+    raise exc  # on the page's thread, where _guard turns it into the page's message
+
+
 class ParamControl:
     """One design parameter on the page: a slider over its trained range and a box beside it
     that takes any value (beyond the slider: flagged as extrapolated); a box alone for a
@@ -298,11 +302,7 @@ class ExplorerPage:
     def _map_failed(self, gen, future) -> None:
         exc = future.exception()
         if exc is not None and gen == self._map_gen:
-            self._post(self._raise, exc)
-
-    @staticmethod
-    def _raise(exc):
-        raise exc
+            self._post(_reraise, exc)
 
     def _show_map(self, gen, data, band, pending) -> None:
         if gen != self._map_gen:
@@ -364,7 +364,14 @@ class ExplorerPage:
     def _on_axes(self, event) -> None:
         if self._syncing:
             return
-        if self._guard(self.vm.set_axes, self.x_select.value, self.y_select.value):
+        x, y = self.x_select.value, self.y_select.value
+        if x == y:  # the other axis took the one chosen: swap them
+            other = self.y_select if event.obj is self.x_select else self.x_select
+            self._syncing = True
+            other.value = event.old
+            self._syncing = False
+            x, y = self.x_select.value, self.y_select.value
+        if self._guard(self.vm.set_axes, x, y):
             self._message("")
             self._mark()
             self._schedule_map()

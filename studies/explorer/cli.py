@@ -15,6 +15,8 @@ from rom.errors import WorkbenchError
 
 log = logging.getLogger(__name__)
 
+HELP = ("the design explorer: a local web app with live predictions, stability map, spectrum, "
+        "p-Q characteristic, physics verification and saved designs")
 EXAMPLES = """examples:
   poppet explore                              # the champion of model 'default', port 5006
   poppet explore --design artifacts/search/<study>/recommended.toml
@@ -73,8 +75,7 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="poppet explore", description=__doc__.split("\n")[0],
-                                     epilog=EXAMPLES,
+    parser = argparse.ArgumentParser(prog="poppet explore", description=HELP, epilog=EXAMPLES,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)
     args = parser.parse_args(argv)

@@ -44,13 +44,9 @@ def _cells(xs: np.ndarray, ys: np.ndarray, mask: np.ndarray) -> dict:
             "top": ys[j] + dy / 2}
 
 
-def _one_color(color: str) -> LinearColorMapper:
-    """Every finite value in `color`, NaN transparent (a region drawn as a mask)."""
-    return LinearColorMapper(palette=[color], low=0.0, high=2.0, nan_color=TRANSPARENT)
-
-
 TRANSPARENT = (0, 0, 0, 0.0)
 EMPTY_IMAGE = {"image": [], "x": [], "y": [], "dw": [], "dh": []}
+EMPTY_CELLS = {"left": [], "right": [], "bottom": [], "top": []}
 
 
 class MapFigure:
@@ -58,25 +54,25 @@ class MapFigure:
     stop), the margin = 0 boundary, the P(hard) band in orange, the current design (x) and
     the saved ones (A, B, C)."""
 
-    def __init__(self, width: int = 560, height: int = 430):
+    def __init__(self, width: int = 560, height: int = 460):
         self.mapper = LinearColorMapper(palette=MARGIN_PALETTE, low=-0.3, high=0.3,
                                         nan_color=TRANSPARENT)
         f = figure(width=width, height=height, x_range=Range1d(0, 1), y_range=Range1d(0, 1),
                    tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="below",
                    title="stability margin (exact ROM)")
         self.margin = ColumnDataSource(dict(EMPTY_IMAGE))
-        self.stop = ColumnDataSource(dict(EMPTY_IMAGE))
-        self.hard = ColumnDataSource({"left": [], "right": [], "bottom": [], "top": []})
+        self.stop = ColumnDataSource(dict(EMPTY_CELLS))
+        self.hard = ColumnDataSource(dict(EMPTY_CELLS))
         self.boundary = ColumnDataSource({"x": [], "y": []})
         self.point = ColumnDataSource({"x": [], "y": []})
         self.saved = ColumnDataSource({"x": [], "y": [], "slot": [], "color": []})
         img = f.image("image", "x", "y", "dw", "dh", source=self.margin,
                       color_mapper=self.mapper)
-        stop = f.image("image", "x", "y", "dw", "dh", source=self.stop, alpha=0.9,
-                       color_mapper=_one_color("#bdbdbd"))
+        stop = f.quad("left", "right", "top", "bottom", source=self.stop, fill_color="#bdbdbd",
+                      line_alpha=0)
         hard = f.quad("left", "right", "top", "bottom", source=self.hard, fill_alpha=0,
                       line_alpha=0, hatch_pattern="/", hatch_color=HARD_COLOR,
-                      hatch_alpha=0.9, hatch_scale=8, hatch_weight=1.5)
+                      hatch_alpha=0.8, hatch_scale=12, hatch_weight=1.2)
         edge = f.scatter("x", "y", source=self.boundary, size=3, color="black")
         me = f.scatter("x", "y", source=self.point, marker="x", size=18, line_width=3,
                        color="black")
@@ -89,18 +85,18 @@ class MapFigure:
                                    LegendItem(label="on a stop", renderers=[stop]),
                                    self.hard_item,
                                    LegendItem(label="this design", renderers=[me])],
-                            location="top_right", label_text_font_size="8pt",
-                            background_fill_alpha=0.7), "center")
+                            orientation="horizontal", label_text_font_size="8pt",
+                            spacing=8, padding=2, margin=2), "below")
         self.figure = f
 
     def update(self, data: MapData, band: HardBand | None = None) -> None:
         """A new map (new axes or base design): the images, boundary, ranges and labels."""
         f = self.figure
-        finite = data.margin[np.isfinite(data.margin)]
-        lim = float(np.max(np.abs(finite))) if finite.size else 0.3
+        finite = np.abs(data.margin[np.isfinite(data.margin)])
+        lim = float(np.percentile(finite, 95)) if finite.size else 0.3  # a few extremes aside
         self.mapper.update(low=-max(lim, 1e-3), high=max(lim, 1e-3))
         self.margin.data = _image(data.xs, data.ys, data.margin)
-        self.stop.data = _image(data.xs, data.ys, np.where(data.on_stop, 1.0, np.nan))
+        self.stop.data = _cells(data.xs, data.ys, data.on_stop)
         self.boundary.data = {"x": data.boundary["x_boundary"].to_numpy(float),
                               "y": data.boundary["y"].to_numpy(float)}
         img = self.margin.data
@@ -111,7 +107,7 @@ class MapFigure:
 
     def update_band(self, band: HardBand | None) -> None:
         if band is None or band.hard is None:
-            self.hard.data = {"left": [], "right": [], "bottom": [], "top": []}
+            self.hard.data = dict(EMPTY_CELLS)
             self.hard_item.label = {"value": "P(hard) band: none"}
             return
         self.hard.data = _cells(band.xs, band.ys, band.hard)
