@@ -102,7 +102,7 @@ def test_without_a_model_the_page_still_has_the_exact_figures(trained, monkeypat
         evaluate(Design(), simulate=False)["stability_margin"].iloc[0])
     assert pred.spectrum is None and "no model" in pred.notes[0] and not pred.learned
     assert ex.hard_band().p_hard is None
-    assert ex.exact_map().margin.shape == (41, 41)  # on the configured design space
+    assert ex.margin_map().margin.shape == (41, 41)  # on the configured design space
     with pytest.raises(ExplorerError, match="cannot be loaded"):
         ex.load_model("still-none")
     ex.load_model("default")
@@ -110,7 +110,7 @@ def test_without_a_model_the_page_still_has_the_exact_figures(trained, monkeypat
 
 
 def test_the_map_is_the_exact_rom_and_moving_along_an_axis_keeps_it(ex, wb):
-    m = ex.exact_map()
+    m = ex.margin_map()
     ref = stability_map("orifice_diameter_mm", "spring_rate_n_per_mm", Design(),
                         source="rom", grid=41, wb=wb, write=False).table
     assert m.margin.shape == (41, 41) and (m.xs[0], m.xs[-1]) == (1.0, 3.0)
@@ -120,17 +120,34 @@ def test_the_map_is_the_exact_rom_and_moving_along_an_axis_keeps_it(ex, wb):
     assert len(m.boundary) > 0
     ex.set_value("orifice_diameter_mm", 2.4)  # along x: only the marker moves
     assert ex.map_cached() == (True, False)
-    assert ex.exact_map() is m
+    assert ex.margin_map() is m and m.source == "rom"
     ex.set_value("spool_mass_g", 9.0)  # another parameter: another map
     assert ex.map_cached() == (False, False)
     ex.set_value("orifice_diameter_mm", 3.4)  # beyond the range: the map widens to hold it
-    assert ex.exact_map().xs[-1] == pytest.approx(3.4)
+    assert ex.margin_map().xs[-1] == pytest.approx(3.4)
     with pytest.raises(ExplorerError, match="both 'spool_mass_g'"):
         ex.set_axes("spool_mass_g", "spool_mass_g")
     with pytest.raises(ExplorerError, match="has no range"):
         ex.set_axes("orifice_count", "spool_mass_g")
     ex.set_axes("flow_lpm", "spool_mass_g")
-    assert (ex.exact_map().x, ex.exact_map().y) == ("flow_lpm", "spool_mass_g")
+    assert (ex.margin_map().x, ex.margin_map().y) == ("flow_lpm", "spool_mass_g")
+
+
+def test_the_map_can_show_the_surrogates_margin_instead(ex, wb):
+    assert ex.margin_map().title == "stability margin (exact ROM)"
+    ex.set_map_source("surrogate")
+    m = ex.margin_map()
+    ref = stability_map("orifice_diameter_mm", "spring_rate_n_per_mm", Design(),
+                        source="surrogate", grid=25, wb=wb, write=False).table
+    stop = ref["on_stop"].to_numpy(bool)
+    assert m.source == "surrogate" and m.margin.shape == (25, 25)
+    assert np.allclose(m.margin.ravel()[~stop], ref["stability_margin"].to_numpy()[~stop])
+    assert m.title == "stability margin (surrogate mean)"
+    with pytest.raises(ExplorerError, match="choose one of"):
+        ex.set_map_source("physics")
+    assert Explorer(None).map_source == "rom"
+    with pytest.raises(ExplorerError, match="needs a model"):
+        Explorer(None).set_map_source("surrogate")
 
 
 def test_the_hard_band_is_the_surrogates_where_it_was_trained(ex, wb):
@@ -242,9 +259,9 @@ def test_starting_points_include_the_paper_and_the_latest_search(ex, tmp_path, m
 
 
 def test_figures_take_the_view_models_data(ex):
-    from studies.explorer.figures import MapFigure, PQFigure, SpectrumFigure
+    from studies.explorer.render import MapFigure, PQFigure, SpectrumFigure
 
-    m, band = ex.exact_map(), ex.hard_band()
+    m, band = ex.margin_map(), ex.hard_band()
     fig = MapFigure()
     fig.update(m, band)
     img = fig.margin.data
@@ -266,7 +283,7 @@ def test_figures_take_the_view_models_data(ex):
 
 
 def test_tables_are_escaped_and_keyed(ex):
-    from studies.explorer.tables import comparison_html, predictions_html
+    from studies.explorer.render import comparison_html, predictions_html
 
     html = predictions_html(ex.predictions())
     for key in ex.predictions().rows.index:

@@ -265,6 +265,10 @@ def test_switching_the_map_axes(ui):
     assert {"flow_lpm", "orifice_diameter_mm"} <= set(labels) and "spool_mass_g" not in labels
     assert ui.message() == ""
     ui.shot("map-flow-x-orifice")
+    ui.page.locator(".map-source select").first.select_option(label="surrogate mean")
+    ui.wait(lambda: "surrogate mean, 25 x 25" in ui.text(".map-note"), 30, "the learned map")
+    assert ui.vm.map_source == "surrogate"
+    ui.shot("map-surrogate")
 
 
 def test_verify_runs_in_the_background_and_shows_the_verdict(ui):

@@ -15,77 +15,28 @@ from functools import partial
 import panel as pn
 
 from rom.errors import WorkbenchError
+from studies.explorer.controls import ParamControl
 from studies.explorer.explorer import SLOTS, Explorer
-from studies.explorer.figures import MapFigure, PQFigure, SpectrumFigure
 from studies.explorer.params import ExplorerError, option_choices
-from studies.explorer.tables import comparison_html, predictions_html, verification_html
+from studies.explorer.render import (
+    MapFigure,
+    PQFigure,
+    SpectrumFigure,
+    comparison_html,
+    predictions_html,
+    verification_html,
+)
+from studies.explorer.views import MAP_SOURCES
 
 log = logging.getLogger(__name__)
 MAPS = ThreadPoolExecutor(1, thread_name_prefix="explorer-map")
 PHYSICS = ThreadPoolExecutor(1, thread_name_prefix="explorer-physics")
 MAP_DELAY_S = 0.15  # a new map waits this long for the slider to settle
 BAND_DELAY_S = 0.4  # and the P(hard) band (seconds of surrogate work) this long after it
-FLAG_STYLE = {"background": "#fff3e0", "border-left": "3px solid #ff8c00"}
 
 
 def _reraise(exc: BaseException):
     raise exc  # on the page's thread, where _guard turns it into the page's message
-
-
-class ParamControl:
-    """One design parameter on the page: a slider over its trained range and a box beside it
-    that takes any value (beyond the slider: flagged as extrapolated); a box alone for a
-    parameter held fixed in training, a choice for an option. `on_change(name, value)`."""
-
-    def __init__(self, name: str, value, on_change, spec=None, choices=None):
-        self.name, self.spec, self.on_change = name, spec, on_change
-        self._syncing = False
-        self.slider = None
-        css = ["param", f"param-{name}"]
-        if choices is not None:
-            self.box = pn.widgets.Select(label=name, options=list(choices), value=value,
-                                         width=320)
-        elif spec.lo < spec.hi:
-            kind = pn.widgets.IntSlider if spec.integer else pn.widgets.FloatSlider
-            step = 1 if spec.integer else spec.step
-            self.slider = kind(label=name, start=spec.lo, end=spec.hi, step=step,
-                               value=self._clip(value), show_value=False, width=215,
-                               margin=(2, 5))
-            self.slider.param.watch(self._changed, "value")
-            box = pn.widgets.IntInput if spec.integer else pn.widgets.FloatInput
-            self.box = box(value=value, step=step, width=95, margin=(12, 5, 2, 5))
-        else:
-            box = pn.widgets.IntInput if spec.integer else pn.widgets.FloatInput
-            self.box = box(label=name, value=value, width=320,
-                           step=int(spec.step) if spec.integer else spec.step)
-        self.box.param.watch(self._changed, "value")
-        self.layout = (pn.Row(self.slider, self.box, css_classes=css, margin=0)
-                       if self.slider is not None else pn.Row(self.box, css_classes=css,
-                                                              margin=0))
-
-    def _clip(self, value):
-        return min(max(value, self.spec.lo), self.spec.hi)
-
-    def _changed(self, event) -> None:
-        if not self._syncing and event.new is not None:
-            self.on_change(self.name, event.new)
-
-    def show(self, value) -> None:
-        """Show `value` without calling back (the slider at its nearest end beyond its range)."""
-        self._syncing = True
-        try:
-            self.box.value = value
-            if self.slider is not None:
-                self.slider.value = self._clip(value)
-        finally:
-            self._syncing = False
-
-    def flag(self, outside: bool) -> None:
-        label = f"{self.name} (extrapolated)" if outside else self.name
-        first = self.slider if self.slider is not None else self.box
-        if first.label != label:
-            first.label = label
-            self.layout.styles = FLAG_STYLE if outside else {}
 
 
 class ExplorerPage:
@@ -116,10 +67,14 @@ class ExplorerPage:
         self.sliders = pn.Column(css_classes=["sliders"])
         self.fixed = pn.Card(title="held fixed in training (a change extrapolates)",
                              collapsed=True, width=330)
-        self.x_select = pn.widgets.Select(label="map x", width=230, css_classes=["map-x"])
-        self.y_select = pn.widgets.Select(label="map y", width=230, css_classes=["map-y"])
+        self.x_select = pn.widgets.Select(label="map x", width=200, css_classes=["map-x"])
+        self.y_select = pn.widgets.Select(label="map y", width=200, css_classes=["map-y"])
         self.x_select.param.watch(self._on_axes, "value")
         self.y_select.param.watch(self._on_axes, "value")
+        self.source_select = pn.widgets.Select(
+            label="map from", width=150, css_classes=["map-source"], value="rom",
+            options={title: key for key, (title, _) in MAP_SOURCES.items()})
+        self.source_select.param.watch(self._on_source, "value")
         self.map = MapFigure()
         self.spectrum = SpectrumFigure()
         self.pq = PQFigure(vm.limits)
@@ -160,7 +115,7 @@ class ExplorerPage:
             self.alert,
             pn.Row(pn.Column(pn.pane.Markdown("### Predictions", margin=(0, 10)),
                              self.pred_pane), pn.pane.Bokeh(self.spectrum.figure)),
-            pn.Row(pn.Column(pn.Row(self.x_select, self.y_select),
+            pn.Row(pn.Column(pn.Row(self.x_select, self.y_select, self.source_select),
                              pn.pane.Bokeh(self.map.figure), self.map_note),
                    pn.pane.Bokeh(self.pq.figure)),
             pn.pane.Markdown("### Verify with physics", margin=(0, 10)),
@@ -287,7 +242,7 @@ class ExplorerPage:
                 time.sleep(MAP_DELAY_S)
             if gen != self._map_gen:
                 return
-            data = self.vm.exact_map(design, x, y)
+            data = self.vm.margin_map(design, x, y)
             if not cached[1]:
                 self._post(self._show_map, gen, data, None, True)
                 time.sleep(BAND_DELAY_S)
@@ -311,8 +266,8 @@ class ExplorerPage:
             self.map.update(data, band)
             self._mark()
             note = (f"x: {data.x}, y: {data.y}; {data.stable_fraction:.0%} of the off-stop "
-                    f"points linearly stable (exact ROM, {len(data.xs)} x {len(data.ys)} "
-                    "points)")
+                    f"points linearly stable ({MAP_SOURCES[data.source][0]}, {len(data.xs)} "
+                    f"x {len(data.ys)} points)")
             if pending:
                 note += "; the P(hard) band follows"
             elif band is not None and band.note:
@@ -375,6 +330,16 @@ class ExplorerPage:
             self._message("")
             self._mark()
             self._schedule_map()
+
+    def _on_source(self, event) -> None:
+        if self._syncing:
+            return
+        if self._guard(self.vm.set_map_source, event.new):
+            self._schedule_map()
+        else:
+            self._syncing = True
+            self.source_select.value = self.vm.map_source
+            self._syncing = False
 
     def _on_verify(self, event=None) -> None:
         if self._verifying:

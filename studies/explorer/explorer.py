@@ -6,7 +6,8 @@ page shows. No browser, no Panel: tests drive it directly.
     ex = Explorer("default")                       # or Explorer(wb), Explorer(None)
     ex.set_value("orifice_diameter_mm", 2.2)       # validated; outside the trained range: flagged
     ex.predictions().rows                          # margin +- std, P(stable), P(hard), noise...
-    ex.set_axes("orifice_diameter_mm", "spool_mass_g"); ex.exact_map(); ex.hard_band()
+    ex.set_axes("orifice_diameter_mm", "spool_mass_g"); ex.margin_map(); ex.hard_band()
+    ex.set_map_source("surrogate")                 # the learned margin instead of the exact
     ex.verify()                                    # the physics over the envelope (seconds)
     ex.save("A"); ex.comparison()
     ex.load_design_file(data, "recommended.toml"); ex.design_file()
@@ -29,7 +30,15 @@ from studies.explorer import model as models
 from studies.explorer.params import ExplorerError, ParamSpec, parameter_specs, with_value
 from studies.explorer.predictions import Predictions, predict, spec_limits
 from studies.explorer.verify import Verification, verify
-from studies.explorer.views import HardBand, MapData, exact_map, hard_band, map_key, pq_data
+from studies.explorer.views import (
+    MAP_SOURCES,
+    HardBand,
+    MapData,
+    hard_band,
+    map_key,
+    margin_map,
+    pq_data,
+)
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +103,7 @@ class Explorer:
         self.limits = spec_limits()
         self.design = design if design is not None else Design()
         self.saved: dict[str, Saved] = {}
+        self.map_source = "rom"
         self._predictions = _Cache(64)
         self._maps = _Cache(16)
         self._verified = _Cache(16)
@@ -174,13 +184,23 @@ class Explorer:
             raise ExplorerError(f"the map's x and y are both {x!r}: choose two parameters")
         self.x, self.y = x, y
 
-    def exact_map(self, design: Design | None = None, x: str | None = None,
-                  y: str | None = None) -> MapData:
-        """The exact ROM's stability map (cached: moving the design along x or y only moves
-        its marker)."""
+    def set_map_source(self, source: str) -> None:
+        """What the map shows: "rom" (the exact ROM's margin) or "surrogate" (its mean)."""
+        if source not in MAP_SOURCES:
+            raise ExplorerError(f"map source {source!r}: choose one of {list(MAP_SOURCES)}")
+        if source == "surrogate" and self.wb is None:
+            raise ExplorerError("the surrogate's map needs a model: load one first")
+        self.map_source = source
+
+    def margin_map(self, design: Design | None = None, x: str | None = None,
+                   y: str | None = None) -> MapData:
+        """The stability map of the current source (cached: moving the design along x or y
+        only moves its marker)."""
         design, x, y = self._current(design), x or self.x, y or self.y
-        key = ("exact", *map_key(design, x, y, self.ranges))
-        return self._maps.get(key, lambda: exact_map(design, x, y, self.wb, self.ranges))
+        source = self.map_source
+        key = (source, id(self.wb), *map_key(design, x, y, self.ranges))
+        return self._maps.get(key, lambda: margin_map(design, x, y, self.wb, self.ranges,
+                                                      source))
 
     def hard_band(self, design: Design | None = None, x: str | None = None,
                   y: str | None = None) -> HardBand:
@@ -192,11 +212,11 @@ class Explorer:
 
     def map_cached(self, design: Design | None = None, x: str | None = None,
                    y: str | None = None) -> tuple[bool, bool]:
-        """Whether the exact map and the P(hard) band of these axes are already computed."""
+        """Whether the map and the P(hard) band of these axes are already computed."""
         design, x, y = self._current(design), x or self.x, y or self.y
-        key = map_key(design, x, y, self.ranges)
-        return (self._maps.peek(("exact", *key)) is not None,
-                self._maps.peek(("hard", id(self.wb), *key)) is not None)
+        key = (id(self.wb), *map_key(design, x, y, self.ranges))
+        return (self._maps.peek((self.map_source, *key)) is not None,
+                self._maps.peek(("hard", *key)) is not None)
 
     def pq(self, design: Design | None = None) -> pd.DataFrame:
         """The p-Q characteristic of the design and the saved ones (exact equilibrium)."""

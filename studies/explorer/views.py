@@ -16,14 +16,17 @@ from studies.explorer.model import trained_ranges
 from studies.explorer.predictions import Limits, outside_domain
 from studies.spec.datasheet import pq_curves
 
-MAP_GRID = 41  # exact ROM points a side (about 0.2 s)
+# what a map can show: its title and points a side (the exact ROM about 0.2 s for 41 x 41, the
+# surrogate about 1 s for 25 x 25 on two cores)
+MAP_SOURCES = {"rom": ("exact ROM", 41), "surrogate": ("surrogate mean", 25)}
 HARD_GRID = 17  # surrogate points a side for the P(hard) band (about 0.5 s)
 
 
 @dataclass(frozen=True)
 class MapData:
-    """The exact ROM's margin over x (columns) and y (rows) around a base design; NaN where the
-    spool sits on a stop (on_stop), whose least-damped mode is the contact's."""
+    """The margin (exact ROM, or the surrogate's mean) over x (columns) and y (rows) around a
+    base design; NaN where the spool sits on a stop (on_stop, from the exact equilibrium),
+    whose least-damped mode is the contact's."""
 
     x: str
     y: str
@@ -33,6 +36,11 @@ class MapData:
     on_stop: np.ndarray
     boundary: pd.DataFrame
     stable_fraction: float
+    source: str = "rom"
+
+    @property
+    def title(self) -> str:
+        return f"stability margin ({MAP_SOURCES[self.source][0]})"
 
 
 @dataclass(frozen=True)
@@ -74,12 +82,19 @@ def map_key(design: Design, x: str, y: str, ranges) -> tuple:
     return x, y, axis_range(x, design, ranges), axis_range(y, design, ranges), base
 
 
-def exact_map(design: Design, x: str, y: str, wb=None, ranges=None,
-              grid: int = MAP_GRID) -> MapData:
-    """The exact ROM's stability map of x and y with every other parameter at `design`."""
+def margin_map(design: Design, x: str, y: str, wb=None, ranges=None, source: str = "rom",
+               grid: int | None = None) -> MapData:
+    """The stability map of x and y with every other parameter at `design`: the exact ROM's
+    margin (source "rom") or the surrogate's mean (source "surrogate", coarser)."""
+    from studies.explorer.params import ExplorerError
+
+    if source not in MAP_SOURCES:
+        raise ExplorerError(f"map source {source!r}: choose one of {list(MAP_SOURCES)}")
+    if source == "surrogate" and wb is None:
+        raise ExplorerError("the surrogate's map needs a model: load one, or map the exact ROM")
     ranges = ranges if ranges is not None else trained_ranges(wb)
-    r = stability_map(x, y, design, source="rom", grid=grid, wb=wb, write=False,
-                      x_range=axis_range(x, design, ranges),
+    r = stability_map(x, y, design, source=source, grid=grid or MAP_SOURCES[source][1], wb=wb,
+                      write=False, x_range=axis_range(x, design, ranges),
                       y_range=axis_range(y, design, ranges))
     t = r.table
     xs, ys = np.unique(t[x].to_numpy(float)), np.unique(t[y].to_numpy(float))
@@ -87,7 +102,7 @@ def exact_map(design: Design, x: str, y: str, wb=None, ranges=None,
     stop = t["on_stop"].to_numpy(bool).reshape(shape)
     margin = np.where(stop, np.nan, t["stability_margin"].to_numpy(float).reshape(shape))
     return MapData(x, y, xs, ys, margin, stop, r.extra["boundary"],
-                   float(r.summary["stable_fraction"]))
+                   float(r.summary["stable_fraction"]), source)
 
 
 def hard_band(design: Design, x: str, y: str, wb, threshold: float, ranges=None,

@@ -1,8 +1,12 @@
-"""The explorer's Bokeh figures, each built once and updated in place from the view-model's
-data (only the data sources change, so a page update is a few kilobytes): the stability map,
-the predicted 1/3-octave spectrum with 5-95 % bars, and the pressure-flow characteristic."""
+"""How the page draws the view-model's data: the Bokeh figures, each built once and updated
+in place (only the data sources change, so a page update is a few kilobytes: the stability
+map, the predicted 1/3-octave spectrum with 5-95 % bars, the pressure-flow characteristic),
+and the tables as escaped HTML, a row per quantity with a data-key attribute (the live
+predictions, the verification beside them, the saved designs side by side)."""
 
 from __future__ import annotations
+
+from html import escape
 
 import numpy as np
 import pandas as pd
@@ -19,6 +23,7 @@ from bokeh.palettes import Category10, RdBu11, interp_palette
 from bokeh.plotting import figure
 
 from studies.explorer.predictions import Limits, Predictions
+from studies.explorer.verify import Verification
 from studies.explorer.views import HardBand, MapData
 
 SLOT_COLORS = {"A": Category10[10][1], "B": Category10[10][2], "C": Category10[10][4]}
@@ -50,9 +55,9 @@ EMPTY_CELLS = {"left": [], "right": [], "bottom": [], "top": []}
 
 
 class MapFigure:
-    """The exact ROM's margin over two parameters (red: unstable, blue: stable, grey: on a
-    stop), the margin = 0 boundary, the P(hard) band in orange, the current design (x) and
-    the saved ones (A, B, C)."""
+    """The margin (exact ROM or surrogate) over two parameters (red: unstable, blue: stable,
+    grey: on a stop), the margin = 0 boundary, the P(hard) band in orange, the current design
+    (x) and the saved ones (A, B, C)."""
 
     def __init__(self, width: int = 560, height: int = 460):
         self.mapper = LinearColorMapper(palette=MARGIN_PALETTE, low=-0.3, high=0.3,
@@ -103,12 +108,15 @@ class MapFigure:
         f.x_range.update(start=img["x"][0], end=img["x"][0] + img["dw"][0])
         f.y_range.update(start=img["y"][0], end=img["y"][0] + img["dh"][0])
         f.xaxis.axis_label, f.yaxis.axis_label = data.x, data.y
+        f.title.text = data.title
         self.update_band(band)
 
     def update_band(self, band: HardBand | None) -> None:
+        """The P(hard) band (None: still being computed)."""
         if band is None or band.hard is None:
             self.hard.data = dict(EMPTY_CELLS)
-            self.hard_item.label = {"value": "P(hard) band: none"}
+            self.hard_item.label = {"value": "P(hard) band: " + ("computing" if band is None
+                                                                 else "none")}
             return
         self.hard.data = _cells(band.xs, band.ys, band.hard)
         self.hard_item.label = {"value": f"P(hard) > {band.threshold:g} (surrogate)"}
@@ -235,3 +243,84 @@ class PQFigure:
         self.rated.data = ({"q": [], "p": []} if rated_p_in is None or
                            not np.isfinite(rated_p_in) else
                            {"q": [self.limits.rated_flow_lpm], "p": [rated_p_in]})
+
+
+# ---- tables -----------------------------------------------------------------------------------
+
+STYLE = """<style>
+table.explorer {border-collapse: collapse; font-size: 13px; margin: 2px 0 6px 0;}
+table.explorer th, table.explorer td {border-bottom: 1px solid #ddd; padding: 3px 8px;
+  text-align: left; vertical-align: top;}
+table.explorer th {background: #f3f3f3;}
+table.explorer td.value {font-weight: 600; font-variant-numeric: tabular-nums;}
+table.explorer td.flag {color: #b35900;}
+.verdict-PASS {color: #1a7f37; font-weight: 700;}
+.verdict-FAIL {color: #c62828; font-weight: 700;}
+.stale {color: #777; font-style: italic;}
+</style>"""
+
+
+def _td(text, cls: str = "") -> str:
+    c = f' class="{cls}"' if cls else ""
+    return f"<td{c}>{escape(str(text))}</td>"
+
+
+def predictions_html(pred: Predictions) -> str:
+    """The live predictions: quantity, value, spread (+- std or 5-95 %), unit, where it comes
+    from, and a flag (e.g. above the spec's P(hard) threshold)."""
+    head = ("<tr><th>quantity</th><th>value</th><th>± std / 5-95 %</th><th>unit</th>"
+            "<th>from</th><th></th></tr>")
+    body = []
+    for key, r in pred.rows.iterrows():
+        body.append(f'<tr data-key="{escape(str(key))}">' + _td(r["quantity"], "quantity")
+                    + _td(r["value_text"], "value") + _td(r["spread_text"], "spread")
+                    + _td(r["unit"], "unit") + _td(r["source"], "source")
+                    + _td(r["flag"], "flag") + "</tr>")
+    notes = "".join(f"<p class='note'>{escape(n)}</p>" for n in pred.notes)
+    if not pred.learned:
+        domain = ""
+    elif pred.in_domain:
+        domain = "<p class='domain ok'>inside the trained design space</p>"
+    else:
+        domain = ("<p class='domain outside' style='color:#b35900'><b>extrapolation:</b> "
+                  + escape("; ".join(pred.outside)) + "</p>")
+    return (STYLE + f"<table class='explorer predictions'>{head}{''.join(body)}</table>"
+            + domain + notes)
+
+
+def frame_html(df: pd.DataFrame, cls: str, index: bool = True) -> str:
+    """A DataFrame of text as an escaped table; each row's data-key is its index."""
+    cols = ([df.index.name or ""] if index else []) + [str(c) for c in df.columns]
+    head = "<tr>" + "".join(f"<th>{escape(c)}</th>" for c in cols) + "</tr>"
+    body = []
+    for key, row in df.iterrows():
+        cells = (_td(key, "key") if index else "") + "".join(_td(v) for v in row.to_numpy())
+        body.append(f'<tr data-key="{escape(str(key))}">{cells}</tr>')
+    return f"<table class='explorer {cls}'>{head}{''.join(body)}</table>"
+
+
+def verification_html(v: Verification | None, current: bool, running: bool = False) -> str:
+    """The verdict, its failures, the predicted and simulated figures at the design's point
+    and the envelope figures; marked when it belongs to an earlier design."""
+    if v is None:
+        text = ("running the physics over the envelope..." if running else
+                "not verified yet: press the button to run the physics over the envelope")
+        return STYLE + f"<p class='verify-status'>{escape(text)}</p>"
+    stale = "" if current else ("<p class='stale'>for an earlier design (the design has "
+                                "changed since): press verify again</p>")
+    failures = "".join(f"<li>{escape(f)}</li>" for f in v.failures)
+    head = (f"<p class='verdict'>verdict: <span class='verdict-{escape(v.verdict)}'>"
+            f"{escape(v.verdict)}</span> over {v.points} envelope points "
+            f"({v.seconds:.1f} s)</p>")
+    point = frame_html(v.point.set_index("quantity"), "verify-point")
+    env = frame_html(v.envelope.set_index("figure"), "verify-envelope")
+    return (STYLE + stale + head + (f"<ul class='failures'>{failures}</ul>" if failures else "")
+            + "<p>at the design's own operating point:</p>" + point
+            + "<p>over the envelope:</p>" + env)
+
+
+def comparison_html(df: pd.DataFrame) -> str:
+    if df.empty:
+        return STYLE + "<p class='compare-status'>no saved designs: save the current one as A, " \
+                       "B or C</p>"
+    return STYLE + frame_html(df, "comparison")
