@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import difflib
 import math
-import numbers
 from typing import Any
 
 
@@ -42,19 +41,14 @@ def _show(value: Any) -> str:
 
 
 def _is_real(value: Any) -> bool:
-    """A real number: int, float, Fraction, Decimal, a numpy integer or float scalar or 0-d
-    array; never a bool, a complex of any kind (np.complex64 too: float() would drop its
-    imaginary part), a string, or an array of several values."""
-    if isinstance(value, bool) or type(value).__name__ in ("bool_", "bool"):
+    """A real number as Design takes one (rom.design.number_message): an int, a float, or a
+    numpy integer or float scalar; never a bool, a complex of any kind (np.complex64 too:
+    float() would drop its imaginary part), a string, an array, a Fraction or a Decimal."""
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
         return False
-    dtype = getattr(value, "dtype", None)
-    if dtype is not None:  # numpy scalars and arrays
-        return getattr(dtype, "kind", "") in "iuf" and getattr(value, "ndim", 0) == 0
-    if isinstance(value, numbers.Real):
-        return True
-    if isinstance(value, numbers.Complex) or isinstance(value, (str, bytes)):
-        return False
-    return isinstance(value, numbers.Number) and hasattr(value, "__float__")
+    return isinstance(value, (int, float, np.integer, np.floating))
 
 
 def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,

@@ -60,8 +60,8 @@ def _is_real_in(v, lo, hi, lo_open=False) -> bool:
     if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating, list, tuple,
                       dict)) or v is None:
         return False
-    if isinstance(v, np.ndarray) and v.ndim:
-        return False
+    if not isinstance(v, (int, float, np.integer, np.floating)):
+        return False  # the documented rule: int, float, a numpy integer or float scalar
     try:
         x = float(v)
     except (TypeError, ValueError, OverflowError):

@@ -6,6 +6,8 @@ import hashlib
 import json
 import shutil
 import time
+from decimal import Decimal
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -110,8 +112,9 @@ def test_simulate_takes_one_design_only():
 
 
 @pytest.mark.parametrize("value", [np.complex64(0.05), np.complex128(0.05), 0.05 + 0j,
-                                   np.array(0.05 + 1j), np.array([0.05]), np.bool_(True),
-                                   "0.05", [0.05], 10**400])
+                                   np.array(0.05 + 1j), np.array([0.05]), np.array(0.05),
+                                   np.bool_(True), "0.05", [0.05], 10**400,
+                                   Fraction(1, 20), Decimal("0.05")])
 def test_number_option_refuses_complex_bool_text_arrays(value):
     with pytest.raises(InvalidOptionError, match="t_end_s=.* must be a finite number"):
         number_option("t_end_s", value, 0.002, 10, unit="s")
@@ -119,6 +122,6 @@ def test_number_option_refuses_complex_bool_text_arrays(value):
         rom.evaluate(Design(), t_end_s=value)
 
 
-@pytest.mark.parametrize("value", [np.float32(0.05), np.int64(1), np.array(0.05), 0.05])
+@pytest.mark.parametrize("value", [np.float32(0.05), np.int64(1), np.float64(0.05), 0.05, 1])
 def test_number_option_takes_real_numbers_of_any_kind(value):
     assert number_option("t_end_s", value, 0.002, 10) == pytest.approx(float(value))

@@ -47,6 +47,9 @@ def _targets(wb, targets) -> list[str]:
     return targets
 
 
+MAX_N = 2**20  # base samples: beyond, hours of surrogate calls and tens of GB
+
+
 def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str = "sobol",
                 n: int = 512, seed: int = 0, name: str | None = None,
                 write: bool = True) -> AnalysisResult:
@@ -62,8 +65,9 @@ def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str 
 
     if method not in METHODS:
         raise AnalysisError(f"method={method!r} must be one of {list(METHODS)}")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 4:
-        raise AnalysisError(f"n={n!r} must be an integer of at least 4")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 4 <= n <= MAX_N:
+        raise AnalysisError(f"n={n!r} must be an integer of at least 4 and at most {MAX_N:,} "
+                            "(n (D + 2) surrogate calls)")
     if method == "sobol" and n & (n - 1):
         raise AnalysisError(f"n={n} must be a power of 2 for Sobol sampling (e.g. 256, 512)")
     targets = _targets(wb, targets)

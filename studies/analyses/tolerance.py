@@ -153,9 +153,11 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     table = tolerance_table(tolerances, cfg)
     n = s.tolerance_samples if n is None else n
     verify = s.verify_samples if verify is None else verify
-    for key, v, lo in (("n", n, 10), ("verify", verify, 0)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise AnalysisError(f"{key}={v!r} must be an integer of at least {lo}")
+    for key, v, lo, hi in (("n", n, 10, 10_000_000), ("verify", verify, 0, 100_000)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+            raise AnalysisError(f"{key}={v!r} must be an integer of at least {lo} and at most "
+                                f"{hi:,} (the bounds of [analyses] tolerance_samples and "
+                                "verify_samples)")
     if noise_limit_db is not None and not (isinstance(noise_limit_db, (int, float))
                                            and not isinstance(noise_limit_db, bool)
                                            and 0 < noise_limit_db < 200):
