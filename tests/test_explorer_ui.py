@@ -144,6 +144,12 @@ class UI:
                                   ".filter(m => m.axis_label !== undefined)"
                                   ".map(m => m.axis_label)")
 
+    def legend_labels(self) -> list[str]:
+        """The legend entries of every figure as BokehJS has them in the page."""
+        return self.page.evaluate("() => [...Bokeh.documents[0].all_models]"
+                                  ".filter(m => m.type === 'Legend')"
+                                  ".flatMap(m => m.items.map(i => i.label.value))")
+
     def handle(self, name: str):
         return self.page.locator(f".param-{name} .noUi-handle").first
 
@@ -305,8 +311,9 @@ def test_saving_two_designs_shows_the_comparison(ui, tmp_path):
 
     ui.page.locator(".save-A button").first.click()
     ui.wait(lambda: "A" in ui.vm.saved, 10, "slot A")
-    ui.type_value("orifice_diameter_mm", 2.5)
+    ui.page.get_by_role("button", name="paper 2.5 mm").click()  # a one-click start
     ui.wait_predictions_of(Design(orifice_diameter_mm=2.5))
+    assert float(ui.box("orifice_diameter_mm").input_value()) == 2.5
     ui.page.locator(".save-B button").first.click()
     ui.wait(lambda: "orifice_diameter_mm=2.5" in ui.text(".comparison"), 10, "column B")
     ex = Explorer(ui.wb)
@@ -319,6 +326,9 @@ def test_saving_two_designs_shows_the_comparison(ui, tmp_path):
         for cell in want[slot]:
             assert cell in text, f"{slot}: {cell!r} not in the comparison"
     assert want.loc["design", "A"] == "nominal"
+    # the spectra of both overlaid on the current one, and their p-Q curves
+    ui.wait(lambda: {"saved A", "saved B", "saved A at 40 degC", "saved B at 40 degC"}
+            <= set(ui.legend_labels()), 10, "the saved designs on the figures")
     ui.shot("compare-A-B")
     with ui.page.expect_download() as dl:
         ui.page.locator(".download button").first.click()
