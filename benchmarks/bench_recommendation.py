@@ -20,6 +20,7 @@ reference integrator (scipy LSODA), on a recommended design file (default: the n
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -69,7 +70,7 @@ def _reference(frame: pd.DataFrame) -> pd.DataFrame:
 def reference_parallel(frame: pd.DataFrame) -> pd.DataFrame:
     workers = max(1, min(os.cpu_count() or 1, len(frame)))
     parts = [frame.iloc[i::workers] for i in range(workers)]
-    with ProcessPoolExecutor(workers) as ex:
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as ex:
         return pd.concat(list(ex.map(_reference, parts))).sort_index()
 
 

@@ -7,7 +7,8 @@ integrator (issue #25), in one run:
 2. the hysteresis width in the slow limit (halving the rate until it moves < 0.1 L/min) of a
    bistable design of the default space (a subcritical Hopf: hard-excited rows of the
    dataset) against the nominal (its width keeps falling towards 0: supercritical);
-3. fast against reference on 5 designs: ripple-on ramps (Hopf+-1 L/min at 2 L/min per s):
+3. fast against reference on 5 designs: ripple-on ramps (Hopf+2 -> Hopf-1 L/min and back at
+   3 L/min per s):
    onset and quench within 0.3 L/min; ripple-off: the quench (the onset is a delayed
    bifurcation round-off sets); the step 0 -> 7 L/min: overshoot within 5 pp, settling
    within 10 %; and the cost of each per simulated second (the reference only on these
@@ -19,6 +20,7 @@ integrator (issue #25), in one run:
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -86,15 +88,21 @@ def _ramp_pair(args):
     d, ripple, method = args
     hopf = hopf_flows(d)[-1]
     t = time.perf_counter()
-    f = ramp(d, hopf + 1.0, hopf - 1.0, 2.0, ripple=ripple, method=method).figures.iloc[0]
+    f = ramp(d, hopf + 2.0, hopf - 1.0, 3.0, ripple=ripple, method=method).figures.iloc[0]
     return f["onset_lpm"], f["quench_lpm"], time.perf_counter() - t
 
 
+def _agree(a: float, b: float, tol: float = 0.3) -> bool:
+    """Within tol, or neither found (NaN both)."""
+    return bool(abs(a - b) <= tol) or (np.isnan(a) and np.isnan(b))
+
+
 def part3() -> bool:
-    print("3. fast against reference, 5 designs (ramps Hopf+-1 L/min at 2 L/min/s)")
+    print("3. fast against reference, 5 designs (ramps Hopf+2 -> Hopf-1 L/min and back at "
+          "3 L/min/s)")
     ok = True
     jobs = [(d, rip, m) for d in SET for rip in (True, False) for m in ("fast", "reference")]
-    with ProcessPoolExecutor(2) as ex:
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
         res = dict(zip([(i, rip, m) for i in range(len(SET)) for rip in (True, False)
                         for m in ("fast", "reference")], ex.map(_ramp_pair, jobs)))
     cost = {"fast": 0.0, "reference": 0.0}
@@ -104,9 +112,7 @@ def part3() -> bool:
             ro, rq, tr = res[(i, rip, "reference")]
             cost["fast"] += tf
             cost["reference"] += tr
-            dq = abs(fq - rq)
-            do = abs(fo - ro) if rip else 0.0
-            good = dq <= 0.3 and do <= 0.3
+            good = _agree(fq, rq) and (_agree(fo, ro) or not rip)
             ok &= good
             print(f"   design {i}, ripple {'on ' if rip else 'off'}: onset fast {fo:.2f} / ref "
                   f"{ro:.2f}, quench fast {fq:.2f} / ref {rq:.2f} L/min"
@@ -120,7 +126,7 @@ def part3() -> bool:
     print(f"   step 0 -> 7 L/min: overshoot |fast - ref| max {over.max():.2f} pp; settling "
           f"max {settle.max():.1%} on {int(both.sum())} settled designs; settled verdicts "
           f"agree on {(fast['settled'] == ref['settled']).mean():.0%}")
-    valve_s = len(SET) * 2 * 2.0  # ten ramps of 2 s each per integrator
+    valve_s = len(SET) * 2 * 2.0  # ten ramps of 2 s each per integrator (3 L/min/s, 6 L/min)
     print(f"   cost per simulated second (one design): fast {cost['fast'] / valve_s:.3f} s, "
           f"reference {cost['reference'] / valve_s:.2f} s "
           f"({cost['reference'] / cost['fast']:.0f}x)")

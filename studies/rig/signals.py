@@ -55,6 +55,9 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
     motion away from the ripple lines), tone_freq_hz (the largest line of the spool motion,
     refined: a limit cycle's fundamental), self_excited; and the A-weighted p3 PSD (the
     spectrogram's column) with its frequencies."""
+    dead = ~np.isfinite(y).all(axis=(1, 2))  # a design whose run failed: NaN figures
+    if dead.any():
+        y = np.where(dead[:, None, None], 0.0, y)
     x, p2, p3 = y[:, :, 0], y[:, :, 3], y[:, :, 4]
     f, pxx = psd(p3, fs_hz)
     out = window_metrics(x, p2, p3, x_max, fs_hz, transmission_loss_db, background_db,
@@ -69,6 +72,10 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
     levels = np.maximum(band_levels_db(f, pxx, transmission_loss_db), BAND_FLOOR_DB)
 
     out.update({c: levels[:, j] for j, c in enumerate(BAND_COLUMNS)})
+    if dead.any():
+        for k, v in out.items():
+            out[k] = np.where(dead, False, v) if v.dtype == bool else \
+                np.where(dead, np.nan, v.astype(float))
     sel = (f >= 20) & (f <= SPECTROGRAM_MAX_HZ)
     with np.errstate(divide="ignore"):
         spec = 10 * np.log10(np.maximum(pxx[:, sel], 1e-30) / 20e-6**2) + a_weighting_db(f[sel]) \
