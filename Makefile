@@ -20,7 +20,7 @@ MULTI ?=
 CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)')
 
 .DEFAULT_GOAL := help
-.PHONY: help setup dataset train search paper nightly bench test test-full lint all clean
+.PHONY: help setup dataset train search paper nightly bench test test-full browser lint all clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -56,13 +56,16 @@ bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
 	$(BIN)/poppet bench
 
 lint: $(STAMP)
-	$(BIN)/ruff check rom data_gen training poppet tests benchmarks
+	$(BIN)/ruff check rom data_gen training studies poppet tests benchmarks
 
-test: $(STAMP)  ## ruff + pytest (slow physics checks in their short form)
-	$(BIN)/ruff check rom data_gen training poppet tests benchmarks
+test: $(STAMP) browser  ## ruff + pytest (slow physics checks in their short form, the browser tests)
+	$(BIN)/ruff check rom data_gen training studies poppet tests benchmarks
 	$(BIN)/python -m pytest -q
 
-test-full: $(STAMP)  ## the slow physics checks in full
+browser:  ## Debian's chromium + chromium-driver for the explorer's UI tests (installed when missing)
+	@bash .ci/install-browser.sh
+
+test-full: $(STAMP) browser  ## the slow physics checks in full
 	$(BIN)/python -m pytest -q --full
 
 all: dataset train search  ## set-up, then dataset -> train -> search on the embedded defaults

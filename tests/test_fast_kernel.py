@@ -7,10 +7,10 @@ from test_model import STATES, VARIANTS
 
 from rom import Design
 from rom.batch import prepare
+from rom.physics.compiled.model import Q0, pack_params, vector_field_1
 from rom.physics.model import vector_field
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast, rest_state
-from rom.physics.compiled.model import Q0, pack_params, vector_field_1
 from rom.solvers.kernels.ros2 import GAMMA_ROS2
 
 

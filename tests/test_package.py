@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from rom.config import ConfigError, default_config_text, load_config, split_assignments
 from rom import Design, describe_outputs, equilibrium, linear_stability, simulate
+from rom.config import ConfigError, default_config_text, load_config, split_assignments
 from rom.console import Progress, text_table
 from rom.schema import OUTPUT_SCHEMA, outputs_markdown
 
