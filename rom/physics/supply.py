@@ -74,9 +74,11 @@ class FlowProfile:
         return np.array([np.interp(t, ti, qi) for ti, qi in zip(self.t, self.q)])
 
     def breakpoints(self, i: int, t0: float, t1: float) -> np.ndarray:
-        """Design i's breakpoint times strictly inside (t0, t1): where Q(t) has a kink."""
+        """Design i's breakpoint times inside (t0, t1), where Q(t) has a kink; one within
+        round-off of an end (a run cut at the kink) is the end itself."""
         b = np.unique(self.t[i])
-        return b[(b > t0) & (b < t1)]
+        eps = 1e-9 * max(1.0, abs(t0), abs(t1))
+        return b[(b > t0 + eps) & (b < t1 - eps)]
 
 
 def profile_for(p: ModelParams, profile: FlowProfile | None) -> FlowProfile:
