@@ -210,4 +210,6 @@ def test_coverage_of_the_90_intervals_over_20_seeds(full, kind):
                 lo, hi = res.interval(name, 0.90)
                 hits.append(lo <= value <= hi)
     coverage = float(np.mean(hits))
+    print(f"\n{kind}: the 90 % intervals hold the truth in {coverage:.1%} of {len(hits)} "
+          "(parameter, seed) pairs")
     assert 0.75 <= coverage <= 1.0, (coverage, len(hits))

@@ -45,7 +45,7 @@ MODEL_ERROR = {"p_in_mpa": 0.0005, "tone_freq_hz": 3.0, "spl_db": 0.5,
                **{b: 1.0 for b in LEVEL_OUTPUTS if b != "spl_db"}}
 DEFAULTS = dict(route="surrogate", method="fast", walkers=32, initial_runs=None,
                 round_runs=None, rounds=4, check_runs=100, max_steps=10_000, final_refits=1,
-                round_steps=1500,
+                round_steps=800,
                 outlier_fraction=0.05, regime_error=0.05, seed=0, time_limit_s=None)
 
 
