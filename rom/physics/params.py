@@ -74,6 +74,12 @@ class ModelParams:
         """The parameters of a subset of designs."""
         return ModelParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
+    @staticmethod
+    def concat(parts: list[ModelParams]) -> ModelParams:
+        """The designs of several batches as one batch (in order)."""
+        return ModelParams(**{f.name: np.concatenate([getattr(q, f.name) for q in parts])
+                              for f in fields(ModelParams)})
+
     def without_ripple(self) -> ModelParams:
         """The same designs with the supply ripple off (Qin = Q0): free runs, released runs."""
         return replace(self, eps=np.zeros(self.n))

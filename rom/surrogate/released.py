@@ -61,26 +61,41 @@ def released_features(p: ModelParams, lin: LinearBatch,
 
     names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
     out = {k: np.zeros(p.n) for k in names}
+    if not p.n:
+        return out
     near = lin.eq.converged & (lin.margin < RELEASED_BAND)
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
-    for ripple, suffix in ((False, "off"), (True, "on")):
-        band = np.flatnonzero(near & ((lin.margin > 0) | (ripple and spectral)))
+    # both runs in one call (one design each per thread: a single query's two runs in
+    # parallel); recording from the ripple-on run's start changes no sample of the other
+    bands = {ripple: np.flatnonzero(near & ((lin.margin > 0) | (ripple and spectral)))
+             for ripple in (False, True)}
+    if not sum(len(b) for b in bands.values()):
+        return out
+    parts = [(p.take(b).without_ripple() if not ripple else p.take(b), lin.eq.take(b))
+             for ripple, b in bands.items()]
+    pr = ModelParams.concat([q for q, _ in parts])
+    y0 = np.concatenate([released_state(q, e) for q, e in parts])
+    run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - 0.04)
+    start = 0
+    for ripple, band in bands.items():
+        suffix = "on" if ripple else "off"
+        rows = slice(start, start + len(band))
+        start += len(band)
         if not len(band):
             continue
-        pb, eqb = p.take(band), lin.eq.take(band)
-        y0 = released_state(pb, eqb)
-        pr = pb if ripple else pb.without_ripple()
-        run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - (0.04 if ripple else 0.01))
-        x = run.y[:, :, 0]
-        late = run.t >= t1 - 0.005 - 0.5 / fs
-        recent = run.t >= t1 - 0.01 - 0.5 / fs
+        pb = p.take(band)
+        keep = run.t >= t1 - (0.04 if ripple else 0.01) - 0.5 / fs
+        t, y = run.t[keep], run.y[rows][:, keep]
+        x = y[:, :, 0]
+        late = t >= t1 - 0.005 - 0.5 / fs
+        recent = t >= t1 - 0.01 - 0.5 / fs
         a_late, a_prev = _swing(x, late), _swing(x, recent & ~late)
         out[f"released_sustain_{suffix}"][band] = a_late / pb.X
         out[f"released_decay_{suffix}"][band] = np.log((a_late / pb.X + 1e-4)
                                                        / (a_prev / pb.X + 1e-4))
         if ripple:
-            p3_psd = psd(run.y[:, :, 4], fs)
-            m = window_metrics(x, run.y[:, :, 3], run.y[:, :, 4], pb.X, fs, p3_psd=p3_psd)
+            p3_psd = psd(y[:, :, 4], fs)
+            m = window_metrics(x, y[:, :, 3], y[:, :, 4], pb.X, fs, p3_psd=p3_psd)
             out["released_oaspl_on"][band] = (m["oaspl_proxy_db"] - 60.0) / 10.0
             out["released_band_on"][band] = (m["band_200_800_db"] - 60.0) / 10.0
             if spectral:
@@ -89,6 +104,10 @@ def released_features(p: ModelParams, lin: LinearBatch,
                 for j, k in enumerate(SPECTRAL_FEATURES[1:]):
                     out[k][band] = (levels[:, j] - 60.0) / 10.0
                 out["released_f0_log_khz"][band] = np.log10(fundamental_hz(x, fs) / 1e3)
+    return _finite(out)
+
+
+def _finite(out: dict) -> dict:
     for k in out:
         out[k] = np.nan_to_num(out[k], nan=0.0, posinf=0.0, neginf=0.0)  # a diverged run
     return out
