@@ -108,7 +108,13 @@ class _Executor:
 
         if ds.scheduler:
             log.info("connecting to Dask scheduler %s", ds.scheduler)
-            self.client = Client(ds.scheduler, timeout="30s")
+            try:
+                self.client = Client(ds.scheduler, timeout="30s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise DatasetError(f"cannot reach the Dask scheduler dataset.scheduler="
+                                   f"{ds.scheduler!r} ({type(exc).__name__}: {exc}); start it "
+                                   "(`dask scheduler`), or leave scheduler empty for a local "
+                                   "cluster; nothing was computed") from None
         else:
             workers = ds.workers or os.cpu_count() or 1
             log.info("starting a LocalCluster with %d worker processes", workers)
@@ -142,6 +148,23 @@ class _Executor:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+def warm_kernels(cfg: Config) -> float:
+    """Compile the simulation kernels once, here, before the workers start: they then load
+    them from numba's cache instead of each compiling them at once (and the progress bar's
+    first estimate is not the compilation's). Returns the seconds it took."""
+    if cfg.simulation.method != "fast":
+        return 0.0
+    from rom.design import Design
+
+    t = time.perf_counter()
+    log.info("preparing the simulation kernels (compiled on the first run after an install, "
+             "about 35 s; loaded from numba's cache afterwards)")
+    evaluate([Design()], t_end_s=0.02, free_run_s=0.02)
+    wall = time.perf_counter() - t
+    log.info("simulation kernels ready in %.1f s", wall)
+    return wall
 
 
 def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
@@ -247,6 +270,7 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None,
              sum(manifest["planned"].values()), len(todo))
     t0 = time.perf_counter()
     if todo:
+        warm_kernels(cfg)
         ex = _Executor(cfg)
         parts: dict[tuple[str, int], dict[int, pd.DataFrame]] = {}
         bar = Progress(n_todo, f"dataset {cfg.dataset.name}", "designs", enabled=progress)

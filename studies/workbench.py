@@ -17,6 +17,10 @@ from rom.surrogate.model import Surrogate
 from rom.surrogate.registry import load_champion, load_version
 
 INTEGER_FIELDS = tuple(f.name for f in FIELDS if f.integer)
+SCREENING_GRADE = ("screening grade: the champion's direct regression, about 8 dB RMSE on "
+                   "self-excited designs (the tone crosses the band's 891 Hz edge); "
+                   "predict(..., spectrum=True) gives the best band figures (about 1.2 dB "
+                   "there, 0.4-0.8 dB on stable designs)")
 
 
 class Workbench:
@@ -93,7 +97,8 @@ class Workbench:
         _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its
         band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
         report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1, about
-        5 ms each; the default path does not."""
+        5 ms each; the default path does not, and its band_200_800_db columns are labelled
+        screening grade in `.attrs["grade"]`."""
         cols = self.surrogate.features.query_columns(designs)
         if not spectrum:
             pred = self.surrogate.predict_columns(cols, warn=warn)
@@ -116,6 +121,9 @@ class Workbench:
             pred = {**design, **pred}
         out = pd.DataFrame(pred, index=getattr(cols, "index", None))
         out.attrs["units"] = units
+        if not spectrum:  # never the weak source silently
+            out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
+                                  if c.startswith("band_200_800_db")}
         return out
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:

@@ -48,9 +48,10 @@ class TrainingConfig(Section):
     estimator: str = _f("ensemble", f"the champion's estimator: {' | '.join(ESTIMATORS)}",
                         "name")
     inputs: str = _f("released", f"the champion's inputs: {' | '.join(INPUT_KINDS)}", "name")
-    compare: tuple[str, ...] = _f(("ensemble:params", "ensemble:hybrid", "ensemble:released",
-                                   "gp:params", "gp:hybrid"), "variants fitted and compared "
-                                  "on the holdout", "estimator:inputs")
+    compare: tuple[str, ...] = _f(("ensemble:params", "ensemble:hybrid", "ensemble:released"),
+                                  "variants fitted and compared on the holdout (add "
+                                  "'gp:params', 'gp:hybrid' for the Gaussian process: about "
+                                  "200 s each on 2 cores)", "estimator:inputs")
     learning_curve: tuple[int, ...] = _f((500, 1000, 2000, 4000), "training sizes of the "
                                          "champion variant's learning curve", "rows")
     seed: int = _f(0, "seed of the fits", "-", ge=0, le=2**32 - 1)
