@@ -15,6 +15,10 @@ from scipy.optimize import least_squares
 
 log = logging.getLogger(__name__)
 
+MIN_TAUS = 20  # a chain shorter than this many autocorrelation times is not converged ...
+MIN_ESS = 400  # ... nor one with fewer effective samples (or a split R-hat >= 1.05)
+ENOUGH_ESS = 2000  # stop at MIN_TAUS tau once this many effective samples are in
+
 
 @dataclass
 class Chain:
@@ -71,15 +75,17 @@ def run_mcmc(log_prob, p0: np.ndarray, max_steps: int, min_steps: int = 500,
              check_every: int = 250, tau_factor: float = 50.0, seed: int = 0,
              time_limit_s: float | None = None) -> Chain:
     """emcee with vectorized `log_prob` ((W, D) -> (W,)) from walkers p0, in blocks until
-    the chain is `tau_factor` autocorrelation times long (after a burn-in of 3 tau) and the
-    estimate is stable, or `max_steps` (or `time_limit_s`) is reached."""
+    the chain is `tau_factor` autocorrelation times long (after a burn-in of 3 tau), or
+    MIN_TAUS long with ENOUGH_ESS effective samples, with a stable tau estimate; or until
+    `max_steps` (or `time_limit_s`). Converged: split R-hat < 1.05, at least MIN_TAUS tau
+    and MIN_ESS effective samples."""
     w, d = p0.shape
     rng = np.random.default_rng(seed)
     moves = [(emcee.moves.DEMove(), 0.8), (emcee.moves.DESnookerMove(), 0.2)]
     sampler = emcee.EnsembleSampler(w, d, log_prob, vectorize=True, moves=moves)
     sampler.random_state = np.random.RandomState(int(rng.integers(2**31))).get_state()
     t0 = time.perf_counter()
-    state, old_tau, converged = p0, None, False
+    state, old_tau = p0, None
     while sampler.iteration < max_steps:
         steps = min(check_every, max_steps - sampler.iteration)
         state = sampler.run_mcmc(state, steps, progress=False)
@@ -89,13 +95,14 @@ def run_mcmc(log_prob, p0: np.ndarray, max_steps: int, min_steps: int = 500,
         chain = sampler.get_chain()
         tau = autocorr_time(chain[it // 4:])
         burn = int(min(3 * tau.max(), it // 2))
-        long_enough = (it - burn) >= tau_factor * tau.max()
         stable = old_tau is not None and np.all(np.abs(tau - old_tau) <= 0.1 * tau)
         old_tau = tau
+        ess = w * (it - burn) / tau
+        long_enough = ((it - burn) >= tau_factor * tau.max()
+                       or ((it - burn) >= MIN_TAUS * tau.max() and ess.min() >= ENOUGH_ESS))
         log.debug("mcmc: %d steps, tau max %.1f, acceptance %.2f", it, tau.max(),
                   float(np.mean(sampler.acceptance_fraction)))
         if long_enough and stable:
-            converged = True
             break
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
             log.warning("mcmc stopped by its time limit after %d steps", it)
@@ -107,9 +114,11 @@ def run_mcmc(log_prob, p0: np.ndarray, max_steps: int, min_steps: int = 500,
     thin = max(1, int(0.5 * tau.min()))
     post = chain[burn:]
     ess = w * post.shape[0] / tau
-    return Chain(chain, lp, burn, thin, tau, ess, split_rhat(post),
-                 float(np.mean(sampler.acceptance_fraction)),
-                 converged and bool(np.all(split_rhat(post) < 1.05)),
+    rhat = split_rhat(post)
+    converged = bool(np.all(rhat < 1.05) and post.shape[0] >= MIN_TAUS * tau.max()
+                     and ess.min() >= MIN_ESS)
+    return Chain(chain, lp, burn, thin, tau, ess, rhat,
+                 float(np.mean(sampler.acceptance_fraction)), converged,
                  time.perf_counter() - t0)
 
 
