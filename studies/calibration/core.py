@@ -21,15 +21,15 @@ import numpy as np
 from scipy.stats import qmc
 
 from rom.design import Design
+from rom.errors import number_option
 from studies.calibration.likelihood import Likelihood
 from studies.calibration.physics import (
     PhysicsModel,
     Prediction,
-    dynamic_outputs,
     run_physics,
     runs_prediction,
 )
-from studies.calibration.priors import OFFSET, PriorError, parameter_table
+from studies.calibration.priors import OFFSET, PriorError, check_data, parameter_table
 from studies.calibration.result import CalibrationResult, finish, physics_check, posterior_frame
 from studies.calibration.sampler import least_squares_fit, run_mcmc, walkers_around
 from studies.calibration.surrogate import Surrogate
@@ -53,55 +53,6 @@ def as_measurements(measured, base=None, default_sigma=None) -> Measurements:
     if isinstance(measured, Measurements):
         return measured
     return read_measurements(Path(measured), base, default_sigma)
-
-
-def check_data(meas: Measurements, table: dict, explicit: set) -> tuple[dict, list[str]]:
-    """The parameters the data can inform, and a note per default parameter left out. A
-    parameter asked for explicitly without data is a PriorError."""
-    outputs = meas.outputs
-    given = [n for n in table if n in meas.conditions]
-    if given:
-        raise PriorError(f"{given} are given per point by the measurement file "
-                         f"({meas.source}); a condition of the test cannot be calibrated")
-    levels = [o for o in outputs if o in LEVEL_OUTPUTS]
-    dynamic = dynamic_outputs(outputs)
-    moves_p_in = _moves_p_in(meas, table) if "p_in_mpa" in outputs and not dynamic else {}
-    keep, notes = {}, []
-    for name, prior in table.items():
-        if name == OFFSET:
-            ok = bool(levels)
-            need = "a measured level (spl_db or toct_<f>hz_db)"
-        else:
-            ok = bool(dynamic) or moves_p_in.get(name, False)
-            need = ("a dynamic output (tone_freq_hz, self_excited, spl_db or toct_<f>hz_db): "
-                    "the equilibrium p_in does not depend on it")
-        if ok:
-            keep[name] = prior
-        elif name in explicit:
-            raise PriorError(f"no data for parameter {name}: none of the measured outputs "
-                             f"{list(outputs)} depends on it; it needs {need}")
-        else:
-            notes.append(f"{name} not calibrated: no data (it needs {need})")
-    if not keep:
-        raise PriorError(f"no parameter can be calibrated from the measured outputs "
-                         f"{list(outputs)}: " + "; ".join(notes))
-    return keep, notes
-
-
-def _moves_p_in(meas: Measurements, table: dict) -> dict[str, bool]:
-    """Whether the equilibrium p_in at the measured points moves with each parameter."""
-    names = [n for n in table if n != OFFSET]
-    if not names:
-        return {}
-    mid = np.array([table[n].ppf(0.5) for n in names], dtype=float)
-    theta = [mid]
-    for j, n in enumerate(names):
-        t = mid.copy()
-        t[j] = table[n].ppf(0.9)
-        theta.append(t)
-    runs = run_physics(meas, names, np.array(theta), ("p_in_mpa",))
-    p = np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
-    return {n: bool(np.nanmax(np.abs(p[j + 1] - p[0])) > 1e-9) for j, n in enumerate(names)}
 
 
 class Problem:
@@ -228,7 +179,24 @@ def _calibrate(measured, base, params, priors, name, write, default_sigma, holdo
     table, notes = check_data(meas, table, explicit)
     for note in notes:
         log.info(note)
-    me = {**MODEL_ERROR, **(model_error or {})}
+    bad = [k for k in (model_error or {}) if k not in MODEL_ERROR]
+    if bad:
+        raise PriorError(f"model_error for {bad}: not a measured output with a sigma; valid: "
+                         "p_in_mpa, tone_freq_hz, spl_db, toct_<f>hz_db")
+    me = {**MODEL_ERROR, **{k: number_option(f"model_error[{k}]", v, 0.0, 1e6)
+                            for k, v in (model_error or {}).items()}}
+    for key, lo in (("walkers", 8), ("max_steps", 100), ("rounds", 0), ("check_runs", 10),
+                    ("round_steps", 100), ("final_refits", 0), ("seed", 0)):
+        opt[key] = number_option(key, opt[key], lo, 1e9, integer=True)
+    for key in ("initial_runs", "round_runs"):
+        if opt[key] is not None:
+            opt[key] = number_option(key, opt[key], 8, 1e6, integer=True)
+    opt["outlier_fraction"] = number_option("outlier_fraction", opt["outlier_fraction"], 0, 0.5)
+    opt["regime_error"] = number_option("regime_error", opt["regime_error"], 1e-6, 0.5)
+    if opt["walkers"] < 2 * len(table) + 2:
+        log.info("walkers raised from %d to %d (at least 2 per parameter, plus 2)",
+                 opt["walkers"], 2 * len(table) + 2)
+        opt["walkers"] = 2 * len(table) + 2
     lik = Likelihood(meas, me, opt["outlier_fraction"], opt["regime_error"])
     rng = np.random.default_rng(opt["seed"])
     outputs = meas.outputs

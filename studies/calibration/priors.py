@@ -1,4 +1,5 @@
-"""Calibration parameters and their priors: a TOML table, command-line specs or a dict.
+"""Calibration parameters and their priors (a TOML table, command-line specs or a dict), and
+which of them the measured outputs can inform (`check_data`).
 
 A parameter is a numeric design field (the uncertain coefficients by default) or the level
 offset `level_offset_db` (measured SPL and band levels = model + offset). Each has a prior:
@@ -338,3 +339,57 @@ def parameter_table(params=None, priors=None) -> tuple[dict[str, Prior], set[str
                              f"--prior '{n}=uniform(lo, hi)' (valid range "
                              f"{FIELD_BY_NAME[n].range_text()})")
     return table, explicit
+
+
+def check_data(meas, table: dict, explicit: set) -> tuple[dict, list[str]]:
+    """The parameters the data can inform, and a note per default parameter left out. A
+    parameter asked for explicitly without data is a PriorError."""
+    from studies.calibration.physics import dynamic_outputs
+    from studies.measurements import LEVEL_OUTPUTS
+
+    outputs = meas.outputs
+    given = [n for n in table if n in meas.conditions]
+    if given:
+        raise PriorError(f"{given} are given per point by the measurement file "
+                         f"({meas.source}); a condition of the test cannot be calibrated")
+    levels = [o for o in outputs if o in LEVEL_OUTPUTS]
+    dynamic = dynamic_outputs(outputs)
+    moves_p_in = _moves_p_in(meas, table) if "p_in_mpa" in outputs and not dynamic else {}
+    keep, notes = {}, []
+    for name, prior in table.items():
+        if name == OFFSET:
+            ok = bool(levels)
+            need = "a measured level (spl_db or toct_<f>hz_db)"
+        else:
+            ok = bool(dynamic) or moves_p_in.get(name, False)
+            need = ("a dynamic output (tone_freq_hz, self_excited, spl_db or toct_<f>hz_db): "
+                    "the equilibrium p_in does not depend on it")
+        if ok:
+            keep[name] = prior
+        elif name in explicit:
+            raise PriorError(f"no data for parameter {name}: none of the measured outputs "
+                             f"{list(outputs)} depends on it; it needs {need}")
+        else:
+            notes.append(f"{name} not calibrated: no data (it needs {need})")
+    if not keep:
+        raise PriorError(f"no parameter can be calibrated from the measured outputs "
+                         f"{list(outputs)}: " + "; ".join(notes))
+    return keep, notes
+
+
+def _moves_p_in(meas, table: dict) -> dict[str, bool]:
+    """Whether the equilibrium p_in at the measured points moves with each parameter."""
+    from studies.calibration.physics import run_physics
+
+    names = [n for n in table if n != OFFSET]
+    if not names:
+        return {}
+    mid = np.array([table[n].ppf(0.5) for n in names], dtype=float)
+    theta = [mid]
+    for j, n in enumerate(names):
+        t = mid.copy()
+        t[j] = table[n].ppf(0.9)
+        theta.append(t)
+    runs = run_physics(meas, names, np.array(theta), ("p_in_mpa",))
+    p = np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
+    return {n: bool(np.nanmax(np.abs(p[j + 1] - p[0])) > 1e-9) for j, n in enumerate(names)}
