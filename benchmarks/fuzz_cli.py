@@ -38,12 +38,16 @@ def _out_has(text: str, why: str):
 
 def cli_designs(ctx: Context, rng: random.Random):
     def design_file(folder: Path):
-        (folder / "d.toml").write_text("orifice_diameter_mm = 2.2\n")
+        from rom import Design
+
+        Design(orifice_diameter_mm=2.2).to_toml(folder / "d.toml")
+        (folder / "bare.toml").write_text("orifice_diameter_mm = 2.2\n")
         (folder / "bad.toml").write_text("orifice_diameter_mm = [\n")
         (folder / "typo.toml").write_text("orifice_diamter_mm = 2.2\n")
 
-    args = {"nominal": True, "orifice_diameter_mm=2.5": True, "orifice_diameter_mm=2.5,flow_lpm=9":
-            True, "d.toml": True, "orifice_diameter_mm=1_5": False, "=2.5": False,
+    args = {"nominal": True, "orifice_diameter_mm=2.5": True,
+            "orifice_diameter_mm=2.5,flow_lpm=9": True, "d.toml": True, "bare.toml": None,
+            "orifice_diameter_mm=1_5": False, "=2.5": False,
             "orifice_diam_mm=2": False, "orifice_diameter_mm=nan": False,
             "orifice_diameter_mm=inf": False, "orifice_diameter_mm=-1": False,
             "orifice_diameter_mm=2.5,,flow_lpm=9": False, "orifice_count=4.5": False,
@@ -77,8 +81,8 @@ def cli_maps(ctx: Context, rng: random.Random):
                 extra += [opt, *rng.choice(pool)]
         text = " ".join(extra)
         good = (x != y and "fluid" not in (x, y) and "orifice_diam" not in (x, y)
-                and not any(b in text for b in ("-1 3", "nan", "1e9", "--grid 0", "1.5", "-3",
-                                                "402", "bogus")))
+                and not any(b in text for b in ("-1 3", "3 1", "nan", "1e9", "--grid 0", "1.5",
+                                                "-3", "402", "bogus")))
         yield Case("cli map", f"poppet map {x} {y} {text}", argv=["map", x, y, *extra,
                                                                    "--name", "m"],
                    valid=good or None, setup=_with(ctx), timeout=240)
@@ -103,9 +107,9 @@ def cli_dataset(ctx: Context, rng: random.Random):
              (["--n", "3", "--in-process", "--set", "dataset.chunk_size=0"], False)]
     for argv, good in cases:
         yield Case("cli dataset", "poppet dataset " + " ".join(argv) + " (quick)",
-                   argv=["dataset", *argv, *QUICK], valid=good, timeout=240)
+                   argv=["dataset", *QUICK, *argv], valid=good, timeout=240)
     yield Case("cli dataset", "poppet dataset --overwrite over tampered parts (quick)",
-               argv=["dataset", "--n", "3", "--in-process", "--overwrite", *QUICK],
+               argv=["dataset", *QUICK, "--n", "3", "--in-process", "--overwrite"],
                valid=True, setup=_with(ctx, ("datasets",), TAMPER["unlisted train-x-evil"]),
                timeout=240)
 

@@ -23,7 +23,7 @@ def maps(ctx: Context, rng: random.Random):
 
     names = [*NUMERIC_FIELDS[:8], "flow_lpm", "fluid", "orifice_diam", ""]
     ranges = [None, None, (1.0, 3.0), (3.0, 1.0), (-1, 3), (0, 2), (math.nan, 2), (1, math.inf),
-              ("1", "2"), (1,), 5, (1.5, 1.5), (2, 60)]
+              ("1", "2"), (1,), 5, (1.5, 1.5), (2, 60), (4.0, 9.5)]
     grids = [3, (3, 2), 1, 0, 0.0, -2, True, "3", (2, 2, 2), 402, None]
     for _ in range(170):
         x, y = rng.choice(names), rng.choice(names)
@@ -42,7 +42,12 @@ def maps(ctx: Context, rng: random.Random):
             ok = (evaluate(t[[x, y]], simulate=False)["status"] == "ok").to_numpy()
             if (~ok).any() and not t.loc[~ok, "stability_margin"].isna().all():
                 return "invalid points have a margin"
-            return _ok(0 <= r.summary["stable_fraction"] <= 1, "stable_fraction outside [0, 1]")
+            m = t["stability_margin"].to_numpy(float)
+            counted = ~t["on_stop"].to_numpy(bool) & np.isfinite(m)
+            want = float(np.mean(m[counted] > 0)) if counted.any() else 0.0
+            return _ok(np.isclose(r.summary["stable_fraction"], want),
+                       f"stable_fraction {r.summary['stable_fraction']} where the valid points "
+                       f"off the stop give {want}")
 
         yield Case("map", f"stability_map({x!r}, {y!r}, source={source!r}, grid={grid!r}, "
                    f"x_range={xr!r}, y_range={yr!r})",
@@ -89,7 +94,9 @@ def analyses(ctx: Context, rng: random.Random):
               {"orifice_diameter_mm": 20.0}, {"spool_mass_g": 1000.0}, {"orifice_diam": 2},
               "nominal", None, {"flow_lpm": math.nan}):
         def check(r, d=d):
-            inside = ctx.wb.predict(d, warn=False)["in_domain"].iloc[0]
+            from studies.analyses.common import as_design
+
+            inside = ctx.wb.predict(as_design(d), warn=False)["in_domain"].iloc[0]
             return _ok(inside or "warning" in r.summary, "an extrapolation without a warning")
 
         yield Case("spectrum", f"spectrum({d!r}, simulate=False)",
@@ -100,7 +107,8 @@ def analyses(ctx: Context, rng: random.Random):
                      {"fluid_temp_c": [500.0]}, {"flow_lpm": 7.0}):
         from studies.analyses import check as check_design
 
-        good = envelope.get("flow_lpm") == [7.0] and len(envelope) == 3
+        good = (envelope.get("flow_lpm") == [7.0] and len(envelope) == 3) or (
+            None if envelope == {"flow_lpm": 7.0} else False)  # a scalar may mean one point
         yield Case("check", f"check(nominal, envelope={envelope!r})",
                    run=lambda e=envelope: check_design(Design(), e, write=False),
                    valid=good, timeout=300)

@@ -14,6 +14,7 @@ from rom.design import (
     NUMERIC_FIELDS,
     OPTION_FIELDS,
     Design,
+    DesignTypeError,
     InvalidDesignError,
     UnknownParameterError,
     number_message,
@@ -128,14 +129,15 @@ def design_columns(designs) -> DesignColumns:
     if isinstance(designs, Design):
         designs = [designs]
     if not isinstance(designs, (list, tuple)):
-        raise TypeError("designs must be a Design, a dict of overrides, a list of those, or a "
-                        f"DataFrame of design columns; got {type(designs).__name__}")
+        raise DesignTypeError("designs must be a Design, a dict of overrides, a list of those, "
+                              f"or a DataFrame of design columns; got {type(designs).__name__}")
     rows = []
     for d in designs:
         if isinstance(d, Mapping):
             d = Design.from_dict(dict(d))
         if not isinstance(d, Design):
-            raise TypeError(f"expected Design or dict of overrides, got {type(d).__name__}")
+            raise DesignTypeError(f"expected a Design or a dict of overrides, got "
+                                  f"{type(d).__name__} {d!r:.60}")
         rows.append(d)
     cols = DesignColumns({k: np.array([getattr(d, k) for d in rows], dtype=float)
                           for k in NUMERIC_FIELDS})

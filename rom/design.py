@@ -32,6 +32,10 @@ class UnknownParameterError(InvalidDesignError, TypeError):
     """A design parameter name that does not exist (with the closest valid name)."""
 
 
+class DesignTypeError(InvalidDesignError, TypeError):
+    """Designs given as something that is not a design (a string, a number, None)."""
+
+
 @dataclass(frozen=True)
 class FieldSpec:
     name: str

@@ -26,6 +26,10 @@ class RegistryError(WorkbenchError, RuntimeError):
 class LockedError(WorkbenchError, RuntimeError):
     """Another process holds the writer lock of a dataset, model registry or study."""
 
+class OutputError(WorkbenchError, OSError):
+    """A folder or file the workbench must write cannot be written; names it."""
+
+
 class ConfigError(WorkbenchError, ValueError):
     """A configuration key or value is wrong; the message says which and what is valid."""
 

@@ -32,6 +32,7 @@ from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
 from rom.schema import OUTPUT_COLUMNS, TRANSIENT_SCHEMA, units_of
 from rom.solvers import integrator, rest_state
+from rom.solvers import solver_options as check_solver_options
 from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK, STATUS
 from rom.transient import OPENING_DURATION_MS, OPENING_RISE_MS, step_columns
 
@@ -155,9 +156,8 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
                        ("transient", transient)):
         if not isinstance(flag, bool):
             raise InvalidOptionError(f"{name}={flag!r} must be True or False")
-    if solver_options is not None and not isinstance(solver_options, dict):
-        raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
-    run_fn = functools.partial(integrator(method), **(solver_options or {}))
+    run_fn = functools.partial(integrator(method), **check_solver_options(method,
+                                                                          solver_options))
     batch = prepare(designs)
     n = len(batch.frame)
     out = {c: np.full(n, np.nan) for c in OUTPUT_COLUMNS}

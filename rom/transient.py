@@ -22,6 +22,7 @@ from rom.physics.params import ModelParams
 from rom.physics.stability import linearize
 from rom.physics.supply import LPM, FlowProfile
 from rom.solvers import integrator, rest_state
+from rom.solvers import solver_options as check_solver_options
 from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK
 
 OPENING_RISE_MS = 1.0
@@ -113,8 +114,7 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
     if not isinstance(ripple, bool):
         raise InvalidOptionError(f"ripple={ripple!r} must be True or False")
     fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")
-    if solver_options is not None and not isinstance(solver_options, dict):
-        raise InvalidOptionError(f"solver_options={solver_options!r} must be a dict")
+    solver_options = check_solver_options(method, solver_options)
     run_fn = integrator(method)
     if solver_options:
         import functools

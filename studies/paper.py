@@ -18,6 +18,7 @@ from rom.artifacts import artifacts_dir
 from rom.batch import prepare
 from rom.console import markdown_table
 from rom.design import Design
+from rom.errors import OutputError
 from rom.evaluation import evaluate
 from rom.physics.acoustics import (
     BACKGROUND_DB,
@@ -328,7 +329,11 @@ def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map,
 
 def reproduce(out: Path | None = None, method: str = "fast") -> Path:
     out = Path(out) if out else artifacts_dir() / "paper"
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot write the paper's outputs to {out} ({exc.strerror or exc})"
+                          "; give --out a folder you can write") from None
     t0 = time.perf_counter()
     sweep_d = np.round(np.linspace(1.0, 3.0, 41), 3)
     log.info("simulating the 1.0-3.0 mm sweep (%d designs, %s)", len(sweep_d), method)

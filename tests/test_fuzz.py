@@ -285,6 +285,7 @@ def test_fuzz_map_arguments(full):
 
     names = st.sampled_from([*NUMERIC_FIELDS[:6], "flow_lpm", "fluid", "orifice_diam", ""])
     rng = st.one_of(st.none(), st.tuples(st.floats(-5, 30), st.floats(-5, 30)),
+                    st.just((4.0, 9.5)),
                     st.tuples(NASTY, NASTY), NASTY)
     grid = st.one_of(st.integers(-1, 5), st.tuples(st.integers(1, 4), st.integers(1, 4)),
                      NASTY)
@@ -305,7 +306,10 @@ def test_fuzz_map_arguments(full):
             if given_range is not None:
                 lo, hi = sorted(float(v) for v in given_range)
                 assert np.isclose(t[name].min(), lo) and np.isclose(t[name].max(), hi)
-        assert 0 <= r.summary["stable_fraction"] <= 1
+        m = t["stability_margin"].to_numpy(float)
+        counted = ~t["on_stop"].to_numpy(bool) & np.isfinite(m)
+        want = float(np.mean(m[counted] > 0)) if counted.any() else 0.0
+        assert np.isclose(r.summary["stable_fraction"], want), "invalid points counted"
         valid = evaluate(t[[x, y]], simulate=False)["status"] == "ok"
         assert t.loc[~valid.to_numpy(), "stability_margin"].isna().all()
 

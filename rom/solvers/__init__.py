@@ -28,5 +28,32 @@ def integrator(method: str):
                                  ) from None
 
 
+# What the caller of an integrator sets itself: not a solver option.
+RESERVED = ("p", "y0", "t0", "t1", "fs_hz", "record_from", "profile")
+
+
+def solver_options(method: str, options) -> dict:
+    """`options` for integrator `method`, checked: a dict (or None) of its keyword arguments
+    other than those the caller sets (RESERVED: record_from decides which samples a run
+    keeps, so evaluate sets it); the values are checked by the integrator itself."""
+    import inspect
+
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise InvalidOptionError(f"solver_options={options!r} must be a dict")
+    valid = [k for k in inspect.signature(integrator(method)).parameters if k not in RESERVED]
+    reserved = [k for k in options if k in RESERVED]
+    if reserved:
+        raise InvalidOptionError(f"solver_options {reserved} are set by the caller, not "
+                                 "options (evaluate keeps the samples it needs itself: a "
+                                 f"record_from there would cut its runs); valid: {valid}")
+    bad = [k for k in options if k not in valid]
+    if bad:
+        raise InvalidOptionError(f"solver_options {bad} are not options of the {method!r} "
+                                 f"integrator; valid: {valid}")
+    return dict(options)
+
+
 __all__ = ["INTEGRATORS", "Run", "integrate_fast", "integrate_reference", "integrator",
-           "refined_options", "rest_state", "sample_times"]
+           "refined_options", "rest_state", "sample_times", "solver_options"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from rom.errors import InvalidOptionError, number_option
 from rom.physics.compiled.model import pack_params
 from rom.physics.model import N_STATES, STATE_SCALE
 from rom.physics.params import ModelParams
@@ -58,7 +59,7 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     profile: the mean supply flow as a piecewise-linear FlowProfile (None: constant Q0);
     ros34pw2 lands a step on each of its breakpoints."""
     if stepping not in STEPPINGS:
-        raise ValueError(f"stepping={stepping!r} must be one of {STEPPINGS}")
+        raise InvalidOptionError(f"stepping={stepping!r} must be one of {STEPPINGS}")
     if substeps is not None:
         stepping = "ros2"
         min_substeps = max_substeps = substeps
@@ -68,15 +69,14 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     tol = (FREE_TOL if free else FAST_TOL) if tol is None else tol
     for name, val in (("min_substeps", min_substeps), ("max_substeps", max_substeps),
                       ("jacobian_every", jacobian_every)):
-        if int(val) != val or val < 1:
-            raise ValueError(f"{name}={val!r} must be a whole number >= 1")
+        if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(val) or int(val) != val or val < 1:
+            raise InvalidOptionError(f"{name}={val!r} must be a whole number >= 1")
     if not free and min_substeps > max_substeps:
-        raise ValueError(f"min_substeps={min_substeps} must not exceed "
+        raise InvalidOptionError(f"min_substeps={min_substeps} must not exceed "
                          f"max_substeps={max_substeps}")
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol={tol!r} must be a positive number")
-    if not (np.isfinite(max_step_samples) and max_step_samples > 0):
-        raise ValueError(f"max_step_samples={max_step_samples!r} must be a positive number")
+    tol = number_option("tol", tol, 0, lo_open=True)
+    max_step_samples = number_option("max_step_samples", max_step_samples, 0, 1e6, lo_open=True)
     t, keep, first = recorded_samples(t0, t1, fs_hz, record_from)
     prof = profile_for(p, profile)
     y0 = np.ascontiguousarray(np.asarray(y0, dtype=float).reshape(p.n, N_STATES))

@@ -118,10 +118,12 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
     boundary = _boundary(xs, ys, m)
     folder = analysis_folder(f"map-{x}-{y}", name, write)
     valve = ~out["on_stop"].to_numpy().reshape(ny, nx)
+    counted = valve & np.isfinite(m)  # an invalid design (NaN margin) is neither stable nor not
     summary = {"x": x, "y": y, "source": source, "points": int(xx.size),
                "extrapolated": outside,
-               "stable_fraction": float(np.nanmean((m > 0)[valve])) if valve.any() else 0.0,
+               "stable_fraction": float(np.mean((m > 0)[counted])) if counted.any() else 0.0,
                "on_stop_fraction": float(np.mean(~valve)),
+               "invalid_fraction": float(np.mean(~np.isfinite(m))),
                "base": design_label(base, base_d) if base is not None else "nominal"}
     if folder is not None:
         out.to_csv(folder / "map.csv", index=False)
@@ -132,7 +134,9 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
             f"# Stability map: {x} x {y} ({source})", "",
             f"Around {summary['base']}; {nx} x {ny} points; {summary['on_stop_fraction']:.1%} "
             "on the stroke limit (grey: a fixed orifice, its margin is the contact's), "
-            f"{summary['stable_fraction']:.1%} of the others linearly stable.", "",
+            f"{summary['stable_fraction']:.1%} of the others linearly stable"
+            + (f"; {summary['invalid_fraction']:.1%} of the points are no valid design or have "
+               "no equilibrium (left out)" if summary["invalid_fraction"] else "") + ".", "",
             *(["**Extrapolated: the surrogate was not trained there:** "
                + "; ".join(outside), ""] if outside else []),
             "![map](plots/map.png)", "",

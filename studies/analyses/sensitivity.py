@@ -35,6 +35,9 @@ def _column(t: str, wb) -> str:
 
 def _targets(wb, targets) -> list[str]:
     valid = [*wb.targets, "p_hard", "p_stable", *EXACT]
+    if not isinstance(targets, (str, list, tuple)):
+        raise AnalysisError(f"targets={targets!r} must be a target name or a list of them; "
+                            f"choose from {valid}")
     targets = [targets] if isinstance(targets, str) else list(targets)
     if not targets:
         raise AnalysisError(f"targets is empty; choose from {valid}")

@@ -60,18 +60,24 @@ def report(folder, summary, table, env, limits) -> None:
     write_report(folder, lines)
 
 
+def _finite(values) -> np.ndarray:
+    """The finite values (a sample the model cannot predict is NaN; hist refuses NaN)."""
+    v = np.asarray(values, dtype=float)
+    return v[np.isfinite(v)]
+
+
 def plot(samples: pd.DataFrame, limits, path) -> None:
     fig = Figure(figsize=(13, 3.8), layout="constrained")
     a, b, c = fig.subplots(1, 3)
-    a.hist(samples["cracking_pressure_mpa"], bins=40)
+    a.hist(_finite(samples["cracking_pressure_mpa"]), bins=40)
     for x in (limits.crack_lo_mpa, limits.crack_hi_mpa):
         a.axvline(x, color="r", ls="--")
     a.set(xlabel="cracking pressure [MPa] (spec band dashed)", ylabel="samples")
-    b.hist(samples["p_in_rated_mpa"], bins=40)
+    b.hist(_finite(samples["p_in_rated_mpa"]), bins=40)
     for x in (limits.p_in_lo_mpa, limits.p_in_hi_mpa):
         b.axvline(x, color="r", ls="--")
     b.set(xlabel=f"p_in at {limits.rated_flow_lpm:g} L/min [MPa] (regulation band dashed)")
-    c.hist(samples["worst_noise_db"], bins=40)
+    c.hist(_finite(samples["worst_noise_db"]), bins=40)
     if np.isfinite(limits.noise_limit_db):
         c.axvline(limits.noise_limit_db, color="r", ls="--",
                   label=f"limit {limits.noise_limit_db:.1f} dB")

@@ -1,0 +1,68 @@
+"""What the fuzz campaign (benchmarks/fuzz_campaign.py) found, each kept as a test: a clear
+error where there was a traceback, the right answer where there was a silent wrong one."""
+import numpy as np
+import pytest
+
+from rom import Design, evaluate
+from rom.design import InvalidDesignError
+from rom.errors import InvalidOptionError, OutputError, WorkbenchError
+
+RUN = dict(t_end_s=0.05, free_run_s=0.02, hard_excitation=False)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"record_from": 0.06}, r"\['record_from'\] are set by the caller"),
+    ({"bogus": 1}, r"\['bogus'\] are not options of the 'fast' integrator; valid: \[.*'tol'"),
+    ({"tol": 0}, r"tol=0 is outside the valid range \(0, inf\]"),
+    ({"tol": "x"}, "tol='x' must be a finite number"),
+    ({"stepping": "euler"}, "stepping='euler' must be one of"),
+    ({"substeps": 1.5}, "min_substeps=1.5 must be a whole number"),
+    ({"max_substeps": -5}, "max_substeps=-5 must be a whole number"),
+    ("fast", "solver_options='fast' must be a dict"),
+])
+def test_solver_options_are_checked_by_name_and_value(options, match):
+    with pytest.raises(InvalidOptionError, match=match):
+        evaluate([Design(), Design(orifice_diameter_mm=2.5)], solver_options=options, **RUN)
+
+
+@pytest.mark.parametrize("query", ["nominal", None, 3])
+def test_predict_of_something_that_is_no_design_is_a_clear_error(wb, query):
+    with pytest.raises(InvalidDesignError, match="designs must be a Design") as e:
+        wb.predict(query)
+    assert isinstance(e.value, TypeError)
+
+
+def test_invalid_points_of_a_map_are_left_out_of_its_stable_fraction():
+    from studies.analyses import stability_map
+
+    r = stability_map("seat_diameter_mm", "flow_lpm", grid=(12, 3), x_range=(4.0, 9.5),
+                      write=False)
+    t = r.table
+    invalid = ~np.isfinite(t["stability_margin"].to_numpy())
+    assert invalid.any() and r.summary["invalid_fraction"] == pytest.approx(invalid.mean())
+    counted = ~t["on_stop"].to_numpy(bool) & ~invalid
+    assert r.summary["stable_fraction"] == pytest.approx(
+        (t["stability_margin"].to_numpy()[counted] > 0).mean())
+
+
+def test_sensitivity_targets_none_and_an_absurd_n_are_clear_errors(wb):
+    from studies.analyses import sensitivity
+
+    with pytest.raises(WorkbenchError, match="targets=None must be a target name"):
+        sensitivity(wb, targets=None, n=8, write=False)
+    with pytest.raises(WorkbenchError, match="at most 1,048,576"):
+        sensitivity(wb, n=2**40, write=False)
+
+
+def test_a_tolerance_on_a_whole_number_parameter_samples_whole_numbers():
+    from studies.tolerances import sample_designs
+
+    s = sample_designs(Design(), {"orifice_count": {"abs": 1.0, "dist": "uniform"}}, 200, 0)
+    assert set(s["orifice_count"]) == {3.0, 4.0, 5.0}
+
+
+def test_paper_into_a_folder_that_cannot_be_written_is_a_clear_error():
+    from studies.paper import reproduce
+
+    with pytest.raises(OutputError, match="cannot write the paper's outputs to /proc/forbidden"):
+        reproduce("/proc/forbidden")
