@@ -42,6 +42,8 @@ def synthetic(points, truth, seed, outputs=("p_in_mpa",), offset=0.0, sigma=None
         frame["spl_db"] = out["oaspl_proxy_db"] + offset + rng.normal(0, sigma["spl_db"], n)
     if "self_excited" in outputs:
         frame["self_excited"] = out["self_excited"].astype(int)
+    for band in (o for o in outputs if o.startswith("toct_")):
+        frame[band] = out[band] + offset + rng.normal(0, 1.5, n)
     return frame
 
 
@@ -134,8 +136,8 @@ def test_default_set_without_dynamic_data_leaves_those_out_with_a_note():
 def test_dynamic_calibration_with_level_offset_writes_its_files(tmp_path, monkeypatch):
     truth = {"bulk_modulus_mpa": 1100.0}
     points = [(1.8, 11.0), (2.2, 7.0), (2.5, 7.0), (2.0, 5.0)]
-    frame = synthetic(points, truth, 6, outputs=("spl_db", "self_excited"), offset=5.0,
-                      sigma={"spl_db": 0.5})
+    frame = synthetic(points, truth, 6, outputs=("spl_db", "self_excited", "toct_800hz_db"),
+                      offset=5.0, sigma={"spl_db": 0.5})
     path = tmp_path / "rig.csv"
     frame.to_csv(path, index=False)
     res = calibrate(path, params=["bulk_modulus_mpa", "level_offset_db"], name="dyn",
@@ -144,10 +146,13 @@ def test_dynamic_calibration_with_level_offset_writes_its_files(tmp_path, monkey
         lo, hi = res.interval(name, 0.95)
         assert lo <= value <= hi, (name, value, lo, hi)
     assert res.identifiability["status"]["level_offset_db"] == "identified"
+    assert any("bands are compared, not fitted" in n for n in res.notes)
+    band = res.predictive[res.predictive["output"] == "toct_800hz_db"]
+    assert len(band) == len(points) and band["median"].notna().all()
     folder = res.folder
     for f in ("samples.parquet", "summary.csv", "predictive.csv", "calibrated.toml",
               "report.md", "result.json", "plots/corner.png", "plots/predictive_spl_db.png",
-              "plots/predictive_self_excited.png"):
+              "plots/predictive_self_excited.png", "plots/predictive_bands.png"):
         assert (folder / f).is_file(), f
     table = pd.read_csv(folder / "predictive.csv")
     spl = table[table["output"] == "spl_db"]

@@ -47,6 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="MCMC on the local surrogate (default) or on the physics")
     parser.add_argument("--method", choices=["fast", "reference"], default="fast",
                         help="the physics the model is (reference: LSODA, ~100x slower)")
+    parser.add_argument("--bands", choices=["auto", "compare", "tempered", "fit"],
+                        default="auto", help="how measured 1/3-octave bands enter: auto "
+                        "(compared only when spl_db is measured, else tempered: a point's "
+                        "bands weigh as one value), compare, tempered, fit")
     parser.add_argument("--walkers", type=int, default=32)
     parser.add_argument("--max-steps", type=int, default=10_000)
     parser.add_argument("--rounds", type=int, default=4,
@@ -107,7 +111,7 @@ def run(args) -> int:
                     default_sigma=_pairs(args.sigma, "--sigma"), holdout=holdout,
                     model_error=model_error, route=args.route, method=args.method,
                     walkers=args.walkers, max_steps=args.max_steps, rounds=args.rounds,
-                    seed=args.seed)
+                    seed=args.seed, bands=args.bands)
     cols = ["parameter", "q05", "q50", "q95", "q01", "q99", "width_ratio", "ess", "rhat"]
     table = res.summary[cols].copy()
     table.insert(1, "status", [res.identifiability["status"].get(p, "")

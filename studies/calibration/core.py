@@ -46,7 +46,22 @@ MODEL_ERROR = {"p_in_mpa": 0.0005, "tone_freq_hz": 3.0, "spl_db": 0.5,
 DEFAULTS = dict(route="surrogate", method="fast", walkers=32, initial_runs=None,
                 round_runs=None, rounds=4, check_runs=100, max_steps=10_000, final_refits=1,
                 round_steps=800,
-                outlier_fraction=0.05, regime_error=0.05, seed=0, time_limit_s=None)
+                outlier_fraction=0.05, regime_error=0.05, seed=0, time_limit_s=None,
+                bands="auto")
+BANDS = ("auto", "compare", "tempered", "fit")
+
+
+def fitted_outputs(meas: Measurements, bands: str) -> tuple[tuple[str, ...], bool]:
+    """The measured outputs the likelihood reads, and whether the bands are tempered (each
+    point's bands together weigh as one value). 'auto': with spl_db measured the bands are
+    only compared (their surrogate errors are large and correlated: an overconfident
+    posterior, measured), without it they are tempered; 'compare', 'tempered', 'fit'."""
+    have = [o for o in meas.outputs if o.startswith("toct_")]
+    if not have or bands == "fit":
+        return meas.outputs, False
+    if bands == "compare" or (bands == "auto" and "spl_db" in meas.outputs):
+        return tuple(o for o in meas.outputs if o not in have), False
+    return meas.outputs, True
 
 
 def as_measurements(measured, base=None, default_sigma=None) -> Measurements:
@@ -143,7 +158,8 @@ def calibrate(measured, base=None, params=None, priors=None, *, name: str | None
         model is), walkers, initial_runs, round_runs, rounds, check_runs, max_steps,
         outlier_fraction, regime_error, seed, time_limit_s (of the final MCMC),
         final_refits (physics checks that may add a round), round_steps (of each round's
-        short MCMC).
+        short MCMC), bands ('auto' | 'compare' | 'tempered' | 'fit': how measured 1/3-octave
+        bands enter, see fitted_outputs; they are always in the posterior predictive).
     Writes samples, tables, plots, a report and the calibrated design under
     $ARTIFACTS_DIR/calibration/<name>/ unless write=False."""
     from threadpoolctl import threadpool_limits
@@ -165,6 +181,8 @@ def _calibrate(measured, base, params, priors, name, write, default_sigma, holdo
         raise PriorError(f"calibrate: unknown option(s) {sorted(unknown)}; valid: "
                          f"{sorted(DEFAULTS)}")
     opt = {**DEFAULTS, **options}
+    if opt["bands"] not in BANDS:
+        raise PriorError(f"bands={opt['bands']!r} must be one of {list(BANDS)}")
     if opt["route"] not in ROUTES:
         raise PriorError(f"route={opt['route']!r} must be one of {list(ROUTES)}")
     base = as_design(base, "base design", PriorError) if base is not None else Design()
@@ -197,9 +215,14 @@ def _calibrate(measured, base, params, priors, name, write, default_sigma, holdo
         log.info("walkers raised from %d to %d (at least 2 per parameter, plus 2)",
                  opt["walkers"], 2 * len(table) + 2)
         opt["walkers"] = 2 * len(table) + 2
-    lik = Likelihood(meas, me, opt["outlier_fraction"], opt["regime_error"])
+    outputs, tempered = fitted_outputs(meas, opt["bands"])
+    lik = Likelihood(meas, me, opt["outlier_fraction"], opt["regime_error"], outputs,
+                     tempered)
     rng = np.random.default_rng(opt["seed"])
-    outputs = meas.outputs
+    if set(outputs) != set(meas.outputs):
+        notes.append("the 1/3-octave bands are compared, not fitted (bands='auto' with "
+                     "spl_db measured: their surrogate errors are large and correlated "
+                     "across bands; bands='tempered' or 'fit' uses them)")
     sigma = {o: meas.sigmas[o].to_numpy(float) for o in outputs if o in meas.sigmas}
     names = tuple(table)
     phys = tuple(n for n in names if n != OFFSET)

@@ -54,24 +54,31 @@ class Likelihood:
     """log p(data | predictions, level offset), vectorized over walkers."""
 
     def __init__(self, meas: Measurements, model_error: dict, outlier_fraction: float = 0.05,
-                 regime_error: float = 0.05):
+                 regime_error: float = 0.05, outputs=None, tempered: bool = False):
+        """outputs: the measured outputs read (default all); tempered: each point's band
+        levels together weigh as one value (their log-likelihood over their count)."""
+        outputs = tuple(meas.outputs if outputs is None else outputs)
         self.n = meas.n
         self.eta, self.eps = float(outlier_fraction), float(regime_error)
         self.model_error = dict(model_error)
         vals, sig = meas.values, meas.sigmas
         self.p_in = (_observed(vals["p_in_mpa"], sig["p_in_mpa"])
-                     if "p_in_mpa" in meas.outputs else None)
+                     if "p_in_mpa" in outputs else None)
         osc = np.full(self.n, np.nan)
-        if "tone_freq_hz" in meas.outputs:
+        if "tone_freq_hz" in outputs:
             osc[vals["tone_freq_hz"].notna().to_numpy()] = 1.0
-        if "self_excited" in meas.outputs:
+        if "self_excited" in outputs:
             se = vals["self_excited"].to_numpy(dtype=float)
             osc = np.where(np.isfinite(se), se, osc)
         self.osc = osc
         self.tone = (_observed(vals["tone_freq_hz"], sig["tone_freq_hz"])
-                     if "tone_freq_hz" in meas.outputs else None)
-        self.levels = {o: _observed(vals[o], sig[o]) for o in meas.outputs
+                     if "tone_freq_hz" in outputs else None)
+        self.levels = {o: _observed(vals[o], sig[o]) for o in outputs
                        if o in LEVEL_OUTPUTS}
+        bands = [o for o in self.levels if o != "spl_db"]
+        count = np.sum([self.levels[o].mask for o in bands], axis=0) if bands else 0
+        self.weight = {o: (np.where(count > 0, 1.0 / np.maximum(count, 1), 0.0)
+                           if tempered and o != "spl_db" else 1.0) for o in self.levels}
         self.dynamic_rows = np.isfinite(osc) | np.any(
             [o.mask for o in self.levels.values()] or [np.zeros(self.n, bool)], axis=0)
 
@@ -113,7 +120,7 @@ class Likelihood:
             for o, obs in self.levels.items():
                 mu = pred.mean[r].get(o)
                 err = pred.err.get(r, {}).get(o, 0.0)
-                a = a + self._term(obs, mu + off, err, o)
+                a = a + self.weight[o] * self._term(obs, mu + off, err, o)
             if self.tone is not None:
                 if r == "se":
                     err = pred.err.get(r, {}).get("tone_freq_hz", 0.0)

@@ -102,7 +102,7 @@ def run_mcmc(log_prob, p0: np.ndarray, max_steps: int, min_steps: int = 500,
                        or ((it - burn) >= MIN_TAUS * tau.max() and ess.min() >= ENOUGH_ESS))
         log.debug("mcmc: %d steps, tau max %.1f, acceptance %.2f", it, tau.max(),
                   float(np.mean(sampler.acceptance_fraction)))
-        if long_enough and stable:
+        if long_enough and stable and np.all(split_rhat(chain[burn:]) < 1.05):
             break
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
             log.warning("mcmc stopped by its time limit after %d steps", it)
