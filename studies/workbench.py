@@ -178,6 +178,13 @@ class Workbench:
 
         return tolerance(self, design, tolerances, n, **options)
 
+    def calibrate(self, measured, base=None, params=None, priors=None, **options):
+        """Fit the model's uncertain coefficients to a valve's rig data (a measurement
+        file, docs/measurements.md); studies.calibration.calibrate (needs no surrogate)."""
+        from studies.calibration import calibrate
+
+        return calibrate(measured, base, params, priors, **options)
+
     # ---- the virtual test rig (studies.rig; reports under $ARTIFACTS_DIR/rig/) -----------
     def rig(self, procedure: str, designs="nominal", **options):
         """The paper's bench procedures simulated: "staircase" (flows held in turn),

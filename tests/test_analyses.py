@@ -249,3 +249,25 @@ def test_analysis_commands_and_their_exit_codes(tmp_path):
     assert r.returncode == 2 and "is not a number" in r.stderr
     r = poppet("tolerance", "nominal")
     assert r.returncode == 1 and "no champion" in r.stderr
+
+
+def test_check_and_tolerance_under_a_posterior_give_probabilities(tmp_path, wb):
+    """A calibration's posterior through the physics: every draw is a plausible valve and a
+    verdict's frequency over the draws is its probability."""
+    rng = np.random.default_rng(0)
+    post = pd.DataFrame({"discharge_coeff": rng.uniform(0.6, 0.8, 40),
+                         "jet_force_coeff": rng.uniform(0.3, 0.7, 40)})
+    post.to_parquet(tmp_path / "samples.parquet")
+    r = check(Design(), POINT, write=False, posterior=tmp_path / "samples.parquet",
+              posterior_draws=6, **QUICK)
+    s = r.summary
+    assert s["posterior_draws"] == 6 and 0 <= s["p_pass"] <= 1
+    assert s["p_pass_ci95"][0] <= s["p_pass"] <= s["p_pass_ci95"][1]
+    assert s["p_pass"] <= min(s["p_in_spec"], s["p_quiet"], s["p_no_hard_excitation"])
+    t = wb.tolerance(Design(), {"orifice_diameter_mm": {"abs": 0.05}}, n=20, envelope=POINT,
+                     verify=0, write=False, posterior=tmp_path / "samples.parquet",
+                     posterior_draws=4, **QUICK)
+    assert t.summary["posterior_draws"] == 4 and 0 <= t.summary["yield_posterior"] <= 1
+    with pytest.raises(AnalysisError, match="posterior_draws"):
+        check(Design(), POINT, write=False, posterior=tmp_path / "samples.parquet",
+              posterior_draws=1, **QUICK)

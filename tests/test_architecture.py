@@ -163,7 +163,8 @@ def draw(path: Path) -> None:
     rows: dict[int, list[str]] = {}
     for n in nodes:
         rows.setdefault(g_floor(n), []).append(n)
-    pos = {n: ((i + 1) / (len(r) + 1), f) for f, r in rows.items() for i, n in enumerate(r)}
+    pos = {n: ((i + 1) / (len(r) + 1), f + (0.25 * (1 if i % 2 else -1) if len(r) > 6 else 0))
+           for f, r in rows.items() for i, n in enumerate(r)}
     fig = Figure(figsize=(12, 9), layout="constrained")
     ax = fig.subplots()
     for a, b in sorted(edges):

@@ -59,16 +59,25 @@ def print_result(r) -> None:
         print(f"  report: {r.folder / 'report.md'}")
 
 
+def posterior_options(p) -> None:
+    p.add_argument("--posterior", metavar="SAMPLES.parquet", help="a calibration's posterior "
+                   "(calibration/<name>/samples.parquet): verdicts become probabilities over "
+                   "plausible valves, through the physics")
+    p.add_argument("--posterior-draws", type=int, default=50, metavar="N",
+                   help="posterior draws (default 50)")
+
+
 def _check_args(p):
     p.add_argument("design", help=DESIGN_HELP)
     envelope_options(p)
+    posterior_options(p)
 
 
 def _check(args) -> int:
     from studies.analyses import check
 
     r = check(parse_design_arg(args.design), envelope_of_args(args), name=args.name,
-              cfg=load(args))
+              cfg=load(args), posterior=args.posterior, posterior_draws=args.posterior_draws)
     print_result(r)
     return 0
 
@@ -170,6 +179,7 @@ def _tolerance_args(p):
     p.add_argument("--noise-limit-db", type=float, help="an absolute noise limit instead of "
                    "[spec]'s")
     envelope_options(p)
+    posterior_options(p)
 
 
 def _tolerance(args) -> int:
@@ -179,7 +189,8 @@ def _tolerance(args) -> int:
     print_result(tolerance(model(cfg), parse_design_arg(args.design), n=args.n,
                            envelope=envelope_of_args(args),
                            noise_limit_db=args.noise_limit_db, verify=args.verify,
-                           name=args.name, cfg=cfg))
+                           name=args.name, cfg=cfg, posterior=args.posterior,
+                           posterior_draws=args.posterior_draws))
     return 0
 
 

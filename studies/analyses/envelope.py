@@ -87,15 +87,39 @@ def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_o
 
 
 def check(design, envelope=None, name: str | None = None, write: bool = True, cfg=None,
-          **evaluate_options) -> AnalysisResult:
+          posterior=None, posterior_draws: int = 50, **evaluate_options) -> AnalysisResult:
     """The physics of one design at every envelope point (default: the search envelope)
     against the spec: the table per point, a verdict that names every failure, the
     datasheet (p-Q characteristic, opening transient) and margin and noise over the
-    envelope. cfg: a loaded config (default: the embedded one) for [spec] and [search]."""
+    envelope. cfg: a loaded config (default: the embedded one) for [spec] and [search].
+    posterior: a calibration's samples (samples.parquet, or its result): the verdict's
+    probability over posterior_draws plausible valves is added (summary p_pass, ...)."""
     designs, labels, env, rows, table, folder, limits, sheet = _run(
         [design], envelope, None, name, "check", write, cfg, **evaluate_options)
     v = table.iloc[0].to_dict()
-    lines = [f"# Envelope check: {labels[0]}", "", _criteria(env, limits), "",
+    post = []
+    if posterior is not None:
+        from studies.analyses.posterior import draws, posterior_verdicts
+
+        if not isinstance(posterior_draws, int) or isinstance(posterior_draws, bool) \
+                or not 2 <= posterior_draws <= 10_000:
+            raise AnalysisError(f"posterior_draws={posterior_draws!r} must be an integer in "
+                                "[2, 10000]")
+        pv = posterior_verdicts(draws(posterior, designs[0], posterior_draws), env, limits,
+                                **evaluate_options)
+        v.update(pv["summary"])
+        if folder is not None:
+            pv["table"].to_csv(folder / "posterior_draws.csv", index=False)
+        s = pv["summary"]
+        post = ["## Under the calibration's uncertainty", "",
+                f"{s['posterior_draws']} posterior draws of the calibrated coefficients, each "
+                f"through the physics: **P(pass) = {s['p_pass']:.2f}** (95 % "
+                f"{s['p_pass_ci95'][0]:.2f}-{s['p_pass_ci95'][1]:.2f}); P(in spec) "
+                f"{s['p_in_spec']:.2f}, P(quiet) {s['p_quiet']:.2f}, P(never hard-excited) "
+                f"{s['p_no_hard_excitation']:.2f}; worst noise 5/50/95 %: "
+                + ", ".join(f"{x:.1f}" for x in s["worst_oaspl_db_p05_p50_p95"])
+                + " dB. Per draw: posterior_draws.csv.", ""]
+    lines = [f"# Envelope check: {labels[0]}", "", _criteria(env, limits), "", *post,
              f"**Verdict: {v['verdict']}**" + (f": {v['failures']}" if v["failures"] else ""),
              "", markdown_table(table.drop(columns=["design", "failures"])), "", *sheet,
              "## Every envelope point", "", markdown_table(rows[POINT_COLUMNS[1:]]), "",

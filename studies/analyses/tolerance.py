@@ -125,6 +125,26 @@ def _worst_corner(design: Design, table: dict, env):
             float(np.nanmin(m[worst])), float(np.nanmin(m)), len(corners))
 
 
+def _posterior_yield(d, table, posterior, n, seed, env, limits, evaluate_options) -> dict:
+    """The yield over n valves drawn with both uncertainties: a tolerance draw and a
+    posterior draw of the calibrated coefficients each, through the physics."""
+    from studies.analyses.posterior import draws, posterior_verdicts
+
+    if not isinstance(n, int) or isinstance(n, bool) or not 2 <= n <= 10_000:
+        raise AnalysisError(f"posterior_draws={n!r} must be an integer in [2, 10000]")
+    tol = sample_designs(d, table, n, seed + 1)
+
+    def perturb(rows):
+        for k in table:
+            rows[k] = tol[k].to_numpy()
+        return rows
+
+    s = posterior_verdicts(draws(posterior, d, n, seed, perturb), env, limits,
+                           **evaluate_options)["summary"]
+    return {"yield_posterior": s["p_pass"], "yield_posterior_ci95": s["p_pass_ci95"],
+            "posterior_draws": n, "posterior_p_in_spec": s["p_in_spec"]}
+
+
 def _spread(values: np.ndarray) -> dict:
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
@@ -136,8 +156,8 @@ def _spread(values: np.ndarray) -> dict:
 
 def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
               noise_limit_db: float | None = None, verify: int | None = None, seed: int = 0,
-              name: str | None = None, write: bool = True, cfg=None, **evaluate_options
-              ) -> AnalysisResult:
+              name: str | None = None, write: bool = True, cfg=None, posterior=None,
+              posterior_draws: int = 50, **evaluate_options) -> AnalysisResult:
     """Monte Carlo yield of `design` under the tolerance table: a sample passes when it holds
     the spec ([spec]: regulation, stroke reserve, cracking pressure, exact) and is quiet and
     never hard-excited (surrogate, with its uncertainty); `verify` samples re-run with the
@@ -185,6 +205,9 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
                             "simulated_worst_db": [f["worst_oaspl_db"] for f in figs],
                             "simulated_failures": ["; ".join(f["failures"]) for f in figs]})
     est, ci = yield_interval(pred["p_pass"].to_numpy(), verified, simulated)
+    if posterior is not None:  # the physics, the calibrated coefficients from their posterior
+        summary.update(_posterior_yield(d, table, posterior, posterior_draws, seed, env,
+                                        limits, evaluate_options))
     corner, corner_m, _, _ = _worst_corner(d, table, env)
     static = pred
     summary.update({
