@@ -365,3 +365,10 @@ def _design_rows(frame: pd.DataFrame, conditions, base: Design, where) -> pd.Dat
             raise MeasurementError(f"{where(i)}: {exc}") from None
         rows.append(row)
     return pd.DataFrame(rows, columns=list(DESIGN_COLUMNS))
+
+
+def as_measurements(measured, base: Design | None = None, default_sigma=None) -> Measurements:
+    """A Measurements as it is, or the measurement file at `measured` read."""
+    if isinstance(measured, Measurements):
+        return measured
+    return read_measurements(Path(measured), base, default_sigma)

@@ -55,7 +55,9 @@ def import_graph() -> dict[str, set[str]]:
                     prefix = ".".join(base + ([node.module] if node.module else []))
                 else:
                     prefix = node.module or ""
-                names = [f"{prefix}.{a.name}" for a in node.names] + [prefix]
+                names = [f"{prefix}.{a.name}" for a in node.names]
+                if not all(n in mods for n in names):  # names from the package itself
+                    names.append(prefix)
             for n in names:
                 target = _resolve(n, mods)
                 if target and target != mod and target.split(".")[0] in PACKAGES:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import logging
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.stats import qmc
@@ -33,7 +32,7 @@ from studies.calibration.priors import OFFSET, PriorError, check_data, parameter
 from studies.calibration.result import CalibrationResult, finish, physics_check, posterior_frame
 from studies.calibration.sampler import least_squares_fit, run_mcmc, walkers_around
 from studies.calibration.surrogate import Surrogate
-from studies.measurements import LEVEL_OUTPUTS, Measurements, read_measurements
+from studies.measurements import LEVEL_OUTPUTS, Measurements, as_measurements
 
 log = logging.getLogger(__name__)
 
@@ -62,12 +61,6 @@ def fitted_outputs(meas: Measurements, bands: str) -> tuple[tuple[str, ...], boo
     if bands == "compare" or (bands == "auto" and "spl_db" in meas.outputs):
         return tuple(o for o in meas.outputs if o not in have), False
     return meas.outputs, True
-
-
-def as_measurements(measured, base=None, default_sigma=None) -> Measurements:
-    if isinstance(measured, Measurements):
-        return measured
-    return read_measurements(Path(measured), base, default_sigma)
 
 
 class Problem:

@@ -22,6 +22,7 @@ from studies.measurements import (
     LEVEL_OUTPUTS,
     MEASURED_OUTPUTS,
     Measurements,
+    as_measurements,
 )
 
 log = logging.getLogger(__name__)
@@ -70,7 +71,6 @@ class CalibrationResult:
     def predict(self, points, n: int = 200, seed: int = 0, method: str = "fast"):
         """The posterior predictive at other points (a Measurements, a measurement file, or
         a frame of design rows): the physics at n posterior draws."""
-        from studies.calibration.core import as_measurements
         from studies.measurements import measurements_from_frame
 
         if isinstance(points, pd.DataFrame) and not any(
