@@ -15,10 +15,10 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from data_gen.store import (
-    MANIFEST_FORMAT,
     NOT_OURS,
     DatasetError,
     DatasetStore,
+    count_rows,
     entries,
     others,
     table_bytes,
@@ -90,37 +90,6 @@ def register_extra(store: DatasetStore, split: str, path: Path, source: str, **i
     manifest["extra_parts"] = [*others(manifest.get("extra_parts"), name), entry]
     count_rows(manifest, split)
     store.write_manifest(manifest)
-
-
-def settle_pending(store: DatasetStore) -> None:
-    """Finish the extra-part writes a killed writer announced (called under the lock)."""
-    try:
-        manifest = store.read_manifest() if store.exists() else {}
-    except DatasetError:
-        return  # a damaged manifest is reported by whoever reads it
-    pending = entries(manifest.get("pending_parts"))
-    if not pending:
-        return
-    for e in pending:
-        path = store.parts / str(e.get("file"))
-        if path.is_file() and sha256_of(path) == e.get("sha256"):
-            manifest["extra_parts"] = [*others(manifest.get("extra_parts"), path.name),
-                                       {**e, "source": None}]
-            count_rows(manifest, e.get("split", "train"))
-            log.info("dataset %s: %s, written by a writer that died, is now listed",
-                     store.name, path.name)
-        elif path.exists():
-            log.warning("dataset %s: %s does not match the hash its writer announced; it "
-                        "stays unlisted (and refused)", store.name, path.name)
-    manifest["pending_parts"] = []
-    store.write_manifest(manifest)
-
-
-def count_rows(manifest: dict, split: str) -> None:
-    rows = manifest.setdefault("rows", {})
-    if manifest.get("format") == MANIFEST_FORMAT:
-        rows[split] = sum(int(e.get("rows", 0)) for key in ("parts", "extra_parts")
-                          for e in entries(manifest.get(key)) if e.get("split") == split)
 
 
 def sample_ids(store: DatasetStore, manifest: dict, split: str) -> set[str]:

@@ -84,8 +84,6 @@ class DatasetStore:
                          wait_s):
             remove_stale_temps(self.path)
             remove_stale_temps(self.parts)
-            from data_gen.extras import settle_pending
-
             settle_pending(self)
             yield self
 
@@ -146,18 +144,6 @@ class DatasetStore:
         path = self.part_path(split, chunk)
         atomic_write_bytes(path, table_bytes(df))
         return path
-
-    def write_extra_part(self, split: str, tag: str, df: pd.DataFrame) -> Path | None:
-        """Append rows outside the planned hypercube as their own part (data_gen.extras)."""
-        from data_gen.extras import write_extra_part
-
-        return write_extra_part(self, split, tag, df)
-
-    def register_extra(self, split: str, path: Path, source: str, **info) -> None:
-        """Record where an extra part came from (data_gen.extras)."""
-        from data_gen.extras import register_extra
-
-        register_extra(self, split, path, source, **info)
 
     def record_parts(self, old: dict | None, manifest: dict,
                      frames: dict[str, pd.DataFrame]) -> None:
@@ -335,3 +321,34 @@ def entries(value) -> list[dict]:
 
 def others(value, file: str) -> list[dict]:
     return [e for e in entries(value) if e["file"] != file]
+
+
+def settle_pending(store: DatasetStore) -> None:
+    """Finish the extra-part writes a killed writer announced (called under the lock)."""
+    try:
+        manifest = store.read_manifest() if store.exists() else {}
+    except DatasetError:
+        return  # a damaged manifest is reported by whoever reads it
+    pending = entries(manifest.get("pending_parts"))
+    if not pending:
+        return
+    for e in pending:
+        path = store.parts / str(e.get("file"))
+        if path.is_file() and sha256_of(path) == e.get("sha256"):
+            manifest["extra_parts"] = [*others(manifest.get("extra_parts"), path.name),
+                                       {**e, "source": None}]
+            count_rows(manifest, e.get("split", "train"))
+            log.info("dataset %s: %s, written by a writer that died, is now listed",
+                     store.name, path.name)
+        elif path.exists():
+            log.warning("dataset %s: %s does not match the hash its writer announced; it "
+                        "stays unlisted (and refused)", store.name, path.name)
+    manifest["pending_parts"] = []
+    store.write_manifest(manifest)
+
+
+def count_rows(manifest: dict, split: str) -> None:
+    rows = manifest.setdefault("rows", {})
+    if manifest.get("format") == MANIFEST_FORMAT:
+        rows[split] = sum(int(e.get("rows", 0)) for key in ("parts", "extra_parts")
+                          for e in entries(manifest.get(key)) if e.get("split") == split)

@@ -27,9 +27,8 @@ from rom.physics.acoustics import (
 from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
 from rom.physics.bands import spectrum_columns
 from rom.physics.function import cracking_pressure, margin_mode, stroke_reserve
-from rom.physics.paper_rom import paper_rom_batch
 from rom.physics.params import ModelParams
-from rom.physics.stability import linearize
+from rom.physics.stability import linearize, paper_rom_batch
 from rom.schema import OUTPUT_COLUMNS, TRANSIENT_SCHEMA, units_of
 from rom.solvers import integrator, rest_state
 from rom.solvers import solver_options as check_solver_options

@@ -13,8 +13,7 @@ from rom.batch import prepare
 from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.physics.equilibrium import solve_equilibrium
-from rom.physics.paper_rom import paper_rom_batch
-from rom.physics.stability import linearize
+from rom.physics.stability import linearize, paper_rom_batch
 
 
 @dataclass(frozen=True)

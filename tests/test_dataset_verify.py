@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from data_gen import DatasetError, generate, load_config, load_dataset
+from data_gen.extras import register_extra, write_extra_part
 from data_gen.store import DatasetConflict, DatasetStore, table_bytes
 
 QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.02", "dataset.in_process=true",
@@ -182,9 +183,9 @@ def _add_extra(tag="search-s1", change=None):
     rows["sample_id"] = [f"search-s1-{i}" for i in range(len(rows))]
     rows = change(rows) if change else rows
     with store.writing():
-        path = store.write_extra_part("train", tag, rows)
+        path = write_extra_part(store, "train", tag, rows)
         if path is not None:
-            store.register_extra("train", path, "search", study="s1")
+            register_extra(store, "train", path, "search", study="s1")
     return path
 
 
@@ -237,13 +238,14 @@ def test_overwrite_refuses_when_an_extra_part_does_not_fit_the_new_space(art):
 
 WRITER = """import sys
 from data_gen import load_dataset
+from data_gen.extras import register_extra, write_extra_part
 from data_gen.store import DatasetStore
 rows = load_dataset("default", "train").drop(columns="eval_seconds")
 rows["sample_id"] = [f"nightly9-{i}" for i in range(len(rows))]
 store = DatasetStore("default")
 with store.writing():
-    path = store.write_extra_part("train", "nightly-default-round0009", rows)
-    store.register_extra("train", path, "nightly", round=9)
+    path = write_extra_part(store, "train", "nightly-default-round0009", rows)
+    register_extra(store, "train", path, "nightly", round=9)
 """
 
 

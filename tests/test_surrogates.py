@@ -11,8 +11,7 @@ import pytest
 from data_gen import load_config
 from rom import Design, Workbench, evaluate
 from rom.batch import prepare
-from rom.physics.ripple import ripple_level_db, ripple_response
-from rom.physics.stability import linearize
+from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.ensemble import MLPEnsemble
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.gp import GPSurrogate
@@ -236,7 +235,7 @@ def test_import_rom_pulls_in_no_torch_optuna_or_dask():
 
 
 def test_ripple_input_vector_is_the_derivative_of_the_vector_field_in_qin():
-    """B = df/dQin of rom.physics.ripple equals a finite difference of the model (f is affine in
+    """B = df/dQin of rom.physics.stability equals a finite difference of the model (f is affine in
     Qin)."""
     from rom.physics.model import bulk_modulus, vector_field
 

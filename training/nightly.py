@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from data_gen.extras import register_extra, write_extra_part
 from data_gen.generate import blocks, load_dataset, simulate_rows
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetStore
@@ -192,9 +193,9 @@ def _select_step(cfg, nc, name, dataset, k, state, progress, crash) -> int:
         new = _grow(champ, cfg, nc, k, progress)
         crash("write_part")
         with store.writing(wait_s=60):
-            store.write_extra_part("train", tag, new)
+            write_extra_part(store, "train", tag, new)
     with store.writing(wait_s=60):
-        store.register_extra("train", path, "nightly", round=k)
+        register_extra(store, "train", path, "nightly", round=k)
     return int(pd.read_parquet(path, columns=["sample_id"]).shape[0])
 
 

@@ -1,5 +1,8 @@
 """Linearization of the full model at equilibrium (the reduced-order model, PHYSICS.md §4),
-batched over designs: Jacobian, eigenvalues, stability margin, and the paper's Eq. (37) ROM."""
+batched over designs: Jacobian, eigenvalues, stability margin; the paper's Eq. (37) ROM (it
+treats p3 as constant and drops the inlet-chamber coupling, so its damping ratio is always
+positive: kept for comparison); the linear forced response to the supply ripple (a cheap
+physics feature for the noise targets, exact for a stable design in the small-ripple limit)."""
 
 from __future__ import annotations
 
@@ -9,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rom.physics.acoustics import BACKGROUND_DB, P_REF_PA, TRANSMISSION_LOSS_DB, a_weighting_db
 from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
-from rom.physics.model import STATE_SCALE, vector_field
+from rom.physics.model import STATE_SCALE, bulk_modulus, vector_field
 from rom.physics.params import ModelParams
 
 # Diagonal state scaling (m, m/s, MPa x3) before the eigen-solve: a similarity transform.
@@ -71,3 +75,42 @@ def linearize(p: ModelParams, eq: EquilibriumBatch | None = None,
     if ok.any():
         margin[ok], freq[ok], sigma[ok] = margins_from_eigenvalues(lam[ok])
     return LinearBatch(eq, jac, lam, margin, freq, sigma)
+
+
+def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarray]:
+    """Eq. (37): K2 = K + 2 C X dP12, c_t = mu pi d3 L2/h + L rho Q/X,
+    C = 2 pi^2 (1/A1 - sin(a)/Aor) (Cd d1 sin(a))^2, omega = sqrt(K2/m), xi = c_t/(2 sqrt(m K2))."""
+    c = 2 * np.pi**2 * (1 / p.A1 - p.sa / p.Aor) * (p.cd_seat * p.d1 * p.sa) ** 2
+    k2 = p.K + 2 * c * p.X * (eq.p1 - eq.p2)
+    ct = p.cv + p.L * p.rho * p.Q0 / p.X
+    with np.errstate(invalid="ignore"):
+        omega = np.where(k2 > 0, np.sqrt(np.abs(k2) / p.m), np.nan)
+        xi = np.where(k2 > 0, ct / (2 * np.sqrt(p.m * np.abs(k2))), np.nan)
+    return {"k2_n_per_m": k2, "ct_ns_per_m": ct, "xi": xi, "omega_hz": omega / (2 * np.pi),
+            "criterion_ok": p.Aor < p.A1 * p.sa}
+
+
+def ripple_response(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
+    """Amplitudes of x [m] and p3 [Pa] forced by Qin = Q0 eps sin(w_r t) through the Jacobian:
+    v = (j w_r I - J)^-1 B Q0 eps, B = df/dQin = E_e(p1) / V1 on the p1 row (Eq. 6)."""
+    b = np.zeros((p.n, 5))
+    b[:, 2] = bulk_modulus(lin.eq.p1, p)[0] / p.V1
+    ok = np.isfinite(lin.jacobian).all(axis=(1, 2)) & np.isfinite(b).all(axis=1)
+    amp_x = np.full(p.n, np.nan)
+    amp_p3 = np.full(p.n, np.nan)
+    if ok.any():
+        jw = 1j * p.wr[ok]
+        m = jw[:, None, None] * np.eye(5)[None] - lin.jacobian[ok]
+        v = np.linalg.solve(m, (b[ok] * (p.Q0[ok] * p.eps[ok])[:, None])[..., None])[..., 0]
+        amp_x[ok], amp_p3[ok] = np.abs(v[:, 0]), np.abs(v[:, 4])
+    return {"x_amp_m": amp_x, "p3_amp_pa": amp_p3}
+
+
+def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+                    background_db: float = BACKGROUND_DB):
+    """A-weighted level of a p3 sinusoid of amplitude p3_amp_pa at f_hz, as the OASPL proxy
+    computes it (rms^2 = a^2/2, minus transmission loss, power-summed with the background)."""
+    with np.errstate(divide="ignore"):
+        level = (10 * np.log10(np.asarray(p3_amp_pa) ** 2 / 2 / P_REF_PA**2)
+                 + a_weighting_db(f_hz) - transmission_loss_db)
+    return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))

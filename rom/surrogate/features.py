@@ -13,8 +13,7 @@ import numpy as np
 
 from rom.batch import design_columns, prepare
 from rom.design import DESIGN_COLUMNS, Design
-from rom.physics.ripple import ripple_level_db, ripple_response
-from rom.physics.stability import linearize
+from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.released import (
     RELEASED_FEATURES,
     SPECTRAL_FEATURES,

@@ -364,6 +364,7 @@ def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:
 
 
 def _write_verified_part(store, study: str, rows: pd.DataFrame) -> None:
+    from data_gen.extras import register_extra, write_extra_part
     from rom.design import DESIGN_COLUMNS
     from rom.evaluation import OUTPUT_COLUMNS
 
@@ -372,7 +373,7 @@ def _write_verified_part(store, study: str, rows: pd.DataFrame) -> None:
     out.insert(0, "sample_id", [f"search-{study}-{h:016x}" for h in key.to_numpy()])
     out = out.drop_duplicates("sample_id")
     tag = f"search-{study}-{len(out)}-{int(time.time())}"
-    path = store.write_extra_part("train", tag, out)
+    path = write_extra_part(store, "train", tag, out)
     if path is not None:
-        store.register_extra("train", path, "search", study=study)
+        register_extra(store, "train", path, "search", study=study)
         log.info("verified points written to %s", path)
