@@ -66,3 +66,13 @@ def test_paper_into_a_folder_that_cannot_be_written_is_a_clear_error():
 
     with pytest.raises(OutputError, match="cannot write the paper's outputs to /proc/forbidden"):
         reproduce("/proc/forbidden")
+
+
+def test_a_map_range_of_strings_is_refused_not_converted():
+    from studies.analyses import stability_map
+    from studies.analyses.common import AnalysisError
+
+    with pytest.raises(AnalysisError, match=r"range of cone_half_angle_deg \('1', '2'\): give "
+                                            "two numbers"):
+        stability_map("cone_half_angle_deg", "orifice_diameter_mm", grid=3,
+                      x_range=("1", "2"), write=False)

@@ -46,7 +46,11 @@ def _range(name, given, wb, cfg=None):
 
     if given is not None:
         try:
-            lo, hi = (float(v) for v in given)
+            lo, hi = given
+            if not all(isinstance(v, (int, float, np.integer, np.floating))
+                       and not isinstance(v, (bool, np.bool_)) for v in (lo, hi)):
+                raise TypeError
+            lo, hi = float(lo), float(hi)
         except (TypeError, ValueError):
             raise AnalysisError(f"range of {name} {given!r}: give two numbers (lo, hi)") from None
         if not (np.isfinite(lo) and np.isfinite(hi)):
