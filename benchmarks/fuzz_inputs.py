@@ -309,10 +309,13 @@ def transients(ctx: Context, rng: random.Random):
 
     for _ in range(120):
         df, extra = random_frame(rng)
-        rise = rng.choice([0.0, 0.5, 2.0, -1, math.nan, "1", None, 5.0])
-        dur = rng.choice([1.0, 2.0, 0.5, 1e9, math.inf, "2", True])
-        q = rng.choice([None, None, 5.0, -1.0, math.nan, "3", True, [1.0, 2.0], 1j])
-        fs = rng.choice([50_000.0] * 4 + [0, 1e12, "x", math.nan])
+        def pick(good, bad):
+            return rng.choice(good) if rng.random() < 0.75 else rng.choice(bad)
+
+        rise = pick([0.0, 0.5], [2.0, -1, math.nan, "1", None, 5.0])
+        dur = pick([1.0, 2.0], [0.5, 1e9, math.inf, "2", True])
+        q = pick([None, None, 5.0], [-1.0, math.nan, "3", True, [1.0, 2.0], 1j])
+        fs = pick([50_000.0], [0, 1e12, "x", math.nan])
         good = (not extra and is_real_in(rise, 0, 1e4) and is_real_in(dur, 1, 1e5)
                 and float(rise) < float(dur) and is_real_in(fs, 1000, 2e6)
                 and (q is None or is_real_in(q, 0, 1000)))

@@ -26,9 +26,12 @@ def maps(ctx: Context, rng: random.Random):
               ("1", "2"), (1,), 5, (1.5, 1.5), (2, 60), (4.0, 9.5)]
     grids = [3, (3, 2), 1, 0, 0.0, -2, True, "3", (2, 2, 2), 402, None]
     for _ in range(170):
-        x, y = rng.choice(names), rng.choice(names)
-        xr, yr, grid = rng.choice(ranges), rng.choice(ranges), rng.choice(grids)
-        source = rng.choice(["rom"] * 5 + ["surrogate", "bogus"])
+        good = rng.random() < 0.6  # mostly inputs that reach the oracle
+        x, y = rng.sample(names[:9], 2) if good else (rng.choice(names), rng.choice(names))
+        xr = rng.choice(ranges[:3] + [(4.0, 9.5)] if good else ranges)
+        yr = rng.choice(ranges[:3] if good else ranges)
+        grid = rng.choice(grids[:2] if good else grids)
+        source = rng.choice(["rom"] * 5 + ["surrogate"] + ([] if good else ["bogus"]))
 
         def check(r, x=x, y=y, xr=xr, yr=yr):
             t = r.table
