@@ -112,8 +112,9 @@ DEFAULT_SPACE: dict[str, Any] = {
 @dataclass(frozen=True)
 class DesignSpace:
     """The design space: per public parameter a range { lo, hi, log = false } or a fixed
-    value; what a config lists replaces that parameter's default, parameters in neither keep
-    their nominal value (PHYSICS.md §5)."""
+    value; what a config lists replaces that parameter's default (a partial table such as
+    `{ lo = 1.5 }` changes that end of the default range), parameters in neither keep their
+    nominal value (PHYSICS.md §5)."""
 
     ranges: dict[str, ParamRange] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
@@ -135,7 +136,14 @@ class DesignSpace:
         parameter (a range samples it, a value fixes it)."""
         if raw is not None and not isinstance(raw, dict):
             raise ConfigError(f"[space] must be a table of parameters, got {raw!r}")
-        return parse_space({**DEFAULT_SPACE, **(raw or {})})
+        merged = dict(DEFAULT_SPACE)
+        for name, spec in (raw or {}).items():
+            default = DEFAULT_SPACE.get(name)
+            # `--set space.x.lo=1.2` changes one end of the default range, keeping the other
+            if isinstance(spec, dict) and isinstance(default, dict):
+                spec = {**default, **spec}
+            merged[name] = spec
+        return parse_space(merged)
 
     def cross_check(self, cfg) -> None:
         pass

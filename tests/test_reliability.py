@@ -338,14 +338,23 @@ def test_dataset_frames_with_output_columns_are_accepted():
      'log = \'false\' must be true or false'),
     (["space.orifice_diameter_mm={ lo = true, hi = 3.0 }"], "lo = True must be a number"),
     (["space.orifice_diameter_mm.lo=abc"], "lo = 'abc' must be a number"),
-    (["dataset.holdout_fraction=true"], "holdout_fraction = True must be of type float"),
-    (["simulation.free_run_s=0.0"], "free_run_s=0.0 is outside"),
+    (["space.orifice_diameter_mm.hi=0.5"], "lo = 1.* is above hi = 0.5"),
+    (["dataset.holdout_fraction=true"],
+     r"holdout_fraction = True: Input should be a valid number \(valid: float >= 0 and < 1\)"),
+    (["simulation.free_run_s=0.0"],
+     r"free_run_s = 0.0: Input should be greater than or equal to 0.02 \(valid: float >= 0.02"),
     (['dataset.name="../x"'], "not a valid name"),
     (["dataset.chunk_sise=3"], "did you mean 'chunk_size'"),
 ])
 def test_config_values_are_type_checked_per_key(sets, match):
     with pytest.raises(ConfigError, match=match):
         load_config(None, sets)
+
+
+def test_one_end_of_a_default_range_can_be_set_alone():
+    space = load_config(None, ["space.orifice_diameter_mm.lo=1.5"]).space
+    assert (space.ranges["orifice_diameter_mm"].lo, space.ranges["orifice_diameter_mm"].hi) \
+        == (1.5, 3.0)
 
 
 def test_binary_or_directory_config_is_a_config_error(tmp_path):
