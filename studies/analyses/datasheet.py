@@ -1,0 +1,114 @@
+"""`datasheet`: the static function of designs against [spec] in milliseconds, no simulation.
+The exact equilibrium over flow and temperature gives the pressure-flow characteristic (the
+regulation band shaded, stroke-limit points marked), the cracking pressure (PHYSICS.md §4b),
+the pressure override, the stroke reserve at rated flow and the static verdict, so a valve
+engineer sees whether a design still regulates before asking the physics for its noise
+(`check`) or its transient (`--transient`)."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from rom.console import Command, markdown_table, text_table
+from studies.analyses.common import (
+    AnalysisError,
+    AnalysisResult,
+    analysis_folder,
+    as_design,
+    design_label,
+    envelope_of,
+    spec_limits,
+    write_report,
+)
+
+COLUMNS = ["design", "verdict", "cracking_pressure_mpa", "p_in_min_mpa", "p_in_max_mpa",
+           "p_in_rated_mpa", "override_mpa", "stroke_reserve_rated", "on_stop_points"]
+
+
+def datasheet(designs, envelope=None, labels=None, transient: bool = False,
+              name: str | None = None, write: bool = True, cfg=None) -> AnalysisResult:
+    """Per design (a Design, dict of overrides or design file; one or a list): the static
+    figures over the envelope's (flow, temperature) points and the static verdict against
+    [spec] (regulation band, stroke reserve, cracking pressure), failures named; the p-Q
+    curves (exact equilibrium, 0.25-12 L/min, every envelope temperature) in `extra['pq']`.
+    transient: also the opening transient (physics) against the spec."""
+    from studies.spec import datasheet as sheet
+    from studies.spec import static_check, transient_check
+
+    items = designs if isinstance(designs, (list, tuple)) else [designs]
+    if not items:
+        raise AnalysisError("datasheet: give at least one design (a Design, a dict or a "
+                            "design file)")
+    if not isinstance(transient, bool):
+        raise AnalysisError(f"transient={transient!r} must be True or False")
+    ds = [as_design(d, f"datasheet design {i}") for i, d in enumerate(items)]
+    labels = list(labels) if labels else [design_label(v, d) for v, d in zip(items, ds)]
+    if len(labels) != len(ds):
+        raise AnalysisError(f"labels: {len(labels)} for {len(ds)} designs")
+    if len(set(labels)) != len(labels):
+        labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
+    env = envelope_of(envelope, cfg)
+    limits = spec_limits(env, cfg, noise=False, transient=transient)
+    static = static_check(ds, env, limits)
+    table = static.assign(design=labels)
+    table["verdict"] = ["PASS" if ok else "FAIL" for ok in table["static_ok"]]
+    table["failures"] = ["; ".join(f) for f in table["failures"]]
+    if transient:
+        tr = transient_check(ds, limits).reset_index(drop=True)
+        table = pd.concat([table, tr.drop(columns=["transient_failures"])], axis=1)
+        table.loc[~tr["transient_ok"].to_numpy(bool), "verdict"] = "FAIL"
+        table["failures"] = ["; ".join(x for x in (a, "; ".join(b)) if x)
+                             for a, b in zip(table["failures"], tr["transient_failures"])]
+    shown = [*COLUMNS, *(c for c in ("overshoot_pct", "settling_ms") if c in table),
+             "failures"]
+    table = table[shown]
+    curves = sheet.pq_curves(dict(zip(labels, ds)), sorted(set(env.fluid_temp_c)))
+    folder = analysis_folder("datasheet", name, write)
+    if folder is not None:
+        table.to_csv(folder / "datasheet.csv", index=False)
+        curves.to_csv(folder / "pq.csv", index=False)
+        sheet.plot_pq(curves, limits, env.flow_lpm, folder / "plots" / "pq.png")
+        for i, (d, lab) in enumerate(zip(ds, labels)):
+            d.to_toml(folder / f"design-{i}.toml", note=lab)
+        write_report(folder, [
+            f"# Datasheet: {', '.join(labels)}", "", markdown_table(pd.DataFrame(
+                limits.rows())), "", markdown_table(table), "",
+            "![pressure-flow characteristic](plots/pq.png)", "",
+            "Static figures from the exact equilibrium (no simulation); the noise and the "
+            "self-excited points are `poppet check`'s. Curves: pq.csv."])
+    summary = {"designs": labels, "passing": [lab for lab, v in
+                                              zip(labels, table["verdict"]) if v == "PASS"],
+               "p_in_band_mpa": (limits.p_in_lo_mpa, limits.p_in_hi_mpa)}
+    return AnalysisResult("datasheet", summary, table, folder, {"pq": curves})
+
+
+def _arguments(p) -> None:
+    from studies.analyses.cli import DESIGN_HELP, envelope_options
+
+    p.add_argument("designs", nargs="+", metavar="design", help=DESIGN_HELP)
+    p.add_argument("--transient", action="store_true",
+                   help="also the opening transient (the physics, about 0.1 s a design)")
+    envelope_options(p)
+
+
+def _run(args) -> int:
+    from studies.analyses.cli import envelope_of_args, load
+    from studies.common import parse_design_arg
+
+    r = datasheet([parse_design_arg(d) for d in args.designs], envelope_of_args(args),
+                  transient=args.transient, name=args.name, cfg=load(args))
+    lo, hi = r.summary["p_in_band_mpa"]
+    print(f"  regulation band {lo:.3f}-{hi:.3f} MPa")
+    print(text_table(r.table.drop(columns=["failures"]), ".4g"))
+    for _, row in r.table.iterrows():
+        if row["failures"]:
+            print(f"  {row['design']} FAILS: {row['failures']}")
+    print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+DATASHEET = Command("datasheet", "the static function of designs against [spec] in "
+                    "milliseconds: p-Q curves, cracking pressure, override, stroke reserve",
+                    _arguments, _run, """examples:
+  poppet datasheet nominal orifice_diameter_mm=2.5 artifacts/search/<study>/recommended.toml
+  poppet datasheet my.toml --transient --temp 0 40 80""")
