@@ -1,25 +1,39 @@
-"""Surrogate query speed: single-design latency and 100,000-design throughput of
-`Workbench.predict` on the champion (learned model + exact ROM features), CPU.
+"""Surrogate query speed of the champion, CPU: `Workbench.predict` at full fidelity (the
+champion: learned model, exact ROM features and, for `released` inputs, the nonlinear runs near
+the boundary) against fidelity="screen" (its screening student, no nonlinear runs), both in
+one run on the same designs: p50/p99 per call and per design for batches of 1 to 100,000
+random designs of the default space (fresh LHS designs per call), and the nominal design alone
+(margin +0.02, near the boundary: the slow case).
 
-    python benchmarks/bench_surrogate.py [--n 100000] [--repeats 300]
-"""
+    python benchmarks/bench_surrogate.py [--max-n 100000] [--repeats 200]
+
+Targets (issue #27): nominal single query <= 3 ms, 100,000 random designs <= 4 s."""
 import argparse
-import statistics
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import Design, Workbench
+from rom.config import load_config
 from rom.surrogate.model import RegistryError
+
+
+def timed(call, repeats: int) -> np.ndarray:
+    out = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        call(r)
+        out.append(time.perf_counter() - t0)
+    return np.array(out)
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--n", type=int, default=100_000)
-    ap.add_argument("--repeats", type=int, default=300)
+    ap.add_argument("--max-n", type=int, default=100_000)
+    ap.add_argument("--repeats", type=int, default=200, help="repeats of the single queries")
     a, _ = ap.parse_known_args()
     try:
         wb = Workbench.load(device="cpu")
@@ -27,28 +41,43 @@ def main():
         print(f"skipped: {exc}")
         return 0
     print(wb)
-    for label, query in (("Design()", Design()),
-                         ("dict of overrides", {"orifice_diameter_mm": 2.5, "flow_lpm": 4.0})):
-        wb.predict(query)
-        times = []
-        for _ in range(a.repeats):
-            t0 = time.perf_counter()
-            wb.predict(query)
-            times.append(time.perf_counter() - t0)
-        print(f"single query ({label}): median {statistics.median(times) * 1e3:.2f} ms, "
-              f"p90 {sorted(times)[int(0.9 * len(times))] * 1e3:.2f} ms (target <= 2 ms)")
-    base = sample_designs(load_config().space, 2000, 5, "bench", optimization=None)
-    big = pd.concat([base] * (a.n // len(base) + 1), ignore_index=True).iloc[:a.n]
-    wb.predict(big.iloc[:1000])
-    walls = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        out = wb.predict(big, warn=False)
-        walls.append(time.perf_counter() - t0)
-    wall = statistics.median(walls)
-    print(f"batch of {a.n}: median {wall:.2f} s of 3 (first {walls[0]:.2f} s), "
-          f"{a.n / wall:,.0f} designs/s (target <= 2 s); "
-          f"{int(out['stability_margin_mean'].notna().sum())} predicted")
+    fids = ["full"] + (["screen"] if wb.surrogate.student is not None else [])
+    if len(fids) == 1:
+        print("  (no screening student in this version: full fidelity only)")
+    pool = sample_designs(load_config().space, a.max_n, 27, "bench-surrogate",
+                          optimization=None)
+    for f in fids:  # compile and warm both paths
+        wb.predict(pool.iloc[:500], warn=False, fidelity=f)
+    rows = []
+    for f in fids:
+        t = timed(lambda r, f=f: wb.predict(Design(), fidelity=f), a.repeats)
+        rows.append({"query": "nominal Design()", "fidelity": f, "calls": len(t),
+                     "p50 per call": f"{np.median(t) * 1e3:.2f} ms",
+                     "p99 per call": f"{np.quantile(t, 0.99) * 1e3:.2f} ms",
+                     "p50 per design": f"{np.median(t) * 1e6:,.0f} us"})
+    sizes = [n for n in (1, 10, 100, 1_000, 10_000, 100_000) if n <= a.max_n]
+    walls = {}
+    for n in sizes:
+        reps = max(2, min(a.repeats, 200_000 // n // 10))
+        for f in fids:
+            def call(r, n=n, f=f):
+                lo = (r * n) % max(1, len(pool) - n + 1)
+                wb.predict(pool.iloc[lo:lo + n], warn=False, fidelity=f)
+            t = timed(call, reps)
+            walls[(n, f)] = np.median(t)
+            rows.append({"query": f"{n:,} random", "fidelity": f, "calls": reps,
+                         "p50 per call": f"{np.median(t) * 1e3:,.1f} ms",
+                         "p99 per call": f"{np.quantile(t, 0.99) * 1e3:,.1f} ms",
+                         "p50 per design": f"{np.median(t) / n * 1e6:,.1f} us"})
+    print(pd.DataFrame(rows).to_string(index=False))
+    nom = {r["fidelity"]: r["p50 per call"] for r in rows if r["query"].startswith("nominal")}
+    print(f"nominal single query: {nom} (target <= 3 ms)")
+    big = max(sizes)
+    line = f"{big:,} random designs: full {walls[(big, 'full')]:.2f} s"
+    if "screen" in fids:
+        line += (f", screen {walls[(big, 'screen')]:.2f} s, ratio "
+                 f"{walls[(big, 'full')] / walls[(big, 'screen')]:.1f}x")
+    print(line + " (target <= 4 s)")
     return 0
 
 

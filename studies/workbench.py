@@ -21,6 +21,10 @@ SCREENING_GRADE = ("screening grade: the champion's direct regression, about 8 d
                    "self-excited designs (the tone crosses the band's 891 Hz edge); "
                    "predict(..., spectrum=True) gives the best band figures (about 1.2 dB "
                    "there, 0.4-0.8 dB on stable designs)")
+STUDENT_GRADE = ("screening grade: the screening student (hybrid inputs, no nonlinear runs), "
+                 "weaker on the worst-case noise near the stability boundary (the training "
+                 "report's 'Screening student'); predict(..., fidelity='full') for the best "
+                 "figures")
 
 
 class Workbench:
@@ -77,7 +81,7 @@ class Workbench:
         return f"{self.surrogate.kind}, {self.surrogate.features.kind} inputs"
 
     def predict(self, designs, warn: bool = True, with_design: bool = True,
-                spectrum: bool = False) -> pd.DataFrame:
+                spectrum: bool = False, fidelity: str = "full") -> pd.DataFrame:
         """The design columns, then <target>_mean / <target>_std of the learned model,
         p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, in_domain
         (False, with a warning, outside the trained space) and invalid_reason. Units in
@@ -98,9 +102,30 @@ class Workbench:
         band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
         report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1, about
         5 ms each; the default path does not, and its band_200_800_db columns are labelled
-        screening grade in `.attrs["grade"]`."""
+        screening grade in `.attrs["grade"]`.
+
+        fidelity="screen" answers from the version's screening student (the same estimator
+        on inputs without nonlinear runs, gated on the holdout at training; the training
+        report has its figures): about 10x faster on big batches, as good on the margin and
+        stability, weaker on the worst-case noise near the boundary; every learned column is
+        labelled screening grade. For screening many designs, then "full" on the short
+        list."""
+        if fidelity not in ("full", "screen"):
+            raise WorkbenchError(f"fidelity={fidelity!r} must be 'full' or 'screen'")
         cols = self.surrogate.features.query_columns(designs)
-        if not spectrum:
+        if fidelity == "screen":
+            if spectrum:
+                raise WorkbenchError("spectrum=True needs fidelity='full' (the spectrum "
+                                     "model reads the nonlinear runs)")
+            student = self.surrogate.student
+            if student is None:
+                raise WorkbenchError(
+                    f"model {self.name!r} version {self.version} has no screening student "
+                    f"(its inputs {self.surrogate.features.kind!r} run no nonlinear model, "
+                    "so 'full' is already fast, or it was trained before students or without "
+                    "the hybrid variant in [training] compare); use fidelity='full'")
+            pred = student.predict_columns(cols, warn=warn)
+        elif not spectrum:
             pred = self.surrogate.predict_columns(cols, warn=warn)
         elif self.surrogate.spectrum is None:
             raise WorkbenchError(f"model {self.name!r} version {self.version} has no "
@@ -121,7 +146,11 @@ class Workbench:
             pred = {**design, **pred}
         out = pd.DataFrame(pred, index=getattr(cols, "index", None))
         out.attrs["units"] = units
-        if not spectrum:  # never the weak source silently
+        if fidelity == "screen":
+            out.attrs["grade"] = {c: STUDENT_GRADE for c in pred
+                                  if c.endswith(("_mean", "_std")) or c in ("p_stable",
+                                                                            "p_hard")}
+        elif not spectrum:  # never the weak source silently
             out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
                                   if c.startswith("band_200_800_db")}
         return out

@@ -37,6 +37,9 @@ log = logging.getLogger(__name__)
 GATES_MIN = {"stable acc": 0.97, "stability_margin R2": 0.95, "oaspl_proxy_db R2": 0.95}
 GATES_MAX = {"margin RMSE |m|<0.1": 0.03, "oaspl_worst_db RMSE near stable": 3.0}
 COVERAGE_WINDOW = (0.85, 0.95)
+# A screening student (Workbench.predict(fidelity="screen")): the champion's estimator on the
+# `hybrid` inputs (no nonlinear runs), attached when its holdout figures reach these.
+STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98}
 
 
 @dataclass
@@ -152,6 +155,7 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
                  metrics["stable"]["accuracy"])
     curves = learning_curves(data, tc, fitted, progress)
     sur, metrics = fitted[champion_variant]
+    student = attach_student(sur, champion_variant, fitted, comparison)
     spectrum = None
     if tc.spectrum and has_spectrum_columns(data.train):
         sur.spectrum = fit_spectrum(data.train, data.space, tc, progress)
@@ -163,14 +167,15 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
 
     def write_extra(folder: Path):
         write_report(folder, tc, data, comparison, curves, champion_variant,
-                     preds[champion_variant], spectrum)
+                     preds[champion_variant], spectrum, student)
 
     manifest = {"dataset": {"name": data.dataset, "hash": data.dataset_hash,
                             "train_rows": len(data.train), "holdout_rows": len(data.holdout),
                             "excluded": data.excluded},
                 "config": cfg.to_dict(), "seeds": {"training": tc.seed},
                 "variant": champion_variant, "metrics": metrics,
-                "comparison": comparison, "learning_curves": curves, "spectrum": spectrum}
+                "comparison": comparison, "learning_curves": curves, "spectrum": spectrum,
+                "student": student}
     vid = register(tc.model_name, sur, manifest, write_extra, root)
     promoted = False
     if promote_if_first and read_champion(tc.model_name, root) is None:
@@ -180,6 +185,29 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
     return {"version": vid, "promoted": promoted, "variant": champion_variant,
             "comparison": comparison, "metrics": metrics, "dataset": data.dataset,
             "model_name": tc.model_name, "folder": version_dir(tc.model_name, vid, root)}
+
+
+def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
+                   comparison: list[dict]) -> dict | None:
+    """Give a champion whose inputs run the nonlinear model (released, limit_cycle) its
+    screening student: the same estimator on `hybrid` inputs, fitted in the comparison, if its
+    holdout figures pass STUDENT_GATES. Returns what the manifest records (None: none)."""
+    estimator, inputs = parse_variant(champion_variant)
+    name = f"{estimator}:hybrid"
+    if inputs in ("params", "hybrid") or name not in fitted:
+        return None
+    row = next(r for r in comparison if r["variant"] == name)
+    short = [f"{k} {row.get(k, float('nan')):.4g} < {g}" for k, g in STUDENT_GATES.items()
+             if not row.get(k, float("nan")) >= g]
+    if short:
+        log.warning("no screening student: %s misses its gates (%s)", name, "; ".join(short))
+        return None
+    sur.student = fitted[name][0]
+    log.info("screening student %s attached (holdout: %s)", name,
+             ", ".join(f"{k} {row.get(k):.4g}" for k in STUDENT_GATES))
+    return {"variant": name, **{k: row.get(k) for k in (*STUDENT_GATES,
+                                                          "oaspl_proxy_db R2",
+                                                          "oaspl_worst_db RMSE near stable")}}
 
 
 def _headline(m: dict) -> dict:
@@ -213,7 +241,7 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
                  curves: dict, champion_variant: str, pred: pd.DataFrame,
-                 spectrum: dict | None = None) -> None:
+                 spectrum: dict | None = None, student: dict | None = None) -> None:
     from rom.console import markdown_table
     from training.plots import learning_curve, parity_and_residuals, reliability
     from training.scoring import reliability_table
@@ -261,6 +289,15 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
              *hard_lines,
              "## Gates of the registered variant", ""]
     lines += [f"- {g}" for g in gate_report(champ, tc.targets)]
+    if student:
+        lines += ["", "## Screening student", "",
+                  f"`Workbench.predict(designs, fidelity=\"screen\")` answers from "
+                  f"**{student['variant']}** (no nonlinear runs; its holdout row above), "
+                  "attached because it reaches " + ", ".join(
+                      f"{k} >= {g}" for k, g in STUDENT_GATES.items()) + ". It screens "
+                  "stability as well as the champion but not the worst-case noise near the "
+                  f"boundary (RMSE {student['oaspl_worst_db RMSE near stable']:.2f} dB on "
+                  "near-boundary stable designs): its columns are labelled screening grade."]
     for v, rows in curves.items():
         lines += ["", f"## Learning curve: {v}", "",
                   markdown_table(_short_table(rows, tc.targets, first="n_train")), ""]

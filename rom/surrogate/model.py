@@ -49,6 +49,9 @@ class Surrogate:
     kind: str  # "ensemble" | "gp"
     targets: tuple[str, ...]
     spectrum: object = None  # rom.surrogate.spectrum.SpectrumModel, when trained with one
+    # a screening student: the same estimator on inputs without nonlinear runs (`hybrid`),
+    # trained with the champion and gated on the holdout (training.train.STUDENT_GATES)
+    student: Surrogate | None = None
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
         """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
@@ -116,6 +119,9 @@ class Surrogate:
         if self.spectrum is not None:
             files += self.spectrum.save(folder)
             meta["spectrum"] = True
+        if self.student is not None:
+            files += [f"student/{f}" for f in self.student.save(folder / "student")]
+            meta["student"] = self.student.features.kind
         write_json_atomic(folder / "model.json", meta)
         write_json_atomic(folder / "features.json", self.features.to_dict())
         return files
@@ -178,4 +184,10 @@ class Surrogate:
                                     "loaded as the spectrum "
                                     f"model of {folder / 'model.json'} ({type(exc).__name__}: "
                                     f"{exc})") from None
-        return cls(spec, est, kind, tuple(targets), spectrum)
+        student = None
+        if meta.get("student"):  # its files were checked against the manifest above
+            if not (folder / "student").is_dir():
+                raise RegistryError(f"{folder / 'model.json'} names a screening student but "
+                                    f"{folder / 'student'} is missing")
+            student = cls.load(folder / "student", device=device)
+        return cls(spec, est, kind, tuple(targets), spectrum, student)

@@ -83,8 +83,13 @@ def load_version(name: str, version: str, root: Path | None = None,
             isinstance(v, str) for v in files.values()):
         raise RegistryError(f"{folder / 'manifest.json'} lists no files with their sha256")
     for f in files:
-        safe_name(f, f"file name in {folder / 'manifest.json'}")
-        if (folder / f).is_symlink():
+        # a file of the version, or of its screening student's one subfolder
+        head, _, tail = f.rpartition("/")
+        if head not in ("", "student"):
+            raise RegistryError(f"file name {f!r} in {folder / 'manifest.json'} is not a file "
+                                "of the version (only 'student/' may prefix one)")
+        safe_name(tail, f"file name in {folder / 'manifest.json'}")
+        if (folder / f).is_symlink() or (head and (folder / head).is_symlink()):
             raise RegistryError(f"{folder / f} is a symbolic link: refused (the files of a "
                                 "version are its own)")
     return Surrogate.load(folder, files, device=device), manifest
