@@ -61,6 +61,26 @@ def test_the_search_refuses_a_valve_on_its_stop_and_one_out_of_the_band(wb):
     assert not s["scored"][1]  # out of the static spec: the surrogate is not even asked
 
 
+def test_the_search_keeps_a_design_margin_inside_the_spec_bands(wb):
+    """An optimum pushed onto a constraint leaves no room for tolerances: the search's static
+    constraints use the bands narrowed by static_margin_pct of the reference's values; the
+    verification's spec is the spec itself."""
+    lim = make_problem(wb, SearchConfig(static_margin_pct=0.0), SpecConfig()).limits
+    # preload so that the cracking pressure sits 0.5 % above the band's lower edge
+    d = Design()
+    x0 = d.spring_preload_mm * (1 + (lim.crack_lo_mpa * 1.005 - lim.crack_ref_mpa)
+                                / (lim.crack_ref_mpa - d.tank_pressure_mpa))
+    geom = pd.DataFrame([{**{k: getattr(d, k) for k in SearchConfig().parameters},
+                          "spring_preload_mm": x0}])
+    for margin, feasible in ((0.0, True), (1.0, False)):
+        prob = make_problem(wb, SearchConfig(static_margin_pct=margin), SpecConfig())
+        c = prob.constraints(prob.score(wb, geom))
+        assert (c["cracking"][0] <= 0) == feasible, margin
+        assert prob.limits == lim  # what the verification judges by
+        assert np.isclose(prob.search_limits.crack_lo_mpa,
+                          lim.crack_lo_mpa + margin / 100 * lim.crack_ref_mpa)
+
+
 def test_distinct_top_skips_near_duplicates():
     sc = SearchConfig(parameters=("orifice_diameter_mm",), min_distance=0.1)
     trials = pd.DataFrame({"orifice_diameter_mm": [1.0, 1.05, 1.5, 2.0], "trial": range(4)})

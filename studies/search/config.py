@@ -86,6 +86,12 @@ class SearchConfig(Section):
     sweep_max_parameters: int = _f(2, "a search of this many parameters or fewer is a grid "
                                    "sweep, not an Optuna study", "count", ge=0, le=3)
     sweep_points: int = _f(41, "grid points per swept parameter", "count", ge=3, le=401)
+    static_margin_pct: float = _f(1.0, "design margin of the search: its static constraints "
+                                  "use the regulation and cracking-pressure bands narrowed "
+                                  "by this % of the reference's value at each end (about one "
+                                  "standard deviation of the default tolerances); the "
+                                  "verification judges against [spec] itself", "%", ge=0,
+                                  le=20)
     min_yield: float = _f(0.0, "recommend only candidates whose predicted tolerance yield "
                           "reaches this (0 = off)", "-", ge=0, le=1)
     yield_samples: int = _f(200, "Monte Carlo samples per candidate for min_yield", "count",

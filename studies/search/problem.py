@@ -10,7 +10,7 @@ random ones); self-excited points are counted and reported, and they count in th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -35,6 +35,16 @@ class Problem:
     bounds: dict  # searched parameter -> (lo, hi), the trained ranges
     tolerances: dict  # the [tolerances] table: the robustness run's and the yield's
 
+    @property
+    def search_limits(self) -> SpecLimits:
+        """The limits the search's static constraints use: the regulation and cracking bands
+        narrowed by [search] static_margin_pct of the reference's values at each end, so
+        that an optimum pushed onto a constraint keeps room for manufacturing tolerances."""
+        lim, m = self.limits, self.sc.static_margin_pct / 100.0
+        dp, dc = m * lim.p_in_ref_mpa, m * lim.crack_ref_mpa
+        return replace(lim, p_in_lo_mpa=lim.p_in_lo_mpa + dp, p_in_hi_mpa=lim.p_in_hi_mpa - dp,
+                       crack_lo_mpa=lim.crack_lo_mpa + dc, crack_hi_mpa=lim.crack_hi_mpa - dc)
+
     def designs(self, geometries: pd.DataFrame) -> pd.DataFrame:
         """Full design rows: the base design with the searched parameters of each row."""
         g = geometries.reset_index(drop=True)
@@ -51,7 +61,7 @@ class Problem:
     def constraints(self, scores: pd.DataFrame) -> pd.DataFrame:
         """Optuna constraint values per candidate (feasible when every one is <= 0)."""
         s = self.limits.spec
-        c = pd.DataFrame(static_constraints(scores, self.limits), index=scores.index)
+        c = pd.DataFrame(static_constraints(scores, self.search_limits), index=scores.index)
         c["p_hard"] = scores["max_p_hard"].to_numpy(float) - s.p_hard_max
         if s.require_stable:
             c["margin"] = s.m_min - scores["min_margin"].to_numpy(float)
@@ -76,7 +86,7 @@ class Problem:
         margin and P(hard) over the envelope for the statically feasible ones (the others
         get PENALTY_DB: the surrogate is the expensive part)."""
         sc = self.sc
-        static = static_check(self.designs(geometries), sc.envelope, self.limits,
+        static = static_check(self.designs(geometries), sc.envelope, self.search_limits,
                               with_text=False)
         n = len(geometries)
         objective = np.full(n, PENALTY_DB)

@@ -295,8 +295,19 @@ def _recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
     """(recommended design, its verified figures, compromise, message)."""
     sc, n_pts = problem.sc, problem.sc.envelope.n
     ok = [c for c in candidates if c["verified"]["feasible"]]
-    if sc.min_yield > 0:
-        ok = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
+    if sc.min_yield > 0 and ok:
+        good = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
+        if not good:
+            best = max(ok, key=lambda c: c["verified"].get("predicted_yield", 0.0))
+            y = best["verified"].get("predicted_yield", float("nan"))
+            return None, None, best, (
+                f"no verified design reaches the tolerance yield min_yield = "
+                f"{sc.min_yield:g}: {len(ok)} of {len(candidates)} candidates hold the spec "
+                f"as built, the best yield is {y:.3f} (trial {best['trial']}, "
+                f"{best['verified']['worst_oaspl_db']:.1f} dB). The binding requirement is "
+                "the tolerance yield. Best compromise: that trial. Nothing is recommended: "
+                "lower min_yield, raise [search] static_margin_pct or tighten [tolerances].")
+        ok = good
     if not ok:
         return (None, None, *_compromise(candidates, trials, problem))
     best = min(ok, key=_robust_rank)

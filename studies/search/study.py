@@ -194,9 +194,9 @@ def _enqueue_prescreened(wb, study, problem) -> None:
         sc.prescreen)
     geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
                           for j, p in enumerate(sc.parameters)})
-    static = static_check(problem.designs(geoms), sc.envelope, problem.limits,
+    static = static_check(problem.designs(geoms), sc.envelope, problem.search_limits,
                           with_text=False)
-    viol = pd.DataFrame(static_constraints(static, problem.limits)).clip(lower=0).sum(
+    viol = pd.DataFrame(static_constraints(static, problem.search_limits)).clip(lower=0).sum(
         axis=1).to_numpy()
     ok = np.flatnonzero(viol == 0)
     rank = np.full(len(geoms), np.inf)
