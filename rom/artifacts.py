@@ -104,6 +104,22 @@ def read_json(path: Path, error: type[WorkbenchError] = WorkbenchError,
     return obj
 
 
+def read_toml(path: Path, error: type[WorkbenchError] = WorkbenchError,
+              what: str = "file") -> dict:
+    """The TOML document at `path`; any failure is an `error` naming `what` and the file."""
+    import tomllib
+
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{what} {path.resolve()} does not exist") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise error(f"{what} {path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise error(f"{what} {path} cannot be read ({exc.strerror or exc})") from None
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write to a temporary file beside `path`, fsync, rename into place."""
     path = Path(path)

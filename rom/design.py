@@ -370,17 +370,10 @@ def write_design(design: Design, path, note: str = "") -> Path:
 
 def read_design(path) -> Design:
     """The Design of a design file (Design.from_toml); unknown keys: "did you mean"."""
-    import tomllib
+    from rom.artifacts import read_toml
 
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise DesignFileError(f"design file {path.resolve()} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise DesignFileError(f"design file {path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise DesignFileError(f"design file {path} cannot be read ({exc.strerror})") from None
+    raw = read_toml(path, DesignFileError, "design file")
     extra = set(raw) - {"design"}
     if extra or not isinstance(raw.get("design", {}), dict):
         raise DesignFileError(f"design file {path}: expected one [design] table of parameters, "

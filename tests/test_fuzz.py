@@ -5,6 +5,8 @@ error) or returns a result that agrees with its input; never another exception, 
 invalid value used as if it were valid. A short form runs by default, the full one under
 `--full` (make test-full); benchmarks/fuzz_campaign.py is the 2,000-input campaign."""
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -55,25 +57,11 @@ def _runs(full: bool, short: int, long: int):
                     suppress_health_check=list(HealthCheck))
 
 
-def _is_real_in(v, lo, hi, lo_open=False) -> bool:
-    """The oracle's own idea of a valid numeric option (not rom.errors.number_option)."""
-    if isinstance(v, (bool, np.bool_, str, bytes, complex, np.complexfloating, list, tuple,
-                      dict)) or v is None:
-        return False
-    if not isinstance(v, (int, float, np.integer, np.floating)):
-        return False  # the documented rule: int, float, a numpy integer or float scalar
-    try:
-        x = float(v)
-    except (TypeError, ValueError, OverflowError):
-        return False
-    return math.isfinite(x) and (lo < x if lo_open else lo <= x) and x <= hi
-
-
-def _valid_cell(name, v) -> bool:
-    if name in OPTION_FIELDS:
-        return isinstance(v, str) and v in OPTION_FIELDS[name][1]
-    f = FIELD_BY_NAME[name]
-    return _is_real_in(v, f.lo, f.hi, f.lo_open) and (not f.integer or float(v).is_integer())
+# The oracles' own idea of a valid number and cell (not rom.errors.number_option): one
+# definition, shared with the fuzz campaign (benchmarks/fuzz_inputs.py).
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from fuzz_inputs import is_real_in as _is_real_in  # noqa: E402
+from fuzz_inputs import valid_cell as _valid_cell  # noqa: E402
 
 
 def test_fuzz_design_keywords(full):

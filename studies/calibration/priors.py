@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
+from rom.artifacts import read_toml
 from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, closest_name
 from rom.errors import WorkbenchError
 
@@ -260,12 +260,7 @@ def prior_from_table(name: str, table) -> Prior:
 
 def read_prior_file(path) -> dict[str, Prior]:
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise PriorError(f"prior file {path.resolve()} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise PriorError(f"prior file {path}: not valid TOML ({exc})") from None
+    raw = read_toml(path, PriorError, "prior file")
     table = raw.get("parameters", raw)
     if not isinstance(table, dict) or not table:
         raise PriorError(f"prior file {path}: expected one table per parameter, e.g. "
