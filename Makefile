@@ -35,14 +35,14 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)  ## create .venv and install the project
 
-dataset: $(STAMP)  ## simulate the Latin hypercube into artifacts/datasets/ (N=, SEED=, SCHEDULER=)
+dataset: $(STAMP)  ## simulate the Latin hypercube into artifacts/datasets/ (N=, SEED=, NAME=, SCHEDULER=)
 	$(BIN)/poppet dataset $(if $(N),--n $(N)) $(if $(SEED),--seed $(SEED)) \
 	  $(if $(NAME),--name $(NAME)) $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(CFG)
 
 train: $(STAMP)  ## fit, evaluate and register the surrogates
 	$(BIN)/poppet train $(CFG)
 
-search: $(STAMP)  ## Optuna design search on the surrogate, verified with the physics (TRIALS=, STORAGE=)
+search: $(STAMP)  ## the quietest in-spec design, on the surrogate, verified with the physics (TRIALS=, STORAGE=, STUDY=, MULTI=1)
 	$(BIN)/poppet search $(if $(TRIALS),--trials $(TRIALS)) $(if $(STORAGE),--storage $(STORAGE)) \
 	  $(if $(STUDY),--study $(STUDY)) $(if $(MULTI),--multi-objective) $(CFG)
 
@@ -55,7 +55,7 @@ paper: $(STAMP)  ## reproduce the paper's observations into artifacts/paper/
 bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
 	$(BIN)/poppet bench
 
-lint: $(STAMP)
+lint: $(STAMP)  ## ruff on every package, the tests and the benchmarks
 	$(BIN)/ruff check rom data_gen training studies poppet tests benchmarks
 
 test: $(STAMP) browser  ## ruff + pytest (slow physics checks in their short form, the browser tests)
