@@ -114,6 +114,21 @@ def design_label(value, design: Design) -> str:
                                                                else "")
 
 
+def labelled_designs(items, labels, kind: str) -> tuple[list[Design], list[str]]:
+    """The Designs of an analysis' designs (Designs, dicts or design files) and their labels:
+    the given ones, else each design's own (design_label); duplicates get their index."""
+    if not isinstance(items, (list, tuple)) or not items:
+        raise AnalysisError(f"{kind}: give at least one design (a Design, a dict or a design "
+                            "file)")
+    designs = [as_design(d, f"{kind} design {i}") for i, d in enumerate(items)]
+    labels = list(labels) if labels else [design_label(v, d) for v, d in zip(items, designs)]
+    if len(labels) != len(designs):
+        raise AnalysisError(f"labels: {len(labels)} for {len(designs)} designs")
+    if len(set(labels)) != len(labels):
+        labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
+    return designs, labels
+
+
 def check_parameter(name, what: str, allowed=NUMERIC_FIELDS) -> str:
     if name not in allowed:
         raise AnalysisError(f"{what} {with_suggestions([name], allowed)} is not a numeric "

@@ -14,9 +14,8 @@ from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,
-    as_design,
-    design_label,
     envelope_of,
+    labelled_designs,
     spec_limits,
     write_report,
 )
@@ -35,18 +34,10 @@ def datasheet(designs, envelope=None, labels=None, transient: bool = False,
     from studies.spec import datasheet as sheet
     from studies.spec import static_check, transient_check
 
-    items = designs if isinstance(designs, (list, tuple)) else [designs]
-    if not items:
-        raise AnalysisError("datasheet: give at least one design (a Design, a dict or a "
-                            "design file)")
     if not isinstance(transient, bool):
         raise AnalysisError(f"transient={transient!r} must be True or False")
-    ds = [as_design(d, f"datasheet design {i}") for i, d in enumerate(items)]
-    labels = list(labels) if labels else [design_label(v, d) for v, d in zip(items, ds)]
-    if len(labels) != len(ds):
-        raise AnalysisError(f"labels: {len(labels)} for {len(ds)} designs")
-    if len(set(labels)) != len(labels):
-        labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
+    items = designs if isinstance(designs, (list, tuple)) else [designs]
+    ds, labels = labelled_designs(items, labels, "datasheet")
     env = envelope_of(envelope, cfg)
     limits = spec_limits(env, cfg, noise=False, transient=transient)
     static = static_check(ds, env, limits)

@@ -17,9 +17,8 @@ from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
     analysis_folder,
-    as_design,
-    design_label,
     envelope_of,
+    labelled_designs,
     spec_limits,
     write_report,
 )
@@ -49,16 +48,7 @@ def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], env,
 
 
 def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_options):
-    if not isinstance(designs_in, (list, tuple)) or not designs_in:
-        raise AnalysisError(f"{kind}: give at least one design (a Design, a dict or a design "
-                            "file)")
-    designs = [as_design(d, f"{kind} design {i}") for i, d in enumerate(designs_in)]
-    labels = list(labels) if labels else [design_label(v, d)
-                                          for v, d in zip(designs_in, designs)]
-    if len(labels) != len(designs):
-        raise AnalysisError(f"labels: {len(labels)} for {len(designs)} designs")
-    if len(set(labels)) != len(labels):
-        labels = [f"{i}: {lab}" for i, lab in enumerate(labels)]
+    designs, labels = labelled_designs(designs_in, labels, kind)
     env = envelope_of(envelope, cfg)
     limits = spec_limits(env, cfg, **evaluate_options)
     cols, index = points_columns(designs, env.points())  # validated once
