@@ -18,10 +18,8 @@ def _lazy(module: str, attr: str):
 CALIBRATE = Command(
     "calibrate", "fit the model's uncertain coefficients to a valve's rig data (MCMC, honest "
     "uncertainty, identifiability)", _lazy("studies.calibration.cli", "add_arguments"),
-    _lazy("studies.calibration.cli", "run"), """examples:
-  poppet calibrate bench.csv                         # the default coefficients and priors
-  poppet calibrate bench.csv --base valve.toml --params discharge_coeff,jet_force_coeff
-  poppet calibrate bench.csv --holdout p7,p12 --name my-valve""")
+    _lazy("studies.calibration.cli", "run"))  # examples: the cli module's (default priors)
+
 EXPLORE = Command(
     "explore", "the design explorer in the browser (http://127.0.0.1:PORT)",
     _lazy("studies.explorer.cli", "add_arguments"), _lazy("studies.explorer.cli", "run"),

@@ -10,23 +10,19 @@ local surrogate of the physics, checked against the physics; see docs/calibratio
     rows = posterior_designs(res.samples, "valve.toml", n=200)   # for the physics
 """
 
-from studies.calibration.core import MODEL_ERROR, calibrate
-from studies.calibration.priors import (
-    DEFAULT_PARAMETERS,
-    DEFAULT_SPECS,
-    OFFSET,
-    Prior,
-    PriorError,
-    parameter_table,
-    parse_prior,
-)
-from studies.calibration.result import (
-    CalibrationResult,
-    posterior_designs,
-    predictive_table,
-    read_posterior,
-)
+import importlib
 
-__all__ = ["DEFAULT_PARAMETERS", "DEFAULT_SPECS", "MODEL_ERROR", "OFFSET", "CalibrationResult",
-           "Prior", "PriorError", "calibrate", "parameter_table", "parse_prior",
-           "posterior_designs", "predictive_table", "read_posterior"]
+# Imported on first use (PEP 562): `poppet` builds every command's parser, and the calibrate
+# command's must not pull emcee and scikit-learn into every other command.
+_HOME = {"MODEL_ERROR": "core", "calibrate": "core",
+         **dict.fromkeys(("DEFAULT_PARAMETERS", "DEFAULT_SPECS", "OFFSET", "Prior",
+                          "PriorError", "parameter_table", "parse_prior"), "priors"),
+         **dict.fromkeys(("CalibrationResult", "posterior_designs", "predictive_table",
+                          "read_posterior"), "result")}
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str):
+    if name not in _HOME:
+        raise AttributeError(f"module 'studies.calibration' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"studies.calibration.{_HOME[name]}"), name)

@@ -20,8 +20,7 @@ default priors: """ + "; ".join(f"{k} {v}" for k, v in DEFAULT_SPECS.items())
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.epilog = EXAMPLES
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXAMPLES  # with the default priors: replaces the Command's examples
     parser.add_argument("measured", help="measurement file (CSV, docs/measurements.md)")
     parser.add_argument("--base", help="the design absent columns come from: a design file "
                         "(.toml), 'nominal', or overrides such as orifice_count=4")
