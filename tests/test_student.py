@@ -10,7 +10,13 @@ from rom.artifacts import sha256_of
 from rom.config import load_config
 from rom.surrogate.model import RegistryError, Surrogate
 from training.config import training_config
-from training.train import STUDENT_GATES, attach_student, fit_surrogate, load_training_data
+from training.train import (
+    STUDENT_GATES,
+    attach_student,
+    fit_student,
+    fit_surrogate,
+    load_training_data,
+)
 
 DESIGNS = [Design(), Design(orifice_diameter_mm=2.5), Design(flow_lpm=3.0),
            Design(spring_rate_n_per_mm=6.0, orifice_diameter_mm=1.6)]
@@ -96,3 +102,24 @@ def test_only_the_student_folder_may_prefix_a_version_file(wb, name):
     with pytest.raises((RegistryError, ValueError), match="not a file of the version|not a "
                                                           "valid name"):
         load_version(wb.name, wb.version)
+
+
+def test_a_challenger_fitted_alone_gets_its_student_through_the_same_gates(wb):
+    """The nightly challenger's path: fit the hybrid variant, score it, gate it."""
+    cfg = load_config(None, TINY)
+    tc = training_config(cfg)
+    data = load_training_data(cfg, tc)
+
+    class Fitted:
+        student = None
+
+    champ = Fitted()
+    got = fit_student(champ, "ensemble:released", data.train, data.holdout, data.space, tc,
+                      False)
+    assert (got is None) == (champ.student is None)
+    if got is not None:
+        assert got["variant"] == "ensemble:hybrid"
+        assert champ.student.features.kind == "hybrid"
+        assert all(got[k] >= g for k, g in STUDENT_GATES.items())
+    assert fit_student(Fitted(), "ensemble:hybrid", data.train, data.holdout, data.space, tc,
+                       False) is None

@@ -34,7 +34,7 @@ from training.acquisition import select_designs
 from training.config import NightlyConfig, metric_direction, nightly_config, training_config
 from training.registry import dataset_hash, promote, register
 from training.spectrum_fit import fit_spectrum, has_spectrum_columns
-from training.train import evaluate_surrogate, fit_surrogate
+from training.train import evaluate_surrogate, fit_student, fit_surrogate
 
 log = logging.getLogger(__name__)
 
@@ -208,10 +208,16 @@ def _train_step(cfg, tc, name, dataset, k, state, progress) -> tuple[str, int]:
     sur = fit_surrogate(champ_man["variant"], train_df, space, tc, progress)
     if tc.spectrum and has_spectrum_columns(train_df):  # the challenger keeps a spectrum model
         sur.spectrum = fit_spectrum(train_df, space, tc, progress)
+    student = None
+    if champ_man.get("student"):  # the challenger keeps a screening student
+        hold = load_dataset(dataset, "holdout")
+        student = fit_student(sur, champ_man["variant"], train_df,
+                              hold[hold["status"] == "ok"].reset_index(drop=True), space, tc,
+                              progress)
     manifest = {"dataset": {"name": dataset, "hash": dataset_hash(dataset),
                             "train_rows": len(train_df)},
                 "config": cfg.to_dict(), "seeds": {"training": tc.seed},
-                "variant": champ_man["variant"],
+                "variant": champ_man["variant"], "student": student,
                 "nightly": {"round": k, "parent": state["champion"]}}
     return register(name, sur, manifest), len(train_df)
 

@@ -210,6 +210,20 @@ def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
                                                           "oaspl_worst_db RMSE near stable")}}
 
 
+def fit_student(sur: Surrogate, champion_variant: str, train_df: pd.DataFrame,
+                holdout: pd.DataFrame, space: dict, tc: TrainingConfig, progress) -> dict | None:
+    """attach_student for a surrogate fitted alone (the nightly challenger): fit the hybrid
+    variant on the same rows, score it on the holdout, gate and attach it."""
+    estimator, inputs = parse_variant(champion_variant)
+    if inputs in ("params", "hybrid"):
+        return None
+    name = f"{estimator}:hybrid"
+    student = fit_surrogate(name, train_df, space, tc, progress)
+    metrics, _ = evaluate_surrogate(student, holdout, tc)
+    return attach_student(sur, champion_variant, {name: (student, metrics)},
+                          [flat_row(name, metrics, tc.targets)])
+
+
 def _headline(m: dict) -> dict:
     return {"stability_margin_r2": m["stability_margin"]["r2"],
             "margin_band_rmse": m["stability_margin"]["band_rmse"],
@@ -290,14 +304,16 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
              "## Gates of the registered variant", ""]
     lines += [f"- {g}" for g in gate_report(champ, tc.targets)]
     if student:
+        worst = student.get("oaspl_worst_db RMSE near stable")
+        worst_text = ("" if worst is None else f" (RMSE {worst:.2f} dB on near-boundary "
+                      "stable designs)")
         lines += ["", "## Screening student", "",
                   f"`Workbench.predict(designs, fidelity=\"screen\")` answers from "
                   f"**{student['variant']}** (no nonlinear runs; its holdout row above), "
                   "attached because it reaches " + ", ".join(
                       f"{k} >= {g}" for k, g in STUDENT_GATES.items()) + ". It screens "
                   "stability as well as the champion but not the worst-case noise near the "
-                  f"boundary (RMSE {student['oaspl_worst_db RMSE near stable']:.2f} dB on "
-                  "near-boundary stable designs): its columns are labelled screening grade."]
+                  f"boundary{worst_text}: its columns are labelled screening grade."]
     for v, rows in curves.items():
         lines += ["", f"## Learning curve: {v}", "",
                   markdown_table(_short_table(rows, tc.targets, first="n_train")), ""]
