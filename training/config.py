@@ -11,13 +11,12 @@ from pydantic import Field, field_validator, model_validator
 from rom.artifacts import safe_name
 from rom.config.section import Section
 from rom.errors import ConfigError
+from rom.surrogate.bounds import MAX_GP_POINTS, MAX_LAYERS, MAX_MEMBERS, MAX_WIDTH
 from rom.surrogate.features import INPUT_KINDS
 from rom.surrogate.model import ESTIMATORS, REGRESSION_TARGETS
 
 LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
 SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
-MAX_WIDTH = 4096  # units per hidden layer: beyond, a model costs minutes of allocation
-MAX_LAYERS = 16
 
 
 def _f(default, description: str, unit: str = "-", **bounds):
@@ -57,7 +56,7 @@ class TrainingConfig(Section):
     seed: int = _f(0, "seed of the fits", "-", ge=0, le=2**32 - 1)
     device: str = _f("auto", "torch device: 'auto' (CUDA when present), 'cpu', 'cuda', "
                      "'cuda:N'", "name")
-    members: int = _f(5, "deep-ensemble members", "count", ge=1, le=64)
+    members: int = _f(5, "deep-ensemble members", "count", ge=1, le=MAX_MEMBERS)
     hidden: tuple[int, ...] = _f((128, 128, 128), "hidden layer widths", "units",
                                  min_length=1, max_length=MAX_LAYERS)
     epochs: int = _f(400, "maximum epochs", "count", ge=1, le=100_000)
@@ -66,7 +65,7 @@ class TrainingConfig(Section):
     lr: float = _f(2e-3, "Adam learning rate", "-", gt=0, le=1)
     weight_decay: float = _f(1e-5, "Adam weight decay", "-", ge=0, le=1)
     gp_max_points: int = _f(800, "GP: training points kept (a subset beyond)", "count",
-                            ge=10, le=20_000)
+                            ge=10, le=MAX_GP_POINTS)
     gp_max_iter: int = _f(60, "GP: hyperparameter optimiser iterations", "count", ge=1,
                           le=10_000)
     band_halfwidth: float = _f(0.1, "|margin| <= this is the band that decides designs", "-",

@@ -1,7 +1,7 @@
 """The sizes a stored model may have (issue #24): a version folder whose model.json or gp.npz
 describes an absurd architecture (hidden [200000, 200000]: minutes and tens of GB of
-allocation) is refused with a RegistryError before anything is allocated. The bounds are the
-[training] schema's (training.config); the ensemble's layer shapes must also be those of its
+allocation) is refused with a RegistryError before anything is allocated. The [training] schema
+(training.config) takes its limits from here; the ensemble's layer shapes must also be those of its
 weights file, whose size the manifest's sha256 bounds."""
 
 from __future__ import annotations

@@ -40,6 +40,9 @@ def read_json(path: Path) -> dict:
     return _read_json(path, RegistryError)
 
 
+STUDENT_DIR = "student"  # the screening student's folder inside a version folder
+
+
 @dataclass
 class Surrogate:
     """features + estimator; `targets` are the estimator's regression columns, in order."""
@@ -120,7 +123,7 @@ class Surrogate:
             files += self.spectrum.save(folder)
             meta["spectrum"] = True
         if self.student is not None:
-            files += [f"student/{f}" for f in self.student.save(folder / "student")]
+            files += [f"{STUDENT_DIR}/{f}" for f in self.student.save(folder / STUDENT_DIR)]
             meta["student"] = self.student.features.kind
         write_json_atomic(folder / "model.json", meta)
         write_json_atomic(folder / "features.json", self.features.to_dict())
@@ -186,8 +189,8 @@ class Surrogate:
                                     f"{exc})") from None
         student = None
         if meta.get("student"):  # its files were checked against the manifest above
-            if not (folder / "student").is_dir():
+            if not (folder / STUDENT_DIR).is_dir():
                 raise RegistryError(f"{folder / 'model.json'} names a screening student but "
-                                    f"{folder / 'student'} is missing")
-            student = cls.load(folder / "student", device=device)
+                                    f"{folder / STUDENT_DIR} is missing")
+            student = cls.load(folder / STUDENT_DIR, device=device)
         return cls(spec, est, kind, tuple(targets), spectrum, student)

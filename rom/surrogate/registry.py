@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rom.artifacts import artifacts_dir, artifacts_origin, safe_name
-from rom.surrogate.model import RegistryError, Surrogate, read_json
+from rom.surrogate.model import STUDENT_DIR, RegistryError, Surrogate, read_json
 
 
 def model_dir(name: str = "default", root: Path | None = None) -> Path:
@@ -85,9 +85,9 @@ def load_version(name: str, version: str, root: Path | None = None,
     for f in files:
         # a file of the version, or of its screening student's one subfolder
         head, _, tail = f.rpartition("/")
-        if head not in ("", "student"):
+        if head not in ("", STUDENT_DIR):
             raise RegistryError(f"file name {f!r} in {folder / 'manifest.json'} is not a file "
-                                "of the version (only 'student/' may prefix one)")
+                                f"of the version (only '{STUDENT_DIR}/' may prefix one)")
         safe_name(tail, f"file name in {folder / 'manifest.json'}")
         if (folder / f).is_symlink() or (head and (folder / head).is_symlink()):
             raise RegistryError(f"{folder / f} is a symbolic link: refused (the files of a "

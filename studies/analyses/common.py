@@ -114,6 +114,14 @@ def design_label(value, design: Design) -> str:
                                                                else "")
 
 
+def wilson_interval(k: int, n: int) -> tuple[float, float]:
+    """The 95 % Wilson interval of k successes in n trials."""
+    from scipy.stats import binomtest
+
+    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
 def labelled_designs(items, labels, kind: str) -> tuple[list[Design], list[str]]:
     """The Designs of an analysis' designs (Designs, dicts or design files) and their labels:
     the given ones, else each design's own (design_label); duplicates get their index."""

@@ -96,7 +96,6 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
     (x0, x1), (y0, y1) = _range(x, x_range, wb, cfg), _range(y, y_range, wb, cfg)
     outside = _extrapolation(wb, base_d, {x: (x0, x1), y: (y0, y1)}) \
         if source == "surrogate" else []
-    th, noise_limit = _limits(source, cfg)
     xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
     xx, yy = np.meshgrid(xs, ys)
     frame = design_frame(pd.DataFrame({**{k: [v] * xx.size for k, v in
@@ -130,6 +129,7 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
                "invalid_fraction": float(np.mean(~np.isfinite(m))),
                "base": design_label(base, base_d) if base is not None else "nominal"}
     if folder is not None:
+        th, noise_limit = _limits(source, cfg)  # the plot's thresholds only
         out.to_csv(folder / "map.csv", index=False)
         boundary.to_csv(folder / "boundary.csv", index=False)
         _plot(out, xs, ys, x, y, source, folder / "plots" / "map.png", summary["base"], th,

@@ -8,18 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.stats import binomtest
 
+from studies.analyses.common import wilson_interval
 from studies.spec.verdict import physics_rows, verdicts
 
 REQUIREMENT_WORDS = {"regulation": "p_in", "stroke reserve": "stroke", "cracking": "cracking",
                      "opening transient": "opening", "hard excitation": "hard-excited",
                      "quiet": "OASPL"}
-
-
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
-    return float(ci.low), float(ci.high)
 
 
 def draws(posterior, design, n: int, seed: int = 0, perturb=None) -> pd.DataFrame:
@@ -40,7 +35,8 @@ def posterior_verdicts(rows: pd.DataFrame, env, limits, **evaluate_options) -> d
     passed = sum(f["passed"] for f in figs)
     noise = np.array([f["worst_oaspl_db"] if f["worst_oaspl_db"] is not None else np.nan
                       for f in figs])
-    summary = {"posterior_draws": n, "p_pass": passed / n, "p_pass_ci95": _wilson(passed, n),
+    summary = {"posterior_draws": n, "p_pass": passed / n,
+               "p_pass_ci95": wilson_interval(passed, n),
                "p_in_spec": float(np.mean([f["in_spec"] for f in figs])),
                "p_quiet": float(np.mean([f["quiet"] is not False for f in figs])),
                "p_no_hard_excitation": float(np.mean([not f["hard_excited_points"]

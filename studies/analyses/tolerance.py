@@ -12,7 +12,6 @@ import itertools
 import numpy as np
 import pandas as pd
 from scipy.special import ndtr
-from scipy.stats import binomtest
 
 from rom.design import Design
 from rom.evaluation import evaluate
@@ -25,6 +24,7 @@ from studies.analyses.common import (
     design_label,
     envelope_of,
     settings,
+    wilson_interval,
 )
 from studies.tolerances import half_width as _half_width
 from studies.tolerances import parse_tolerances, sample_designs
@@ -40,11 +40,6 @@ def tolerance_table(tolerances=None, cfg=None) -> dict[str, dict]:
 
         return dict((cfg or load_config()).tolerances.table)
     return parse_tolerances(tolerances, AnalysisError)
-
-
-def _wilson(k: int, n: int) -> tuple[float, float]:
-    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
-    return float(ci.low), float(ci.high)
 
 
 def predicted_pass(wb, samples: pd.DataFrame, env, limits) -> pd.DataFrame:
@@ -226,7 +221,7 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
         summary.update({"verified_samples": verify,
                         "yield_predicted_on_verified": float(pred["p_pass"][:verify].mean()),
                         "yield_simulated_on_verified": float(simulated.mean()),
-                        "yield_simulated_ci95": _wilson(int(simulated.sum()), verify),
+                        "yield_simulated_ci95": wilson_interval(int(simulated.sum()), verify),
                         "agreement": float((pred["passed"][:verify].to_numpy()
                                             == simulated.astype(bool)).mean()),
                         "physics_runs": verify * env.n})
