@@ -8,11 +8,12 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
-from pydantic import Field, field_validator
+from pydantic import field_validator
 
 from rom.artifacts import safe_name
 from rom.config.loader import Config, default_config_text, load_config, split_assignments
 from rom.config.section import Section
+from rom.config.section import key as _f
 from rom.design import (
     FIELD_BY_NAME,
     NUMERIC_FIELDS,
@@ -21,10 +22,6 @@ from rom.design import (
     validation_messages,
 )
 from rom.errors import ConfigError
-
-
-def _f(default, description: str, unit: str = "-", **bounds):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 class DatasetConfig(Section):

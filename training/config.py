@@ -6,10 +6,11 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import field_validator, model_validator
 
 from rom.artifacts import safe_name
 from rom.config.section import Section
+from rom.config.section import key as _f
 from rom.errors import ConfigError
 from rom.surrogate.bounds import MAX_GP_POINTS, MAX_LAYERS, MAX_MEMBERS, MAX_WIDTH
 from rom.surrogate.features import INPUT_KINDS
@@ -17,10 +18,6 @@ from rom.surrogate.model import ESTIMATORS, REGRESSION_TARGETS
 
 LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
 SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
-
-
-def _f(default, description: str, unit: str = "-", **bounds):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 def parse_variant(text: str) -> tuple[str, str]:

@@ -6,9 +6,15 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from rom.errors import ConfigError, with_suggestions
+
+
+def key(default, description: str, unit: str = "-", **bounds):
+    """A section key: its default, its one-line meaning and its unit (what `poppet config`
+    prints), and pydantic's bounds (ge, le, gt, ...)."""
+    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 class Section(BaseModel):

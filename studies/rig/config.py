@@ -7,13 +7,10 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import model_validator
 
 from rom.config.section import Section
-
-
-def _f(default, description: str, unit: str = "-", **bounds):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
+from rom.config.section import key as _f
 
 
 class RigConfig(Section):

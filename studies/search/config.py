@@ -8,9 +8,10 @@ import hashlib
 import json
 from typing import ClassVar, Literal
 
-from pydantic import Field, field_validator
+from pydantic import field_validator
 
 from rom.config.section import Section
+from rom.config.section import key as _f
 from rom.design import Design
 from rom.errors import ConfigError
 from studies.common import ENVELOPE_FIELDS, Envelope, envelope_from
@@ -20,10 +21,6 @@ GEOMETRY = ("orifice_diameter_mm", "seat_diameter_mm", "cone_half_angle_deg",
             "max_stroke_mm", "radial_clearance_um", "guide_length_mm", "damping_length_mm",
             "inlet_volume_cm3")
 _SPEC = "[spec]"
-
-
-def _f(default, description: str, unit: str = "-", **bounds):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 class SearchConfig(Section):

@@ -6,13 +6,8 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pydantic import Field
-
 from rom.config.section import Section
-
-
-def _f(default, description: str, unit: str = "-", **bounds):
-    return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
+from rom.config.section import key as _f
 
 
 class SpecConfig(Section):
