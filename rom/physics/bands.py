@@ -87,12 +87,13 @@ def line_level_db(f, pxx, f_line, transmission_loss_db: float) -> np.ndarray:
     return np.where((centre >= 1) & (centre < len(f)), level, np.nan)
 
 
-def fundamental_hz(x, fs_hz: float) -> np.ndarray:
+def fundamental_hz(x, fs_hz: float, x_psd=None) -> np.ndarray:
     """Frequency of the largest peak of the spool motion's PSD (20 Hz and up), refined by a
-    parabola through the log PSD of its three bins: the limit cycle's fundamental."""
+    parabola through the log PSD of its three bins: the limit cycle's fundamental.
+    x_psd: psd(x, fs_hz), when the caller has it."""
     from rom.physics.acoustics import psd
 
-    f, pxx = psd(x, fs_hz)
+    f, pxx = psd(x, fs_hz) if x_psd is None else x_psd
     start = int(np.searchsorted(f, 20.0))
     k = start + np.argmax(pxx[:, start:-1], axis=1)
     rows = np.arange(len(k))

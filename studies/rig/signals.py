@@ -34,10 +34,11 @@ DRIFT_HZ = 40.0
 SPECTROGRAM_MAX_HZ = 5000.0
 
 
-def oscillation_rms(x, fs_hz: float, ripple_hz) -> tuple[np.ndarray, np.ndarray]:
+def oscillation_rms(x, fs_hz: float, ripple_hz, x_psd=None) -> tuple[np.ndarray, np.ndarray]:
     """(rms [m] of x away from the ripple lines, its strongest frequency [Hz]) per design;
-    x (n, T) [m], ripple_hz (n,) (0 or NaN: no ripple)."""
-    f, pxx = psd(detrend(x, axis=-1, type="linear"), fs_hz)
+    x (n, T) [m], ripple_hz (n,) (0 or NaN: no ripple); x_psd: the PSD of the detrended x,
+    when the caller has it."""
+    f, pxx = psd(detrend(x, axis=-1, type="linear"), fs_hz) if x_psd is None else x_psd
     keep = f >= DRIFT_HZ
     r = np.nan_to_num(np.asarray(ripple_hz, dtype=float))[:, None]
     for k in range(1, RIPPLE_HARMONICS + 1):
@@ -62,11 +63,12 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
     f, pxx = psd(p3, fs_hz)
     out = window_metrics(x, p2, p3, x_max, fs_hz, transmission_loss_db, background_db,
                          (f, pxx))
-    osc, freq = oscillation_rms(x, fs_hz, np.where(ripple_on, ripple_hz, 0.0))
+    x_psd = psd(detrend(x, axis=-1, type="linear"), fs_hz)  # one PSD of the motion for both
+    osc, freq = oscillation_rms(x, fs_hz, np.where(ripple_on, ripple_hz, 0.0), x_psd)
     swing = x.max(axis=-1) - x.min(axis=-1)
     out.update({"p_in_mpa": y[:, :, 2].mean(axis=-1) / 1e6, "osc_rms_um": osc * 1e6,
                 "osc_freq_hz": freq,
-                "tone_freq_hz": fundamental_hz(detrend(x, axis=-1), fs_hz),
+                "tone_freq_hz": fundamental_hz(x, fs_hz, x_psd),
                 "self_excited": (osc > OSC_RMS_FRACTION * x_max)
                 | (swing > LOCKED_X_PP_FRACTION * x_max)})
     levels = np.maximum(band_levels_db(f, pxx, transmission_loss_db), BAND_FLOOR_DB)
