@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, OPTION_FIELDS, Design, closest_name
-from rom.errors import WorkbenchError
+from rom.errors import WorkbenchError, with_suggestions
 from rom.physics.bands import BAND_COLUMNS
 
 log = logging.getLogger(__name__)
@@ -255,9 +255,8 @@ def _default_sigmas(default_sigma, source: str) -> dict:
     out = dict(DEFAULT_SIGMA)
     for k, v in (default_sigma or {}).items():
         if k not in DEFAULT_SIGMA:
-            close = closest_name(k, SIGMA_OUTPUTS)
-            hint = f" (did you mean {close!r}?)" if close else ""
-            raise MeasurementError(f"default sigma for {k!r}{hint}: not a measured output "
+            raise MeasurementError(f"default sigma for {with_suggestions([k], SIGMA_OUTPUTS)}: "
+                                   "not a measured output "
                                    f"with a sigma; valid: p_in_mpa, tone_freq_hz, spl_db, "
                                    "toct_<f>hz_db")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (

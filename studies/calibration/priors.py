@@ -31,8 +31,8 @@ import numpy as np
 from scipy import stats
 
 from rom.artifacts import read_toml
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, closest_name
-from rom.errors import WorkbenchError
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS
+from rom.errors import WorkbenchError, with_suggestions
 
 OFFSET = "level_offset_db"
 OFFSET_RANGE = (-200.0, 200.0)  # dB: valid range of the level offset
@@ -136,9 +136,8 @@ def valid_names() -> tuple[str, ...]:
 
 def check_name(name) -> str:
     if name not in valid_names():
-        close = closest_name(str(name), valid_names())
-        hint = f" (did you mean {close!r}?)" if close else ""
-        raise PriorError(f"calibration parameter {name!r}{hint} is not a numeric design field "
+        raise PriorError(f"calibration parameter {with_suggestions([name], valid_names())} is "
+                         "not a numeric design field "
                          f"nor {OFFSET!r}; the default set is {list(DEFAULT_PARAMETERS)}")
     return name
 

@@ -134,7 +134,6 @@ class Surrogate:
         self.gps: list[dict] = []
         self.errors: dict[str, dict[str, np.ndarray]] | None = None
         self.p_in_err: np.ndarray | float = 0.0
-        self.fits = 0
 
     def scale(self, theta: np.ndarray) -> np.ndarray:
         return (np.atleast_2d(theta) - self.lo) / (self.hi - self.lo)
@@ -161,7 +160,6 @@ class Surrogate:
                     sel = se if r == "se" else ~se
                     entry[r] = self._fit_regime(x[sel], runs, ok, sel, i, r, prev.get(r, {}))
             self.gps.append(entry)
-        self.fits += 1
         return self
 
     def _fit_regime(self, x, runs, ok, sel, i, r, prev) -> dict:

@@ -20,8 +20,6 @@ from studies.common import as_design
 from studies.rig import plots
 from studies.rig.procedures import hopf_flows, ramp, staircase, step
 
-MEASURED_COLUMNS = ("p_in_mpa", "tone_freq_hz", "self_excited", "spl_db")
-
 
 @dataclass
 class RigResult:
