@@ -12,6 +12,7 @@ import sys
 
 from poppet import commands
 from rom.errors import LockedError, WorkbenchError
+from studies.common import DESIGN_HELP
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_LOCKED = 0, 1, 2, 3
 
@@ -66,10 +67,6 @@ def _config_options(p: argparse.ArgumentParser) -> None:
                         "a new one starts at each `section.key=`; ';' also separates")
 
 
-DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
-               "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
-
-
 COMMAND_GROUP = "poppet_workbench.commands"
 
 
@@ -79,12 +76,6 @@ def application_commands() -> list:
     from importlib.metadata import entry_points
 
     return [ep.load() for ep in entry_points(group=COMMAND_GROUP)]
-
-
-def _run_command(cmd):
-    def run(args):
-        return cmd.run(args)
-    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -170,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
         commands.where)
 
     for cmd in application_commands():  # declared by the packages that own them
-        p = add(cmd.name, cmd.help, _run_command(cmd), cmd.examples)
+        p = add(cmd.name, cmd.help, cmd.run, cmd.examples)
         _config_options(p)
         cmd.arguments(p)
     return ap

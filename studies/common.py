@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.design import Design
+from rom.design import OPTION_FIELDS, Design
 from rom.errors import ConfigError, WorkbenchError
 
 OPERATING_FIELDS = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
@@ -140,7 +140,10 @@ def as_design(value, what: str = "design", error=WorkbenchError) -> Design:
 
 
 _NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
-TEXT_FIELDS = ("fluid", "flow_force")
+
+
+DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
+               "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
 
 
 def parse_design_arg(text: str):
@@ -164,7 +167,7 @@ def parse_design_arg(text: str):
                                      "key=value pairs separated by ','")
         if key in values:
             raise InvalidDesignError(f"design {text!r}: {key} is given twice")
-        if key in TEXT_FIELDS:
+        if key in OPTION_FIELDS:
             values[key] = val
         elif _NUMBER.match(val):
             values[key] = float(val)

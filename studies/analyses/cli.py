@@ -9,10 +9,7 @@ import argparse
 import pandas as pd
 
 from rom.console import Command, text_table
-from studies.common import parse_design_arg
-
-DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
-               "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
+from studies.common import DESIGN_HELP, parse_design_arg
 
 
 def envelope_options(p: argparse.ArgumentParser) -> None:
@@ -43,7 +40,7 @@ def model(cfg):
 
 
 def print_result(r) -> None:
-    if r.kind == "compare":
+    if r.kind in ("compare", "datasheet"):  # a table of designs, their failures named
         table = r.table.drop(columns=["failures"], errors="ignore")
         print(text_table(table, ".4g"))
         for _, row in r.table.iterrows():

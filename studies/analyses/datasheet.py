@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from rom.console import Command, markdown_table, text_table
+from rom.console import Command, markdown_table
 from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
@@ -83,18 +83,14 @@ def _arguments(p) -> None:
 
 
 def _run(args) -> int:
-    from studies.analyses.cli import envelope_of_args, load
+    from studies.analyses.cli import envelope_of_args, load, print_result
     from studies.common import parse_design_arg
 
     r = datasheet([parse_design_arg(d) for d in args.designs], envelope_of_args(args),
                   transient=args.transient, name=args.name, cfg=load(args))
     lo, hi = r.summary["p_in_band_mpa"]
     print(f"  regulation band {lo:.3f}-{hi:.3f} MPa")
-    print(text_table(r.table.drop(columns=["failures"]), ".4g"))
-    for _, row in r.table.iterrows():
-        if row["failures"]:
-            print(f"  {row['design']} FAILS: {row['failures']}")
-    print(f"  report: {r.folder / 'report.md'}")
+    print_result(r)
     return 0
 
 

@@ -131,10 +131,6 @@ class Explorer:
         self._configure()
 
     # ---- the design ----------------------------------------------------------------------
-    @property
-    def spec_by_name(self) -> dict[str, ParamSpec]:
-        return {s.name: s for s in self.specs}
-
     def set_value(self, name: str, value) -> Design:
         """One parameter of the current design; an out-of-range value is an ExplorerError
         (the design is kept), a value beyond the trained range is applied and flagged."""

@@ -32,14 +32,6 @@ class ParamSpec:
     trained: bool
     integer: bool = False
 
-    def in_range(self, value: float) -> bool:
-        return self.lo <= value <= self.hi
-
-    def outside_text(self, value: float) -> str:
-        """'orifice_diameter_mm = 3.2 outside the trained [1, 3]'."""
-        what = "trained" if self.trained else "configured"
-        return f"{self.name} = {value:g} outside the {what} [{self.lo:g}, {self.hi:g}]"
-
 
 def nice_step(lo: float, hi: float, integer: bool = False) -> float:
     """About a two-hundredth of the range, rounded to 1, 2 or 5 times a power of ten."""
@@ -77,10 +69,6 @@ def parameter_specs(trained: dict[str, tuple[float, float]],
 def option_choices() -> dict[str, tuple[str, ...]]:
     """The non-numeric design fields (fluid, flow-force model) and their allowed values."""
     return {k: tuple(allowed) for k, (_, allowed) in OPTION_FIELDS.items()}
-
-
-def valid_range_text(name: str) -> str:
-    return FIELD_BY_NAME[name].range_text() if name in FIELD_BY_NAME else ""
 
 
 def with_value(design: Design, name: str, value) -> Design:

@@ -37,10 +37,6 @@ class Verification:
     points: int
     seconds: float
 
-    @property
-    def passed(self) -> bool:
-        return self.verdict == "PASS"
-
     def headline(self) -> str:
         """'FAIL over 45 envelope points (1.4 s): worst OASPL proxy 95.5 dB ... > 75.5 dB'."""
         head = f"{self.verdict} over {self.points} envelope points ({self.seconds:.1f} s)"
