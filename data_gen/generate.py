@@ -16,7 +16,14 @@ import pandas as pd
 
 from data_gen.config import SimulationConfig
 from data_gen.sampling import sample_designs
-from data_gen.store import SPLITS, DatasetConflict, DatasetError, DatasetStore, units_of
+from data_gen.store import (
+    SPLITS,
+    DatasetConflict,
+    DatasetError,
+    DatasetStore,
+    entries,
+    units_of,
+)
 from data_gen.verify import REQUIRED_COLUMNS  # noqa: F401  (re-exported)
 from rom.artifacts import artifacts_origin, code_version
 from rom.config.loader import Config
@@ -199,8 +206,7 @@ def _remove_dataset(store: DatasetStore, cfg: Config, drop_extras: bool) -> dict
     if old.get("name") != store.name:
         raise DatasetConflict(f"--overwrite refused: {store.manifest_path} does not name dataset "
                               f"{store.name!r}; nothing was deleted")
-    extras = [e for e in old.get("extra_parts") or [] if isinstance(e, dict)
-              and isinstance(e.get("file"), str) and (store.parts / e["file"]).is_file()]
+    extras = [e for e in entries(old.get("extra_parts")) if (store.parts / e["file"]).is_file()]
     kept, problems = [], []
     if extras and not drop_extras:
         space = store.space({"config": {"space": cfg.space.to_dict()}})

@@ -7,6 +7,7 @@ import pandas as pd
 from scipy.stats import qmc
 
 from data_gen.config import DesignSpace
+from data_gen.verify import sample_ids
 from rom.batch import design_frame
 from rom.design import FIELD_BY_NAME
 
@@ -35,5 +36,5 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
                 col = np.round(col)
             frame[name] = col
     out = design_frame(frame)
-    out.insert(0, "sample_id", [f"{prefix}-{seed}-{i:06d}" for i in range(n)])
+    out.insert(0, "sample_id", sample_ids(prefix, seed, 0, n))
     return out

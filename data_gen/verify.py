@@ -54,10 +54,16 @@ def part_kind(file: str) -> tuple[str, str, int | str] | None:
     return None
 
 
+def sample_ids(prefix: str, seed: int, start: int, stop: int) -> list[str]:
+    """The sample ids "<prefix>-<seed>-<i:06d>" of samples start..stop-1 (data_gen.sampling
+    names its designs so, and a loaded chunk must carry its planned ones)."""
+    return [f"{prefix}-{seed}-{i:06d}" for i in range(start, stop)]
+
+
 def chunk_ids(split: str, seed: int, chunk: int, chunk_size: int, planned: int) -> list[str]:
-    """The sample ids of a planned chunk (data_gen.sampling: "<split>-<seed>-<i:06d>")."""
+    """The sample ids of a planned chunk."""
     start = chunk * chunk_size
-    return [f"{split}-{seed}-{i:06d}" for i in range(start, min(start + chunk_size, planned))]
+    return sample_ids(split, seed, start, min(start + chunk_size, planned))
 
 
 class Space:
