@@ -30,6 +30,14 @@ def timed(call, repeats: int) -> np.ndarray:
     return np.array(out)
 
 
+def row(query: str, fidelity: str, t: np.ndarray, n: int, digits: int, us_digits: int) -> dict:
+    """A table row: p50/p99 per call [ms] and p50 per design [us] of call times t."""
+    return {"query": query, "fidelity": fidelity, "calls": len(t),
+            "p50 per call": f"{np.median(t) * 1e3:,.{digits}f} ms",
+            "p99 per call": f"{np.quantile(t, 0.99) * 1e3:,.{digits}f} ms",
+            "p50 per design": f"{np.median(t) / n * 1e6:,.{us_digits}f} us"}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-n", type=int, default=100_000)
@@ -51,10 +59,7 @@ def main():
     rows = []
     for f in fids:
         t = timed(lambda r, f=f: wb.predict(Design(), fidelity=f), a.repeats)
-        rows.append({"query": "nominal Design()", "fidelity": f, "calls": len(t),
-                     "p50 per call": f"{np.median(t) * 1e3:.2f} ms",
-                     "p99 per call": f"{np.quantile(t, 0.99) * 1e3:.2f} ms",
-                     "p50 per design": f"{np.median(t) * 1e6:,.0f} us"})
+        rows.append(row("nominal Design()", f, t, 1, 2, 0))
     sizes = [n for n in (1, 10, 100, 1_000, 10_000, 100_000) if n <= a.max_n]
     walls = {}
     for n in sizes:
@@ -65,10 +70,7 @@ def main():
                 wb.predict(pool.iloc[lo:lo + n], warn=False, fidelity=f)
             t = timed(call, reps)
             walls[(n, f)] = np.median(t)
-            rows.append({"query": f"{n:,} random", "fidelity": f, "calls": reps,
-                         "p50 per call": f"{np.median(t) * 1e3:,.1f} ms",
-                         "p99 per call": f"{np.quantile(t, 0.99) * 1e3:,.1f} ms",
-                         "p50 per design": f"{np.median(t) / n * 1e6:,.1f} us"})
+            rows.append(row(f"{n:,} random", f, t, n, 1, 1))
     print(pd.DataFrame(rows).to_string(index=False))
     nom = {r["fidelity"]: r["p50 per call"] for r in rows if r["query"].startswith("nominal")}
     print(f"nominal single query: {nom} (target <= 3 ms)")
