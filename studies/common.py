@@ -142,6 +142,23 @@ def as_design(value, what: str = "design", error=WorkbenchError) -> Design:
 _NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 
 
+def output_folder(area: str, name: str, what: str) -> Path:
+    """$ARTIFACTS_DIR/<area>/<name>/ with its plots/ folder, created; name checked as `what`
+    (the analyses, the rig and calibration write their reports there)."""
+    from rom.artifacts import artifacts_dir, safe_name
+
+    folder = artifacts_dir() / area / safe_name(name, what)
+    (folder / "plots").mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def timestamped(kind: str) -> str:
+    """The default name of a run: <kind>-<local time>."""
+    import time
+
+    return f"{kind}-{time.strftime('%Y%m%dT%H%M%S')}"
+
+
 DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write), 'nominal', "
                "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
 

@@ -4,7 +4,6 @@
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -12,12 +11,11 @@ from typing import ClassVar
 import pandas as pd
 from pydantic import Field
 
-from rom.artifacts import artifacts_dir, safe_name
 from rom.config.section import Section
 from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, with_suggestions
 from rom.errors import WorkbenchError
 from studies.common import as_design as common_as_design
-from studies.common import at_points, design_rows, envelope_from
+from studies.common import at_points, design_rows, envelope_from, output_folder, timestamped
 
 
 class AnalysisError(WorkbenchError, ValueError):
@@ -90,12 +88,8 @@ def spec_limits(envelope, cfg=None, base=None, noise: bool = True,
 
 
 def analysis_folder(kind: str, name: str | None, write: bool) -> Path | None:
-    if not write:
-        return None
-    name = name or f"{kind}-{time.strftime('%Y%m%dT%H%M%S')}"
-    folder = artifacts_dir() / "analyses" / safe_name(name, "analysis name")
-    (folder / "plots").mkdir(parents=True, exist_ok=True)
-    return folder
+    return output_folder("analyses", name or timestamped(kind), "analysis name") if write \
+        else None
 
 
 def as_design(value, what: str = "design") -> Design:

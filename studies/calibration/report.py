@@ -10,9 +10,10 @@ import math
 import numpy as np
 import pandas as pd
 
-from rom.artifacts import artifacts_dir, safe_name, write_json_atomic
+from rom.artifacts import write_json_atomic
 from rom.console import markdown_table
 from studies.calibration import plots
+from studies.common import output_folder
 
 log = logging.getLogger(__name__)
 
@@ -42,9 +43,7 @@ def summary_table(problem, samples: pd.DataFrame, theta_map, chain) -> pd.DataFr
 
 
 def folder_of(name: str):
-    folder = artifacts_dir() / "calibration" / safe_name(name, "calibration name")
-    (folder / "plots").mkdir(parents=True, exist_ok=True)
-    return folder
+    return output_folder("calibration", name, "calibration name")
 
 
 def write_all(res):

@@ -17,6 +17,7 @@ from rom.design import FIELD_BY_NAME, Design
 from rom.errors import WorkbenchError
 from studies.calibration.physics import Runs, run_physics, runs_prediction
 from studies.calibration.priors import OFFSET
+from studies.common import timestamped
 from studies.measurements import (
     DEFAULT_SIGMA,
     LEVEL_OUTPUTS,
@@ -264,7 +265,7 @@ def finish(*, meas, held, base, problem, chain, samples, check, pred_table, thet
                        + check.get("physics_runs", 0))}
     timing["total_s"] = time.perf_counter() - t_start
     res = CalibrationResult(
-        name=name or f"calibration-{time.strftime('%Y%m%dT%H%M%S')}", names=names,
+        name=name or timestamped("calibration"), names=names,
         priors=dict(problem.table), samples=samples, summary=summary,
         diagnostics=diagnostics, predictive=pred_table, identifiability=ident, design=design,
         base=base, measurements=meas, heldout=heldout, physics_check=check,

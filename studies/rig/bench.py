@@ -6,17 +6,16 @@ measured points drawn over the simulated curves (`measured=`)."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from rom.artifacts import artifacts_dir, safe_name, write_json_atomic
+from rom.artifacts import write_json_atomic
 from rom.console import markdown_table
 from rom.design import Design
-from studies.common import as_design
+from studies.common import as_design, output_folder, timestamped
 from studies.rig import plots
 from studies.rig.procedures import hopf_flows, ramp, staircase, step
 
@@ -46,12 +45,7 @@ def _designs(designs) -> tuple[list[Design], list[str]]:
 
 
 def _folder(kind: str, name: str | None, write: bool) -> Path | None:
-    if not write:
-        return None
-    folder = artifacts_dir() / "rig" / safe_name(name or f"{kind}-{time.strftime('%Y%m%dT%H%M%S')}",
-                                                 "rig run name")
-    (folder / "plots").mkdir(parents=True, exist_ok=True)
-    return folder
+    return output_folder("rig", name or timestamped(kind), "rig run name") if write else None
 
 
 def as_measurements(steps: pd.DataFrame, designs: list[Design]) -> pd.DataFrame:
