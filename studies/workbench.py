@@ -100,9 +100,9 @@ class Workbench:
         spectrum=True adds the spectrum model's 1/3-octave band levels toct_<f>hz_db_mean /
         _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its
         band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
-        report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1, about
-        5 ms each; the default path does not, and its band_200_800_db columns are labelled
-        screening grade in `.attrs["grade"]`.
+        report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1,
+        about 2 ms each on 2 cores; the default path does not, and its band_200_800_db
+        columns are labelled screening grade in `.attrs["grade"]`.
 
         fidelity="screen" answers from the version's screening student (the same estimator
         on inputs without nonlinear runs, gated on the holdout at training; the training

@@ -288,3 +288,26 @@ def test_released_features_see_the_second_attractor_and_cost_nothing_off_the_ban
     assert f["released_sustain_off"][0] > 0.3 and f["released_sustain_off"][1] < 0.01
     assert f["released_oaspl_on"][0] > f["released_oaspl_on"][1] + 1.0  # 10 dB louder
     assert all(f[k][2] == 0.0 for k in RELEASED_FEATURES)
+
+
+@pytest.mark.parametrize("spectral", [False, True])
+def test_released_features_of_a_batch_are_those_of_each_design_alone(monkeypatch, spectral):
+    """Chunked kernel calls (RUN_CHUNK) with the two runs of a design side by side give every
+    design the features it gets alone, also across chunk edges and with designs of only the
+    ripple-on run (spectral, margin <= 0) or none (margin above the band)."""
+    import rom.surrogate.released as released
+    from rom.batch import prepare
+    from rom.physics.stability import linearize
+
+    ds = [Design(orifice_diameter_mm=d, flow_lpm=q) for d in (1.0, 1.8, 1.875, 2.2, 2.5)
+          for q in (5.0, 7.0)]
+    p = prepare(ds).params
+    lin = linearize(p)
+    assert (lin.margin < 0).any() and ((lin.margin > 0) & (lin.margin < 0.1)).sum() >= 2
+    monkeypatch.setattr(released, "RUN_CHUNK", 3)
+    batch = released.released_features(p, lin, spectral=spectral)
+    for i in range(p.n):
+        one = released.released_features(p.take([i]), linearize(p.take([i])),
+                                          spectral=spectral)
+        for k, v in one.items():
+            assert batch[k][i] == pytest.approx(v[0], rel=1e-9, abs=1e-12), (i, k)

@@ -6,6 +6,8 @@ fluid-to-air transmission loss, power-summed with the background level.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.fft
 from scipy.signal import get_window
@@ -38,15 +40,25 @@ def psd(signal, fs_hz: float):
     nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), x.shape[-1])
     step = nper - nper // 2
     n_seg = (x.shape[-1] - nper) // step + 1
-    win = get_window("hann", nper)
+    win, win_spec, norm = _hann(nper, fs_hz)
     seg = np.lib.stride_tricks.sliding_window_view(x, nper, axis=-1)[..., ::step, :][
         ..., :n_seg, :]  # (..., n_seg, nper), a view
     # detrend then window, by linearity: rfft((s - mean) w) = rfft(s w) - mean rfft(w)
     spec = scipy.fft.rfft(seg * win, axis=-1, workers=-1)
-    spec -= seg.mean(axis=-1, keepdims=True) * scipy.fft.rfft(win)
-    pxx = (spec.real ** 2 + spec.imag ** 2) / (fs_hz * (win * win).sum())
+    spec -= seg.mean(axis=-1, keepdims=True) * win_spec
+    pxx = (spec.real ** 2 + spec.imag ** 2) / norm
     pxx[..., 1:nper - nper // 2 if nper % 2 == 0 else None] *= 2  # one-sided (not DC, Nyquist)
     return np.fft.rfftfreq(nper, 1.0 / fs_hz), pxx.mean(axis=-2)
+
+
+@lru_cache(maxsize=16)
+def _hann(nper: int, fs_hz: float):
+    """The Welch window of psd(), its spectrum and the density normalization (cached: a
+    single query's PSD otherwise spends half its time building them)."""
+    win = get_window("hann", nper)
+    for a in (win, spec := scipy.fft.rfft(win)):
+        a.flags.writeable = False
+    return win, spec, fs_hz * (win * win).sum()
 
 
 def parseval_ratio(signal, fs_hz: float):
@@ -59,12 +71,26 @@ def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: f
                   weighted: bool = True):
     """A-weighted level [dB re 20 uPa] of a pressure PSD [Pa^2/Hz] over band_hz, minus the
     transmission loss, power-summed with the background."""
-    sel = (f >= band_hz[0]) & (f <= band_hz[1])
-    w = 10 ** (a_weighting_db(f[sel]) / 10) if weighted else 1.0
+    if f[0] == 0:  # psd()'s grid k df: the bins and weights are cached
+        sel, w = _band_weights(float(f[1]), len(f), tuple(band_hz), weighted)
+    else:
+        sel = (f >= band_hz[0]) & (f <= band_hz[1])
+        w = 10 ** (a_weighting_db(f[sel]) / 10) if weighted else 1.0
     power = (pxx[..., sel] * w).sum(axis=-1) * (f[1] - f[0])
     with np.errstate(divide="ignore"):
         level = 10 * np.log10(power / P_REF_PA**2) - transmission_loss_db
     return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))
+
+
+@lru_cache(maxsize=64)
+def _band_weights(df_hz: float, n_bins: int, band_hz: tuple, weighted: bool):
+    """The PSD bins of band_hz on the grid k df (k < n_bins) and their A-weights (cached)."""
+    f = np.arange(n_bins) * df_hz
+    sel = (f >= band_hz[0]) & (f <= band_hz[1])
+    w = 10 ** (a_weighting_db(f[sel]) / 10) if weighted else np.ones(int(sel.sum()))
+    for a in (sel, w):
+        a.flags.writeable = False
+    return sel, w
 
 
 def count_impacts(x, x_max):

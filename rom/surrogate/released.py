@@ -10,7 +10,7 @@ x = X, v = 0, the equilibrium pressures:
   (sustained or decaying);
 - ripple on: the same two, and the OASPL and 200-800 Hz proxies over its last 40 ms
   ((level - 60 dB) / 10).
-Cost: about 5 ms per design in the band (two threads), nothing outside it.
+Cost: about 1.2 ms per design in the band (both runs, two threads), nothing outside it.
 
 With `spectral` (the `limit_cycle` inputs of the spectrum model, rom.surrogate.spectrum) the
 ripple-on run also covers the self-excited side (margin < RELEASED_BAND): a linearly unstable
@@ -23,7 +23,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from rom.physics.acoustics import SAMPLE_RATE_HZ, TRANSMISSION_LOSS_DB, psd, window_metrics
+from rom.physics.acoustics import (
+    BACKGROUND_DB,
+    BAND_200_800_HZ,
+    OASPL_BAND_HZ,
+    SAMPLE_RATE_HZ,
+    TRANSMISSION_LOSS_DB,
+    band_level_db,
+    psd,
+)
 from rom.physics.attractors import released_state
 from rom.physics.bands import BAND_FLOOR_DB, NOMINAL_HZ, band_levels_db, fundamental_hz
 from rom.physics.params import ModelParams
@@ -48,56 +56,74 @@ def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str,
     return out
 
 
-def _swing(x, samples):
-    """x peak-to-peak over the chosen samples, per design."""
+def _swing(x, samples: slice):
+    """x peak-to-peak over a slice of samples, per design."""
     return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)
+
+
+RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (5 MB), not GBs
 
 
 def released_features(p: ModelParams, lin: LinearBatch,
                       spectral: bool = False) -> dict[str, np.ndarray]:
     """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band), with
     `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too)."""
-    from rom.solvers import integrate_fast
-
     names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
     out = {k: np.zeros(p.n) for k in names}
     if not p.n:
         return out
-    near = lin.eq.converged & (lin.margin < RELEASED_BAND)
+    near = np.flatnonzero(lin.eq.converged & (lin.margin < RELEASED_BAND)
+                          & ((lin.margin > 0) | spectral))
+    for s in range(0, len(near), RUN_CHUNK):
+        rows = near[s:s + RUN_CHUNK]
+        for k, v in _runs(p.take(rows), lin.margin[rows], lin.eq.take(rows), spectral).items():
+            out[k][rows] = v
+    return out
+
+
+def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, np.ndarray]:
+    """released_features() of designs that all lie in the band (0 < margin < RELEASED_BAND,
+    or below it with `spectral`): both runs of every design in one kernel call (a single
+    query's two runs in parallel); recording from the ripple-on run's start changes no sample
+    of the other."""
+    from rom.solvers import integrate_fast
+
+    names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
+    out = {k: np.zeros(p.n) for k in names}
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
-    # both runs in one call (one design each per thread: a single query's two runs in
-    # parallel); recording from the ripple-on run's start changes no sample of the other
-    bands = {ripple: np.flatnonzero(near & ((lin.margin > 0) | (ripple and spectral)))
-             for ripple in (False, True)}
-    if not sum(len(b) for b in bands.values()):
-        return out
-    parts = [(p.take(b).without_ripple() if not ripple else p.take(b), lin.eq.take(b))
-             for ripple, b in bands.items()]
-    pr = ModelParams.concat([q for q, _ in parts])
-    y0 = np.concatenate([released_state(q, e) for q, e in parts])
-    run = integrate_fast(pr, y0, 0.0, t1, fs, record_from=t1 - 0.04)
-    start = 0
+    bands = {False: np.flatnonzero(margin > 0), True: np.arange(p.n)}
+    # run rows: the ripple-off run of a design next to its ripple-on run, so that each
+    # thread's contiguous share of the rows holds both kinds (the ripple-on runs cost more)
+    ripple_on = np.ones(p.n, dtype=bool)
+    ripple_on[bands[False]] = False
+    idx = np.sort(np.concatenate([bands[False], bands[True]]), kind="stable")
+    on_row = np.ones(len(idx), dtype=bool)
+    on_row[np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])] = False
+    on_row |= ripple_on[idx]  # a design with only the ripple-on run (spectral, margin <= 0)
+    pr = p.take(idx)  # a copy: the ripple-off rows' eps is zeroed in place
+    pr.eps[~on_row] = 0.0
+    run = integrate_fast(pr, released_state(pr, eq.take(idx)), 0.0, t1, fs,
+                         record_from=t1 - 0.04)
     for ripple, band in bands.items():
         suffix = "on" if ripple else "off"
-        rows = slice(start, start + len(band))
-        start += len(band)
+        rows = np.flatnonzero(on_row == ripple)
         if not len(band):
             continue
-        pb = p.take(band)
-        keep = run.t >= t1 - (0.04 if ripple else 0.01) - 0.5 / fs
-        t, y = run.t[keep], run.y[rows][:, keep]
+        X = p.X[band]
+        k0 = int(np.searchsorted(run.t, t1 - (0.04 if ripple else 0.01) - 0.5 / fs))
+        t, y = run.t[k0:], run.y[rows, k0:]  # the recorded tail of these runs
         x = y[:, :, 0]
-        late = t >= t1 - 0.005 - 0.5 / fs
-        recent = t >= t1 - 0.01 - 0.5 / fs
-        a_late, a_prev = _swing(x, late), _swing(x, recent & ~late)
-        out[f"released_sustain_{suffix}"][band] = a_late / pb.X
-        out[f"released_decay_{suffix}"][band] = np.log((a_late / pb.X + 1e-4)
-                                                       / (a_prev / pb.X + 1e-4))
+        late, recent = (int(np.searchsorted(t, t1 - w - 0.5 / fs)) for w in (0.005, 0.01))
+        a_late, a_prev = _swing(x, slice(late, None)), _swing(x, slice(recent, late))
+        out[f"released_sustain_{suffix}"][band] = a_late / X
+        out[f"released_decay_{suffix}"][band] = np.log((a_late / X + 1e-4)
+                                                       / (a_prev / X + 1e-4))
         if ripple:
             p3_psd = psd(y[:, :, 4], fs)
-            m = window_metrics(x, y[:, :, 3], y[:, :, 4], pb.X, fs, p3_psd=p3_psd)
-            out["released_oaspl_on"][band] = (m["oaspl_proxy_db"] - 60.0) / 10.0
-            out["released_band_on"][band] = (m["band_200_800_db"] - 60.0) / 10.0
+            for k, band_hz in (("released_oaspl_on", OASPL_BAND_HZ),
+                               ("released_band_on", BAND_200_800_HZ)):  # window_metrics' own
+                level = band_level_db(*p3_psd, band_hz, TRANSMISSION_LOSS_DB, BACKGROUND_DB)
+                out[k][band] = (level - 60.0) / 10.0
             if spectral:
                 levels = np.maximum(band_levels_db(*p3_psd, TRANSMISSION_LOSS_DB),
                                     BAND_FLOOR_DB)
@@ -108,6 +134,6 @@ def released_features(p: ModelParams, lin: LinearBatch,
 
 
 def _finite(out: dict) -> dict:
-    for k in out:
-        out[k] = np.nan_to_num(out[k], nan=0.0, posinf=0.0, neginf=0.0)  # a diverged run
+    for v in out.values():
+        v[~np.isfinite(v)] = 0.0  # a diverged run
     return out
