@@ -109,6 +109,10 @@ OPTION_FIELDS: dict[str, tuple[str, tuple[str, ...]]] = {
     "flow_force": ("jet", FLOW_FORCE_MODELS),
 }
 DESIGN_COLUMNS: tuple[str, ...] = NUMERIC_FIELDS + tuple(OPTION_FIELDS)
+# the ranges as column vectors (field x 1), for validating every field of a batch at once
+_LO, _HI = (np.array([[getattr(f, k)] for f in FIELDS], dtype=float) for k in ("lo", "hi"))
+_LO_OPEN, _INTEGER = (np.array([[getattr(f, k)] for f in FIELDS]) for k in ("lo_open",
+                                                                             "integer"))
 
 
 def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
@@ -127,18 +131,20 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
             msgs[i] = text_of(i)
 
     num = {k: np.atleast_1d(np.asarray(cols[k], dtype=float)) for k in NUMERIC_FIELDS}
-    for spec in FIELDS:
-        v = num[spec.name]
-        flag(~np.isfinite(v), lambda i, s=spec, v=v: (
-            f"{s.name}={float(v[i])!r} is not a finite number; valid range {s.range_text()}"))
-        with np.errstate(invalid="ignore"):
-            low = (v <= spec.lo) if spec.lo_open else (v < spec.lo)
-            out = low | (v > spec.hi)
-            if spec.integer:
-                out |= v != np.round(v)
-        flag(out, lambda i, s=spec, v=v: (
-            f"{s.name}={v[i]:g} is outside the valid range {s.range_text()}"
-            + (" (an integer)" if s.integer else "")))
+    values = np.vstack([v if len(v) == n else np.broadcast_to(v, (n,)) for v in num.values()])
+    with np.errstate(invalid="ignore"):  # every field at once; messages only where one fails
+        nonfinite = ~np.isfinite(values)
+        outside = (np.where(_LO_OPEN, values <= _LO, values < _LO) | (values > _HI)
+                   | (_INTEGER & (values != np.round(values))))
+    if (nonfinite | outside).any():
+        for j, spec in enumerate(FIELDS):  # field order: the first failing check names a row
+            v = num[spec.name]
+            flag(nonfinite[j], lambda i, s=spec, v=v: (
+                f"{s.name}={float(v[i])!r} is not a finite number; valid range "
+                f"{s.range_text()}"))
+            flag(outside[j], lambda i, s=spec, v=v: (
+                f"{s.name}={v[i]:g} is outside the valid range {s.range_text()}"
+                + (" (an integer)" if s.integer else "")))
     for key, (_, allowed) in OPTION_FIELDS.items():
         opt = np.atleast_1d(np.asarray(cols[key], dtype=object))
         bad = np.array([o not in allowed for o in opt])
@@ -314,15 +320,15 @@ Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a
 def number_message(name: str, value: Any) -> str:
     """'' if `value` is a real number (not a bool, complex or string) that fits a float;
     otherwise the message naming the field, the value and the valid range."""
-    spec = FIELD_BY_NAME[name]
-    valid = f"valid range {spec.range_text()}"
     if isinstance(value, (bool, np.bool_)) or not isinstance(
             value, (int, float, np.integer, np.floating)):
-        return f"{name}={value!r} is not a real number ({type(value).__name__}); {valid}"
+        return (f"{name}={value!r} is not a real number ({type(value).__name__}); "
+                f"valid range {FIELD_BY_NAME[name].range_text()}")
     try:
         float(value)
     except OverflowError:
-        return f"{name}={value!r} is too large for a float; {valid}"
+        return (f"{name}={value!r} is too large for a float; "
+                f"valid range {FIELD_BY_NAME[name].range_text()}")
     return ""
 
 

@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from rom import Design, InvalidDesignError
@@ -114,3 +115,21 @@ def test_design_columns_keep_their_checks_on_copy():
         "orifice_diameter_mm=True")
     assert list(prepare(twin).valid) == [False, True]
     assert design_columns([Design()]).copy().validated
+
+
+def test_batch_validation_names_each_rows_first_failing_field():
+    """validation_messages checks every field of a batch at once: each row's message is the
+    first failing check in field order (finite before range), '' for a valid row."""
+    from rom.batch import design_columns
+    from rom.design import validation_messages
+
+    cols = design_columns([Design()] * 4)
+    cols["seat_diameter_mm"] = np.array([5.0, -1.0, np.nan, 5.0])
+    cols["spool_mass_g"] = np.array([5.0, -2.0, -2.0, np.inf])
+    cols["orifice_count"] = np.array([4.0, 4.0, 4.0, 2.5])
+    msgs = validation_messages(cols)
+    assert msgs[0] == ""
+    assert msgs[1].startswith("seat_diameter_mm=-1 is outside the valid range (0, 100] mm")
+    assert msgs[2].startswith("seat_diameter_mm=nan is not a finite number")
+    assert msgs[3].startswith("orifice_count=2.5 is outside the valid range [1, 32]")
+    assert msgs[3].endswith("(an integer)")
