@@ -144,7 +144,7 @@ class Workbench:
             units = {**{k: FIELD_BY_NAME[k].unit for k in design if k in FIELD_BY_NAME},
                      **units}
             pred = {**design, **pred}
-        out = pd.DataFrame(pred, index=getattr(cols, "index", None))
+        out = _frame(pred, getattr(cols, "index", None))
         out.attrs["units"] = units
         if fidelity == "screen":
             out.attrs["grade"] = {c: STUDENT_GRADE for c in pred
@@ -236,6 +236,19 @@ class Workbench:
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "
                 f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
                 f"dataset={m.get('dataset', {}).get('name')!r})")
+
+
+def _frame(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
+    """pd.DataFrame(columns, index) of predict()'s columns (1-D arrays of one length), without
+    pandas' per-column checks: about 0.2 ms instead of 0.4 for a single query. Object columns
+    (strings) take the dtype a Series infers, as the constructor does."""
+    n = len(next(iter(columns.values())))
+    idx = (pd.RangeIndex(n) if index is None
+           else index if isinstance(index, pd.Index) else pd.Index(index))
+    arrays = [pd.Series(v, copy=False).array if v.dtype == object else v
+              for v in columns.values()]
+    return pd.DataFrame._from_arrays(arrays, columns=pd.Index(list(columns)), index=idx,
+                                     verify_integrity=False)
 
 
 def prediction_units(columns) -> dict[str, str]:

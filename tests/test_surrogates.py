@@ -183,6 +183,22 @@ def test_missing_columns_take_the_nominal_and_bad_cells_give_a_reason(trained, m
     assert np.isfinite(ood["stability_margin_mean"][0])
 
 
+@pytest.mark.parametrize("index", [None, pd.Index([7, 3, 5], name="run"),
+                                   pd.MultiIndex.from_tuples([("a", 1), ("a", 2), ("b", 1)])])
+def test_the_prediction_frame_is_the_one_the_dataframe_constructor_builds(index):
+    """predict()'s frame skips pandas' per-column checks (studies.workbench._frame); the
+    result, dtypes (strings, int64, bool) and index included, is pd.DataFrame's."""
+    from studies.workbench import _frame
+
+    cols = {"orifice_diameter_mm": np.array([1.8, 2.0, np.nan]),
+            "orifice_count": np.array([4, 4, 3], dtype="int64"),
+            "fluid": np.array(["skydrol_ld4", "mil_prf_5606", "skydrol_ld4"], dtype=object),
+            "p_hard": np.array([0.1, np.nan, 0.9], dtype=np.float32),
+            "in_domain": np.array([True, False, True]),
+            "invalid_reason": np.array(["", "extrapolation: x", "no equilibrium"], dtype=object)}
+    pd.testing.assert_frame_equal(_frame(cols, index), pd.DataFrame(cols, index=index))
+
+
 def test_in_domain_is_false_outside_the_trained_space(trained, monkeypatch):
     root, _ = trained
     monkeypatch.setenv("ARTIFACTS_DIR", str(root))
