@@ -131,7 +131,8 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
             msgs[i] = text_of(i)
 
     num = {k: np.atleast_1d(np.asarray(cols[k], dtype=float)) for k in NUMERIC_FIELDS}
-    values = np.vstack([v if len(v) == n else np.broadcast_to(v, (n,)) for v in num.values()])
+    same = all(len(v) == n for v in num.values())
+    values = np.vstack(list(num.values()) if same else np.broadcast_arrays(*num.values()))
     with np.errstate(invalid="ignore"):  # every field at once; messages only where one fails
         nonfinite = ~np.isfinite(values)
         outside = (np.where(_LO_OPEN, values <= _LO, values < _LO) | (values > _HI)

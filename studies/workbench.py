@@ -243,12 +243,18 @@ def _frame(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
     pandas' per-column checks: about 0.2 ms instead of 0.4 for a single query. Object columns
     (strings) take the dtype a Series infers, as the constructor does."""
     n = len(next(iter(columns.values())))
+    arrays = list(columns.values())
+    if not all(isinstance(v, np.ndarray) and v.shape == (n,) for v in arrays) or (
+            index is not None and len(index) != n):
+        return pd.DataFrame(columns, index=index)  # the constructor's checks and messages
     idx = (pd.RangeIndex(n) if index is None
            else index if isinstance(index, pd.Index) else pd.Index(index))
-    arrays = [pd.Series(v, copy=False).array if v.dtype == object else v
-              for v in columns.values()]
-    return pd.DataFrame._from_arrays(arrays, columns=pd.Index(list(columns)), index=idx,
-                                     verify_integrity=False)
+    arrays = [pd.Series(v, copy=False).array if v.dtype == object else v for v in arrays]
+    try:
+        return pd.DataFrame._from_arrays(arrays, columns=pd.Index(list(columns)), index=idx,
+                                         verify_integrity=False)
+    except (AttributeError, TypeError):  # a pandas without this constructor path
+        return pd.DataFrame(columns, index=index)
 
 
 def prediction_units(columns) -> dict[str, str]:

@@ -64,3 +64,21 @@ def test_self_excited_separates_decay_from_sustained_motion():
     flag, zeta = self_excited(np.stack([decaying, sustained, still]), FS)
     assert list(flag) == [False, True, False]
     assert zeta[0] == pytest.approx(0.02, rel=0.1)
+
+
+def test_band_level_reads_any_frequency_grid_not_only_the_cached_psd_one():
+    """band_level_db caches the bins and A-weights of psd()'s grid (k df); any other grid is
+    read as given (the same sum as on the cached one)."""
+    from rom.physics.acoustics import a_weighting_db
+
+    def direct(f, pxx, band):
+        sel = (f >= band[0]) & (f <= band[1])
+        power = (pxx[sel] * 10 ** (a_weighting_db(f[sel]) / 10)).sum() * (f[1] - f[0])
+        level = 10 * np.log10(power / (20e-6) ** 2) - 100.0
+        return 10 * np.log10(10 ** (level / 10) + 10 ** (40.0 / 10))
+
+    uneven = np.array([0.0, 100.0, 500.0, 700.0])
+    f, pxx = psd(np.sin(2 * np.pi * 600 * T) * 1e3, FS)
+    for grid, power in ((uneven, np.ones(4)), (f, pxx)):
+        assert band_level_db(grid, power, (200, 800), 100.0, 40.0) == pytest.approx(
+            direct(grid, power, (200, 800)), rel=1e-12)

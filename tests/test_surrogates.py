@@ -197,6 +197,8 @@ def test_the_prediction_frame_is_the_one_the_dataframe_constructor_builds(index)
             "in_domain": np.array([True, False, True]),
             "invalid_reason": np.array(["", "extrapolation: x", "no equilibrium"], dtype=object)}
     pd.testing.assert_frame_equal(_frame(cols, index), pd.DataFrame(cols, index=index))
+    cols["p_hard"] = [0.1, 0.2, 0.3]  # not an array: the constructor's own path
+    pd.testing.assert_frame_equal(_frame(cols, index), pd.DataFrame(cols, index=index))
 
 
 def test_in_domain_is_false_outside_the_trained_space(trained, monkeypatch):

@@ -71,7 +71,7 @@ def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: f
                   weighted: bool = True):
     """A-weighted level [dB re 20 uPa] of a pressure PSD [Pa^2/Hz] over band_hz, minus the
     transmission loss, power-summed with the background."""
-    if f[0] == 0:  # psd()'s grid k df: the bins and weights are cached
+    if f[0] == 0 and f[-1] == (len(f) - 1) * f[1]:  # psd()'s grid k df: bins, weights cached
         sel, w = _band_weights(float(f[1]), len(f), tuple(band_hz), weighted)
     else:
         sel = (f >= band_hz[0]) & (f <= band_hz[1])

@@ -61,7 +61,7 @@ def _swing(x, samples: slice):
     return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)
 
 
-RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (5 MB), not GBs
+RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (10 MB), not GBs
 
 
 def released_features(p: ModelParams, lin: LinearBatch,
