@@ -17,10 +17,10 @@ import time
 
 import numpy as np
 import pandas as pd
+from champion import champion_or_skip
 
 import rom.surrogate.features as features
 from data_gen.sampling import sample_designs
-from rom import Workbench
 from rom.batch import prepare
 from rom.config import load_config
 from rom.physics.acoustics import (
@@ -35,7 +35,6 @@ from rom.physics.acoustics import (
 from rom.physics.attractors import released_state
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast
-from rom.surrogate.model import RegistryError
 from rom.surrogate.released import RELEASED_FEATURES
 from training.config import training_config
 from training.train import evaluate_surrogate, fit_surrogate, load_training_data
@@ -117,10 +116,8 @@ def main():
     ap.add_argument("--plans", default=",".join(PLANS), help=f"comma-separated, of {list(PLANS)}")
     ap.add_argument("--no-gate", action="store_true", help="skip the first-tier measurement")
     a, _ = ap.parse_known_args()
-    try:
-        wb = Workbench.load(device="cpu")
-    except RegistryError as exc:
-        print(f"skipped: {exc}")
+    wb = champion_or_skip()
+    if wb is None:
         return 0
     cfg = load_config()
     tc = training_config(cfg)

@@ -15,9 +15,8 @@ import time
 
 import numpy as np
 import pandas as pd
+from champion import champion_or_skip
 
-from rom import Workbench
-from rom.surrogate.model import RegistryError
 from studies.search.config import SearchConfig
 from studies.search.runner import make_problem, optimize
 from studies.search.verify import verify_physics
@@ -55,10 +54,8 @@ def main():
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--batch", type=int, default=8)
     a, _ = ap.parse_known_args()
-    try:
-        wb = Workbench.load(device="cpu")
-    except RegistryError as exc:
-        print(f"skipped: {exc}")
+    wb = champion_or_skip()
+    if wb is None:
         return 0
     sc = SearchConfig(n_trials=a.trials)
     prob = make_problem(wb, sc, SpecConfig())

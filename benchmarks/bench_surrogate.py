@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 import pandas as pd
+from champion import champion_or_skip
 
 from data_gen.sampling import sample_designs
-from rom import Design, Workbench
+from rom import Design
 from rom.config import load_config
-from rom.surrogate.model import RegistryError
 
 
 def timed(call, repeats: int) -> np.ndarray:
@@ -43,10 +43,8 @@ def main():
     ap.add_argument("--max-n", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=200, help="repeats of the single queries")
     a, _ = ap.parse_known_args()
-    try:
-        wb = Workbench.load(device="cpu")
-    except RegistryError as exc:
-        print(f"skipped: {exc}")
+    wb = champion_or_skip()
+    if wb is None:
         return 0
     print(wb)
     fids = ["full"] + (["screen"] if wb.surrogate.student is not None else [])
