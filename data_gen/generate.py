@@ -167,7 +167,7 @@ def warm_kernels(cfg: Config) -> float:
 
     t = time.perf_counter()
     log.info("preparing the simulation kernels (compiled on the first run after an install, "
-             "about 35 s; loaded from numba's cache afterwards)")
+             "about 30 s; loaded from numba's cache afterwards)")
     evaluate([Design()], t_end_s=0.02, free_run_s=0.02)
     wall = time.perf_counter() - t
     log.info("simulation kernels ready in %.1f s", wall)
