@@ -190,3 +190,18 @@ def vector_field_1(t, y, q, q_mean, dy, jac, want_jac):
     jac[4, 1] = c3 * q[AS]
     jac[4, 3] = c3 * q23_p
     jac[4, 4] = -c3 * (q23_p + q[GRET]) + e3_p / v3e * n3
+
+
+@njit(cache=True, error_model="numpy")
+def field_and_jacobian_1(t, y, q, q_mean, dy, jac):
+    """vector_field_1 with its Jacobian, behind a call (not inlined) for the integrator
+    kernels: each inlined copy of the model adds about 10 s to a kernel's first compile (an
+    inlined f and J in every stage: 54 s; f and J behind calls: 23 s), and the call costs
+    no measurable time; the results are bit for bit those of the inlined copies."""
+    vector_field_1(t, y, q, q_mean, dy, jac, True)
+
+
+@njit(cache=True, error_model="numpy")
+def field_1(t, y, q, q_mean, dy, jac):
+    """vector_field_1 without its Jacobian (jac is not written), behind a call."""
+    vector_field_1(t, y, q, q_mean, dy, jac, False)

@@ -9,7 +9,12 @@ import numpy as np
 from numba import njit, prange
 
 from rom.physics.compiled.linalg import _lu5, _solve5
-from rom.physics.compiled.model import profile_segment, profile_value, vector_field_1
+from rom.physics.compiled.model import (
+    field_1,
+    field_and_jacobian_1,
+    profile_segment,
+    profile_value,
+)
 
 GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
 
@@ -55,18 +60,18 @@ def ros2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, m_min, m_ma
                 qm = profile_value(tn, pt, pq, seg)[0]
                 qm1 = profile_value(tn + h, pt, pq, profile_segment(tn + h, pt, seg))[0]
                 if s % jacobian_every == 0:
-                    vector_field_1(tn, y, q, qm, f0, w, True)
+                    field_and_jacobian_1(tn, y, q, qm, f0, w)
                     for a in range(5):
                         for b in range(5):
                             w[a, b] *= -gh
                         w[a, a] += 1.0
                     _lu5(w)
                 else:
-                    vector_field_1(tn, y, q, qm, f0, w, False)
+                    field_1(tn, y, q, qm, f0, w)
                 _solve5(w, f0)  # k1
                 for a in range(5):
                     yt[a] = y[a] + h * f0[a]
-                vector_field_1(tn + h, yt, q, qm1, f1, w, False)
+                field_1(tn + h, yt, q, qm1, f1, w)
                 for a in range(5):
                     f1[a] -= 2 * f0[a]
                 _solve5(w, f1)  # k2

@@ -23,9 +23,10 @@ from rom.physics.compiled.model import (
     V1,
     WR,
     _bulk,
+    field_1,
+    field_and_jacobian_1,
     profile_segment,
     profile_value,
-    vector_field_1,
 )
 
 GAMMA = 4.3586652150845900e-01
@@ -57,23 +58,6 @@ def _hermite(s, h, ya, fa, yb, fb, dst):
     h11 = s3 - s2
     for a in range(5):
         dst[a] = h00 * ya[a] + h10 * h * fa[a] + h01 * yb[a] + h11 * h * fb[a]
-
-
-@njit(cache=True, error_model="numpy")
-def _field_and_jacobian(t, y, q, q_mean, dy, jac):
-    """f and J behind a call, not inlined: a fourth inlined copy of the model (the largest,
-    with its Jacobian) made the kernel's first compile take 54 s instead of 33 s; the call
-    costs no measurable time."""
-    vector_field_1(t, y, q, q_mean, dy, jac, True)
-
-
-@njit(cache=True, error_model="numpy")
-def _field(t, y, q, q_mean, dy, jac):
-    """f alone (the stages' evaluations), behind a call as well: one compiled copy for the
-    three stages instead of three inlined ones halves the kernel's first compile (44 s to
-    23 s on 2 cores) at the same speed and bit for bit the same result; jac is not
-    written."""
-    vector_field_1(t, y, q, q_mean, dy, jac, False)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -141,7 +125,7 @@ def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, 
         seg = profile_segment(t, pt, 0)
         kink = t
         qm, slope = profile_value(t, pt, pq, seg)
-        _field_and_jacobian(t, y, q, qm, f0, jac)
+        field_and_jacobian_1(t, y, q, qm, f0, jac)
         while j < n_samples:
             if t + h > t_end:
                 h = max(t_end - t, 1e-3 * h_min)
@@ -167,17 +151,17 @@ def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, 
             for a in range(5):
                 ys[a] = y[a] + A21 * k1[a]
                 comb[a] = G21 * k1[a]
-            _field(t + C2 * h, ys, q, profile_value(t + C2 * h, pt, pq, seg)[0], fs, jac)
+            field_1(t + C2 * h, ys, q, profile_value(t + C2 * h, pt, pq, seg)[0], fs, jac)
             _stage(w, jac, fs, h, comb, GS2 * ft, k2)
             for a in range(5):
                 ys[a] = y[a] + A31 * k1[a] + A32 * k2[a]
                 comb[a] = G31 * k1[a] + G32 * k2[a]
-            _field(t + C3 * h, ys, q, profile_value(t + C3 * h, pt, pq, seg)[0], fs, jac)
+            field_1(t + C3 * h, ys, q, profile_value(t + C3 * h, pt, pq, seg)[0], fs, jac)
             _stage(w, jac, fs, h, comb, GS3 * ft, k3)
             for a in range(5):
                 ys[a] = y[a] + A41 * k1[a] + A42 * k2[a] + A43 * k3[a]
                 comb[a] = G41 * k1[a] + G42 * k2[a] + G43 * k3[a]
-            _field(t + C4 * h, ys, q, profile_value(t + C4 * h, pt, pq, seg)[0], fs, jac)
+            field_1(t + C4 * h, ys, q, profile_value(t + C4 * h, pt, pq, seg)[0], fs, jac)
             _stage(w, jac, fs, h, comb, GS4 * ft, k4)
             err = 0.0
             finite = True
@@ -204,7 +188,7 @@ def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, 
             t = kink if landing else tp + hp
             seg = profile_segment(t, pt, seg)
             qm, slope = profile_value(t, pt, pq, seg)
-            _field_and_jacobian(t, y, q, qm, f0, jac)
+            field_and_jacobian_1(t, y, q, qm, f0, jac)
             while j < n_samples and t0 + j * dt <= t + 1e-9 * dt:
                 if first <= j < first + out.shape[1]:  # never past the buffer
                     s = (t0 + j * dt - tp) / hp
