@@ -56,9 +56,20 @@ def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str,
     return out
 
 
-def _swing(x, samples: slice):
-    """x peak-to-peak over a slice of samples, per design."""
-    return x[:, samples].max(axis=1) - x[:, samples].min(axis=1)
+def swing_features(x, t, t_end: float, x_max, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sustain, decay) of runs ending at t_end from their recorded x (n, T) at times t:
+    x peak-to-peak of the last 5 ms / X, and the log ratio of it to the 5 ms before."""
+    late, recent = (int(np.searchsorted(t, t_end - w - 0.5 / fs_hz)) for w in (0.005, 0.01))
+    a_late = x[:, late:].max(axis=1) - x[:, late:].min(axis=1)
+    a_prev = x[:, recent:late].max(axis=1) - x[:, recent:late].min(axis=1)
+    return a_late / x_max, np.log((a_late / x_max + 1e-4) / (a_prev / x_max + 1e-4))
+
+
+def level_features(p3_psd) -> tuple[np.ndarray, np.ndarray]:
+    """(oaspl, band) inputs of the ripple-on runs from the PSD of their p3 tail: the OASPL and
+    200-800 Hz proxies (window_metrics' own), (level - 60 dB) / 10."""
+    return tuple((band_level_db(*p3_psd, band, TRANSMISSION_LOSS_DB, BACKGROUND_DB) - 60.0)
+                 / 10.0 for band in (OASPL_BAND_HZ, BAND_200_800_HZ))
 
 
 RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (10 MB), not GBs
@@ -70,15 +81,13 @@ def released_features(p: ModelParams, lin: LinearBatch,
     `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too)."""
     names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
     out = {k: np.zeros(p.n) for k in names}
-    if not p.n:
-        return out
     near = np.flatnonzero(lin.eq.converged & (lin.margin < RELEASED_BAND)
                           & ((lin.margin > 0) | spectral))
     for s in range(0, len(near), RUN_CHUNK):
         rows = near[s:s + RUN_CHUNK]
         for k, v in _runs(p.take(rows), lin.margin[rows], lin.eq.take(rows), spectral).items():
             out[k][rows] = v
-    return out
+    return _finite(out)
 
 
 def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, np.ndarray]:
@@ -88,49 +97,40 @@ def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, n
     of the other."""
     from rom.solvers import integrate_fast
 
-    names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
-    out = {k: np.zeros(p.n) for k in names}
+    out = {k: np.zeros(p.n) for k in RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral
+                                                           else ())}
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
-    bands = {False: np.flatnonzero(margin > 0), True: np.arange(p.n)}
-    # run rows: the ripple-off run of a design next to its ripple-on run, so that each
-    # thread's contiguous share of the rows holds both kinds (the ripple-on runs cost more)
-    ripple_on = np.ones(p.n, dtype=bool)
-    ripple_on[bands[False]] = False
-    idx = np.sort(np.concatenate([bands[False], bands[True]]), kind="stable")
+    # run rows: a design's ripple-off run (margin > 0) next to its ripple-on run, so that
+    # each thread's contiguous share of the rows holds both kinds (the ripple-on runs cost more)
+    runs = np.where(margin > 0, 2, 1)
+    idx = np.repeat(np.arange(p.n), runs)
     on_row = np.ones(len(idx), dtype=bool)
-    on_row[np.flatnonzero(np.r_[True, idx[1:] != idx[:-1]])] = False
-    on_row |= ripple_on[idx]  # a design with only the ripple-on run (spectral, margin <= 0)
+    on_row[(np.cumsum(runs) - runs)[runs == 2]] = False
     pr = p.take(idx)  # a copy: the ripple-off rows' eps is zeroed in place
     pr.eps[~on_row] = 0.0
     run = integrate_fast(pr, released_state(pr, eq.take(idx)), 0.0, t1, fs,
                          record_from=t1 - 0.04)
-    for ripple, band in bands.items():
-        suffix = "on" if ripple else "off"
-        rows = np.flatnonzero(on_row == ripple)
+    for ripple in (False, True):
+        band = idx[on_row == ripple]  # the designs of these runs, in order
         if not len(band):
             continue
-        X = p.X[band]
+        suffix = "on" if ripple else "off"
         k0 = int(np.searchsorted(run.t, t1 - (0.04 if ripple else 0.01) - 0.5 / fs))
-        t, y = run.t[k0:], run.y[rows, k0:]  # the recorded tail of these runs
+        t, y = run.t[k0:], run.y[on_row == ripple, k0:]  # the recorded tail of these runs
         x = y[:, :, 0]
-        late, recent = (int(np.searchsorted(t, t1 - w - 0.5 / fs)) for w in (0.005, 0.01))
-        a_late, a_prev = _swing(x, slice(late, None)), _swing(x, slice(recent, late))
-        out[f"released_sustain_{suffix}"][band] = a_late / X
-        out[f"released_decay_{suffix}"][band] = np.log((a_late / X + 1e-4)
-                                                       / (a_prev / X + 1e-4))
+        out[f"released_sustain_{suffix}"][band], out[f"released_decay_{suffix}"][band] = \
+            swing_features(x, t, t1, p.X[band], fs)
         if ripple:
             p3_psd = psd(y[:, :, 4], fs)
-            for k, band_hz in (("released_oaspl_on", OASPL_BAND_HZ),
-                               ("released_band_on", BAND_200_800_HZ)):  # window_metrics' own
-                level = band_level_db(*p3_psd, band_hz, TRANSMISSION_LOSS_DB, BACKGROUND_DB)
-                out[k][band] = (level - 60.0) / 10.0
+            out["released_oaspl_on"][band], out["released_band_on"][band] = \
+                level_features(p3_psd)
             if spectral:
                 levels = np.maximum(band_levels_db(*p3_psd, TRANSMISSION_LOSS_DB),
                                     BAND_FLOOR_DB)
                 for j, k in enumerate(SPECTRAL_FEATURES[1:]):
                     out[k][band] = (levels[:, j] - 60.0) / 10.0
                 out["released_f0_log_khz"][band] = np.log10(fundamental_hz(x, fs) / 1e3)
-    return _finite(out)
+    return out
 
 
 def _finite(out: dict) -> dict:
