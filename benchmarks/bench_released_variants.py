@@ -23,19 +23,16 @@ import rom.surrogate.features as features
 from data_gen.sampling import sample_designs
 from rom.batch import prepare
 from rom.config import load_config
-from rom.physics.acoustics import (
-    BACKGROUND_DB,
-    BAND_200_800_HZ,
-    OASPL_BAND_HZ,
-    SAMPLE_RATE_HZ,
-    TRANSMISSION_LOSS_DB,
-    band_level_db,
-    psd,
-)
+from rom.physics.acoustics import SAMPLE_RATE_HZ, psd
 from rom.physics.attractors import released_state
 from rom.physics.stability import linearize
 from rom.solvers import integrate_fast
-from rom.surrogate.released import RELEASED_FEATURES
+from rom.surrogate.released import (
+    RELEASED_FEATURES,
+    RUN_CHUNK,
+    level_features,
+    swing_features,
+)
 from training.config import training_config
 from training.train import evaluate_surrogate, fit_surrogate, load_training_data
 
@@ -52,13 +49,14 @@ PLANS = {
 
 
 def planned_features(plan: dict):
-    """A released_features() stand-in that runs `plan` (zeros where it runs nothing)."""
+    """A released_features() stand-in that runs `plan` (zeros where it runs nothing), its
+    features read as rom.surrogate.released reads them."""
     def released(p, lin, spectral=False):
         out = {k: np.zeros(p.n) for k in RELEASED_FEATURES}
         near = np.flatnonzero(lin.eq.converged & (lin.margin > 0) & (lin.margin < plan["band"]))
         fs = SAMPLE_RATE_HZ
-        for s in range(0, len(near), 64):
-            rows = near[s:s + 64]
+        for s in range(0, len(near), RUN_CHUNK):
+            rows = near[s:s + RUN_CHUNK]
             q, eq = p.take(rows), lin.eq.take(rows)
             for ripple, t1 in ((False, plan["off"]), (True, plan["on"])):
                 if t1 is None:
@@ -67,21 +65,12 @@ def planned_features(plan: dict):
                 window = min(0.04, t1 / 2) if ripple else 0.01
                 run = integrate_fast(qq, released_state(qq, eq), 0.0, t1, fs,
                                      record_from=t1 - window)
-                x, t = run.y[:, :, 0], run.t
-                late = t >= t1 - 0.005 - 0.5 / fs
-                prev = (t >= t1 - 0.01 - 0.5 / fs) & ~late
-                a_late = x[:, late].max(1) - x[:, late].min(1)
-                a_prev = x[:, prev].max(1) - x[:, prev].min(1)
                 sfx = "on" if ripple else "off"
-                out[f"released_sustain_{sfx}"][rows] = a_late / q.X
-                out[f"released_decay_{sfx}"][rows] = np.log((a_late / q.X + 1e-4)
-                                                            / (a_prev / q.X + 1e-4))
+                out[f"released_sustain_{sfx}"][rows], out[f"released_decay_{sfx}"][rows] = \
+                    swing_features(run.y[:, :, 0], run.t, t1, q.X, fs)
                 if ripple:
-                    f, pxx = psd(run.y[:, :, 4], fs)
-                    for k, band in (("released_oaspl_on", OASPL_BAND_HZ),
-                                    ("released_band_on", BAND_200_800_HZ)):
-                        level = band_level_db(f, pxx, band, TRANSMISSION_LOSS_DB, BACKGROUND_DB)
-                        out[k][rows] = (level - 60.0) / 10.0
+                    out["released_oaspl_on"][rows], out["released_band_on"][rows] = \
+                        level_features(psd(run.y[:, :, 4], fs))
         for v in out.values():
             v[~np.isfinite(v)] = 0.0
         return out
