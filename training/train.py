@@ -187,14 +187,20 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
             "model_name": tc.model_name, "folder": version_dir(tc.model_name, vid, root)}
 
 
+def student_variant(champion_variant: str) -> str | None:
+    """The screening student's variant of a champion: its estimator on `hybrid` inputs, for
+    inputs that run the nonlinear model (released, limit_cycle); None otherwise."""
+    estimator, inputs = parse_variant(champion_variant)
+    return None if inputs in ("params", "hybrid") else f"{estimator}:hybrid"
+
+
 def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
                    comparison: list[dict]) -> dict | None:
     """Give a champion whose inputs run the nonlinear model (released, limit_cycle) its
     screening student: the same estimator on `hybrid` inputs, fitted in the comparison, if its
     holdout figures pass STUDENT_GATES. Returns what the manifest records (None: none)."""
-    estimator, inputs = parse_variant(champion_variant)
-    name = f"{estimator}:hybrid"
-    if inputs in ("params", "hybrid") or name not in fitted:
+    name = student_variant(champion_variant)
+    if name is None or name not in fitted:
         return None
     row = next(r for r in comparison if r["variant"] == name)
     short = [f"{k} {row.get(k, float('nan')):.4g} < {g}" for k, g in STUDENT_GATES.items()
@@ -214,10 +220,9 @@ def fit_student(sur: Surrogate, champion_variant: str, train_df: pd.DataFrame,
                 holdout: pd.DataFrame, space: dict, tc: TrainingConfig, progress) -> dict | None:
     """attach_student for a surrogate fitted alone (the nightly challenger): fit the hybrid
     variant on the same rows, score it on the holdout, gate and attach it."""
-    estimator, inputs = parse_variant(champion_variant)
-    if inputs in ("params", "hybrid"):
+    name = student_variant(champion_variant)
+    if name is None:
         return None
-    name = f"{estimator}:hybrid"
     student = fit_surrogate(name, train_df, space, tc, progress)
     metrics, _ = evaluate_surrogate(student, holdout, tc)
     return attach_student(sur, champion_variant, {name: (student, metrics)},

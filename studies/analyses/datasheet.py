@@ -74,7 +74,8 @@ def datasheet(designs, envelope=None, labels=None, transient: bool = False,
 
 
 def _arguments(p) -> None:
-    from studies.analyses.cli import DESIGN_HELP, envelope_options
+    from studies.analyses.cli import envelope_options
+    from studies.common import DESIGN_HELP
 
     p.add_argument("designs", nargs="+", metavar="design", help=DESIGN_HELP)
     p.add_argument("--transient", action="store_true",
