@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from data_gen import load_config
-from rom import Design, Workbench, evaluate
+from rom import Design, Workbench, evaluate, linear_stability
 from rom.batch import prepare
 from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.ensemble import MLPEnsemble
@@ -98,7 +98,14 @@ def test_train_registers_promotes_and_round_trips(trained, monkeypatch):
     cols = {"stability_margin_mean", "stability_margin_std", "freq_hz_mean", "p_stable",
             "stability_margin_rom", "in_domain"}
     assert cols <= set(a.columns)
-    assert (a["stability_margin_std"] > 0).all() and a["p_stable"].between(0, 1).all()
+    # the hybrid inputs hold the exact linearization: the margin and frequency are its values
+    lin = [linear_stability(d) for d in queries]
+    np.testing.assert_array_equal(a["stability_margin_mean"], [s.margin for s in lin])
+    np.testing.assert_array_equal(a["stability_margin_mean"], a["stability_margin_rom"])
+    np.testing.assert_allclose(a["freq_hz_mean"], [s.freq_hz for s in lin], rtol=1e-12)
+    assert (a["stability_margin_std"] == 0).all() and (a["freq_hz_std"] == 0).all()
+    np.testing.assert_array_equal(a["p_stable"], (a["stability_margin_rom"] > 0).astype(float))
+    assert (a["oaspl_proxy_db_std"] > 0).all()  # what the network learns keeps its spread
     # one query form each: a dict of overrides and a DataFrame give the same numbers
     c = wb.predict({"orifice_diameter_mm": 2.5})
     frame = pd.DataFrame([Design(orifice_diameter_mm=2.5).to_dict()])
@@ -114,6 +121,14 @@ def test_report_compares_every_variant(trained):
     report = (root / "models/default/versions" / summary["version"] / "report.md").read_text()
     assert "Learning curve: ensemble:hybrid" in report and "gp:params" in report
     assert "Learning curve: ensemble:released" in report and "p_hard" in report
+    rows = {r["variant"]: r for r in summary["comparison"]}
+    for v in ("ensemble:hybrid", "ensemble:released"):  # the exact margin among the inputs
+        assert rows[v]["stability_margin R2"] == 1.0 and rows[v]["stable acc"] == 1.0
+        assert np.isnan(rows[v]["stability_margin cov90"])
+        assert "stability_margin: the exact ROM value (std 0)" in report
+    # the params model learns the margin: its own distribution, its interval's coverage
+    assert rows["gp:params"]["stability_margin R2"] < 1.0
+    assert 0 < rows["gp:params"]["stability_margin cov90"] <= 1
 
 
 def test_corrupted_weights_name_the_file(trained, monkeypatch, tmp_path):

@@ -23,7 +23,9 @@ def regression_metrics(y, mean, std) -> dict[str, float]:
     y, mean, std = (np.asarray(a, dtype=float) for a in (y, mean, std))
     return {"r2": float(r2_score(y, mean)), "rmse": float(np.sqrt(np.mean((y - mean) ** 2))),
             "mae": float(mean_absolute_error(y, mean)),
-            "coverage90": float(np.mean(np.abs(y - mean) <= Z90 * std))}
+            # an exact column (std 0: Surrogate.exact_targets) has no interval to cover
+            "coverage90": (float(np.mean(np.abs(y - mean) <= Z90 * std)) if (std > 0).any()
+                           else float("nan"))}
 
 
 def surrogate_metrics(pred: pd.DataFrame, truth: pd.DataFrame, targets,

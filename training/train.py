@@ -106,6 +106,9 @@ def gate_report(row: dict, targets) -> list[str]:
     lo, hi = COVERAGE_WINDOW
     for t in targets:
         c = row[f"{t} cov90"]
+        if not np.isfinite(c):
+            lines.append(f"{t}: the exact ROM value (std 0), no interval to cover")
+            continue
         lines.append(f"{t} 90 % coverage = {c:.3f} (gate {lo}..{hi}): "
                      f"{'met' if lo <= c <= hi else 'NOT met'}")
     return lines
@@ -349,8 +352,10 @@ READING_NOTES = [
     "- The variant is `<estimator>:<inputs>`. `params`: the sampled design columns only. "
     "`hybrid`: those plus the exact linearization of each design (stability_margin_rom, "
     "freq_khz_rom, growth rate, equilibrium opening and inlet pressure, the linear ripple "
-    "response). The hybrid inputs contain the exact margin and frequency, so their margin R2 "
-    "of about 1 holds by construction; what they must learn is the nonlinear noise. "
+    "response). The hybrid inputs contain the exact margin and frequency, and a model on them "
+    "answers with those (std 0, P(stable) the margin's sign; no cov90): their margin R2 of 1 "
+    "and stable accuracy of 1 hold by construction; what they must learn is the nonlinear "
+    "noise. "
     "`released`: hybrid plus two 80 ms runs released from the stroke limit for designs with "
     "0 < margin < 0.1 (the hard-excitation features).",
     "- `margin RMSE |m|<0.1` is the RMSE of the stability margin on the holdout designs whose "
@@ -363,7 +368,7 @@ READING_NOTES = [
     "`params` RMSE of about 1.7 kHz is those jumps. The hybrid inputs carry the exact "
     "frequency.",
     "- `cov90` is the fraction of holdout designs inside the predicted 90 % interval (0.9 is "
-    "calibrated).", ""]
+    "calibrated); empty for the exact columns.", ""]
 
 
 def _near_table(rows: list[dict], targets) -> pd.DataFrame:

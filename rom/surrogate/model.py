@@ -25,6 +25,12 @@ log = logging.getLogger(__name__)
 REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz",
                       "oaspl_worst_db", "band_worst_db")
 CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_excited)
+# Targets that are the linear ROM's own outputs (PHYSICS.md §3), computed exactly in every
+# query: a model whose inputs hold them answers with them (std 0) instead of its network's
+# copy of its own input, which put 19 of 1,000 holdout designs on the wrong side of the
+# stability boundary (stable accuracy 0.981). {target: (input column, factor to the unit)}.
+EXACT_TARGETS = {"stability_margin": ("stability_margin_rom", 1.0),
+                 "freq_hz": ("freq_khz_rom", 1e3)}
 ESTIMATORS = tuple(ESTIMATOR_TABLE)
 
 
@@ -58,12 +64,20 @@ class Surrogate:
 
     def predict(self, designs, warn: bool = True) -> pd.DataFrame:
         """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
-        stability_margin_rom, p_in_mpa_rom, in_domain and invalid_reason per design.
+        stability_margin_rom, p_in_mpa_rom, in_domain and invalid_reason per design. Where the
+        inputs hold the exact linearization, stability_margin and freq_hz are its values (std
+        0) and p_stable is 1 where the margin is > 0, else 0 (exact_targets()).
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN, with the
         reason in invalid_reason ('' where the row is fine; the out-of-domain text where the
         prediction is an extrapolation)."""
         return pd.DataFrame(self.predict_columns(self.features.query_columns(designs), warn))
+
+    def exact_targets(self) -> dict[str, tuple[str, float]]:
+        """EXACT_TARGETS among this model's targets whose ROM column is one of its inputs
+        (`hybrid`, `released`, `limit_cycle`): predicted as that column, with std 0."""
+        return {t: v for t, v in EXACT_TARGETS.items()
+                if t in self.targets and v[0] in self.features.physics_names}
 
     def predict_columns(self, cols, warn: bool = True, shared=None) -> dict[str, np.ndarray]:
         """predict() on design columns (features.query_columns), as a dict of arrays;
@@ -84,10 +98,17 @@ class Surrogate:
                 mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
                 if has_hard:
                     p_hard[usable] = self.estimator.predict_proba(x[usable])
+            for t, (k, factor) in self.exact_targets().items():
+                j = self.targets.index(t)
+                mu[usable, j] = rom[k][usable] * factor
+                sd[usable, j] = 0.0
             # P(margin > 0) under the calibrated predictive distribution of the margin (on the
-            # holdout it beat the ensemble's classifier head on accuracy and Brier score).
+            # holdout it beat the ensemble's classifier head on accuracy and Brier score); the
+            # verdict of the exact margin (0 or 1) where the inputs hold it.
             j = self.targets.index("stability_margin")
-            prob[usable] = ndtr(mu[usable, j] / np.maximum(sd[usable, j], 1e-12))
+            prob[usable] = (ndtr(mu[usable, j] / np.maximum(sd[usable, j], 1e-12))
+                            if "stability_margin" not in self.exact_targets()
+                            else (mu[usable, j] > 0).astype(float))
         for j, t in enumerate(self.targets):
             out[f"{t}_mean"] = mu[:, j]
             out[f"{t}_std"] = sd[:, j]
