@@ -176,8 +176,12 @@ def _frame_columns(df: pd.DataFrame) -> DesignColumns:
         if k not in df.columns:
             cols[k] = np.full(n, _NOMINAL[k], dtype=object)
             continue
+        s = df[k]
+        if isinstance(s.dtype, pd.StringDtype) and not s.isna().any():  # strings only
+            cols[k] = s.to_numpy(dtype=object)
+            continue
         values = np.empty(n, dtype=object)
-        values[:] = list(df[k])
+        values[:] = list(s)
         for i, v in enumerate(values):
             if not isinstance(v, str):
                 msgs[i] = msgs[i] or f"{k}={v!r} must be a string, one of {list(allowed)}"
