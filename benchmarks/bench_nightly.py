@@ -74,7 +74,9 @@ def one_repeat(rep, a, cfg, tc, base, hold, space, variant) -> list[dict]:
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--inputs", default="params", choices=["params", "hybrid"])
+    # params only: a hybrid model's margin is the exact linearization (std 0), so its margin
+    # RMSE and stable accuracy are 0 and 1 by construction whatever the data
+    ap.add_argument("--inputs", default="params", choices=["params"])
     ap.add_argument("--start", type=int, default=1000)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--n", type=int, default=500)

@@ -178,7 +178,7 @@ def _frame_columns(df: pd.DataFrame) -> DesignColumns:
             continue
         s = df[k]
         if isinstance(s.dtype, pd.StringDtype) and not s.isna().any():  # strings only
-            cols[k] = s.to_numpy(dtype=object)
+            cols[k] = s.to_numpy(dtype=object, copy=True)  # never the frame's own buffer
             continue
         values = np.empty(n, dtype=object)
         values[:] = list(s)

@@ -146,10 +146,12 @@ class Workbench:
             pred = {**design, **pred}
         out = _frame(pred, getattr(cols, "index", None))
         out.attrs["units"] = units
-        if fidelity == "screen":
-            out.attrs["grade"] = {c: STUDENT_GRADE for c in pred
-                                  if c.endswith(("_mean", "_std")) or c in ("p_stable",
-                                                                            "p_hard")}
+        if fidelity == "screen":  # the exact columns (exact_targets, p_stable) are not graded
+            exact = self.surrogate.student.exact_targets()
+            out.attrs["grade"] = {
+                c: STUDENT_GRADE for c in pred
+                if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
+                or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}
         elif not spectrum:  # never the weak source silently
             out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
                                   if c.startswith("band_200_800_db")}

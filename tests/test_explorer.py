@@ -60,8 +60,10 @@ def test_predictions_are_the_models_with_their_uncertainty(ex, wb):
     p = wb.predict(d, warn=False, spectrum=True).iloc[0]
     rows = pred.rows
     assert rows.loc["margin", "value"] == pytest.approx(p["stability_margin_mean"])
-    assert rows.loc["margin", "high"] - rows.loc["margin", "value"] == \
-        pytest.approx(p["stability_margin_std"])
+    # the hybrid model's margin is the exact linearization: shown as such, without a spread
+    assert p["stability_margin_std"] == 0
+    assert rows.loc["margin", "source"] == rows.loc["p_stable", "source"] == \
+        "exact linearization"
     assert rows.loc["margin_rom", "value"] == pytest.approx(p["stability_margin_rom"])
     assert rows.loc["p_stable", "value"] == pytest.approx(p["p_stable"])
     assert rows.loc["p_hard", "value"] == pytest.approx(p["p_hard"])
@@ -72,8 +74,7 @@ def test_predictions_are_the_models_with_their_uncertainty(ex, wb):
     assert rows.loc["band", "value"] == pytest.approx(p["band_200_800_db_mean"])
     rated = evaluate(d.replace(flow_lpm=7.0, fluid_temp_c=40.0), simulate=False)
     assert rows.loc["p_in_rated", "value"] == pytest.approx(rated["p_in_mpa"].iloc[0], 1e-9)
-    assert pred.text("margin") == (f"{rows.loc['margin', 'value']:.4g} ± "
-                                   f"{p['stability_margin_std']:.2g}")
+    assert pred.text("margin") == f"{rows.loc['margin', 'value']:.4g}"
     s = pred.spectrum
     assert len(s) == 27 and s["freq_hz"].is_monotonic_increasing
     assert s.loc[s["freq_hz"] == 800, "mean"].iloc[0] == pytest.approx(p["toct_800hz_db_mean"])

@@ -2,6 +2,7 @@
 and as an attacker, as a test (names, locks, no unpickling, strict inputs, clear errors)."""
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -278,10 +279,11 @@ def test_bool_complex_object_and_list_cells_make_their_row_invalid_not_a_value()
 def test_a_string_column_with_a_missing_cell_makes_that_row_invalid():
     """pandas' string dtype (read from CSV or Parquet) takes the all-strings fast path only
     when no cell is missing; a missing fluid is that row's error, the others stay valid."""
-    df = pd.DataFrame({"fluid": pd.Series(["skydrol_ld4", None, "mil_prf_5606"], dtype="str")})
+    df = pd.DataFrame({"fluid": pd.Series(["skydrol_ld4", None, "mil_prf_5606"],
+                                          dtype="string")})
     out = evaluate(df, simulate=False)
     assert list(out["status"]) == ["ok", "invalid_design", "ok"]
-    assert "fluid=nan must be a string" in out["message"][1]
+    assert re.search(r"fluid=(nan|<NA>|None) must be a string", out["message"][1])
     full = evaluate(df.iloc[[0, 2]], simulate=False)
     assert list(full["fluid"]) == ["skydrol_ld4", "mil_prf_5606"]
     assert (full["status"] == "ok").all()

@@ -42,15 +42,17 @@ def test_screen_answers_from_the_student_after_a_save_and_load(with_student):
     wb.surrogate = back
     screen = wb.predict(DESIGNS, fidelity="screen")
     own = student.predict_columns(wb.surrogate.features.query_columns(DESIGNS))
-    np.testing.assert_allclose(screen["stability_margin_mean"], own["stability_margin_mean"],
-                               rtol=1e-6)
-    np.testing.assert_allclose(screen["p_stable"], own["p_stable"], rtol=1e-6)
+    for c in ("oaspl_proxy_db_mean", "oaspl_proxy_db_std"):  # the learned columns
+        np.testing.assert_allclose(screen[c], own[c], rtol=1e-6)
     # the exact ROM columns are the same in both fidelities, the learned ones labelled
     full = wb.predict(DESIGNS)
     np.testing.assert_allclose(screen["stability_margin_rom"], full["stability_margin_rom"])
     assert list(screen.columns) == list(full.columns)
-    assert screen.attrs["grade"]["stability_margin_mean"].startswith("screening grade")
-    assert "stability_margin_rom" not in screen.attrs["grade"]
+    assert screen.attrs["grade"]["oaspl_proxy_db_mean"].startswith("screening grade")
+    for c in ("stability_margin_rom", "stability_margin_mean", "freq_hz_std", "p_stable"):
+        assert c not in screen.attrs["grade"]  # exact in both fidelities
+    np.testing.assert_array_equal(screen["stability_margin_mean"], full["stability_margin_mean"])
+    np.testing.assert_array_equal(screen["p_stable"], full["p_stable"])
 
 
 def test_a_tampered_student_is_refused(with_student):

@@ -297,6 +297,22 @@ def test_estimators_keep_the_protocol_and_sklearn_clone_works():
         estimator_class("gp")().set_params(colour=1)
 
 
+def test_an_exact_column_has_no_coverage_and_its_gate_line_says_so():
+    from training.scoring import regression_metrics
+    from training.train import gate_report
+
+    y = np.array([0.1, -0.2, 0.3])
+    exact = regression_metrics(y, y, np.zeros(3))
+    assert exact["r2"] == 1.0 and exact["rmse"] == 0.0 and np.isnan(exact["coverage90"])
+    learned = regression_metrics(y, y + 0.01, np.full(3, 0.1))
+    assert learned["coverage90"] == 1.0
+    assert regression_metrics(y, y + 1.0, np.full(3, 0.1))["coverage90"] == 0.0
+    lines = gate_report({"stability_margin cov90": exact["coverage90"],
+                         "oaspl_proxy_db cov90": 0.7}, ["stability_margin", "oaspl_proxy_db"])
+    assert "stability_margin: the exact ROM value (std 0), no interval to cover" in lines
+    assert "oaspl_proxy_db 90 % coverage = 0.700 (gate 0.85..0.95): NOT met" in lines
+
+
 def test_learning_curve_extrapolation_of_a_barely_falling_curve_is_none_not_a_crash():
     from training.train import n_to_meet
 

@@ -2,7 +2,8 @@
 
 Half the picks by predictive spread (std of every target over its holdout-free scale), half by
 closeness to the stability boundary, |margin mean| / margin std small (the designs whose stable
-verdict is in doubt); a design picked by both rules counts once."""
+verdict is in doubt; where the margin is exact, std 0, simply the smallest |margin|); a design
+picked by both rules counts once."""
 
 from __future__ import annotations
 

@@ -34,6 +34,11 @@ def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path:
         ax.set(xlabel=f"simulated {t} [{UNITS.get(t, '')}]", ylabel="predicted (90 % bars)",
                title=f"{t}: RMSE {rmse:.3g}")
         ax = axes[1, j]
+        if ok.any() and (sd[ok] == 0).all():  # an exact column: no spread to scale by
+            ax.text(0.5, 0.5, f"{t}: the exact ROM value (std 0)", ha="center",
+                    transform=ax.transAxes)
+            ax.set_axis_off()
+            continue
         ax.scatter(mu[ok], (y[ok] - mu[ok]) / np.maximum(sd[ok], 1e-12), s=3, alpha=0.4)
         ax.axhline(Z90, color="r", lw=0.8)
         ax.axhline(-Z90, color="r", lw=0.8)

@@ -24,15 +24,15 @@ def regression_metrics(y, mean, std) -> dict[str, float]:
     return {"r2": float(r2_score(y, mean)), "rmse": float(np.sqrt(np.mean((y - mean) ** 2))),
             "mae": float(mean_absolute_error(y, mean)),
             # an exact column (std 0: Surrogate.exact_targets) has no interval to cover
-            "coverage90": (float(np.mean(np.abs(y - mean) <= Z90 * std)) if (std > 0).any()
-                           else float("nan"))}
+            "coverage90": (float("nan") if len(std) and (std == 0).all()
+                           else float(np.mean(np.abs(y - mean) <= Z90 * std)))}
 
 
 def surrogate_metrics(pred: pd.DataFrame, truth: pd.DataFrame, targets,
                       band_halfwidth: float = 0.1) -> dict:
     """Metrics of predictions `pred` (Surrogate.predict columns) against dataset rows `truth`
     (same order). Rows the surrogate could not featurize count as `unpredicted`."""
-    ok = pred[f"{targets[0]}_mean"].notna().to_numpy()
+    ok = pred[[f"{t}_mean" for t in targets]].notna().all(axis=1).to_numpy()
     out: dict = {"n": int(ok.sum()), "unpredicted": int((~ok).sum())}
     t = truth.loc[ok].reset_index(drop=True)
     p = pred.loc[ok].reset_index(drop=True)

@@ -368,7 +368,7 @@ READING_NOTES = [
     "`params` RMSE of about 1.7 kHz is those jumps. The hybrid inputs carry the exact "
     "frequency.",
     "- `cov90` is the fraction of holdout designs inside the predicted 90 % interval (0.9 is "
-    "calibrated); empty for the exact columns.", ""]
+    "calibrated); nan for the exact columns (std 0).", ""]
 
 
 def _near_table(rows: list[dict], targets) -> pd.DataFrame:

@@ -158,12 +158,15 @@ def predict(wb, design: Design, limits: Limits | None = None) -> Predictions:
         p = wb.predict(design, warn=False, spectrum=has_spectrum(wb)).iloc[0]
         learned = "surrogate"
         m, s = p["stability_margin_mean"], p["stability_margin_std"]
-        rows["margin"] = _row("stability margin", m, m - s, m + s, "-", learned,
+        exact = s == 0  # a model on the exact linearization answers with it (no spread)
+        margin_source = "exact linearization" if exact else learned
+        rows["margin"] = _row("stability margin", m, *((math.nan, math.nan) if exact
+                                                      else (m - s, m + s)), "-", margin_source,
                               flag="unstable" if m < 0 else "")
         rows["margin_rom"] = _row("stability margin (exact ROM)", p["stability_margin_rom"],
                                   unit="-", source="exact linearization")
         rows["p_stable"] = _row("P(stable)", p["p_stable"], unit="probability",
-                                source=learned, digits=3)
+                                source=margin_source, digits=3)
         if "p_hard" in p:
             rows["p_hard"] = _row("P(hard excitation)", p["p_hard"], unit="probability",
                                   source=learned, digits=3,

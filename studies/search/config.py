@@ -66,7 +66,8 @@ class SearchConfig(Section):
                                    "worst point)", "-", gt=0, le=1)
     margin_source: Literal["rom", "surrogate"] = _f(
         "rom", "where the margin comes from: 'rom' (exact) or 'surrogate' (mean - k_std std)")
-    k_std: float = _f(2.0, "standard deviations off the surrogate's margin", "-", ge=0, le=10)
+    k_std: float = _f(2.0, "standard deviations off the surrogate's margin (none where it is "
+                      "exact: a model on the linearization)", "-", ge=0, le=10)
     multi_objective: bool = _f(False, "a Pareto front of the noise against the regulation "
                                "spread (p_in max - min over the envelope)", "bool")
     top_k: int = _f(10, "distinct candidates re-verified with the physics", "count", ge=1,
