@@ -39,7 +39,8 @@ GATES_MAX = {"margin RMSE |m|<0.1": 0.03, "oaspl_worst_db RMSE near stable": 3.0
 COVERAGE_WINDOW = (0.85, 0.95)
 # A screening student (Workbench.predict(fidelity="screen")): the champion's estimator on the
 # `hybrid` inputs (no nonlinear runs), attached when its holdout figures reach these.
-STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98}
+# The margin gates bind for a params student only (hybrid inputs hold the exact margin).
+STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98, "oaspl_proxy_db R2": 0.95}
 
 
 @dataclass
@@ -319,9 +320,10 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
                   f"`Workbench.predict(designs, fidelity=\"screen\")` answers from "
                   f"**{student['variant']}** (no nonlinear runs; its holdout row above), "
                   "attached because it reaches " + ", ".join(
-                      f"{k} >= {g}" for k, g in STUDENT_GATES.items()) + ". It screens "
-                  "stability as well as the champion but not the worst-case noise near the "
-                  f"boundary{worst_text}: its columns are labelled screening grade."]
+                      f"{k} >= {g}" for k, g in STUDENT_GATES.items()) + ". Its margin and "
+                  "P(stable) are the champion's (the exact linearization); it is weaker on "
+                  f"the worst-case noise near the boundary{worst_text}: its learned columns "
+                  "are labelled screening grade."]
     for v, rows in curves.items():
         lines += ["", f"## Learning curve: {v}", "",
                   markdown_table(_short_table(rows, tc.targets, first="n_train")), ""]
