@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, FIELDS
-from rom.errors import WorkbenchError
+from rom.errors import InvalidOptionError, RegistryError
 from rom.evaluation import evaluate
 from rom.schema import OUTPUT_UNITS
 from rom.surrogate.model import Surrogate
@@ -21,6 +21,10 @@ SCREENING_GRADE = ("screening grade: the champion's direct regression, about 8 d
                    "self-excited designs (the tone crosses the band's 891 Hz edge); "
                    "predict(..., spectrum=True) gives the best band figures (about 1.2 dB "
                    "there, 0.4-0.8 dB on stable designs)")
+WORST_BAND_GRADE = ("screening grade: the champion's direct regression, about 8 dB RMSE on "
+                    "self-excited designs (the tone crosses the band's 891 Hz edge); there the "
+                    "worst case is the limit cycle from rest, whose band predict(..., "
+                    "spectrum=True) gives as band_200_800_db")
 STUDENT_GRADE = ("screening grade: the screening student (hybrid inputs, no nonlinear runs), "
                  "weaker on the worst-case noise near the stability boundary (the training "
                  "report's 'Screening student'); predict(..., fidelity='full') for the best "
@@ -111,15 +115,15 @@ class Workbench:
         labelled screening grade. For screening many designs, then "full" on the short
         list."""
         if fidelity not in ("full", "screen"):
-            raise WorkbenchError(f"fidelity={fidelity!r} must be 'full' or 'screen'")
+            raise InvalidOptionError(f"fidelity={fidelity!r} must be 'full' or 'screen'")
         cols = self.surrogate.features.query_columns(designs)
         if fidelity == "screen":
             if spectrum:
-                raise WorkbenchError("spectrum=True needs fidelity='full' (the spectrum "
+                raise InvalidOptionError("spectrum=True needs fidelity='full' (the spectrum "
                                      "model reads the nonlinear runs)")
             student = self.surrogate.student
             if student is None:
-                raise WorkbenchError(
+                raise RegistryError(
                     f"model {self.name!r} version {self.version} has no screening student "
                     f"(its inputs {self.surrogate.features.kind!r} run no nonlinear model, "
                     "so 'full' is already fast, or it was trained before students or without "
@@ -128,9 +132,9 @@ class Workbench:
         elif not spectrum:
             pred = self.surrogate.predict_columns(cols, warn=warn)
         elif self.surrogate.spectrum is None:
-            raise WorkbenchError(f"model {self.name!r} version {self.version} has no "
-                                 "spectrum model (trained before it, or with [training] "
-                                 "spectrum = false); retrain with `make train`")
+            raise RegistryError(f"model {self.name!r} version {self.version} has no "
+                                "spectrum model (trained before it, or with [training] "
+                                "spectrum = false); retrain with `make train`")
         else:  # the nonlinear runs once, for both models
             shared = self.surrogate.spectrum.features.physics_inputs(cols)
             pred = self.surrogate.predict_columns(cols, warn=warn, shared=shared)
@@ -152,9 +156,12 @@ class Workbench:
                 c: STUDENT_GRADE for c in pred
                 if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
                 or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}
-        elif not spectrum:  # never the weak source silently
-            out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
-                                  if c.startswith("band_200_800_db")}
+        else:  # never the weak source silently
+            out.attrs["grade"] = {c: WORST_BAND_GRADE for c in out.columns
+                                  if c.startswith("band_worst_db")}
+            if not spectrum:
+                out.attrs["grade"].update({c: SCREENING_GRADE for c in out.columns
+                                           if c.startswith("band_200_800_db")})
         return out
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
@@ -229,7 +236,7 @@ class Workbench:
         if procedure == "paper":
             return bench.rig_paper(**options)
         if procedure not in runs:
-            raise WorkbenchError(f"procedure={procedure!r} is not one of "
+            raise InvalidOptionError(f"procedure={procedure!r} is not one of "
                                  f"{[*runs, 'paper']}")
         return runs[procedure](designs, **options)
 

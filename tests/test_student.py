@@ -66,10 +66,14 @@ def test_a_tampered_student_is_refused(with_student):
 
 def test_screen_without_a_student_and_bad_fidelity_are_clear_errors(wb):
     wb.surrogate.student = None
-    with pytest.raises(WorkbenchError, match="no screening student"):
+    with pytest.raises(WorkbenchError, match="no screening student") as missing:
         wb.predict(Design(), fidelity="screen")
-    with pytest.raises(WorkbenchError, match="fidelity='fast' must be 'full' or 'screen'"):
-        wb.predict(Design(), fidelity="fast")
+    assert isinstance(missing.value, RuntimeError)  # the model lacks it, as RegistryError
+    for bad, text in (({"fidelity": "fast"}, "fidelity='fast' must be 'full' or 'screen'"),
+                      ({"fidelity": "screen", "spectrum": True}, "spectrum=True needs")):
+        with pytest.raises(ValueError, match=text) as err:  # a bad argument: a ValueError
+            wb.predict(Design(), **bad)
+        assert isinstance(err.value, WorkbenchError)
 
 
 def test_the_student_is_attached_only_through_its_gates():

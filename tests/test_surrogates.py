@@ -185,8 +185,12 @@ def test_missing_columns_take_the_nominal_and_bad_cells_give_a_reason(trained, m
     frame.loc[1, "flow_lpm"] = np.nan
     frame["spool_mass_g"] = frame["spool_mass_g"].astype(object)
     frame.loc[2, "spool_mass_g"] = "heavy"
-    with pytest.warns(InvalidQueryWarning, match="2 of 3 designs cannot be predicted"):
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
         out = wb.predict(frame)
+    kinds = [w.category for w in seen]  # invalid rows are not also called extrapolations
+    assert kinds == [InvalidQueryWarning], kinds
+    assert "2 of 3 designs cannot be predicted" in str(seen[0].message)
     assert out["invalid_reason"][0] == "" and np.isfinite(out["stability_margin_mean"][0])
     assert out["invalid_reason"][1].startswith("flow_lpm=nan is not a finite number")
     assert "spool_mass_g='heavy' is not a real number" in out["invalid_reason"][2]
@@ -308,8 +312,12 @@ def test_an_exact_column_has_no_coverage_and_its_gate_line_says_so():
     assert learned["coverage90"] == 1.0
     assert regression_metrics(y, y + 1.0, np.full(3, 0.1))["coverage90"] == 0.0
     lines = gate_report({"stability_margin cov90": exact["coverage90"],
-                         "oaspl_proxy_db cov90": 0.7}, ["stability_margin", "oaspl_proxy_db"])
+                         "oaspl_proxy_db cov90": 0.7, "stable acc": 1.0,
+                         "oaspl_proxy_db R2": 0.96}, ["stability_margin", "oaspl_proxy_db"])
     assert "stability_margin: the exact ROM value (std 0), no interval to cover" in lines
+    assert ("stable acc = 1.0000 (gate >= 0.97): met (the exact margin: by construction)"
+            in lines)
+    assert "oaspl_proxy_db R2 = 0.9600 (gate >= 0.95): met" in lines
     assert "oaspl_proxy_db 90 % coverage = 0.700 (gate 0.85..0.95): NOT met" in lines
 
 

@@ -119,8 +119,8 @@ class Surrogate:
         out["p_in_mpa_rom"] = rom["p_in_mpa_rom"]
         out["in_domain"] = in_domain
         out["invalid_reason"] = reason
-        if warn and not in_domain.all():
-            k = int((~in_domain).sum())
+        if warn and (usable & ~in_domain).any():  # invalid rows have their own warning
+            k = int((usable & ~in_domain).sum())
             warnings.warn(f"{k} of {n} designs lie outside the trained design space "
                           f"(in_domain=False); the learned predictions there are extrapolations",
                           OutOfDomainWarning, stacklevel=4)
