@@ -22,9 +22,9 @@ SCREENING_GRADE = ("screening grade: the champion's direct regression, about 8 d
                    "predict(..., spectrum=True) gives the best band figures (about 1.2 dB "
                    "there, 0.4-0.8 dB on stable designs)")
 WORST_BAND_GRADE = ("screening grade: the champion's direct regression, about 8 dB RMSE on "
-                    "self-excited designs (the tone crosses the band's 891 Hz edge); there the "
-                    "worst case is the limit cycle from rest, whose band predict(..., "
-                    "spectrum=True) gives as band_200_800_db")
+                    "self-excited designs (the tone crosses the band's 891 Hz edge); "
+                    "predict(..., spectrum=True) gives the best worst-case band (about 1.1 dB "
+                    "there, from the limit cycle's spectrum)")
 STUDENT_GRADE = ("screening grade: the screening student (hybrid inputs, no nonlinear runs), "
                  "weaker on the worst-case noise near the stability boundary (the training "
                  "report's 'Screening student'); predict(..., fidelity='full') for the best "
@@ -139,6 +139,7 @@ class Workbench:
             shared = self.surrogate.spectrum.features.physics_inputs(cols)
             pred = self.surrogate.predict_columns(cols, warn=warn, shared=shared)
             pred.update(self.surrogate.spectrum.predict_columns(cols, shared=shared))
+            worst_from_rest(pred)
         units = prediction_units(pred)
         if with_design:
             design = {k: cols[k] for k in DESIGN_COLUMNS}
@@ -150,18 +151,18 @@ class Workbench:
             pred = {**design, **pred}
         out = _frame(pred, getattr(cols, "index", None))
         out.attrs["units"] = units
+        out.attrs["grade"] = {}  # {column: why it is screening grade}; empty: the best ones
         if fidelity == "screen":  # the exact columns (exact_targets, p_stable) are not graded
             exact = self.surrogate.student.exact_targets()
             out.attrs["grade"] = {
                 c: STUDENT_GRADE for c in pred
                 if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
                 or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}
-        else:  # never the weak source silently
-            out.attrs["grade"] = {c: WORST_BAND_GRADE for c in out.columns
-                                  if c.startswith("band_worst_db")}
-            if not spectrum:
-                out.attrs["grade"].update({c: SCREENING_GRADE for c in out.columns
-                                           if c.startswith("band_200_800_db")})
+        elif not spectrum:  # never the weak source silently (spectrum=True: the best ones)
+            out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
+                                  if c.startswith("band_200_800_db")}
+            out.attrs["grade"].update({c: WORST_BAND_GRADE for c in out.columns
+                                       if c.startswith("band_worst_db")})
         return out
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
@@ -245,6 +246,28 @@ class Workbench:
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "
                 f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
                 f"dataset={m.get('dataset', {}).get('name')!r})")
+
+
+WORST_OF_REST = {"oaspl_worst_db": "oaspl_proxy_db", "band_worst_db": "band_200_800_db"}
+
+
+def worst_from_rest(pred: dict) -> None:
+    """The worst-case levels of predict(spectrum=True), in place, from the spectrum model's
+    levels from rest: the worst attractor is never quieter than the one reached from rest,
+    and on a self-excited valve it is that one (96 % of the self-excited holdout designs). So
+    worst = p rest + (1 - p) max(worst, rest), p = p_self_excited, with the mixture's std.
+    Holdout (issue #27): band_worst_db RMSE 5.74 -> 0.89 dB (self-excited 7.90 -> 1.13),
+    oaspl_worst_db 1.66 -> 0.87; near-boundary stable designs within 0.02 dB of before."""
+    p = pred.get("p_self_excited")
+    for worst, rest in WORST_OF_REST.items():
+        if p is None or f"{worst}_mean" not in pred or f"{rest}_mean" not in pred:
+            continue
+        w, sw = pred[f"{worst}_mean"], pred[f"{worst}_std"]
+        r, sr = pred[f"{rest}_mean"], pred[f"{rest}_std"]
+        louder = w >= r
+        a, sa = np.where(louder, w, r), np.where(louder, sw, sr)  # max(worst, rest)
+        pred[f"{worst}_mean"] = p * r + (1 - p) * a
+        pred[f"{worst}_std"] = np.sqrt(p * sr ** 2 + (1 - p) * sa ** 2 + p * (1 - p) * (r - a) ** 2)
 
 
 def _frame(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:

@@ -154,3 +154,28 @@ def test_spectrum_query_runs_the_physics_once_and_changes_nothing_else(wb, monke
         if c.startswith(("band_200_800_db", "oaspl_proxy_db")):
             continue  # answered by the spectrum model
         np.testing.assert_array_equal(both[c].to_numpy(), plain[c].to_numpy(), err_msg=c)
+
+
+def test_worst_case_levels_follow_the_spectrum_models_rest_levels():
+    """predict(spectrum=True): the worst attractor is never quieter than the one from rest,
+    and a self-excited valve (p_self_excited = 1) is on that one."""
+    from studies.workbench import worst_from_rest
+
+    pred = {"p_self_excited": np.array([1.0, 0.0, 0.0, 0.5]),
+            "oaspl_worst_db_mean": np.array([70.0, 70.0, 90.0, 70.0]),
+            "oaspl_worst_db_std": np.full(4, 2.0),
+            "oaspl_proxy_db_mean": np.array([80.0, 80.0, 80.0, 80.0]),
+            "oaspl_proxy_db_std": np.full(4, 1.0)}
+    worst_from_rest(pred)
+    np.testing.assert_allclose(pred["oaspl_worst_db_mean"], [80.0, 80.0, 90.0, 80.0])
+    np.testing.assert_allclose(pred["oaspl_worst_db_std"][:3], [1.0, 1.0, 2.0])
+    assert (pred["oaspl_worst_db_mean"] >= pred["oaspl_proxy_db_mean"]).all()
+    mix = {k: v[[2, 2]] for k, v in pred.items()}  # a louder worst case, half self-excited
+    mix["oaspl_worst_db_mean"], mix["oaspl_worst_db_std"] = np.array([90.0, 90.0]), np.full(2, 2.0)
+    mix["p_self_excited"] = np.array([0.5, 0.5])
+    worst_from_rest(mix)  # the mixture of N(80, 1) and N(90, 2), equal weights
+    np.testing.assert_allclose(mix["oaspl_worst_db_mean"], 85.0)
+    np.testing.assert_allclose(mix["oaspl_worst_db_std"], np.sqrt(0.5 + 2.0 + 25.0))
+    without = {"oaspl_worst_db_mean": np.array([70.0]), "oaspl_proxy_db_mean": np.array([80.0])}
+    worst_from_rest(without)  # no spectrum model's p_self_excited: left as it is
+    assert without["oaspl_worst_db_mean"][0] == 70.0
