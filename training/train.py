@@ -97,21 +97,14 @@ def gate_report(row: dict, targets) -> list[str]:
     """Lines saying which gates of issue #5 a comparison row meets."""
     lines = []
     exact = not np.isfinite(row.get("stability_margin cov90", 0.0))  # the exact margin
-    by_construction = {"stable acc", "stability_margin R2", "margin RMSE |m|<0.1"}
-
-    def note(k):
-        return " (the exact margin: by construction)" if exact and k in by_construction else ""
-
-    for k, lo in GATES_MIN.items():
+    for k, g, sign in [*((k, g, ">=") for k, g in GATES_MIN.items()),
+                       *((k, g, "<=") for k, g in GATES_MAX.items())]:
         if k in row:
-            ok = row[k] >= lo
-            lines.append(f"{k} = {row[k]:.4f} (gate >= {lo}): {'met' if ok else 'NOT met'}"
-                         + note(k))
-    for k, hi in GATES_MAX.items():
-        if k in row:
-            ok = row[k] <= hi
-            lines.append(f"{k} = {row[k]:.4f} (gate <= {hi}): {'met' if ok else 'NOT met'}"
-                         + note(k))
+            ok = row[k] >= g if sign == ">=" else row[k] <= g
+            note = (" (the exact margin: by construction)" if exact and k in
+                    ("stable acc", "stability_margin R2", "margin RMSE |m|<0.1") else "")
+            lines.append(f"{k} = {row[k]:.4f} (gate {sign} {g}): "
+                         f"{'met' if ok else 'NOT met'}{note}")
     lo, hi = COVERAGE_WINDOW
     for t in targets:
         c = row[f"{t} cov90"]
