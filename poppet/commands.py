@@ -46,8 +46,9 @@ def dataset(args) -> int:
                                                  m["counts_by_status"].get(s, {}).items())}
                          for s in m["planned"]])
     print(f"dataset {m['name']} ({'complete' if m['complete'] else 'INCOMPLETE'}): computed "
-          f"{run['designs_computed']} designs in {run['wall_s']} s "
-          f"({run['designs_per_s']} designs/s)")
+          f"{run['designs_computed']} designs in {run['wall_s']} s, the kernels' compile and "
+          f"the workers' start included ({run['designs_per_s']} designs/s overall; the "
+          "progress bar's rate is the simulation's)")
     print(text_table(rows, ".3f"))
     from data_gen.store import DatasetStore
 
