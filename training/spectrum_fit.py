@@ -119,7 +119,9 @@ def report_lines(metrics: dict, plot_name: str) -> list[str]:
             "designs. `structured`: tones + broadband remainder composed into bands; `direct`: "
             "each level regressed; both on the limit_cycle inputs (the released runs extended "
             "to the self-excited side). `chosen` is the source `Workbench.predict(spectrum="
-            "True)` answers with, picked on a selection split of the training rows.", "",
+            "True)` answers with, picked on a selection split of the training rows. In this "
+            "section `stable` means not self-excited from rest (the run from rest decays), not "
+            "margin > 0 as elsewhere in the report.", "",
             markdown_table(table.round(3)), "", *gates, "",
             f"The {metrics['n_hard_excited']} hard-excited designs among the stable ones "
             "(linearly stable, a full-stroke orbit coexists) are a coin toss from rest: whether "
