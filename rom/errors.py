@@ -20,7 +20,8 @@ class InvalidNameError(WorkbenchError, ValueError):
 
 
 class RegistryError(WorkbenchError, RuntimeError):
-    """A registry file is missing, corrupted or does not match its manifest; names the file."""
+    """A registry file is missing, corrupted or does not match its manifest (names the file),
+    or a model version lacks a part a query asks for (a screening student, a spectrum model)."""
 
 
 class LockedError(WorkbenchError, RuntimeError):
@@ -35,7 +36,7 @@ class ConfigError(WorkbenchError, ValueError):
 
 
 class InvalidOptionError(WorkbenchError, ValueError):
-    """A numeric option is of the wrong type or outside its range."""
+    """An option is of the wrong type, outside its range or not one of its choices."""
 
 
 def _show(value: Any) -> str:

@@ -104,9 +104,10 @@ class Workbench:
         spectrum=True adds the spectrum model's 1/3-octave band levels toct_<f>hz_db_mean /
         _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its
         band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
-        report has both). It runs an 80 ms limit-cycle run per design with margin < 0.1,
-        about 2 ms each on 2 cores; the default path does not, and its band_200_800_db
-        columns are labelled screening grade in `.attrs["grade"]`.
+        report has both), and the worst-case levels follow them (worst_from_rest). It runs an
+        80 ms limit-cycle run per design with margin < 0.1, about 2 ms each on 2 cores; the
+        default path does not, and its band_200_800_db and band_worst_db columns are
+        labelled screening grade in `.attrs["grade"]`.
 
         fidelity="screen" answers from the version's screening student (the same estimator
         on inputs without nonlinear runs, gated on the holdout at training; the training
@@ -260,14 +261,18 @@ def worst_from_rest(pred: dict) -> None:
     oaspl_worst_db 1.66 -> 0.87; near-boundary stable designs within 0.02 dB of before."""
     p = pred.get("p_self_excited")
     for worst, rest in WORST_OF_REST.items():
-        if p is None or f"{worst}_mean" not in pred or f"{rest}_mean" not in pred:
+        if p is None or not all(f"{c}_{s}" in pred for c in (worst, rest) for s in ("mean",
+                                                                                     "std")):
             continue
         w, sw = pred[f"{worst}_mean"], pred[f"{worst}_std"]
         r, sr = pred[f"{rest}_mean"], pred[f"{rest}_std"]
+        ok = np.isfinite(p) & np.isfinite(w) & np.isfinite(r)  # else the champion's, as it is
         louder = w >= r
         a, sa = np.where(louder, w, r), np.where(louder, sw, sr)  # max(worst, rest)
-        pred[f"{worst}_mean"] = p * r + (1 - p) * a
-        pred[f"{worst}_std"] = np.sqrt(p * sr ** 2 + (1 - p) * sa ** 2 + p * (1 - p) * (r - a) ** 2)
+        mix = p * r + (1 - p) * a
+        mix_sd = np.sqrt(p * sr ** 2 + (1 - p) * sa ** 2 + p * (1 - p) * (r - a) ** 2)
+        pred[f"{worst}_mean"], pred[f"{worst}_std"] = np.where(ok, mix, w), np.where(ok, mix_sd,
+                                                                                    sw)
 
 
 def _frame(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:

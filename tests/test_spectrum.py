@@ -151,8 +151,8 @@ def test_spectrum_query_runs_the_physics_once_and_changes_nothing_else(wb, monke
     both = wb.predict(designs, warn=False, spectrum=True)
     assert calls == [{"spectral": True}]
     for c in plain.columns:
-        if c.startswith(("band_200_800_db", "oaspl_proxy_db")):
-            continue  # answered by the spectrum model
+        if c.startswith(("band_200_800_db", "oaspl_proxy_db", "oaspl_worst_db", "band_worst_db")):
+            continue  # answered by the spectrum model (the worst cases follow its rest levels)
         np.testing.assert_array_equal(both[c].to_numpy(), plain[c].to_numpy(), err_msg=c)
 
 
@@ -179,3 +179,10 @@ def test_worst_case_levels_follow_the_spectrum_models_rest_levels():
     without = {"oaspl_worst_db_mean": np.array([70.0]), "oaspl_proxy_db_mean": np.array([80.0])}
     worst_from_rest(without)  # no spectrum model's p_self_excited: left as it is
     assert without["oaspl_worst_db_mean"][0] == 70.0
+    gaps = {"p_self_excited": np.array([np.nan, 0.3, 0.3]),
+            "oaspl_worst_db_mean": np.array([70.0, np.nan, 70.0]),
+            "oaspl_worst_db_std": np.full(3, 2.0),
+            "oaspl_proxy_db_mean": np.array([80.0, 80.0, np.nan]),
+            "oaspl_proxy_db_std": np.full(3, 1.0)}
+    worst_from_rest(gaps)  # a row missing any input keeps the champion's value
+    np.testing.assert_array_equal(gaps["oaspl_worst_db_mean"], [70.0, np.nan, 70.0])

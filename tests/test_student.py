@@ -83,7 +83,8 @@ def test_the_student_is_attached_only_through_its_gates():
     good = {"variant": "ensemble:hybrid", **{k: g + 0.001 for k, g in STUDENT_GATES.items()},
             "oaspl_proxy_db R2": 0.97, "oaspl_worst_db RMSE near stable": 7.0}
     bad = {**good, "stable acc": 0.9}
-    for row, expect in ((good, True), (bad, False)):
+    untrained = {k: v for k, v in good.items() if k != "oaspl_proxy_db R2"}  # not a target
+    for row, expect in ((good, True), (bad, False), (untrained, True)):
         champ, hybrid = Fitted(), Fitted()
         got = attach_student(champ, "ensemble:released", {"ensemble:hybrid": (hybrid, {})},
                              [row])

@@ -39,7 +39,8 @@ GATES_MAX = {"margin RMSE |m|<0.1": 0.03, "oaspl_worst_db RMSE near stable": 3.0
 COVERAGE_WINDOW = (0.85, 0.95)
 # A screening student (Workbench.predict(fidelity="screen")): the champion's estimator on the
 # `hybrid` inputs (no nonlinear runs), attached when its holdout figures reach these.
-# The margin gates bind for a params student only (hybrid inputs hold the exact margin).
+# Its margin gates hold by construction (hybrid inputs hold the exact margin); a gate whose
+# target is not trained is skipped.
 STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98, "oaspl_proxy_db R2": 0.95}
 
 
@@ -208,16 +209,15 @@ def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
     if name is None or name not in fitted:
         return None
     row = next(r for r in comparison if r["variant"] == name)
-    short = [f"{k} {row.get(k, float('nan')):.4g} < {g}" for k, g in STUDENT_GATES.items()
-             if not row.get(k, float("nan")) >= g]
+    short = [f"{k} {row[k]:.4g} < {g}" for k, g in STUDENT_GATES.items()
+             if k in row and not row[k] >= g]
     if short:
         log.warning("no screening student: %s misses its gates (%s)", name, "; ".join(short))
         return None
     sur.student = fitted[name][0]
     log.info("screening student %s attached (holdout: %s)", name,
-             ", ".join(f"{k} {row.get(k):.4g}" for k in STUDENT_GATES))
+             ", ".join(f"{k} {row[k]:.4g}" for k in STUDENT_GATES if k in row))
     return {"variant": name, **{k: row.get(k) for k in (*STUDENT_GATES,
-                                                          "oaspl_proxy_db R2",
                                                           "oaspl_worst_db RMSE near stable")}}
 
 

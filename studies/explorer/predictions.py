@@ -197,8 +197,10 @@ def _noise_row(p: pd.Series) -> tuple[dict, str]:
     output of `evaluate` it predicts."""
     if "oaspl_worst_db_mean" in p:
         m, s = p["oaspl_worst_db_mean"], p["oaspl_worst_db_std"]
+        source = ("surrogate + spectrum model" if "p_self_excited" in p  # worst_from_rest
+                  else "surrogate")
         return _row("worst-case noise (OASPL proxy, both attractors)", m, m - s, m + s,
-                    "dB(A)", "surrogate", digits=3), "oaspl_worst_db"
+                    "dB(A)", source, digits=3), "oaspl_worst_db"
     m = p["oaspl_proxy_db_mean"]
     what = "noise (OASPL proxy; the model has no worst-case target)"
     if "oaspl_proxy_db_p05" in p:
