@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 import pandas as pd
-from champion import champion_or_skip
+from champion import champion_or_skip, gate_figures
 
 from data_gen.sampling import sample_designs
 from rom.config import load_config
@@ -27,13 +27,7 @@ from training.train import evaluate_surrogate, load_training_data
 
 def scores(name: str, sur, holdout: pd.DataFrame, tc, **extra) -> dict:
     met, _ = evaluate_surrogate(sur, holdout, tc)
-    return {"model": name, **extra,
-            "worst RMSE near stable [dB]": round(met["oaspl_worst_db"]["rmse_near_stable"], 2),
-            "margin R2": round(met["stability_margin"]["r2"], 4),
-            "OASPL R2": round(met["oaspl_proxy_db"]["r2"], 4),
-            "stable acc": round(met["stable"]["accuracy"], 3),
-            "p_hard Brier near stable":
-                round(met.get("hard", {}).get("brier_near_stable", np.nan), 4)}
+    return {"model": name, **extra, **gate_figures(met)}
 
 
 def main():

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pandas as pd
-from champion import champion_or_skip
+from champion import champion_or_skip, gate_figures
 
 import rom.surrogate.features as features
 from data_gen.sampling import sample_designs
@@ -130,13 +130,7 @@ def main():
             sur = fit_surrogate("ensemble:released", data.train, data.space, tc, False)
             met, _ = evaluate_surrogate(sur, data.holdout, tc)
             rows.append({"plan": name, "features, 20k designs [s]": round(t_feat, 2),
-                         "worst RMSE near stable [dB]":
-                             round(met["oaspl_worst_db"]["rmse_near_stable"], 2),
-                         "margin R2": round(met["stability_margin"]["r2"], 4),
-                         "OASPL R2": round(met["oaspl_proxy_db"]["r2"], 4),
-                         "stable acc": round(met["stable"]["accuracy"], 3),
-                         "p_hard Brier near stable":
-                             round(met.get("hard", {}).get("brier_near_stable", np.nan), 4)})
+                         **gate_figures(met)})
             print(rows[-1], flush=True)
     finally:
         features.released_features = original

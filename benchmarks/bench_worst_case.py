@@ -10,8 +10,8 @@ import pandas as pd
 from champion import champion_or_skip
 
 from rom.config import load_config
-from rom.surrogate.estimator import Z90
 from training.config import training_config
+from training.scoring import regression_metrics
 from training.train import load_training_data
 
 
@@ -34,13 +34,14 @@ def main():
         for t in ("oaspl_worst_db", "band_worst_db"):
             if f"{t}_mean" not in pred:
                 continue
-            err = hold[t].to_numpy(float) - pred[f"{t}_mean"].to_numpy(float)
-            sd = pred[f"{t}_std"].to_numpy(float)
-            row = {"query": query, "target": t}
-            for name, sel in parts.items():
-                row[f"RMSE {name} [dB]"] = round(float(np.sqrt(np.nanmean(err[sel] ** 2))), 2)
-            row["cov90"] = round(float(np.nanmean(np.abs(err) <= Z90 * sd)), 3)
-            rows.append(row)
+            y, mean, sd = (a.to_numpy(float) for a in (hold[t], pred[f"{t}_mean"],
+                                                        pred[f"{t}_std"]))
+            ok = np.isfinite(mean)
+            met = {name: regression_metrics(y[sel & ok], mean[sel & ok], sd[sel & ok])
+                   for name, sel in parts.items()}
+            rows.append({"query": query, "target": t,
+                         **{f"RMSE {name} [dB]": round(m["rmse"], 2) for name, m in met.items()},
+                         "cov90": round(met["all"]["coverage90"], 3)})
     print(pd.DataFrame(rows).to_string(index=False))
     return 0
 

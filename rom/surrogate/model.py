@@ -103,12 +103,11 @@ class Surrogate:
                 mu[usable, j] = rom[k][usable] * factor
                 sd[usable, j] = 0.0
             # P(margin > 0) under the calibrated predictive distribution of the margin (on the
-            # holdout it beat the ensemble's classifier head on accuracy and Brier score); the
-            # verdict of the exact margin (0 or 1) where the inputs hold it.
+            # holdout it beat the ensemble's classifier head on accuracy and Brier score); a
+            # margin without spread (the exact one) gives its verdict, 0 or 1.
             j = self.targets.index("stability_margin")
-            prob[usable] = (ndtr(mu[usable, j] / np.maximum(sd[usable, j], 1e-12))
-                            if "stability_margin" not in self.exact_targets()
-                            else (mu[usable, j] > 0).astype(float))
+            m, s = mu[usable, j], sd[usable, j]
+            prob[usable] = np.where(s > 0, ndtr(m / np.maximum(s, 1e-12)), m > 0)
         for j, t in enumerate(self.targets):
             out[f"{t}_mean"] = mu[:, j]
             out[f"{t}_std"] = sd[:, j]

@@ -79,8 +79,7 @@ def released_features(p: ModelParams, lin: LinearBatch,
                       spectral: bool = False) -> dict[str, np.ndarray]:
     """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band), with
     `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too)."""
-    names = RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())
-    out = {k: np.zeros(p.n) for k in names}
+    out = _zeros(p.n, spectral)
     near = np.flatnonzero(lin.eq.converged & (lin.margin < RELEASED_BAND)
                           & ((lin.margin > 0) | spectral))
     for s in range(0, len(near), RUN_CHUNK):
@@ -97,8 +96,7 @@ def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, n
     of the other."""
     from rom.solvers import integrate_fast
 
-    out = {k: np.zeros(p.n) for k in RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral
-                                                           else ())}
+    out = _zeros(p.n, spectral)
     t1, fs = RELEASED_RUN_S, SAMPLE_RATE_HZ
     # run rows: a design's ripple-off run (margin > 0) next to its ripple-on run, so that
     # each thread's contiguous share of the rows holds both kinds (the ripple-on runs cost more)
@@ -131,6 +129,10 @@ def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, n
                     out[k][band] = (levels[:, j] - 60.0) / 10.0
                 out["released_f0_log_khz"][band] = np.log10(fundamental_hz(x, fs) / 1e3)
     return out
+
+
+def _zeros(n: int, spectral: bool) -> dict[str, np.ndarray]:
+    return {k: np.zeros(n) for k in RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())}
 
 
 def _finite(out: dict) -> dict:
