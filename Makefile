@@ -44,7 +44,8 @@ train: $(STAMP)  ## fit, evaluate and register the surrogates
 
 search: $(STAMP)  ## the quietest in-spec design, on the surrogate, verified with the physics (TRIALS=, STORAGE=, STUDY=, MULTI=1)
 	$(BIN)/poppet search $(if $(TRIALS),--trials $(TRIALS)) $(if $(STORAGE),--storage $(STORAGE)) \
-	  $(if $(STUDY),--study $(STUDY)) $(if $(MULTI),--multi-objective) $(CFG)
+	  $(if $(STUDY),--study $(STUDY)) $(if $(MULTI),--multi-objective) \
+	  $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(CFG)
 
 nightly: $(STAMP)  ## one nightly round: grow the data, train a challenger, gated promotion (N=)
 	$(BIN)/poppet nightly $(if $(N),--n $(N)) $(CFG)

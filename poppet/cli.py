@@ -35,7 +35,9 @@ re-running the same command resumes an interrupted dataset; --overwrite replaces
   poppet search --trials 100 --multi-objective --study pareto
   poppet search --base nominal --vary orifice_diameter_mm   # the paper's retrofit question
   poppet search --set spec.regulation_pct=10 --set spec.require_stable=true
-  poppet search --objective band:200-800    # the cockpit band instead of the OASPL""",
+  poppet search --objective band:200-800    # the cockpit band instead of the OASPL
+  poppet search --set 'installation.inlet_volume_cm3=[6, 10]'   # your installation only
+  poppet search --set installation.risk='"cvar:0.9"'   # not the worst case: a CVaR""",
     "nightly": """examples:
   poppet nightly --n 500              # cron: one round per night; exits 3 if a round runs""",
     "paper": """examples:
@@ -103,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, help="training designs (dataset.n); holdout adds 25 %%")
     p.add_argument("--seed", type=int, help="sampling seed (dataset.seed)")
     p.add_argument("--name", help="dataset name (dataset.name)")
+    p.add_argument("--reference", metavar="nominal|base|FILE", help="the design whose "
+                   "figures the spec's relative limits are taken on (default: [spec] reference, "
+                   "the nominal; a retrofit --vary: its --base)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="an existing Dask scheduler (dataset.scheduler)")
     p.add_argument("--workers", type=int, help="LocalCluster workers (dataset.workers)")
@@ -130,6 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "to the training dataset (search.append_verified = false)")
     p.add_argument("--objective", help="the noise minimized (search.objective): 'oaspl' "
                    "(default, both attractors) or 'band:LO-HI' in Hz, e.g. band:200-800")
+    p.add_argument("--reference", metavar="nominal|base|FILE", help="the design whose "
+                   "figures the spec's relative limits are taken on (default: [spec] reference, "
+                   "the nominal; a retrofit --vary: its --base)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the verification's "
+                   "physics on this Dask scheduler (default: dataset.scheduler; '' here)")
 
     p = add("nightly", "one retraining round: grow the data, train a challenger, gated "
             "promotion", commands.nightly)

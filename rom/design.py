@@ -1,9 +1,6 @@
 """The design of a poppet valve: public parameter names (units in the name), nominal values of
-PHYSICS.md §5 (docs/outputs.md), and validation.
-
-Validation is written once, vectorized over columns (`validation_messages`), so that a single
-`Design` raises and a batch can turn invalid rows into status rows.
-"""
+PHYSICS.md §5 (docs/outputs.md), roles, and validation: written once, vectorized over columns
+(`validation_messages`), so that a single `Design` raises and a batch gets status rows."""
 
 from __future__ import annotations
 
@@ -109,6 +106,19 @@ OPTION_FIELDS: dict[str, tuple[str, tuple[str, ...]]] = {
     "flow_force": ("jet", FLOW_FORCE_MODELS),
 }
 DESIGN_COLUMNS: tuple[str, ...] = NUMERIC_FIELDS + tuple(OPTION_FIELDS)
+# Who sets each input: the valve maker ("design", the rest), the customer's system
+# ("installation"), the duty cycle ("operating"), the model's own ("coefficient": calibrated).
+ROLE_FIELDS: dict[str, tuple[str, ...]] = {
+    "installation": ("inlet_volume_cm3", "bulk_modulus_mpa", "air_fraction_pct",
+                     "tank_pressure_mpa", "ripple_pct", "ripple_freq_hz",
+                     "return_line_diameter_mm", "return_line_length_m"),
+    "operating": ("flow_lpm", "fluid_temp_c"), "coefficient": (
+        "discharge_coeff", "orifice_coeff", "critical_flow_number", "jet_force_coeff",
+        "contact_stiffness_n_per_mm", "contact_damping_ratio", "coulomb_friction_n")}
+FIELD_DEFAULTS: dict[str, Any] = {**{f.name: f.default for f in FIELDS},
+                                  **{k: d for k, (d, _) in OPTION_FIELDS.items()}}
+ROLE_OF: dict[str, str] = {f.name: next((r for r, names in ROLE_FIELDS.items()
+                                         if f.name in names), "design") for f in FIELDS}
 # the ranges as column vectors (field x 1), for validating every field of a batch at once
 _LO, _HI = (np.array([[getattr(f, k)] for f in FIELDS], dtype=float) for k in ("lo", "hi"))
 _LO_OPEN, _INTEGER = (np.array([[getattr(f, k)] for f in FIELDS]) for k in ("lo_open",
@@ -226,8 +236,7 @@ class Design:
         cols = {}
         for k in NUMERIC_FIELDS:
             value = getattr(self, k)
-            msg = number_message(k, value)
-            if msg:
+            if msg := number_message(k, value):
                 raise InvalidDesignError(msg)
             cols[k] = [float(value)]
         for k, (_, allowed) in OPTION_FIELDS.items():
@@ -235,8 +244,7 @@ class Design:
             if not isinstance(value, str):
                 raise InvalidDesignError(f"{k}={value!r} must be a string, one of {list(allowed)}")
             cols[k] = [value]
-        msg = validation_messages(cols)[0]
-        if msg:
+        if msg := validation_messages(cols)[0]:
             raise InvalidDesignError(msg)
 
     def replace(self, **changes: Any) -> Design:
@@ -248,8 +256,7 @@ class Design:
 
     def changes(self) -> dict[str, Any]:
         """The values that differ from the nominal design."""
-        nominal = Design().to_dict()
-        return {k: v for k, v in self.to_dict().items() if v != nominal[k]}
+        return {k: v for k, v in self.to_dict().items() if v != FIELD_DEFAULTS[k]}
 
     def describe(self) -> str:
         """Every parameter: name, symbol, value, unit, nominal, valid range, meaning; '*'
@@ -259,16 +266,16 @@ class Design:
             v = getattr(self, spec.name)
             left = "(" if spec.lo_open else "["
             rows.append((spec.name, spec.symbol, f"{v:g}", spec.unit, f"{spec.default:g}",
-                         f"{left}{spec.lo:g}, {spec.hi:g}]", spec.description,
-                         "*" if v != spec.default else ""))
-        for key, (default, allowed) in OPTION_FIELDS.items():
-            v = getattr(self, key)
-            rows.append((key, "", v, "", default, "|".join(allowed), f"{key} model",
-                         "*" if v != default else ""))
-        head = ("parameter", "symbol", "value", "unit", "nominal", "valid range", "meaning", "")
-        w = [max(len(str(r[j])) for r in [head, *rows]) for j in range(7)]
-        return "\n".join(f"{r[7]:1} " + "  ".join(str(c).ljust(w[j]) for j, c in
-                                                 enumerate(r[:7])).rstrip()
+                         f"{left}{spec.lo:g}, {spec.hi:g}]", ROLE_OF[spec.name],
+                         spec.description, "*" if v != spec.default else ""))
+        rows += [(key, "", getattr(self, key), "", default, "|".join(allowed), "design",
+                  f"{key} model", "*" if getattr(self, key) != default else "")
+                 for key, (default, allowed) in OPTION_FIELDS.items()]
+        head = ("parameter", "symbol", "value", "unit", "nominal", "valid range", "role",
+                "meaning", "")
+        w = [max(len(str(r[j])) for r in [head, *rows]) for j in range(8)]
+        return "\n".join(f"{r[8]:1} " + "  ".join(str(c).ljust(w[j]) for j, c in
+                                                 enumerate(r[:8])).rstrip()
                          for r in [head, *rows])
 
     def to_toml(self, path, note: str = "") -> Path:
@@ -291,8 +298,7 @@ class Design:
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Design:
         """Build from a mapping of public names; unknown keys are an error."""
-        unknown = set(values) - set(DESIGN_COLUMNS)
-        if unknown:
+        if unknown := set(values) - set(DESIGN_COLUMNS):
             raise UnknownParameterError(unknown_text(unknown))
         kwargs = {}
         for k, v in values.items():
@@ -309,8 +315,7 @@ _dataclass_init = Design.__init__
 
 @functools.wraps(_dataclass_init)
 def _checked_init(self, *args, **kwargs):
-    unknown = set(kwargs) - set(DESIGN_COLUMNS)
-    if unknown:
+    if unknown := set(kwargs) - set(DESIGN_COLUMNS):
         raise UnknownParameterError(unknown_text(unknown))
     _dataclass_init(self, *args, **kwargs)
 
@@ -328,8 +333,8 @@ def number_message(name: str, value: Any) -> str:
     try:
         float(value)
     except OverflowError:
-        return (f"{name}={value!r} is too large for a float; "
-                f"valid range {FIELD_BY_NAME[name].range_text()}")
+        return f"{name}={value!r} is too large for a float; valid range " \
+            f"{FIELD_BY_NAME[name].range_text()}"
     return ""
 
 
@@ -386,8 +391,7 @@ def read_design(path) -> Design:
         raise DesignFileError(f"design file {path}: expected one [design] table of parameters, "
                               f"found {sorted(raw)}")
     values = raw.get("design", {})
-    unknown = set(values) - set(DESIGN_COLUMNS)
-    if unknown:
+    if unknown := set(values) - set(DESIGN_COLUMNS):
         raise DesignFileError(f"design file {path}: {unknown_text(unknown)}")
     try:
         return Design.from_dict(values)

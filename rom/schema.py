@@ -132,15 +132,16 @@ def outputs_markdown() -> str:
 
 def parameters_markdown() -> str:
     """The design parameters as a Markdown table (docs/outputs.md)."""
-    from rom.design import FIELDS, OPTION_FIELDS
+    from rom.design import FIELDS, OPTION_FIELDS, ROLE_OF
 
-    lines = ["| parameter | symbol | unit | nominal | valid range | meaning |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| parameter | symbol | unit | nominal | valid range | role | meaning |",
+             "|---|---|---|---|---|---|---|"]
     for f in FIELDS:
         why = f" ({f.reason})" if f.reason else ""
         left = "(" if f.lo_open else "["
         lines.append(f"| `{f.name}` | {f.symbol} | {f.unit} | {f.default:g} | "
-                     f"{left}{f.lo:g}, {f.hi:g}] | {f.description}{why} |")
+                     f"{left}{f.lo:g}, {f.hi:g}] | {ROLE_OF[f.name]} | "
+                     f"{f.description}{why} |")
     for key, (default, allowed) in OPTION_FIELDS.items():
-        lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | {key} model |")
+        lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | design | {key} model |")
     return "\n".join(lines)

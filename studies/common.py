@@ -165,9 +165,10 @@ DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write),
 
 def parse_design_arg(text: str):
     """A design on the command line: 'nominal' (the nominal Design), a design file (its
-    path, read where it is used, so that reports are labelled by its name), or overrides
+    path, read where it is used, so that reports are labelled by its name), overrides
     `key=value,key=value` (plain decimal numbers only: `1_5` or `0x1` are refused, not
-    read as 15 or 1)."""
+    read as 15 or 1), or a file or 'nominal' followed by overrides of its fields
+    (`rec.toml,inlet_volume_cm3=8`: a Design)."""
     from rom.design import InvalidDesignError
 
     text = str(text).strip()
@@ -175,6 +176,14 @@ def parse_design_arg(text: str):
         return Design()
     if text.endswith(".toml") or Path(text).exists():
         return text
+    head, _, rest = text.partition(",")
+    if rest and (head.strip() == "nominal" or head.strip().endswith(".toml")):
+        base = Design() if head.strip() == "nominal" else Design.from_toml(head.strip())
+        changes = parse_design_arg(rest)
+        if not isinstance(changes, dict):
+            raise InvalidDesignError(f"design {text!r}: after {head.strip()!r} only key=value "
+                                     "overrides may follow")
+        return base.replace(**changes)
     values = {}
     for part in text.split(","):
         key, sep, val = part.partition("=")

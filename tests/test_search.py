@@ -97,7 +97,7 @@ def test_search_config_errors_name_the_key():
         SearchConfig.parse({"m_min": 0.05})
     with pytest.raises(ConfigError, match="flow_lpm"):
         SearchConfig.parse({"flow_lpm": [True]})
-    with pytest.raises(ConfigError, match="envelope fields"):
+    with pytest.raises(ConfigError, match="flow_lpm is an operating variable"):
         SearchConfig.parse({"parameters": ["flow_lpm"]})
 
 
@@ -178,7 +178,7 @@ def test_an_infeasible_spec_ends_with_the_binding_requirement_and_a_verified_com
 def test_settings_through_the_api_are_checked_like_the_config(wb):
     for bad, word in (({"margin_source": "bogus"}, "margin_source"),
                       ({"p_hard_max": 5}, "p_hard_max"), ({"top_k": 0}, "top_k"),
-                      ({"parameters": ("flow_lpm",)}, "envelope fields")):
+                      ({"parameters": ("flow_lpm",)}, "operating variable")):
         with pytest.raises(ConfigError, match=word):
             optimize(wb, n_trials=2, sc=_sc(), constraints=bad, write=False, **QUICK_SIM)
     with pytest.raises(ConfigError, match="n_trials"):

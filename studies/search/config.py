@@ -16,10 +16,10 @@ from rom.design import Design
 from rom.errors import ConfigError
 from studies.common import ENVELOPE_FIELDS, Envelope, envelope_from
 
+# What the valve maker chooses (role "design"); the inlet volume is the installation's
 GEOMETRY = ("orifice_diameter_mm", "seat_diameter_mm", "cone_half_angle_deg",
             "spool_diameter_mm", "spool_mass_g", "spring_rate_n_per_mm", "spring_preload_mm",
-            "max_stroke_mm", "radial_clearance_um", "guide_length_mm", "damping_length_mm",
-            "inlet_volume_cm3")
+            "max_stroke_mm", "radial_clearance_um", "guide_length_mm", "damping_length_mm")
 _SPEC = "[spec]"
 
 
@@ -48,18 +48,20 @@ class SearchConfig(Section):
         {}, "narrower search ranges than the trained ones, e.g. { orifice_diameter_mm = "
         "[1.6, 2.2] } (what manufacturing allows)", "unit of each")
     base: str = _f("", "the design the unsearched parameters come from: '' (the nominal) or "
-                   "a design file; it is also the spec's reference unless [spec] reference "
-                   "names one", "file")
+                   "a design file; a retrofit (--vary) is judged by its limits unless "
+                   "--reference names another; a full search by [spec] reference's", "file")
     flow_lpm: tuple[float, ...] = _f(Envelope.flow_lpm, "envelope: supply flows", "L/min",
                                      min_length=1)
     fluid_temp_c: tuple[float, ...] = _f(Envelope.fluid_temp_c, "envelope: fluid "
                                          "temperatures", "degC", min_length=1)
     ripple_freq_hz: tuple[float, ...] = _f(Envelope.ripple_freq_hz, "envelope: ripple "
                                            "frequencies", "Hz", min_length=1)
-    bulk_modulus_mpa: tuple[float, ...] = _f((), "envelope: effective bulk moduli of the "
-                                             "installation (empty = the design's own)", "MPa")
-    ripple_pct: tuple[float, ...] = _f((), "envelope: ripple amplitudes of the installation "
-                                       "(empty = the design's own)", "%")
+    bulk_modulus_mpa: tuple[float, ...] = _f((), "envelope of the nominal-installation check: "
+                                             "bulk moduli (empty = the design's own; the "
+                                             "robust objective takes [installation]'s)", "MPa")
+    ripple_pct: tuple[float, ...] = _f((), "envelope of the nominal-installation check: "
+                                       "ripple amplitudes (empty = the design's own; the "
+                                       "robust objective takes [installation]'s)", "%")
     objective: str = _f("oaspl", "'oaspl' (worst OASPL proxy, both attractors) or "
                         "'band:LO-HI' (1/3-octave bands LO..HI Hz)", "name")
     objective_quantile: float = _f(1.0, "quantile of the noise over the envelope (1 = the "
@@ -77,7 +79,7 @@ class SearchConfig(Section):
     prescreen: int = _f(20000, "LHS candidates checked against the static spec (exact, cheap) "
                         "before the trials; the feasible ones are scored on the surrogate",
                         "count", ge=0, le=1_000_000)
-    prescreen_scored: int = _f(200, "of the statically feasible prescreen candidates, how "
+    prescreen_scored: int = _f(60, "of the statically feasible prescreen candidates, how "
                                "many the surrogate scores", "count", ge=0, le=100_000)
     enqueue: int = _f(10, "the best prescreened candidates that start the study", "count",
                       ge=0, le=10_000)
@@ -119,6 +121,11 @@ class SearchConfig(Section):
         bad = [p for p in v if p not in NUMERIC_FIELDS]
         if bad:
             raise ValueError(f"unknown parameter(s) {with_suggestions(bad, NUMERIC_FIELDS)}")
+        from studies.installation import role_error
+
+        roles = [role_error(p) for p in v if role_error(p)]
+        if roles:
+            raise ValueError("; ".join(roles))
         clash = sorted(set(v) & set(ENVELOPE_FIELDS))
         if clash:
             raise ValueError(f"{clash} are envelope fields, not searched parameters")

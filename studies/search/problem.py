@@ -10,16 +10,18 @@ random ones); self-excited points are counted and reported, and they count in th
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pandas as pd
 
 from rom.design import Design
 from studies.common import at_points, design_rows
+from studies.installation import InstallationBox, InstallationConfig
 from studies.search.config import SearchConfig
 from studies.search.objective import parse_objective
-from studies.spec import SpecLimits, static_check, static_constraints
+from studies.spec import SpecLimits, static_constraints
+from studies.spec.robust import robust_static
 
 INSTABILITY_MARGIN = 0.03  # the prescreen's ranking: margin shortfall below this
 PENALTY_DB = 200.0  # objective of a candidate not scored (out of the static spec, invalid)
@@ -34,6 +36,25 @@ class Problem:
     base: Design
     bounds: dict  # searched parameter -> (lo, hi), the trained ranges
     tolerances: dict  # the [tolerances] table: the robustness run's and the yield's
+    box: InstallationBox = field(default_factory=InstallationBox)  # the installation
+    inner: pd.DataFrame = field(default_factory=lambda: pd.DataFrame([{}]))  # its risk set
+    installation_settings: InstallationConfig = field(default_factory=InstallationConfig)
+
+    @property
+    def robust_points(self) -> pd.DataFrame:
+        """Every (flow, temperature) point of the envelope at every installation of the
+        inner set, operating-major: what the surrogate's objective is taken over."""
+        ops, inst = self.sc.envelope.steady_points(), self.inner
+        left = ops.loc[ops.index.repeat(len(inst))].reset_index(drop=True)
+        right = pd.concat([inst] * len(ops), ignore_index=True)
+        return pd.concat([left, right], axis=1)
+
+    def static(self, geometries: pd.DataFrame, limits: SpecLimits | None = None,
+               with_text: bool = False) -> pd.DataFrame:
+        """The static spec of every geometry at every static corner of the installation
+        (the regulation band moves with the tank pressure; rom.spec.robust)."""
+        return robust_static(self.designs(geometries), self.sc.envelope,
+                             limits or self.search_limits, self.box, with_text)
 
     @property
     def search_limits(self) -> SpecLimits:
@@ -74,6 +95,10 @@ class Problem:
         from rom.evaluation import evaluate
 
         pts = self.sc.envelope.steady_points()
+        corners = self.box.grid({k: (0.0, 1.0) for k in ("inlet_volume_cm3",
+                                                         "bulk_modulus_mpa")})
+        pts = pts.loc[pts.index.repeat(len(corners))].reset_index(drop=True).join(
+            pd.concat([corners] * len(pts), ignore_index=True))
         rows = at_points(self.designs(geometries), pts)
         m = evaluate(rows.drop(columns="design_index"), simulate=False)[
             "stability_margin"].to_numpy(float).reshape(len(geometries), len(pts))
@@ -85,9 +110,7 @@ class Problem:
         """The static spec of every geometry (exact), and the surrogate's objective, minimum
         margin and P(hard) over the envelope for the statically feasible ones (the others
         get PENALTY_DB: the surrogate is the expensive part)."""
-        sc = self.sc
-        static = static_check(self.designs(geometries), sc.envelope, self.search_limits,
-                              with_text=False)
+        static = self.static(geometries)
         n = len(geometries)
         objective = np.full(n, PENALTY_DB)
         margin = np.full(n, -1.0)
@@ -106,10 +129,14 @@ class Problem:
         return out
 
     def _surrogate(self, wb, geometries: pd.DataFrame):
+        """Per geometry: the risk over the installation (inner set) of the noise quantile
+        over the envelope's (flow, temperature) points, the least margin and the largest
+        P(hard) anywhere."""
         sc = self.sc
-        n_pts = sc.envelope.n
+        pts = self.robust_points
+        n_pts, n_inst = len(pts), len(self.inner)
         objective = parse_objective(sc.objective)
-        frame = self.envelope_frame(geometries).drop(columns="candidate")
+        frame = at_points(self.designs(geometries), pts).drop(columns="design_index")
         pred = objective.predicted(wb, frame)
         noise = objective.from_prediction(pred, wb).reshape(-1, n_pts)
         p_hard = (pred["p_hard"].to_numpy(float).reshape(-1, n_pts).max(axis=1)
@@ -121,7 +148,9 @@ class Problem:
                       ).to_numpy(float)
         margin = margin.reshape(-1, n_pts)
         usable = np.isfinite(noise).all(axis=1) & np.isfinite(margin).all(axis=1)
-        level = quantile_over_points(noise, sc.objective_quantile)
+        per_installation = np.quantile(noise.reshape(len(noise), -1, n_inst),
+                                       sc.objective_quantile, axis=1)
+        level = self.box.risk.reduce(per_installation)
         return (np.where(usable, level, PENALTY_DB), np.where(usable, margin.min(axis=1), -1.0),
                 np.where(usable, p_hard, 1.0))
 

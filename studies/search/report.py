@@ -24,7 +24,8 @@ def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFra
     plots = folder / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     out = result.to_dict()
-    out["settings"] = {"search": sc.model_dump(), "spec": problem.limits.spec.model_dump()}
+    out["settings"] = {"search": sc.model_dump(), "spec": problem.limits.spec.model_dump(),
+                       "installation": problem.installation_settings.model_dump()}
     out["timings"] = result.timings
     write_json_atomic(folder / "result.json", out)
     if len(trials):
@@ -51,6 +52,9 @@ def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFra
                  f"{v['p_in_max_mpa']:.2f} MPa over {sc.envelope.n} envelope points, in spec; "
                  "operating point set by the envelope")
     sheet = _datasheet(result, problem, folder)
+    from studies.search.robust_report import installation_section
+
+    sheet = installation_section(result, problem, plots) + sheet
     (folder / "report.md").write_text(_markdown(result, sc, problem, sheet))
     log.info("search outputs in %s", folder)
     return folder
@@ -101,7 +105,10 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
              f"(flow {list(sc.flow_lpm)} L/min x temperature {list(sc.fluid_temp_c)} degC x "
              f"ripple {list(sc.ripple_freq_hz)} Hz); objective: quantile "
              f"{sc.objective_quantile} of the noise over the envelope ({sc.objective}).{base}",
-             "", f"Physics simulations: {result.physics_simulations}.", "",
+             "", f"The spec's reference (its relative limits): {lim.reference_label}"
+             + (" (a retrofit is judged by its base design's own figures)"
+                if lim.reference_label == "base" else "") + ".", "",
+             f"Physics simulations: {result.physics_simulations}.", "",
              "## The spec (`[spec]`)", "", markdown_table(pd.DataFrame(result.spec)), "",
              "The static parts constrain the search (exact equilibrium); the opening transient "
              "and the absence of hard excitation are checked in the verification. "
@@ -138,18 +145,20 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
                  "hard-excited points": c["verified"].get("hard_excited_points"),
                  "p_in MPa": f"{c['verified']['p_in_min_mpa']:.2f}-"
                              f"{c['verified']['p_in_max_mpa']:.2f}",
-                 "robust worst dB": (c["verified"].get("robustness") or {}).get("worst_db"),
-                 "robust hard": (c["verified"].get("robustness") or {}).get("hard_excited"),
+                 "worst over installation dB":
+                     (c["verified"].get("installation") or {}).get("worst_db"),
+                 "hard-excited over installation":
+                     (c["verified"].get("installation") or {}).get("hard_excited"),
                  "feasible": c["verified"]["feasible"],
                  "fails": "; ".join(c["verified"]["failures"][:2]),
                  **({"predicted yield": c["verified"].get("predicted_yield")}
                     if sc.min_yield > 0 else {})} for c in result.candidates]
         lines += ["## Candidates: predicted against verified", "",
                   markdown_table(pd.DataFrame(cand)), "",
-                  "Robust: the physics at random installation conditions (inlet volume "
-                  "x0.75-1.25, bulk modulus 800-1600 MPa, tank pressure 0.3-0.7 MPa, ripple "
-                  "0.5-5 %), a [tolerances] draw and a random operating point in the "
-                  "envelope's box.", "",
+                  "Over the installation: the physics' worst case found by the adversarial "
+                  "search (corners, the surrogate's worst points, local refinement, random "
+                  "installations with [tolerances] draws) over "
+                  f"{problem.box.describe()} and the envelope's box.", "",
                   "![predicted vs verified](plots/predicted_vs_verified.png)", ""]
     lines += ["![history](plots/history.png) ![importances](plots/importances.png)", ""]
     if chosen is not None and result.candidates:

@@ -13,8 +13,9 @@ from rom.errors import WorkbenchError
 
 # The operating point: set by the envelope, not part of a recommended geometry.
 OPERATING = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
-TABLE_COLUMNS = ["design", "worst_oaspl_db", "objective_db", "self_excited_points",
-                 "hard_excited_points", "min_valve_margin", "p_in_min_mpa", "p_in_max_mpa",
+TABLE_COLUMNS = ["design", "worst_installation_db", "worst_oaspl_db", "objective_db",
+                 "self_excited_points", "hard_excited_points", "min_valve_margin",
+                 "p_in_min_mpa", "p_in_max_mpa",
                  "stroke_reserve_rated", "cracking_pressure_mpa", "overshoot_pct",
                  "settling_ms", "in_spec", "feasible"]
 
@@ -80,7 +81,8 @@ class SearchResult:
         rows += [{"design": f"candidate (trial {c['trial']})", **c["verified"]}
                  for c in self.candidates]
         df = pd.DataFrame(rows).reindex(columns=TABLE_COLUMNS)
-        df.attrs["units"] = {"worst_oaspl_db": "dB(A) proxy", "objective_db": "dB(A) proxy",
+        df.attrs["units"] = {"worst_oaspl_db": "dB(A) proxy",
+                             "worst_installation_db": "dB(A) proxy", "objective_db": "dB(A) proxy",
                              "min_valve_margin": "-", "p_in_min_mpa": "MPa",
                              "p_in_max_mpa": "MPa", "cracking_pressure_mpa": "MPa",
                              "overshoot_pct": "%", "settling_ms": "ms"}
@@ -98,10 +100,21 @@ class SearchResult:
                 "verified table" + (f", outputs in {self.folder})" if self.folder else ")"))
 
     def to_dict(self) -> dict:
+        """Plain values (the physics points behind the worst case over the installation,
+        `_points`, left out)."""
         return {"study": self.study, "recommended": self.recommended_geometry(),
-                "on_bounds": self.on_bounds(), "verified": self.verified,
-                "compromise": self.compromise, "candidates": self.candidates,
-                "baselines": self.baselines, "spec": self.spec,
+                "on_bounds": self.on_bounds(), "verified": _plain(self.verified),
+                "compromise": _plain(self.compromise), "candidates": _plain(self.candidates),
+                "baselines": _plain(self.baselines), "spec": self.spec,
                 "base": self.base.changes() if self.base is not None else {},
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
                 "message": self.message, "pareto": self.pareto}
+
+
+def _plain(v):
+    """v without the private `_points` entries (DataFrames), recursively."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items() if not str(k).startswith("_")}
+    if isinstance(v, list):
+        return [_plain(x) for x in v]
+    return v

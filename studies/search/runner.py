@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import Counter
 
 import numpy as np
 import pandas as pd
@@ -16,22 +15,18 @@ import pandas as pd
 from rom.artifacts import safe_name
 from rom.design import Design
 from studies.common import as_design
+from studies.installation import InstallationConfig, installation_box
 from studies.search.config import SearchConfig, envelope_from
 from studies.search.objective import parse_objective
 from studies.search.problem import Problem, baseline_designs
+from studies.search.recommend import recommend
 from studies.search.result import OPERATING, SearchInfeasible, SearchResult
 from studies.search.study import SearchError, open_study, run_trials, study_lock, trials_frame
-from studies.search.verify import robustness, verify_physics
+from studies.search.verify import verify_physics
 from studies.spec import SpecConfig, resolve
 from studies.spec.verdict import apply_noise_limit
 
 log = logging.getLogger(__name__)
-REQUIREMENTS = (("p_in", "regulation"), ("stroke", "stroke reserve"),
-                ("cracking", "cracking pressure"), ("opening", "opening transient"),
-                ("hard-excited", "hard excitation"), ("margin", "linear stability"),
-                ("physics failed", "failed simulations"))
-
-
 def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -> pd.DataFrame:
     """Greedy: the best trials, each at least min_distance (unit cube, inf-norm) from those
     already taken."""
@@ -69,9 +64,13 @@ def checked_settings(sc: SearchConfig, spec: SpecConfig, constraints) -> tuple:
 
 
 def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
-                 tolerances: dict | None = None) -> Problem:
+                 tolerances: dict | None = None, installation=None,
+                 reference: str | None = None) -> Problem:
     """The problem of this search: the base design (its unsearched parameters must lie in the
-    trained space), the spec resolved on its reference, the trained ranges."""
+    trained space), the spec resolved on its reference, the trained ranges, the installation
+    ([installation], or an InstallationConfig or a dict of its keys) resolved on them.
+    reference: 'base' (the base design's limits: a retrofit's default), 'nominal', a design
+    file, or None ([spec] reference)."""
     ranges = wb.trained_ranges
     missing = [p for p in sc.parameters if p not in ranges]
     if missing:
@@ -95,14 +94,34 @@ def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
                               f"[{ranges[k][0]:g}, {ranges[k][1]:g}]")
         bounds[k] = (float(lo), float(hi))
     try:
-        limits = resolve(spec, base_d, sc.envelope)
+        if reference not in (None, "base"):
+            spec = spec.replace(reference=str(reference))
+        limits = resolve(spec, base_d if reference == "base" else None, sc.envelope)
     except ValueError as exc:
         raise SearchError(f"the spec cannot be resolved: {exc}") from None
     if tolerances is None:
         from rom.config import load_config
 
         tolerances = dict(load_config().tolerances.table)
-    return Problem(sc, limits, base_d, bounds, tolerances)
+    ic = installation_config(installation)
+    box = installation_box(ic, ranges, base_d, SearchError)
+    return Problem(sc, limits, base_d, bounds, tolerances, box, box.inner(sc.seed, ic.samples),
+                   ic)
+
+
+def installation_config(installation) -> InstallationConfig:
+    """[installation] of the config (None), an InstallationConfig, or a dict of its keys
+    (checked by its schema: a ConfigError names the key and what is valid)."""
+    if installation is None:
+        from rom.config import load_config
+
+        return load_config().installation
+    if isinstance(installation, InstallationConfig):
+        return installation
+    if not isinstance(installation, dict):
+        raise SearchError(f"installation must be a dict of [installation] keys, got "
+                          f"{type(installation).__name__}")
+    return InstallationConfig.parse(installation)
 
 
 def study_key(problem: Problem) -> str:
@@ -110,22 +129,28 @@ def study_key(problem: Problem) -> str:
     study resumes only under the same key."""
     return problem.sc.problem_key({"limits": [r["limit"] for r in problem.limits.rows()],
                                    "base": problem.base.changes(),
-                                   "spec": problem.limits.spec.model_dump()})
+                                   "spec": problem.limits.spec.model_dump(),
+                                   "installation": problem.box.to_dict(),
+                                   "inner": problem.inner.round(9).to_dict("list")})
 
 
 def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict | None = None,
              study: str | None = None, storage: str = "", sc: SearchConfig | None = None,
              spec: SpecConfig | None = None, base=None, vary=None,
              tolerances: dict | None = None, progress: bool | None = None,
-             write: bool = True, dataset: str | None = None,
-             **evaluate_options) -> SearchResult:
+             write: bool = True, dataset: str | None = None, installation=None,
+             reference: str | None = None, **evaluate_options) -> SearchResult:
     """Search on the surrogate, verify the top-k with the physics, write the outputs.
 
     envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of [search]
     or [spec] settings ({"require_stable": True, "p_in_max_mpa": 2.1, ...}); base: the design
     the unsearched parameters come from (a Design, a dict or a design file); vary: the
     parameters to search (a retrofit); tolerances: the [tolerances] table of the robustness
-    run (default: the config's); raises SearchInfeasible (with `.result`) when no
+    run (default: the config's); installation: the customer's installation the answer must
+    hold over ([installation] keys as a dict, or an InstallationConfig; default the
+    config's: the trained ranges); reference: whose figures the relative limits are taken
+    on ('base' for a retrofit, by default; 'nominal', a design file; default [spec]
+    reference, the nominal); raises SearchInfeasible (with `.result`) when no
     verified design holds the spec."""
     sc = sc or SearchConfig()
     spec = spec or SpecConfig()
@@ -142,7 +167,9 @@ def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict |
         raise SearchError(f"objective = {sc.objective!r} needs the spectrum model, which model "
                           f"{wb.name!r} version {wb.version} lacks; retrain with `make train` "
                           "or use objective = 'oaspl'")
-    problem = make_problem(wb, sc, spec, base, tolerances)
+    if reference is None and vary is not None:  # a retrofit is judged by its base's limits
+        reference = "base"
+    problem = make_problem(wb, sc, spec, base, tolerances, installation, reference)
     key = study_key(problem)
     # default name: one study per model version and problem (another envelope, spec or base
     # starts its own study; the same problem resumes)
@@ -167,6 +194,8 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
     log.info("search %s: %d trials done in %.1f s; physics of the %d baselines at %d envelope "
              "points", name, len(trials), search_s, len(base_designs), n_pts)
     base_frame = pd.DataFrame([d.to_dict() for d in base_designs.values()])
+    all_options = evaluate_options
+    evaluate_options = {k: v for k, v in evaluate_options.items() if k != "scheduler"}
     base_fig, base_rows = verify_physics(base_frame, problem, **evaluate_options)
     baselines = dict(zip(base_designs, base_fig))
     problem = _with_noise_reference(problem, baselines, base_designs, evaluate_options)
@@ -193,11 +222,22 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
         figures, rows = verify_physics(problem.designs(top), problem, **evaluate_options)
         sims["verification"] = len(top) * n_pts
         candidates = _candidates(top, figures, sc)
-        sims["robustness"] = _add_robustness(candidates, problem, evaluate_options)
+        # over the installation: the feasible candidates, or the closest one to the spec
+        todo = [c for c in candidates if c["verified"]["feasible"]] or [min(
+            candidates, key=lambda c: (len(c["verified"]["failures"]),
+                                       c["verified"]["objective_db"] or 1e9))]
+        sims["installation"] = _add_installation_worst(
+            wb, [c["verified"] for c in todo],
+            problem.designs(pd.DataFrame([c["design"] for c in todo])), problem, all_options)
+        sims["installation"] += _add_installation_worst(
+            wb, list(baselines.values()), base_frame, problem, all_options)
         if sc.min_yield > 0:
             _add_yields(wb, candidates, problem)
     log.info("search %s: verified in %.1f s", name, time.perf_counter() - t1)
-    recommended, verified, compromise, msg = _recommend(candidates, trials, problem)
+    recommended, verified, compromise, msg = recommend(candidates, trials, problem)
+    if problem.limits.reference_label == "base":
+        msg = ("a retrofit judged by its base design's own limits (the spec's reference is "
+               "the base; --reference nominal judges it by the nominal's): " + msg)
     result = SearchResult(name, recommended, verified, candidates, baselines, len(trials),
                           sims, msg, pareto=candidates if sc.multi_objective else [],
                           timings={"search_s": round(search_s, 2),
@@ -241,20 +281,29 @@ def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> lis
              "verified": f} for i, f in enumerate(figures)]
 
 
-def _add_robustness(candidates: list[dict], problem: Problem, evaluate_options) -> int:
-    """The robustness run of every verified-feasible candidate; returns the physics runs."""
-    n = problem.sc.robustness_samples
-    todo = [c for c in candidates if c["verified"]["feasible"]]
-    if not n or not todo:
+def _add_installation_worst(wb, figures: list[dict], designs: pd.DataFrame,
+                            problem: Problem, evaluate_options) -> int:
+    """The physics' worst case over the installation (studies.search.adversary) of each
+    design, into its figures ("installation", with the points it ran under "_points");
+    returns the physics runs."""
+    from studies.search.adversary import adversarial_worst
+
+    if not figures:
         return 0
-    table = problem.tolerances
-    frame = problem.designs(pd.DataFrame([c["design"] for c in todo]))
-    log.info("robustness: %d candidates x %d runs at random installation conditions, "
-             "tolerances and operating points", len(todo), n)
-    for c, r in zip(todo, robustness(frame, problem, n, table, problem.sc.seed,
-                                     **evaluate_options)):
-        c["verified"]["robustness"] = r
-    return n * len(todo)
+    options = {k: v for k, v in evaluate_options.items() if k != "scheduler"}
+    scheduler = evaluate_options.get("scheduler", "")
+    log.info("worst case over the installation (%s): %d designs, corners then the "
+             "surrogate's worst points then local refinement, on the physics",
+             problem.box.describe(), len(figures))
+    found = adversarial_worst(wb, designs, problem, problem.sc.robustness_samples,
+                              scheduler, problem.sc.seed, **options)
+    runs = 0
+    for f, r in zip(figures, found):
+        f["_points"] = r.pop("points")
+        f["installation"] = r
+        f["worst_installation_db"] = r["worst_db"]
+        runs += r["runs"]
+    return runs
 
 
 def _add_yields(wb, candidates: list[dict], problem: Problem) -> None:
@@ -270,92 +319,6 @@ def _add_yields(wb, candidates: list[dict], problem: Problem) -> None:
                 wb, d, table, sc.yield_samples, sc.envelope, problem.limits, sc.seed)
     log.info("tolerance yields of the feasible candidates: %s",
              [round(c["verified"].get("predicted_yield", float("nan")), 3) for c in candidates])
-
-
-def binding_requirement(failures: list[list[str]]) -> str:
-    """The requirement most candidates fail, by the words of their failure sentences."""
-    counts = Counter()
-    for fails in failures:
-        hit = {label for f in fails for word, label in REQUIREMENTS if word in f}
-        counts.update(hit)
-    if not counts:
-        return "none"
-    label, k = counts.most_common(1)[0]
-    return f"{label} ({k} of {len(failures)} candidates fail it)"
-
-
-def _robust_rank(c: dict) -> tuple:
-    """Rank of a feasible candidate: never hard-excited in the robustness run first, then
-    its verified objective."""
-    r = c["verified"].get("robustness") or {}
-    return (r.get("hard_excited", 0) > 0, c["verified"]["objective_db"])
-
-
-def _recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
-    """(recommended design, its verified figures, compromise, message)."""
-    sc, n_pts = problem.sc, problem.sc.envelope.n
-    ok = [c for c in candidates if c["verified"]["feasible"]]
-    if sc.min_yield > 0 and ok:
-        good = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
-        if not good:
-            best = max(ok, key=lambda c: c["verified"].get("predicted_yield", 0.0))
-            y = best["verified"].get("predicted_yield", float("nan"))
-            return None, None, best, (
-                f"no verified design reaches the tolerance yield min_yield = "
-                f"{sc.min_yield:g}: {len(ok)} of {len(candidates)} candidates hold the spec "
-                f"as built, the best yield is {y:.3f} (trial {best['trial']}, "
-                f"{best['verified']['worst_oaspl_db']:.1f} dB). The binding requirement is "
-                "the tolerance yield. Best compromise: that trial. Nothing is recommended: "
-                "lower min_yield, raise [search] static_margin_pct or tighten [tolerances].")
-        ok = good
-    if not ok:
-        return (None, None, *_compromise(candidates, trials, problem))
-    best = min(ok, key=_robust_rank)
-    v = best["verified"]
-    objective = parse_objective(sc.objective).text
-    level = ("" if objective == "oaspl" else
-             f"objective {objective} {v['objective_db']:.1f} dB (run from rest), ")
-    lim = problem.limits
-    quiet = ("" if not np.isfinite(lim.noise_limit_db) or v["worst_oaspl_db"]
-             <= lim.noise_limit_db else f" (NOT quiet by the spec's "
-             f"{lim.noise_limit_db:.1f} dB)")
-    robust = v.get("robustness")
-    rob = (f"; at {robust['samples']} random installations, tolerances and operating points "
-           f"worst {robust['worst_db']:.1f} dB, hard-excited {robust['hard_excited']} times"
-           if robust and robust.get("worst_db") is not None else "")
-    msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
-           f"{v['worst_oaspl_db']:.1f} dB (both attractors){quiet}, in spec: p_in "
-           f"{v['p_in_min_mpa']:.2f}-{v['p_in_max_mpa']:.2f} MPa over the envelope, stroke "
-           f"reserve {v['stroke_reserve_rated']:.2f} at rated flow, cracking "
-           f"{v['cracking_pressure_mpa']:.2f} MPa"
-           + (f", opening overshoot {v['overshoot_pct']:.0f} % settling in "
-              f"{v['settling_ms']:.1f} ms" if "overshoot_pct" in v else "")
-           + f"; self-excited at {v['self_excited_points']} and hard-excited at none of "
-           f"{n_pts} envelope points{rob} ({len(ok)} of {len(candidates)} candidates verified "
-           "feasible)")
-    geometry = {k: val for k, val in {**problem.base.to_dict(), **best["design"]}.items()
-                if k not in OPERATING}
-    return Design.from_dict(geometry), {**v, "trial": best["trial"]}, None, msg
-
-
-def _compromise(candidates, trials, problem):
-    """(compromise, message) when no verified candidate holds the spec."""
-    if not candidates:
-        best_v = trials["violation"].min() if len(trials) else float("nan")
-        return None, (f"no design was scored in {len(trials)} trials: the smallest "
-                      f"static-spec violation was {best_v:.3g}; relax [spec], widen the space "
-                      "or search more parameters. Nothing is recommended.")
-    fails = [c["verified"]["failures"] for c in candidates]
-    best = min(candidates, key=lambda c: (len(c["verified"]["failures"]),
-                                          c["verified"]["objective_db"] or 1e9))
-    binding = binding_requirement(fails)
-    pred = sum(c["predicted"]["feasible"] for c in candidates)
-    msg = (f"no verified design holds the spec: {pred} of the {len(candidates)} verified "
-           f"candidates were predicted feasible. The binding requirement is {binding}. Best "
-           f"compromise: trial {best['trial']} ("
-           + "; ".join(best["verified"]["failures"][:4]) + "). Nothing is recommended: relax "
-           "[spec] there, search more parameters or widen the space.")
-    return best, msg
 
 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:

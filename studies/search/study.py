@@ -187,15 +187,14 @@ def _enqueue_prescreened(wb, study, problem) -> None:
     study."""
     from scipy.stats import qmc
 
-    from studies.spec import static_check, static_constraints
+    from studies.spec import static_constraints
 
     sc, bounds = problem.sc, problem.bounds
     u = qmc.LatinHypercube(d=len(sc.parameters), rng=np.random.default_rng(sc.seed)).random(
         sc.prescreen)
     geoms = pd.DataFrame({p: bounds[p][0] + u[:, j] * (bounds[p][1] - bounds[p][0])
                           for j, p in enumerate(sc.parameters)})
-    static = static_check(problem.designs(geoms), sc.envelope, problem.search_limits,
-                          with_text=False)
+    static = problem.static(geoms)
     viol = pd.DataFrame(static_constraints(static, problem.search_limits)).clip(lower=0).sum(
         axis=1).to_numpy()
     ok = np.flatnonzero(viol == 0)
@@ -205,8 +204,9 @@ def _enqueue_prescreened(wb, study, problem) -> None:
     order = np.lexsort((rank, viol))
     pick = order[:max(sc.prescreen_scored, sc.enqueue)]
     log.info("prescreen: %d candidates, %d in the static spec; the %d least unstable (exact "
-             "linear analysis) scored on the surrogate (x %d envelope points)", sc.prescreen,
-             ok.size, len(pick), sc.envelope.n)
+             "linear analysis) scored on the surrogate (x %d points: the envelope's flows and "
+             "temperatures at %d installations)", sc.prescreen, ok.size, len(pick),
+             len(problem.robust_points), len(problem.inner))
     s = problem.score(wb, geoms.iloc[pick].reset_index(drop=True))
     best = np.lexsort((s["objective_db"].to_numpy(), s["violation"].to_numpy()))
     for i in best[:sc.enqueue]:

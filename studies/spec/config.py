@@ -1,6 +1,6 @@
 """The [spec] section: what a design must do to be a working valve (PHYSICS.md §4b), and the
 limits every search and analysis judges it by. Relative limits are taken on a reference
-design (the nominal, unless `reference` or a search's --base names another)."""
+design (the nominal, unless `reference` names another, or a retrofit's --base)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ class SpecConfig(Section):
     moved: ClassVar[dict[str, str]] = {}
 
     reference: str = _f("nominal", "the design the relative limits are taken on: 'nominal' "
-                        "or a design file (.toml)", "name")
+                        "or a design file (.toml); a retrofit search (--vary) takes its base "
+                        "unless --reference names one", "name")
     rated_flow_lpm: float = _f(7.0, "rated flow: the regulation band's centre, the stroke "
                                "reserve and the opening transient are read here", "L/min",
                                gt=0, le=100)

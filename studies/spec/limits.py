@@ -99,8 +99,8 @@ class SpecLimits:
 
 
 def reference_of(spec: SpecConfig, base=None) -> tuple[Design, str]:
-    """The reference design and its label: spec.reference when it names a file, else the
-    search's base design, else the nominal."""
+    """The reference design and its label: spec.reference when it names a file, else `base`
+    (given when the caller judges by its base design: a retrofit), else the nominal."""
     if spec.reference != "nominal":
         from pathlib import Path
 

@@ -28,11 +28,14 @@ def _point(r) -> str:
 
 
 def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
-             transient: bool = True, method: str = "fast") -> list[dict]:
+             transient: bool = True, method: str = "fast",
+             static: pd.DataFrame | None = None) -> list[dict]:
     """Per design: its figures over the envelope and `failures` (sentences); `in_spec`
     (function), `quiet` (worst noise within the limit, None when no limit is resolved),
     `feasible` (in spec, never hard-excited, every point simulated, and stable where the
-    spec requires it) and `passed` (feasible and quiet)."""
+    spec requires it) and `passed` (feasible and quiet). `static`: the static check to use
+    (default: static_check at the designs' own installation; a robust search gives its
+    check over the installation, studies.spec.robust)."""
     n_pts = env.n
     ok = (rows["status"] == "ok").to_numpy().reshape(-1, n_pts)
     noise = rows["oaspl_worst_db"].to_numpy(float).reshape(-1, n_pts)
@@ -40,7 +43,7 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
     excited = rows["self_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
     hard = rows["hard_excited"].fillna(True).to_numpy(bool).reshape(-1, n_pts)
     contact = (rows["margin_mode"] == "contact").to_numpy().reshape(-1, n_pts)
-    static = static_check(designs, env, limits)
+    static = static_check(designs, env, limits) if static is None else static
     trans = transient_check(designs, limits, method) if transient and limits.spec.transient \
         else None
     spec, limit = limits.spec, limits.noise_limit_db

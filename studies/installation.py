@@ -1,0 +1,271 @@
+"""The installation a valve is sold into: the inputs the customer's system imposes (the
+"installation" role of rom.design.ROLE_FIELDS), each declared in [installation] as a value,
+a range or a triangular distribution, and the risk measure a robust search takes over them.
+
+A valve maker chooses the geometry ("design"); the installation (inlet volume, bulk modulus
+and air, tank pressure, ripple, return line) and the duty ("operating": flow, temperature)
+are given. A robust answer holds over the whole declared installation."""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+from pydantic import field_validator
+
+from rom.config.section import Section
+from rom.config.section import key as _f
+from rom.design import FIELD_BY_NAME, ROLE_FIELDS, ROLE_OF, Design
+
+INSTALLATION_VARIABLES: tuple[str, ...] = ROLE_FIELDS["installation"]
+# The surrogate's worst case of a search: fractions of each range (both ends otherwise).
+# On random designs the worst noise sits mostly at the top tank pressure, at either ripple
+# amplitude, and at an interior inlet volume and ripple frequency (near the valve mode);
+# benchmarks/bench_robust.py measures what this 24-installation grid misses.
+INNER_LEVELS = {"inlet_volume_cm3": (0.0, 0.5, 1.0), "bulk_modulus_mpa": (0.0, 1.0),
+                "tank_pressure_mpa": (1.0,), "ripple_pct": (0.0, 1.0),
+                "ripple_freq_hz": (0.25, 0.5)}
+# The installation variables that move an equilibrium (the static spec): the back pressure,
+# the return line and the air (a pressure-dependent bulk modulus).
+STATIC_VARIABLES = ("tank_pressure_mpa", "return_line_diameter_mm", "return_line_length_m",
+                    "air_fraction_pct")
+_RISK = re.compile(r"^(cvar|quantile):\s*([0-9.]+)$")
+_VALUE_TEXT = "[] the trained range, [v] fixed, [lo, hi] uniform, [lo, mode, hi] triangular"
+
+
+def _declared(unit: str, meaning: str):
+    return _f((), f"{meaning}: {_VALUE_TEXT}", unit, max_length=3)
+
+
+class InstallationConfig(Section):
+    """The customer's installation (what the valve maker does not choose) and the risk
+    measure over it; the search's answer must hold at every installation declared here.
+    Each variable: [] = the trained space's range (the design's own value where training
+    held it fixed), [v] a fixed value, [lo, hi] uniform, [lo, mode, hi] triangular."""
+
+    section: ClassVar[str] = "installation"
+    order: ClassVar[int] = 35
+
+    inlet_volume_cm3: tuple[float, ...] = _declared("cm3", "upstream chamber and line volume")
+    bulk_modulus_mpa: tuple[float, ...] = _declared("MPa", "effective bulk modulus")
+    air_fraction_pct: tuple[float, ...] = _declared("%", "entrained air")
+    tank_pressure_mpa: tuple[float, ...] = _declared("MPa", "tank (back) pressure; the "
+                                                     "regulation band moves with it")
+    ripple_pct: tuple[float, ...] = _declared("%", "pump flow ripple amplitude")
+    ripple_freq_hz: tuple[float, ...] = _declared("Hz", "pump flow ripple frequency")
+    return_line_diameter_mm: tuple[float, ...] = _declared("mm", "return line bore")
+    return_line_length_m: tuple[float, ...] = _declared("m", "return line length")
+    risk: str = _f("worst", "risk measure of the noise over the installation: 'worst', "
+                   "'mean', 'cvar:A' (mean of the worst 1-A) or 'quantile:A'", "name")
+    samples: int = _f(16, "installation draws (Latin hypercube of the declared distributions) "
+                      "for a risk other than 'worst'", "count", ge=2, le=4096)
+    adversarial_points: int = _f(24, "physics runs per verified candidate at the points the "
+                                 "surrogate finds worst, after the installation's corners",
+                                 "count", ge=0, le=10_000)
+    refine_rounds: int = _f(2, "rounds of local refinement (coordinate steps, halved each "
+                            "round) around the worst physics points", "count", ge=0, le=10)
+
+    @field_validator(*INSTALLATION_VARIABLES)
+    @classmethod
+    def _values(cls, v, info):
+        name = info.field_name
+        for x in v:
+            try:
+                Design(**{name: float(x)})
+            except ValueError as exc:
+                raise ValueError(str(exc)) from None
+        if len(v) == 2 and not v[0] < v[1]:
+            raise ValueError(f"range [{v[0]:g}, {v[1]:g}]: lo must be below hi")
+        if len(v) == 3 and not v[0] <= v[1] <= v[2] or len(v) == 3 and v[0] == v[2]:
+            raise ValueError(f"triangular [lo, mode, hi] = {list(v)} needs lo <= mode <= hi, "
+                             "lo < hi")
+        return tuple(float(x) for x in v)
+
+    @field_validator("risk")
+    @classmethod
+    def _risk(cls, v):
+        parse_risk(v, ValueError)
+        return v
+
+
+@dataclass(frozen=True)
+class Risk:
+    """A risk measure over installation samples (axis 1 of an array)."""
+
+    kind: str  # worst | mean | cvar | quantile
+    alpha: float = 1.0
+
+    @property
+    def text(self) -> str:
+        return self.kind if self.kind in ("worst", "mean") else f"{self.kind}:{self.alpha:g}"
+
+    def reduce(self, values: np.ndarray) -> np.ndarray:
+        """The measure along axis 1 (NaN anywhere gives NaN)."""
+        v = np.asarray(values, dtype=float)
+        if self.kind == "worst":
+            return v.max(axis=1)
+        if self.kind == "mean":
+            return v.mean(axis=1)
+        if self.kind == "quantile":
+            return np.quantile(v, self.alpha, axis=1)
+        k = max(1, int(np.ceil((1 - self.alpha) * v.shape[1])))  # cvar: the worst k
+        return np.sort(v, axis=1)[:, -k:].mean(axis=1)
+
+
+def parse_risk(text: str, error=ValueError) -> Risk:
+    """'worst', 'mean', 'cvar:A' or 'quantile:A' (0 < A < 1); anything else an `error`."""
+    t = str(text).strip().lower()
+    if t in ("worst", "mean"):
+        return Risk(t)
+    m = _RISK.match(t)
+    if not m or not 0 < float(m.group(2)) < 1:
+        raise error(f"risk = {text!r} must be 'worst', 'mean', 'cvar:A' or 'quantile:A' with "
+                    "0 < A < 1, e.g. 'cvar:0.9'")
+    return Risk(m.group(1), float(m.group(2)))
+
+
+@dataclass(frozen=True)
+class InstallationBox:
+    """The resolved installation: per variable a range (lo, hi) with an optional mode, or a
+    fixed value; and the risk measure."""
+
+    ranges: dict = field(default_factory=dict)  # name -> (lo, hi)
+    modes: dict = field(default_factory=dict)  # name -> mode (triangular)
+    fixed: dict = field(default_factory=dict)  # name -> value
+    risk: Risk = Risk("worst")
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.ranges)
+
+    def corners(self, centre: bool = True) -> pd.DataFrame:
+        """Every corner of the box (2^k rows) and its centre, fixed values included."""
+        rows = [dict(zip(self.ranges, c)) for c in itertools.product(*self.ranges.values())]
+        if centre and self.ranges:
+            rows.append({k: 0.5 * (lo + hi) for k, (lo, hi) in self.ranges.items()})
+        return self._with_fixed(pd.DataFrame(rows if rows else [{}]))
+
+    def grid(self, levels: dict[str, tuple]) -> pd.DataFrame:
+        """A full grid: per ranged variable the values at levels[name], fractions of its
+        range (0 = lo, 1 = hi; both ends when not given)."""
+        axes = {k: tuple(lo + f * (hi - lo) for f in levels.get(k, (0.0, 1.0)))
+                for k, (lo, hi) in self.ranges.items()}
+        rows = [dict(zip(axes, c)) for c in itertools.product(*axes.values())]
+        return self._with_fixed(pd.DataFrame(rows if rows else [{}]))
+
+    def sample(self, n: int, seed: int = 0) -> pd.DataFrame:
+        """n draws of the declared distributions (a scrambled Latin hypercube: uniform on a
+        range, triangular where a mode is given)."""
+        from scipy.stats import qmc, triang
+
+        if not self.ranges:
+            return self._with_fixed(pd.DataFrame([{}] * n))
+        u = qmc.LatinHypercube(d=len(self.ranges), seed=seed).random(n)
+        cols = {}
+        for j, (k, (lo, hi)) in enumerate(self.ranges.items()):
+            if k in self.modes:
+                c = (self.modes[k] - lo) / (hi - lo)
+                cols[k] = triang.ppf(u[:, j], c, loc=lo, scale=hi - lo)
+            else:
+                cols[k] = lo + u[:, j] * (hi - lo)
+        return self._with_fixed(pd.DataFrame(cols))
+
+    def inner(self, seed: int = 0, samples: int = 16) -> pd.DataFrame:
+        """The installations a search takes its risk over on the surrogate: the INNER_LEVELS
+        grid for the worst case, `samples` draws of the distributions otherwise."""
+        return self.grid(INNER_LEVELS) if self.risk.kind == "worst" else \
+            self.sample(samples, seed)
+
+    def static_corners(self, base: Design) -> pd.DataFrame:
+        """The corners of the variables that move an equilibrium (STATIC_VARIABLES), the
+        rest at `base`'s values: where the static spec is checked."""
+        box = InstallationBox({k: v for k, v in self.ranges.items() if k in
+                               STATIC_VARIABLES}, {}, {})
+        frame = box.corners(centre=False)
+        for k in INSTALLATION_VARIABLES:
+            if k not in frame.columns:
+                frame[k] = float(self.fixed.get(k, getattr(base, k))) \
+                    if k in STATIC_VARIABLES else float(getattr(base, k))
+        return frame[list(INSTALLATION_VARIABLES)]
+
+    def clip(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """The frame with every ranged variable clipped into the box."""
+        out = frame.copy()
+        for k, (lo, hi) in self.ranges.items():
+            out[k] = np.clip(out[k].to_numpy(float), lo, hi)
+        return out
+
+    def span(self, name: str) -> float:
+        lo, hi = self.ranges[name]
+        return hi - lo
+
+    def _with_fixed(self, frame: pd.DataFrame) -> pd.DataFrame:
+        for k, v in self.fixed.items():
+            frame[k] = float(v)
+        return frame.reset_index(drop=True)
+
+    def describe(self) -> str:
+        parts = [f"{k.rsplit('_', 1)[0].replace('_', ' ')} {lo:g}-{hi:g} "
+                 f"{FIELD_BY_NAME[k].unit}" for k, (lo, hi) in self.ranges.items()]
+        return ", ".join(parts) + (f" ({self.risk.text})" if self.risk.kind != "worst" else "")
+
+    def to_dict(self) -> dict:
+        return {"ranges": {k: list(v) for k, v in self.ranges.items()}, "modes": self.modes,
+                "fixed": self.fixed, "risk": self.risk.text}
+
+
+def installation_box(ic: InstallationConfig, trained: dict[str, tuple[float, float]],
+                     base: Design, error=ValueError) -> InstallationBox:
+    """The installation of `ic` resolved: an empty entry takes the trained range (or `base`'s
+    value where training held it fixed); a declared range must lie inside the trained one
+    (the surrogate would extrapolate), and a variable training held fixed cannot vary."""
+    ranges, modes, fixed = {}, {}, {}
+    for k in INSTALLATION_VARIABLES:
+        v = getattr(ic, k)
+        if not v:
+            if k in trained and trained[k][0] < trained[k][1]:
+                ranges[k] = tuple(float(x) for x in trained[k])
+            else:
+                fixed[k] = float(getattr(base, k))
+            continue
+        if len(v) == 1:
+            lo = hi = v[0]
+        else:
+            lo, hi = v[0], v[-1]
+        t = trained.get(k)
+        if t is None and lo != getattr(base, k) or t is not None and not (
+                t[0] - 1e-12 <= lo and hi <= t[1] + 1e-12):
+            where = (f"the trained range [{t[0]:g}, {t[1]:g}]" if t else
+                     f"the value {getattr(base, k):g} training held it at")
+            raise error(f"[installation] {k} = {list(v)} leaves {where} "
+                        f"{FIELD_BY_NAME[k].unit}: the surrogate would extrapolate; narrow "
+                        "it, or retrain over a wider [space]")
+        if len(v) == 1:
+            fixed[k] = v[0]
+        else:
+            ranges[k] = (lo, hi)
+            if len(v) == 3:
+                modes[k] = v[1]
+    return InstallationBox(ranges, modes, fixed, parse_risk(ic.risk))
+
+
+def role_error(name: str) -> str:
+    """Why `name` cannot be a searched parameter ('' when it can)."""
+    role = ROLE_OF.get(name, "design")
+    if role == "design":
+        return ""
+    where = {"installation": "declare its range in [installation] (e.g. --set "
+                             f"'installation.{name}=[lo, hi]'); the answer must hold over it",
+             "operating": "it is the envelope's ([search] flow_lpm / fluid_temp_c)",
+             "coefficient": "it is the model's, fitted by `poppet calibrate`"}[role]
+    return f"{name} is an {role} variable, not the valve maker's choice: {where}" \
+        if role[0] in "aeiou" else f"{name} is a {role} variable, not the valve maker's " \
+        f"choice: {where}"
+
+
+__all__ = ["INSTALLATION_VARIABLES", "InstallationBox", "InstallationConfig", "Risk",
+           "installation_box", "parse_risk", "role_error"]

@@ -1,0 +1,175 @@
+"""The worst case over the installation, found on the physics: for each design an
+adversarial search over the installation box and the operating envelope's box (flow,
+temperature). It starts at the installation's corners (each at the operating points the
+surrogate finds worst there), adds the points the surrogate ranks worst in a Latin-hypercube
+cloud of the whole box, then refines the worst physics points locally (coordinate steps,
+halved each round). Random installations with manufacturing tolerances are added on top,
+the same draws for every design, so designs can be compared sample by sample."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pandas as pd
+
+from studies.common import design_rows
+
+log = logging.getLogger(__name__)
+OPERATING_BOX = ("flow_lpm", "fluid_temp_c")
+CLOUD = 512  # surrogate-ranked points per design
+OPS_PER_CORNER = 2  # operating points per installation corner (the surrogate's worst)
+STARTS = 3  # worst physics points refined locally
+FIRST_STEP = 0.25  # of each range, halved every round
+
+
+def _noise(rows: pd.DataFrame) -> np.ndarray:
+    v = rows["oaspl_worst_db"].to_numpy(float)
+    return np.where(rows["status"].eq("ok").to_numpy(), v, np.nan)
+
+
+def _physics(frame: pd.DataFrame, scheduler: str, **options) -> pd.DataFrame:
+    from data_gen.remote import evaluate_on
+
+    return evaluate_on(frame.reset_index(drop=True), scheduler, **options)
+
+
+def _op_box(problem) -> dict[str, tuple[float, float]]:
+    env = problem.sc.envelope
+    return {k: (float(min(getattr(env, k))), float(max(getattr(env, k)))) for k in
+            OPERATING_BOX}
+
+
+def _predicted(wb, frame: pd.DataFrame) -> np.ndarray:
+    if wb is None:
+        return np.zeros(len(frame))
+    from studies.search.objective import parse_objective
+
+    obj = parse_objective("oaspl")
+    return obj.from_prediction(obj.predicted(wb, frame), wb)
+
+
+def _with(design: dict, points: pd.DataFrame) -> pd.DataFrame:
+    rows = pd.DataFrame([design] * len(points))
+    for c in points.columns:
+        rows[c] = points[c].to_numpy()
+    return rows
+
+
+def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 0,
+                      scheduler: str = "", seed: int = 0, **evaluate_options) -> list[dict]:
+    """Per design (full rows): the physics' worst noise over the installation box and the
+    envelope's box, where it is, and the self-/hard-excited counts over every point run;
+    `points` holds every physics point (the installation, operating point and noise)."""
+    ic, box = problem.installation_settings, problem.box
+    ops = _op_box(problem)
+    dims = {**box.ranges, **ops}
+    rng = np.random.default_rng(seed)
+    frame = design_rows(designs)
+    samples = _random_samples(problem, random_samples, seed)
+    out = []
+    for i in range(len(frame)):
+        d = frame.iloc[i].to_dict()
+        ran = []  # physics rows
+        corners = box.corners()
+        steady = problem.sc.envelope.steady_points()
+        grid = corners.loc[corners.index.repeat(len(steady))].reset_index(drop=True)
+        grid[list(steady.columns)] = np.tile(steady.to_numpy(), (len(corners), 1))
+        pred = _predicted(wb, _with(d, grid))
+        grid["pred"] = pred
+        first = grid.assign(c=np.repeat(np.arange(len(corners)), len(steady))).sort_values(
+            "pred", ascending=False).groupby("c").head(OPS_PER_CORNER)
+        cloud = box.sample(CLOUD, seed + 17)
+        for k, (lo, hi) in ops.items():
+            cloud[k] = rng.uniform(lo, hi, CLOUD)
+        cloud["pred"] = _predicted(wb, _with(d, cloud))
+        ranked = cloud.sort_values("pred", ascending=False).head(ic.adversarial_points)
+        start = pd.concat([first.drop(columns="c"), ranked], ignore_index=True).drop(
+            columns="pred")
+        ran.append(_physics(_with(d, start), scheduler, **evaluate_options))
+        for r in range(ic.refine_rounds):
+            done = pd.concat(ran, ignore_index=True)
+            best = done.iloc[np.argsort(-np.nan_to_num(_noise(done), nan=-1e9))[:STARTS]]
+            step = FIRST_STEP / 2 ** r
+            moves = []
+            for _, b in best.iterrows():
+                for k, (lo, hi) in dims.items():
+                    for sgn in (-1, 1):
+                        m = b[list(dims)].astype(float).copy()
+                        m[k] = float(np.clip(m[k] + sgn * step * (hi - lo), lo, hi))
+                        moves.append(m)
+            trial = pd.DataFrame(moves).drop_duplicates()
+            ran.append(_physics(_with(d, trial), scheduler, **evaluate_options))
+            ran.append(_physics(_with(d, _combined(best, ran[-1], dims)), scheduler,
+                                **evaluate_options))
+        searched = pd.concat(ran, ignore_index=True)
+        rand = _physics(_tolerant(d, samples, problem, seed + i), scheduler,
+                        **evaluate_options) if len(samples) else searched.iloc[:0]
+        out.append(_summary(searched, rand, dims))
+    return out
+
+
+def _combined(starts: pd.DataFrame, tried: pd.DataFrame, dims: dict) -> pd.DataFrame:
+    """Per start, the pattern step: every coordinate moved the way its single move raised
+    the noise (clipped into the box)."""
+    cols = list(dims)
+    noise = _noise(tried)
+    x = tried[cols].to_numpy(float)
+    out = []
+    for _, b in starts.iterrows():
+        s0 = b[cols].to_numpy(float)
+        m = s0.copy()
+        for j in range(len(cols)):
+            near = np.flatnonzero((np.abs(np.delete(x - s0, j, axis=1)) < 1e-12).all(axis=1)
+                                  & (np.abs(x[:, j] - s0[j]) > 1e-12))
+            if near.size and np.nanmax(noise[near]) > float(b["oaspl_worst_db"]):
+                m[j] = x[near[int(np.nanargmax(noise[near]))], j]
+        out.append(dict(zip(cols, m)))
+    return pd.DataFrame(out).drop_duplicates()
+
+
+def _random_samples(problem, n: int, seed: int) -> pd.DataFrame:
+    """n random installations of the box at random operating points (the same for every
+    design: a fixed seed)."""
+    if n <= 0:
+        return pd.DataFrame()
+    rng = np.random.default_rng(seed + 101)
+    s = problem.box.sample(n, seed + 101)
+    for k, (lo, hi) in _op_box(problem).items():
+        s[k] = rng.uniform(lo, hi, n)
+    return s
+
+
+def _tolerant(design: dict, samples: pd.DataFrame, problem, seed: int) -> pd.DataFrame:
+    from rom.design import Design
+    from studies.tolerances import sample_designs
+
+    d = Design.from_dict(design)
+    s = sample_designs(d, problem.tolerances, len(samples), seed) if problem.tolerances \
+        else pd.DataFrame([d.to_dict()] * len(samples))
+    for c in samples.columns:
+        s[c] = samples[c].to_numpy()
+    return s
+
+
+def _summary(searched: pd.DataFrame, rand: pd.DataFrame, dims: dict) -> dict:
+    both = pd.concat([searched, rand], ignore_index=True)
+    noise = _noise(both)
+    ok = np.isfinite(noise)
+    cols = list(dims)
+    worst = both.iloc[int(np.nanargmax(noise))] if ok.any() else None
+    n_search = len(searched)
+    return {
+        "runs": int(len(both)), "searched_runs": int(n_search), "random_runs": int(len(rand)),
+        "failed": int((~ok).sum()),
+        "worst_db": float(np.nanmax(noise)) if ok.any() else None,
+        "searched_worst_db": float(np.nanmax(noise[:n_search])) if ok[:n_search].any()
+        else None,
+        "random_worst_db": float(np.nanmax(noise[n_search:])) if ok[n_search:].any()
+        else None,
+        "worst_at": {} if worst is None else {k: round(float(worst[k]), 4) for k in cols},
+        "self_excited": int(both["self_excited"].fillna(False).astype(bool).sum()),
+        "hard_excited": int(both["hard_excited"].fillna(False).astype(bool).sum()),
+        "points": both[cols + ["oaspl_worst_db", "self_excited", "hard_excited",
+                               "status"]].assign(random=np.arange(len(both)) >= n_search),
+    }

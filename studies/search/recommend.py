@@ -1,0 +1,119 @@
+"""The recommendation of a search: the best verified in-spec candidate (never hard-excited
+over the installation, then the lowest worst case over it), its message; with none, the best
+compromise and the requirement that binds."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pandas as pd
+
+from rom.design import Design
+from studies.search.objective import parse_objective
+from studies.search.problem import Problem
+from studies.search.result import OPERATING
+
+REQUIREMENTS = (("p_in", "regulation"), ("stroke", "stroke reserve"),
+                ("cracking", "cracking pressure"), ("opening", "opening transient"),
+                ("hard-excited", "hard excitation"), ("margin", "linear stability"),
+                ("physics failed", "failed simulations"))
+
+
+def _where(at: dict) -> str:
+    from rom.design import FIELD_BY_NAME
+
+    return ", ".join(f"{k.rsplit('_', 1)[0].replace('_', ' ')} {v:.4g} "
+                     f"{FIELD_BY_NAME[k].unit}" for k, v in at.items())
+
+
+def binding_requirement(failures: list[list[str]]) -> str:
+    """The requirement most candidates fail, by the words of their failure sentences."""
+    counts = Counter()
+    for fails in failures:
+        hit = {label for f in fails for word, label in REQUIREMENTS if word in f}
+        counts.update(hit)
+    if not counts:
+        return "none"
+    label, k = counts.most_common(1)[0]
+    return f"{label} ({k} of {len(failures)} candidates fail it)"
+
+
+def _robust_rank(c: dict) -> tuple:
+    """Rank of a feasible candidate: never hard-excited over the installation first, then
+    its worst noise over the installation (the physics), then its verified objective."""
+    r = c["verified"].get("installation") or {}
+    worst = r.get("worst_db")
+    return (r.get("hard_excited", 0) > 0, worst if worst is not None else 1e9,
+            c["verified"]["objective_db"])
+
+
+def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
+    """(recommended design, its verified figures, compromise, message)."""
+    sc, n_pts = problem.sc, problem.sc.envelope.n
+    ok = [c for c in candidates if c["verified"]["feasible"]]
+    if sc.min_yield > 0 and ok:
+        good = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
+        if not good:
+            best = max(ok, key=lambda c: c["verified"].get("predicted_yield", 0.0))
+            y = best["verified"].get("predicted_yield", float("nan"))
+            return None, None, best, (
+                f"no verified design reaches the tolerance yield min_yield = "
+                f"{sc.min_yield:g}: {len(ok)} of {len(candidates)} candidates hold the spec "
+                f"as built, the best yield is {y:.3f} (trial {best['trial']}, "
+                f"{best['verified']['worst_oaspl_db']:.1f} dB). The binding requirement is "
+                "the tolerance yield. Best compromise: that trial. Nothing is recommended: "
+                "lower min_yield, raise [search] static_margin_pct or tighten [tolerances].")
+        ok = good
+    if not ok:
+        return (None, None, *_compromise(candidates, trials, problem))
+    best = min(ok, key=_robust_rank)
+    v = best["verified"]
+    objective = parse_objective(sc.objective).text
+    level = ("" if objective == "oaspl" else
+             f"objective {objective} {v['objective_db']:.1f} dB (run from rest), ")
+    lim = problem.limits
+    quiet = ("" if not np.isfinite(lim.noise_limit_db) or v["worst_oaspl_db"]
+             <= lim.noise_limit_db else f" (NOT quiet by the spec's "
+             f"{lim.noise_limit_db:.1f} dB)")
+    robust = v.get("installation")
+    rob = (f"; over the installation ({problem.box.describe()}) worst "
+           f"{robust['worst_db']:.1f} dB at {_where(robust['worst_at'])} ({robust['runs']} "
+           f"physics runs: corners, the surrogate's worst points, local refinement and "
+           f"{robust['random_runs']} random installations with tolerances), hard-excited "
+           f"{robust['hard_excited']} times"
+           if robust and robust.get("worst_db") is not None else "")
+    msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
+           f"{v['worst_oaspl_db']:.1f} dB at the nominal installation (both attractors)"
+           f"{quiet}, in spec: p_in "
+           f"{v['p_in_min_mpa']:.2f}-{v['p_in_max_mpa']:.2f} MPa over the envelope, stroke "
+           f"reserve {v['stroke_reserve_rated']:.2f} at rated flow, cracking "
+           f"{v['cracking_pressure_mpa']:.2f} MPa"
+           + (f", opening overshoot {v['overshoot_pct']:.0f} % settling in "
+              f"{v['settling_ms']:.1f} ms" if "overshoot_pct" in v else "")
+           + f"; self-excited at {v['self_excited_points']} and hard-excited at none of "
+           f"{n_pts} envelope points{rob} ({len(ok)} of {len(candidates)} candidates verified "
+           "feasible)")
+    geometry = {k: val for k, val in {**problem.base.to_dict(), **best["design"]}.items()
+                if k not in OPERATING}
+    return Design.from_dict(geometry), {**v, "trial": best["trial"]}, None, msg
+
+
+def _compromise(candidates, trials, problem):
+    """(compromise, message) when no verified candidate holds the spec."""
+    if not candidates:
+        best_v = trials["violation"].min() if len(trials) else float("nan")
+        return None, (f"no design was scored in {len(trials)} trials: the smallest "
+                      f"static-spec violation was {best_v:.3g}; relax [spec], widen the space "
+                      "or search more parameters. Nothing is recommended.")
+    fails = [c["verified"]["failures"] for c in candidates]
+    best = min(candidates, key=lambda c: (len(c["verified"]["failures"]),
+                                          c["verified"]["objective_db"] or 1e9))
+    binding = binding_requirement(fails)
+    pred = sum(c["predicted"]["feasible"] for c in candidates)
+    msg = (f"no verified design holds the spec: {pred} of the {len(candidates)} verified "
+           f"candidates were predicted feasible. The binding requirement is {binding}. Best "
+           f"compromise: trial {best['trial']} ("
+           + "; ".join(best["verified"]["failures"][:4]) + "). Nothing is recommended: relax "
+           "[spec] there, search more parameters or widen the space.")
+    return best, msg
