@@ -100,6 +100,38 @@ def _plot(rows: pd.DataFrame, box, path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _binding(rows: pd.DataFrame, box) -> pd.DataFrame:
+    """Which installation variable binds: the worst noise in each quarter of its range (the
+    samples' other variables random); the one whose worst moves most binds."""
+    out = []
+    for k in box.names:
+        lo, hi = box.ranges[k]
+        q = np.clip(((rows[k] - lo) / (hi - lo) * 4).astype(int), 0, 3)
+        worst = rows.groupby(q)["oaspl_worst_db"].max().reindex(range(4))
+        out.append({"variable": k, **{f"quarter {i + 1} worst dB": round(float(worst[i]), 1)
+                                      for i in range(4)},
+                    "spread dB": round(float(worst.max() - worst.min()), 1)})
+    t = pd.DataFrame(out).sort_values("spread dB", ascending=False)
+    print("which installation variable binds (robust recommendation, worst noise per quarter "
+          "of each range):")
+    return t
+
+
+def _narrowed(wb, a, v1):
+    """The robust search for a customer whose inlet volume lies in v1, against the nominal
+    on the same random installations of that narrowed box."""
+    inst = {"inlet_volume_cm3": v1}
+    r, t = _search(wb, inst, f"narrow-{v1[0]:g}-{v1[1]:g}")
+    print(f"narrowed installation (inlet volume {v1[0]:g}-{v1[1]:g} cm3): {t:.0f} s; "
+          f"{r.message}")
+    if r.recommended is None:
+        return
+    problem = make_problem(wb, SearchConfig(), SpecConfig(), installation=inst)
+    rows = _same_samples({"nominal 1.8 mm": Design(), "narrowed robust": r.recommended},
+                         problem, a.samples, a.seed + 7)
+    print(_table(rows, problem.box).to_string(index=False))
+
+
 def _evolution(wb, problem, budget: int, seed: int):
     """scipy's differential evolution on the search's objective (the risk over the inner
     installations on the surrogate), constraints as a penalty; returns (geometry, predicted
@@ -109,6 +141,7 @@ def _evolution(wb, problem, budget: int, seed: int):
     names = list(problem.sc.parameters)
     bounds = [problem.bounds[p] for p in names]
     calls = {"n": 0}
+    seen = []
 
     def f(x):
         x = np.atleast_2d(x.T) if x.ndim == 2 else x[None, :]
@@ -116,14 +149,16 @@ def _evolution(wb, problem, budget: int, seed: int):
         s = problem.score(wb, g)
         calls["n"] += len(g)
         viol = problem.constraints(s).clip(lower=0).sum(axis=1).to_numpy()
-        return np.where(viol > 0, PENALTY_DB + 100 * viol, s["objective_db"].to_numpy())
+        obj = np.where(viol > 0, PENALTY_DB + 100 * viol, s["objective_db"].to_numpy())
+        seen.append(g.assign(objective_db=obj, feasible=viol == 0))
+        return obj
 
     pop = 15
     gens = max(1, int(np.ceil(budget / (pop * len(names)))) - 1)
     res = differential_evolution(f, bounds, popsize=pop, maxiter=gens, seed=seed, tol=0,
                                  vectorized=True, updating="deferred", polish=False,
                                  init="latinhypercube")
-    return dict(zip(names, res.x)), float(res.fun), calls["n"]
+    return pd.concat(seen, ignore_index=True), float(res.fun), calls["n"]
 
 
 def _inner_grid_miss(wb, problem, designs: pd.DataFrame) -> tuple[float, float]:
@@ -151,7 +186,9 @@ def _inner_grid_miss(wb, problem, designs: pd.DataFrame) -> tuple[float, float]:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=64)
-    ap.add_argument("--de-factor", type=float, default=10.0)
+    ap.add_argument("--de-factor", type=float, default=20.0)
+    ap.add_argument("--narrow", default="4,8", help="a narrowed inlet volume range LO,HI "
+                    "[cm3] for the second comparison ('' skips it)")
     ap.add_argument("--seed", type=int, default=0)
     a, _ = ap.parse_known_args()
     wb = champion_or_skip()
@@ -175,24 +212,42 @@ def main():
           "every design (physics, fast integrator)")
     print(_table(rows, problem.box).to_string(index=False))
     _plot(rows, problem.box, os.path.join(folder, "noise_vs_installation.png"))
-    print(f"  plot: {folder}/noise_vs_installation.png\n")
+    print(f"  plot: {folder}/noise_vs_installation.png")
+    if "robust recommendation" in designs:
+        print(_binding(rows[rows["design"] == "robust recommendation"], problem.box)
+              .to_string(index=False))
+    if a.narrow:
+        _narrowed(wb, a, [float(v) for v in a.narrow.split(",")])
+    print()
     budget = int(a.de_factor * (problem.sc.n_trials + problem.sc.prescreen_scored))
     t0 = time.perf_counter()
-    g, pred, n = _evolution(wb, problem, budget, a.seed)
+    seen, pred, n = _evolution(wb, problem, budget, a.seed)
     t_de = time.perf_counter() - t0
-    frame = problem.designs(pd.DataFrame([g]))
-    fig, _ = verify_physics(frame, problem)
-    worst = adversarial_worst(wb, frame, problem, problem.sc.robustness_samples, "",
-                              problem.sc.seed)[0]
+    # its best verified like the search's: the top distinct predicted-feasible points, the
+    # envelope, the spec and the opening transient, then the worst case over the installation
+    from studies.search.runner import distinct_top
+
+    pool = seen[seen["feasible"]].sort_values("objective_db")
+    top = distinct_top(pool, problem.sc, problem.bounds, problem.sc.top_k)
+    figs, _ = verify_physics(problem.designs(top), problem)
+    ok = [i for i, f in enumerate(figs) if f["feasible"]]
     rec = (robust.verified or {}).get("installation", {}).get("worst_db")
     ratio = n / max(budget / a.de_factor, 1)
     print(f"differential evolution: {n} surrogate evaluations ({ratio:.1f}x the search's) in "
-          f"{t_de:.0f} s; predicted {pred:.1f} dB; verified: in spec {fig[0]['feasible']}, "
-          f"worst over the installation {worst['worst_db']:.1f} dB at {worst['worst_at']} "
-          f"(hard-excited {worst['hard_excited']})")
-    if rec is not None:
-        print(f"search's recommendation: {rec:.1f} dB over the installation; evolution - "
-              f"search = {worst['worst_db'] - rec:+.1f} dB (aim: no design > 1 dB quieter)")
+          f"{t_de:.0f} s; best predicted {pred:.1f} dB; of its {len(top)} best distinct, "
+          f"{len(ok)} verified in spec")
+    if ok:
+        found = adversarial_worst(wb, problem.designs(top.iloc[ok]), problem,
+                                  problem.sc.robustness_samples, "", problem.sc.seed)
+        best = min(range(len(ok)), key=lambda j: (found[j]["hard_excited"] > 0,
+                                                  found[j]["worst_db"]))
+        w = found[best]
+        print(f"  its best in spec: worst over the installation {w['worst_db']:.1f} dB at "
+              f"{w['worst_at']} (hard-excited {w['hard_excited']}); predicted "
+              f"{top['objective_db'].iloc[ok[best]]:.1f} dB")
+        if rec is not None:
+            print(f"search's recommendation: {rec:.1f} dB over the installation; evolution - "
+                  f"search = {w['worst_db'] - rec:+.1f} dB (aim: no design > 1 dB quieter)")
     mean, most = _inner_grid_miss(wb, problem, problem.designs(pd.DataFrame(
         [c["design"] for c in robust.candidates])))
     print(f"the search's 24-installation inner grid against a 240-installation grid, on the "

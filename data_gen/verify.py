@@ -37,7 +37,8 @@ BOOL_COLUMNS = tuple(c for c, (unit, _) in OUTPUT_SCHEMA.items() if unit == "boo
 # released from the stroke limit of linearly unstable designs (not run), the limit cycle's tone
 # of designs that are not self-excited; eval_seconds is absent from extra parts.
 NULLABLE = frozenset(("paper_xi", "paper_omega_hz", "released_x_pp_mm", "released_oaspl_db",
-                      "released_band_db", "tone_freq_hz", "tone_h1_db", "tone_h2_db",
+                      "released_band_db", "released_p_in_mean_mpa", "released_p_in_pp_mpa",
+                      "tone_freq_hz", "tone_h1_db", "tone_h2_db",
                       "tone_h3_db", "eval_seconds"))
 _NOMINAL = Design().to_dict()
 

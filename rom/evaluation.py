@@ -62,7 +62,7 @@ def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
     y = forced.y
     p3_psd = psd(y[:, :, 4], fs_hz)  # shared by the broadband proxies and the bands
     cols = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
-                          transmission_loss_db, background_db, p3_psd)
+                          transmission_loss_db, background_db, p3_psd, p1=y[:, :, 2])
     ok = forced.status == OK
     y_end = np.where(ok[:, None], y[:, -1], rest_state(p))
     free = run_fn(p.without_ripple(), y_end, t_end_s, t_end_s + free_run_s, fs_hz)
@@ -96,6 +96,7 @@ def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, f
     with np.errstate(invalid="ignore"):
         cols["oaspl_worst_db"] = np.fmax(cols["oaspl_proxy_db"], cols["released_oaspl_db"])
         cols["band_worst_db"] = np.fmax(cols["band_200_800_db"], cols["released_band_db"])
+        cols["p_in_pp_worst_mpa"] = np.fmax(cols["p_in_pp_mpa"], cols["released_p_in_pp_mpa"])
     return cols, status, message
 
 

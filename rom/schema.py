@@ -33,6 +33,10 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "impacts": ("count", "seat and stop contacts in the window (run from rest)"),
     "p2_rms_kpa": ("kPa", "rms of the p2 fluctuation (run from rest)"),
     "p3_rms_kpa": ("kPa", "rms of the p3 fluctuation (run from rest)"),
+    "p_in_mean_mpa": ("MPa", "time-mean inlet pressure p1 over the window (run from rest): "
+                             "what a bench's gauge reads, still or oscillating"),
+    "p_in_pp_mpa": ("MPa", "peak-to-peak of p1 over the window (run from rest): the inlet "
+                           "pulsation the hydraulic system sees"),
     "oaspl_proxy_db": (PROXY, "A-weighted level of p3, 20 Hz-10 kHz (run from rest)"),
     "band_200_800_db": (PROXY, "A-weighted level of p3, 1/3-octave bands 200-800 Hz"),
     "peak_freq_hz": ("Hz", "frequency of the largest p3 PSD peak (run from rest)"),
@@ -49,6 +53,11 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "released_impacts": ("count", "contacts of the ripple-off released run in that window"),
     "released_oaspl_db": (PROXY, "OASPL proxy of the ripple-on released run"),
     "released_band_db": (PROXY, "200-800 Hz band level of the ripple-on released run"),
+    "released_p_in_mean_mpa": ("MPa", "time-mean p1 of the ripple-on released run (the other "
+                                      "attractor's regulation; linearly stable designs)"),
+    "released_p_in_pp_mpa": ("MPa", "peak-to-peak p1 of the ripple-on released run"),
+    "p_in_pp_worst_mpa": ("MPa", "the larger inlet pulsation of the two runs: the pulsation "
+                                 "to plan for"),
 }
 # The p3 spectrum of the run from rest (rom.physics.bands): 1/3-octave band levels and tones.
 SPECTRUM_SCHEMA: dict[str, tuple[str, str]] = {
@@ -69,7 +78,11 @@ SPECTRUM_COLUMNS: tuple[str, ...] = tuple(SPECTRUM_SCHEMA)
 OUTPUT_COLUMNS: tuple[str, ...] = tuple(OUTPUT_SCHEMA)
 # Columns added after datasets existed: older datasets still load without them.
 FUNCTION_COLUMNS = ("cracking_pressure_mpa", "stroke_reserve", "margin_mode")
-OPTIONAL_COLUMNS: tuple[str, ...] = (*SPECTRUM_COLUMNS, *FUNCTION_COLUMNS)
+# the time-mean inlet pressure and its pulsation on both attractors (regulation as a bench
+# sees it)
+INLET_COLUMNS = ("p_in_mean_mpa", "p_in_pp_mpa", "released_p_in_mean_mpa",
+                 "released_p_in_pp_mpa", "p_in_pp_worst_mpa")
+OPTIONAL_COLUMNS: tuple[str, ...] = (*SPECTRUM_COLUMNS, *FUNCTION_COLUMNS, *INLET_COLUMNS)
 # The opening transient (rom.transient; evaluate(transient=True), the spec check): not in
 # the datasets.
 TRANSIENT_SCHEMA: dict[str, tuple[str, str]] = {

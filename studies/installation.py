@@ -211,6 +211,10 @@ class InstallationBox:
     def describe(self) -> str:
         parts = [f"{k.rsplit('_', 1)[0].replace('_', ' ')} {lo:g}-{hi:g} "
                  f"{FIELD_BY_NAME[k].unit}" for k, (lo, hi) in self.ranges.items()]
+        if not parts:
+            return "one fixed installation: " + ", ".join(
+                f"{k.rsplit('_', 1)[0].replace('_', ' ')} {v:g} {FIELD_BY_NAME[k].unit}"
+                for k, v in self.fixed.items())
         return ", ".join(parts) + (f" ({self.risk.text})" if self.risk.kind != "worst" else "")
 
     def to_dict(self) -> dict:

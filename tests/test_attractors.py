@@ -111,3 +111,20 @@ def test_dataset_rows_carry_the_new_columns_with_units():
         "hard_excited"] == "bool"
     assert pd.api.types.is_bool_dtype(df["hard_excited"]) or set(df["hard_excited"]) <= {
         True, False}
+
+
+def test_time_mean_inlet_pressure_and_pulsation_as_a_bench_reads_them():
+    """A still valve's time-mean p1 is its equilibrium (the ripple averages out); a chattering
+    one's is not, and its pulsation is large; the released run reports its own."""
+    from rom import evaluate
+
+    rows = evaluate([Design(fluid_temp_c=40.0), Design(orifice_diameter_mm=2.5)],
+                    t_end_s=0.1, free_run_s=0.02)
+    still, loud = rows.iloc[0], rows.iloc[1]
+    assert abs(still["p_in_mean_mpa"] - still["p_in_mpa"]) < 0.01 * still["p_in_mpa"]
+    assert not still["self_excited"] and loud["self_excited"]
+    assert 0 < still["p_in_pp_mpa"] < loud["p_in_pp_mpa"]
+    assert loud["p_in_pp_worst_mpa"] == loud["p_in_pp_mpa"]  # unstable: no released run
+    assert np.isnan(loud["released_p_in_mean_mpa"])
+    assert np.isfinite(still["released_p_in_mean_mpa"])
+    assert still["p_in_pp_worst_mpa"] >= still["p_in_pp_mpa"]

@@ -102,13 +102,17 @@ def count_impacts(x, x_max):
 def window_metrics(x, p2, p3, x_max, fs_hz: float,
                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
                    background_db: float = BACKGROUND_DB,
-                   p3_psd=None) -> dict[str, np.ndarray]:
+                   p3_psd=None, p1=None) -> dict[str, np.ndarray]:
     """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4.
-    p3_psd: psd(p3, fs_hz) when the caller has it already (it is not computed again)."""
+    p3_psd: psd(p3, fs_hz) when the caller has it already (it is not computed again);
+    p1: the inlet pressure, for its time mean and peak-to-peak (what a bench's gauge and
+    its pulsation transducer read)."""
     f, pxx = psd(p3, fs_hz) if p3_psd is None else p3_psd
     audible = f >= OASPL_BAND_HZ[0]
     peak = f[audible][np.argmax(pxx[..., audible], axis=-1)]
-    return {
+    inlet = {} if p1 is None else {"p_in_mean_mpa": p1.mean(axis=-1) / 1e6,
+                                   "p_in_pp_mpa": (p1.max(axis=-1) - p1.min(axis=-1)) / 1e6}
+    return {**inlet,
         "x_pp_mm": (x.max(axis=-1) - x.min(axis=-1)) * 1e3,
         "impacts": count_impacts(x, x_max),
         "p2_rms_kpa": p2.std(axis=-1) / 1e3,

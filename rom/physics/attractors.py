@@ -27,7 +27,7 @@ HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones
 SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)
 RELEASED_FREE_END = 0.75  # the ripple-off run ends at 3/4 of t_end (0.15 s of 0.2 s)
 RELEASED_COLUMNS = ("released_x_pp_mm", "released_impacts", "released_oaspl_db",
-                    "released_band_db")
+                    "released_band_db", "released_p_in_mean_mpa", "released_p_in_pp_mpa")
 
 
 def released_state(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
@@ -58,16 +58,19 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
 
     released_x_pp_mm: the ripple-off run's sustained x peak-to-peak (its last 10 ms);
     released_impacts: its contacts over [t_end/2, 3/4 t_end];
-    released_oaspl_db / released_band_db: the ripple-on run over [t_end/2, t_end]."""
+    released_oaspl_db / released_band_db / released_p_in_*: the ripple-on run over
+    [t_end/2, t_end]."""
     free, sustained, hard = released_free_run(p, eq, run_fn, t_end_s, fs_hz)
     forced = run_fn(p, released_state(p, eq), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
     m_forced = window_metrics(y[:, :, 0], y[:, :, 3], y[:, :, 4], p.X, fs_hz,
-                              transmission_loss_db, background_db)
+                              transmission_loss_db, background_db, p1=y[:, :, 2])
     cols = {"released_x_pp_mm": sustained * 1e3,
             "released_impacts": count_impacts(free.y[:, :, 0], p.X),
             "released_oaspl_db": m_forced["oaspl_proxy_db"],
             "released_band_db": m_forced["band_200_800_db"],
+            "released_p_in_mean_mpa": m_forced["p_in_mean_mpa"],
+            "released_p_in_pp_mpa": m_forced["p_in_pp_mpa"],
             "hard_excited": hard}
     ok_free = free.status == OK
     status = np.where(ok_free, forced.status, free.status)

@@ -103,6 +103,7 @@ def _steps(w: pd.DataFrame, flows, dwell_s: float, window_s: float) -> pd.DataFr
             se = bool(g["self_excited"].mean() > 0.5)
             rows.append({"design": int(d), "step": k, "flow_lpm": float(f),
                          "p_in_mpa": float(g["p_in_mpa"].mean()),
+                         "p_in_pp_mpa": float(g["p_in_pp_mpa"].max()),
                          "oaspl_proxy_db": _power_mean_db(g["oaspl_proxy_db"]),
                          "band_200_800_db": _power_mean_db(g["band_200_800_db"]),
                          "x_pp_mm": float(g["x_pp_mm"].max()), "self_excited": se,

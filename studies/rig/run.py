@@ -104,8 +104,8 @@ def _windows_frame(rows: list[dict], n: int) -> pd.DataFrame:
     cols = {k: np.stack([r[k] for r in rows], axis=1).ravel() for k in rows[0]}
     frame = pd.DataFrame(cols)
     frame.insert(0, "design", np.repeat(np.arange(n), len(rows)))
-    first = ["design", "t_s", "flow_lpm", "p_in_mpa", "x_pp_mm", "osc_rms_um", "osc_freq_hz",
-             "self_excited", "oaspl_proxy_db", "band_200_800_db"]
+    first = ["design", "t_s", "flow_lpm", "p_in_mpa", "p_in_pp_mpa", "x_pp_mm", "osc_rms_um",
+             "osc_freq_hz", "self_excited", "oaspl_proxy_db", "band_200_800_db"]
     return frame[first + [c for c in frame.columns if c not in first]]
 
 

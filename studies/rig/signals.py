@@ -51,7 +51,8 @@ def oscillation_rms(x, fs_hz: float, ripple_hz, x_psd=None) -> tuple[np.ndarray,
 def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
                    background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
-    """The figures of one window of states y (n, T, 5) [SI]: p_in_mpa (mean p1), x_pp_mm,
+    """The figures of one window of states y (n, T, 5) [SI]: p_in_mpa (mean p1), p_in_pp_mpa
+    (its peak-to-peak), x_pp_mm,
     oaspl_proxy_db, band_200_800_db, the 27 toct_* bands, osc_rms_um and osc_freq_hz (the
     motion away from the ripple lines), tone_freq_hz (the largest line of the spool motion,
     refined: a limit cycle's fundamental), self_excited; and the A-weighted p3 PSD (the
@@ -62,11 +63,11 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
     x, p2, p3 = y[:, :, 0], y[:, :, 3], y[:, :, 4]
     f, pxx = psd(p3, fs_hz)
     out = window_metrics(x, p2, p3, x_max, fs_hz, transmission_loss_db, background_db,
-                         (f, pxx))
+                         (f, pxx), p1=y[:, :, 2])
     x_psd = psd(detrend(x, axis=-1, type="linear"), fs_hz)  # one PSD of the motion for both
     osc, freq = oscillation_rms(x, fs_hz, np.where(ripple_on, ripple_hz, 0.0), x_psd)
     swing = x.max(axis=-1) - x.min(axis=-1)
-    out.update({"p_in_mpa": y[:, :, 2].mean(axis=-1) / 1e6, "osc_rms_um": osc * 1e6,
+    out.update({"p_in_mpa": out.pop("p_in_mean_mpa"), "osc_rms_um": osc * 1e6,
                 "osc_freq_hz": freq,
                 "tone_freq_hz": fundamental_hz(x, fs_hz, x_psd),
                 "self_excited": (osc > OSC_RMS_FRACTION * x_max)

@@ -1,9 +1,10 @@
 """The design-search problem: the searched parameters over their trained ranges, the rest
 held at a base design, every candidate judged at every envelope point.
 
-Formulation (issue #22): minimize the worst noise over the envelope (both attractors) subject
-to the functional spec (regulation band at every point, stroke reserve at rated flow,
-cracking pressure: the exact equilibrium, cheap) and the hard-excitation threshold (the
+Formulation: minimize the risk over the installation of the worst noise over the envelope
+(both attractors) subject to the functional spec (regulation band at every point and tank
+pressure, stroke reserve at rated flow, cracking pressure: the exact equilibrium, cheap; the
+opening transient: one physics run per candidate) and the hard-excitation threshold (the
 surrogate's P(hard) at every point). Linear stability at every point is not required by
 default: with the function held, hardly any design of the space has it (none of 6,000
 random ones); self-excited points are counted and reported, and they count in the noise."""
@@ -84,6 +85,8 @@ class Problem:
         s = self.limits.spec
         c = pd.DataFrame(static_constraints(scores, self.search_limits), index=scores.index)
         c["p_hard"] = scores["max_p_hard"].to_numpy(float) - s.p_hard_max
+        if "opening_violation" in scores.columns:
+            c["opening"] = scores["opening_violation"].to_numpy(float)
         if s.require_stable:
             c["margin"] = s.m_min - scores["min_margin"].to_numpy(float)
         return c.fillna(1e3)
@@ -117,16 +120,36 @@ class Problem:
         p_hard = np.full(n, 1.0)
         spread = (static["p_in_max_mpa"] - static["p_in_min_mpa"]).to_numpy(float)
         todo = np.flatnonzero(static["static_ok"].to_numpy(bool))
+        opening = np.full(n, np.nan)
         if todo.size:
             o, m, h = self._surrogate(wb, geometries.iloc[todo])
             objective[todo], margin[todo], p_hard[todo] = o, m, h
+            opening[todo] = self.opening_violation(geometries.iloc[todo])
         out = static.assign(objective_db=objective, min_margin=margin, max_p_hard=p_hard,
                             p_in_spread_mpa=np.where(np.isfinite(spread), spread, 1e3),
-                            scored=np.isin(np.arange(n), todo))
+                            scored=np.isin(np.arange(n), todo), opening_violation=opening)
         c = self.constraints(out)
         out["violation"] = c.clip(lower=0).sum(axis=1).to_numpy()
         out["feasible"] = (c <= 0).all(axis=1).to_numpy()
         return out
+
+    def opening_violation(self, geometries: pd.DataFrame) -> np.ndarray:
+        """The opening transient of each geometry (the physics: one 100 ms run at rated flow,
+        cheap against the envelope) as a constraint value: the larger relative excess of the
+        overshoot and the settling time over the spec's limits narrowed by
+        static_margin_pct (1 where it does not settle; 0 when the spec checks none)."""
+        lim = self.limits
+        if not lim.spec.transient or not np.isfinite(lim.overshoot_max_pct):
+            return np.zeros(len(geometries))
+        from studies.spec.check import transient_check
+
+        t = transient_check(self.designs(geometries), lim)
+        keep = 1 - self.sc.static_margin_pct / 100
+        over = t["overshoot_pct"].to_numpy(float) / (keep * lim.overshoot_max_pct) - 1
+        settle = t["settling_ms"].to_numpy(float) / (keep * lim.settling_max_ms) - 1
+        with np.errstate(invalid="ignore"):
+            v = np.fmax(over, np.where(t["settled"].to_numpy(bool), settle, 1.0))
+        return np.where(np.isfinite(v), v, 1.0)
 
     def _surrogate(self, wb, geometries: pd.DataFrame):
         """Per geometry: the risk over the installation (inner set) of the noise quantile
