@@ -66,6 +66,10 @@ class InstallationConfig(Section):
     adversarial_points: int = _f(24, "physics runs per verified candidate at the points the "
                                  "surrogate finds worst, after the installation's corners",
                                  "count", ge=0, le=10_000)
+    candidates: int = _f(5, "verified in-spec candidates (the best by their verified "
+                         "objective) whose worst case over the installation the physics "
+                         "searches; the recommendation is one of them", "count", ge=1,
+                         le=200)
     refine_rounds: int = _f(2, "rounds of local refinement (coordinate steps, halved each "
                             "round) around the worst physics points", "count", ge=0, le=10)
 

@@ -189,3 +189,46 @@ def test_a_narrowed_installation_changes_the_answer(wb):
         (rec[1]["installation"]["worst_db"], rec[1].get("trial"))
     with pytest.raises(SearchError, match="leaves the trained range"):
         make_problem(wb, sc, SpecConfig(), installation={"inlet_volume_cm3": [2.0, 5.0]})
+
+
+def test_a_design_file_takes_overrides_on_the_command_line(tmp_path):
+    from studies.common import parse_design_arg
+
+    path = Design(orifice_diameter_mm=2.1, spring_rate_n_per_mm=7.0).to_toml(tmp_path / "r.toml")
+    d = parse_design_arg(f"{path},inlet_volume_cm3=8.5,tank_pressure_mpa=0.6")
+    assert d == Design(orifice_diameter_mm=2.1, spring_rate_n_per_mm=7.0,
+                       inlet_volume_cm3=8.5, tank_pressure_mpa=0.6)
+    assert parse_design_arg("nominal,orifice_diameter_mm=2.5") == \
+        Design(orifice_diameter_mm=2.5)
+    with pytest.raises(ValueError, match="unknown design parameter"):
+        parse_design_arg(f"{path},inlet_volume=8")
+
+
+def test_base_and_reference_stay_apart(wb):
+    """A full search with --base keeps the spec's reference (the nominal); a retrofit takes
+    its base unless told otherwise."""
+    base = Design(spring_preload_mm=3.3)
+    sc = SearchConfig(flow_lpm=(4.0, 10.0), fluid_temp_c=(40.0,), ripple_freq_hz=(600.0,))
+    spec = SpecConfig(transient=False)
+    full = make_problem(wb, sc, spec, base)
+    retro = make_problem(wb, sc, spec, base, reference="base")
+    back = make_problem(wb, sc, spec, base, reference="nominal")
+    assert full.limits.reference_label == "nominal" == back.limits.reference_label
+    assert retro.limits.reference_label == "base"
+    assert retro.limits.crack_ref_mpa > full.limits.crack_ref_mpa  # the stiffer preload's
+
+
+def test_the_rig_runs_at_the_spec_conditions_when_asked(tmp_path):
+    """`poppet rig step` defaults to the spec's opening transient (0 -> 7 L/min at 40 degC,
+    as `check` runs it); --temp sets every design's temperature, a file keeps its label."""
+    from studies.rig.cli import _at_temperature
+
+    path = Design(orifice_diameter_mm=1.6).to_toml(tmp_path / "small.toml")
+    out = _at_temperature([Design(), {"orifice_diameter_mm": 2.0}, str(path)], 80.0)
+    assert out[0].fluid_temp_c == 80.0 and out[1]["fluid_temp_c"] == 80.0
+    assert out[2][0] == "small" and out[2][1] == Design(orifice_diameter_mm=1.6,
+                                                        fluid_temp_c=80.0)
+    from studies.rig.bench import _designs
+
+    ds, labels = _designs(out)
+    assert labels[2] == "small" and ds[2].fluid_temp_c == 80.0

@@ -33,10 +33,19 @@ class RigResult:
 
 
 def _designs(designs) -> tuple[list[Design], list[str]]:
-    items = designs if isinstance(designs, (list, tuple)) else [designs]
+    """The designs and their labels (a file's name, the changes, or the label of a
+    (label, Design) pair)."""
+    pair = (isinstance(designs, tuple) and len(designs) == 2 and isinstance(designs[0], str)
+            and isinstance(designs[1], Design))
+    items = list(designs) if isinstance(designs, (list, tuple)) and not pair else [designs]
+    named = {i: v[0] for i, v in enumerate(items) if isinstance(v, tuple)}
+    items = [v[1] if isinstance(v, tuple) else v for v in items]
     ds = [as_design(d, f"rig design {i}") for i, d in enumerate(items)]
     labels = []
-    for v, d in zip(items, ds):
+    for i, (v, d) in enumerate(zip(items, ds)):
+        if i in named:
+            labels.append(named[i])
+            continue
         changes = d.changes()
         labels.append(Path(v).stem if isinstance(v, (str, Path)) and str(v) != "nominal" else
                       ", ".join(f"{k}={x:g}" for k, x in list(changes.items())[:2]

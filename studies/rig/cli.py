@@ -25,6 +25,9 @@ def _arguments(p) -> None:
                    "and ramps, off for the step")
     p.add_argument("--measured", metavar="FILE.csv", help="a measurement file "
                    "(docs/measurements.md) drawn over the staircase")
+    p.add_argument("--temp", type=float, metavar="DEGC", help="fluid temperature of every "
+                   "design (default: each design's own; the step: [spec] rated_temp_c, the "
+                   "opening transient's)")
     p.add_argument("--name", help="output folder under rig/ (default procedure-time)")
 
 
@@ -35,6 +38,11 @@ def _run(args) -> int:
     cfg = load_config(args.config, args.set)
     rc = cfg.rig
     designs = [parse_design_arg(d) for d in args.designs] or ["nominal"]
+    temp = args.temp
+    if temp is None and args.procedure == "step":  # the spec's opening transient
+        temp = cfg.spec.rated_temp_c
+    if temp is not None:
+        designs = _at_temperature(designs, temp)
     ripple = None if args.ripple is None else args.ripple == "on"
     progress = False if args.no_progress else None
     if args.procedure == "paper":
@@ -46,18 +54,40 @@ def _run(args) -> int:
         r = bench.rig_ramp(designs, args.flow_a, args.flow_b, args.rate, rc,
                            ripple=ripple is not False, name=args.name, progress=progress)
     else:
-        r = bench.rig_step(designs, args.flow_a, args.flow_b, rc, ripple=bool(ripple),
-                           name=args.name)
+        a = 0.0 if args.flow_a is None and args.flow_b is None else args.flow_a
+        b = cfg.spec.rated_flow_lpm if args.flow_a is None and args.flow_b is None else \
+            args.flow_b
+        r = bench.rig_step(designs, a, b, rc, ripple=bool(ripple), name=args.name)
     show = r.figures.drop(columns=[c for c in r.figures.columns if c.startswith("toct_")])
     print(text_table(show, ".4g"))
     print(f"  report: {r.folder / 'report.md'}")
     return 0
 
 
+def _at_temperature(designs, temp_c: float) -> list:
+    """The designs (Design, overrides or file paths) at fluid temperature temp_c: a file
+    keeps its name as the label."""
+    from pathlib import Path
+
+    from rom.design import Design
+    from studies.common import as_design
+
+    out = []
+    for d in designs:
+        if isinstance(d, dict):
+            out.append({**d, "fluid_temp_c": temp_c})
+        elif isinstance(d, Design):
+            out.append(d.replace(fluid_temp_c=temp_c))
+        else:
+            out.append((Path(str(d)).stem, as_design(d).replace(fluid_temp_c=temp_c)))
+    return out
+
+
 RIG = Command("rig", "the virtual test rig: the paper's staircase, ramps and steps as "
               "simulations", _arguments, _run, """examples:
   poppet rig staircase nominal orifice_diameter_mm=2.5
   poppet rig ramp nominal --from 9 --to 4 --rate 0.5
-  poppet rig step nominal --from 0 --to 7
+  poppet rig step nominal                # the spec's opening transient: 0 -> 7 L/min, 40 degC
+  poppet rig staircase rec.toml --temp 80
   poppet rig staircase nominal --measured bench.csv
   poppet rig paper                      # the four pistons: staircase, 3 ramps, step""")

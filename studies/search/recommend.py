@@ -41,10 +41,13 @@ def binding_requirement(failures: list[list[str]]) -> str:
 
 def _robust_rank(c: dict) -> tuple:
     """Rank of a feasible candidate: never hard-excited over the installation first, then
-    its worst noise over the installation (the physics), then its verified objective."""
-    r = c["verified"].get("installation") or {}
+    its worst noise over the installation (the physics), then its verified objective; one
+    whose installation was not searched comes last."""
+    r = c["verified"].get("installation")
+    if not r:  # not searched over the installation: after every one that was
+        return (2, 1e9, c["verified"]["objective_db"])
     worst = r.get("worst_db")
-    return (r.get("hard_excited", 0) > 0, worst if worst is not None else 1e9,
+    return (int(r.get("hard_excited", 0) > 0), worst if worst is not None else 1e9,
             c["verified"]["objective_db"])
 
 

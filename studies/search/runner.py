@@ -223,9 +223,11 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
         sims["verification"] = len(top) * n_pts
         candidates = _candidates(top, figures, sc)
         # over the installation: the feasible candidates, or the closest one to the spec
-        todo = [c for c in candidates if c["verified"]["feasible"]] or [min(
-            candidates, key=lambda c: (len(c["verified"]["failures"]),
-                                       c["verified"]["objective_db"] or 1e9))]
+        todo = sorted([c for c in candidates if c["verified"]["feasible"]],
+                      key=lambda c: c["verified"]["objective_db"])[
+            :problem.installation_settings.candidates] or [min(
+                candidates, key=lambda c: (len(c["verified"]["failures"]),
+                                           c["verified"]["objective_db"] or 1e9))]
         sims["installation"] = _add_installation_worst(
             wb, [c["verified"] for c in todo],
             problem.designs(pd.DataFrame([c["design"] for c in todo])), problem, all_options)
