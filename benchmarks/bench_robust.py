@@ -210,7 +210,13 @@ def main():
     print(f"price of robustness: {a.samples} random installations of "
           f"{problem.box.describe()} with tolerances and operating points, the same for "
           "every design (physics, fast integrator)")
-    print(_table(rows, problem.box).to_string(index=False))
+    table = _table(rows, problem.box)
+    found = adversarial_worst(wb, pd.DataFrame([d.to_dict() for d in designs.values()]),
+                              problem, 0, "", a.seed)
+    table["worst over the box (adversarial) dB"] = [round(f["worst_db"], 1) for f in found]
+    table["adversarial worst at"] = [", ".join(f"{k} {v:.3g}" for k, v in f["worst_at"].items())
+                                     for f in found]
+    print(table.to_string(index=False))
     _plot(rows, problem.box, os.path.join(folder, "noise_vs_installation.png"))
     print(f"  plot: {folder}/noise_vs_installation.png")
     if "robust recommendation" in designs:

@@ -63,7 +63,7 @@ class InstallationConfig(Section):
                    "'mean', 'cvar:A' (mean of the worst 1-A) or 'quantile:A'", "name")
     samples: int = _f(16, "installation draws (Latin hypercube of the declared distributions) "
                       "for a risk other than 'worst'", "count", ge=2, le=4096)
-    adversarial_points: int = _f(24, "physics runs per verified candidate at the points the "
+    adversarial_points: int = _f(48, "physics runs per verified candidate at the points the "
                                  "surrogate finds worst, after the installation's corners",
                                  "count", ge=0, le=10_000)
     candidates: int = _f(5, "verified in-spec candidates (the best by their verified "
@@ -186,9 +186,14 @@ class InstallationBox:
 
     def static_corners(self, base: Design) -> pd.DataFrame:
         """The corners of the variables that move an equilibrium (STATIC_VARIABLES), the
-        rest at `base`'s values: where the static spec is checked."""
-        box = InstallationBox({k: v for k, v in self.ranges.items() if k in
-                               STATIC_VARIABLES}, {}, {})
+        rest at `base`'s values: where the static spec is checked (a tank pressure range
+        alone, without air, needs none: the bands ride on it exactly)."""
+        ranged = {k: v for k, v in self.ranges.items() if k in STATIC_VARIABLES}
+        if set(ranged) == {"tank_pressure_mpa"} and not self.fixed.get("air_fraction_pct"):
+            # p1 - p_t does not depend on p_t at a constant bulk modulus (exact; tested):
+            # one tank pressure judges them all
+            ranged = {}
+        box = InstallationBox(ranged, {}, {})
         frame = box.corners(centre=False)
         for k in INSTALLATION_VARIABLES:
             if k not in frame.columns:

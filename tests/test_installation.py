@@ -105,20 +105,31 @@ def test_box_corners_grid_and_distributions():
 def test_the_regulation_band_rides_on_the_tank_pressure():
     """p1 - p_t of a direct-acting valve does not depend on the back pressure (constant bulk
     modulus): the static verdict at any tank pressure, against the band moved with it, is the
-    verdict at the reference's, and the pressures referred to the reference's are the same."""
+    verdict at the reference's, its p_in moved by exactly the difference; so a tank pressure
+    range alone is judged at one corner, and a return line range at every corner."""
     env = Envelope(flow_lpm=(2.0, 7.0, 12.0), fluid_temp_c=(40.0,))
     lim = resolve(SpecConfig(), None, env, transient=False)
     designs = [Design(), Design(orifice_diameter_mm=2.5), Design(spring_preload_mm=2.4)]
     at_ref = static_check(designs, env, lim)
-    box = installation_box(InstallationConfig(), TRAINED, Design())
-    robust = robust_static(designs, env, lim, box)
-    assert robust["static_ok"].tolist() == at_ref["static_ok"].tolist() == [True, False, False]
-    assert np.allclose(robust["p_in_max_mpa"], at_ref["p_in_max_mpa"], rtol=1e-9)
-    moved = shifted_limits(lim, 0.7)
-    assert np.isclose(moved.p_in_hi_mpa - lim.p_in_hi_mpa, 0.2)
+    assert at_ref["static_ok"].tolist() == [True, False, False]
+    for p_t in (0.3, 0.7):
+        moved = static_check([d.replace(tank_pressure_mpa=p_t) for d in designs], env,
+                             shifted_limits(lim, p_t))
+        assert moved["static_ok"].tolist() == at_ref["static_ok"].tolist()
+        assert np.allclose(moved["p_in_max_mpa"] - at_ref["p_in_max_mpa"], p_t - 0.5,
+                           atol=1e-9)
     raw = static_check([d.replace(tank_pressure_mpa=0.7) for d in designs], env, lim)
     assert not raw["static_ok"][0]  # against the unmoved band the nominal would fail
-    assert any("installation tank_pressure_mpa" in f for f in robust["failures"][1])
+    box = installation_box(InstallationConfig(), TRAINED, Design())
+    assert len(box.static_corners(Design())) == 1  # the shift is exact
+    robust = robust_static(designs, env, lim, box)
+    assert np.allclose(robust["p_in_max_mpa"], at_ref["p_in_max_mpa"], rtol=1e-9)
+    line = InstallationBox({"tank_pressure_mpa": (0.3, 0.7),
+                            "return_line_length_m": (1.0, 12.0)}, {}, {})
+    assert len(line.static_corners(Design())) == 4
+    long_line = robust_static(designs, env, lim, line)
+    assert long_line["p_in_max_mpa"][0] > at_ref["p_in_max_mpa"][0]  # more back pressure
+    assert any("installation" in f for f in long_line["failures"][1])
 
 
 def test_the_adversary_finds_an_interior_worst_case(monkeypatch):

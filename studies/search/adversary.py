@@ -17,9 +17,9 @@ from studies.common import design_rows
 
 log = logging.getLogger(__name__)
 OPERATING_BOX = ("flow_lpm", "fluid_temp_c")
-CLOUD = 512  # surrogate-ranked points per design
+CLOUD = 2048  # surrogate-ranked points per design
 OPS_PER_CORNER = 2  # operating points per installation corner (the surrogate's worst)
-STARTS = 3  # worst physics points refined locally
+STARTS = 5  # worst physics points refined locally
 FIRST_STEP = 0.25  # of each range, halved every round
 
 
@@ -64,7 +64,6 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
     ic, box = problem.installation_settings, problem.box
     ops = _op_box(problem)
     dims = {**box.ranges, **ops}
-    rng = np.random.default_rng(seed)
     frame = design_rows(designs)
     samples = _random_samples(problem, random_samples, seed)
     out = []
@@ -80,6 +79,7 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
         first = grid.assign(c=np.repeat(np.arange(len(corners)), len(steady))).sort_values(
             "pred", ascending=False).groupby("c").head(OPS_PER_CORNER)
         cloud = box.sample(CLOUD, seed + 17)
+        rng = np.random.default_rng(seed)  # the same cloud for every design
         for k, (lo, hi) in ops.items():
             cloud[k] = rng.uniform(lo, hi, CLOUD)
         cloud["pred"] = _predicted(wb, _with(d, cloud))

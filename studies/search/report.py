@@ -50,7 +50,11 @@ def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFra
             note=f"recommended by search {result.study} (trial {v['trial']}): verified worst "
                  f"OASPL {v['worst_oaspl_db']:.1f} dB, p_in {v['p_in_min_mpa']:.2f}-"
                  f"{v['p_in_max_mpa']:.2f} MPa over {sc.envelope.n} envelope points, in spec; "
-                 "operating point set by the envelope")
+                 + (f"worst over the installation ({problem.box.describe()}) "
+                    f"{v['installation']['worst_db']:.1f} dB; " if v.get("installation")
+                    and v["installation"].get("worst_db") is not None else "")
+                 + "the installation values below are the nominal's, the operating point is "
+                 "set by the envelope")
     sheet = _datasheet(result, problem, folder)
     from studies.search.robust_report import installation_section
 
