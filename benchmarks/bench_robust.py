@@ -213,7 +213,8 @@ def main():
     table = _table(rows, problem.box)
     found = adversarial_worst(wb, pd.DataFrame([d.to_dict() for d in designs.values()]),
                               problem, 0, "", a.seed)
-    table["worst over the box (adversarial) dB"] = [round(f["worst_db"], 1) for f in found]
+    table["worst over the box (adversarial) dB"] = [
+        None if f["worst_db"] is None else round(f["worst_db"], 1) for f in found]
     table["adversarial worst at"] = [", ".join(f"{k} {v:.3g}" for k, v in f["worst_at"].items())
                                      for f in found]
     print(table.to_string(index=False))
@@ -246,12 +247,12 @@ def main():
         found = adversarial_worst(wb, problem.designs(top.iloc[ok]), problem,
                                   problem.sc.robustness_samples, "", problem.sc.seed)
         best = min(range(len(ok)), key=lambda j: (found[j]["hard_excited"] > 0,
-                                                  found[j]["worst_db"]))
+                                                  found[j]["worst_db"] or 1e9))
         w = found[best]
         print(f"  its best in spec: worst over the installation {w['worst_db']:.1f} dB at "
               f"{w['worst_at']} (hard-excited {w['hard_excited']}); predicted "
               f"{top['objective_db'].iloc[ok[best]]:.1f} dB")
-        if rec is not None:
+        if rec is not None and w["worst_db"] is not None:
             print(f"search's recommendation: {rec:.1f} dB over the installation; evolution - "
                   f"search = {w['worst_db'] - rec:+.1f} dB (aim: no design > 1 dB quieter)")
     mean, most = _inner_grid_miss(wb, problem, problem.designs(pd.DataFrame(

@@ -105,9 +105,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n", type=int, help="training designs (dataset.n); holdout adds 25 %%")
     p.add_argument("--seed", type=int, help="sampling seed (dataset.seed)")
     p.add_argument("--name", help="dataset name (dataset.name)")
-    p.add_argument("--reference", metavar="nominal|base|FILE", help="the design whose "
-                   "figures the spec's relative limits are taken on (default: [spec] reference, "
-                   "the nominal; a retrofit --vary: its --base)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="an existing Dask scheduler (dataset.scheduler)")
     p.add_argument("--workers", type=int, help="LocalCluster workers (dataset.workers)")
@@ -127,8 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--study", help="study name (search.study); an existing one is resumed")
     p.add_argument("--multi-objective", action="store_true",
                    help="noise against the regulation spread (p_in max - min): a Pareto front")
-    p.add_argument("--base", help=f"the design the unsearched parameters come from (and the "
-                   f"spec's reference): {DESIGN_HELP}")
+    p.add_argument("--base", help=f"the design the unsearched parameters come from (a "
+                   f"retrofit's also the spec's reference): {DESIGN_HELP}")
     p.add_argument("--vary", metavar="P1,P2", help="search only these parameters "
                    "(search.parameters), e.g. orifice_diameter_mm: a retrofit of --base")
     p.add_argument("--no-append", action="store_true", help="do not add the verified points "

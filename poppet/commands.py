@@ -99,7 +99,8 @@ def search(args) -> int:
         r = optimize(wb, n_trials=sc.n_trials, sc=sc, spec=spec, base=base,
                      tolerances=dict(cfg.tolerances.table), study=sc.study or None,
                      installation=cfg.installation, reference=args.reference,
-                     scheduler=getattr(args, "scheduler", None) or cfg.dataset.scheduler,
+                     scheduler=cfg.dataset.scheduler if args.scheduler is None
+                     else args.scheduler,
                      storage=sc.storage,
                      dataset=tc.dataset or cfg.dataset.name, progress=_progress(args))
     except SearchInfeasible as exc:

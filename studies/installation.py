@@ -232,7 +232,8 @@ class InstallationBox:
 
 
 def installation_box(ic: InstallationConfig, trained: dict[str, tuple[float, float]],
-                     base: Design, error=ValueError) -> InstallationBox:
+                     base: Design, error=ValueError,
+                     fixed_values: dict | None = None) -> InstallationBox:
     """The installation of `ic` resolved: an empty entry takes the trained range (or `base`'s
     value where training held it fixed); a declared range must lie inside the trained one
     (the surrogate would extrapolate), and a variable training held fixed cannot vary."""
@@ -250,10 +251,11 @@ def installation_box(ic: InstallationConfig, trained: dict[str, tuple[float, flo
         else:
             lo, hi = v[0], v[-1]
         t = trained.get(k)
-        if t is None and lo != getattr(base, k) or t is not None and not (
+        held = float((fixed_values or {}).get(k, getattr(base, k)))
+        if t is None and any(x != held for x in v) or t is not None and not (
                 t[0] - 1e-12 <= lo and hi <= t[1] + 1e-12):
             where = (f"the trained range [{t[0]:g}, {t[1]:g}]" if t else
-                     f"the value {getattr(base, k):g} training held it at")
+                     f"the value {held:g} training held it at")
             raise error(f"[installation] {k} = {list(v)} leaves {where} "
                         f"{FIELD_BY_NAME[k].unit}: the surrogate would extrapolate; narrow "
                         "it, or retrain over a wider [space]")

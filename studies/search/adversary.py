@@ -98,15 +98,25 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
                         m = b[list(dims)].astype(float).copy()
                         m[k] = float(np.clip(m[k] + sgn * step * (hi - lo), lo, hi))
                         moves.append(m)
-            trial = pd.DataFrame(moves).drop_duplicates()
-            ran.append(_physics(_with(d, trial), scheduler, **evaluate_options))
-            ran.append(_physics(_with(d, _combined(best, ran[-1], dims)), scheduler,
-                                **evaluate_options))
+            trial = _new(pd.DataFrame(moves), ran, dims)
+            if len(trial):
+                ran.append(_physics(_with(d, trial), scheduler, **evaluate_options))
+                pattern = _new(_combined(best, ran[-1], dims), ran, dims)
+                if len(pattern):
+                    ran.append(_physics(_with(d, pattern), scheduler, **evaluate_options))
         searched = pd.concat(ran, ignore_index=True)
-        rand = _physics(_tolerant(d, samples, problem, seed + i), scheduler,
+        rand = _physics(_tolerant(d, samples, problem, seed), scheduler,
                         **evaluate_options) if len(samples) else searched.iloc[:0]
         out.append(_summary(searched, rand, dims))
     return out
+
+
+def _new(points: pd.DataFrame, ran: list, dims: dict) -> pd.DataFrame:
+    """The points not yet run (a move clipped back onto its start is not run again)."""
+    cols = list(dims)
+    done = {tuple(np.round(r, 9)) for part in ran for r in part[cols].to_numpy(float)}
+    keep = [tuple(np.round(r, 9)) not in done for r in points[cols].to_numpy(float)]
+    return points[keep].drop_duplicates().reset_index(drop=True)
 
 
 def _combined(starts: pd.DataFrame, tried: pd.DataFrame, dims: dict) -> pd.DataFrame:

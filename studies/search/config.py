@@ -54,8 +54,10 @@ class SearchConfig(Section):
                                      min_length=1)
     fluid_temp_c: tuple[float, ...] = _f(Envelope.fluid_temp_c, "envelope: fluid "
                                          "temperatures", "degC", min_length=1)
-    ripple_freq_hz: tuple[float, ...] = _f(Envelope.ripple_freq_hz, "envelope: ripple "
-                                           "frequencies", "Hz", min_length=1)
+    ripple_freq_hz: tuple[float, ...] = _f(Envelope.ripple_freq_hz, "envelope of the "
+                                           "nominal-installation check: ripple frequencies "
+                                           "(the robust objective takes [installation]'s)",
+                                           "Hz", min_length=1)
     bulk_modulus_mpa: tuple[float, ...] = _f((), "envelope of the nominal-installation check: "
                                              "bulk moduli (empty = the design's own; the "
                                              "robust objective takes [installation]'s)", "MPa")

@@ -98,8 +98,8 @@ class Problem:
         from rom.evaluation import evaluate
 
         pts = self.sc.envelope.steady_points()
-        corners = self.box.grid({k: (0.0, 1.0) for k in ("inlet_volume_cm3",
-                                                         "bulk_modulus_mpa")})
+        corners = self.box.grid({**{k: (0.5,) for k in self.box.ranges},  # no effect
+                                 "inlet_volume_cm3": (0.0, 1.0), "bulk_modulus_mpa": (0.0, 1.0)})
         pts = pts.loc[pts.index.repeat(len(corners))].reset_index(drop=True).join(
             pd.concat([corners] * len(pts), ignore_index=True))
         rows = at_points(self.designs(geometries), pts)

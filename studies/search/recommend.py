@@ -80,12 +80,16 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
              <= lim.noise_limit_db else f" (NOT quiet by the spec's "
              f"{lim.noise_limit_db:.1f} dB)")
     robust = v.get("installation")
+    unsearched = ("" if robust else "; its worst case over the installation was NOT searched "
+                  "(none of the candidates searched there passed)")
     rob = (f"; over the installation ({problem.box.describe()}) worst "
            f"{robust['worst_db']:.1f} dB at {_where(robust['worst_at'])} ({robust['runs']} "
            f"physics runs: corners, the surrogate's worst points, local refinement and "
            f"{robust['random_runs']} random installations with tolerances), hard-excited "
            f"{robust['hard_excited']} times"
-           if robust and robust.get("worst_db") is not None else "")
+           + (" (NOT robust: no verified candidate is free of hard excitation over the "
+              "installation)" if robust.get("hard_excited") else "")
+           if robust and robust.get("worst_db") is not None else unsearched)
     msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
            f"{v['worst_oaspl_db']:.1f} dB at the nominal installation (both attractors)"
            f"{quiet}, in spec: p_in "

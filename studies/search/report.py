@@ -53,8 +53,8 @@ def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFra
                  + (f"worst over the installation ({problem.box.describe()}) "
                     f"{v['installation']['worst_db']:.1f} dB; " if v.get("installation")
                     and v["installation"].get("worst_db") is not None else "")
-                 + "the installation values below are the nominal's, the operating point is "
-                 "set by the envelope")
+                 + "the installation values below are the base design's, the operating "
+                 "point is set by the envelope")
     sheet = _datasheet(result, problem, folder)
     from studies.search.robust_report import installation_section
 

@@ -108,7 +108,7 @@ class SearchResult:
                 "baselines": _plain(self.baselines), "spec": self.spec,
                 "base": self.base.changes() if self.base is not None else {},
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
-                "message": self.message, "pareto": self.pareto}
+                "message": self.message, "pareto": _plain(self.pareto)}
 
 
 def _plain(v):

@@ -104,7 +104,7 @@ def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
 
         tolerances = dict(load_config().tolerances.table)
     ic = installation_config(installation)
-    box = installation_box(ic, ranges, base_d, SearchError)
+    box = installation_box(ic, ranges, base_d, SearchError, wb.fixed_values)
     return Problem(sc, limits, base_d, bounds, tolerances, box, box.inner(sc.seed, ic.samples),
                    ic)
 

@@ -44,9 +44,10 @@ def robust_static(designs, env: Envelope, limits: SpecLimits, box,
             if k in box.ranges or k in box.fixed:
                 at[k] = float(c[k])
         p_t = at["tank_pressure_mpa"].to_numpy(float)
-        one = static_check(at, env, shifted_limits(limits, float(p_t[0])) if
-                           np.all(p_t == p_t[0]) else limits, with_text)
-        d = p_t - limits.reference.tank_pressure_mpa
+        same = bool(np.all(p_t == p_t[0]))
+        one = static_check(at, env, shifted_limits(limits, float(p_t[0])) if same else limits,
+                           with_text)
+        d = p_t - limits.reference.tank_pressure_mpa if same else np.zeros(len(p_t))
         for col in _SHIFTED:
             one[col] = one[col].to_numpy(float) - d
         if with_text and len(corners) > 1:
