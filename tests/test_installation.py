@@ -243,3 +243,30 @@ def test_the_rig_runs_at_the_spec_conditions_when_asked(tmp_path):
 
     ds, labels = _designs(out)
     assert labels[2] == "small" and ds[2].fluid_temp_c == 80.0
+
+
+def test_one_verdict_vocabulary_in_the_search_table_and_compare(wb):
+    """The search's table and `compare` give the same PASS / FAIL on the same designs (the
+    baselines), and the message says "meets spec" only when every requirement passes."""
+    from studies.analyses.envelope import compare
+    from studies.spec.verdict import requirement_verdicts
+
+    env = {"flow_lpm": (4.0, 10.0), "fluid_temp_c": (40.0,), "ripple_freq_hz": (600.0,)}
+    sc = SearchConfig(**env, sweep_points=3, robustness_samples=0, top_k=1)
+    options = {"t_end_s": 0.02, "free_run_s": 0.02}
+    try:
+        r = optimize(wb, sc=sc, base="nominal", vary="orifice_diameter_mm",
+                     installation={"adversarial_points": 2, "refine_rounds": 0},
+                     write=False, **options)
+    except SearchInfeasible as exc:
+        r = exc.result
+    table = r.to_frame().set_index("design")["verdict"]
+    c = compare([Design(), Design(orifice_diameter_mm=2.5)], envelope=env,
+                labels=["nominal_1.8mm", "baseline_2.5mm"], write=False, **options)
+    assert c.table.set_index("design")["verdict"].to_dict() == \
+        table[["nominal_1.8mm", "baseline_2.5mm"]].to_dict()
+    for f in r.baselines.values():
+        v = requirement_verdicts(f)
+        assert (v["verdict"] == "PASS") == all(x != "FAIL" for x in v.values())
+    if r.verified is not None:
+        assert ("meets spec" in r.message) == bool(r.verified["passed"])

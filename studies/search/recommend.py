@@ -77,8 +77,9 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
              f"objective {objective} {v['objective_db']:.1f} dB (run from rest), ")
     lim = problem.limits
     quiet = ("" if not np.isfinite(lim.noise_limit_db) or v["worst_oaspl_db"]
-             <= lim.noise_limit_db else f" (NOT quiet by the spec's "
-             f"{lim.noise_limit_db:.1f} dB)")
+             <= lim.noise_limit_db else f" > the spec's {lim.noise_limit_db:.1f} dB")
+    verdict = ("meets spec: every requirement PASS" if v.get("passed") else
+               "FAIL: quiet; every other requirement PASS")
     robust = v.get("installation")
     unsearched = ("" if robust else "; its worst case over the installation was NOT searched "
                   "(none of the candidates searched there passed)")
@@ -90,9 +91,9 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
            + (" (NOT robust: no verified candidate is free of hard excitation over the "
               "installation)" if robust.get("hard_excited") else "")
            if robust and robust.get("worst_db") is not None else unsearched)
-    msg = (f"recommended trial {best['trial']}: {level}verified worst-case OASPL proxy "
-           f"{v['worst_oaspl_db']:.1f} dB at the nominal installation (both attractors)"
-           f"{quiet}, in spec: p_in "
+    msg = (f"recommended trial {best['trial']} ({verdict}): "
+           f"{level}verified worst-case OASPL proxy {v['worst_oaspl_db']:.1f} dB at the "
+           f"nominal installation (both attractors){quiet}; p_in "
            f"{v['p_in_min_mpa']:.2f}-{v['p_in_max_mpa']:.2f} MPa over the envelope, stroke "
            f"reserve {v['stroke_reserve_rated']:.2f} at rated flow, cracking "
            f"{v['cracking_pressure_mpa']:.2f} MPa"

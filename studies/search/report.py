@@ -153,7 +153,7 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
                      (c["verified"].get("installation") or {}).get("worst_db"),
                  "hard-excited over installation":
                      (c["verified"].get("installation") or {}).get("hard_excited"),
-                 "feasible": c["verified"]["feasible"],
+                 "verdict": _fig_cells(c["verified"])["verdict"],
                  "fails": "; ".join(c["verified"]["failures"][:2]),
                  **({"predicted yield": c["verified"].get("predicted_yield")}
                     if sc.min_yield > 0 else {})} for c in result.candidates]
@@ -174,13 +174,16 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
 
 
 def _fig_cells(f: dict) -> dict:
-    return {"worst OASPL dB": f["worst_oaspl_db"], "objective dB": f["objective_db"],
+    from studies.spec.verdict import requirement_verdicts
+
+    return {"verdict": requirement_verdicts(f)["verdict"],
+            "worst OASPL dB": f["worst_oaspl_db"], "objective dB": f["objective_db"],
             "self-excited points": f["self_excited_points"],
             "hard-excited points": f.get("hard_excited_points"),
             "p_in MPa": f"{f['p_in_min_mpa']:.2f}-{f['p_in_max_mpa']:.2f}",
             "stroke reserve": f["stroke_reserve_rated"],
             "overshoot %": f.get("overshoot_pct"), "settling ms": f.get("settling_ms"),
-            "in spec": f["in_spec"], "feasible": f["feasible"]}
+            **{k: v for k, v in requirement_verdicts(f).items() if k != "verdict"}}
 
 
 def _history(trials: pd.DataFrame, sc, path: Path) -> None:

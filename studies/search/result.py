@@ -13,11 +13,11 @@ from rom.errors import WorkbenchError
 
 # The operating point: set by the envelope, not part of a recommended geometry.
 OPERATING = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
-TABLE_COLUMNS = ["design", "worst_installation_db", "worst_oaspl_db", "objective_db",
+TABLE_COLUMNS = ["design", "verdict", "worst_installation_db", "worst_oaspl_db", "objective_db",
                  "self_excited_points", "hard_excited_points", "min_valve_margin",
                  "p_in_min_mpa", "p_in_max_mpa",
                  "stroke_reserve_rated", "cracking_pressure_mpa", "overshoot_pct",
-                 "settling_ms", "in_spec", "feasible"]
+                 "settling_ms", "in_spec", "feasible"]  # verdict: PASS only when all pass
 
 
 class SearchInfeasible(WorkbenchError, RuntimeError):
@@ -80,6 +80,10 @@ class SearchResult:
                          **self.compromise["verified"]})
         rows += [{"design": f"candidate (trial {c['trial']})", **c["verified"]}
                  for c in self.candidates]
+        from studies.spec.verdict import requirement_verdicts
+
+        for r in rows:
+            r["verdict"] = requirement_verdicts(r)["verdict"]
         df = pd.DataFrame(rows).reindex(columns=TABLE_COLUMNS)
         df.attrs["units"] = {"worst_oaspl_db": "dB(A) proxy",
                              "worst_installation_db": "dB(A) proxy", "objective_db": "dB(A) proxy",

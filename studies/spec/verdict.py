@@ -111,3 +111,25 @@ def apply_noise_limit(figures: list[dict] | dict, limit_db: float) -> None:
             f["failures"].append(f"worst OASPL proxy {f['worst_oaspl_db']:.1f} dB at "
                                  f"{f['worst_point']} > {limit_db:.1f} dB")
         f["passed"] = bool(f["feasible"] and f["quiet"])
+
+
+# The requirements of a verdict and the words their failure sentences begin with.
+REQUIREMENT_WORDS = (("regulation", ("p_in", "no equilibrium")),
+                     ("stroke reserve", ("on its stroke limit", "stroke reserve")),
+                     ("cracking pressure", ("cracking",)), ("opening transient", ("opening",)),
+                     ("no hard excitation", ("hard-excited",)),
+                     ("linear stability", ("margin",)), ("simulations", ("the physics",)),
+                     ("quiet", ("worst OASPL",)))
+
+
+def requirement_verdicts(f: dict) -> dict[str, str]:
+    """One vocabulary for every report: PASS or FAIL per requirement of one design's
+    verdict figures (read from its failure sentences; 'n/a' for a noise limit not
+    resolved), and `verdict`: PASS ("meets spec") only when every requirement, the noise
+    included, passes."""
+    out = {name: "FAIL" if any(s.startswith(words) for s in f.get("failures", [])) else
+           "PASS" for name, words in REQUIREMENT_WORDS}
+    if f.get("quiet") is None:
+        out["quiet"] = "n/a"
+    out["verdict"] = "PASS" if f.get("passed") else "FAIL"
+    return out
