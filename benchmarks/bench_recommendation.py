@@ -9,10 +9,9 @@ reference integrator (scipy LSODA), on a recommended design file (default: the n
    points in the envelope: its worst noise at least 20 dB under the nominal's worst over the
    same samples, and never hard-excited. Two installation schemes:
    - "near": inlet volume x0.75-1.25 of the design's, bulk modulus x0.85-1.15, tank pressure
-     0.3-0.7 MPa, ripple 0.5-5 % (what the search's robustness run draws, bulk modulus
-     narrower);
+     0.3-0.7 MPa, ripple 0.5-5 % (close to the design's own installation);
    - "space": the default space's full ranges (inlet volume 4-15 cm3, bulk modulus
-     800-1600 MPa, ...): a harder test than any installation the design was searched for.
+     800-1600 MPa, ...): the default [installation] the robust search holds its answer over.
 
     python benchmarks/bench_recommendation.py [DESIGN.toml] [--n 40] [--seed 3]
 """
