@@ -190,6 +190,10 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
             raise MeasurementError(f"{where(i)}: self_excited={frame['self_excited'].iloc[i]!r}"
                                    " must be 0 or 1 (or empty: not observed)")
     _check_values(values, where)
+    from studies.plausibility import plausibility_warnings
+
+    for msg in plausibility_warnings(values, designs, where):
+        log.warning(msg)
     sigmas, given = {}, []
     for o in outputs:
         if o == "self_excited":
@@ -277,9 +281,11 @@ def _checked_columns(frame: pd.DataFrame, source: str) -> pd.DataFrame:
     keep = [c for c in cols if not c.startswith("_")]
     unknown = [c for c in keep if c not in VALID_COLUMNS]
     if unknown:
+        from studies.plausibility import unit_hint
+
         c = unknown[0]
         close = closest_name(c, VALID_COLUMNS)
-        hint = f"; did you mean {close!r}?" if close else ""
+        hint = unit_hint(c) or (f"; did you mean {close!r}?" if close else "")
         why = (" (self_excited has no sigma)" if c == "self_excited_sigma" else "")
         raise MeasurementError(
             f"{source}: unknown column {c!r}{why}{hint} Valid: design fields and operating "

@@ -270,3 +270,26 @@ def test_one_verdict_vocabulary_in_the_search_table_and_compare(wb):
         assert (v["verdict"] == "PASS") == all(x != "FAIL" for x in v.values())
     if r.verified is not None:
         assert ("meets spec" in r.message) == bool(r.verified["passed"])
+
+
+def test_an_implausible_measurement_is_read_with_a_warning_naming_the_unit_slip():
+    import pandas as pd
+
+    from studies.measurements import MeasurementError, measurements_from_frame
+    from studies.plausibility import MeasurementWarning
+
+    f = pd.DataFrame({"flow_lpm": [3.0, 7.0], "fluid_temp_c": [40.0, 40.0],
+                      "p_in_mpa": [1.8, 18.53], "spl_db": [70.0, 400.0]})
+    with pytest.warns(MeasurementWarning) as record:
+        m = measurements_from_frame(f, source="bench.csv")
+    text = " | ".join(str(w.message) for w in record)
+    assert "p_in_mpa = 18.53" in text and "is this bar? (1.853 MPa)" in text
+    assert "spl_db = 400" in text and m.n == 2
+    with pytest.raises(MeasurementError, match=r"'pressure_bar'; a pressure in bar\? the "
+                                               r"file's column is 'p_in_mpa'"):
+        measurements_from_frame(pd.DataFrame({"flow_lpm": [3.0], "pressure_bar": [18.5]}))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MeasurementWarning)  # a plausible file: no warning
+        measurements_from_frame(f.iloc[[0]].assign(spl_db=70.0))
