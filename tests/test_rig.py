@@ -112,3 +112,28 @@ def test_rig_settings_are_checked():
                            "rig.command_flow_lpm=[0.0, 12.0, 13.0]"])
     rc = load_config().rig
     assert rc.flow_lpm([-8, 0, 4]).tolist() == [12.0, 0.0, 6.0]
+
+
+def test_a_rig_measurement_file_calibrates_as_written(tmp_path, monkeypatch):
+    """The rig keeps the valves' model coefficients out of measurements.csv (a bench does
+    not know them) and writes them beside it: the file then reads as a calibration input
+    whose coefficient is free, and its notes name the designs."""
+    import tomllib
+
+    from studies.calibration.priors import check_data
+    from studies.rig.bench import rig_staircase
+
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
+    valve = NOMINAL_40.replace(jet_force_coeff=0.6)
+    r = rig_staircase([valve], [0.0, 5.0, 9.0], dwell_s=0.2, name="truth")
+    m = read_measurements(r.folder / "measurements.csv")
+    assert "jet_force_coeff" not in m.conditions and m.n == 2
+    label = "fluid_temp_c=40, jet_force_coeff=0.6"
+    assert set(pd.read_csv(r.folder / "measurements.csv")["note"]) == {label}
+    truth = tomllib.loads((r.folder / "coefficients.toml").read_text())
+    assert truth == {label: {"jet_force_coeff": 0.6}}
+    from studies.calibration.priors import prior_from_text
+
+    table = {"jet_force_coeff": prior_from_text("jet_force_coeff", "uniform(0.3, 0.9)")}
+    keep, _ = check_data(m, table, {"jet_force_coeff"})
+    assert "jet_force_coeff" in keep

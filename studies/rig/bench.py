@@ -57,24 +57,50 @@ def _folder(kind: str, name: str | None, write: bool) -> Path | None:
     return output_folder("rig", name or timestamped(kind), "rig run name") if write else None
 
 
-def as_measurements(steps: pd.DataFrame, designs: list[Design]) -> pd.DataFrame:
+def as_measurements(steps: pd.DataFrame, designs: list[Design],
+                    labels: list[str] | None = None) -> pd.DataFrame:
     """A staircase's steps in the measurement-file format (docs/measurements.md): the
-    design fields that differ from nominal, the operating point, the figures a rig measures
-    (spl_db: the OASPL proxy, no microphone offset). Steps at zero flow (a closed valve, 0
-    mA) are not operating points and are left out."""
+    design fields that differ from nominal (not the model's coefficients: a bench does not
+    know them, and a file that gives them cannot calibrate them; coefficients() keeps them
+    apart), the operating point, the figures a rig measures (spl_db: the OASPL proxy, no
+    microphone offset), the design's label as the note. Steps at zero flow (a closed valve,
+    0 mA) are not operating points and are left out."""
+    from rom.design import ROLE_OF
     from rom.physics.bands import BAND_COLUMNS
 
     rows = []
     for _, s in steps[steps["flow_lpm"] > 0].iterrows():
-        d = designs[int(s["design"])]
-        rows.append({"point_id": f"d{int(s['design'])}-step{int(s['step'])}",
-                     **{k: v for k, v in d.changes().items() if k not in ("flow_lpm",)},
+        i = int(s["design"])
+        d = designs[i]
+        rows.append({"point_id": f"d{i}-step{int(s['step'])}",
+                     "note": labels[i] if labels else "",
+                     **{k: v for k, v in d.changes().items()
+                        if k not in ("flow_lpm",) and ROLE_OF.get(k) != "coefficient"},
                      "flow_lpm": s["flow_lpm"], "fluid_temp_c": d.fluid_temp_c,
                      "p_in_mpa": s["p_in_mpa"],
                      "tone_freq_hz": s["tone_freq_hz"] if s["self_excited"] else np.nan,
                      "self_excited": int(bool(s["self_excited"])), "spl_db": s["oaspl_proxy_db"],
                      **{c: s[c] for c in BAND_COLUMNS}})
     return pd.DataFrame(rows)
+
+
+def coefficients(designs: list[Design], labels: list[str]) -> str:
+    """The model coefficients the rig's valves had where they differ from nominal (what a
+    calibration of measurements.csv should find), as TOML: a table per design label; ''
+    when every valve has the nominal ones."""
+    import json
+
+    from rom.design import ROLE_OF
+
+    out = []
+    for d, label in zip(designs, labels):
+        c = {k: v for k, v in d.changes().items() if ROLE_OF.get(k) == "coefficient"}
+        if c:
+            out += [f"[{json.dumps(label)}]", *(f"{k} = {v!r}" for k, v in c.items()), ""]
+    if not out:
+        return ""
+    return ("# The rig's model coefficients (not in measurements.csv: a bench does not know "
+            "them;\n# `poppet calibrate measurements.csv` estimates them)\n" + "\n".join(out))
 
 
 def _report(folder, title: str, lines: list[str]) -> None:
@@ -99,7 +125,10 @@ def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None
     if folder is not None:
         r.steps.assign(label=[labels[i] for i in r.steps["design"]]).to_csv(
             folder / "steps.csv", index=False)
-        write_measurements(as_measurements(r.steps, ds), folder / "measurements.csv")
+        write_measurements(as_measurements(r.steps, ds, labels), folder / "measurements.csv")
+        truth = coefficients(ds, labels)
+        if truth:
+            (folder / "coefficients.toml").write_text(truth)
         r.run.traces.to_parquet(folder / "traces.parquet", index=False)
         plots.staircase(r.steps, labels, folder / "plots" / "pq_staircase.png", m)
         show = r.steps[["design", "flow_lpm", "p_in_mpa", "oaspl_proxy_db", "band_200_800_db",
@@ -109,7 +138,9 @@ def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None
             f"each, ripple {'on' if ripple else 'off'}, one continuous run per design; "
             "figures over each step's settled second half.", "",
             "![p-Q](plots/pq_staircase.png)", "", markdown_table(show), "",
-            "Files: steps.csv, measurements.csv (the measurement format), traces.parquet."])
+            "Files: steps.csv, measurements.csv (the measurement format: it calibrates as "
+            "written), coefficients.toml (the valves' model coefficients where not nominal), "
+            "traces.parquet."])
     return RigResult("staircase", r.steps, folder, {"run": r.run, "measured": m})
 
 
