@@ -243,6 +243,11 @@ def test_the_rig_runs_at_the_spec_conditions_when_asked(tmp_path):
 
     ds, labels = _designs(out)
     assert labels[2] == "small" and ds[2].fluid_temp_c == 80.0
+    from studies.rig.cli import key_columns
+
+    table = pd.DataFrame([{**Design().to_dict(), "label": "nominal", "overshoot_pct": 164.7,
+                           "toct_500hz_db": 50.0}])
+    assert list(key_columns(table).columns) == ["label", "flow_lpm", "overshoot_pct"]
 
 
 def test_one_verdict_vocabulary_in_the_search_table_and_compare(wb):

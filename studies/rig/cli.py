@@ -58,10 +58,22 @@ def _run(args) -> int:
         b = cfg.spec.rated_flow_lpm if args.flow_a is None and args.flow_b is None else \
             args.flow_b
         r = bench.rig_step(designs, a, b, rc, ripple=bool(ripple), name=args.name)
-    show = r.figures.drop(columns=[c for c in r.figures.columns if c.startswith("toct_")])
-    print(text_table(show, ".4g"))
+    print(text_table(key_columns(r.figures), ".4g"))
     print(f"  report: {r.folder / 'report.md'}")
     return 0
+
+
+def key_columns(figures):
+    """What the console shows of a rig table: the label first, the figures without the
+    designs' own fields (they are in the report and the CSV) and the 1/3-octave bands."""
+    from rom.design import DESIGN_COLUMNS
+
+    drop = [c for c in figures.columns if c.startswith("toct_")
+            or c in DESIGN_COLUMNS and c != "flow_lpm"]
+    show = figures.drop(columns=drop)
+    if "label" in show.columns:
+        show = show[["label", *[c for c in show.columns if c != "label"]]]
+    return show
 
 
 def _at_temperature(designs, temp_c: float) -> list:
