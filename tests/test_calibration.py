@@ -36,8 +36,10 @@ def synthetic(points, truth, seed, outputs=("p_in_mpa",), offset=0.0, sigma=None
     frame = pts.copy()
     frame["point_id"] = [f"d{d:g}-q{q:g}" for d, q in points]
     n = len(pts)
-    if "p_in_mpa" in outputs:
-        frame["p_in_mpa"] = out["p_in_mpa"] + rng.normal(0, sigma["p_in_mpa"], n)
+    if "p_in_mpa" in outputs:  # a bench's gauge: the time-mean wherever the valve runs
+        p_in = out["p_in_mean_mpa"] if any(o != "p_in_mpa" for o in outputs) else \
+            out["p_in_mpa"]
+        frame["p_in_mpa"] = p_in + rng.normal(0, sigma["p_in_mpa"], n)
     if "spl_db" in outputs:
         frame["spl_db"] = out["oaspl_proxy_db"] + offset + rng.normal(0, sigma["spl_db"], n)
     if "self_excited" in outputs:
@@ -218,3 +220,23 @@ def test_coverage_of_the_90_intervals_over_20_seeds(full, kind):
     print(f"\n{kind}: the 90 % intervals hold the truth in {coverage:.1%} of {len(hits)} "
           "(parameter, seed) pairs")
     assert 0.75 <= coverage <= 1.0, (coverage, len(hits))
+
+
+def test_p_in_means_the_time_mean_where_the_physics_runs():
+    """One meaning per measured name: with a dynamic output measured, the model's p_in is
+    the time-mean of the same runs as the tone and the SPL (a chattering 2.5 mm valve's
+    differs from its equilibrium); with p_in alone, its equilibrium."""
+    from studies.calibration.physics import run_physics
+    from studies.measurements import measurements_from_frame
+
+    frame = pd.DataFrame({"orifice_diameter_mm": [1.8, 2.5], "flow_lpm": [7.0, 3.0],
+                          "fluid_temp_c": [40.0, 40.0], "p_in_mpa": [1.9, 1.9],
+                          "spl_db": [60.0, 90.0]})
+    m = measurements_from_frame(frame)
+    dyn = run_physics(m, ("jet_force_coeff",), np.array([[0.5]]), ("p_in_mpa", "spl_db"))
+    stat = run_physics(m, ("jet_force_coeff",), np.array([[0.5]]), ("p_in_mpa",))
+    rows = evaluate(m.designs, hard_excitation=False)
+    np.testing.assert_allclose(dyn.values["p_in_mpa"][0], rows["p_in_mean_mpa"], rtol=1e-9)
+    np.testing.assert_allclose(stat.values["p_in_mpa"][0], rows["p_in_mpa"], rtol=1e-9)
+    assert rows["self_excited"].iloc[1]
+    assert abs(rows["p_in_mean_mpa"].iloc[1] - rows["p_in_mpa"].iloc[1]) > 0.02

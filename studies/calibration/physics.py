@@ -84,7 +84,11 @@ def run_physics(meas: Measurements, names, theta: np.ndarray, outputs,
     seconds = time.perf_counter() - t0
     k, n = len(theta), meas.n
     ok = (out["status"] == "ok").to_numpy().reshape(k, n)
-    values = {o: out[MODEL_COLUMN[o]].to_numpy(dtype=float).reshape(k, n)
+    # p_in_mpa is the time-mean of the measured window (docs/measurements.md): the model's
+    # time-mean where it runs the physics, its equilibrium where only p_in is measured (a
+    # still valve's time-mean, to the ripple's rounding)
+    column = {**MODEL_COLUMN, "p_in_mpa": "p_in_mean_mpa" if simulate else "p_in_mpa"}
+    values = {o: out[column[o]].to_numpy(dtype=float).reshape(k, n)
               for o in outputs if o != "self_excited"}
     se = (out["self_excited"].to_numpy(dtype=object) == True).reshape(k, n)  # noqa: E712
     if not ok.all():
