@@ -1,6 +1,6 @@
 """Manufacturing tolerances: the [tolerances] section (per parameter an absolute or relative
 half-width and a distribution) and the perturbed copies of a design they give; the tolerance
-analysis and the search's robustness run both draw them."""
+analysis and the search's random installation runs both draw them."""
 
 from __future__ import annotations
 

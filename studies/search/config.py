@@ -98,9 +98,12 @@ class SearchConfig(Section):
                           "reaches this (0 = off)", "-", ge=0, le=1)
     yield_samples: int = _f(200, "Monte Carlo samples per candidate for min_yield", "count",
                             ge=10, le=100_000)
-    robustness_samples: int = _f(64, "physics runs per verified candidate at random "
-                                 "installation conditions, tolerances and operating points "
-                                 "(0 = off)", "count", ge=0, le=100_000)
+    robustness_samples: int = _f(64, "random installations of [installation] with a "
+                                 "tolerance draw and a random operating point, run with the "
+                                 "physics for each design whose worst case over the "
+                                 "installation is searched (the same draws for every "
+                                 "design; 0 = the adversarial search alone)", "count", ge=0,
+                                 le=100_000)
     append_verified: bool = _f(True, "add the verified points to the training dataset "
                                "(--no-append)", "bool")
 

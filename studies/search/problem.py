@@ -36,7 +36,7 @@ class Problem:
     limits: SpecLimits
     base: Design
     bounds: dict  # searched parameter -> (lo, hi), the trained ranges
-    tolerances: dict  # the [tolerances] table: the robustness run's and the yield's
+    tolerances: dict  # the [tolerances] table: the random installation runs' and yield's
     box: InstallationBox = field(default_factory=InstallationBox)  # the installation
     inner: pd.DataFrame = field(default_factory=lambda: pd.DataFrame([{}]))  # its risk set
     installation_settings: InstallationConfig = field(default_factory=InstallationConfig)
