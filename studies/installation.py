@@ -201,29 +201,16 @@ class InstallationBox:
                     if k in STATIC_VARIABLES else float(getattr(base, k))
         return frame[list(INSTALLATION_VARIABLES)]
 
-    def clip(self, frame: pd.DataFrame) -> pd.DataFrame:
-        """The frame with every ranged variable clipped into the box."""
-        out = frame.copy()
-        for k, (lo, hi) in self.ranges.items():
-            out[k] = np.clip(out[k].to_numpy(float), lo, hi)
-        return out
-
-    def span(self, name: str) -> float:
-        lo, hi = self.ranges[name]
-        return hi - lo
-
     def _with_fixed(self, frame: pd.DataFrame) -> pd.DataFrame:
         for k, v in self.fixed.items():
             frame[k] = float(v)
         return frame.reset_index(drop=True)
 
     def describe(self) -> str:
-        parts = [f"{k.rsplit('_', 1)[0].replace('_', ' ')} {lo:g}-{hi:g} "
-                 f"{FIELD_BY_NAME[k].unit}" for k, (lo, hi) in self.ranges.items()]
-        if not parts:
-            return "one fixed installation: " + ", ".join(
-                f"{k.rsplit('_', 1)[0].replace('_', ' ')} {v:g} {FIELD_BY_NAME[k].unit}"
-                for k, v in self.fixed.items())
+        if not self.ranges:
+            return "one fixed installation: " + point_text(self.fixed, "g")
+        parts = [f"{_label(k)} {lo:g}-{hi:g} {FIELD_BY_NAME[k].unit}"
+                 for k, (lo, hi) in self.ranges.items()]
         return ", ".join(parts) + (f" ({self.risk.text})" if self.risk.kind != "worst" else "")
 
     def to_dict(self) -> dict:
@@ -268,6 +255,16 @@ def installation_box(ic: InstallationConfig, trained: dict[str, tuple[float, flo
     return InstallationBox(ranges, modes, fixed, parse_risk(ic.risk))
 
 
+def _label(name: str) -> str:
+    """'inlet_volume_cm3' -> 'inlet volume' (the unit goes after the value)."""
+    return name.rsplit("_", 1)[0].replace("_", " ")
+
+
+def point_text(values: dict, fmt: str = ".4g") -> str:
+    """'inlet volume 15 cm3, flow 2 L/min, ...': a point of the installation and envelope."""
+    return ", ".join(f"{_label(k)} {v:{fmt}} {FIELD_BY_NAME[k].unit}" for k, v in values.items())
+
+
 def role_error(name: str) -> str:
     """Why `name` cannot be a searched parameter ('' when it can)."""
     role = ROLE_OF.get(name, "design")
@@ -277,10 +274,9 @@ def role_error(name: str) -> str:
                              f"'installation.{name}=[lo, hi]'); the answer must hold over it",
              "operating": "it is the envelope's ([search] flow_lpm / fluid_temp_c)",
              "coefficient": "it is the model's, fitted by `poppet calibrate`"}[role]
-    return f"{name} is an {role} variable, not the valve maker's choice: {where}" \
-        if role[0] in "aeiou" else f"{name} is a {role} variable, not the valve maker's " \
-        f"choice: {where}"
+    article = "an" if role[0] in "aeiou" else "a"
+    return f"{name} is {article} {role} variable, not the valve maker's choice: {where}"
 
 
 __all__ = ["INSTALLATION_VARIABLES", "InstallationBox", "InstallationConfig", "Risk",
-           "installation_box", "parse_risk", "role_error"]
+           "installation_box", "parse_risk", "point_text", "role_error"]

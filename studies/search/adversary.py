@@ -66,24 +66,26 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
     dims = {**box.ranges, **ops}
     frame = design_rows(designs)
     samples = _random_samples(problem, random_samples, seed)
+    # the same candidate points for every design: each installation corner at every
+    # (flow, temperature) point of the envelope, and a Latin-hypercube cloud of the box
+    corners = box.corners()
+    steady = problem.sc.envelope.steady_points()
+    grid = corners.loc[corners.index.repeat(len(steady))].reset_index(drop=True)
+    grid[list(steady.columns)] = np.tile(steady.to_numpy(), (len(corners), 1))
+    corner_of = np.repeat(np.arange(len(corners)), len(steady))
+    cloud = box.sample(CLOUD, seed + 17)
+    rng = np.random.default_rng(seed)
+    for k, (lo, hi) in ops.items():
+        cloud[k] = rng.uniform(lo, hi, CLOUD)
     out = []
     for i in range(len(frame)):
         d = frame.iloc[i].to_dict()
         ran = []  # physics rows
-        corners = box.corners()
-        steady = problem.sc.envelope.steady_points()
-        grid = corners.loc[corners.index.repeat(len(steady))].reset_index(drop=True)
-        grid[list(steady.columns)] = np.tile(steady.to_numpy(), (len(corners), 1))
-        pred = _predicted(wb, _with(d, grid))
-        grid["pred"] = pred
-        first = grid.assign(c=np.repeat(np.arange(len(corners)), len(steady))).sort_values(
+        pred = _predicted(wb, _with(d, pd.concat([grid, cloud], ignore_index=True)))
+        first = grid.assign(pred=pred[:len(grid)], c=corner_of).sort_values(
             "pred", ascending=False).groupby("c").head(OPS_PER_CORNER)
-        cloud = box.sample(CLOUD, seed + 17)
-        rng = np.random.default_rng(seed)  # the same cloud for every design
-        for k, (lo, hi) in ops.items():
-            cloud[k] = rng.uniform(lo, hi, CLOUD)
-        cloud["pred"] = _predicted(wb, _with(d, cloud))
-        ranked = cloud.sort_values("pred", ascending=False).head(ic.adversarial_points)
+        ranked = cloud.assign(pred=pred[len(grid):]).sort_values(
+            "pred", ascending=False).head(ic.adversarial_points)
         start = pd.concat([first.drop(columns="c"), ranked], ignore_index=True).drop(
             columns="pred")
         ran.append(_physics(_with(d, start), scheduler, **evaluate_options))

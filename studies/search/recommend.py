@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from rom.design import Design
+from studies.installation import point_text
 from studies.search.objective import parse_objective
 from studies.search.problem import Problem
 from studies.search.result import OPERATING
@@ -18,13 +19,6 @@ REQUIREMENTS = (("p_in", "regulation"), ("stroke", "stroke reserve"),
                 ("cracking", "cracking pressure"), ("opening", "opening transient"),
                 ("hard-excited", "hard excitation"), ("margin", "linear stability"),
                 ("physics failed", "failed simulations"))
-
-
-def _where(at: dict) -> str:
-    from rom.design import FIELD_BY_NAME
-
-    return ", ".join(f"{k.rsplit('_', 1)[0].replace('_', ' ')} {v:.4g} "
-                     f"{FIELD_BY_NAME[k].unit}" for k, v in at.items())
 
 
 def binding_requirement(failures: list[list[str]]) -> str:
@@ -84,7 +78,7 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
     unsearched = ("" if robust else "; its worst case over the installation was NOT searched "
                   "(none of the candidates searched there passed)")
     rob = (f"; over the installation ({problem.box.describe()}) worst "
-           f"{robust['worst_db']:.1f} dB at {_where(robust['worst_at'])} ({robust['runs']} "
+           f"{robust['worst_db']:.1f} dB at {point_text(robust['worst_at'])} ({robust['runs']} "
            f"physics runs: corners, the surrogate's worst points, local refinement and "
            f"{robust['random_runs']} random installations with tolerances), hard-excited "
            f"{robust['hard_excited']} times"

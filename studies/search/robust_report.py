@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 
 from rom.console import markdown_table
 from rom.design import FIELD_BY_NAME
+from studies.installation import point_text
 
 
 def _designs(result) -> list[tuple[str, dict]]:
@@ -22,11 +23,6 @@ def _designs(result) -> list[tuple[str, dict]]:
         out.append((f"best compromise (trial {result.compromise['trial']})",
                     result.compromise["verified"]))
     return [(n, f) for n, f in out if f.get("installation")]
-
-
-def _where(at: dict) -> str:
-    return ", ".join(f"{k.rsplit('_', 1)[0].replace('_', ' ')} {v:.4g} "
-                     f"{FIELD_BY_NAME[k].unit}" for k, v in at.items())
 
 
 def installation_section(result, problem, plots: Path) -> list[str]:
@@ -47,7 +43,7 @@ def installation_section(result, problem, plots: Path) -> list[str]:
     if not designs:
         return lines + ["(no design was verified over the installation)", ""]
     rows = [{"design": n, "worst over the installation dB": f["installation"]["worst_db"],
-             "where": _where(f["installation"]["worst_at"]),
+             "where": point_text(f["installation"]["worst_at"]),
              "worst of the random samples dB": f["installation"]["random_worst_db"],
              "at the nominal installation dB": f.get("worst_oaspl_db"),
              "hard-excited runs": f["installation"]["hard_excited"],

@@ -27,6 +27,8 @@ from studies.spec import SpecConfig, resolve
 from studies.spec.verdict import apply_noise_limit
 
 log = logging.getLogger(__name__)
+
+
 def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -> pd.DataFrame:
     """Greedy: the best trials, each at least min_distance (unit cube, inf-norm) from those
     already taken."""
