@@ -1,6 +1,7 @@
 """Manufacturing tolerances: the [tolerances] section (per parameter an absolute or relative
-half-width and a distribution) and the perturbed copies of a design they give; the tolerance
-analysis and the search's random installation runs both draw them."""
+half-width, a distribution and the drawing's resolution, studies.drawing) and the perturbed
+copies of a design they give; the tolerance analysis, the search's random installation runs
+and the drawing's function yield draw them."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, with_suggestions
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, ROLE_OF, Design, with_suggestions
 from rom.errors import ConfigError
 
 DISTRIBUTIONS = ("uniform", "normal")
@@ -25,6 +26,33 @@ DEFAULT_TOLERANCES = {
     "cone_half_angle_deg": {"abs": 0.25, "dist": "uniform"},
     "spool_mass_g": {"rel": 0.02, "dist": "normal"},
     "max_stroke_mm": {"abs": 0.02, "dist": "uniform"}}
+
+# The finest step a drawing gives each design field (a machinist's or a spring maker's
+# resolution); [tolerances] <field>.resolution replaces it.
+DEFAULT_RESOLUTION = {
+    "orifice_diameter_mm": 0.01, "seat_diameter_mm": 0.01, "cone_half_angle_deg": 0.5,
+    "spool_diameter_mm": 0.01, "spool_mass_g": 0.1, "spring_rate_n_per_mm": 0.1,
+    "spring_preload_mm": 0.01, "max_stroke_mm": 0.01, "radial_clearance_um": 0.1,
+    "guide_length_mm": 0.1, "damping_length_mm": 0.1, "orifice_count": 1.0,
+    "spool_top_volume_cm3": 0.1, "return_volume_cm3": 0.1}
+
+
+def resolutions(raw: dict | None = None) -> dict[str, float]:
+    """The resolution of every design field: the defaults with `raw` ({field: step}, from
+    [tolerances] <field>.resolution) over them; a step that is not positive, or a field that
+    is not a design field, is a ConfigError naming it."""
+    out = dict(DEFAULT_RESOLUTION)
+    for name, step in (raw or {}).items():
+        if ROLE_OF.get(name) != "design":
+            raise ConfigError(f"resolution of {name}: not a design field (its role is "
+                              f"{ROLE_OF.get(name, 'unknown')}); a drawing gives only the "
+                              "valve maker's fields")
+        if (isinstance(step, bool) or not isinstance(step, (int, float))
+                or not math.isfinite(step) or not step > 0):
+            raise ConfigError(f"resolution of {name} = {step!r} must be a positive finite "
+                              f"number in {FIELD_BY_NAME[name].unit}")
+        out[name] = float(step)
+    return out
 
 
 def parse_tolerances(tolerances, error=ConfigError) -> dict[str, dict]:
@@ -74,6 +102,7 @@ class ToleranceTable:
     parameter by parameter."""
 
     table: dict = field(default_factory=lambda: dict(DEFAULT_TOLERANCES))
+    resolution: dict = field(default_factory=dict)  # {field: drawing step}, studies.drawing
     section: ClassVar[str] = "tolerances"
     order: ClassVar[int] = 42
 
@@ -83,13 +112,24 @@ class ToleranceTable:
         parameter."""
         if raw is not None and not isinstance(raw, dict):
             raise ConfigError(f"[tolerances] must be a table of parameters, got {raw!r}")
-        return cls(parse_tolerances({**DEFAULT_TOLERANCES, **(raw or {})}))
+        entries, steps = {}, {}
+        for name, spec in (raw or {}).items():
+            if isinstance(spec, dict) and "resolution" in spec:
+                spec = dict(spec)
+                steps[name] = spec.pop("resolution")
+                if not spec:
+                    continue
+            entries[name] = spec
+        return cls(parse_tolerances({**DEFAULT_TOLERANCES, **entries}), resolutions(steps))
 
     def cross_check(self, cfg) -> None:
         pass
 
     def to_dict(self) -> dict:
-        return {k: dict(v) for k, v in self.table.items()}
+        out = {k: dict(v) for k, v in self.table.items()}
+        for k, step in self.resolution.items():
+            out.setdefault(k, {})["resolution"] = step
+        return out
 
     @classmethod
     def documented(cls) -> list:

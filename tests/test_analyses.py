@@ -221,12 +221,21 @@ def test_search_with_a_yield_floor_writes_a_design_file_and_flags_bounds(wb, tmp
                       min_yield=0.01, yield_samples=10, robustness_samples=0,
                       parameters=("radial_clearance_um", "guide_length_mm", "spool_mass_g"),
                       ranges={"spool_mass_g": (4.0, 7.0)})
-    r = optimize(wb, n_trials=5, sc=sc, spec=SpecConfig(p_hard_max=1.0, noise_limit_db=150.0),
+    r = optimize(wb, n_trials=5, sc=sc, spec=SpecConfig(p_hard_max=1.0, noise_limit_db=150.0,
+                                                        impacts_max=1000),
                  study="yield", **QUICK)
-    feasible = [c for c in r.candidates if c["verified"]["feasible"]]
-    assert all("predicted_yield" in c["verified"] for c in feasible)
-    assert r.verified["predicted_yield"] >= 0.01
-    loaded = Design.from_toml(tmp_path / "art" / "search" / "yield" / "recommended.toml")
+    # the recommendation is its drawing: every field at its resolution, verified, with the
+    # physics function yield of its tolerance draws
+    d = r.drawing
+    assert d["yield"]["samples"] == 10 and 0.01 <= r.verified["drawing_yield"] <= 1
+    assert r.verified["feasible"] and d["reached"]
+    assert r.recommended.radial_clearance_um == round(r.recommended.radial_clearance_um, 1)
+    assert r.recommended.guide_length_mm == round(r.recommended.guide_length_mm, 1)
+    frame = r.drawing_frame().set_index("field")
+    assert frame.loc["radial_clearance_um", "tolerance"] == "+-1 um"
+    folder = tmp_path / "art" / "search" / "yield"
+    assert (folder / "drawing.csv").exists() and "## Drawing" in (folder / "report.md").read_text()
+    loaded = Design.from_toml(folder / "recommended.toml")
     assert loaded == r.recommended
     lo, hi = r.bounds["guide_length_mm"]
     edge = r.recommended.replace(guide_length_mm=lo)

@@ -23,7 +23,9 @@ NEAR = {"parameters": ("guide_length_mm", "radial_clearance_um", "spool_mass_g")
         "ranges": {"guide_length_mm": (5.0, 8.0), "radial_clearance_um": (4.0, 6.0),
                    "spool_mass_g": (4.0, 7.0)},  # lighter: a smaller opening spike
         "prescreen": 60, "prescreen_scored": 20, "robustness_samples": 4}
-TEST_SPEC = SpecConfig(p_hard_max=1.0)
+# the quick runs' 10 ms windows count a few impacts, and a design next to the nominal may
+# count one more than it: the impacts limit is not what these tests are about
+TEST_SPEC = SpecConfig(p_hard_max=1.0, impacts_max=1000)
 
 
 def _sc(**kw) -> SearchConfig:
@@ -145,19 +147,19 @@ def test_no_append_keeps_the_dataset_as_it_was(wb):
 
 def test_study_for_another_problem_is_refused(wb):
     sc = _sc(top_k=1, enqueue=2)
-    optimize(wb, n_trials=2, sc=sc, study="other", write=False, **QUICK_SIM)
+    optimize(wb, n_trials=2, sc=sc, spec=TEST_SPEC, study="other", write=False, **QUICK_SIM)
     with pytest.raises(ValueError, match="exists for a different problem"):
-        optimize(wb, n_trials=2, sc=sc, study="other", constraints={"regulation_pct": 10.0},
-                 write=False, **QUICK_SIM)
+        optimize(wb, n_trials=2, sc=sc, spec=TEST_SPEC, study="other",
+                 constraints={"regulation_pct": 10.0}, write=False, **QUICK_SIM)
 
 
 def test_default_study_names_keep_problems_apart_and_resume_the_same_one(wb):
     sc = _sc(top_k=1, enqueue=2)
-    a = optimize(wb, n_trials=2, sc=sc, write=False, **QUICK_SIM)
-    b = optimize(wb, n_trials=2, sc=sc, constraints={"stroke_reserve_min": 0.2}, write=False,
-                 **QUICK_SIM)
+    a = optimize(wb, n_trials=2, sc=sc, spec=TEST_SPEC, write=False, **QUICK_SIM)
+    b = optimize(wb, n_trials=2, sc=sc, spec=TEST_SPEC, constraints={"stroke_reserve_min": 0.2},
+                 write=False, **QUICK_SIM)
     assert a.study != b.study and a.study.startswith(f"{wb.name}-{wb.version}-")
-    again = optimize(wb, n_trials=3, sc=sc, write=False, **QUICK_SIM)
+    again = optimize(wb, n_trials=3, sc=sc, spec=TEST_SPEC, write=False, **QUICK_SIM)
     assert again.study == a.study and again.n_trials == 3
 
 

@@ -23,15 +23,19 @@ from studies.analyses.common import (
     write_report,
 )
 from studies.common import design_rows, points_columns
-from studies.spec.verdict import verdicts
+from studies.spec.verdict import requirement_verdicts, verdicts
 
 POINT_COLUMNS = ["design", "flow_lpm", "fluid_temp_c", "ripple_freq_hz", "stability_margin",
                  "margin_mode", "freq_hz", "self_excited", "hard_excited", "oaspl_worst_db",
-                 "band_worst_db", "x_pp_mm", "p_in_mpa", "stroke_reserve", "status"]
+                 "band_worst_db", "x_pp_mm", "p_in_mpa", "p_in_mean_mpa", "p_in_pp_mpa",
+                 "released_p_in_mean_mpa", "released_p_in_pp_mpa", "impacts",
+                 "released_impacts", "stroke_reserve", "status"]
 VERDICT_COLUMNS = ["design", "verdict", "failures", "worst_oaspl_db", "worst_point",
                    "self_excited_points", "hard_excited_points", "on_stop_points",
                    "min_valve_margin", "p_in_min_mpa", "p_in_max_mpa", "p_in_rated_mpa",
-                   "stroke_reserve_rated", "cracking_pressure_mpa", "override_mpa",
+                   "p_in_mean_min_mpa", "p_in_mean_max_mpa", "pulsation_max_mpa",
+                   "impacts_max", "stroke_reserve_rated", "cracking_pressure_mpa",
+                   "override_mpa",
                    "overshoot_pct", "settling_ms", "failed_points", "points"]
 
 
@@ -41,8 +45,9 @@ def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], env,
                                                                   "candidate"}), env, limits)
     out = []
     for label, f in zip(labels, figures):
-        out.append({"design": label, "verdict": "PASS" if f["passed"] else "FAIL",
+        out.append({"design": label,
                     **{k: f.get(k) for k in VERDICT_COLUMNS[3:]},
+                    "verdict": requirement_verdicts(f)["verdict"],
                     "failures": "; ".join(f["failures"])})
     return pd.DataFrame(out).reindex(columns=VERDICT_COLUMNS), figures
 
@@ -145,7 +150,9 @@ def _criteria(env, limits) -> str:
             f"{env.describe()}. PASS = every point simulated and every requirement of "
             f"[spec] held ({req}). Self-excited points are counted"
             + (" and refused." if limits.spec.require_stable else
-               "; they fail only through the noise limit.")
+               "; they fail through the noise limit, and through regulation while running, "
+               "the inlet pulsation and the impacts (time-mean and peak-to-peak p_in of both "
+               "attractors).")
             + f" Relative limits are taken on {limits.reference_label}.")
 
 

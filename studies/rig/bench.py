@@ -66,7 +66,7 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
     microphone offset), the design's label as the note. Steps at zero flow (a closed valve,
     0 mA) are not operating points and are left out."""
     from rom.design import ROLE_OF
-    from rom.physics.bands import BAND_COLUMNS
+    from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB
 
     rows = []
     for _, s in steps[steps["flow_lpm"] > 0].iterrows():
@@ -80,7 +80,9 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
                      "p_in_mpa": s["p_in_mpa"],
                      "tone_freq_hz": s["tone_freq_hz"] if s["self_excited"] else np.nan,
                      "self_excited": int(bool(s["self_excited"])), "spl_db": s["oaspl_proxy_db"],
-                     **{c: s[c] for c in BAND_COLUMNS}})
+                     # a band at the floor held no power: not a level (empty cell)
+                     **{c: s[c] if s[c] > BAND_FLOOR_DB + 1e-9 else np.nan
+                        for c in BAND_COLUMNS}})
     return pd.DataFrame(rows)
 
 
@@ -123,8 +125,7 @@ def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None
     m = read_measurements(measured, base=ds[0]) if measured is not None else None
     folder = _folder("staircase", name, write)
     if folder is not None:
-        r.steps.assign(label=[labels[i] for i in r.steps["design"]]).to_csv(
-            folder / "steps.csv", index=False)
+        _by_label(r.steps, labels).to_csv(folder / "steps.csv", index=False)
         write_measurements(as_measurements(r.steps, ds, labels), folder / "measurements.csv")
         truth = coefficients(ds, labels)
         if truth:
@@ -163,8 +164,9 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
         ", ".join(f"{h:.2f}" for h in hopf_flows(d, max(lo, 0.25), hi)) for d in ds])
     folder = _folder("ramp", name, write)
     if folder is not None:
-        figures.to_csv(folder / "figures.csv", index=False)
-        r.events.to_csv(folder / "events.csv", index=False)
+        _by_label(figures.drop(columns="label"), labels).to_csv(folder / "figures.csv",
+                                                                 index=False)
+        _by_label(r.events, labels).to_csv(folder / "events.csv", index=False)
         r.run.windows.to_parquet(folder / "windows.parquet", index=False)
         r.run.traces.to_parquet(folder / "traces.parquet", index=False)
         write_json_atomic(folder / "figures.json", figures.to_dict("records"))
@@ -208,6 +210,20 @@ def rig_step(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
             f"{'on' if ripple else 'off'}; the 2 % band is taken on p1_eq(B) - p1_eq(A).", "",
             markdown_table(figures[cols]), "", "![step](plots/step.png)"])
     return RigResult("step", figures, folder, {"step": r})
+
+
+def _by_label(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
+    """A table for a file: its `design` column (0, 1, ...) as the designs' labels, and the
+    1/3-octave bands at the floor (no power in the band) empty, not a level."""
+    from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB
+
+    out = frame.copy()
+    if "design" in out.columns:
+        out["design"] = [labels[int(i)] for i in out["design"]]
+    for c in BAND_COLUMNS:
+        if c in out.columns:
+            out[c] = out[c].where(out[c] > BAND_FLOOR_DB + 1e-9)
+    return out
 
 
 def _lpm_per_ma(rc) -> float:

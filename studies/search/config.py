@@ -94,9 +94,13 @@ class SearchConfig(Section):
                                   "standard deviation of the default tolerances); the "
                                   "verification judges against [spec] itself", "%", ge=0,
                                   le=20)
-    min_yield: float = _f(0.0, "recommend only candidates whose predicted tolerance yield "
-                          "reaches this (0 = off)", "-", ge=0, le=1)
-    yield_samples: int = _f(200, "Monte Carlo samples per candidate for min_yield", "count",
+    min_yield: float = _f(0.95, "the drawing's function yield to reach: the recommendation "
+                          "rounded to its manufacturing resolution ([tolerances] resolution) "
+                          "and built yield_samples times within [tolerances], each through "
+                          "the physics (static spec over the installation, opening "
+                          "transient); the next candidate is drawn when it falls short", "-",
+                          ge=0, le=1)
+    yield_samples: int = _f(200, "physics samples of the drawing's function yield", "count",
                             ge=10, le=100_000)
     robustness_samples: int = _f(64, "random installations of [installation] with a "
                                  "tolerance draw and a random operating point, run with the "

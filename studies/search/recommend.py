@@ -14,18 +14,15 @@ from studies.installation import point_text
 from studies.search.objective import parse_objective
 from studies.search.problem import Problem
 from studies.search.result import OPERATING
-
-REQUIREMENTS = (("p_in", "regulation"), ("stroke", "stroke reserve"),
-                ("cracking", "cracking pressure"), ("opening", "opening transient"),
-                ("hard-excited", "hard excitation"), ("margin", "linear stability"),
-                ("physics failed", "failed simulations"))
+from studies.spec.verdict import REQUIREMENT_WORDS, requirement_verdicts
 
 
 def binding_requirement(failures: list[list[str]]) -> str:
     """The requirement most candidates fail, by the words of their failure sentences."""
     counts = Counter()
     for fails in failures:
-        hit = {label for f in fails for word, label in REQUIREMENTS if word in f}
+        hit = {label for f in fails for label, words in REQUIREMENT_WORDS
+               if f.startswith(words) and label != "quiet"}  # quiet is the objective
         counts.update(hit)
     if not counts:
         return "none"
@@ -45,23 +42,16 @@ def _robust_rank(c: dict) -> tuple:
             c["verified"]["objective_db"])
 
 
+def ranked_feasible(candidates: list[dict], first_trial=None) -> list[dict]:
+    """The verified-feasible candidates, best first (`first_trial` ahead of the rest)."""
+    ok = sorted((c for c in candidates if c["verified"]["feasible"]), key=_robust_rank)
+    return sorted(ok, key=lambda c: c["trial"] != first_trial)
+
+
 def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
     """(recommended design, its verified figures, compromise, message)."""
     sc, n_pts = problem.sc, problem.sc.envelope.n
     ok = [c for c in candidates if c["verified"]["feasible"]]
-    if sc.min_yield > 0 and ok:
-        good = [c for c in ok if c["verified"].get("predicted_yield", 0.0) >= sc.min_yield]
-        if not good:
-            best = max(ok, key=lambda c: c["verified"].get("predicted_yield", 0.0))
-            y = best["verified"].get("predicted_yield", float("nan"))
-            return None, None, best, (
-                f"no verified design reaches the tolerance yield min_yield = "
-                f"{sc.min_yield:g}: {len(ok)} of {len(candidates)} candidates hold the spec "
-                f"as built, the best yield is {y:.3f} (trial {best['trial']}, "
-                f"{best['verified']['worst_oaspl_db']:.1f} dB). The binding requirement is "
-                "the tolerance yield. Best compromise: that trial. Nothing is recommended: "
-                "lower min_yield, raise [search] static_margin_pct or tighten [tolerances].")
-        ok = good
     if not ok:
         return (None, None, *_compromise(candidates, trials, problem))
     best = min(ok, key=_robust_rank)
@@ -72,8 +62,9 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
     lim = problem.limits
     quiet = ("" if not np.isfinite(lim.noise_limit_db) or v["worst_oaspl_db"]
              <= lim.noise_limit_db else f" > the spec's {lim.noise_limit_db:.1f} dB")
+    failed = [k for k, x in requirement_verdicts(v).items() if x == "FAIL" and k != "verdict"]
     verdict = ("meets spec: every requirement PASS" if v.get("passed") else
-               "FAIL: quiet; every other requirement PASS")
+               f"FAIL: {', '.join(failed)}; every other requirement PASS")
     robust = v.get("installation")
     unsearched = ("" if robust else "; its worst case over the installation was NOT searched "
                   "(none of the candidates searched there passed)")

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from data_gen.store import write_json_atomic
 from rom.artifacts import artifacts_dir
 from rom.console import markdown_table
+from studies.spec.verdict import requirement_verdicts
 
 log = logging.getLogger(__name__)
 
@@ -49,12 +50,19 @@ def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFra
             folder / "recommended.toml",
             note=f"recommended by search {result.study} (trial {v['trial']}): verified worst "
                  f"OASPL {v['worst_oaspl_db']:.1f} dB, p_in {v['p_in_min_mpa']:.2f}-"
-                 f"{v['p_in_max_mpa']:.2f} MPa over {sc.envelope.n} envelope points, in spec; "
+                 f"{v['p_in_max_mpa']:.2f} MPa over {sc.envelope.n} envelope points, verdict "
+                 f"{requirement_verdicts(v)['verdict']}; the design fields at their drawing "
+                 "resolution"
+                 + (f", function yield {v['drawing_yield']:.3f}" if "drawing_yield" in v
+                    else "") + "; "
                  + (f"worst over the installation ({problem.box.describe()}) "
                     f"{v['installation']['worst_db']:.1f} dB; " if v.get("installation")
                     and v["installation"].get("worst_db") is not None else "")
                  + "the installation values below are the base design's, the operating "
                  "point is set by the envelope")
+    if result.drawing is not None:
+        result.drawing_frame().to_csv(folder / "drawing.csv", index=False)
+        result.drawing["table"].to_csv(folder / "yield_samples.csv", index=False)
     sheet = _datasheet(result, problem, folder)
     from studies.search.robust_report import installation_section
 
@@ -128,6 +136,8 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
         lines += ["## Recommended design (verified)", "", markdown_table(rec), "",
                   "Design file: [recommended.toml](recommended.toml) (`Design.from_toml`, or "
                   "pass it to `poppet check`).", ""]
+        if result.drawing is not None:
+            lines += _drawing_lines(result, sc)
         if edges:
             lines += [f"**{len(edges)} parameter(s) sit on a bound of the searched space** ("
                       + ", ".join(f"{k} {v}" for k, v in edges.items())
@@ -154,9 +164,8 @@ def _markdown(result, sc, problem, sheet: list[str]) -> str:
                  "hard-excited over installation":
                      (c["verified"].get("installation") or {}).get("hard_excited"),
                  "verdict": _fig_cells(c["verified"])["verdict"],
-                 "fails": "; ".join(c["verified"]["failures"][:2]),
-                 **({"predicted yield": c["verified"].get("predicted_yield")}
-                    if sc.min_yield > 0 else {})} for c in result.candidates]
+                 "fails": "; ".join(c["verified"]["failures"][:2])}
+                for c in result.candidates]
         lines += ["## Candidates: predicted against verified", "",
                   markdown_table(pd.DataFrame(cand)), "",
                   "Over the installation: the physics' worst case found by the adversarial "
@@ -181,9 +190,34 @@ def _fig_cells(f: dict) -> dict:
             "self-excited points": f["self_excited_points"],
             "hard-excited points": f.get("hard_excited_points"),
             "p_in MPa": f"{f['p_in_min_mpa']:.2f}-{f['p_in_max_mpa']:.2f}",
+            "time-mean p_in MPa": _span(f.get("p_in_mean_min_mpa"), f.get("p_in_mean_max_mpa")),
+            "pulsation MPa": f.get("pulsation_max_mpa"),
             "stroke reserve": f["stroke_reserve_rated"],
             "overshoot %": f.get("overshoot_pct"), "settling ms": f.get("settling_ms"),
             **{k: v for k, v in requirement_verdicts(f).items() if k != "verdict"}}
+
+
+def _span(lo, hi) -> str:
+    return "" if lo is None or hi is None else f"{lo:.2f}-{hi:.2f}"
+
+
+def _drawing_lines(result, sc) -> list[str]:
+    """The drawing: values at their resolution with their tolerances, and its function
+    yield from the physics."""
+    from studies.drawing import yield_text
+
+    d = result.drawing
+    tried = "; ".join(f"trial {t['trial']}: {t['yield']:.3f}" for t in d["tried"])
+    return ["## Drawing", "", f"Trial {d['trial']} at its manufacturing resolution "
+            f"([tolerances] resolution), verified with the physics: "
+            f"{'in spec' if result.verified['feasible'] else 'NOT in spec'}; "
+            f"{yield_text(d['yield'])} against min_yield {sc.min_yield:g} "
+            f"({'reached' if d['reached'] else 'NOT reached'}). A draw passes when, built "
+            "within the tolerances, it holds the regulation band, the stroke reserve and the "
+            "cracking pressure over the installation and the opening transient (drawings "
+            f"tried: {tried}).", "", markdown_table(result.drawing_frame()), "",
+            "Files: [drawing.csv](drawing.csv), the draws [yield_samples.csv]"
+            "(yield_samples.csv).", ""]
 
 
 def _history(trials: pd.DataFrame, sc, path: Path) -> None:

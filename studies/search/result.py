@@ -15,9 +15,9 @@ from rom.errors import WorkbenchError
 OPERATING = ("flow_lpm", "fluid_temp_c", "ripple_freq_hz")
 TABLE_COLUMNS = ["design", "verdict", "worst_installation_db", "worst_oaspl_db", "objective_db",
                  "self_excited_points", "hard_excited_points", "min_valve_margin",
-                 "p_in_min_mpa", "p_in_max_mpa",
-                 "stroke_reserve_rated", "cracking_pressure_mpa", "overshoot_pct",
-                 "settling_ms", "in_spec", "feasible"]  # verdict: PASS only when all pass
+                 "p_in_min_mpa", "p_in_max_mpa", "p_in_mean_min_mpa", "p_in_mean_max_mpa",
+                 "pulsation_max_mpa", "stroke_reserve_rated", "cracking_pressure_mpa",
+                 "overshoot_pct", "settling_ms", "drawing_yield"]  # verdict: PASS when all pass
 
 
 class SearchInfeasible(WorkbenchError, RuntimeError):
@@ -46,6 +46,13 @@ class SearchResult:
     compromise: dict | None = None  # nothing feasible: the candidate closest to the spec
     spec: list[dict] = field(default_factory=list)  # the requirements, as numbers
     base: Design | None = None
+    drawing: dict | None = None  # the recommendation at its drawing resolution (studies.drawing)
+
+    def drawing_frame(self) -> pd.DataFrame:
+        """The drawing: per design field its value, unit, tolerance and resolution."""
+        from studies.drawing import as_frame
+
+        return as_frame(self.drawing["rows"] if self.drawing else [])
 
     def on_bounds(self, fraction: float = 0.01) -> dict[str, str]:
         """Recommended parameters within `fraction` of the span from a bound of the searched
@@ -89,6 +96,8 @@ class SearchResult:
                              "worst_installation_db": "dB(A) proxy", "objective_db": "dB(A) proxy",
                              "min_valve_margin": "-", "p_in_min_mpa": "MPa",
                              "p_in_max_mpa": "MPa", "cracking_pressure_mpa": "MPa",
+                             "p_in_mean_min_mpa": "MPa", "p_in_mean_max_mpa": "MPa",
+                             "pulsation_max_mpa": "MPa",
                              "overshoot_pct": "%", "settling_ms": "ms"}
         return df
 
@@ -112,7 +121,9 @@ class SearchResult:
                 "baselines": _plain(self.baselines), "spec": self.spec,
                 "base": self.base.changes() if self.base is not None else {},
                 "n_trials": self.n_trials, "physics_simulations": self.physics_simulations,
-                "message": self.message, "pareto": _plain(self.pareto)}
+                "message": self.message, "pareto": _plain(self.pareto),
+                "drawing": None if self.drawing is None else {
+                    k: v for k, v in self.drawing.items() if k != "table"}}
 
 
 def _plain(v):

@@ -24,7 +24,6 @@ from studies.search.result import OPERATING, SearchInfeasible, SearchResult
 from studies.search.study import SearchError, open_study, run_trials, study_lock, trials_frame
 from studies.search.verify import verify_physics
 from studies.spec import SpecConfig, resolve
-from studies.spec.verdict import apply_noise_limit
 
 log = logging.getLogger(__name__)
 
@@ -198,10 +197,9 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
     base_frame = pd.DataFrame([d.to_dict() for d in base_designs.values()])
     all_options = evaluate_options
     evaluate_options = {k: v for k, v in evaluate_options.items() if k != "scheduler"}
+    problem = _with_reference_physics(problem, evaluate_options)
     base_fig, base_rows = verify_physics(base_frame, problem, **evaluate_options)
     baselines = dict(zip(base_designs, base_fig))
-    problem = _with_noise_reference(problem, baselines, base_designs, evaluate_options)
-    apply_noise_limit(list(baselines.values()), problem.limits.noise_limit_db)
     sims = {"search": 0, "baselines": len(base_designs) * n_pts, "verification": 0}
     feasible = trials[trials["feasible"]].sort_values("objective_db") if len(trials) else trials
     pool = feasible
@@ -235,10 +233,12 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
             problem.designs(pd.DataFrame([c["design"] for c in todo])), problem, all_options)
         sims["installation"] += _add_installation_worst(
             wb, list(baselines.values()), base_frame, problem, all_options)
-        if sc.min_yield > 0:
-            _add_yields(wb, candidates, problem)
     log.info("search %s: verified in %.1f s", name, time.perf_counter() - t1)
     recommended, verified, compromise, msg = recommend(candidates, trials, problem)
+    drawing = None
+    if recommended is not None:
+        recommended, verified, msg, drawing = _drawing(candidates, problem, verified, msg,
+                                                       evaluate_options, sims)
     if problem.limits.reference_label == "base":
         msg = ("a retrofit judged by its base design's own limits (the spec's reference is "
                "the base; --reference nominal judges it by the nominal's): " + msg)
@@ -247,7 +247,8 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
                           timings={"search_s": round(search_s, 2),
                                    "verify_s": round(time.perf_counter() - t1, 2),
                                    "trials_run_now": ran}, bounds=problem.bounds,
-                          compromise=compromise, spec=problem.limits.rows(), base=problem.base)
+                          compromise=compromise, spec=problem.limits.rows(), base=problem.base,
+                          drawing=drawing)
     if write:
         result.folder = write_outputs(result, st, trials, problem, rows, base_rows)
         if dataset and sc.append_verified and len(rows):
@@ -257,20 +258,16 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
     return result
 
 
-def _with_noise_reference(problem, baselines, designs, evaluate_options):
-    """The spec's relative noise limit from the reference's verified worst noise (a baseline
-    when the reference is one of them)."""
+def _with_reference_physics(problem, evaluate_options):
+    """The spec's relative limits on the reference's physics over the envelope: its worst
+    noise, inlet pulsation and impacts."""
     from dataclasses import replace
 
-    from studies.spec.limits import reference_noise_db
+    from studies.spec.limits import reference_figures
 
     lim = problem.limits
-    for label, d in designs.items():
-        if d == lim.reference and baselines[label]["worst_oaspl_db"] is not None:
-            return replace(problem, limits=lim.with_noise_reference(
-                baselines[label]["worst_oaspl_db"]))
-    return replace(problem, limits=lim.with_noise_reference(
-        reference_noise_db(lim.reference, problem.sc.envelope, **evaluate_options)))
+    return replace(problem, limits=lim.with_reference_figures(reference_figures(
+        lim.reference, problem.sc.envelope, **evaluate_options)))
 
 
 def _candidates(top: pd.DataFrame, figures: list[dict], sc: SearchConfig) -> list[dict]:
@@ -310,19 +307,37 @@ def _add_installation_worst(wb, figures: list[dict], designs: pd.DataFrame,
     return runs
 
 
-def _add_yields(wb, candidates: list[dict], problem: Problem) -> None:
-    """The predicted tolerance yield of each verified-feasible candidate (surrogate Monte
-    Carlo over the [tolerances] table at every envelope point)."""
-    from studies.analyses.tolerance import predicted_yield
+def _drawing(candidates, problem, verified, msg, evaluate_options, sims):
+    """The recommendation made drawing-ready (studies.drawing): rounded to the drawing
+    resolution, verified with the physics, its function yield from [search] yield_samples
+    physics draws; the next candidate when it does not reach min_yield."""
+    from studies.drawing import choose_drawing, yield_text
+    from studies.search.recommend import ranked_feasible
 
-    table, sc = problem.tolerances, problem.sc
-    for c in candidates:
-        if c["verified"]["feasible"]:
-            d = Design.from_dict({**problem.base.to_dict(), **c["design"]})
-            c["verified"]["predicted_yield"] = predicted_yield(
-                wb, d, table, sc.yield_samples, sc.envelope, problem.limits, sc.seed)
-    log.info("tolerance yields of the feasible candidates: %s",
-             [round(c["verified"].get("predicted_yield", float("nan")), 3) for c in candidates])
+    sc = problem.sc
+    ranked = ranked_feasible(candidates, verified["trial"])
+    d = choose_drawing(ranked, problem, lambda f: verify_physics(f, problem,
+                                                                 **evaluate_options)[0],
+                       sc.min_yield, sc.yield_samples)
+    sims["drawing"] = len(d["tried"]) * (sc.envelope.n + sc.yield_samples)
+    note = (f"; drawing (values at their manufacturing resolution) of trial {d['trial']}: "
+            f"{'in spec' if d['verified']['feasible'] else 'NOT in spec'}, "
+            f"{yield_text(d['yield'])}")
+    if d["trial"] != verified["trial"]:
+        note += (f" (trial {verified['trial']}'s drawing yields "
+                 f"{d['tried'][0]['yield']:.3f} < min_yield {sc.min_yield:g})")
+    elif not d["reached"]:
+        note += f" < min_yield {sc.min_yield:g}"
+    log.info("search: drawing %s", note)
+    fig = {**d["verified"], "trial": d["trial"], "drawing_yield": d["yield"]["yield"],
+           "drawing_yield_ci95": d["yield"]["yield_ci95"]}
+    chosen = next(c["verified"] for c in candidates if c["trial"] == d["trial"])
+    for k in ("installation", "worst_installation_db", "_points"):  # searched unrounded
+        if k in chosen:
+            fig[k] = chosen[k]
+    out = {k: v for k, v in d.items() if k not in ("verified", "design")}
+    out["yield"] = {k: v for k, v in d["yield"].items() if k != "table"}
+    return d["design"], fig, msg + note, {**out, "table": d["yield"]["table"]}
 
 
 def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:

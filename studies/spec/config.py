@@ -52,6 +52,19 @@ class SpecConfig(Section):
                                          "far under the reference's worst over the envelope "
                                          "(the proxy is meaningful as a difference)",
                                          "dB", ge=0, le=200)
+    dynamic_regulation: bool = _f(True, "regulation as a bench sees it, where the physics "
+                                  "runs: the time-mean p_in of both attractors within the "
+                                  "regulation band at every envelope point, still or "
+                                  "oscillating", "bool")
+    pulsation_max_mpa: float = _f(0.0, "inlet pulsation (p_in peak-to-peak, both "
+                                  "attractors) at most this at every envelope point (0 = no "
+                                  "worse than the reference's worst over the envelope)", "MPa",
+                                  ge=0, le=100)
+    impacts_max: int = _f(-1, "seat and stop impacts per window of the run from rest (0.1 s "
+                          "by default; the released run's count scaled to it) at "
+                          "most this at every envelope point (-1 = no more than the "
+                          "reference's worst over the envelope)", "count", ge=-1,
+                          le=1_000_000)
     p_hard_max: float = _f(0.2, "hard excitation: predicted P(hard) at most this at every "
                            "envelope point (search, tolerance); verified: never", "-",
                            ge=0, le=1)

@@ -34,6 +34,8 @@ class SpecLimits:
     overshoot_ref_pct: float = float("nan")
     settling_ref_ms: float = float("nan")
     noise_ref_db: float = float("nan")  # the reference's worst OASPL proxy over the envelope
+    pulsation_ref_mpa: float = float("nan")  # its worst inlet pulsation (peak-to-peak)
+    impacts_ref: float = float("nan")  # its most impacts in a window
 
     @property
     def rated_flow_lpm(self) -> float:
@@ -57,8 +59,24 @@ class SpecLimits:
             return self.spec.noise_limit_db
         return self.noise_ref_db - self.spec.noise_below_reference_db
 
+    @property
+    def pulsation_limit_mpa(self) -> float:
+        return self.spec.pulsation_max_mpa or self.pulsation_ref_mpa
+
+    @property
+    def impacts_limit(self) -> float:
+        return float(self.spec.impacts_max) if self.spec.impacts_max >= 0 else \
+            self.impacts_ref
+
     def with_noise_reference(self, worst_db: float) -> SpecLimits:
         return replace(self, noise_ref_db=float(worst_db))
+
+    def with_reference_figures(self, figures: dict) -> SpecLimits:
+        """The limits taken on the reference's physics over the envelope
+        (reference_figures): its worst noise, pulsation and impacts."""
+        return replace(self, noise_ref_db=figures["noise_db"],
+                       pulsation_ref_mpa=figures["pulsation_mpa"],
+                       impacts_ref=figures["impacts"])
 
     def rows(self) -> list[dict]:
         """The requirements as a table: requirement, limit, from (how it was derived)."""
@@ -83,6 +101,21 @@ class SpecLimits:
                         f"{self.settling_max_ms:.1f} ms",
                         "from": f"{ref}: {self.overshoot_ref_pct:.0f} %, "
                         f"{self.settling_ref_ms:.1f} ms; x{s.settling_ratio_max:g}"})
+        if s.dynamic_regulation:
+            out.append({"requirement": "regulation while running", "limit":
+                        "time-mean p_in of both attractors in the band at every envelope "
+                        "point", "from": "[spec] dynamic_regulation"})
+        if np.isfinite(self.pulsation_limit_mpa):
+            out.append({"requirement": "inlet pulsation", "limit": f"p_in peak-to-peak <= "
+                        f"{self.pulsation_limit_mpa:.3f} MPa at every envelope point",
+                        "from": "[spec] pulsation_max_mpa" if s.pulsation_max_mpa else
+                        f"{ref}'s worst over the envelope"})
+        if np.isfinite(self.impacts_limit):
+            out.append({"requirement": "impacts", "limit": f"seat and stop impacts <= "
+                        f"{self.impacts_limit:.0f} per window (0.1 s by default) at every envelope "
+                        "point",
+                        "from": "[spec] impacts_max" if s.impacts_max >= 0 else
+                        f"{ref}'s worst over the envelope"})
         if np.isfinite(self.noise_limit_db):
             src = ("[spec] noise_limit_db" if s.noise_limit_db > 0 else
                    f"{s.noise_below_reference_db:g} dB under {ref}'s "
@@ -134,8 +167,8 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
     if transient and spec.transient:
         f = _reference_transient(rated(ref, spec))
         limits = replace(limits, overshoot_ref_pct=f[0], settling_ref_ms=f[1])
-    if noise and spec.noise_limit_db <= 0 and env is not None:
-        limits = limits.with_noise_reference(reference_noise_db(ref, env, **evaluate_options))
+    if noise and env is not None:
+        limits = limits.with_reference_figures(reference_figures(ref, env, **evaluate_options))
     return limits
 
 
@@ -151,12 +184,21 @@ def _reference_transient(design: Design) -> tuple[float, float]:
 
 def reference_noise_db(design: Design, env: Envelope, **evaluate_options) -> float:
     """The worst OASPL proxy (both attractors) of `design` over the envelope (physics)."""
-    key = tuple(sorted(evaluate_options.items()))
-    return _reference_noise(design, env, key)
+    return reference_figures(design, env, **evaluate_options)["noise_db"]
+
+
+def reference_figures(design: Design, env: Envelope, **evaluate_options) -> dict:
+    """The physics of `design` over the envelope: its worst noise (noise_db, both
+    attractors), its worst inlet pulsation (pulsation_mpa) and most impacts in a window."""
+    return dict(_reference_figures(design, env, tuple(sorted(evaluate_options.items()))))
 
 
 @functools.lru_cache(maxsize=16)
-def _reference_noise(design: Design, env: Envelope, options: tuple) -> float:
+def _reference_figures(design: Design, env: Envelope, options: tuple) -> tuple:
     rows = evaluate(at_points(design_rows(design), env.points()).drop(columns="design_index"),
                     **dict(options))
-    return float(rows["oaspl_worst_db"].max())
+    from studies.spec.dynamic import worst_impacts, worst_pulsation
+
+    return (("noise_db", float(rows["oaspl_worst_db"].max())),
+            ("pulsation_mpa", float(np.nanmax(worst_pulsation(rows)))),
+            ("impacts", float(np.nanmax(worst_impacts(rows)))))

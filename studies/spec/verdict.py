@@ -10,6 +10,7 @@ import pandas as pd
 
 from studies.common import points_columns
 from studies.spec.check import static_check, transient_check
+from studies.spec.dynamic import dynamic_figures
 from studies.spec.limits import SpecLimits
 
 
@@ -69,6 +70,10 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
              "stroke_reserve_rated": float(s["stroke_reserve_rated"]),
              "cracking_pressure_mpa": float(s["cracking_pressure_mpa"]),
              "override_mpa": float(s["override_mpa"]), "in_spec": bool(s["static_ok"])}
+        dyn, dyn_fails = dynamic_figures(r, limits)
+        f.update(dyn)
+        f["in_spec"] = f["in_spec"] and not dyn_fails and all_ok
+        fails += dyn_fails
         if trans is not None:
             t = trans.iloc[i]
             f.update({"overshoot_pct": float(t["overshoot_pct"]),
@@ -115,6 +120,8 @@ def apply_noise_limit(figures: list[dict] | dict, limit_db: float) -> None:
 
 # The requirements of a verdict and the words their failure sentences begin with.
 REQUIREMENT_WORDS = (("regulation", ("p_in", "no equilibrium")),
+                     ("regulation while running", ("time-mean p_in",)),
+                     ("inlet pulsation", ("inlet pulsation",)), ("impacts", ("impacts",)),
                      ("stroke reserve", ("on its stroke limit", "stroke reserve")),
                      ("cracking pressure", ("cracking",)), ("opening transient", ("opening",)),
                      ("no hard excitation", ("hard-excited",)),
