@@ -22,6 +22,7 @@ from rom.design import (
     validation_messages,
 )
 from rom.errors import ConfigError
+from rom.valves.poppet import DEFAULT_SPACE
 
 
 class DatasetConfig(Section):
@@ -91,19 +92,7 @@ class ParamRange:
     log: bool = False
 
 
-DEFAULT_SPACE: dict[str, Any] = {
-    "orifice_diameter_mm": {"lo": 1.0, "hi": 3.0}, "seat_diameter_mm": {"lo": 4.0, "hi": 6.0},
-    "cone_half_angle_deg": {"lo": 20.0, "hi": 45.0},
-    "spool_diameter_mm": {"lo": 7.0, "hi": 10.0}, "spool_mass_g": {"lo": 4.0, "hi": 12.0},
-    "spring_rate_n_per_mm": {"lo": 4.0, "hi": 12.0},
-    "spring_preload_mm": {"lo": 2.0, "hi": 4.0}, "max_stroke_mm": {"lo": 0.5, "hi": 1.5},
-    "radial_clearance_um": {"lo": 4.0, "hi": 8.0}, "guide_length_mm": {"lo": 3.0, "hi": 8.0},
-    "damping_length_mm": {"lo": 2.0, "hi": 10.0}, "inlet_volume_cm3": {"lo": 4.0, "hi": 15.0},
-    "flow_lpm": {"lo": 2.0, "hi": 12.0}, "tank_pressure_mpa": {"lo": 0.3, "hi": 0.7},
-    "fluid_temp_c": {"lo": 0.0, "hi": 80.0}, "bulk_modulus_mpa": {"lo": 800.0, "hi": 1600.0},
-    "ripple_pct": {"lo": 0.5, "hi": 5.0}, "ripple_freq_hz": {"lo": 400.0, "hi": 800.0},
-    "orifice_count": 4, "spool_top_volume_cm3": 0.05, "return_volume_cm3": 10.0,
-    "return_line_diameter_mm": 6.0, "return_line_length_m": 2.0}
+# the poppet's own: rom.valves.poppet.DEFAULT_SPACE
 
 
 @dataclass(frozen=True)

@@ -258,7 +258,7 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None,
             "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
     frames = plan(cfg)
     manifest = {
-        "name": cfg.dataset.name, "fingerprint": fp, "complete": False,
+        "name": cfg.dataset.name, "valve": "poppet", "fingerprint": fp, "complete": False,
         "config": cfg.to_dict(), "seeds": {"train": cfg.dataset.seed,
                                            "holdout": cfg.dataset.holdout_seed},
         "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,

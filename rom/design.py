@@ -6,9 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import math
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +16,7 @@ import numpy as np
 
 from rom.errors import WorkbenchError, closest_name, with_suggestions  # noqa: F401
 from rom.physics.fluid import FLUIDS
+from rom.valves.design_files import DesignFileError  # noqa: F401  (re-exported)
 
 
 class InvalidDesignError(WorkbenchError, ValueError):
@@ -281,11 +280,16 @@ class Design:
     def to_toml(self, path, note: str = "") -> Path:
         """Write the values that differ from nominal to a TOML file (unit-suffixed keys), with
         a header: what wrote it, when, `note` (e.g. the study and its verified figures)."""
+        from rom.valves.design_files import write_design
+
         return write_design(self, path, note)
 
     @classmethod
     def from_toml(cls, path) -> Design:
-        """Read a design file (what `to_toml` writes; unknown keys are an error naming them)."""
+        """Read a design file (what `to_toml` writes; unknown keys are an error naming them).
+        A file that names another valve type (`valve = "dsrv"`) gives that type's design."""
+        from rom.valves.design_files import read_design
+
         return read_design(path)
 
     def __repr__(self) -> str:
@@ -297,7 +301,13 @@ class Design:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Design:
-        """Build from a mapping of public names; unknown keys are an error."""
+        """Build from a mapping of public names; unknown keys are an error. A `valve` entry
+        naming another valve type gives that type's design (rom.valves)."""
+        if values.get("valve", "poppet") != "poppet":
+            from rom.valves import valve_type
+
+            return valve_type(values["valve"]).design_from_dict(values)
+        values = {k: v for k, v in values.items() if k != "valve"}
         if unknown := set(values) - set(DESIGN_COLUMNS):
             raise UnknownParameterError(unknown_text(unknown))
         kwargs = {}
@@ -343,57 +353,4 @@ def unknown_text(unknown) -> str:
     return f"unknown design parameter(s): {names}; valid names: {list(DESIGN_COLUMNS)}"
 
 
-# ---- design files: a Design as TOML, to hand it to a colleague and load it back -------
-class DesignFileError(WorkbenchError, ValueError):
-    """A design file is missing, not TOML, or holds an unknown or invalid parameter."""
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, str):
-        return json.dumps(v)  # a JSON string is a valid TOML basic string
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise DesignFileError(f"cannot write the non-finite value {v!r}")
-        return repr(v)  # round-trips exactly
-    return str(v)
-
-
-def write_design(design: Design, path, note: str = "") -> Path:
-    """The design file of `design`: the values that differ from nominal, unit-suffixed keys,
-    a provenance header (Design.to_toml)."""
-    from rom.artifacts import atomic_write_bytes, package_version
-
-    path = Path(path)
-    lines = ["# Poppet valve design (load with rom.Design.from_toml, or pass the file to any",
-             "# `poppet` analysis). Parameters not listed take the nominal value.",
-             f"# written {time.strftime('%Y-%m-%d %H:%M:%S')} by poppet-workbench "
-             f"{package_version()}"]
-    lines += [f"# {line}" for line in note.splitlines() if line.strip()]
-    lines += ["", "[design]"]
-    for k, v in design.changes().items():
-        spec = FIELD_BY_NAME.get(k)
-        unit = "" if not spec or spec.unit == "-" else f" {spec.unit}"
-        tail = f"  # {spec.description}, nominal {spec.default:g}{unit}" if spec else ""
-        lines.append(f"{k} = {_toml_value(v)}{tail}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
-    return path
-
-
-def read_design(path) -> Design:
-    """The Design of a design file (Design.from_toml); unknown keys: "did you mean"."""
-    from rom.artifacts import read_toml
-
-    path = Path(path)
-    raw = read_toml(path, DesignFileError, "design file")
-    extra = set(raw) - {"design"}
-    if extra or not isinstance(raw.get("design", {}), dict):
-        raise DesignFileError(f"design file {path}: expected one [design] table of parameters, "
-                              f"found {sorted(raw)}")
-    values = raw.get("design", {})
-    if unknown := set(values) - set(DESIGN_COLUMNS):
-        raise DesignFileError(f"design file {path}: {unknown_text(unknown)}")
-    try:
-        return Design.from_dict(values)
-    except InvalidDesignError as exc:
-        raise DesignFileError(f"design file {path}: {exc}") from None
+# design files (any valve type): rom.valves.design_files

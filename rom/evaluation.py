@@ -132,7 +132,9 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              transient: bool = False) -> pd.DataFrame:
     """Design columns followed by the outputs (docs/outputs.md), one row per design.
 
-    designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns.
+    designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns;
+        designs of another valve type (a `valve` column, or its design objects: rom.valves)
+        get that type's outputs.
     method: "fast" (compiled ROS34PW2 with free steps, parallel over designs) or
         "reference" (scipy LSODA, one design after the other).
     simulate=False gives the linear analysis only (simulation columns NaN).
@@ -146,6 +148,11 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         1 ms from rest, ripple off, 100 ms): overshoot_pct, rise_ms, settling_ms, settled,
         p1_peak_mpa (docs/outputs.md); a failed transient fails its row.
     """
+    from rom.valves import valve_of, valve_type
+
+    if (kind := valve_of(designs)) != "poppet":  # another valve type answers for its designs
+        return valve_type(kind).evaluate(designs, method=method, t_end_s=t_end_s,
+                                         simulate=simulate, hard_excitation=hard_excitation)
     integrator(method)  # fail early on a bad method name
     t_end_s, fs_hz, chunk_size, free_run_s = check_run_options(t_end_s, fs_hz, chunk_size,
                                                                free_run_s)

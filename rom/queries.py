@@ -87,23 +87,42 @@ class PaperRom:
 
 
 def equilibrium(design: Design) -> Equilibrium:
-    """Equilibrium of one design at its mean flow (PHYSICS.md §4)."""
+    """Equilibrium of one design at its mean flow (PHYSICS.md §4); a design of another valve
+    type (rom.valves) is answered by its type (p1 its inlet pressure)."""
+    if (other := _other_valve(design)) is not None:
+        return other.equilibrium(design)
     eq = solve_equilibrium(prepare(design, strict=True).params)
     if not eq.converged[0]:
-        raise RuntimeError(f"no equilibrium found for {design}")
+        raise NoEquilibriumError(f"no equilibrium found for {design}")
     return Equilibrium(float(eq.x[0] * 1e3), float(eq.p1[0] / 1e6), float(eq.p2[0] / 1e6),
                        float(eq.p3[0] / 1e6), bool(eq.on_stop[0]))
 
 
 def linear_stability(design: Design) -> LinearStability:
-    """Linear stability of one design: eigenvalues of the 5-state Jacobian at equilibrium."""
+    """Linear stability of one design: eigenvalues of the 5-state Jacobian at equilibrium (of
+    its own valve type's Jacobian for another type, rom.valves)."""
+    if (other := _other_valve(design)) is not None:
+        return other.linear_stability(design)
     lin = linearize(prepare(design, strict=True).params)
     if not lin.eq.converged[0]:
-        raise RuntimeError(f"no equilibrium found for {design}")
+        raise NoEquilibriumError(f"no equilibrium found for {design}")
     m = float(lin.margin[0])
     return LinearStability(m, float(lin.freq_hz[0]), float(lin.sigma_max_per_s[0]),
                            lin.eigenvalues[0], m > 0, float(lin.eq.x[0] * 1e3),
                            float(lin.eq.p1[0] / 1e6), bool(lin.eq.on_stop[0]))
+
+
+def _other_valve(design):
+    """The valve type of a design that is not the poppet's (a design object or a dict with
+    `valve`), else None."""
+    from rom.valves import valve_of, valve_type
+
+    kind = valve_of(design)
+    if kind == "poppet":
+        return None
+    if isinstance(design, dict):
+        design = valve_type(kind).design_from_dict(design)
+    return valve_type(kind)
 
 
 def paper_rom(design: Design) -> PaperRom:

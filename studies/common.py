@@ -126,8 +126,9 @@ def design_rows(designs) -> pd.DataFrame:
 
 
 def as_design(value, what: str = "design", error=WorkbenchError) -> Design:
-    """A Design, a dict of overrides of the nominal, or the path of a design file."""
-    if isinstance(value, Design):
+    """A Design, a dict of overrides of the nominal, or the path of a design file (a file or
+    a dict that names another valve type gives that type's design: rom.valves)."""
+    if isinstance(value, Design) or hasattr(value, "valve"):
         return value
     if isinstance(value, dict):
         return Design.from_dict(value)
@@ -193,7 +194,7 @@ def parse_design_arg(text: str):
                                      "key=value pairs separated by ','")
         if key in values:
             raise InvalidDesignError(f"design {text!r}: {key} is given twice")
-        if key in OPTION_FIELDS:
+        if key in OPTION_FIELDS or key == "valve":  # valve: the type (rom.valves)
             values[key] = val
         elif _NUMBER.match(val):
             values[key] = float(val)

@@ -14,18 +14,10 @@ import pandas as pd
 
 from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, ROLE_OF, Design, with_suggestions
 from rom.errors import ConfigError
+from rom.valves.poppet import DEFAULT_TOLERANCES
 
 DISTRIBUTIONS = ("uniform", "normal")
-DEFAULT_TOLERANCES = {
-    "orifice_diameter_mm": {"abs": 0.02, "dist": "uniform"},
-    "radial_clearance_um": {"abs": 1.0, "dist": "uniform"},
-    "spring_rate_n_per_mm": {"rel": 0.05, "dist": "normal"},
-    "spring_preload_mm": {"abs": 0.05, "dist": "uniform"},
-    "seat_diameter_mm": {"abs": 0.01, "dist": "uniform"},
-    "spool_diameter_mm": {"abs": 0.01, "dist": "uniform"},
-    "cone_half_angle_deg": {"abs": 0.25, "dist": "uniform"},
-    "spool_mass_g": {"rel": 0.02, "dist": "normal"},
-    "max_stroke_mm": {"abs": 0.02, "dist": "uniform"}}
+# the poppet's own: rom.valves.poppet.DEFAULT_TOLERANCES
 
 # The finest step a drawing gives each design field (a machinist's or a spring maker's
 # resolution); [tolerances] <field>.resolution replaces it.

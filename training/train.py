@@ -175,7 +175,8 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
         write_report(folder, tc, data, comparison, curves, champion_variant,
                      preds[champion_variant], spectrum, student)
 
-    manifest = {"dataset": {"name": data.dataset, "hash": data.dataset_hash,
+    manifest = {"valve": "poppet",  # the valve type it learned (rom.valves)
+                "dataset": {"name": data.dataset, "hash": data.dataset_hash,
                             "train_rows": len(data.train), "holdout_rows": len(data.holdout),
                             "excluded": data.excluded},
                 "config": cfg.to_dict(), "seeds": {"training": tc.seed},

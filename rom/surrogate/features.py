@@ -105,7 +105,12 @@ class FeatureSpec:
         """Design columns of a query, by evaluate's rule: a Design, a dict of overrides, a list
         of those, or a DataFrame whose missing design columns take the nominal value. A cell
         that is not a valid value (NaN, a string, out of range) makes its row invalid (NaN
-        predictions, the reason in `invalid_reason`), never a value."""
+        predictions, the reason in `invalid_reason`), never a value. Designs of another valve
+        type than the model's (rom.valves) are refused: ValveTypeError says which."""
+        from rom.valves import require_valve
+
+        require_valve(designs, getattr(self, "valve", "poppet"), "this model (trained on "
+                      f"{getattr(self, 'valve', 'poppet')!r} designs)")
         return design_columns(designs)
 
     def physics_inputs(self, designs):

@@ -71,12 +71,40 @@ def _check_args(p):
 
 
 def _check(args) -> int:
+    from rom.valves import valve_of
     from studies.analyses import check
+    from studies.common import as_design
 
-    r = check(parse_design_arg(args.design), envelope_of_args(args), name=args.name,
+    design = parse_design_arg(args.design)
+    loaded = as_design(design) if isinstance(design, str) else design
+    if valve_of(loaded) != "poppet":
+        return _check_other_valve(loaded, args)
+    r = check(design, envelope_of_args(args), name=args.name,
               cfg=load(args), posterior=args.posterior, posterior_draws=args.posterior_draws)
     print_result(r)
     return 0
+
+
+def _check_other_valve(design, args) -> int:
+    """`poppet check` of another valve type's design: that type's own check (its envelope,
+    or --flow/--temp), the table per point and the verdict; exit 1 when it fails."""
+    from rom.console import markdown_table
+    from rom.valves import valve_of, valve_type
+    from studies.common import output_folder
+
+    valve = valve_type(valve_of(design))
+    if isinstance(design, dict):
+        design = valve.design_from_dict(design)
+    r = valve.check(design, args.flow, args.temp)
+    folder = output_folder("analyses", args.name or f"check-{valve.name}", "--name")
+    r["table"].to_csv(folder / "points.csv", index=False)
+    (folder / "report.md").write_text(
+        f"# {valve.name} check\n\n{valve.description}.\n\n{r['summary']}\n\n"
+        + markdown_table(r["table"]) + "\n")
+    print(r["summary"])
+    print(r["table"].to_string(index=False))
+    print(f"report: {folder / 'report.md'}")
+    return 0 if r["requirements"]["verdict"] == "PASS" else 1
 
 
 def _compare_args(p):

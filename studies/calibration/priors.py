@@ -33,6 +33,7 @@ from scipy import stats
 from rom.artifacts import read_toml
 from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS
 from rom.errors import WorkbenchError, with_suggestions
+from rom.valves.poppet import PRIORS
 
 OFFSET = "level_offset_db"
 OFFSET_RANGE = (-200.0, 200.0)  # dB: valid range of the level offset
@@ -113,18 +114,9 @@ class Prior:
                 f"{self.hi:g}]")
 
 
-# The default set: the coefficients nobody measured for the user's valve, and the level
-# offset. Ranges wide enough to hold any plausible valve; the "absent" value of air and
-# friction keeps a prior mass (the paper's choice, 0, stays a hypothesis the data can test).
-DEFAULT_SPECS = {
-    "discharge_coeff": "uniform(0.5, 0.9)",
-    "orifice_coeff": "uniform(0.5, 0.9)",
-    "jet_force_coeff": "uniform(0.2, 1.0)",
-    "bulk_modulus_mpa": "uniform(800, 2000)",
-    "air_fraction_pct": "uniform(0, 2, p_zero=0.2)",
-    "coulomb_friction_n": "uniform(0, 1, p_zero=0.2)",
-    OFFSET: "uniform(-40, 40)",
-}
+# The default set: the valve type's priors of the coefficients nobody measured, and the
+# level offset.
+DEFAULT_SPECS = {**PRIORS, OFFSET: "uniform(-40, 40)"}
 DEFAULT_PARAMETERS = tuple(DEFAULT_SPECS)
 _SPEC = re.compile(r"^\s*(?P<kind>[a-z]+)\s*\((?P<args>[^)]*)\)\s*"
                    r"(\[\s*(?P<lo>[^,\]]+)\s*,\s*(?P<hi>[^\]]+)\])?\s*$")

@@ -1,0 +1,75 @@
+"""Design files: a design as TOML, to hand it to a colleague and load it back. The values
+that differ from the valve type's nominal, unit-suffixed keys, a provenance header; a design
+of a valve type other than the poppet says so (`valve = "dsrv"`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from rom.errors import WorkbenchError
+
+
+class DesignFileError(WorkbenchError, ValueError):
+    """A design file is missing, not TOML, or holds an unknown or invalid parameter."""
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a valid TOML basic string
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise DesignFileError(f"cannot write the non-finite value {v!r}")
+        return repr(v)  # round-trips exactly
+    return str(v)
+
+
+def write_design(design, path, note: str = "") -> Path:
+    """The design file of `design` (a Design, or another valve type's design): the values
+    that differ from nominal, unit-suffixed keys, a provenance header (Design.to_toml)."""
+    from rom.artifacts import atomic_write_bytes, package_version
+    from rom.valves import valve_type
+
+    path = Path(path)
+    kind = getattr(design, "valve", "poppet")
+    fields = valve_type(kind).field_by_name
+    title = "Poppet valve" if kind == "poppet" else f"{kind} valve"
+    lines = [f"# {title} design (load with rom.Design.from_toml, or pass the file to any",
+             "# `poppet` analysis). Parameters not listed take the nominal value.",
+             f"# written {time.strftime('%Y-%m-%d %H:%M:%S')} by poppet-workbench "
+             f"{package_version()}"]
+    lines += [f"# {line}" for line in note.splitlines() if line.strip()]
+    lines += ["", "[design]"]
+    if kind != "poppet":
+        lines.append(f"valve = {json.dumps(kind)}  # the valve type (rom.valves)")
+    for k, v in design.changes().items():
+        spec = fields.get(k)
+        unit = "" if not spec or spec.unit == "-" else f" {spec.unit}"
+        tail = f"  # {spec.description}, nominal {spec.default:g}{unit}" if spec else ""
+        lines.append(f"{k} = {_toml_value(v)}{tail}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
+
+
+def read_design(path):
+    """The design of a design file (Design.from_toml): a Design, or the design of the valve
+    type the file names; unknown keys: "did you mean"."""
+    from rom.artifacts import read_toml
+
+    path = Path(path)
+    raw = read_toml(path, DesignFileError, "design file")
+    extra = set(raw) - {"design"}
+    if extra or not isinstance(raw.get("design", {}), dict):
+        raise DesignFileError(f"design file {path}: expected one [design] table of parameters, "
+                              f"found {sorted(raw)}")
+    values = raw.get("design", {})
+    from rom.valves import DEFAULT_VALVE, valve_type
+
+    try:
+        kind = values.get("valve", DEFAULT_VALVE) if isinstance(values, dict) else None
+        return valve_type(kind).design_from_dict(values)
+    except WorkbenchError as exc:  # an unknown valve type, field or value
+        raise DesignFileError(f"design file {path}: {exc}") from None

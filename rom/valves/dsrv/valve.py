@@ -1,0 +1,120 @@
+"""The dsrv valve type: what the workbench asks a valve type for (rom.valves.ValveModel),
+answered from its design, model and runs."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from rom.valves.dsrv import design as _design
+from rom.valves.dsrv import model as _model
+from rom.valves.dsrv import run as _run
+
+
+class DsrvValve:
+    name = "dsrv"
+    description = ("direct spring-operated relief valve on a compressible reservoir "
+                   "(Licsko, Champneys & Hos 2009)")
+    states = ("x [m]", "v [m/s]", "p [Pa]")
+    design_class = _design.DsrvDesign
+    fields = _design.FIELDS
+    field_by_name = _design.FIELD_BY_NAME
+    roles = _design.ROLE_OF
+    outputs = _run.OUTPUTS
+    # the sampled space of a dataset: the valve maker's fields and the operating point
+    default_space = {"seat_diameter_mm": (3.0, 6.0), "poppet_mass_g": (2.0, 20.0),
+                     "damping_n_s_per_m": (2.0, 200.0), "spring_rate_n_per_mm": (5.0, 40.0),
+                     "spring_preload_mm": (2.0, 8.0), "max_stroke_mm": (1.0, 3.0),
+                     "reservoir_volume_cm3": (10.0, 200.0), "flow_lpm": (2.0, 60.0),
+                     "fluid_temp_c": (0.0, 80.0)}
+    envelope = {"flow_lpm": (5.0, 10.0, 20.0, 40.0, 60.0), "fluid_temp_c": (20.0, 60.0)}
+    # a relief valve's spec: it cracks at its set pressure and holds the accumulation
+    # (overpressure at rated flow) under a limit; stable over the flow range
+    spec_defaults = {"rated_flow_lpm": 60.0, "set_pressure_pct": 10.0,
+                     "accumulation_max_pct": 25.0}
+    tolerances = {"seat_diameter_mm": {"abs": 0.01, "dist": "uniform"},
+                  "spring_rate_n_per_mm": {"rel": 0.05, "dist": "normal"},
+                  "spring_preload_mm": {"abs": 0.05, "dist": "uniform"},
+                  "poppet_mass_g": {"rel": 0.02, "dist": "normal"}}
+    priors = {"discharge_coeff": "uniform(0.5, 0.9)",
+              "damping_n_s_per_m": "lognormal(50, 1.0)"}
+
+    def design(self, **values):
+        return _design.DsrvDesign(**values)
+
+    def design_from_dict(self, values):
+        return _design.DsrvDesign.from_dict(values)
+
+    def params(self, designs) -> _model.DsrvParams:
+        frame = _run.design_frame(designs)
+        return _model.params_of({k: frame[k].to_numpy() for k in _design.DESIGN_COLUMNS})
+
+    def rhs(self, t, y, params):
+        return _model.rhs(t, np.atleast_2d(y), params)
+
+    def jacobian(self, t, y, params):
+        return _model.jacobian(t, np.atleast_2d(y), params)
+
+    def equilibrium(self, design):
+        from rom.queries import Equilibrium
+
+        eq = _model.equilibrium(self.params(design))
+        return Equilibrium(float(eq.x[0] * 1e3), float(eq.p[0] / 1e6), float("nan"),
+                           float("nan"), bool(eq.on_stop[0]))
+
+    def linear_stability(self, design):
+        from rom.queries import LinearStability
+
+        eq, lam, margin, freq, sigma = _model.linearize(self.params(design))
+        return LinearStability(float(margin[0]), float(freq[0]), float(sigma[0]), lam[0],
+                               bool(margin[0] > 0), float(eq.x[0] * 1e3),
+                               float(eq.p[0] / 1e6), bool(eq.on_stop[0]))
+
+    def simulate(self, design, t_end_s: float = 0.2, fs_hz: float = _run.FS_HZ, y0=None):
+        """(t [s], states (T, 3) [SI]) from y0 (default: the equilibrium nudged by 2 % of
+        the stroke)."""
+        p = self.params(design)
+        eq = _model.equilibrium(p)
+        start = eq.y[0] + np.array([0.02 * p.X[0], 0, 0]) if y0 is None else np.asarray(y0)
+        t, y, err = _run.simulate_params(p, start, t_end_s, fs_hz)
+        if err:
+            raise _run.DsrvRunError(f"dsrv run failed: {err}")
+        return t, y
+
+    def evaluate(self, designs, **options):
+        return _run.evaluate(designs, **options)
+
+    def check(self, design, flows_lpm=None, temps_c=None, set_pressure_mpa: float = 0.0,
+              **options) -> dict:
+        """The relief-valve check over the envelope (rom.valves.dsrv.check)."""
+        from rom.valves.dsrv.check import relief_check
+
+        return relief_check(design, self, flows_lpm, temps_c, set_pressure_mpa, **options)
+
+    def hopf_flows_lpm(self, design, lo_lpm: float = 0.01, hi_lpm: float | None = None,
+                       points: int = 400) -> list[dict]:
+        """The flows where the linearization's margin changes sign (Hopf points) between
+        lo and hi (default: the flow that opens the valve fully), each with the crossing
+        frequency [Hz] and whether the equilibrium gains (`onset`) or loses stability as the
+        flow grows."""
+        p = self.params(design)
+        g = _model.groups(p)
+        if hi_lpm is None:  # the full-lift flow: y = Y
+            y = g["Y"][0]
+            hi_lpm = float(y * np.sqrt(y + g["delta"][0]) * g["Q_r"][0] * 6e4)
+
+        def margin(q_lpm):
+            return _model.linearize(p.with_flow(np.array([q_lpm / 6e4])))[2][0]
+
+        grid = np.geomspace(lo_lpm, hi_lpm, points)
+        m = _model.linearize(p.take(np.zeros(points, int)).with_flow(grid / 6e4))[2]
+        out = []
+        for i in np.flatnonzero(np.sign(m[:-1]) != np.sign(m[1:])):
+            q = brentq(margin, grid[i], grid[i + 1], xtol=1e-14 * grid[i], rtol=1e-15)
+            freq = _model.linearize(p.with_flow(np.array([q / 6e4])))[3][0]
+            out.append({"flow_lpm": float(q), "freq_hz": float(freq),
+                        "kind": "loses stability" if m[i] > 0 else "gains stability"})
+        return out
+
+
+DSRV = DsrvValve()

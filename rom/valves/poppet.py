@@ -1,0 +1,138 @@
+"""The poppet (the compensator's cone poppet valve, the workbench's first and default valve
+type) as a rom.valves.ValveModel: its design, physics and evaluation are rom's own modules;
+what the applications above rom take from it (the default space, envelope, spec defaults,
+tolerances, calibration priors) is defined here."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+# The sampled design space of a dataset ({lo, hi} ranges; a number holds a field fixed).
+DEFAULT_SPACE: dict[str, Any] = {
+    "orifice_diameter_mm": {"lo": 1.0, "hi": 3.0}, "seat_diameter_mm": {"lo": 4.0, "hi": 6.0},
+    "cone_half_angle_deg": {"lo": 20.0, "hi": 45.0},
+    "spool_diameter_mm": {"lo": 7.0, "hi": 10.0}, "spool_mass_g": {"lo": 4.0, "hi": 12.0},
+    "spring_rate_n_per_mm": {"lo": 4.0, "hi": 12.0},
+    "spring_preload_mm": {"lo": 2.0, "hi": 4.0}, "max_stroke_mm": {"lo": 0.5, "hi": 1.5},
+    "radial_clearance_um": {"lo": 4.0, "hi": 8.0}, "guide_length_mm": {"lo": 3.0, "hi": 8.0},
+    "damping_length_mm": {"lo": 2.0, "hi": 10.0}, "inlet_volume_cm3": {"lo": 4.0, "hi": 15.0},
+    "flow_lpm": {"lo": 2.0, "hi": 12.0}, "tank_pressure_mpa": {"lo": 0.3, "hi": 0.7},
+    "fluid_temp_c": {"lo": 0.0, "hi": 80.0}, "bulk_modulus_mpa": {"lo": 800.0, "hi": 1600.0},
+    "ripple_pct": {"lo": 0.5, "hi": 5.0}, "ripple_freq_hz": {"lo": 400.0, "hi": 800.0},
+    "orifice_count": 4, "spool_top_volume_cm3": 0.05, "return_volume_cm3": 10.0,
+    "return_line_diameter_mm": 6.0, "return_line_length_m": 2.0}
+# The operating points a design is judged over (the search's and the analyses' envelope).
+ENVELOPE = {"flow_lpm": (2.0, 4.5, 7.0, 9.5, 12.0), "fluid_temp_c": (0.0, 40.0, 80.0),
+            "ripple_freq_hz": (400.0, 600.0, 800.0)}
+SPEC_DEFAULTS = {"rated_flow_lpm": 7.0, "rated_temp_c": 40.0, "regulation_pct": 15.0,
+                 "cracking_pct": 10.0, "stroke_reserve_min": 0.10}
+# Manufacturing tolerances: abs in the field's unit or rel, uniform on +-tol or normal with
+# sigma = tol / 3.
+DEFAULT_TOLERANCES = {
+    "orifice_diameter_mm": {"abs": 0.02, "dist": "uniform"},
+    "radial_clearance_um": {"abs": 1.0, "dist": "uniform"},
+    "spring_rate_n_per_mm": {"rel": 0.05, "dist": "normal"},
+    "spring_preload_mm": {"abs": 0.05, "dist": "uniform"},
+    "seat_diameter_mm": {"abs": 0.01, "dist": "uniform"},
+    "spool_diameter_mm": {"abs": 0.01, "dist": "uniform"},
+    "cone_half_angle_deg": {"abs": 0.25, "dist": "uniform"},
+    "spool_mass_g": {"rel": 0.02, "dist": "normal"},
+    "max_stroke_mm": {"abs": 0.02, "dist": "uniform"}}
+# Calibration priors of the coefficients nobody measured for the user's valve. Ranges wide
+# enough to hold any plausible valve; the "absent" value of air and friction keeps a prior
+# mass (the paper's choice, 0, stays a hypothesis the data can test).
+PRIORS = {
+    "discharge_coeff": "uniform(0.5, 0.9)",
+    "orifice_coeff": "uniform(0.5, 0.9)",
+    "jet_force_coeff": "uniform(0.2, 1.0)",
+    "bulk_modulus_mpa": "uniform(800, 2000)",
+    "air_fraction_pct": "uniform(0, 2, p_zero=0.2)",
+    "coulomb_friction_n": "uniform(0, 1, p_zero=0.2)"}
+
+
+class PoppetValve:
+    name = "poppet"
+    description = "direct-acting cone poppet valve with return orifices through the spool"
+    states = ("x [m]", "v [m/s]", "p1 [Pa]", "p2 [Pa]", "p3 [Pa]")
+    default_space = DEFAULT_SPACE
+    envelope = ENVELOPE
+    spec_defaults = SPEC_DEFAULTS
+    tolerances = DEFAULT_TOLERANCES
+    priors = PRIORS
+
+    @property
+    def design_class(self):
+        from rom.design import Design
+
+        return Design
+
+    @property
+    def fields(self):
+        from rom.design import FIELDS
+
+        return FIELDS
+
+    @property
+    def field_by_name(self):
+        from rom.design import FIELD_BY_NAME
+
+        return FIELD_BY_NAME
+
+    @property
+    def roles(self):
+        from rom.design import ROLE_OF
+
+        return ROLE_OF
+
+    @property
+    def outputs(self):
+        from rom.schema import OUTPUT_SCHEMA
+
+        return OUTPUT_SCHEMA
+
+    def design(self, **values):
+        return self.design_class(**values)
+
+    def design_from_dict(self, values):
+        return self.design_class.from_dict({k: v for k, v in values.items() if k != "valve"})
+
+    def params(self, designs):
+        from rom.batch import prepare
+
+        return prepare(designs, strict=True).params
+
+    def rhs(self, t, y, params):
+        from rom.physics.model import vector_field
+
+        return vector_field(t, np.asarray(y, float).T, params).T
+
+    def jacobian(self, t, y, params):
+        from rom.physics.model import vector_field
+
+        return np.moveaxis(vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1],
+                           -1, 0)
+
+    def equilibrium(self, design):
+        from rom.queries import equilibrium
+
+        return equilibrium(design)
+
+    def linear_stability(self, design):
+        from rom.queries import linear_stability
+
+        return linear_stability(design)
+
+    def simulate(self, design, **options):
+        from rom.simulate import simulate
+
+        return simulate(design, **options)
+
+    def evaluate(self, designs, **options):
+        from rom.evaluation import evaluate
+
+        return evaluate(designs, **options)
+
+
+POPPET = PoppetValve()
