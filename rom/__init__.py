@@ -13,6 +13,7 @@ from rom.artifacts import package_version
 from rom.design import Design, InvalidDesignError
 from rom.errors import WorkbenchError
 from rom.evaluation import evaluate
+from rom.export import export_fmu
 from rom.queries import equilibrium, linear_stability, paper_rom
 from rom.schema import describe_outputs
 from rom.simulate import simulate
@@ -30,4 +31,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'rom' has no attribute {name!r}")
 
 __all__ = ["Design", "InvalidDesignError", "WorkbenchError", "__version__", "describe_outputs",
-           "equilibrium", "evaluate", "linear_stability", "paper_rom", "simulate", "Workbench"]
+           "equilibrium", "evaluate", "export_fmu", "linear_stability", "paper_rom", "simulate",
+           "Workbench"]

@@ -1,6 +1,7 @@
-"""The `poppet` subcommands of the calibration and the explorer, declared as rom.console
-Commands (entry points in pyproject.toml). Their modules are imported only when the command
-runs or shows its help, so that other commands do not pay for Panel or emcee."""
+"""The `poppet` subcommands of the calibration, the explorer and the FMU export, declared
+as rom.console Commands (entry points in pyproject.toml). Their modules are imported only
+when the command runs or shows its help, so that other commands do not pay for Panel or
+emcee."""
 
 from __future__ import annotations
 
@@ -27,3 +28,40 @@ EXPLORE = Command(
   poppet explore                              # the champion of model 'default', port 5006
   poppet explore --design artifacts/search/<study>/recommended.toml
   poppet explore --model small --port 0 --no-browser   # a free port; prints the address""")
+
+
+def _export_arguments(p) -> None:
+    p.add_argument("kind", choices=["fmu"], help="what to export (an FMI 2.0 FMU)")
+    p.add_argument("design", help="a design file (.toml: recommended.toml of a search, "
+                   "calibrated.toml of a calibration), 'nominal', or key=value overrides "
+                   "(FILE.toml,key=value also)")
+    p.add_argument("--out", help="the .fmu to write (default: <design>.fmu here)")
+    p.add_argument("--source-only", action="store_true",
+                   help="a source FMU (C sources and model description, no binary): for a "
+                   "host on another platform, or a machine without a C compiler")
+
+
+def _export(args) -> int:
+    from pathlib import Path
+
+    from rom.export.fmu import export_fmu
+    from studies.common import parse_design_arg
+
+    design = parse_design_arg(args.design)
+    label = Path(design).stem if isinstance(design, str) else (
+        "nominal" if args.design.strip() == "nominal" else "design")
+    out = Path(args.out or f"{label}.fmu")
+    path = export_fmu(design, out, label=label, binaries=not args.source_only)
+    size = path.stat().st_size / 1024
+    print(f"wrote {path} ({size:.0f} kB, FMI 2.0 Model Exchange"
+          + (", sources only" if args.source_only else "") + "); inputs flow_lpm, "
+          "tank_pressure_mpa; outputs p_in_mpa, x_mm, v_mm_per_s, p2_mpa, p3_mpa, q_tank_lpm")
+    return 0
+
+
+EXPORT = Command("export", "a design as an FMU for a system simulator (FMI 2.0 Model "
+                 "Exchange, compiled here, C sources inside)", _export_arguments, _export,
+                 """examples:
+  poppet export fmu artifacts/search/<study>/recommended.toml --out valve.fmu
+  poppet export fmu nominal,orifice_diameter_mm=2.5 --out valve-2.5mm.fmu
+  poppet export fmu calibrated.toml --source-only""")

@@ -1,0 +1,110 @@
+"""An exported FMU simulated by FMPy (a host that is not this workbench) against the
+workbench's own reference integrator (scipy LSODA): the opening step, the steady inlet
+pressure at several flows, and the limit cycle of a self-excited design. FMPy is a dev
+dependency (`pip install fmpy`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rom.design import Design
+from rom.physics.function import step_figures
+
+FS_HZ = 100_000.0
+
+
+def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
+            outputs=("p_in_mpa", "x_mm"), rtol: float = 1e-8) -> np.ndarray:
+    """FMPy's CVode run of the FMU at `path`: flow a constant [L/min] or [(t, L/min), ...]
+    (linear in between); start: parameter start values. The structured result array."""
+    from fmpy import simulate_fmu
+
+    inputs = None
+    if flow is not None:
+        pts = [(0.0, float(flow)), (stop_s, float(flow))] if np.isscalar(flow) else flow
+        inputs = np.array(pts, dtype=[("time", float), ("flow_lpm", float)])
+    return simulate_fmu(str(path), stop_time=stop_s, input=inputs, start_values=start or {},
+                        output=list(outputs), output_interval=1.0 / FS_HZ, solver="CVode",
+                        relative_tolerance=rtol)
+
+
+def opening_step(path, design: Design) -> dict:
+    """0 -> the design's flow in 1 ms from rest, ripple off, 100 ms: the FMU's figures and
+    p1 trace against the reference integrator's."""
+    from rom.transient import flow_step
+
+    d = design.replace(ripple_pct=0.0)
+    ref = flow_step(d, 0.0, None, method="reference", fs_hz=FS_HZ)
+    q = d.flow_lpm
+    r = fmu_run(path, 0.1, [(0.0, 0.0), (1e-3, q), (0.1, q)], {"ripple_pct": 0.0})
+    p1_ref = ref.y[0][:, 2]
+    p1_fmu = np.interp(ref.t, r["time"], r["p_in_mpa"] * 1e6)
+    p_from, p_to = d.tank_pressure_mpa * 1e6, _equilibrium_pa(d)
+    f = step_figures(ref.t, p1_fmu[None, :], np.array([p_from]), np.array([p_to]))
+    span = p1_ref.max() - p1_ref.min()
+    fig = ref.figures.iloc[0]
+    return {"overshoot_ref_pct": float(fig["overshoot_pct"]),
+            "overshoot_fmu_pct": float(f["overshoot_pct"][0]),
+            "settling_ref_ms": float(fig["settling_ms"]),
+            "settling_fmu_ms": float(f["settling_ms"][0]),
+            "rms_over_span": float(np.sqrt(np.mean((p1_fmu - p1_ref) ** 2)) / span)}
+
+
+def _equilibrium_pa(d: Design) -> float:
+    from rom.evaluation import evaluate
+
+    return float(evaluate(d, simulate=False)["p_in_mpa"].iloc[0]) * 1e6
+
+
+def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,
+           reference: bool = True) -> pd.DataFrame:
+    """The FMU's time-mean inlet pressure over the last 20 ms of a run from rest at each
+    constant flow (ripple off) against the reference integrator's same run (reference=True)
+    and the exact equilibrium (a still valve: the same number; a self-excited one: its
+    limit cycle's mean, which the equilibrium is not)."""
+    from rom.simulate import simulate
+
+    rows = []
+    for q in flows:
+        d = design.replace(flow_lpm=float(q), ripple_pct=0.0)
+        r = fmu_run(path, stop_s, q, {"ripple_pct": 0.0})
+        tail = r["time"] >= stop_s - 0.02
+        row = {"flow_lpm": q, "p_in_equilibrium_mpa": _equilibrium_pa(d) / 1e6,
+               "p_in_fmu_mpa": float(np.mean(r["p_in_mpa"][tail])),
+               "x_pp_tail_mm": float(np.ptp(r["x_mm"][tail]))}
+        if reference:
+            ref = simulate(d, t_end_s=stop_s, method="reference", fs_hz=FS_HZ)
+            row["p_in_reference_mpa"] = float(np.mean(ref.p1_mpa[ref.t >= stop_s - 0.02]))
+            row["rel_error"] = abs(row["p_in_fmu_mpa"] / row["p_in_reference_mpa"] - 1)
+        else:
+            row["rel_error"] = abs(row["p_in_fmu_mpa"] / row["p_in_equilibrium_mpa"] - 1)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def limit_cycle(path, design: Design, stop_s: float = 0.2) -> dict:
+    """A self-excited design from rest at its flow: x peak-to-peak and the fundamental over
+    the second half, the FMU against rom.simulate(method="reference")."""
+    from rom.simulate import simulate
+
+    ref = simulate(design, t_end_s=stop_s, method="reference", fs_hz=FS_HZ)
+    r = fmu_run(path, stop_s, design.flow_lpm)
+    out = {}
+    for who, t, x in (("ref", ref.t, ref.x_mm), ("fmu", r["time"], r["x_mm"])):
+        w = t >= stop_s / 2
+        out[f"x_pp_{who}_mm"] = float(np.ptp(x[w]))
+        out[f"freq_{who}_hz"] = _fundamental(t[w], x[w])
+    return out
+
+
+def _fundamental(t, x) -> float:
+    """The largest spectral peak of x (Hann window, zero-padded 8x, parabolic refinement)."""
+    x = (x - x.mean()) * np.hanning(len(x))
+    n = 8 * len(x)
+    spec = np.abs(np.fft.rfft(x, n))
+    f = np.fft.rfftfreq(n, d=(t[-1] - t[0]) / (len(t) - 1))
+    k = int(np.argmax(spec[1:]) + 1)
+    a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    return float(f[k] + shift * (f[1] - f[0]))
