@@ -65,3 +65,53 @@ EXPORT = Command("export", "a design as an FMU for a system simulator (FMI 2.0 M
   poppet export fmu artifacts/search/<study>/recommended.toml --out valve.fmu
   poppet export fmu nominal,orifice_diameter_mm=2.5 --out valve-2.5mm.fmu
   poppet export fmu calibrated.toml --source-only""")
+
+
+def _bifurcation_arguments(p) -> None:
+    p.add_argument("design", help="a design file, 'nominal', or key=value overrides (any "
+                   "valve type: valve=dsrv,...)")
+    p.add_argument("--param", default="flow_lpm", choices=["flow_lpm"],
+                   help="the continuation parameter (the flow, the rig's axis)")
+    p.add_argument("--from", dest="lo", type=float, default=2.0, metavar="LPM")
+    p.add_argument("--to", dest="hi", type=float, default=12.0, metavar="LPM")
+    p.add_argument("--steps", type=int, default=40, help="cycles per branch at most")
+    p.add_argument("--name", help="report folder under analyses/ (default bifurcation-time)")
+
+
+def _bifurcation(args) -> int:
+    import time
+
+    from rom.console import markdown_table
+    from rom.dynamics import bifurcation
+    from studies.common import as_design, output_folder, parse_design_arg
+
+    design = parse_design_arg(args.design)
+    if isinstance(design, dict):
+        from rom.design import Design
+
+        design = Design.from_dict(design)
+    design = as_design(design)
+    r = bifurcation(design, args.lo, args.hi, steps=args.steps)
+    name = args.name or f"bifurcation-{time.strftime('%Y%m%dT%H%M%S')}"
+    folder = output_folder("analyses", name, "--name")
+    sp, orbits = r.special_points(), r.orbits()
+    sp.to_csv(folder / "special_points.csv", index=False)
+    orbits.to_csv(folder / "orbits.csv", index=False)
+    r.plot(folder / "plots" / "bifurcation.png")
+    (folder / "report.md").write_text(
+        f"# Bifurcation diagram along the flow ({r.valve})\n\n{args.lo:g}-{args.hi:g} "
+        f"L/min, {r.seconds:.1f} s. Hopf points from the exact linearization, their "
+        "criticality from the first Lyapunov coefficient; cycles by shooting with Floquet "
+        "multipliers, continued in the flow (pseudo-arclength).\n\n"
+        + markdown_table(sp) + "\n\n![diagram](plots/bifurcation.png)\n\n## Cycles\n\n"
+        + markdown_table(orbits) + "\n")
+    print(sp.to_string(index=False))
+    print(f"report: {folder / 'report.md'}")
+    return 0
+
+
+BIFURCATION = Command("bifurcation", "Hopf points (sub- or supercritical), the cycles born "
+                      "there and their folds, along the flow, by continuation",
+                      _bifurcation_arguments, _bifurcation, """examples:
+  poppet bifurcation nominal,fluid_temp_c=40 --from 2 --to 12
+  poppet bifurcation valve=dsrv --from 1 --to 60""")

@@ -114,6 +114,30 @@ class PoppetValve:
         return np.moveaxis(vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1],
                            -1, 0)
 
+    def autonomous(self, design):
+        """(f(y) -> dy/dt of one state vector (5,) with the ripple off, the equilibrium
+        y_eq (5,), the states' scale, J(y) -> the exact Jacobian (5, 5)): the vector field
+        the dynamics work on, on the compiled scalar copy of the model."""
+        from rom.physics.compiled.model import pack_params, vector_field_1
+        from rom.physics.equilibrium import solve_equilibrium
+
+        p = self.params(design.replace(ripple_pct=0.0))
+        eq = solve_equilibrium(p)
+        q = pack_params(p)[0]
+        q0 = float(p.Q0[0])
+        dy, jac = np.zeros(5), np.zeros((5, 5))
+
+        def f(y):
+            vector_field_1(0.0, np.asarray(y, float), q, q0, dy, jac, False)
+            return dy.copy()
+
+        def j(y):
+            vector_field_1(0.0, np.asarray(y, float), q, q0, dy, jac, True)
+            return jac.copy()
+
+        x = float(p.X[0])
+        return f, eq.y[0], np.array([x, x * float(np.sqrt(p.K[0] / p.m[0])), 1e6, 1e6, 1e6]), j
+
     def equilibrium(self, design):
         from rom.queries import equilibrium
 

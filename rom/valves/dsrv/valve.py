@@ -55,6 +55,41 @@ class DsrvValve:
     def jacobian(self, t, y, params):
         return _model.jacobian(t, np.atleast_2d(y), params)
 
+    def autonomous(self, design):
+        """(f(y) -> dy/dt of one state (3,), the equilibrium (3,), the states' scale, the
+        exact Jacobian J(y) (3, 3)): model.rhs and model.jacobian for one design, in scalar
+        arithmetic (the shooting calls them thousands of times per period)."""
+        import math
+
+        p = self.params(design)
+        eq = _model.equilibrium(p)
+        D, m, c, k, x0, X, V, E, a, Q, kc, cc = (float(getattr(p, n)[0]) if n not in
+                                                 ("a", "cc") else float(getattr(p, n)[0])
+                                                 for n in ("D", "m", "c", "k", "x0", "X", "V",
+                                                           "E", "a", "Q", "kc", "cc"))
+        area, ev = math.pi / 4 * D * D, E / V
+
+        def f(y):
+            x, v, pr = float(y[0]), float(y[1]), float(y[2])
+            fc = (-kc * x - cc * v) if x < 0 else ((-kc * (x - X) - cc * v) if x > X else 0.0)
+            qv = a * x * math.sqrt(pr) if (x > 0 and pr > 0) else 0.0
+            return np.array([v, (-c * v - k * (x + x0) + area * pr + fc) / m, ev * (Q - qv)])
+
+        def j(y):
+            x, pr = float(y[0]), max(float(y[2]), 0.0)
+            contact = x < 0 or x > X
+            sq = math.sqrt(pr)
+            open_ = x > 0
+            return np.array([
+                [0.0, 1.0, 0.0],
+                [-(k + (kc if contact else 0.0)) / m, -(c + (cc if contact else 0.0)) / m,
+                 area / m],
+                [-ev * a * sq if open_ else 0.0, 0.0,
+                 -ev * a * x / (2 * sq) if (open_ and pr > 0) else 0.0]])
+
+        scale = np.array([X, X * math.sqrt(k / m), float(_model.cracking_pressure(p)[0])])
+        return f, eq.y[0], scale, j
+
     def equilibrium(self, design):
         from rom.queries import Equilibrium
 

@@ -1,0 +1,110 @@
+"""The bifurcation diagram of a design along the flow, for any valve type: the equilibrium
+branch with its stability, its Hopf points with their criticality (rom.dynamics.hopf), and the
+branch of cycles born at each (rom.dynamics.orbits), with folds and where each branch ends."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from rom.dynamics.hopf import HopfPoint, hopf_points
+from rom.dynamics.orbits import Orbit, branch_end, continue_cycles, folds
+
+
+@dataclass
+class Bifurcation:
+    valve: str
+    lo_lpm: float
+    hi_lpm: float
+    hopf: list[HopfPoint]
+    branches: list[list[Orbit]]
+    ends: list[str]
+    equilibrium: pd.DataFrame  # flow_lpm, margin, freq_hz
+    seconds: float = 0.0
+    folds: list[list[float]] = field(default_factory=list)
+
+    def special_points(self) -> pd.DataFrame:
+        """Hopf points (with l1 and the criticality), folds of cycles and branch ends."""
+        rows = []
+        for h, br, end, fo in zip(self.hopf, self.branches, self.ends, self.folds):
+            rows.append({"point": f"Hopf ({h.criticality})", "flow_lpm": h.flow_lpm,
+                         "freq_hz": h.freq_hz, "lyapunov": h.lyapunov,
+                         "detail": f"the equilibrium {h.kind} with growing flow"})
+            rows += [{"point": "fold of cycles", "flow_lpm": q, "freq_hz": np.nan,
+                      "lyapunov": np.nan, "detail": "the branch turns back"} for q in fo]
+            if br:
+                last = br[-1]
+                rows.append({"point": "branch end", "flow_lpm": last.flow_lpm,
+                             "freq_hz": last.freq_hz, "lyapunov": np.nan, "detail": end})
+        return pd.DataFrame(rows, columns=["point", "flow_lpm", "freq_hz", "lyapunov",
+                                           "detail"])
+
+    def orbits(self) -> pd.DataFrame:
+        """Every computed cycle: flow, period, frequency, x peak-to-peak, p_in range and
+        mean, the largest non-trivial Floquet multiplier's modulus, stable, grazing."""
+        rows = []
+        for b, br in enumerate(self.branches):
+            for o in br:
+                rows.append({"branch": b, "flow_lpm": o.flow_lpm, "period_ms": o.period_s * 1e3,
+                             "freq_hz": o.freq_hz, "x_pp_mm": o.x_pp_mm,
+                             "p_in_min_mpa": o.p_in_min_mpa, "p_in_max_mpa": o.p_in_max_mpa,
+                             "p_in_mean_mpa": o.p_in_mean_mpa,
+                             "max_multiplier": float(np.abs(o.nontrivial).max()),
+                             "stable": o.stable, "grazing": o.grazing})
+        return pd.DataFrame(rows)
+
+    def plot(self, path) -> None:
+        """Amplitude (x peak-to-peak) against the flow: stable branches solid, unstable
+        dashed; the equilibrium at zero amplitude; Hopf points and folds marked."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7, 4.2), layout="constrained")
+        ax = fig.add_subplot()
+        eq = self.equilibrium
+        for stable, style in ((True, "-"), (False, "--")):
+            y = np.where((eq["margin"] > 0) == stable, 0.0, np.nan)
+            ax.plot(eq["flow_lpm"], y, "k" + style, lw=2,
+                    label=f"equilibrium, {'stable' if stable else 'unstable'}")
+        orb = self.orbits()
+        for b in sorted(set(orb.get("branch", []))):
+            o = orb[orb["branch"] == b]
+            for stable, style in ((True, "-"), (False, "--")):
+                y = np.where(o["stable"] == stable, o["x_pp_mm"], np.nan)
+                ax.plot(o["flow_lpm"], y, "C0" + style, marker=".",
+                        label=f"cycles, {'stable' if stable else 'unstable'}" if b == 0 else None)
+        for h in self.hopf:
+            ax.plot([h.flow_lpm], [0.0], "rv", ms=9)
+            ax.annotate(f"Hopf {h.flow_lpm:.2f} ({h.criticality[:3]}.)", (h.flow_lpm, 0.0),
+                        textcoords="offset points", xytext=(4, 8), fontsize=8)
+        ax.set_xlabel("flow [L/min]")
+        ax.set_ylabel("x peak-to-peak [mm]")
+        ax.set_xlim(self.lo_lpm, self.hi_lpm)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.savefig(path, dpi=110)
+
+
+def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
+                ds: float = 0.1) -> Bifurcation:
+    """The diagram of `design` (any valve type) along the flow between lo and hi."""
+    from rom.valves import valve_of, valve_type
+
+    t0 = time.perf_counter()
+    valve = valve_type(valve_of(design))
+    grid = np.linspace(lo_lpm, hi_lpm, 81)
+    ls = [valve.linear_stability(design.replace(flow_lpm=float(q))) for q in grid]
+    eq = pd.DataFrame({"flow_lpm": grid, "margin": [x.margin for x in ls],
+                       "freq_hz": [x.freq_hz for x in ls]})
+    hopf = hopf_points(valve, design, lo_lpm, hi_lpm)
+    branches, ends, fo = [], [], []
+    for h in hopf:
+        br = continue_cycles(valve, design, h, ds=ds, steps=steps,
+                             flow_range=(lo_lpm, hi_lpm))
+        branches.append(br)
+        ends.append(branch_end(br, steps))
+        fo.append(folds(br))
+    return Bifurcation(valve.name, lo_lpm, hi_lpm, hopf, branches, ends, eq,
+                       time.perf_counter() - t0, fo)

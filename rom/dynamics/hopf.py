@@ -1,0 +1,118 @@
+"""Hopf points along the flow and their criticality, for any valve type (rom.valves).
+
+A Hopf point is a flow where the exact linearization's least-damped pair crosses the
+imaginary axis (the margin changes sign: Brent's method on the margin itself). Its first
+Lyapunov coefficient l1 (Kuznetsov, Elements of Applied Bifurcation Theory, 3rd ed., eq.
+3.20) says what the cycle born there does: l1 < 0, supercritical (a small stable cycle grows
+from the equilibrium; no hysteresis); l1 > 0, subcritical (an unstable small cycle around a
+stable equilibrium: a large cycle coexists, and the valve is bistable near the boundary).
+
+    l1 = Re[ <p, C(q, q, q~)> - 2 <p, B(q, A^-1 B(q, q~))> + <p, B(q~, (2iw - A)^-1 B(q, q))> ]
+         / (2 w),
+
+with A q = i w q, A^T p = -i w p, <p, q> = 1 and B, C the second and third differentials of
+the vector field at the equilibrium, taken by central differences of the valve's own
+right-hand side (ripple off) in scaled states. The vector field of a valve type comes from
+its `autonomous(design)` (rom.valves.ValveModel)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+@dataclass(frozen=True)
+class HopfPoint:
+    flow_lpm: float
+    freq_hz: float
+    lyapunov: float  # first Lyapunov coefficient, scaled states (sign: the criticality)
+    kind: str  # "loses stability" | "gains stability" with growing flow
+
+    @property
+    def criticality(self) -> str:
+        return "subcritical" if self.lyapunov > 0 else "supercritical"
+
+
+def _margin(valve, design, flow_lpm: float) -> float:
+    return valve.linear_stability(design.replace(flow_lpm=float(flow_lpm))).margin
+
+
+def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
+                xtol_lpm: float = 1e-9) -> list[HopfPoint]:
+    """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
+    first Lyapunov coefficient."""
+    grid = np.linspace(lo_lpm, hi_lpm, points)
+    m = np.array([_margin(valve, design, q) for q in grid])
+    out = []
+    for i in np.flatnonzero(np.sign(m[:-1]) * np.sign(m[1:]) < 0):
+        q = brentq(lambda f: _margin(valve, design, f), grid[i], grid[i + 1], xtol=xtol_lpm)
+        d = design.replace(flow_lpm=float(q))
+        ls = valve.linear_stability(d)
+        out.append(HopfPoint(float(q), float(ls.freq_hz), lyapunov(valve, d),
+                             "loses stability" if m[i] > 0 else "gains stability"))
+    return out
+
+
+def lyapunov(valve, design, h: float = 1e-3) -> float:
+    """The first Lyapunov coefficient of the design's vector field at its equilibrium (the
+    design should sit on a Hopf point), in states scaled by the valve's nominal sizes."""
+    f, y_eq, scale, _ = valve.autonomous(design)
+
+    def g(z):  # the field in scaled states z = (y - y_eq) / scale, time in 1/omega units
+        return f(y_eq + z * scale) / scale
+
+    n = len(y_eq)
+    a = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        a[:, j] = (g(e) - g(-e)) / (2 * h)
+    lam, right = np.linalg.eig(a)
+    k = int(np.argmin(np.where(lam.imag > 0, np.abs(lam.real), np.inf)))  # the critical pair
+    w = lam[k].imag
+    q = right[:, k]
+    lam_l, left = np.linalg.eig(a.T)
+    kl = int(np.argmin(np.abs(lam_l - np.conj(lam[k]))))
+    p = left[:, kl]
+    q = q / np.linalg.norm(q)
+    p = p / np.conj(np.vdot(p, q))  # <p, q> = conj(p) . q = 1
+
+    def b(u, v):  # B(u, v) by the polarization of central differences, complex arguments
+        return (_second(g, u + v, h) - _second(g, u - v, h)) / 4
+
+    qb = np.conj(q)
+    b_qqb = b(q, qb)
+    b_qq = b(q, q)
+    s1 = np.linalg.solve(a, b_qqb)
+    s2 = np.linalg.solve(2j * w * np.eye(n) - a, b_qq)
+    val = (np.vdot(p, _third_qqqbar(g, q, h)) - 2 * np.vdot(p, b(q, s1)) + np.vdot(p, b(qb, s2)))
+    return float(val.real / (2 * w))
+
+
+def _second(g, u, h):
+    """The second differential B(u, u) of g at 0 for a complex direction u (real and
+    imaginary parts by linearity of the quadratic form's polarization)."""
+    ur, ui = u.real, u.imag
+
+    def quad(v):
+        return (g(h * v) - 2 * g(np.zeros_like(v)) + g(-h * v)) / h ** 2
+
+    # B(ur + i ui, ur + i ui) = B(ur, ur) - B(ui, ui) + 2i B(ur, ui)
+    cross = (quad(ur + ui) - quad(ur - ui)) / 4
+    return quad(ur) - quad(ui) + 2j * cross
+
+
+def _third_qqqbar(g, q, h):
+    """C(q, q, q~) of g at 0, q = x + i y: C_xxx + C_xyy + i (C_xxy + C_yyy) for the real
+    symmetric trilinear form C, each term by the polarization of C(v, v, v) (Kuznetsov's
+    (3.24)-style expansion), and C(v, v, v) by central differences along v."""
+    def cube(v):
+        return (g(2 * h * v) - 2 * g(h * v) + 2 * g(-h * v) - g(-2 * h * v)) / (2 * h ** 3)
+
+    def c3(a, b, c):
+        return (cube(a + b + c) - cube(a + b - c) - cube(a - b + c) + cube(a - b - c)) / 24
+
+    x, y = q.real, q.imag
+    return cube(x) + c3(x, y, y) + 1j * (c3(x, x, y) + cube(y))

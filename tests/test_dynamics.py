@@ -1,0 +1,75 @@
+"""Hopf points and their criticality, and cycles by shooting and continuation, on both valve
+types: the first Lyapunov coefficient on a normal form, the nominal's supercritical Hopf at
+its exact flow, the bistable design's subcritical one, the dsrv's branch of stable cycles
+against a long simulation."""
+
+import numpy as np
+import pytest
+
+from rom import Design
+from rom.dynamics.hopf import hopf_points, lyapunov
+from rom.dynamics.orbits import continue_cycles
+from rom.valves import valve_type
+
+POPPET, DSRV = valve_type("poppet"), valve_type("dsrv")
+# the rig benchmark's bistable design (hard-excited in the dataset; benchmarks/bench_rig.py)
+BISTABLE = Design(orifice_diameter_mm=2.924, seat_diameter_mm=5.9606,
+                  cone_half_angle_deg=41.2083, spool_diameter_mm=9.9688, spool_mass_g=9.7672,
+                  spring_rate_n_per_mm=9.1289, spring_preload_mm=3.6259,
+                  max_stroke_mm=1.2691, radial_clearance_um=5.5379, guide_length_mm=6.8861,
+                  damping_length_mm=8.3677, inlet_volume_cm3=8.9098, tank_pressure_mpa=0.5876,
+                  fluid_temp_c=2.6955, bulk_modulus_mpa=1316.4491, ripple_pct=2.6809,
+                  ripple_freq_hz=400.2302)
+
+
+class _NormalForm:
+    """x' = -y + a x r^2, y' = x + a y r^2: l1 = 2a with a unit critical eigenvector."""
+
+    def __init__(self, a):
+        self.a = a
+
+    def autonomous(self, design):
+        a = self.a
+
+        def f(z):
+            return np.array([-z[1] + a * z[0] * (z @ z), z[0] + a * z[1] * (z @ z)])
+        return f, np.zeros(2), np.ones(2), None
+
+
+@pytest.mark.parametrize("a", [-1.0, 0.25])
+def test_the_first_lyapunov_coefficient_of_the_normal_form(a):
+    assert lyapunov(_NormalForm(a), None) == pytest.approx(2 * a, rel=1e-6)
+
+
+def test_the_nominal_hopf_is_at_the_exact_flow_and_supercritical():
+    (h,) = hopf_points(POPPET, Design(fluid_temp_c=40.0), 2.0, 12.0)
+    assert h.flow_lpm == pytest.approx(6.64, abs=0.01) and h.criticality == "supercritical"
+    assert h.kind == "gains stability"  # stable above its Hopf flow, as the rig sees it
+    assert abs(POPPET.linear_stability(Design(fluid_temp_c=40.0, flow_lpm=h.flow_lpm)
+                                       ).margin) < 1e-8
+
+
+def test_the_bistable_design_has_a_subcritical_hopf():
+    (h,) = hopf_points(POPPET, BISTABLE, 2.0, 12.0)
+    assert h.criticality == "subcritical" and h.lyapunov > 0
+
+
+def test_the_dsrv_hopf_points_are_its_closed_form_ones_and_its_cycles_those_of_a_long_run(
+        full):
+    d = DSRV.design()
+    (h,) = hopf_points(DSRV, d, 1.0, 60.0)
+    (closed,) = DSRV.hopf_flows_lpm(d)
+    assert h.flow_lpm == pytest.approx(closed["flow_lpm"], rel=1e-8)
+    assert h.criticality == "supercritical"
+    orbits = continue_cycles(DSRV, d, h, ds=0.05, steps=3 if full else 2)
+    smooth = [o for o in orbits if not o.grazing]  # the branch reaches the seat very soon
+    assert smooth and all(o.stable and o.flow_lpm < h.flow_lpm for o in smooth)
+    assert orbits[0].freq_hz == pytest.approx(h.freq_hz, rel=0.01)
+    o = smooth[-1]  # a run started on the orbit stays on it: its period and amplitude
+    t, y = DSRV.simulate(d.replace(flow_lpm=o.flow_lpm), t_end_s=20 * o.period_s, y0=o.y0)
+    tail = t >= 10 * o.period_s
+    assert np.ptp(y[tail, 0]) * 1e3 == pytest.approx(o.x_pp_mm, rel=0.01)
+    xc = y[tail, 0] - y[tail, 0].mean()
+    up = np.flatnonzero((xc[:-1] < 0) & (xc[1:] >= 0))
+    assert (len(up) - 1) / (t[tail][up[-1]] - t[tail][up[0]]) == pytest.approx(o.freq_hz,
+                                                                                rel=0.01)
