@@ -38,6 +38,20 @@ static void derivatives(Model *m, double *dx, double *q_tank) {
     poppet_rhs(m->time, m->x, m->q, m->flow_lpm / 60e3, m->tank_mpa * 1e6, dx, q_tank);
 }
 
+static void start(Model *m, fmi2CallbackFunctions cb, fmi2String name) {
+    /* the design's start values, at rest (fmi2Instantiate, fmi2Reset) */
+    memset(m, 0, sizeof(Model));
+    memcpy(m->d, DESIGN_START, sizeof(m->d));
+    m->fluid = FLUID_START;
+    m->paper = FORCE_START;
+    m->flow_lpm = DESIGN_START[F_FLOW_LPM];
+    m->tank_mpa = DESIGN_START[F_TANK_PRESSURE_MPA];
+    for (int i = 0; i < NX; i++) m->x[i] = STATE_START[i];
+    m->dirty = 1;
+    m->cb = cb;
+    m->name = name;
+}
+
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
@@ -51,15 +65,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     if (type != fmi2ModelExchange || strcmp(guid, MODEL_GUID) != 0) return NULL;
     Model *m = (Model *)calloc(1, sizeof(Model));
     if (!m) return NULL;
-    memcpy(m->d, DESIGN_START, sizeof(m->d));
-    m->fluid = FLUID_START;
-    m->paper = FORCE_START;
-    m->flow_lpm = DESIGN_START[F_FLOW_LPM];
-    m->tank_mpa = DESIGN_START[F_TANK_PRESSURE_MPA];
-    for (int i = 0; i < NX; i++) m->x[i] = STATE_START[i];
-    m->dirty = 1;
-    if (cb) m->cb = *cb;
-    m->name = name;
+    start(m, cb ? *cb : m->cb, name);
     return m;
 }
 
@@ -75,18 +81,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) { refresh((Model *)c); re
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) {
     Model *m = (Model *)c;
-    fmi2CallbackFunctions cb = m->cb;
-    fmi2String name = m->name;
-    memset(m, 0, sizeof(Model));
-    memcpy(m->d, DESIGN_START, sizeof(m->d));
-    m->fluid = FLUID_START;
-    m->paper = FORCE_START;
-    m->flow_lpm = DESIGN_START[F_FLOW_LPM];
-    m->tank_mpa = DESIGN_START[F_TANK_PRESSURE_MPA];
-    for (int i = 0; i < NX; i++) m->x[i] = STATE_START[i];
-    m->dirty = 1;
-    m->cb = cb;
-    m->name = name;
+    start(m, m->cb, m->name);
     return fmi2OK;
 }
 
