@@ -333,7 +333,9 @@ def load_dataset(name: str = "default", split: str = "train", root: Path | None 
     the manifest does not list refuses the load. Anything wrong is a DatasetError naming the
     part and the problem. allow_incomplete: an unfinished dataset reads the parts recorded."""
     if split not in SPLITS:
-        raise ValueError(f"split={split!r} must be one of {SPLITS}")
+        from rom.errors import InvalidOptionError
+
+        raise InvalidOptionError(f"split={split!r} must be one of {SPLITS}")
     store = DatasetStore(name, root)
     if not store.path.exists():
         where = f"root {root}" if root else artifacts_origin()

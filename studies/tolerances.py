@@ -25,8 +25,10 @@ DEFAULT_RESOLUTION = {
     "orifice_diameter_mm": 0.01, "seat_diameter_mm": 0.01, "cone_half_angle_deg": 0.5,
     "spool_diameter_mm": 0.01, "spool_mass_g": 0.1, "spring_rate_n_per_mm": 0.1,
     "spring_preload_mm": 0.01, "max_stroke_mm": 0.01, "radial_clearance_um": 0.1,
-    "guide_length_mm": 0.1, "damping_length_mm": 0.1, "orifice_count": 1.0,
-    "spool_top_volume_cm3": 0.1, "return_volume_cm3": 0.1}
+    "guide_length_mm": 0.1, "damping_length_mm": 0.1, "orifice_count": 1.0}
+# The chamber volumes (spool_top_volume_cm3, return_volume_cm3) follow from the drawing's
+# dimensions; they are not drawn, so they are not rounded (0.05 cm3 at a 0.1 cm3 step would
+# double the spool-top chamber).
 
 
 def resolutions(raw: dict | None = None) -> dict[str, float]:

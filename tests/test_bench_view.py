@@ -82,6 +82,7 @@ def test_a_drawing_rounds_every_design_field_to_its_resolution():
     assert (r.orifice_diameter_mm, r.radial_clearance_um, r.cone_half_angle_deg,
             r.spool_mass_g, r.max_stroke_mm) == (1.84, 4.3, 22.0, 4.3, 1.21)
     assert r.flow_lpm == d.flow_lpm and r.inlet_volume_cm3 == d.inlet_volume_cm3  # not drawn
+    assert r.spool_top_volume_cm3 == 0.05  # a cavity the dimensions make, not rounded
     assert round_design(r, DEFAULT_RESOLUTION) == r
     # a value next to a bound stays inside the valid range
     from rom.design import FIELD_BY_NAME
