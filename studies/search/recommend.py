@@ -48,13 +48,16 @@ def ranked_feasible(candidates: list[dict], first_trial=None) -> list[dict]:
     return sorted(ok, key=lambda c: c["trial"] != first_trial)
 
 
-def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem):
-    """(recommended design, its verified figures, compromise, message)."""
+def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem,
+              chosen_trial: int | None = None):
+    """(recommended design, its verified figures, compromise, message); chosen_trial: that
+    feasible candidate instead of the best-ranked (the drawing's)."""
     sc, n_pts = problem.sc, problem.sc.envelope.n
     ok = [c for c in candidates if c["verified"]["feasible"]]
     if not ok:
         return (None, None, *_compromise(candidates, trials, problem))
-    best = min(ok, key=_robust_rank)
+    best = next((c for c in ok if c["trial"] == chosen_trial), None) or min(ok,
+                                                                           key=_robust_rank)
     v = best["verified"]
     objective = parse_objective(sc.objective).text
     level = ("" if objective == "oaspl" else

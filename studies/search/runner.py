@@ -237,8 +237,8 @@ def _optimize_locked(wb, name, problem, key, storage, progress, write, dataset,
     recommended, verified, compromise, msg = recommend(candidates, trials, problem)
     drawing = None
     if recommended is not None:
-        recommended, verified, msg, drawing = _drawing(candidates, problem, verified, msg,
-                                                       evaluate_options, sims)
+        recommended, verified, msg, drawing = _drawing(candidates, trials, problem, verified,
+                                                       msg, evaluate_options, sims)
     if problem.limits.reference_label == "base":
         msg = ("a retrofit judged by its base design's own limits (the spec's reference is "
                "the base; --reference nominal judges it by the nominal's): " + msg)
@@ -307,7 +307,7 @@ def _add_installation_worst(wb, figures: list[dict], designs: pd.DataFrame,
     return runs
 
 
-def _drawing(candidates, problem, verified, msg, evaluate_options, sims):
+def _drawing(candidates, trials, problem, verified, msg, evaluate_options, sims):
     """The recommendation made drawing-ready (studies.drawing): rounded to the drawing
     resolution, verified with the physics, its function yield from [search] yield_samples
     physics draws; the next candidate when it does not reach min_yield."""
@@ -335,6 +335,10 @@ def _drawing(candidates, problem, verified, msg, evaluate_options, sims):
     for k in ("installation", "worst_installation_db", "_points"):  # searched unrounded
         if k in chosen:
             fig[k] = chosen[k]
+    if fig["feasible"]:  # the message's figures: the drawing's, not the unrounded trial's
+        drawn = [{**c, "verified": fig} if c["trial"] == d["trial"] else c
+                 for c in candidates]
+        msg = recommend(drawn, trials, problem, d["trial"])[3]
     out = {k: v for k, v in d.items() if k not in ("verified", "design")}
     out["yield"] = {k: v for k, v in d["yield"].items() if k != "table"}
     return d["design"], fig, msg + note, {**out, "table": d["yield"]["table"]}
