@@ -14,9 +14,8 @@ import pandas as pd
 
 from data_gen.config import Config
 from data_gen.generate import load_dataset
-from data_gen.store import DatasetStore
+from data_gen.store import DatasetError, DatasetStore
 from rom.artifacts import write_json_atomic
-from rom.errors import WorkbenchError
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
 from rom.surrogate.registry import read_champion, version_dir
@@ -55,9 +54,6 @@ class TrainData:
     space: dict
 
 
-class TrainingDataError(WorkbenchError, ValueError):
-    """The data cannot train a model: no usable rows in a split, too few for a variant."""
-
 
 def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None) -> TrainData:
     name = tc.dataset or cfg.dataset.name
@@ -69,7 +65,7 @@ def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None
         excluded[split] = df.loc[~ok, "status"].value_counts().to_dict()
         frames[split] = df.loc[ok].reset_index(drop=True)
         if not len(frames[split]):
-            raise TrainingDataError(f"dataset {name!r} split {split!r} has no ok rows to use")
+            raise DatasetError(f"dataset {name!r} split {split!r} has no ok rows to use")
     return TrainData(frames["train"], frames["holdout"], excluded, name,
                      dataset_hash(name, root), manifest["config"]["space"])
 
@@ -84,7 +80,7 @@ def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfi
     y = df[list(targets)].to_numpy(float)
     usable &= np.isfinite(y).all(axis=1)
     if usable.sum() < 10:
-        raise TrainingDataError(f"only {int(usable.sum())} usable rows to fit {variant}")
+        raise DatasetError(f"only {int(usable.sum())} usable rows to fit {variant}")
     # the classifier learns hard excitation (p_stable comes from the margin's distribution)
     labels = (df[CLASS_TARGET].fillna(False).astype(bool).to_numpy(float)
               if CLASS_TARGET in df.columns else None)
