@@ -94,8 +94,10 @@ def valve_of(designs) -> str:
     elif isinstance(designs, dict):
         v = designs.get("valve", DEFAULT_VALVE)
         kinds = pd.unique(np.atleast_1d(np.asarray(v, dtype=object)).astype(str))
-    elif isinstance(designs, (list, tuple)):
-        kinds = pd.unique(np.array([valve_of(d) for d in designs] or [DEFAULT_VALVE]))
+    elif isinstance(designs, (list, tuple)):  # a set, not a call per item: lists are long
+        kinds = list({str(d.get("valve", DEFAULT_VALVE)) if isinstance(d, dict) else
+                      str(getattr(d, "valve", DEFAULT_VALVE)) for d in designs}
+                     or [DEFAULT_VALVE])
     else:
         return getattr(designs, "valve", DEFAULT_VALVE)
     if len(kinds) > 1:
