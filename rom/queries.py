@@ -118,11 +118,7 @@ def _other_valve(design):
     from rom.valves import valve_of, valve_type
 
     kind = valve_of(design)
-    if kind == "poppet":
-        return None
-    if isinstance(design, dict):
-        design = valve_type(kind).design_from_dict(design)
-    return valve_type(kind)
+    return None if kind == "poppet" else valve_type(kind)
 
 
 def paper_rom(design: Design) -> PaperRom:

@@ -79,13 +79,9 @@ def function_yield(design: Design, tolerances: dict, n: int, env, limits, box=No
         tr = transient_check(samples, limits, method)
         ok &= tr["transient_ok"].to_numpy(bool)
         fails = [a + list(b) for a, b in zip(fails, tr["transient_failures"])]
-    counts: dict[str, int] = {}
-    from studies.spec.verdict import REQUIREMENT_WORDS
+    from studies.spec.verdict import failing_counts
 
-    for msgs in fails:
-        for label, words in REQUIREMENT_WORDS:
-            if any(m.startswith(words) for m in msgs):
-                counts[label] = counts.get(label, 0) + 1
+    counts = dict(failing_counts(fails))
     k = int(ok.sum())
     table = samples[[c for c in tolerances if c in samples.columns]].assign(
         passed=ok, failures=["; ".join(m) for m in fails])

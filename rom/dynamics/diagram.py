@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from rom.dynamics.hopf import HopfPoint, hopf_points
+from rom.dynamics.hopf import HopfPoint, hopf_points, margins_along_flow
 from rom.dynamics.orbits import Orbit, branch_end, continue_cycles, folds
 
 
@@ -22,7 +22,7 @@ class Bifurcation:
     hopf: list[HopfPoint]
     branches: list[list[Orbit]]
     ends: list[str]
-    equilibrium: pd.DataFrame  # flow_lpm, margin, freq_hz
+    equilibrium: pd.DataFrame  # flow_lpm, margin
     seconds: float = 0.0
     folds: list[list[float]] = field(default_factory=list)
 
@@ -94,11 +94,9 @@ def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
 
     t0 = time.perf_counter()
     valve = valve_type(valve_of(design))
-    grid = np.linspace(lo_lpm, hi_lpm, 81)
-    ls = [valve.linear_stability(design.replace(flow_lpm=float(q))) for q in grid]
-    eq = pd.DataFrame({"flow_lpm": grid, "margin": [x.margin for x in ls],
-                       "freq_hz": [x.freq_hz for x in ls]})
-    hopf = hopf_points(valve, design, lo_lpm, hi_lpm)
+    grid, margins = margins_along_flow(valve, design, lo_lpm, hi_lpm)
+    eq = pd.DataFrame({"flow_lpm": grid, "margin": margins})
+    hopf = hopf_points(valve, design, lo_lpm, hi_lpm, along=(grid, margins))
     branches, ends, fo = [], [], []
     for h in hopf:
         br = continue_cycles(valve, design, h, ds=ds, steps=steps,

@@ -39,12 +39,18 @@ def _margin(valve, design, flow_lpm: float) -> float:
     return valve.linear_stability(design.replace(flow_lpm=float(flow_lpm))).margin
 
 
-def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
-                xtol_lpm: float = 1e-9) -> list[HopfPoint]:
-    """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
-    first Lyapunov coefficient."""
+def margins_along_flow(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121):
+    """(flows, margins) of the exact linearization on an even grid of the flow."""
     grid = np.linspace(lo_lpm, hi_lpm, points)
-    m = np.array([_margin(valve, design, q) for q in grid])
+    return grid, np.array([_margin(valve, design, q) for q in grid])
+
+
+def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
+                xtol_lpm: float = 1e-9, along=None) -> list[HopfPoint]:
+    """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
+    first Lyapunov coefficient; along: margins_along_flow's result, when the caller has it."""
+    grid, m = along if along is not None else margins_along_flow(valve, design, lo_lpm,
+                                                                 hi_lpm, points)
     out = []
     for i in np.flatnonzero(np.sign(m[:-1]) * np.sign(m[1:]) < 0):
         q = brentq(lambda f: _margin(valve, design, f), grid[i], grid[i + 1], xtol=xtol_lpm)

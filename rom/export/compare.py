@@ -52,9 +52,9 @@ def opening_step(path, design: Design) -> dict:
 
 
 def _equilibrium_pa(d: Design) -> float:
-    from rom.evaluation import evaluate
+    from rom.queries import equilibrium
 
-    return float(evaluate(d, simulate=False)["p_in_mpa"].iloc[0]) * 1e6
+    return equilibrium(d).p1_mpa * 1e6
 
 
 def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,

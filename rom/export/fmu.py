@@ -148,9 +148,9 @@ def model_description(design: Design, guid: str, label: str) -> str:
                   f'causality="parameter" variability="fixed" initial="exact" '
                   f'description="{key} model: {choices}">\n'
                   f'      <Integer start="{value}"/>\n    </ScalarVariable>')
-    index = {}  # 1-based position of each value reference in ModelVariables
-    for pos, text in enumerate(sv, 1):
-        index[int(text.split('valueReference="')[1].split('"')[0])] = pos
+    # ModelVariables lists value references 0-17 (states, derivatives, inputs, outputs)
+    # first and in order: the 1-based index of each is its reference + 1
+    index = {vr: vr + 1 for vr in range(12 + len(OUTPUTS))}
     outputs = "\n".join(f'      <Unknown index="{index[12 + j]}"/>' for j in range(len(OUTPUTS)))
     ders = "\n".join(f'      <Unknown index="{index[5 + i]}"/>' for i in range(5))
     init = "\n".join(f'      <Unknown index="{index[r]}"/>' for r in
@@ -243,7 +243,7 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True) ->
     model description. binaries=False writes a source FMU (no compiler needed; the host
     builds it). Returns the path."""
     from rom.artifacts import atomic_write_bytes
-    from rom.valves.design_files import read_design
+    from rom.valves.design_files import design_text, read_design
 
     if isinstance(design, (str, Path)):
         label = label or Path(design).stem
@@ -269,7 +269,8 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True) ->
             shutil.copy(_fmi_headers() / h, src / h)  # a source FMU builds on its own
         (root / "modelDescription.xml").write_text(model_description(design, guid, label))
         (root / "documentation").mkdir()
-        (root / "documentation" / "design.toml").write_text(_design_text(design, label))
+        (root / "documentation" / "design.toml").write_text(
+            design_text(design, note=f"exported as an FMU: {label}"))
         buf = Path(tmp) / "out.fmu"
         with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
             for f in sorted(root.rglob("*")):
@@ -278,8 +279,3 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True) ->
         atomic_write_bytes(path, buf.read_bytes())
     return path
 
-
-def _design_text(design: Design, label: str) -> str:
-    with tempfile.TemporaryDirectory() as tmp:
-        return design.to_toml(Path(tmp) / "d.toml", note=f"exported as an FMU: {label}"
-                              ).read_text()

@@ -26,13 +26,12 @@ def _toml_value(v) -> str:
     return str(v)
 
 
-def write_design(design, path, note: str = "") -> Path:
-    """The design file of `design` (a Design, or another valve type's design): the values
-    that differ from nominal, unit-suffixed keys, a provenance header (Design.to_toml)."""
-    from rom.artifacts import atomic_write_bytes, package_version
+def design_text(design, note: str = "") -> str:
+    """The text of `design`'s file (a Design, or another valve type's design): the values
+    that differ from nominal, unit-suffixed keys, a provenance header."""
+    from rom.artifacts import package_version
     from rom.valves import valve_type
 
-    path = Path(path)
     kind = getattr(design, "valve", "poppet")
     fields = valve_type(kind).field_by_name
     title = "Poppet valve" if kind == "poppet" else f"{kind} valve"
@@ -49,8 +48,16 @@ def write_design(design, path, note: str = "") -> Path:
         unit = "" if not spec or spec.unit == "-" else f" {spec.unit}"
         tail = f"  # {spec.description}, nominal {spec.default:g}{unit}" if spec else ""
         lines.append(f"{k} = {_toml_value(v)}{tail}")
+    return "\n".join(lines) + "\n"
+
+
+def write_design(design, path, note: str = "") -> Path:
+    """The design file of `design` at `path` (design_text; Design.to_toml)."""
+    from rom.artifacts import atomic_write_bytes
+
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    atomic_write_bytes(path, design_text(design, note).encode())
     return path
 
 

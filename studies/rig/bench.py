@@ -66,7 +66,7 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
     microphone offset), the design's label as the note. Steps at zero flow (a closed valve,
     0 mA) are not operating points and are left out."""
     from rom.design import ROLE_OF
-    from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB
+    from rom.physics.bands import BAND_COLUMNS
 
     rows = []
     for _, s in steps[steps["flow_lpm"] > 0].iterrows():
@@ -80,9 +80,7 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
                      "p_in_mpa": s["p_in_mpa"],
                      "tone_freq_hz": s["tone_freq_hz"] if s["self_excited"] else np.nan,
                      "self_excited": int(bool(s["self_excited"])), "spl_db": s["oaspl_proxy_db"],
-                     # a band at the floor held no power: not a level (empty cell)
-                     **{c: s[c] if s[c] > BAND_FLOOR_DB + 1e-9 else np.nan
-                        for c in BAND_COLUMNS}})
+                     **{c: _band_level(s[c]) for c in BAND_COLUMNS}})
     return pd.DataFrame(rows)
 
 
@@ -215,15 +213,23 @@ def rig_step(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
 def _by_label(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
     """A table for a file: its `design` column (0, 1, ...) as the designs' labels, and the
     1/3-octave bands at the floor (no power in the band) empty, not a level."""
-    from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB
+    from rom.physics.bands import BAND_COLUMNS
 
     out = frame.copy()
     if "design" in out.columns:
         out["design"] = [labels[int(i)] for i in out["design"]]
     for c in BAND_COLUMNS:
         if c in out.columns:
-            out[c] = out[c].where(out[c] > BAND_FLOOR_DB + 1e-9)
+            out[c] = out[c].map(_band_level)
     return out
+
+
+def _band_level(level_db: float) -> float:
+    """A 1/3-octave band level as measured: NaN (an empty cell) at the floor, where the band
+    held no power and the level is not a measurement."""
+    from rom.physics.bands import BAND_FLOOR_DB
+
+    return level_db if level_db > BAND_FLOOR_DB + 1e-9 else np.nan
 
 
 def _lpm_per_ma(rc) -> float:

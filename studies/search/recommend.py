@@ -4,8 +4,6 @@ compromise and the requirement that binds."""
 
 from __future__ import annotations
 
-from collections import Counter
-
 import numpy as np
 import pandas as pd
 
@@ -14,16 +12,12 @@ from studies.installation import point_text
 from studies.search.objective import parse_objective
 from studies.search.problem import Problem
 from studies.search.result import OPERATING
-from studies.spec.verdict import REQUIREMENT_WORDS, requirement_verdicts
+from studies.spec.verdict import failing_counts, requirement_verdicts
 
 
 def binding_requirement(failures: list[list[str]]) -> str:
     """The requirement most candidates fail, by the words of their failure sentences."""
-    counts = Counter()
-    for fails in failures:
-        hit = {label for f in fails for label, words in REQUIREMENT_WORDS
-               if f.startswith(words) and label != "quiet"}  # quiet is the objective
-        counts.update(hit)
+    counts = failing_counts(failures, skip=("quiet",))  # quiet is the objective
     if not counts:
         return "none"
     label, k = counts.most_common(1)[0]

@@ -39,7 +39,8 @@ def mean_band(rows: pd.DataFrame, limits) -> tuple[np.ndarray, np.ndarray]:
         return np.fmin(a, b), np.fmax(a, b)
 
 
-def _point(r) -> str:
+def envelope_point(r) -> str:
+    """An envelope row's point as text: flow, temperature, ripple frequency."""
     return f"{r['flow_lpm']:g} L/min, {r['fluid_temp_c']:g} degC, {r['ripple_freq_hz']:g} Hz"
 
 
@@ -61,7 +62,7 @@ def dynamic_figures(rows: pd.DataFrame, limits) -> tuple[dict, list[str]]:
                 if bad.any():
                     j = int(np.argmax(np.where(bad, np.abs(v - lim), -1)))
                     more = f" (and {bad.sum() - 1} more points)" if bad.sum() > 1 else ""
-                    fails.append(f"time-mean p_in {v[j]:.3g} MPa at {_point(rows.iloc[j])} "
+                    fails.append(f"time-mean p_in {v[j]:.3g} MPa at {envelope_point(rows.iloc[j])} "
                                  f"{sign} {lim:.3g} MPa{more}")
         for what, v, lim, fmt in (("inlet pulsation", pul, limits.pulsation_limit_mpa,
                                    "{:.3g} MPa"), ("impacts", imp, limits.impacts_limit,
@@ -69,7 +70,7 @@ def dynamic_figures(rows: pd.DataFrame, limits) -> tuple[dict, list[str]]:
             bad = v > lim + 1e-12
             if np.isfinite(lim) and bad.any():
                 j = int(np.nanargmax(np.where(bad, v, -np.inf)))
-                fails.append(f"{what} {fmt.format(v[j])} at {_point(rows.iloc[j])} > "
+                fails.append(f"{what} {fmt.format(v[j])} at {envelope_point(rows.iloc[j])} > "
                              f"{fmt.format(lim)}"
                              + (f" (and {bad.sum() - 1} more points)" if bad.sum() > 1
                                 else ""))

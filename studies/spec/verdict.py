@@ -5,12 +5,14 @@ on-stop points, and every failure as a sentence naming the requirement, point an
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 import pandas as pd
 
 from studies.common import points_columns
 from studies.spec.check import static_check, transient_check
-from studies.spec.dynamic import dynamic_figures
+from studies.spec.dynamic import dynamic_figures, envelope_point
 from studies.spec.limits import SpecLimits
 
 
@@ -22,10 +24,6 @@ def physics_rows(designs: pd.DataFrame, env, **evaluate_options) -> pd.DataFrame
     rows = evaluate(cols, **evaluate_options)
     rows["candidate"] = index
     return rows
-
-
-def _point(r) -> str:
-    return f"{r['flow_lpm']:g} L/min, {r['fluid_temp_c']:g} degC, {r['ripple_freq_hz']:g} Hz"
 
 
 def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
@@ -57,7 +55,7 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
         worst = r.iloc[int(np.nanargmax(noise[i]))] if np.isfinite(noise[i]).any() else None
         valve = np.where(contact[i], np.nan, margin[i])
         f = {"worst_oaspl_db": float(np.nanmax(noise[i])) if all_ok else None,
-             "worst_point": "" if worst is None else _point(worst),
+             "worst_point": "" if worst is None else envelope_point(worst),
              "min_margin": float(np.nanmin(margin[i])) if all_ok else None,
              "min_valve_margin": float(np.nanmin(valve)) if all_ok and np.isfinite(
                  valve).any() else None,
@@ -83,11 +81,11 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
         if f["hard_excited_points"]:
             h = r[hard[i]].iloc[0]
             fails.append(f"hard-excited at {f['hard_excited_points']} envelope points (e.g. "
-                         f"{_point(h)})")
+                         f"{envelope_point(h)})")
         if not all_ok:
             bad = r[~ok[i]].iloc[0]
             fails.append(f"the physics failed at {f['failed_points']} envelope points (e.g. "
-                         f"{_point(bad)}: {bad['status']})")
+                         f"{envelope_point(bad)}: {bad['status']})")
         stable_ok = not spec.require_stable or (all_ok and f["min_margin"] > spec.m_min)
         if not stable_ok and all_ok:
             fails.append(f"margin {f['min_margin']:+.3f} <= m_min {spec.m_min:g} (self-excited "
@@ -140,3 +138,13 @@ def requirement_verdicts(f: dict) -> dict[str, str]:
         out["quiet"] = "n/a"
     out["verdict"] = "PASS" if f.get("passed") else "FAIL"
     return out
+
+
+def failing_counts(failures: list[list[str]], skip=()) -> Counter:
+    """How many of the failure lists (one per design) fail each requirement, by the words
+    their sentences begin with (REQUIREMENT_WORDS); `skip`: requirements not counted."""
+    counts: Counter = Counter()
+    for fails in failures:
+        counts.update({label for label, words in REQUIREMENT_WORDS if label not in skip
+                       and any(f.startswith(words) for f in fails)})
+    return counts

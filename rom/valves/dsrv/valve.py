@@ -63,10 +63,8 @@ class DsrvValve:
 
         p = self.params(design)
         eq = _model.equilibrium(p)
-        D, m, c, k, x0, X, V, E, a, Q, kc, cc = (float(getattr(p, n)[0]) if n not in
-                                                 ("a", "cc") else float(getattr(p, n)[0])
-                                                 for n in ("D", "m", "c", "k", "x0", "X", "V",
-                                                           "E", "a", "Q", "kc", "cc"))
+        D, m, c, k, x0, X, V, E, a, Q, kc, cc = (float(getattr(p, n)[0]) for n in (
+            "D", "m", "c", "k", "x0", "X", "V", "E", "a", "Q", "kc", "cc"))
         area, ev = math.pi / 4 * D * D, E / V
 
         def f(y):
