@@ -83,6 +83,7 @@ def main() -> None:
     from fmpy.validation import validate_fmu
 
     from rom.simulate import simulate
+    from rom.transient import flow_step
     from studies.rig.bench import rig_staircase
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-fmu-"))
@@ -110,6 +111,15 @@ def main() -> None:
               abs(lc["freq_fmu_hz"] / lc["freq_ref_hz"] - 1), "<= 1 %"),
              ("2.5 mm limit cycle: x peak-to-peak [mm]", lc["x_pp_ref_mm"], lc["x_pp_fmu_mm"],
               abs(lc["x_pp_fmu_mm"] / lc["x_pp_ref_mm"] - 1), "<= 3 %")]
+    pp = export_fmu(d40.replace(ripple_pct=0.0), tmp / "nominal40-pressure.fmu",
+                    inlet="pressure")
+    t, p1, _ = compare.host_volume_run(pp, d40.replace(ripple_pct=0.0),
+                                       [(0.0, 0.0), (1e-3, 7.0), (0.1, 7.0)], 0.1)
+    ref = flow_step(d40, 0.0, None, method="reference", fs_hz=compare.FS_HZ)
+    p1_ref = ref.y[0][:, 2]
+    rms = float(np.sqrt(np.mean((np.interp(ref.t, t, p1) - p1_ref) ** 2)) / np.ptp(p1_ref))
+    rows.append(("pressure-inlet FMU behind a host volume: opening p_in RMS / span", 0.0,
+                 rms, rms, "< 0.5 %"))
     table = pd.DataFrame(rows, columns=["check", "workbench reference", "FMU in FMPy",
                                         "difference", "target"])
     print(table.to_string(index=False, float_format=lambda v: f"{v:.6g}"))

@@ -36,6 +36,10 @@ def _export_arguments(p) -> None:
                    "calibrated.toml of a calibration), 'nominal', or key=value overrides "
                    "(FILE.toml,key=value also)")
     p.add_argument("--out", help="the .fmu to write (default: <design>.fmu here)")
+    p.add_argument("--inlet", choices=["flow", "pressure"], default="flow",
+                   help="the inlet port's input: the supply flow (the FMU holds the inlet "
+                   "chamber and gives p_in_mpa), or the inlet pressure of a pipe model (the "
+                   "host holds the chamber; the FMU gives q_in_lpm, the flow it draws)")
     p.add_argument("--source-only", action="store_true",
                    help="a source FMU (C sources and model description, no binary): for a "
                    "host on another platform, or a machine without a C compiler")
@@ -51,11 +55,15 @@ def _export(args) -> int:
     label = Path(design).stem if isinstance(design, str) else (
         "nominal" if args.design.strip() == "nominal" else "design")
     out = Path(args.out or f"{label}.fmu")
-    path = export_fmu(design, out, label=label, binaries=not args.source_only)
+    from rom.export.fmu import layout
+
+    path = export_fmu(design, out, label=label, binaries=not args.source_only,
+                      inlet=args.inlet)
     size = path.stat().st_size / 1024
+    lay = layout(args.inlet)
     print(f"wrote {path} ({size:.0f} kB, FMI 2.0 Model Exchange"
-          + (", sources only" if args.source_only else "") + "); inputs flow_lpm, "
-          "tank_pressure_mpa; outputs p_in_mpa, x_mm, v_mm_per_s, p2_mpa, p3_mpa, q_tank_lpm")
+          + (", sources only" if args.source_only else "") + f"); inputs {lay['input'][0]}, "
+          f"tank_pressure_mpa; outputs {', '.join(o[0] for o in lay['outputs'])}")
     return 0
 
 

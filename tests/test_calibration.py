@@ -164,6 +164,13 @@ def test_dynamic_calibration_with_level_offset_writes_its_files(tmp_path, monkey
     design = Design.from_toml(folder / "calibrated.toml")
     assert design.bulk_modulus_mpa == pytest.approx(res.summary.set_index(
         "parameter").loc["bulk_modulus_mpa", "q50"])
+    import zipfile
+
+    from rom.export import export_fmu
+
+    fmu = export_fmu(folder / "calibrated.toml", tmp_path / "calibrated.fmu", binaries=False)
+    xml = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
+    assert f'start="{design.bulk_modulus_mpa!r}"' in xml  # the calibrated valve, exported
     rows = posterior_designs(folder / "samples.parquet", {"orifice_diameter_mm": 2.0}, n=5)
     assert len(rows) == 5 and (rows["orifice_diameter_mm"] == 2.0).all()
     assert rows["bulk_modulus_mpa"].nunique() > 1 and len(rows.attrs["level_offset_db"]) == 5

@@ -110,6 +110,8 @@ def test_export_errors_say_what_to_do(tmp_path, monkeypatch):
     (tmp_path / "file").write_text("")
     with pytest.raises(ExportError, match="is not a folder"):
         export_fmu(Design(), tmp_path / "file" / "v.fmu")
+    with pytest.raises(ExportError, match="cannot write the FMU there"):
+        export_fmu(Design(), "/proc/v.fmu", binaries=False)
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
     with pytest.raises(ExportError, match="--source-only"):
         export_fmu(Design(), tmp_path / "v.fmu")
@@ -131,3 +133,49 @@ def test_poppet_export_fmu_on_the_command_line(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "poppet", "export", "fmu", "nominal,bogus=1",
                           "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0 and "bogus" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_the_pressure_inlet_variant_behind_a_host_volume_is_the_same_valve(tmp_path):
+    """inlet="pressure": four states, p_in in and q_in out; a host that integrates the
+    design's own inlet volume in front of it reproduces the reference integrator's opening
+    step, and at a still equilibrium's pressure the valve draws that equilibrium's flow."""
+    from fmpy import read_model_description
+
+    from rom.export.compare import fmu_run, host_volume_run
+    from rom.queries import equilibrium
+    from rom.transient import flow_step
+
+    d = Design(fluid_temp_c=40.0, ripple_pct=0.0)
+    path = export_fmu(d, tmp_path / "p.fmu", inlet="pressure")
+    assert fmpy.validation.validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert len(md.derivatives) == 4
+    assert {v.name for v in md.modelVariables if v.causality == "input"} == {
+        "p_in_mpa", "tank_pressure_mpa"}
+    assert "q_in_lpm" in {v.name for v in md.modelVariables if v.causality == "output"}
+    t, p1, x = host_volume_run(path, d, [(0.0, 0.0), (1e-3, 7.0), (0.05, 7.0)], 0.05)
+    ref = flow_step(d, 0.0, None, duration_ms=50.0, method="reference", fs_hz=100_000.0)
+    p1_ref = ref.y[0][:, 2]
+    rms = np.sqrt(np.mean((np.interp(ref.t, t, p1) - p1_ref) ** 2)) / np.ptp(p1_ref)
+    assert rms < 1e-4
+    p_eq = equilibrium(d.replace(flow_lpm=3.0)).p1_mpa
+    r = fmu_run(path, 0.05, p_eq, {"ripple_pct": 0.0}, outputs=("q_in_lpm",),
+                input_name="p_in_mpa")
+    assert r["q_in_lpm"][-1] == pytest.approx(3.0, rel=1e-3)
+    with pytest.raises(ExportError, match="inlet='bogus'"):
+        export_fmu(d, tmp_path / "b.fmu", inlet="bogus")
+
+
+def test_a_calibrated_design_file_exports_with_its_coefficients(tmp_path):
+    """calibrated.toml (what poppet calibrate writes) exports like any design file: the
+    fitted coefficients are the FMU's parameter start values."""
+    from fmpy import read_model_description
+
+    cal = Design(jet_force_coeff=0.6035, discharge_coeff=0.71, bulk_modulus_mpa=1325.0)
+    cal.to_toml(tmp_path / "calibrated.toml", note="posterior medians")
+    path = export_fmu(tmp_path / "calibrated.toml", tmp_path / "cal.fmu", binaries=False)
+    start = {v.name: v.start for v in read_model_description(str(path)).modelVariables}
+    assert float(start["jet_force_coeff"]) == 0.6035
+    assert float(start["discharge_coeff"]) == 0.71
+    assert float(start["bulk_modulus_mpa"]) == 1325.0
+    assert "calibrated" in read_model_description(str(path)).description

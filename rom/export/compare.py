@@ -15,15 +15,17 @@ FS_HZ = 100_000.0
 
 
 def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
-            outputs=("p_in_mpa", "x_mm"), rtol: float = 1e-8) -> np.ndarray:
-    """FMPy's CVode run of the FMU at `path`: flow a constant [L/min] or [(t, L/min), ...]
-    (linear in between); start: parameter start values. The structured result array."""
+            outputs=("p_in_mpa", "x_mm"), rtol: float = 1e-8,
+            input_name: str = "flow_lpm") -> np.ndarray:
+    """FMPy's CVode run of the FMU at `path`: the inlet input (`input_name`: flow_lpm, or
+    p_in_mpa of a pressure-inlet FMU) a constant or [(t, value), ...] (linear in between);
+    start: parameter start values. The structured result array."""
     from fmpy import simulate_fmu
 
     inputs = None
     if flow is not None:
         pts = [(0.0, float(flow)), (stop_s, float(flow))] if np.isscalar(flow) else flow
-        inputs = np.array(pts, dtype=[("time", float), ("flow_lpm", float)])
+        inputs = np.array(pts, dtype=[("time", float), (input_name, float)])
     return simulate_fmu(str(path), stop_time=stop_s, input=inputs, start_values=start or {},
                         output=list(outputs), output_interval=1.0 / FS_HZ, solver="CVode",
                         relative_tolerance=rtol)
@@ -108,3 +110,55 @@ def _fundamental(t, x) -> float:
     a, b, c = np.log(spec[k - 1:k + 2] + 1e-300)
     shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
     return float(f[k] + shift * (f[1] - f[0]))
+
+
+def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS_HZ):
+    """A pressure-inlet FMU (export_fmu(..., inlet="pressure")) behind a host's volume: the
+    host integrates the inlet chamber, dp1/dt = E/V1 (Q(t) - q_in), with the design's volume
+    and bulk modulus (no air), and gives the FMU p1 at every evaluation, as a circuit
+    simulator does. The same system as the flow-inlet FMU and rom.simulate, so it checks the
+    pressure variant end to end. flow: a constant or [(t, L/min), ...]. (t [s], p1 [Pa],
+    x [m]) on a grid of fs_hz."""
+    import ctypes
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from scipy.integrate import solve_ivp
+
+    if design.air_fraction_pct:
+        from rom.export.fmu import ExportError
+
+        raise ExportError("host_volume_run holds the bulk modulus constant: it needs "
+                          f"air_fraction_pct = 0, got {design.air_fraction_pct}")
+    md = read_model_description(str(path))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="valve")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.enterContinuousTimeMode()
+    xs, dx = np.zeros(4), np.zeros(4)
+    xs_p, dx_p = (a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (xs, dx))
+    fmu.getContinuousStates(xs_p, 4)
+    pts = np.array([(0.0, float(flow)), (stop_s, float(flow))] if np.isscalar(flow) else flow)
+    e_over_v = design.bulk_modulus_mpa * 1e6 / (design.inlet_volume_cm3 * 1e-6)
+
+    def f(t, s):
+        fmu.setTime(t)
+        xs[:] = s[:4]
+        fmu.setContinuousStates(xs_p, 4)
+        fmu.setReal([vr["p_in_mpa"]], [s[4] / 1e6])
+        fmu.getDerivatives(dx_p, 4)
+        q_in = fmu.getReal([vr["q_in_lpm"]])[0] / 60e3
+        q = np.interp(t, pts[:, 0], pts[:, 1]) / 60e3
+        return np.concatenate([dx, [e_over_v * (q - q_in)]])
+
+    z0 = np.concatenate([xs, [design.tank_pressure_mpa * 1e6]])
+    t_eval = np.arange(0.0, stop_s, 1.0 / fs_hz)
+    sol = solve_ivp(f, (0.0, stop_s), z0, method="LSODA", t_eval=t_eval, rtol=1e-8,
+                    atol=np.array([1e-10, 1e-7, 1.0, 1.0, 1.0]), max_step=2e-5)
+    fmu.terminate()
+    fmu.freeInstance()
+    return sol.t, sol.y[4], sol.y[0]

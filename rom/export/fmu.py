@@ -27,16 +27,41 @@ from rom.physics.fluid import FLUIDS
 C_DIR = Path(__file__).with_name("c")
 MODEL_NAME = "poppet_valve"
 NUMERIC = [f.name for f in FIELDS]
-INPUTS = {"flow_lpm": (10, "supply flow into the inlet chamber"),
-          "tank_pressure_mpa": (11, "tank (compensator) pressure at the return line's end")}
-OUTPUTS = (("p_in_mpa", "MPa", "inlet pressure p1"), ("x_mm", "mm", "spool opening"),
-           ("v_mm_per_s", "mm/s", "spool velocity"), ("p2_mpa", "MPa", "spool-top pressure"),
-           ("p3_mpa", "MPa", "return chamber pressure"),
-           ("q_tank_lpm", "L/min", "flow to tank through the return line"))
+INLETS = ("flow", "pressure")  # what the host gives the valve at its inlet port
 STATES = (("x_m", "m", 1e-3, "spool opening"), ("v_m_per_s", "m/s", 1.0, "spool velocity"),
           ("p1_pa", "Pa", 1e6, "inlet chamber pressure"),
           ("p2_pa", "Pa", 1e6, "spool-top chamber pressure"),
           ("p3_pa", "Pa", 1e6, "return chamber pressure"))
+TANK = ("tank_pressure_mpa", "MPa", "tank (compensator) pressure at the return line's end")
+BODY_OUTPUTS = (("x_mm", "mm", "spool opening"), ("v_mm_per_s", "mm/s", "spool velocity"),
+                ("p2_mpa", "MPa", "spool-top pressure"), ("p3_mpa", "MPa",
+                                                          "return chamber pressure"),
+                ("q_tank_lpm", "L/min", "flow to tank through the return line"))
+
+
+def layout(inlet: str = "flow") -> dict:
+    """The FMU's variables of one inlet variant, value references by construction: the
+    host's states (0..nx-1), their derivatives (nx..2nx-1), the inlet input, the tank
+    pressure, the outputs.
+    - flow: the supply flow [L/min] in, the inlet pressure out; the inlet chamber (its
+      volume and compressibility) is the valve's: five states;
+    - pressure: the inlet pressure [MPa] in (a pipe model's end), the flow the valve draws
+      out; the inlet chamber belongs to the host's pipe: four states (x, v, p2, p3)."""
+    if inlet not in INLETS:
+        raise ExportInputError(f"inlet={inlet!r}: the FMU's inlet input is one of "
+                               f"{list(INLETS)}")
+    idx = (0, 1, 2, 3, 4) if inlet == "flow" else (0, 1, 3, 4)
+    nx = len(idx)
+    first = (("p_in_mpa", "MPa", "inlet pressure p1") if inlet == "flow" else
+             ("q_in_lpm", "L/min", "flow the valve draws at its inlet port: seat flow plus "
+                                   "the spool's displacement"))
+    inp = (("flow_lpm", "L/min", "supply flow into the inlet chamber") if inlet == "flow"
+           else ("p_in_mpa", "MPa", "inlet pressure at the valve's port"))
+    return {"inlet": inlet, "state_index": idx, "states": tuple(STATES[i] for i in idx),
+            "nx": nx, "vr_in": 2 * nx, "vr_tank": 2 * nx + 1, "vr_out": 2 * nx + 2,
+            "input": inp, "outputs": (first,) + BODY_OUTPUTS}
+
+
 # FMI units: name -> (SI base unit exponents, factor, offset)
 UNITS = {"mm": ("m", 1e-3, 0.0), "m": ("m", 1.0, 0.0), "um": ("m", 1e-6, 0.0),
          "deg": ("rad", 0.017453292519943295, 0.0), "g": ("kg", 1e-3, 0.0),
@@ -49,7 +74,12 @@ UNITS = {"mm": ("m", 1e-3, 0.0), "m": ("m", 1.0, 0.0), "um": ("m", 1e-6, 0.0),
 
 
 class ExportError(WorkbenchError, RuntimeError):
-    """The FMU could not be built (no C compiler, a compile error, a bad output path)."""
+    """The FMU could not be built (no C compiler, a compile error: exit 1)."""
+
+
+class ExportInputError(ExportError, ValueError):
+    """What was asked of the export is wrong (the output path, the inlet variant, the
+    design's type: exit 2 on the command line)."""
 
 
 def _fmi_headers() -> Path:
@@ -57,10 +87,13 @@ def _fmi_headers() -> Path:
     return C_DIR
 
 
-def header(design: Design, guid: str) -> str:
+def header(design: Design, guid: str, inlet: str = "flow") -> str:
     """poppet_model.h: the field and parameter indices, the design's start values, the
-    fluid tables (rom.physics.fluid) and the declarations."""
+    fluid tables (rom.physics.fluid), the inlet variant's layout (layout()) and the
+    declarations."""
     d = design.to_dict()
+    lay = layout(inlet)
+    nx = lay["nx"]
     fluids = list(FLUIDS.values())
     seg = max(len(f.walther) for f in fluids)
     def row(values) -> str:
@@ -90,7 +123,14 @@ def header(design: Design, guid: str) -> str:
              + ", ".join([repr(d["tank_pressure_mpa"] * 1e6)] * 3) + "};",
              "static const double STATE_NOMINAL[5] = {"
              + ", ".join(repr(s[2]) for s in STATES) + "};",
+             f"#define INLET_PRESSURE {int(inlet == 'pressure')}", f"#define NX {nx}",
+             f"static const int STATE_MAP[NX] = {{{', '.join(map(str, lay['state_index']))}}};",
+             f"#define VR_DER {nx}", f"#define VR_IN {lay['vr_in']}",
+             f"#define VR_TANK {lay['vr_tank']}", f"#define VR_OUT {lay['vr_out']}",
+             f"#define N_OUT {len(lay['outputs'])}",
+             f"#define IN_START {_input_start(design, inlet)!r}",
              "void poppet_params(const double *d, int fluid, int paper_force, double *q);",
+             "double poppet_intake(const double *y, const double *q, const double *dy);",
              "void poppet_rhs(double t, const double *y, const double *q, double q_mean,",
              "                double p_tank, double *dy, double *q_tank);", "#endif", ""]
     return "\n".join(lines)
@@ -102,11 +142,27 @@ def _param_enum(name: str) -> str:
         name, name.upper())
 
 
-def model_description(design: Design, guid: str, label: str) -> str:
-    """modelDescription.xml (FMI 2.0, Model Exchange)."""
+def _input_start(design: Design, inlet: str) -> float:
+    """The inlet input's start value: the design's flow, or the inlet pressure of its
+    equilibrium at that flow (the tank pressure where it has none)."""
+    if inlet == "flow":
+        return float(design.flow_lpm)
+    from rom.errors import WorkbenchError as _Err
+    from rom.queries import equilibrium
+
+    try:
+        return float(equilibrium(design).p1_mpa)
+    except _Err:
+        return float(design.tank_pressure_mpa)
+
+
+def model_description(design: Design, guid: str, label: str, inlet: str = "flow") -> str:
+    """modelDescription.xml (FMI 2.0, Model Exchange) of one inlet variant (layout())."""
     from rom.artifacts import package_version
 
     d = design.to_dict()
+    lay = layout(inlet)
+    nx, outs = lay["nx"], lay["outputs"]
     spec = {f.name: f for f in FIELDS}
     used = {"mm", "MPa", "L/min", "mm/s", "m", "m/s", "Pa", "m/s2", "Pa/s"} | {
         f.unit for f in FIELDS}
@@ -118,21 +174,23 @@ def model_description(design: Design, guid: str, label: str) -> str:
         units.append(f'    <Unit name="{escape(u)}"><BaseUnit{exps} factor="{factor!r}" '
                      f'offset="{offset!r}"/></Unit>')
     sv = []
-    for i, (name, unit, nominal, desc) in enumerate(STATES):  # vr 0-4
+    for i, (name, unit, nominal, desc) in enumerate(lay["states"]):  # vr 0..nx-1
         sv.append(_real(name, i, "local", "continuous", unit, desc,
-                        start=0.0 if i < 2 else d["tank_pressure_mpa"] * 1e6, initial="exact",
-                        nominal=nominal))
-    for i, (name, unit, _, desc) in enumerate(STATES):  # vr 5-9
+                        start=0.0 if unit != "Pa" else d["tank_pressure_mpa"] * 1e6,
+                        initial="exact", nominal=nominal))
+    for i, (name, unit, _, desc) in enumerate(lay["states"]):  # vr nx..2nx-1
         du = {"m": "m/s", "m/s": "m/s2", "Pa": "Pa/s"}[unit]
-        sv.append(_real(f"der({name})", 5 + i, "local", "continuous", du, f"d/dt {desc}",
+        sv.append(_real(f"der({name})", nx + i, "local", "continuous", du, f"d/dt {desc}",
                         derivative=i + 1))
-    for name, (vr, desc) in INPUTS.items():
-        sv.append(_real(name, vr, "input", "continuous", spec[name].unit, desc,
-                        start=float(d[name])))
-    for j, (name, unit, desc) in enumerate(OUTPUTS):
-        sv.append(_real(name, 12 + j, "output", "continuous", unit, desc))
+    (iname, iunit, idesc), (tname, tunit, tdesc) = lay["input"], TANK
+    sv.append(_real(iname, lay["vr_in"], "input", "continuous", iunit, idesc,
+                    start=_input_start(design, inlet)))
+    sv.append(_real(tname, lay["vr_tank"], "input", "continuous", tunit, tdesc,
+                    start=float(d[tname])))
+    for j, (name, unit, desc) in enumerate(outs):
+        sv.append(_real(name, lay["vr_out"] + j, "output", "continuous", unit, desc))
     for i, name in enumerate(NUMERIC):
-        if name in INPUTS:
+        if name in ("flow_lpm", tname):  # inputs, not parameters
             continue
         f = spec[name]
         sv.append(_real(name, 100 + i, "parameter", "tunable" if name not in
@@ -148,17 +206,18 @@ def model_description(design: Design, guid: str, label: str) -> str:
                   f'causality="parameter" variability="fixed" initial="exact" '
                   f'description="{key} model: {choices}">\n'
                   f'      <Integer start="{value}"/>\n    </ScalarVariable>')
-    # ModelVariables lists value references 0-17 (states, derivatives, inputs, outputs)
-    # first and in order: the 1-based index of each is its reference + 1
-    index = {vr: vr + 1 for vr in range(12 + len(OUTPUTS))}
-    outputs = "\n".join(f'      <Unknown index="{index[12 + j]}"/>' for j in range(len(OUTPUTS)))
-    ders = "\n".join(f'      <Unknown index="{index[5 + i]}"/>' for i in range(5))
-    init = "\n".join(f'      <Unknown index="{index[r]}"/>' for r in
-                     [12 + j for j in range(len(OUTPUTS))] + [5 + i for i in range(5)])
+    # ModelVariables lists value references 0..vr_out+5 (states, derivatives, inputs,
+    # outputs) first and in order: the 1-based index of each is its reference + 1
+    out_idx = [lay["vr_out"] + j + 1 for j in range(len(outs))]
+    der_idx = [nx + i + 1 for i in range(nx)]
+    outputs = "\n".join(f'      <Unknown index="{k}"/>' for k in out_idx)
+    ders = "\n".join(f'      <Unknown index="{k}"/>' for k in der_idx)
+    init = "\n".join(f'      <Unknown index="{k}"/>' for k in out_idx + der_idx)
+    what = "supply flow in" if inlet == "flow" else "inlet pressure in"
     return "\n".join([
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<fmiModelDescription fmiVersion="2.0" modelName="{MODEL_NAME}" guid="{guid}" '
-        f'description="{escape(label)}: cone poppet valve, full nonlinear model" '
+        f'description="{escape(label)}: cone poppet valve, full nonlinear model ({what})" '
         f'generationTool="poppet-workbench {package_version()}" '
         'variableNamingConvention="structured" numberOfEventIndicators="0">',
         f'  <ModelExchange modelIdentifier="{MODEL_NAME}" '
@@ -207,12 +266,12 @@ def platform_folder() -> str:
     return f"{system}64"
 
 
-def build_sources(design: Design, folder: Path, guid: str) -> Path:
+def build_sources(design: Design, folder: Path, guid: str, inlet: str = "flow") -> Path:
     """The FMU's sources/ (the model, the wrapper, the generated header) in `folder`."""
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("poppet_model.c", "fmu_me.c"):
         shutil.copy(C_DIR / name, folder / name)
-    (folder / "poppet_model.h").write_text(header(design, guid))
+    (folder / "poppet_model.h").write_text(header(design, guid, inlet))
     return folder
 
 
@@ -237,11 +296,13 @@ def compile_library(sources: Path, out: Path, cc: str | None = None) -> Path:
     return out
 
 
-def export_fmu(design, path, label: str | None = None, binaries: bool = True) -> Path:
+def export_fmu(design, path, label: str | None = None, binaries: bool = True,
+               inlet: str = "flow") -> Path:
     """Write `design` (a Design, a dict of overrides, a design file) as an FMI 2.0 Model
     Exchange FMU at `path` (.fmu): the compiled model for this platform, its C sources, the
     model description. binaries=False writes a source FMU (no compiler needed; the host
-    builds it). Returns the path."""
+    builds it). inlet: "flow" (supply flow in, inlet pressure out) or "pressure" (inlet
+    pressure in, the valve's intake flow out; layout()). Returns the path."""
     from rom.artifacts import atomic_write_bytes
     from rom.valves.design_files import design_text, read_design
 
@@ -251,23 +312,24 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True) ->
     elif isinstance(design, dict):
         design = Design.from_dict(design)
     if not isinstance(design, Design):
-        raise ExportError(f"export_fmu exports a poppet Design; got {type(design).__name__} "
-                          "(another valve type has no FMU yet)")
+        raise ExportInputError(f"export_fmu exports a poppet Design; got "
+                               f"{type(design).__name__} (another valve type has no FMU yet)")
+    layout(inlet)  # a bad variant fails before any work
     path = Path(path)
     if path.suffix != ".fmu":
-        raise ExportError(f"{path}: an FMU's file name ends in .fmu")
+        raise ExportInputError(f"{path}: an FMU's file name ends in .fmu")
     if path.parent.exists() and not path.parent.is_dir():
-        raise ExportError(f"{path}: {path.parent} is not a folder")
+        raise ExportInputError(f"{path}: {path.parent} is not a folder")
     guid = "{" + str(uuid.uuid4()) + "}"
     label = label or ("nominal" if design == Design() else "design")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        src = build_sources(design, root / "sources", guid)
+        src = build_sources(design, root / "sources", guid, inlet)
         if binaries:
             compile_library(src, root / "binaries" / platform_folder() / library_name())
         for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
             shutil.copy(_fmi_headers() / h, src / h)  # a source FMU builds on its own
-        (root / "modelDescription.xml").write_text(model_description(design, guid, label))
+        (root / "modelDescription.xml").write_text(model_description(design, guid, label, inlet))
         (root / "documentation").mkdir()
         (root / "documentation" / "design.toml").write_text(
             design_text(design, note=f"exported as an FMU: {label}"))
@@ -276,6 +338,11 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True) ->
             for f in sorted(root.rglob("*")):
                 if f.is_file() and f != buf:
                     z.write(f, f.relative_to(root).as_posix())
-        atomic_write_bytes(path, buf.read_bytes())
+        try:
+            atomic_write_bytes(path, buf.read_bytes())
+        except OSError as exc:
+            raise ExportInputError(f"{path}: cannot write the FMU there "
+                                   f"({exc.strerror or exc}); give --out a path in a folder "
+                                   "you can write") from None
     return path
 

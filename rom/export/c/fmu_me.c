@@ -1,26 +1,21 @@
 /* FMI 2.0 Model Exchange wrapper of the poppet model (poppet_model.c). The host integrates
-   the five states (x, v, p1, p2, p3, SI); inputs: the supply flow [L/min] and the tank
-   pressure [MPa]; parameters: every design field (value references 100 + field index, in
-   the design's units; fluid and flow_force are Integer parameters 200 and 201). */
+   NX states (of y = x, v, p1, p2, p3, SI: STATE_MAP); inputs: the supply flow [L/min] and
+   the tank pressure [MPa], or (INLET_PRESSURE) the inlet pressure [MPa] and the tank
+   pressure, with p1 the input and the valve's intake flow an output; parameters: every
+   design field (value references 100 + field index, in the design's units; fluid and
+   flow_force are Integer parameters 200 and 201). The layout is poppet_model.h's. */
 #include <stdlib.h>
 #include <string.h>
 #include <math.h>
 #include "fmi2Functions.h"
 #include "poppet_model.h"
 
-#define NX 5
-#define VR_STATE 0
-#define VR_DER 5
-#define VR_FLOW 10
-#define VR_TANK 11
-#define VR_OUT 12
-#define N_OUT 6
 #define VR_PARAM 100
 #define VR_FLUID 200
 #define VR_FORCE 201
 
 typedef struct {
-    double d[N_FIELDS], q[NQ], x[NX], time, flow_lpm, tank_mpa;
+    double d[N_FIELDS], q[NQ], y[5], time, inlet, tank_mpa;  /* inlet: L/min or MPa */
     int fluid, paper, dirty;
     fmi2CallbackFunctions cb;
     fmi2String name;
@@ -33,9 +28,17 @@ static void refresh(Model *m) {
     }
 }
 
-static void derivatives(Model *m, double *dx, double *q_tank) {
+static void derivatives(Model *m, double *dy, double *q_tank, double *q_in) {
+    /* dy: all five; q_in: the intake flow [m^3/s] (INLET_PRESSURE) */
     refresh(m);
-    poppet_rhs(m->time, m->x, m->q, m->flow_lpm / 60e3, m->tank_mpa * 1e6, dx, q_tank);
+#if INLET_PRESSURE
+    m->y[2] = m->inlet * 1e6;
+    poppet_rhs(m->time, m->y, m->q, 0.0, m->tank_mpa * 1e6, dy, q_tank);
+    if (q_in) *q_in = poppet_intake(m->y, m->q, dy);
+#else
+    poppet_rhs(m->time, m->y, m->q, m->inlet / 60e3, m->tank_mpa * 1e6, dy, q_tank);
+    if (q_in) *q_in = m->inlet / 60e3;
+#endif
 }
 
 static void start(Model *m, fmi2CallbackFunctions cb, fmi2String name) {
@@ -44,9 +47,12 @@ static void start(Model *m, fmi2CallbackFunctions cb, fmi2String name) {
     memcpy(m->d, DESIGN_START, sizeof(m->d));
     m->fluid = FLUID_START;
     m->paper = FORCE_START;
-    m->flow_lpm = DESIGN_START[F_FLOW_LPM];
+    m->inlet = IN_START;
     m->tank_mpa = DESIGN_START[F_TANK_PRESSURE_MPA];
-    for (int i = 0; i < NX; i++) m->x[i] = STATE_START[i];
+    for (int i = 0; i < 5; i++) m->y[i] = STATE_START[i];
+#if INLET_PRESSURE
+    m->y[2] = IN_START * 1e6;
+#endif
     m->dirty = 1;
     m->cb = cb;
     m->name = name;
@@ -87,21 +93,22 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Model *m = (Model *)c;
-    double dx[NX], q_tank = 0.0;
-    derivatives(m, dx, &q_tank);
+    double dy[5], q_tank = 0.0, q_in = 0.0;
+    derivatives(m, dy, &q_tank, &q_in);
     for (size_t i = 0; i < n; i++) {
         fmi2ValueReference r = vr[i];
-        if (r < VR_DER) v[i] = m->x[r];
-        else if (r < VR_FLOW) v[i] = dx[r - VR_DER];
-        else if (r == VR_FLOW) v[i] = m->flow_lpm;
+        if (r < VR_DER) v[i] = m->y[STATE_MAP[r]];
+        else if (r < VR_IN) v[i] = dy[STATE_MAP[r - VR_DER]];
+        else if (r == VR_IN) v[i] = m->inlet;
         else if (r == VR_TANK) v[i] = m->tank_mpa;
         else if (r < VR_OUT + N_OUT) {
             switch (r - VR_OUT) {
-                case 0: v[i] = m->x[2] / 1e6; break;  /* p_in_mpa */
-                case 1: v[i] = m->x[0] * 1e3; break;  /* x_mm */
-                case 2: v[i] = m->x[1] * 1e3; break;  /* v_mm_per_s */
-                case 3: v[i] = m->x[3] / 1e6; break;  /* p2_mpa */
-                case 4: v[i] = m->x[4] / 1e6; break;  /* p3_mpa */
+                /* p_in_mpa, or q_in_lpm (INLET_PRESSURE) */
+                case 0: v[i] = INLET_PRESSURE ? q_in * 60e3 : m->y[2] / 1e6; break;
+                case 1: v[i] = m->y[0] * 1e3; break;  /* x_mm */
+                case 2: v[i] = m->y[1] * 1e3; break;  /* v_mm_per_s */
+                case 3: v[i] = m->y[3] / 1e6; break;  /* p2_mpa */
+                case 4: v[i] = m->y[4] / 1e6; break;  /* p3_mpa */
                 default: v[i] = q_tank * 60e3;        /* q_tank_lpm */
             }
         } else if (r >= VR_PARAM && r < VR_PARAM + N_FIELDS) v[i] = m->d[r - VR_PARAM];
@@ -115,8 +122,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Model *m = (Model *)c;
     for (size_t i = 0; i < n; i++) {
         fmi2ValueReference r = vr[i];
-        if (r < VR_DER) m->x[r] = v[i];
-        else if (r == VR_FLOW) m->flow_lpm = v[i];
+        if (r < VR_DER) m->y[STATE_MAP[r]] = v[i];
+        else if (r == VR_IN) m->inlet = v[i];
         else if (r == VR_TANK) m->tank_mpa = v[i];
         else if (r >= VR_PARAM && r < VR_PARAM + N_FIELDS) { m->d[r - VR_PARAM] = v[i]; m->dirty = 1; }
         else return fmi2Error;
@@ -211,13 +218,17 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSet,
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Model *)c)->time = t; return fmi2OK; }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     if (nx != NX) return fmi2Error;
-    memcpy(((Model *)c)->x, x, NX * sizeof(double));
+    for (size_t i = 0; i < NX; i++) ((Model *)c)->y[STATE_MAP[i]] = x[i];
     return fmi2OK;
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
     if (nx != NX) return fmi2Error;
-    derivatives((Model *)c, dx, NULL);
-    for (int i = 0; i < NX; i++) if (!isfinite(dx[i])) return fmi2Error;
+    double dy[5];
+    derivatives((Model *)c, dy, NULL, NULL);
+    for (int i = 0; i < NX; i++) {
+        dx[i] = dy[STATE_MAP[i]];
+        if (!isfinite(dx[i])) return fmi2Error;
+    }
     return fmi2OK;
 }
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
@@ -225,13 +236,13 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
 }
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     if (nx != NX) return fmi2Error;
-    memcpy(x, ((Model *)c)->x, NX * sizeof(double));
+    for (size_t i = 0; i < NX; i++) x[i] = ((Model *)c)->y[STATE_MAP[i]];
     return fmi2OK;
 }
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     (void)c;
     if (nx != NX) return fmi2Error;
-    for (int i = 0; i < NX; i++) x[i] = STATE_NOMINAL[i];
+    for (int i = 0; i < NX; i++) x[i] = STATE_NOMINAL[STATE_MAP[i]];
     return fmi2OK;
 }
 

@@ -113,3 +113,9 @@ void poppet_rhs(double t, const double *y, const double *q, double q_mean, doubl
     dy[4] = bulk(p3, q) / (q[V3] - q[AS] * x) * (q23 + q[AS] * v - qret);
     if (q_tank) *q_tank = qret;
 }
+
+double poppet_intake(const double *y, const double *q, const double *dy) {
+    /* the flow the valve draws at its inlet port [m^3/s], seat flow plus the spool's
+       displacement (qs + A1 v), from poppet_rhs's dy run with no supply: Eq. (1) */
+    return -dy[2] * q[V1] / bulk(y[2], q);
+}
