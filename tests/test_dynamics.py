@@ -73,3 +73,55 @@ def test_the_dsrv_hopf_points_are_its_closed_form_ones_and_its_cycles_those_of_a
     up = np.flatnonzero((xc[:-1] < 0) & (xc[1:] >= 0))
     assert (len(up) - 1) / (t[tail][up[-1]] - t[tail][up[0]]) == pytest.approx(o.freq_hz,
                                                                                 rel=0.01)
+
+
+def _released_long_run(design, flow_lpm, t_end_s=0.3, fs_hz=200_000.0):
+    """What waiting finds, on the workbench's own compiled integrator (independent of the
+    shooting's scipy runs): the ripple-off run released from the stroke limit; over its last
+    third the period (upward crossings of the mean) and the x peak-to-peak [mm]."""
+    from rom.batch import prepare
+    from rom.physics.attractors import released_state
+    from rom.physics.equilibrium import solve_equilibrium
+    from rom.solvers import integrator
+
+    p = prepare(design.replace(flow_lpm=flow_lpm, ripple_pct=0.0), strict=True).params
+    run = integrator("fast")(p, released_state(p, solve_equilibrium(p)), 0.0, t_end_s, fs_hz,
+                             record_from=2 * t_end_s / 3)
+    x = run.y[0, :, 0]
+    xm = 0.5 * (x.max() + x.min())
+    up = np.flatnonzero((x[:-1] < xm) & (x[1:] >= xm))
+    tc = run.t[up] + (xm - x[up]) / (x[up + 1] - x[up]) * (run.t[up + 1] - run.t[up])
+    return float(np.median(np.diff(tc))), float(np.ptp(x) * 1e3)
+
+
+def test_a_cycle_solved_for_is_the_cycle_a_long_run_settles_on():
+    """The bistable design at 9.5 L/min (its equilibrium stable): released from the stroke
+    limit it rings on a large cycle. Shooting finds that cycle exactly (stable, impacting)
+    and it is the one the compiled integrator settles on after 0.3 s."""
+    from rom.dynamics.settled import settled_cycle
+
+    o = settled_cycle(POPPET, BISTABLE, 9.5)
+    assert o is not None and o.stable and o.grazing
+    period, x_pp = _released_long_run(BISTABLE, 9.5)
+    assert o.period_s == pytest.approx(period, rel=0.01)
+    assert o.x_pp_mm == pytest.approx(x_pp, rel=0.01)
+    assert POPPET.linear_stability(BISTABLE.replace(flow_lpm=9.5)).margin > 0  # bistable
+
+
+def test_the_bistable_fold_of_cycles_is_the_ramps_quench():
+    """The subcritical Hopf's unstable branch and the settled stable branch meet at a fold of
+    cycles within 0.2 L/min of the slow ramps' quench (10.2 L/min, benchmarks/bench_rig.py);
+    above it a release from the stroke limit comes to rest."""
+    from rom.dynamics import bifurcation
+    from rom.dynamics.settled import settled_cycle
+
+    r = bifurcation(BISTABLE, 2.0, 12.0, steps=30)
+    (h,) = r.hopf
+    assert h.criticality == "subcritical"
+    fold = r.fold_lpm()
+    assert fold is not None and abs(fold - 10.2) <= 0.2
+    assert any(o.stable for br in r.settled for o in br)
+    assert not any(o.stable for o in r.branches[0][1:6])  # born unstable
+    assert settled_cycle(POPPET, BISTABLE, fold + 0.3) is None
+    points = r.special_points()
+    assert (points["point"] == "fold of cycles").any()

@@ -137,3 +137,17 @@ def test_a_rig_measurement_file_calibrates_as_written(tmp_path, monkeypatch):
     table = {"jet_force_coeff": prior_from_text("jet_force_coeff", "uniform(0.3, 0.9)")}
     keep, _ = check_data(m, table, {"jet_force_coeff"})
     assert "jet_force_coeff" in keep
+
+
+def test_the_ramp_report_puts_the_continuation_beside_the_ramps(tmp_path, monkeypatch):
+    """rig_ramp's figures carry the Hopf's criticality and the fold of cycles computed by
+    continuation (rom.dynamics): the nominal at 40 degC is supercritical, and its narrow
+    bistable interval ends at a fold just above the Hopf flow."""
+    from studies.rig.bench import rig_ramp
+
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
+    r = rig_ramp([Design(fluid_temp_c=40.0)], 7.5, 6.0, 3.0, ripple=False, name="cont")
+    f = r.figures.iloc[0]
+    assert f["criticality"] == "supercritical"
+    assert 6.642 < f["fold_lpm"] < 6.75
+    assert "fold of cycles" in (r.folder / "report.md").read_text()

@@ -12,6 +12,7 @@ import pandas as pd
 
 from rom.dynamics.hopf import HopfPoint, hopf_points, margins_along_flow
 from rom.dynamics.orbits import Orbit, branch_end, continue_cycles, folds
+from rom.dynamics.settled import fold_between, stable_branch
 
 
 @dataclass
@@ -25,11 +26,24 @@ class Bifurcation:
     equilibrium: pd.DataFrame  # flow_lpm, margin
     seconds: float = 0.0
     folds: list[list[float]] = field(default_factory=list)
+    # per Hopf point: the stable branch from a settled run where the branch from the Hopf
+    # point ended unstable (rom.dynamics.settled), and the fold where the two meet
+    settled: list[list[Orbit]] = field(default_factory=list)
+    met: list[float | None] = field(default_factory=list)
+
+    def fold_lpm(self) -> float | None:
+        """The fold of cycles that bounds the bistable interval: the turn of a branch, or
+        where an unstable branch and a settled stable one meet; None without one."""
+        found = [q for fo in self.folds for q in fo[-1:]] + [q for q in self.met if q]
+        return float(found[-1]) if found else None
 
     def special_points(self) -> pd.DataFrame:
         """Hopf points (with l1 and the criticality), folds of cycles and branch ends."""
         rows = []
-        for h, br, end, fo in zip(self.hopf, self.branches, self.ends, self.folds):
+        settled = self.settled or [[] for _ in self.hopf]
+        met = self.met or [None for _ in self.hopf]
+        for h, br, end, fo, sb, q_met in zip(self.hopf, self.branches, self.ends, self.folds,
+                                             settled, met):
             rows.append({"point": f"Hopf ({h.criticality})", "flow_lpm": h.flow_lpm,
                          "freq_hz": h.freq_hz, "lyapunov": h.lyapunov,
                          "detail": f"the equilibrium {h.kind} with growing flow"})
@@ -39,6 +53,17 @@ class Bifurcation:
                 last = br[-1]
                 rows.append({"point": "branch end", "flow_lpm": last.flow_lpm,
                              "freq_hz": last.freq_hz, "lyapunov": np.nan, "detail": end})
+            if sb:
+                rows.append({"point": "stable cycle (settled)", "flow_lpm": sb[0].flow_lpm,
+                             "freq_hz": sb[0].freq_hz, "lyapunov": np.nan,
+                             "detail": f"released from the stroke limit, x pp "
+                                       f"{sb[0].x_pp_mm:.3f} mm; followed to "
+                                       f"{sb[-1].flow_lpm:.3f} L/min"})
+            if q_met:
+                rows.append({"point": "fold of cycles", "flow_lpm": q_met, "freq_hz": np.nan,
+                             "lyapunov": np.nan,
+                             "detail": "where the unstable and the settled stable branch "
+                                       "meet (parabola in the period through both ends)"})
         return pd.DataFrame(rows, columns=["point", "flow_lpm", "freq_hz", "lyapunov",
                                            "detail"])
 
@@ -46,7 +71,7 @@ class Bifurcation:
         """Every computed cycle: flow, period, frequency, x peak-to-peak, p_in range and
         mean, the largest non-trivial Floquet multiplier's modulus, stable, grazing."""
         rows = []
-        for b, br in enumerate(self.branches):
+        for b, br in enumerate(self.branches + [sb for sb in self.settled if sb]):
             for o in br:
                 rows.append({"branch": b, "flow_lpm": o.flow_lpm, "period_ms": o.period_s * 1e3,
                              "freq_hz": o.freq_hz, "x_pp_mm": o.x_pp_mm,
@@ -97,12 +122,18 @@ def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
     grid, margins = margins_along_flow(valve, design, lo_lpm, hi_lpm)
     eq = pd.DataFrame({"flow_lpm": grid, "margin": margins})
     hopf = hopf_points(valve, design, lo_lpm, hi_lpm, along=(grid, margins))
-    branches, ends, fo = [], [], []
+    branches, ends, fo, settled, met = [], [], [], [], []
     for h in hopf:
         br = continue_cycles(valve, design, h, ds=ds, steps=steps,
                              flow_range=(lo_lpm, hi_lpm))
         branches.append(br)
         ends.append(branch_end(br, steps))
         fo.append(folds(br))
+        # a branch that ended unstable has not reached the stable cycle it bounds: find that
+        # one from a release off the stroke limit and follow it toward this branch's end
+        sb = (stable_branch(valve, design, h, br, lo_lpm, hi_lpm, steps=steps)
+              if br and not br[-1].stable else [])
+        settled.append(sb)
+        met.append(fold_between(br, sb) if sb else None)
     return Bifurcation(valve.name, lo_lpm, hi_lpm, hopf, branches, ends, eq,
-                       time.perf_counter() - t0, fo)
+                       time.perf_counter() - t0, fo, settled, met)

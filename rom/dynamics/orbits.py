@@ -50,8 +50,8 @@ class Orbit:
 class Shooter:
     """The flow map of one valve design family (a design whose flow varies)."""
 
-    def __init__(self, valve, design, rtol: float = 1e-9):
-        self.valve, self.design, self.rtol = valve, design, rtol
+    def __init__(self, valve, design, rtol: float = 1e-9, method: str = "LSODA"):
+        self.valve, self.design, self.rtol, self.method = valve, design, rtol, method
         self.stroke_m = float(valve.params(design).X[0])
         self.scale = valve.autonomous(design)[2]
         self._cache = {}
@@ -67,8 +67,19 @@ class Shooter:
         return self._cache[key]
 
     def flow_map(self, y0, period_s: float, flow_lpm: float, dense: bool = False):
+        """One run over period_s from y0. A run that needs more than MAX_EVALUATIONS of the
+        field (a Newton guess far off any orbit, e.g. past a fold) is a RuntimeError: the
+        corrector then shortens its step instead of waiting."""
         f, _, jac = self.field(flow_lpm)
-        sol = solve_ivp(lambda t, y: f(y), (0.0, period_s), y0, method="Radau",
+        count = [0]
+
+        def rhs(t, y):
+            count[0] += 1
+            if count[0] > MAX_EVALUATIONS:
+                raise RuntimeError(f"more than {MAX_EVALUATIONS} evaluations in one period")
+            return f(y)
+
+        sol = solve_ivp(rhs, (0.0, period_s), y0, method=self.method,
                         jac=lambda t, y: jac(y), rtol=self.rtol, atol=self.rtol * self.scale,
                         dense_output=dense)
         if not sol.success:
@@ -81,7 +92,7 @@ class Shooter:
         end = self.flow_map(y0, period_s, flow_lpm).y[:, -1]
         return np.concatenate([(end - y0) / self.scale, [np.dot(y0s - y_ref, f_ref)]])
 
-    def monodromy(self, y0, period_s, flow_lpm, h: float = 1e-6) -> np.ndarray:
+    def monodromy(self, y0, period_s, flow_lpm, h: float = 1e-5) -> np.ndarray:
         n = len(y0)
         m = np.empty((n, n))
         for j in range(n):
@@ -96,19 +107,59 @@ class Shooter:
         sol = self.flow_map(y0, period_s, flow_lpm, dense=True)
         t = np.linspace(0.0, period_s, 400)
         y = sol.sol(t).T
-        mult = np.linalg.eigvals(self.monodromy(y0, period_s, flow_lpm))
-        return Orbit(float(flow_lpm), float(period_s), np.asarray(y0), mult,
+        grazing = bool(y[:, 0].min() <= 0.0 or y[:, 0].max() >= self.stroke_m)
+        # an orbit off the contacts has a smooth field along it: its variational equations
+        # give the monodromy to the integrator's tolerance; one that reaches a contact
+        # crosses the jump of the contact damping, which differences of the flow map see
+        m = (self.monodromy(y0, period_s, flow_lpm) if grazing else
+             self.variational(y0, period_s, flow_lpm))
+        return Orbit(float(flow_lpm), float(period_s), np.asarray(y0), np.linalg.eigvals(m),
                      float(np.ptp(y[:, 0]) * 1e3), float(y[:, 2].min() / 1e6),
                      float(y[:, 2].max() / 1e6), float(_mean(t, y[:, 2]) / 1e6), converged, y,
-                     bool(y[:, 0].min() <= 0.0 or y[:, 0].max() >= self.stroke_m))
+                     grazing)
+
+    def variational(self, y0, period_s, flow_lpm) -> np.ndarray:
+        """The monodromy matrix (scaled states) from the variational equations
+        dPhi/dt = J(y) Phi, Phi(0) = I, integrated with the orbit."""
+        f, _, jac = self.field(flow_lpm)
+        n = len(y0)
+
+        def rhs(t, z):
+            j = jac(z[:n])
+            return np.concatenate([f(z[:n]), (j @ z[n:].reshape(n, n)).ravel()])
+
+        def rhs_jac(t, z):  # the cross terms (second derivatives) left out: the solver's
+            j = jac(z[:n])   # Newton matrix only
+            return np.block([[j, np.zeros((n, n * n))],
+                             [np.zeros((n * n, n)), np.kron(j, np.eye(n))]])
+
+        z0 = np.concatenate([np.asarray(y0, float), np.eye(n).ravel()])
+        atol = np.concatenate([self.rtol * self.scale, np.full(n * n, self.rtol)])
+        sol = solve_ivp(rhs, (0.0, period_s), z0, method=self.method, jac=rhs_jac,
+                        rtol=self.rtol, atol=atol)
+        if not sol.success:
+            raise RuntimeError(sol.message)
+        phi = sol.y[n:, -1].reshape(n, n)
+        return phi * self.scale[None, :] / self.scale[:, None]
 
 
 def _mean(t, v):
     return float(np.trapezoid(v, t) / (t[-1] - t[0]))
 
 
-def _newton(fun, z, jac_step, tol=1e-10, max_iter=8):
-    """Newton with a finite-difference Jacobian (the unknowns are few): (z, converged)."""
+# The finite-difference step of Newton's Jacobian in scaled units: the flow map at rtol 1e-9
+# is noisy below about 1e-6 (an integrator's step sequence changes with the start), so a
+# smaller step differentiates the noise.
+FD_STEP = 1e-5
+MAX_EVALUATIONS = 100_000  # of the field in one period's run (about 3,000 on an orbit)
+HALVINGS = 6  # of a failed continuation step (a fold needs steps far shorter than ds)
+
+
+def _newton(fun, z, jac_step, tol=1e-9, max_iter=8, floor=1e-6):
+    """Newton with a finite-difference Jacobian (the unknowns are few): (z, converged).
+    The flow map's own error (about 1e-7 in scaled units at rtol 1e-9) is the residual's
+    floor: a residual under `floor` whose Newton step is as small as that error has
+    converged as far as the integrator can tell."""
     for _ in range(max_iter):
         try:
             r = fun(z)
@@ -124,12 +175,15 @@ def _newton(fun, z, jac_step, tol=1e-10, max_iter=8):
                 j[:, k] = (fun(z + dz) - r) / jac_step[k]
             except (RuntimeError, ValueError):
                 return z, False
+        if not (np.all(np.isfinite(j)) and np.all(np.isfinite(r))):
+            return z, False  # a run left the model's domain (a chamber pressure below zero)
         step = np.linalg.lstsq(j, -r, rcond=None)[0]
         z = z + step
-        if np.linalg.norm(step / np.maximum(np.abs(z), 1.0)) < 1e-12:
+        if np.linalg.norm(r) < floor and np.linalg.norm(step / np.maximum(np.abs(z), 1.0)) \
+                < 10 * floor:
             return z, True
     try:
-        return z, bool(np.linalg.norm(fun(z)) < 1e-7)
+        return z, bool(np.linalg.norm(fun(z)) < floor)
     except (RuntimeError, ValueError):
         return z, False
 
@@ -144,16 +198,24 @@ def continue_cycles(valve, design, hopf, ds: float = 0.05, steps: int = 60,
     f, y_eq, jac = sh.field(hopf.flow_lpm)
     # start on the Hopf point: a zero-amplitude cycle with the critical eigenvector as the
     # branch's tangent (amplitude grows, flow and period follow from the corrector)
-    n = len(y_eq)
     a = jac(y_eq) * sh.scale[None, :] / sh.scale[:, None]
     lam, vec = np.linalg.eig(a)
     k = int(np.argmin(np.where(lam.imag > 0, np.abs(lam.real), np.inf)))
     q = vec[:, k].real / np.linalg.norm(vec[:, k].real)
     u = np.concatenate([y_eq / sh.scale, [2 * np.pi / lam[k].imag * 1e3], [hopf.flow_lpm]])
     tangent = np.concatenate([q, [0.0, 0.0]])
-    steps_j = np.concatenate([np.full(n, 1e-7), [1e-7], [1e-7]])
+    return follow(sh, u, tangent, amplitude0, ds, steps, flow_range, ds_max)
+
+
+def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_range,
+           ds_max: float) -> list[Orbit]:
+    """Pseudo-arclength continuation from u = (scaled orbit start, period [ms], flow) along
+    `tangent`, the first step ds0 long: the orbits, in order (continue_cycles from a Hopf
+    point, rom.dynamics.settled from a settled run's cycle)."""
+    n = len(u) - 2
+    steps_j = np.full(n + 2, FD_STEP)
     orbits: list[Orbit] = []
-    ds_now = amplitude0
+    ds_now = ds0
     tries = 0
     while len(orbits) < steps:
         pred = u + ds_now * tangent
@@ -166,9 +228,14 @@ def continue_cycles(valve, design, hopf, ds: float = 0.05, steps: int = 60,
             return np.concatenate([r, [np.dot(w - pred, tangent)]])
 
         w, ok = _newton(arc, pred, steps_j)
-        if not ok:  # a shorter step, up to three times
+        # a period that jumps (to twice its value: the same orbit run twice) is another
+        # solution of the same equations, not the branch's next orbit
+        # nor is a corrector that lands farther from its prediction than the step is long:
+        # it jumped to another branch
+        ok = ok and 0.7 < w[n] / u[n] < 1.4 and np.linalg.norm(w - pred) <= ds_now
+        if not ok:  # a shorter step, up to HALVINGS times
             tries += 1
-            if tries > 3:
+            if tries > HALVINGS:
                 break
             ds_now /= 2
             continue

@@ -146,9 +146,12 @@ def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None
 def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None = None,
              rate_lpm_per_s: float | None = None, rc=None, ripple: bool = True,
              name: str | None = None, write: bool = True,
-             progress: bool | None = None) -> RigResult:
+             progress: bool | None = None, continuation: bool = True) -> RigResult:
     """The dynamic-flow test: A -> B -> A at a rate (default: the [rig] round trip at its
-    first rate); onset and quench flows per leg, the hysteresis, against the exact Hopf."""
+    first rate); onset and quench flows per leg, the hysteresis, against the exact Hopf and,
+    with `continuation`, the Hopf's criticality and the fold of cycles computed by
+    continuation (rom.dynamics: what the ramps' onset and quench tend to as the rate falls;
+    seconds to a minute per design)."""
     rc = rc or _rig_config()
     ds, labels = _designs(designs)
     a = rc.flow_lpm(rc.ramp_ma[1]).item() if flow_a_lpm is None else flow_a_lpm
@@ -160,6 +163,12 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
     lo, hi = sorted((a, b))
     figures = r.figures.assign(label=labels, hopf_lpm=[
         ", ".join(f"{h:.2f}" for h in hopf_flows(d, max(lo, 0.25), hi)) for d in ds])
+    if continuation:
+        from rom.dynamics import bifurcation
+
+        dyn = [bifurcation(d, max(lo, 0.25), hi, steps=30) for d in ds]
+        figures["criticality"] = [", ".join(h.criticality for h in b.hopf) for b in dyn]
+        figures["fold_lpm"] = [np.nan if b.fold_lpm() is None else b.fold_lpm() for b in dyn]
     folder = _folder("ramp", name, write)
     if folder is not None:
         _by_label(figures.drop(columns="label"), labels).to_csv(folder / "figures.csv",
@@ -173,6 +182,11 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
                  f"{rc.hop_s:g} s. Self-excited: spool motion away from the ripple lines "
                  "over 1 % of the stroke rms, or a swing over 40 % of it (studies.rig."
                  "signals).", "", markdown_table(figures), ""]
+        if continuation:
+            lines += ["`criticality` and `fold_lpm` are computed, not waited for "
+                      "(rom.dynamics, ripple off): at a subcritical Hopf the slow ramps' onset "
+                      "tends to the Hopf flow and their quench to the fold of cycles; at a "
+                      "supercritical one without a fold there is no hysteresis.", ""]
         for i, label in enumerate(labels):
             plots.hysteresis(r, i, folder / "plots" / f"hysteresis-{i}.png")
             plots.spectrogram(r.run, i, folder / "plots" / f"spectrogram-{i}.png",
@@ -254,7 +268,8 @@ def rig_paper(rc=None, name: str | None = None, write: bool = True,
     sub = (lambda k: f"{folder.name}-{k}") if folder is not None else (lambda k: None)
     st = rig_staircase(ds, rc=rc, name=sub("staircase"), write=write, progress=progress)
     ramps = [rig_ramp(ds, rate_lpm_per_s=r * _lpm_per_ma(rc), rc=rc, name=sub(f"ramp-{r:g}"),
-                      write=write, progress=progress) for r in rc.ramp_rates_ma_per_s]
+                      write=write, progress=progress, continuation=False)
+             for r in rc.ramp_rates_ma_per_s]
     sp = rig_step(ds, rc=rc, name=sub("step"), write=write)
     fig = pd.concat([f.figures.assign(rate_ma_per_s=r) for f, r in
                      zip(ramps, rc.ramp_rates_ma_per_s)], ignore_index=True)

@@ -28,6 +28,8 @@ def _arguments(p) -> None:
     p.add_argument("--temp", type=float, metavar="DEGC", help="fluid temperature of every "
                    "design (default: each design's own; the step: [spec] rated_temp_c, the "
                    "opening transient's)")
+    p.add_argument("--no-continuation", action="store_true", help="ramp: leave out the "
+                   "continuation's criticality and fold of cycles (seconds per design)")
     p.add_argument("--name", help="output folder under rig/ (default procedure-time)")
 
 
@@ -52,7 +54,8 @@ def _run(args) -> int:
                                 measured=args.measured, name=args.name, progress=progress)
     elif args.procedure == "ramp":
         r = bench.rig_ramp(designs, args.flow_a, args.flow_b, args.rate, rc,
-                           ripple=ripple is not False, name=args.name, progress=progress)
+                           ripple=ripple is not False, name=args.name, progress=progress,
+                           continuation=not args.no_continuation)
     else:
         a = 0.0 if args.flow_a is None and args.flow_b is None else args.flow_a
         b = cfg.spec.rated_flow_lpm if args.flow_a is None and args.flow_b is None else \
