@@ -83,7 +83,28 @@ def _bifurcation_arguments(p) -> None:
     p.add_argument("--from", dest="lo", type=float, default=2.0, metavar="LPM")
     p.add_argument("--to", dest="hi", type=float, default=12.0, metavar="LPM")
     p.add_argument("--steps", type=int, default=40, help="cycles per branch at most")
+    p.add_argument("--over", metavar="FIELD=A:B:N", help="the bistable region over a second "
+                   "parameter: one diagram per value of FIELD (N values from A to B), the Hopf "
+                   "and fold curves (tens of seconds per value)")
     p.add_argument("--name", help="report folder under analyses/ (default bifurcation-time)")
+
+
+def _over(text: str):
+    """FIELD=A:B:N -> (field, values)."""
+    import numpy as np
+
+    from rom.errors import InvalidOptionError
+
+    field, _, spec = str(text).partition("=")
+    parts = spec.split(":")
+    try:
+        a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        raise InvalidOptionError(f"--over {text!r} must be FIELD=A:B:N, e.g. "
+                                 "orifice_diameter_mm=1.8:2.6:5") from None
+    if not 2 <= n <= 50:
+        raise InvalidOptionError(f"--over {text!r}: N = {n} values must be within 2..50")
+    return field.strip(), np.linspace(a, b, n)
 
 
 def _bifurcation(args) -> int:
@@ -114,6 +135,22 @@ def _bifurcation(args) -> int:
         + markdown_table(sp) + "\n\n![diagram](plots/bifurcation.png)\n\n## Cycles\n\n"
         + markdown_table(orbits) + "\n")
     print(sp.to_string(index=False))
+    fold = r.fold_lpm()
+    if r.hopf and fold is not None:
+        h = r.hopf[-1].flow_lpm
+        print(f"bistable (a stable equilibrium beside a large cycle): {min(h, fold):.3f}-"
+              f"{max(h, fold):.3f} L/min")
+    if args.over:
+        from rom.dynamics.region import bistable_region, plot_region
+
+        field, values = _over(args.over)
+        region = bistable_region(design, field, values, args.lo, args.hi, steps=args.steps)
+        region.to_csv(folder / "region.csv", index=False)
+        plot_region(region, field, folder / "plots" / "region.png")
+        with open(folder / "report.md", "a") as fh:
+            fh.write(f"\n## The bistable region over {field}\n\n" + markdown_table(region)
+                     + "\n\n![region](plots/region.png)\n")
+        print(region.drop(columns="seconds").to_string(index=False))
     print(f"report: {folder / 'report.md'}")
     return 0
 
@@ -122,4 +159,5 @@ BIFURCATION = Command("bifurcation", "Hopf points (sub- or supercritical), the c
                       "there and their folds, along the flow, by continuation",
                       _bifurcation_arguments, _bifurcation, """examples:
   poppet bifurcation nominal,fluid_temp_c=40 --from 2 --to 12
+  poppet bifurcation nominal --over orifice_diameter_mm=1.8:2.6:5   # the bistable region
   poppet bifurcation valve=dsrv --from 1 --to 60""")

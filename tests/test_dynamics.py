@@ -125,3 +125,19 @@ def test_the_bistable_fold_of_cycles_is_the_ramps_quench():
     assert settled_cycle(POPPET, BISTABLE, fold + 0.3) is None
     points = r.special_points()
     assert (points["point"] == "fold of cycles").any()
+
+
+def test_the_bistable_region_over_a_second_field(tmp_path):
+    """bistable_region: a row per value of the field with the Hopf and fold flows (none in a
+    flow range without a Hopf point); the flow itself is refused as the second field."""
+    from rom.dynamics.region import bistable_region, plot_region
+    from rom.errors import InvalidOptionError
+
+    d = Design(fluid_temp_c=40.0)
+    r = bistable_region(d, "orifice_diameter_mm", [1.8, 2.0], 10.0, 12.0)
+    assert list(r["orifice_diameter_mm"]) == [1.8, 2.0]
+    assert r["hopf_lpm"].isna().all() and r["bistable_from_lpm"].isna().all()
+    plot_region(r, "orifice_diameter_mm", tmp_path / "region.png")
+    assert (tmp_path / "region.png").stat().st_size > 0
+    with pytest.raises(InvalidOptionError, match="other than flow_lpm"):
+        bistable_region(d, "flow_lpm", [1.0], 2.0, 12.0)

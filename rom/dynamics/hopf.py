@@ -29,9 +29,15 @@ class HopfPoint:
     freq_hz: float
     lyapunov: float  # first Lyapunov coefficient, scaled states (sign: the criticality)
     kind: str  # "loses stability" | "gains stability" with growing flow
+    on_stop: bool = False  # the equilibrium rests on the seat or the stroke limit there
 
     @property
     def criticality(self) -> str:
+        """sub- or supercritical by the sign of l1; "at a stop" where the equilibrium rests
+        on a contact: the penalty contact's field is not smooth there, so l1 (third
+        differentials) means nothing."""
+        if self.on_stop:
+            return "at a stop"
         return "subcritical" if self.lyapunov > 0 else "supercritical"
 
 
@@ -57,8 +63,18 @@ def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
         d = design.replace(flow_lpm=float(q))
         ls = valve.linear_stability(d)
         out.append(HopfPoint(float(q), float(ls.freq_hz), lyapunov(valve, d),
-                             "loses stability" if m[i] > 0 else "gains stability"))
+                             "loses stability" if m[i] > 0 else "gains stability",
+                             _near_stop(valve, d)))
     return out
+
+
+def _near_stop(valve, design, within: float = 0.01) -> bool:
+    """The equilibrium rests on a stop, or lies within 1 % of the stroke of one (where the
+    differences of the Lyapunov coefficient reach into the contact)."""
+    eq = valve.equilibrium(design)
+    stroke_mm = float(valve.params(design).X[0]) * 1e3
+    return bool(eq.on_stop or eq.x_mm < within * stroke_mm
+                or eq.x_mm > (1 - within) * stroke_mm)
 
 
 def lyapunov(valve, design, h: float = 1e-3) -> float:

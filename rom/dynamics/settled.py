@@ -125,9 +125,10 @@ def stable_branch(valve, design, hopf, unstable: list[Orbit], lo_lpm: float, hi_
     limit settles on, midway along the unstable branch born there, followed toward that
     branch's end (where the two meet at the fold of cycles). [] when the release comes to
     rest there (no coexisting cycle found)."""
-    if not unstable:
-        return []
-    end = unstable[-1].flow_lpm
+    if unstable:
+        end = unstable[-1].flow_lpm
+    else:  # no branch from the Hopf point: look on the side where the equilibrium is stable
+        end = hopf.flow_lpm + (0.5 if hopf.kind == "gains stability" else -0.5)
     start = hopf.flow_lpm + 0.5 * (end - hopf.flow_lpm)
     orbit = settled_cycle(valve, design, start)
     if orbit is None or not orbit.stable:
@@ -140,7 +141,10 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
     """The fold of cycles where the unstable branch (from the Hopf point) and the stable one
     (from a settled run) meet: the vertex of the flow as a parabola in the period through
     the last `points` orbits of each (at a fold the flow is extremal along the branch, and
-    the period runs through it smoothly). None unless both branches have orbits."""
+    the period runs through it smoothly). Without an unstable branch (its start next to the
+    Hopf point failed), the stable branch's last flow; None without a stable branch."""
+    if len(stable) >= 2 and len(unstable) < 2:  # only the stable branch: where it ended
+        return float(stable[-1].flow_lpm)
     if len(unstable) < 2 or len(stable) < 2:
         return None
     pts = unstable[-points:] + stable[-points:]
