@@ -164,6 +164,14 @@ DESIGN_HELP = ("a design file (.toml, as `Design.to_toml` and the search write),
                "or overrides such as orifice_diameter_mm=2.5,flow_lpm=9")
 
 
+def _is_file(text: str) -> bool:
+    """A path that exists; False for text no file system takes as a name (too long)."""
+    try:
+        return Path(text).exists()
+    except (OSError, ValueError):
+        return False
+
+
 def parse_design_arg(text: str):
     """A design on the command line: 'nominal' (the nominal Design), a design file (its
     path, read where it is used, so that reports are labelled by its name), overrides
@@ -175,7 +183,7 @@ def parse_design_arg(text: str):
     text = str(text).strip()
     if text == "nominal":
         return Design()
-    if text.endswith(".toml") or Path(text).exists():
+    if text.endswith(".toml") or _is_file(text):
         return text
     head, _, rest = text.partition(",")
     if rest and (head.strip() == "nominal" or head.strip().endswith(".toml")):

@@ -213,6 +213,9 @@ def test_a_design_file_takes_overrides_on_the_command_line(tmp_path):
         Design(orifice_diameter_mm=2.5)
     with pytest.raises(ValueError, match="unknown design parameter"):
         parse_design_arg(f"{path},inlet_volume=8")
+    fields = {k: v for k, v in Design().to_dict().items() if isinstance(v, float)}
+    long = ",".join(f"{k}={v}" for k, v in fields.items())  # longer than a file name may be
+    assert len(long) > 255 and Design.from_dict(parse_design_arg(long)) == Design(**fields)
 
 
 def test_base_and_reference_stay_apart(wb):
