@@ -192,3 +192,32 @@ if __name__ == "__main__":
     out = ROOT / "docs" / "import_graph.png"
     draw(out)
     print(f"{out}; cycles: {cycles(import_graph())}")
+
+
+# The poppet's own design-field names (those the dsrv valve does not share) written out in
+# modules outside the poppet's packages. The seam moves them into the poppet's valve type;
+# the count only shrinks (lower it when a change takes names out).
+POPPET_NAME_CEILING = 130
+
+
+def test_the_poppet_specific_names_outside_the_poppet_do_not_grow():
+    import re
+
+    from rom.design import FIELDS
+    from rom.valves.dsrv.design import FIELDS as DSRV_FIELDS
+
+    shared = {f.name for f in DSRV_FIELDS}
+    pat = re.compile(r"\b(" + "|".join(f.name for f in FIELDS if f.name not in shared)
+                     + r")\b")
+    own = ("rom/physics/", "rom/valves/poppet", "rom/design.py", "rom/export/")
+    count = {}
+    for path in ROOT.glob("*/**/*.py"):
+        rel = path.relative_to(ROOT).as_posix()
+        if rel.split("/")[0] in PACKAGES and not rel.startswith(own):
+            if k := len(pat.findall(path.read_text())):
+                count[rel] = k
+    total = sum(count.values())
+    worst = sorted(count.items(), key=lambda kv: -kv[1])[:5]
+    assert total <= POPPET_NAME_CEILING, (
+        f"{total} poppet-only field names outside the poppet's modules (ceiling "
+        f"{POPPET_NAME_CEILING}); the most: {worst}")

@@ -164,3 +164,19 @@ def test_text_table_aligns_numbers_right():
     lines = out.splitlines()
     assert lines[0].split() == ["name", "value"] and lines[2].endswith(" 1.23")
     assert lines[3].endswith("  10")
+
+
+def test_the_one_private_pandas_path_is_the_public_constructor(monkeypatch):
+    """studies.workbench._frame takes pandas' private DataFrame._from_arrays (checked here on
+    the installed pandas, 3.1) and falls back to the public constructor where a pandas lacks
+    it: the same frame either way."""
+    import numpy as np
+    import pandas as pd
+
+    from studies.workbench import _frame
+
+    cols = {"a": np.arange(3.0), "b": np.array(["x", "y", None], dtype=object)}
+    fast = _frame(cols)
+    pd.testing.assert_frame_equal(fast, pd.DataFrame(cols))
+    monkeypatch.delattr(pd.DataFrame, "_from_arrays")
+    pd.testing.assert_frame_equal(_frame(cols), fast)

@@ -129,6 +129,10 @@ def _map_args(p):
                    help="points per side (N, or NX NY); default 41")
     p.add_argument("--x-range", type=float, nargs=2, metavar=("LO", "HI"))
     p.add_argument("--y-range", type=float, nargs=2, metavar=("LO", "HI"))
+    p.add_argument("--continuation", type=int, default=0, metavar="N",
+                   help="with flow_lpm on one axis: the bistable region computed by "
+                   "continuation at N values of the other parameter, drawn over the map "
+                   "(tens of seconds per value)")
     p.add_argument("--name", help="report folder name under analyses/")
 
 
@@ -140,7 +144,7 @@ def _map(args) -> int:
     grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
     print_result(stability_map(args.x, args.y, parse_design_arg(args.base), args.source, grid,
                                x_range=args.x_range, y_range=args.y_range, wb=wb,
-                               name=args.name, cfg=cfg))
+                               name=args.name, cfg=cfg, continuation=args.continuation))
     return 0
 
 

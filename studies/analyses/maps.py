@@ -77,12 +77,15 @@ def _range(name, given, wb, cfg=None):
 
 def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_range=None,
                   y_range=None, wb=None, name: str | None = None, write: bool = True,
-                  cfg=None, **evaluate_options) -> AnalysisResult:
+                  cfg=None, continuation: int = 0, **evaluate_options) -> AnalysisResult:
     """The stability margin over parameters x and y (ranges: given, else the trained or the
     configured design space) with every other parameter at `base` (default nominal).
 
     source: "rom" (exact linearization), "surrogate" (the learned margin, P(hard) and noise;
-    needs `wb`), "physics" (the full evaluate, both attractors)."""
+    needs `wb`), "physics" (the full evaluate, both attractors). continuation = N (flow_lpm on
+    one axis): the bistable region computed by continuation at N values of the other
+    parameter (rom.dynamics.region: the Hopf and fold curves, tens of seconds per value),
+    drawn over the map."""
     check_parameter(x, "x")
     check_parameter(y, "y")
     if x == y:
@@ -119,6 +122,7 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
         out["oaspl_worst_db"] = r["oaspl_worst_db"].to_numpy(float)
     m = out["stability_margin"].to_numpy().reshape(ny, nx)
     boundary = _boundary(xs, ys, m)
+    region = _region(x, y, (x0, x1), (y0, y1), base_d, continuation) if continuation else None
     folder = analysis_folder(f"map-{x}-{y}", name, write)
     valve = ~out["on_stop"].to_numpy().reshape(ny, nx)
     counted = valve & np.isfinite(m)  # an invalid design (NaN margin) is neither stable nor not
@@ -133,7 +137,9 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
         out.to_csv(folder / "map.csv", index=False)
         boundary.to_csv(folder / "boundary.csv", index=False)
         _plot(out, xs, ys, x, y, source, folder / "plots" / "map.png", summary["base"], th,
-              noise_limit, outside)
+              noise_limit, outside, region)
+        if region is not None:
+            region.to_csv(folder / "region.csv", index=False)
         write_report(folder, [
             f"# Stability map: {x} x {y} ({source})", "",
             f"Around {summary['base']}; {nx} x {ny} points; {summary['on_stop_fraction']:.1%} "
@@ -146,8 +152,25 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
             "![map](plots/map.png)", "",
             f"## The boundary (margin = 0): {x} where the margin changes sign, per {y}", "",
             markdown_table(boundary) if len(boundary) else "No sign change on this grid.",
-            "", "Values: map.csv."])
-    return AnalysisResult("stability_map", summary, out, folder, {"boundary": boundary})
+            "", *(["## The bistable region by continuation (orange)", "",
+                   markdown_table(region), ""] if region is not None else []),
+            "Values: map.csv."])
+    extras = {"boundary": boundary} | ({"region": region} if region is not None else {})
+    return AnalysisResult("stability_map", summary, out, folder, extras)
+
+
+def _region(x, y, x_range, y_range, base, n: int):
+    """rom.dynamics.region.bistable_region over the axis that is not the flow."""
+    from rom.dynamics.region import bistable_region
+
+    if "flow_lpm" not in (x, y):
+        raise AnalysisError("continuation draws the bistable region over the flow: put "
+                            "flow_lpm on one axis")
+    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= 50:
+        raise AnalysisError(f"continuation={n!r}: the number of diagrams, 2..50")
+    other, (o0, o1), (f0, f1) = ((y, y_range, x_range) if x == "flow_lpm" else
+                                 (x, x_range, y_range))
+    return bistable_region(base, other, np.linspace(o0, o1, n), f0, f1)
 
 
 def _boundary(xs, ys, m) -> pd.DataFrame:
@@ -196,7 +219,7 @@ def _limits(source, cfg=None):
 
 
 def _plot(out, xs, ys, x, y, source, path, base_label, p_hard_max, noise_limit_db,
-          outside) -> None:
+          outside, region=None) -> None:
     nx, ny = len(xs), len(ys)
     m = out["stability_margin"].to_numpy().reshape(ny, nx)
     fig = Figure(figsize=(7.5, 5.2), layout="constrained")
@@ -225,6 +248,17 @@ def _plot(out, xs, ys, x, y, source, path, base_label, p_hard_max, noise_limit_d
             cs = ax.contour(xs, ys, noise, levels=[noise_limit_db], colors="purple",
                             linestyles="--")
             ax.clabel(cs, fmt="%.1f dB", fontsize=7)
+    if region is not None:
+        other = y if x == "flow_lpm" else x
+        v, lo, hi = region[other], region["bistable_from_lpm"], region["bistable_to_lpm"]
+        if x == "flow_lpm":
+            ax.fill_betweenx(v, lo, hi, color="darkorange", alpha=0.45)
+            ax.plot(region["fold_lpm"], v, "b-", lw=1.5, label="fold of cycles")
+        else:
+            ax.fill_between(v, lo, hi, color="darkorange", alpha=0.45)
+            ax.plot(v, region["fold_lpm"], "b-", lw=1.5, label="fold of cycles")
+        ax.plot([], [], "s", color="darkorange", alpha=0.45, label="bistable (continuation)")
+        ax.legend(fontsize=7, loc="lower right")
     ax.set(xlabel=f"{x} [{unit(x)}]", ylabel=f"{y} [{unit(y)}]",
            title=f"{source}: margin = 0 (black)"
            + (f"; hatched: P(hard) >= {p_hard_max:g}; dashed: noise limit"

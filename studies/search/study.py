@@ -84,7 +84,7 @@ def _fail_stale_trials(study) -> int:
     stale = [t for t in study.get_trials(deepcopy=False)
              if t.state == optuna.trial.TrialState.RUNNING]
     for t in stale:
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
+        study.tell(t.number, state=optuna.trial.TrialState.FAIL)  # public: Study.tell
     if stale:
         log.warning("study %s: %d trial(s) left RUNNING by an interrupted search marked FAIL",
                     study.study_name, len(stale))
