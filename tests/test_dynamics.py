@@ -141,3 +141,18 @@ def test_the_bistable_region_over_a_second_field(tmp_path):
     assert (tmp_path / "region.png").stat().st_size > 0
     with pytest.raises(InvalidOptionError, match="other than flow_lpm"):
         bistable_region(d, "flow_lpm", [1.0], 2.0, 12.0)
+
+
+def test_the_map_draws_the_computed_region_and_refuses_it_without_the_flow(tmp_path,
+                                                                          monkeypatch):
+    from studies.analyses import stability_map
+    from studies.analyses.common import AnalysisError
+
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
+    r = stability_map("orifice_diameter_mm", "flow_lpm", {"fluid_temp_c": 40.0}, grid=5,
+                      x_range=(1.8, 1.9), y_range=(10.0, 12.0), continuation=2, name="m")
+    assert len(r.extra["region"]) == 2 and (r.folder / "region.csv").is_file()
+    assert (r.folder / "plots" / "map.png").stat().st_size > 0
+    with pytest.raises(AnalysisError, match="put flow_lpm on one axis"):
+        stability_map("orifice_diameter_mm", "spool_mass_g", grid=5, continuation=2,
+                      write=False)
