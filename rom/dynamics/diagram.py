@@ -131,9 +131,11 @@ def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
         fo.append(folds(br))
         # a branch that ended unstable has not reached the stable cycle it bounds: find that
         # one from a release off the stroke limit and follow it toward this branch's end
-        ended_unstable = (br and not br[-1].stable) or (not br and h.criticality == "subcritical")
+        # (or a subcritical one that did not turn: a stable large cycle must bound it)
+        unbounded = bool(br and not br[-1].stable) or (h.criticality == "subcritical"
+                                                       and not fo[-1])
         sb = (stable_branch(valve, design, h, br, lo_lpm, hi_lpm, steps=steps)
-              if ended_unstable else [])
+              if unbounded else [])
         settled.append(sb)
         met.append(fold_between(br, sb) if sb else None)
     return Bifurcation(valve.name, lo_lpm, hi_lpm, hopf, branches, ends, eq,

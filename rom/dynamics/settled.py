@@ -154,6 +154,8 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
     if c[0] == 0:
         return None
     vertex = -c[1] / (2 * c[0])
+    edge = float(max(flow) if c[0] < 0 else min(flow))  # the fold lies beyond both ends
     if not (period - period.mean()).min() - 0.5 <= vertex <= (period - period.mean()).max() + 0.5:
-        return float(max(flow) if c[0] < 0 else min(flow))
-    return float(np.polyval(c, vertex))
+        return edge
+    top = float(np.polyval(c, vertex))
+    return max(top, edge) if c[0] < 0 else min(top, edge)
