@@ -6,29 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
-from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, FIELDS
-from rom.errors import InvalidOptionError, RegistryError
+from rom.errors import InvalidOptionError
 from rom.evaluation import evaluate
-from rom.schema import OUTPUT_UNITS
 from rom.surrogate.model import Surrogate
 from rom.surrogate.registry import load_champion, load_version
-
-INTEGER_FIELDS = tuple(f.name for f in FIELDS if f.integer)
-SCREENING_GRADE = ("screening grade: the champion's direct regression, about 8 dB RMSE on "
-                   "self-excited designs (the tone crosses the band's 891 Hz edge); "
-                   "predict(..., spectrum=True) gives the best band figures (about 1.2 dB "
-                   "there, 0.4-0.8 dB on stable designs)")
-WORST_BAND_GRADE = ("screening grade: the champion's direct regression, about 8 dB RMSE on "
-                    "self-excited designs (the tone crosses the band's 891 Hz edge); "
-                    "predict(..., spectrum=True) gives the best worst-case band (about 1.1 dB "
-                    "there, from the limit cycle's spectrum)")
-STUDENT_GRADE = ("screening grade: the screening student (hybrid inputs, no nonlinear runs), "
-                 "weaker on the worst-case noise near the stability boundary (the training "
-                 "report's 'Screening student'); predict(..., fidelity='full') for the best "
-                 "figures")
 
 
 class Workbench:
@@ -115,56 +98,9 @@ class Workbench:
         stability, weaker on the worst-case noise near the boundary; every learned column is
         labelled screening grade. For screening many designs, then "full" on the short
         list."""
-        if fidelity not in ("full", "screen"):
-            raise InvalidOptionError(f"fidelity={fidelity!r} must be 'full' or 'screen'")
-        cols = self.surrogate.features.query_columns(designs)
-        if fidelity == "screen":
-            if spectrum:
-                raise InvalidOptionError("spectrum=True needs fidelity='full' (the spectrum "
-                                     "model reads the nonlinear runs)")
-            student = self.surrogate.student
-            if student is None:
-                raise RegistryError(
-                    f"model {self.name!r} version {self.version} has no screening student "
-                    f"(its inputs {self.surrogate.features.kind!r} run no nonlinear model, "
-                    "so 'full' is already fast, or it was trained before students or without "
-                    "the hybrid variant in [training] compare); use fidelity='full'")
-            pred = student.predict_columns(cols, warn=warn)
-        elif not spectrum:
-            pred = self.surrogate.predict_columns(cols, warn=warn)
-        elif self.surrogate.spectrum is None:
-            raise RegistryError(f"model {self.name!r} version {self.version} has no "
-                                "spectrum model (trained before it, or with [training] "
-                                "spectrum = false); retrain with `make train`")
-        else:  # the nonlinear runs once, for both models
-            shared = self.surrogate.spectrum.features.physics_inputs(cols)
-            pred = self.surrogate.predict_columns(cols, warn=warn, shared=shared)
-            pred.update(self.surrogate.spectrum.predict_columns(cols, shared=shared))
-            worst_from_rest(pred)
-        units = prediction_units(pred)
-        if with_design:
-            design = {k: cols[k] for k in DESIGN_COLUMNS}
-            for k in INTEGER_FIELDS:  # one dtype whatever the query's form
-                if np.isfinite(design[k]).all():
-                    design[k] = design[k].astype("int64")
-            units = {**{k: FIELD_BY_NAME[k].unit for k in design if k in FIELD_BY_NAME},
-                     **units}
-            pred = {**design, **pred}
-        out = _frame(pred, getattr(cols, "index", None))
-        out.attrs["units"] = units
-        out.attrs["grade"] = {}  # {column: why it is screening grade}; empty: the best ones
-        if fidelity == "screen":  # the exact columns (exact_targets, p_stable) are not graded
-            exact = self.surrogate.student.exact_targets()
-            out.attrs["grade"] = {
-                c: STUDENT_GRADE for c in pred
-                if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
-                or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}
-        elif not spectrum:  # never the weak source silently (spectrum=True: the best ones)
-            out.attrs["grade"] = {c: SCREENING_GRADE for c in out.columns
-                                  if c.startswith("band_200_800_db")}
-            out.attrs["grade"].update({c: WORST_BAND_GRADE for c in out.columns
-                                       if c.startswith("band_worst_db")})
-        return out
+        return self.surrogate.predict(designs, warn=warn, with_design=with_design,
+                                      spectrum=spectrum, fidelity=fidelity,
+                                      label=f"model {self.name!r} version {self.version}")
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
         """The physics (fast simulator by default): exactly `rom.evaluate`."""
@@ -247,63 +183,3 @@ class Workbench:
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "
                 f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
                 f"dataset={m.get('dataset', {}).get('name')!r})")
-
-
-WORST_OF_REST = {"oaspl_worst_db": "oaspl_proxy_db", "band_worst_db": "band_200_800_db"}
-
-
-def worst_from_rest(pred: dict) -> None:
-    """The worst-case levels of predict(spectrum=True), in place, from the spectrum model's
-    levels from rest: the worst attractor is never quieter than the one reached from rest,
-    and on a self-excited valve it is that one (96 % of the self-excited holdout designs). So
-    worst = p rest + (1 - p) max(worst, rest), p = p_self_excited, with the mixture's std.
-    Holdout (issue #27): band_worst_db RMSE 5.74 -> 0.89 dB (self-excited 7.90 -> 1.13),
-    oaspl_worst_db 1.66 -> 0.87; near-boundary stable designs within 0.02 dB of before."""
-    p = pred.get("p_self_excited")
-    for worst, rest in WORST_OF_REST.items():
-        if p is None or not all(f"{c}_{s}" in pred for c in (worst, rest) for s in ("mean",
-                                                                                     "std")):
-            continue
-        w, sw = pred[f"{worst}_mean"], pred[f"{worst}_std"]
-        r, sr = pred[f"{rest}_mean"], pred[f"{rest}_std"]
-        ok = np.isfinite(p) & np.isfinite(w) & np.isfinite(r)  # else the champion's, as it is
-        louder = w >= r
-        a, sa = np.where(louder, w, r), np.where(louder, sw, sr)  # max(worst, rest)
-        mix = p * r + (1 - p) * a
-        mix_sd = np.sqrt(p * sr ** 2 + (1 - p) * sa ** 2 + p * (1 - p) * (r - a) ** 2)
-        pred[f"{worst}_mean"], pred[f"{worst}_std"] = np.where(ok, mix, w), np.where(ok, mix_sd,
-                                                                                    sw)
-
-
-def _frame(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
-    """pd.DataFrame(columns, index) of predict()'s columns (1-D arrays of one length), without
-    pandas' per-column checks: about 0.2 ms instead of 0.4 for a single query. Object columns
-    (strings) take the dtype a Series infers, as the constructor does."""
-    n = len(next(iter(columns.values())))
-    arrays = list(columns.values())
-    if not all(isinstance(v, np.ndarray) and v.shape == (n,) for v in arrays) or (
-            index is not None and len(index) != n):
-        return pd.DataFrame(columns, index=index)  # the constructor's checks and messages
-    idx = (pd.RangeIndex(n) if index is None
-           else index if isinstance(index, pd.Index) else pd.Index(index))
-    arrays = [pd.Series(v, copy=False).array if v.dtype == object else v for v in arrays]
-    try:
-        return pd.DataFrame._from_arrays(arrays, columns=pd.Index(list(columns)), index=idx,
-                                         verify_integrity=False)
-    except (AttributeError, TypeError):  # a pandas without this constructor path
-        return pd.DataFrame(columns, index=index)
-
-
-def prediction_units(columns) -> dict[str, str]:
-    """Units of predict()'s columns: a target's mean and std share the target's unit."""
-    units = {}
-    for c in columns:
-        base = c.rsplit("_", 1)[0] if c.endswith(("_mean", "_std", "_p05", "_p95")) else c
-        base = base.removesuffix("_rom")
-        if base in OUTPUT_UNITS:
-            units[c] = OUTPUT_UNITS[base]
-        elif c.startswith("p_") and not c.endswith("_mpa_rom"):
-            units[c] = "probability"
-        elif c == "in_domain":
-            units[c] = "bool"
-    return units

@@ -167,13 +167,13 @@ def test_text_table_aligns_numbers_right():
 
 
 def test_the_one_private_pandas_path_is_the_public_constructor(monkeypatch):
-    """studies.workbench._frame takes pandas' private DataFrame._from_arrays (checked here on
-    the installed pandas, 3.1) and falls back to the public constructor where a pandas lacks
-    it: the same frame either way."""
+    """rom.surrogate.prediction.frame_of takes pandas' private DataFrame._from_arrays (checked
+    here on the installed pandas, 3.1) and falls back to the public constructor where a
+    pandas lacks it: the same frame either way."""
     import numpy as np
     import pandas as pd
 
-    from studies.workbench import _frame
+    from rom.surrogate.prediction import frame_of as _frame
 
     cols = {"a": np.arange(3.0), "b": np.array(["x", "y", None], dtype=object)}
     fast = _frame(cols)

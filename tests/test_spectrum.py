@@ -159,7 +159,7 @@ def test_spectrum_query_runs_the_physics_once_and_changes_nothing_else(wb, monke
 def test_worst_case_levels_follow_the_spectrum_models_rest_levels():
     """predict(spectrum=True): the worst attractor is never quieter than the one from rest,
     and a self-excited valve (p_self_excited = 1) is on that one."""
-    from studies.workbench import worst_from_rest
+    from rom.surrogate.prediction import worst_from_rest
 
     pred = {"p_self_excited": np.array([1.0, 0.0, 0.0, 0.5]),
             "oaspl_worst_db_mean": np.array([70.0, 70.0, 90.0, 70.0]),

@@ -130,3 +130,18 @@ def test_a_challenger_fitted_alone_gets_its_student_through_the_same_gates(wb):
         assert all(got[k] >= g for k, g in STUDENT_GATES.items())
     assert fit_student(Fitted(), "ensemble:hybrid", data.train, data.holdout, data.space, tc,
                        False) is None
+
+
+def test_the_model_and_the_workbench_give_one_prediction(with_student):
+    """The routing, the grades and the units live in the model (rom.surrogate.prediction):
+    Surrogate.predict and Workbench.predict are the same frame, for both fidelities."""
+    import pandas as pd
+
+    wb = with_student[0]
+    for fidelity in ("full", "screen"):
+        a = wb.predict(DESIGNS, fidelity=fidelity)
+        b = wb.surrogate.predict(DESIGNS, fidelity=fidelity)
+        pd.testing.assert_frame_equal(a, b)
+        assert a.attrs == b.attrs and (fidelity == "full" or a.attrs["grade"])
+    with pytest.raises(RegistryError, match="no spectrum model|no screening"):
+        wb.surrogate.student.predict(DESIGNS, fidelity="screen")

@@ -205,9 +205,9 @@ def test_missing_columns_take_the_nominal_and_bad_cells_give_a_reason(trained, m
 @pytest.mark.parametrize("index", [None, pd.Index([7, 3, 5], name="run"),
                                    pd.MultiIndex.from_tuples([("a", 1), ("a", 2), ("b", 1)])])
 def test_the_prediction_frame_is_the_one_the_dataframe_constructor_builds(index):
-    """predict()'s frame skips pandas' per-column checks (studies.workbench._frame); the
+    """predict()'s frame skips pandas' per-column checks (prediction.frame_of); the
     result, dtypes (strings, int64, bool) and index included, is pd.DataFrame's."""
-    from studies.workbench import _frame
+    from rom.surrogate.prediction import frame_of as _frame
 
     cols = {"orifice_diameter_mm": np.array([1.8, 2.0, np.nan]),
             "orifice_count": np.array([4, 4, 3], dtype="int64"),

@@ -14,7 +14,7 @@ from rom.surrogate.model import Surrogate
 
 
 def acquisition_scores(sur: Surrogate, pool: pd.DataFrame) -> pd.DataFrame:
-    pred = sur.predict(pool, warn=False)
+    pred = sur.predict(pool, warn=False, with_design=False)
     spread = np.zeros(len(pool))
     for t in sur.targets:
         sd = pred[f"{t}_std"].to_numpy(float)

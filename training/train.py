@@ -91,7 +91,7 @@ def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfi
 
 
 def evaluate_surrogate(sur: Surrogate, df: pd.DataFrame, tc: TrainingConfig):
-    pred = sur.predict(df, warn=False)
+    pred = sur.predict(df, warn=False, with_design=False)
     return surrogate_metrics(pred, df, sur.targets, tc.band_halfwidth), pred
 
 

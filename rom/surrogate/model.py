@@ -62,16 +62,24 @@ class Surrogate:
     # trained with the champion and gated on the holdout (training.train.STUDENT_GATES)
     student: Surrogate | None = None
 
-    def predict(self, designs, warn: bool = True) -> pd.DataFrame:
-        """<target>_mean, <target>_std, p_stable, p_hard (when the model learned it),
-        stability_margin_rom, p_in_mpa_rom, in_domain and invalid_reason per design. Where the
-        inputs hold the exact linearization, stability_margin and freq_hz are its values (std
-        0) and p_stable is 1 where the margin is > 0, else 0 (exact_targets()).
+    def predict(self, designs, warn: bool = True, with_design: bool = True,
+                spectrum: bool = False, fidelity: str = "full",
+                label: str = "this model") -> pd.DataFrame:
+        """The design columns (with_design), <target>_mean, <target>_std, p_stable, p_hard
+        (when the model learned it), stability_margin_rom, p_in_mpa_rom, in_domain and
+        invalid_reason per design, with units and grades in .attrs: the same frame as
+        Workbench.predict (rom.surrogate.prediction routes the champion, its screening
+        student and its spectrum model). Where the inputs hold the exact linearization,
+        stability_margin and freq_hz are its values (std 0) and p_stable is 1 where the
+        margin is > 0, else 0 (exact_targets()).
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN, with the
         reason in invalid_reason ('' where the row is fine; the out-of-domain text where the
         prediction is an extrapolation)."""
-        return pd.DataFrame(self.predict_columns(self.features.query_columns(designs), warn))
+        from rom.surrogate.prediction import predict
+
+        return predict(self, designs, warn=warn, with_design=with_design, spectrum=spectrum,
+                       fidelity=fidelity, label=label)
 
     def exact_targets(self) -> dict[str, tuple[str, float]]:
         """EXACT_TARGETS among this model's targets whose ROM column is one of its inputs
