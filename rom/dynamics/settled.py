@@ -150,12 +150,15 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
     pts = unstable[-points:] + stable[-points:]
     period = np.array([o.period_s for o in pts]) * 1e3
     flow = np.array([o.flow_lpm for o in pts])
+    # both branches run toward the fold: a largest flow where the unstable one grows in flow
+    up = unstable[-1].flow_lpm >= unstable[0].flow_lpm
+    edge = float(flow.max() if up else flow.min())  # the fold lies beyond both ends
     c = np.polyfit(period - period.mean(), flow, 2)
-    if c[0] == 0:
-        return None
+    if c[0] == 0 or (c[0] < 0) != up:  # a line, or a parabola turned the wrong way: the ends
+        return edge
     vertex = -c[1] / (2 * c[0])
-    edge = float(max(flow) if c[0] < 0 else min(flow))  # the fold lies beyond both ends
-    if not (period - period.mean()).min() - 0.5 <= vertex <= (period - period.mean()).max() + 0.5:
+    span = period - period.mean()
+    if not span.min() - 0.5 <= vertex <= span.max() + 0.5:
         return edge
     top = float(np.polyval(c, vertex))
-    return max(top, edge) if c[0] < 0 else min(top, edge)
+    return max(top, edge) if up else min(top, edge)
