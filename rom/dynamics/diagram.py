@@ -32,10 +32,19 @@ class Bifurcation:
     met: list[float | None] = field(default_factory=list)
 
     def fold_lpm(self) -> float | None:
-        """The fold of cycles that bounds the bistable interval: the turn of a branch, or
-        where an unstable branch and a settled stable one meet; None without one."""
-        found = [q for fo in self.folds for q in fo[-1:]] + [q for q in self.met if q]
-        return float(found[-1]) if found else None
+        """The fold of cycles that bounds the bistable interval of the last Hopf point with
+        one: a turn of its branch, or where its unstable branch and a settled stable one
+        meet, on the side where the equilibrium is stable (a fold on the other side, where a
+        small supercritical branch turns back, bounds no such interval); the farthest from
+        the Hopf point. None without one."""
+        met = self.met or [None] * len(self.hopf)
+        for h, fo, q_met in reversed(list(zip(self.hopf, self.folds, met))):
+            up = h.kind == "gains stability"  # stable above the Hopf flow
+            side = [q for q in [*fo, q_met] if q is not None
+                    and (q > h.flow_lpm if up else q < h.flow_lpm)]
+            if side:
+                return float(max(side) if up else min(side))
+        return None
 
     def special_points(self) -> pd.DataFrame:
         """Hopf points (with l1 and the criticality), folds of cycles and branch ends."""
