@@ -8,9 +8,10 @@
 3. the fold against the halved ramps' quench (10.2 L/min at 0.125 L/min/s; target
    0.2 L/min), and the wall time of those ramps (ripple off, as the continuation);
 4. the released runs of a full-fidelity batch against one continuation: what each costs per
-   design.
+   design;
+5. designs of the default space: the continuation's bistable interval against a slow ramp.
 
-    python benchmarks/bench_continuation.py           # about 6 minutes on 2 cores
+    python benchmarks/bench_continuation.py           # about 10 minutes on 2 cores
 """
 
 from __future__ import annotations
@@ -106,11 +107,45 @@ def released_cost(r) -> None:
           "'bistable?'; the continuation is the analysis of one design")
 
 
+def random_designs(n: int = 6, seed: int = 21) -> None:
+    """Designs of the default space with a Hopf point in 2-12 L/min: the continuation's
+    bistable interval (Hopf to fold) against a slow ramp (0.25 L/min/s, ripple off) over it."""
+    from data_gen.config import DesignSpace
+    from data_gen.sampling import sample_designs
+    from studies.rig.procedures import ramp
+
+    print(f"5. {n} designs of the default space (LHS seed {seed}) with a Hopf point: the "
+          "continuation's interval against a ramp at 0.25 L/min/s, ripple off")
+    frame = sample_designs(DesignSpace.parse(None), 10 * n, seed, "bench")
+    done = 0
+    for _, row in frame.iterrows():
+        d = Design.from_dict({k: row[k] for k in Design().to_dict() if k in row})
+        r = bifurcation(d, 2.0, 12.0, steps=30)
+        if not r.hopf:
+            continue
+        h, fold = r.hopf[-1], r.fold_lpm()
+        lo, hi = max(2.0, h.flow_lpm - 1.5), min(12.0, h.flow_lpm + 1.5)
+        if fold is not None:
+            lo, hi = max(2.0, min(lo, fold - 0.5)), min(12.0, max(hi, fold + 0.5))
+        t0 = time.perf_counter()
+        f = ramp(d, hi, lo, 0.25, ripple=False).figures.iloc[0]
+        wall = time.perf_counter() - t0
+        a, b = sorted((h.flow_lpm, fold)) if fold is not None else (0.0, 0.0)
+        interval = "none" if fold is None else f"{a:.3f}-{b:.3f}"
+        print(f"   {row['sample_id']}: Hopf {h.flow_lpm:.3f} ({h.criticality}), bistable "
+              f"{interval} L/min ({r.seconds:.0f} s) | ramp onset {f['onset_lpm']:.3f}, "
+              f"quench {f['quench_lpm']:.3f} L/min ({wall:.0f} s)")
+        done += 1
+        if done >= n:
+            break
+
+
 def main() -> None:
     r = diagrams()
     ok = cycles_against_long_runs(r["bistable (rig)"])
     ok &= fold_against_ramps(r["bistable (rig)"])
     released_cost(r["bistable (rig)"])
+    random_designs()
     print("PASS" if ok else "FAIL")
 
 
