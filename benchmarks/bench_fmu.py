@@ -36,20 +36,9 @@ LINE_R_PA_S_PER_M3 = 1e8  # laminar: 0.012 MPa at 7 L/min
 def circuit(path, flows_lpm, dwell_s: float) -> pd.DataFrame:
     """Pump -> line volume -> laminar line -> the valve FMU: the steps' time-mean p_in over
     each dwell's second half."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
     from scipy.integrate import solve_ivp
 
-    md = read_model_description(str(path))
-    folder = extract(str(path))
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=folder,
-                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="valve")
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmu.enterContinuousTimeMode()
+    fmu, vr = compare.model_exchange_instance(path)
     x0 = np.zeros(5)
     fmu.getContinuousStates(x0.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), 5)
     rows, z = [], np.concatenate([x0, [x0[2]]])  # at rest, the line at tank pressure

@@ -121,8 +121,6 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     x [m]) on a grid of fs_hz."""
     import ctypes
 
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model
     from scipy.integrate import solve_ivp
 
     if design.air_fraction_pct:
@@ -130,15 +128,7 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
 
         raise ExportError("host_volume_run holds the bulk modulus constant: it needs "
                           f"air_fraction_pct = 0, got {design.air_fraction_pct}")
-    md = read_model_description(str(path))
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)),
-                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="valve")
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmu.enterContinuousTimeMode()
+    fmu, vr = model_exchange_instance(path)
     xs, dx = np.zeros(4), np.zeros(4)
     xs_p, dx_p = (a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (xs, dx))
     fmu.getContinuousStates(xs_p, 4)
@@ -162,3 +152,20 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     fmu.terminate()
     fmu.freeInstance()
     return sol.t, sol.y[4], sol.y[0]
+
+
+def model_exchange_instance(path):
+    """FMPy's FMU2Model of the FMU at `path`, instantiated, initialized and in continuous-time
+    mode (a host loop that integrates it itself), and its value references by name."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+
+    md = read_model_description(str(path))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=md.modelExchange.modelIdentifier, instanceName="valve")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.enterContinuousTimeMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
