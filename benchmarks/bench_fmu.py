@@ -136,5 +136,24 @@ def main() -> None:
     print(c.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
 
 
+def random_designs(n: int = 4, seed: int = 7) -> None:
+    """Designs of the default space exported and run in FMPy against the reference
+    integrator: the steady p_in at 3, 7 and 11 L/min and the opening overshoot."""
+    from data_gen.config import DesignSpace
+    from data_gen.sampling import sample_designs
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench-fmu-random-"))
+    print(f"{n} designs of the default space (LHS seed {seed}), exported and run in FMPy:")
+    for i, row in sample_designs(DesignSpace.parse(None), n, seed, "fmu").iterrows():
+        d = Design.from_dict({k: row[k] for k in Design().to_dict() if k in row})
+        path = export_fmu(d, tmp / f"r{i}.fmu")
+        s = compare.steady(path, d, flows=(3.0, 7.0, 11.0), stop_s=0.2)
+        o = compare.opening_step(path, d)
+        print(f"   {row['sample_id']}: steady p_in worst {s['rel_error'].max():.1e} (<= 5e-3), "
+              f"overshoot {o['overshoot_fmu_pct'] - o['overshoot_ref_pct']:+.2f} points "
+              "(<= 3)")
+
+
 if __name__ == "__main__":
     main()
+    random_designs()
