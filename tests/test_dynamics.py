@@ -102,6 +102,7 @@ def test_a_cycle_solved_for_is_the_cycle_a_long_run_settles_on():
 
     o = settled_cycle(POPPET, BISTABLE, 9.5)
     assert o is not None and o.stable and o.grazing
+    assert o.p3_pp_mpa > 0 and o.p_in_max_mpa > o.p_in_mean_mpa > o.p_in_min_mpa
     period, x_pp = _released_long_run(BISTABLE, 9.5)
     assert o.period_s == pytest.approx(period, rel=0.01)
     assert o.x_pp_mm == pytest.approx(x_pp, rel=0.01)

@@ -78,14 +78,15 @@ class Bifurcation:
 
     def orbits(self) -> pd.DataFrame:
         """Every computed cycle: flow, period, frequency, x peak-to-peak, p_in range and
-        mean, the largest non-trivial Floquet multiplier's modulus, stable, grazing."""
+        mean, the return chamber's swing (p3 peak-to-peak, the poppet's noise source), the
+        largest non-trivial Floquet multiplier's modulus, stable, grazing."""
         rows = []
         for b, br in enumerate(self.branches + [sb for sb in self.settled if sb]):
             for o in br:
                 rows.append({"branch": b, "flow_lpm": o.flow_lpm, "period_ms": o.period_s * 1e3,
                              "freq_hz": o.freq_hz, "x_pp_mm": o.x_pp_mm,
                              "p_in_min_mpa": o.p_in_min_mpa, "p_in_max_mpa": o.p_in_max_mpa,
-                             "p_in_mean_mpa": o.p_in_mean_mpa,
+                             "p_in_mean_mpa": o.p_in_mean_mpa, "p3_pp_mpa": o.p3_pp_mpa,
                              "max_multiplier": float(np.abs(o.nontrivial).max()),
                              "stable": o.stable, "grazing": o.grazing})
         return pd.DataFrame(rows)

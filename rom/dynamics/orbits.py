@@ -30,6 +30,8 @@ class Orbit:
     converged: bool = True
     trace: np.ndarray = field(default=None, repr=False)  # (T, k) states over one period
     grazing: bool = False  # the orbit reaches the seat or the stroke limit (a contact)
+    p3_pp_mpa: float = float("nan")  # the return chamber's swing (the noise source), where
+    # the valve type has one (the poppet's fifth state)
 
     @property
     def freq_hz(self) -> float:
@@ -116,7 +118,7 @@ class Shooter:
         return Orbit(float(flow_lpm), float(period_s), np.asarray(y0), np.linalg.eigvals(m),
                      float(np.ptp(y[:, 0]) * 1e3), float(y[:, 2].min() / 1e6),
                      float(y[:, 2].max() / 1e6), float(_mean(t, y[:, 2]) / 1e6), converged, y,
-                     grazing)
+                     grazing, float(np.ptp(y[:, 4]) / 1e6) if y.shape[1] >= 5 else np.nan)
 
     def variational(self, y0, period_s, flow_lpm) -> np.ndarray:
         """The monodromy matrix (scaled states) from the variational equations
