@@ -37,11 +37,10 @@ def diagrams() -> dict:
         out[label] = r
         print(f"== {label}: {r.seconds:.1f} s")
         print(r.special_points().to_string(index=False, float_format=lambda v: f"{v:.4f}"))
-        h = r.hopf[-1]
-        fold = r.fold_lpm()
-        if fold is not None:
-            print(f"   bistable interval (Hopf to fold): {min(h.flow_lpm, fold):.3f}-"
-                  f"{max(h.flow_lpm, fold):.3f} L/min, {abs(fold - h.flow_lpm):.3f} L/min wide")
+        if (interval := r.bistable_lpm()) is not None:
+            a, b = interval
+            print(f"   bistable interval (Hopf to fold): {a:.3f}-{b:.3f} L/min, "
+                  f"{b - a:.3f} L/min wide")
     return out
 
 
@@ -130,8 +129,8 @@ def random_designs(n: int = 6, seed: int = 21) -> None:
         t0 = time.perf_counter()
         f = ramp(d, hi, lo, 0.25, ripple=False).figures.iloc[0]
         wall = time.perf_counter() - t0
-        a, b = sorted((h.flow_lpm, fold)) if fold is not None else (0.0, 0.0)
-        interval = "none" if fold is None else f"{a:.3f}-{b:.3f}"
+        span = r.bistable_lpm()
+        interval = "none" if span is None else f"{span[0]:.3f}-{span[1]:.3f}"
         print(f"   {row['sample_id']}: Hopf {h.flow_lpm:.3f} ({h.criticality}), bistable "
               f"{interval} L/min ({r.seconds:.0f} s) | ramp onset {f['onset_lpm']:.3f}, "
               f"quench {f['quench_lpm']:.3f} L/min ({wall:.0f} s)")

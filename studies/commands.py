@@ -114,12 +114,7 @@ def _bifurcation(args) -> int:
     from rom.dynamics import bifurcation
     from studies.common import as_design, output_folder, parse_design_arg
 
-    design = parse_design_arg(args.design)
-    if isinstance(design, dict):
-        from rom.design import Design
-
-        design = Design.from_dict(design)
-    design = as_design(design)
+    design = as_design(parse_design_arg(args.design))
     r = bifurcation(design, args.lo, args.hi, steps=args.steps)
     name = args.name or f"bifurcation-{time.strftime('%Y%m%dT%H%M%S')}"
     folder = output_folder("analyses", name, "--name")
@@ -135,11 +130,9 @@ def _bifurcation(args) -> int:
         + markdown_table(sp) + "\n\n![diagram](plots/bifurcation.png)\n\n## Cycles\n\n"
         + markdown_table(orbits) + "\n")
     print(sp.to_string(index=False))
-    fold = r.fold_lpm()
-    if r.hopf and fold is not None:
-        h = r.hopf[-1].flow_lpm
-        print(f"bistable (a stable equilibrium beside a large cycle): {min(h, fold):.3f}-"
-              f"{max(h, fold):.3f} L/min")
+    if (interval := r.bistable_lpm()) is not None:
+        print(f"bistable (a stable equilibrium beside a large cycle): {interval[0]:.3f}-"
+              f"{interval[1]:.3f} L/min")
     if args.over:
         from rom.dynamics.region import bistable_region, plot_region
 

@@ -3,6 +3,9 @@ types: the first Lyapunov coefficient on a normal form, the nominal's supercriti
 its exact flow, the bistable design's subcritical one, the dsrv's branch of stable cycles
 against a long simulation."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,15 +14,12 @@ from rom.dynamics.hopf import hopf_points, lyapunov
 from rom.dynamics.orbits import continue_cycles
 from rom.valves import valve_type
 
+# the rig benchmark's bistable design (hard-excited in the dataset), one definition shared
+# with benchmarks/bench_rig.py
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from bench_rig import BISTABLE  # noqa: E402
+
 POPPET, DSRV = valve_type("poppet"), valve_type("dsrv")
-# the rig benchmark's bistable design (hard-excited in the dataset; benchmarks/bench_rig.py)
-BISTABLE = Design(orifice_diameter_mm=2.924, seat_diameter_mm=5.9606,
-                  cone_half_angle_deg=41.2083, spool_diameter_mm=9.9688, spool_mass_g=9.7672,
-                  spring_rate_n_per_mm=9.1289, spring_preload_mm=3.6259,
-                  max_stroke_mm=1.2691, radial_clearance_um=5.5379, guide_length_mm=6.8861,
-                  damping_length_mm=8.3677, inlet_volume_cm3=8.9098, tank_pressure_mpa=0.5876,
-                  fluid_temp_c=2.6955, bulk_modulus_mpa=1316.4491, ripple_pct=2.6809,
-                  ripple_freq_hz=400.2302)
 
 
 class _NormalForm:

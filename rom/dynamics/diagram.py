@@ -31,20 +31,35 @@ class Bifurcation:
     settled: list[list[Orbit]] = field(default_factory=list)
     met: list[float | None] = field(default_factory=list)
 
-    def fold_lpm(self) -> float | None:
-        """The fold of cycles that bounds the bistable interval of the last Hopf point with
-        one: a turn of its branch, or where its unstable branch and a settled stable one
-        meet, on the side where the equilibrium is stable (a fold on the other side, where a
-        small supercritical branch turns back, bounds no such interval); the farthest from
-        the Hopf point. None without one."""
+    def _bounding_fold(self) -> tuple[HopfPoint, float] | None:
+        """The last Hopf point with a fold that bounds its bistable interval, and that fold:
+        a turn of its branch, or where its unstable branch and a settled stable one meet, on
+        the side where the equilibrium is stable (a fold on the other side, where a small
+        supercritical branch turns back, bounds no such interval); the farthest from the
+        Hopf point."""
         met = self.met or [None] * len(self.hopf)
         for h, fo, q_met in reversed(list(zip(self.hopf, self.folds, met))):
             up = h.kind == "gains stability"  # stable above the Hopf flow
             side = [q for q in [*fo, q_met] if q is not None
                     and (q > h.flow_lpm if up else q < h.flow_lpm)]
             if side:
-                return float(max(side) if up else min(side))
+                return h, float(max(side) if up else min(side))
         return None
+
+    def fold_lpm(self) -> float | None:
+        """The fold of cycles that bounds the bistable interval (_bounding_fold); None
+        without one."""
+        found = self._bounding_fold()
+        return None if found is None else found[1]
+
+    def bistable_lpm(self) -> tuple[float, float] | None:
+        """(from, to) [L/min]: the flows between a Hopf point and the fold that bounds it,
+        where a stable equilibrium coexists with a large cycle; None without a fold."""
+        found = self._bounding_fold()
+        if found is None:
+            return None
+        lo, hi = sorted((found[0].flow_lpm, found[1]))
+        return lo, hi
 
     def special_points(self) -> pd.DataFrame:
         """Hopf points (with l1 and the criticality), folds of cycles and branch ends."""

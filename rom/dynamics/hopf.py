@@ -64,17 +64,16 @@ def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
         ls = valve.linear_stability(d)
         out.append(HopfPoint(float(q), float(ls.freq_hz), lyapunov(valve, d),
                              "loses stability" if m[i] > 0 else "gains stability",
-                             _near_stop(valve, d)))
+                             _near_stop(ls, float(valve.params(d).X[0]) * 1e3)))
     return out
 
 
-def _near_stop(valve, design, within: float = 0.01) -> bool:
-    """The equilibrium rests on a stop, or lies within 1 % of the stroke of one (where the
-    differences of the Lyapunov coefficient reach into the contact)."""
-    eq = valve.equilibrium(design)
-    stroke_mm = float(valve.params(design).X[0]) * 1e3
-    return bool(eq.on_stop or eq.x_mm < within * stroke_mm
-                or eq.x_mm > (1 - within) * stroke_mm)
+def _near_stop(ls, stroke_mm: float, within: float = 0.01) -> bool:
+    """The equilibrium of linear stability `ls` rests on a stop, or lies within 1 % of the
+    stroke of one (where the differences of the Lyapunov coefficient reach into the
+    contact)."""
+    return bool(ls.on_stop or ls.x_eq_mm < within * stroke_mm
+                or ls.x_eq_mm > (1 - within) * stroke_mm)
 
 
 def lyapunov(valve, design, h: float = 1e-3) -> float:

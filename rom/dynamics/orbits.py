@@ -1,7 +1,8 @@
 """Periodic orbits solved for directly: single shooting on the valve's own vector field
-(ripple off), with scipy's Radau and the exact Jacobian over one period, Newton on the
+(ripple off), with scipy's LSODA and the exact Jacobian over one period, Newton on the
 initial state, the period and (in continuation) the flow, and the Floquet multipliers from
-the monodromy matrix (central differences of the flow map, one run per state).
+the monodromy matrix (the variational equations off the contacts, central differences of
+the flow map on them: Shooter.orbit).
 
 Unknowns z = (y0 scaled, T [ms], Q [L/min]); equations: phi_T(y0) - y0 = 0 (scaled), the
 phase condition (y0 - y_ref) . f(y_ref) = 0 (y0 on the plane through the previous orbit's
@@ -102,7 +103,7 @@ class Shooter:
             e[j] = h * self.scale[j]
             up = self.flow_map(y0 + e, period_s, flow_lpm).y[:, -1]
             dn = self.flow_map(y0 - e, period_s, flow_lpm).y[:, -1]
-            m[:, j] = (up - dn) / (2 * h * self.scale[j]) * self.scale[j] / self.scale
+            m[:, j] = (up - dn) / (2 * h) / self.scale  # scaled states
         return m
 
     def orbit(self, y0, period_s, flow_lpm, converged=True) -> Orbit:

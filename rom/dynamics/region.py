@@ -28,8 +28,7 @@ def bistable_region(design, field: str, values, lo_lpm: float, hi_lpm: float,
         r = bifurcation(design.replace(**{field: float(v)}), lo_lpm, hi_lpm, steps=steps)
         h = r.hopf[-1] if r.hopf else None
         fold = r.fold_lpm()
-        lo, hi = ((min(h.flow_lpm, fold), max(h.flow_lpm, fold)) if h and fold is not None
-                  else (np.nan, np.nan))
+        lo, hi = r.bistable_lpm() or (np.nan, np.nan)
         rows.append({field: float(v), "hopf_lpm": h.flow_lpm if h else np.nan,
                      "criticality": h.criticality if h else "", "fold_lpm":
                      np.nan if fold is None else fold, "bistable_from_lpm": lo,

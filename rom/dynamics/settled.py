@@ -19,15 +19,16 @@ SETTLE_RTOL = 1e-6  # the settling run's tolerance (the shooting's is 1e-9)
 STILL = 0.01  # a run whose last periods swing less than 1 % of the stroke found no cycle
 
 
-def settled_run(sh: Shooter, flow_lpm: float, settle_s: float = SETTLE_S):
+def settled_run(sh: Shooter, flow_lpm: float, settle_s: float = SETTLE_S,
+                rtol: float = SETTLE_RTOL, t_eval=None):
     """The ripple-off run released from the stroke limit (x = X, v = 0, the chambers at their
-    equilibrium) over settle_s: scipy's solution object (dense)."""
+    equilibrium) over settle_s: scipy's solution object (dense, or at t_eval)."""
     f, y_eq, jac = sh.field(flow_lpm)
     y0 = np.array(y_eq, float)
     y0[0], y0[1] = sh.stroke_m, 0.0
     sol = solve_ivp(lambda t, y: f(y), (0.0, settle_s), y0, method="LSODA",
-                    jac=lambda t, y: jac(y), rtol=SETTLE_RTOL, atol=SETTLE_RTOL * sh.scale,
-                    dense_output=True)
+                    jac=lambda t, y: jac(y), rtol=rtol, atol=rtol * sh.scale,
+                    dense_output=t_eval is None, t_eval=t_eval)
     if not sol.success:
         raise RuntimeError(sol.message)
     return sol
@@ -106,15 +107,10 @@ def long_run_cycle(valve, design, flow_lpm: float, t_end_s: float = 0.3,
     """What waiting finds: a run released from the stroke limit over t_end_s at the
     reference tolerance; over its last third, the period by the mean's upward crossings and
     the x peak-to-peak. The check of settled_cycle and of the continuation."""
-    sh = Shooter(valve, design, rtol=1e-9)
-    f, y_eq, jac = sh.field(flow_lpm)
-    y0 = np.array(y_eq, float)
-    y0[0], y0[1] = sh.stroke_m, 0.0
+    sh = Shooter(valve, design)
     t = np.arange(2 * t_end_s / 3, t_end_s, 1.0 / fs_hz)
-    sol = solve_ivp(lambda _, y: f(y), (0.0, t_end_s), y0, method="LSODA",
-                    jac=lambda _, y: jac(y), rtol=1e-9, atol=1e-9 * sh.scale, t_eval=t)
-    x = sol.y[0]
-    guess = period_guess(sol.t, x)
+    x = settled_run(sh, flow_lpm, t_end_s, rtol=1e-9, t_eval=t).y[0]
+    guess = period_guess(t, x)
     return {"flow_lpm": float(flow_lpm), "period_s": guess[0] if guess else float("nan"),
             "x_pp_mm": float(np.ptp(x) * 1e3)}
 
@@ -153,11 +149,11 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
     # both branches run toward the fold: a largest flow where the unstable one grows in flow
     up = unstable[-1].flow_lpm >= unstable[0].flow_lpm
     edge = float(flow.max() if up else flow.min())  # the fold lies beyond both ends
-    c = np.polyfit(period - period.mean(), flow, 2)
+    span = period - period.mean()
+    c = np.polyfit(span, flow, 2)
     if c[0] == 0 or (c[0] < 0) != up:  # a line, or a parabola turned the wrong way: the ends
         return edge
     vertex = -c[1] / (2 * c[0])
-    span = period - period.mean()
     if not span.min() - 0.5 <= vertex <= span.max() + 0.5:
         return edge
     top = float(np.polyval(c, vertex))

@@ -124,10 +124,10 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     from scipy.integrate import solve_ivp
 
     if design.air_fraction_pct:
-        from rom.export.fmu import ExportError
+        from rom.export.fmu import ExportInputError
 
-        raise ExportError("host_volume_run holds the bulk modulus constant: it needs "
-                          f"air_fraction_pct = 0, got {design.air_fraction_pct}")
+        raise ExportInputError("host_volume_run holds the bulk modulus constant: it needs "
+                               f"air_fraction_pct = 0, got {design.air_fraction_pct}")
     fmu, vr = model_exchange_instance(path)
     xs, dx = np.zeros(4), np.zeros(4)
     xs_p, dx_p = (a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (xs, dx))
@@ -147,10 +147,12 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
 
     z0 = np.concatenate([xs, [design.tank_pressure_mpa * 1e6]])
     t_eval = np.arange(0.0, stop_s, 1.0 / fs_hz)
-    sol = solve_ivp(f, (0.0, stop_s), z0, method="LSODA", t_eval=t_eval, rtol=1e-8,
-                    atol=np.array([1e-10, 1e-7, 1.0, 1.0, 1.0]), max_step=2e-5)
-    fmu.terminate()
-    fmu.freeInstance()
+    try:
+        sol = solve_ivp(f, (0.0, stop_s), z0, method="LSODA", t_eval=t_eval, rtol=1e-8,
+                        atol=np.array([1e-10, 1e-7, 1.0, 1.0, 1.0]), max_step=2e-5)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
     return sol.t, sol.y[4], sol.y[0]
 
 

@@ -168,7 +168,7 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
 
         dyn = [bifurcation(d, max(lo, 0.25), hi, steps=30) for d in ds]
         figures["criticality"] = [", ".join(h.criticality for h in b.hopf) for b in dyn]
-        figures["fold_lpm"] = [np.nan if b.fold_lpm() is None else b.fold_lpm() for b in dyn]
+        figures["fold_lpm"] = [np.nan if (q := b.fold_lpm()) is None else q for b in dyn]
     folder = _folder("ramp", name, write)
     if folder is not None:
         _by_label(figures.drop(columns="label"), labels).to_csv(folder / "figures.csv",
