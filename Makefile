@@ -14,10 +14,12 @@ SET ?=
 NAME ?=
 STUDY ?=
 MULTI ?=
+VALVE ?=
 
 # Pass-through options for the `poppet` entry points (empty ones are left out). SET goes as
 # one string: a new override starts at each `section.key=`, so values may hold spaces.
-CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)')
+CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)') \
+  $(if $(VALVE),--set dataset.valve=$(VALVE))
 
 .DEFAULT_GOAL := help
 .PHONY: help setup dataset train search paper nightly bench test test-full browser lint all clean
@@ -25,6 +27,7 @@ CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)')
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
 	@echo "  variables: N= SEED= NAME= (dataset) TRIALS= STORAGE= STUDY= MULTI=1 (search)"
+	@echo "             VALVE=dsrv (another valve type: its dataset, model and search)"
 	@echo "             SCHEDULER= CONFIG=file.toml SET=\"section.key=value section.key={ lo = 1, hi = 2 }\""
 
 $(STAMP): pyproject.toml
@@ -69,7 +72,7 @@ browser:  ## Debian's chromium + chromium-driver for the explorer's UI tests (in
 test-full: $(STAMP) browser  ## the slow physics checks in full
 	$(BIN)/python -m pytest -q --full
 
-all: dataset train search  ## set-up, then dataset -> train -> search on the embedded defaults
+all: dataset train search  ## set-up, then dataset -> train -> search on the embedded defaults (VALVE=dsrv: the relief valve's)
 
 clean:  ## remove generated artifacts (keeps .venv)
 	find artifacts -mindepth 1 ! -name README.md -exec rm -rf {} +

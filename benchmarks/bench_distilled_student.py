@@ -22,7 +22,8 @@ from data_gen.sampling import sample_designs
 from rom.config import load_config
 from rom.surrogate.ensemble import MLPEnsemble
 from training.config import training_config
-from training.train import evaluate_surrogate, load_training_data
+from training.data import load_training_data
+from training.train import evaluate_surrogate
 
 
 def scores(name: str, sur, holdout: pd.DataFrame, tc, **extra) -> dict:

@@ -34,7 +34,8 @@ from rom.surrogate.released import (
     swing_features,
 )
 from training.config import training_config
-from training.train import evaluate_surrogate, fit_surrogate, load_training_data
+from training.data import load_training_data
+from training.train import evaluate_surrogate, fit_surrogate
 
 # band: the margin below which designs run; off/on: the ripple-off / ripple-on run's length
 # [s] (None: not run); the ripple-on levels are read over its last half (at most 40 ms)

@@ -11,8 +11,8 @@ from champion import champion_or_skip
 
 from rom.config import load_config
 from training.config import training_config
+from training.data import load_training_data
 from training.scoring import regression_metrics
-from training.train import load_training_data
 
 
 def main():

@@ -16,7 +16,6 @@ from rom.config.section import Section
 from rom.config.section import key as _f
 from rom.design import (
     FIELD_BY_NAME,
-    NUMERIC_FIELDS,
     Design,
     closest_name,
     validation_messages,
@@ -44,6 +43,25 @@ class DatasetConfig(Section):
     workers: int = _f(0, "LocalCluster worker processes; 0 = one per core", "count", ge=0,
                       le=1024)
     in_process: bool = _f(False, "true = no Dask at all", "bool")
+    valve: str = _f("poppet", "valve type (rom.valves): its fields, space and outputs; "
+                    "its own defaults of the other sections apply beneath a config's",
+                    "name")
+
+    @classmethod
+    def defaults_for(cls, raw: dict) -> dict:
+        """The sections' defaults of the valve type that raw's [dataset] valve names."""
+        return valve_of_config(raw).config_defaults
+
+    @field_validator("valve")
+    @classmethod
+    def _valve(cls, v):
+        from rom.valves import ValveTypeError, valve_type
+
+        try:
+            valve_type(v)
+        except ValveTypeError as exc:
+            raise ValueError(str(exc)) from None
+        return v
 
     @field_validator("name")
     @classmethod
@@ -57,6 +75,18 @@ class DatasetConfig(Section):
         if v and "://" not in v:
             raise ValueError("an address such as tcp://host:8786, or '' for a LocalCluster")
         return v
+
+
+def valve_of_config(raw: dict):
+    """The rom.valves type a raw config's [dataset] valve names (the poppet by default)."""
+    from rom.valves import DEFAULT_VALVE, ValveTypeError, valve_type
+
+    ds = raw.get("dataset") if isinstance(raw, dict) else None
+    name = ds.get("valve", DEFAULT_VALVE) if isinstance(ds, dict) else DEFAULT_VALVE
+    try:
+        return valve_type(name)
+    except ValveTypeError as exc:
+        raise ConfigError(f"[dataset] valve: {exc}") from None
 
 
 class SimulationConfig(Section):
@@ -104,8 +134,10 @@ class DesignSpace:
 
     ranges: dict[str, ParamRange] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
+    valve: str = "poppet"  # whose fields these are (rom.valves)
     section: ClassVar[str] = "space"
     order: ClassVar[int] = 12
+    reads_config: ClassVar[bool] = True  # parse() reads [dataset] valve
 
     @property
     def names(self) -> list[str]:
@@ -117,19 +149,22 @@ class DesignSpace:
         return out
 
     @classmethod
-    def parse(cls, raw: dict | None) -> DesignSpace:
-        """The default space with the raw [space] table's entries over it, parameter by
-        parameter (a range samples it, a value fixes it)."""
+    def parse(cls, raw: dict | None, config: dict | None = None) -> DesignSpace:
+        """The valve type's default space (the [dataset] valve of `config`, the whole raw
+        config) with the raw [space] table's entries over it, parameter by parameter (a range
+        samples it, a value fixes it)."""
         if raw is not None and not isinstance(raw, dict):
             raise ConfigError(f"[space] must be a table of parameters, got {raw!r}")
-        merged = dict(DEFAULT_SPACE)
+        valve = valve_of_config(config or {})
+        default_space = valve.default_space
+        merged = dict(default_space)
         for name, spec in (raw or {}).items():
-            default = DEFAULT_SPACE.get(name)
+            default = default_space.get(name)
             # `--set space.x.lo=1.2` changes one end of the default range, keeping the other
             if isinstance(spec, dict) and isinstance(default, dict):
                 spec = {**default, **spec}
             merged[name] = spec
-        return parse_space(merged)
+        return parse_space(merged, valve)
 
     def cross_check(self, cfg) -> None:
         pass
@@ -137,25 +172,32 @@ class DesignSpace:
     @classmethod
     def documented(cls) -> list[tuple[str, Any, str]]:
         out = []
-        for k, v in DEFAULT_SPACE.items():
+        for k, v in DEFAULT_SPACE.items():  # the poppet's (the default valve type)
             f = FIELD_BY_NAME[k]
             kind = "sampled" if isinstance(v, dict) else "fixed"
             out.append((k, v, f"{kind}: {f.description} [{f.unit}]"))
         return out
 
 
-def parse_space(table: dict[str, Any]) -> DesignSpace:
-    """Build and check the design space (names, lo <= hi, values Design accepts)."""
+def parse_space(table: dict[str, Any], valve=None) -> DesignSpace:
+    """Build and check the design space of valve type `valve` (default: the poppet): names,
+    lo <= hi, values its design accepts."""
+    if valve is None:
+        from rom.valves import valve_type
+
+        valve = valve_type("poppet")
+    field_by_name = valve.field_by_name
+    names = tuple(f.name for f in valve.fields)
     ranges, fixed = {}, {}
     if not isinstance(table, dict):
         raise ConfigError(f"[space] must be a table of parameters, got {table!r}")
     for name, spec in table.items():
-        if name not in FIELD_BY_NAME:
-            hint = closest_name(name, NUMERIC_FIELDS)
+        if name not in field_by_name:
+            hint = closest_name(name, names)
             raise ConfigError(f"unknown design parameter {name!r} in [space]"
                               + (f" (did you mean {hint!r}?)" if hint else "")
-                              + f"; valid names: {list(NUMERIC_FIELDS)}")
-        fs = FIELD_BY_NAME[name]
+                              + f"; valid names of the {valve.name} valve: {list(names)}")
+        fs = field_by_name[name]
         if isinstance(spec, dict):
             bad = set(spec) - {"lo", "hi", "log"}
             if bad or not {"lo", "hi"} <= set(spec):
@@ -176,24 +218,26 @@ def parse_space(table: dict[str, Any]) -> DesignSpace:
             if log and lo <= 0:
                 raise ConfigError(f"[space] {name}: a log range needs lo > 0, got {lo:g}")
             for end in (lo, hi):
-                _check_value(name, end, fs)
+                _check_value(name, end, valve)
             ranges[name] = ParamRange(lo, hi, log)
         else:
-            _check_value(name, spec, fs)
+            _check_value(name, spec, valve)
             fixed[name] = spec
-    return DesignSpace(ranges, fixed)
+    return DesignSpace(ranges, fixed, valve.name)
 
 
-def _check_value(name, value, fs) -> None:
+def _check_value(name, value, valve) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"[space] {name} = {value!r} is not a number")
-    cols = {k: [v] for k, v in Design().to_dict().items()}
+    nominal = Design().to_dict() if valve.name == "poppet" else valve.design().to_dict()
+    cols = {k: [v] for k, v in nominal.items()}
     cols[name] = [float(value)]
-    msg = validation_messages(cols)[0]
+    msg = (validation_messages(cols) if valve.name == "poppet"
+           else valve.validation_messages(cols))[0]
     if msg:
         raise ConfigError(f"[space] {name} = {value:g}: {msg}")
 
 
 __all__ = ["Config", "ConfigError", "DatasetConfig", "DesignSpace", "ParamRange",
            "SimulationConfig", "default_config_text", "load_config", "parse_space",
-           "split_assignments"]
+           "split_assignments", "valve_of_config"]

@@ -43,7 +43,7 @@ def write_extra_part(store: DatasetStore, split: str, tag: str, df: pd.DataFrame
     manifest = store.read_manifest()
     have = sample_ids(store, manifest, split)
     new = df.loc[~df["sample_id"].isin(have)].reset_index(drop=True)
-    problem = column_problem(new)
+    problem = column_problem(new, store.space(manifest).schema)
     if problem:
         raise DatasetError(f"rows for {path} do not have the dataset's columns: {problem}")
     why = row_problems(new, store.space(manifest))

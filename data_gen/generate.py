@@ -22,8 +22,8 @@ from data_gen.store import (
     DatasetError,
     DatasetStore,
     entries,
-    units_of,
 )
+from data_gen.valve_schema import units_for
 from data_gen.verify import REQUIRED_COLUMNS  # noqa: F401  (re-exported)
 from rom.artifacts import artifacts_origin, code_version
 from rom.config.loader import Config
@@ -40,6 +40,8 @@ def fingerprint(cfg: Config) -> str:
     key = {"n": ds.n, "holdout_fraction": ds.holdout_fraction, "seed": ds.seed,
            "holdout_seed": ds.holdout_seed, "chunk_size": ds.chunk_size,
            "space": cfg.space.to_dict(), "simulation": cfg.simulation.to_dict()}
+    if ds.valve != "poppet":  # the poppet's fingerprints stay those of datasets before types
+        key["valve"] = ds.valve
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -62,22 +64,32 @@ def _worker_threads() -> int | None:
 
 
 def simulate_rows(frame: pd.DataFrame, sim: SimulationConfig,
-                  solver_options: dict | None = None) -> pd.DataFrame:
+                  solver_options: dict | None = None, valve: str = "poppet") -> pd.DataFrame:
     """Dataset rows of designs `frame` (a sample_id column and the design columns): sample_id,
-    the design columns and every output, with the simulation settings of `sim`."""
+    the design columns and every output, with the simulation settings of `sim`; designs of
+    another valve type than the poppet go to that type's evaluate (t_end_s and method)."""
+    if valve != "poppet":
+        from rom.valves import valve_type
+
+        vt = valve_type(valve)
+        out = vt.evaluate(frame[list(vt.design_columns)], method=sim.method,
+                          t_end_s=sim.t_end_s)
+        out.insert(0, "sample_id", frame["sample_id"].to_numpy())
+        return out.reset_index(drop=True)
     out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
                    free_run_s=sim.free_run_s, solver_options=solver_options)
     out.insert(0, "sample_id", frame["sample_id"].to_numpy())
     return out.reset_index(drop=True)
 
 
-def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig) -> pd.DataFrame:
+def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig,
+                   valve: str = "poppet") -> pd.DataFrame:
     """One task: the physics for a chunk of designs (runs on a worker; no file access).
     On a Dask worker the compiled integrator uses the worker's threads, not every core."""
     t0 = time.perf_counter()
     threads = _worker_threads()
     options = {"threads": threads} if sim.method == "fast" and threads else None
-    out = simulate_rows(frame, sim, options)
+    out = simulate_rows(frame, sim, options, valve)
     out["eval_seconds"] = (time.perf_counter() - t0) / max(len(frame), 1)
     return out
 
@@ -131,12 +143,12 @@ class _Executor:
 
     def run(self, tasks):
         """Yield (split, chunk, block, blocks in the chunk, result frame) as blocks finish."""
-        sim = self.cfg.simulation
+        sim, valve = self.cfg.simulation, self.cfg.dataset.valve
         if self.client is None:
             for split, i, frame in tasks:
                 pieces = blocks(frame)
                 for b, block in enumerate(pieces):
-                    yield split, i, b, len(pieces), evaluate_chunk(block, sim)
+                    yield split, i, b, len(pieces), evaluate_chunk(block, sim, valve)
             return
         from dask.distributed import as_completed
 
@@ -144,7 +156,7 @@ class _Executor:
         for split, i, frame in tasks:
             pieces = blocks(frame)
             for b, block in enumerate(pieces):
-                fut = self.client.submit(evaluate_chunk, block, sim, pure=False,
+                fut = self.client.submit(evaluate_chunk, block, sim, valve, pure=False,
                                          key=f"block-{split}-{i}-{b}-{time.time_ns()}")
                 futures[fut] = (split, i, b, len(pieces))
         for fut in as_completed(futures):
@@ -164,11 +176,16 @@ def warm_kernels(cfg: Config) -> float:
     if cfg.simulation.method != "fast":
         return 0.0
     from rom.design import Design
+    from rom.valves import valve_type
 
     t = time.perf_counter()
     log.info("preparing the simulation kernels (compiled on the first run after an install, "
              "about 30 s; loaded from numba's cache afterwards)")
-    evaluate([Design()], t_end_s=0.02, free_run_s=0.02)
+    if cfg.dataset.valve == "poppet":
+        evaluate([Design()], t_end_s=0.02, free_run_s=0.02)
+    else:
+        vt = valve_type(cfg.dataset.valve)
+        vt.evaluate([vt.design()], t_end_s=0.02)
     wall = time.perf_counter() - t
     log.info("simulation kernels ready in %.1f s", wall)
     return wall
@@ -209,7 +226,8 @@ def _remove_dataset(store: DatasetStore, cfg: Config, drop_extras: bool) -> dict
     extras = [e for e in entries(old.get("extra_parts")) if (store.parts / e["file"]).is_file()]
     kept, problems = [], []
     if extras and not drop_extras:
-        space = store.space({"config": {"space": cfg.space.to_dict()}})
+        space = store.space({"config": {"space": cfg.space.to_dict()},
+                             "valve": cfg.dataset.valve})
         for e in extras:
             try:
                 store.read_part(old, {**e, "extra": True}, space)
@@ -258,7 +276,7 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None,
             "--overwrite to replace it, or --name NEW (dataset.name) to keep both")
     frames = plan(cfg)
     manifest = {
-        "name": cfg.dataset.name, "valve": "poppet", "fingerprint": fp, "complete": False,
+        "name": cfg.dataset.name, "valve": cfg.dataset.valve, "fingerprint": fp, "complete": False,
         "config": cfg.to_dict(), "seeds": {"train": cfg.dataset.seed,
                                            "holdout": cfg.dataset.holdout_seed},
         "planned": {s: len(frames[s]) for s in SPLITS}, "chunk_size": cfg.dataset.chunk_size,
@@ -316,7 +334,7 @@ def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: 
     manifest.update({
         "complete": all(planned_rows.get(s, 0) == manifest["planned"][s] for s in SPLITS),
         "rows": rows, "counts_by_status": counts, "stable_fraction": stable,
-        "schema": units_of(columns),
+        "schema": units_for(columns, manifest.get("valve", "poppet")),
         "last_run": {"designs_computed": n_computed, "wall_s": round(wall, 2),
                      "designs_per_s": round(n_computed / wall, 2) if wall > 0 else None,
                      "finished": time.time()},

@@ -8,8 +8,6 @@ from scipy.stats import qmc
 
 from data_gen.config import DesignSpace
 from data_gen.verify import sample_ids
-from rom.batch import design_frame
-from rom.design import FIELD_BY_NAME
 
 
 def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
@@ -20,6 +18,9 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
     values filled in). The same (space, n, seed) always gives the same frame.
     optimization=None skips qmc's space-filling optimization (it grows fast with n: use None
     for candidate pools of many thousands)."""
+    from data_gen.valve_schema import schema_of
+
+    schema = schema_of(space.valve)
     names = space.names
     frame = pd.DataFrame({k: [v] * n for k, v in space.fixed.items()}, index=range(n))
     if names:
@@ -32,9 +33,24 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
                 col = np.exp(np.log(r.lo) + unit[:, j] * (np.log(r.hi) - np.log(r.lo)))
             else:
                 col = r.lo + unit[:, j] * (r.hi - r.lo)
-            if FIELD_BY_NAME[name].integer:
+            if schema.field_by_name[name].integer:
                 col = np.round(col)
             frame[name] = col
-    out = design_frame(frame)
+    out = design_frame(frame, space.valve)
     out.insert(0, "sample_id", sample_ids(prefix, seed, 0, n))
+    return out
+
+
+def design_frame(frame: pd.DataFrame, valve: str = "poppet") -> pd.DataFrame:
+    """Exactly the design columns of valve type `valve`, in order, the rest at nominal."""
+    if valve == "poppet":
+        from rom.batch import design_frame as poppet_frame
+
+        return poppet_frame(frame)
+    from data_gen.valve_schema import schema_of
+
+    schema = schema_of(valve)
+    out = pd.DataFrame(index=frame.index)
+    for k in schema.design_columns:
+        out[k] = frame[k] if k in frame.columns else schema.nominal[k]
     return out

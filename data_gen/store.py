@@ -24,6 +24,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from data_gen.valve_schema import schema_of, units_for
 from data_gen.verify import (
     SPLITS,  # noqa: F401  (re-exported: data_gen.store.SPLITS)
     Space,
@@ -44,7 +45,6 @@ from rom.artifacts import (
     writer_lock,
 )
 from rom.errors import WorkbenchError
-from rom.schema import units_of  # noqa: F401  (re-exported: data_gen.store.units_of)
 
 log = logging.getLogger(__name__)
 
@@ -133,7 +133,7 @@ class DatasetStore:
 
     def space(self, manifest: dict) -> Space:
         try:
-            return Space(manifest["config"]["space"])
+            return Space(manifest["config"]["space"], schema_of(manifest.get("valve", "poppet")))
         except (KeyError, TypeError, ValueError) as exc:
             raise DatasetError(f"{self.manifest_path} has no usable design space "
                                f"(config.space: {exc})") from None
@@ -189,7 +189,7 @@ class DatasetStore:
                 raise DatasetError(f"part file {path} cannot be read ({exc}); "
                                    f"{RECOMPUTE}") from None
             problem = (part_problem(df, space, want["sample_id"].tolist())
-                       or plan_mismatch(df, want))
+                       or plan_mismatch(df, want, schema_of(manifest.get("valve", "poppet"))))
             if problem:
                 raise DatasetError(f"{path}: {problem}; it is not the planned chunk: "
                                    f"{RECOMPUTE}")
@@ -305,7 +305,8 @@ def table_bytes(df: pd.DataFrame) -> bytes:
     """A frame as Parquet bytes, with the units in the schema metadata."""
     table = pa.Table.from_pandas(df, preserve_index=False)
     meta = dict(table.schema.metadata or {})
-    meta[b"units"] = json.dumps(units_of(df.columns)).encode()
+    valve = str(df["valve"].iloc[0]) if "valve" in df.columns and len(df) else "poppet"
+    meta[b"units"] = json.dumps(units_for(df.columns, valve)).encode()
     table = table.replace_schema_metadata(meta)
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)

@@ -13,34 +13,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rom.design import (
-    DESIGN_COLUMNS,
-    FIELD_BY_NAME,
-    NUMERIC_FIELDS,
-    OPTION_FIELDS,
-    Design,
-    validation_messages,
-)
-from rom.schema import BOOKKEEPING_SCHEMA, OPTIONAL_COLUMNS, OUTPUT_COLUMNS, OUTPUT_SCHEMA
+from data_gen.valve_schema import DatasetSchema, schema_of
 
 SPLITS = ("train", "holdout")
 PLANNED_PART = re.compile(r"(train|holdout)-(\d{5})\.parquet")
 EXTRA_PART = re.compile(r"(train|holdout)-x-([A-Za-z0-9][A-Za-z0-9._-]*)\.parquet")
 
-# The spectrum and function columns are optional: datasets made before them still load.
-REQUIRED_COLUMNS = ("sample_id", *DESIGN_COLUMNS,
-                    *(c for c in OUTPUT_COLUMNS if c not in OPTIONAL_COLUMNS))
-KNOWN_COLUMNS = frozenset(("sample_id", *DESIGN_COLUMNS, *OUTPUT_COLUMNS, *BOOKKEEPING_SCHEMA))
-TEXT_COLUMNS = ("sample_id", "status", "message", "margin_mode", *OPTION_FIELDS)
-BOOL_COLUMNS = tuple(c for c, (unit, _) in OUTPUT_SCHEMA.items() if unit == "bool")
-# Outputs that are NaN in ok rows by definition: the paper's ROM where its K2 <= 0, the runs
-# released from the stroke limit of linearly unstable designs (not run), the limit cycle's tone
-# of designs that are not self-excited; eval_seconds is absent from extra parts.
-NULLABLE = frozenset(("paper_xi", "paper_omega_hz", "released_x_pp_mm", "released_oaspl_db",
-                      "released_band_db", "released_p_in_mean_mpa", "released_p_in_pp_mpa",
-                      "tone_freq_hz", "tone_h1_db", "tone_h2_db",
-                      "tone_h3_db", "eval_seconds"))
-_NOMINAL = Design().to_dict()
+_POPPET = schema_of("poppet")
+REQUIRED_COLUMNS = _POPPET.required  # the poppet's; schema_of(valve).required of another
+KNOWN_COLUMNS = _POPPET.known
+TEXT_COLUMNS = _POPPET.text
+BOOL_COLUMNS = _POPPET.bools
+NULLABLE = _POPPET.nullable
 
 
 def part_kind(file: str) -> tuple[str, str, int | str] | None:
@@ -69,22 +53,24 @@ def chunk_ids(split: str, seed: int, chunk: int, chunk_size: int, planned: int) 
 
 class Space:
     """The recorded design space of a manifest: [lo, hi] per sampled parameter, a value per
-    fixed one (the nominal for parameters the space does not list)."""
+    fixed one (the nominal for parameters the space does not list), of the valve type whose
+    `schema` it is (data_gen.valve_schema; default: the poppet's)."""
 
-    def __init__(self, space: Any):
+    def __init__(self, space: Any, schema: DatasetSchema = _POPPET):
         if not isinstance(space, dict):
             raise ValueError(f"the recorded [space] is a {type(space).__name__}, not a table")
+        self.schema = schema
         self.ranges: dict[str, tuple[float, float]] = {}
-        self.fixed: dict[str, Any] = dict(_NOMINAL)
+        self.fixed: dict[str, Any] = dict(schema.nominal)
         for name, spec in space.items():
-            if name not in DESIGN_COLUMNS:
+            if name not in schema.design_columns:
                 raise ValueError(f"the recorded [space] names {name!r}, not a design parameter")
             if isinstance(spec, dict):
                 lo, hi = spec.get("lo"), spec.get("hi")
                 if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                            and math.isfinite(v) for v in (lo, hi)) or lo > hi:
                     raise ValueError(f"the recorded [space] range of {name} is {spec!r}")
-                if FIELD_BY_NAME[name].integer:  # sampling rounds: round() is monotone
+                if schema.field_by_name[name].integer:  # sampling rounds: round() is monotone
                     lo, hi = float(np.round(lo)), float(np.round(hi))
                 self.ranges[name] = (float(lo), float(hi))
                 self.fixed.pop(name)
@@ -103,7 +89,7 @@ class Space:
             with np.errstate(invalid="ignore"):
                 return ~((v >= lo - tol) & (v <= hi + tol))
         fixed = self.fixed[name]
-        if name in OPTION_FIELDS or isinstance(fixed, str):
+        if name in self.schema.options or isinstance(fixed, str):
             return np.array([v != fixed for v in values], dtype=bool)
         v = np.asarray(values, dtype=float)
         with np.errstate(invalid="ignore"):
@@ -125,27 +111,29 @@ def _is_text(s: pd.Series) -> bool:
     return pd.api.types.is_string_dtype(s) or s.dtype == object
 
 
-def column_problem(df: pd.DataFrame) -> str:
-    """'' when the frame has the dataset's columns with their dtypes; else the first problem."""
+def column_problem(df: pd.DataFrame, schema: DatasetSchema = _POPPET) -> str:
+    """'' when the frame has the dataset's columns with their dtypes (those of `schema`, the
+    valve type's); else the first problem."""
     dup = df.columns[df.columns.duplicated()].unique().tolist()
     if dup:
         return f"duplicated column(s) {dup}"
-    unknown = [c for c in df.columns if c not in KNOWN_COLUMNS]
+    unknown = [c for c in df.columns if c not in schema.known]
     if unknown:
-        return f"unknown column(s) {unknown[:5]} (not in the dataset schema, rom.schema)"
-    missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+        return (f"unknown column(s) {unknown[:5]} (not in the {schema.valve} dataset schema, "
+                "data_gen.valve_schema)")
+    missing = [c for c in schema.required if c not in df.columns]
     if missing:
         return f"lacks the column(s) {missing[:5]}"
     for c in df.columns:
         s = df[c]
-        if c in TEXT_COLUMNS:
+        if c in schema.text:
             if not _is_text(s):
                 return f"column {c!r} has dtype {s.dtype} (expected text)"
-            must = s if c in ("sample_id", "status", *OPTION_FIELDS) else s[s.notna()]
+            must = s if c in ("sample_id", "status", *schema.options) else s[s.notna()]
             bad = [v for v in must.to_numpy(dtype=object) if not isinstance(v, str)]
             if bad:
                 return f"column {c!r} holds {bad[0]!r} (expected text)"
-        elif c in BOOL_COLUMNS:
+        elif c in schema.bools:
             if not (pd.api.types.is_bool_dtype(s) or s.dtype == object):
                 return f"column {c!r} has dtype {s.dtype} (expected bool)"
         elif not (pd.api.types.is_numeric_dtype(s) and not pd.api.types.is_bool_dtype(s)):
@@ -166,19 +154,20 @@ def row_problems(df: pd.DataFrame, space: Space) -> np.ndarray:
         for i in np.flatnonzero(np.asarray(bad, dtype=bool) & (msgs == "")):
             msgs[i] = text_of(i)
 
-    cols = {k: df[k].to_numpy(dtype=float) for k in NUMERIC_FIELDS}
-    cols.update({k: df[k].to_numpy(dtype=object) for k in OPTION_FIELDS})
-    for k in DESIGN_COLUMNS:
+    schema = space.schema
+    cols = {k: df[k].to_numpy(dtype=float) for k in schema.numeric}
+    cols.update({k: df[k].to_numpy(dtype=object) for k in schema.options})
+    for k in schema.design_columns:
         flag(space.outside(k, cols[k]), lambda i, k=k: (
             f"{k}={_py(cols[k][i])!r} is outside {space.text(k)}"))
     status = df["status"].to_numpy(dtype=object)
-    why = validation_messages(cols)
+    why = np.asarray(schema.validate(cols), dtype=object)
     flag((why != "") & (status != "invalid_design"), lambda i: f"not a valid design: {why[i]}")
     ok = status == "ok"
     for c in df.columns:
-        if c in NULLABLE or c in TEXT_COLUMNS or c in DESIGN_COLUMNS:
+        if c in schema.nullable or c in schema.text or c in schema.design_columns:
             continue
-        if c in BOOL_COLUMNS:
+        if c in schema.bools:
             v = df[c].to_numpy(dtype=object)
             bad = ok & np.array([not isinstance(x, (bool, np.bool_)) for x in v], dtype=bool)
             flag(bad, lambda i, c=c, v=v: f"{c}={_py(v[i])!r} in an ok row (expected "
@@ -193,7 +182,7 @@ def row_problems(df: pd.DataFrame, space: Space) -> np.ndarray:
 def part_problem(df: pd.DataFrame, space: Space, ids: list[str] | None = None) -> str:
     """'' or the first problem of a whole part: its columns, then (with `ids`, a planned
     chunk's sample ids) its sample ids, then its rows."""
-    problem = column_problem(df)
+    problem = column_problem(df, space.schema)
     if problem:
         return problem
     if ids is not None and df["sample_id"].tolist() != ids:
@@ -212,11 +201,12 @@ def part_problem(df: pd.DataFrame, space: Space, ids: list[str] | None = None) -
     return ""
 
 
-def plan_mismatch(df: pd.DataFrame, want: pd.DataFrame) -> str:
+def plan_mismatch(df: pd.DataFrame, want: pd.DataFrame,
+                  schema: DatasetSchema = _POPPET) -> str:
     """'' when the design columns of `df` are the planned ones of `want` (same length)."""
-    for k in DESIGN_COLUMNS:
+    for k in schema.design_columns:
         a, b = df[k].to_numpy(), want[k].to_numpy()
-        if k in OPTION_FIELDS:
+        if k in schema.options:
             diff = a != b
         else:
             a, b = a.astype(float), b.astype(float)

@@ -83,6 +83,8 @@ def search(args) -> int:
     from training.config import training_config
 
     cfg = load_config(args.config, args.set)
+    if cfg.dataset.valve != "poppet":
+        return _valve_search(cfg, args)
     tc = training_config(cfg)
     vary = tuple(v.strip() for v in args.vary.split(",") if v.strip()) if args.vary else None
     sc = search_config(cfg, {"n_trials": args.trials, "storage": args.storage,
@@ -119,6 +121,33 @@ def search(args) -> int:
     sims = ", ".join(f"{v} {k}" for k, v in r.physics_simulations.items())
     print(f"  physics simulations: {sims}; outputs in {r.folder}")
     print(f"  design file: {r.folder / 'recommended.toml'}")
+    return 0
+
+
+def _valve_search(cfg, args) -> int:
+    """`poppet search` of another valve type (studies.valve_search)."""
+    from studies.valve_search import ValveSearchError, valve_search
+
+    if args.base or args.vary or args.multi_objective:
+        print(f"error: --base, --vary and --multi-objective are the poppet search's; the "
+              f"{cfg.dataset.valve} search varies every design field", file=sys.stderr)
+        return 2
+    try:
+        r = valve_search(cfg, n_trials=args.trials, name=args.study or "",
+                         progress=_progress(args))
+    except ValveSearchError as exc:
+        print(f"search ended without a recommendation: {exc}", file=sys.stderr)
+        return 1
+    v, d = r["verification"], r["default"]
+    print(f"{r['valve']} search: trial {r['trial']} recommended, physics verdict "
+          f"{v['verdict']}; stable from {v['stable_from_worst_lpm']:.2f} L/min at the worst "
+          f"installation (default design: {d['stable_from_worst_lpm']:.2f}); set pressure "
+          f"{v['cracking_pressure_mpa']:.3f} MPa, accumulation {v['accumulation_pct']:.1f} %")
+    rec = r["recommended"].to_dict()
+    print(text_table(pd.DataFrame([{"field": k, "default": r["default_design"][k],
+                                    "recommended": rec[k]} for k in r["fields"]]), ".4g"))
+    print(f"  design file: {r['folder'] / 'recommended.toml'}")
+    print(f"  report: {r['folder'] / 'report.md'}")
     return 0
 
 

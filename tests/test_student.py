@@ -10,12 +10,12 @@ from rom.artifacts import sha256_of
 from rom.config import load_config
 from rom.surrogate.model import RegistryError, Surrogate
 from training.config import training_config
+from training.data import load_training_data
 from training.train import (
     STUDENT_GATES,
     attach_student,
     fit_student,
     fit_surrogate,
-    load_training_data,
 )
 
 DESIGNS = [Design(), Design(orifice_diameter_mm=2.5), Design(flow_lpm=3.0),

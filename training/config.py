@@ -20,6 +20,14 @@ LARGER_BETTER = {"r2", "accuracy", "balanced_accuracy"}
 SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
 
 
+def all_targets() -> set[str]:
+    """The regression targets any registered valve type offers (train() checks the
+    dataset's own)."""
+    from rom.valves import valve_names, valve_type
+
+    return {t for name in valve_names() for t in valve_type(name).targets}
+
+
 def parse_variant(text: str) -> tuple[str, str]:
     est, _, inputs = str(text).partition(":")
     if est not in ESTIMATORS or inputs not in INPUT_KINDS:
@@ -88,9 +96,12 @@ class TrainingConfig(Section):
     @field_validator("targets")
     @classmethod
     def _targets(cls, v):
-        bad = [t for t in v if t not in REGRESSION_TARGETS]
+        known = all_targets()
+        bad = [t for t in v if t not in known]
         if bad:
-            raise ValueError(f"{bad} are not targets; choose from {list(REGRESSION_TARGETS)}")
+            raise ValueError(f"{bad} are not targets of any valve type; choose from "
+                             f"{list(REGRESSION_TARGETS)} (the poppet's) or another type's "
+                             "(rom.valves: its `targets`)")
         if v[0] != "stability_margin":
             raise ValueError("must start with 'stability_margin' (the stable label and the "
                              "search read it)")

@@ -6,22 +6,21 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from data_gen.config import Config
-from data_gen.generate import load_dataset
-from data_gen.store import DatasetError, DatasetStore
+from data_gen.store import DatasetError
 from rom.artifacts import write_json_atomic
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
 from rom.surrogate.registry import read_champion, version_dir
 from training.config import TrainingConfig, parse_variant, training_config
+from training.data import TrainData, load_training_data
 from training.estimators import make_estimator
-from training.registry import dataset_hash, promote, register
+from training.registry import promote, register
 from training.scoring import flat_row, surrogate_metrics
 from training.spectrum_fit import (
     fit_spectrum,
@@ -44,37 +43,11 @@ COVERAGE_WINDOW = (0.85, 0.95)
 STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98, "oaspl_proxy_db R2": 0.95}
 
 
-@dataclass
-class TrainData:
-    train: pd.DataFrame  # ok rows
-    holdout: pd.DataFrame  # ok rows
-    excluded: dict  # failed rows left out, by split and status
-    dataset: str
-    dataset_hash: str
-    space: dict
-
-
-
-def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None) -> TrainData:
-    name = tc.dataset or cfg.dataset.name
-    manifest = DatasetStore(name, root).read_manifest()
-    frames, excluded = {}, {}
-    for split in ("train", "holdout"):
-        df = load_dataset(name, split, root)
-        ok = df["status"] == "ok"
-        excluded[split] = df.loc[~ok, "status"].value_counts().to_dict()
-        frames[split] = df.loc[ok].reset_index(drop=True)
-        if not len(frames[split]):
-            raise DatasetError(f"dataset {name!r} split {split!r} has no ok rows to use")
-    return TrainData(frames["train"], frames["holdout"], excluded, name,
-                     dataset_hash(name, root), manifest["config"]["space"])
-
-
 def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfig,
-                  progress: bool | None = None) -> Surrogate:
-    """Fit one variant ("<estimator>:<inputs>") on dataset rows `df`."""
+                  progress: bool | None = None, valve: str = "poppet") -> Surrogate:
+    """Fit one variant ("<estimator>:<inputs>") on dataset rows `df` of valve type `valve`."""
     estimator, inputs = parse_variant(variant)
-    spec = FeatureSpec.from_space(inputs, space)
+    spec = FeatureSpec.from_space(inputs, space, valve)
     x, _, usable, _ = spec.transform(df)
     targets = tuple(tc.targets)
     y = df[list(targets)].to_numpy(float)
@@ -151,7 +124,7 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
     for k, v in enumerate(variants, 1):
         log.info("variant %d/%d: fitting %s on %d rows", k, len(variants), v, len(data.train))
         t0 = time.perf_counter()
-        sur = fit_surrogate(v, data.train, data.space, tc, progress)
+        sur = fit_surrogate(v, data.train, data.space, tc, progress, data.valve)
         timings[v] = time.perf_counter() - t0
         metrics, pred = evaluate_surrogate(sur, data.holdout, tc)
         fitted[v], preds[v] = (sur, metrics), pred
@@ -176,7 +149,7 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
         write_report(folder, tc, data, comparison, curves, champion_variant,
                      preds[champion_variant], spectrum, student)
 
-    manifest = {"valve": "poppet",  # the valve type it learned (rom.valves)
+    manifest = {"valve": data.valve,  # the valve type it learned (rom.valves)
                 "dataset": {"name": data.dataset, "hash": data.dataset_hash,
                             "train_rows": len(data.train), "holdout_rows": len(data.holdout),
                             "excluded": data.excluded},
@@ -258,7 +231,7 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
             else:
                 step += 1
                 log.info("learning curve %d/%d: %s on the first %d rows", step, len(todo), v, n)
-                sur = fit_surrogate(v, data.train.iloc[:n], data.space, tc, progress)
+                sur = fit_surrogate(v, data.train.iloc[:n], data.space, tc, progress, data.valve)
                 metrics, _ = evaluate_surrogate(sur, data.holdout, tc)
             rows.append({"n_train": n, **flat_row(v, metrics, tc.targets)})
         curves[v] = rows

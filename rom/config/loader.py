@@ -132,6 +132,15 @@ def _read(path) -> tuple[dict, str]:
         raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
 
 
+def _under(defaults: dict, raw: dict) -> dict:
+    """raw with `defaults` filled in beneath it, section by section (raw's keys win)."""
+    out = {k: dict(v) if isinstance(v, dict) else v for k, v in raw.items()}
+    for name, values in defaults.items():
+        if isinstance(out.get(name, {}), dict):
+            out[name] = {**values, **out.get(name, {})}
+    return out
+
+
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
     """Read the TOML config (default: every section's defaults), apply --set overrides,
     validate every section by its schema, then the checks across sections."""
@@ -146,8 +155,15 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     bad = [k for k, v in raw.items() if not isinstance(v, dict)]
     if bad:
         raise ConfigError(f"{bad} must be sections ([name] tables), not values")
-    cfg = Config({name: cls.parse(raw.get(name, {})) for name, cls in known.items()}, raw,
-                 source)
+    table = raw
+    for cls in known.values():  # a section may lay defaults under others (the valve type's)
+        under = getattr(cls, "defaults_for", None)
+        if under is not None:
+            table = _under(under(raw), table)
+    cfg = Config({name: (cls.parse(table.get(name, {}), table)
+                         if getattr(cls, "reads_config", False) else
+                         cls.parse(table.get(name, {}))) for name, cls in known.items()},
+                 raw, source)
     for sec in cfg.values.values():
         sec.cross_check(cfg)
     return cfg

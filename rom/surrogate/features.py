@@ -22,6 +22,7 @@ from rom.surrogate.released import (
 )
 
 INPUT_KINDS = ("params", "hybrid", "released", "limit_cycle")
+OTHER_VALVE_KINDS = ("params", "hybrid")  # what another valve type's own physics offers
 # Physics features of the hybrid inputs, all from one 5x5 linearization per design.
 ROM_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x_eq_mm_rom",
                 "p_in_mpa_rom", "on_stop_rom", "ripple_level_rom_db", "x_ripple_log_mm_rom")
@@ -66,10 +67,20 @@ class FeatureSpec:
     design_names: tuple[str, ...]  # the sampled design columns, in order
     ranges: dict[str, tuple[float, float]]  # trained [lo, hi] of each design name
     fixed: dict[str, object] = field(default_factory=dict)  # design values held fixed in training
+    valve: str = "poppet"  # the valve type it reads (rom.valves)
 
     def __post_init__(self):
         if self.kind not in INPUT_KINDS:
             raise ValueError(f"inputs={self.kind!r} must be one of {INPUT_KINDS}")
+        if self.valve != "poppet" and self.kind not in OTHER_VALVE_KINDS:
+            raise ValueError(f"inputs={self.kind!r} read the poppet's nonlinear runs; a "
+                             f"{self.valve} model takes one of {OTHER_VALVE_KINDS}")
+
+    def valve_model(self):
+        """The rom.valves type it reads."""
+        from rom.valves import valve_type
+
+        return valve_type(self.valve)
 
     @property
     def names(self) -> list[str]:
@@ -78,28 +89,34 @@ class FeatureSpec:
     @property
     def physics_names(self) -> tuple[str, ...]:
         """The physics feature columns after the design columns (none for `params`)."""
+        if self.valve != "poppet":
+            return self.valve_model().hybrid_names if self.kind == "hybrid" else ()
         return {"params": (), "hybrid": ROM_FEATURES,
                 "released": ROM_FEATURES + RELEASED_FEATURES,
                 "limit_cycle": ROM_FEATURES + RELEASED_FEATURES + SPECTRAL_FEATURES}[self.kind]
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "design_names": list(self.design_names),
-                "ranges": {k: list(v) for k, v in self.ranges.items()}, "fixed": self.fixed}
+                "ranges": {k: list(v) for k, v in self.ranges.items()}, "fixed": self.fixed,
+                "valve": self.valve}
 
     @classmethod
     def from_dict(cls, d: dict) -> FeatureSpec:
         return cls(d["kind"], tuple(d["design_names"]),
                    {k: (float(v[0]), float(v[1])) for k, v in d["ranges"].items()},
-                   dict(d.get("fixed", {})))
+                   dict(d.get("fixed", {})), str(d.get("valve", "poppet")))
 
     @classmethod
-    def from_space(cls, kind: str, space_dict: dict) -> FeatureSpec:
+    def from_space(cls, kind: str, space_dict: dict, valve: str = "poppet") -> FeatureSpec:
         """From a dataset manifest's space: {name: {lo, hi, log} | value}."""
+        from rom.valves import valve_type
+
         ranges = {k: (float(v["lo"]), float(v["hi"])) for k, v in space_dict.items()
                   if isinstance(v, dict)}
-        fixed = {k: v for k, v in Design().to_dict().items() if k not in ranges}
+        nominal = (Design() if valve == "poppet" else valve_type(valve).design()).to_dict()
+        fixed = {k: v for k, v in nominal.items() if k not in ranges}
         fixed.update({k: v for k, v in space_dict.items() if not isinstance(v, dict)})
-        return cls(kind, tuple(ranges), ranges, fixed)
+        return cls(kind, tuple(ranges), ranges, fixed, valve)
 
     def query_columns(self, designs) -> dict[str, np.ndarray]:
         """Design columns of a query, by evaluate's rule: a Design, a dict of overrides, a list
@@ -109,8 +126,9 @@ class FeatureSpec:
         type than the model's (rom.valves) are refused: ValveTypeError says which."""
         from rom.valves import require_valve
 
-        require_valve(designs, getattr(self, "valve", "poppet"), "this model (trained on "
-                      f"{getattr(self, 'valve', 'poppet')!r} designs)")
+        require_valve(designs, self.valve, f"this model (trained on {self.valve!r} designs)")
+        if self.valve != "poppet":
+            return self.valve_model().columns(designs)
         return design_columns(designs)
 
     def physics_inputs(self, designs):
@@ -133,6 +151,8 @@ class FeatureSpec:
         """transform(), plus per row why it cannot be predicted or is an extrapolation ('' where
         neither): the validation message, no equilibrium, a non-finite physics feature, or the
         first parameter outside the trained domain."""
+        if self.valve != "poppet":
+            return self._featurize_other(designs)
         cols = designs if isinstance(designs, dict) else design_columns(designs)
         batch = prepare(cols)
         n = len(cols[DESIGN_COLUMNS[0]])
@@ -162,6 +182,39 @@ class FeatureSpec:
             bad = [k for k, f in zip(self.names, finite[i]) if not f]
             reason[i] = f"the surrogate input(s) {bad[:3]} are not finite for this design"
         usable &= finite.all(axis=1)
+        x[~usable] = np.nan
+        in_domain = self.in_domain(cols)
+        outside = usable & ~in_domain
+        if outside.any():
+            reason[outside] = self.outside_text(cols, outside)
+        return x, rom, usable, in_domain, reason
+
+    def _featurize_other(self, designs):
+        """featurize() for another valve type: its columns, its validation, its hybrid
+        features (always computed: the exact margin and p_in columns of a prediction)."""
+        valve = self.valve_model()
+        cols = designs if isinstance(designs, dict) else valve.columns(designs)
+        msgs = np.asarray(valve.validation_messages(cols), dtype=object)
+        valid = msgs == ""
+        n = len(msgs)
+        x = np.full((n, len(self.names)), np.nan)
+        for j, k in enumerate(self.design_names):
+            x[:, j] = cols[k]
+        rom = {k: np.full(n, np.nan) for k in valve.hybrid_names}
+        usable = valid.copy()
+        reason = msgs.copy()
+        if valid.any():
+            feats, conv = valve.hybrid_features({k: np.asarray(v)[valid]
+                                                 for k, v in cols.items()})
+            for k in rom:
+                rom[k][valid] = feats[k]
+            usable[valid] &= conv
+        reason[valid & ~usable] = NO_EQUILIBRIUM
+        for j, k in enumerate(self.physics_names):
+            x[:, len(self.design_names) + j] = rom[k]
+        finite = np.isfinite(x).all(axis=1)
+        reason[usable & ~finite] = "a surrogate input is not finite for this design"
+        usable &= finite
         x[~usable] = np.nan
         in_domain = self.in_domain(cols)
         outside = usable & ~in_domain

@@ -19,11 +19,11 @@ from rom.errors import RegistryError
 from rom.surrogate.estimator import ESTIMATORS as ESTIMATOR_TABLE
 from rom.surrogate.estimator import estimator_class
 from rom.surrogate.features import FeatureSpec
+from rom.valves.poppet import TARGETS as POPPET_TARGETS
 
 log = logging.getLogger(__name__)
 
-REGRESSION_TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz",
-                      "oaspl_worst_db", "band_worst_db")
+REGRESSION_TARGETS = POPPET_TARGETS  # the poppet's; another valve type names its own
 CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_excited)
 # Targets that are the linear ROM's own outputs (PHYSICS.md §3), computed exactly in every
 # query: a model whose inputs hold them answers with them (std 0) instead of its network's
@@ -172,8 +172,10 @@ class Surrogate:
         meta = read_json(folder / "model.json")
         try:
             spec = FeatureSpec.from_dict(read_json(folder / "features.json"))
+            columns = (DESIGN_COLUMNS if spec.valve == "poppet"
+                       else spec.valve_model().design_columns)
             unknown = [k for k in (*spec.design_names, *spec.ranges, *spec.fixed)
-                       if k not in DESIGN_COLUMNS]
+                       if k not in columns]
             if unknown or set(spec.ranges) != set(spec.design_names):
                 raise ValueError(f"design names {unknown or list(spec.design_names)} do not "
                                  "match the design parameters and the trained ranges")

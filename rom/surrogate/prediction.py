@@ -57,13 +57,20 @@ def predict(sur, designs, warn: bool = True, with_design: bool = True,
         pred = sur.predict_columns(cols, warn=warn, shared=shared)
         pred.update(sur.spectrum.predict_columns(cols, shared=shared))
         worst_from_rest(pred)
-    units = prediction_units(pred)
+    valve = sur.features.valve
+    units = prediction_units(pred, valve)
     if with_design:
-        design = {k: cols[k] for k in DESIGN_COLUMNS}
-        for k in INTEGER_FIELDS:  # one dtype whatever the query's form
+        if valve == "poppet":
+            columns, field_by_name, integers = DESIGN_COLUMNS, FIELD_BY_NAME, INTEGER_FIELDS
+        else:
+            vt = sur.features.valve_model()
+            columns, field_by_name = vt.design_columns, vt.field_by_name
+            integers = tuple(f.name for f in vt.fields if f.integer)
+        design = {k: cols[k] for k in columns}
+        for k in integers:  # one dtype whatever the query's form
             if np.isfinite(design[k]).all():
                 design[k] = design[k].astype("int64")
-        units = {**{k: FIELD_BY_NAME[k].unit for k in design if k in FIELD_BY_NAME}, **units}
+        units = {**{k: field_by_name[k].unit for k in design if k in field_by_name}, **units}
         pred = {**design, **pred}
     out = frame_of(pred, getattr(cols, "index", None))
     out.attrs["units"] = units
@@ -128,14 +135,20 @@ def frame_of(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
         return pd.DataFrame(columns, index=index)
 
 
-def prediction_units(columns) -> dict[str, str]:
+def prediction_units(columns, valve: str = "poppet") -> dict[str, str]:
     """Units of predict()'s columns: a target's mean and std share the target's unit."""
     units = {}
+    if valve != "poppet":
+        from rom.valves import valve_type
+
+        known = {k: u for k, (u, _) in valve_type(valve).outputs.items()}
+    else:
+        known = OUTPUT_UNITS
     for c in columns:
         base = c.rsplit("_", 1)[0] if c.endswith(("_mean", "_std", "_p05", "_p95")) else c
         base = base.removesuffix("_rom")
-        if base in OUTPUT_UNITS:
-            units[c] = OUTPUT_UNITS[base]
+        if base in known:
+            units[c] = known[base]
         elif c.startswith("p_") and not c.endswith("_mpa_rom"):
             units[c] = "probability"
         elif c == "in_domain":

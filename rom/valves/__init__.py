@@ -42,6 +42,14 @@ class ValveModel(Protocol):
     spec_defaults: dict[str, Any]
     tolerances: dict[str, dict]
     priors: dict[str, dict]  # calibration priors of the coefficients
+    design_columns: tuple[str, ...]  # every design column (numeric fields, then options)
+    targets: tuple[str, ...]  # what its surrogates learn; the first is stability_margin
+    class_target: str  # the bool output its classifier learns (p_hard)
+    config_defaults: dict[str, dict]  # config sections' defaults for it (a config wins)
+
+    def columns(self, designs) -> dict: ...  # design columns of a query, defaults filled
+
+    def validation_messages(self, cols) -> Any: ...  # "" per valid row, else why not
 
     def design(self, **values) -> Any: ...
 

@@ -28,6 +28,9 @@ ENVELOPE = {"flow_lpm": (2.0, 4.5, 7.0, 9.5, 12.0), "fluid_temp_c": (0.0, 40.0, 
             "ripple_freq_hz": (400.0, 600.0, 800.0)}
 SPEC_DEFAULTS = {"rated_flow_lpm": 7.0, "rated_temp_c": 40.0, "regulation_pct": 15.0,
                  "cracking_pct": 10.0, "stroke_reserve_min": 0.10}
+# What the surrogates learn (the first is the margin: the stable label and the search read it)
+TARGETS = ("stability_margin", "oaspl_proxy_db", "band_200_800_db", "freq_hz",
+           "oaspl_worst_db", "band_worst_db")
 # Manufacturing tolerances: abs in the field's unit or rel, uniform on +-tol or normal with
 # sigma = tol / 3.
 DEFAULT_TOLERANCES = {
@@ -61,6 +64,27 @@ class PoppetValve:
     spec_defaults = SPEC_DEFAULTS
     tolerances = DEFAULT_TOLERANCES
     priors = PRIORS
+    targets = TARGETS
+    class_target = "hard_excited"
+    config_defaults: dict[str, dict] = {}  # the sections' own defaults are the poppet's
+    # its surrogate inputs beyond the design columns are rom.surrogate.features' own (they
+    # include nonlinear runs released from the stop); another type gives hybrid_features()
+
+    @property
+    def design_columns(self):
+        from rom.design import DESIGN_COLUMNS
+
+        return DESIGN_COLUMNS
+
+    def columns(self, designs):
+        from rom.batch import design_columns
+
+        return design_columns(designs)
+
+    def validation_messages(self, cols):
+        from rom.design import validation_messages
+
+        return validation_messages(cols)
 
     @property
     def design_class(self):

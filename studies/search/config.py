@@ -160,7 +160,9 @@ class SearchConfig(Section):
 
     def cross_check(self, cfg) -> None:
         """A searched parameter must be a sampled range of [space]: the surrogate knows only
-        those."""
+        those. (Another valve type's search is studies.valve_search's: none of this.)"""
+        if cfg.dataset.valve != "poppet":
+            return
         bad = [p for p in self.parameters if p not in cfg.space.ranges]
         if bad:
             raise ConfigError(f"[search] parameters {bad} are not sampled ranges of [space] "

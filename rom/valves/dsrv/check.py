@@ -15,12 +15,13 @@ POINT_COLUMNS = ["flow_lpm", "fluid_temp_c", "p_in_mpa", "accumulation_pct", "x_
 
 
 def relief_check(design, valve, flows_lpm=None, temps_c=None, set_pressure_mpa: float = 0.0,
-                 **options) -> dict:
+                 spec: dict | None = None, **options) -> dict:
     """Per envelope point the physics (POINT_COLUMNS), the Hopf flows at each temperature,
     and the verdicts: accumulation at rated flow within the spec's limit, set pressure within
     its band of `set_pressure_mpa` (when given), stable, no chatter and no hard excitation
-    at every point. `verdict` PASS only when every requirement passes."""
-    spec = valve.spec_defaults
+    at every point. `verdict` PASS only when every requirement passes. spec: the limits
+    (default: the valve type's spec_defaults)."""
+    spec = {**valve.spec_defaults, **(spec or {})}
     flows = tuple(valve.envelope["flow_lpm"] if flows_lpm is None else flows_lpm)
     temps = tuple(valve.envelope["fluid_temp_c"] if temps_c is None else temps_c)
     rated = spec["rated_flow_lpm"]

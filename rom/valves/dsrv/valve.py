@@ -7,6 +7,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from rom.valves.dsrv import design as _design
+from rom.valves.dsrv import features as _features
 from rom.valves.dsrv import model as _model
 from rom.valves.dsrv import run as _run
 
@@ -21,23 +22,57 @@ class DsrvValve:
     field_by_name = _design.FIELD_BY_NAME
     roles = _design.ROLE_OF
     outputs = _run.OUTPUTS
-    # the sampled space of a dataset: the valve maker's fields and the operating point
-    default_space = {"seat_diameter_mm": (3.0, 6.0), "poppet_mass_g": (2.0, 20.0),
-                     "damping_n_s_per_m": (2.0, 200.0), "spring_rate_n_per_mm": (5.0, 40.0),
-                     "spring_preload_mm": (2.0, 8.0), "max_stroke_mm": (1.0, 3.0),
-                     "reservoir_volume_cm3": (10.0, 200.0), "flow_lpm": (2.0, 60.0),
-                     "fluid_temp_c": (0.0, 80.0)}
+    design_columns = _design.DESIGN_COLUMNS
+    # the sampled space of a dataset: the valve maker's fields, the reservoir and the
+    # operating point ({lo, hi} ranges, as [space] writes them)
+    default_space = {"seat_diameter_mm": {"lo": 3.0, "hi": 6.0},
+                     "poppet_mass_g": {"lo": 2.0, "hi": 20.0},
+                     "damping_n_s_per_m": {"lo": 2.0, "hi": 200.0, "log": True},
+                     "spring_rate_n_per_mm": {"lo": 5.0, "hi": 40.0},
+                     "spring_preload_mm": {"lo": 2.0, "hi": 8.0},
+                     "max_stroke_mm": {"lo": 1.0, "hi": 3.0},
+                     "reservoir_volume_cm3": {"lo": 10.0, "hi": 200.0, "log": True},
+                     "flow_lpm": {"lo": 2.0, "hi": 60.0}, "fluid_temp_c": {"lo": 0.0, "hi": 80.0}}
+    # what the surrogates learn (the first is the margin: the stable label reads it)
+    targets = ("stability_margin", "x_pp_mm", "p_in_pp_mpa", "accumulation_pct", "freq_hz")
+    class_target = "hard_excited"
+    # outputs NaN in an ok row by definition: the closed form on the stop, the tone of a
+    # quiet row, the released run of a linearly unstable one (not run)
+    nullable_outputs = ("routh_hurwitz", "tone_freq_hz", "released_x_pp_mm",
+                        "released_impacts")
+    hybrid_names = _features.HYBRID_FEATURES
+    # the sections' defaults for this valve (a config's own values win): its dataset and
+    # model names (beside the poppet's), the inputs its physics offers, a smaller dataset
+    config_defaults = {
+        "dataset": {"name": "dsrv", "n": 3000},
+        "training": {"model_name": "dsrv", "inputs": "hybrid",
+                     "compare": ["ensemble:params", "ensemble:hybrid"],
+                     "targets": list(targets), "spectrum": False,
+                     "learning_curve": [500, 1000, 2000, 3000]},
+        "search": {"n_trials": 300}}
     envelope = {"flow_lpm": (5.0, 10.0, 20.0, 40.0, 60.0), "fluid_temp_c": (20.0, 60.0)}
     # a relief valve's spec: it cracks at its set pressure and holds the accumulation
     # (overpressure at rated flow) under a limit; stable over the flow range
-    spec_defaults = {"rated_flow_lpm": 60.0, "set_pressure_pct": 10.0,
-                     "accumulation_max_pct": 25.0}
+    # a relief valve's spec: it cracks at its set pressure (within set_pressure_pct) and holds
+    # the accumulation (overpressure at rated flow) under a limit; the search widens its
+    # stable flow range between min_flow_lpm and the rated flow
+    spec_defaults = {"rated_flow_lpm": 60.0, "set_pressure_mpa": 8.0, "set_pressure_pct": 10.0,
+                     "accumulation_max_pct": 20.0, "min_flow_lpm": 2.0}
     tolerances = {"seat_diameter_mm": {"abs": 0.01, "dist": "uniform"},
                   "spring_rate_n_per_mm": {"rel": 0.05, "dist": "normal"},
                   "spring_preload_mm": {"abs": 0.05, "dist": "uniform"},
                   "poppet_mass_g": {"rel": 0.02, "dist": "normal"}}
     priors = {"discharge_coeff": "uniform(0.5, 0.9)",
               "damping_n_s_per_m": "lognormal(50, 1.0)"}
+
+    def columns(self, designs) -> dict:
+        return _features.design_columns(designs)
+
+    def validation_messages(self, cols):
+        return _design.validation_messages(cols)
+
+    def hybrid_features(self, cols):
+        return _features.hybrid_features(cols)
 
     def design(self, **values):
         return _design.DsrvDesign(**values)
@@ -117,12 +152,23 @@ class DsrvValve:
     def evaluate(self, designs, **options):
         return _run.evaluate(designs, **options)
 
-    def check(self, design, flows_lpm=None, temps_c=None, set_pressure_mpa: float = 0.0,
-              **options) -> dict:
-        """The relief-valve check over the envelope (rom.valves.dsrv.check)."""
+    def check(self, design, flows_lpm=None, temps_c=None, set_pressure_mpa: float | None = None,
+              spec: dict | None = None, **options) -> dict:
+        """The relief-valve check over the envelope (rom.valves.dsrv.check) against `spec`
+        (default: spec_defaults; set_pressure_mpa = 0 leaves the set pressure unchecked)."""
         from rom.valves.dsrv.check import relief_check
 
-        return relief_check(design, self, flows_lpm, temps_c, set_pressure_mpa, **options)
+        spec = {**self.spec_defaults, **(spec or {})}
+        if set_pressure_mpa is None:
+            set_pressure_mpa = spec["set_pressure_mpa"]
+        return relief_check(design, self, flows_lpm, temps_c, set_pressure_mpa, spec,
+                            **options)
+
+    def search_problem(self):
+        """The relief-valve question of a search (rom.valves.dsrv.search)."""
+        from rom.valves.dsrv import search
+
+        return search
 
     def hopf_flows_lpm(self, design, lo_lpm: float = 0.01, hi_lpm: float | None = None,
                        points: int = 400) -> list[dict]:

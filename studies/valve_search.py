@@ -1,0 +1,273 @@
+"""The design search of a valve type other than the poppet (rom.valves; the poppet's is
+studies.search): Optuna over the type's design fields (role "design") in the trained ranges,
+each trial scored by the type's search problem (`search_problem()`: its operating grid, its
+installations, its objective and constraints) on the champion surrogate at the worst
+installation; the best distinct candidates and the default design are re-verified with the
+physics, and the recommendation is the best one the physics passes. [valve_spec] holds each
+type's spec (its keys are the type's spec_defaults)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+import pandas as pd
+
+from rom.errors import ConfigError, WorkbenchError
+
+log = logging.getLogger(__name__)
+
+
+class ValveSearchError(WorkbenchError, RuntimeError):
+    """A valve-type search that cannot run (no champion of that type) or found nothing."""
+
+
+class ValveSpecConfig:
+    """The spec of each valve type other than the poppet (the poppet's is [spec]): a table
+    per type, e.g. [valve_spec.dsrv] set_pressure_mpa = 10; its keys are the type's
+    spec_defaults (`poppet describe` lists them), the rest keep their defaults."""
+
+    section: ClassVar[str] = "valve_spec"
+    order: ClassVar[int] = 41
+
+    def __init__(self, tables: dict[str, dict[str, float]]):
+        self.tables = tables
+
+    @classmethod
+    def parse(cls, raw: dict | None) -> ValveSpecConfig:
+        from rom.valves import ValveTypeError, valve_type
+
+        tables = {}
+        for name, table in (raw or {}).items():
+            if name == "poppet":
+                raise ConfigError("[valve_spec.poppet]: the poppet's spec is the [spec] section")
+            try:
+                defaults = valve_type(name).spec_defaults
+            except ValveTypeError as exc:
+                raise ConfigError(f"[valve_spec] {exc}") from None
+            if not isinstance(table, dict):
+                raise ConfigError(f"[valve_spec] {name} must be a table of "
+                                  f"{sorted(defaults)}, got {table!r}")
+            for k, v in table.items():
+                if k not in defaults:
+                    raise ConfigError(f"[valve_spec.{name}] unknown key {k!r}; valid: "
+                                      f"{sorted(defaults)}")
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                        math.isfinite(v) and v >= 0):
+                    raise ConfigError(f"[valve_spec.{name}] {k} = {v!r} must be a number "
+                                      ">= 0")
+            tables[name] = {k: float(v) for k, v in table.items()}
+        return cls(tables)
+
+    def for_valve(self, name: str) -> dict[str, float]:
+        from rom.valves import valve_type
+
+        return {**valve_type(name).spec_defaults, **self.tables.get(name, {})}
+
+    def to_dict(self) -> dict:
+        return {k: dict(v) for k, v in self.tables.items()}
+
+    def cross_check(self, cfg) -> None:
+        valve = cfg.dataset.valve
+        if valve == "poppet":
+            return
+        spec = self.for_valve(valve)
+        if "min_flow_lpm" in spec and not 0 < spec["min_flow_lpm"] < spec["rated_flow_lpm"]:
+            raise ConfigError(f"[valve_spec.{valve}] min_flow_lpm = {spec['min_flow_lpm']:g} "
+                              f"must be in (0, rated_flow_lpm = {spec['rated_flow_lpm']:g})")
+
+    @classmethod
+    def documented(cls) -> list[tuple[str, Any, str]]:
+        from rom.valves import valve_names, valve_type
+
+        return [(name, dict(valve_type(name).spec_defaults), f"the {name}'s spec")
+                for name in valve_names() if name != "poppet"]
+
+
+def _trial_design(trial, fields, ranges) -> dict[str, float]:
+    out = {}
+    for k in fields:
+        lo, hi = ranges[k]
+        out[k] = trial.suggest_float(k, lo, hi, log=lo > 0 and hi / lo > 20)
+    return out
+
+
+def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None,
+                 root=None) -> dict:
+    """The search of cfg's [dataset] valve type on its champion model ([training]
+    model_name); returns the result dict (recommended design, its verification, the
+    default design's, the output folder)."""
+    import optuna
+
+    from rom.console import Progress
+    from rom.surrogate.registry import load_champion
+    from rom.valves import valve_type
+    from studies.common import output_folder, timestamped
+
+    valve = valve_type(cfg.dataset.valve)
+    problem = valve.search_problem()
+    found = load_champion(cfg.training.model_name, root)
+    sur, manifest = found
+    if sur.features.valve != valve.name:
+        raise ValveSearchError(f"model {cfg.training.model_name!r} learned "
+                               f"{sur.features.valve!r} designs, not {valve.name!r}")
+    spec = cfg.valve_spec.for_valve(valve.name)
+    ranges, fixed = dict(sur.features.ranges), dict(sur.features.fixed)
+    fields = [k for k in sur.features.design_names if valve.roles[k] == "design"]
+    nominal = valve.design().to_dict()
+    base = {k: fixed.get(k, nominal[k]) for k in nominal}
+    for k in sur.features.design_names:  # sampled, not searched: the default design's value
+        base[k] = min(max(nominal[k], ranges[k][0]), ranges[k][1])
+    installs = problem.installation_grid(ranges, fixed)
+    temps = tuple(valve.envelope["fluid_temp_c"])
+    columns = list(valve.design_columns)
+    n_trials = int(n_trials or cfg.search.n_trials)
+
+    def evaluate_trial(trial) -> float:
+        d = {**base, **_trial_design(trial, fields, ranges)}
+        pts = problem.grid([d], spec, temps, installs)
+        pred = sur.predict(pts[columns].assign(valve=valve.name), warn=False,
+                           with_design=False)
+        sc = problem.score(pts, pred["p_stable"], pred.get("p_hard", 0.0),
+                           pred["x_pp_mm_mean"], pred["accumulation_pct_mean"], spec,
+                           d["max_stroke_mm"])
+        crack = problem.set_pressure_mpa(d)
+        off = 100 * abs(crack - spec["set_pressure_mpa"]) / spec["set_pressure_mpa"]
+        trial.set_constraint("accumulation_excess_pct", sc["accumulation_excess_pct"])
+        trial.set_constraint("set_pressure_excess_pct", off - spec["set_pressure_pct"])
+        for k, v in {**sc, "cracking_pressure_mpa": crack}.items():
+            trial.set_user_attr(k, v)
+        return sc["objective"]
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=cfg.search.seed)
+    study = optuna.create_study(direction="minimize", sampler=sampler)
+    bar = Progress(n_trials, f"{valve.name} search", "trials", enabled=progress)
+    for _ in range(n_trials):
+        study.optimize(evaluate_trial, n_trials=1)
+        bar.update(1)
+    bar.close()
+    trials = _trials_frame(study)
+    picks = _distinct(trials[trials["feasible"]], fields, ranges, cfg.search.top_k,
+                      cfg.search.min_distance)
+    if not picks:
+        raise ValveSearchError(f"none of the {n_trials} trials meets [valve_spec.{valve.name}] "
+                               f"(set pressure {spec['set_pressure_mpa']:g} MPa +-"
+                               f"{spec['set_pressure_pct']:g} %, accumulation <= "
+                               f"{spec['accumulation_max_pct']:g} %); widen the spec or [space]")
+    verified = []
+    for i in picks[:3]:
+        d = valve.design(**{**base, **{k: float(trials.loc[i, k]) for k in fields}})
+        v = problem.verify(d, valve, spec, installs, temps)
+        verified.append((i, d, v))
+        log.info("candidate trial %d: %s, stable from %.2f L/min (worst installation)",
+                 trials.loc[i, "number"], v["verdict"], v["stable_from_worst_lpm"])
+    passing = [c for c in verified if c[2]["verdict"] == "PASS"] or verified
+    best = min(passing, key=lambda c: (np.nan_to_num(c[2]["stable_from_worst_lpm"], nan=1e9),
+                                       c[2]["summary"]["x_pp_max_mm"].max()))
+    default = problem.verify(valve.design(**base), valve, spec, installs, temps)
+    folder = output_folder("search", name or timestamped(f"search-{valve.name}"), "--name")
+    result = {"valve": valve.name, "spec": spec, "trials": trials, "fields": fields,
+              "default_design": base,
+              "recommended": best[1], "trial": int(trials.loc[best[0], "number"]),
+              "verification": best[2], "default": default, "folder": folder,
+              "model": f"{cfg.training.model_name} {manifest.get('version')}",
+              "candidates": [(int(trials.loc[i, "number"]), v["verdict"],
+                              v["stable_from_worst_lpm"]) for i, _, v in verified]}
+    write_result(result)
+    return result
+
+
+def write_result(r: dict) -> None:
+    """recommended.toml, trials.csv, points.csv (the physics of both designs), report.md and
+    a plot of the lift swing over the flow range, in r["folder"]."""
+    from rom.console import markdown_table
+
+    folder, valve, v, d = r["folder"], r["valve"], r["verification"], r["default"]
+    r["recommended"].to_toml(folder / "recommended.toml",
+                             note=f"{valve} search: trial {r['trial']}, {v['verdict']}")
+    r["trials"].to_csv(folder / "trials.csv", index=False)
+    pd.concat([v["table"].assign(design="recommended"), d["table"].assign(design="default")],
+              ignore_index=True).to_csv(folder / "points.csv", index=False)
+    rec, nom = r["recommended"].to_dict(), d["summary"]
+    fields = pd.DataFrame([{"field": k, "default": r["default_design"][k],
+                            "recommended": rec[k]} for k in r["fields"]])
+    spec = r["spec"]
+    cols = ["reservoir_volume_cm3", "fluid_temp_c", "stable_from_lpm", "stable_to_lpm",
+            "hopf_lpm", "self_excited_points", "impacts", "hard_excited_points",
+            "x_pp_max_mm", "verdict"]
+    lines = [f"# {valve} design search", "",
+             f"Model {r['model']}; {len(r['trials'])} trials on the surrogate; the "
+             f"candidates re-verified with the physics (trial, verdict, worst stable-from "
+             f"flow [L/min]): {r['candidates']}.", "",
+             f"Spec: set pressure {spec['set_pressure_mpa']:g} MPa +-"
+             f"{spec['set_pressure_pct']:g} %, accumulation <= "
+             f"{spec['accumulation_max_pct']:g} % at {spec['rated_flow_lpm']:g} L/min; the "
+             f"stable range is sought from {spec['min_flow_lpm']:g} L/min to the rated flow, "
+             "at every temperature and reservoir volume.", "",
+             f"## Recommended (trial {r['trial']}): {v['verdict']}", "",
+             f"Set pressure {v['cracking_pressure_mpa']:.3f} MPa, accumulation "
+             f"{v['accumulation_pct']:.1f} %; stable from "
+             f"{v['stable_from_worst_lpm']:.2f} L/min at the worst installation and "
+             f"temperature (the default design: {d['stable_from_worst_lpm']:.2f}).", ""]
+    if len(fields):
+        lines += [markdown_table(fields), ""]
+    lines += ["Physics per installation and temperature:", "",
+              markdown_table(v["summary"][[c for c in cols if c in v["summary"]]]), "",
+              f"## The default design: {d['verdict']}", "",
+              markdown_table(nom[[c for c in cols if c in nom]]), "",
+              "![lift swing](plots/swing.png)", ""]
+    (folder / "report.md").write_text("\n".join(lines))
+    _plot(folder, v["table"], d["table"])
+
+
+def _plot(folder, rec: pd.DataFrame, nom: pd.DataFrame) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for table, label, style in ((rec, "recommended", "-"), (nom, "default", "--")):
+        worst = table.groupby("flow_lpm")["x_pp_mm"].max()
+        ax.plot(worst.index, worst.to_numpy(), style, marker="o", ms=3, label=label)
+    ax.set_xscale("log")
+    ax.set_xlabel("pump flow [L/min]")
+    ax.set_ylabel("lift peak-to-peak, worst case [mm]")
+    ax.set_title("limit-cycle swing over the flow range (0: stable)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(folder / "plots" / "swing.png", dpi=110)
+    plt.close(fig)
+
+
+def _trials_frame(study) -> pd.DataFrame:
+    rows = []
+    for t in study.trials:
+        if t.value is None:
+            continue
+        c = t.constraints or {"missing": 1.0}
+        rows.append({"number": t.number, "objective": t.value, **t.params, **t.user_attrs,
+                     "feasible": all(x <= 0 for x in c.values())})
+    return pd.DataFrame(rows).sort_values("objective", kind="stable").reset_index(drop=True)
+
+
+def _distinct(trials: pd.DataFrame, fields, ranges, k: int, min_distance: float) -> list:
+    """Up to k rows of `trials` (best first), each min_distance from the others in the unit
+    cube of the searched fields (inf-norm)."""
+    picked: list[np.ndarray] = []
+    out = []
+    for i, row in trials.iterrows():
+        u = np.array([(row[f] - ranges[f][0]) / max(ranges[f][1] - ranges[f][0], 1e-300)
+                      for f in fields])
+        if all(np.max(np.abs(u - p)) >= min_distance for p in picked):
+            picked.append(u)
+            out.append(i)
+        if len(out) >= k:
+            break
+    return out
+
+
+__all__ = ["ValveSearchError", "ValveSpecConfig", "valve_search"]
