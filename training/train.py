@@ -129,10 +129,10 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
         metrics, pred = evaluate_surrogate(sur, data.holdout, tc)
         fitted[v], preds[v] = (sur, metrics), pred
         comparison.append({**flat_row(v, metrics, tc.targets), "fit_s": round(timings[v], 1)})
-        log.info("%s: fitted in %.1f s; margin R2 %.4f, OASPL R2 %.4f, stable acc %.4f", v,
-                 timings[v], metrics["stability_margin"]["r2"],
-                 metrics.get("oaspl_proxy_db", {}).get("r2", np.nan),
-                 metrics["stable"]["accuracy"])
+        second = tc.targets[1] if len(tc.targets) > 1 else tc.targets[0]
+        log.info("%s: fitted in %.1f s; margin R2 %.4f, %s R2 %.4f, stable acc %.4f", v,
+                 timings[v], metrics["stability_margin"]["r2"], second,
+                 metrics.get(second, {}).get("r2", np.nan), metrics["stable"]["accuracy"])
     curves = learning_curves(data, tc, fitted, progress)
     sur, metrics = fitted[champion_variant]
     student = attach_student(sur, champion_variant, fitted, comparison)
@@ -277,13 +277,13 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
              f"Registered variant (the champion's, from config): **{champion_variant}**.", "",
              "## Holdout comparison (same data for every variant)", "",
              markdown_table(_short_table(comparison, tc.targets)), "",
-             *READING_NOTES,
+             *(READING_NOTES if data.valve == "poppet" else _other_notes(data.valve)),
              "## Near the stability boundary (|margin| < "
              f"{tc.band_halfwidth:g}): RMSE on all, near-boundary and near-boundary stable "
              "designs", "",
              "Hard excitation lives here: a design that is linearly stable but near the "
-             "boundary may sit on a full-stroke orbit from rest (oaspl_proxy_db is then a coin "
-             "toss) or after a kick (oaspl_worst_db is the noise to plan for).", "",
+             "boundary may sit on a full-stroke orbit from rest or after a kick (the worst "
+             "case to plan for).", "",
              markdown_table(_near_table(comparison, tc.targets)), "",
              *hard_lines,
              "## Gates of the registered variant", ""]
@@ -304,12 +304,16 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
         lines += ["", f"## Learning curve: {v}", "",
                   markdown_table(_short_table(rows, tc.targets, first="n_train")), ""]
         for metric, gate in GATES_MIN.items():
+            if metric not in rows[0]:  # a target this valve type does not have
+                continue
             need = n_to_meet(rows, metric, gate)
             lines.append(f"- {metric} >= {gate}: "
                          + (f"met from N = {need}" if need and need <= rows[-1]["n_train"]
                             else f"extrapolated N = {need}" if need
                             else "the curve does not fall toward it"))
         for metric, gate in GATES_MAX.items():
+            if metric not in rows[0]:
+                continue
             need = n_to_meet(rows, metric, gate, larger_better=False)
             lines.append(f"- {metric} <= {gate}: "
                          + (f"met from N = {need}" if need and need <= rows[-1]["n_train"]
@@ -347,6 +351,21 @@ READING_NOTES = [
     "frequency.",
     "- `cov90` is the fraction of holdout designs inside the predicted 90 % interval (0.9 is "
     "calibrated); nan for the exact columns (std 0).", ""]
+
+
+def _other_notes(valve: str) -> list[str]:
+    from rom.valves import valve_type
+
+    vt = valve_type(valve)
+    return ["How to read this table:", "",
+            f"- The variant is `<estimator>:<inputs>`. `params`: the sampled design columns "
+            f"only. `hybrid`: those plus the {valve}'s exact linearization "
+            f"({', '.join(vt.hybrid_names)}): a model on them answers the margin and the "
+            "frequency with those (std 0, no cov90); what it must learn is the nonlinear "
+            "rest: " + ", ".join(f"{t} ({vt.outputs[t][1]})" for t in vt.targets[1:]
+                                 if t in vt.outputs) + ".",
+            "- `cov90` is the fraction of holdout designs inside the predicted 90 % interval "
+            "(0.9 is calibrated).", ""]
 
 
 def _near_table(rows: list[dict], targets) -> pd.DataFrame:

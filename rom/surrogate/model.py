@@ -30,7 +30,8 @@ CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_exc
 # copy of its own input, which put 19 of 1,000 holdout designs on the wrong side of the
 # stability boundary (stable accuracy 0.981). {target: (input column, factor to the unit)}.
 EXACT_TARGETS = {"stability_margin": ("stability_margin_rom", 1.0),
-                 "freq_hz": ("freq_khz_rom", 1e3)}
+                 "freq_hz": ("freq_khz_rom", 1e3),
+                 "accumulation_pct": ("accumulation_pct_rom", 1.0)}  # the dsrv's equilibrium
 ESTIMATORS = tuple(ESTIMATOR_TABLE)
 
 

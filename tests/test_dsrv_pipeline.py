@@ -1,0 +1,139 @@
+"""The workbench on the second valve type (`make all VALVE=dsrv` in small): the config's
+valve and its defaults, a dsrv dataset checked against the dsrv schema, a surrogate trained on
+its targets that answers with the exact linearization and refuses poppet designs, and the
+relief-valve search whose answer the physics verifies."""
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from data_gen.generate import generate, load_dataset
+from data_gen.store import DatasetError, DatasetStore, table_bytes
+from rom import Design
+from rom.config import load_config
+from rom.errors import ConfigError
+from rom.surrogate.registry import load_champion
+from rom.valves import ValveTypeError, valve_type
+from rom.valves.design_files import read_design
+from rom.valves.dsrv.model import linearize
+from rom.valves.dsrv.search import stable_range_lpm
+from studies.valve_search import valve_search
+from training.train import train
+
+DSRV = valve_type("dsrv")
+SMALL = ["dataset.valve=dsrv", "dataset.n=48", "dataset.chunk_size=24",
+         "dataset.in_process=true", "training.members=2", "training.epochs=30",
+         "training.patience=10", "training.hidden=[32, 32]",
+         'training.compare=["ensemble:hybrid"]', "training.learning_curve=[24]",
+         "search.top_k=2"]
+
+
+def test_the_valve_lays_its_defaults_under_the_config():
+    cfg = load_config(None, ["dataset.valve=dsrv"])
+    assert cfg.dataset.name == "dsrv" and cfg.training.model_name == "dsrv"
+    assert cfg.training.inputs == "hybrid" and cfg.training.targets[0] == "stability_margin"
+    assert set(cfg.space.names) == set(DSRV.default_space) and cfg.space.valve == "dsrv"
+    own = load_config(None, ["dataset.valve=dsrv", "dataset.name=mine"])
+    assert own.dataset.name == "mine"  # the config's own value wins
+    assert load_config().dataset.name == "default"  # the poppet's untouched
+    with pytest.raises(ConfigError, match="registered: .*'dsrv'.*'poppet'"):
+        load_config(None, ["dataset.valve=gate"])
+    with pytest.raises(ConfigError, match="valid names of the dsrv valve"):
+        load_config(None, ["dataset.valve=dsrv", "space.orifice_diameter_mm=2.0"])
+    with pytest.raises(ConfigError, match=r"\[valve_spec.dsrv\] unknown key 'cracking'"):
+        load_config(None, ["dataset.valve=dsrv", "valve_spec.dsrv.cracking=1"])
+
+
+def test_stable_range_from_hopf_flows():
+    hopf = [{"flow_lpm": 5.0}, {"flow_lpm": 30.0}]
+    assert stable_range_lpm(hopf, 2.0, 60.0, stable_at_lo=False) == (5.0, 30.0)
+    # two stable pieces: the wider in ratio (flows span decades)
+    assert stable_range_lpm(hopf, 2.0, 60.0, stable_at_lo=True) == (2.0, 5.0)
+    assert stable_range_lpm([{"flow_lpm": 3.0}, hopf[1]], 2.0, 60.0, True) == (30.0, 60.0)
+    assert stable_range_lpm([], 2.0, 60.0, stable_at_lo=False) is None
+
+
+@pytest.fixture(scope="module")
+def dsrv_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("dsrv")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ARTIFACTS_DIR", str(root))
+        cfg = load_config(None, SMALL)
+        manifest = generate(cfg, progress=False)
+        summary = train(cfg, progress=False)
+        result = valve_search(cfg, n_trials=12, name="small", progress=False)
+    return cfg, manifest, summary, result, root
+
+
+def test_dataset_model_and_search_of_the_dsrv(dsrv_run, monkeypatch):
+    cfg, manifest, summary, result, root = dsrv_run
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    assert manifest["valve"] == "dsrv" and manifest["complete"]
+    df = load_dataset("dsrv", "train")
+    assert len(df) == 48 and (df["valve"] == "dsrv").all()
+    assert {"x_pp_mm", "routh_hurwitz", "accumulation_pct"} <= set(df.columns)
+    assert manifest["schema"]["reservoir_volume_cm3"] == "cm3"
+
+    sur, man = load_champion("dsrv")
+    assert man["valve"] == "dsrv" and sur.features.valve == "dsrv"
+    designs = [DSRV.design(flow_lpm=q) for q in (5.0, 20.0, 40.0)]
+    pred = sur.predict(designs, warn=False)
+    exact = linearize(DSRV.params(designs))[2]
+    np.testing.assert_allclose(pred["stability_margin_mean"], exact, rtol=1e-12)
+    assert (pred["stability_margin_std"] == 0).all()
+    assert pred.attrs["units"]["x_pp_mm_mean"] == "mm"
+    with pytest.raises(ValveTypeError, match="'dsrv'.*'poppet'"):
+        sur.predict([Design()])
+
+    rec = read_design(result["folder"] / "recommended.toml")
+    assert rec.valve == "dsrv" and rec == result["recommended"]
+    v = result["verification"]
+    assert v["verdict"] in ("PASS", "FAIL")
+    spec = result["spec"]
+    assert abs(v["cracking_pressure_mpa"] / spec["set_pressure_mpa"] - 1) \
+        <= spec["set_pressure_pct"] / 100 + 1e-9  # the search's constraint holds
+    # the stable range the verification reports agrees with the physics' own margins
+    pts = v["table"]
+    worst = v["summary"].sort_values("stable_from_lpm").iloc[-1]
+    at = pts[(pts["reservoir_volume_cm3"] == worst["reservoir_volume_cm3"])
+             & (pts["fluid_temp_c"] == worst["fluid_temp_c"])]
+    inside = at["flow_lpm"] > worst["stable_from_lpm"] * 1.0001
+    assert (at.loc[inside, "stability_margin"] > 0).all()
+    assert (result["folder"] / "report.md").read_text().count("| reservoir_volume_cm3") == 2
+
+
+def test_a_dsrv_part_is_checked_against_the_dsrv_schema(dsrv_run, monkeypatch):
+    _, _, _, _, root = dsrv_run
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    store = DatasetStore("dsrv")
+    path = sorted(store.parts.glob("train-*.parquet"))[0]
+    good = path.read_bytes()
+    df = pq.read_table(path).to_pandas()
+    try:
+        bad = df.copy()
+        bad.loc[3, "reservoir_volume_cm3"] = 5000.0  # outside the recorded space
+        path.write_bytes(table_bytes(bad))
+        with pytest.raises(DatasetError, match="sha256|reservoir_volume_cm3"):
+            load_dataset("dsrv", "train")
+        from data_gen.verify import column_problem, row_problems
+
+        space = store.space(store.read_manifest())
+        why = row_problems(bad, space)  # the dsrv's recorded space and validation
+        assert why[3].startswith("reservoir_volume_cm3=5000.0 is outside the dataset's "
+                                 "[space] range") and (why[np.arange(len(why)) != 3] == "").all()
+        foreign = df.assign(orifice_diameter_mm=2.0)  # a poppet column in a dsrv part
+        assert "unknown column" in column_problem(foreign, space.schema)
+    finally:
+        path.write_bytes(good)
+    assert len(load_dataset("dsrv", "train")) == 48
+
+
+def test_a_poppet_model_refuses_dsrv_designs(tmp_path):
+    from rom.surrogate.features import FeatureSpec
+
+    spec = FeatureSpec.from_space("params", {"flow_lpm": {"lo": 2.0, "hi": 12.0}})
+    with pytest.raises(ValveTypeError, match="'poppet'.*'dsrv'"):
+        spec.query_columns(pd.DataFrame({"flow_lpm": [5.0], "valve": ["dsrv"]}))
+    with pytest.raises(ValueError, match="a dsrv model takes one of"):
+        FeatureSpec.from_space("released", {"flow_lpm": {"lo": 2.0, "hi": 60.0}}, "dsrv")
