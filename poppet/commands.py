@@ -146,6 +146,9 @@ def _valve_search(cfg, args) -> int:
     rec = r["recommended"].to_dict()
     print(text_table(pd.DataFrame([{"field": k, "default": r["default_design"][k],
                                     "recommended": rec[k]} for k in r["fields"]]), ".4g"))
+    if r["on_bounds"]:
+        print("  on a bound of the trained space (widen [space] there?): "
+              + ", ".join(f"{k} {v}" for k, v in r["on_bounds"].items()))
     print(f"  design file: {r['folder'] / 'recommended.toml'}")
     print(f"  report: {r['folder'] / 'report.md'}")
     return 0

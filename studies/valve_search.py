@@ -169,8 +169,12 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
                                        c[2]["summary"]["x_pp_max_mm"].max()))
     default = problem.verify(valve.design(**base), valve, spec, installs, temps)
     folder = output_folder("search", name or timestamped(f"search-{valve.name}"), "--name")
+    rec = best[1].to_dict()
+    edges = {k: "low" if rec[k] <= lo + 0.02 * (hi - lo) else "high"
+             for k, (lo, hi) in ((k, ranges[k]) for k in fields)
+             if not lo + 0.02 * (hi - lo) < rec[k] < hi - 0.02 * (hi - lo)}
     result = {"valve": valve.name, "spec": spec, "trials": trials, "fields": fields,
-              "default_design": base,
+              "default_design": base, "on_bounds": edges, "ranges": ranges,
               "recommended": best[1], "trial": int(trials.loc[best[0], "number"]),
               "verification": best[2], "default": default, "folder": folder,
               "model": f"{cfg.training.model_name} {manifest.get('version')}",
@@ -193,7 +197,9 @@ def write_result(r: dict) -> None:
               ignore_index=True).to_csv(folder / "points.csv", index=False)
     rec, nom = r["recommended"].to_dict(), d["summary"]
     fields = pd.DataFrame([{"field": k, "default": r["default_design"][k],
-                            "recommended": rec[k]} for k in r["fields"]])
+                            "recommended": rec[k],
+                            "trained range": "[{:g}, {:g}]".format(*r["ranges"][k]),
+                            "on a bound": r["on_bounds"].get(k, "")} for k in r["fields"]])
     spec = r["spec"]
     cols = ["reservoir_volume_cm3", "fluid_temp_c", "stable_from_lpm", "stable_to_lpm",
             "hopf_lpm", "self_excited_points", "impacts", "hard_excited_points",

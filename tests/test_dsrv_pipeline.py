@@ -137,3 +137,27 @@ def test_a_poppet_model_refuses_dsrv_designs(tmp_path):
         spec.query_columns(pd.DataFrame({"flow_lpm": [5.0], "valve": ["dsrv"]}))
     with pytest.raises(ValueError, match="a dsrv model takes one of"):
         FeatureSpec.from_space("released", {"flow_lpm": {"lo": 2.0, "hi": 60.0}}, "dsrv")
+
+
+def test_map_check_and_tolerance_of_a_dsrv_design(tmp_path):
+    from poppet.cli import main
+    from studies.analyses.other_valve import design_for, map_other, tolerance_other
+
+    nominal = design_for("nominal", "dsrv")
+    assert nominal == DSRV.design()
+    assert design_for("valve=dsrv,damping_n_s_per_m=120", None).damping_n_s_per_m == 120
+    # the eigenvalue margin's boundary is the closed form's, point by point
+    r = map_other(nominal, "damping_n_s_per_m", "flow_lpm", "rom", 15, name="m")
+    assert 0.1 < r["stable_share"] < 0.9 and r["agreement"] == 1.0
+    assert (r["folder"] / "map.png").stat().st_size > 10_000
+    # damped harder, the default valve holds its spec; as it is, it chatters at low flow
+    damped = nominal.replace(damping_n_s_per_m=120.0)
+    t = tolerance_other(damped, n=8, name="t", flows=(5.0, 20.0), temps=(40.0,))
+    assert t["yield"]["pass"] == 1.0 and len(t["samples"]) == 8
+    t0 = tolerance_other(nominal, n=4, name="t0", flows=(5.0,), temps=(40.0,))
+    assert t0["yield"]["stable"] == 0.0 and t0["yield"]["set pressure"] == 1.0
+    assert main(["check", "nominal", "--valve", "dsrv", "--flow", "5", "60",
+                 "--temp", "40"]) == 1
+    assert main(["check", "valve=dsrv,damping_n_s_per_m=120", "--flow", "5", "60",
+                 "--temp", "40"]) == 0
+    assert main(["check", "nominal", "--valve", "gate"]) == 2

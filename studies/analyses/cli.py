@@ -64,47 +64,39 @@ def posterior_options(p) -> None:
                    help="posterior draws (default 50)")
 
 
+def valve_option(p):
+    p.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves: poppet, dsrv); "
+                   "'nominal' and key=value overrides are then that type's (default: the "
+                   "type the design says, else the poppet)")
+
+
 def _check_args(p):
     p.add_argument("design", help=DESIGN_HELP)
     envelope_options(p)
     posterior_options(p)
+    valve_option(p)
+
+
+def _other(args, attr: str = "design"):
+    """The design of a non-poppet type the arguments name, or None for the poppet."""
+    from rom.valves import valve_of
+    from studies.analyses.other_valve import design_for
+
+    design = design_for(getattr(args, attr), args.valve)
+    return design if valve_of(design) != "poppet" else None
 
 
 def _check(args) -> int:
-    from rom.valves import valve_of
     from studies.analyses import check
-    from studies.common import as_design
+    from studies.analyses.other_valve import check_other
 
-    design = parse_design_arg(args.design)
-    loaded = as_design(design) if isinstance(design, str) else design
-    if valve_of(loaded) != "poppet":
-        return _check_other_valve(loaded, args)
-    r = check(design, envelope_of_args(args), name=args.name,
+    other = _other(args)
+    if other is not None:
+        return check_other(other, args.flow, args.temp, args.name)
+    r = check(parse_design_arg(args.design), envelope_of_args(args), name=args.name,
               cfg=load(args), posterior=args.posterior, posterior_draws=args.posterior_draws)
     print_result(r)
     return 0
-
-
-def _check_other_valve(design, args) -> int:
-    """`poppet check` of another valve type's design: that type's own check (its envelope,
-    or --flow/--temp), the table per point and the verdict; exit 1 when it fails."""
-    from rom.console import markdown_table
-    from rom.valves import valve_of, valve_type
-    from studies.common import output_folder
-
-    valve = valve_type(valve_of(design))
-    if isinstance(design, dict):
-        design = valve.design_from_dict(design)
-    r = valve.check(design, args.flow, args.temp)
-    folder = output_folder("analyses", args.name or f"check-{valve.name}", "--name")
-    r["table"].to_csv(folder / "points.csv", index=False)
-    (folder / "report.md").write_text(
-        f"# {valve.name} check\n\n{valve.description}.\n\n{r['summary']}\n\n"
-        + markdown_table(r["table"]) + "\n")
-    print(r["summary"])
-    print(r["table"].to_string(index=False))
-    print(f"report: {folder / 'report.md'}")
-    return 0 if r["requirements"]["verdict"] == "PASS" else 1
 
 
 def _compare_args(p):
@@ -134,11 +126,22 @@ def _map_args(p):
                    "continuation at N values of the other parameter, drawn over the map "
                    "(tens of seconds per value)")
     p.add_argument("--name", help="report folder name under analyses/")
+    valve_option(p)
 
 
 def _map(args) -> int:
     from studies.analyses import stability_map
+    from studies.analyses.other_valve import map_other
 
+    other = _other(args, "base")
+    if other is not None:
+        grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
+        r = map_other(other, args.x, args.y, args.source, grid, args.x_range, args.y_range,
+                      args.name)
+        print(f"{other.valve} map {args.x} x {args.y}: stable share {r['stable_share']:.3f}; "
+              f"eigenvalue margin and closed form agree on {r['agreement']:.4f} of the points")
+        print(f"  report: {r['folder'] / 'report.md'}")
+        return 0
     cfg = load(args)
     wb = model(cfg) if args.source == "surrogate" else None
     grid = args.grid[0] if len(args.grid) == 1 else tuple(args.grid)
@@ -202,6 +205,7 @@ def _spectrum(args) -> int:
 
 def _tolerance_args(p):
     p.add_argument("design", help=DESIGN_HELP)
+    valve_option(p)
     p.add_argument("--n", type=int, help="Monte Carlo samples ([analyses] tolerance_samples)")
     p.add_argument("--verify", type=int, help="samples re-run with the physics "
                    "([analyses] verify_samples)")
@@ -213,7 +217,17 @@ def _tolerance_args(p):
 
 def _tolerance(args) -> int:
     from studies.analyses import tolerance
+    from studies.analyses.other_valve import tolerance_other
 
+    other = _other(args)
+    if other is not None:
+        r = tolerance_other(other, n=args.n or 64, name=args.name, flows=args.flow,
+                            temps=args.temp)
+        print(f"{other.valve} tolerance study, {len(r['samples'])} builds through the "
+              "physics; yield per requirement:")
+        print(text_table(pd.DataFrame([r["yield"]]), ".3f"))
+        print(f"  report: {r['folder'] / 'report.md'}")
+        return 0
     cfg = load(args)
     print_result(tolerance(model(cfg), parse_design_arg(args.design), n=args.n,
                            envelope=envelope_of_args(args),

@@ -1,0 +1,212 @@
+"""`poppet check | map | tolerance` for a valve type other than the poppet (rom.valves): what
+each asks of the type (its check, its exact linearization, its runs, its tolerances), with
+the type's own envelope and spec. The poppet's analyses are the rest of this package."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rom.console import markdown_table
+from rom.errors import InvalidOptionError
+
+
+def design_for(arg, valve_name: str | None):
+    """The design a command argument names, of the type `valve_name` when given (`nominal`
+    is that type's default design; overrides `k=v,...` are its fields) or of the type the
+    argument itself says (a design file's or a `valve=` entry)."""
+    from rom.design import Design
+    from rom.valves import valve_of, valve_type
+    from studies.common import as_design, parse_design_arg
+
+    design = parse_design_arg(arg)
+    if valve_name and valve_name != "poppet":
+        vt = valve_type(valve_name)
+        if isinstance(design, Design) and str(arg).strip() == "nominal":
+            return vt.design()
+        if isinstance(design, dict):
+            return vt.design_from_dict({**design, "valve": valve_name})
+    loaded = as_design(design) if isinstance(design, str) else design
+    kind = valve_of(loaded)
+    if valve_name and kind != valve_name:
+        raise InvalidOptionError(f"--valve {valve_name} but the design {arg!r} is a {kind}")
+    if kind != "poppet" and isinstance(loaded, dict):
+        return valve_type(kind).design_from_dict(loaded)
+    return loaded
+
+
+def check_other(design, flows, temps, name: str | None) -> int:
+    """The type's own check (its envelope, or flows/temps), the table per point and the
+    verdict, report in analyses/<name>/; 1 when it fails."""
+    from rom.valves import valve_type
+    from studies.common import output_folder
+
+    valve = valve_type(design.valve)
+    r = valve.check(design, flows, temps)
+    folder = output_folder("analyses", name or f"check-{valve.name}", "--name")
+    r["table"].to_csv(folder / "points.csv", index=False)
+    (folder / "report.md").write_text(
+        f"# {valve.name} check\n\n{valve.description}.\n\n{r['summary']}\n\n"
+        + markdown_table(r["table"]) + "\n")
+    print(r["summary"])
+    print(r["table"].to_string(index=False))
+    print(f"report: {folder / 'report.md'}")
+    return 0 if r["requirements"]["verdict"] == "PASS" else 1
+
+
+def _axis(valve, name, rng, n):
+    if name not in valve.field_by_name:
+        raise InvalidOptionError(f"{name!r} is not a {valve.name} field; its fields: "
+                                 f"{[f.name for f in valve.fields]}")
+    if rng is not None:
+        lo, hi = map(float, rng)
+    else:
+        space = valve.default_space.get(name)
+        if not isinstance(space, dict):
+            raise InvalidOptionError(f"{name} has no default range; give --x-range/--y-range")
+        lo, hi = space["lo"], space["hi"]
+    log = lo > 0 and hi / lo > 20
+    return np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n), log
+
+
+def map_other(design, x: str, y: str, source: str, grid, x_range=None, y_range=None,
+              name: str | None = None) -> dict:
+    """The stability map of two fields of a non-poppet design: the exact linearization's
+    margin on the grid (source "rom"), with the closed form's boundary where the type has one
+    (`routh_hurwitz_rom`), or the runs' verdicts (source "physics": self-excited, seat
+    impacts, hard excitation). Writes map.csv, map.png and report.md."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rom.valves import valve_type
+    from studies.common import output_folder
+
+    valve = valve_type(design.valve)
+    nx, ny = (grid, grid) if np.isscalar(grid) else grid
+    xs, xlog = _axis(valve, x, x_range, int(nx))
+    ys, ylog = _axis(valve, y, y_range, int(ny))
+    gx, gy = np.meshgrid(xs, ys)
+    rows = pd.DataFrame([{**design.to_dict(), x: a, y: b} for a, b in zip(gx.ravel(),
+                                                                          gy.ravel())])
+    cols = valve.columns(rows.assign(valve=valve.name))
+    msgs = np.asarray(valve.validation_messages(cols), dtype=object)
+    if (msgs != "").any():
+        raise InvalidOptionError(f"the map's grid holds invalid designs: {msgs[msgs != ''][0]}")
+    feats, _ = valve.hybrid_features(cols)
+    table = rows[[x, y]].assign(stability_margin=feats["stability_margin_rom"],
+                                freq_hz=feats["freq_khz_rom"] * 1e3)
+    if "routh_hurwitz_rom" in feats:
+        table["routh_hurwitz"] = np.sinh(feats["routh_hurwitz_rom"])
+    if source == "physics":
+        ev = valve.evaluate(rows)
+        for k in ("self_excited", "impacts", "hard_excited", "x_pp_mm"):
+            table[k] = ev[k].to_numpy()
+    elif source != "rom":
+        raise InvalidOptionError(f"--source {source!r}: a {valve.name} map is 'rom' (exact) "
+                                 "or 'physics'")
+    folder = output_folder("analyses", name or f"map-{valve.name}-{x}-{y}", "--name")
+    table.to_csv(folder / "map.csv", index=False)
+    m = table["stability_margin"].to_numpy().reshape(gx.shape)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    pc = ax.pcolormesh(gx, gy, np.clip(m, -0.3, 0.3), cmap="RdBu", shading="auto",
+                       vmin=-0.3, vmax=0.3)
+    fig.colorbar(pc, ax=ax, label="stability margin (damping ratio)")
+    ax.contour(gx, gy, m, levels=[0.0], colors="k", linewidths=1.5)
+    if "routh_hurwitz" in table:
+        h = table["routh_hurwitz"].to_numpy().reshape(gx.shape)
+        ax.contour(gx, gy, h, levels=[0.0], colors="y", linestyles="--", linewidths=1.2)
+    if source == "physics":
+        chat = table["impacts"].fillna(0).to_numpy().reshape(gx.shape) > 0
+        ax.contourf(gx, gy, chat.astype(float), levels=[0.5, 1.5], colors="none",
+                    hatches=["///"])
+    ax.set_xscale("log" if xlog else "linear")
+    ax.set_yscale("log" if ylog else "linear")
+    ax.set_xlabel(f"{x} [{valve.field_by_name[x].unit}]")
+    ax.set_ylabel(f"{y} [{valve.field_by_name[y].unit}]")
+    ax.set_title(f"{valve.name}: margin 0 (black), closed form H = 0 (yellow dashed)"
+                 + ("; hatched: seat impacts" if source == "physics" else ""))
+    fig.tight_layout()
+    fig.savefig(folder / "map.png", dpi=110)
+    plt.close(fig)
+    stable = float((table["stability_margin"] > 0).mean())
+    agree = (float(((table["routh_hurwitz"] > 0) == (table["stability_margin"] > 0)).mean())
+             if "routh_hurwitz" in table else float("nan"))
+    (folder / "report.md").write_text(
+        f"# {valve.name} stability map: {x} x {y}\n\n{valve.description}; base design "
+        f"{design!r}.\n\nStable share of the grid: {stable:.3f}. The eigenvalue margin and the "
+        f"closed-form Routh-Hurwitz sign agree on {agree:.4f} of the points (open equilibria; "
+        "on the stop the closed form does not apply).\n\n![map](map.png)\n")
+    return {"table": table, "folder": folder, "stable_share": stable, "agreement": agree}
+
+
+def _draw(value, tol, rng, n):
+    if "abs" in tol:
+        half = tol["abs"]
+    else:
+        half = tol["rel"] * value
+    if tol.get("dist", "uniform") == "normal":
+        return value + rng.normal(0, half / 3, n)
+    return value + rng.uniform(-half, half, n)
+
+
+def tolerance_other(design, n: int = 64, seed: int = 0, name: str | None = None,
+                    flows=None, temps=None) -> dict:
+    """Manufacturing yield of a non-poppet design: n builds drawn within the type's
+    tolerances, every one through the physics over the envelope (one batched evaluate), each
+    judged as the type's check judges (set pressure, accumulation, stable, no chatter, no
+    hard excitation). Writes samples.csv and report.md."""
+    from rom.valves import valve_type
+    from studies.common import output_folder
+
+    valve = valve_type(design.valve)
+    if n < 1 or int(n) != n:
+        raise InvalidOptionError(f"--n {n!r} must be a whole number >= 1")
+    rng = np.random.default_rng(seed)
+    base = design.to_dict()
+    builds = pd.DataFrame({k: [v] * int(n) for k, v in base.items()})
+    for k, tol in valve.tolerances.items():
+        builds[k] = _draw(float(base[k]), tol, rng, int(n))
+    spec = dict(valve.spec_defaults)
+    flows = tuple(flows or valve.envelope["flow_lpm"])
+    temps = tuple(temps or valve.envelope["fluid_temp_c"])
+    flows = tuple(sorted(set(flows) | {spec["rated_flow_lpm"]}))
+    pts = pd.DataFrame([{**b, "flow_lpm": q, "fluid_temp_c": t, "build": i}
+                        for i, b in enumerate(builds.to_dict("records"))
+                        for t in temps for q in flows])
+    ev = valve.evaluate(pts.drop(columns="build"))
+    ev["build"] = pts["build"].to_numpy()
+    g = ev.groupby("build")
+    crack = g["cracking_pressure_mpa"].first()
+    rated = ev[np.isclose(ev["flow_lpm"], spec["rated_flow_lpm"])].groupby("build")
+    out = pd.DataFrame({
+        "cracking_pressure_mpa": crack,
+        "accumulation_pct": rated["accumulation_pct"].max(),
+        "self_excited_points": g["self_excited"].apply(lambda s: int(s.fillna(True)
+                                                                      .astype(bool).sum())),
+        "impacts": g["impacts"].sum(),
+        "hard_excited_points": g["hard_excited"].apply(lambda s: int(s.fillna(False)
+                                                                      .astype(bool).sum()))})
+    tol = spec["set_pressure_pct"] / 100
+    out["set pressure"] = (abs(out["cracking_pressure_mpa"] / spec["set_pressure_mpa"] - 1)
+                           <= tol)
+    out["accumulation"] = out["accumulation_pct"] <= spec["accumulation_max_pct"]
+    out["stable"] = out["self_excited_points"] == 0
+    out["no chatter"] = out["impacts"] == 0
+    out["no hard excitation"] = out["hard_excited_points"] == 0
+    reqs = ["set pressure", "accumulation", "stable", "no chatter", "no hard excitation"]
+    out["pass"] = out[reqs].all(axis=1)
+    out = pd.concat([builds[list(valve.tolerances)], out.reset_index(drop=True)], axis=1)
+    folder = output_folder("analyses", name or f"tolerance-{valve.name}", "--name")
+    out.to_csv(folder / "samples.csv", index=False)
+    yields = {r: float(out[r].mean()) for r in [*reqs, "pass"]}
+    (folder / "report.md").write_text(
+        f"# {valve.name} tolerance study\n\n{int(n)} builds of {design!r} within the "
+        f"tolerances {valve.tolerances}, each through the physics at {len(flows)} flows x "
+        f"{len(temps)} temperatures.\n\nYield per requirement:\n\n"
+        + markdown_table(pd.DataFrame([yields])) + "\n")
+    return {"samples": out, "yield": yields, "folder": folder}
+
+
+__all__ = ["check_other", "design_for", "map_other", "tolerance_other"]
