@@ -161,3 +161,29 @@ def test_map_check_and_tolerance_of_a_dsrv_design(tmp_path):
     assert main(["check", "valve=dsrv,damping_n_s_per_m=120", "--flow", "5", "60",
                  "--temp", "40"]) == 0
     assert main(["check", "nominal", "--valve", "gate"]) == 2
+
+
+SUBCRITICAL = dict(seat_diameter_mm=3.43201, poppet_mass_g=10.4328, damping_n_s_per_m=7.13931,
+                   spring_rate_n_per_mm=9.69469, spring_preload_mm=2.27592,
+                   max_stroke_mm=1.34967, reservoir_volume_cm3=17.7638)
+
+
+def test_ramps_lag_less_as_they_slow_and_chatter_on_the_seat():
+    """A design whose Hopf point (40.14 L/min) is subcritical, with its fold of cycles at
+    40.57 (rom.dynamics; the report's continuation): the up leg stays on the large cycle past
+    the Hopf point and quenches nearer the fold as the ramp slows; the down leg starts to
+    swing below the Hopf point, nearer it as the ramp slows; the large cycle hits the seat."""
+    from rom.valves.dsrv.ramp import transitions
+
+    d = DSRV.design(**SUBCRITICAL)
+    (hopf,) = DSRV.hopf_flows_lpm(d, 10.0, 60.0)
+    got = {}
+    for rate in (2.0, 1.0):
+        tr = transitions(DSRV.ramp_windows(d, 36.0, 44.0, rate))
+        (q,) = [c["flow_lpm"] for c in tr["up"] if c["kind"] == "quench"]
+        (o,) = [c["flow_lpm"] for c in tr["down"] if c["kind"] == "onset"]
+        got[rate] = (q, o)
+        assert o < hopf["flow_lpm"] < 40.57 < q
+        lo, hi = tr["chatter_up_lpm"]
+        assert lo < hopf["flow_lpm"] < hi and tr["impacts_up"] > 100
+    assert got[1.0][0] < got[2.0][0] and got[1.0][1] > got[2.0][1]

@@ -209,4 +209,88 @@ def tolerance_other(design, n: int = 64, seed: int = 0, name: str | None = None,
     return {"samples": out, "yield": yields, "folder": folder}
 
 
-__all__ = ["check_other", "design_for", "map_other", "tolerance_other"]
+def ramp_other(design, lo_lpm: float | None, hi_lpm: float | None, rates=(1.0, 0.5, 0.25),
+               name: str | None = None, continuation: bool = True) -> dict:
+    """The rig's flow ramps of a dsrv-like design (the type's `ramp_windows`): up and down at
+    each rate; per rate the up leg's quench, the down leg's onset, the gap between them and
+    the impacts; beside them the linearization's Hopf flows and (continuation) each Hopf
+    point's criticality and the fold of cycles. Default flows: the Hopf flows +-30 % (the
+    envelope where there are none). Writes ramps.csv, report.md and plots/ramps.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rom.valves import valve_type
+    from studies.common import output_folder
+
+    valve = valve_type(design.valve)
+    ramp = getattr(valve, "ramp_windows", None)
+    if ramp is None:
+        raise InvalidOptionError(f"the {valve.name} valve type has no rig ramp")
+    env = valve.envelope["flow_lpm"]
+    hopf = valve.hopf_flows_lpm(design, lo_lpm=min(env) / 4, hi_lpm=max(env) * 1.5)
+    if lo_lpm is None or hi_lpm is None:
+        hs = [h["flow_lpm"] for h in hopf] or [min(env), max(env)]
+        lo_lpm = lo_lpm or 0.7 * min(hs)
+        hi_lpm = hi_lpm or 1.3 * max(hs)
+    lo, hi = sorted((float(lo_lpm), float(hi_lpm)))
+    rows, frames = [], []
+    for rate in rates:
+        w = ramp(design, lo, hi, float(rate)).assign(rate_lpm_s=float(rate))
+        tr = valve.ramp_transitions(w)
+        frames.append(w)
+        rows.append({"rate_lpm_s": float(rate),
+                     "quench_up_lpm": ", ".join(f"{c['flow_lpm']:.2f}" for c in tr["up"]
+                                                if c["kind"] == "quench") or "none",
+                     "onset_down_lpm": ", ".join(f"{c['flow_lpm']:.2f}" for c in tr["down"]
+                                                 if c["kind"] == "onset") or "none",
+                     "gap_lpm": tr["hysteresis_lpm"], "impacts_up": tr["impacts_up"],
+                     "impacts_down": tr["impacts_down"],
+                     "chatter_up_lpm": "{:.2f}-{:.2f}".format(*tr["chatter_up_lpm"])
+                     if tr["chatter_up_lpm"] else "none"})
+    table = pd.DataFrame(rows)
+    theory = [{"hopf_lpm": h["flow_lpm"], "freq_hz": h["freq_hz"], "kind": h["kind"]}
+              for h in hopf]
+    if continuation and hopf:
+        from rom.dynamics.diagram import bifurcation
+
+        b = bifurcation(design, lo, hi)
+        for t, hp in zip(theory, b.hopf):
+            t["criticality"] = ("subcritical" if hp.lyapunov > 0 else "supercritical")
+            t["lyapunov"] = hp.lyapunov
+        pair = b.bistable_lpm()
+        for t in theory:
+            t["fold_lpm"] = pair[1] if pair else float("nan")
+    folder = output_folder("rig", name or f"ramp-{valve.name}", "--name")
+    windows = pd.concat(frames, ignore_index=True)
+    windows.to_csv(folder / "ramps.csv", index=False)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for (rate, leg), w in windows.groupby(["rate_lpm_s", "leg"]):
+        ax.plot(w["flow_lpm"], w["x_pp_mm"], "-" if leg == "up" else "--", lw=1,
+                label=f"{rate:g} L/min/s {leg}")
+    for t in theory:
+        ax.axvline(t["hopf_lpm"], color="k", lw=0.8)
+        if np.isfinite(t.get("fold_lpm", np.nan)):
+            ax.axvline(t["fold_lpm"], color="r", lw=0.8, ls=":")
+    ax.set_xlabel("pump flow [L/min]")
+    ax.set_ylabel("lift peak-to-peak per window [mm]")
+    ax.set_title(f"{valve.name} ramps (black: Hopf; red dotted: fold of cycles)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(folder / "plots" / "ramps.png", dpi=110)
+    plt.close(fig)
+    th = pd.DataFrame(theory)
+    (folder / "report.md").write_text(
+        f"# {valve.name} ramps\n\n{design!r}, {lo:g} -> {hi:g} -> {lo:g} L/min.\n\n"
+        + markdown_table(table) + "\n\nThe linearization and the continuation:\n\n"
+        + (markdown_table(th) if len(th) else "no Hopf point in the range") + "\n\n"
+        "As the rate falls, the up leg's quench tends to the fold of cycles where the Hopf "
+        "point is subcritical (a true hysteresis: fold - Hopf), and to the Hopf point where "
+        "it is supercritical; the down leg's onset tends to the Hopf point. At a finite "
+        "rate both lag (the slow passage), so a gap at one rate is not yet hysteresis.\n\n"
+        "![ramps](plots/ramps.png)\n")
+    return {"table": table, "theory": th, "windows": windows, "folder": folder}
+
+
+__all__ = ["check_other", "design_for", "map_other", "ramp_other", "tolerance_other"]

@@ -31,12 +31,18 @@ def _arguments(p) -> None:
     p.add_argument("--no-continuation", action="store_true", help="ramp: leave out the "
                    "continuation's criticality and fold of cycles (seconds per design)")
     p.add_argument("--name", help="output folder under rig/ (default procedure-time)")
+    p.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves): 'nominal' "
+                   "and overrides are then that type's; a non-poppet type runs its own ramps "
+                   "(ramp only)")
 
 
 def _run(args) -> int:
     from rom.config import load_config
     from studies.rig import bench
 
+    other = _other_valve(args)
+    if other is not None:
+        return _ramp_other(other, args)
     cfg = load_config(args.config, args.set)
     rc = cfg.rig
     designs = [parse_design_arg(d) for d in args.designs] or ["nominal"]
@@ -63,6 +69,35 @@ def _run(args) -> int:
         r = bench.rig_step(designs, a, b, rc, ripple=bool(ripple), name=args.name)
     print(text_table(key_columns(r.figures), ".4g"))
     print(f"  report: {r.folder / 'report.md'}")
+    return 0
+
+
+def _other_valve(args):
+    """The one design of another valve type the arguments name, or None (the poppet)."""
+    from rom.errors import InvalidOptionError
+    from rom.valves import valve_of
+    from studies.analyses.other_valve import design_for
+
+    designs = [design_for(d, args.valve) for d in (args.designs or ["nominal"])]
+    kinds = {valve_of(d) for d in designs}
+    if kinds == {"poppet"}:
+        return None
+    if len(designs) != 1 or args.procedure != "ramp":
+        raise InvalidOptionError(f"a {sorted(kinds - {'poppet'})[0]} design runs the ramp "
+                                 "procedure, one design at a time")
+    return designs[0]
+
+
+def _ramp_other(design, args) -> int:
+    from studies.analyses.other_valve import ramp_other
+
+    rates = (args.rate,) if args.rate else (1.0, 0.5, 0.25)
+    r = ramp_other(design, args.flow_a, args.flow_b, rates, args.name,
+                   continuation=not args.no_continuation)
+    print(text_table(r["table"], ".4g"))
+    if len(r["theory"]):
+        print(text_table(r["theory"], ".5g"))
+    print(f"  report: {r['folder'] / 'report.md'}")
     return 0
 
 

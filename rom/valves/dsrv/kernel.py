@@ -28,13 +28,14 @@ def _f(x, v, p, D, m, c, k, x0, X, V, E, a, Q, kc, cc):
 
 @numba.njit(parallel=True, cache=True)
 def rk4_runs(pars, y0, dt, n_steps, every, record_from):
-    """pars (n, 14): D m c k x0 X V E a Q kc cc (SI) and two spares; y0 (n, 3); dt (n,).
+    """pars (n, 14): D m c k x0 X V E a Q kc cc (SI), the pump flow's rate of change dQ/dt
+    [m3/s2] (a ramp: Q + dQ/dt t; 0 holds it) and a spare; y0 (n, 3); dt (n,).
     Returns the sampled states (n, samples, 3) from step `record_from` on."""
     n = pars.shape[0]
     n_rec = (n_steps - record_from) // every + 1
     out = np.empty((n, n_rec, 3))
     for i in numba.prange(n):
-        D, m, c, k, x0, X, V, E, a, Q, kc, cc = pars[i, :12]
+        D, m, c, k, x0, X, V, E, a, Q0, kc, cc, qr = pars[i, :13]
         h = dt[i]
         x, v, p = y0[i, 0], y0[i, 1], y0[i, 2]
         r = 0
@@ -46,24 +47,26 @@ def rk4_runs(pars, y0, dt, n_steps, every, record_from):
                 r += 1
             if s == n_steps:
                 break
-            k1 = _f(x, v, p, D, m, c, k, x0, X, V, E, a, Q, kc, cc)
+            t = s * h
+            Qa, Qm, Qb = Q0 + qr * t, Q0 + qr * (t + h / 2), Q0 + qr * (t + h)
+            k1 = _f(x, v, p, D, m, c, k, x0, X, V, E, a, Qa, kc, cc)
             k2 = _f(x + h / 2 * k1[0], v + h / 2 * k1[1], p + h / 2 * k1[2],
-                    D, m, c, k, x0, X, V, E, a, Q, kc, cc)
+                    D, m, c, k, x0, X, V, E, a, Qm, kc, cc)
             k3 = _f(x + h / 2 * k2[0], v + h / 2 * k2[1], p + h / 2 * k2[2],
-                    D, m, c, k, x0, X, V, E, a, Q, kc, cc)
+                    D, m, c, k, x0, X, V, E, a, Qm, kc, cc)
             k4 = _f(x + h * k3[0], v + h * k3[1], p + h * k3[2],
-                    D, m, c, k, x0, X, V, E, a, Q, kc, cc)
+                    D, m, c, k, x0, X, V, E, a, Qb, kc, cc)
             x += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
             v += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
             p += h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
     return out
 
 
-def pack(p) -> np.ndarray:
-    """The kernel's parameter rows of DsrvParams p."""
+def pack(p, q_rate_m3_s2: float = 0.0) -> np.ndarray:
+    """The kernel's parameter rows of DsrvParams p (a flow ramp of q_rate_m3_s2)."""
     z = np.zeros(p.n)
-    return np.stack([p.D, p.m, p.c, p.k, p.x0, p.X, p.V, p.E, p.a, p.Q, p.kc, p.cc, z, z],
-                    axis=1).astype(float)
+    return np.stack([p.D, p.m, p.c, p.k, p.x0, p.X, p.V, p.E, p.a, p.Q, p.kc, p.cc,
+                     z + q_rate_m3_s2, z], axis=1).astype(float)
 
 
 STEP_RATE = 0.3  # h times the fastest rate: RK4 is stable to 2.8, accurate well below
@@ -79,15 +82,18 @@ def rk4_step_s(p, fs_hz: float, p_max) -> tuple[np.ndarray, np.ndarray]:
     return 1.0 / (fs_hz * sub), sub
 
 
-def run(p, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 0.0):
+def run(p, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 0.0,
+        q_rate_m3_s2: float = 0.0):
     """Every design of p from y0 (n, 3) to t_end_s: (t (T,), states (n, T, 3)). Designs run
-    at a common step: the finest any of them needs."""
+    at a common step: the finest any of them needs. q_rate_m3_s2: the pump flow ramps from
+    p.Q at this rate (0: held)."""
     p_max = np.maximum(y0[:, 2], p.k * (p.X + p.x0) / p.A) * 2
     _, sub = rk4_step_s(p, fs_hz, p_max)
     every = int(sub.max())
     dt = np.full(p.n, 1.0 / (fs_hz * every))
     n_steps = int(round(t_end_s * fs_hz)) * every
     start = int(round(record_from_s * fs_hz)) * every
-    y = rk4_runs(pack(p), np.ascontiguousarray(y0, float), dt, n_steps, every, start)
+    y = rk4_runs(pack(p, q_rate_m3_s2), np.ascontiguousarray(y0, float), dt, n_steps, every,
+                 start)
     t = (start + every * np.arange(y.shape[1])) * dt[0]
     return t, y

@@ -164,6 +164,17 @@ class DsrvValve:
         return relief_check(design, self, flows_lpm, temps_c, set_pressure_mpa, spec,
                             **options)
 
+    def ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options):
+        """The rig's up-and-down flow ramp, in windows (rom.valves.dsrv.ramp)."""
+        from rom.valves.dsrv.ramp import ramp_windows
+
+        return ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options)
+
+    def ramp_transitions(self, windows) -> dict:
+        from rom.valves.dsrv.ramp import transitions
+
+        return transitions(windows)
+
     def search_problem(self):
         """The relief-valve question of a search (rom.valves.dsrv.search)."""
         from rom.valves.dsrv import search
