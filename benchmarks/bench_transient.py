@@ -1,4 +1,4 @@
-"""The opening transient (PHYSICS.md §4b), fast against reference, on a seeded set of designs
+"""The opening transient (docs/physics.md §6.4), fast against reference, on a seeded set of designs
 of the default space at rated flow and 40 degC, in one run.
 
 The set: n designs of the default space (LHS, seed 7) and the paper's four orifices. Prints

@@ -130,7 +130,7 @@ class DesignSpace:
     """The design space: per public parameter a range { lo, hi, log = false } or a fixed
     value; what a config lists replaces that parameter's default (a partial table such as
     `{ lo = 1.5 }` changes that end of the default range), parameters in neither keep their
-    nominal value (PHYSICS.md §5)."""
+    nominal value (docs/physics.md §9)."""
 
     ranges: dict[str, ParamRange] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)

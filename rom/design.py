@@ -1,5 +1,5 @@
 """The design of a poppet valve: public parameter names (units in the name), nominal values of
-PHYSICS.md §5 (docs/outputs.md), roles, and validation: written once, vectorized over columns
+docs/physics.md §9 (docs/outputs.md), roles, and validation: written once, vectorized over columns
 (`validation_messages`), so that a single `Design` raises and a batch gets status rows."""
 
 from __future__ import annotations

@@ -87,7 +87,7 @@ class PaperRom:
 
 
 def equilibrium(design: Design) -> Equilibrium:
-    """Equilibrium of one design at its mean flow (PHYSICS.md §4); a design of another valve
+    """Equilibrium of one design at its mean flow (docs/physics.md §4); a design of another valve
     type (rom.valves) is answered by its type (p1 its inlet pressure)."""
     if (other := _other_valve(design)) is not None:
         return other.equilibrium(design)

@@ -14,7 +14,7 @@ OUTPUT_SCHEMA: dict[str, tuple[str, str]] = {
     "p_in_mpa": ("MPa", "inlet pressure p1 at equilibrium (cracking pressure plus override)"),
     "on_stop": ("bool", "the equilibrium lies on the stroke limit"),
     "cracking_pressure_mpa": ("MPa", "p_t + K x0 / A1: the inlet pressure at which the spool "
-                                     "leaves the seat at vanishing flow (PHYSICS.md §4b)"),
+                                     "leaves the seat at vanishing flow (docs/physics.md §6.1)"),
     "stroke_reserve": ("-", "1 - x_eq / X at the row's flow: how far the spool stays off its "
                             "stroke limit (<= 0: on it, a fixed orifice that no longer "
                             "regulates)"),

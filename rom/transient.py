@@ -1,4 +1,4 @@
-"""Steps of the supply flow (PHYSICS.md §4b "Opening transient"), batched: the flow goes from
+"""Steps of the supply flow (docs/physics.md §6.4 "Opening transient"), batched: the flow goes from
 A to B linearly within a rise time, and p1 is read for overshoot, rise and settling time.
 
 - `opening_transient`: the paper's step test (0 -> 8 mA): from rest on the seat, every
@@ -166,5 +166,5 @@ def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
                       **options) -> StepRun:
     """The paper's step test (0 -> 8 mA): from rest on the seat, the supply ramps from 0 to
     each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
-    PHYSICS.md §4b: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms."""
+    An independent run: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms."""
     return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, **options)

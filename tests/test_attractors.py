@@ -1,4 +1,4 @@
-"""Coexisting attractors (PHYSICS.md): hard excitation and the worst-case noise."""
+"""Coexisting attractors (docs/physics.md §5.7): hard excitation and the worst-case noise."""
 import numpy as np
 import pandas as pd
 import pytest

@@ -30,7 +30,7 @@ def test_the_nominal_regulates_and_a_valve_on_its_stop_is_named(tmp_path, monkey
                    simulate=False)
     assert np.isclose(row["p_in_mpa"], ref["p_in_mpa"].iloc[0], rtol=1e-9)
     assert bool(row["on_stop"]) == bool(ref["on_stop"].iloc[0])
-    # the pressure override at the top flow, over the cracking pressure (PHYSICS.md §4b)
+    # the pressure override at the top flow, over the cracking pressure (docs/physics.md §6.1)
     top = evaluate([Design(flow_lpm=12.0, fluid_temp_c=c) for c in ENV["fluid_temp_c"]],
                    simulate=False)
     assert np.isclose(t.loc["nominal", "override_mpa"] + t.loc["nominal",

@@ -1,4 +1,4 @@
-"""Equilibrium, linearization and the paper's ROM (PHYSICS.md §4-§6)."""
+"""Equilibrium, linearization and the paper's ROM (docs/physics.md §4, §9)."""
 import numpy as np
 import pytest
 

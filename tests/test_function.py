@@ -1,4 +1,4 @@
-"""What the valve is for (PHYSICS.md §4b): the supply-flow profile in both integrators, the
+"""What the valve is for (docs/physics.md §6): the supply-flow profile in both integrators, the
 opening transient against the independent implementation's figures, cracking pressure,
 stroke reserve and margin mode, and the spec check."""
 import numpy as np
@@ -60,7 +60,7 @@ def test_the_fast_kernel_lands_on_the_profile_breakpoints():
 
 
 def test_opening_transient_matches_the_independent_implementation():
-    # PHYSICS.md §4b, LSODA: 1.8 mm 164 % / 64 ms, 1.2 mm 264 % / 2.5 ms, 2.5 mm never settles
+    # an independent LSODA: 1.8 mm 164 % / 64 ms, 1.2 mm 264 % / 2.5 ms, 2.5 mm never settles
     ds = [Design(fluid_temp_c=40.0, orifice_diameter_mm=d) for d in (1.8, 1.2, 2.5)]
     f = opening_transient(ds).figures
     assert f["status"].eq("ok").all()
@@ -151,7 +151,7 @@ def limits():
 def test_the_nominal_holds_its_own_spec(limits):
     s = static_check(Design(), Envelope(), limits).iloc[0]
     assert s["static_ok"] and s["failures"] == []
-    assert 1.75 < s["p_in_min_mpa"] < s["p_in_max_mpa"] < 2.13  # PHYSICS.md: 1.76-2.12
+    assert 1.75 < s["p_in_min_mpa"] < s["p_in_max_mpa"] < 2.13  # independent run: 1.76-2.12
     assert s["on_stop_points"] == 1  # 12 L/min, 0 degC touches the stop and still regulates
     t = transient_check(Design(), limits).iloc[0]
     assert t["transient_ok"]

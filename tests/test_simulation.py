@@ -1,4 +1,4 @@
-"""Nonlinear simulation: the paper's observation (PHYSICS.md §5), reference against fast,
+"""Nonlinear simulation: the paper's observation (docs/physics.md §9), reference against fast,
 step halving, and failure rows. Marked slow; `make test` runs the short form."""
 import numpy as np
 import pandas as pd

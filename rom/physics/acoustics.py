@@ -1,4 +1,4 @@
-"""Acoustic and motion metrics of a simulated trajectory (PHYSICS.md §4).
+"""Acoustic and motion metrics of a simulated trajectory (docs/physics.md §5).
 
 A-weighting per IEC 61672-1, Welch PSD (Hann, 50 % overlap), levels re 20 uPa minus the
 fluid-to-air transmission loss, power-summed with the background level.
@@ -13,8 +13,8 @@ import scipy.fft
 from scipy.signal import get_window
 
 P_REF_PA = 20e-6
-SAMPLE_RATE_HZ = 50_000.0  # the simulations' output rate (PHYSICS.md: >= 50 kHz)
-TRANSMISSION_LOSS_DB = 100.0  # fluid-to-air constant of the proxies (PHYSICS.md §4)
+SAMPLE_RATE_HZ = 50_000.0  # the simulations' output rate (docs/physics.md §7.4)
+TRANSMISSION_LOSS_DB = 100.0  # fluid-to-air constant of the proxies (docs/physics.md §5.3)
 BACKGROUND_DB = 40.0  # the bench's pump-only background
 OASPL_BAND_HZ = (20.0, 10_000.0)
 # 1/3-octave bands 200..800 Hz: lower edge of the 200 Hz band, upper edge of the 800 Hz band.

@@ -1,10 +1,10 @@
-"""Coexisting attractors (PHYSICS.md, "Coexisting attractors"): near the stability boundary a
+"""Coexisting attractors (docs/physics.md §5.7): near the stability boundary a
 linearly stable equilibrium can coexist with a full-stroke limit cycle (a subcritical Hopf).
 
 Two runs per linearly stable design, both released from the stroke limit (x = X, v = 0,
 chambers at their equilibrium pressures):
 - ripple off, to 3/4 of t_end (0.15 s): `hard_excited` when x peak-to-peak over the last 10 ms
-  (0.14-0.15 s) is above 30 % of the stroke. PHYSICS.md takes x_pp over all of [0.10, 0.15] s;
+  (0.14-0.15 s) is above 30 % of the stroke. Taking x_pp over all of [0.10, 0.15] s is simpler, but
   that also flags a slowly *decaying* oscillation (margin < 0.01: at 1.85 mm, margin +0.007,
   the released swing falls from 0.35 to 0.1 mm across the window) as a second attractor.
   A sustained orbit keeps its amplitude to the end, so the end of the window decides; the two

@@ -1,4 +1,4 @@
-"""Equilibrium of the poppet at the mean flow Q0, no ripple (PHYSICS.md §4), batched.
+"""Equilibrium of the poppet at the mean flow Q0, no ripple (docs/physics.md §4.1), batched.
 
 All flows equal Q0, so p3 follows from the return line (Eq. 10), p2 from the orifices (Eq. 8)
 and, for an opening x, p1 from the seat (Eq. 5). The force balance F(x) = 0 (Eq. 35 with the

@@ -1,6 +1,6 @@
 """Flows through the seat and the return orifices, and their partial derivatives.
 
-Orifice law with a laminar-turbulent discharge coefficient (PHYSICS.md §2):
+Orifice law with a laminar-turbulent discharge coefficient (docs/physics.md §2.2):
     Q = Cd(lam) A u sign(dp),  u = sqrt(2|dp|/rho),  Cd = Cd_max tanh(2 lam / lam_crit),
     lam = (D_h/nu) u,  so Cd = Cd_max tanh(k u) with k = 2 D_h / (nu lam_crit).
 The seat has A(x) and D_h = 2 x sin(alpha); writing k = kappa x, kappa = 4 sin(alpha)/(nu lam_c).

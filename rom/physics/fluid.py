@@ -1,4 +1,4 @@
-"""Hydraulic fluids (PHYSICS.md §3): kinematic viscosity from ASTM D341 (Walther) lines,
+"""Hydraulic fluids (docs/physics.md §3): kinematic viscosity from ASTM D341 (Walther) lines,
 density, dynamic viscosity. SI out: nu [m^2/s], rho [kg/m^3], mu [Pa s]."""
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class Fluid:
         return self.rho(temp_c) * self.nu(temp_c)
 
 
-# Phosphate ester type IV (Skydrol LD-4 class): the line of PHYSICS.md §3.
+# Phosphate ester type IV (Skydrol LD-4 class): the line of docs/physics.md §3.
 SKYDROL_LD4 = Fluid("skydrol_ld4", (0.0, 100.0), ((100.0, 6.51509, 2.60312),),
                     1004.0, 25.0, 7e-4)
 # Mineral MIL-PRF-5606: one Walther line does not fit -40..100 degC, so two segments through

@@ -1,4 +1,4 @@
-"""What the valve is for (PHYSICS.md §4b): cracking pressure, stroke reserve, the mode the
+"""What the valve is for (docs/physics.md §6): cracking pressure, stroke reserve, the mode the
 margin comes from, and the figures of a step of the supply flow (overshoot, rise and settling
 time). Batched, SI inside."""
 

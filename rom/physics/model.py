@@ -1,4 +1,4 @@
-"""The full nonlinear poppet model (PHYSICS.md §2): vector field and analytic Jacobian.
+"""The full nonlinear poppet model (docs/physics.md §2): vector field and analytic Jacobian.
 
 States y = (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], batched state-major: y has shape (5, n)
 (each state a contiguous row), the Jacobian (5, 5, n).

@@ -1,4 +1,4 @@
-"""Linearization of the full model at equilibrium (the reduced-order model, PHYSICS.md §4),
+"""Linearization of the full model at equilibrium (the reduced-order model, docs/physics.md §4),
 batched over designs: Jacobian, eigenvalues, stability margin; the paper's Eq. (37) ROM (it
 treats p3 as constant and drops the inlet-chamber coupling, so its damping ratio is always
 positive: kept for comparison); the linear forced response to the supply ripple (a cheap

@@ -1,4 +1,4 @@
-"""The supply flow Qin(t) (PHYSICS.md §2, our addition): a mean flow, constant (Q0) or a
+"""The supply flow Qin(t) (docs/physics.md §2.3, our addition): a mean flow, constant (Q0) or a
 piecewise-linear profile Q(t), with the pump/servo ripple on top,
 
     Qin(t) = Q(t) (1 + eps sin(2 pi f_r t)).

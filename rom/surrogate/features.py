@@ -1,5 +1,5 @@
 """Surrogate inputs: `params` (the sampled design columns), `hybrid` (those plus cheap physics
-features from the batched linearized model, PHYSICS.md §4) or `released` (hybrid plus two short
+features from the batched linearized model, docs/physics.md §4) or `released` (hybrid plus two short
 nonlinear runs released from the stroke limit for the designs near the boundary,
 rom.surrogate.released) or `limit_cycle` (released, with the ripple-on run extended to the
 self-excited designs and its spectrum read: the spectrum model's inputs), and the

@@ -25,7 +25,7 @@ log = logging.getLogger(__name__)
 
 REGRESSION_TARGETS = POPPET_TARGETS  # the poppet's; another valve type names its own
 CLASS_TARGET = "hard_excited"  # the estimator's classifier: p_hard = P(hard_excited)
-# Targets that are the linear ROM's own outputs (PHYSICS.md §3), computed exactly in every
+# Targets that are the linear ROM's own outputs (docs/physics.md §4), computed exactly in every
 # query: a model whose inputs hold them answers with them (std 0) instead of its network's
 # copy of its own input, which put 19 of 1,000 holdout designs on the wrong side of the
 # stability boundary (stable accuracy 0.981). {target: (input column, factor to the unit)}.

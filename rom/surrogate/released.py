@@ -1,5 +1,5 @@
 """Nonlinear surrogate inputs (`released`): two short runs released from the stroke limit for
-the designs near the stability boundary, where hard excitation lives (PHYSICS.md, "Coexisting
+the designs near the stability boundary, where hard excitation lives (docs/physics.md, "Coexisting
 attractors"). The linear features cannot tell a design that rests on its equilibrium from one
 that chatters on a full-stroke orbit; 80 ms of the nonlinear model can, and its noise level
 is close to the big orbit's.

@@ -1,6 +1,6 @@
 """`datasheet`: the static function of designs against [spec] in milliseconds, no simulation.
 The exact equilibrium over flow and temperature gives the pressure-flow characteristic (the
-regulation band shaded, stroke-limit points marked), the cracking pressure (PHYSICS.md §4b),
+regulation band shaded, stroke-limit points marked), the cracking pressure (docs/physics.md §6.1),
 the pressure override, the stroke reserve at rated flow and the static verdict, so a valve
 engineer sees whether a design still regulates before asking the physics for its noise
 (`check`) or its transient (`--transient`)."""

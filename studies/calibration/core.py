@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 ROUTES = ("surrogate", "physics")
 # Known model error per output, added to each measurement's variance: the fast integrator
 # against the reference (LSODA) on calibration-like designs (docs/calibration.md), which an
-# independent implementation of PHYSICS.md differs from by a similar amount.
+# independent implementation of docs/physics.md differs from by a similar amount.
 MODEL_ERROR = {"p_in_mpa": 0.0005, "tone_freq_hz": 3.0, "spl_db": 0.5,
                **{b: 1.0 for b in LEVEL_OUTPUTS if b != "spl_db"}}
 DEFAULTS = dict(route="surrogate", method="fast", walkers=32, initial_runs=None,

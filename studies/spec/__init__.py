@@ -1,4 +1,4 @@
-"""The valve's function as a specification (PHYSICS.md §4b; [spec] of the config): the
+"""The valve's function as a specification (docs/physics.md §6; [spec] of the config): the
 regulation band, stroke reserve, cracking pressure and opening transient a design must hold,
 resolved on a reference design, checked on the exact equilibrium (static) and the physics
 (transient), drawn as a datasheet."""

@@ -1,4 +1,4 @@
-"""The [spec] section: what a design must do to be a working valve (PHYSICS.md §4b), and the
+"""The [spec] section: what a design must do to be a working valve (docs/physics.md §6), and the
 limits every search and analysis judges it by. Relative limits are taken on a reference
 design (the nominal, unless `reference` names another, or a retrofit's --base)."""
 
@@ -11,7 +11,7 @@ from rom.config.section import key as _f
 
 
 class SpecConfig(Section):
-    """What a design must do to be a working valve (PHYSICS.md §4b), read by the search and
+    """What a design must do to be a working valve (docs/physics.md §6), read by the search and
     every analysis; relative limits are taken on the reference design."""
 
     section: ClassVar[str] = "spec"
