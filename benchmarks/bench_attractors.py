@@ -22,9 +22,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pandas as pd
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import evaluate
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS
 
 

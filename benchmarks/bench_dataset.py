@@ -7,7 +7,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from data_gen import generate, load_config
+from data_gen import generate
+from rom.config import load_config
 
 
 def run(n, chunk, extra, root):

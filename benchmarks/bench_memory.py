@@ -6,9 +6,9 @@ import argparse
 import resource
 import time
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import evaluate
+from rom.config import load_config
 
 
 def main():

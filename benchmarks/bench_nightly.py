@@ -15,10 +15,10 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from data_gen.config import load_config
 from data_gen.generate import load_dataset
 from data_gen.sampling import sample_designs
 from data_gen.store import DatasetError, DatasetStore
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS
 from rom.evaluation import evaluate
 from training.acquisition import select_designs

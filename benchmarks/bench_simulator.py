@@ -22,10 +22,10 @@ import time
 import numpy as np
 import pandas as pd
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom import Design, evaluate, linear_stability
 from rom.batch import prepare
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS
 from rom.physics.equilibrium import solve_equilibrium
 from rom.physics.stability import linearize

@@ -18,8 +18,8 @@ import time
 
 import pandas as pd
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS, Design
 from rom.transient import OPENING_DURATION_MS, opening_transient
 

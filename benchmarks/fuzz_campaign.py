@@ -180,7 +180,8 @@ def run_cli_case(case: Case, ctx: Context, n: int) -> tuple[str, str]:
 def build_artifacts(root: Path) -> None:
     """The tiny dataset and promoted model every model-using case reads (a copy each)."""
     os.environ["ARTIFACTS_DIR"] = str(root)
-    from data_gen import generate, load_config
+    from data_gen import generate
+    from rom.config import load_config
     from training.train import train
 
     cfg = load_config(None, TINY)

@@ -1,6 +1,6 @@
 """The sections data generation owns: [dataset], [simulation] and [space] (the design space:
-a range or a fixed value per public parameter). The loader is rom.config's; it is re-exported
-here for existing code (`from data_gen import load_config`)."""
+a range or a fixed value per public parameter, of the valve type [dataset] names). The loader
+is rom.config's (`from rom.config import load_config`)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ from typing import Any, ClassVar, Literal
 from pydantic import field_validator
 
 from rom.artifacts import safe_name
-from rom.config.loader import Config, default_config_text, load_config, split_assignments
 from rom.config.section import Section
 from rom.config.section import key as _f
 from rom.design import (
@@ -238,6 +237,5 @@ def _check_value(name, value, valve) -> None:
         raise ConfigError(f"[space] {name} = {value:g}: {msg}")
 
 
-__all__ = ["Config", "ConfigError", "DatasetConfig", "DesignSpace", "ParamRange",
-           "SimulationConfig", "default_config_text", "load_config", "parse_space",
-           "split_assignments", "valve_of_config"]
+__all__ = ["DatasetConfig", "DesignSpace", "ParamRange", "SimulationConfig", "parse_space",
+           "valve_of_config"]

@@ -39,6 +39,16 @@ class InvalidOptionError(WorkbenchError, ValueError):
     """An option is of the wrong type, outside its range or not one of its choices."""
 
 
+class FitError(WorkbenchError, ValueError):
+    """A fit that cannot be made from what it was given (too few or non-finite rows), or
+    that failed from every start."""
+
+
+class SpecError(WorkbenchError, ValueError):
+    """A spec that cannot be resolved for a design (its reference has no equilibrium, its
+    opening transient does not settle); the message says which limit to give instead."""
+
+
 def _show(value: Any) -> str:
     """repr(value), cut to 60 characters (a 400-digit integer is not a message)."""
     text = repr(value)

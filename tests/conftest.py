@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from data_gen import generate, load_config
+from data_gen import generate
+from rom.config import load_config
 
 
 def pytest_addoption(parser):

@@ -100,7 +100,8 @@ def test_reference_agrees_on_hard_excitation(fast, full):
 
 
 def test_dataset_rows_carry_the_new_columns_with_units():
-    from data_gen import generate, load_config, load_dataset
+    from data_gen import generate, load_dataset
+    from rom.config import load_config
 
     cfg = load_config(None, ["simulation.t_end_s=0.02", "simulation.free_run_s=0.02",
                              "dataset.in_process=true", "dataset.n=4", "dataset.chunk_size=4"])

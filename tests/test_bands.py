@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt, welch
 
-from data_gen.config import load_config
 from data_gen.sampling import sample_designs
 from rom.batch import prepare
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS
 from rom.physics.acoustics import psd, window_metrics
 from rom.physics.bands import (

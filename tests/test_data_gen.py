@@ -10,9 +10,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from data_gen import ConfigError, DatasetError, generate, load_config, load_dataset
+from data_gen import DatasetError, generate, load_dataset
 from data_gen.sampling import sample_designs
+from rom.config import load_config
 from rom.design import DESIGN_COLUMNS
+from rom.errors import ConfigError
 
 QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.02", "dataset.in_process=true"]
 

@@ -15,9 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from data_gen import DatasetError, generate, load_config, load_dataset
+from data_gen import DatasetError, generate, load_dataset
 from data_gen.extras import register_extra, write_extra_part
 from data_gen.store import DatasetConflict, DatasetStore, table_bytes
+from rom.config import load_config
 
 QUICK = ["simulation.t_end_s=0.01", "simulation.free_run_s=0.02", "dataset.in_process=true",
          "dataset.n=6", "dataset.chunk_size=3"]

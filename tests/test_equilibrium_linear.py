@@ -148,9 +148,9 @@ def test_compiled_jacobian_linearization_equals_the_numpy_model(parallel, monkey
     """linearize takes the Jacobian from the scalar kernel (issue #17): the same Jacobians,
     eigenvalues and margins as the numpy model (the definition) on 300 LHS designs."""
     import rom.physics.compiled.equilibrium as ek
-    from data_gen.config import load_config
     from data_gen.sampling import sample_designs
     from rom.batch import prepare
+    from rom.config import load_config
     from rom.design import DESIGN_COLUMNS
 
     monkeypatch.setattr(ek, "PARALLEL_FROM", 1 if parallel else 10**9)

@@ -74,8 +74,8 @@ def test_bad_step_options_are_refused():
 @pytest.mark.parametrize("parallel", [False, True])
 def test_compiled_equilibrium_equals_the_numpy_one(parallel, monkeypatch):
     import rom.physics.compiled.equilibrium as ek
-    from data_gen.config import load_config
     from data_gen.sampling import sample_designs
+    from rom.config import load_config
     from rom.design import DESIGN_COLUMNS
     from rom.physics.equilibrium import solve_equilibrium
 

@@ -95,8 +95,8 @@ def quick_wb():
     """A stand-in champion in seconds: a GP on hybrid inputs of 40 designs of the default
     space, fitted to synthetic targets; the query path (features, domain, reasons) is the
     real one."""
-    from data_gen import load_config
     from data_gen.sampling import sample_designs
+    from rom.config import load_config
     from rom.surrogate.features import FeatureSpec
     from rom.surrogate.gp import GPSurrogate
     from rom.surrogate.model import Surrogate

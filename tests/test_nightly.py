@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from conftest import TINY
 
-from data_gen import load_config, load_dataset
+from data_gen import load_dataset
+from rom.config import load_config
 from rom.surrogate.registry import read_champion
 from training.nightly import (
     NightlyConfig,

@@ -66,7 +66,7 @@ def test_installed_package_runs_from_another_folder(wheel, tmp_path):
     r = _poppet(["config"], env, elsewhere)
     assert r.returncode == 0 and "[dataset]" in r.stdout, r.stderr
     code = ("import data_gen, poppet; print(data_gen.__file__); "
-            "from data_gen.config import load_config; print(load_config().dataset.n)")
+            "from rom.config import load_config; print(load_config().dataset.n)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        env={**os.environ, **env}, cwd=elsewhere, timeout=120)
     assert r.returncode == 0, r.stderr

@@ -15,11 +15,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rom
-from data_gen import ConfigError, generate, load_config
+from data_gen import generate
 from data_gen.store import DatasetStore
 from rom import Design, InvalidDesignError, evaluate
 from rom.artifacts import safe_name, writer_lock
-from rom.errors import InvalidNameError, InvalidOptionError, LockedError, WorkbenchError
+from rom.config import load_config
+from rom.errors import (
+    ConfigError,
+    InvalidNameError,
+    InvalidOptionError,
+    LockedError,
+    WorkbenchError,
+)
 from rom.surrogate.model import RegistryError
 from rom.surrogate.registry import load_champion, model_dir
 

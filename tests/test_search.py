@@ -7,8 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from data_gen import load_config, load_dataset
+from data_gen import load_dataset
 from rom import Design
+from rom.config import load_config
 from rom.errors import ConfigError
 from studies.search.config import Envelope, SearchConfig, search_config
 from studies.search.runner import SearchInfeasible, distinct_top, make_problem, optimize

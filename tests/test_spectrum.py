@@ -77,7 +77,8 @@ def test_objective_parsing():
 
 
 def test_search_config_rejects_a_bad_objective():
-    from data_gen.config import ConfigError, load_config
+    from rom.config import load_config
+    from rom.errors import ConfigError
     from studies.search import search_config
 
     with pytest.raises(ConfigError, match="objective"):

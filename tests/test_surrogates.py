@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from data_gen import load_config
 from rom import Design, Workbench, evaluate, linear_stability
 from rom.batch import prepare
+from rom.config import load_config
 from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.ensemble import MLPEnsemble
 from rom.surrogate.features import FeatureSpec

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from data_gen.config import Config
 from data_gen.generate import load_dataset
 from data_gen.store import DatasetError, DatasetStore
+from rom.config.loader import Config
 from training.config import TrainingConfig
 from training.registry import dataset_hash
 

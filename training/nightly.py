@@ -27,7 +27,7 @@ from rom.artifacts import read_json, remove_stale_temps, write_json_atomic, writ
 from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
-from rom.errors import ConfigError, LockedError
+from rom.errors import ConfigError, LockedError, RegistryError
 from rom.evaluation import OUTPUT_COLUMNS
 from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
@@ -179,7 +179,7 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
             save("done", finished=time.time())
             write_nightly_report(name)
             return entry
-    raise RuntimeError(f"round {k} in an unknown state {state}")
+    raise RegistryError(f"round {k} in an unknown state {state}")
 
 
 def _select_step(cfg, nc, name, dataset, k, state, progress, crash) -> int:

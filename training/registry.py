@@ -12,7 +12,8 @@ from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from data_gen.store import SPLITS, DatasetStore
+from data_gen.store import DatasetStore
+from data_gen.verify import SPLITS
 from rom.artifacts import (
     code_version,
     remove_stale_temps,

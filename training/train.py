@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from data_gen.config import Config
 from data_gen.store import DatasetError
 from rom.artifacts import write_json_atomic
+from rom.config.loader import Config
 from rom.surrogate.features import FeatureSpec
 from rom.surrogate.model import CLASS_TARGET, Surrogate
 from rom.surrogate.registry import read_champion, version_dir

@@ -18,6 +18,7 @@ from scipy.special import expit
 from sklearn.base import BaseEstimator
 from torch import nn
 
+from rom.errors import FitError, RegistryError
 from rom.surrogate.bounds import check_architecture
 from rom.surrogate.estimator import Z90
 
@@ -133,7 +134,7 @@ class MLPEnsemble(BaseEstimator):
         if Y.ndim == 1:
             Y = Y[:, None]
         if not (np.isfinite(X).all() and np.isfinite(Y).all()):
-            raise ValueError("MLPEnsemble.fit: X and Y must be finite (drop failed rows first)")
+            raise FitError("MLPEnsemble.fit: X and Y must be finite (drop failed rows first)")
         self._np_ = None  # the numpy copy of the weights, made on first small prediction
         has_labels = labels is not None
         lab = (np.asarray(labels, dtype=np.float32) if has_labels
@@ -321,7 +322,7 @@ class MLPEnsemble(BaseEstimator):
     def predict_proba(self, X) -> np.ndarray:
         """P(label = 1): the members' mean logit, Platt-calibrated on the validation split."""
         if not self.has_labels_:
-            raise RuntimeError("this ensemble was fitted without labels")
+            raise RegistryError("this ensemble was fitted without labels")
         return self._proba(self._members(X)[3])
 
     def sample(self, X, n_samples: int, rng) -> np.ndarray:

@@ -13,6 +13,7 @@ import numpy as np
 
 from rom.batch import design_columns, prepare
 from rom.design import DESIGN_COLUMNS, Design
+from rom.errors import WorkbenchError
 from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.released import (
     RELEASED_FEATURES,
@@ -32,7 +33,7 @@ NO_EQUILIBRIUM = ("no equilibrium: the operating point does not converge for thi
                   "(evaluate gives it status no_equilibrium)")
 
 
-class FeatureError(ValueError):
+class FeatureError(WorkbenchError, ValueError):
     """Query inputs cannot be turned into surrogate features; the message says which column."""
 
 
@@ -71,9 +72,9 @@ class FeatureSpec:
 
     def __post_init__(self):
         if self.kind not in INPUT_KINDS:
-            raise ValueError(f"inputs={self.kind!r} must be one of {INPUT_KINDS}")
+            raise FeatureError(f"inputs={self.kind!r} must be one of {INPUT_KINDS}")
         if self.valve != "poppet" and self.kind not in OTHER_VALVE_KINDS:
-            raise ValueError(f"inputs={self.kind!r} read the poppet's nonlinear runs; a "
+            raise FeatureError(f"inputs={self.kind!r} read the poppet's nonlinear runs; a "
                              f"{self.valve} model takes one of {OTHER_VALVE_KINDS}")
 
     def valve_model(self):

@@ -14,6 +14,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
 
+from rom.errors import FitError, RegistryError
 from rom.surrogate.bounds import check_gp_arrays
 
 log = logging.getLogger(__name__)
@@ -49,7 +50,7 @@ class GPSurrogate(BaseEstimator):
         if self.has_labels_:
             Y = np.column_stack([Y, np.asarray(labels, dtype=float)])
         if not (np.isfinite(X).all() and np.isfinite(Y).all()):
-            raise ValueError("GPSurrogate.fit: X and Y must be finite (drop failed rows first)")
+            raise FitError("GPSurrogate.fit: X and Y must be finite (drop failed rows first)")
         rng = np.random.default_rng(self.seed)
         idx = rng.permutation(len(X))[:self.max_points]
         self.x_mean_ = X[idx].mean(0)
@@ -121,7 +122,7 @@ class GPSurrogate(BaseEstimator):
         d = xs.shape[1]
         if (self.x_mean_.shape != (d,) or self.x_scale_.shape != (d,) or ys.ndim != 2
                 or len(ys) != len(xs) or theta.shape[0] != ys.shape[1]):
-            raise ValueError(f"inconsistent GP arrays: x_train {xs.shape}, y_train {ys.shape}, "
+            raise RegistryError(f"inconsistent GP arrays: x_train {xs.shape}, y_train {ys.shape}, "
                              f"theta {theta.shape}, x_mean {self.x_mean_.shape}")
         self.gps_ = []
         has_labels = bool(arrays["has_labels"]) if "has_labels" in arrays else False
@@ -153,7 +154,7 @@ class GPSurrogate(BaseEstimator):
 
     def predict_proba(self, X) -> np.ndarray:
         if not self.has_labels_:
-            raise RuntimeError("this GP was fitted without labels")
+            raise RegistryError("this GP was fitted without labels")
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
         return np.clip(self.gps_[-1].predict(xs), 0.0, 1.0)
 

@@ -178,8 +178,9 @@ class Surrogate:
             unknown = [k for k in (*spec.design_names, *spec.ranges, *spec.fixed)
                        if k not in columns]
             if unknown or set(spec.ranges) != set(spec.design_names):
-                raise ValueError(f"design names {unknown or list(spec.design_names)} do not "
-                                 "match the design parameters and the trained ranges")
+                raise RegistryError(f"{folder / 'features.json'} is not a feature spec: design "
+                                    f"names {unknown or list(spec.design_names)} do not match "
+                                    "the design parameters and the trained ranges")
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise RegistryError(f"{folder / 'features.json'} is not a feature spec "
                                 f"({type(exc).__name__}: {exc})") from None

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from rom.errors import FitError, InvalidOptionError
 from rom.physics.acoustics import BACKGROUND_DB
 from rom.surrogate.ensemble import MLPEnsemble
 from rom.surrogate.estimator import Z90
@@ -93,7 +94,7 @@ class SpectrumModel:
                 y[rows] = targets(df[rows], rows)
             rows = rows & np.isfinite(y).all(axis=1)
             if rows.sum() < MIN_PART_ROWS:
-                raise ValueError(f"spectrum model: only {int(rows.sum())} {name} rows to fit")
+                raise FitError(f"spectrum model: only {int(rows.sum())} {name} rows to fit")
             if log:
                 log.info("spectrum model: fitting the %s parts on %d rows", name, rows.sum())
             est = new_ensemble()
@@ -161,7 +162,7 @@ class SpectrumModel:
         fundamental where P(self-excited) >= 0.5, else NaN) for design columns; NaN where not
         usable."""
         if source not in ("chosen", *SOURCES):
-            raise ValueError(f"source={source!r} must be 'chosen' or one of {SOURCES}")
+            raise InvalidOptionError(f"source={source!r} must be 'chosen' or one of {SOURCES}")
         x, _, usable, _ = self.features.transform(cols, shared)
         n = len(x)
         res = self.predict_sources(x[usable], np.asarray(cols["ripple_freq_hz"], float)[usable])

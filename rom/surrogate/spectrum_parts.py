@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from rom.errors import InvalidOptionError
 from rom.physics.acoustics import BACKGROUND_DB, WELCH_SEGMENT_S
 from rom.physics.bands import BAND_COLUMNS, BAND_FLOOR_DB, NOMINAL_HZ, band_index, broadband_db
 
@@ -88,8 +89,8 @@ def band_nominals(lo_hz: float, hi_hz: float) -> tuple:
     """The nominal centres in [lo_hz, hi_hz]; a ValueError names the valid range when none."""
     sel = tuple(f for f in NOMINAL_HZ if lo_hz <= f <= hi_hz)
     if not sel:
-        raise ValueError(f"band {lo_hz:g}-{hi_hz:g} Hz holds no 1/3-octave centre; centres run "
-                         f"{NOMINAL_HZ[0]}..{NOMINAL_HZ[-1]} Hz")
+        raise InvalidOptionError(f"band {lo_hz:g}-{hi_hz:g} Hz holds no 1/3-octave centre; "
+                                 f"centres run {NOMINAL_HZ[0]}..{NOMINAL_HZ[-1]} Hz")
     return sel
 
 

@@ -13,6 +13,8 @@ import emcee
 import numpy as np
 from scipy.optimize import least_squares
 
+from rom.errors import FitError
+
 log = logging.getLogger(__name__)
 
 MIN_TAUS = 20  # a chain shorter than this many autocorrelation times is not converged ...
@@ -139,7 +141,7 @@ def least_squares_fit(residuals, starts: np.ndarray, lo: np.ndarray, hi: np.ndar
         if best is None or fit.cost < best.cost:
             best = fit
     if best is None:
-        raise RuntimeError("the least-squares start failed from every starting point")
+        raise FitError("the least-squares start failed from every starting point")
     return lo + best.x * width, float(best.cost), best.jac, best
 
 

@@ -65,7 +65,7 @@ def model_label(wb) -> str:
 def configured_ranges() -> dict[str, tuple[float, float]]:
     """The configured design space (the slider ranges when there is no model)."""
     try:
-        from data_gen import load_config
+        from rom.config import load_config
 
         space = load_config().space.ranges
         return {k: (float(r.lo), float(r.hi)) for k, r in space.items()}

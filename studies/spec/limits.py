@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rom.design import Design
+from rom.errors import SpecError
 from rom.evaluation import evaluate
 from rom.physics.function import cracking_pressure
 from rom.physics.params import model_params
@@ -156,7 +157,7 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
     ref, label = reference_of(spec, base)
     p_ref = float(evaluate(rated(ref, spec), simulate=False)["p_in_mpa"].iloc[0])
     if not np.isfinite(p_ref):
-        raise ValueError(f"the reference design {label} has no equilibrium at the rated point")
+        raise SpecError(f"the reference design {label} has no equilibrium at the rated point")
     lo = spec.p_in_min_mpa or p_ref * (1 - spec.regulation_pct / 100)
     hi = spec.p_in_max_mpa or p_ref * (1 + spec.regulation_pct / 100)
     crack = float(cracking_pressure(model_params(design_rows(ref).iloc[[0]].to_dict("list")))[0]
@@ -176,7 +177,7 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
 def _reference_transient(design: Design) -> tuple[float, float]:
     f = opening_transient(design).figures.iloc[0]
     if f["status"] != "ok" or not f["settled"]:
-        raise ValueError(f"the reference design's opening transient does not settle "
+        raise SpecError(f"the reference design's opening transient does not settle "
                          f"({f['status']}): give [spec] overshoot_max_pct and another "
                          "reference")
     return float(f["overshoot_pct"]), float(f["settling_ms"])
