@@ -27,7 +27,7 @@ class ValveSearchError(WorkbenchError, RuntimeError):
 class ValveSpecConfig:
     """The spec of each valve type other than the poppet (the poppet's is [spec]): a table
     per type, e.g. [valve_spec.dsrv] set_pressure_mpa = 10; its keys are the type's
-    spec_defaults (`poppet describe` lists them), the rest keep their defaults."""
+    spec_defaults (`poppet config` prints them), the rest keep their defaults."""
 
     section: ClassVar[str] = "valve_spec"
     order: ClassVar[int] = 41
