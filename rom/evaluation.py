@@ -130,23 +130,67 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
              simulate: bool = True, solver_options: dict | None = None,
              free_run_s: float = FREE_RUN_S, hard_excitation: bool = True,
              transient: bool = False) -> pd.DataFrame:
-    """Design columns followed by the outputs (docs/outputs.md), one row per design.
+    """Evaluate designs with the full nonlinear model: one row per design.
 
-    designs: Design | list[Design | dict] | dict of overrides | DataFrame of design columns;
-        designs of another valve type (a `valve` column, or its design objects: rom.valves)
-        get that type's outputs.
-    method: "fast" (compiled ROS34PW2 with free steps, parallel over designs) or
-        "reference" (scipy LSODA, one design after the other).
-    simulate=False gives the linear analysis only (simulation columns NaN).
-    solver_options: passed to the integrator (fast: tol, min_substeps, max_substeps,
-        substeps, threads; see rom.solvers.integrate_fast).
-    free_run_s: length of the ripple-free continuation that decides `self_excited`.
-    hard_excitation: the two runs released from the stroke limit of every linearly stable
-        design (rom.physics.attractors): `hard_excited`, `oaspl_worst_db`, `band_worst_db`, the
-        released_* columns. False skips them (those columns NaN / None).
-    transient: also the opening transient of every row (rom.transient: 0 -> its flow in
-        1 ms from rest, ripple off, 100 ms): overshoot_pct, rise_ms, settling_ms, settled,
-        p1_peak_mpa (docs/outputs.md); a failed transient fails its row.
+    Parameters
+    ----------
+    designs : Design, dict, list of those, or DataFrame
+        A Design, a dict of overrides of the nominal, a list of those, or a DataFrame of
+        design columns (a missing column takes the nominal value). Designs of another valve
+        type (a ``valve`` column, or its design objects: ``rom.valves``) get that type's
+        outputs.
+    method : {"fast", "reference"}
+        "fast": the compiled ROS34PW2 with free steps, parallel over designs; "reference":
+        scipy's LSODA, one design after the other.
+    t_end_s : float
+        End of the run from rest [s]; the metrics are taken over its second half.
+    fs_hz : float
+        Sample rate of the recorded states [Hz].
+    transmission_loss_db, background_db : float
+        The noise proxy's transmission loss and background level [dB].
+    chunk_size : int
+        Designs per compiled batch.
+    simulate : bool
+        False gives the linear analysis only (the simulation columns NaN).
+    solver_options : dict, optional
+        Passed to the integrator (fast: tol, min_substeps, max_substeps, substeps, threads;
+        see ``rom.solvers.integrate_fast``).
+    free_run_s : float
+        Length of the ripple-free continuation that decides ``self_excited`` [s].
+    hard_excitation : bool
+        The two runs released from the stroke limit of every linearly stable design
+        (``rom.physics.attractors``): ``hard_excited``, ``oaspl_worst_db``,
+        ``band_worst_db``, the ``released_*`` columns. False skips them (NaN / None).
+    transient : bool
+        Also the opening transient of every row (0 -> its flow in 1 ms from rest, ripple
+        off, 100 ms): ``overshoot_pct``, ``rise_ms``, ``settling_ms``, ``settled``,
+        ``p1_peak_mpa``; a failed transient fails its row.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The design columns followed by the outputs (docs/outputs.md), with ``status`` and
+        ``message``: a row that fails (an invalid design, a solver failure) carries its
+        status and NaN outputs instead of raising.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option of the wrong type, outside its range, or not one of its choices.
+    UnknownParameterError
+        A design column or key that is not a design parameter.
+
+    Examples
+    --------
+    The nominal valve at two flows, linear analysis only (it is self-excited at low flow):
+
+    >>> import rom
+    >>> rows = rom.evaluate([rom.Design(flow_lpm=3.0), rom.Design(flow_lpm=9.0)],
+    ...                     simulate=False)
+    >>> rows[["flow_lpm", "stability_margin", "status"]].round(3)
+       flow_lpm  stability_margin status
+    0       3.0            -0.188     ok
+    1       9.0             0.135     ok
     """
     from rom.valves import valve_of, valve_type
 

@@ -69,35 +69,63 @@ class Workbench:
 
     def predict(self, designs, warn: bool = True, with_design: bool = True,
                 spectrum: bool = False, fidelity: str = "full") -> pd.DataFrame:
-        """The design columns, then <target>_mean / <target>_std of the learned model,
-        p_stable, p_hard, the exact ROM's stability_margin_rom and p_in_mpa_rom, in_domain
-        (False, with a warning, outside the trained space) and invalid_reason. Units in
-        `.attrs["units"]`; a DataFrame query keeps its index.
+        """Predict designs with the registered surrogate.
 
-        designs: a Design, a dict of overrides of the nominal, a list of those, or a DataFrame
-        of design columns, by the rule of `evaluate`: a design column the frame lacks takes
-        the nominal value (so does every parameter a dict leaves out); an unknown or
-        duplicated column is an error. A row that cannot be predicted (a NaN, string, bool or
-        out-of-range cell, a combination Design refuses, no equilibrium) gets NaN predictions
-        and its reason in invalid_reason (the validation message; a warning counts them); an
-        out-of-domain row keeps its extrapolated predictions and invalid_reason names the
-        parameter outside the trained range; '' where the row is fine. with_design=False
-        leaves the design columns out (the search's batched calls).
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            By the rule of ``evaluate``: a design column the frame lacks takes the nominal
+            value (so does every parameter a dict leaves out); an unknown or duplicated
+            column is an error. A row that cannot be predicted (a NaN, string, bool or
+            out-of-range cell, a combination Design refuses, no equilibrium) gets NaN
+            predictions and its reason in ``invalid_reason`` (a warning counts them); an
+            out-of-domain row keeps its extrapolated predictions and ``invalid_reason``
+            names the parameter outside the trained range; '' where the row is fine.
+        warn : bool
+            Warn about out-of-domain and unpredictable rows.
+        with_design : bool
+            False leaves the design columns out (the search's batched calls).
+        spectrum : bool
+            True adds the spectrum model's 1/3-octave band levels ``toct_<f>hz_db_mean`` /
+            ``_std`` / ``_p05`` / ``_p95``, ``p_self_excited`` and ``tone_freq_hz_mean``;
+            its ``band_200_800_db`` and ``oaspl_proxy_db`` replace the champion's, and the
+            worst-case levels follow them. It runs an 80 ms limit-cycle run per design with
+            margin < 0.1. Without it the band columns are labelled screening grade in
+            ``.attrs["grade"]``.
+        fidelity : {"full", "screen"}
+            "screen" answers from the version's screening student (the same estimator on
+            inputs without nonlinear runs, gated on the holdout at training): faster on big
+            batches, as good on the margin and stability, weaker on the worst-case noise
+            near the boundary; every learned column is labelled screening grade.
 
-        spectrum=True adds the spectrum model's 1/3-octave band levels toct_<f>hz_db_mean /
-        _std / _p05 / _p95 (5-95 % interval), p_self_excited and tone_freq_hz_mean, and its
-        band_200_800_db and oaspl_proxy_db replace the champion's (more accurate: the training
-        report has both), and the worst-case levels follow them (worst_from_rest). It runs an
-        80 ms limit-cycle run per design with margin < 0.1, about 2 ms each on 2 cores; the
-        default path does not, and its band_200_800_db and band_worst_db columns are
-        labelled screening grade in `.attrs["grade"]`.
+        Returns
+        -------
+        pandas.DataFrame
+            The design columns, then ``<target>_mean`` / ``<target>_std`` of the learned
+            model, ``p_stable``, ``p_hard``, the exact ROM's ``stability_margin_rom`` and
+            ``p_in_mpa_rom``, ``in_domain`` and ``invalid_reason``. Units in
+            ``.attrs["units"]``; a DataFrame query keeps its index. Where the inputs hold
+            the exact linearization, the margin is exact (std 0).
 
-        fidelity="screen" answers from the version's screening student (the same estimator
-        on inputs without nonlinear runs, gated on the holdout at training; the training
-        report has its figures): about 10x faster on big batches, as good on the margin and
-        stability, weaker on the worst-case noise near the boundary; every learned column is
-        labelled screening grade. For screening many designs, then "full" on the short
-        list."""
+        Raises
+        ------
+        RegistryError
+            The version lacks what the query asks for (a screening student, a spectrum
+            model).
+        InvalidOptionError
+            ``fidelity`` is not "full" or "screen", or spectrum=True with "screen".
+        ValveTypeError
+            The designs are of another valve type than the model learned.
+
+        Examples
+        --------
+        >>> wb = Workbench.load()                  # the champion of model "default"
+        >>> pred = wb.predict([{"flow_lpm": 3.0}, {"flow_lpm": 9.0}])
+        >>> pred[["flow_lpm", "stability_margin_mean", "stability_margin_std"]].round(3)
+           flow_lpm  stability_margin_mean  stability_margin_std
+        0       3.0                 -0.188                   0.0
+        1       9.0                  0.135                   0.0
+        """
         return self.surrogate.predict(designs, warn=warn, with_design=with_design,
                                       spectrum=spectrum, fidelity=fidelity,
                                       label=f"model {self.name!r} version {self.version}")

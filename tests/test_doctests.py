@@ -1,0 +1,41 @@
+"""The docstrings' examples run: the modules' own (doctest), and Workbench.predict's against
+a registered model (the session's tiny one; its champion reads the exact margin)."""
+
+import doctest
+import importlib
+
+import pytest
+
+MODULES = ("rom.evaluation", "rom.valves.dsrv.design")
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_module_examples_run(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0, result
+
+
+def test_workbench_predict_example_runs(wb):
+    from rom import Workbench
+
+    finder = doctest.DocTestFinder()
+    (test,) = finder.find(Workbench.predict, "Workbench.predict",
+                          globs={"Workbench": Workbench})
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS)
+    runner.run(test)
+    assert test.examples and runner.failures == 0
+
+
+def test_the_docs_site_builds_without_warnings(tmp_path):
+    """`make docs`: mkdocs with link and anchor validation, warnings as errors."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d",
+                        str(tmp_path / "site")], cwd=root, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    api = (tmp_path / "site" / "api" / "index.html").read_text()
+    assert "rom.evaluate" in api and "predict" in api
