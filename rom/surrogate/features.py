@@ -178,6 +178,11 @@ class FeatureSpec:
         if self.physics_names:
             for j, k in enumerate(self.physics_names):
                 x[:, len(self.design_names) + j] = rom[k]
+        return self._finish(x, rom, usable, reason, cols)
+
+    def _finish(self, x, rom, usable, reason, cols):
+        """featurize()'s end: rows with a non-finite input are not usable (they say which);
+        the trained-domain check and its reason."""
         finite = np.isfinite(x)
         for i in np.flatnonzero(usable & ~finite.all(axis=1)):
             bad = [k for k, f in zip(self.names, finite[i]) if not f]
@@ -213,15 +218,7 @@ class FeatureSpec:
         reason[valid & ~usable] = NO_EQUILIBRIUM
         for j, k in enumerate(self.physics_names):
             x[:, len(self.design_names) + j] = rom[k]
-        finite = np.isfinite(x).all(axis=1)
-        reason[usable & ~finite] = "a surrogate input is not finite for this design"
-        usable &= finite
-        x[~usable] = np.nan
-        in_domain = self.in_domain(cols)
-        outside = usable & ~in_domain
-        if outside.any():
-            reason[outside] = self.outside_text(cols, outside)
-        return x, rom, usable, in_domain, reason
+        return self._finish(x, rom, usable, reason, cols)
 
     def outside_text(self, cols: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
         """Per row of `rows` (a mask), the first parameter outside the trained domain."""
