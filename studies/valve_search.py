@@ -115,7 +115,9 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
                                f"{sur.features.valve!r} designs, not {valve.name!r}")
     spec = cfg.valve_spec.for_valve(valve.name)
     ranges, fixed = dict(sur.features.ranges), dict(sur.features.fixed)
-    fields = [k for k in sur.features.design_names if valve.roles[k] == "design"]
+    derived = tuple(getattr(problem, "DERIVED", ()))  # set by problem.derive, not searched
+    fields = [k for k in sur.features.design_names if valve.roles[k] == "design"
+              and k not in derived]
     nominal = valve.design().to_dict()
     base = {k: fixed.get(k, nominal[k]) for k in nominal}
     for k in sur.features.design_names:  # sampled, not searched: the default design's value
@@ -127,6 +129,12 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
 
     def evaluate_trial(trial) -> float:
         d = {**base, **_trial_design(trial, fields, ranges)}
+        if derived:
+            d, extra = problem.derive(d, spec, ranges)
+            for k, v in extra.items():
+                trial.set_constraint(k, v)
+            for k in derived:
+                trial.set_user_attr(k, d[k])
         pts = problem.grid([d], spec, temps, installs)
         pred = sur.predict(pts[columns].assign(valve=valve.name), warn=False,
                            with_design=False)
@@ -142,7 +150,7 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
         return sc["objective"]
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.TPESampler(seed=cfg.search.seed)
+    sampler = optuna.samplers.TPESampler(seed=cfg.search.seed, multivariate=True)
     study = optuna.create_study(direction="minimize", sampler=sampler)
     bar = Progress(n_trials, f"{valve.name} search", "trials", enabled=progress)
     for _ in range(n_trials):
@@ -159,7 +167,8 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
                                f"{spec['accumulation_max_pct']:g} %); widen the spec or [space]")
     verified = []
     for i in picks[:3]:
-        d = valve.design(**{**base, **{k: float(trials.loc[i, k]) for k in fields}})
+        d = valve.design(**{**base, **{k: float(trials.loc[i, k])
+                                       for k in (*fields, *derived)}})
         v = problem.verify(d, valve, spec, installs, temps)
         verified.append((i, d, v))
         log.info("candidate trial %d: %s, stable from %.2f L/min (worst installation)",
@@ -173,13 +182,16 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
     edges = {k: "low" if rec[k] <= lo + 0.02 * (hi - lo) else "high"
              for k, (lo, hi) in ((k, ranges[k]) for k in fields)
              if not lo + 0.02 * (hi - lo) < rec[k] < hi - 0.02 * (hi - lo)}
-    result = {"valve": valve.name, "spec": spec, "trials": trials, "fields": fields,
+    result = {"valve": valve.name, "spec": spec, "trials": trials,
+              "fields": [*fields, *derived], "derived": list(derived),
               "default_design": base, "on_bounds": edges, "ranges": ranges,
               "recommended": best[1], "trial": int(trials.loc[best[0], "number"]),
               "verification": best[2], "default": default, "folder": folder,
               "model": f"{cfg.training.model_name} {manifest.get('version')}",
               "candidates": [(int(trials.loc[i, "number"]), v["verdict"],
-                              v["stable_from_worst_lpm"]) for i, _, v in verified]}
+                              round(v["stable_from_worst_lpm"], 3),
+                              v["failures"][0] if v["failures"] else "")
+                             for i, _, v in verified]}
     write_result(result)
     return result
 
@@ -199,15 +211,18 @@ def write_result(r: dict) -> None:
     fields = pd.DataFrame([{"field": k, "default": r["default_design"][k],
                             "recommended": rec[k],
                             "trained range": "[{:g}, {:g}]".format(*r["ranges"][k]),
-                            "on a bound": r["on_bounds"].get(k, "")} for k in r["fields"]])
+                            "on a bound": r["on_bounds"].get(k, ""),
+                            "how": "derived (the search problem's rule)"
+                            if k in r.get("derived", ()) else "searched"}
+                           for k in r["fields"]])
     spec = r["spec"]
     cols = ["reservoir_volume_cm3", "fluid_temp_c", "stable_from_lpm", "stable_to_lpm",
             "hopf_lpm", "self_excited_points", "impacts", "hard_excited_points",
             "x_pp_max_mm", "verdict"]
     lines = [f"# {valve} design search", "",
              f"Model {r['model']}; {len(r['trials'])} trials on the surrogate; the "
-             f"candidates re-verified with the physics (trial, verdict, worst stable-from "
-             f"flow [L/min]): {r['candidates']}.", "",
+             "candidates re-verified with the physics (trial, verdict, worst stable-from "
+             f"flow [L/min], the first failure): {r['candidates']}.", "",
              f"Spec: set pressure {spec['set_pressure_mpa']:g} MPa +-"
              f"{spec['set_pressure_pct']:g} %, accumulation <= "
              f"{spec['accumulation_max_pct']:g} % at {spec['rated_flow_lpm']:g} L/min; the "

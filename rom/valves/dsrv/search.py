@@ -18,6 +18,19 @@ from rom.valves.dsrv.model import cracking_pressure, params_of
 
 GRID_FLOWS = 16  # log-spaced flows from min_flow_lpm to rated_flow_lpm
 INSTALLATION = ("reservoir_volume_cm3",)
+DERIVED = ("spring_preload_mm",)  # set by derive(), not searched
+
+
+def derive(design: dict, spec: dict, ranges: dict) -> tuple[dict, dict]:
+    """The preload that cracks the valve at the spec's set pressure, k x0 = p_set A, as the
+    assembler sets it (shims) for the seat and spring the search chose; and its constraint:
+    the preload inside its trained range (<= 0 there, in % of the range)."""
+    area_mm2 = math.pi / 4 * design["seat_diameter_mm"] ** 2
+    x0 = spec["set_pressure_mpa"] * area_mm2 / design["spring_rate_n_per_mm"]  # MPa mm2 = N
+    out = {**design, "spring_preload_mm": float(x0)}
+    lo, hi = ranges.get("spring_preload_mm", (0.0, math.inf))
+    excess = 100 * max(lo - x0, x0 - hi) / max(hi - lo, 1e-300)
+    return out, {"preload_outside_range_pct": float(excess)}
 
 
 def flows_lpm(spec: dict) -> np.ndarray:
@@ -102,12 +115,14 @@ def verify(design, valve, spec: dict, installations: list[dict], temps_c) -> dic
     from rom.valves.dsrv.check import relief_check
 
     q = flows_lpm(spec)
-    out, tables = [], []
+    out, tables, failures = [], [], []
     for inst in installations:
         d = design.replace(**inst)
         r = relief_check(d, valve, q, temps_c, spec["set_pressure_mpa"], spec=spec)
         t = r["table"].assign(**inst)
         tables.append(t)
+        failures += [f"{f} at {', '.join(f'{k}={v:g}' for k, v in inst.items())}"
+                     for f in r["failures"]]
         for temp in temps_c:
             at = t[t["fluid_temp_c"] == temp].sort_values("flow_lpm")
             stable_lo = bool(at["stability_margin"].iloc[0] > 0)
@@ -131,8 +146,9 @@ def verify(design, valve, spec: dict, installations: list[dict], temps_c) -> dic
             "verdict": "PASS" if (summary["verdict"] == "PASS").all() else "FAIL",
             "stable_from_worst_lpm": float(summary["stable_from_lpm"].max()),
             "cracking_pressure_mpa": float(summary["cracking_pressure_mpa"].dropna().iloc[0]),
-            "accumulation_pct": float(summary["accumulation_pct"].max())}
+            "accumulation_pct": float(summary["accumulation_pct"].max()),
+            "failures": failures}
 
 
-__all__ = ["GRID_FLOWS", "INSTALLATION", "flows_lpm", "grid", "installation_grid", "score",
-           "set_pressure_mpa", "stable_range_lpm", "verify"]
+__all__ = ["DERIVED", "GRID_FLOWS", "INSTALLATION", "derive", "flows_lpm", "grid",
+           "installation_grid", "score", "set_pressure_mpa", "stable_range_lpm", "verify"]

@@ -49,7 +49,7 @@ class DsrvValve:
                      "compare": ["ensemble:params", "ensemble:hybrid"],
                      "targets": list(targets), "spectrum": False,
                      "learning_curve": [500, 1000, 2000, 3000]},
-        "search": {"n_trials": 300}}
+        "search": {"n_trials": 1000}}
     envelope = {"flow_lpm": (5.0, 10.0, 20.0, 40.0, 60.0), "fluid_temp_c": (20.0, 60.0)}
     # a relief valve's spec: it cracks at its set pressure and holds the accumulation
     # (overpressure at rated flow) under a limit; stable over the flow range
