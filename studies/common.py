@@ -188,13 +188,23 @@ def parse_design_arg(text: str):
     head, _, rest = text.partition(",")
     if rest and (head.strip() == "nominal" or head.strip().endswith(".toml")):
         base = Design() if head.strip() == "nominal" else Design.from_toml(head.strip())
-        changes = parse_design_arg(rest)
-        if not isinstance(changes, dict):
+        if rest.strip().endswith(".toml") or rest.strip() == "nominal":
             raise InvalidDesignError(f"design {text!r}: after {head.strip()!r} only key=value "
                                      "overrides may follow")
-        return base.replace(**changes)
+        return base.replace(**_pairs(rest, text))  # the base's own type checks the names
+    values = _pairs(text)
+    Design.from_dict(values)  # unknown names and invalid values are refused here
+    return values
+
+
+def _pairs(pairs: str, text: str | None = None) -> dict:
+    """`key=value,key=value` as a dict (numbers float; the options and `valve` text); the
+    messages name `text`, the whole argument."""
+    from rom.design import InvalidDesignError
+
+    text = pairs if text is None else text
     values = {}
-    for part in text.split(","):
+    for part in pairs.split(","):
         key, sep, val = part.partition("=")
         key, val = key.strip(), val.strip()
         if not sep or not key:
@@ -209,5 +219,4 @@ def parse_design_arg(text: str):
         else:
             raise InvalidDesignError(f"design {text!r}: {key}={val!r} is not a number (a "
                                      "plain decimal such as 1.5 or 2e-3)")
-    Design.from_dict(values)  # unknown names and invalid values are refused here
     return values

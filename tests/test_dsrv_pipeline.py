@@ -187,3 +187,13 @@ def test_ramps_lag_less_as_they_slow_and_chatter_on_the_seat():
         lo, hi = tr["chatter_up_lpm"]
         assert lo < hopf["flow_lpm"] < hi and tr["impacts_up"] > 100
     assert got[1.0][0] < got[2.0][0] and got[1.0][1] > got[2.0][1]
+
+
+def test_a_dsrv_design_file_with_overrides(tmp_path):
+    from studies.common import parse_design_arg
+
+    path = DSRV.design(damping_n_s_per_m=99.0).to_toml(tmp_path / "relief.toml")
+    d = parse_design_arg(f"{path},reservoir_volume_cm3=10")
+    assert d.valve == "dsrv" and d.reservoir_volume_cm3 == 10 and d.damping_n_s_per_m == 99
+    with pytest.raises(Exception, match="orifice_diameter_mm"):
+        parse_design_arg(f"{path},orifice_diameter_mm=2")
