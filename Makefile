@@ -22,7 +22,7 @@ CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)') \
   $(if $(VALVE),--set dataset.valve=$(VALVE))
 
 .DEFAULT_GOAL := help
-.PHONY: help setup dataset train search paper nightly bench test test-full browser lint docs all clean
+.PHONY: help setup dataset train search paper nightly bench test test-full browser lint docs typecheck all clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -58,6 +58,9 @@ paper: $(STAMP)  ## reproduce the paper's observations into artifacts/paper/
 
 bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
 	$(BIN)/poppet bench
+
+typecheck: $(STAMP)  ## mypy over the packages against .ci/mypy-baseline.txt (the known errors; it only shrinks)
+	$(BIN)/python .ci/typecheck.py
 
 docs: $(STAMP)  ## the documentation site (mkdocs, warnings are errors) into artifacts/site/
 	$(BIN)/mkdocs build --strict
