@@ -146,8 +146,10 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         End of the run from rest [s]; the metrics are taken over its second half.
     fs_hz : float
         Sample rate of the recorded states [Hz].
-    transmission_loss_db, background_db : float
-        The noise proxy's transmission loss and background level [dB].
+    transmission_loss_db : float
+        The noise proxy's transmission loss TL [dB] (docs/physics.md §5.3).
+    background_db : float
+        The noise proxy's background level B [dB], power-summed with the level.
     chunk_size : int
         Designs per compiled batch.
     simulate : bool
