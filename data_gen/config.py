@@ -15,9 +15,7 @@ from rom.config.section import Section
 from rom.config.section import key as _f
 from rom.design import (
     FIELD_BY_NAME,
-    Design,
     closest_name,
-    validation_messages,
 )
 from rom.errors import ConfigError
 from rom.valves.poppet import DEFAULT_SPACE
@@ -228,11 +226,9 @@ def parse_space(table: dict[str, Any], valve=None) -> DesignSpace:
 def _check_value(name, value, valve) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"[space] {name} = {value!r} is not a number")
-    nominal = Design().to_dict() if valve.name == "poppet" else valve.design().to_dict()
-    cols = {k: [v] for k, v in nominal.items()}
+    cols = {k: [v] for k, v in valve.design().to_dict().items()}
     cols[name] = [float(value)]
-    msg = (validation_messages(cols) if valve.name == "poppet"
-           else valve.validation_messages(cols))[0]
+    msg = valve.validation_messages(cols)[0]
     if msg:
         raise ConfigError(f"[space] {name} = {value:g}: {msg}")
 

@@ -74,10 +74,9 @@ def simulate_rows(frame: pd.DataFrame, sim: SimulationConfig,
         vt = valve_type(valve)
         out = vt.evaluate(frame[list(vt.design_columns)], method=sim.method,
                           t_end_s=sim.t_end_s)
-        out.insert(0, "sample_id", frame["sample_id"].to_numpy())
-        return out.reset_index(drop=True)
-    out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
-                   free_run_s=sim.free_run_s, solver_options=solver_options)
+    else:
+        out = evaluate(frame[list(DESIGN_COLUMNS)], method=sim.method, t_end_s=sim.t_end_s,
+                       free_run_s=sim.free_run_s, solver_options=solver_options)
     out.insert(0, "sample_id", frame["sample_id"].to_numpy())
     return out.reset_index(drop=True)
 

@@ -7,6 +7,7 @@ import pandas as pd
 from scipy.stats import qmc
 
 from data_gen.config import DesignSpace
+from data_gen.valve_schema import schema_of
 from data_gen.verify import sample_ids
 
 
@@ -18,8 +19,6 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
     values filled in). The same (space, n, seed) always gives the same frame.
     optimization=None skips qmc's space-filling optimization (it grows fast with n: use None
     for candidate pools of many thousands)."""
-    from data_gen.valve_schema import schema_of
-
     schema = schema_of(space.valve)
     names = space.names
     frame = pd.DataFrame({k: [v] * n for k, v in space.fixed.items()}, index=range(n))
@@ -43,12 +42,6 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
 
 def design_frame(frame: pd.DataFrame, valve: str = "poppet") -> pd.DataFrame:
     """Exactly the design columns of valve type `valve`, in order, the rest at nominal."""
-    if valve == "poppet":
-        from rom.batch import design_frame as poppet_frame
-
-        return poppet_frame(frame)
-    from data_gen.valve_schema import schema_of
-
     schema = schema_of(valve)
     out = pd.DataFrame(index=frame.index)
     for k in schema.design_columns:

@@ -139,7 +139,10 @@ def half_width(design: Design, name: str, spec: dict) -> float:
 def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFrame:
     """n perturbed copies of `design` (uniform on +-tol, or normal with sigma = tol/3),
     clipped to each parameter's admissible range (a whole-number parameter, orifice_count,
-    in whole steps)."""
+    in whole steps); the ranges are those of the design's valve type (rom.valves)."""
+    from rom.valves import valve_type
+
+    fields = valve_type(getattr(design, "valve", "poppet")).field_by_name
     rng = np.random.default_rng(seed)
     base = design.to_dict()
     cols = {k: np.full(n, v, dtype=object if isinstance(v, str) else float)
@@ -148,7 +151,7 @@ def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFra
         h = half_width(design, name, spec)
         d = (rng.uniform(-h, h, n) if spec["dist"] == "uniform" else
              rng.normal(0.0, h / 3.0, n))
-        f = FIELD_BY_NAME[name]
+        f = fields[name]
         lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
         v = np.clip(base[name] + d, lo, f.hi)
         cols[name] = np.clip(np.round(v), np.ceil(lo), np.floor(f.hi)) if f.integer else v

@@ -108,8 +108,7 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
 
     valve = valve_type(cfg.dataset.valve)
     problem = valve.search_problem()
-    found = load_champion(cfg.training.model_name, root)
-    sur, manifest = found
+    sur, manifest = load_champion(cfg.training.model_name, root)
     if sur.features.valve != valve.name:
         raise ValveSearchError(f"model {cfg.training.model_name!r} learned "
                                f"{sur.features.valve!r} designs, not {valve.name!r}")

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rom.batch import design_columns, prepare
-from rom.design import DESIGN_COLUMNS, Design
+from rom.design import DESIGN_COLUMNS
 from rom.errors import WorkbenchError
 from rom.physics.stability import linearize, ripple_level_db, ripple_response
 from rom.surrogate.released import (
@@ -114,7 +114,7 @@ class FeatureSpec:
 
         ranges = {k: (float(v["lo"]), float(v["hi"])) for k, v in space_dict.items()
                   if isinstance(v, dict)}
-        nominal = (Design() if valve == "poppet" else valve_type(valve).design()).to_dict()
+        nominal = valve_type(valve).design().to_dict()
         fixed = {k: v for k, v in nominal.items() if k not in ranges}
         fixed.update({k: v for k, v in space_dict.items() if not isinstance(v, dict)})
         return cls(kind, tuple(ranges), ranges, fixed, valve)

@@ -141,16 +141,6 @@ def map_other(design, x: str, y: str, source: str, grid, x_range=None, y_range=N
     return {"table": table, "folder": folder, "stable_share": stable, "agreement": agree}
 
 
-def _draw(value, tol, rng, n):
-    if "abs" in tol:
-        half = tol["abs"]
-    else:
-        half = tol["rel"] * value
-    if tol.get("dist", "uniform") == "normal":
-        return value + rng.normal(0, half / 3, n)
-    return value + rng.uniform(-half, half, n)
-
-
 def tolerance_other(design, n: int = 64, seed: int = 0, name: str | None = None,
                     flows=None, temps=None) -> dict:
     """Manufacturing yield of a non-poppet design: n builds drawn within the type's
@@ -159,15 +149,12 @@ def tolerance_other(design, n: int = 64, seed: int = 0, name: str | None = None,
     hard excitation). Writes samples.csv and report.md."""
     from rom.valves import valve_type
     from studies.common import output_folder
+    from studies.tolerances import sample_designs
 
     valve = valve_type(design.valve)
     if n < 1 or int(n) != n:
         raise InvalidOptionError(f"--n {n!r} must be a whole number >= 1")
-    rng = np.random.default_rng(seed)
-    base = design.to_dict()
-    builds = pd.DataFrame({k: [v] * int(n) for k, v in base.items()})
-    for k, tol in valve.tolerances.items():
-        builds[k] = _draw(float(base[k]), tol, rng, int(n))
+    builds = sample_designs(design, valve.tolerances, int(n), seed)
     spec = dict(valve.spec_defaults)
     flows = tuple(flows or valve.envelope["flow_lpm"])
     temps = tuple(temps or valve.envelope["fluid_temp_c"])

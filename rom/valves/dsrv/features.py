@@ -13,7 +13,14 @@ from rom.valves.dsrv.design import (
     NUMERIC_FIELDS,
     validation_messages,
 )
-from rom.valves.dsrv.model import cracking_pressure, groups, linearize, open_lift, params_of
+from rom.valves.dsrv.model import (
+    cracking_pressure,
+    groups,
+    linearize,
+    open_lift,
+    params_of,
+    routh_hopf,
+)
 from rom.valves.dsrv.run import OUTPUTS
 
 # Columns a frame of designs may carry besides the design (a dataset, an evaluate result).
@@ -66,10 +73,7 @@ def hybrid_features(cols) -> tuple[dict[str, np.ndarray], np.ndarray]:
     eq, _, margin, freq, sigma = linearize(p)
     g = groups(p)
     pc = cracking_pressure(p)
-    y = open_lift(g["q"], g["delta"])
-    f_y, f_p = np.sqrt(y + g["delta"]), y / (2 * np.sqrt(y + g["delta"]))
-    h = (g["kappa"] + g["beta"] * f_p) * (1 + g["kappa"] * g["beta"] * f_p) \
-        - g["beta"] * (f_p + f_y)
+    h, _ = routh_hopf(g["kappa"], g["beta"], g["delta"], open_lift(g["q"], g["delta"]))
     out = {"stability_margin_rom": margin, "freq_khz_rom": freq / 1e3,
            "growth_rate_rom": np.arcsinh(sigma / 100.0), "x_eq_mm_rom": eq.x * 1e3,
            "p_in_mpa_rom": eq.p / 1e6, "on_stop_rom": np.asarray(eq.on_stop, float),
