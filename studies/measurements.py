@@ -1,11 +1,10 @@
-"""Measured rig data: the file format of MEASUREMENTS.md (docs/measurements.md), read and
-written.
+"""Measured rig data: the file format of docs/measurements.md, read and written.
 
 One CSV row per measured operating point. Columns are design fields and operating
-conditions by their public names (absent ones take the base design's value), measured outputs
-(`p_in_mpa`, `tone_freq_hz`, `self_excited`, `spl_db`, `toct_<f>hz_db`), their
-`<output>_sigma` (one standard deviation in the output's unit; an absent column means the
-default of `DEFAULT_SIGMA`), and the optional `point_id` and `note`; `_`-prefixed columns are
+conditions by their public names (absent ones take the base design's value; the base's valve
+type names them), measured outputs (`p_in_mpa`, `tone_freq_hz`, `self_excited`, `spl_db`,
+`toct_<f>hz_db`; a dsrv has the first three), their `<output>_sigma` (one standard deviation;
+absent: `DEFAULT_SIGMA`), and the optional `point_id` and `note`; `_`-prefixed columns are
 ignored. Anything else is an error naming the column and the nearest valid name.
 
     m = read_measurements("rig.csv", base=Design.from_toml("valve.toml"))
@@ -26,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, OPTION_FIELDS, Design, closest_name
+from rom.design import DESIGN_COLUMNS, Design, closest_name
 from rom.errors import WorkbenchError, with_suggestions
 from rom.physics.bands import BAND_COLUMNS
 
@@ -49,6 +48,18 @@ VALID_COLUMNS = (*DESIGN_COLUMNS, *MEASURED_OUTPUTS, *(f"{o}_sigma" for o in SIG
                  *LABEL_COLUMNS)
 
 
+def _schema(base) -> tuple[str, tuple, dict, tuple, tuple]:
+    """(valve type, design columns, field specs, text fields, measured outputs) of the base
+    design's type (data_gen.valve_schema): a type measures the MEASURED_OUTPUTS it gives."""
+    from data_gen.valve_schema import schema_of
+    from rom.valves import valve_of, valve_type
+
+    sch = schema_of(valve_of(base))
+    outs = set(valve_type(sch.valve).outputs) if sch.valve != "poppet" else MEASURED_OUTPUTS
+    return (sch.valve, sch.design_columns, sch.field_by_name, sch.options,
+            tuple(o for o in MEASURED_OUTPUTS if o in outs))
+
+
 class MeasurementError(WorkbenchError, ValueError):
     """A measurement file or frame is malformed; the message names the file, the row (its
     line in the file and its point_id) and the column, the value and what is valid."""
@@ -67,6 +78,7 @@ class Measurements:
     sigma_given: tuple[str, ...] = ()  # outputs whose sigma came from the file
     source: str = "frame"
     extra: dict = field(default_factory=dict)
+    valve: str = "poppet"  # the valve type of the designs (rom.valves)
 
     @property
     def n(self) -> int:
@@ -90,7 +102,7 @@ class Measurements:
 
         return Measurements(pick(self.designs), pick(self.values), pick(self.sigmas),
                             pick(self.point_id), pick(self.note), self.conditions,
-                            self.sigma_given, self.source, dict(self.extra))
+                            self.sigma_given, self.source, dict(self.extra), self.valve)
 
     def select(self, point_ids) -> tuple[Measurements, Measurements]:
         """(the points whose point_id is in `point_ids`, the rest); unknown ids are an error."""
@@ -161,8 +173,10 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
     """The same validation as read_measurements, for a frame in the file's columns (cells
     may be strings, as read from the CSV, or numbers)."""
     base = base or Design()
+    schema = _schema(base)
+    valve, columns, _, _, measured_outputs = schema
     sigma_default = _default_sigmas(default_sigma, source)
-    frame = _checked_columns(frame, source)
+    frame = _checked_columns(frame, source, schema)
     if frame.empty:
         raise MeasurementError(f"{source}: no rows (expected one row per measured point)")
     n = len(frame)
@@ -178,9 +192,9 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
         line = f"line {i + first_line}, " if first_line is not None else f"row {i}, "
         return f"{source}: {line}point_id {ids.iloc[i]!r}"
 
-    conditions = tuple(c for c in DESIGN_COLUMNS if c in frame.columns)
-    designs = _design_rows(frame, conditions, base, where)
-    outputs = [o for o in MEASURED_OUTPUTS if o in frame.columns]
+    conditions = tuple(c for c in columns if c in frame.columns)
+    designs = _design_rows(frame, conditions, base, where, schema)
+    outputs = [o for o in measured_outputs if o in frame.columns]
     values = pd.DataFrame({o: _numbers(frame[o], o, where) for o in outputs})
     if "self_excited" in values:
         se = values["self_excited"]
@@ -192,12 +206,10 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
     _check_values(values, where)
     from studies.plausibility import plausibility_warnings
 
-    for msg in plausibility_warnings(values, designs, where):
+    for msg in plausibility_warnings(values, designs, where) if valve == "poppet" else ():
         log.warning(msg)
     sigmas, given = {}, []
-    for o in outputs:
-        if o == "self_excited":
-            continue
+    for o in (o for o in outputs if o != "self_excited"):
         col = f"{o}_sigma"
         if col in frame.columns:
             given.append(o)
@@ -215,12 +227,12 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
     if not measured.all():
         i = int(np.flatnonzero(~measured.to_numpy())[0])
         raise MeasurementError(f"{where(i)}: no measured output (give at least one of "
-                               f"{list(MEASURED_OUTPUTS[:4])} or toct_<f>hz_db bands)")
+                               f"{list(measured_outputs[:4])})")
     note = (frame["note"].astype(str) if "note" in frame
             else pd.Series([""] * n)).reset_index(drop=True)
     m = Measurements(designs, values.reset_index(drop=True),
                      pd.DataFrame(sigmas).reset_index(drop=True), ids.reset_index(drop=True),
-                     note, conditions, tuple(given), source)
+                     note, conditions, tuple(given), source, valve=valve)
     log.debug("%s: %d points, outputs %s", source, m.n, m.outputs)
     return m
 
@@ -242,7 +254,7 @@ def write_measurements(frame, path, base: Design | None = None) -> Path:
         out = frame.reset_index(drop=True)[[c for c in frame.columns
                                             if not str(c).startswith("_")]].copy()
         base_row = (base or Design()).to_dict()
-        keep = [c for c in out.columns if c not in DESIGN_COLUMNS
+        keep = [c for c in out.columns if c not in _schema(m.designs)[1]
                 or not (m.designs[c] == base_row[c]).all()]
         out = out[keep]
         if "point_id" not in out:
@@ -271,7 +283,7 @@ def _default_sigmas(default_sigma, source: str) -> dict:
     return out
 
 
-def _checked_columns(frame: pd.DataFrame, source: str) -> pd.DataFrame:
+def _checked_columns(frame: pd.DataFrame, source: str, schema) -> pd.DataFrame:
     cols = [str(c).strip() for c in frame.columns]
     frame = frame.copy()
     frame.columns = cols
@@ -279,18 +291,23 @@ def _checked_columns(frame: pd.DataFrame, source: str) -> pd.DataFrame:
     if dup:
         raise MeasurementError(f"{source}: duplicated column(s) {dup}")
     keep = [c for c in cols if not c.startswith("_")]
-    unknown = [c for c in keep if c not in VALID_COLUMNS]
+    valve, columns, _, _, outputs = schema
+    valid = VALID_COLUMNS if valve == "poppet" else (
+        *columns, *outputs, *(f"{o}_sigma" for o in outputs if o != "self_excited"),
+        *LABEL_COLUMNS)
+    unknown = [c for c in keep if c not in valid]
     if unknown:
         from studies.plausibility import unit_hint
 
         c = unknown[0]
-        close = closest_name(c, VALID_COLUMNS)
+        close = closest_name(c, valid)
         hint = unit_hint(c) or (f"; did you mean {close!r}?" if close else "")
         why = (" (self_excited has no sigma)" if c == "self_excited_sigma" else "")
         raise MeasurementError(
-            f"{source}: unknown column {c!r}{why}{hint} Valid: design fields and operating "
-            "conditions by their public names (`poppet describe design`), the measured "
-            f"outputs {list(MEASURED_OUTPUTS[:4])} and toct_<f>hz_db, <output>_sigma, "
+            f"{source}: unknown column {c!r}{why}{hint} Valid: the {valve}'s design fields and "
+            "operating conditions by their public names (`poppet describe design`), the "
+            f"measured outputs {list(outputs[:4])}"
+            f"{' and toct_<f>hz_db' if valve == 'poppet' else ''}, <output>_sigma, "
             "point_id, note; columns starting with '_' are ignored"
             + (f" (other unknown columns: {unknown[1:]})" if len(unknown) > 1 else ""))
     return frame[keep].reset_index(drop=True)
@@ -342,9 +359,11 @@ def _positive(col: pd.Series, name: str, what: str, where) -> None:
         raise MeasurementError(f"{where(i)}: {name}={col.iloc[i]:g} must be positive ({what})")
 
 
-def _design_rows(frame: pd.DataFrame, conditions, base: Design, where) -> pd.DataFrame:
+def _design_rows(frame: pd.DataFrame, conditions, base: Design, where,
+                 schema) -> pd.DataFrame:
     """Full design rows: the base design with each row's conditions; every row validated as
-    a Design (the message names the row and the field)."""
+    a design of the base's type (the message names the row and the field)."""
+    valve, columns, fields, options, _ = schema
     base_row = base.to_dict()
     rows = []
     for i in range(len(frame)):
@@ -354,22 +373,24 @@ def _design_rows(frame: pd.DataFrame, conditions, base: Design, where) -> pd.Dat
             text = "" if text is None else str(text).strip()
             if text == "" or text.lower() == "nan":
                 continue  # empty: the base design's value
-            if c in OPTION_FIELDS:
+            if c in options:
                 row[c] = text
                 continue
             try:
                 value = float(text)
             except ValueError:
-                spec = FIELD_BY_NAME[c]
                 raise MeasurementError(f"{where(i)}: {c}={text!r} is not a number; valid "
-                                       f"range {spec.range_text()}") from None
-            row[c] = int(value) if FIELD_BY_NAME[c].integer and value.is_integer() else value
+                                       f"range {fields[c].range_text()}") from None
+            row[c] = int(value) if fields[c].integer and value.is_integer() else value
         try:
-            Design.from_dict(row)
+            type(base).from_dict(row)
         except ValueError as exc:
             raise MeasurementError(f"{where(i)}: {exc}") from None
         rows.append(row)
-    return pd.DataFrame(rows, columns=list(DESIGN_COLUMNS))
+    out = pd.DataFrame(rows, columns=list(columns))
+    if valve != "poppet":  # rom.evaluate answers with the type these rows name
+        out["valve"] = valve
+    return out
 
 
 def as_measurements(measured, base: Design | None = None, default_sigma=None) -> Measurements:

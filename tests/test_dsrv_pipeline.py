@@ -197,3 +197,37 @@ def test_a_dsrv_design_file_with_overrides(tmp_path):
     assert d.valve == "dsrv" and d.reservoir_volume_cm3 == 10 and d.damping_n_s_per_m == 99
     with pytest.raises(Exception, match="orifice_diameter_mm"):
         parse_design_arg(f"{path},orifice_diameter_mm=2")
+
+
+def test_calibrating_a_dsrv_recovers_its_damping_and_discharge(tmp_path, monkeypatch):
+    """Rig data of a known dsrv (simulated: the time-mean p_in, the regime and the tone at
+    eight flows across its Hopf flow) calibrate with the dsrv's own priors back to it."""
+    from rom.evaluation import evaluate
+    from studies.calibration import calibrate
+    from studies.measurements import MeasurementError, read_measurements
+
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
+    truth = valve_type("dsrv").design(damping_n_s_per_m=60.0, discharge_coeff=0.72)
+    flows = [4, 6, 8, 10, 14, 20, 30, 40]
+    out = evaluate(pd.DataFrame([{**truth.to_dict(), "flow_lpm": q, "valve": "dsrv"}
+                                 for q in flows]))
+    se = out.self_excited.astype(bool).to_numpy()
+    assert 0 < se.sum() < len(flows)  # the Hopf flow lies inside the measured range
+    rng = np.random.default_rng(1)
+    path = tmp_path / "dsrv-rig.csv"
+    pd.DataFrame({"flow_lpm": flows,
+                  "p_in_mpa": out.p_in_mean_mpa + rng.normal(0, 0.01, len(flows)),
+                  "self_excited": se.astype(int),
+                  "tone_freq_hz": np.where(se, out.tone_freq_hz, np.nan)}).to_csv(path,
+                                                                                  index=False)
+    res = calibrate(path, valve="dsrv", walkers=8, max_steps=400, rounds=1, check_runs=20,
+                    write=False)
+    assert set(res.names) == {"discharge_coeff", "damping_n_s_per_m"}  # the dsrv's priors
+    for name, true in (("discharge_coeff", 0.72), ("damping_n_s_per_m", 60.0)):
+        lo, hi = res.interval(name, 0.98)
+        assert lo < true < hi and hi - lo < 0.1 * true, (name, lo, hi)
+    assert res.design.valve == "dsrv"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("flow_lpm,orifice_count,p_in_mpa\n10,4,8.1\n")
+    with pytest.raises(MeasurementError, match="unknown column 'orifice_count'.*dsrv"):
+        read_measurements(bad, valve_type("dsrv").design())

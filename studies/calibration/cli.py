@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from studies.calibration.priors import DEFAULT_SPECS, PriorError
+from studies.calibration.priors import DEFAULT_SPECS, PriorError, default_specs
 
 EXAMPLES = """examples:
   poppet calibrate rig.csv                                   # the default parameters
@@ -16,7 +16,9 @@ EXAMPLES = """examples:
   poppet calibrate rig.csv --params discharge_coeff,jet_force_coeff,level_offset_db
   poppet calibrate rig.csv --prior 'jet_force_coeff=normal(0.5, 0.1)[0.2, 1]' --prior my.toml
   poppet calibrate rig.csv --holdout P07,P12 --sigma spl_db=2   # held-out points compared
-default priors: """ + "; ".join(f"{k} {v}" for k, v in DEFAULT_SPECS.items())
+  poppet calibrate dsrv-rig.csv --valve dsrv                 # a dsrv, its own priors
+default priors: """ + "; ".join(f"{k} {v}" for k, v in DEFAULT_SPECS.items()) + (
+    "\na dsrv's: " + "; ".join(f"{k} {v}" for k, v in default_specs("dsrv").items()))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("measured", help="measurement file (CSV, docs/measurements.md)")
     parser.add_argument("--base", help="the design absent columns come from: a design file "
                         "(.toml), 'nominal', or overrides such as orifice_count=4")
+    parser.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves: poppet, "
+                        "dsrv) when --base does not say it; its nominal is the default base")
     parser.add_argument("--params", metavar="P1,P2",
                         help="parameters to calibrate (default: the default set; "
                              "level_offset_db is the SPL offset)")
@@ -106,7 +110,8 @@ def run(args) -> int:
     if holdout and not holdout.endswith(".csv"):
         holdout = [h.strip() for h in holdout.split(",") if h.strip()]
     res = calibrate(args.measured, base=_base(args.base), params=args.params,
-                    priors=args.prior, name=args.name, write=not args.no_write,
+                    priors=args.prior, valve=args.valve, name=args.name,
+                    write=not args.no_write,
                     default_sigma=_pairs(args.sigma, "--sigma"), holdout=holdout,
                     model_error=model_error, route=args.route, method=args.method,
                     walkers=args.walkers, max_steps=args.max_steps, rounds=args.rounds,

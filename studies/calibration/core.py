@@ -19,7 +19,6 @@ import time
 import numpy as np
 from scipy.stats import qmc
 
-from rom.design import Design
 from rom.errors import number_option
 from studies.calibration.likelihood import Likelihood
 from studies.calibration.physics import (
@@ -135,7 +134,8 @@ def _walkers(problem: Problem, theta_map, jac, n, rng, spread=0.05):
                           problem.log_prob)
 
 
-def calibrate(measured, base=None, params=None, priors=None, *, name: str | None = None,
+def calibrate(measured, base=None, params=None, priors=None, *, valve: str | None = None,
+              name: str | None = None,
               write: bool = True, default_sigma: dict | None = None, holdout=None,
               model_error: dict | None = None, **options) -> CalibrationResult:
     """Calibrate the coefficients `params` (default: discharge_coeff, orifice_coeff,
@@ -143,6 +143,8 @@ def calibrate(measured, base=None, params=None, priors=None, *, name: str | None
     offset level_offset_db) to the measurement file (or Measurements) `measured`.
 
     base: the design absent columns come from (Design, dict, design file; default nominal).
+    valve: the valve type (rom.valves) when `base` does not name it (default the poppet): a
+        dsrv's default priors are its own, and its rig measures p_in, the tone, the regime.
     priors: a TOML file, {name: spec}, or ['name=normal(0.7, 0.05)[0.5, 0.9]', ...].
     holdout: point_ids of `measured` to keep out of the fit, or another measurement file
         (or Measurements): the posterior predictive is compared with them.
@@ -161,11 +163,12 @@ def calibrate(measured, base=None, params=None, priors=None, *, name: str | None
     # than several competing ones (measured); the physics' numba threads are unaffected.
     with threadpool_limits(limits=1, user_api="blas"):
         return _calibrate(measured, base, params, priors, name, write, default_sigma,
-                          holdout, model_error, options)
+                          holdout, model_error, options, valve)
 
 
 def _calibrate(measured, base, params, priors, name, write, default_sigma, holdout,
-               model_error, options) -> CalibrationResult:
+               model_error, options, valve=None) -> CalibrationResult:
+    from rom.valves import valve_of, valve_type
     from studies.common import as_design
 
     t_start = time.perf_counter()
@@ -178,7 +181,12 @@ def _calibrate(measured, base, params, priors, name, write, default_sigma, holdo
         raise PriorError(f"bands={opt['bands']!r} must be one of {list(BANDS)}")
     if opt["route"] not in ROUTES:
         raise PriorError(f"route={opt['route']!r} must be one of {list(ROUTES)}")
-    base = as_design(base, "base design", PriorError) if base is not None else Design()
+    if isinstance(base, dict) and valve:
+        base = {"valve": valve, **base}
+    base = (valve_type(valve or "poppet").design() if base is None or base == "nominal"
+            else as_design(base, "base design", PriorError))
+    if valve and valve_of(base) != valve:
+        raise PriorError(f"valve={valve!r} but the base design is a {valve_of(base)}")
     meas = as_measurements(measured, base, default_sigma)
     held = None
     if holdout is not None:
@@ -186,7 +194,7 @@ def _calibrate(measured, base, params, priors, name, write, default_sigma, holdo
             held, meas = meas.select(holdout)
         else:
             held = as_measurements(holdout, base, default_sigma)
-    table, explicit = parameter_table(params, priors)
+    table, explicit = parameter_table(params, priors, meas.valve)
     table, notes = check_data(meas, table, explicit)
     for note in notes:
         log.info(note)

@@ -31,7 +31,6 @@ import numpy as np
 from scipy import stats
 
 from rom.artifacts import read_toml
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS
 from rom.errors import WorkbenchError, with_suggestions
 from rom.valves.poppet import PRIORS
 
@@ -115,22 +114,37 @@ class Prior:
 
 
 # The default set: the valve type's priors of the coefficients nobody measured, and the
-# level offset.
+# level offset (of the poppet's measured levels).
 DEFAULT_SPECS = {**PRIORS, OFFSET: "uniform(-40, 40)"}
 DEFAULT_PARAMETERS = tuple(DEFAULT_SPECS)
+
+
+def default_specs(valve: str = "poppet") -> dict[str, str]:
+    """The default priors of a valve type (rom.valves: its `priors`)."""
+    from rom.valves import valve_type
+
+    return dict(DEFAULT_SPECS) if valve == "poppet" else dict(valve_type(valve).priors)
+
+
+def _fields(valve: str) -> dict:
+    from data_gen.valve_schema import schema_of
+
+    return schema_of(valve).field_by_name
 _SPEC = re.compile(r"^\s*(?P<kind>[a-z]+)\s*\((?P<args>[^)]*)\)\s*"
                    r"(\[\s*(?P<lo>[^,\]]+)\s*,\s*(?P<hi>[^\]]+)\])?\s*$")
 
 
-def valid_names() -> tuple[str, ...]:
-    return (*NUMERIC_FIELDS, OFFSET)
+def valid_names(valve: str = "poppet") -> tuple[str, ...]:
+    numeric = [n for n, f in _fields(valve).items() if isinstance(f.default, (int, float))]
+    return (*numeric, OFFSET) if valve == "poppet" else tuple(numeric)
 
 
-def check_name(name) -> str:
-    if name not in valid_names():
-        raise PriorError(f"calibration parameter {with_suggestions([name], valid_names())} is "
-                         "not a numeric design field "
-                         f"nor {OFFSET!r}; the default set is {list(DEFAULT_PARAMETERS)}")
+def check_name(name, valve: str = "poppet") -> str:
+    if name not in valid_names(valve):
+        raise PriorError(f"calibration parameter {with_suggestions([name], valid_names(valve))}"
+                         f" is not a numeric design field of the {valve}"
+                         f"{f' nor {OFFSET!r}' if valve == 'poppet' else ''}; the default set "
+                         f"is {list(default_specs(valve))}")
     return name
 
 
@@ -141,12 +155,12 @@ def _number(name: str, what: str, v) -> float:
 
 
 def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
-               p_zero=0.0) -> Prior:
+               p_zero=0.0, valve: str = "poppet") -> Prior:
     """A checked Prior: bounds inside the field's valid range, loc inside the bounds."""
-    check_name(name)
+    check_name(name, valve)
     if kind not in KINDS:
         raise PriorError(f"prior of {name}: kind {kind!r} unknown; valid: {list(KINDS)}")
-    spec = FIELD_BY_NAME.get(name)
+    spec = _fields(valve).get(name)
     vlo, vhi = (spec.lo, spec.hi) if spec else OFFSET_RANGE
     lo_open = bool(spec and spec.lo_open)
     valid = (spec.range_text().replace("] - ", "] ").removesuffix(" -") if spec
@@ -188,17 +202,17 @@ def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
                  math.nan if scale is None else float(scale), p_zero)
 
 
-def parse_prior(text: str) -> Prior:
+def parse_prior(text: str, valve: str = "poppet") -> Prior:
     """'name=uniform(lo, hi[, p_zero=q])', 'name=normal(mean, sd)[lo, hi]',
     'name=lognormal(median, sd_log)[lo, hi]'."""
     if "=" not in text:
         raise PriorError(f"prior {text!r}: expected NAME=KIND(...), e.g. "
                          "discharge_coeff=normal(0.7, 0.05)[0.5, 0.9]")
     name, spec = (s.strip() for s in text.split("=", 1))
-    return prior_from_text(check_name(name), spec)
+    return prior_from_text(check_name(name, valve), spec, valve)
 
 
-def prior_from_text(name: str, spec: str) -> Prior:
+def prior_from_text(name: str, spec: str, valve: str = "poppet") -> Prior:
     m = _SPEC.match(spec)
     if not m:
         raise PriorError(f"prior of {name}: {spec!r} is not KIND(a, b)[lo, hi] with KIND one "
@@ -224,14 +238,15 @@ def prior_from_text(name: str, spec: str) -> Prior:
     if m["kind"] == "uniform":
         if bounds[0] is not None:
             raise PriorError(f"prior of {name}: a uniform's bounds are its two numbers")
-        return make_prior(name, "uniform", args[0], args[1], p_zero=kw.get("p_zero", 0.0))
+        return make_prior(name, "uniform", args[0], args[1], p_zero=kw.get("p_zero", 0.0),
+                          valve=valve)
     return make_prior(name, m["kind"], *bounds, loc=args[0], scale=args[1],
-                      p_zero=kw.get("p_zero", 0.0))
+                      p_zero=kw.get("p_zero", 0.0), valve=valve)
 
 
-def prior_from_table(name: str, table) -> Prior:
+def prior_from_table(name: str, table, valve: str = "poppet") -> Prior:
     if isinstance(table, str):
-        return prior_from_text(name, table)
+        return prior_from_text(name, table, valve)
     if not isinstance(table, dict):
         raise PriorError(f"prior of {name}: expected a table, got {table!r}")
     keys = {"prior", "bounds", "mean", "sd", "median", "sd_log", "p_zero"}
@@ -246,10 +261,10 @@ def prior_from_table(name: str, table) -> Prior:
     lo, hi = bounds if bounds is not None else (None, None)
     loc = table.get("mean" if kind == "normal" else "median")
     scale = table.get("sd" if kind == "normal" else "sd_log")
-    return make_prior(name, kind, lo, hi, loc, scale, table.get("p_zero", 0.0))
+    return make_prior(name, kind, lo, hi, loc, scale, table.get("p_zero", 0.0), valve)
 
 
-def read_prior_file(path) -> dict[str, Prior]:
+def read_prior_file(path, valve: str = "poppet") -> dict[str, Prior]:
     path = Path(path)
     raw = read_toml(path, PriorError, "prior file")
     table = raw.get("parameters", raw)
@@ -259,53 +274,55 @@ def read_prior_file(path) -> dict[str, Prior]:
     out = {}
     for name, spec in table.items():
         try:
-            out[check_name(name)] = prior_from_table(name, spec)
+            out[check_name(name, valve)] = prior_from_table(name, spec, valve)
         except PriorError as exc:
             raise PriorError(f"prior file {path}: {exc}") from None
     return out
 
 
-def as_priors(priors) -> dict[str, Prior]:
+def as_priors(priors, valve: str = "poppet") -> dict[str, Prior]:
     """{name: Prior} from None, a TOML path, a dict (Prior, spec text or table), or a list
-    of 'name=...' specs and TOML paths."""
+    of 'name=...' specs and TOML paths (names of the valve type's fields)."""
     if priors is None:
         return {}
     if isinstance(priors, (str, Path)) and str(priors).endswith(".toml"):
-        return read_prior_file(priors)
+        return read_prior_file(priors, valve)
     if isinstance(priors, str):
         priors = [priors]
     if isinstance(priors, dict):
         out = {}
         for name, spec in priors.items():
-            check_name(name)
-            out[name] = spec if isinstance(spec, Prior) else prior_from_table(name, spec)
+            check_name(name, valve)
+            out[name] = spec if isinstance(spec, Prior) else prior_from_table(name, spec, valve)
         return out
     out = {}
     for item in priors:
         if isinstance(item, Prior):
             out[item.name] = item
         elif str(item).endswith(".toml") and "=" not in str(item):
-            out.update(read_prior_file(item))
+            out.update(read_prior_file(item, valve))
         else:
-            p = parse_prior(str(item))
+            p = parse_prior(str(item), valve)
             out[p.name] = p
     return out
 
 
-def parameter_table(params=None, priors=None) -> tuple[dict[str, Prior], set[str]]:
+def parameter_table(params=None, priors=None,
+                    valve: str = "poppet") -> tuple[dict[str, Prior], set[str]]:
     """(the calibrated parameters in order with their priors, the names asked for
     explicitly). params: names or 'a,b' (default: the default set plus every name given a
     prior); priors: see as_priors. A parameter with no default prior needs one given."""
-    given = as_priors(priors)
+    given = as_priors(priors, valve)
+    specs = default_specs(valve)
     if isinstance(params, str):
         params = [p.strip() for p in params.split(",") if p.strip()]
     if params is not None and not len(params):
         raise PriorError("no calibration parameters given")
     if params is None:
-        names = list(DEFAULT_PARAMETERS) + [n for n in given if n not in DEFAULT_SPECS]
+        names = list(specs) + [n for n in given if n not in specs]
         explicit = set(given)
     else:
-        names = [check_name(n) for n in params]
+        names = [check_name(n, valve) for n in params]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise PriorError(f"calibration parameter(s) {dup} listed twice")
@@ -318,12 +335,12 @@ def parameter_table(params=None, priors=None) -> tuple[dict[str, Prior], set[str
     for n in names:
         if n in given:
             table[n] = given[n]
-        elif n in DEFAULT_SPECS:
-            table[n] = prior_from_text(n, DEFAULT_SPECS[n])
+        elif n in specs:
+            table[n] = prior_from_text(n, specs[n], valve)
         else:
             raise PriorError(f"calibration parameter {n} has no default prior: give one, e.g. "
                              f"--prior '{n}=uniform(lo, hi)' (valid range "
-                             f"{FIELD_BY_NAME[n].range_text()})")
+                             f"{_fields(valve)[n].range_text()})")
     return table, explicit
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.design import FIELD_BY_NAME, Design
+from rom.design import Design
 from rom.errors import WorkbenchError
 from studies.calibration.physics import Runs, run_physics, runs_prediction
 from studies.calibration.priors import OFFSET
@@ -100,6 +100,12 @@ def _predictable(names) -> tuple[str, ...]:
     return base + (("spl_db",) if OFFSET in names else ())
 
 
+def _fields_of(design) -> dict:
+    from data_gen.valve_schema import schema_of
+
+    return schema_of(getattr(design, "valve", "poppet")).field_by_name
+
+
 def read_posterior(path) -> pd.DataFrame:
     path = Path(path)
     try:
@@ -127,11 +133,11 @@ def posterior_designs(samples, design=None, n: int | None = 200, seed: int = 0) 
     if not isinstance(samples, pd.DataFrame) or samples.empty:
         raise WorkbenchError("posterior_designs: samples must be a non-empty frame of "
                              "posterior draws (calibration/<name>/samples.parquet)")
-    fields = [c for c in samples.columns if c in FIELD_BY_NAME]
+    d = as_design(design, "design") if design is not None else Design()
+    fields = [c for c in samples.columns if c in _fields_of(d)]
     if not fields and OFFSET not in samples.columns:
         raise WorkbenchError(f"posterior_designs: no calibrated design field among the "
                              f"columns {list(samples.columns)}")
-    d = as_design(design, "design") if design is not None else Design()
     rng = np.random.default_rng(seed)
     if n is None or n >= len(samples):
         pick = np.arange(len(samples)) if n is None else rng.choice(len(samples), n)
@@ -139,6 +145,8 @@ def posterior_designs(samples, design=None, n: int | None = 200, seed: int = 0) 
         pick = rng.choice(len(samples), n, replace=False)
     draws = samples.iloc[pick].reset_index(drop=True)
     rows = pd.DataFrame([d.to_dict()] * len(draws))
+    if (valve := getattr(d, "valve", "poppet")) != "poppet":
+        rows["valve"] = valve
     for c in fields:
         rows[c] = draws[c].to_numpy(float)
     if OFFSET in draws:
@@ -253,7 +261,7 @@ def finish(*, meas, held, base, problem, chain, samples, check, pred_table, thet
     ident = identifiability.analyze(problem, theta_map, jac, samples, summary)
     phys = {n: float(summary.set_index("parameter").loc[n, "q50"])
             for n in problem.phys}
-    phys = {n: (int(round(v)) if FIELD_BY_NAME[n].integer else v) for n, v in phys.items()}
+    phys = {n: (int(round(v)) if _fields_of(base)[n].integer else v) for n, v in phys.items()}
     design = base.replace(**phys) if phys else base
     diagnostics = {"steps": chain.steps, "walkers": int(chain.chain.shape[1]),
                    "burn": chain.burn, "thin": chain.thin, "acceptance": chain.acceptance,
