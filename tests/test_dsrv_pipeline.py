@@ -231,3 +231,46 @@ def test_calibrating_a_dsrv_recovers_its_damping_and_discharge(tmp_path, monkeyp
     bad.write_text("flow_lpm,orifice_count,p_in_mpa\n10,4,8.1\n")
     with pytest.raises(MeasurementError, match="unknown column 'orifice_count'.*dsrv"):
         read_measurements(bad, valve_type("dsrv").design())
+
+
+def test_the_explorer_shows_a_dsrv_with_its_model_map_and_check(dsrv_run, monkeypatch, wb):
+    """`poppet explore --valve dsrv`'s view-model and page: the dsrv's model, its fields,
+    a map whose margin = 0 line is the Hopf flow, its own check; a poppet model refused."""
+    from studies.explorer.app import ExplorerPage
+    from studies.explorer.explorer import Explorer
+    from studies.explorer.params import ExplorerError
+
+    poppet_wb = wb
+    _, _, _, _, root = dsrv_run
+    monkeypatch.setenv("ARTIFACTS_DIR", str(root))
+    ex = Explorer("dsrv", valve="dsrv")
+    assert ex.wb is not None and not ex.model_error
+    assert "poppet_mass_g" in ex.axis_choices and "orifice_count" not in ex.axis_choices
+    rows = ex.predictions().rows
+    assert rows.loc["margin", "value"] == pytest.approx(rows.loc["margin_rom", "value"])
+    assert "latest search: small" in ex.starting_points()
+    ex.set_axes("flow_lpm", "damping_n_s_per_m")
+    m = ex.margin_map()
+    step = m.xs[1] - m.xs[0]
+    for xb, y in m.boundary.head(5).itertuples(index=False):  # the zero line: a Hopf flow
+        hopf = [h["flow_lpm"] for h in DSRV.hopf_flows_lpm(ex.design.replace(
+            damping_n_s_per_m=float(y)))]
+        assert min(abs(h - xb) for h in hopf) < step, (xb, y, hopf)
+    ex.set_value("damping_n_s_per_m", 150.0)
+    v = ex.verify()
+    assert v.verdict in ("PASS", "FAIL") and v.points == 10
+    assert v.point.iloc[0]["predicted"].split()[0] == v.point.iloc[0]["simulated"]
+    pq = ex.pq()
+    assert set(pq["fluid_temp_c"]) == {20.0, 60.0}
+    for _, curve in pq.groupby("fluid_temp_c"):  # a relief valve's pressure rises with flow
+        assert curve.sort_values("flow_lpm")["p_in_mpa"].is_monotonic_increasing
+    with pytest.raises(ExplorerError, match="unknown design parameter 'orifice_count'"):
+        ex.set_value("orifice_count", 3)
+    with pytest.raises(ExplorerError, match="not a dsrv design"):
+        ex.set_design(Design())
+    refused = Explorer(poppet_wb, valve="dsrv")
+    assert refused.wb is None and "trained on the poppet" in refused.model_error
+    page = ExplorerPage(ex)  # not served: callbacks run in place
+    assert "Dsrv design explorer" in str(page.layout.objects[0].objects[0].object)
+    page._on_param("seat_diameter_mm", -1)
+    assert page.alert.visible and "seat_diameter_mm" in page.alert.object

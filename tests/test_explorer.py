@@ -345,8 +345,8 @@ def test_the_command_line(tmp_path, capsys):
     p = argparse.ArgumentParser()
     cli.add_arguments(p)
     args = p.parse_args([])
-    assert (args.model, args.port, args.design, args.no_browser) == ("default", 5006, None,
-                                                                      False)
+    # the model's default is the valve type's: 'default' for the poppet, 'dsrv' for a dsrv
+    assert (args.model, args.port, args.design, args.no_browser) == (None, 5006, None, False)
     args = p.parse_args(["--model", "m", "--port", "0", "--design", "d.toml", "--no-browser"])
     assert (args.model, args.port, args.design, args.no_browser) == ("m", 0, "d.toml", True)
     bad = tmp_path / "bad.toml"
@@ -355,3 +355,9 @@ def test_the_command_line(tmp_path, capsys):
     assert "outside the valid range" in capsys.readouterr().err
     assert cli.run(p.parse_args(["--port", "70000", "--no-browser"])) == 2
     assert "port 70000" in capsys.readouterr().err
+    assert cli.run(p.parse_args(["--valve", "gate", "--no-browser"])) == 2
+    assert "'gate' is not a registered valve type" in capsys.readouterr().err
+    good = tmp_path / "good.toml"
+    good.write_text("[design]\norifice_diameter_mm = 2\n")
+    assert cli.run(p.parse_args(["--valve", "dsrv", "--design", str(good)])) == 2
+    assert "--valve dsrv but" in capsys.readouterr().err

@@ -375,3 +375,37 @@ def test_design_file_upload_and_bad_input_get_messages(ui, tmp_path):
     assert "no-such-model" in ui.message()
     assert ui.vm.wb is ui.wb  # the loaded model stays
     ui.shot("missing-model")
+
+
+def test_the_dsrv_explorer_in_the_browser(browser, tmp_path, monkeypatch):
+    """`poppet explore --valve dsrv` (no dsrv model here): the exact figures, its map, a
+    slider that moves them, and its own physics check, with a clean console."""
+    from studies.explorer.explorer import Explorer
+    from studies.explorer.server import ExplorerServer
+
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path / "art"))
+    server = ExplorerServer(model="dsrv", port=0, valve="dsrv").start()
+    page = browser.new_page()
+    console = Console(page)
+    try:
+        ui = UI(page, server, None, tmp_path, console)
+        page.goto(server.url)
+        page.locator(".predictions tr[data-key=margin_rom] td.value").wait_for()
+        ui.wait(lambda: "x:" in ui.text(".map-note"), 60, "the stability map")
+        assert page.title() == "Dsrv design explorer"
+        first = ui.vm.design
+        want = Explorer(None, first).predictions()
+        assert ui.predictions()["hopf"].startswith(want.text("hopf").split()[0])
+        ui.type_value("damping_n_s_per_m", 150)
+        moved = Explorer(None, first.replace(damping_n_s_per_m=150.0)).predictions()
+        ui.wait(lambda: ui.predictions().get("margin_rom") == moved.text("margin_rom"), 20,
+                "the margin of the new damping")
+        page.locator(".verify button").first.click()
+        ui.wait(lambda: "verdict:" in ui.text(".verification"), 60, "the verdict")
+        v = ui.vm.verification()
+        assert f"verdict: {v.verdict}" in ui.text(".verification")
+        ui.shot("dsrv")
+    finally:
+        page.close()
+        server.stop()
+    console.check()

@@ -15,11 +15,11 @@ from functools import partial
 import panel as pn
 
 from rom.errors import WorkbenchError
-from studies.explorer.controls import ParamControl
 from studies.explorer.explorer import SLOTS, Explorer
 from studies.explorer.params import ExplorerError, option_choices
 from studies.explorer.render import (
     MapFigure,
+    ParamControl,
     PQFigure,
     SpectrumFigure,
     comparison_html,
@@ -53,7 +53,9 @@ class ExplorerPage:
         self.alert = pn.pane.Alert("", alert_type="danger", visible=False,
                                    css_classes=["message"], sizing_mode="stretch_width")
         self.model_input = pn.widgets.TextInput(label="model", width=200, css_classes=["model"],
-                                                value=vm.wb.name if vm.wb else "default")
+                                                value=vm.wb.name if vm.wb else (
+                                                    "default" if vm.valve == "poppet"
+                                                    else vm.valve))
         self.model_button = pn.widgets.Button(label="load model", width=100, align="end")
         self.model_button.on_click(self._on_model)
         self.model_status = pn.pane.Markdown("", css_classes=["model-status"], margin=(0, 10))
@@ -104,7 +106,8 @@ class ExplorerPage:
     # ---- layout ----------------------------------------------------------------------------
     def _layout(self):
         sidebar = pn.Column(
-            pn.pane.Markdown("## Poppet design explorer", margin=(0, 10)),
+            pn.pane.Markdown(f"## {self.vm.valve.capitalize()} design explorer",
+                             margin=(0, 10)),
             pn.Row(self.model_input, self.model_button), self.model_status,
             pn.pane.Markdown("**Start from**", margin=(0, 10)), self.starts,
             pn.pane.Markdown("**Design file**", margin=(0, 10)), self.upload, self.download,
@@ -136,7 +139,7 @@ class ExplorerPage:
             self.widgets = {s.name: ParamControl(s.name, getattr(design, s.name),
                                                  self._on_param, spec=s)
                             for s in self.vm.specs}
-            for name, allowed in option_choices().items():
+            for name, allowed in option_choices(self.vm.valve).items():
                 self.widgets[name] = ParamControl(name, getattr(design, name), self._on_param,
                                                   choices=allowed)
             sliders = [c.layout for c in self.widgets.values() if c.slider is not None]

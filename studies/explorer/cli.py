@@ -20,13 +20,17 @@ HELP = ("the design explorer: a local web app with live predictions, stability m
 EXAMPLES = """examples:
   poppet explore                              # the champion of model 'default', port 5006
   poppet explore --design artifacts/search/<study>/recommended.toml
-  poppet explore --model small --port 0 --no-browser   # a free port; prints the address"""
+  poppet explore --model small --port 0 --no-browser   # a free port; prints the address
+  poppet explore --valve dsrv                 # a relief valve (its model 'dsrv' if trained)"""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--model", default="default", metavar="NAME",
-                        help="registered model whose champion predicts (default: 'default'); "
-                        "without one the page still shows the exact ROM and the physics")
+    parser.add_argument("--model", default=None, metavar="NAME",
+                        help="registered model whose champion predicts (default: 'default', "
+                        "a dsrv's 'dsrv'); without one the page still shows the exact ROM "
+                        "and the physics")
+    parser.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves: poppet, "
+                        "dsrv; default: the --design file's, else the poppet)")
     parser.add_argument("--port", type=int, default=5006, metavar="N",
                         help="port on 127.0.0.1 (default 5006; 0 picks a free one)")
     parser.add_argument("--design", metavar="FILE",
@@ -37,18 +41,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    from rom.valves import valve_of, valve_type
     from studies.explorer.params import ExplorerError
     from studies.explorer.server import ExplorerServer
 
     design = None
-    if getattr(args, "design", None):
-        try:
-            design = Design.from_toml(args.design)
-        except WorkbenchError as exc:
-            print(f"error: --design: {exc}", file=sys.stderr)
-            return 2
+    valve = getattr(args, "valve", None)
     try:
-        server = ExplorerServer(model=args.model, design=design, port=args.port)
+        if valve:
+            valve_type(valve)
+        if getattr(args, "design", None):
+            design = Design.from_toml(args.design)
+            if valve and valve_of(design) != valve:
+                raise ExplorerError(f"--valve {valve} but {args.design} is a "
+                                    f"{valve_of(design)}")
+    except WorkbenchError as exc:
+        print(f"error: --design/--valve: {exc}", file=sys.stderr)
+        return 2
+    valve = valve or (valve_of(design) if design is not None else "poppet")
+    model = args.model or ("default" if valve == "poppet" else valve)
+    try:
+        server = ExplorerServer(model=model, design=design, port=args.port, valve=valve)
     except ExplorerError as exc:
         print(f"error: --port: {exc}", file=sys.stderr)
         return 2
@@ -59,7 +72,7 @@ def run(args) -> int:
               "another with --port, or --port 0 for a free one)", file=sys.stderr)
         return 1
     if server.workbench() is None:
-        print(f"warning: model {args.model!r} does not load (the page says why): the "
+        print(f"warning: model {model!r} does not load (the page says why): the "
               "learned predictions are off; the exact ROM and the physics still work",
               file=sys.stderr)
     print(f"poppet explore: serving {server.url} (Ctrl-C stops)", flush=True)

@@ -27,6 +27,7 @@ import pandas as pd
 from rom import Design
 from rom.errors import WorkbenchError
 from studies.explorer import model as models
+from studies.explorer import other
 from studies.explorer.params import ExplorerError, ParamSpec, parameter_specs, with_value
 from studies.explorer.predictions import Predictions, predict, spec_limits
 from studies.explorer.verify import Verification, verify
@@ -88,20 +89,26 @@ class _Cache:
 class Explorer:
     """The state of one explorer page and everything it shows (see the module docstring)."""
 
-    def __init__(self, model="default", design: Design | None = None, device: str = "cpu"):
+    def __init__(self, model="default", design: Design | None = None, device: str = "cpu",
+                 valve: str | None = None):
+        from rom.valves import valve_of, valve_type
+
         self.device = device
+        self.valve = valve or (valve_of(design) if design is not None else "poppet")
+        self.vt = valve_type(self.valve)  # another type's figures: studies.explorer.other
         self.wb = None
         self.model_error = ""
-        if isinstance(model, str):
-            try:
-                self.wb = models.load_model(model, device)
-            except ExplorerError as exc:
-                self.model_error = str(exc)
-                log.warning("%s", exc)
-        else:
-            self.wb = model
-        self.limits = spec_limits()
-        self.design = design if design is not None else Design()
+        try:
+            self.wb = self._checked(models.load_model(model, device)
+                                    if isinstance(model, str) else model)
+        except ExplorerError as exc:
+            self.model_error = str(exc)
+            log.warning("%s", exc)
+        self.limits = spec_limits() if self.valve == "poppet" else other.limits_of(self.vt)
+        if design is not None and valve_of(design) != self.valve:
+            raise ExplorerError(f"the design is a {valve_of(design)}, the explorer a "
+                                f"{self.valve}")
+        self.design = design if design is not None else self.vt.design()
         self.saved: dict[str, Saved] = {}
         self.map_source = "rom"
         self._predictions = _Cache(64)
@@ -110,10 +117,23 @@ class Explorer:
         self._configure()
 
     # ---- the model -----------------------------------------------------------------------
+    def _checked(self, wb):
+        """The model, unless it was trained on another valve type (an ExplorerError)."""
+        if wb is None:
+            return None
+        trained_on = getattr(getattr(wb, "surrogate", None), "features", None)
+        trained_on = getattr(trained_on, "valve", "poppet") or "poppet"
+        if trained_on != self.valve:
+            raise ExplorerError(f"model {wb.name!r} was trained on the {trained_on}, and this "
+                                f"explorer shows a {self.valve}: give a {self.valve} model "
+                                f"(--model {self.valve} after `make all VALVE={self.valve}`)")
+        return wb
+
     def _configure(self) -> None:
-        self.ranges = models.trained_ranges(self.wb) or models.configured_ranges()
+        configured = models.configured_ranges(self.valve)
+        self.ranges = models.trained_ranges(self.wb) or configured
         self.specs: list[ParamSpec] = parameter_specs(models.trained_ranges(self.wb),
-                                                      models.configured_ranges())
+                                                      configured, self.valve)
         choices = self.axis_choices
         pick = list(dict.fromkeys([a for a in PREFERRED_AXES if a in choices] + choices))
         self.x, self.y = (pick if len(pick) >= 2 else list(PREFERRED_AXES))[:2]
@@ -124,7 +144,7 @@ class Explorer:
 
     def load_model(self, name: str) -> None:
         """Switch to model `name`; on an error the current one stays and the error is raised."""
-        wb = models.load_model(name, self.device)
+        wb = self._checked(models.load_model(name, self.device))
         self.wb, self.model_error = wb, ""
         for cache in (self._predictions, self._maps):
             cache.clear()
@@ -138,13 +158,14 @@ class Explorer:
         return self.design
 
     def set_design(self, design: Design) -> Design:
-        if not isinstance(design, Design):
-            raise ExplorerError(f"not a design: {design!r}")
+        kind = getattr(design, "valve", "poppet" if isinstance(design, Design) else None)
+        if kind != self.valve:
+            raise ExplorerError(f"not a {self.valve} design: {design!r}")
         self.design = design
         return design
 
     def starting_points(self) -> dict[str, Design]:
-        return models.starting_points()
+        return models.starting_points(self.valve)
 
     def start_from(self, label: str) -> Design:
         points = self.starting_points()
@@ -163,6 +184,9 @@ class Explorer:
 
     def predictions(self, design: Design | None = None) -> Predictions:
         design = self._current(design)
+        if self.valve != "poppet":
+            return self._predictions.get((id(self.wb), design), lambda: other.predict(
+                self.vt, self.wb, design, self.limits))
         return self._predictions.get((id(self.wb), design),
                                      lambda: predict(self.wb, design, self.limits))
 
@@ -184,8 +208,10 @@ class Explorer:
         """What the map shows: "rom" (the exact ROM's margin) or "surrogate" (its mean)."""
         if source not in MAP_SOURCES:
             raise ExplorerError(f"map source {source!r}: choose one of {list(MAP_SOURCES)}")
-        if source == "surrogate" and self.wb is None:
-            raise ExplorerError("the surrogate's map needs a model: load one first")
+        if source == "surrogate" and (self.wb is None or self.valve != "poppet"):
+            raise ExplorerError("the surrogate's map needs a model: load one first"
+                                if self.valve == "poppet" else f"a {self.valve}'s map is the "
+                                "exact linearization's (rom)")
         self.map_source = source
 
     def margin_map(self, design: Design | None = None, x: str | None = None,
@@ -195,6 +221,9 @@ class Explorer:
         design, x, y = self._current(design), x or self.x, y or self.y
         source = self.map_source
         key = (source, id(self.wb), *map_key(design, x, y, self.ranges))
+        if self.valve != "poppet":
+            return self._maps.get(key, lambda: other.margin_map(self.vt, design, x, y,
+                                                                self.ranges))
         return self._maps.get(key, lambda: margin_map(design, x, y, self.wb, self.ranges,
                                                       source))
 
@@ -203,6 +232,8 @@ class Explorer:
         """The surrogate's P(hard) over the same map (coarser; where it was trained)."""
         design, x, y = self._current(design), x or self.x, y or self.y
         key = ("hard", id(self.wb), *map_key(design, x, y, self.ranges))
+        if self.valve != "poppet":
+            return self._maps.get(key, lambda: other.hard_band(self.vt))
         return self._maps.get(key, lambda: hard_band(design, x, y, self.wb,
                                                      self.limits.p_hard_max, self.ranges))
 
@@ -217,12 +248,16 @@ class Explorer:
     def pq(self, design: Design | None = None) -> pd.DataFrame:
         """The p-Q characteristic of the design and the saved ones (exact equilibrium)."""
         saved = {slot: s.design for slot, s in self.saved.items()}
+        if self.valve != "poppet":
+            return other.pq_data(self.vt, self._current(design), saved, self.limits)
         return pq_data(self._current(design), saved, self.limits)
 
     def verify(self, design: Design | None = None) -> Verification:
         """The physics over the envelope (seconds; the page runs it in the background)."""
         design = self._current(design)
         pred = self.predictions(design)
+        if self.valve != "poppet":
+            return self._verified.get(design, lambda: other.verify(self.vt, design, pred))
         return self._verified.get(design, lambda: verify(design, pred))
 
     def verification(self, design: Design | None = None) -> Verification | None:

@@ -62,8 +62,14 @@ def model_label(wb) -> str:
     return f"{wb.name} {wb.version} ({kind})"
 
 
-def configured_ranges() -> dict[str, tuple[float, float]]:
-    """The configured design space (the slider ranges when there is no model)."""
+def configured_ranges(valve: str = "poppet") -> dict[str, tuple[float, float]]:
+    """The configured design space (the slider ranges when there is no model); another
+    valve type's default space."""
+    if valve != "poppet":
+        from rom.valves import valve_type
+
+        space = valve_type(valve).default_space
+        return {k: (float(r["lo"]), float(r["hi"])) for k, r in space.items()}
     try:
         from rom.config import load_config
 
@@ -74,26 +80,32 @@ def configured_ranges() -> dict[str, tuple[float, float]]:
         return {}
 
 
-def latest_recommendation() -> tuple[Path, Design] | None:
-    """The newest $ARTIFACTS_DIR/search/<study>/recommended.toml and its design (None when
-    there is no search, or its file does not load: that is logged)."""
+def latest_recommendation(valve: str = "poppet") -> tuple[Path, Design] | None:
+    """The newest $ARTIFACTS_DIR/search/<study>/recommended.toml of the valve type and its
+    design (None when there is no search, or its file does not load: that is logged)."""
     files = sorted((artifacts_dir() / "search").glob("*/recommended.toml"),
                    key=lambda p: p.stat().st_mtime, reverse=True)
     for path in files:
         try:
-            return path, Design.from_toml(path)
+            design = Design.from_toml(path)
         except WorkbenchError as exc:
             log.warning("skipping %s: %s", path, exc)
+            continue
+        if getattr(design, "valve", "poppet") == valve:
+            return path, design
     return None
 
 
-def starting_points() -> dict[str, Design]:
+def starting_points(valve: str = "poppet") -> dict:
     """The one-click starting points, by label: the nominal, the paper's four orifice
-    diameters and, when a search has run, its recommendation ('latest search: <study>')."""
-    out = {"nominal": Design()}
-    for d in PAPER_ORIFICES_MM:
+    diameters (the poppet's) and, when a search of the type has run, its recommendation
+    ('latest search: <study>')."""
+    from rom.valves import valve_type
+
+    out = {"nominal": valve_type(valve).design()}
+    for d in PAPER_ORIFICES_MM if valve == "poppet" else ():
         out[f"paper {d:g} mm"] = Design(orifice_diameter_mm=d)
-    latest = latest_recommendation()
+    latest = latest_recommendation(valve)
     if latest is not None:
         out[f"latest search: {latest[0].parent.name}"] = latest[1]
     return out

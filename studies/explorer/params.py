@@ -45,15 +45,21 @@ def nice_step(lo: float, hi: float, integer: bool = False) -> float:
     return float(10 * power)
 
 
+def _type(valve: str):
+    from rom.valves import valve_type
+
+    return valve_type(valve)
+
+
 def parameter_specs(trained: dict[str, tuple[float, float]],
-                    configured: dict[str, tuple[float, float]] | None = None
-                    ) -> list[ParamSpec]:
-    """A ParamSpec per numeric design parameter: sliders first (the trained ones, in the
-    design's order), then the boxes. `configured`: the design space to use for sliders when
-    there is no model (trained is empty)."""
+                    configured: dict[str, tuple[float, float]] | None = None,
+                    valve: str = "poppet") -> list[ParamSpec]:
+    """A ParamSpec per numeric design parameter of the valve type: sliders first (the trained
+    ones, in the design's order), then the boxes. `configured`: the design space to use for
+    sliders when there is no model (trained is empty)."""
     ranges = trained or configured or {}
     sliders, boxes = [], []
-    for f in FIELDS:
+    for f in (FIELDS if valve == "poppet" else _type(valve).fields):
         if f.name in ranges:
             lo, hi = (float(v) for v in ranges[f.name])
             sliders.append(ParamSpec(f.name, f.unit, f.description, lo, hi,
@@ -66,8 +72,13 @@ def parameter_specs(trained: dict[str, tuple[float, float]],
     return sliders + boxes
 
 
-def option_choices() -> dict[str, tuple[str, ...]]:
+def option_choices(valve: str = "poppet") -> dict[str, tuple[str, ...]]:
     """The non-numeric design fields (fluid, flow-force model) and their allowed values."""
+    if valve != "poppet":
+        from rom.physics.fluid import FLUIDS
+
+        fields = _type(valve).field_by_name
+        return {k: tuple(FLUIDS) for k in _type(valve).design_columns if k not in fields}
     return {k: tuple(allowed) for k, (_, allowed) in OPTION_FIELDS.items()}
 
 
@@ -75,10 +86,12 @@ def with_value(design: Design, name: str, value) -> Design:
     """`design` with one parameter changed, validated; an ExplorerError naming the parameter,
     the value and the valid range otherwise (a value the model was not trained on is valid:
     it is flagged, not refused)."""
-    if name not in FIELD_BY_NAME and name not in OPTION_FIELDS:
-        raise ExplorerError(f"unknown design parameter {name!r}")
-    if name in FIELD_BY_NAME:
-        spec = FIELD_BY_NAME[name]
+    valve = getattr(design, "valve", "poppet")
+    fields = FIELD_BY_NAME if valve == "poppet" else _type(valve).field_by_name
+    if name not in fields and name not in option_choices(valve):
+        raise ExplorerError(f"unknown design parameter {name!r} of the {valve}")
+    if name in fields:
+        spec = fields[name]
         try:
             value = float(value)
         except (TypeError, ValueError):

@@ -36,10 +36,10 @@ class ExplorerServer:
     load is retried per tab and its error shown there: the exact ROM and physics still work."""
 
     def __init__(self, model="default", design: Design | None = None, port: int = 5006,
-                 address: str = "127.0.0.1", device: str = "cpu"):
+                 address: str = "127.0.0.1", device: str = "cpu", valve: str | None = None):
         if not 0 <= int(port) <= 65535:
             raise ExplorerError(f"port {port} must be 0 (a free one) to 65535")
-        self.model, self.design, self.device = model, design, device
+        self.model, self.design, self.device, self.valve = model, design, device, valve
         self.address = address
         self.port = int(port) or free_port(address)
         self._wb = None if isinstance(model, str) else model
@@ -51,6 +51,11 @@ class ExplorerServer:
         self._loop = None
         self._error: BaseException | None = None
         self.explorers: collections.deque[Explorer] = collections.deque(maxlen=16)
+
+    @property
+    def title(self) -> str:
+        valve = self.valve or getattr(self.design, "valve", "poppet")
+        return TITLE if valve == "poppet" else f"{valve.capitalize()} design explorer"
 
     @property
     def url(self) -> str:
@@ -75,7 +80,8 @@ class ExplorerServer:
         from studies.explorer.app import ExplorerPage
 
         try:
-            explorer = Explorer(self.workbench() or self.model, self.design, self.device)
+            explorer = Explorer(self.workbench() or self.model, self.design, self.device,
+                                self.valve)
             self.explorers.append(explorer)  # the newest tab's view-model last (tests read it)
             return ExplorerPage(explorer).layout
         except Exception as exc:  # the page says what went wrong, the log has the traceback
@@ -96,7 +102,7 @@ class ExplorerServer:
         try:
             self._server = get_server({"/": self.page}, port=self.port, address=self.address,
                                       websocket_origin=self._origins(), loop=loop, start=False,
-                                      show=False, title=TITLE)
+                                      show=False, title=self.title)
             self._server.start()
             self._loop = loop
         except BaseException as exc:  # the port is taken, the address is not ours, ...

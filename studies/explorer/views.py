@@ -77,7 +77,9 @@ def axis_range(name: str, design: Design, ranges: dict[str, tuple[float, float]]
 def map_key(design: Design, x: str, y: str, ranges) -> tuple:
     """What a map depends on: the axes, their ranges and every other parameter (moving the
     design along x or y only moves its marker)."""
-    nominal = Design()
+    from rom.valves import valve_of, valve_type
+
+    nominal = valve_type(valve_of(design)).design()
     base = design.replace(**{x: getattr(nominal, x), y: getattr(nominal, y)})
     return x, y, axis_range(x, design, ranges), axis_range(y, design, ranges), base
 
