@@ -11,6 +11,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import field_validator
 
 from rom.artifacts import safe_name
+from rom.config.loader import KEY_PATH
 from rom.config.section import Section
 from rom.config.section import key as _f
 from rom.design import (
@@ -157,9 +158,12 @@ class DesignSpace:
         merged = dict(default_space)
         for name, spec in (raw or {}).items():
             default = default_space.get(name)
-            # `--set space.x.lo=1.2` changes one end of the default range, keeping the other
-            if isinstance(spec, dict) and isinstance(default, dict):
-                spec = {**default, **spec}
+            # `--set space.x.lo=1.2` changes one end of the default range, keeping the other;
+            # a table written whole (`x = { lo = 1 }`) must give both
+            if isinstance(spec, dict) and spec.get(KEY_PATH):
+                spec = {k: v for k, v in spec.items() if k != KEY_PATH}
+                if isinstance(default, dict):
+                    spec = {**default, **spec}
             merged[name] = spec
         return parse_space(merged, valve)
 

@@ -191,6 +191,11 @@ def main(argv=None) -> int:
     except WorkbenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE if isinstance(exc, ValueError) else EXIT_FAILED
+    except OSError as exc:  # the machine's answer (a folder that cannot be made, a full disk)
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"error: {exc.strerror or exc}{where} (is ARTIFACTS_DIR a folder this user can "
+              "write?)", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print("interrupted: what was stored is kept; the same command resumes",
               file=sys.stderr)

@@ -23,8 +23,13 @@ NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
 
 
 def artifacts_dir() -> Path:
-    """$ARTIFACTS_DIR, or ./artifacts of the current folder, as an absolute path."""
-    return Path(os.environ.get("ARTIFACTS_DIR", "artifacts")).resolve()
+    """$ARTIFACTS_DIR, or ./artifacts of the current folder, as an absolute path (a path that
+    is a file, not a folder, is a WorkbenchError)."""
+    path = Path(os.environ.get("ARTIFACTS_DIR", "artifacts")).resolve()
+    if path.exists() and not path.is_dir():
+        raise WorkbenchError(f"ARTIFACTS_DIR={str(path)!r} is a file, not a folder: point it "
+                             "at a folder (it is created when missing)")
+    return path
 
 
 def artifacts_origin() -> str:
@@ -107,17 +112,19 @@ def read_json(path: Path, error: type[WorkbenchError] = WorkbenchError,
 def read_toml(path: Path, error: type[WorkbenchError] = WorkbenchError,
               what: str = "file") -> dict:
     """The TOML document at `path`; any failure is an `error` naming `what` and the file."""
-    import tomllib
+    from rom.config.toml_text import MAX_TOML_BYTES, bounded_toml
 
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        with open(path, "rb") as fh:  # no more than the bound: a huge file is refused fast
+            data = fh.read(MAX_TOML_BYTES + 1)
     except FileNotFoundError:
         raise error(f"{what} {path.resolve()} does not exist") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise error(f"{what} {path}: not valid TOML ({exc})") from None
+    except IsADirectoryError:
+        raise error(f"{what} {path} is a folder, not a file") from None
     except OSError as exc:
         raise error(f"{what} {path} cannot be read ({exc.strerror or exc})") from None
+    return bounded_toml(data, f"{what} {path}", error)
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -87,6 +87,18 @@ def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
     return int(round(x)) if integer else x
 
 
+def seed_option(seed: Any, name: str = "seed") -> int:
+    """A random seed: a whole number in [0, 2**32 - 1] (numpy's range), else
+    InvalidOptionError."""
+    import numbers
+
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) \
+            or not 0 <= seed <= 2**32 - 1:
+        raise InvalidOptionError(f"{name}={_show(seed)} must be a whole number from 0 to "
+                                 "4294967295 (2**32 - 1)")
+    return int(seed)
+
+
 def closest_name(name: str, names) -> str | None:
     """The valid name a typo most likely meant (case-insensitive first)."""
     names = list(names)
@@ -97,10 +109,15 @@ def closest_name(name: str, names) -> str | None:
     return close[0] if close else None
 
 
+SUGGESTED = 5  # unknown names listed (each with its closest valid one)
+
+
 def with_suggestions(names, valid) -> str:
     """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
+    names = list(names)
     parts = []
-    for k in names:
+    for k in names[:SUGGESTED]:  # the first few: a file of 100,000 keys is refused fast
         close = closest_name(k, valid)
         parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
-    return ", ".join(parts)
+    more = f" and {len(names) - SUGGESTED:,} more" if len(names) > SUGGESTED else ""
+    return ", ".join(parts) + more

@@ -81,6 +81,9 @@ def parse_tolerances(tolerances, error=ConfigError) -> dict[str, dict]:
                         f"valid range {f.range_text()}")
         if kinds[0] == "rel" and value >= 1:
             raise error(f"tolerance of {name}: rel = {value!r} must be below 1 (a fraction)")
+        if f.integer and (kinds[0] == "rel" or value != round(value)):
+            raise error(f"tolerance of {name}: {kinds[0]} = {value!r}; a count takes whole "
+                        "steps: give abs as a whole number (abs = 1: one more or one fewer)")
         dist = spec.get("dist", "uniform")
         if dist not in DISTRIBUTIONS:
             raise error(f"tolerance of {name}: dist = {dist!r} must be one of "
@@ -151,8 +154,21 @@ def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFra
         h = half_width(design, name, spec)
         d = (rng.uniform(-h, h, n) if spec["dist"] == "uniform" else
              rng.normal(0.0, h / 3.0, n))
-        f = fields[name]
-        lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
-        v = np.clip(base[name] + d, lo, f.hi)
-        cols[name] = np.clip(np.round(v), np.ceil(lo), np.floor(f.hi)) if f.integer else v
+        cols[name] = clip_to_field(base[name] + d, fields[name])
     return pd.DataFrame(cols)
+
+
+def clip_to_field(values, f) -> np.ndarray:
+    """Values clipped to the field's admissible range (whole steps for a count)."""
+    lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
+    v = np.clip(np.asarray(values, dtype=float), lo, f.hi)
+    return np.clip(np.round(v), np.ceil(lo), np.floor(f.hi)) if f.integer else v
+
+
+def leaves_range(design, name: str, spec: dict) -> bool:
+    """Whether the tolerance box of `name` around the design leaves the field's range."""
+    from rom.valves import valve_type
+
+    f = valve_type(getattr(design, "valve", "poppet")).field_by_name[name]
+    v, h = float(getattr(design, name)), half_width(design, name, spec)
+    return v - h < f.lo or (f.lo_open and v - h == f.lo) or v + h > f.hi

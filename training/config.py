@@ -28,11 +28,20 @@ def all_targets() -> set[str]:
     return {t for name in valve_names() for t in valve_type(name).targets}
 
 
+# The inputs a champion may take: `limit_cycle` is the spectrum model's own (its features
+# hold the simulated spectrum, the very levels a champion would predict).
+CHAMPION_INPUTS = tuple(k for k in INPUT_KINDS if k != "limit_cycle")
+
+
 def parse_variant(text: str) -> tuple[str, str]:
     est, _, inputs = str(text).partition(":")
-    if est not in ESTIMATORS or inputs not in INPUT_KINDS:
+    if inputs == "limit_cycle":
+        raise ConfigError(f"[training] variant {text!r}: 'limit_cycle' are the spectrum "
+                          "model's inputs (they hold the simulated spectrum the targets are "
+                          f"read from), not a surrogate's; choose from {CHAMPION_INPUTS}")
+    if est not in ESTIMATORS or inputs not in CHAMPION_INPUTS:
         raise ConfigError(f"[training] variant {text!r} must be <estimator>:<inputs> with "
-                          f"estimator in {ESTIMATORS} and inputs in {INPUT_KINDS}")
+                          f"estimator in {ESTIMATORS} and inputs in {CHAMPION_INPUTS}")
     return est, inputs
 
 
@@ -51,7 +60,7 @@ class TrainingConfig(Section):
                                   "stability_margin)", "names", min_length=1)
     estimator: str = _f("ensemble", f"the champion's estimator: {' | '.join(ESTIMATORS)}",
                         "name")
-    inputs: str = _f("released", f"the champion's inputs: {' | '.join(INPUT_KINDS)}", "name")
+    inputs: str = _f("released", "the champion's inputs: params | hybrid | released", "name")
     compare: tuple[str, ...] = _f(("ensemble:params", "ensemble:hybrid", "ensemble:released"),
                                   "variants fitted and compared on the holdout (add "
                                   "'gp:params', 'gp:hybrid' for the Gaussian process: about "
@@ -102,6 +111,9 @@ class TrainingConfig(Section):
             raise ValueError(f"{bad} are not targets of any valve type; choose from "
                              f"{list(REGRESSION_TARGETS)} (the poppet's) or another type's "
                              "(rom.valves: its `targets`)")
+        dup = sorted({t for t in v if v.count(t) > 1})
+        if dup:
+            raise ValueError(f"{dup} listed twice")
         if v[0] != "stability_margin":
             raise ValueError("must start with 'stability_margin' (the stable label and the "
                              "search read it)")

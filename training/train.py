@@ -115,6 +115,10 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
           promote_if_first: bool = True) -> dict:
     """Fit, evaluate, register; returns a summary (version, promoted, comparison rows)."""
     tc = training_config(cfg)
+    if tc.device != "auto" and tc.device != "cpu":  # before the data: a missing GPU fails now
+        from rom.surrogate.ensemble import pick_device
+
+        pick_device(tc.device)
     data = load_training_data(cfg, tc, root)
     champion_variant = tc.variant()
     variants = list(dict.fromkeys([*tc.compare, champion_variant]))

@@ -81,6 +81,11 @@ def _doc_lines(cls) -> list[str]:
     return [" ".join(doc.split())] if doc else []
 
 
+# Marks a [space] entry that --set reached by a key path (`space.x.lo=1.2`): the default
+# range gives its other end. A table written whole (`space.x={ lo = 1 }`) must be whole.
+KEY_PATH = "__key_path__"
+
+
 def _apply_set(raw: dict[str, Any], assignment: str) -> None:
     """Apply one `section.key=value` override (value parsed as TOML, else a string)."""
     if "=" not in assignment or "." not in assignment.split("=", 1)[0]:
@@ -88,6 +93,11 @@ def _apply_set(raw: dict[str, Any], assignment: str) -> None:
     path, text = assignment.split("=", 1)
     if "\n" in text or "\r" in text:
         raise ConfigError(f"--set {assignment!r}: a value must be on one line")
+    from rom.config.toml_text import MAX_TOML_DEPTH, nesting_depth
+
+    if nesting_depth(text) > MAX_TOML_DEPTH:
+        raise ConfigError(f"--set {path.strip()}=...: the value nests deeper than "
+                          f"{MAX_TOML_DEPTH}")
     try:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -99,10 +109,12 @@ def _apply_set(raw: dict[str, Any], assignment: str) -> None:
         if not isinstance(node, dict):
             raise ConfigError(f"--set {assignment!r}: {s} is not a section")
     node[key] = value
+    if len(heads) == 2 and heads[0] == "space":  # `space.x.lo=1.2`: one end of x's range
+        node[KEY_PATH] = True
 
 
 # A new assignment starts where whitespace (or ';') is followed by `section.key=`.
-_ASSIGNMENT_START = re.compile(r"(?:\s*;\s*|\s+)(?=[A-Za-z_][\w-]*(?:\.[\w-]+)+\s*=)")
+_ASSIGNMENT_START = re.compile(r"(?:[\s;]*;[\s;]*|\s+)(?=[A-Za-z_][\w-]*(?:\.[\w-]+)+\s*=)")
 
 
 def split_assignments(text: str) -> list[str]:
@@ -110,8 +122,8 @@ def split_assignments(text: str) -> list[str]:
 
     A value may contain spaces (an inline table, a list); a new assignment starts only at a
     dotted key followed by '='. ';' also separates."""
-    parts = _ASSIGNMENT_START.split(text.strip().strip(";"))
-    return [p.strip() for p in parts if p.strip()]
+    parts = _ASSIGNMENT_START.split(text.strip(" \t\n;"))
+    return [p.strip(" \t\n;") for p in parts if p.strip(" \t\n;")]
 
 
 def _read(path) -> tuple[dict, str]:
@@ -122,14 +134,14 @@ def _read(path) -> tuple[dict, str]:
         raise ConfigError(f"config file {path.resolve()} does not exist")
     if not path.is_file():
         raise ConfigError(f"config file {path.resolve()} is not a file")
+    from rom.config.toml_text import MAX_TOML_BYTES, bounded_toml
+
     try:
-        return tomllib.loads(path.read_text()), str(path)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"config file {path} is not UTF-8 text (a binary file?)") from None
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_TOML_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"config file {path} cannot be read ({exc.strerror})") from None
+    return bounded_toml(data, f"config file {path}", ConfigError), str(path)
 
 
 def _under(defaults: dict, raw: dict) -> dict:
@@ -164,8 +176,10 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
                          if getattr(cls, "reads_config", False) else
                          cls.parse(table.get(name, {}))) for name, cls in known.items()},
                  raw, source)
-    for sec in cfg.values.values():
-        sec.cross_check(cfg)
+    for name, sec in list(cfg.values.items()):
+        replaced = sec.cross_check(cfg)
+        if replaced is not None:
+            cfg.values[name] = replaced
     return cfg
 
 

@@ -51,9 +51,11 @@ class Section(BaseModel):
         """A copy with `changes`, validated like the config (ConfigError)."""
         return type(self).parse({**self.model_dump(), **changes})
 
-    def cross_check(self, cfg) -> None:
+    def cross_check(self, cfg) -> Section | None:
         """Checks against the other sections of the loaded config (ConfigError); none by
-        default."""
+        default. A section may return a copy of itself that replaces it (a default that
+        follows another section's values)."""
+        return None
 
     def to_dict(self) -> dict:
         """Plain values (tuples as lists): what JSON and TOML hold."""

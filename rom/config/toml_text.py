@@ -1,10 +1,61 @@
-"""TOML text of plain values (str, bool, int, float, lists, tables), for the generated config
-(`poppet config`); what tomllib reads back to the same values."""
+"""TOML text: plain values (str, bool, int, float, lists, tables) written for the generated
+config (`poppet config`), which tomllib reads back to the same values; and TOML read with
+bounds checked before parsing (`bounded_toml`): the file's size, its nesting depth, a UTF-8
+byte-order mark (some Windows editors write one) dropped."""
 
 from __future__ import annotations
 
 import json
 import math
+import re
+
+MAX_TOML_BYTES = 1_000_000  # a design, prior or config file is a few kilobytes
+MAX_TOML_DEPTH = 32  # nested arrays and inline tables (the deepest config value: 3)
+_TOKENS = re.compile(r'"""|\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
+
+
+def nesting_depth(text: str) -> int:
+    """The deepest nesting of [ ] and { } outside strings and comments (a table header
+    [a] counts 1, [[a]] 2)."""
+    depth = deepest = 0
+    in_multi = None
+    for m in _TOKENS.finditer(text):
+        tok = m.group()
+        if in_multi:
+            in_multi = None if tok == in_multi else in_multi
+            continue
+        if tok in ('"""', "'''"):
+            in_multi = tok
+        elif tok in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif tok in "]}":
+            depth = max(depth - 1, 0)
+    return deepest
+
+
+def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict:
+    """The TOML document in `data`, refused as an `error` naming `source` when it is larger
+    than MAX_TOML_BYTES, nests deeper than MAX_TOML_DEPTH or is not UTF-8 TOML."""
+    import tomllib
+
+    if len(data) > MAX_TOML_BYTES:
+        raise error(f"{source}: {len(data):,} bytes is larger than the {MAX_TOML_BYTES:,} a "
+                    "TOML file may have here (a design or config file is a few kilobytes)")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise error(f"{source} is not UTF-8 text (a binary file?)") from None
+    depth = nesting_depth(text)
+    if depth > MAX_TOML_DEPTH:
+        raise error(f"{source}: arrays or tables nested {depth} deep; at most "
+                    f"{MAX_TOML_DEPTH} are read")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{source}: not valid TOML ({exc})") from None
+    except RecursionError:  # a nesting the scan above missed
+        raise error(f"{source}: nested too deep to read") from None
 
 
 def toml_value(v) -> str:

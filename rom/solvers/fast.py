@@ -77,6 +77,8 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
                          f"max_substeps={max_substeps}")
     tol = number_option("tol", tol, 0, lo_open=True)
     max_step_samples = number_option("max_step_samples", max_step_samples, 0, 1e6, lo_open=True)
+    if threads is not None:
+        threads = number_option("threads", threads, 1, 4096, integer=True)
     t, keep, first = recorded_samples(t0, t1, fs_hz, record_from)
     prof = profile_for(p, profile)
     y0 = np.ascontiguousarray(np.asarray(y0, dtype=float).reshape(p.n, N_STATES))

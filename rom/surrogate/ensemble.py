@@ -26,10 +26,25 @@ log = logging.getLogger(__name__)
 
 
 def pick_device(device: str = "auto") -> torch.device:
-    """CUDA when present (device="auto"), else CPU."""
+    """CUDA when present (device="auto"), else CPU; a CUDA device this machine does not
+    have is an InvalidOptionError naming what it has."""
+    from rom.errors import InvalidOptionError
+
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise InvalidOptionError(f"device={device!r} is not a torch device ({exc}); use "
+                                 "'auto', 'cpu', 'cuda' or 'cuda:N'") from None
+    if dev.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0 or (dev.index or 0) >= count:
+            have = (f"{count} CUDA device(s), cuda:0..cuda:{count - 1}" if count
+                    else "no CUDA device (or a torch built without CUDA)")
+            raise InvalidOptionError(f"device={device!r}: this machine has {have}; use "
+                                     "'auto' or 'cpu'")
+    return dev
 
 
 class _EnsembleLinear(nn.Module):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from pathlib import Path
 
@@ -61,12 +62,41 @@ def write_design(design, path, note: str = "") -> Path:
     return path
 
 
+MAX_DESIGN_KEYS = 200  # a design has a few dozen fields
+_KEY = re.compile(rb"^[ \t]*([A-Za-z0-9_-]+)[ \t]*=", re.MULTILINE)
+
+
+def _count_keys(path: Path) -> None:
+    """A file of more keys than a design can have is refused before it is parsed (a
+    100,000-key file in milliseconds), naming its first unknown keys."""
+    from rom.config.toml_text import MAX_TOML_BYTES
+    from rom.errors import with_suggestions
+    from rom.valves import valve_names, valve_type
+
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_TOML_BYTES + 1)
+    except OSError:
+        return  # read_toml says why
+    if data.count(b"=") <= MAX_DESIGN_KEYS:
+        return
+    keys = [k.decode() for k in _KEY.findall(data)]
+    if len(keys) <= MAX_DESIGN_KEYS:
+        return
+    valid = {"valve", *(c for v in valve_names() for c in valve_type(v).design_columns)}
+    unknown = [k for k in keys if k not in valid]
+    raise DesignFileError(f"design file {path}: {len(keys):,} keys, more than a design has "
+                          f"(at most {MAX_DESIGN_KEYS} are read); unknown: "
+                          f"{with_suggestions(unknown, sorted(valid))}")
+
+
 def read_design(path):
     """The design of a design file (Design.from_toml): a Design, or the design of the valve
     type the file names; unknown keys: "did you mean"."""
     from rom.artifacts import read_toml
 
     path = Path(path)
+    _count_keys(path)
     raw = read_toml(path, DesignFileError, "design file")
     extra = set(raw) - {"design"}
     if extra or not isinstance(raw.get("design", {}), dict):

@@ -52,6 +52,8 @@ def print_result(r) -> None:
                                         if isinstance(v, tuple) else str(v))}
                 for k, v in r.summary.items()]
         print(text_table(pd.DataFrame(rows), ".4g"))
+    for sentence in r.summary.get("extrapolated") or ():
+        print(f"  WARNING: the surrogate extrapolates: {sentence}")
     if r.folder:
         print(f"  report: {r.folder / 'report.md'}")
 

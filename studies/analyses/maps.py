@@ -41,6 +41,15 @@ def _grid(grid) -> tuple[int, int]:
     return int(g[0]), int(g[1])
 
 
+def _axis(name: str, lo: float, hi: float, n: int) -> np.ndarray:
+    """n points from lo to hi; a count (orifice_count) in whole steps only."""
+    from rom.design import FIELD_BY_NAME
+
+    if FIELD_BY_NAME[name].integer:
+        return np.unique(np.round(np.linspace(np.ceil(lo), np.floor(hi), n)))
+    return np.linspace(lo, hi, n)
+
+
 def _range(name, given, wb, cfg=None):
     from rom.design import FIELD_BY_NAME
 
@@ -97,9 +106,17 @@ def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_ran
     nx, ny = _grid(grid)
     base_d = as_design(base) if base is not None else as_design({})
     (x0, x1), (y0, y1) = _range(x, x_range, wb, cfg), _range(y, y_range, wb, cfg)
+    if source == "surrogate":
+        fixed = [k for k in (x, y) if k not in wb.trained_ranges]
+        if fixed:  # its margins would not move along that axis
+            raise AnalysisError(f"a surrogate map over {fixed}: model {wb.name!r} held them "
+                                "fixed in training, so its predictions do not move with "
+                                "them; map them with source='rom' (the exact linearization) "
+                                "or 'physics'")
     outside = _extrapolation(wb, base_d, {x: (x0, x1), y: (y0, y1)}) \
         if source == "surrogate" else []
-    xs, ys = np.linspace(x0, x1, nx), np.linspace(y0, y1, ny)
+    xs, ys = _axis(x, x0, x1, nx), _axis(y, y0, y1, ny)
+    nx, ny = len(xs), len(ys)
     xx, yy = np.meshgrid(xs, ys)
     frame = design_frame(pd.DataFrame({**{k: [v] * xx.size for k, v in
                                           base_d.to_dict().items()},

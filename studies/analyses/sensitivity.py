@@ -12,6 +12,7 @@ from matplotlib.figure import Figure
 
 from rom.batch import design_frame
 from rom.console import markdown_table
+from rom.errors import seed_option
 from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
@@ -47,6 +48,9 @@ def _targets(wb, targets) -> list[str]:
     if bad:
         raise AnalysisError(f"target(s) {with_suggestions(bad, valid)} are not predicted by "
                             f"this model; valid: {valid}")
+    dup = sorted({t for t in targets if targets.count(t) > 1})
+    if dup:
+        raise AnalysisError(f"target(s) {dup} listed twice")
     return targets
 
 
@@ -73,6 +77,7 @@ def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str 
                             "(n (D + 2) surrogate calls)")
     if method == "sobol" and n & (n - 1):
         raise AnalysisError(f"n={n} must be a power of 2 for Sobol sampling (e.g. 256, 512)")
+    seed = seed_option(seed)
     targets = _targets(wb, targets)
     ranges = wb.trained_ranges
     names = list(ranges)

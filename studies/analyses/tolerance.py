@@ -8,13 +8,16 @@ flow, and the worst corner of the tolerance box (exact ROM)."""
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import numpy as np
 import pandas as pd
 from scipy.special import ndtr
 
 from rom.design import Design
+from rom.errors import seed_option
 from rom.evaluation import evaluate
+from rom.valves import valve_type
 from studies.analyses.common import (
     AnalysisError,
     AnalysisResult,
@@ -26,8 +29,8 @@ from studies.analyses.common import (
     settings,
     wilson_interval,
 )
+from studies.tolerances import clip_to_field, leaves_range, parse_tolerances, sample_designs
 from studies.tolerances import half_width as _half_width
-from studies.tolerances import parse_tolerances, sample_designs
 
 MAX_CORNER_PARAMETERS = 12  # 2^12 corners at every envelope point, exact ROM only
 
@@ -71,7 +74,10 @@ def predicted_pass(wb, samples: pd.DataFrame, env, limits) -> pd.DataFrame:
     p_pass = np.where(ok & static_ok & stable, (1 - hard.max(1)) * p_quiet, 0.0)
     passed = (ok & static_ok & stable & (hard <= spec.p_hard_max).all(1)
               & ((mu <= limit).all(1) if np.isfinite(limit) else True))
-    return static.assign(min_margin_rom=np.nanmin(margin, 1), worst_noise_db=np.nanmax(mu, 1),
+    with warnings.catch_warnings():  # a sample on the stop everywhere has no margin: NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        least, loudest = np.nanmin(margin, 1), np.nanmax(mu, 1)
+    return static.assign(min_margin_rom=least, worst_noise_db=loudest,
                          max_p_hard=hard.max(1), p_pass=p_pass, passed=passed)
 
 
@@ -111,10 +117,14 @@ def _worst_corner(design: Design, table: dict, env):
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=len(names))))
     base = design.to_dict()
     corners = pd.DataFrame([base] * len(signs))
-    for j, k in enumerate(names):
-        corners[k] = base[k] + signs[:, j] * _half_width(design, k, table[k])
+    fields = valve_type(getattr(design, "valve", "poppet")).field_by_name
+    for j, k in enumerate(names):  # clipped to the field's range, as the samples are
+        corners[k] = clip_to_field(base[k] + signs[:, j] * _half_width(design, k, table[k]),
+                                   fields[k])
     r = evaluate(at_envelope(corners, env).drop(columns="design_index"), simulate=False)
     m = r["stability_margin"].to_numpy(float).reshape(len(corners), env.n)
+    if not np.isfinite(m).any():  # no corner has a margin anywhere (each one on a stop)
+        return {}, float("nan"), float("nan"), len(corners)
     worst = int(np.nanargmin(np.nanmin(m, 1)))
     return ({k: ("+" if signs[worst, j] > 0 else "-") for j, k in enumerate(names)},
             float(np.nanmin(m[worst])), float(np.nanmin(m)), len(corners))
@@ -182,7 +192,19 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     env = envelope_of(envelope, cfg)
     limits = spec_limits(env, cfg, spec_overrides={"noise_limit_db": noise_limit_db},
                          **evaluate_options)
+    seed = seed_option(seed)
     untrained = [k for k in table if k not in wb.trained_ranges]
+    if untrained:  # its predictions cannot move with them: a yield would be the nominal's
+        fixed = getattr(wb.surrogate.features, "fixed", {})
+        raise AnalysisError(
+            f"tolerance over {untrained}: model {wb.name!r} held "
+            + ", ".join(f"{k} fixed at {fixed.get(k, getattr(d, k))!r}" for k in untrained)
+            + " in training, so its predictions do not move with them. Give tolerances of "
+            f"the parameters it was trained over ({list(wb.trained_ranges)}), or retrain "
+            "with these in [space], or judge them with the physics (`poppet check` at the "
+            "tolerance corners)")
+    notes = [f"the tolerance box of {k} leaves its valid range: the samples and corners are "
+             "clipped to it" for k in table if leaves_range(d, k, table[k])]
     samples = sample_designs(d, table, n, seed)
     pred = predicted_pass(wb, samples, env, limits)
     summary = {"design": design_label(design, d)}
@@ -216,7 +238,7 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
         "p_in_rated_mpa": _spread(static["p_in_rated_mpa"]),
         "worst_corner_margin": corner_m, "worst_corner": corner,
         "noise_limit_db": limits.noise_limit_db, "p_hard_max": limits.spec.p_hard_max,
-        "untrained_parameters": untrained})
+        "untrained_parameters": untrained, "notes": notes})
     if verify:
         summary.update({"verified_samples": verify,
                         "yield_predicted_on_verified": float(pred["p_pass"][:verify].mean()),

@@ -158,15 +158,22 @@ class SearchConfig(Section):
         parse_objective(v, ValueError)
         return v
 
-    def cross_check(self, cfg) -> None:
+    def cross_check(self, cfg):
         """A searched parameter must be a sampled range of [space]: the surrogate knows only
-        those. (Another valve type's search is studies.valve_search's: none of this.)"""
+        those. The default list leaves out what [space] holds fixed (a value, not a range);
+        a list given explicitly must hold. (Another valve type's search is
+        studies.valve_search's: none of this.)"""
         if cfg.dataset.valve != "poppet":
-            return
+            return None
         bad = [p for p in self.parameters if p not in cfg.space.ranges]
+        if bad and "parameters" not in self.model_fields_set:
+            kept = tuple(p for p in self.parameters if p in cfg.space.ranges)
+            if kept:
+                return self.model_copy(update={"parameters": kept})
         if bad:
             raise ConfigError(f"[search] parameters {bad} are not sampled ranges of [space] "
                               f"(the surrogate knows only those); sampled: {cfg.space.names}")
+        return None
 
     @property
     def envelope(self) -> Envelope:

@@ -60,6 +60,9 @@ def parse_objective(text: str, error=ValueError) -> Objective:
                     f"'band:200-800' (the cockpit band); centres {NOMINAL_HZ[0]}.."
                     f"{NOMINAL_HZ[-1]} Hz")
     lo, hi = float(m.group(1)), float(m.group(2))
+    if lo >= hi:
+        raise error(f"objective = {text!r}: the band's LO must be below its HI (did you mean "
+                    f"'band:{hi:g}-{lo:g}'?)")
     try:
         return Objective(f"band:{lo:g}-{hi:g}", band_nominals(min(lo, hi), max(lo, hi)))
     except ValueError as exc:
