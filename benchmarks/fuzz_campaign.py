@@ -38,6 +38,7 @@ sys.path.insert(0, str(HERE))
 import fuzz_cli  # noqa: E402
 import fuzz_inputs  # noqa: E402
 import fuzz_studies  # noqa: E402
+import fuzz_third  # noqa: E402
 from fuzz_inputs import Case, Context  # noqa: E402
 
 CATEGORIES = ("clear error", "handled correctly", "silent wrong result",
@@ -46,7 +47,7 @@ API_GENERATORS = [fuzz_inputs.design_keywords, fuzz_inputs.design_dicts, fuzz_in
                   fuzz_inputs.predictions, fuzz_inputs.evaluate_options,
                   fuzz_inputs.solver_options, fuzz_inputs.simulations, fuzz_inputs.transients,
                   fuzz_studies.maps, fuzz_studies.analyses, fuzz_studies.datasets,
-                  fuzz_studies.registries]
+                  fuzz_studies.registries, fuzz_third.third_round]
 MARK = "@@fuzz@@ "
 TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.02", "dataset.in_process=true",
         "dataset.n=60", "dataset.chunk_size=60", "dataset.holdout_fraction=0.34",
@@ -76,22 +77,54 @@ def judge(case: Case, result) -> tuple[str, str]:
     except Exception as exc:  # the oracle itself could not read the result
         problem = f"the result cannot be read ({type(exc).__name__}: {exc})"
     if not problem and case.valid is False:
+        if _explained(result):  # a batch's rows that say why they failed: the standard
+            return "clear error", "every row has a status and a message"
         problem = "an invalid input was accepted"
     return ("silent wrong result", problem) if problem else ("handled correctly", "")
 
 
-def run_api_case(case: Case) -> tuple[str, str]:
+def _explained(result) -> bool:
+    """A frame whose every row failed with a status and a message (or an invalid_reason):
+    a batch's clear refusal."""
+    import pandas as pd
+
+    if not isinstance(result, pd.DataFrame) or result.empty:
+        return False
+    if "status" in result and "message" in result:
+        bad = result["status"].astype(str) != "ok"
+        return bool(bad.all() and result["message"].astype(str).str.len().gt(0).all())
+    if "invalid_reason" in result:
+        return bool(result["invalid_reason"].fillna("").astype(str).str.len().gt(0).all())
+    return False
+
+
+def _workbench_error(exc: BaseException | None):
+    """The WorkbenchError in an exception's chain (one re-raised by a process pool or a
+    Dask worker), or None."""
     from rom.errors import WorkbenchError
 
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, WorkbenchError):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def run_api_case(case: Case) -> tuple[str, str]:
     try:
         result = case.run()
-    except WorkbenchError as exc:
+    except BaseException as raised:  # noqa: BLE001 - every outcome is classified
+        if isinstance(raised, (KeyboardInterrupt, SystemExit)):
+            raise
+        exc = _workbench_error(raised)
+        if exc is None:
+            return CATEGORIES[3], f"{type(raised).__name__}: {str(raised)[:300]}"
         if case.valid:
             return CATEGORIES[5], f"{type(exc).__name__}: {exc}"
         return ("clear error", str(exc)[:300]) if str(exc).strip() else (
             CATEGORIES[3], f"{type(exc).__name__} without a message")
-    except Exception as exc:
-        return CATEGORIES[3], f"{type(exc).__name__}: {str(exc)[:300]}"
     return judge(case, result)
 
 
@@ -167,7 +200,10 @@ def run_cli_case(case: Case, ctx: Context, n: int) -> tuple[str, str]:
     err = proc.stderr.strip().splitlines()
     if proc.returncode < 0:
         return CATEGORIES[4], f"crash: signal {-proc.returncode}"
-    if "Traceback (most recent call last)" in proc.stderr:
+    # a traceback is unclear unless the command itself then said what was wrong (a child
+    # process's log above the CLI's own "error: ..." line and its exit code)
+    said = proc.returncode in (1, 2, 3) and err and err[-1].startswith("error:")
+    if "Traceback (most recent call last)" in proc.stderr and not said:
         return CATEGORIES[3], err[-1][:300] if err else "traceback"
     if proc.returncode == 0:
         return judge(case, proc)
@@ -175,6 +211,23 @@ def run_cli_case(case: Case, ctx: Context, n: int) -> tuple[str, str]:
         msg = next((e for e in reversed(err) if "error" in e.lower()), err[-1])[:300]
         return (CATEGORIES[5], msg) if case.valid else ("clear error", msg)
     return CATEGORIES[3], f"exit {proc.returncode} {err[-1][:200] if err else 'without a message'}"
+
+
+def known_answers_hold(ctx: Context) -> bool:
+    """Classify the inputs whose category is known (fuzz_third.known_answers) the campaign's
+    way; print the table; False when an oracle gets one wrong."""
+    rows = []
+    for k, (case, want) in enumerate(fuzz_third.known_answers(ctx)):
+        got, detail = (run_api_case(case) if case.run is not None
+                       else run_cli_case(case, ctx, 9000 + k))
+        rows.append((case.label, want, got, detail))
+    print("known answers (the oracles' own check):")
+    for label, want, got, detail in rows:
+        print(f"  {'ok  ' if got == want else 'MISS'} {label}: {got}"
+              + ("" if got == want else f" (want {want}; {detail})"))
+    misses = sum(got != want for _, want, got, _ in rows)
+    print(f"  {len(rows) - misses} of {len(rows)} classified right", flush=True)
+    return misses == 0
 
 
 def build_artifacts(root: Path) -> None:
@@ -225,6 +278,8 @@ def main() -> int:
     print(f"{len(cases):,} distinct inputs ({time.perf_counter() - t0:.0f} s to build)",
           flush=True)
     results: list[dict] = []
+    if not known_answers_hold(ctx):
+        return 1
     w = Worker(args, ctx)
     api = [(i, c) for i, c in enumerate(cases) if c.run is not None and i in chosen]
     for k, (i, case) in enumerate(api):

@@ -236,7 +236,9 @@ def test_design_files_round_trip_and_broken_ones_are_messages(ex, tmp_path):
                            (b"[design]\norifice_diamter_mm = 2", "did you mean"),
                            (b"[design]\norifice_diameter_mm = -1", "outside the valid range"),
                            (b"", "broken.toml is empty"),
-                           (b"\xff\xfe", "not valid TOML")):
+                           (b"\xff\xfe", "is not UTF-8 text"),
+                           (b"[design]\nx = " + b"[" * 50 + b"]" * 50, "nested 50 deep"),
+                           (b"#" * 1_000_001, "a design file is a few lines")):
         with pytest.raises(ExplorerError) as info:
             ex.load_design_file(content, "broken.toml")
         assert words in str(info.value) and "/tmp" not in str(info.value)

@@ -42,7 +42,7 @@ def _grid(grid) -> tuple[int, int]:
 
 
 def _axis(name: str, lo: float, hi: float, n: int) -> np.ndarray:
-    """n points from lo to hi; a count (orifice_count) in whole steps only."""
+    """n points from lo to hi; a count (an integer field) in whole steps only."""
     from rom.design import FIELD_BY_NAME
 
     if FIELD_BY_NAME[name].integer:

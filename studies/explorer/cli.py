@@ -32,7 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves: poppet, "
                         "dsrv; default: the --design file's, else the poppet)")
     parser.add_argument("--port", type=int, default=5006, metavar="N",
-                        help="port on 127.0.0.1 (default 5006; 0 picks a free one)")
+                        help="port (default 5006; 0 picks a free one)")
+    parser.add_argument("--host", default="127.0.0.1", metavar="ADDRESS",
+                        help="the address served (default 127.0.0.1: this machine only); "
+                        "another (0.0.0.0: every interface) lets others reach a page that "
+                        "has no authentication")
     parser.add_argument("--design", metavar="FILE",
                         help="start from this design file (.toml, as Design.to_toml and the "
                         "search write) instead of the nominal")
@@ -61,7 +65,8 @@ def run(args) -> int:
     valve = valve or (valve_of(design) if design is not None else "poppet")
     model = args.model or ("default" if valve == "poppet" else valve)
     try:
-        server = ExplorerServer(model=model, design=design, port=args.port, valve=valve)
+        server = ExplorerServer(model=model, design=design, port=args.port, valve=valve,
+                                address=getattr(args, "host", "127.0.0.1"))
     except ExplorerError as exc:
         print(f"error: --port: {exc}", file=sys.stderr)
         return 2
@@ -75,6 +80,10 @@ def run(args) -> int:
         print(f"warning: model {model!r} does not load (the page says why): the "
               "learned predictions are off; the exact ROM and the physics still work",
               file=sys.stderr)
+    if server.address not in ("127.0.0.1", "localhost", "::1"):
+        print(f"warning: serving on {server.address}: anyone who reaches this address and "
+              "port can use the explorer (it has no authentication, and it runs the physics "
+              "for them); serve on 127.0.0.1 unless the network is yours", file=sys.stderr)
     print(f"poppet explore: serving {server.url} (Ctrl-C stops)", flush=True)
     if not args.no_browser:
         webbrowser.open(server.url)

@@ -86,6 +86,11 @@ class _Cache:
             self.data.clear()
 
 
+# Shared by every page of the process (a server's tabs): keyed on the model's name and
+# version and the design, so a second session on the same design computes nothing.
+SHARED = {"predictions": _Cache(256), "maps": _Cache(64), "verified": _Cache(64)}
+
+
 class Explorer:
     """The state of one explorer page and everything it shows (see the module docstring)."""
 
@@ -111,9 +116,9 @@ class Explorer:
         self.design = design if design is not None else self.vt.design()
         self.saved: dict[str, Saved] = {}
         self.map_source = "rom"
-        self._predictions = _Cache(64)
-        self._maps = _Cache(16)
-        self._verified = _Cache(16)
+        self._predictions = SHARED["predictions"]
+        self._maps = SHARED["maps"]
+        self._verified = SHARED["verified"]
         self._configure()
 
     # ---- the model -----------------------------------------------------------------------
@@ -139,6 +144,14 @@ class Explorer:
         self.x, self.y = (pick if len(pick) >= 2 else list(PREFERRED_AXES))[:2]
 
     @property
+    def model_key(self) -> tuple:
+        """What the cached figures depend on of the model: its name and version (a model
+        without a version, a test's: its identity)."""
+        if self.wb is None:
+            return ("", "")
+        return (getattr(self.wb, "name", ""), getattr(self.wb, "version", None) or id(self.wb))
+
+    @property
     def model_label(self) -> str:
         return models.model_label(self.wb)
 
@@ -146,9 +159,7 @@ class Explorer:
         """Switch to model `name`; on an error the current one stays and the error is raised."""
         wb = self._checked(models.load_model(name, self.device))
         self.wb, self.model_error = wb, ""
-        for cache in (self._predictions, self._maps):
-            cache.clear()
-        self._configure()
+        self._configure()  # the caches' keys hold the model's name and version
 
     # ---- the design ----------------------------------------------------------------------
     def set_value(self, name: str, value) -> Design:
@@ -185,9 +196,9 @@ class Explorer:
     def predictions(self, design: Design | None = None) -> Predictions:
         design = self._current(design)
         if self.valve != "poppet":
-            return self._predictions.get((id(self.wb), design), lambda: other.predict(
+            return self._predictions.get((self.model_key, design), lambda: other.predict(
                 self.vt, self.wb, design, self.limits))
-        return self._predictions.get((id(self.wb), design),
+        return self._predictions.get((self.model_key, design),
                                      lambda: predict(self.wb, design, self.limits))
 
     @property
@@ -220,7 +231,7 @@ class Explorer:
         only moves its marker)."""
         design, x, y = self._current(design), x or self.x, y or self.y
         source = self.map_source
-        key = (source, id(self.wb), *map_key(design, x, y, self.ranges))
+        key = (source, self.model_key, *map_key(design, x, y, self.ranges))
         if self.valve != "poppet":
             return self._maps.get(key, lambda: other.margin_map(self.vt, design, x, y,
                                                                 self.ranges))
@@ -231,7 +242,7 @@ class Explorer:
                   y: str | None = None) -> HardBand:
         """The surrogate's P(hard) over the same map (coarser; where it was trained)."""
         design, x, y = self._current(design), x or self.x, y or self.y
-        key = ("hard", id(self.wb), *map_key(design, x, y, self.ranges))
+        key = ("hard", self.model_key, *map_key(design, x, y, self.ranges))
         if self.valve != "poppet":
             return self._maps.get(key, lambda: other.hard_band(self.vt))
         return self._maps.get(key, lambda: hard_band(design, x, y, self.wb,
@@ -241,7 +252,7 @@ class Explorer:
                    y: str | None = None) -> tuple[bool, bool]:
         """Whether the map and the P(hard) band of these axes are already computed."""
         design, x, y = self._current(design), x or self.x, y or self.y
-        key = (id(self.wb), *map_key(design, x, y, self.ranges))
+        key = (self.model_key, *map_key(design, x, y, self.ranges))
         return (self._maps.peek((self.map_source, *key)) is not None,
                 self._maps.peek(("hard", *key)) is not None)
 
@@ -256,13 +267,14 @@ class Explorer:
         """The physics over the envelope (seconds; the page runs it in the background)."""
         design = self._current(design)
         pred = self.predictions(design)
+        key = (self.model_key, design)
         if self.valve != "poppet":
-            return self._verified.get(design, lambda: other.verify(self.vt, design, pred))
-        return self._verified.get(design, lambda: verify(design, pred))
+            return self._verified.get(key, lambda: other.verify(self.vt, design, pred))
+        return self._verified.get(key, lambda: verify(design, pred))
 
     def verification(self, design: Design | None = None) -> Verification | None:
         """The verification of the design if it has run (None otherwise)."""
-        return self._verified.peek(self._current(design))
+        return self._verified.peek((self.model_key, self._current(design)))
 
     # ---- saved designs -------------------------------------------------------------------
     def save(self, slot: str) -> Saved:

@@ -17,6 +17,9 @@ from studies.explorer.params import ExplorerError
 
 log = logging.getLogger(__name__)
 TITLE = "Poppet design explorer"
+# A browser's message (an uploaded design file, base64 in JSON) larger than this closes its
+# connection; a design file is refused above MAX_FILE_BYTES (studies.explorer.explorer).
+MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 
 
 def free_port(address: str = "127.0.0.1") -> int:
@@ -90,6 +93,8 @@ class ExplorerServer:
                                  alert_type="danger", css_classes=["message"])
 
     def _origins(self) -> list[str]:
+        if self.address in ("0.0.0.0", "::"):  # every interface: pages under any host name
+            return ["*"]
         hosts = {self.address, "localhost", "127.0.0.1"}
         return [f"{h}:{self.port}" for h in sorted(hosts)]
 
@@ -102,6 +107,7 @@ class ExplorerServer:
         try:
             self._server = get_server({"/": self.page}, port=self.port, address=self.address,
                                       websocket_origin=self._origins(), loop=loop, start=False,
+                                      websocket_max_message_size=MAX_MESSAGE_BYTES,
                                       show=False, title=self.title)
             self._server.start()
             self._loop = loop
