@@ -123,3 +123,32 @@ def test_an_artifacts_dir_that_cannot_be_one_is_a_message(tmp_path, where):
                         "dataset.n=4"], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 1 and "Traceback" not in r.stderr
     assert ("is a file, not a folder" if where == "file" else "No such file") in r.stderr
+
+
+def test_method_reaches_the_opening_transient_of_a_check(monkeypatch):
+    """check(..., method="reference") runs its opening transients (the design's and the
+    spec reference's) on the reference integrator too (they ran on the fast one). Here the
+    "reference" entry is the fast integrator, counted, so that the test takes seconds."""
+    import rom.solvers as solvers
+    import studies.spec.check as spec_check
+    import studies.spec.limits as spec_limits
+    from studies.analyses import check
+
+    seen, runs = [], []
+    for module in (spec_check, spec_limits):
+        real = module.opening_transient
+
+        def spy(designs, *a, method="fast", _real=real, **kw):
+            seen.append(method)
+            return _real(designs, *a, method=method, **kw)
+        monkeypatch.setattr(module, "opening_transient", spy)
+
+    def counted(p, y0, t0, t1, fs_hz, record_from=None, profile=None):
+        runs.append(1)
+        return solvers.integrate_fast(p, y0, t0, t1, fs_hz, record_from, profile=profile)
+    monkeypatch.setitem(solvers.INTEGRATORS, "reference", counted)
+    spec_limits._reference_transient.cache_clear()
+    check(Design(), {"flow_lpm": [7.0], "fluid_temp_c": [40.0]}, write=False,
+          method="reference", t_end_s=0.05, free_run_s=0.02, hard_excitation=False)
+    spec_limits._reference_transient.cache_clear()
+    assert seen and set(seen) == {"reference"} and runs

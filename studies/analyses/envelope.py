@@ -40,9 +40,10 @@ VERDICT_COLUMNS = ["design", "verdict", "failures", "worst_oaspl_db", "worst_poi
 
 
 def _verdicts(rows: pd.DataFrame, designs: list[Design], labels: list[str], env,
-              limits) -> tuple[pd.DataFrame, list[dict]]:
+              limits, method: str = "fast") -> tuple[pd.DataFrame, list[dict]]:
     figures = verdicts(design_rows(designs), rows.rename(columns={"design_index":
-                                                                  "candidate"}), env, limits)
+                                                                  "candidate"}), env, limits,
+                       method=method)
     out = []
     for label, f in zip(labels, figures):
         out.append({"design": label,
@@ -60,7 +61,8 @@ def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_o
     rows = evaluate(cols, **evaluate_options)
     rows["design_index"] = index
     rows["design"] = [labels[i] for i in rows["design_index"]]
-    table, figures = _verdicts(rows, designs, labels, env, limits)
+    table, figures = _verdicts(rows, designs, labels, env, limits,
+                               evaluate_options.get("method", "fast"))
     folder = analysis_folder(kind, name, write)
     sheet = []
     if folder is not None:

@@ -30,7 +30,8 @@ def posterior_verdicts(rows: pd.DataFrame, env, limits, **evaluate_options) -> d
     """The verdict of every draw (rows: full design rows) and the probabilities: P(pass),
     P(in spec), P(quiet), P(never hard-excited), and each requirement's failure frequency,
     with 95 % Wilson intervals; the worst noise's 5/50/95 % over the draws."""
-    figs = verdicts(rows, physics_rows(rows, env, **evaluate_options), env, limits)
+    figs = verdicts(rows, physics_rows(rows, env, **evaluate_options), env, limits,
+                    method=evaluate_options.get("method", "fast"))
     n = len(figs)
     passed = sum(f["passed"] for f in figs)
     noise = np.array([f["worst_oaspl_db"] if f["worst_oaspl_db"] is not None else np.nan

@@ -212,7 +212,8 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     verified = simulated = None
     if verify:
         sub = samples.iloc[:verify].reset_index(drop=True)
-        figs = verdicts(sub, physics_rows(sub, env, **evaluate_options), env, limits)
+        figs = verdicts(sub, physics_rows(sub, env, **evaluate_options), env, limits,
+                        method=evaluate_options.get("method", "fast"))
         simulated = np.array([f["passed"] for f in figs], dtype=float)
         verified = np.arange(verify)
         ver = pd.DataFrame({"sample": verified, "predicted_p_pass": pred["p_pass"][:verify],

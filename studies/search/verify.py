@@ -21,7 +21,8 @@ def verify_physics(designs: pd.DataFrame, problem: Problem, **evaluate_options):
     rows = physics_rows(designs, sc.envelope, **evaluate_options)
     level = parse_objective(sc.objective).from_physics(rows).reshape(-1, sc.envelope.n)
     static = robust_static(designs, sc.envelope, problem.limits, problem.box)
-    figures = verdicts(designs, rows, sc.envelope, problem.limits, static=static)
+    figures = verdicts(designs, rows, sc.envelope, problem.limits, static=static,
+                       method=evaluate_options.get("method", "fast"))
     for i, f in enumerate(figures):
         f["objective_db"] = (float(quantile_over_points(level[i:i + 1],
                                                         sc.objective_quantile)[0])

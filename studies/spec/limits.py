@@ -166,7 +166,7 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
     limits = SpecLimits(spec, ref, label, p_ref, lo, hi, crack, crack * (1 - tol),
                         crack * (1 + tol))
     if transient and spec.transient:
-        f = _reference_transient(rated(ref, spec))
+        f = _reference_transient(rated(ref, spec), evaluate_options.get("method", "fast"))
         limits = replace(limits, overshoot_ref_pct=f[0], settling_ref_ms=f[1])
     if noise and env is not None:
         limits = limits.with_reference_figures(reference_figures(ref, env, **evaluate_options))
@@ -174,8 +174,8 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
 
 
 @functools.lru_cache(maxsize=16)
-def _reference_transient(design: Design) -> tuple[float, float]:
-    f = opening_transient(design).figures.iloc[0]
+def _reference_transient(design: Design, method: str = "fast") -> tuple[float, float]:
+    f = opening_transient(design, method=method).figures.iloc[0]
     if f["status"] != "ok" or not f["settled"]:
         raise SpecError(f"the reference design's opening transient does not settle "
                          f"({f['status']}): give [spec] overshoot_max_pct and another "
