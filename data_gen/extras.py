@@ -101,3 +101,5 @@ def sample_ids(store: DatasetStore, manifest: dict, split: str) -> set[str]:
             ids.update(pq.read_table(path, columns=["sample_id"]).column(0).to_pylist())
     return ids
 
+
+__all__ = ["write_extra_part", "register_extra", "sample_ids"]

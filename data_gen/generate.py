@@ -378,3 +378,7 @@ def load_dataset(name: str = "default", split: str = "train", root: Path | None 
         raise DatasetError(f"dataset {name!r} split {split!r} has duplicated sample_id "
                            f"{df['sample_id'][dup].iloc[0]!r}")
     return df
+
+
+__all__ = ["fingerprint", "plan", "simulate_rows", "evaluate_chunk", "BLOCK_SIZE", "blocks",
+           "warm_kernels", "generate", "finish_manifest", "load_dataset"]

@@ -47,3 +47,6 @@ def design_frame(frame: pd.DataFrame, valve: str = "poppet") -> pd.DataFrame:
     for k in schema.design_columns:
         out[k] = frame[k] if k in frame.columns else schema.nominal[k]
     return out
+
+
+__all__ = ["sample_designs", "design_frame"]

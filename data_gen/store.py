@@ -353,3 +353,7 @@ def count_rows(manifest: dict, split: str) -> None:
     if manifest.get("format") == MANIFEST_FORMAT:
         rows[split] = sum(int(e.get("rows", 0)) for key in ("parts", "extra_parts")
                           for e in entries(manifest.get(key)) if e.get("split") == split)
+
+
+__all__ = ["MANIFEST_FORMAT", "DatasetError", "DatasetConflict", "RECOMPUTE", "NOT_OURS",
+           "DatasetStore", "table_bytes", "entries", "others", "settle_pending", "count_rows"]

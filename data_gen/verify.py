@@ -215,3 +215,8 @@ def plan_mismatch(df: pd.DataFrame, want: pd.DataFrame,
             i = int(np.flatnonzero(diff)[0])
             return f"row {i}: {k}={_py(a[i])!r} where the plan has {_py(b[i])!r}"
     return ""
+
+
+__all__ = ["SPLITS", "PLANNED_PART", "EXTRA_PART", "REQUIRED_COLUMNS", "KNOWN_COLUMNS",
+           "TEXT_COLUMNS", "BOOL_COLUMNS", "NULLABLE", "part_kind", "sample_ids", "chunk_ids",
+           "Space", "column_problem", "row_problems", "part_problem", "plan_mismatch"]

@@ -200,3 +200,6 @@ def main(argv=None) -> int:
         print("interrupted: what was stored is kept; the same command resumes",
               file=sys.stderr)
         return 130
+
+
+__all__ = ["EPILOG", "EXAMPLES", "COMMAND_GROUP", "application_commands", "build_parser", "main"]

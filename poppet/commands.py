@@ -246,3 +246,7 @@ def where(args) -> int:
         path = root / sub
         print(f"  {str(path):<60} {'exists' if path.exists() else 'absent'}  {what}")
     return 0
+
+
+__all__ = ["dataset", "train", "search", "nightly", "paper", "bench", "config", "describe",
+           "where"]

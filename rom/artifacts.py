@@ -237,3 +237,8 @@ def _acquire(fh, path: Path, what: str, wait_s: float, error: type[LockedError])
                               f"{path}); refused{waited}. Wait for it to finish, or use "
                               "another name.")
         time.sleep(0.05)
+
+
+__all__ = ["NAME_PATTERN", "artifacts_dir", "artifacts_origin", "safe_name", "package_version",
+           "code_version", "sha256_of", "read_json", "read_toml", "atomic_write_bytes",
+           "write_json_atomic", "remove_stale_temps", "writer_lock"]

@@ -228,3 +228,7 @@ def prepare(designs, strict: bool = False) -> DesignBatch:
 def _is_columns(d: dict) -> bool:
     """A dict already in design_columns form (every column an array)."""
     return all(isinstance(d.get(k), np.ndarray) for k in DESIGN_COLUMNS)
+
+
+__all__ = ["PASSTHROUGH_COLUMNS", "check_frame_columns", "design_frame", "DesignColumns",
+           "checked_columns", "design_columns", "DesignBatch", "prepare"]

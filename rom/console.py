@@ -166,3 +166,7 @@ class Command:
     arguments: Callable
     run: Callable
     examples: str = ""
+
+
+__all__ = ["LOG_FORMAT", "LOG_DATEFMT", "configure_logging", "route_optuna_logging",
+           "quiet_noisy_loggers", "markdown_table", "text_table", "Progress", "Command"]

@@ -354,3 +354,9 @@ def unknown_text(unknown) -> str:
 
 
 # design files (any valve type): rom.valves.design_files
+
+
+__all__ = ["InvalidDesignError", "UnknownParameterError", "DesignTypeError", "FieldSpec", "FIELDS",
+           "FIELD_BY_NAME", "NUMERIC_FIELDS", "FLOW_FORCE_MODELS", "OPTION_FIELDS",
+           "DESIGN_COLUMNS", "ROLE_FIELDS", "FIELD_DEFAULTS", "ROLE_OF", "validation_messages",
+           "Design", "number_message", "unknown_text"]

@@ -93,7 +93,7 @@ def seed_option(seed: Any, name: str = "seed") -> int:
     import numbers
 
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) \
-            or not 0 <= seed <= 2**32 - 1:
+            or not 0 <= int(seed) <= 2**32 - 1:
         raise InvalidOptionError(f"{name}={_show(seed)} must be a whole number from 0 to "
                                  "4294967295 (2**32 - 1)")
     return int(seed)
@@ -121,3 +121,8 @@ def with_suggestions(names, valid) -> str:
         parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
     more = f" and {len(names) - SUGGESTED:,} more" if len(names) > SUGGESTED else ""
     return ", ".join(parts) + more
+
+
+__all__ = ["WorkbenchError", "InvalidNameError", "RegistryError", "LockedError", "OutputError",
+           "ConfigError", "InvalidOptionError", "FitError", "SpecError", "number_option",
+           "seed_option", "closest_name", "SUGGESTED", "with_suggestions"]

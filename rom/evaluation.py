@@ -257,3 +257,6 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
         df[c] = out[c]
     df.attrs["units"] = units_of(df.columns)
     return df
+
+
+__all__ = ["linear_outputs", "check_run_options", "evaluate"]

@@ -131,3 +131,7 @@ def paper_rom(design: Design) -> PaperRom:
     r = paper_rom_batch(p, eq)
     return PaperRom(float(r["k2_n_per_m"][0]), float(r["ct_ns_per_m"][0]), float(r["xi"][0]),
                     float(r["omega_hz"][0]), bool(r["criterion_ok"][0]))
+
+
+__all__ = ["Equilibrium", "LinearStability", "NoEquilibriumError", "PaperRom", "equilibrium",
+           "linear_stability", "paper_rom"]

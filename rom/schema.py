@@ -158,3 +158,9 @@ def parameters_markdown() -> str:
     for key, (default, allowed) in OPTION_FIELDS.items():
         lines.append(f"| `{key}` | | | {default} | {', '.join(allowed)} | design | {key} model |")
     return "\n".join(lines)
+
+
+__all__ = ["PROXY", "OUTPUT_SCHEMA", "SPECTRUM_SCHEMA", "SPECTRUM_COLUMNS", "OUTPUT_COLUMNS",
+           "FUNCTION_COLUMNS", "INLET_COLUMNS", "OPTIONAL_COLUMNS", "TRANSIENT_SCHEMA",
+           "BOOKKEEPING_SCHEMA", "OUTPUT_UNITS", "units_of", "describe_outputs",
+           "outputs_markdown", "parameters_markdown"]

@@ -96,3 +96,6 @@ def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
     p = prepare(design, strict=True).params
     run = run_fn(p, rest_state(p), 0.0, float(t_end_s), fs_hz)
     return Trajectory(run.t, run.y[0], str(run.status[0]), str(run.message[0]))
+
+
+__all__ = ["STATES", "Trajectory", "simulate"]

@@ -21,3 +21,7 @@ STATUS: dict[str, str] = {
 def describe() -> str:
     """The codes and what each means, for the schema's documentation."""
     return "; ".join(f"'{k}': {v}" for k, v in STATUS.items())
+
+
+__all__ = ["OK", "INVALID_DESIGN", "NO_EQUILIBRIUM", "DIVERGED", "SOLVER_FAILED", "STATUS",
+           "describe"]

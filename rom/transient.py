@@ -168,3 +168,7 @@ def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
     each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
     An independent run: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms."""
     return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, **options)
+
+
+__all__ = ["OPENING_RISE_MS", "OPENING_DURATION_MS", "LIMIT_CYCLE_SETTLE_S", "TRANSIENT_COLUMNS",
+           "StepRun", "steady_start", "step_columns", "flow_step", "opening_transient"]

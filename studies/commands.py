@@ -154,3 +154,6 @@ BIFURCATION = Command("bifurcation", "Hopf points (sub- or supercritical), the c
   poppet bifurcation nominal,fluid_temp_c=40 --from 2 --to 12
   poppet bifurcation nominal --over orifice_diameter_mm=1.8:2.6:5   # the bistable region
   poppet bifurcation valve=dsrv --from 1 --to 60""")
+
+
+__all__ = ["CALIBRATE", "EXPLORE", "EXPORT", "BIFURCATION"]

@@ -220,3 +220,8 @@ def _pairs(pairs: str, text: str | None = None) -> dict:
             raise InvalidDesignError(f"design {text!r}: {key}={val!r} is not a number (a "
                                      "plain decimal such as 1.5 or 2e-3)")
     return values
+
+
+__all__ = ["OPERATING_FIELDS", "INSTALLATION_FIELDS", "ENVELOPE_FIELDS", "Envelope",
+           "envelope_from", "at_points", "points_columns", "design_rows", "as_design",
+           "output_folder", "timestamped", "DESIGN_HELP", "parse_design_arg"]

@@ -130,3 +130,7 @@ def choose_drawing(ranked: list[dict], problem, verify, min_yield: float, n: int
                       "yield": t["yield"]["yield"], "yield_ci95": t["yield"]["yield_ci95"],
                       "failing": t["yield"]["failing"]} for t in tried]
     return best
+
+
+__all__ = ["round_design", "drawing_rows", "function_yield", "yield_text", "as_frame",
+           "choose_drawing"]

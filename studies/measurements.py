@@ -8,10 +8,8 @@ absent: `DEFAULT_SIGMA`), and the optional `point_id` and `note`; `_`-prefixed c
 ignored. Anything else is an error naming the column and the nearest valid name.
 
     m = read_measurements("rig.csv", base=Design.from_toml("valve.toml"))
-    m.designs          # full design rows (every design column), one per point
-    m.values           # measured outputs (NaN: not measured at that point)
-    m.sigmas           # their standard deviations (defaults filled in)
-    write_measurements(frame, "out.csv")    # a frame of derived figures, validated
+    m.designs, m.values, m.sigmas   # full design rows; measured outputs (NaN: not measured)
+                                    # and their standard deviations (defaults filled in)
 """
 
 from __future__ import annotations
@@ -272,9 +270,8 @@ def _default_sigmas(default_sigma, source: str) -> dict:
     for k, v in (default_sigma or {}).items():
         if k not in DEFAULT_SIGMA:
             raise MeasurementError(f"default sigma for {with_suggestions([k], SIGMA_OUTPUTS)}: "
-                                   "not a measured output "
-                                   f"with a sigma; valid: p_in_mpa, tone_freq_hz, spl_db, "
-                                   "toct_<f>hz_db")
+                                   "not a measured output with a sigma; valid: p_in_mpa, "
+                                   "tone_freq_hz, spl_db, toct_<f>hz_db")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                 math.isfinite(v) and v > 0):
             raise MeasurementError(f"default sigma {k}={v!r} must be a positive finite "
@@ -339,22 +336,20 @@ def _numbers(col: pd.Series, name: str, where) -> pd.Series:
 
 
 def _check_values(values: pd.DataFrame, where) -> None:
-    if "p_in_mpa" in values:
-        _positive(values["p_in_mpa"], "p_in_mpa", "an inlet pressure in MPa", where)
-    if "tone_freq_hz" in values:
-        _positive(values["tone_freq_hz"], "tone_freq_hz", "a frequency in Hz", where)
-        if "self_excited" in values:
-            clash = values["tone_freq_hz"].notna() & (values["self_excited"] == 0)
-            if clash.any():
-                i = int(np.flatnonzero(clash)[0])
-                raise MeasurementError(f"{where(i)}: tone_freq_hz is given where "
-                                       "self_excited = 0 (a tone is the fundamental of a "
-                                       "sustained oscillation: leave it empty when quiet)")
+    for o, what in (("p_in_mpa", "an inlet pressure in MPa"), ("tone_freq_hz", "a frequency")):
+        if o in values:
+            _positive(values[o], o, what, where)
+    if "tone_freq_hz" in values and "self_excited" in values:
+        clash = values["tone_freq_hz"].notna() & (values["self_excited"] == 0)
+        if clash.any():
+            i = int(np.flatnonzero(clash)[0])
+            raise MeasurementError(f"{where(i)}: tone_freq_hz is given where self_excited = 0 "
+                                   "(a tone is the fundamental of a sustained oscillation: "
+                                   "leave it empty when quiet)")
 
 
 def _positive(col: pd.Series, name: str, what: str, where) -> None:
-    bad = col.notna() & ~(col > 0)
-    if bad.any():
+    if (bad := col.notna() & ~(col > 0)).any():
         i = int(np.flatnonzero(bad)[0])
         raise MeasurementError(f"{where(i)}: {name}={col.iloc[i]:g} must be positive ({what})")
 
@@ -398,3 +393,8 @@ def as_measurements(measured, base: Design | None = None, default_sigma=None) ->
     if isinstance(measured, Measurements):
         return measured
     return read_measurements(Path(measured), base, default_sigma)
+
+
+__all__ = ["LEVEL_OUTPUTS", "MEASURED_OUTPUTS", "SIGMA_OUTPUTS", "MODEL_COLUMN", "UNITS",
+           "DEFAULT_SIGMA", "LABEL_COLUMNS", "VALID_COLUMNS", "MeasurementError", "Measurements",
+           "read_measurements", "measurements_from_frame", "write_measurements", "as_measurements"]

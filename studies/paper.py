@@ -38,15 +38,13 @@ TABLE_COLUMNS = ["orifice_diameter_mm", "stability_margin", "freq_hz", "paper_xi
                  "band_200_800_db", "peak_freq_hz", "self_excited", "hard_excited",
                  "released_x_pp_mm", "oaspl_worst_db", "status"]
 MAP_HARD_MARGIN = 0.1  # released runs on the map where 0 < margin < this (none above 0.05 seen)
+P2_ZOOM_MS = 10.0  # the right-hand column of fig_p2_time: the last 10 ms, cycles visible
 
 
 def _figure(**kw):
     from matplotlib.figure import Figure
 
     return Figure(figsize=kw.pop("figsize", (7, 4.5)), layout="constrained", **kw)
-
-
-P2_ZOOM_MS = 10.0  # the right-hand column of fig_p2_time: the last 10 ms, cycles visible
 
 
 def fig_p2_time(t, runs, path):
@@ -396,3 +394,6 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+__all__ = ["PAPER_DIAMETERS_MM", "TABLE_COLUMNS", "reproduce", "main"]  # the figures: inside

@@ -40,3 +40,6 @@ class Model(Protocol):
 
     def predict(self, designs, warn: bool = True, with_design: bool = True,
                 spectrum: bool = False) -> pd.DataFrame: ...
+
+
+__all__ = ["Model"]

@@ -172,3 +172,7 @@ def leaves_range(design, name: str, spec: dict) -> bool:
     f = valve_type(getattr(design, "valve", "poppet")).field_by_name[name]
     v, h = float(getattr(design, name)), half_width(design, name, spec)
     return v - h < f.lo or (f.lo_open and v - h == f.lo) or v + h > f.hi
+
+
+__all__ = ["DISTRIBUTIONS", "DEFAULT_RESOLUTION", "resolutions", "parse_tolerances",
+           "ToleranceTable", "half_width", "sample_designs", "clip_to_field", "leaves_range"]

@@ -211,3 +211,6 @@ class Workbench:
         return (f"Workbench(model={self.name!r}, version={self.version!r}, "
                 f"estimator={self.surrogate.kind!r}, inputs={self.surrogate.features.kind!r}, "
                 f"dataset={m.get('dataset', {}).get('name')!r})")
+
+
+__all__ = ["Workbench"]

@@ -25,11 +25,30 @@ def _modules() -> list[str]:
     return out
 
 
+class _Default:
+    """A default value as the snapshot shows it: its repr when short and stable, else its
+    type (a frozenset's order, a function's address and a big table's repr are not)."""
+
+    def __init__(self, value):
+        self.value = value
+
+    def __repr__(self) -> str:
+        text = repr(self.value)
+        simple = self.value is None or isinstance(self.value, (bool, int, float, str))
+        if simple or (len(text) <= 80 and " at 0x" not in text
+                      and not isinstance(self.value, (set, frozenset))):
+            return text
+        return f"<{type(self.value).__name__}>"
+
+
 def _signature(obj) -> str:
     try:
-        return str(inspect.signature(obj))
+        sig = inspect.signature(obj)
     except (TypeError, ValueError):
         return "(...)"
+    params = [p.replace(default=_Default(p.default)) if p.default is not p.empty else p
+              for p in sig.parameters.values()]
+    return str(sig.replace(parameters=params))
 
 
 def surface() -> list[str]:

@@ -47,3 +47,6 @@ def select_designs(sur: Surrogate, pool: pd.DataFrame, n: int,
                 chosen.append(int(i))
                 seen.add(int(i))
     return pool.iloc[sorted(chosen)]
+
+
+__all__ = ["acquisition_scores", "select_designs"]

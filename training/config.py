@@ -201,3 +201,8 @@ def training_config(cfg) -> TrainingConfig:
 def nightly_config(cfg, n: int | None = None) -> NightlyConfig:
     """[nightly] of a loaded config, with `n` (a --n) checked by the same schema."""
     return cfg.nightly if n is None else cfg.nightly.replace(n=n)
+
+
+__all__ = ["LARGER_BETTER", "SMALLER_BETTER", "all_targets", "CHAMPION_INPUTS", "parse_variant",
+           "TrainingConfig", "metric_direction", "NightlyConfig", "training_config",
+           "nightly_config"]

@@ -21,3 +21,6 @@ def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = N
     from rom.surrogate.estimator import estimator_class
 
     return estimator_class(estimator)(**ESTIMATOR_ARGS[estimator](tc, progress))
+
+
+__all__ = ["ESTIMATOR_ARGS", "make_estimator"]

@@ -291,3 +291,7 @@ def write_nightly_report(name: str) -> Path:
     path = base / "report.md"
     path.write_text("\n".join(lines))
     return path
+
+
+__all__ = ["NightlyLocked", "metric_value", "decide", "nightly_dir", "history_path",
+           "read_history", "round_lock", "run_round", "write_nightly_report"]

@@ -108,3 +108,6 @@ def reliability(table: pd.DataFrame, path: Path, title: str = "p_hard") -> Path:
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
     return path
+
+
+__all__ = ["parity_and_residuals", "learning_curve", "nightly_rounds", "reliability"]

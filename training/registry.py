@@ -116,3 +116,7 @@ def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) 
                    "previous": previous["version"] if previous else None, **info}
         write_json_atomic(champion_path(name, root), pointer)
     return pointer
+
+
+__all__ = ["LOCK_WAIT_S", "PACKAGES", "package_versions", "dataset_hash", "new_version_id",
+           "registry_writing", "register", "promote"]

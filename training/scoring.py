@@ -125,3 +125,7 @@ def flat_row(variant: str, metrics: dict, targets) -> dict:
         row["p_hard Brier near stable"] = metrics["hard"]["brier_near_stable"]
         row["p_hard AUC"] = metrics["hard"]["auc"]
     return row
+
+
+__all__ = ["regression_metrics", "surrogate_metrics", "hard_metrics", "reliability_table",
+           "flat_row"]

@@ -129,3 +129,7 @@ def report_lines(metrics: dict, plot_name: str) -> list[str]:
             "and no input of the query knows it. `RMSE stable not hard-excited` leaves them "
             "out.", "",
             f"![per-band RMSE](plots/{plot_name})", ""]
+
+
+__all__ = ["HEADLINE", "BAND_GATES_DB", "has_spectrum_columns", "fit_spectrum", "spectrum_metrics",
+           "per_band_plot", "report_lines"]

@@ -392,3 +392,8 @@ def _short_table(rows: list[dict], targets, first: str = "variant") -> pd.DataFr
     if "fit_s" in rows[0]:
         cols.append("fit_s")
     return pd.DataFrame(rows)[cols]
+
+
+__all__ = ["GATES_MIN", "GATES_MAX", "COVERAGE_WINDOW", "STUDENT_GATES", "fit_surrogate",
+           "evaluate_surrogate", "gate_report", "n_to_meet", "train", "student_variant",
+           "attach_student", "fit_student", "learning_curves", "write_report", "READING_NOTES"]

@@ -125,3 +125,6 @@ def section_error(cls, exc: ValidationError, values: dict) -> str:
         msgs.append(f"[{cls.section}] {where} = {value!r}: {err.get('msg', 'invalid')}"
                     + (f" (valid: {valid})" if valid else ""))
     return "; ".join(msgs)
+
+
+__all__ = ["key", "Section", "section_error"]

@@ -79,3 +79,6 @@ def toml_value(v) -> str:
 
 def _key(k: str) -> str:
     return k if k.replace("_", "").replace("-", "").isalnum() else json.dumps(k)
+
+
+__all__ = ["MAX_TOML_BYTES", "MAX_TOML_DEPTH", "nesting_depth", "bounded_toml", "toml_value"]

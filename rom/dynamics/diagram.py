@@ -165,3 +165,6 @@ def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
         met.append(fold_between(br, sb) if sb else None)
     return Bifurcation(valve.name, lo_lpm, hi_lpm, hopf, branches, ends, eq,
                        time.perf_counter() - t0, fo, settled, met)
+
+
+__all__ = ["Bifurcation", "bifurcation"]

@@ -137,3 +137,6 @@ def _third_qqqbar(g, q, h):
 
     x, y = q.real, q.imag
     return cube(x) + c3(x, y, y) + 1j * (c3(x, x, y) + cube(y))
+
+
+__all__ = ["HopfPoint", "margins_along_flow", "hopf_points", "lyapunov"]

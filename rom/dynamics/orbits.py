@@ -278,3 +278,7 @@ def folds(orbits: list[Orbit]) -> list[float]:
             c = np.polyfit(amp, q[i - 1:i + 2], 2)
             out.append(float(np.polyval(c, -c[1] / (2 * c[0]))) if c[0] != 0 else float(q[i]))
     return out
+
+
+__all__ = ["Orbit", "Shooter", "FD_STEP", "MAX_EVALUATIONS", "HALVINGS", "continue_cycles",
+           "follow", "branch_end", "folds"]

@@ -52,3 +52,6 @@ def plot_region(region: pd.DataFrame, field: str, path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["bistable_region", "plot_region"]

@@ -158,3 +158,7 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
         return edge
     top = float(np.polyval(c, vertex))
     return max(top, edge) if up else min(top, edge)
+
+
+__all__ = ["SETTLE_S", "SETTLE_RTOL", "STILL", "settled_run", "period_guess", "settled_cycle",
+           "shoot_at", "continue_from", "long_run_cycle", "stable_branch", "fold_between"]

@@ -171,3 +171,7 @@ def model_exchange_instance(path):
     fmu.exitInitializationMode()
     fmu.enterContinuousTimeMode()
     return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+__all__ = ["FS_HZ", "fmu_run", "opening_step", "steady", "limit_cycle", "host_volume_run",
+           "model_exchange_instance"]

@@ -346,3 +346,7 @@ def export_fmu(design, path, label: str | None = None, binaries: bool = True,
                                    "you can write") from None
     return path
 
+
+__all__ = ["C_DIR", "MODEL_NAME", "NUMERIC", "INLETS", "STATES", "TANK", "BODY_OUTPUTS", "layout",
+           "UNITS", "ExportError", "ExportInputError", "header", "model_description",
+           "library_name", "platform_folder", "build_sources", "compile_library", "export_fmu"]

@@ -153,3 +153,9 @@ def self_excited(x_free, fs_hz: float):
         zeta = -np.log(rms_l / rms_e) / (2 * np.pi * f_est * dt)
     zeta = np.where(np.isfinite(zeta), zeta, 1.0)
     return (zeta < SELF_EXCITED_ZETA) & (rms_l > SELF_EXCITED_FLOOR_M), zeta
+
+
+__all__ = ["P_REF_PA", "SAMPLE_RATE_HZ", "TRANSMISSION_LOSS_DB", "BACKGROUND_DB", "OASPL_BAND_HZ",
+           "BAND_200_800_HZ", "WELCH_SEGMENT_S", "a_weighting_db", "psd", "parseval_ratio",
+           "band_level_db", "count_impacts", "window_metrics", "FREE_RUN_S", "MIN_FREE_RUN_S",
+           "SELF_EXCITED_ZETA", "SELF_EXCITED_FLOOR_M", "self_excited"]

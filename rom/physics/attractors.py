@@ -78,3 +78,7 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
     message = np.array([f"run released from the stroke limit: {m}" if m else ""
                         for m in message], dtype=object)
     return cols, status.astype(object), message
+
+
+__all__ = ["HARD_X_PP_FRACTION", "SUSTAINED_SEGMENT_S", "RELEASED_FREE_END", "RELEASED_COLUMNS",
+           "released_state", "released_free_run", "released_outputs"]

@@ -119,3 +119,8 @@ def spectrum_columns(x, p3_psd, fs_hz: float, ripple_hz, transmission_loss_db: f
         out[f"tone_h{h}_db"] = line_level_db(f, pxx, h * f0, transmission_loss_db)
     out["ripple_line_db"] = line_level_db(f, pxx, ripple_hz, transmission_loss_db)
     return out
+
+
+__all__ = ["NOMINAL_HZ", "EXACT_HZ", "EDGES_HZ", "band_name", "BAND_COLUMNS", "BAND_FLOOR_DB",
+           "TONE_COLUMNS", "HARMONICS", "band_index", "band_powers", "band_levels_db",
+           "broadband_db", "line_level_db", "fundamental_hz", "spectrum_columns"]

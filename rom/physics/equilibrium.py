@@ -104,3 +104,6 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
     scale = p.K * (p.x0 + p.X)
     converged = bracketed & np.isfinite(f) & (np.abs(f) < 1e-8 * scale)
     return EquilibriumBatch(x, p2 + dp, p2, p3, x > p.X, converged)
+
+
+__all__ = ["EquilibriumBatch", "solve_equilibrium"]

@@ -100,3 +100,6 @@ def jet_velocity_for_flow(q, cd_area, k, iters: int = 60):
             if np.all(np.abs(step) < 1e-14):
                 break
     return np.exp(s)
+
+
+__all__ = ["seat_area", "SeatFlow", "seat_flow", "orifice_flow", "jet_velocity_for_flow"]

@@ -70,3 +70,6 @@ MIL_PRF_5606 = Fluid(
     871.0, 15.0, 0.0)
 
 FLUIDS: dict[str, Fluid] = {f.name: f for f in (SKYDROL_LD4, MIL_PRF_5606)}
+
+
+__all__ = ["KELVIN", "Fluid", "SKYDROL_LD4", "MIL_PRF_5606", "FLUIDS"]

@@ -75,3 +75,7 @@ def step_figures(t: np.ndarray, p1: np.ndarray, p1_from: np.ndarray, p1_to: np.n
         settling[i] = ts[idx[-1]] if len(idx) else 0.0
     return {"overshoot_pct": overshoot, "rise_ms": rise, "settling_ms": settling,
             "settled": settled}
+
+
+__all__ = ["SETTLING_BAND", "SETTLED_TAIL", "MARGIN_MODES", "cracking_pressure", "stroke_reserve",
+           "margin_mode", "step_figures"]

@@ -130,3 +130,6 @@ def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
     jac[4, 3] = c3 * q23_p
     jac[4, 4] = -c3 * (q23_p + p.Gret) + e3_p / v3e * n3
     return dy, jac
+
+
+__all__ = ["N_STATES", "STATE_SCALE", "bulk_modulus", "flow_force", "stop_force", "vector_field"]

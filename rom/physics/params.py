@@ -144,3 +144,6 @@ def model_params(cols: Mapping[str, np.ndarray]) -> ModelParams:
         a0=c["air_fraction_pct"] / 100,
         paper_force=np.asarray(flow_force == "paper", dtype=bool),
     )
+
+
+__all__ = ["P_ATM", "GAMMA_AIR", "COULOMB_VELOCITY_M_S", "ModelParams", "model_params"]

@@ -114,3 +114,7 @@ def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = TRANSMISSION_
         level = (10 * np.log10(np.asarray(p3_amp_pa) ** 2 / 2 / P_REF_PA**2)
                  + a_weighting_db(f_hz) - transmission_loss_db)
     return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))
+
+
+__all__ = ["THREADED_EIGVALS_FROM", "eigvals_batched", "LinearBatch", "margins_from_eigenvalues",
+           "linearize", "paper_rom_batch", "ripple_response", "ripple_level_db"]

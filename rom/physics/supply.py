@@ -98,3 +98,6 @@ def supply_flow(t, p: ModelParams, mean=None):
     """Qin(t) = Q (1 + eps sin(2 pi f_r t)) [m^3/s], Q = `mean` (default Q0)."""
     q = p.Q0 if mean is None else mean
     return q * (1 + p.eps * np.sin(p.wr * t))
+
+
+__all__ = ["LPM", "FlowProfile", "profile_for", "supply_flow"]

@@ -78,7 +78,7 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     tol = number_option("tol", tol, 0, lo_open=True)
     max_step_samples = number_option("max_step_samples", max_step_samples, 0, 1e6, lo_open=True)
     if threads is not None:
-        threads = number_option("threads", threads, 1, 4096, integer=True)
+        threads = int(number_option("threads", threads, 1, 4096, integer=True))
     t, keep, first = recorded_samples(t0, t1, fs_hz, record_from)
     prof = profile_for(p, profile)
     y0 = np.ascontiguousarray(np.asarray(y0, dtype=float).reshape(p.n, N_STATES))
@@ -122,3 +122,8 @@ def refined_options(options: dict | None = None) -> dict:
     return {**o, "tol": o.get("tol", FAST_TOL) / 4,
             "min_substeps": 2 * o.get("min_substeps", FAST_MIN_SUBSTEPS),
             "max_substeps": 2 * o.get("max_substeps", FAST_MAX_SUBSTEPS)}
+
+
+__all__ = ["STEPPINGS", "ERROR_SCALE", "FREE_TOL", "FREE_MAX_SUBSTEPS", "FREE_MAX_STEP_SAMPLES",
+           "JACOBIAN_EVERY", "FAST_MIN_SUBSTEPS", "FAST_MAX_SUBSTEPS", "FAST_TOL",
+           "integrate_fast", "refined_options"]

@@ -74,3 +74,6 @@ def _segmented(fun, jac, y0, t0, t1, t_rec, kinks) -> np.ndarray:
         if not last:
             state = sol.y[:, -1]
     return out
+
+
+__all__ = ["REFERENCE_RTOL", "REFERENCE_ATOL", "REFERENCE_MAX_STEP_S", "integrate_reference"]

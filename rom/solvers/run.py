@@ -52,3 +52,6 @@ def recorded_samples(t0: float, t1: float, fs_hz: float, record_from: float | No
 def rest_state(p: ModelParams) -> np.ndarray:
     """Closed on the seat, at rest, all chambers at tank pressure: (n, 5)."""
     return np.stack([np.zeros(p.n), np.zeros(p.n), p.pt, p.pt, p.pt], axis=1)
+
+
+__all__ = ["Run", "sample_times", "recorded_samples", "rest_state"]

@@ -93,3 +93,6 @@ def check_gp_arrays(path: Path) -> None:
         raise RegistryError(f"{path}: inconsistent GP arrays (x_train {xs}, y_train {ys}, "
                             f"theta {theta}, x_mean {shapes['x_mean'][0]}, x_scale "
                             f"{shapes['x_scale'][0]}); refused before allocating the model")
+
+
+__all__ = ["MAX_GP_POINTS", "check_architecture", "npz_shapes", "check_gp_arrays"]

@@ -395,3 +395,6 @@ class MLPEnsemble(BaseEstimator):
         est.has_labels_ = hyper["has_labels"]
         est.n_epochs_ = hyper.get("n_epochs", 0)
         return est
+
+
+__all__ = ["pick_device", "platt_scaling", "MLPEnsemble"]

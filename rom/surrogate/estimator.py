@@ -57,3 +57,6 @@ def estimator_class(kind: str) -> type:
         raise WorkbenchError(f"estimator {kind!r} is not one of {sorted(ESTIMATORS)}")
     module, _, name = ESTIMATORS[kind].partition(":")
     return getattr(importlib.import_module(module), name)
+
+
+__all__ = ["Estimator", "Z90", "ESTIMATORS", "estimator_class"]

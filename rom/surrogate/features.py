@@ -261,3 +261,7 @@ class FeatureSpec:
                 else:
                     ok &= np.abs(cols[k] - float(fixed)) <= 1e-9 * abs(float(fixed))
         return ok
+
+
+__all__ = ["INPUT_KINDS", "OTHER_VALVE_KINDS", "ROM_FEATURES", "NO_EQUILIBRIUM", "FeatureError",
+           "rom_features", "FeatureSpec"]

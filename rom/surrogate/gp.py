@@ -174,3 +174,6 @@ def kernel_summary(kernel, feature_names=None, shown: int = 6) -> str:
     return (f"amplitude {np.sqrt(amp):.3g}, noise {noise:.3g}; shortest length scales "
             f"(standardized inputs): {top}" + (f"; {flat} of {len(ls)} inputs at the bound "
                                               "(irrelevant)" if flat else ""))
+
+
+__all__ = ["GPSurrogate", "kernel_summary"]

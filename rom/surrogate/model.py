@@ -226,3 +226,7 @@ class Surrogate:
                                     f"{folder / STUDENT_DIR} is missing")
             student = cls.load(folder / STUDENT_DIR, device=device)
         return cls(spec, est, kind, tuple(targets), spectrum, student)
+
+
+__all__ = ["REGRESSION_TARGETS", "CLASS_TARGET", "EXACT_TARGETS", "ESTIMATORS",
+           "OutOfDomainWarning", "InvalidQueryWarning", "read_json", "STUDENT_DIR", "Surrogate"]

@@ -154,3 +154,7 @@ def prediction_units(columns, valve: str = "poppet") -> dict[str, str]:
         elif c == "in_domain":
             units[c] = "bool"
     return units
+
+
+__all__ = ["INTEGER_FIELDS", "SCREENING_GRADE", "WORST_BAND_GRADE", "STUDENT_GRADE",
+           "WORST_OF_REST", "predict", "grades", "worst_from_rest", "frame_of", "prediction_units"]

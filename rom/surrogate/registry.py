@@ -105,3 +105,7 @@ def load_champion(name: str = "default", root: Path | None = None,
                             "(`make train`) first, or point ARTIFACTS_DIR at the folder that "
                             "holds models/")
     return load_version(name, pointer["version"], root, device)
+
+
+__all__ = ["model_dir", "version_dir", "real_version_dir", "champion_path", "read_champion",
+           "list_versions", "load_version", "load_champion"]

@@ -139,3 +139,7 @@ def _finite(out: dict) -> dict:
     for v in out.values():
         v[~np.isfinite(v)] = 0.0  # a diverged run
     return out
+
+
+__all__ = ["RELEASED_FEATURES", "RELEASED_BAND", "RELEASED_RUN_S", "SPECTRAL_FEATURES",
+           "released_view", "swing_features", "level_features", "RUN_CHUNK", "released_features"]

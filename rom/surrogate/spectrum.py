@@ -211,3 +211,7 @@ class SpectrumModel:
         return cls(FeatureSpec.from_dict(meta["features"]), parts["tonal"], parts["quiet"],
                    parts["direct"], meta["choice"], meta.get("selection", {}),
                    meta["n_samples"], meta["seed"], meta["background_db"])
+
+
+__all__ = ["SOURCES", "PARTS", "SELECT_FRACTION", "MIN_PART_ROWS", "f0_ref_log10_hz",
+           "line_ref_db", "SpectrumModel"]

@@ -139,3 +139,10 @@ def compose_quiet(y, ripple_hz, line_ref_db=0.0) -> np.ndarray:
     """Band levels (..., 27) of QUIET_TARGETS values (..., 28) at ripple frequencies (n,)."""
     f = np.broadcast_to(np.asarray(ripple_hz, float), y.shape[:-1])[..., None]
     return compose_db(y[..., 1:], f, y[..., :1] + np.asarray(line_ref_db)[..., None])
+
+
+__all__ = ["COCKPIT_BANDS_HZ", "LEVEL_TARGETS", "REMAINDER_COLUMNS", "TONAL_TARGETS",
+           "QUIET_TARGETS", "N_BANDS", "BIN_HZ", "hann_line_weights", "line_powers",
+           "REST_BELOW_DB", "remainder_db", "LEVEL_RANGE_DB", "compose_db", "band_nominals",
+           "level_targets", "band_levels", "harmonic_freqs", "tonal_targets", "quiet_targets",
+           "compose_tonal", "compose_quiet"]

@@ -37,7 +37,7 @@ class ValveModel(Protocol):
     field_by_name: dict
     roles: dict[str, str]  # field -> design | installation | operating | coefficient
     outputs: dict[str, tuple[str, str]]  # output column -> (unit, meaning)
-    default_space: dict[str, tuple[float, float]]  # the sampled (dataset) ranges
+    default_space: dict[str, Any]  # the sampled (dataset) ranges: {lo, hi[, log]} or a value
     envelope: dict[str, tuple[float, ...]]  # the operating points a design is judged over
     spec_defaults: dict[str, Any]
     tolerances: dict[str, dict]

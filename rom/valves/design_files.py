@@ -110,3 +110,6 @@ def read_design(path):
         return valve_type(kind).design_from_dict(values)
     except WorkbenchError as exc:  # an unknown valve type, field or value
         raise DesignFileError(f"design file {path}: {exc}") from None
+
+
+__all__ = ["DesignFileError", "design_text", "write_design", "MAX_DESIGN_KEYS", "read_design"]

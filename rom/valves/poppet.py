@@ -184,3 +184,7 @@ class PoppetValve:
 
 
 POPPET = PoppetValve()
+
+
+__all__ = ["DEFAULT_SPACE", "ENVELOPE", "SPEC_DEFAULTS", "TARGETS", "DEFAULT_TOLERANCES", "PRIORS",
+           "PoppetValve", "POPPET"]

@@ -264,3 +264,8 @@ TOLERANCE = Command("tolerance", "manufacturing-tolerance yield against [spec] (
                     _tolerance, """examples:
   poppet tolerance nominal --flow 7 --temp 38 --ripple 600 --n 1000 --verify 50
   poppet tolerance my.toml --set 'tolerances.spring_preload_mm={ abs = 0.1 }'""")
+
+
+__all__ = ["envelope_options", "envelope_of_args", "load", "model", "print_result",
+           "posterior_options", "valve_option", "CHECK", "COMPARE", "MAP", "SENSITIVITY",
+           "SPECTRUM", "TOLERANCE"]

@@ -160,3 +160,8 @@ def unit(name: str) -> str:
 def write_report(folder: Path | None, lines: list[str]) -> None:
     if folder is not None:
         (folder / "report.md").write_text("\n".join(lines) + "\n")
+
+
+__all__ = ["AnalysisError", "AnalysisResult", "AnalysisSettings", "settings", "spec_limits",
+           "analysis_folder", "as_design", "design_label", "wilson_interval", "labelled_designs",
+           "check_parameter", "envelope_of", "at_envelope", "unit", "write_report"]

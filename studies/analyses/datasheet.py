@@ -100,3 +100,6 @@ DATASHEET = Command("datasheet", "the static function of designs against [spec] 
                     _arguments, _run, """examples:
   poppet datasheet nominal orifice_diameter_mm=2.5 artifacts/search/<study>/recommended.toml
   poppet datasheet my.toml --transient --temp 0 40 80""")
+
+
+__all__ = ["COLUMNS", "datasheet", "DATASHEET"]

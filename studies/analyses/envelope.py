@@ -221,3 +221,6 @@ def plot_spectra(designs, labels, rows, path) -> None:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["POINT_COLUMNS", "VERDICT_COLUMNS", "check", "compare", "plot_envelope", "plot_spectra"]

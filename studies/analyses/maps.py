@@ -283,3 +283,6 @@ def _plot(out, xs, ys, x, y, source, path, base_label, p_hard_max, noise_limit_d
            + f"; others at {base_label}")
     ax.title.set_fontsize(8)
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["SOURCES", "stability_map"]

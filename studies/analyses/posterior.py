@@ -56,3 +56,6 @@ def posterior_verdicts(rows: pd.DataFrame, env, limits, **evaluate_options) -> d
               if c in rows and rows[c].nunique() > 1]
     return {"summary": summary, "table": pd.concat([rows[coeffs].reset_index(drop=True),
                                                    table], axis=1)}
+
+
+__all__ = ["REQUIREMENT_WORDS", "draws", "posterior_verdicts"]

@@ -159,3 +159,6 @@ def _bars(sub: pd.DataFrame, target: str, method: str, path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="x")
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["METHODS", "EXACT", "MAX_N", "sensitivity"]

@@ -115,3 +115,6 @@ def plot_spectrum(table: pd.DataFrame, summary: dict, path) -> None:
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["LEVELS", "spectrum", "plot_spectrum"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -207,7 +208,7 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
              "clipped to it" for k in table if leaves_range(d, k, table[k])]
     samples = sample_designs(d, table, n, seed)
     pred = predicted_pass(wb, samples, env, limits)
-    summary = {"design": design_label(design, d)}
+    summary: dict[str, Any] = {"design": design_label(design, d)}
     ver = pd.DataFrame()
     verified = simulated = None
     if verify:
@@ -262,3 +263,7 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
         plot(table_df, limits, folder / "plots" / "tolerance.png")
         report(folder, summary, table, env, limits)
     return AnalysisResult("tolerance", summary, table_df, folder, {"verification": ver})
+
+
+__all__ = ["MAX_CORNER_PARAMETERS", "tolerance_table", "predicted_pass", "yield_interval",
+           "predicted_yield", "tolerance"]

@@ -84,3 +84,6 @@ def plot(samples: pd.DataFrame, limits, path) -> None:
         c.legend()
     c.set(xlabel="worst predicted OASPL proxy over the envelope [dB(A)]")
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["report", "plot"]

@@ -147,3 +147,6 @@ def run(args) -> int:
               "with care, or run with a larger --max-steps")
     failed = (min(d["ess"].values()) < 50 or chk.get("importance_efficiency", 1.0) < 0.05)
     return 1 if failed else 0
+
+
+__all__ = ["EXAMPLES", "add_arguments", "run"]

@@ -393,3 +393,7 @@ def _round_record(k: int, chk: dict, sigma: dict, runs) -> dict:
     rec["text"] = (", ".join(f"{key} {v:.2f}" for key, v in shown.items()) + " sigma"
                    + (f"; regime misclassified {mis:.1%}" if np.isfinite(mis) else ""))
     return rec
+
+
+__all__ = ["ROUTES", "MODEL_ERROR", "DEFAULTS", "BANDS", "fitted_outputs", "Problem", "calibrate",
+           "GOOD_ERROR", "GOOD_MISCLASSIFIED"]

@@ -95,3 +95,6 @@ def _svd(j: np.ndarray, d: int):
 
 def _combo_text(combo: dict) -> str:
     return " ".join(f"{v:+.2f} {n}" for n, v in combo.items())
+
+
+__all__ = ["CORRELATED", "PRIOR_HELD", "IDENTIFIED", "WEAK_SINGULAR", "BOUND_ZONE", "analyze"]

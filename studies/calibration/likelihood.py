@@ -164,3 +164,6 @@ class Likelihood:
             m = obs.mask & np.isfinite(r)
             out.append(r[m])
         return np.concatenate(out) if out else np.zeros(0)
+
+
+__all__ = ["LOG_2PI", "OUTLIER_WIDTH", "Observed", "Likelihood"]

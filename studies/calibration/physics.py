@@ -130,3 +130,7 @@ class PhysicsModel:
         self.designs += runs.ok.size
         self.seconds += runs.seconds
         return runs_prediction(runs, self.outputs)
+
+
+__all__ = ["REGIMES", "Prediction", "dynamic_outputs", "design_rows", "Runs", "run_physics",
+           "runs_prediction", "PhysicsModel"]

@@ -123,3 +123,6 @@ def chains(chain: np.ndarray, names, burn: int, path, walkers: int = 8) -> None:
         ax.tick_params(labelsize=7)
     axes[-1].set_xlabel("step (latent coordinates; burn-in dashed)")
     fig.savefig(path, dpi=90)
+
+
+__all__ = ["CRED", "PRED", "corner", "predictive", "spectra", "chains"]

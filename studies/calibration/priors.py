@@ -11,13 +11,8 @@ offset `level_offset_db` (measured SPL and band levels = model + offset). Each h
     lognormal(median, sd_log)[lo, hi]     truncated lognormal (bounds default median e^+-4sd)
 
 Bounds must lie inside the design field's valid range (`poppet describe design`). In a TOML
-file each parameter is a table (optionally under [parameters]):
-
-    [parameters.discharge_coeff]
-    prior = "normal"
-    mean = 0.7
-    sd = 0.05
-    bounds = [0.5, 0.9]
+file each parameter is a table, optionally under [parameters] (docs/calibration.md):
+`[parameters.discharge_coeff]` with `prior = "normal"`, `mean`, `sd`, `bounds = [lo, hi]`.
 """
 
 from __future__ import annotations
@@ -123,7 +118,8 @@ def default_specs(valve: str = "poppet") -> dict[str, str]:
     """The default priors of a valve type (rom.valves: its `priors`)."""
     from rom.valves import valve_type
 
-    return dict(DEFAULT_SPECS) if valve == "poppet" else dict(valve_type(valve).priors)
+    vt = None if valve == "poppet" else valve_type(valve)
+    return {str(k): str(v) for k, v in (getattr(vt, "priors", {}) if vt else DEFAULT_SPECS).items()}
 
 
 def _fields(valve: str) -> dict:
@@ -240,7 +236,7 @@ def prior_from_text(name: str, spec: str, valve: str = "poppet") -> Prior:
             raise PriorError(f"prior of {name}: a uniform's bounds are its two numbers")
         return make_prior(name, "uniform", args[0], args[1], p_zero=kw.get("p_zero", 0.0),
                           valve=valve)
-    return make_prior(name, m["kind"], *bounds, loc=args[0], scale=args[1],
+    return make_prior(name, m["kind"], bounds[0], bounds[1], loc=args[0], scale=args[1],
                       p_zero=kw.get("p_zero", 0.0), valve=valve)
 
 
@@ -396,3 +392,9 @@ def _moves_p_in(meas, table: dict) -> dict[str, bool]:
     runs = run_physics(meas, names, np.array(theta), ("p_in_mpa",))
     p = np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
     return {n: bool(np.nanmax(np.abs(p[j + 1] - p[0])) > 1e-9) for j, n in enumerate(names)}
+
+
+__all__ = ["OFFSET", "OFFSET_RANGE", "KINDS", "PriorError", "Prior", "DEFAULT_SPECS",
+           "DEFAULT_PARAMETERS", "default_specs", "valid_names", "check_name", "make_prior",
+           "parse_prior", "prior_from_text", "prior_from_table", "read_prior_file", "as_priors",
+           "parameter_table", "check_data"]

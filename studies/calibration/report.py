@@ -165,3 +165,6 @@ def report_lines(res) -> list[str]:
               "posterior_designs(samples.parquet, design, n)` gives design rows for the "
               "physics (docs/calibration.md)."]
     return lines
+
+
+__all__ = ["QUANTILES", "summary_table", "folder_of", "write_all", "report_lines"]

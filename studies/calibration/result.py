@@ -336,3 +336,8 @@ def physics_check(problem, samples, meas, opt, model_error, rng):
                         "(importance efficiency %.2f): more rounds (rounds=) or "
                         "route='physics'", check["importance_efficiency"])
     return check, table, runs
+
+
+__all__ = ["MAX_SAMPLES", "CalibrationResult", "read_posterior", "posterior_designs",
+           "predict_points", "predictive_table", "heldout_summary", "posterior_frame", "finish",
+           "physics_check"]

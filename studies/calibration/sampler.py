@@ -160,3 +160,7 @@ def walkers_around(center: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np
                                                                          len(center))),
                              lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     return p
+
+
+__all__ = ["MIN_TAUS", "MIN_ESS", "ENOUGH_ESS", "Chain", "split_rhat", "autocorr_time", "run_mcmc",
+           "least_squares_fit", "walkers_around"]

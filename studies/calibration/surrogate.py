@@ -253,3 +253,6 @@ class Surrogate:
         self.errors = errors
         if "p_in_rms" in check:
             self.p_in_err = np.nan_to_num(check["p_in_rms"], nan=0.0)
+
+
+__all__ = ["MIN_GP", "Surrogate"]

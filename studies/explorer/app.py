@@ -371,3 +371,6 @@ class ExplorerPage:
         if self._guard(self.vm.save, slot):
             self.compare_pane.object = comparison_html(self.vm.comparison())
             self._guard(self._refresh)
+
+
+__all__ = ["MAPS", "PHYSICS", "MAP_DELAY_S", "BAND_DELAY_S", "ExplorerPage"]

@@ -108,3 +108,6 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+__all__ = ["HELP", "EXAMPLES", "add_arguments", "run", "main"]

@@ -330,3 +330,6 @@ class Explorer:
                 raise ExplorerError(str(exc).replace(str(path), name)
                                     .replace(str(Path(tmp)), "")) from None
         return self.set_design(design)
+
+
+__all__ = ["SLOTS", "PREFERRED_AXES", "COMPARED", "MAX_FILE_BYTES", "Saved", "SHARED", "Explorer"]

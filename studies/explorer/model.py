@@ -109,3 +109,7 @@ def starting_points(valve: str = "poppet") -> dict:
     if latest is not None:
         out[f"latest search: {latest[0].parent.name}"] = latest[1]
     return out
+
+
+__all__ = ["PAPER_ORIFICES_MM", "load_model", "trained_ranges", "has_spectrum", "model_label",
+           "configured_ranges", "latest_recommendation", "starting_points"]

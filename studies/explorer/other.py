@@ -177,3 +177,6 @@ def verify(vt, design, pred: Predictions | None) -> Verification:
     return Verification(design, req["verdict"], tuple(res["failures"]), point, env,
                         pd.DataFrame(columns=["freq_hz", "level_db"]), len(res["table"]),
                         time.perf_counter() - t0)
+
+
+__all__ = ["MAP_GRID", "limits_of", "predict", "margin_map", "hard_band", "pq_data", "verify"]

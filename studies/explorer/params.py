@@ -106,3 +106,7 @@ def with_value(design: Design, name: str, value) -> Design:
         return design.replace(**{name: value})
     except WorkbenchError as exc:  # InvalidDesignError: names the field, value and range
         raise ExplorerError(str(exc)) from None
+
+
+__all__ = ["ExplorerError", "ParamSpec", "nice_step", "parameter_specs", "option_choices",
+           "with_value"]

@@ -222,3 +222,7 @@ def _band_row(p: pd.Series) -> dict | None:
             return _row("cockpit band 200-800 Hz", m, m - s, m + s, "dB", "surrogate",
                         digits=3)
     return None
+
+
+__all__ = ["BAND_COLUMN", "ROW_COLUMNS", "Limits", "spec_limits", "Predictions", "fmt",
+           "outside_domain", "rated_inlet_pressure", "spectrum_frame", "predict"]

@@ -8,6 +8,7 @@ control of each design parameter (`ParamControl`)."""
 from __future__ import annotations
 
 from html import escape
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -338,7 +339,8 @@ class ParamControl:
     def __init__(self, name: str, value, on_change, spec=None, choices=None):
         self.name, self.spec, self.on_change = name, spec, on_change
         self._syncing = False
-        self.slider = None
+        self.slider: Any = None
+        self.box: Any = None
         css = ["param", f"param-{name}"]
         if choices is not None:
             self.box = pn.widgets.Select(label=name, options=list(choices), value=value,
@@ -384,3 +386,9 @@ class ParamControl:
         if first.label != label:
             first.label = label
             self.layout.styles = FLAG_STYLE if outside else {}
+
+
+__all__ = ["SLOT_COLORS", "TEMP_COLORS", "HARD_COLOR", "MARGIN_PALETTE", "TRANSPARENT",
+           "EMPTY_IMAGE", "EMPTY_CELLS", "MapFigure", "SpectrumFigure", "PQFigure", "STYLE",
+           "predictions_html", "frame_html", "verification_html", "comparison_html", "FLAG_STYLE",
+           "ParamControl"]

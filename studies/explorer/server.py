@@ -151,3 +151,6 @@ class ExplorerServer:
         if self._thread is not None:
             self._thread.join(10)
         self._loop = None
+
+
+__all__ = ["TITLE", "MAX_MESSAGE_BYTES", "free_port", "ExplorerServer"]

@@ -121,3 +121,7 @@ def verify(design: Design, pred: Predictions | None = None) -> Verification:
                         point_table(pred, sim, _number(summary.get("p_in_rated_mpa"))),
                         envelope_table(summary), simulated_spectrum(sim),
                         int(summary["points"]), seconds)
+
+
+__all__ = ["SIM_BAND", "Verification", "point_table", "envelope_table", "simulated_spectrum",
+           "verify"]

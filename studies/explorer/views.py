@@ -145,3 +145,7 @@ def pq_data(design: Design, saved: dict[str, Design], limits: Limits) -> pd.Data
     if saved:
         parts.append(pq_curves(dict(saved), [limits.rated_temp_c]))
     return pd.concat(parts, ignore_index=True)
+
+
+__all__ = ["MAP_SOURCES", "HARD_GRID", "MapData", "HardBand", "axis_range", "map_key",
+           "margin_map", "hard_band", "pq_data"]

@@ -290,3 +290,7 @@ def rig_paper(rc=None, name: str | None = None, write: bool = True,
             "## Step", "", markdown_table(sp.figures[["label", "overshoot_pct", "rise_ms",
                                                       "settling_ms", "settled"]])])
     return RigResult("paper", fig, folder, {"staircase": st, "ramps": ramps, "step": sp})
+
+
+__all__ = ["RigResult", "as_measurements", "coefficients", "rig_staircase", "rig_ramp", "rig_step",
+           "rig_paper"]

@@ -141,3 +141,6 @@ RIG = Command("rig", "the virtual test rig: the paper's staircase, ramps and ste
   poppet rig staircase rec.toml --temp 80
   poppet rig staircase nominal --measured bench.csv
   poppet rig paper                      # the four pistons: staircase, 3 ramps, step""")
+
+
+__all__ = ["HELP", "key_columns", "RIG"]

@@ -68,3 +68,6 @@ class RigConfig(Section):
         compensator sees |mA|); beyond the table, its end values."""
         return np.interp(np.abs(np.asarray(command_ma, dtype=float)), self.command_ma,
                          self.command_flow_lpm)
+
+
+__all__ = ["RigConfig"]

@@ -110,3 +110,6 @@ def step(run, labels: list[str], path) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["LEG_COLOURS", "spectrogram", "hysteresis", "staircase", "step"]

@@ -117,3 +117,6 @@ def _traces_frame(traces, profile: FlowProfile, n: int) -> pd.DataFrame:
                          "flow_lpm": flow.ravel(), "x_mm": y[:, :, 0].ravel() * 1e3,
                          "p1_mpa": y[:, :, 2].ravel() / 1e6,
                          "p3_mpa": y[:, :, 4].ravel() / 1e6})
+
+
+__all__ = ["CHUNK_S", "RigRun", "profile_flow_lpm", "run_profile"]

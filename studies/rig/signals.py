@@ -84,3 +84,7 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
         spec = 10 * np.log10(np.maximum(pxx[:, sel], 1e-30) / 20e-6**2) + a_weighting_db(f[sel]) \
             - transmission_loss_db
     return out, (f[sel], spec)
+
+
+__all__ = ["OSC_RMS_FRACTION", "LOCKED_X_PP_FRACTION", "RIPPLE_HALF_WIDTH_HZ", "RIPPLE_HARMONICS",
+           "DRIFT_HZ", "SPECTROGRAM_MAX_HZ", "oscillation_rms", "window_figures"]

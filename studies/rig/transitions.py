@@ -52,3 +52,6 @@ def onset_quench(events: pd.DataFrame, design: int = 0) -> dict:
     quench = float(up["flow_lpm"].iloc[-1]) if len(up) else float("nan")
     return {"onset_lpm": onset, "quench_lpm": quench,
             "width_lpm": abs(quench - onset) if np.isfinite(onset + quench) else float("nan")}
+
+
+__all__ = ["MIN_WINDOWS", "changes", "transitions", "onset_quench"]

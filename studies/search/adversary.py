@@ -185,3 +185,6 @@ def _summary(searched: pd.DataFrame, rand: pd.DataFrame, dims: dict) -> dict:
         "points": both[cols + ["oaspl_worst_db", "self_excited", "hard_excited",
                                "status"]].assign(random=np.arange(len(both)) >= n_search),
     }
+
+
+__all__ = ["OPERATING_BOX", "CLOUD", "OPS_PER_CORNER", "STARTS", "FIRST_STEP", "adversarial_worst"]

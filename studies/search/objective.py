@@ -67,3 +67,6 @@ def parse_objective(text: str, error=ValueError) -> Objective:
         return Objective(f"band:{lo:g}-{hi:g}", band_nominals(min(lo, hi), max(lo, hi)))
     except ValueError as exc:
         raise error(f"objective = {text!r}: {exc}") from None
+
+
+__all__ = ["Objective", "parse_objective"]

@@ -190,3 +190,7 @@ def baseline_designs(base: Design) -> dict[str, Design]:
     if base != Design() and base not in out.values():
         out["base"] = base
     return out
+
+
+__all__ = ["INSTABILITY_MARGIN", "PENALTY_DB", "Problem", "quantile_over_points",
+           "baseline_designs"]

@@ -107,3 +107,6 @@ def _compromise(candidates, trials, problem):
            + "; ".join(best["verified"]["failures"][:4]) + "). Nothing is recommended: relax "
            "[spec] there, search more parameters or widen the space.")
     return best, msg
+
+
+__all__ = ["binding_requirement", "ranked_feasible", "recommend"]

@@ -335,3 +335,6 @@ def _noise_over_envelope(best: pd.DataFrame, base_rows: pd.DataFrame, sc, path: 
     axes[-1].legend(fontsize=8)
     fig.suptitle("verified noise over the envelope (worst over ripple frequency)", fontsize=10)
     fig.savefig(path, dpi=110)
+
+
+__all__ = ["write_outputs"]

@@ -133,3 +133,6 @@ def _plain(v):
     if isinstance(v, list):
         return [_plain(x) for x in v]
     return v
+
+
+__all__ = ["OPERATING", "TABLE_COLUMNS", "SearchInfeasible", "SearchResult"]

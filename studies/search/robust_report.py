@@ -82,3 +82,6 @@ def _plot(designs, box, path: Path) -> bool:
     fig.suptitle("the physics over the installation (stars: each design's worst)", fontsize=10)
     fig.savefig(path, dpi=110)
     return True
+
+
+__all__ = ["installation_section"]

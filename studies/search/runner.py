@@ -374,3 +374,7 @@ def _write_verified_part(store, study: str, rows: pd.DataFrame) -> None:
     if path is not None:
         register_extra(store, "train", path, "search", study=study)
         log.info("verified points written to %s", path)
+
+
+__all__ = ["distinct_top", "checked_settings", "make_problem", "installation_config", "study_key",
+           "optimize"]

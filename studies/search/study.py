@@ -233,3 +233,7 @@ def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
                      "in_static_spec": bool(t.user_attrs.get("in_static_spec", False)),
                      "feasible": bool(cons) and all(c <= 0 for c in cons)})
     return pd.DataFrame(rows)
+
+
+__all__ = ["SearchError", "studies_dir", "journal_path", "study_lock", "open_study", "run_trials",
+           "USER_ATTRS", "trials_frame"]

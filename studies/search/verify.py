@@ -28,3 +28,6 @@ def verify_physics(designs: pd.DataFrame, problem: Problem, **evaluate_options):
                                                         sc.objective_quantile)[0])
                              if f["failed_points"] == 0 else None)
     return figures, rows
+
+
+__all__ = ["verify_physics"]

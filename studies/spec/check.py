@@ -160,3 +160,6 @@ def transient_check(designs, limits: SpecLimits, method: str = "fast") -> pd.Dat
                          "p1_peak_mpa": f["p1_peak_mpa"].to_numpy(float),
                          "transient_ok": ok_run & over_ok & settle_ok,
                          "transient_failures": failures})
+
+
+__all__ = ["STATIC_COLUMNS", "static_check", "static_constraints", "transient_check"]

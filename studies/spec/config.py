@@ -77,3 +77,6 @@ class SpecConfig(Section):
 def spec_config(cfg) -> SpecConfig:
     """[spec] of a loaded config."""
     return cfg.spec
+
+
+__all__ = ["SpecConfig", "spec_config"]

@@ -122,3 +122,7 @@ def draw(designs: dict[str, Design], figures: dict[str, dict], limits: SpecLimit
     table = datasheet_table(figures).reset_index().rename(columns={"index": "figure"})
     lines += [markdown_table(table), ""]
     return lines
+
+
+__all__ = ["PQ_FLOWS_LPM", "TABLE", "pq_curves", "plot_pq", "transient_traces", "plot_transient",
+           "datasheet_table", "draw"]

@@ -75,3 +75,6 @@ def dynamic_figures(rows: pd.DataFrame, limits) -> tuple[dict, list[str]]:
                              + (f" (and {bad.sum() - 1} more points)" if bad.sum() > 1
                                 else ""))
     return fig, fails
+
+
+__all__ = ["worst_pulsation", "worst_impacts", "mean_band", "envelope_point", "dynamic_figures"]

@@ -203,3 +203,7 @@ def _reference_figures(design: Design, env: Envelope, options: tuple) -> tuple:
     return (("noise_db", float(rows["oaspl_worst_db"].max())),
             ("pulsation_mpa", float(np.nanmax(worst_pulsation(rows)))),
             ("impacts", float(np.nanmax(worst_impacts(rows)))))
+
+
+__all__ = ["SpecLimits", "reference_of", "rated", "resolve", "reference_noise_db",
+           "reference_figures"]

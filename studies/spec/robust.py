@@ -91,3 +91,6 @@ def _requirement(sentence: str) -> str:
     """What a failure sentence is about ("p_in>", "cracking<", ...)."""
     return sentence.split()[0] + (">" if " > " in sentence else "<" if " < " in sentence
                                   else "")
+
+
+__all__ = ["shifted_limits", "robust_static"]

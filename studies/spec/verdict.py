@@ -148,3 +148,7 @@ def failing_counts(failures: list[list[str]], skip=()) -> Counter:
         counts.update({label for label, words in REQUIREMENT_WORDS if label not in skip
                        and any(f.startswith(words) for f in fails)})
     return counts
+
+
+__all__ = ["physics_rows", "verdicts", "apply_noise_limit", "REQUIREMENT_WORDS",
+           "requirement_verdicts", "failing_counts"]

@@ -157,3 +157,6 @@ def jacobians_compiled(p, y: np.ndarray) -> np.ndarray:
     run = _jacobians_parallel if p.n >= PARALLEL_FROM else _jacobians_serial
     run(pack_params(p), np.ascontiguousarray(y, dtype=float), out)
     return out
+
+
+__all__ = ["PARALLEL_FROM", "solve_equilibrium_compiled", "jacobians_compiled"]

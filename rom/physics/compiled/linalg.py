@@ -28,3 +28,6 @@ def _solve5(w, b):
         for j in range(i + 1, 5):
             b[i] -= w[i, j] * b[j]
         b[i] /= w[i, i]
+
+
+__all__: list[str] = []

@@ -205,3 +205,7 @@ def field_and_jacobian_1(t, y, q, q_mean, dy, jac):
 def field_1(t, y, q, q_mean, dy, jac):
     """vector_field_1 without its Jacobian (jac is not written), behind a call."""
     vector_field_1(t, y, q, q_mean, dy, jac, False)
+
+
+__all__ = ["PARAM_ORDER", "pack_params", "seat_flow_1", "flow_force_1", "profile_segment",
+           "profile_value", "vector_field_1", "field_and_jacobian_1", "field_1"]

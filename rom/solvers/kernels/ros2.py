@@ -98,3 +98,6 @@ def ros2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, m_min, m_ma
                 m //= 2
             j += 1
         steps[i] = taken
+
+
+__all__ = ["GAMMA_ROS2", "ros2_batch"]

@@ -197,3 +197,6 @@ def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, 
             fac = SAFETY * max(err, 1e-12) ** (-1 / 3)
             h = min(h_max, max(h_min, hp * min(GROW_MAX, max(SHRINK_MIN, fac))))
         steps[i] = taken
+
+
+__all__ = ["GAMMA", "A21", "G21", "SAFETY", "GROW_MAX", "SHRINK_MIN", "ros34pw2_batch"]

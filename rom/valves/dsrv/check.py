@@ -72,3 +72,6 @@ def _summary(crack, acc, rated, hopf, words, failures) -> str:
     return (f"verdict {words['verdict']}" + (f": {'; '.join(failures)}" if failures else "")
             + f". Set (cracking) pressure {crack:.3f} MPa, accumulation {acc:.1f} % at "
             f"{rated:g} L/min. Hopf flows (exact linearization): {h}.")
+
+
+__all__ = ["POINT_COLUMNS", "relief_check"]

@@ -159,3 +159,7 @@ def _unknown(names) -> str:
     return (f"unknown {VALVE} design parameter(s): "
             f"{with_suggestions(sorted(names), DESIGN_COLUMNS)}; valid names: "
             f"{list(DESIGN_COLUMNS)}")
+
+
+__all__ = ["VALVE", "FIELDS", "FIELD_BY_NAME", "NUMERIC_FIELDS", "OPTION_FIELDS", "DESIGN_COLUMNS",
+           "ROLE_FIELDS", "ROLE_OF", "FIELD_DEFAULTS", "validation_messages", "DsrvDesign"]

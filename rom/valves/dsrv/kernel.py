@@ -97,3 +97,6 @@ def run(p, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 
                  start)
     t = (start + every * np.arange(y.shape[1])) * dt[0]
     return t, y
+
+
+__all__ = ["rk4_runs", "pack", "STEP_RATE", "rk4_step_s", "run"]

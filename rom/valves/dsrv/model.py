@@ -194,3 +194,8 @@ def routh_hopf(kappa, beta, delta, y) -> tuple[np.ndarray, np.ndarray]:
     f_p = y / (2 * np.sqrt(y + delta))
     h = (kappa + beta * f_p) * (1 + kappa * beta * f_p) - beta * (f_p + f_y)
     return h, np.sqrt(1 + kappa * beta * f_p)
+
+
+__all__ = ["DsrvParams", "params_of", "groups", "cracking_pressure", "open_lift",
+           "DsrvEquilibrium", "equilibrium", "rhs", "jacobian", "least_damped", "linearize",
+           "routh_hopf"]

@@ -216,3 +216,7 @@ def _batch(p, y0, t_end_s, fs_hz, method) -> list[tuple]:
     ok = np.isfinite(y).all(axis=(1, 2))
     return [(t, y[j], "" if ok[j] else "the explicit run diverged (non-finite state)")
             for j in range(p.n)]
+
+
+__all__ = ["FS_HZ", "DsrvRunError", "SUSTAINED", "OUTPUTS", "design_frame", "simulate_params",
+           "evaluate"]

@@ -208,3 +208,6 @@ class DsrvValve:
 
 
 DSRV = DsrvValve()
+
+
+__all__ = ["DsrvValve", "DSRV"]
