@@ -22,7 +22,7 @@ CFG = $(if $(CONFIG),--config $(CONFIG)) $(if $(SET),--sets '$(SET)') \
   $(if $(VALVE),--set dataset.valve=$(VALVE))
 
 .DEFAULT_GOAL := help
-.PHONY: help setup dataset train search paper nightly bench test test-full browser lint docs typecheck all clean
+.PHONY: help setup dataset train search paper nightly bench test test-full test-floor browser lint docs typecheck all clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -61,6 +61,18 @@ bench: $(STAMP)  ## speed and accuracy benchmarks (prints ratios)
 
 typecheck: $(STAMP)  ## mypy over the packages against .ci/mypy-baseline.txt (the known errors; it only shrinks)
 	$(BIN)/python .ci/typecheck.py
+
+FLOOR = .venv-floor
+FLOOR_TESTS = tests/test_design.py tests/test_equilibrium_linear.py tests/test_dsrv.py \
+	tests/test_measurements.py tests/test_data_gen.py tests/test_search.py
+test-floor:  ## every direct dependency at its floor (pyproject.toml) in .venv-floor, a smoke subset
+	python3 -m venv $(FLOOR)
+	$(FLOOR)/bin/pip install -q --upgrade pip
+	$(FLOOR)/bin/pip install -q "torch==2.13.0"
+	python3 .ci/floor_constraints.py > $(FLOOR)/floor.txt
+	$(FLOOR)/bin/pip install -q -c $(FLOOR)/floor.txt -e . "pytest>=8" "hypothesis>=6.100"
+	$(FLOOR)/bin/python .ci/floor_constraints.py --installed
+	$(FLOOR)/bin/python -m pytest -q -p no:cacheprovider $(FLOOR_TESTS) -k "not optuna_dashboard"
 
 docs: $(STAMP)  ## the documentation site (mkdocs, warnings are errors) into artifacts/site/
 	$(BIN)/mkdocs build --strict

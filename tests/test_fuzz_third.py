@@ -82,6 +82,9 @@ def test_a_surrogate_map_over_a_fixed_parameter_is_refused_and_counts_step_whole
                       write=False)
     assert sorted(set(r.table["orifice_count"])) == list(range(1, 9))
     assert r.summary["invalid_fraction"] == 0
+    with pytest.raises(WorkbenchError, match="a count takes whole numbers"):
+        stability_map("orifice_count", "orifice_diameter_mm", grid=5, x_range=(4.0, 9.5),
+                      write=False)
 
 
 @pytest.mark.parametrize("sets, match", [

@@ -81,6 +81,9 @@ def _range(name, given, wb, cfg=None):
         lo, hi = space[name].lo, space[name].hi
     if not lo < hi:
         raise AnalysisError(f"range of {name} [{lo:g}, {hi:g}]: lo must be below hi")
+    if FIELD_BY_NAME[name].integer and not (float(lo).is_integer() and float(hi).is_integer()):
+        raise AnalysisError(f"range of {name} [{lo:g}, {hi:g}]: a count takes whole numbers; "
+                            "give whole ends")
     return lo, hi
 
 
