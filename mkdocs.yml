@@ -5,10 +5,14 @@ site_dir: artifacts/site
 strict: true
 nav:
   - Home: index.md
+  - Architecture: architecture.md
   - Physics: physics.md
   - Model: model.md
   - Outputs: outputs.md
+  - Surrogates: surrogates.md
+  - Design search: search.md
   - Spec: spec.md
+  - Analyses and tools: analyses.md
   - Valve types: valves.md
   - Continuation: dynamics.md
   - Test rig: rig.md
@@ -16,6 +20,7 @@ nav:
   - Calibration: calibration.md
   - Explorer: explorer.md
   - FMU export: fmu.md
+  - Benchmarks: benchmarks.md
   - API reference: api.md
 plugins:
   - search
