@@ -28,7 +28,8 @@ TINY = ["simulation.t_end_s=0.02", "simulation.free_run_s=0.02", "dataset.in_pro
         "training.learning_curve=[30]", "training.epochs=40", "training.hidden=[16, 16]",
         "training.patience=10", "training.spectrum=false", "training.device='cpu'",
         "nightly.n=20", "nightly.pool=200"]
-RIG = ["rig", "staircase", "nominal", "orifice_diameter_mm=2.5", "--name", "soak"]
+RIG = ["rig", "ramp", "orifice_diameter_mm=2.5", "--from", "2", "--to", "12", "--rate", "0.5",
+       "--name", "soak"]  # a slow ramp up and down: about a minute here
 NIGHTLY = [["nightly"], ["search", "--trials", "12", "--study", "soak"]]
 
 
@@ -128,8 +129,10 @@ def main() -> int:
               flush=True)
     for args_ in (RIG, *NIGHTLY):  # to the end: each resumes what the kills left
         p = poppet(args_, env)
-        if p.wait() != 0:
-            lost.append(f"the final {' '.join(args_[:2])} failed: {p.stderr.read()[-300:]}")
+        rc, err = p.wait(), p.stderr.read()
+        done = rc == 0 or (rc == 1 and "Nothing is recommended" in err)  # a search's verdict
+        if not done or "Traceback" in err:
+            lost.append(f"the final {' '.join(args_[:2])} failed (exit {rc}): {err[-300:]}")
     inv = inventory(art)
     print(f"after the final runs: {len(inv['parts'])} parts ({inv['rows']} rows), "
           f"{len(inv['models'])} models, {inv.get('trials', 0)} trials, rig reports "
