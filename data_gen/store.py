@@ -1,7 +1,7 @@
 """The Parquet dataset store: $ARTIFACTS_DIR/datasets/<name>/ with one part file per chunk
 (written to a temporary name, then renamed into place) and a manifest.json.
 
-The manifest is the source of truth for what belongs (issue #24): it lists every part with its
+The manifest is the source of truth for what belongs: it lists every part with its
 row count and sha256 (`parts`: the planned Latin hypercube's chunks, `extra_parts`: search
 verifications and nightly rounds), and only listed parts are read, each checked against its
 hash and row count and by data_gen.verify (dtypes, valid designs inside the recorded [space],

@@ -1,4 +1,4 @@
-"""What a dataset part must hold to be read (issue #24): the known columns with their dtypes,
+"""What a dataset part must hold to be read: the known columns with their dtypes,
 design values that are valid `Design`s inside the dataset's recorded [space], and finite outputs
 in every ok row (except the columns that are NaN by definition for some designs). The store
 (data_gen.store) calls these on every part it reads and on every extra part before it is

@@ -1,4 +1,4 @@
-"""`make train`'s spectrum model (issue #16): fit it on the training split, measure both of its
+"""`make train`'s spectrum model: fit it on the training split, measure both of its
 sources (structured and direct) and the champion's direct band regression on the holdout, per
 target and for self-excited and stable designs apart; the report section and its plots."""
 
@@ -19,7 +19,7 @@ from rom.surrogate.spectrum_parts import LEVEL_TARGETS
 
 log = logging.getLogger(__name__)
 HEADLINE = ("band_200_800_db", "oaspl_proxy_db")
-# issue #16's targets for band_200_800_db on the holdout: self-excited, stable [dB]
+# the targets for band_200_800_db on the holdout: self-excited, stable [dB]
 BAND_GATES_DB = {"self-excited": 2.5, "stable": 1.0}
 
 
@@ -112,7 +112,7 @@ def report_lines(metrics: dict, plot_name: str) -> list[str]:
             r = table[(table.target == t) & (table.source == s)].iloc[0]
             for part, gate in BAND_GATES_DB.items():
                 v = r[f"RMSE {part}"]
-                gates.append(f"- {t} {s}, {part} designs: RMSE {v:.2f} dB (issue #16 target "
+                gates.append(f"- {t} {s}, {part} designs: RMSE {v:.2f} dB (target "
                              f"<= {gate}): {'met' if v <= gate else 'NOT met'}")
     return ["## Spectrum model (holdout)", "",
             f"{metrics['n_self_excited']} self-excited and {metrics['n_stable']} other holdout "

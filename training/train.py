@@ -32,7 +32,7 @@ from training.spectrum_fit import (
 
 log = logging.getLogger(__name__)
 
-# The acceptance gates of issue #5 (holdout): minimum values, maximum values, coverage window.
+# The acceptance gates (holdout): minimum values, maximum values, coverage window.
 GATES_MIN = {"stable acc": 0.97, "stability_margin R2": 0.95, "oaspl_proxy_db R2": 0.95}
 GATES_MAX = {"margin RMSE |m|<0.1": 0.03, "oaspl_worst_db RMSE near stable": 3.0}
 COVERAGE_WINDOW = (0.85, 0.95)
@@ -69,7 +69,7 @@ def evaluate_surrogate(sur: Surrogate, df: pd.DataFrame, tc: TrainingConfig):
 
 
 def gate_report(row: dict, targets) -> list[str]:
-    """Lines saying which gates of issue #5 a comparison row meets."""
+    """Lines saying which acceptance gates a comparison row meets."""
     lines = []
     exact = not np.isfinite(row.get("stability_margin cov90", 0.0))  # the exact margin
     for k, g, sign in [*((k, g, ">=") for k, g in GATES_MIN.items()),
@@ -332,7 +332,7 @@ def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: 
     (folder / "report.md").write_text("\n".join(lines))
 
 
-# What the comparison's columns mean and where they hold by construction (issue #15).
+# What the comparison's columns mean and where they hold by construction.
 READING_NOTES = [
     "How to read this table:", "",
     "- The variant is `<estimator>:<inputs>`. `params`: the sampled design columns only. "

@@ -35,7 +35,7 @@ def psd(signal, fs_hz: float):
     """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis:
     exactly scipy.signal.welch(window="hann", nperseg=WELCH_SEGMENT_S fs, noverlap=nperseg//2,
     detrend="constant", scaling="density") (tested), done directly: scipy's general path costs
-    5x more on a batch (issue #17)."""
+    5x more on a batch."""
     x = np.asarray(signal, dtype=float)
     nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), x.shape[-1])
     step = nper - nper // 2

@@ -1,6 +1,6 @@
 """The fast integrator, compiled with numba and parallel over the designs of a batch:
 
-- "ros34pw2" (default, issue #17): ROS34PW2 (Rang & Angermann 2005), a four-stage
+- "ros34pw2" (default): ROS34PW2 (Rang & Angermann 2005), a four-stage
   third-order L-stable Rosenbrock W-method with an embedded second-order error estimate, its
   step free of the output grid (rom.solvers.kernels.ros34pw2), the samples interpolated
   (cubic Hermite) from the step that passes them;

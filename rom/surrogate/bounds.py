@@ -1,4 +1,4 @@
-"""The sizes a stored model may have (issue #24): a version folder whose model.json or gp.npz
+"""The sizes a stored model may have: a version folder whose model.json or gp.npz
 describes an absurd architecture (hidden [200000, 200000]: minutes and tens of GB of
 allocation) is refused with a RegistryError before anything is allocated. The [training] schema
 (training.config) takes its limits from here; the ensemble's layer shapes must also be those of its

@@ -1,4 +1,4 @@
-"""The spectrum model (issue #16): the 1/3-octave spectrum of p3, the cockpit band and the
+"""The spectrum model: the 1/3-octave spectrum of p3, the cockpit band and the
 OASPL of a design, two ways, on the `limit_cycle` inputs (rom.surrogate.features):
 
 - structured: two deep ensembles predict the parts (rom.surrogate.spectrum_parts): `tonal`

@@ -1,4 +1,4 @@
-"""The parts a 1/3-octave spectrum is built from (issue #16), and how they add up.
+"""The parts a 1/3-octave spectrum is built from, and how they add up.
 
 A band's power is the tonal lines that fall in it plus a broadband remainder:
 - a self-excited valve: the limit cycle's fundamental f0 and its harmonics 2 f0, 3 f0 (levels

@@ -1,4 +1,4 @@
-"""The paper's bench procedures as simulations (issue #25), batched over designs:
+"""The paper's bench procedures as simulations, batched over designs:
 
 - `staircase`: flows held for a dwell each, in one continuous run (history counts); per step
   the figures a rig reads over the settled second half of the dwell;

@@ -1,4 +1,4 @@
-"""The noise a search minimizes (issue #16): `objective` of [search] or optimize().
+"""The noise a search minimizes: `objective` of [search] or optimize().
 
 - "oaspl": the worst OASPL proxy over both attractors (oaspl_worst_db), as before;
 - "band:LO-HI": the A-weighted level of the 1/3-octave bands whose nominal centres lie in

@@ -1,7 +1,7 @@
 """ROS34PW2 (Rang & Angermann 2005): a four-stage, third-order, L-stable Rosenbrock W-method
 with an embedded second-order solution, its step free of the output grid, dense output by
 cubic Hermite (states and vector field at both ends of a step). Compiled with numba, parallel
-over designs (issue #17).
+over designs.
 
 Stage i (Hairer & Wanner's form, gamma_i = sum_j<=i gamma_ij):
     (I - gamma h J) k_i = h f(t + alpha_i h, y + sum_j<i alpha_ij k_j)
