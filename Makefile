@@ -80,8 +80,9 @@ docs: $(STAMP)  ## the documentation site (mkdocs, warnings are errors) into art
 lint: $(STAMP)  ## ruff on every package, the tests and the benchmarks
 	$(BIN)/ruff check rom data_gen training studies poppet tests benchmarks
 
-test: $(STAMP) browser  ## ruff + pytest (slow physics checks in their short form, the browser tests)
+test: $(STAMP) browser  ## ruff + mypy at its baseline + pytest (slow checks short, the browser tests)
 	$(BIN)/ruff check rom data_gen training studies poppet tests benchmarks
+	$(BIN)/python .ci/typecheck.py
 	$(BIN)/python -m pytest -q
 
 browser:  ## Debian's chromium + chromium-driver for the explorer's UI tests (installed when missing)
