@@ -190,11 +190,29 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Design:
-    """One poppet-valve design; every field carries its unit in its name (docs/outputs.md
-    lists them, `Design().describe()` prints them).
+    """One poppet-valve design, frozen and validated.
 
+    Parameters
+    ----------
+    **fields
+        Any design field by its public name; every name carries its unit
+        (`orifice_diameter_mm`, `spool_mass_g`, ...: docs/outputs.md lists them,
+        `Design().describe()` prints them). A field left out takes its nominal value.
+
+    Raises
+    ------
+    InvalidDesignError
+        An unknown name ("did you mean"), or a value outside the field's valid range (the
+        message names the field, the value and the range).
+
+    Examples
+    --------
     >>> Design().replace(orifice_diameter_mm=2.0).orifice_diameter_mm
     2.0
+    >>> Design(orifice_diameter_mm=-1)
+    Traceback (most recent call last):
+    ...
+    rom.design.InvalidDesignError: orifice_diameter_mm=-1 is outside the valid range (0, 20] mm
     """
 
     orifice_diameter_mm: float = 1.8

@@ -87,8 +87,33 @@ class PaperRom:
 
 
 def equilibrium(design: Design) -> Equilibrium:
-    """Equilibrium of one design at its mean flow (docs/physics.md §4); a design of another valve
-    type (rom.valves) is answered by its type (p1 its inlet pressure)."""
+    """The equilibrium of one design at its mean flow (docs/physics.md §4).
+
+    Parameters
+    ----------
+    design : Design or dict
+        One design (a dict: overrides of the nominal). A design of another valve type
+        (rom.valves) is answered by its type, p1 being its inlet pressure.
+
+    Returns
+    -------
+    Equilibrium
+        The opening `x_mm` and the chamber pressures `p1_mpa`, `p2_mpa`, `p3_mpa` (p1 is the
+        inlet), and whether the spool rests on its stroke limit (`on_stop`).
+
+    Raises
+    ------
+    InvalidDesignError
+        The design is invalid (the message names the field, the value and the range).
+    NoEquilibriumError
+        No opening balances the forces at this flow.
+
+    Examples
+    --------
+    >>> from rom import Design, equilibrium
+    >>> equilibrium(Design())
+    Equilibrium(x_mm=0.4518, p1_mpa=1.902, p2_mpa=0.7122, p3_mpa=0.5788)
+    """
     if (other := _other_valve(design)) is not None:
         return other.equilibrium(design)
     eq = solve_equilibrium(prepare(design, strict=True).params)
@@ -99,8 +124,39 @@ def equilibrium(design: Design) -> Equilibrium:
 
 
 def linear_stability(design: Design) -> LinearStability:
-    """Linear stability of one design: eigenvalues of the 5-state Jacobian at equilibrium (of
-    its own valve type's Jacobian for another type, rom.valves)."""
+    """The linear stability of one design: the eigenvalues of its exact Jacobian at equilibrium.
+
+    Parameters
+    ----------
+    design : Design or dict
+        One design (a dict: overrides of the nominal). A design of another valve type
+        (rom.valves) is linearized by its type (3 states for a dsrv).
+
+    Returns
+    -------
+    LinearStability
+        `margin`, the least damping ratio -Re(lambda)/|lambda| over the eigenvalues (positive:
+        linearly stable), its frequency `freq_hz`, the largest real part `sigma_max_per_s`,
+        the `eigenvalues`, `stable`, and the equilibrium's `x_eq_mm`, `p_in_mpa`, `on_stop`;
+        `.modes()` tabulates the eigenvalues.
+
+    Raises
+    ------
+    InvalidDesignError
+        The design is invalid.
+    NoEquilibriumError
+        No opening balances the forces at this flow.
+
+    Examples
+    --------
+    The nominal valve is self-excited at low flow and stable at its rated 7 L/min:
+
+    >>> from rom import Design, linear_stability
+    >>> linear_stability(Design(flow_lpm=3.0)).stable
+    False
+    >>> round(linear_stability(Design()).margin, 4)
+    0.0206
+    """
     if (other := _other_valve(design)) is not None:
         return other.linear_stability(design)
     lin = linearize(prepare(design, strict=True).params)
@@ -122,7 +178,31 @@ def _other_valve(design):
 
 
 def paper_rom(design: Design) -> PaperRom:
-    """The paper's Eq. (37) ROM of one design (p3 constant, no inlet-chamber coupling)."""
+    """The paper's Eq. (37) reduced model of one design (p3 constant, no inlet-chamber coupling).
+
+    Parameters
+    ----------
+    design : Design or dict
+        One poppet design.
+
+    Returns
+    -------
+    PaperRom
+        Its damping ratio `xi`, natural frequency `omega_hz`, flow-force stiffness
+        `k2_n_per_m`, damping coefficient `ct_ns_per_m`, and the paper's criterion
+        A_or < A1 sin(alpha).
+
+    Raises
+    ------
+    NoEquilibriumError
+        No opening balances the forces at the mean flow.
+
+    Examples
+    --------
+    >>> from rom import Design, paper_rom
+    >>> round(paper_rom(Design()).xi, 4)
+    0.0495
+    """
     p = prepare(design, strict=True).params
     eq = solve_equilibrium(p)
     if not eq.converged[0]:

@@ -119,7 +119,19 @@ def _output_rows() -> list[tuple[str, str, str]]:
 
 
 def describe_outputs() -> str:
-    """Every output column of `evaluate` and the dataset, with its unit and meaning."""
+    """Every output column of `evaluate` and the dataset, with its unit and meaning.
+
+    Returns
+    -------
+    str
+        One line per column: name, unit, meaning (docs/outputs.md is its Markdown form).
+
+    Examples
+    --------
+    >>> from rom import describe_outputs
+    >>> print(describe_outputs().splitlines()[0].split()[0])
+    status
+    """
     rows = _output_rows()
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)

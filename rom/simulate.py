@@ -76,9 +76,40 @@ class Trajectory:
 
 def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
              fs_hz: float = SAMPLE_RATE_HZ) -> Trajectory:
-    """Simulate one design (a Design or a dict of overrides of the nominal) over
-    [0, t_end_s], sampled at fs_hz. Several designs are refused (InvalidDesignError): simulate
-    each one, or use `evaluate` for a batch."""
+    """Simulate one design from rest over [0, t_end_s] with the full nonlinear model.
+
+    Parameters
+    ----------
+    design : Design or dict
+        One design (a dict: overrides of the nominal). Several designs are refused: simulate
+        each one, or use `evaluate` for a batch.
+    t_end_s : float
+        End of the run [s], in (0, 10].
+    method : {"fast", "reference"}
+        The compiled integrator, or scipy's LSODA.
+    fs_hz : float
+        Sample rate of the recorded states [Hz], in [1000, 2e6].
+
+    Returns
+    -------
+    Trajectory
+        The samples `t` [s] and states `y` (SI), `status` and `message`; `.to_frame()` gives
+        the states in mm, mm/s and MPa.
+
+    Raises
+    ------
+    InvalidDesignError
+        Not one valid design.
+    InvalidOptionError
+        t_end_s, fs_hz or method out of range (the message names it).
+
+    Examples
+    --------
+    >>> from rom import Design, simulate
+    >>> run = simulate(Design(flow_lpm=3.0), t_end_s=0.05)
+    >>> run.status, len(run.t)
+    ('ok', 2501)
+    """
     from collections.abc import Mapping
 
     from rom.design import InvalidDesignError

@@ -15,12 +15,25 @@ from rom.surrogate.registry import load_champion, load_version
 
 
 class Workbench:
-    """Design queries against a registered surrogate.
+    """Design queries against a registered surrogate (a thin facade over rom.surrogate).
 
-    wb = Workbench.load()                  # the champion of model "default"
-    wb.predict({"orifice_diameter_mm": 2.0})
-    wb.verify(designs)                     # the physics, same columns as rom.evaluate
-    wb.optimize(n_trials=200)              # Optuna on the surrogate, then verified
+    Parameters
+    ----------
+    surrogate : Surrogate
+        The fitted model; `Workbench.load` reads it from the registry.
+    manifest : dict
+        Its registry record (version, dataset, trained ranges, metrics).
+    name : str
+        The registered model's name.
+    root : Path, optional
+        The artifacts folder it came from (default $ARTIFACTS_DIR).
+
+    Examples
+    --------
+    >>> wb = Workbench.load()                   # doctest: +SKIP
+    >>> wb.predict({"orifice_diameter_mm": 2.0})  # doctest: +SKIP
+    >>> wb.verify(designs)       # the physics, same columns as rom.evaluate  # doctest: +SKIP
+    >>> wb.optimize(n_trials=200)  # Optuna on the surrogate, then verified   # doctest: +SKIP
     """
 
     def __init__(self, surrogate: Surrogate, manifest: dict, name: str = "default",

@@ -6,7 +6,8 @@ import importlib
 
 import pytest
 
-MODULES = ("rom.evaluation", "rom.valves.dsrv.design")
+MODULES = ("rom.evaluation", "rom.queries", "rom.simulate", "rom.design", "rom.schema",
+           "rom.export.fmu", "rom.valves.dsrv.design")
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -298,11 +298,39 @@ def compile_library(sources: Path, out: Path, cc: str | None = None) -> Path:
 
 def export_fmu(design, path, label: str | None = None, binaries: bool = True,
                inlet: str = "flow") -> Path:
-    """Write `design` (a Design, a dict of overrides, a design file) as an FMI 2.0 Model
-    Exchange FMU at `path` (.fmu): the compiled model for this platform, its C sources, the
-    model description. binaries=False writes a source FMU (no compiler needed; the host
-    builds it). inlet: "flow" (supply flow in, inlet pressure out) or "pressure" (inlet
-    pressure in, the valve's intake flow out; layout()). Returns the path."""
+    """Write a design as an FMI 2.0 Model Exchange FMU.
+
+    Parameters
+    ----------
+    design : Design, dict or path
+        A Design, a dict of overrides of the nominal, or a design file (.toml; "nominal").
+    path : str or Path
+        The .fmu to write: the compiled model for this platform, its C sources and the model
+        description.
+    label : str, optional
+        The model's name in the FMU (default: the design file's stem).
+    binaries : bool
+        False writes a source FMU (no compiler needed here; the host builds it).
+    inlet : {"flow", "pressure"}
+        "flow": supply flow in, inlet pressure out; "pressure": inlet pressure in, the
+        valve's intake flow out (`layout()` tells the variables).
+
+    Returns
+    -------
+    Path
+        The written FMU.
+
+    Raises
+    ------
+    WorkbenchError
+        An invalid design, an unknown inlet, or a C compiler that fails (binaries=True).
+
+    Examples
+    --------
+    >>> from rom import export_fmu
+    >>> export_fmu("nominal", "valve.fmu", binaries=False)  # doctest: +SKIP
+    PosixPath('valve.fmu')
+    """
     from rom.artifacts import atomic_write_bytes
     from rom.valves.design_files import design_text, read_design
 
