@@ -227,6 +227,9 @@ def test_calibrating_a_dsrv_recovers_its_damping_and_discharge(tmp_path, monkeyp
         lo, hi = res.interval(name, 0.98)
         assert lo < true < hi and hi - lo < 0.1 * true, (name, lo, hi)
     assert res.design.valve == "dsrv"
+    # the regime surrogate knows the stable regime though no output is fitted there (a dsrv
+    # measures no levels): it misclassified every stable run before
+    assert res.physics_check["regime_misclassified"] < 0.1
     bad = tmp_path / "bad.csv"
     bad.write_text("flow_lpm,orifice_count,p_in_mpa\n10,4,8.1\n")
     with pytest.raises(MeasurementError, match="unknown column 'orifice_count'.*dsrv"):

@@ -25,7 +25,7 @@ def test_a_design_file_of_100000_keys_is_refused_fast_naming_the_first(tmp_path)
 
 @pytest.mark.parametrize("text, match", [
     ("[design]\nx = " + "[" * 5000 + "]" * 5000 + "\n", "nested 5000 deep; at most 32"),
-    ("[design]\n# " + "x" * 1_000_100 + "\n", "larger than the 1,000,000"),
+    ("[design]\n# " + "x" * 1_000_100 + "\n", "more than the 1,000,000 bytes"),
     ("[design]\nx = \"[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[\"\n", "unknown design parameter"),
 ])
 def test_toml_bounds_hold_before_parsing(tmp_path, text, match):

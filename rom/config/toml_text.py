@@ -40,8 +40,8 @@ def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict:
     import tomllib
 
     if len(data) > MAX_TOML_BYTES:
-        raise error(f"{source}: {len(data):,} bytes is larger than the {MAX_TOML_BYTES:,} a "
-                    "TOML file may have here (a design or config file is a few kilobytes)")
+        raise error(f"{source}: more than the {MAX_TOML_BYTES:,} bytes a TOML file may have "
+                    "here (a design or config file is a few kilobytes)")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:

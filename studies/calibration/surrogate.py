@@ -156,6 +156,7 @@ class Surrogate:
             if self.dynamic:
                 se = runs.se[ok, i]
                 entry["cls"] = _Classifier(x, se)
+                entry["seen"] = {"se": bool(se.any()), "st": bool((~se).any())}
                 for r in REGIMES:
                     sel = se if r == "se" else ~se
                     entry[r] = self._fit_regime(x[sel], runs, ok, sel, i, r, prev.get(r, {}))
@@ -199,7 +200,9 @@ class Surrogate:
                 p_in[:, i] = entry["p_in"].predict(x)[:, 0]
             if not self.dynamic:
                 continue
-            have = {r: bool(entry[r]) for r in REGIMES}
+            # the regimes the runs at this point fell in (not whether a regime has output
+            # models: a stable regime without measured levels has none, and is still a regime)
+            have = entry["seen"]
             pi[:, i] = (entry["cls"].predict(x) if all(have.values())
                         else float(have["se"]))
             for r in REGIMES:
