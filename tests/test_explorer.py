@@ -349,6 +349,7 @@ def test_the_command_line(tmp_path, capsys):
     args = p.parse_args([])
     # the model's default is the valve type's: 'default' for the poppet, 'dsrv' for a dsrv
     assert (args.model, args.port, args.design, args.no_browser) == (None, 5006, None, False)
+    assert args.host == "127.0.0.1"  # this machine only, unless asked
     args = p.parse_args(["--model", "m", "--port", "0", "--design", "d.toml", "--no-browser"])
     assert (args.model, args.port, args.design, args.no_browser) == ("m", 0, "d.toml", True)
     bad = tmp_path / "bad.toml"
