@@ -286,7 +286,7 @@ def test_figures_take_the_view_models_data(ex):
 
 
 def test_tables_are_escaped_and_keyed(ex):
-    from studies.explorer.render import comparison_html, predictions_html
+    from studies.explorer.views import comparison_html, predictions_html
 
     html = predictions_html(ex.predictions())
     for key in ex.predictions().rows.index:
@@ -319,6 +319,25 @@ def test_the_page_object_shows_messages_not_tracebacks(ex):
     page.model_input.value = "no-such-model"
     page._on_model()
     assert "cannot be loaded" in page.alert.object and ex.wb is not None
+
+
+def test_the_figures_are_built_when_their_tab_is_first_shown(ex):
+    """A page holds the map's figure only (fewer objects per session); the spectrum's and the
+    p-Q's are built on their tab's first showing, with the current design's data."""
+    from studies.explorer.app import ExplorerPage
+
+    page = ExplorerPage(ex)
+    f = page.figures
+    assert f.map is not None and f.spectrum is None and f.pq is None
+    page._on_param("orifice_diameter_mm", 2.2)
+    f.tabs.active = 1
+    assert f.spectrum is not None and f.pq is None
+    assert list(f.spectrum.current.data["mean"]) == list(ex.predictions().spectrum["mean"])
+    f.tabs.active = 2
+    assert f.pq is not None and len(f.pq.figure.renderers) > 0
+    built = f.spectrum
+    f.tabs.active = 1  # shown again: the same figure
+    assert f.spectrum is built
 
 
 def test_the_server_serves_a_page_even_without_a_model(trained, monkeypatch):

@@ -150,6 +150,16 @@ class UI:
                                   ".filter(m => m.type === 'Legend')"
                                   ".flatMap(m => m.items.map(i => i.label.value))")
 
+    def figures(self) -> int:
+        return self.page.evaluate("() => [...Bokeh.documents[0].all_models]"
+                                  ".filter(m => m.type === 'Figure').length")
+
+    def open_tab(self, title: str) -> None:
+        """Show a figure's tab, and wait for its figure (built on first showing)."""
+        n = self.figures()
+        self.page.locator(".figures .bk-tab", has_text=title).first.click()
+        self.wait(lambda: self.figures() > n, 10, f"the figure of tab {title!r}")
+
     def handle(self, name: str):
         return self.page.locator(f".param-{name} .noUi-handle").first
 
@@ -326,7 +336,10 @@ def test_saving_two_designs_shows_the_comparison(ui, tmp_path):
         for cell in want[slot]:
             assert cell in text, f"{slot}: {cell!r} not in the comparison"
     assert want.loc["design", "A"] == "nominal"
-    # the spectra of both overlaid on the current one, and their p-Q curves
+    # the spectra of both overlaid on the current one, and their p-Q curves (each figure is
+    # built when its tab first opens)
+    ui.open_tab("spectrum")
+    ui.open_tab("p-Q characteristic")
     ui.wait(lambda: {"saved A", "saved B", "saved A at 40 degC", "saved B at 40 degC"}
             <= set(ui.legend_labels()), 10, "the saved designs on the figures")
     ui.shot("compare-A-B")

@@ -17,16 +17,13 @@ import panel as pn
 from rom.errors import WorkbenchError
 from studies.explorer.explorer import SLOTS, Explorer
 from studies.explorer.params import ExplorerError, option_choices
-from studies.explorer.render import (
-    MapFigure,
-    ParamControl,
-    PQFigure,
-    SpectrumFigure,
+from studies.explorer.render import FigureTabs, ParamControl
+from studies.explorer.views import (
+    MAP_SOURCES,
     comparison_html,
     predictions_html,
     verification_html,
 )
-from studies.explorer.views import MAP_SOURCES
 
 log = logging.getLogger(__name__)
 MAPS = ThreadPoolExecutor(1, thread_name_prefix="explorer-map")
@@ -66,9 +63,11 @@ class ExplorerPage:
                                                 label="download design.toml", width=300,
                                                 css_classes=["download"])
         self.widgets: dict = {}
-        self.sliders = pn.Column(css_classes=["sliders"])
+        self.sliders = pn.GridBox(ncols=2, css_classes=["sliders"])
         self.fixed = pn.Card(title="held fixed in training (a change extrapolates)",
                              collapsed=True, width=330)
+        self._fixed_boxes: list = []  # on the page once the card is opened (fewer models)
+        self.fixed.param.watch(self._on_fixed_card, "collapsed")
         self.x_select = pn.widgets.Select(label="map x", width=200, css_classes=["map-x"])
         self.y_select = pn.widgets.Select(label="map y", width=200, css_classes=["map-y"])
         self.x_select.param.watch(self._on_axes, "value")
@@ -77,10 +76,11 @@ class ExplorerPage:
             label="map from", width=150, css_classes=["map-source"], value="rom",
             options={title: key for key, (title, _) in MAP_SOURCES.items()})
         self.source_select.param.watch(self._on_source, "value")
-        self.map = MapFigure()
-        self.spectrum = SpectrumFigure()
-        self.pq = PQFigure(vm.limits)
+        self._map_shown: tuple | None = None  # the latest map (data, band, pending)
         self.map_note = pn.pane.Markdown("", css_classes=["map-note"], width=560)
+        self.figures = FigureTabs(vm.limits, [self.x_select, self.y_select,
+                                              self.source_select, self.map_note],
+                                  self._figure_opened, self._guard)
         self.pred_pane = pn.pane.HTML("", css_classes=["predictions"], width=620)
         self.verify_button = pn.widgets.Button(label="verify with physics", color="primary",
                                                css_classes=["verify"], width=200)
@@ -98,10 +98,16 @@ class ExplorerPage:
         if vm.model_error:
             self._message(vm.model_error, "warning")
         self._guard(self._refresh)
+        # served: the page's first document holds the numbers; its map comes once the
+        # browser has shown them (a new session then costs the server a third of the page)
         if self._doc is not None and self._doc.session_context is not None:
-            pn.state.onload(self._schedule_map)
+            pn.state.onload(self._first_shown)
         else:
-            self._schedule_map()
+            self._first_shown()
+
+    def _first_shown(self) -> None:
+        self._guard(self.figures.open)
+        self._schedule_map()
 
     # ---- layout ----------------------------------------------------------------------------
     def _layout(self):
@@ -116,11 +122,8 @@ class ExplorerPage:
             self.sliders, self.fixed, width=360, css_classes=["sidebar"])
         main = pn.Column(
             self.alert,
-            pn.Row(pn.Column(pn.pane.Markdown("### Predictions", margin=(0, 10)),
-                             self.pred_pane), pn.pane.Bokeh(self.spectrum.figure)),
-            pn.Row(pn.Column(pn.Row(self.x_select, self.y_select, self.source_select),
-                             pn.pane.Bokeh(self.map.figure), self.map_note),
-                   pn.pane.Bokeh(self.pq.figure)),
+            pn.pane.Markdown("### Predictions", margin=(0, 10)), self.pred_pane,
+            self.figures.tabs,
             pn.pane.Markdown("### Verify with physics", margin=(0, 10)),
             pn.Row(self.verify_button, pn.pane.Markdown(
                 "the full model at every envelope point against the spec (a few seconds, in "
@@ -142,10 +145,12 @@ class ExplorerPage:
             for name, allowed in option_choices(self.vm.valve).items():
                 self.widgets[name] = ParamControl(name, getattr(design, name), self._on_param,
                                                   choices=allowed)
-            sliders = [c.layout for c in self.widgets.values() if c.slider is not None]
-            boxes = [c.layout for c in self.widgets.values() if c.slider is None]
+            sliders = [w for c in self.widgets.values() if c.slider is not None
+                       for w in c.parts]
+            boxes = [c.box for c in self.widgets.values() if c.slider is None]
             self.sliders.objects = sliders
-            self.fixed.objects = boxes
+            self._fixed_boxes = boxes
+            self.fixed.objects = [] if self.fixed.collapsed else boxes
             self.x_select.options = self.vm.axis_choices
             self.y_select.options = self.vm.axis_choices
             self.x_select.value, self.y_select.value = self.vm.x, self.vm.y
@@ -159,6 +164,17 @@ class ExplorerPage:
             self.model_status.object = f"model: {self.vm.model_label}"
         finally:
             self._syncing = False
+
+    def _on_fixed_card(self, event) -> None:
+        if not event.new and not self.fixed.objects:
+            self.fixed.objects = self._fixed_boxes
+
+    def _figure_opened(self, key: str) -> None:
+        if key != "map":
+            self._refresh_figures()
+        elif self._map_shown is not None and self.figures.map is not None:
+            self.figures.map.update(*self._map_shown[:2])
+        self._mark()
 
     # ---- plumbing --------------------------------------------------------------------------
     def _message(self, text: str, kind: str = "danger") -> None:
@@ -210,17 +226,21 @@ class ExplorerPage:
         saved = {s: v.predictions for s, v in vm.saved.items()}
         verified = vm.verification()
         with pn.io.hold():
-            self.spectrum.update(pred, saved, verified.spectrum if verified else None)
-            rated = pred.value("p_in_rated") if "p_in_rated" in pred.rows.index else None
-            self.pq.update(vm.pq(), rated)
+            if self.figures.spectrum is not None:
+                self.figures.spectrum.update(pred, saved, verified.spectrum if verified else None)
+            if self.figures.pq is not None:
+                rated = pred.value("p_in_rated") if "p_in_rated" in pred.rows.index else None
+                self.figures.pq.update(vm.pq(), rated)
             self._mark()
             self._show_verification()
 
     def _mark(self) -> None:
         vm = self.vm
+        if self.figures.map is None:
+            return
         saved = {s: (getattr(v.design, vm.x), getattr(v.design, vm.y))
                  for s, v in vm.saved.items()}
-        self.map.mark(getattr(vm.design, vm.x), getattr(vm.design, vm.y), saved)
+        self.figures.map.mark(getattr(vm.design, vm.x), getattr(vm.design, vm.y), saved)
 
     def _flag(self, pred) -> None:
         outside = {s.split(" ", 1)[0] for s in pred.outside}
@@ -265,8 +285,11 @@ class ExplorerPage:
     def _show_map(self, gen, data, band, pending) -> None:
         if gen != self._map_gen:
             return
+        self._map_shown = (data, band, pending)
+        if self.figures.map is None:
+            return
         with pn.io.hold():
-            self.map.update(data, band)
+            self.figures.map.update(data, band)
             self._mark()
             note = (f"x: {data.x}, y: {data.y}; {data.stable_fraction:.0%} of the off-stop "
                     f"points linearly stable ({MAP_SOURCES[data.source][0]}, {len(data.xs)} "

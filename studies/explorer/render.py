@@ -1,13 +1,11 @@
 """How the page draws the view-model's data: the Bokeh figures, each built once and updated
 in place (only the data sources change, so a page update is a few kilobytes: the stability
 map, the predicted 1/3-octave spectrum with 5-95 % bars, the pressure-flow characteristic),
-and the tables as escaped HTML, a row per quantity with a data-key attribute (the live
-predictions, the verification beside them, the saved designs side by side), and the Panel
-control of each design parameter (`ParamControl`)."""
+the tabs that hold them (`FigureTabs`: each built when first shown), and the Panel control of
+each design parameter (`ParamControl`)."""
 
 from __future__ import annotations
 
-from html import escape
 from typing import Any
 
 import numpy as np
@@ -26,7 +24,6 @@ from bokeh.palettes import Category10, RdBu11, interp_palette
 from bokeh.plotting import figure
 
 from studies.explorer.predictions import Limits, Predictions
-from studies.explorer.verify import Verification
 from studies.explorer.views import HardBand, MapData
 
 SLOT_COLORS = {"A": Category10[10][1], "B": Category10[10][2], "C": Category10[10][4]}
@@ -248,85 +245,42 @@ class PQFigure:
                            {"q": [self.limits.rated_flow_lpm], "p": [rated_p_in]})
 
 
-# ---- tables -----------------------------------------------------------------------------------
-
-STYLE = """<style>
-table.explorer {border-collapse: collapse; font-size: 13px; margin: 2px 0 6px 0;}
-table.explorer th, table.explorer td {border-bottom: 1px solid #ddd; padding: 3px 8px;
-  text-align: left; vertical-align: top;}
-table.explorer th {background: #f3f3f3;}
-table.explorer td.value {font-weight: 600; font-variant-numeric: tabular-nums;}
-table.explorer td.flag {color: #b35900;}
-.verdict-PASS {color: #1a7f37; font-weight: 700;}
-.verdict-FAIL {color: #c62828; font-weight: 700;}
-.stale {color: #777; font-style: italic;}
-</style>"""
+FIGURE_TABS = {"map": "stability map", "spectrum": "spectrum", "pq": "p-Q characteristic"}
 
 
-def _td(text, cls: str = "") -> str:
-    c = f' class="{cls}"' if cls else ""
-    return f"<td{c}>{escape(str(text))}</td>"
+class FigureTabs:
+    """The page's three figures in tabs, each built the first time its tab is shown: a page
+    holds one figure's objects, not three, so a new session costs the server less.
+    `map_parts` are the map's controls (above it) and its note (below); `on_open(key)` draws
+    the current data into a figure just built; `guard(fn, *args)` runs a tab change."""
 
+    def __init__(self, limits: Limits, map_parts: list, on_open, guard):
+        self.limits, self.map_parts, self.on_open = limits, map_parts, on_open
+        self.map: MapFigure | None = None
+        self.spectrum: SpectrumFigure | None = None
+        self.pq: PQFigure | None = None
+        self.boxes = [pn.Column(css_classes=[f"tab-{key}"]) for key in FIGURE_TABS]
+        self.tabs = pn.Tabs(*zip(FIGURE_TABS.values(), self.boxes), css_classes=["figures"])
+        self.tabs.param.watch(lambda event: guard(self.open, event.new), "active")
 
-def predictions_html(pred: Predictions) -> str:
-    """The live predictions: quantity, value, spread (+- std or 5-95 %), unit, where it comes
-    from, and a flag (e.g. above the spec's P(hard) threshold)."""
-    head = ("<tr><th>quantity</th><th>value</th><th>± std / 5-95 %</th><th>unit</th>"
-            "<th>from</th><th></th></tr>")
-    body = []
-    for key, r in pred.rows.iterrows():
-        body.append(f'<tr data-key="{escape(str(key))}">' + _td(r["quantity"], "quantity")
-                    + _td(r["value_text"], "value") + _td(r["spread_text"], "spread")
-                    + _td(r["unit"], "unit") + _td(r["source"], "source")
-                    + _td(r["flag"], "flag") + "</tr>")
-    notes = "".join(f"<p class='note'>{escape(n)}</p>" for n in pred.notes)
-    if not pred.learned:
-        domain = ""
-    elif pred.in_domain:
-        domain = "<p class='domain ok'>inside the trained design space</p>"
-    else:
-        domain = ("<p class='domain outside' style='color:#b35900'><b>extrapolation:</b> "
-                  + escape("; ".join(pred.outside)) + "</p>")
-    return (STYLE + f"<table class='explorer predictions'>{head}{''.join(body)}</table>"
-            + domain + notes)
+    def open(self, index: int | None = None) -> None:
+        """Build the figure of tab `index` (default: the active one) if it is not yet."""
+        index = self.tabs.active if index is None else index
+        key, box = list(FIGURE_TABS)[index], self.boxes[index]
+        if box.objects:
+            return
+        if key == "map":
+            self.map = MapFigure()
+            *controls, note = self.map_parts
+            box.objects = [pn.Row(*controls), pn.pane.Bokeh(self.map.figure), note]
+        elif key == "spectrum":
+            self.spectrum = SpectrumFigure()
+            box.objects = [pn.pane.Bokeh(self.spectrum.figure)]
+        else:
+            self.pq = PQFigure(self.limits)
+            box.objects = [pn.pane.Bokeh(self.pq.figure)]
+        self.on_open(key)
 
-
-def frame_html(df: pd.DataFrame, cls: str, index: bool = True) -> str:
-    """A DataFrame of text as an escaped table; each row's data-key is its index."""
-    cols = ([df.index.name or ""] if index else []) + [str(c) for c in df.columns]
-    head = "<tr>" + "".join(f"<th>{escape(c)}</th>" for c in cols) + "</tr>"
-    body = []
-    for key, row in df.iterrows():
-        cells = (_td(key, "key") if index else "") + "".join(_td(v) for v in row.to_numpy())
-        body.append(f'<tr data-key="{escape(str(key))}">{cells}</tr>')
-    return f"<table class='explorer {cls}'>{head}{''.join(body)}</table>"
-
-
-def verification_html(v: Verification | None, current: bool, running: bool = False) -> str:
-    """The verdict, its failures, the predicted and simulated figures at the design's point
-    and the envelope figures; marked when it belongs to an earlier design."""
-    if v is None:
-        text = ("running the physics over the envelope..." if running else
-                "not verified yet: press the button to run the physics over the envelope")
-        return STYLE + f"<p class='verify-status'>{escape(text)}</p>"
-    stale = "" if current else ("<p class='stale'>for an earlier design (the design has "
-                                "changed since): press verify again</p>")
-    failures = "".join(f"<li>{escape(f)}</li>" for f in v.failures)
-    head = (f"<p class='verdict'>verdict: <span class='verdict-{escape(v.verdict)}'>"
-            f"{escape(v.verdict)}</span> over {v.points} envelope points "
-            f"({v.seconds:.1f} s)</p>")
-    point = frame_html(v.point.set_index("quantity"), "verify-point")
-    env = frame_html(v.envelope.set_index("figure"), "verify-envelope")
-    return (STYLE + stale + head + (f"<ul class='failures'>{failures}</ul>" if failures else "")
-            + "<p>at the design's own operating point:</p>" + point
-            + "<p>over the envelope:</p>" + env)
-
-
-def comparison_html(df: pd.DataFrame) -> str:
-    if df.empty:
-        return STYLE + "<p class='compare-status'>no saved designs: save the current one as A, " \
-                       "B or C</p>"
-    return STYLE + frame_html(df, "comparison")
 
 FLAG_STYLE = {"background": "#fff3e0", "border-left": "3px solid #ff8c00"}
 
@@ -341,27 +295,27 @@ class ParamControl:
         self._syncing = False
         self.slider: Any = None
         self.box: Any = None
-        css = ["param", f"param-{name}"]
+        css = ["param", f"param-{name}"]  # on each widget: no Row around them (a model less)
         if choices is not None:
             self.box = pn.widgets.Select(label=name, options=list(choices), value=value,
-                                         width=320)
+                                         width=320, css_classes=css)
         elif spec.lo < spec.hi:
             kind = pn.widgets.IntSlider if spec.integer else pn.widgets.FloatSlider
             step = 1 if spec.integer else spec.step
             self.slider = kind(label=name, start=spec.lo, end=spec.hi, step=step,
                                value=self._clip(value), show_value=False, width=215,
-                               margin=(2, 5))
+                               margin=(2, 5), css_classes=css)
             self.slider.param.watch(self._changed, "value")
             box = pn.widgets.IntInput if spec.integer else pn.widgets.FloatInput
-            self.box = box(value=value, step=step, width=95, margin=(12, 5, 2, 5))
+            self.box = box(value=value, step=step, width=95, margin=(12, 5, 2, 5),
+                           css_classes=css)
         else:
             box = pn.widgets.IntInput if spec.integer else pn.widgets.FloatInput
-            self.box = box(label=name, value=value, width=320,
+            self.box = box(label=name, value=value, width=320, css_classes=css,
                            step=int(spec.step) if spec.integer else spec.step)
         self.box.param.watch(self._changed, "value")
-        self.layout = (pn.Row(self.slider, self.box, css_classes=css, margin=0)
-                       if self.slider is not None else pn.Row(self.box, css_classes=css,
-                                                              margin=0))
+        # the page lays these out: a slider and its box side by side in a two-column grid
+        self.parts = [w for w in (self.slider, self.box) if w is not None]
 
     def _clip(self, value):
         return min(max(value, self.spec.lo), self.spec.hi)
@@ -385,10 +339,10 @@ class ParamControl:
         first = self.slider if self.slider is not None else self.box
         if first.label != label:
             first.label = label
-            self.layout.styles = FLAG_STYLE if outside else {}
+            for w in self.parts:
+                w.styles = FLAG_STYLE if outside else {}
 
 
 __all__ = ["SLOT_COLORS", "TEMP_COLORS", "HARD_COLOR", "MARGIN_PALETTE", "TRANSPARENT",
-           "EMPTY_IMAGE", "EMPTY_CELLS", "MapFigure", "SpectrumFigure", "PQFigure", "STYLE",
-           "predictions_html", "frame_html", "verification_html", "comparison_html", "FLAG_STYLE",
-           "ParamControl"]
+           "EMPTY_IMAGE", "EMPTY_CELLS", "MapFigure", "SpectrumFigure", "PQFigure", "FIGURE_TABS",
+           "FigureTabs", "FLAG_STYLE", "ParamControl"]
