@@ -265,19 +265,73 @@ class Design:
             raise InvalidDesignError(msg)
 
     def replace(self, **changes: Any) -> Design:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed, validated again.
+
+        Parameters
+        ----------
+        **changes
+            ``field=value`` for any design field.
+
+        Returns
+        -------
+        Design
+            The new design (this one is unchanged: designs are frozen).
+
+        Raises
+        ------
+        InvalidDesignError
+            An unknown field or a value outside its valid range.
+
+        Examples
+        --------
+        >>> Design().replace(orifice_diameter_mm=2.5).changes()
+        {'orifice_diameter_mm': 2.5}
+        """
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field and its value.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` of all fields (`from_dict` builds the design back).
+
+        Examples
+        --------
+        >>> Design.from_dict(Design().to_dict()) == Design()
+        True
+        """
         return dataclasses.asdict(self)
 
     def changes(self) -> dict[str, Any]:
-        """The values that differ from the nominal design."""
+        """The values that differ from the nominal design.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` of the fields whose value is not the nominal's.
+
+        Examples
+        --------
+        >>> Design(spool_mass_g=9.0).changes()
+        {'spool_mass_g': 9.0}
+        """
         return {k: v for k, v in self.to_dict().items() if v != FIELD_DEFAULTS[k]}
 
     def describe(self) -> str:
-        """Every parameter: name, symbol, value, unit, nominal, valid range, meaning; '*'
-        marks the values that differ from nominal."""
+        """Every parameter as a table: name, symbol, value, unit, nominal, valid range, meaning.
+
+        Returns
+        -------
+        str
+            One line per field; ``*`` marks the values that differ from the nominal.
+
+        Examples
+        --------
+        >>> Design(orifice_diameter_mm=2.0).describe().splitlines()[1].split()[:6]
+        ['*', 'orifice_diameter_mm', 'd_or', '2', 'mm', '1.8']
+        """
         rows = []
         for spec in FIELDS:
             v = getattr(self, spec.name)
@@ -296,8 +350,34 @@ class Design:
                          for r in [head, *rows])
 
     def to_toml(self, path, note: str = "") -> Path:
-        """Write the values that differ from nominal to a TOML file (unit-suffixed keys), with
-        a header: what wrote it, when, `note` (e.g. the study and its verified figures)."""
+        """Write the values that differ from the nominal to a design file (TOML).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write (its folder is created).
+        note : str
+            A line for the file's header (e.g. the study and its verified figures); the header
+            also says what wrote the file and when.
+
+        Returns
+        -------
+        Path
+            The file written; `from_toml` reads it back to an equal design.
+
+        Raises
+        ------
+        OutputError
+            The file cannot be written.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "design.toml"
+        >>> d = Design(orifice_diameter_mm=2.2)
+        >>> Design.from_toml(d.to_toml(path)) == d
+        True
+        """
         from rom.valves.design_files import write_design
 
         return write_design(self, path, note)

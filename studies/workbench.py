@@ -144,12 +144,46 @@ class Workbench:
                                       label=f"model {self.name!r} version {self.version}")
 
     def verify(self, designs, **evaluate_options) -> pd.DataFrame:
-        """The physics (fast simulator by default): exactly `rom.evaluate`."""
+        """The physics of designs: exactly `rom.evaluate` (the surrogate is not used).
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            As `rom.evaluate`.
+        **evaluate_options
+            As `rom.evaluate` (``method="reference"``, ``t_end_s``, ...).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per design, `rom.evaluate`'s columns.
+        """
         return evaluate(designs, **evaluate_options)
 
     def optimize(self, envelope=None, n_trials: int = 200, constraints=None, **options):
-        """Optuna search on this surrogate over an operating envelope, then the top designs
-        re-verified with the physics; returns a `studies.search.SearchResult`."""
+        """Search this surrogate for a quiet, stable design that holds the spec, then verify it.
+
+        Parameters
+        ----------
+        envelope : Envelope or dict, optional
+            The operating points; default [search] envelope.
+        n_trials : int
+            Optuna trials.
+        constraints : dict, optional
+            Overrides of [search] or [spec] settings.
+        **options
+            As `studies.search.optimize` (study, base, vary, installation, ...).
+
+        Returns
+        -------
+        SearchResult
+            The recommendation, verified with the physics, and its candidates.
+
+        Raises
+        ------
+        SearchInfeasible
+            No verified design holds the spec (``.result`` holds the closest).
+        """
         from studies.search.runner import optimize  # optuna is imported only here
 
         return optimize(self, envelope=envelope, n_trials=n_trials, constraints=constraints,
@@ -157,57 +191,192 @@ class Workbench:
 
     # ---- engineering analyses (studies.analyses; reports under $ARTIFACTS_DIR/analyses/) ---
     def check(self, design, envelope=None, **options):
-        """The physics of one design over the envelope: a table per point and a verdict."""
+        """The physics of one design over the envelope, against the spec.
+
+        Parameters
+        ----------
+        design : Design, dict or path
+            The design.
+        envelope : Envelope or dict, optional
+            The operating points; default [search] envelope.
+        **options
+            As `studies.analyses.check`.
+
+        Returns
+        -------
+        AnalysisResult
+            The verdict and its failures (``summary``), a row per envelope point (``table``).
+        """
         from studies.analyses import check
 
         return check(design, envelope, **options)
 
     def compare(self, designs, envelope=None, **options):
-        """Several designs side by side over the envelope, with their spectra."""
+        """Several designs side by side over the envelope, with their spectra.
+
+        Parameters
+        ----------
+        designs : list of Design, dict or path
+            The designs.
+        envelope : Envelope or dict, optional
+            The operating points; default [search] envelope.
+        **options
+            As `studies.analyses.compare`.
+
+        Returns
+        -------
+        AnalysisResult
+            A row per design with its verdict and figures.
+        """
         from studies.analyses import compare
 
         return compare(designs, envelope, **options)
 
     def stability_map(self, x: str, y: str, base=None, source: str = "rom", grid=41,
                       **options):
-        """The margin over two parameters: "rom" (exact), "surrogate" or "physics"."""
+        """The stability margin over two parameters, every other one at `base`.
+
+        Parameters
+        ----------
+        x, y : str
+            Two different numeric design fields.
+        base : Design or dict, optional
+            The design the map is drawn around; default the nominal.
+        source : {"rom", "surrogate", "physics"}
+            The exact linearization, this surrogate, or the full physics.
+        grid : int or (int, int)
+            Points a side.
+        **options
+            As `studies.analyses.stability_map`.
+
+        Returns
+        -------
+        AnalysisResult
+            A row per grid point; the stable fraction in ``summary``.
+        """
         from studies.analyses import stability_map
 
         return stability_map(x, y, base, source, grid, wb=self, **options)
 
     def sensitivity(self, targets=("stability_margin", "oaspl_worst_db"),
                     method: str = "sobol", n: int = 512, **options):
-        """SALib Sobol or Morris indices of the surrogate over the trained space."""
+        """Sobol or Morris sensitivity indices of this surrogate over the trained space.
+
+        Parameters
+        ----------
+        targets : str or sequence of str
+            Predicted targets.
+        method : {"sobol", "morris"}
+            The method.
+        n : int
+            Sobol base samples (a power of 2) or Morris trajectories.
+        **options
+            As `studies.analyses.sensitivity`.
+
+        Returns
+        -------
+        AnalysisResult
+            A row per (target, parameter) with its indices.
+        """
         from studies.analyses import sensitivity
 
         return sensitivity(self, targets, method, n, **options)
 
     def spectrum(self, design, simulate: bool = True, **options):
-        """The predicted 1/3-octave spectrum of one design (5-95 % intervals), against the
-        simulated one with `simulate`: a table, the cockpit band and OASPL, a plot."""
+        """The predicted 1/3-octave spectrum of one design, against the simulated one.
+
+        Parameters
+        ----------
+        design : Design or dict
+            The design.
+        simulate : bool
+            Also run the physics.
+        **options
+            As `studies.analyses.spectrum`.
+
+        Returns
+        -------
+        AnalysisResult
+            A row per band; the cockpit band and OASPL in ``summary``.
+        """
         from studies.analyses import spectrum
 
         return spectrum(self, design, simulate, **options)
 
     def tolerance(self, design, tolerances=None, n: int | None = None, **options):
-        """Monte Carlo yield under manufacturing tolerances, verified on a sample."""
+        """Monte Carlo yield under manufacturing tolerances, verified on a sample.
+
+        Parameters
+        ----------
+        design : Design, dict or path
+            The nominal of the batch.
+        tolerances : dict, optional
+            The tolerance table; default the config's.
+        n : int, optional
+            Samples; default [analyses] tolerance_samples.
+        **options
+            As `studies.analyses.tolerance`.
+
+        Returns
+        -------
+        AnalysisResult
+            The yield with its interval and the reasons samples fail (``summary``).
+        """
         from studies.analyses import tolerance
 
         return tolerance(self, design, tolerances, n, **options)
 
     def calibrate(self, measured, base=None, params=None, priors=None, **options):
-        """Fit the model's uncertain coefficients to a valve's rig data (a measurement
-        file, docs/measurements.md); studies.calibration.calibrate (needs no surrogate)."""
+        """Calibrate the model's uncertain coefficients to a valve's rig data (no surrogate needed).
+
+        Parameters
+        ----------
+        measured : path or Measurements
+            The measurement file.
+        base : Design, dict or path, optional
+            The design absent columns come from.
+        params : list of str, optional
+            The coefficients to calibrate.
+        priors : path, dict or list of str, optional
+            Their priors.
+        **options
+            As `studies.calibration.calibrate`.
+
+        Returns
+        -------
+        CalibrationResult
+            The posterior and the calibrated design.
+        """
         from studies.calibration import calibrate
 
         return calibrate(measured, base, params, priors, **options)
 
     # ---- the virtual test rig (studies.rig; reports under $ARTIFACTS_DIR/rig/) -----------
     def rig(self, procedure: str, designs="nominal", **options):
-        """The paper's bench procedures simulated: "staircase" (flows held in turn),
-        "ramp" (A -> B -> A: onset, quench, hysteresis), "step" (A -> B: overshoot,
-        settling), "paper" (all of them for the four pistons); options as in
-        studies.rig.bench (flows_lpm=, flow_a_lpm=, rate_lpm_per_s=, measured=, ...)."""
+        """A bench procedure of the paper, simulated on the virtual test rig.
+
+        Parameters
+        ----------
+        procedure : {"staircase", "ramp", "step", "paper"}
+            ``"staircase"``: flows held in turn; ``"ramp"``: A -> B -> A (onset, quench,
+            hysteresis); ``"step"``: A -> B (overshoot, settling); ``"paper"``: all of them for
+            the paper's four pistons.
+        designs : str, Design, dict or list of those
+            The valves on the rig; ``"nominal"`` by default.
+        **options
+            As `studies.rig.bench` (``flows_lpm``, ``flow_a_lpm``, ``rate_lpm_per_s``,
+            ``measured``, ...).
+
+        Returns
+        -------
+        RigResult
+            The run's table and summary, and its report's folder.
+
+        Raises
+        ------
+        InvalidOptionError
+            An unknown procedure.
+        """
         from studies.rig import bench
 
         runs = {"staircase": bench.rig_staircase, "ramp": bench.rig_ramp,

@@ -10,6 +10,7 @@ ALLOWED_UP: the `rom.Workbench` re-export and the `python -m` shims."""
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,10 +131,37 @@ def test_the_physics_floor_knows_nothing_of_a_design():
             assert not bad, f"{mod} reaches up to {bad}"
 
 
+NUMPYDOC_HEADER = re.compile(r"^[ \t]*(Parameters|Returns|Yields|Raises|Attributes|Examples|"
+                             r"See Also|Notes)\n[ \t]*-{3,}\n", re.M)
+
+
+def sized_lines(path: Path) -> int:
+    """A module's lines, less its docstrings' numpydoc reference sections (Parameters,
+    Returns, Raises, Attributes, Examples, ...: the API contract asks for them on every
+    public name, and they are not code): the size the MAX_LINES limit is about."""
+    import ast
+
+    text = path.read_text()
+    n = len(text.splitlines())
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            doc = ast.get_docstring(node, clean=False)
+            if doc and (m := NUMPYDOC_HEADER.search(doc)):
+                n -= doc[m.start():].count("\n")
+    return n
+
+
+def test_the_size_leaves_out_numpydoc_sections_only(tmp_path):
+    body = "def f(x):\n    \"\"\"One line.\n\n    Parameters\n    ----------\n    x : int\n" \
+           "        A number.\n    \"\"\"\n    return x\n"
+    (tmp_path / "m.py").write_text(body)
+    assert len(body.splitlines()) == 9 and sized_lines(tmp_path / "m.py") == 5
+
+
 def test_modules_and_folders_stay_small():
     long = {str(p.relative_to(ROOT)): n for p in modules().values()
-            if (n := len(p.read_text().splitlines())) > MAX_LINES}
-    assert not long, f"modules over {MAX_LINES} lines: {long}"
+            if (n := sized_lines(p)) > MAX_LINES}
+    assert not long, f"modules over {MAX_LINES} lines (numpydoc sections aside): {long}"
     folders: dict[Path, int] = {}
     for p in modules().values():
         folders[p.parent] = folders.get(p.parent, 0) + 1

@@ -7,11 +7,21 @@ import importlib
 import pytest
 
 MODULES = ("rom.evaluation", "rom.queries", "rom.simulate", "rom.design", "rom.schema",
-           "rom.export.fmu", "rom.valves.dsrv.design")
+           "rom.export.fmu", "rom.valves.dsrv.design", "rom.dynamics.diagram",
+           "studies.analyses.envelope", "studies.analyses.maps")
+# their examples load the registered model (Workbench.load()): the session's tiny one
+MODEL_MODULES = ("studies.analyses.sensitivity", "studies.analyses.spectrum",
+                 "studies.analyses.tolerance")
 
 
 @pytest.mark.parametrize("name", MODULES)
 def test_module_examples_run(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0, result
+
+
+@pytest.mark.parametrize("name", MODEL_MODULES)
+def test_module_examples_with_a_model_run(name, wb):
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0, result
 

@@ -155,3 +155,23 @@ def test_method_reaches_the_opening_transient_of_a_check(monkeypatch):
           method="reference", t_end_s=0.05, free_run_s=0.02, hard_excitation=False)
     spec_limits._reference_transient.cache_clear()
     assert seen and set(seen) == {"reference"} and runs
+
+
+def test_a_design_file_that_cannot_be_written_is_a_message(tmp_path):
+    from rom.errors import OutputError
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    with pytest.raises(OutputError, match="a-file is a file, not a folder"):
+        Design().to_toml(blocker / "design.toml")
+
+
+@pytest.mark.parametrize("kw, match", [({"lo_lpm": 10.0, "hi_lpm": 2.0}, "lo_lpm < hi_lpm"),
+                                       ({"steps": 1}, "steps=1"), ({"ds": 0.0}, "ds=0")])
+def test_a_bifurcation_with_a_bad_range_or_step_is_refused(kw, match):
+    from rom.dynamics import bifurcation
+    from rom.errors import InvalidOptionError
+
+    args = {"lo_lpm": 2.0, "hi_lpm": 10.0, **kw}
+    with pytest.raises(InvalidOptionError, match=match):
+        bifurcation(Design(), **args)

@@ -17,6 +17,33 @@ from rom.dynamics.settled import fold_between, stable_branch
 
 @dataclass
 class Bifurcation:
+    """A bifurcation diagram along the flow (`bifurcation` computes it).
+
+    Attributes
+    ----------
+    valve : str
+        The valve type.
+    lo_lpm, hi_lpm : float
+        The flow range [L/min].
+    hopf : list of HopfPoint
+        The Hopf points: flow, frequency, first Lyapunov coefficient, the direction in
+        which the equilibrium changes stability, and the criticality.
+    branches : list of list of Orbit
+        Per Hopf point, the branch of cycles born there (flow, amplitude, period, Floquet
+        stability).
+    ends : list of str
+        Per branch, why it ended (its last step, grazing a stop, the flow range, ...).
+    equilibrium : pandas.DataFrame
+        ``flow_lpm`` and ``margin`` of the equilibrium branch.
+    seconds : float
+        The computation's wall time.
+    folds : list of list of float
+        Per branch, the flows where it turns back (folds of cycles).
+    settled, met : list
+        Per Hopf point, a stable branch from a settled run where the branch from the Hopf
+        point ended unstable, and the flow where the two meet.
+    """
+
     valve: str
     lo_lpm: float
     hi_lpm: float
@@ -47,14 +74,26 @@ class Bifurcation:
         return None
 
     def fold_lpm(self) -> float | None:
-        """The fold of cycles that bounds the bistable interval (_bounding_fold); None
-        without one."""
+        """The fold of cycles that bounds the bistable interval.
+
+        Returns
+        -------
+        float or None
+            Its flow [L/min] (a turn of a branch, or where an unstable branch meets a settled
+            stable one, on the side where the equilibrium is stable); None without one.
+        """
         found = self._bounding_fold()
         return None if found is None else found[1]
 
     def bistable_lpm(self) -> tuple[float, float] | None:
-        """(from, to) [L/min]: the flows between a Hopf point and the fold that bounds it,
-        where a stable equilibrium coexists with a large cycle; None without a fold."""
+        """The flows where a stable equilibrium coexists with a large cycle.
+
+        Returns
+        -------
+        (float, float) or None
+            From and to [L/min]: between a Hopf point and the fold that bounds it; None without
+            a fold.
+        """
         found = self._bounding_fold()
         if found is None:
             return None
@@ -62,7 +101,14 @@ class Bifurcation:
         return lo, hi
 
     def special_points(self) -> pd.DataFrame:
-        """Hopf points (with l1 and the criticality), folds of cycles and branch ends."""
+        """The diagram's special points as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            A row per Hopf point (with its first Lyapunov coefficient and criticality), fold of
+            cycles and branch end: ``point``, ``flow_lpm``, ``freq_hz``, ``lyapunov``, ``detail``.
+        """
         rows = []
         settled = self.settled or [[] for _ in self.hopf]
         met = self.met or [None for _ in self.hopf]
@@ -92,9 +138,15 @@ class Bifurcation:
                                            "detail"])
 
     def orbits(self) -> pd.DataFrame:
-        """Every computed cycle: flow, period, frequency, x peak-to-peak, p_in range and
-        mean, the return chamber's swing (p3 peak-to-peak, the poppet's noise source), the
-        largest non-trivial Floquet multiplier's modulus, stable, grazing."""
+        """Every computed cycle as a table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per cycle: flow, period, frequency, x peak-to-peak, p_in range and mean, the return
+            chamber's swing (p3 peak-to-peak, the poppet's noise source), the largest non-trivial
+            Floquet multiplier's modulus, stable, grazing.
+        """
         rows = []
         for b, br in enumerate(self.branches + [sb for sb in self.settled if sb]):
             for o in br:
@@ -107,8 +159,16 @@ class Bifurcation:
         return pd.DataFrame(rows)
 
     def plot(self, path) -> None:
-        """Amplitude (x peak-to-peak) against the flow: stable branches solid, unstable
-        dashed; the equilibrium at zero amplitude; Hopf points and folds marked."""
+        """Draw the diagram: amplitude (x peak-to-peak) against the flow.
+
+        Stable branches solid, unstable dashed; the equilibrium at zero amplitude; Hopf points and
+        folds marked.
+
+        Parameters
+        ----------
+        path : str or Path
+            The image file to write (png, svg, pdf).
+        """
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(7, 4.2), layout="constrained")
@@ -139,9 +199,57 @@ class Bifurcation:
 
 def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
                 ds: float = 0.1) -> Bifurcation:
-    """The diagram of `design` (any valve type) along the flow between lo and hi."""
+    """The bifurcation diagram of a design along the flow, by numerical continuation.
+
+    The equilibrium branch and its stability from the exact linearization; its Hopf points,
+    with the first Lyapunov coefficient and the criticality; from each, the branch of periodic
+    orbits (pseudo-arclength continuation of the collocated cycle), with its folds and why it
+    ended. A branch that ends unstable is bounded by a stable one found from a settled run.
+
+    Parameters
+    ----------
+    design : Design or another type's design
+        Any valve type's design (`rom.valves`); its flow is varied.
+    lo_lpm, hi_lpm : float
+        The flow range [L/min].
+    steps : int
+        Continuation steps per cycle branch.
+    ds : float
+        The arclength step of the cycle continuation.
+
+    Returns
+    -------
+    Bifurcation
+        The diagram: ``hopf``, ``branches``, ``ends``, ``equilibrium`` (flow_lpm, margin),
+        ``folds``; ``special_points()`` tabulates them, ``bistable_lpm()`` gives the flows where
+        a stable equilibrium and a large cycle coexist.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design (or a flow of the range) outside its valid range.
+    InvalidOptionError
+        A reversed flow range, or a bad `steps` or `ds`.
+
+    Examples
+    --------
+    >>> from rom.dynamics import bifurcation
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> b = bifurcation(DsrvDesign(), 8.0, 16.0, steps=4)
+    >>> [(round(h.flow_lpm, 1), h.criticality) for h in b.hopf]
+    [(11.7, 'supercritical')]
+    """
+    from rom.errors import InvalidOptionError
     from rom.valves import valve_of, valve_type
 
+    if not lo_lpm < hi_lpm:
+        raise InvalidOptionError(f"lo_lpm={lo_lpm!r}, hi_lpm={hi_lpm!r}: the flow range "
+                                 "needs lo_lpm < hi_lpm")
+    for key, v, lo in (("steps", steps, 1), ("ds", ds, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > lo \
+                or (key == "steps" and int(v) != v):
+            raise InvalidOptionError(f"{key}={v!r} must be " + (
+                "a whole number of at least 2" if key == "steps" else "a positive number"))
     t0 = time.perf_counter()
     valve = valve_type(valve_of(design))
     grid, margins = margins_along_flow(valve, design, lo_lpm, hi_lpm)

@@ -27,7 +27,26 @@ class ValveTypeError(WorkbenchError, ValueError):
 @runtime_checkable
 class ValveModel(Protocol):
     """What a valve type gives the workbench (rom.valves.poppet and rom.valves.dsrv are the
-    two implementations)."""
+    two implementations): the attributes below, and the methods.
+
+    Attributes
+    ----------
+    name : str
+        The type's name: a design file's and a frame's ``valve``.
+    description, states, design_class, fields, field_by_name, roles, outputs
+        What it is, its state vector (with units), its frozen design class, its numeric
+        fields (`rom.design.FieldSpec`: unit, valid range, default) and their roles
+        (design, installation, operating, coefficient), its output columns (unit, meaning).
+    default_space, envelope, spec_defaults, tolerances, priors
+        Its sampled ranges, operating envelope, spec, tolerance table and calibration
+        priors.
+    design_columns, option_fields
+        Every design column (numeric fields, then the text ones), and each text field's
+        default and allowed values.
+    targets, class_target, config_defaults
+        What its surrogates learn, the bool output its classifier learns, and its config
+        sections' defaults.
+    """
 
     name: str  # the type's name: a design file's and a frame's `valve`
     description: str
@@ -43,29 +62,170 @@ class ValveModel(Protocol):
     tolerances: dict[str, dict]
     priors: dict[str, dict]  # calibration priors of the coefficients
     design_columns: tuple[str, ...]  # every design column (numeric fields, then options)
+    option_fields: dict[str, tuple[str, tuple[str, ...]]]  # text field -> (default, allowed)
     targets: tuple[str, ...]  # what its surrogates learn; the first is stability_margin
     class_target: str  # the bool output its classifier learns (p_hard)
     config_defaults: dict[str, dict]  # config sections' defaults for it (a config wins)
 
-    def columns(self, designs) -> dict: ...  # design columns of a query, defaults filled
+    def columns(self, designs) -> dict:
+        """The design columns of a query, defaults filled.
 
-    def validation_messages(self, cols) -> Any: ...  # "" per valid row, else why not
+        Parameters
+        ----------
+        designs : design, dict, list of those, or DataFrame
+            The query, in any form `rom.evaluate` takes.
 
-    def design(self, **values) -> Any: ...
+        Returns
+        -------
+        dict
+            ``{column: numpy array}`` for every entry of `design_columns`.
+        """
+        ...
 
-    def design_from_dict(self, values) -> Any: ...
+    def validation_messages(self, cols) -> Any:
+        """Why each row of a query is not a valid design.
 
-    def rhs(self, t: float, y, params) -> Any: ...
+        Parameters
+        ----------
+        cols : dict
+            Design columns, as `columns` gives them.
 
-    def jacobian(self, t: float, y, params) -> Any: ...
+        Returns
+        -------
+        numpy.ndarray of str
+            ``""`` for each valid row, else the message naming the field, its value and
+            its valid range.
+        """
+        ...
 
-    def equilibrium(self, design) -> Any: ...
+    def design(self, **values) -> Any:
+        """A design of this type.
 
-    def linear_stability(self, design) -> Any: ...
+        Parameters
+        ----------
+        **values
+            Any of its fields by name; the others take their defaults.
 
-    def simulate(self, design, **options) -> Any: ...
+        Returns
+        -------
+        design_class
+            The frozen, validated design.
+        """
+        ...
 
-    def evaluate(self, designs, **options) -> Any: ...
+    def design_from_dict(self, values) -> Any:
+        """A design of this type from a mapping (a design file's, a frame row's).
+
+        Parameters
+        ----------
+        values : mapping
+            Field names to values; unknown names are an error.
+
+        Returns
+        -------
+        design_class
+            The design.
+        """
+        ...
+
+    def rhs(self, t: float, y, params) -> Any:
+        """The right-hand side of the model's ODE, dy/dt.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        y : numpy.ndarray
+            The state (`states`).
+        params : object
+            The model's parameters of one design (its SI form).
+
+        Returns
+        -------
+        numpy.ndarray
+            dy/dt.
+        """
+        ...
+
+    def jacobian(self, t: float, y, params) -> Any:
+        """The exact Jacobian of `rhs` with respect to the state.
+
+        Parameters
+        ----------
+        t, y, params
+            As `rhs`.
+
+        Returns
+        -------
+        numpy.ndarray
+            d(dy/dt)/dy, square.
+        """
+        ...
+
+    def equilibrium(self, design) -> Any:
+        """The steady state of a design at its operating point.
+
+        Parameters
+        ----------
+        design : design_class
+            The design.
+
+        Returns
+        -------
+        object
+            The equilibrium state, its pressures and lift, and whether it is on a stop.
+        """
+        ...
+
+    def linear_stability(self, design) -> Any:
+        """The eigenvalues of the Jacobian at the equilibrium.
+
+        Parameters
+        ----------
+        design : design_class
+            The design.
+
+        Returns
+        -------
+        object
+            The stability margin (minus the largest real part over the modulus of the
+            least-damped mode), its frequency and the eigenvalues.
+        """
+        ...
+
+    def simulate(self, design, **options) -> Any:
+        """A time run of the nonlinear model from rest.
+
+        Parameters
+        ----------
+        design : design_class
+            The design.
+        **options
+            The run's length, sample rate and solver.
+
+        Returns
+        -------
+        object
+            The time series of the states and the derived signals.
+        """
+        ...
+
+    def evaluate(self, designs, **options) -> Any:
+        """Every output of this type for a batch of designs: one row per design.
+
+        Parameters
+        ----------
+        designs : design, dict, list of those, or DataFrame
+            The batch.
+        **options
+            As `rom.evaluate`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The design columns and `outputs`, a ``status`` per row.
+        """
+        ...
 
 
 @functools.cache
@@ -80,7 +240,29 @@ def valve_names() -> tuple[str, ...]:
 
 @functools.cache
 def valve_type(name: str) -> ValveModel:
-    """The registered valve type `name` (ValveTypeError names the registered ones)."""
+    """The registered valve type `name`.
+
+    Parameters
+    ----------
+    name : str
+        A registered type: ``"poppet"``, ``"dsrv"`` (`valve_names` lists them).
+
+    Returns
+    -------
+    ValveModel
+        The type (loaded from its entry point on first use).
+
+    Raises
+    ------
+    ValveTypeError
+        An unknown name; the message lists the registered ones.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> valve_type("dsrv").states
+    ('x [m]', 'v [m/s]', 'p [Pa]')
+    """
     eps = _registered()
     if not isinstance(name, str) or name not in eps:
         raise ValveTypeError(f"valve={name!r} is not a registered valve type "

@@ -55,10 +55,20 @@ def design_text(design, note: str = "") -> str:
 def write_design(design, path, note: str = "") -> Path:
     """The design file of `design` at `path` (design_text; Design.to_toml)."""
     from rom.artifacts import atomic_write_bytes
+    from rom.errors import OutputError
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, design_text(design, note).encode())
+    text = design_text(design, note).encode()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, text)
+    except OutputError:
+        raise
+    except OSError as exc:
+        above = next((q for q in path.parents if q.exists()), None)
+        why = (f"{above} is a file, not a folder" if above is not None and not above.is_dir()
+               else exc.strerror or str(exc))
+        raise OutputError(f"cannot write the design file {path}: {why}") from None
     return path
 
 

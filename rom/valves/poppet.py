@@ -76,6 +76,12 @@ class PoppetValve:
 
         return DESIGN_COLUMNS
 
+    @property
+    def option_fields(self):
+        from rom.design import OPTION_FIELDS
+
+        return OPTION_FIELDS
+
     def columns(self, designs):
         from rom.batch import design_columns
 

@@ -25,7 +25,22 @@ class AnalysisError(WorkbenchError, ValueError):
 
 @dataclass
 class AnalysisResult:
-    """An analysis' headline figures (`summary`), its main table, and where its report is."""
+    """What an analysis returns: its headline figures, its main table, where its report is.
+
+    Attributes
+    ----------
+    kind : str
+        The analysis: ``"check"``, ``"compare"``, ``"stability_map"``, ``"sensitivity"``,
+        ``"tolerance"``, ``"spectrum"``, ...
+    summary : dict
+        The headline figures (each analysis documents its keys).
+    table : pandas.DataFrame
+        The main table (a row per point, design, sample or band).
+    folder : Path or None
+        The report's folder (report.md, plots/, tables); None when not written.
+    extra : dict
+        Further tables of some analyses (e.g. a map's continuation curves).
+    """
 
     kind: str
     summary: dict

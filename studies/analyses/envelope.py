@@ -85,12 +85,57 @@ def _run(designs_in, envelope, labels, name, kind, write, cfg=None, **evaluate_o
 
 def check(design, envelope=None, name: str | None = None, write: bool = True, cfg=None,
           posterior=None, posterior_draws: int = 50, **evaluate_options) -> AnalysisResult:
-    """The physics of one design at every envelope point (default: the search envelope)
-    against the spec: the table per point, a verdict that names every failure, the
-    datasheet (p-Q characteristic, opening transient) and margin and noise over the
-    envelope. cfg: a loaded config (default: the embedded one) for [spec] and [search].
-    posterior: a calibration's samples (samples.parquet, or its result): the verdict's
-    probability over posterior_draws plausible valves is added (summary p_pass, ...)."""
+    """The physics of one design at every envelope point, against the spec.
+
+    The full model runs at each operating point of the envelope (flow, temperature, ripple and
+    the installation's fields); the spec ([spec] of the config) judges every point and the
+    datasheet (p-Q characteristic, cracking pressure, opening transient) of the design.
+
+    Parameters
+    ----------
+    design : Design, dict or path
+        A Design, a dict of overrides of the nominal, or a design file (.toml).
+    envelope : Envelope or dict, optional
+        The operating points: an Envelope, or ``{"flow_lpm": [...], ...}`` with the missing
+        fields from the config's search envelope (the default).
+    name : str, optional
+        The report's folder name under ``$ARTIFACTS_DIR/analyses/``; default
+        ``check-<local time>``.
+    write : bool
+        Write the report (report.md, plots/, design.toml); False computes only.
+    cfg : Config, optional
+        A loaded config for [spec] and [search]; default the embedded one.
+    posterior : path or CalibrationResult, optional
+        A calibration's samples: the verdict is also judged over `posterior_draws` plausible
+        valves, and its probability added to the summary (``p_pass``, ``p_pass_ci95``, ...).
+    posterior_draws : int
+        Draws of the posterior, 2 to 10000.
+    **evaluate_options
+        Passed to `rom.evaluate` (``method="reference"`` for LSODA, ``t_end_s``, ...).
+
+    Returns
+    -------
+    AnalysisResult
+        ``summary``: the verdict (``"PASS"`` or ``"FAIL"``), ``failures`` (each failed
+        requirement in words), the worst noise and its point, the inlet-pressure range, the
+        stroke reserve, the cracking pressure and the opening transient's figures; ``table``:
+        one row per envelope point (margin, regime, noise, p_in, stroke reserve, status).
+
+    Raises
+    ------
+    AnalysisError
+        A bad argument (named, with its valid range).
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from studies.analyses import check
+    >>> r = check({"seat_diameter_mm": 5.0}, envelope={"flow_lpm": [7.0],
+    ...           "fluid_temp_c": [40.0]}, write=False)
+    >>> r.summary["verdict"] in ("PASS", "FAIL"), len(r.table)  # a row per ripple frequency
+    (True, 3)
+    """
     designs, labels, env, rows, table, folder, limits, sheet = _run(
         [design], envelope, None, name, "check", write, cfg, **evaluate_options)
     v = table.iloc[0].to_dict()
@@ -128,8 +173,50 @@ def check(design, envelope=None, name: str | None = None, write: bool = True, cf
 
 def compare(designs, envelope=None, labels=None, name: str | None = None, write: bool = True,
             cfg=None, **evaluate_options) -> AnalysisResult:
-    """Several designs side by side over the envelope against the spec, their datasheets,
-    and their p3 spectra at each one's worst point on one plot."""
+    """Several designs side by side over the envelope, against the spec.
+
+    Each design runs through `check`'s physics at every envelope point; the report adds their
+    datasheets and their p3 spectra at each one's worst point on one plot.
+
+    Parameters
+    ----------
+    designs : list of Design, dict or path
+        Two or more designs (a Design, a dict of overrides of the nominal, a design file).
+    envelope : Envelope or dict, optional
+        As `check`: default the config's search envelope.
+    labels : list of str, optional
+        A label per design for the tables and plots; default each one's changes from the
+        nominal.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/analyses/``; default
+        ``compare-<local time>``.
+    write : bool
+        Write the report; False computes only.
+    cfg : Config, optional
+        A loaded config for [spec] and [search]; default the embedded one.
+    **evaluate_options
+        Passed to `rom.evaluate`.
+
+    Returns
+    -------
+    AnalysisResult
+        ``table``: one row per design with `check`'s summary (verdict, failures, worst noise,
+        p_in range, ...); ``summary``: the ``designs`` and the ``best`` (the quietest that
+        passes, else the quietest).
+
+    Raises
+    ------
+    AnalysisError
+        A bad argument (named, with its valid range), or labels that do not match the designs.
+
+    Examples
+    --------
+    >>> from studies.analyses import compare
+    >>> r = compare([{}, {"seat_diameter_mm": 5.5}], envelope={"flow_lpm": [7.0],
+    ...             "fluid_temp_c": [40.0]}, write=False)
+    >>> len(r.table)
+    2
+    """
     designs, labels, env, rows, table, folder, limits, sheet = _run(
         designs, envelope, labels, name, "compare", write, cfg, **evaluate_options)
     if folder is not None:

@@ -90,14 +90,59 @@ def _range(name, given, wb, cfg=None):
 def stability_map(x: str, y: str, base=None, source: str = "rom", grid=41, x_range=None,
                   y_range=None, wb=None, name: str | None = None, write: bool = True,
                   cfg=None, continuation: int = 0, **evaluate_options) -> AnalysisResult:
-    """The stability margin over parameters x and y (ranges: given, else the trained or the
-    configured design space) with every other parameter at `base` (default nominal).
+    """The stability margin over two parameters, every other one at `base`.
 
-    source: "rom" (exact linearization), "surrogate" (the learned margin, P(hard) and noise;
-    needs `wb`), "physics" (the full evaluate, both attractors). continuation = N (flow_lpm on
-    one axis): the bistable region computed by continuation at N values of the other
-    parameter (rom.dynamics.region: the Hopf and fold curves, tens of seconds per value),
-    drawn over the map."""
+    Parameters
+    ----------
+    x, y : str
+        Two different numeric design fields (``flow_lpm`` and the other operating fields
+        included).
+    base : Design or dict, optional
+        The design the map is drawn around; default the nominal.
+    source : {"rom", "surrogate", "physics"}
+        ``"rom"``: the exact linearization (fast); ``"surrogate"``: the learned margin,
+        P(hard) and noise (needs `wb`, and both axes among the parameters it varied);
+        ``"physics"``: the full `rom.evaluate`, both attractors.
+    grid : int or (int, int)
+        Points a side, 2 to 401.
+    x_range, y_range : (float, float), optional
+        The ranges; default the model's trained range, else the configured design space.
+    wb : Workbench, optional
+        The model, for ``source="surrogate"`` (and for its trained ranges).
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/analyses/``.
+    write : bool
+        Write the report and the map's plot; False computes only.
+    cfg : Config, optional
+        A loaded config for the design space; default the embedded one.
+    continuation : int
+        With ``flow_lpm`` on one axis: the bistable region computed by continuation
+        (`rom.dynamics`) at this many values of the other parameter, drawn over the map (tens of
+        seconds per value); 0 draws none.
+    **evaluate_options
+        Passed to `rom.evaluate` for ``source="physics"``.
+
+    Returns
+    -------
+    AnalysisResult
+        ``table``: a row per grid point (x, y, ``on_stop``, ``stability_margin``; more columns
+        for the other sources); ``summary``: the axes, the source, ``stable_fraction``,
+        ``on_stop_fraction``, ``invalid_fraction`` and ``extrapolated`` (beyond the trained
+        range).
+
+    Raises
+    ------
+    AnalysisError
+        The same parameter twice, an unknown source, a range outside the valid one, a
+        surrogate map over a parameter the model held fixed, or a bad grid.
+
+    Examples
+    --------
+    >>> from studies.analyses import stability_map
+    >>> r = stability_map("seat_diameter_mm", "flow_lpm", grid=5, write=False)
+    >>> len(r.table), 0.0 <= r.summary["stable_fraction"] <= 1.0
+    (25, True)
+    """
     check_parameter(x, "x")
     check_parameter(y, "y")
     if x == y:

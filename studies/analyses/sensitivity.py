@@ -60,11 +60,50 @@ MAX_N = 2**20  # base samples: beyond, hours of surrogate calls and tens of GB
 def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str = "sobol",
                 n: int = 512, seed: int = 0, name: str | None = None,
                 write: bool = True) -> AnalysisResult:
-    """Sensitivity indices of each target over the trained design space (every sampled
-    parameter over its trained range, the fixed ones at their trained values).
+    """Sensitivity indices of each target over the trained design space, on the surrogate.
 
-    n: Sobol base samples (a power of 2; n (D + 2) surrogate calls) or Morris trajectories
-    (n (D + 1) calls)."""
+    Every parameter the model sampled varies over its trained range; the ones it held fixed
+    stay at their trained values.
+
+    Parameters
+    ----------
+    wb : Workbench
+        The loaded model (`Workbench.load`) whose predictions are analysed.
+    targets : str or sequence of str
+        Predicted targets, e.g. ``"stability_margin"``, ``"oaspl_worst_db"``, ``"p_hard"``.
+    method : {"sobol", "morris"}
+        Sobol first and total indices (S1, ST) or Morris elementary effects (mu*, sigma).
+    n : int
+        Sobol base samples (a power of 2: ``n (D + 2)`` surrogate calls) or Morris
+        trajectories (``n (D + 1)`` calls).
+    seed : int
+        The sampling seed (a non-negative integer).
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/analyses/``.
+    write : bool
+        Write the report; False computes only.
+
+    Returns
+    -------
+    AnalysisResult
+        ``table``: a row per (target, parameter) with its indices and their confidence;
+        ``summary``: the method, the number of surrogate calls, the ``top`` parameter of each
+        target and the sum of the first-order indices.
+
+    Raises
+    ------
+    AnalysisError
+        An unknown or repeated target, a bad method, or an n out of range (not a power of 2
+        for Sobol).
+
+    Examples
+    --------
+    >>> from rom import Workbench
+    >>> from studies.analyses import sensitivity
+    >>> r = sensitivity(Workbench.load(), targets="stability_margin", n=16, write=False)
+    >>> sorted(set(r.table["target"]))
+    ['stability_margin']
+    """
     from SALib.analyze import morris as morris_analyze
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import morris as morris_sample

@@ -23,11 +23,44 @@ LEVELS = ("band_200_800_db", "oaspl_proxy_db")
 
 def spectrum(wb, design, simulate: bool = True, name: str | None = None,
              write: bool = True) -> AnalysisResult:
-    """Predicted (and, with `simulate`, simulated) band levels of `design` (a Design or a
-    dict of overrides); summary: the cockpit band and OASPL, predicted and simulated, whether
-    the design is inside the trained space (`in_domain`, and a `warning` when it is not or
-    when the model cannot predict it) and, simulated, how many bands fall outside their
-    predicted 5-95 % interval (the table's `flag`)."""
+    """Predicted (and, with `simulate`, simulated) 1/3-octave band levels of one design.
+
+    Parameters
+    ----------
+    wb : Workbench
+        The loaded model, with a spectrum model.
+    design : Design or dict
+        A Design or a dict of overrides of the nominal.
+    simulate : bool
+        Also run the physics and put the simulated bands beside the predicted ones.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/analyses/``.
+    write : bool
+        Write the report; False computes only.
+
+    Returns
+    -------
+    AnalysisResult
+        ``table``: a row per band (``band_hz``, ``predicted_db`` with ``p05_db`` and
+        ``p95_db``; simulated, ``simulated_db`` and a ``flag`` where it falls outside the
+        5-95 % interval); ``summary``: the cockpit band and OASPL proxy, predicted and
+        simulated, ``in_domain`` and a ``warning`` when the design is outside the trained space
+        or the model cannot predict it.
+
+    Raises
+    ------
+    AnalysisError
+        A model without a spectrum model, or a bad argument.
+
+    Examples
+    --------
+    >>> from rom import Workbench
+    >>> from studies.analyses import spectrum
+    >>> r = spectrum(Workbench.load(), {"seat_diameter_mm": 5.0}, simulate=False,
+    ...              write=False)
+    >>> list(r.table.columns[:2])
+    ['band_hz', 'predicted_db']
+    """
     d = as_design(design)
     pred = wb.predict(d, spectrum=True, warn=False, with_design=False).iloc[0]
     table = pd.DataFrame({"band_hz": NOMINAL_HZ,

@@ -37,8 +37,32 @@ MAX_CORNER_PARAMETERS = 12  # 2^12 corners at every envelope point, exact ROM on
 
 
 def tolerance_table(tolerances=None, cfg=None) -> dict[str, dict]:
-    """{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}, checked; default
-    the [tolerances] table of the config."""
+    """The tolerance table, checked: given, else the config's [tolerances].
+
+    Parameters
+    ----------
+    tolerances : dict, optional
+        ``{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}``.
+    cfg : Config, optional
+        A loaded config; default the embedded one.
+
+    Returns
+    -------
+    dict
+        ``{parameter: {"abs" | "rel": value, "dist": ...}}``, each entry complete.
+
+    Raises
+    ------
+    AnalysisError
+        An unknown parameter (with suggestions), both or neither of abs and rel, a negative
+        value or an unknown distribution.
+
+    Examples
+    --------
+    >>> from studies.analyses import tolerance_table
+    >>> tolerance_table({"seat_diameter_mm": {"abs": 0.01}})
+    {'seat_diameter_mm': {'abs': 0.01, 'dist': 'uniform'}}
+    """
     if tolerances is None:
         from rom.config import load_config
 
@@ -164,12 +188,67 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
               noise_limit_db: float | None = None, verify: int | None = None, seed: int = 0,
               name: str | None = None, write: bool = True, cfg=None, posterior=None,
               posterior_draws: int = 50, **evaluate_options) -> AnalysisResult:
-    """Monte Carlo yield of `design` under the tolerance table: a sample passes when it holds
-    the spec ([spec]: regulation, stroke reserve, cracking pressure, exact) and is quiet and
-    never hard-excited (surrogate, with its uncertainty); `verify` samples re-run with the
-    physics (the full verdict, opening transient included) correct the estimate by
-    prediction-powered inference. Also the spread of the cracking pressure and of p_in at
-    rated flow, and the worst corner of the tolerance box (exact ROM)."""
+    """Monte Carlo yield of a design under its manufacturing tolerances.
+
+    A sample passes when it holds the spec (regulation, stroke reserve and cracking pressure,
+    from the exact equilibrium) and is quiet and never hard-excited (the surrogate, with its
+    uncertainty). `verify` of the samples re-run with the physics (the full verdict, opening
+    transient included), and correct the estimate by prediction-powered inference. The worst
+    corner of the tolerance box comes from the exact ROM.
+
+    Parameters
+    ----------
+    wb : Workbench
+        The loaded model.
+    design : Design, dict or path
+        The nominal design of the batch.
+    tolerances : dict, optional
+        ``{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}``; default the
+        config's [tolerances] (see `tolerance_table`).
+    n : int, optional
+        Monte Carlo samples; default [analyses] tolerance_samples.
+    envelope : Envelope or dict, optional
+        As `check`: default the config's search envelope.
+    noise_limit_db : float, optional
+        The noise limit; default the spec's.
+    verify : int, optional
+        Samples re-run with the physics; default [analyses] verify_samples.
+    seed : int
+        The sampling seed (a non-negative integer).
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/analyses/``.
+    write : bool
+        Write the report; False computes only.
+    cfg : Config, optional
+        A loaded config; default the embedded one.
+    posterior, posterior_draws
+        As `check`: the yield under a calibration's uncertainty too.
+    **evaluate_options
+        Passed to `rom.evaluate` for the verified samples.
+
+    Returns
+    -------
+    AnalysisResult
+        ``summary``: ``yield`` with ``yield_ci95``, the surrogate-only yield, the reasons
+        samples fail (out of regulation, short stroke reserve, cracking out of band), the
+        spread of the cracking pressure and of p_in at rated flow, the worst corner and its
+        margin, and ``untrained_parameters`` (answered by the exact ROM and the spec only);
+        ``table``: one row per sample.
+
+    Raises
+    ------
+    AnalysisError
+        A tolerance on a parameter that is not a design field, a count tolerance that is not
+        whole, a bad n, verify, seed or noise limit.
+
+    Examples
+    --------
+    >>> from rom import Workbench
+    >>> from studies.analyses import tolerance
+    >>> r = tolerance(Workbench.load(), {}, n=50, verify=0, write=False)
+    >>> 0.0 <= r.summary["yield"] <= 1.0, len(r.table)
+    (True, 50)
+    """
     from studies.analyses.common import spec_limits
     from studies.analyses.tolerance_report import plot, report
     from studies.spec.verdict import physics_rows, verdicts

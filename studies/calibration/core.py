@@ -20,7 +20,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from rom.errors import number_option
-from studies.calibration.likelihood import Likelihood
+from studies.calibration.likelihood import Likelihood, physics_check
 from studies.calibration.physics import (
     PhysicsModel,
     Prediction,
@@ -28,7 +28,7 @@ from studies.calibration.physics import (
     runs_prediction,
 )
 from studies.calibration.priors import OFFSET, PriorError, check_data, parameter_table
-from studies.calibration.result import CalibrationResult, finish, physics_check, posterior_frame
+from studies.calibration.result import CalibrationResult, finish, posterior_frame
 from studies.calibration.sampler import least_squares_fit, run_mcmc, walkers_around
 from studies.calibration.surrogate import Surrogate
 from studies.measurements import LEVEL_OUTPUTS, Measurements, as_measurements
@@ -138,25 +138,65 @@ def calibrate(measured, base=None, params=None, priors=None, *, valve: str | Non
               name: str | None = None,
               write: bool = True, default_sigma: dict | None = None, holdout=None,
               model_error: dict | None = None, **options) -> CalibrationResult:
-    """Calibrate the coefficients `params` (default: discharge_coeff, orifice_coeff,
-    jet_force_coeff, bulk_modulus_mpa, air_fraction_pct, coulomb_friction_n and the level
-    offset level_offset_db) to the measurement file (or Measurements) `measured`.
+    """Calibrate a valve's uncertain coefficients to rig measurements (Bayesian, MCMC).
 
-    base: the design absent columns come from (Design, dict, design file; default nominal).
-    valve: the valve type (rom.valves) when `base` does not name it (default the poppet): a
-        dsrv's default priors are its own, and its rig measures p_in, the tone, the regime.
-    priors: a TOML file, {name: spec}, or ['name=normal(0.7, 0.05)[0.5, 0.9]', ...].
-    holdout: point_ids of `measured` to keep out of the fit, or another measurement file
-        (or Measurements): the posterior predictive is compared with them.
-    model_error: {output: sd} replacing entries of MODEL_ERROR.
-    options: route ('surrogate' | 'physics'), method ('fast' | 'reference': the physics the
-        model is), walkers, initial_runs, round_runs, rounds, check_runs, max_steps,
-        outlier_fraction, regime_error, seed, time_limit_s (of the final MCMC),
-        final_refits (physics checks that may add a round), round_steps (of each round's
-        short MCMC), bands ('auto' | 'compare' | 'tempered' | 'fit': how measured 1/3-octave
-        bands enter, see fitted_outputs; they are always in the posterior predictive).
-    Writes samples, tables, plots, a report and the calibrated design under
-    $ARTIFACTS_DIR/calibration/<name>/ unless write=False."""
+    The posterior of the coefficients `params` given the measurement file: an emcee ensemble
+    on a local surrogate of the physics, refined round by round where the posterior lies, and
+    checked against the physics itself at the end (importance weights). Measured regimes,
+    tones, pressures and levels enter with their noise and the model's own error.
+
+    Parameters
+    ----------
+    measured : path or Measurements
+        The measurement file (csv or parquet, see the measurements format) or its loaded form.
+    base : Design, dict or path, optional
+        The design absent columns come from; default the nominal of `valve`.
+    params : list of str, optional
+        The coefficients to calibrate; default discharge_coeff, orifice_coeff,
+        jet_force_coeff, bulk_modulus_mpa, air_fraction_pct, coulomb_friction_n and the level
+        offset level_offset_db (the poppet), the type's own for another valve type.
+    priors : path, dict or list of str, optional
+        A TOML file, ``{name: spec}``, or ``["name=normal(0.7, 0.05)[0.5, 0.9]", ...]``
+        (see `parse_prior`); default each parameter's own.
+    valve : str, optional
+        The valve type when `base` does not name it; default the poppet.
+    name : str, optional
+        The output folder under ``$ARTIFACTS_DIR/calibration/``.
+    write : bool
+        Write samples, tables, plots, a report and the calibrated design file.
+    default_sigma : dict, optional
+        ``{output: sd}`` for measured columns that carry no sigma of their own.
+    holdout : list or path or Measurements, optional
+        ``point_id`` values kept out of the fit, or another measurement file: the posterior
+        predictive is compared with them.
+    model_error : dict, optional
+        ``{output: sd}`` replacing entries of the model-error table.
+    **options
+        ``route`` ("surrogate" or "physics"), ``method`` ("fast" or "reference"),
+        ``walkers``, ``rounds``, ``seed``, ``time_limit_s``, ``bands`` ("auto", "compare",
+        "tempered", "fit") and the other sampler settings.
+
+    Returns
+    -------
+    CalibrationResult
+        The posterior ``samples``, its ``summary`` (median and 98 % interval per parameter),
+        the ``diagnostics`` (R-hat, effective sample size), the posterior ``predictive`` against
+        each measured point, the calibrated ``design`` and the physics check.
+
+    Raises
+    ------
+    PriorError
+        An unknown option, parameter or prior, a prior outside the parameter's valid range,
+        or a valve type that does not match the base.
+    MeasurementError
+        A measurement file that cannot be read, or columns of another valve type.
+
+    Examples
+    --------
+    >>> from studies.calibration import calibrate
+    >>> r = calibrate("rig.csv", params=["discharge_coeff"])  # doctest: +SKIP
+    >>> r.summary                                             # doctest: +SKIP
+    """
     from threadpoolctl import threadpool_limits
 
     # The GP and MCMC linear algebra is on small matrices: one BLAS thread is ~10-40x faster

@@ -13,13 +13,17 @@ the stability boundary is a mixture, never a Gaussian on a jump."""
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from studies.calibration.physics import REGIMES, Prediction
+from studies.calibration.physics import REGIMES, Prediction, run_physics, runs_prediction
+from studies.calibration.priors import OFFSET
 from studies.measurements import LEVEL_OUTPUTS, Measurements
+
+log = logging.getLogger(__name__)
 
 LOG_2PI = math.log(2 * math.pi)
 OUTLIER_WIDTH = 10.0  # the outlier density is at least this many sigmas wide
@@ -166,4 +170,60 @@ class Likelihood:
         return np.concatenate(out) if out else np.zeros(0)
 
 
-__all__ = ["LOG_2PI", "OUTLIER_WIDTH", "Observed", "Likelihood"]
+
+def physics_check(problem, samples, meas, opt, model_error, rng):
+    """The physics at check_runs posterior draws: the posterior predictive at the measured
+    points and, on the surrogate route, the surrogate's error there and the efficiency of
+    importance weights physics / surrogate likelihood (1: the surrogate changes nothing)."""
+    n = min(opt["check_runs"], len(samples))
+    pick = rng.choice(len(samples), n, replace=False)
+    draws = samples.iloc[pick]
+    phys = list(problem.phys)
+    theta = draws[phys].to_numpy(float) if phys else np.zeros((n, 0))
+    off = draws[OFFSET].to_numpy(float) if problem.has_offset else None
+    runs = run_physics(meas, phys, theta, meas.outputs, opt["method"])
+    from studies.calibration.result import predictive_table
+
+    table = predictive_table(meas, meas.outputs, runs, off, model_error,
+                             opt["regime_error"], rng)
+    check = {"physics_runs": int(runs.ok.size), "draws": n,
+             "failed_runs": int((~runs.ok).sum())}
+    model = problem.model
+    if hasattr(model, "check") and phys:
+        chk = model.check(runs)
+        rel = {}
+        for r, per in chk["rms"].items():
+            for o, rms in per.items():
+                if np.isfinite(rms).any():
+                    s = meas.sigmas[o].to_numpy(float)
+                    rel[f"{o} ({r})"] = float(np.sqrt(np.nanmean((rms / s) ** 2)))
+        if "p_in_rms" in chk:
+            rel["p_in_mpa"] = float(np.sqrt(np.nanmean(
+                (chk["p_in_rms"] / meas.sigmas["p_in_mpa"].to_numpy(float)) ** 2)))
+        check["surrogate_rms_over_sigma"] = rel
+        worst = {}
+        for r, per in chk["rms"].items():
+            for o, rms in per.items():
+                rel_i = rms / meas.sigmas[o].to_numpy(float)
+                if np.isfinite(rel_i).any():
+                    i = int(np.nanargmax(rel_i))
+                    worst[f"{o} ({r})"] = {"point_id": str(meas.point_id.iloc[i]),
+                                           "rms_over_sigma": float(rel_i[i])}
+        check["surrogate_worst_point"] = worst
+        check["regime_misclassified"] = chk.get("regime", {}).get("misclassified")
+        ll_phys = problem.lik(runs_prediction(runs, meas.outputs), off)
+        ll_sur = problem.lik(model.predict(theta), off)
+        lw = np.where(np.isfinite(ll_phys), ll_phys - ll_sur, -np.inf)
+        if np.isfinite(lw).any():
+            w = np.exp(lw - lw[np.isfinite(lw)].max())
+            check["importance_efficiency"] = float(w.sum() ** 2 / (w**2).sum() / n)
+        else:
+            check["importance_efficiency"] = 0.0
+        if check["importance_efficiency"] < 0.3:
+            log.warning("the physics disagrees with the surrogate at the posterior draws "
+                        "(importance efficiency %.2f): more rounds (rounds=) or "
+                        "route='physics'", check["importance_efficiency"])
+    return check, table, runs
+
+
+__all__ = ["LOG_2PI", "OUTLIER_WIDTH", "Observed", "Likelihood", "physics_check"]

@@ -33,7 +33,40 @@ MAX_SAMPLES = 20_000  # posterior samples kept (thinned further if the chain gav
 
 @dataclass
 class CalibrationResult:
-    """A finished calibration (see `calibrate`); `folder` holds its files when written."""
+    """A finished calibration (`calibrate`); `folder` holds its files when written.
+
+    Attributes
+    ----------
+    name : str
+        The calibration's name (its folder under ``$ARTIFACTS_DIR/calibration/``).
+    names : tuple of str
+        The calibrated parameters.
+    priors : dict
+        Each parameter's prior (`Prior`).
+    samples : pandas.DataFrame
+        The posterior samples, a column per parameter.
+    summary : pandas.DataFrame
+        Per parameter: the prior, the posterior median and its 98 % interval.
+    diagnostics : dict
+        The sampler's: acceptance, R-hat, effective sample size, its time.
+    predictive : pandas.DataFrame
+        The posterior predictive of each measured point beside the measurement.
+    identifiability : dict
+        Per parameter, how far the posterior narrowed from its prior.
+    design, base : Design
+        The calibrated design (the posterior medians in the base) and the base.
+    measurements : Measurements
+        The measurements fitted.
+    heldout : pandas.DataFrame or None
+        The held-out points' predictive check.
+    physics_check, surrogate_rounds, notes, timing, options, model_error
+        The final check against the physics (importance efficiency), the local surrogate's
+        rounds, what the run noticed, its timings, its settings, the model errors used.
+    folder : Path or None
+        Where the files are.
+    chain : numpy.ndarray or None
+        The raw MCMC chain.
+    """
 
     name: str
     names: tuple[str, ...]
@@ -57,8 +90,26 @@ class CalibrationResult:
     chain: np.ndarray | None = field(default=None, repr=False)  # latent (steps, walkers, D)
 
     def interval(self, name: str, level: float = 0.98) -> tuple[float, float]:
-        """The central `level` posterior interval of a parameter (quantiles of the samples;
-        a point mass at a bound belongs to the interval when it holds the tail)."""
+        """The central posterior interval of a parameter.
+
+        Parameters
+        ----------
+        name : str
+            A calibrated parameter.
+        level : float
+            The interval's probability.
+
+        Returns
+        -------
+        (float, float)
+            The quantiles of the samples (a point mass at a bound belongs to the interval when it
+            holds the tail).
+
+        Raises
+        ------
+        WorkbenchError
+            A parameter that was not calibrated.
+        """
         if name not in self.names:
             raise WorkbenchError(f"{name!r} was not calibrated; calibrated: {list(self.names)}")
         a = (1 - level) / 2
@@ -66,12 +117,44 @@ class CalibrationResult:
         return float(lo), float(hi)
 
     def posterior_designs(self, n: int | None = 200, design=None, seed: int = 0):
-        """Full design rows of `design` (default the base) with posterior coefficients."""
+        """Designs with posterior coefficients: `n` draws in `design` (default the base).
+
+        Parameters
+        ----------
+        n : int or None
+            Draws (None: every sample).
+        design : Design, optional
+            The design the coefficients go into.
+        seed : int
+            The draw's seed.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Full design rows, one per draw.
+        """
         return posterior_designs(self.samples, design or self.base, n, seed)
 
     def predict(self, points, n: int = 200, seed: int = 0, method: str = "fast"):
-        """The posterior predictive at other points (a Measurements, a measurement file, or
-        a frame of design rows): the physics at n posterior draws."""
+        """The posterior predictive at other points: the physics at `n` posterior draws.
+
+        Parameters
+        ----------
+        points : Measurements, path or DataFrame
+            A measurement file (or its loaded form), or a frame of design rows.
+        n : int
+            Posterior draws.
+        seed : int
+            The draw's seed.
+        method : {"fast", "reference"}
+            The physics' integrator.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per point and output: the predictive median and interval (and the measured value
+            where there is one).
+        """
         from studies.measurements import measurements_from_frame
 
         if isinstance(points, pd.DataFrame) and not any(
@@ -285,59 +368,5 @@ def finish(*, meas, held, base, problem, chain, samples, check, pred_table, thet
     return res
 
 
-def physics_check(problem, samples, meas, opt, model_error, rng):
-    """The physics at check_runs posterior draws: the posterior predictive at the measured
-    points and, on the surrogate route, the surrogate's error there and the efficiency of
-    importance weights physics / surrogate likelihood (1: the surrogate changes nothing)."""
-    n = min(opt["check_runs"], len(samples))
-    pick = rng.choice(len(samples), n, replace=False)
-    draws = samples.iloc[pick]
-    phys = list(problem.phys)
-    theta = draws[phys].to_numpy(float) if phys else np.zeros((n, 0))
-    off = draws[OFFSET].to_numpy(float) if problem.has_offset else None
-    runs = run_physics(meas, phys, theta, meas.outputs, opt["method"])
-    table = predictive_table(meas, meas.outputs, runs, off, model_error,
-                             opt["regime_error"], rng)
-    check = {"physics_runs": int(runs.ok.size), "draws": n,
-             "failed_runs": int((~runs.ok).sum())}
-    model = problem.model
-    if hasattr(model, "check") and phys:
-        chk = model.check(runs)
-        rel = {}
-        for r, per in chk["rms"].items():
-            for o, rms in per.items():
-                if np.isfinite(rms).any():
-                    s = meas.sigmas[o].to_numpy(float)
-                    rel[f"{o} ({r})"] = float(np.sqrt(np.nanmean((rms / s) ** 2)))
-        if "p_in_rms" in chk:
-            rel["p_in_mpa"] = float(np.sqrt(np.nanmean(
-                (chk["p_in_rms"] / meas.sigmas["p_in_mpa"].to_numpy(float)) ** 2)))
-        check["surrogate_rms_over_sigma"] = rel
-        worst = {}
-        for r, per in chk["rms"].items():
-            for o, rms in per.items():
-                rel_i = rms / meas.sigmas[o].to_numpy(float)
-                if np.isfinite(rel_i).any():
-                    i = int(np.nanargmax(rel_i))
-                    worst[f"{o} ({r})"] = {"point_id": str(meas.point_id.iloc[i]),
-                                           "rms_over_sigma": float(rel_i[i])}
-        check["surrogate_worst_point"] = worst
-        check["regime_misclassified"] = chk.get("regime", {}).get("misclassified")
-        ll_phys = problem.lik(runs_prediction(runs, meas.outputs), off)
-        ll_sur = problem.lik(model.predict(theta), off)
-        lw = np.where(np.isfinite(ll_phys), ll_phys - ll_sur, -np.inf)
-        if np.isfinite(lw).any():
-            w = np.exp(lw - lw[np.isfinite(lw)].max())
-            check["importance_efficiency"] = float(w.sum() ** 2 / (w**2).sum() / n)
-        else:
-            check["importance_efficiency"] = 0.0
-        if check["importance_efficiency"] < 0.3:
-            log.warning("the physics disagrees with the surrogate at the posterior draws "
-                        "(importance efficiency %.2f): more rounds (rounds=) or "
-                        "route='physics'", check["importance_efficiency"])
-    return check, table, runs
-
-
 __all__ = ["MAX_SAMPLES", "CalibrationResult", "read_posterior", "posterior_designs",
-           "predict_points", "predictive_table", "heldout_summary", "posterior_frame", "finish",
-           "physics_check"]
+           "predict_points", "predictive_table", "heldout_summary", "posterior_frame", "finish"]

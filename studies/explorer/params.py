@@ -74,12 +74,8 @@ def parameter_specs(trained: dict[str, tuple[float, float]],
 
 def option_choices(valve: str = "poppet") -> dict[str, tuple[str, ...]]:
     """The non-numeric design fields (fluid, flow-force model) and their allowed values."""
-    if valve != "poppet":
-        from rom.physics.fluid import FLUIDS
-
-        fields = _type(valve).field_by_name
-        return {k: tuple(FLUIDS) for k in _type(valve).design_columns if k not in fields}
-    return {k: tuple(allowed) for k, (_, allowed) in OPTION_FIELDS.items()}
+    options = OPTION_FIELDS if valve == "poppet" else _type(valve).option_fields
+    return {k: tuple(allowed) for k, (_, allowed) in options.items()}
 
 
 def with_value(design: Design, name: str, value) -> Design:

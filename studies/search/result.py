@@ -31,6 +31,37 @@ class SearchInfeasible(WorkbenchError, RuntimeError):
 
 @dataclass
 class SearchResult:
+    """A finished design search (`optimize`).
+
+    Attributes
+    ----------
+    study : str
+        The Optuna study's name (a later run of the same problem resumes it).
+    recommended : Design or None
+        The best verified design, at its drawing resolution; None when nothing held the spec.
+    verified : dict or None
+        Its verified figures over the envelope and the installation.
+    candidates : list of dict
+        The verified top-k, best first.
+    baselines : dict
+        The nominal (1.8 mm) and the 2.5 mm valves, and the base of a retrofit, verified
+        the same way.
+    n_trials : int
+        Trials in the study.
+    physics_simulations : dict
+        Physics runs spent, by stage.
+    message : str
+        The outcome in words.
+    folder : Path or None
+        Where the outputs were written.
+    pareto : list of dict
+        The surrogate's Pareto front.
+    timings, bounds, compromise, spec, base, drawing
+        Seconds per stage; the searched ranges; the closest candidate when nothing was
+        feasible; the requirements as numbers; the retrofit's base; the drawing rows
+        (`drawing_frame`).
+    """
+
     study: str
     recommended: Design | None  # the best verified design (at the nominal operating point)
     verified: dict | None  # its verified figures over the envelope
@@ -49,14 +80,30 @@ class SearchResult:
     drawing: dict | None = None  # the recommendation at its drawing resolution (studies.drawing)
 
     def drawing_frame(self) -> pd.DataFrame:
-        """The drawing: per design field its value, unit, tolerance and resolution."""
+        """The recommendation as a drawing would state it.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Per design field: its value, unit, tolerance and drawing resolution.
+        """
         from studies.drawing import as_frame
 
         return as_frame(self.drawing["rows"] if self.drawing else [])
 
     def on_bounds(self, fraction: float = 0.01) -> dict[str, str]:
-        """Recommended parameters within `fraction` of the span from a bound of the searched
-        space: where an engineer asks to widen the space."""
+        """Recommended parameters at a bound of the searched space: where to widen it.
+
+        Parameters
+        ----------
+        fraction : float
+            How near a bound counts, as a fraction of the parameter's span.
+
+        Returns
+        -------
+        dict
+            ``{parameter: "at the lower bound 1.2"}`` (empty without a recommendation).
+        """
         out = {}
         if self.recommended is None:
             return out
@@ -69,15 +116,26 @@ class SearchResult:
         return out
 
     def recommended_geometry(self) -> dict | None:
-        """The recommended design's parameters without the operating point (the envelope
-        sets flow, temperature and ripple frequency)."""
+        """The recommended design without its operating point (the envelope sets those).
+
+        Returns
+        -------
+        dict or None
+            ``{field: value}``; None without a recommendation.
+        """
         if self.recommended is None:
             return None
         return {k: v for k, v in self.recommended.to_dict().items() if k not in OPERATING}
 
     def to_frame(self) -> pd.DataFrame:
-        """The verified figures over the envelope: the baselines, the recommendation (or the
-        compromise) and every verified candidate, a row each."""
+        """The verified figures over the envelope, a row each.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The baselines, the recommendation (or the compromise) and every verified candidate,
+            with their verdicts; ``attrs["units"]`` gives the units.
+        """
         rows = [{"design": name, **f} for name, f in self.baselines.items()]
         if self.verified is not None:
             rows.append({"design": f"recommended (trial {self.verified['trial']})",
@@ -113,8 +171,14 @@ class SearchResult:
                 "verified table" + (f", outputs in {self.folder})" if self.folder else ")"))
 
     def to_dict(self) -> dict:
-        """Plain values (the physics points behind the worst case over the installation,
-        `_points`, left out)."""
+        """The result as plain values (JSON-ready).
+
+        Returns
+        -------
+        dict
+            The study, recommendation, verified figures, candidates, baselines, spec and
+            drawing, without the physics points behind the worst case.
+        """
         return {"study": self.study, "recommended": self.recommended_geometry(),
                 "on_bounds": self.on_bounds(), "verified": _plain(self.verified),
                 "compromise": _plain(self.compromise), "candidates": _plain(self.candidates),

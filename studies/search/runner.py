@@ -141,18 +141,73 @@ def optimize(wb, envelope=None, n_trials: int | None = None, constraints: dict |
              tolerances: dict | None = None, progress: bool | None = None,
              write: bool = True, dataset: str | None = None, installation=None,
              reference: str | None = None, **evaluate_options) -> SearchResult:
-    """Search on the surrogate, verify the top-k with the physics, write the outputs.
+    """Search on the surrogate for a quiet, stable design that holds the spec, then verify it.
 
-    envelope: an Envelope or {"flow_lpm": [...], ...}; constraints: overrides of [search]
-    or [spec] settings ({"require_stable": True, "p_in_max_mpa": 2.1, ...}); base: the design
-    the unsearched parameters come from (a Design, a dict or a design file); vary: the
-    parameters to search (a retrofit); tolerances: the [tolerances] table of the robustness
-    run (default: the config's); installation: the customer's installation the answer must
-    hold over ([installation] keys as a dict, or an InstallationConfig; default the
-    config's: the trained ranges); reference: whose figures the relative limits are taken
-    on ('base' for a retrofit, by default; 'nominal', a design file; default [spec]
-    reference, the nominal); raises SearchInfeasible (with `.result`) when no
-    verified design holds the spec."""
+    Optuna (multi-objective, with the spec's requirements as constraints) searches the
+    surrogate; the top candidates are re-run with the full physics over the envelope and the
+    customer's installation, and judged against the spec; the best verified one is the
+    recommendation, at its drawing resolution. A study is stored and resumes.
+
+    Parameters
+    ----------
+    wb : Workbench
+        The loaded model the search runs on.
+    envelope : Envelope or dict, optional
+        The operating points, ``{"flow_lpm": [...], ...}``; default [search] envelope.
+    n_trials : int, optional
+        Optuna trials; default [search] n_trials.
+    constraints : dict, optional
+        Overrides of [search] or [spec] settings, e.g. ``{"require_stable": True,
+        "p_in_max_mpa": 2.1}``.
+    study : str, optional
+        The study's name (resumed when it exists); default one per model version and problem.
+    storage : str
+        An Optuna storage URL; default the study's SQLite file under ``$ARTIFACTS_DIR``.
+    sc, spec : SearchConfig, SpecConfig, optional
+        Loaded [search] and [spec] sections; default the embedded config's.
+    base : Design, dict or path, optional
+        The design the unsearched parameters come from.
+    vary : str or list of str, optional
+        The parameters to search (a retrofit); default [search] parameters.
+    tolerances : dict, optional
+        The tolerance table of the robustness run; default the config's.
+    progress : bool, optional
+        A progress bar; default when the output is a terminal.
+    write : bool
+        Write the outputs (recommended.toml, the report, the Pareto front).
+    dataset : str, optional
+        A dataset whose designs seed the study.
+    installation : dict or InstallationConfig, optional
+        The customer's installation the answer must hold over ([installation] keys); default
+        the config's.
+    reference : str, optional
+        Whose figures the relative limits are taken on: ``"base"`` (a retrofit's default),
+        ``"nominal"`` or a design file; default [spec] reference.
+    **evaluate_options
+        Passed to `rom.evaluate` for the verification.
+
+    Returns
+    -------
+    SearchResult
+        ``recommended`` (a Design), its ``verified`` figures over the envelope, the verified
+        ``candidates``, the ``baselines`` (nominal and 2.5 mm valves), the ``pareto`` front,
+        the ``spec`` as numbers, the ``drawing`` and the physics runs spent.
+
+    Raises
+    ------
+    SearchInfeasible
+        No verified design holds the spec; ``.result`` holds the closest compromise.
+    SearchError
+        A bad setting (named, with its valid range), or a model that cannot predict the
+        objective.
+
+    Examples
+    --------
+    >>> from rom import Workbench
+    >>> from studies.search import optimize
+    >>> r = optimize(Workbench.load(), n_trials=200)  # doctest: +SKIP
+    >>> r.recommended.to_toml("recommended.toml")     # doctest: +SKIP
+    """
     sc = sc or SearchConfig()
     spec = spec or SpecConfig()
     changes: dict = {"n_trials": n_trials}

@@ -23,6 +23,7 @@ class DsrvValve:
     roles = _design.ROLE_OF
     outputs = _run.OUTPUTS
     design_columns = _design.DESIGN_COLUMNS
+    option_fields = _design.OPTION_FIELDS
     # the sampled space of a dataset: the valve maker's fields, the reservoir and the
     # operating point ({lo, hi} ranges, as [space] writes them)
     default_space = {"seat_diameter_mm": {"lo": 3.0, "hi": 6.0},
