@@ -1,7 +1,8 @@
 """`make typecheck`: mypy over the packages against the baseline of known errors
 (.ci/mypy-baseline.txt: errors per file). It fails when a file has more errors than its
 baseline, or errors where the baseline has none; the baseline only shrinks
-(`--update` rewrites it after a fix)."""
+(`--update` rewrites it after a fix). The modules pyproject.toml puts under the --strict
+flags ([[tool.mypy.overrides]]: the rom face) must have no error at all."""
 
 import re
 import subprocess
@@ -25,8 +26,29 @@ def counts() -> Counter:
     return found
 
 
+def strict_modules() -> list[str]:
+    """The files of the modules under the strict flags in pyproject.toml."""
+    import tomllib
+
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    files = []
+    for o in cfg.get("tool", {}).get("mypy", {}).get("overrides", []):
+        if o.get("disallow_untyped_defs"):
+            for m in o["module"]:
+                path = ROOT / (m.replace(".", "/") + ".py")
+                files.append(str((path if path.exists() else ROOT / m.replace(".", "/")
+                                  / "__init__.py").relative_to(ROOT)))
+    return files
+
+
 def main() -> int:
     now = counts()
+    strict = strict_modules()
+    dirty = {f: now[f] for f in strict if now.get(f)}
+    print(f"strict: {len(strict)} modules, {sum(dirty.values())} errors")
+    if dirty:
+        print(f"errors in the strict modules (none allowed): {dirty}")
+        return 1
     if "--update" in sys.argv:
         old = dict(line.split() for line in BASELINE.read_text().splitlines() if line) \
             if BASELINE.exists() else {}

@@ -9,6 +9,8 @@ model on batched SI parameters, its compiled copy in rom.physics.compiled); `rom
 (reference and fast integrators); the face (design, batch, evaluation, schema, simulate,
 transient, queries); `rom.surrogate` (features, estimators, registry read side). `Workbench`
 lives above (studies.workbench) and is re-exported here lazily."""
+from typing import Any
+
 from rom.artifacts import package_version
 from rom.design import Design, InvalidDesignError
 from rom.errors import WorkbenchError
@@ -21,7 +23,7 @@ from rom.simulate import simulate
 __version__ = package_version()
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     """`rom.Workbench`: the facade lives above rom (studies.workbench), which it composes;
     this is the one lazy re-export that keeps `from rom import Workbench` working."""
     if name == "Workbench":

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Iterable
 from typing import Any
 
 
@@ -99,7 +100,7 @@ def seed_option(seed: Any, name: str = "seed") -> int:
     return int(seed)
 
 
-def closest_name(name: str, names) -> str | None:
+def closest_name(name: str, names: Iterable[str]) -> str | None:
     """The valid name a typo most likely meant (case-insensitive first)."""
     names = list(names)
     lower = {n.lower(): n for n in names}
@@ -112,12 +113,12 @@ def closest_name(name: str, names) -> str | None:
 SUGGESTED = 5  # unknown names listed (each with its closest valid one)
 
 
-def with_suggestions(names, valid) -> str:
+def with_suggestions(names: Iterable[object], valid: Iterable[str]) -> str:
     """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
-    names = list(names)
+    names, valid = list(names), list(valid)
     parts = []
     for k in names[:SUGGESTED]:  # the first few: a file of 100,000 keys is refused fast
-        close = closest_name(k, valid)
+        close = closest_name(str(k), valid)
         parts.append(f"{k!r}" + (f" (did you mean {close!r}?)" if close else ""))
     more = f" and {len(names) - SUGGESTED:,} more" if len(names) > SUGGESTED else ""
     return ", ".join(parts) + more

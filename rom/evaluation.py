@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import functools
 import logging
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from rom.batch import prepare
 from rom.errors import InvalidOptionError, number_option
@@ -26,9 +29,10 @@ from rom.physics.acoustics import (
 )
 from rom.physics.attractors import RELEASED_COLUMNS, released_outputs
 from rom.physics.bands import spectrum_columns
+from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.function import cracking_pressure, margin_mode, stroke_reserve
 from rom.physics.params import ModelParams
-from rom.physics.stability import linearize, paper_rom_batch
+from rom.physics.stability import LinearBatch, linearize, paper_rom_batch
 from rom.schema import OUTPUT_COLUMNS, TRANSIENT_SCHEMA, units_of
 from rom.solvers import integrator, rest_state
 from rom.solvers import solver_options as check_solver_options
@@ -36,8 +40,10 @@ from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK, STATUS
 from rom.transient import OPENING_DURATION_MS, OPENING_RISE_MS, step_columns
 
 log = logging.getLogger(__name__)
+Columns = dict[str, NDArray[Any]]
+Rows = tuple[Columns, NDArray[Any], NDArray[Any]]  # columns, status, message
 
-def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
+def linear_outputs(p: ModelParams) -> tuple[Columns, LinearBatch]:
     """Equilibrium, linear stability and paper-ROM columns of designs `p` (batched)."""
     lin = linearize(p)
     eq = lin.eq
@@ -54,9 +60,9 @@ def linear_outputs(p: ModelParams) -> tuple[dict[str, np.ndarray], object]:
     return cols, lin
 
 
-def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
-                      transmission_loss_db: float, background_db: float,
-                      free_run_s: float = FREE_RUN_S):
+def _simulate_outputs(p: ModelParams, run_fn: Callable[..., Any], t_end_s: float,
+                      fs_hz: float, transmission_loss_db: float, background_db: float,
+                      free_run_s: float = FREE_RUN_S) -> Rows:
     """The run from rest (window metrics) and its ripple-free continuation (self_excited)."""
     forced = run_fn(p, rest_state(p), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
@@ -75,8 +81,10 @@ def _simulate_outputs(p: ModelParams, run_fn, t_end_s: float, fs_hz: float,
     return cols, status, message
 
 
-def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, fs_hz,
-                        transmission_loss_db, background_db):
+def _with_released_runs(p: ModelParams, eq: EquilibriumBatch, stable: NDArray[np.bool_],
+                        cols: Columns, status: NDArray[Any], message: NDArray[Any],
+                        run_fn: Callable[..., Any], t_end_s: float, fs_hz: float,
+                        transmission_loss_db: float, background_db: float) -> Rows:
     """Add the released runs of the linearly stable designs among `p` (rom.physics.attractors)
     and the worst-case noise of every design; a failed released run fails its row."""
     n = p.n
@@ -100,7 +108,8 @@ def _with_released_runs(p, eq, stable, cols, status, message, run_fn, t_end_s, f
     return cols, status, message
 
 
-def _transient_outputs(p: ModelParams, rows: np.ndarray, out: dict, run_fn, fs_hz: float):
+def _transient_outputs(p: ModelParams, rows: NDArray[np.int64], out: Columns,
+                       run_fn: Callable[..., Any], fs_hz: float) -> None:
     """The opening transient of designs `p` (rows `rows` of `out`), in place."""
     cols, status, message, _ = step_columns(p.without_ripple(), np.zeros(p.n), p.Q0,
                                             OPENING_RISE_MS / 1e3, OPENING_DURATION_MS / 1e3,
@@ -113,21 +122,22 @@ def _transient_outputs(p: ModelParams, rows: np.ndarray, out: dict, run_fn, fs_h
     out["message"][rows[fails]] = [f"opening transient: {m}" for m in message[fails]]
 
 
-def check_run_options(t_end_s, fs_hz, chunk_size=1024, free_run_s=FREE_RUN_S):
+def check_run_options(t_end_s: float, fs_hz: float, chunk_size: int = 1024,
+                      free_run_s: float = FREE_RUN_S) -> tuple[float, float, int, float]:
     """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one)."""
     fs_hz = number_option("fs_hz", fs_hz, 20_000, 2e6, unit="Hz (above twice the 10 kHz "
                           "top of the noise band)")
     t_end_s = number_option("t_end_s", t_end_s, 0.002, 10, unit="s")
-    chunk_size = number_option("chunk_size", chunk_size, 1, 1_000_000, integer=True)
+    chunk_size = int(number_option("chunk_size", chunk_size, 1, 1_000_000, integer=True))
     free_run_s = number_option("free_run_s", free_run_s, MIN_FREE_RUN_S, 10,
                                unit="s (the decay is read from its first and last 10 ms)")
     return t_end_s, fs_hz, chunk_size, free_run_s
 
 
-def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
+def evaluate(designs: Any, method: str = "fast", t_end_s: float = 0.2,
              fs_hz: float = SAMPLE_RATE_HZ, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
              background_db: float = BACKGROUND_DB, chunk_size: int = 1024,
-             simulate: bool = True, solver_options: dict | None = None,
+             simulate: bool = True, solver_options: dict[str, Any] | None = None,
              free_run_s: float = FREE_RUN_S, hard_excitation: bool = True,
              transient: bool = False) -> pd.DataFrame:
     """Evaluate designs with the full nonlinear model: one row per design.
@@ -197,8 +207,10 @@ def evaluate(designs, method: str = "fast", t_end_s: float = 0.2,
     from rom.valves import valve_of, valve_type
 
     if (kind := valve_of(designs)) != "poppet":  # another valve type answers for its designs
-        return valve_type(kind).evaluate(designs, method=method, t_end_s=t_end_s,
-                                         simulate=simulate, hard_excitation=hard_excitation)
+        other: pd.DataFrame = valve_type(kind).evaluate(
+            designs, method=method, t_end_s=t_end_s, simulate=simulate,
+            hard_excitation=hard_excitation)
+        return other
     integrator(method)  # fail early on a bad method name
     t_end_s, fs_hz, chunk_size, free_run_s = check_run_options(t_end_s, fs_hz, chunk_size,
                                                                free_run_s)

@@ -5,6 +5,7 @@ batched SI parameters and knows nothing of a Design."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 import pandas as pd
@@ -14,6 +15,9 @@ from rom.design import Design
 from rom.errors import WorkbenchError
 from rom.physics.equilibrium import solve_equilibrium
 from rom.physics.stability import linearize, paper_rom_batch
+
+if TYPE_CHECKING:
+    from rom.valves import ValveModel
 
 
 @dataclass(frozen=True)
@@ -86,7 +90,15 @@ class PaperRom:
                 f"criterion Aor < A1 sin(alpha) {ok})")
 
 
-def equilibrium(design: Design) -> Equilibrium:
+@overload
+def equilibrium(design: Design) -> Equilibrium: ...
+
+
+@overload
+def equilibrium(design: object) -> Any: ...  # another valve type's design: its own result
+
+
+def equilibrium(design: object) -> Any:
     """The equilibrium of one design at its mean flow (docs/physics.md §4).
 
     Parameters
@@ -123,7 +135,15 @@ def equilibrium(design: Design) -> Equilibrium:
                        float(eq.p3[0] / 1e6), bool(eq.on_stop[0]))
 
 
-def linear_stability(design: Design) -> LinearStability:
+@overload
+def linear_stability(design: Design) -> LinearStability: ...
+
+
+@overload
+def linear_stability(design: object) -> Any: ...  # another valve type's: its own result
+
+
+def linear_stability(design: object) -> Any:
     """The linear stability of one design: the eigenvalues of its exact Jacobian at equilibrium.
 
     Parameters
@@ -168,7 +188,7 @@ def linear_stability(design: Design) -> LinearStability:
                            float(lin.eq.p1[0] / 1e6), bool(lin.eq.on_stop[0]))
 
 
-def _other_valve(design):
+def _other_valve(design: object) -> ValveModel | None:
     """The valve type of a design that is not the poppet's (a design object or a dict with
     `valve`), else None."""
     from rom.valves import valve_of, valve_type

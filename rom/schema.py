@@ -3,6 +3,8 @@ One home: the dataset store, the docs and the plots read their units from here."
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
 from rom.status import describe as describe_status
 
@@ -105,7 +107,7 @@ OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA, **TRANSIEN
                                                      **BOOKKEEPING_SCHEMA}.items()}
 
 
-def units_of(columns) -> dict[str, str]:
+def units_of(columns: Iterable[str]) -> dict[str, str]:
     """Unit of each column: design parameters from the field table, outputs from here."""
     from rom.design import FIELD_BY_NAME
 

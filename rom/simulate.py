@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from rom.batch import prepare
 from rom.design import Design
@@ -25,33 +26,33 @@ class Trajectory:
     p1, p2, p3 [Pa]) are what the solvers work in; the named accessors (`x_mm`,
     `v_mm_per_s`, `p1_mpa` ... `p3_mpa`, `t_ms`) and `to_frame()` are in the public units."""
 
-    t: np.ndarray
-    states: np.ndarray
+    t: NDArray[np.float64]
+    states: NDArray[np.float64]
     status: str
     message: str
 
     @property
-    def t_ms(self):
+    def t_ms(self) -> NDArray[np.float64]:
         return self.t * 1e3
 
     @property
-    def x_mm(self):
+    def x_mm(self) -> NDArray[np.float64]:
         return self.states[:, 0] * 1e3
 
     @property
-    def v_mm_per_s(self):
+    def v_mm_per_s(self) -> NDArray[np.float64]:
         return self.states[:, 1] * 1e3
 
     @property
-    def p1_mpa(self):
+    def p1_mpa(self) -> NDArray[np.float64]:
         return self.states[:, 2] / 1e6
 
     @property
-    def p2_mpa(self):
+    def p2_mpa(self) -> NDArray[np.float64]:
         return self.states[:, 3] / 1e6
 
     @property
-    def p3_mpa(self):
+    def p3_mpa(self) -> NDArray[np.float64]:
         return self.states[:, 4] / 1e6
 
     def to_frame(self) -> pd.DataFrame:

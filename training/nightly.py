@@ -28,7 +28,7 @@ from rom.config.loader import Config
 from rom.console import Progress
 from rom.design import DESIGN_COLUMNS
 from rom.errors import ConfigError, LockedError, RegistryError
-from rom.evaluation import OUTPUT_COLUMNS
+from rom.schema import OUTPUT_COLUMNS
 from rom.surrogate.registry import load_version, model_dir, read_champion
 from training.acquisition import select_designs
 from training.config import NightlyConfig, metric_direction, nightly_config, training_config

@@ -418,7 +418,7 @@ def _save_verified_rows(dataset: str, study: str, rows: pd.DataFrame) -> None:
 def _write_verified_part(store, study: str, rows: pd.DataFrame) -> None:
     from data_gen.extras import register_extra, write_extra_part
     from rom.design import DESIGN_COLUMNS
-    from rom.evaluation import OUTPUT_COLUMNS
+    from rom.schema import OUTPUT_COLUMNS
 
     out = rows[list(DESIGN_COLUMNS) + list(OUTPUT_COLUMNS)].copy()
     key = pd.util.hash_pandas_object(out[list(DESIGN_COLUMNS)], index=False)
