@@ -18,6 +18,8 @@ PACKAGES = ["rom", "data_gen", "training", "studies", "poppet"]
 def counts() -> Counter:
     r = subprocess.run([sys.executable, "-m", "mypy", *PACKAGES, "--ignore-missing-imports",
                         "--no-error-summary"], cwd=ROOT, capture_output=True, text=True)
+    if r.returncode not in (0, 1) or r.stderr.strip():  # mypy itself failed: no counts
+        raise SystemExit(f"mypy did not run (exit {r.returncode}): {r.stderr.strip()[-2000:]}")
     found = Counter()
     for line in r.stdout.splitlines():
         m = re.match(r"^([\w/.]+\.py):\d+: error:", line)

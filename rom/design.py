@@ -384,8 +384,25 @@ class Design:
 
     @classmethod
     def from_toml(cls, path) -> Design:
-        """Read a design file (what `to_toml` writes; unknown keys are an error naming them).
-        A file that names another valve type (`valve = "dsrv"`) gives that type's design."""
+        """Read a design file (what `to_toml` and the search write).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file (TOML, unit-suffixed keys; bounded in size, depth and key count).
+
+        Returns
+        -------
+        Design
+            The design; a file that names another valve type (``valve = "dsrv"``) gives that
+            type's design.
+
+        Raises
+        ------
+        DesignFileError
+            The file cannot be read, is not valid TOML, or has an unknown key (named, with
+            "did you mean") or a value outside its valid range.
+        """
         from rom.valves.design_files import read_design
 
         return read_design(path)
@@ -399,8 +416,24 @@ class Design:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Design:
-        """Build from a mapping of public names; unknown keys are an error. A `valve` entry
-        naming another valve type gives that type's design (rom.valves)."""
+        """Build a design from a mapping of field names.
+
+        Parameters
+        ----------
+        values : mapping
+            ``{field: value}``; the missing fields take their nominal values, numpy scalars are
+            accepted, and a ``valve`` entry naming another valve type gives that type's design.
+
+        Returns
+        -------
+        Design
+            The design.
+
+        Raises
+        ------
+        InvalidDesignError
+            An unknown name ("did you mean") or a value outside its valid range.
+        """
         if values.get("valve", "poppet") != "poppet":
             from rom.valves import valve_type
 

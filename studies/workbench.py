@@ -46,7 +46,30 @@ class Workbench:
     @classmethod
     def load(cls, name: str = "default", version: str | None = None,
              root: Path | None = None, device: str = "auto") -> Workbench:
-        """Load the champion (or a given version) from $ARTIFACTS_DIR/models/<name>/."""
+        """Load a registered model: its champion, or a given version.
+
+        Parameters
+        ----------
+        name : str
+            The model's name under ``$ARTIFACTS_DIR/models/``.
+        version : str, optional
+            A version (``poppet models`` lists them); default the promoted champion.
+        root : Path, optional
+            Another artifacts folder; default ``$ARTIFACTS_DIR``.
+        device : str
+            ``"auto"`` (CUDA when there is one), ``"cpu"`` or ``"cuda:N"``.
+
+        Returns
+        -------
+        Workbench
+            The model, ready to predict.
+
+        Raises
+        ------
+        RegistryError
+            No such model or version, or a model without a champion (the message lists what
+            there is).
+        """
         if version is None:
             sur, man = load_champion(name, root, device)
         else:

@@ -66,10 +66,22 @@ def test_each_entry_is_numpydoc(entry):
     found = problems(obj, entry)
     if inspect.isclass(obj):
         for key, member in vars(obj).items():
+            if isinstance(member, (classmethod, staticmethod)):
+                member = member.__func__
             if key.startswith("_") or not inspect.isfunction(member):
                 continue
             found += problems(member, f"{entry}.{key}", example=False)
     assert not found, "\n".join(found)
+
+
+def test_classmethods_are_checked_too():
+    class C:
+        @classmethod
+        def make(cls, x):
+            """No sections."""
+
+    member = vars(C)["make"].__func__
+    assert "C.make: parameter x is not documented" in problems(member, "C.make", False)
 
 
 def test_the_check_finds_what_is_missing():

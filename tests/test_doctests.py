@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 MODULES = ("rom.evaluation", "rom.queries", "rom.simulate", "rom.design", "rom.schema",
-           "rom.export.fmu", "rom.valves.dsrv.design", "rom.dynamics.diagram",
+           "rom.export.fmu", "rom.valves.dsrv.design", "rom.dynamics.diagram", "rom.valves",
            "studies.analyses.envelope", "studies.analyses.maps")
 # their examples load the registered model (Workbench.load()): the session's tiny one
 MODEL_MODULES = ("studies.analyses.sensitivity", "studies.analyses.spectrum",

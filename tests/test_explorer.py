@@ -334,7 +334,9 @@ def test_the_figures_are_built_when_their_tab_is_first_shown(ex):
     assert f.spectrum is not None and f.pq is None
     assert list(f.spectrum.current.data["mean"]) == list(ex.predictions().spectrum["mean"])
     f.tabs.active = 2
-    assert f.pq is not None and len(f.pq.figure.renderers) > 0
+    assert f.pq is not None
+    drawn = {t: len(src.data["q"]) for t, src in f.pq.lines.items()}
+    assert min(drawn.values()) > 10, drawn  # the current design's curves, drawn on opening
     built = f.spectrum
     f.tabs.active = 1  # shown again: the same figure
     assert f.spectrum is built

@@ -167,7 +167,8 @@ def test_a_design_file_that_cannot_be_written_is_a_message(tmp_path):
 
 
 @pytest.mark.parametrize("kw, match", [({"lo_lpm": 10.0, "hi_lpm": 2.0}, "lo_lpm < hi_lpm"),
-                                       ({"steps": 1}, "steps=1"), ({"ds": 0.0}, "ds=0")])
+                                       ({"steps": 1}, "steps=1"), ({"ds": 0.0}, "ds=0"),
+                                       ({"steps": 2.5}, "steps=2.5")])
 def test_a_bifurcation_with_a_bad_range_or_step_is_refused(kw, match):
     from rom.dynamics import bifurcation
     from rom.errors import InvalidOptionError

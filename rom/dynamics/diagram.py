@@ -239,17 +239,14 @@ def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
     >>> [(round(h.flow_lpm, 1), h.criticality) for h in b.hopf]
     [(11.7, 'supercritical')]
     """
-    from rom.errors import InvalidOptionError
+    from rom.errors import InvalidOptionError, number_option
     from rom.valves import valve_of, valve_type
 
     if not lo_lpm < hi_lpm:
         raise InvalidOptionError(f"lo_lpm={lo_lpm!r}, hi_lpm={hi_lpm!r}: the flow range "
                                  "needs lo_lpm < hi_lpm")
-    for key, v, lo in (("steps", steps, 1), ("ds", ds, 0)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > lo \
-                or (key == "steps" and int(v) != v):
-            raise InvalidOptionError(f"{key}={v!r} must be " + (
-                "a whole number of at least 2" if key == "steps" else "a positive number"))
+    steps = int(number_option("steps", steps, 2, 10_000, integer=True))
+    ds = number_option("ds", ds, 0, 10, lo_open=True)
     t0 = time.perf_counter()
     valve = valve_type(valve_of(design))
     grid, margins = margins_along_flow(valve, design, lo_lpm, hi_lpm)

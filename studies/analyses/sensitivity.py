@@ -87,8 +87,8 @@ def sensitivity(wb, targets=("stability_margin", "oaspl_worst_db"), method: str 
     -------
     AnalysisResult
         ``table``: a row per (target, parameter) with its indices and their confidence;
-        ``summary``: the method, the number of surrogate calls, the ``top`` parameter of each
-        target and the sum of the first-order indices.
+        ``summary``: the method, the number of surrogate calls, the ``top`` parameters of
+        each target (the first five by index) and the sum of the first-order indices.
 
     Raises
     ------

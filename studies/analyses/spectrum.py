@@ -49,8 +49,10 @@ def spectrum(wb, design, simulate: bool = True, name: str | None = None,
 
     Raises
     ------
-    AnalysisError
-        A model without a spectrum model, or a bad argument.
+    RegistryError
+        A model without a spectrum model.
+    InvalidDesignError
+        A design value outside its valid range.
 
     Examples
     --------

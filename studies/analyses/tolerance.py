@@ -232,13 +232,13 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
         ``summary``: ``yield`` with ``yield_ci95``, the surrogate-only yield, the reasons
         samples fail (out of regulation, short stroke reserve, cracking out of band), the
         spread of the cracking pressure and of p_in at rated flow, the worst corner and its
-        margin, and ``untrained_parameters`` (answered by the exact ROM and the spec only);
-        ``table``: one row per sample.
+        margin; ``table``: one row per sample.
 
     Raises
     ------
     AnalysisError
-        A tolerance on a parameter that is not a design field, a count tolerance that is not
+        A tolerance on a parameter that is not a design field, or that the model held fixed
+        in training (its predictions cannot move with it), a count tolerance that is not
         whole, a bad n, verify, seed or noise limit.
 
     Examples

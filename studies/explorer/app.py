@@ -172,8 +172,8 @@ class ExplorerPage:
     def _figure_opened(self, key: str) -> None:
         if key != "map":
             self._refresh_figures()
-        elif self._map_shown is not None and self.figures.map is not None:
-            self.figures.map.update(*self._map_shown[:2])
+        elif self._map_shown is not None:
+            self._show_map(self._map_gen, *self._map_shown)  # the figure and its note
         self._mark()
 
     # ---- plumbing --------------------------------------------------------------------------
