@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from typing import Any
 
 MAX_TOML_BYTES = 1_000_000  # a design, prior or config file is a few kilobytes
 MAX_TOML_DEPTH = 32  # nested arrays and inline tables (the deepest config value: 3)
@@ -34,7 +35,7 @@ def nesting_depth(text: str) -> int:
     return deepest
 
 
-def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict:
+def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict[str, Any]:
     """The TOML document in `data`, refused as an `error` naming `source` when it is larger
     than MAX_TOML_BYTES, nests deeper than MAX_TOML_DEPTH or is not UTF-8 TOML."""
     import tomllib
@@ -58,7 +59,7 @@ def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict:
         raise error(f"{source}: nested too deep to read") from None
 
 
-def toml_value(v) -> str:
+def toml_value(v: object) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):

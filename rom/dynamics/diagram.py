@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -158,7 +160,7 @@ class Bifurcation:
                              "stable": o.stable, "grazing": o.grazing})
         return pd.DataFrame(rows)
 
-    def plot(self, path) -> None:
+    def plot(self, path: str | Path) -> None:
         """Draw the diagram: amplitude (x peak-to-peak) against the flow.
 
         Stable branches solid, unstable dashed; the equilibrium at zero amplitude; Hopf points and
@@ -197,7 +199,7 @@ class Bifurcation:
         fig.savefig(path, dpi=110)
 
 
-def bifurcation(design, lo_lpm: float, hi_lpm: float, steps: int = 40,
+def bifurcation(design: Any, lo_lpm: float, hi_lpm: float, steps: int = 40,
                 ds: float = 0.1) -> Bifurcation:
     """The bifurcation diagram of a design along the flow, by numerical continuation.
 

@@ -9,11 +9,16 @@ themselves."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
 
-def bistable_region(design, field: str, values, lo_lpm: float, hi_lpm: float,
+def bistable_region(design: Any, field: str, values: Iterable[float], lo_lpm: float,
+                    hi_lpm: float,
                     steps: int = 30) -> pd.DataFrame:
     """Per value of `field`: the last Hopf flow in [lo, hi] and its criticality, the fold of
     cycles, and the bistable interval between them (empty where there is no fold)."""
@@ -36,7 +41,7 @@ def bistable_region(design, field: str, values, lo_lpm: float, hi_lpm: float,
     return pd.DataFrame(rows)
 
 
-def plot_region(region: pd.DataFrame, field: str, path) -> None:
+def plot_region(region: pd.DataFrame, field: str, path: str | Path) -> None:
     """The Hopf and fold curves over (field, flow), the bistable region between them shaded."""
     from matplotlib.figure import Figure
 

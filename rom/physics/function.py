@@ -19,12 +19,14 @@ MARGIN_MODES = ("valve", "contact")
 def cracking_pressure(p: ModelParams) -> np.ndarray:
     """p_crack = p_t + K x0 / A1 [Pa]: the inlet pressure that lifts the spool off the seat at
     vanishing flow (force balance at x = 0 with p2 = p3 = p_t)."""
-    return p.pt + p.K * p.x0 / p.A1
+    crack: np.ndarray = p.pt + p.K * p.x0 / p.A1
+    return crack
 
 
 def stroke_reserve(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
     """1 - x_eq / X [-]: how far the equilibrium is from the stroke limit (<= 0: on it)."""
-    return 1.0 - eq.x / p.X
+    reserve: np.ndarray = 1.0 - eq.x / p.X
+    return reserve
 
 
 def margin_mode(eq: EquilibriumBatch) -> np.ndarray:

@@ -11,15 +11,19 @@ A design that fails is flagged in `status`; the others go on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from rom.errors import InvalidOptionError
 from rom.solvers.fast import integrate_fast, refined_options
 from rom.solvers.reference import integrate_reference
 from rom.solvers.run import Run, rest_state, sample_times
 
-INTEGRATORS = {"reference": integrate_reference, "fast": integrate_fast}
+INTEGRATORS: dict[str, Callable[..., Any]] = {"reference": integrate_reference,
+                                             "fast": integrate_fast}
 
 
-def integrator(method: str):
+def integrator(method: str) -> Callable[..., Any]:
     """The integrator called `method` ("fast" or "reference")."""
     try:
         return INTEGRATORS[method]
@@ -32,7 +36,7 @@ def integrator(method: str):
 RESERVED = ("p", "y0", "t0", "t1", "fs_hz", "record_from", "profile")
 
 
-def solver_options(method: str, options) -> dict:
+def solver_options(method: str, options: object) -> dict[str, Any]:
     """`options` for integrator `method`, checked: a dict (or None) of its keyword arguments
     other than those the caller sets (RESERVED: record_from decides which samples a run
     keeps, so evaluate sets it); the values are checked by the integrator itself."""

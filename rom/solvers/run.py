@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from rom.errors import InvalidOptionError
 from rom.physics.params import ModelParams
@@ -27,7 +28,8 @@ def sample_times(t0: float, t1: float, fs_hz: float) -> np.ndarray:
     return t0 + np.arange(n) / fs_hz
 
 
-def recorded_samples(t0: float, t1: float, fs_hz: float, record_from: float | None):
+def recorded_samples(t0: float, t1: float, fs_hz: float, record_from: float | None
+                     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], int]:
     """(t, keep, first): the output times over [t0, t1], which of them are kept (from
     `record_from`, default t0) and the index of the first kept one. At least one sample is
     kept: a `record_from` that is not a number within [t0, t1] is an InvalidOptionError."""

@@ -7,7 +7,9 @@ weights file, whose size the manifest's sha256 bounds."""
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -17,14 +19,14 @@ MAX_MEMBERS, MAX_WIDTH, MAX_LAYERS, MAX_FEATURES, MAX_TARGETS = 64, 4096, 16, 40
 MAX_GP_POINTS = 20_000  # [training] gp_max_points: the GP refactorizes n x n on load
 
 
-def _whole(where: str, key: str, value, hi: int) -> int:
+def _whole(where: str, key: str, value: object, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= hi:
         raise RegistryError(f"{where}: {key}={value!r} must be a whole number in [1, {hi}]; "
                             "refused before allocating the model")
     return value
 
 
-def check_architecture(hyper, state) -> None:
+def check_architecture(hyper: Mapping[str, Any], state: Mapping[str, Any]) -> None:
     """A RegistryError unless every size of `hyper` (the ensemble's hyperparameters in
     model.json) is a whole number in its range and the layer shapes they imply are those of
     `state` (the tensors of weights.pt)."""

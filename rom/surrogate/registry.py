@@ -7,9 +7,11 @@ can reach a folder outside the registry."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from rom.artifacts import artifacts_dir, artifacts_origin, safe_name
-from rom.surrogate.model import STUDENT_DIR, RegistryError, Surrogate, read_json
+from rom.errors import RegistryError
+from rom.surrogate.model import STUDENT_DIR, Surrogate, read_json
 
 
 def model_dir(name: str = "default", root: Path | None = None) -> Path:
@@ -36,7 +38,7 @@ def champion_path(name: str = "default", root: Path | None = None) -> Path:
     return model_dir(name, root) / "champion.json"
 
 
-def read_champion(name: str = "default", root: Path | None = None) -> dict | None:
+def read_champion(name: str = "default", root: Path | None = None) -> dict[str, Any] | None:
     """The champion pointer, or None when no model has been promoted. The pointer must name
     an existing version folder of this model."""
     path = champion_path(name, root)
@@ -66,7 +68,7 @@ def list_versions(name: str = "default", root: Path | None = None) -> list[str]:
 
 
 def load_version(name: str, version: str, root: Path | None = None,
-                 device: str = "auto") -> tuple[Surrogate, dict]:
+                 device: str = "auto") -> tuple[Surrogate, dict[str, Any]]:
     """The surrogate of one version and its manifest, every file checked against the manifest;
     the folder and its files must be real ones inside the registry (no symbolic links)."""
     folder = version_dir(name, version, root)
@@ -96,7 +98,7 @@ def load_version(name: str, version: str, root: Path | None = None,
 
 
 def load_champion(name: str = "default", root: Path | None = None,
-                  device: str = "auto") -> tuple[Surrogate, dict]:
+                  device: str = "auto") -> tuple[Surrogate, dict[str, Any]]:
     pointer = read_champion(name, root)
     if pointer is None:
         where = f"root {root}" if root else artifacts_origin()

@@ -9,6 +9,7 @@ import math
 import re
 import time
 from pathlib import Path
+from typing import Any
 
 from rom.errors import WorkbenchError
 
@@ -17,7 +18,7 @@ class DesignFileError(WorkbenchError, ValueError):
     """A design file is missing, not TOML, or holds an unknown or invalid parameter."""
 
 
-def _toml_value(v) -> str:
+def _toml_value(v: object) -> str:
     if isinstance(v, str):
         return json.dumps(v)  # a JSON string is a valid TOML basic string
     if isinstance(v, float):
@@ -27,7 +28,7 @@ def _toml_value(v) -> str:
     return str(v)
 
 
-def design_text(design, note: str = "") -> str:
+def design_text(design: Any, note: str = "") -> str:
     """The text of `design`'s file (a Design, or another valve type's design): the values
     that differ from nominal, unit-suffixed keys, a provenance header."""
     from rom.artifacts import package_version
@@ -52,7 +53,7 @@ def design_text(design, note: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_design(design, path, note: str = "") -> Path:
+def write_design(design: Any, path: str | Path, note: str = "") -> Path:
     """The design file of `design` at `path` (design_text; Design.to_toml)."""
     from rom.artifacts import atomic_write_bytes
     from rom.errors import OutputError
@@ -100,7 +101,7 @@ def _count_keys(path: Path) -> None:
                           f"{with_suggestions(unknown, sorted(valid))}")
 
 
-def read_design(path):
+def read_design(path: str | Path) -> Any:
     """The design of a design file (Design.from_toml): a Design, or the design of the valve
     type the file names; unknown keys: "did you mean"."""
     from rom.artifacts import read_toml
