@@ -8,7 +8,8 @@ import pytest
 
 MODULES = ("rom.evaluation", "rom.queries", "rom.simulate", "rom.design", "rom.schema",
            "rom.export.fmu", "rom.valves.dsrv.design", "rom.dynamics.diagram", "rom.valves",
-           "studies.analyses.envelope", "studies.analyses.maps")
+           "studies.analyses.envelope", "studies.analyses.maps", "studies.calibration.priors",
+           "studies.calibration.result", "studies.rig.bench")
 # their examples load the registered model (Workbench.load()): the session's tiny one
 MODEL_MODULES = ("studies.analyses.sensitivity", "studies.analyses.spectrum",
                  "studies.analyses.tolerance")

@@ -120,7 +120,7 @@ def test_a_rig_measurement_file_calibrates_as_written(tmp_path, monkeypatch):
     whose coefficient is free, and its notes name the designs."""
     import tomllib
 
-    from studies.calibration.priors import check_data
+    from studies.calibration.identifiability import check_data
     from studies.rig.bench import rig_staircase
 
     monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from rom.errors import number_option
+from studies.calibration.identifiability import check_data
 from studies.calibration.likelihood import Likelihood, physics_check
 from studies.calibration.physics import (
     PhysicsModel,
@@ -27,7 +28,7 @@ from studies.calibration.physics import (
     run_physics,
     runs_prediction,
 )
-from studies.calibration.priors import OFFSET, PriorError, check_data, parameter_table
+from studies.calibration.priors import OFFSET, PriorError, parameter_table
 from studies.calibration.result import CalibrationResult, finish, posterior_frame
 from studies.calibration.sampler import least_squares_fit, run_mcmc, walkers_around
 from studies.calibration.surrogate import Surrogate

@@ -1,12 +1,15 @@
 """What the data can and cannot tell: singular values of the Jacobian of the whitened
 residuals in prior-width-scaled coordinates (at the least-squares fit), posterior
 correlations, and the parameters held only by their prior or by a bound, each said in words
-("bulk_modulus_mpa and air_fraction_pct are not separable from these data")."""
+("bulk_modulus_mpa and air_fraction_pct are not separable from these data"); and, before a
+fit, which parameters the measured outputs can inform at all (`check_data`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+
+from studies.calibration.priors import OFFSET, PriorError
 
 CORRELATED = 0.9  # |posterior correlation| above this: a pair the data do not separate
 PRIOR_HELD = 0.7  # posterior 90 % width / prior 90 % width above this: held by the prior
@@ -97,4 +100,60 @@ def _combo_text(combo: dict) -> str:
     return " ".join(f"{v:+.2f} {n}" for n, v in combo.items())
 
 
-__all__ = ["CORRELATED", "PRIOR_HELD", "IDENTIFIED", "WEAK_SINGULAR", "BOUND_ZONE", "analyze"]
+
+def check_data(meas, table: dict, explicit: set) -> tuple[dict, list[str]]:
+    """The parameters the data can inform, and a note per default parameter left out. A
+    parameter asked for explicitly without data is a PriorError."""
+    from studies.calibration.physics import dynamic_outputs
+    from studies.measurements import LEVEL_OUTPUTS
+
+    outputs = meas.outputs
+    given = [n for n in table if n in meas.conditions]
+    if given:
+        raise PriorError(f"{given} are given per point by the measurement file "
+                         f"({meas.source}); a condition of the test cannot be calibrated")
+    levels = [o for o in outputs if o in LEVEL_OUTPUTS]
+    dynamic = dynamic_outputs(outputs)
+    moves_p_in = _moves_p_in(meas, table) if "p_in_mpa" in outputs and not dynamic else {}
+    keep, notes = {}, []
+    for name, prior in table.items():
+        if name == OFFSET:
+            ok = bool(levels)
+            need = "a measured level (spl_db or toct_<f>hz_db)"
+        else:
+            ok = bool(dynamic) or moves_p_in.get(name, False)
+            need = ("a dynamic output (tone_freq_hz, self_excited, spl_db or toct_<f>hz_db): "
+                    "the equilibrium p_in does not depend on it")
+        if ok:
+            keep[name] = prior
+        elif name in explicit:
+            raise PriorError(f"no data for parameter {name}: none of the measured outputs "
+                             f"{list(outputs)} depends on it; it needs {need}")
+        else:
+            notes.append(f"{name} not calibrated: no data (it needs {need})")
+    if not keep:
+        raise PriorError(f"no parameter can be calibrated from the measured outputs "
+                         f"{list(outputs)}: " + "; ".join(notes))
+    return keep, notes
+
+
+def _moves_p_in(meas, table: dict) -> dict[str, bool]:
+    """Whether the equilibrium p_in at the measured points moves with each parameter."""
+    from studies.calibration.physics import run_physics
+
+    names = [n for n in table if n != OFFSET]
+    if not names:
+        return {}
+    mid = np.array([table[n].ppf(0.5) for n in names], dtype=float)
+    theta = [mid]
+    for j, n in enumerate(names):
+        t = mid.copy()
+        t[j] = table[n].ppf(0.9)
+        theta.append(t)
+    runs = run_physics(meas, names, np.array(theta), ("p_in_mpa",))
+    p = np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
+    return {n: bool(np.nanmax(np.abs(p[j + 1] - p[0])) > 1e-9) for j, n in enumerate(names)}
+
+
+__all__ = ["CORRELATED", "PRIOR_HELD", "IDENTIFIED", "WEAK_SINGULAR", "BOUND_ZONE", "analyze",
+           "check_data"]

@@ -1,5 +1,6 @@
-"""Calibration parameters and their priors (a TOML table, command-line specs or a dict), and
-which of them the measured outputs can inform (`check_data`).
+"""Calibration parameters and their priors (a TOML table, command-line specs or a dict);
+which of them the measured outputs can inform is studies.calibration.identifiability's
+`check_data`.
 
 A parameter is a numeric design field (the uncertain coefficients by default) or the level
 offset `level_offset_db` (measured SPL and band levels = model + offset). Each has a prior:
@@ -41,8 +42,25 @@ class PriorError(WorkbenchError, ValueError):
 
 @dataclass(frozen=True)
 class Prior:
-    """One parameter's prior. Sampling works on a latent u: for p_zero > 0, u is uniform on
-    [lo - p_zero/(1 - p_zero) (hi - lo), hi] and the value is max(u, lo)."""
+    """One parameter's prior (`parse_prior` reads one from text).
+
+    Sampling works on a latent u: for p_zero > 0, u is uniform on
+    [lo - p_zero/(1 - p_zero) (hi - lo), hi] and the value is max(u, lo), a point mass of
+    p_zero at lo.
+
+    Attributes
+    ----------
+    name : str
+        The parameter.
+    kind : {"uniform", "normal", "lognormal"}
+        The distribution (normal and lognormal truncated to [lo, hi]).
+    lo, hi : float
+        Its bounds.
+    loc, scale : float
+        Normal: mean and sd; lognormal: median and the sd of the log.
+    p_zero : float
+        Uniform: the probability of exactly lo (e.g. no friction at all).
+    """
 
     name: str
     kind: str
@@ -61,10 +79,33 @@ class Prior:
         return self.lo - self.p_zero / (1 - self.p_zero) * self.width if self.p_zero else self.lo
 
     def value(self, u: np.ndarray) -> np.ndarray:
+        """The parameter's values of latent values.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Latent values.
+
+        Returns
+        -------
+        numpy.ndarray
+            max(u, lo) with a point mass, else u.
+        """
         return np.maximum(u, self.lo) if self.p_zero else u
 
     def logpdf(self, u: np.ndarray) -> np.ndarray:
-        """Log density of the latent u (up to a constant), -inf outside its bounds."""
+        """Log density of the latent u, up to a constant.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Latent values.
+
+        Returns
+        -------
+        numpy.ndarray
+            The log density, -inf outside the bounds.
+        """
         u = np.asarray(u, dtype=float)
         inside = (u >= self.latent_lo) & (u <= self.hi)
         if self.kind == "uniform":
@@ -78,7 +119,18 @@ class Prior:
         return np.where(inside, np.nan_to_num(lp, nan=-np.inf), -np.inf)
 
     def ppf(self, q: np.ndarray) -> np.ndarray:
-        """Values at prior quantiles q in [0, 1] (the point mass first)."""
+        """The parameter's values at prior quantiles.
+
+        Parameters
+        ----------
+        q : numpy.ndarray
+            Quantiles in [0, 1] (the point mass comes first).
+
+        Returns
+        -------
+        numpy.ndarray
+            The values.
+        """
         q = np.asarray(q, dtype=float)
         if self.kind == "uniform":
             lu = self.latent_lo
@@ -91,14 +143,47 @@ class Prior:
         return np.exp(stats.truncnorm.ppf(q, a, b, loc=ml, scale=self.scale))
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """Draws from the prior.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The random source.
+        n : int
+            Draws.
+
+        Returns
+        -------
+        numpy.ndarray
+            n values.
+        """
         return self.ppf(rng.uniform(size=n))
 
     def interval(self, level: float = 0.9) -> tuple[float, float]:
+        """The central prior interval.
+
+        Parameters
+        ----------
+        level : float
+            Its probability.
+
+        Returns
+        -------
+        (float, float)
+            Its ends.
+        """
         a = (1 - level) / 2
         lo, hi = self.ppf(np.array([a, 1 - a]))
         return float(lo), float(hi)
 
     def describe(self) -> str:
+        """The prior in words, e.g. ``"normal(mean 0.7, sd 0.05) on [0.5, 0.9]"``.
+
+        Returns
+        -------
+        str
+            The description.
+        """
         if self.kind == "uniform":
             text = f"uniform({self.lo:g}, {self.hi:g})"
             return text + (f" with P(= {self.lo:g}) = {self.p_zero:g}" if self.p_zero else "")
@@ -199,8 +284,34 @@ def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
 
 
 def parse_prior(text: str, valve: str = "poppet") -> Prior:
-    """'name=uniform(lo, hi[, p_zero=q])', 'name=normal(mean, sd)[lo, hi]',
-    'name=lognormal(median, sd_log)[lo, hi]'."""
+    """Read one prior from text.
+
+    Parameters
+    ----------
+    text : str
+        ``"name=uniform(lo, hi[, p_zero=q])"``, ``"name=normal(mean, sd)[lo, hi]"`` or
+        ``"name=lognormal(median, sd_log)[lo, hi]"``; the bounds default to the parameter's
+        valid range.
+    valve : str
+        The valve type whose parameter it is.
+
+    Returns
+    -------
+    Prior
+        The prior.
+
+    Raises
+    ------
+    PriorError
+        Text of another form, an unknown parameter ("did you mean"), bounds outside the
+        parameter's valid range, or a non-positive spread.
+
+    Examples
+    --------
+    >>> from studies.calibration import parse_prior
+    >>> parse_prior("discharge_coeff=normal(0.7, 0.05)[0.5, 0.9]").describe()
+    'normal(mean 0.7, sd 0.05) on [0.5, 0.9]'
+    """
     if "=" not in text:
         raise PriorError(f"prior {text!r}: expected NAME=KIND(...), e.g. "
                          "discharge_coeff=normal(0.7, 0.05)[0.5, 0.9]")
@@ -340,61 +451,7 @@ def parameter_table(params=None, priors=None,
     return table, explicit
 
 
-def check_data(meas, table: dict, explicit: set) -> tuple[dict, list[str]]:
-    """The parameters the data can inform, and a note per default parameter left out. A
-    parameter asked for explicitly without data is a PriorError."""
-    from studies.calibration.physics import dynamic_outputs
-    from studies.measurements import LEVEL_OUTPUTS
-
-    outputs = meas.outputs
-    given = [n for n in table if n in meas.conditions]
-    if given:
-        raise PriorError(f"{given} are given per point by the measurement file "
-                         f"({meas.source}); a condition of the test cannot be calibrated")
-    levels = [o for o in outputs if o in LEVEL_OUTPUTS]
-    dynamic = dynamic_outputs(outputs)
-    moves_p_in = _moves_p_in(meas, table) if "p_in_mpa" in outputs and not dynamic else {}
-    keep, notes = {}, []
-    for name, prior in table.items():
-        if name == OFFSET:
-            ok = bool(levels)
-            need = "a measured level (spl_db or toct_<f>hz_db)"
-        else:
-            ok = bool(dynamic) or moves_p_in.get(name, False)
-            need = ("a dynamic output (tone_freq_hz, self_excited, spl_db or toct_<f>hz_db): "
-                    "the equilibrium p_in does not depend on it")
-        if ok:
-            keep[name] = prior
-        elif name in explicit:
-            raise PriorError(f"no data for parameter {name}: none of the measured outputs "
-                             f"{list(outputs)} depends on it; it needs {need}")
-        else:
-            notes.append(f"{name} not calibrated: no data (it needs {need})")
-    if not keep:
-        raise PriorError(f"no parameter can be calibrated from the measured outputs "
-                         f"{list(outputs)}: " + "; ".join(notes))
-    return keep, notes
-
-
-def _moves_p_in(meas, table: dict) -> dict[str, bool]:
-    """Whether the equilibrium p_in at the measured points moves with each parameter."""
-    from studies.calibration.physics import run_physics
-
-    names = [n for n in table if n != OFFSET]
-    if not names:
-        return {}
-    mid = np.array([table[n].ppf(0.5) for n in names], dtype=float)
-    theta = [mid]
-    for j, n in enumerate(names):
-        t = mid.copy()
-        t[j] = table[n].ppf(0.9)
-        theta.append(t)
-    runs = run_physics(meas, names, np.array(theta), ("p_in_mpa",))
-    p = np.where(runs.ok, runs.values["p_in_mpa"], np.nan)
-    return {n: bool(np.nanmax(np.abs(p[j + 1] - p[0])) > 1e-9) for j, n in enumerate(names)}
-
-
 __all__ = ["OFFSET", "OFFSET_RANGE", "KINDS", "PriorError", "Prior", "DEFAULT_SPECS",
            "DEFAULT_PARAMETERS", "default_specs", "valid_names", "check_name", "make_prior",
            "parse_prior", "prior_from_text", "prior_from_table", "read_prior_file", "as_priors",
-           "parameter_table", "check_data"]
+           "parameter_table"]

@@ -190,6 +190,27 @@ def _fields_of(design) -> dict:
 
 
 def read_posterior(path) -> pd.DataFrame:
+    """A calibration's posterior samples.
+
+    Parameters
+    ----------
+    path : str or Path
+        Its ``samples.parquet`` (under ``$ARTIFACTS_DIR/calibration/<name>/``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A column per calibrated parameter, a row per sample.
+
+    Raises
+    ------
+    WorkbenchError
+        The file does not exist or is not a Parquet table.
+
+    Examples
+    --------
+    >>> read_posterior("artifacts/calibration/rig/samples.parquet")  # doctest: +SKIP
+    """
     path = Path(path)
     try:
         return pd.read_parquet(path)
@@ -201,12 +222,42 @@ def read_posterior(path) -> pd.DataFrame:
 
 
 def posterior_designs(samples, design=None, n: int | None = 200, seed: int = 0) -> pd.DataFrame:
-    """n full design rows of `design` (a Design, dict or design file; default nominal) whose
-    calibrated coefficients are posterior draws (rows of `samples`: a DataFrame, the path of
-    samples.parquet, or a CalibrationResult); n=None keeps every sample. Pass the frame to
-    rom.evaluate (directly, or at every envelope point with studies.common.at_points): each
-    row is one plausible valve, so a verdict's frequency over the rows is its posterior
-    probability. The draws' level offsets (if calibrated) are in attrs['level_offset_db']."""
+    """Full design rows whose calibrated coefficients are posterior draws.
+
+    Each row is one plausible valve: pass the frame to `rom.evaluate` (directly, or at every
+    envelope point with `studies.common.at_points`), and a verdict's frequency over the rows
+    is its posterior probability.
+
+    Parameters
+    ----------
+    samples : DataFrame, path or CalibrationResult
+        The posterior samples (a calibration's ``samples.parquet``).
+    design : Design, dict or path, optional
+        The design the coefficients go into; default the nominal.
+    n : int or None
+        Draws; None keeps every sample.
+    seed : int
+        The draw's seed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        n design rows; the draws' level offsets (if calibrated) in
+        ``attrs["level_offset_db"]``.
+
+    Raises
+    ------
+    WorkbenchError
+        Samples that cannot be read, or that name no design field.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.calibration import posterior_designs
+    >>> rows = posterior_designs(pd.DataFrame({"discharge_coeff": [0.68, 0.72]}), n=None)
+    >>> list(rows["discharge_coeff"]), len(rows.columns) > 20
+    ([0.68, 0.72], True)
+    """
     from studies.common import as_design
 
     if isinstance(samples, CalibrationResult):

@@ -22,6 +22,21 @@ from studies.rig.procedures import hopf_flows, ramp, staircase, step
 
 @dataclass
 class RigResult:
+    """A rig run: its derived figures, and where its report is.
+
+    Attributes
+    ----------
+    kind : str
+        The procedure: ``"staircase"``, ``"ramp"``, ``"step"`` or ``"paper"``.
+    figures : pandas.DataFrame
+        The derived figures: a row per step (staircase), leg (ramp) or design (step).
+    folder : Path or None
+        The report's folder under ``$ARTIFACTS_DIR/rig/`` (report.md, the decimated time
+        series, the figures in the measurement format, the plots); None when not written.
+    extra : dict
+        The run itself (its traces) and the measured points drawn over it.
+    """
+
     kind: str
     figures: pd.DataFrame
     folder: Path | None = None
@@ -111,15 +126,56 @@ def _report(folder, title: str, lines: list[str]) -> None:
 def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None,
                   ripple: bool = True, measured=None, name: str | None = None,
                   write: bool = True, progress: bool | None = None) -> RigResult:
-    """The steady-flow test: each flow (default: the [rig] staircase commands through the
-    command -> flow map) held in turn, one continuous run per design."""
+    """The steady-flow test: each flow held in turn, one continuous run per design.
+
+    Parameters
+    ----------
+    designs : Design, dict, path, (label, Design) or a list of those
+        The valves on the rig (``"nominal"`` for the nominal one).
+    flows_lpm : sequence of float, optional
+        The flows; default the [rig] staircase commands through its command -> flow map.
+    rc : RigConfig, optional
+        The [rig] section; default the config's.
+    dwell_s : float, optional
+        Seconds at each flow; default [rig] dwell_s.
+    ripple : bool
+        The pump's flow ripple on.
+    measured : path or Measurements, optional
+        Measured points to draw over the simulated curves.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/rig/``.
+    write : bool
+        Write the report, the time series and the measurement file.
+    progress : bool, optional
+        A progress bar; default when the output is a terminal.
+
+    Returns
+    -------
+    RigResult
+        A row per (design, step): flow, p_in, OASPL proxy, cockpit band, x peak-to-peak,
+        self-excited, tone frequency, over each step's settled second half.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+    InvalidOptionError
+        A bad flow, dwell or rig setting.
+
+    Examples
+    --------
+    >>> from studies.rig.bench import rig_staircase
+    >>> r = rig_staircase("nominal", flows_lpm=[4.0, 7.0], dwell_s=0.2, write=False)
+    >>> list(r.figures["flow_lpm"])
+    [4.0, 7.0]
+    """
     from studies.measurements import read_measurements, write_measurements
 
     rc = rc or _rig_config()
     ds, labels = _designs(designs)
     flows = rc.flow_lpm(rc.staircase_ma) if flows_lpm is None else np.asarray(flows_lpm, float)
-    r = staircase(ds, flows, rc.dwell_s if dwell_s is None else dwell_s, ripple=ripple,
-                  method=rc.method, progress=progress)
+    dwell_s = rc.dwell_s if dwell_s is None else dwell_s
+    r = staircase(ds, flows, dwell_s, ripple=ripple, method=rc.method, progress=progress)
     m = read_measurements(measured, base=ds[0]) if measured is not None else None
     folder = _folder("staircase", name, write)
     if folder is not None:
@@ -133,7 +189,7 @@ def rig_staircase(designs, flows_lpm=None, rc=None, dwell_s: float | None = None
         show = r.steps[["design", "flow_lpm", "p_in_mpa", "oaspl_proxy_db", "band_200_800_db",
                         "x_pp_mm", "self_excited", "tone_freq_hz"]]
         _report(folder, f"Rig: staircase of {', '.join(labels)}", [
-            f"{len(flows)} steps of {r.steps['flow_lpm'].nunique()} flows, {rc.dwell_s:g} s "
+            f"{len(flows)} steps of {r.steps['flow_lpm'].nunique()} flows, {dwell_s:g} s "
             f"each, ripple {'on' if ripple else 'off'}, one continuous run per design; "
             "figures over each step's settled second half.", "",
             "![p-Q](plots/pq_staircase.png)", "", markdown_table(show), "",
@@ -147,11 +203,52 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
              rate_lpm_per_s: float | None = None, rc=None, ripple: bool = True,
              name: str | None = None, write: bool = True,
              progress: bool | None = None, continuation: bool = True) -> RigResult:
-    """The dynamic-flow test: A -> B -> A at a rate (default: the [rig] round trip at its
-    first rate); onset and quench flows per leg, the hysteresis, against the exact Hopf and,
-    with `continuation`, the Hopf's criticality and the fold of cycles computed by
-    continuation (rom.dynamics: what the ramps' onset and quench tend to as the rate falls;
-    seconds to a minute per design)."""
+    """The dynamic-flow test: A -> B -> A at a rate; the onset and quench flows per leg.
+
+    The hysteresis between them is set against the exact Hopf flow and, with `continuation`,
+    the Hopf's criticality and the fold of cycles (`rom.dynamics`): what the onset and quench
+    tend to as the rate falls.
+
+    Parameters
+    ----------
+    designs : Design, dict, path, (label, Design) or a list of those
+        The valves on the rig.
+    flow_a_lpm, flow_b_lpm : float, optional
+        The ends of the round trip; default the [rig] ramp commands.
+    rate_lpm_per_s : float, optional
+        The ramp rate; default [rig]'s first rate.
+    rc : RigConfig, optional
+        The [rig] section; default the config's.
+    ripple : bool
+        The pump's flow ripple on.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/rig/``.
+    write : bool
+        Write the report and the time series.
+    progress : bool, optional
+        A progress bar; default when the output is a terminal.
+    continuation : bool
+        Compute the criticality and the fold by continuation (seconds to a minute per
+        design).
+
+    Returns
+    -------
+    RigResult
+        A row per (design, leg): onset or quench flow, the hysteresis, the exact Hopf flow
+        and, with `continuation`, the fold of cycles.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+    InvalidOptionError
+        A bad flow, rate or rig setting.
+
+    Examples
+    --------
+    >>> from studies.rig.bench import rig_ramp
+    >>> rig_ramp("nominal", 2.0, 12.0, rate_lpm_per_s=20.0).figures  # doctest: +SKIP
+    """
     rc = rc or _rig_config()
     ds, labels = _designs(designs)
     a = rc.flow_lpm(rc.ramp_ma[1]).item() if flow_a_lpm is None else flow_a_lpm
@@ -200,13 +297,49 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
 def rig_step(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None = None,
              rc=None, rise_ms: float | None = None, duration_ms: float | None = None,
              ripple: bool = False, name: str | None = None, write: bool = True) -> RigResult:
-    """The step test: flow A -> B within the rise time (default: the [rig] step commands),
-    ripple off; overshoot, rise and settling time (the spec's figures, rom.transient)."""
+    """The step test: flow A -> B within the rise time, ripple off.
+
+    Parameters
+    ----------
+    designs : Design, dict, path, (label, Design) or a list of those
+        The valves on the rig.
+    flow_a_lpm, flow_b_lpm : float, optional
+        The flows before and after; default the [rig] step commands.
+    rc : RigConfig, optional
+        The [rig] section; default the config's.
+    rise_ms, duration_ms : float, optional
+        The command's rise time and the run after it; default [rig]'s.
+    ripple : bool
+        The pump's flow ripple on.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/rig/``.
+    write : bool
+        Write the report and the time series.
+
+    Returns
+    -------
+    RigResult
+        A row per design: overshoot, rise and settling time (the spec's opening-transient
+        figures, `rom.transient`).
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+    InvalidOptionError
+        A bad flow, time or rig setting.
+
+    Examples
+    --------
+    >>> from studies.rig.bench import rig_step
+    >>> rig_step(["nominal", {"seat_diameter_mm": 5.5}]).figures  # doctest: +SKIP
+    """
     rc = rc or _rig_config()
     ds, labels = _designs(designs)
     a = rc.flow_lpm(rc.step_ma[0]).item() if flow_a_lpm is None else flow_a_lpm
     b = rc.flow_lpm(rc.step_ma[1]).item() if flow_b_lpm is None else flow_b_lpm
-    r = step(ds, a, b, rc.step_rise_ms if rise_ms is None else rise_ms,
+    rise = rc.step_rise_ms if rise_ms is None else rise_ms
+    r = step(ds, a, b, rise,
              rc.step_duration_ms if duration_ms is None else duration_ms, ripple, rc.method)
     figures = r.figures.assign(label=labels)
     folder = _folder("step", name, write)
@@ -218,7 +351,7 @@ def rig_step(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
             folder / "traces.parquet", index=False)
         plots.step(r, labels, folder / "plots" / "step.png")
         _report(folder, f"Rig: step of {', '.join(labels)}", [
-            f"{a:g} -> {b:g} L/min in {rise_ms or rc.step_rise_ms:g} ms, ripple "
+            f"{a:g} -> {b:g} L/min in {rise:g} ms, ripple "
             f"{'on' if ripple else 'off'}; the 2 % band is taken on p1_eq(B) - p1_eq(A).", "",
             markdown_table(figures[cols]), "", "![step](plots/step.png)"])
     return RigResult("step", figures, folder, {"step": r})
@@ -260,8 +393,32 @@ def _rig_config():
 
 def rig_paper(rc=None, name: str | None = None, write: bool = True,
               progress: bool | None = None) -> RigResult:
-    """The paper's bench for its four pistons ([rig] orifices_mm at fluid_temp_c): the
-    staircase, the ramps at each rate, the step; one report."""
+    """The paper's bench for its four pistons: the staircase, the ramps at each rate, the step.
+
+    The pistons are [rig] orifices_mm at [rig] fluid_temp_c; one report holds the three
+    procedures.
+
+    Parameters
+    ----------
+    rc : RigConfig, optional
+        The [rig] section; default the config's.
+    name : str, optional
+        The report's folder under ``$ARTIFACTS_DIR/rig/``.
+    write : bool
+        Write the report.
+    progress : bool, optional
+        A progress bar; default when the output is a terminal.
+
+    Returns
+    -------
+    RigResult
+        The staircase's figures, with the ramps' and the step's in ``extra``.
+
+    Examples
+    --------
+    >>> from studies.rig.bench import rig_paper
+    >>> rig_paper().figures  # doctest: +SKIP
+    """
     rc = rc or _rig_config()
     ds = [Design(orifice_diameter_mm=d, fluid_temp_c=rc.fluid_temp_c) for d in rc.orifices_mm]
     folder = _folder("paper", name, write)
