@@ -173,8 +173,9 @@ class ExplorerPage:
         if key != "map":
             self._refresh_figures()
         elif self._map_shown is not None:
-            self._show_map(self._map_gen, *self._map_shown)  # the figure and its note
-        self._mark()
+            self._show_map(self._map_gen, *self._map_shown)  # the figure, its note, the marks
+        else:
+            self._mark()
 
     # ---- plumbing --------------------------------------------------------------------------
     def _message(self, text: str, kind: str = "danger") -> None:

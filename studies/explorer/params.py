@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 from rom import Design
-from rom.design import FIELD_BY_NAME, FIELDS, OPTION_FIELDS
+from rom.design import FIELD_BY_NAME, FIELDS
 from rom.errors import WorkbenchError
 
 
@@ -74,8 +74,7 @@ def parameter_specs(trained: dict[str, tuple[float, float]],
 
 def option_choices(valve: str = "poppet") -> dict[str, tuple[str, ...]]:
     """The non-numeric design fields (fluid, flow-force model) and their allowed values."""
-    options = OPTION_FIELDS if valve == "poppet" else _type(valve).option_fields
-    return {k: tuple(allowed) for k, (_, allowed) in options.items()}
+    return {k: tuple(allowed) for k, (_, allowed) in _type(valve).option_fields.items()}
 
 
 def with_value(design: Design, name: str, value) -> Design:
