@@ -1,14 +1,22 @@
 """Every entry of the API reference (docs/api.md) is documented in numpydoc form: its
 parameters (each one of its signature), what it returns and, for a function, an example;
-a class's public methods the same. A name added to the page without them fails here."""
+a class's public methods the same. A name added to the page without them fails here.
+
+Past the page, every public definition (each function and class in a module's `__all__`,
+and their public methods) is held to the same form, save the names in
+tests/numpydoc_baseline.txt: those not yet documented. That list only shrinks: a new public
+name must come documented, and a listed name that now passes must leave the list
+(`UPDATE_NUMPYDOC_BASELINE=1 pytest tests/test_api_docs.py`, which refuses to add names)."""
 import importlib
 import inspect
+import os
 import re
 from pathlib import Path
 
 import pytest
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "api.md"
+BASELINE = Path(__file__).with_name("numpydoc_baseline.txt")
 ENTRIES = re.findall(r"^::: ([\w.]+)$", PAGE.read_text(), flags=re.M)
 
 
@@ -92,3 +100,54 @@ def test_the_check_finds_what_is_missing():
     found = problems(bare, "bare")
     assert "bare: no Parameters section" in found
     assert "bare: parameter x is not documented" in found
+
+
+def _members(key: str, obj) -> list[tuple[str, object, bool]]:
+    """The definition and, for a class, its public methods: (name, object, needs an example)."""
+    items = [(key, obj, True)]
+    if inspect.isclass(obj):
+        for k, member in vars(obj).items():
+            if isinstance(member, (classmethod, staticmethod)):
+                member = member.__func__
+            if not k.startswith("_") and inspect.isfunction(member):
+                items.append((f"{key}.{k}", member, False))
+    return items
+
+
+def public_definitions() -> dict[str, list[str]]:
+    """Each public function, class and public method once, by the module that defines it:
+    its name -> what its docstring lacks."""
+    from test_public_api import PACKAGES, _modules
+
+    out: dict[str, list[str]] = {}
+    for module in _modules():
+        mod = importlib.import_module(module)
+        for attr in sorted(getattr(mod, "__all__", ())):
+            obj = getattr(mod, attr)
+            home = getattr(obj, "__module__", None) or module
+            if not (inspect.isclass(obj) or inspect.isfunction(obj)) \
+                    or home.split(".")[0] not in PACKAGES:
+                continue
+            key = f"{home}.{obj.__qualname__}"
+            if key not in out:
+                for name, member, example in _members(key, obj):
+                    out[name] = problems(member, name, example=example)
+    return out
+
+
+def test_every_public_name_is_numpydoc_or_in_the_shrinking_baseline():
+    found = public_definitions()
+    lacking = {name for name, p in found.items() if p}
+    listed = set(BASELINE.read_text().split()) if BASELINE.exists() else set()
+    if os.environ.get("UPDATE_NUMPYDOC_BASELINE"):
+        assert lacking <= listed or not BASELINE.exists(), \
+            f"refused: new names lack numpydoc: {sorted(lacking - listed)}"
+        BASELINE.write_text("".join(f"{n}\n" for n in sorted(lacking)))
+        listed = lacking
+    new = sorted(lacking - listed)
+    assert not new, "new public names without numpydoc:\n" + "\n".join(
+        f"{p}" for n in new for p in found[n])
+    done = sorted(listed - lacking)
+    assert not done, ("documented (or gone) now, so off the baseline: run "
+                      f"UPDATE_NUMPYDOC_BASELINE=1 pytest tests/test_api_docs.py: {done[:20]}")
+    assert len(found) > 800  # the walk saw the whole surface
