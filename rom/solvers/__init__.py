@@ -24,7 +24,29 @@ INTEGRATORS: dict[str, Callable[..., Any]] = {"reference": integrate_reference,
 
 
 def integrator(method: str) -> Callable[..., Any]:
-    """The integrator called `method` ("fast" or "reference")."""
+    """The integrator called `method` ("fast" or "reference").
+
+    Parameters
+    ----------
+    method : {"fast", "reference"}
+        The integrator's name, a key of `INTEGRATORS`.
+
+    Returns
+    -------
+    callable
+        `integrate_fast` or `integrate_reference`.
+
+    Raises
+    ------
+    InvalidOptionError
+        `method` is not one of them.
+
+    Examples
+    --------
+    >>> from rom.solvers import integrator
+    >>> integrator("reference").__name__
+    'integrate_reference'
+    """
     try:
         return INTEGRATORS[method]
     except (KeyError, TypeError):
@@ -39,7 +61,34 @@ RESERVED = ("p", "y0", "t0", "t1", "fs_hz", "record_from", "profile")
 def solver_options(method: str, options: object) -> dict[str, Any]:
     """`options` for integrator `method`, checked: a dict (or None) of its keyword arguments
     other than those the caller sets (RESERVED: record_from decides which samples a run
-    keeps, so evaluate sets it); the values are checked by the integrator itself."""
+    keeps, so evaluate sets it); the values are checked by the integrator itself.
+
+    Parameters
+    ----------
+    method : {"fast", "reference"}
+        The integrator the options are for.
+    options : dict or None
+        Keyword arguments of that integrator; None is no options.
+
+    Returns
+    -------
+    dict
+        A copy of `options` (``{}`` for None).
+
+    Raises
+    ------
+    InvalidOptionError
+        An unknown method, `options` not a dict, a key in RESERVED or a key that is not an
+        option of the integrator.
+
+    Examples
+    --------
+    >>> from rom.solvers import solver_options
+    >>> solver_options("fast", {"tol": 1e-4})
+    {'tol': 0.0001}
+    >>> solver_options("reference", None)
+    {}
+    """
     import inspect
 
     if options is None:

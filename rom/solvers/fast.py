@@ -57,7 +57,68 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     (default 1e-3) x the same scale; `substeps=k` fixes m = k (and selects ros2), J refreshed
     every `jacobian_every` steps. `Run.steps` is the mean number of steps per sample.
     profile: the mean supply flow as a piecewise-linear FlowProfile (None: constant Q0);
-    ros34pw2 lands a step on each of its breakpoints."""
+    ros34pw2 lands a step on each of its breakpoints.
+
+    Parameters
+    ----------
+    p : ModelParams
+        The SI parameters of n poppet designs.
+    y0 : numpy.ndarray
+        The initial states, n x 5 values (e.g. `rest_state`).
+    t0 : float
+        Start time [s].
+    t1 : float
+        End time [s], > t0.
+    fs_hz : float
+        Sample rate of the recorded states [Hz], > 0; its inverse is the output step dt.
+    record_from : float, optional
+        The first recorded time [s], within [t0, t1]; None records from t0.
+    tol : float, optional
+        The local error bound, > 0, relative to (1 mm, 1 m/s, 1 MPa); None is 1e-3.
+    stepping : {"ros34pw2", "ros2"}
+        The method: free steps with dense output, or ros2's m steps per sample.
+    min_substeps : int
+        ros2: the fewest steps per sample, >= 1.
+    max_substeps : int, optional
+        ros34pw2: the smallest step is dt / max_substeps (None: 256); ros2: the most steps
+        per sample (None: 32); >= 1.
+    substeps : int, optional
+        A fixed number of ros2 steps per sample (selects ros2); None adapts.
+    jacobian_every : int
+        ros2: steps per Jacobian and LU refresh, >= 1.
+    max_step_samples : float
+        ros34pw2: the largest step, in output samples, in (0, 1e6].
+    threads : int, optional
+        Threads of the parallel batch, in [1, 4096] (capped at numba's); None is numba's
+        default.
+    profile : FlowProfile, optional
+        A piecewise-linear mean supply flow; None holds each design's flow constant.
+
+    Returns
+    -------
+    Run
+        The recorded states, with `Run.steps`; a design that diverges has status
+        ``diverged`` and NaN states (the others go on).
+
+    Raises
+    ------
+    InvalidOptionError
+        An unknown `stepping`, a step count that is not a whole number >= 1,
+        min_substeps > max_substeps (ros2), `tol`, `max_step_samples` or `threads` out of
+        range, or an invalid run (`recorded_samples`).
+
+    Examples
+    --------
+    The first call compiles the kernels (a minute), so it is not run here:
+
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.solvers import integrate_fast, rest_state
+    >>> p = prepare(Design(flow_lpm=7.0), strict=True).params
+    >>> run = integrate_fast(p, rest_state(p), 0.0, 0.002, 50000.0)  # doctest: +SKIP
+    >>> run.y.shape, list(run.status)  # doctest: +SKIP
+    ((1, 101, 5), ['ok'])
+    """
     if stepping not in STEPPINGS:
         raise InvalidOptionError(f"stepping={stepping!r} must be one of {STEPPINGS}")
     if substeps is not None:
@@ -111,7 +172,26 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
 def refined_options(options: dict | None = None) -> dict:
     """Solver options of the fast integrator with every step halved: the step-halving check.
     Halving h cuts the local error estimate about 2^(q+1) x for an estimate of order q (ros2:
-    first order, tol / 4; ros34pw2: second order, tol / 8), and the step bounds halve."""
+    first order, tol / 4; ros34pw2: second order, tol / 8), and the step bounds halve.
+
+    Parameters
+    ----------
+    options : dict, optional
+        Options of `integrate_fast` (None: its defaults); a ``substeps`` doubles.
+
+    Returns
+    -------
+    dict
+        The options with the tolerance cut and the step bounds halved; the others kept.
+
+    Examples
+    --------
+    >>> from rom.solvers import refined_options
+    >>> refined_options({"substeps": 8})
+    {'substeps': 16}
+    >>> refined_options()
+    {'tol': 0.000125, 'max_substeps': 512, 'max_step_samples': 2.0}
+    """
     o = dict(options or {})
     if o.get("substeps") is not None:
         return {**o, "substeps": 2 * o["substeps"]}

@@ -22,7 +22,46 @@ def integrate_reference(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs
                         profile: FlowProfile | None = None) -> Run:
     """scipy LSODA, one design after the other. profile: the mean supply flow as a
     piecewise-linear FlowProfile (None: constant Q0); the run restarts at each of its
-    breakpoints, so no step crosses a kink of Qin(t)."""
+    breakpoints, so no step crosses a kink of Qin(t).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The SI parameters of n poppet designs.
+    y0 : numpy.ndarray
+        The initial states, shape (n, 5) (e.g. `rest_state`).
+    t0 : float
+        Start time [s].
+    t1 : float
+        End time [s], > t0.
+    fs_hz : float
+        Sample rate of the recorded states [Hz], > 0.
+    record_from : float, optional
+        The first recorded time [s], within [t0, t1]; None records from t0.
+    profile : FlowProfile, optional
+        A piecewise-linear mean supply flow; None holds each design's flow constant.
+
+    Returns
+    -------
+    Run
+        The recorded states; a design whose integration fails has status
+        ``solver_failed``, NaN states and the solver's message (the others go on).
+
+    Raises
+    ------
+    InvalidOptionError
+        t0, t1, fs_hz or record_from not a valid run (`recorded_samples`).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.solvers import integrate_reference, rest_state
+    >>> p = prepare(Design(flow_lpm=7.0), strict=True).params
+    >>> run = integrate_reference(p, rest_state(p), 0.0, 5e-4, 50000.0)
+    >>> run.y.shape, list(run.status)
+    ((1, 26, 5), ['ok'])
+    """
     t, keep, _ = recorded_samples(t0, t1, fs_hz, record_from)
     prof = profile_for(p, profile)
     t_rec = t[keep]
