@@ -30,7 +30,33 @@ def _toml_value(v: object) -> str:
 
 def design_text(design: Any, note: str = "") -> str:
     """The text of `design`'s file (a Design, or another valve type's design): the values
-    that differ from nominal, unit-suffixed keys, a provenance header."""
+    that differ from nominal, unit-suffixed keys, a provenance header.
+
+    Parameters
+    ----------
+    design : Design or another valve type's design
+        The design; its ``valve`` attribute (default ``"poppet"``) names its type.
+    note : str
+        Lines for the header (e.g. the study); blank lines are dropped.
+
+    Returns
+    -------
+    str
+        The TOML text: ``#`` header lines, then a ``[design]`` table of the changed fields
+        (and ``valve`` for a type other than the poppet), each with its meaning and nominal.
+
+    Raises
+    ------
+    DesignFileError
+        A non-finite float value.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.valves.design_files import design_text
+    >>> print(design_text(Design(flow_lpm=9.0)).split("[design]")[1].strip())
+    flow_lpm = 9.0  # ...nominal 7 L/min
+    """
     from rom.artifacts import package_version
     from rom.valves import valve_type
 
@@ -54,7 +80,39 @@ def design_text(design: Any, note: str = "") -> str:
 
 
 def write_design(design: Any, path: str | Path, note: str = "") -> Path:
-    """The design file of `design` at `path` (design_text; Design.to_toml)."""
+    """The design file of `design` at `path` (design_text; Design.to_toml).
+
+    Parameters
+    ----------
+    design : Design or another valve type's design
+        The design to write.
+    path : str or Path
+        The file; its folder is created, and the file is written atomically.
+    note : str
+        Lines for the file's header.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    OutputError
+        The file or its folder cannot be written.
+    DesignFileError
+        A non-finite float value.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from rom import Design
+    >>> from rom.valves.design_files import read_design, write_design
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = write_design(Design(flow_lpm=9.0), pathlib.Path(tmp) / "v.toml")
+    ...     read_design(path) == Design(flow_lpm=9.0)
+    True
+    """
     from rom.artifacts import atomic_write_bytes
     from rom.errors import OutputError
 
@@ -103,7 +161,34 @@ def _count_keys(path: Path) -> None:
 
 def read_design(path: str | Path) -> Any:
     """The design of a design file (Design.from_toml): a Design, or the design of the valve
-    type the file names; unknown keys: "did you mean"."""
+    type the file names; unknown keys: "did you mean".
+
+    Parameters
+    ----------
+    path : str or Path
+        A design file: one ``[design]`` table (`write_design` writes one).
+
+    Returns
+    -------
+    Design or another valve type's design
+        The design of the type its ``valve`` key names (the poppet without one).
+
+    Raises
+    ------
+    DesignFileError
+        A missing or unreadable file, not TOML, more keys than a design has, anything but
+        one ``[design]`` table, or an unknown valve type, field or invalid value.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from rom.valves.design_files import read_design
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "v.toml"
+    ...     _ = path.write_text('[design]\\nvalve = "dsrv"\\nflow_lpm = 30.0\\n')
+    ...     read_design(path)
+    DsrvDesign(flow_lpm=30)
+    """
     from rom.artifacts import read_toml
 
     path = Path(path)

@@ -57,7 +57,26 @@ FIELD_DEFAULTS: dict[str, Any] = {**{f.name: f.default for f in FIELDS},
 
 
 def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
-    """"" per valid row, else a message naming the field, the value and the valid range."""
+    """"" per valid row, else a message naming the field, the value and the valid range.
+
+    Parameters
+    ----------
+    cols : mapping
+        Every column of `DESIGN_COLUMNS`: numbers (or arrays of one length) and ``fluid``.
+
+    Returns
+    -------
+    numpy.ndarray of str
+        One message per row: ``""``, a field outside its range or not finite, an unknown
+        fluid, or a temperature outside the fluid's validity.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import FIELD_DEFAULTS, validation_messages
+    >>> cols = {**FIELD_DEFAULTS, "seat_diameter_mm": [4.0, -1.0]}
+    >>> list(validation_messages(cols))
+    ['', 'seat_diameter_mm=-1 is outside the valid range (0, 100] mm']
+    """
     n = len(np.atleast_1d(cols[NUMERIC_FIELDS[0]]))
     msgs = np.full(n, "", dtype=object)
     for spec in FIELDS:
@@ -90,6 +109,46 @@ class DsrvDesign:
     """One direct spring-operated relief valve (`valve = "dsrv"`); every field carries its
     unit in its name.
 
+    Attributes
+    ----------
+    seat_diameter_mm : float
+        Seat bore diameter D [mm], in (0, 100].
+    poppet_mass_g : float
+        Poppet mass plus 1/3 of the spring m [g], in [0.01, 1e4].
+    damping_n_s_per_m : float
+        Viscous damping of the poppet c [N s/m], in [0, 1e6].
+    spring_rate_n_per_mm : float
+        Spring rate k [N/mm], in (0, 1e4].
+    spring_preload_mm : float
+        Spring pre-compression x0 [mm], in (0, 100].
+    max_stroke_mm : float
+        Stroke limit X [mm], in (0, 50].
+    reservoir_volume_cm3 : float
+        Reservoir (upstream) volume V [cm3], in (0, 1e6].
+    bulk_modulus_mpa : float
+        Effective bulk modulus E [MPa], in [10, 1e5].
+    discharge_coeff : float
+        Seat discharge coefficient C_d [-], in (0, 1].
+    flow_lpm : float
+        Pump flow into the reservoir Q [L/min], in (0, 1e4].
+    fluid_temp_c : float
+        Fluid temperature [degC], in [-40, 100] and within the fluid's validity (density).
+    contact_stiffness_n_per_mm : float
+        Seat and stop penalty contact stiffness k_c [N/mm], in (0, 1e8].
+    contact_damping_ratio : float
+        Contact damping ratio zeta_c [-], in [0, 10].
+    fluid : str
+        The fluid (a key of rom.physics.fluid.FLUIDS).
+
+    Raises
+    ------
+    InvalidDesignError
+        A value that is not a finite number, outside its range, an unknown fluid or a
+        temperature outside the fluid's validity.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
     >>> DsrvDesign().replace(damping_n_s_per_m=80.0).damping_n_s_per_m
     80.0
     """
@@ -121,21 +180,72 @@ class DsrvDesign:
             raise InvalidDesignError(msg)
 
     def replace(self, **changes: Any) -> DsrvDesign:
+        """A copy with some fields changed, validated again.
+
+        Parameters
+        ----------
+        **changes
+            ``field=value`` for any design field.
+
+        Returns
+        -------
+        DsrvDesign
+            The new design.
+
+        Raises
+        ------
+        UnknownParameterError
+            A name that is not a field.
+        InvalidDesignError
+            A value outside its valid range.
+        """
         unknown = set(changes) - set(DESIGN_COLUMNS)
         if unknown:
             raise UnknownParameterError(_unknown(unknown))
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """Every field and its value.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` of all fields (`from_dict` builds the design back).
+        """
         return dataclasses.asdict(self)
 
     def changes(self) -> dict[str, Any]:
+        """The values that differ from the default design.
+
+        Returns
+        -------
+        dict
+            ``{field: value}`` of the fields whose value is not the default.
+        """
         return {k: v for k, v in self.to_dict().items() if v != FIELD_DEFAULTS[k]}
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> DsrvDesign:
         """From public names (a `valve` entry, if any, must say dsrv); unknown keys are an
-        error naming them."""
+        error naming them.
+
+        Parameters
+        ----------
+        values : mapping
+            Field names to values, and optionally ``valve = "dsrv"``.
+
+        Returns
+        -------
+        DsrvDesign
+            The design.
+
+        Raises
+        ------
+        InvalidDesignError
+            A ``valve`` other than dsrv, or an invalid value.
+        UnknownParameterError
+            A name that is not a field.
+        """
         values = dict(values)
         v = values.pop("valve", VALVE)
         if v != VALVE:
@@ -145,6 +255,25 @@ class DsrvDesign:
         return cls(**values)
 
     def to_toml(self, path, note: str = ""):
+        """Write the values that differ from the default to a design file (TOML).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write (its folder is created).
+        note : str
+            Lines for the file's header.
+
+        Returns
+        -------
+        Path
+            The file written (`rom.valves.design_files.write_design`).
+
+        Raises
+        ------
+        OutputError
+            The file cannot be written.
+        """
         from rom.valves.design_files import write_design
 
         return write_design(self, path, note)

@@ -33,7 +33,36 @@ HYBRID_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x
 
 def design_columns(designs) -> dict[str, np.ndarray]:
     """The design columns (numeric float, `fluid` object) of dsrv designs in any query form;
-    missing columns take the default design's value; unknown columns are an error."""
+    missing columns take the default design's value; unknown columns are an error.
+
+    Parameters
+    ----------
+    designs : DsrvDesign, dict, list of those, or DataFrame
+        The query; a frame (or a dict of columns) may also carry outputs (PASSTHROUGH).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Every column of `DESIGN_COLUMNS`, one entry per design (not yet validated for a
+        frame).
+
+    Raises
+    ------
+    UnknownParameterError
+        A frame column or dict key that is not a dsrv field.
+    DesignTypeError
+        An item that is neither a DsrvDesign nor a dict.
+    InvalidDesignError
+        A dict item with an invalid value.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> cols = design_columns([DsrvDesign(), {"flow_lpm": 30.0}])
+    >>> cols["flow_lpm"], cols["fluid"]
+    (array([20., 30.]), array(['skydrol_ld4', 'skydrol_ld4'], dtype=object))
+    """
     from rom.design import DesignTypeError, UnknownParameterError
     from rom.errors import with_suggestions
     from rom.valves.dsrv.design import DsrvDesign
@@ -68,7 +97,28 @@ def design_columns(designs) -> dict[str, np.ndarray]:
 
 
 def hybrid_features(cols) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """HYBRID_FEATURES of valid design columns, and a mask of rows with a finite equilibrium."""
+    """HYBRID_FEATURES of valid design columns, and a mask of rows with a finite equilibrium.
+
+    Parameters
+    ----------
+    cols : mapping
+        Valid dsrv design columns (`design_columns`).
+
+    Returns
+    -------
+    features : dict of str to numpy.ndarray
+        One array per name of HYBRID_FEATURES.
+    converged : numpy.ndarray of bool
+        The rows whose equilibrium lift and pressure are finite.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns, hybrid_features
+    >>> feats, ok = hybrid_features(design_columns(DsrvDesign()))
+    >>> round(float(feats["stability_margin_rom"][0]), 4), bool(ok[0])
+    (0.0365, True)
+    """
     p = params_of({k: np.asarray(cols[k]) for k in DESIGN_COLUMNS})
     eq, _, margin, freq, sigma = linearize(p)
     g = groups(p)

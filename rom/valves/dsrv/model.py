@@ -20,7 +20,46 @@ from rom.physics.fluid import FLUIDS
 
 @dataclass(frozen=True)
 class DsrvParams:
-    """SI parameters, one entry per design (arrays of shape (n,))."""
+    """SI parameters, one entry per design (arrays of shape (n,)).
+
+    Attributes
+    ----------
+    D : numpy.ndarray
+        Seat diameter [m].
+    m : numpy.ndarray
+        Moving mass [kg].
+    c : numpy.ndarray
+        Viscous damping [N s/m].
+    k : numpy.ndarray
+        Spring rate [N/m].
+    x0 : numpy.ndarray
+        Spring preload [m].
+    X : numpy.ndarray
+        Stroke limit [m].
+    V : numpy.ndarray
+        Reservoir volume [m^3].
+    E : numpy.ndarray
+        Bulk modulus [Pa].
+    Cd : numpy.ndarray
+        Seat discharge coefficient [-].
+    Q : numpy.ndarray
+        Pump flow [m^3/s].
+    rho : numpy.ndarray
+        Fluid density [kg/m^3].
+    kc : numpy.ndarray
+        Contact stiffness [N/m].
+    zc : numpy.ndarray
+        Contact damping ratio [-].
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.model import params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> p.n, float(p.Q[0] * 6e4)
+    (1, 20.0)
+    """
 
     D: np.ndarray
     m: np.ndarray
@@ -54,15 +93,58 @@ class DsrvParams:
         return 2 * self.zc * np.sqrt(self.kc * self.m)
 
     def take(self, idx) -> DsrvParams:
+        """The parameters of some designs.
+
+        Parameters
+        ----------
+        idx : int array, bool mask or slice
+            Which designs, as numpy indexing takes it.
+
+        Returns
+        -------
+        DsrvParams
+            Every array indexed by `idx`.
+        """
         return DsrvParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def with_flow(self, q_m3s) -> DsrvParams:
+        """The same designs at another pump flow.
+
+        Parameters
+        ----------
+        q_m3s : float or numpy.ndarray
+            The flow [m^3/s], one value or one per design.
+
+        Returns
+        -------
+        DsrvParams
+            A copy with ``Q`` set.
+        """
         return DsrvParams(**{**{f.name: getattr(self, f.name) for f in fields(self)},
                              "Q": np.broadcast_to(np.asarray(q_m3s, float), self.D.shape)})
 
 
 def params_of(cols) -> DsrvParams:
-    """SI parameters of design columns (public names and units; validated)."""
+    """SI parameters of design columns (public names and units; validated).
+
+    Parameters
+    ----------
+    cols : mapping
+        Every dsrv design column (`design_columns` gives them), already valid.
+
+    Returns
+    -------
+    DsrvParams
+        The designs in SI units, the density from the fluid at ``fluid_temp_c``.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import params_of
+    >>> float(params_of(design_columns(DsrvDesign())).k[0])  # 20 N/mm
+    20000.0
+    """
     g = {k: np.atleast_1d(np.asarray(cols[k], dtype=float)) for k in cols if k != "fluid"}
     fluid = np.atleast_1d(np.asarray(cols["fluid"], dtype=object))
     rho = np.array([FLUIDS[f].rho(t) for f, t in np.broadcast(fluid, g["fluid_temp_c"])],
@@ -77,7 +159,28 @@ def params_of(cols) -> DsrvParams:
 
 def groups(p: DsrvParams) -> dict[str, np.ndarray]:
     """The nondimensional groups with x_r = x0 (delta = 1): omega0 [rad/s], p_r [Pa],
-    Q_r [m^3/s], kappa, beta, delta, q, and the stroke Y = X / x_r."""
+    Q_r [m^3/s], kappa, beta, delta, q, and the stroke Y = X / x_r.
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The designs.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``omega0``, ``p_r``, ``Q_r``, ``kappa``, ``beta``, ``delta``, ``q``, ``Y`` and the
+        reference lift ``x_r`` [m], one value per design.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import groups, params_of
+    >>> g = groups(params_of(design_columns(DsrvDesign())))
+    >>> float(g["kappa"][0]), round(float(g["beta"][0]), 2), float(g["delta"][0])
+    (5.0, 9.09, 1.0)
+    """
     omega0 = np.sqrt(p.k / p.m)
     x_r = p.x0
     p_r = p.k * x_r / p.A
@@ -88,14 +191,53 @@ def groups(p: DsrvParams) -> dict[str, np.ndarray]:
 
 
 def cracking_pressure(p: DsrvParams) -> np.ndarray:
-    """p_c = k x0 / A [Pa] (gauge): the pressure that lifts the poppet off its seat."""
+    """p_c = k x0 / A [Pa] (gauge): the pressure that lifts the poppet off its seat.
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The designs.
+
+    Returns
+    -------
+    numpy.ndarray
+        The cracking pressure per design [Pa], gauge.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import cracking_pressure, params_of
+    >>> round(float(cracking_pressure(params_of(design_columns(DsrvDesign())))[0]) / 1e6, 2)
+    7.96
+    """
     return p.k * p.x0 / p.A
 
 
 def open_lift(q, delta) -> np.ndarray:
     """y* >= 0 with y* sqrt(y* + delta) = q (the open equilibrium, nondimensional): Newton on
     y^3 + delta y^2 - q^2 from above, where the cubic is convex and increasing, so it
-    converges monotonically."""
+    converges monotonically.
+
+    Parameters
+    ----------
+    q : float or numpy.ndarray
+        The nondimensional flow, >= 0.
+    delta : float or numpy.ndarray
+        The nondimensional preload, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The nondimensional open lift y* (broadcast of `q` and `delta`).
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.model import open_lift
+    >>> y = float(open_lift(2.0, 1.0))
+    >>> round(y * (y + 1.0) ** 0.5, 9)
+    2.0
+    """
     q, delta = np.asarray(q, float), np.asarray(delta, float)
     y = q ** (2 / 3) + q / np.sqrt(delta)
     for _ in range(100):
@@ -109,6 +251,18 @@ def open_lift(q, delta) -> np.ndarray:
 
 @dataclass(frozen=True)
 class DsrvEquilibrium:
+    """The steady state of n designs.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The lift [m] (beyond the stroke limit X where the stop's contact is pressed in).
+    p : numpy.ndarray
+        The reservoir pressure [Pa], gauge.
+    on_stop : numpy.ndarray of bool
+        Resting on the stroke limit.
+    """
+
     x: np.ndarray  # [m]
     p: np.ndarray  # [Pa], gauge
     on_stop: np.ndarray  # resting on the stroke limit
@@ -122,7 +276,27 @@ class DsrvEquilibrium:
 def equilibrium(p: DsrvParams) -> DsrvEquilibrium:
     """The steady state at the pump flow Q > 0: open (k (x + x0) = A p, Q = Qv), or on the
     stroke limit where the open lift would exceed X (p from Q = a X sqrt(p); the stop's
-    contact force holds the balance)."""
+    contact force holds the balance).
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The designs, each at its pump flow Q > 0.
+
+    Returns
+    -------
+    DsrvEquilibrium
+        The lift, the pressure and whether it rests on the stop, per design.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import equilibrium, params_of
+    >>> eq = equilibrium(params_of(design_columns(DsrvDesign())))
+    >>> round(float(eq.x[0]) * 1e3, 4), round(float(eq.p[0]) / 1e6, 3), bool(eq.on_stop[0])
+    (0.3128, 8.456, False)
+    """
     g = groups(p)
     y = open_lift(g["q"], g["delta"])
     x = y * g["x_r"]
@@ -137,7 +311,31 @@ def equilibrium(p: DsrvParams) -> DsrvEquilibrium:
 
 
 def rhs(t, y, p: DsrvParams) -> np.ndarray:
-    """dy/dt of states y (n, 3) = (x, v, p) [SI]."""
+    """dy/dt of states y (n, 3) = (x, v, p) [SI].
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the system is autonomous: unused).
+    y : numpy.ndarray
+        The states, shape (n, 3): x [m], v [m/s], p [Pa] gauge.
+    p : DsrvParams
+        The n designs.
+
+    Returns
+    -------
+    numpy.ndarray
+        dy/dt, shape (n, 3): [m/s], [m/s^2], [Pa/s].
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import equilibrium, params_of, rhs
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> bool(abs(rhs(0.0, equilibrium(p).y, p)[0, 1]) < 1e-6)  # at rest there
+    True
+    """
     x, v, pr = y[:, 0], y[:, 1], y[:, 2]
     seat, stop = x < 0, x > p.X
     f_contact = (np.where(seat, -p.kc * x - p.cc * v, 0.0)
@@ -150,7 +348,31 @@ def rhs(t, y, p: DsrvParams) -> np.ndarray:
 
 def jacobian(t, y, p: DsrvParams) -> np.ndarray:
     """d rhs / dy (n, 3, 3), exact wherever the right-hand side is smooth (off x = 0, X and
-    p = 0)."""
+    p = 0).
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (unused).
+    y : numpy.ndarray
+        The states, shape (n, 3).
+    p : DsrvParams
+        The n designs.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, 3, 3): d(dy/dt)_i / dy_j.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import equilibrium, jacobian, params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> jacobian(0.0, equilibrium(p).y, p)[0, 1, :2].tolist()  # -k/m, -c/m
+    [-4000000.0, -10000.0]
+    """
     x, pr = y[:, 0], np.maximum(y[:, 2], 0.0)
     contact = (x < 0) | (x > p.X)
     open_ = x > 0
@@ -168,7 +390,30 @@ def jacobian(t, y, p: DsrvParams) -> np.ndarray:
 
 def least_damped(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per row of eigenvalues (n, k): the least damped one's damping ratio (the margin;
-    -1 for a positive real eigenvalue), its frequency [Hz] and the largest real part [1/s]."""
+    -1 for a positive real eigenvalue), its frequency [Hz] and the largest real part [1/s].
+
+    Parameters
+    ----------
+    eigenvalues : numpy.ndarray
+        Complex, shape (n, k).
+
+    Returns
+    -------
+    margin : numpy.ndarray
+        The smallest damping ratio -Re / |lambda| per row.
+    freq_hz : numpy.ndarray
+        That eigenvalue's |Im| / 2 pi [Hz].
+    sigma_max : numpy.ndarray
+        The largest real part per row [1/s].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.valves.dsrv.model import least_damped
+    >>> zeta, f, s = least_damped(np.array([[-1 + 10j, -1 - 10j, -50]]))
+    >>> round(float(zeta[0]), 4), round(float(f[0]), 4), float(s[0])
+    (0.0995, 1.5915, -1.0)
+    """
     mag = np.abs(eigenvalues)
     zeta = np.where(mag > 0, -eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
     i = np.argmin(zeta, axis=1)
@@ -179,7 +424,30 @@ def least_damped(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
 
 def linearize(p: DsrvParams, eq: DsrvEquilibrium | None = None):
     """(equilibrium, eigenvalues (n, 3), margin, freq_hz, sigma_max_per_s) of the exact
-    linearization at the equilibrium."""
+    linearization at the equilibrium.
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The designs.
+    eq : DsrvEquilibrium, optional
+        Their equilibrium; None solves it (`equilibrium`).
+
+    Returns
+    -------
+    tuple
+        ``(eq, eigenvalues, margin, freq_hz, sigma_max_per_s)``: the equilibrium, the
+        eigenvalues (n, 3) and `least_damped`'s three arrays.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import linearize, params_of
+    >>> _, lam, margin, freq, _ = linearize(params_of(design_columns(DsrvDesign())))
+    >>> lam.shape, round(float(margin[0]), 4), round(float(freq[0]))
+    ((1, 3), 0.0365, 434)
+    """
     eq = equilibrium(p) if eq is None else eq
     lam = np.linalg.eigvals(jacobian(0.0, eq.y, p))
     margin, freq, sigma = least_damped(lam)
@@ -189,7 +457,33 @@ def linearize(p: DsrvParams, eq: DsrvEquilibrium | None = None):
 def routh_hopf(kappa, beta, delta, y) -> tuple[np.ndarray, np.ndarray]:
     """The closed form at the open equilibrium of lift y (nondimensional): H =
     (kappa + beta f_p)(1 + kappa beta f_p) - beta (f_p + f_y) (stable where H > 0) and the
-    crossing frequency omega^2 = 1 + kappa beta f_p (in units of omega0)."""
+    crossing frequency omega^2 = 1 + kappa beta f_p (in units of omega0).
+
+    Parameters
+    ----------
+    kappa : float or numpy.ndarray
+        The nondimensional damping c / sqrt(k m).
+    beta : float or numpy.ndarray
+        The nondimensional compressibility group.
+    delta : float or numpy.ndarray
+        The nondimensional preload.
+    y : float or numpy.ndarray
+        The nondimensional open lift (`open_lift`).
+
+    Returns
+    -------
+    h : numpy.ndarray
+        The Routh-Hurwitz determinant H (stable where H > 0).
+    omega : numpy.ndarray
+        The crossing frequency over omega0.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.model import routh_hopf
+    >>> h, w = routh_hopf(5.0, 9.0, 1.0, 0.0)  # just above cracking: unstable
+    >>> float(h), float(w)
+    (-4.0, 1.0)
+    """
     f_y = np.sqrt(y + delta)
     f_p = y / (2 * np.sqrt(y + delta))
     h = (kappa + beta * f_p) * (1 + kappa * beta * f_p) - beta * (f_p + f_y)
