@@ -20,7 +20,51 @@ def relief_check(design, valve, flows_lpm=None, temps_c=None, set_pressure_mpa: 
     and the verdicts: accumulation at rated flow within the spec's limit, set pressure within
     its band of `set_pressure_mpa` (when given), stable, no chatter and no hard excitation
     at every point. `verdict` PASS only when every requirement passes. spec: the limits
-    (default: the valve type's spec_defaults)."""
+    (default: the valve type's spec_defaults).
+
+    Parameters
+    ----------
+    design : DsrvDesign
+        The design; its flow and temperature are replaced by each point's.
+    valve : DsrvValve
+        The valve type (spec_defaults, envelope, hopf_flows_lpm).
+    flows_lpm : sequence of float, optional
+        The flows [L/min] (the rated flow is always added); None: the envelope's.
+    temps_c : sequence of float, optional
+        The fluid temperatures [degC]; None: the envelope's.
+    set_pressure_mpa : float
+        The set pressure the cracking pressure must meet [MPa]; 0 leaves it unchecked.
+    spec : dict, optional
+        Limits over the valve type's spec_defaults (``rated_flow_lpm``,
+        ``accumulation_max_pct``, ``set_pressure_pct``).
+    **options
+        Passed to `rom.valves.dsrv.run.evaluate` (t_end_s, fs_hz, method, ...).
+
+    Returns
+    -------
+    dict
+        ``table`` (POINT_COLUMNS per point), ``cracking_pressure_mpa``,
+        ``accumulation_pct`` (at rated flow), ``hopf`` ({temperature: Hopf points}),
+        ``failures`` (messages), ``requirements`` (PASS / FAIL per requirement and
+        ``verdict``), ``pulsation_max_mpa`` and a one-paragraph ``summary``.
+
+    Raises
+    ------
+    InvalidOptionError
+        An invalid option of `evaluate`.
+
+    Examples
+    --------
+    The runs compile the dsrv kernel on first use (seconds), so they are not run here:
+
+    >>> from rom.valves.dsrv.check import relief_check
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> r = relief_check(DsrvDesign(), DSRV, (10.0, 20.0), (40.0,), 8.0,
+    ...                  t_end_s=0.05)  # doctest: +SKIP
+    >>> r["requirements"]["verdict"], r["failures"]  # doctest: +SKIP
+    ('FAIL', ['self-excited at 1 of 3 points (e.g. 10 L/min, 40 degC)'])
+    """
     spec = {**valve.spec_defaults, **(spec or {})}
     flows = tuple(valve.envelope["flow_lpm"] if flows_lpm is None else flows_lpm)
     temps = tuple(valve.envelope["fluid_temp_c"] if temps_c is None else temps_c)

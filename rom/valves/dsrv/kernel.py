@@ -63,7 +63,30 @@ def rk4_runs(pars, y0, dt, n_steps, every, record_from):
 
 
 def pack(p, q_rate_m3_s2: float = 0.0) -> np.ndarray:
-    """The kernel's parameter rows of DsrvParams p (a flow ramp of q_rate_m3_s2)."""
+    """The kernel's parameter rows of DsrvParams p (a flow ramp of q_rate_m3_s2).
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The n designs.
+    q_rate_m3_s2 : float
+        The pump flow's rate of change dQ/dt [m^3/s^2]; 0 holds it.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, 14): D m c k x0 X V E a Q kc cc (SI), the flow rate and a spare 0.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> from rom.valves.dsrv.kernel import pack
+    >>> pack(p, 1e-4).shape, float(pack(p, 1e-4)[0, 12])
+    ((1, 14), 0.0001)
+    """
     z = np.zeros(p.n)
     return np.stack([p.D, p.m, p.c, p.k, p.x0, p.X, p.V, p.E, p.a, p.Q, p.kc, p.cc,
                      z + q_rate_m3_s2, z], axis=1).astype(float)
@@ -75,7 +98,35 @@ STEP_RATE = 0.3  # h times the fastest rate: RK4 is stable to 2.8, accurate well
 def rk4_step_s(p, fs_hz: float, p_max) -> tuple[np.ndarray, np.ndarray]:
     """The step (STEP_RATE over the fastest rate: the contact's frequency, the contact's
     damping, the reservoir's pressure mode at p_max) as an integer fraction `sub` (at least
-    4) of the sampling interval: (step [s], sub)."""
+    4) of the sampling interval: (step [s], sub).
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The n designs.
+    fs_hz : float
+        The sample rate [Hz].
+    p_max : float or numpy.ndarray
+        The highest reservoir pressure expected [Pa] (floored at 1 Pa).
+
+    Returns
+    -------
+    step_s : numpy.ndarray
+        The step per design [s].
+    sub : numpy.ndarray of int
+        Steps per sampling interval, >= 4.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> from rom.valves.dsrv.kernel import rk4_step_s
+    >>> step, sub = rk4_step_s(p, 50000.0, 2e7)
+    >>> step.tolist(), sub.tolist()
+    ([4e-06], [5])
+    """
     fast = np.maximum.reduce([np.sqrt((p.k + p.kc) / p.m), (p.c + p.cc) / p.m,
                               p.E / p.V * p.a * p.X / (2 * np.sqrt(np.maximum(p_max, 1.0)))])
     sub = np.maximum(4, np.ceil(fast / (STEP_RATE * fs_hz))).astype(int)
@@ -86,7 +137,44 @@ def run(p, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 
         q_rate_m3_s2: float = 0.0):
     """Every design of p from y0 (n, 3) to t_end_s: (t (T,), states (n, T, 3)). Designs run
     at a common step: the finest any of them needs. q_rate_m3_s2: the pump flow ramps from
-    p.Q at this rate (0: held)."""
+    p.Q at this rate (0: held).
+
+    Parameters
+    ----------
+    p : DsrvParams
+        The n designs.
+    y0 : numpy.ndarray
+        The initial states, shape (n, 3): x [m], v [m/s], p [Pa].
+    t_end_s : float
+        The run's length [s].
+    fs_hz : float
+        The sample rate [Hz].
+    record_from_s : float
+        The first recorded time [s] (rounded to a sample).
+    q_rate_m3_s2 : float
+        The pump flow's rate of change [m^3/s^2].
+
+    Returns
+    -------
+    t : numpy.ndarray
+        The recorded times (T,) [s], from `record_from_s`.
+    y : numpy.ndarray
+        The states (n, T, 3); a design that diverges has non-finite entries.
+
+    Examples
+    --------
+    The first call compiles the kernel (seconds), so it is not run here:
+
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> from rom.valves.dsrv.kernel import run
+    >>> from rom.valves.dsrv.model import equilibrium
+    >>> t, y = run(p, equilibrium(p).y, 0.01, 50000.0)  # doctest: +SKIP
+    >>> t.shape, y.shape  # doctest: +SKIP
+    ((501,), (1, 501, 3))
+    """
     p_max = np.maximum(y0[:, 2], p.k * (p.X + p.x0) / p.A) * 2
     _, sub = rk4_step_s(p, fs_hz, p_max)
     every = int(sub.max())

@@ -26,7 +26,51 @@ def ramp_windows(valve, design, lo_lpm: float, hi_lpm: float, rate_lpm_s: float,
     kick: the rig's disturbance, a lift step of this fraction of the stroke at each window's
     start. Without it a slow ramp through a Hopf point keeps the equilibrium exponentially
     close to its unstable state, and the onset lags the point by a flow that does not shrink
-    with the rate (the slow passage's delay); a real rig's pump and noise end that."""
+    with the rate (the slow passage's delay); a real rig's pump and noise end that.
+
+    Parameters
+    ----------
+    valve : DsrvValve
+        The valve type (its `params`).
+    design : DsrvDesign
+        The design; its own flow is replaced by the ramp's.
+    lo_lpm : float
+        The ramp's lowest flow [L/min], > 0.
+    hi_lpm : float
+        Its highest flow [L/min], > lo_lpm.
+    rate_lpm_s : float
+        The sweep rate [L/min/s], > 0.
+    fs_hz : float
+        The runs' sample rate [Hz].
+    window_s : float
+        The length of a window [s].
+    settle_s : float
+        The run at lo_lpm before the up leg [s].
+    kick : float
+        The lift step at each window's start, as a fraction of the stroke.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per window: ``leg`` ("up", "down"), ``flow_lpm``, ``x_pp_mm``,
+        ``impacts``, ``p_in_mean_mpa``, ``loud`` (x_pp over 1 % of the stroke).
+
+    Raises
+    ------
+    InvalidOptionError
+        Not 0 < lo_lpm < hi_lpm, or rate_lpm_s <= 0.
+
+    Examples
+    --------
+    The runs compile the dsrv kernel on first use (seconds), so they are not run here:
+
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.ramp import ramp_windows
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> w = ramp_windows(DSRV, DsrvDesign(), 5.0, 20.0, 500.0)  # doctest: +SKIP
+    >>> list(w["leg"])  # doctest: +SKIP
+    ['up', 'up', 'down', 'down']
+    """
     if not 0 < lo_lpm < hi_lpm or rate_lpm_s <= 0:
         from rom.errors import InvalidOptionError
 
@@ -61,7 +105,32 @@ def ramp_windows(valve, design, lo_lpm: float, hi_lpm: float, rate_lpm_s: float,
 def transitions(windows: pd.DataFrame) -> dict:
     """Per leg, the flows where the valve falls quiet (quench) or starts to swing (onset),
     as the mid-flow between the two windows, and the hysteresis: the gap between the up
-    leg's quench and the down leg's onset (0 where they meet: no hysteresis)."""
+    leg's quench and the down leg's onset (0 where they meet: no hysteresis).
+
+    Parameters
+    ----------
+    windows : pandas.DataFrame
+        `ramp_windows`' frame (``leg``, ``flow_lpm``, ``loud``, ``impacts``).
+
+    Returns
+    -------
+    dict
+        ``up`` and ``down``: lists of ``{"flow_lpm", "kind"}`` ("quench" or "onset");
+        ``hysteresis_lpm`` (NaN without an up quench and a down onset); ``impacts_up``,
+        ``impacts_down``; ``chatter_up_lpm``, ``chatter_down_lpm``: the (lowest, highest)
+        flow of the windows with impacts, or None.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.valves.dsrv.ramp import transitions
+    >>> w = pd.DataFrame({"leg": ["up", "up", "down", "down"],
+    ...                   "flow_lpm": [10.0, 20.0, 20.0, 10.0],
+    ...                   "loud": [True, False, False, True], "impacts": [0, 0, 0, 0]})
+    >>> r = transitions(w)
+    >>> r["up"], r["down"], r["hysteresis_lpm"]
+    ([{'flow_lpm': 15.0, 'kind': 'quench'}], [{'flow_lpm': 15.0, 'kind': 'onset'}], 0.0)
+    """
     out = {}
     for leg in ("up", "down"):
         w = windows[windows["leg"] == leg].reset_index(drop=True)

@@ -66,7 +66,32 @@ OUTPUTS = {
 
 
 def design_frame(designs) -> pd.DataFrame:
-    """Designs as a frame of every dsrv column (defaults filled in)."""
+    """Designs as a frame of every dsrv column (defaults filled in).
+
+    Parameters
+    ----------
+    designs : DsrvDesign, dict, list of those, or DataFrame
+        The designs; a column missing from them all takes its default.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``valve`` (``"dsrv"``) and every column of `DESIGN_COLUMNS`, not yet validated.
+
+    Raises
+    ------
+    UnknownParameterError
+        A column that is not a dsrv field.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.run import design_frame
+    >>> design_frame([DsrvDesign(), DsrvDesign(flow_lpm=30.0)])[["valve", "flow_lpm"]]
+      valve  flow_lpm
+    0  dsrv      20.0
+    1  dsrv      30.0
+    """
     if isinstance(designs, pd.DataFrame):
         frame = designs.copy()
     elif isinstance(designs, dict):
@@ -91,7 +116,42 @@ def design_frame(designs) -> pd.DataFrame:
 def simulate_params(p, y0: np.ndarray, t_end_s: float, fs_hz: float = FS_HZ,
                     rtol: float = 1e-7) -> tuple[np.ndarray, np.ndarray, str]:
     """One design (p of length 1) from y0 (3,): the sampled times (T,), states (T, 3) and
-    '' or the solver's failure."""
+    '' or the solver's failure.
+
+    Parameters
+    ----------
+    p : DsrvParams
+        One design.
+    y0 : numpy.ndarray
+        The initial state (3,): x [m], v [m/s], p [Pa].
+    t_end_s : float
+        The run's length [s], from t = 0.
+    fs_hz : float
+        The sample rate [Hz].
+    rtol : float
+        Radau's relative tolerance.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        The sample times (T,) [s]; empty on a failure.
+    y : numpy.ndarray
+        The states (T, 3) [SI]; empty on a failure.
+    error : str
+        ``""`` or the solver's message.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.features import design_columns
+    >>> from rom.valves.dsrv.model import params_of
+    >>> p = params_of(design_columns(DsrvDesign()))
+    >>> from rom.valves.dsrv.model import equilibrium
+    >>> from rom.valves.dsrv.run import simulate_params
+    >>> t, y, err = simulate_params(p, equilibrium(p).y[0], 0.001)
+    >>> y.shape, err
+    ((51, 3), '')
+    """
     def f(t, y):
         return rhs(t, y[None, :], p)[0]
 
@@ -129,7 +189,47 @@ def evaluate(designs, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float 
              hard_excitation: bool = True, method: str = "fast") -> pd.DataFrame:
     """The design columns (with `valve`) and OUTPUTS, a row per design; an invalid row gets
     its status and message and NaN outputs. method: "fast" (the compiled RK4, all designs
-    at once) or "reference" (scipy's Radau with the exact Jacobian, one after the other)."""
+    at once) or "reference" (scipy's Radau with the exact Jacobian, one after the other).
+
+    Parameters
+    ----------
+    designs : DsrvDesign, dict, list of those, or DataFrame
+        The designs (`design_frame`).
+    simulate : bool
+        False gives the equilibrium and linearization only (the run columns NaN / None).
+    t_end_s : float
+        The runs' length [s]; their figures are taken over [t_end_s / 2, t_end_s].
+    fs_hz : float
+        The runs' sample rate [Hz].
+    hard_excitation : bool
+        Also the run released from the stroke limit of every linearly stable row
+        (``hard_excited``, ``released_*``); False leaves them NaN.
+    method : {"fast", "reference"}
+        The integrator of the runs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``valve``, the design columns, OUTPUTS, ``status`` and ``message``; a failed run
+        gives ``solver_failed``.
+
+    Raises
+    ------
+    InvalidOptionError
+        An unknown `method`.
+    UnknownParameterError
+        A column that is not a dsrv field.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.run import evaluate
+    >>> rows = evaluate([DsrvDesign(), DsrvDesign(flow_lpm=5.0)], simulate=False)
+    >>> rows[["flow_lpm", "stability_margin", "status"]].round(3)
+       flow_lpm  stability_margin status
+    0      20.0             0.036     ok
+    1       5.0            -0.031     ok
+    """
     from rom.errors import InvalidOptionError
 
     if method not in ("fast", "reference"):

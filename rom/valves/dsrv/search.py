@@ -24,7 +24,32 @@ DERIVED = ("spring_preload_mm",)  # set by derive(), not searched
 def derive(design: dict, spec: dict, ranges: dict) -> tuple[dict, dict]:
     """The preload that cracks the valve at the spec's set pressure, k x0 = p_set A, as the
     assembler sets it (shims) for the seat and spring the search chose; and its constraint:
-    the preload inside its trained range (<= 0 there, in % of the range)."""
+    the preload inside its trained range (<= 0 there, in % of the range).
+
+    Parameters
+    ----------
+    design : dict
+        The candidate's fields; needs ``seat_diameter_mm`` and ``spring_rate_n_per_mm``.
+    spec : dict
+        The spec; needs ``set_pressure_mpa``.
+    ranges : dict
+        Trained ranges ``{field: (lo, hi)}``; without ``spring_preload_mm``: [0, inf).
+
+    Returns
+    -------
+    design : dict
+        The candidate with ``spring_preload_mm`` [mm] set.
+    constraints : dict
+        ``preload_outside_range_pct``: how far outside its range (<= 0 inside).
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import derive
+    >>> d, c = derive({"seat_diameter_mm": 4.0, "spring_rate_n_per_mm": 20.0},
+    ...               {"set_pressure_mpa": 8.0}, {"spring_preload_mm": (2.0, 8.0)})
+    >>> round(d["spring_preload_mm"], 3), c["preload_outside_range_pct"] <= 0
+    (5.027, True)
+    """
     area_mm2 = math.pi / 4 * design["seat_diameter_mm"] ** 2
     x0 = spec["set_pressure_mpa"] * area_mm2 / design["spring_rate_n_per_mm"]  # MPa mm2 = N
     out = {**design, "spring_preload_mm": float(x0)}
@@ -34,12 +59,51 @@ def derive(design: dict, spec: dict, ranges: dict) -> tuple[dict, dict]:
 
 
 def flows_lpm(spec: dict) -> np.ndarray:
+    """The grid's flows: GRID_FLOWS log-spaced from the spec's lowest to its rated flow.
+
+    Parameters
+    ----------
+    spec : dict
+        Needs ``min_flow_lpm`` and ``rated_flow_lpm`` [L/min].
+
+    Returns
+    -------
+    numpy.ndarray
+        The flows [L/min], both ends included.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import flows_lpm
+    >>> q = flows_lpm({"min_flow_lpm": 2.0, "rated_flow_lpm": 60.0})
+    >>> len(q), float(q[0]), float(q[-1])
+    (16, 2.0, 60.0)
+    """
     return np.geomspace(spec["min_flow_lpm"], spec["rated_flow_lpm"], GRID_FLOWS)
 
 
 def installation_grid(ranges: dict[str, tuple[float, float]], fixed: dict) -> list[dict]:
     """The installations a design is judged over: per installation field the ends of its
-    trained range and their geometric mean (its fixed value when the dataset held it)."""
+    trained range and their geometric mean (its fixed value when the dataset held it).
+
+    Parameters
+    ----------
+    ranges : dict
+        Trained ranges ``{field: (lo, hi)}`` of the sampled fields.
+    fixed : dict
+        The values of the fields the dataset held fixed.
+
+    Returns
+    -------
+    list of dict
+        Every combination of the INSTALLATION fields' values.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import installation_grid
+    >>> [i["reservoir_volume_cm3"] for i in
+    ...  installation_grid({"reservoir_volume_cm3": (10.0, 1000.0)}, {})]
+    [10.0, 100.0, 1000.0]
+    """
     out = [{}]
     for k in INSTALLATION:
         if k in ranges:
@@ -53,7 +117,33 @@ def installation_grid(ranges: dict[str, tuple[float, float]], fixed: dict) -> li
 
 def grid(designs: list[dict], spec: dict, temps_c, installations: list[dict]) -> pd.DataFrame:
     """One row per (design, installation, temperature, flow); `candidate` numbers the
-    design."""
+    design.
+
+    Parameters
+    ----------
+    designs : list of dict
+        The candidates' fields.
+    spec : dict
+        The spec (`flows_lpm`).
+    temps_c : sequence of float
+        The fluid temperatures [degC].
+    installations : list of dict
+        The installations (`installation_grid`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The design's fields, the installation's, ``fluid_temp_c``, ``flow_lpm`` and
+        ``candidate`` (the design's index).
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import grid
+    >>> g = grid([{"seat_diameter_mm": 4.0}], {"min_flow_lpm": 2.0, "rated_flow_lpm": 60.0},
+    ...          (20.0, 60.0), [{"reservoir_volume_cm3": 50.0}])
+    >>> len(g), list(g.columns)
+    (32, ['seat_diameter_mm', 'reservoir_volume_cm3', 'fluid_temp_c', 'flow_lpm', 'candidate'])
+    """
     q = flows_lpm(spec)
     rows = [{**d, **inst, "fluid_temp_c": float(t), "flow_lpm": float(f), "candidate": i}
             for i, d in enumerate(designs) for inst in installations for t in temps_c
@@ -62,7 +152,24 @@ def grid(designs: list[dict], spec: dict, temps_c, installations: list[dict]) ->
 
 
 def set_pressure_mpa(design: dict) -> float:
-    """k x0 / A of one design (its fields as a dict; the default design's elsewhere)."""
+    """k x0 / A of one design (its fields as a dict; the default design's elsewhere).
+
+    Parameters
+    ----------
+    design : dict
+        Some dsrv fields; the others take the default design's.
+
+    Returns
+    -------
+    float
+        The set (cracking) pressure [MPa], gauge.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import set_pressure_mpa
+    >>> round(set_pressure_mpa({}), 3), round(set_pressure_mpa({"spring_preload_mm": 2.5}), 3)
+    (7.958, 3.979)
+    """
     from rom.valves.dsrv.design import DESIGN_COLUMNS, FIELD_DEFAULTS
 
     cols = {k: np.array([design.get(k, FIELD_DEFAULTS[k])]) for k in DESIGN_COLUMNS}
@@ -79,7 +186,44 @@ def score(points: pd.DataFrame, p_stable, p_hard, x_pp_mm, accumulation_pct,
     1 - the worst such share, plus a tenth of the mean lift swing (per stroke) of the points
     that are not quiet, so that among equally narrow ranges the smaller limit cycle wins.
     Constraint: accumulation at rated flow <= accumulation_max_pct (set pressure is the
-    design's own, checked by the caller)."""
+    design's own, checked by the caller).
+
+    Parameters
+    ----------
+    points : pandas.DataFrame
+        The candidate's grid points (`grid`): ``flow_lpm``, ``fluid_temp_c`` and the
+        installation fields.
+    p_stable : array_like
+        P(stable) per point.
+    p_hard : array_like
+        P(hard excitation) per point (NaN counts as 0).
+    x_pp_mm : array_like
+        The lift peak-to-peak per point [mm].
+    accumulation_pct : array_like
+        The accumulation per point [%].
+    spec : dict
+        Needs ``rated_flow_lpm`` and ``accumulation_max_pct``.
+    max_stroke_mm : float
+        The stroke [mm] the swing is measured in.
+
+    Returns
+    -------
+    dict
+        ``objective``, ``stable_share_worst``, ``loud_swing_per_stroke``,
+        ``accumulation_pct`` (the highest at rated flow) and ``accumulation_excess_pct``
+        (<= 0 meets the spec).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.valves.dsrv.search import grid, score
+    >>> spec = {"min_flow_lpm": 2.0, "rated_flow_lpm": 60.0, "accumulation_max_pct": 20.0}
+    >>> g = grid([{}], spec, (40.0,), [{"reservoir_volume_cm3": 50.0}])
+    >>> n = len(g)
+    >>> s = score(g, np.ones(n), np.zeros(n), np.zeros(n), np.full(n, 12.0), spec, 2.0)
+    >>> s["objective"], s["accumulation_excess_pct"]
+    (0.0, -8.0)
+    """
     quiet = np.asarray(p_stable, float) * (1 - np.nan_to_num(np.asarray(p_hard, float)))
     keys = [k for k in (*INSTALLATION, "fluid_temp_c") if k in points.columns]
     share = pd.Series(quiet, index=points.index).groupby([points[k] for k in keys]).mean()
@@ -97,7 +241,30 @@ def score(points: pd.DataFrame, p_stable, p_hard, x_pp_mm, accumulation_pct,
 def stable_range_lpm(hopf: list[dict], lo_lpm: float, hi_lpm: float,
                      stable_at_lo: bool) -> tuple[float, float] | None:
     """The widest flow interval inside [lo, hi] with a stable equilibrium, from the ordered
-    Hopf flows and the verdict at lo; None when there is none."""
+    Hopf flows and the verdict at lo; None when there is none.
+
+    Parameters
+    ----------
+    hopf : list of dict
+        The Hopf points, ordered by ``flow_lpm`` (`DsrvValve.hopf_flows_lpm`).
+    lo_lpm : float
+        The interval's low end [L/min], > 0.
+    hi_lpm : float
+        Its high end [L/min].
+    stable_at_lo : bool
+        Whether the equilibrium is stable at lo_lpm.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(from_lpm, to_lpm)`` of the widest stable interval (widest by ratio), or None.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.search import stable_range_lpm
+    >>> stable_range_lpm([{"flow_lpm": 11.7}], 2.0, 60.0, stable_at_lo=False)
+    (11.7, 60.0)
+    """
     edges = [lo_lpm, *[h["flow_lpm"] for h in hopf if lo_lpm < h["flow_lpm"] < hi_lpm],
              hi_lpm]
     best, stable = None, stable_at_lo
@@ -111,7 +278,42 @@ def stable_range_lpm(hopf: list[dict], lo_lpm: float, hi_lpm: float,
 def verify(design, valve, spec: dict, installations: list[dict], temps_c) -> dict:
     """The physics of one design at every installation: the relief check over the grid's
     flows and the temperatures (runs from the equilibrium and released from the stop,
-    impacts counted), the exact Hopf flows and the stable flow range, the verdicts."""
+    impacts counted), the exact Hopf flows and the stable flow range, the verdicts.
+
+    Parameters
+    ----------
+    design : DsrvDesign
+        The design.
+    valve : DsrvValve
+        The valve type.
+    spec : dict
+        The full spec (the valve type's spec_defaults and the user's).
+    installations : list of dict
+        The installations (`installation_grid`).
+    temps_c : sequence of float
+        The fluid temperatures [degC].
+
+    Returns
+    -------
+    dict
+        ``summary`` (a frame per installation and temperature: the stable range, Hopf
+        flows, counts of self-excited and hard-excited points, impacts, verdict),
+        ``table`` (every point of the checks), ``verdict`` ("PASS" or "FAIL"),
+        ``stable_from_worst_lpm``, ``cracking_pressure_mpa``, ``accumulation_pct`` and
+        ``failures``.
+
+    Examples
+    --------
+    A run of the checks over the whole grid (seconds):
+
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.search import verify
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> r = verify(DsrvDesign(), DSRV, DSRV.spec_defaults,
+    ...            [{"reservoir_volume_cm3": 50.0}], (40.0,))  # doctest: +SKIP
+    >>> r["verdict"]  # doctest: +SKIP
+    'FAIL'
+    """
     from rom.valves.dsrv.check import relief_check
 
     q = flows_lpm(spec)
