@@ -83,11 +83,40 @@ class PoppetValve:
         return OPTION_FIELDS
 
     def columns(self, designs):
+        """The design columns of a query, defaults filled (rom.batch.design_columns).
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            The query, in any form `rom.evaluate` takes.
+
+        Returns
+        -------
+        DesignColumns
+            ``{column: numpy array}`` for every design column.
+
+        Raises
+        ------
+        UnknownParameterError
+            A column or key that is not a design field.
+        """
         from rom.batch import design_columns
 
         return design_columns(designs)
 
     def validation_messages(self, cols):
+        """Why each row of design columns is not a valid design (rom.design).
+
+        Parameters
+        ----------
+        cols : dict
+            Design columns, as `columns` gives them.
+
+        Returns
+        -------
+        numpy.ndarray of str
+            ``""`` per valid row, else the message naming the field, value and range.
+        """
         from rom.design import validation_messages
 
         return validation_messages(cols)
@@ -123,22 +152,105 @@ class PoppetValve:
         return OUTPUT_SCHEMA
 
     def design(self, **values):
+        """A poppet design.
+
+        Parameters
+        ----------
+        **values
+            Any design field by name; the others take their nominal values.
+
+        Returns
+        -------
+        Design
+            The frozen, validated design.
+
+        Raises
+        ------
+        InvalidDesignError
+            An unknown field or a value outside its range.
+        """
         return self.design_class(**values)
 
     def design_from_dict(self, values):
+        """A poppet design from a mapping (a design file's, a frame row's).
+
+        Parameters
+        ----------
+        values : mapping
+            Field names to values; a ``valve`` entry is dropped.
+
+        Returns
+        -------
+        Design
+            The design.
+
+        Raises
+        ------
+        InvalidDesignError
+            An unknown field or an invalid value.
+        """
         return self.design_class.from_dict({k: v for k, v in values.items() if k != "valve"})
 
     def params(self, designs):
+        """The SI model parameters of valid designs.
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            The designs.
+
+        Returns
+        -------
+        ModelParams
+            One entry per design.
+
+        Raises
+        ------
+        InvalidDesignError
+            An invalid design (strict preparation).
+        """
         from rom.batch import prepare
 
         return prepare(designs, strict=True).params
 
     def rhs(self, t, y, params):
+        """dy/dt of the full model (rom.physics.model.vector_field).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (the supply ripple's phase).
+        y : numpy.ndarray
+            States (n, 5): x [m], v [m/s], p1, p2, p3 [Pa].
+        params : ModelParams
+            The n designs.
+
+        Returns
+        -------
+        numpy.ndarray
+            dy/dt, shape (n, 5).
+        """
         from rom.physics.model import vector_field
 
         return vector_field(t, np.asarray(y, float).T, params).T
 
     def jacobian(self, t, y, params):
+        """The exact Jacobian of `rhs`.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        y : numpy.ndarray
+            States (n, 5).
+        params : ModelParams
+            The n designs.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n, 5, 5).
+        """
         from rom.physics.model import vector_field
 
         return np.moveaxis(vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1],
@@ -147,7 +259,24 @@ class PoppetValve:
     def autonomous(self, design):
         """(f(y) -> dy/dt of one state vector (5,) with the ripple off, the equilibrium
         y_eq (5,), the states' scale, J(y) -> the exact Jacobian (5, 5)): the vector field
-        the dynamics work on, on the compiled scalar copy of the model."""
+        the dynamics work on, on the compiled scalar copy of the model.
+
+        Parameters
+        ----------
+        design : Design
+            The design (its ripple is set to 0).
+
+        Returns
+        -------
+        f : callable
+            ``f(y) -> dy/dt`` of one state (5,).
+        y_eq : numpy.ndarray
+            The equilibrium (5,).
+        scale : numpy.ndarray
+            The states' scale: X [m], X omega0 [m/s], 1 MPa for each pressure.
+        jac : callable
+            ``jac(y) -> (5, 5)``, the exact Jacobian.
+        """
         from rom.physics.compiled.model import pack_params, vector_field_1
         from rom.physics.equilibrium import solve_equilibrium
 
@@ -169,21 +298,73 @@ class PoppetValve:
         return f, eq.y[0], np.array([x, x * float(np.sqrt(p.K[0] / p.m[0])), 1e6, 1e6, 1e6]), j
 
     def equilibrium(self, design):
+        """The steady state of a design (rom.queries.equilibrium).
+
+        Parameters
+        ----------
+        design : Design
+            The design.
+
+        Returns
+        -------
+        rom.queries.Equilibrium
+            The lift [mm] and the three chamber pressures [MPa].
+        """
         from rom.queries import equilibrium
 
         return equilibrium(design)
 
     def linear_stability(self, design):
+        """The linearization at the equilibrium (rom.queries.linear_stability).
+
+        Parameters
+        ----------
+        design : Design
+            The design.
+
+        Returns
+        -------
+        rom.queries.LinearStability
+            The stability margin, its frequency [Hz] and the eigenvalues.
+        """
         from rom.queries import linear_stability
 
         return linear_stability(design)
 
     def simulate(self, design, **options):
+        """A time run of the full model (rom.simulate.simulate).
+
+        Parameters
+        ----------
+        design : Design
+            The design.
+        **options
+            As `rom.simulate`.
+
+        Returns
+        -------
+        Trajectory
+            The samples ``t`` [s] and states ``y`` (SI), ``status`` and ``message``.
+        """
         from rom.simulate import simulate
 
         return simulate(design, **options)
 
     def evaluate(self, designs, **options):
+        """Every output for a batch of designs (rom.evaluate).
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            The batch.
+        **options
+            As `rom.evaluate`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The design columns and the outputs, a ``status`` per row.
+        """
         from rom.evaluation import evaluate
 
         return evaluate(designs, **options)

@@ -67,34 +67,181 @@ class DsrvValve:
               "damping_n_s_per_m": "lognormal(50, 1.0)"}
 
     def columns(self, designs) -> dict:
+        """The design columns of a query, defaults filled (features.design_columns).
+
+        Parameters
+        ----------
+        designs : DsrvDesign, dict, list of those, or DataFrame
+            The query.
+
+        Returns
+        -------
+        dict
+            ``{column: numpy array}`` for every entry of `design_columns`.
+
+        Raises
+        ------
+        UnknownParameterError
+            A column that is not a dsrv field.
+        DesignTypeError
+            An item that is neither a DsrvDesign nor a dict.
+        """
         return _features.design_columns(designs)
 
     def validation_messages(self, cols):
+        """Why each row of design columns is not a valid design.
+
+        Parameters
+        ----------
+        cols : dict
+            Design columns, as `columns` gives them.
+
+        Returns
+        -------
+        numpy.ndarray of str
+            ``""`` per valid row, else the message naming the field, value and range.
+        """
         return _design.validation_messages(cols)
 
     def hybrid_features(self, cols):
+        """The surrogate's physics inputs (HYBRID_FEATURES) of valid design columns.
+
+        Parameters
+        ----------
+        cols : dict
+            Valid design columns.
+
+        Returns
+        -------
+        features : dict of str to numpy.ndarray
+            One array per name of `hybrid_names`.
+        converged : numpy.ndarray of bool
+            The rows with a finite equilibrium.
+        """
         return _features.hybrid_features(cols)
 
     def design(self, **values):
+        """A dsrv design.
+
+        Parameters
+        ----------
+        **values
+            Any of its fields by name; the others take their defaults.
+
+        Returns
+        -------
+        DsrvDesign
+            The frozen, validated design.
+
+        Raises
+        ------
+        InvalidDesignError
+            A value outside its field's range.
+        """
         return _design.DsrvDesign(**values)
 
     def design_from_dict(self, values):
+        """A dsrv design from a mapping (a design file's, a frame row's).
+
+        Parameters
+        ----------
+        values : mapping
+            Field names to values, and optionally ``valve = "dsrv"``.
+
+        Returns
+        -------
+        DsrvDesign
+            The design.
+
+        Raises
+        ------
+        UnknownParameterError
+            A name that is not a field.
+        InvalidDesignError
+            Another valve type, or an invalid value.
+        """
         return _design.DsrvDesign.from_dict(values)
 
     def params(self, designs) -> _model.DsrvParams:
+        """The SI parameters of designs (not validated: give valid designs).
+
+        Parameters
+        ----------
+        designs : DsrvDesign, dict, list of those, or DataFrame
+            The designs (`rom.valves.dsrv.run.design_frame`).
+
+        Returns
+        -------
+        DsrvParams
+            One entry per design.
+
+        Raises
+        ------
+        UnknownParameterError
+            A column that is not a dsrv field.
+        """
         frame = _run.design_frame(designs)
         return _model.params_of({k: frame[k].to_numpy() for k in _design.DESIGN_COLUMNS})
 
     def rhs(self, t, y, params):
+        """dy/dt of the model (model.rhs).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (unused: autonomous).
+        y : numpy.ndarray
+            States (3,) or (n, 3): x [m], v [m/s], p [Pa].
+        params : DsrvParams
+            The designs.
+
+        Returns
+        -------
+        numpy.ndarray
+            dy/dt, shape (n, 3).
+        """
         return _model.rhs(t, np.atleast_2d(y), params)
 
     def jacobian(self, t, y, params):
+        """The exact Jacobian of `rhs` (model.jacobian).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (unused).
+        y : numpy.ndarray
+            States (3,) or (n, 3).
+        params : DsrvParams
+            The designs.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n, 3, 3).
+        """
         return _model.jacobian(t, np.atleast_2d(y), params)
 
     def autonomous(self, design):
         """(f(y) -> dy/dt of one state (3,), the equilibrium (3,), the states' scale, the
         exact Jacobian J(y) (3, 3)): model.rhs and model.jacobian for one design, in scalar
-        arithmetic (the shooting calls them thousands of times per period)."""
+        arithmetic (the shooting calls them thousands of times per period).
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+
+        Returns
+        -------
+        f : callable
+            ``f(y) -> dy/dt`` of one state (3,).
+        y_eq : numpy.ndarray
+            The equilibrium (3,).
+        scale : numpy.ndarray
+            The states' scale: X [m], X omega0 [m/s], the cracking pressure [Pa].
+        jac : callable
+            ``jac(y) -> (3, 3)``, the exact Jacobian.
+        """
         import math
 
         p = self.params(design)
@@ -125,6 +272,19 @@ class DsrvValve:
         return f, eq.y[0], scale, j
 
     def equilibrium(self, design):
+        """The steady state of a design at its flow.
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+
+        Returns
+        -------
+        rom.queries.Equilibrium
+            ``x_mm``, ``p1_mpa`` (the reservoir's gauge pressure), ``p2_mpa`` and
+            ``p3_mpa`` NaN (no such chambers), ``on_stop``.
+        """
         from rom.queries import Equilibrium
 
         eq = _model.equilibrium(self.params(design))
@@ -132,6 +292,19 @@ class DsrvValve:
                            float("nan"), bool(eq.on_stop[0]))
 
     def linear_stability(self, design):
+        """The exact linearization at the equilibrium.
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+
+        Returns
+        -------
+        rom.queries.LinearStability
+            The margin (least damping ratio), its frequency [Hz], the largest real part
+            [1/s], the eigenvalues, ``stable``, the lift [mm], pressure [MPa] and on_stop.
+        """
         from rom.queries import LinearStability
 
         eq, lam, margin, freq, sigma = _model.linearize(self.params(design))
@@ -141,7 +314,31 @@ class DsrvValve:
 
     def simulate(self, design, t_end_s: float = 0.2, fs_hz: float = _run.FS_HZ, y0=None):
         """(t [s], states (T, 3) [SI]) from y0 (default: the equilibrium nudged by 2 % of
-        the stroke)."""
+        the stroke).
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+        t_end_s : float
+            The run's length [s].
+        fs_hz : float
+            The sample rate [Hz].
+        y0 : array_like, optional
+            The initial state (3,): x [m], v [m/s], p [Pa]; None: the nudged equilibrium.
+
+        Returns
+        -------
+        t : numpy.ndarray
+            The sample times (T,) [s].
+        y : numpy.ndarray
+            The states (T, 3) [SI].
+
+        Raises
+        ------
+        DsrvRunError
+            The integrator (scipy's Radau) failed.
+        """
         p = self.params(design)
         eq = _model.equilibrium(p)
         start = eq.y[0] + np.array([0.02 * p.X[0], 0, 0]) if y0 is None else np.asarray(y0)
@@ -151,12 +348,54 @@ class DsrvValve:
         return t, y
 
     def evaluate(self, designs, **options):
+        """Every dsrv output for a batch of designs (rom.valves.dsrv.run.evaluate).
+
+        Parameters
+        ----------
+        designs : DsrvDesign, dict, list of those, or DataFrame
+            The batch.
+        **options
+            simulate, t_end_s, fs_hz, hard_excitation, method.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``valve``, the design columns, `outputs`, ``status`` and ``message``.
+
+        Raises
+        ------
+        InvalidOptionError
+            An unknown method.
+        UnknownParameterError
+            A column that is not a dsrv field.
+        """
         return _run.evaluate(designs, **options)
 
     def check(self, design, flows_lpm=None, temps_c=None, set_pressure_mpa: float | None = None,
               spec: dict | None = None, **options) -> dict:
         """The relief-valve check over the envelope (rom.valves.dsrv.check) against `spec`
-        (default: spec_defaults; set_pressure_mpa = 0 leaves the set pressure unchecked)."""
+        (default: spec_defaults; set_pressure_mpa = 0 leaves the set pressure unchecked).
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+        flows_lpm : sequence of float, optional
+            The flows [L/min]; None: the envelope's.
+        temps_c : sequence of float, optional
+            The fluid temperatures [degC]; None: the envelope's.
+        set_pressure_mpa : float, optional
+            The set pressure [MPa]; None: the spec's.
+        spec : dict, optional
+            Limits over spec_defaults.
+        **options
+            Passed to `evaluate`.
+
+        Returns
+        -------
+        dict
+            `rom.valves.dsrv.check.relief_check`'s result: table, verdicts, summary.
+        """
         from rom.valves.dsrv.check import relief_check
 
         spec = {**self.spec_defaults, **(spec or {})}
@@ -166,18 +405,60 @@ class DsrvValve:
                             **options)
 
     def ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options):
-        """The rig's up-and-down flow ramp, in windows (rom.valves.dsrv.ramp)."""
+        """The rig's up-and-down flow ramp, in windows (rom.valves.dsrv.ramp).
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design.
+        lo_lpm : float
+            The lowest flow [L/min], > 0.
+        hi_lpm : float
+            The highest flow [L/min], > lo_lpm.
+        rate_lpm_s : float
+            The sweep rate [L/min/s], > 0.
+        **options
+            fs_hz, window_s, settle_s, kick of `ramp_windows`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per window: leg, flow_lpm, x_pp_mm, impacts, p_in_mean_mpa, loud.
+
+        Raises
+        ------
+        InvalidOptionError
+            An invalid flow range or rate.
+        """
         from rom.valves.dsrv.ramp import ramp_windows
 
         return ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options)
 
     def ramp_transitions(self, windows) -> dict:
+        """The quench and onset flows of a ramp, and its hysteresis (ramp.transitions).
+
+        Parameters
+        ----------
+        windows : pandas.DataFrame
+            `ramp_windows`' frame.
+
+        Returns
+        -------
+        dict
+            The transitions per leg, ``hysteresis_lpm``, the impacts and chatter ranges.
+        """
         from rom.valves.dsrv.ramp import transitions
 
         return transitions(windows)
 
     def search_problem(self):
-        """The relief-valve question of a search (rom.valves.dsrv.search)."""
+        """The relief-valve question of a search (rom.valves.dsrv.search).
+
+        Returns
+        -------
+        module
+            `rom.valves.dsrv.search` (derive, grid, score, verify, ...).
+        """
         from rom.valves.dsrv import search
 
         return search
@@ -186,8 +467,26 @@ class DsrvValve:
                        points: int = 400) -> list[dict]:
         """The flows where the linearization's margin changes sign (Hopf points) between
         lo and hi (default: the flow that opens the valve fully), each with the crossing
-        frequency [Hz] and whether the equilibrium gains (`onset`) or loses stability as the
-        flow grows."""
+        frequency [Hz] and whether the equilibrium gains or loses stability as the
+        flow grows.
+
+        Parameters
+        ----------
+        design : DsrvDesign
+            The design; its own flow is not used.
+        lo_lpm : float
+            The lowest flow searched [L/min], > 0.
+        hi_lpm : float, optional
+            The highest [L/min]; None: the flow of full lift.
+        points : int
+            The log-spaced grid the sign changes are bracketed on.
+
+        Returns
+        -------
+        list of dict
+            Per crossing, by flow: ``flow_lpm``, ``freq_hz`` and ``kind``
+            ("loses stability" or "gains stability" as the flow grows).
+        """
         p = self.params(design)
         g = _model.groups(p)
         if hi_lpm is None:  # the full-lift flow: y = Y
