@@ -25,6 +25,29 @@ from scipy.optimize import brentq
 
 @dataclass(frozen=True)
 class HopfPoint:
+    """A Hopf point along the flow (`hopf_points` finds them).
+
+    Attributes
+    ----------
+    flow_lpm : float
+        The flow where the margin changes sign [L/min].
+    freq_hz : float
+        The crossing pair's frequency there [Hz].
+    lyapunov : float
+        The first Lyapunov coefficient l1, in scaled states (its sign: the criticality).
+    kind : str
+        "loses stability" or "gains stability" as the flow grows.
+    on_stop : bool
+        The equilibrium rests on (or within 1 % of the stroke of) the seat or the stroke
+        limit, where l1 means nothing.
+
+    Examples
+    --------
+    >>> from rom.dynamics.hopf import HopfPoint
+    >>> HopfPoint(11.7, 430.0, -0.05, "gains stability").criticality
+    'supercritical'
+    """
+
     flow_lpm: float
     freq_hz: float
     lyapunov: float  # first Lyapunov coefficient, scaled states (sign: the criticality)
@@ -46,7 +69,37 @@ def _margin(valve, design, flow_lpm: float) -> float:
 
 
 def margins_along_flow(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121):
-    """(flows, margins) of the exact linearization on an even grid of the flow."""
+    """(flows, margins) of the exact linearization on an even grid of the flow.
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type (its `linear_stability`).
+    design : design of that type
+        The design; its own flow is replaced by each grid point's.
+    lo_lpm : float
+        The grid's first flow [L/min].
+    hi_lpm : float
+        Its last flow [L/min].
+    points : int
+        The number of flows.
+
+    Returns
+    -------
+    flows : numpy.ndarray
+        The grid [L/min].
+    margins : numpy.ndarray
+        The stability margin at each (negative: self-excited).
+
+    Examples
+    --------
+    >>> from rom.dynamics.hopf import margins_along_flow
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> q, m = margins_along_flow(DSRV, DsrvDesign(), 5.0, 20.0, points=4)
+    >>> q.tolist(), (m > 0).tolist()
+    ([5.0, 10.0, 15.0, 20.0], [False, False, True, True])
+    """
     grid = np.linspace(lo_lpm, hi_lpm, points)
     return grid, np.array([_margin(valve, design, q) for q in grid])
 
@@ -54,7 +107,39 @@ def margins_along_flow(valve, design, lo_lpm: float, hi_lpm: float, points: int 
 def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
                 xtol_lpm: float = 1e-9, along=None) -> list[HopfPoint]:
     """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
-    first Lyapunov coefficient; along: margins_along_flow's result, when the caller has it."""
+    first Lyapunov coefficient; along: margins_along_flow's result, when the caller has it.
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design; its own flow is not used.
+    lo_lpm : float
+        The lowest flow [L/min].
+    hi_lpm : float
+        The highest flow [L/min].
+    points : int
+        The grid the sign changes are bracketed on (`margins_along_flow`).
+    xtol_lpm : float
+        Brent's tolerance on the flow [L/min].
+    along : tuple of numpy.ndarray, optional
+        ``(flows, margins)`` already computed; None computes them.
+
+    Returns
+    -------
+    list of HopfPoint
+        By growing flow; a Hopf point between two grid points of equal sign is missed.
+
+    Examples
+    --------
+    >>> from rom.dynamics.hopf import hopf_points
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> [h] = hopf_points(DSRV, DsrvDesign(), 5.0, 20.0, points=7)
+    >>> round(h.flow_lpm, 2), h.kind, h.criticality
+    (11.67, 'gains stability', 'supercritical')
+    """
     grid, m = along if along is not None else margins_along_flow(valve, design, lo_lpm,
                                                                  hi_lpm, points)
     out = []
@@ -78,7 +163,30 @@ def _near_stop(ls, stroke_mm: float, within: float = 0.01) -> bool:
 
 def lyapunov(valve, design, h: float = 1e-3) -> float:
     """The first Lyapunov coefficient of the design's vector field at its equilibrium (the
-    design should sit on a Hopf point), in states scaled by the valve's nominal sizes."""
+    design should sit on a Hopf point), in states scaled by the valve's nominal sizes.
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type (its `autonomous`).
+    design : design of that type
+        The design, at the flow of a Hopf point.
+    h : float
+        The central differences' step, in scaled states.
+
+    Returns
+    -------
+    float
+        l1: negative supercritical, positive subcritical.
+
+    Examples
+    --------
+    >>> from rom.dynamics.hopf import lyapunov
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> lyapunov(DSRV, DsrvDesign(flow_lpm=11.6693)) < 0
+    True
+    """
     f, y_eq, scale, _ = valve.autonomous(design)
 
     def g(z):  # the field in scaled states z = (y - y_eq) / scale, time in 1/omega units

@@ -20,6 +20,37 @@ from scipy.integrate import solve_ivp
 
 @dataclass
 class Orbit:
+    """A periodic orbit (`Shooter.orbit` builds one).
+
+    Attributes
+    ----------
+    flow_lpm : float
+        Its flow [L/min].
+    period_s : float
+        Its period [s].
+    y0 : numpy.ndarray
+        A point of the orbit (SI states).
+    multipliers : numpy.ndarray
+        The Floquet multipliers, the trivial one near 1 included.
+    x_pp_mm : float
+        The lift's peak-to-peak [mm].
+    p_in_min_mpa : float
+        The lowest inlet (third state's) pressure over the period [MPa].
+    p_in_max_mpa : float
+        The highest [MPa].
+    p_in_mean_mpa : float
+        Its time mean [MPa].
+    converged : bool
+        Whether Newton converged on it.
+    trace : numpy.ndarray
+        The states over one period (400, k), SI.
+    grazing : bool
+        The orbit reaches the seat or the stroke limit.
+    p3_pp_mpa : float
+        The return chamber's peak-to-peak [MPa] where the valve type has one (the poppet's
+        fifth state), else NaN.
+    """
+
     flow_lpm: float
     period_s: float
     y0: np.ndarray  # a point of the orbit (SI states)
@@ -51,7 +82,29 @@ class Orbit:
 
 
 class Shooter:
-    """The flow map of one valve design family (a design whose flow varies)."""
+    """The flow map of one valve design family (a design whose flow varies).
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type (its `autonomous` and `params`).
+    design : design of that type
+        The design; the methods take the flow.
+    rtol : float
+        The integrator's relative tolerance (the absolute one: rtol x the states' scale).
+    method : str
+        scipy `solve_ivp`'s method.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.orbits import Shooter
+    >>> sh = Shooter(DSRV, DsrvDesign())
+    >>> f, y_eq, jac = sh.field(20.0)
+    >>> sh.orbit(y_eq + [1e-5, 0.0, 0.0], 1 / 434.0, 20.0).stable  # by the stable equilibrium
+    True
+    """
 
     def __init__(self, valve, design, rtol: float = 1e-9, method: str = "LSODA"):
         self.valve, self.design, self.rtol, self.method = valve, design, rtol, method
@@ -60,7 +113,19 @@ class Shooter:
         self._cache = {}
 
     def field(self, flow_lpm: float):
-        """(f, y_eq, J) of the design at this flow (the last few kept)."""
+        """(f, y_eq, J) of the design at this flow (the last few kept).
+
+        Parameters
+        ----------
+        flow_lpm : float
+            The flow [L/min].
+
+        Returns
+        -------
+        tuple
+            ``(f, y_eq, jac)``: the vector field, the equilibrium and the Jacobian
+            (the valve type's `autonomous`).
+        """
         key = float(flow_lpm)
         if key not in self._cache:
             if len(self._cache) > 8:
@@ -72,7 +137,29 @@ class Shooter:
     def flow_map(self, y0, period_s: float, flow_lpm: float, dense: bool = False):
         """One run over period_s from y0. A run that needs more than MAX_EVALUATIONS of the
         field (a Newton guess far off any orbit, e.g. past a fold) is a RuntimeError: the
-        corrector then shortens its step instead of waiting."""
+        corrector then shortens its step instead of waiting.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray
+            The start (SI states).
+        period_s : float
+            The run's length [s].
+        flow_lpm : float
+            The flow [L/min].
+        dense : bool
+            Also the dense output (``sol.sol``).
+
+        Returns
+        -------
+        scipy.integrate OdeResult
+            The solution; ``.y[:, -1]`` is the state after `period_s`.
+
+        Raises
+        ------
+        RuntimeError
+            The integrator failed or needed more than MAX_EVALUATIONS of the field.
+        """
         f, _, jac = self.field(flow_lpm)
         count = [0]
 
@@ -90,12 +177,59 @@ class Shooter:
         return sol
 
     def residual(self, y0s, period_s, flow_lpm, y_ref, f_ref):
-        """(phi_T(y0) - y0 scaled, phase condition) for scaled y0s."""
+        """(phi_T(y0) - y0 scaled, phase condition) for scaled y0s.
+
+        Parameters
+        ----------
+        y0s : numpy.ndarray
+            The start, scaled (states over `scale`).
+        period_s : float
+            The period [s].
+        flow_lpm : float
+            The flow [L/min].
+        y_ref : numpy.ndarray
+            A point of the phase plane (scaled).
+        f_ref : numpy.ndarray
+            The plane's normal (the scaled field there).
+
+        Returns
+        -------
+        numpy.ndarray
+            The scaled return error, then ``(y0s - y_ref) . f_ref``.
+
+        Raises
+        ------
+        RuntimeError
+            The run failed (`flow_map`).
+        """
         y0 = y0s * self.scale
         end = self.flow_map(y0, period_s, flow_lpm).y[:, -1]
         return np.concatenate([(end - y0) / self.scale, [np.dot(y0s - y_ref, f_ref)]])
 
     def monodromy(self, y0, period_s, flow_lpm, h: float = 1e-5) -> np.ndarray:
+        """The monodromy matrix (scaled states) by central differences of the flow map.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray
+            A point of the orbit (SI states).
+        period_s : float
+            The period [s].
+        flow_lpm : float
+            The flow [L/min].
+        h : float
+            The step, in scaled states.
+
+        Returns
+        -------
+        numpy.ndarray
+            Square, scaled; its eigenvalues are the Floquet multipliers.
+
+        Raises
+        ------
+        RuntimeError
+            A run failed (`flow_map`).
+        """
         n = len(y0)
         m = np.empty((n, n))
         for j in range(n):
@@ -107,6 +241,30 @@ class Shooter:
         return m
 
     def orbit(self, y0, period_s, flow_lpm, converged=True) -> Orbit:
+        """The orbit through y0: one period sampled, its figures and Floquet multipliers
+        (`variational` off the contacts, `monodromy` on them).
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray
+            A point of the orbit (SI states).
+        period_s : float
+            The period [s].
+        flow_lpm : float
+            The flow [L/min].
+        converged : bool
+            Recorded on the Orbit.
+
+        Returns
+        -------
+        Orbit
+            The orbit.
+
+        Raises
+        ------
+        RuntimeError
+            A run failed.
+        """
         sol = self.flow_map(y0, period_s, flow_lpm, dense=True)
         t = np.linspace(0.0, period_s, 400)
         y = sol.sol(t).T
@@ -123,7 +281,27 @@ class Shooter:
 
     def variational(self, y0, period_s, flow_lpm) -> np.ndarray:
         """The monodromy matrix (scaled states) from the variational equations
-        dPhi/dt = J(y) Phi, Phi(0) = I, integrated with the orbit."""
+        dPhi/dt = J(y) Phi, Phi(0) = I, integrated with the orbit.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray
+            A point of the orbit (SI states).
+        period_s : float
+            The period [s].
+        flow_lpm : float
+            The flow [L/min].
+
+        Returns
+        -------
+        numpy.ndarray
+            The monodromy matrix, square, scaled.
+
+        Raises
+        ------
+        RuntimeError
+            The integrator failed.
+        """
         f, _, jac = self.field(flow_lpm)
         n = len(y0)
 
@@ -196,7 +374,43 @@ def continue_cycles(valve, design, hopf, ds: float = 0.05, steps: int = 60,
                     ds_max: float = 0.6) -> list[Orbit]:
     """The branch of cycles born at `hopf` (a rom.dynamics.hopf.HopfPoint), by
     pseudo-arclength continuation in (scaled orbit, period, flow): the orbits, in order.
-    It stops outside flow_range, after `steps`, or where Newton fails."""
+    It stops outside flow_range, after `steps`, or where Newton fails.
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design; its own flow is not used.
+    hopf : HopfPoint
+        The Hopf point the branch starts from.
+    ds : float
+        The continuation step (scaled units); it grows by 1.5 per success up to ds_max.
+    steps : int
+        The most orbits.
+    flow_range : tuple of float
+        ``(lo, hi)`` [L/min]: the branch ends outside it.
+    amplitude0 : float
+        The first step's length, from the zero-amplitude cycle.
+    ds_max : float
+        The longest step.
+
+    Returns
+    -------
+    list of Orbit
+        The branch's orbits in order ([] when the first step fails).
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.hopf import hopf_points
+    >>> from rom.dynamics.orbits import continue_cycles
+    >>> [h] = hopf_points(DSRV, DsrvDesign(), 5.0, 20.0, points=7)
+    >>> branch = continue_cycles(DSRV, DsrvDesign(), h, steps=2)
+    >>> len(branch), all(o.stable for o in branch)  # supercritical: stable cycles
+    (2, True)
+    """
     sh = Shooter(valve, design)
     f, y_eq, jac = sh.field(hopf.flow_lpm)
     # start on the Hopf point: a zero-amplitude cycle with the critical eigenvector as the
@@ -214,7 +428,46 @@ def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_rang
            ds_max: float) -> list[Orbit]:
     """Pseudo-arclength continuation from u = (scaled orbit start, period [ms], flow) along
     `tangent`, the first step ds0 long: the orbits, in order (continue_cycles from a Hopf
-    point, rom.dynamics.settled from a settled run's cycle)."""
+    point, rom.dynamics.settled from a settled run's cycle).
+
+    Parameters
+    ----------
+    sh : Shooter
+        The design family's flow map.
+    u : numpy.ndarray
+        The start: the scaled state, the period [ms] and the flow [L/min].
+    tangent : numpy.ndarray
+        The first direction, of u's length.
+    ds0 : float
+        The first step's length.
+    ds : float
+        The step (grows by 1.5 per success up to ds_max; a failure halves it, up to
+        HALVINGS times).
+    steps : int
+        The most orbits.
+    flow_range : tuple of float
+        ``(lo, hi)`` [L/min]: the branch ends outside it.
+    ds_max : float
+        The longest step.
+
+    Returns
+    -------
+    list of Orbit
+        The orbits in order.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.orbits import Shooter, follow
+    >>> from rom.dynamics.settled import settled_cycle
+    >>> sh = Shooter(DSRV, DsrvDesign())
+    >>> o = settled_cycle(DSRV, DsrvDesign(), 8.0, settle_s=0.02)
+    >>> u = np.concatenate([o.y0 / sh.scale, [o.period_s * 1e3, o.flow_lpm]])
+    >>> t = np.zeros(len(u)); t[-1] = 1.0  # toward growing flow
+    >>> len(follow(sh, u, t, 0.05, 0.05, 1, (0.5, 30.0), 0.3))
+    1
+    """
     n = len(u) - 2
     steps_j = np.full(n + 2, FD_STEP)
     orbits: list[Orbit] = []
@@ -255,7 +508,26 @@ def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_rang
 
 def branch_end(orbits: list[Orbit], steps: int) -> str:
     """Why a branch ended: it reached the stops (grazing: past it the orbit impacts, which the
-    smooth-contact shooting does not follow), the step budget, or a failed Newton step."""
+    smooth-contact shooting does not follow), the step budget, or a failed Newton step.
+
+    Parameters
+    ----------
+    orbits : list of Orbit
+        The branch.
+    steps : int
+        Its step budget.
+
+    Returns
+    -------
+    str
+        No orbit, "grazing: ...", "step budget", or "stalled at ...".
+
+    Examples
+    --------
+    >>> from rom.dynamics.orbits import branch_end
+    >>> branch_end([], 20)
+    'no orbit converged next to the Hopf point'
+    """
     if not orbits:
         return "no orbit converged next to the Hopf point"
     last = orbits[-1]
@@ -269,7 +541,27 @@ def branch_end(orbits: list[Orbit], steps: int) -> str:
 
 def folds(orbits: list[Orbit]) -> list[float]:
     """Flows where the branch turns back (fold of cycles), by a parabola through the three
-    orbits around each turn."""
+    orbits around each turn.
+
+    Parameters
+    ----------
+    orbits : list of Orbit
+        The branch, in order.
+
+    Returns
+    -------
+    list of float
+        The fold flows [L/min] (the vertex of the flow as a parabola in x_pp_mm).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.dynamics.orbits import Orbit, folds
+    >>> branch = [Orbit(q, 1e-3, np.zeros(3), np.ones(3), a, 0, 0, 0)
+    ...           for q, a in ((9.0, 0.1), (10.0, 0.2), (9.0, 0.3))]
+    >>> [round(q, 6) for q in folds(branch)]
+    [10.0]
+    """
     q = np.array([o.flow_lpm for o in orbits])
     out = []
     for i in range(1, len(q) - 1):

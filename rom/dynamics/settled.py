@@ -22,7 +22,41 @@ STILL = 0.01  # a run whose last periods swing less than 1 % of the stroke found
 def settled_run(sh: Shooter, flow_lpm: float, settle_s: float = SETTLE_S,
                 rtol: float = SETTLE_RTOL, t_eval=None):
     """The ripple-off run released from the stroke limit (x = X, v = 0, the chambers at their
-    equilibrium) over settle_s: scipy's solution object (dense, or at t_eval)."""
+    equilibrium) over settle_s: scipy's solution object (dense, or at t_eval).
+
+    Parameters
+    ----------
+    sh : Shooter
+        The design family.
+    flow_lpm : float
+        The flow [L/min].
+    settle_s : float
+        The run's length [s].
+    rtol : float
+        LSODA's relative tolerance.
+    t_eval : numpy.ndarray, optional
+        The times to sample [s]; None gives the dense output instead.
+
+    Returns
+    -------
+    scipy.integrate OdeResult
+        The run.
+
+    Raises
+    ------
+    RuntimeError
+        The integrator failed.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.orbits import Shooter
+    >>> from rom.dynamics.settled import settled_run
+    >>> sol = settled_run(Shooter(DSRV, DsrvDesign()), 8.0, settle_s=0.01)
+    >>> bool(sol.success), float(sol.t[-1])
+    (True, 0.01)
+    """
     f, y_eq, jac = sh.field(flow_lpm)
     y0 = np.array(y_eq, float)
     y0[0], y0[1] = sh.stroke_m, 0.0
@@ -36,7 +70,30 @@ def settled_run(sh: Shooter, flow_lpm: float, settle_s: float = SETTLE_S,
 
 def period_guess(t: np.ndarray, x: np.ndarray) -> tuple[float, float] | None:
     """(period [s], the time of the last upward crossing of the mean) from the upward
-    crossings of x's mean; None for fewer than three crossings."""
+    crossings of x's mean; None for fewer than three crossings.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s].
+    x : numpy.ndarray
+        The signal (the lift); "its mean" is the midpoint of its range.
+
+    Returns
+    -------
+    tuple of float or None
+        ``(period_s, t_last_s)``: the median spacing of the upward crossings (linearly
+        interpolated) and the last crossing's time.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.dynamics.settled import period_guess
+    >>> t = np.linspace(0.0, 0.01, 1001)
+    >>> period, _ = period_guess(t, np.sin(2 * np.pi * 500.0 * t + 1.0))
+    >>> round(period * 1e3, 4)
+    2.0
+    """
     xm = 0.5 * (x.max() + x.min())
     up = np.flatnonzero((x[:-1] < xm) & (x[1:] >= xm))
     if len(up) < 3:
@@ -48,7 +105,38 @@ def period_guess(t: np.ndarray, x: np.ndarray) -> tuple[float, float] | None:
 def settled_cycle(valve, design, flow_lpm: float, settle_s: float = SETTLE_S) -> Orbit | None:
     """The cycle a run released from the stroke limit settles on at this flow, solved for by
     shooting (an exact periodic orbit with its Floquet multipliers); None where the run comes
-    to rest (no second attractor reached from the stop)."""
+    to rest (no second attractor reached from the stop).
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design; its own flow is not used.
+    flow_lpm : float
+        The flow [L/min].
+    settle_s : float
+        The released run's length [s]; its last 40 % gives the period guess.
+
+    Returns
+    -------
+    Orbit or None
+        The cycle, or None where the run comes to rest or Newton fails.
+
+    Raises
+    ------
+    RuntimeError
+        The released run failed.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.settled import settled_cycle
+    >>> o = settled_cycle(DSRV, DsrvDesign(), 8.0, settle_s=0.02)  # below its Hopf flow
+    >>> o.stable, round(o.freq_hz, -1)
+    (True, 430.0)
+    """
     sh = Shooter(valve, design)
     sol = settled_run(sh, flow_lpm, settle_s)
     t = np.linspace(0.6 * settle_s, settle_s, 40_001)
@@ -65,7 +153,35 @@ def settled_cycle(valve, design, flow_lpm: float, settle_s: float = SETTLE_S) ->
 def shoot_at(sh: Shooter, start, period_s: float, flow_lpm: float) -> Orbit | None:
     """The periodic orbit at this flow from a guess (a state on or near it, a period), by
     Newton on the scaled start and the period with the phase plane through the guess; None
-    where Newton fails."""
+    where Newton fails.
+
+    Parameters
+    ----------
+    sh : Shooter
+        The design family.
+    start : array_like
+        A state on or near the orbit (SI).
+    period_s : float
+        The period's guess [s].
+    flow_lpm : float
+        The flow [L/min].
+
+    Returns
+    -------
+    Orbit or None
+        The orbit, or None where Newton fails or its period leaves [0.7, 1.4] x the guess.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.orbits import Shooter
+    >>> from rom.dynamics.settled import settled_cycle, shoot_at
+    >>> o = settled_cycle(DSRV, DsrvDesign(), 8.0, settle_s=0.02)
+    >>> o2 = shoot_at(Shooter(DSRV, DsrvDesign()), o.y0, o.period_s, 8.2)
+    >>> o2.flow_lpm, o2.stable
+    (8.2, True)
+    """
     start = np.asarray(start, float)
     n = len(start)
     f = sh.field(flow_lpm)[0]
@@ -87,7 +203,42 @@ def continue_from(valve, design, orbit: Orbit, direction: float = 1.0, ds: float
                   steps: int = 20, flow_range=(0.5, 30.0), ds_max: float = 0.3) -> list[Orbit]:
     """The branch through `orbit` followed in the flow (direction +1: growing flow first) by
     pseudo-arclength continuation; past a fold of cycles it comes back along the other
-    branch (rom.dynamics.orbits.folds locates the turn)."""
+    branch (rom.dynamics.orbits.folds locates the turn).
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design; its own flow is not used.
+    orbit : Orbit
+        The orbit to start from.
+    direction : float
+        Its sign: the flow's first direction.
+    ds : float
+        The continuation step.
+    steps : int
+        The most orbits.
+    flow_range : tuple of float
+        ``(lo, hi)`` [L/min]: the branch ends outside it.
+    ds_max : float
+        The longest step.
+
+    Returns
+    -------
+    list of Orbit
+        The orbits in order, `orbit` not included ([] where the first step fails).
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.settled import continue_from, settled_cycle
+    >>> o = settled_cycle(DSRV, DsrvDesign(), 8.0, settle_s=0.02)
+    >>> branch = continue_from(DSRV, DsrvDesign(), o, steps=1)
+    >>> len(branch), branch[0].flow_lpm > 8.0
+    (1, True)
+    """
     sh = Shooter(valve, design)
     sign = np.sign(direction) or 1.0
     u = np.concatenate([orbit.y0 / sh.scale, [orbit.period_s * 1e3], [orbit.flow_lpm]])
@@ -106,7 +257,40 @@ def long_run_cycle(valve, design, flow_lpm: float, t_end_s: float = 0.3,
                    fs_hz: float = 200_000.0) -> dict:
     """What waiting finds: a run released from the stroke limit over t_end_s at the
     reference tolerance; over its last third, the period by the mean's upward crossings and
-    the x peak-to-peak. The check of settled_cycle and of the continuation."""
+    the x peak-to-peak. The check of settled_cycle and of the continuation.
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design; its own flow is not used.
+    flow_lpm : float
+        The flow [L/min].
+    t_end_s : float
+        The run's length [s].
+    fs_hz : float
+        The sample rate of its last third [Hz].
+
+    Returns
+    -------
+    dict
+        ``flow_lpm``, ``period_s`` (NaN without three crossings) and ``x_pp_mm``.
+
+    Raises
+    ------
+    RuntimeError
+        The run failed.
+
+    Examples
+    --------
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.settled import long_run_cycle
+    >>> r = long_run_cycle(DSRV, DsrvDesign(), 8.0, t_end_s=0.03, fs_hz=50_000.0)
+    >>> round(1 / r["period_s"], -1), r["x_pp_mm"] > 0.1
+    (430.0, True)
+    """
     sh = Shooter(valve, design)
     t = np.arange(2 * t_end_s / 3, t_end_s, 1.0 / fs_hz)
     x = settled_run(sh, flow_lpm, t_end_s, rtol=1e-9, t_eval=t).y[0]
@@ -120,7 +304,45 @@ def stable_branch(valve, design, hopf, unstable: list[Orbit], lo_lpm: float, hi_
     """At a subcritical Hopf point: the large stable cycle that a release from the stroke
     limit settles on, midway along the unstable branch born there, followed toward that
     branch's end (where the two meet at the fold of cycles). [] when the release comes to
-    rest there (no coexisting cycle found)."""
+    rest there (no coexisting cycle found).
+
+    Parameters
+    ----------
+    valve : ValveModel
+        The valve type.
+    design : design of that type
+        The design.
+    hopf : HopfPoint
+        The subcritical Hopf point.
+    unstable : list of Orbit
+        The unstable branch born there (`continue_cycles`); [] looks 0.5 L/min to the
+        side where the equilibrium is stable.
+    lo_lpm : float
+        The lowest flow the branch may reach [L/min].
+    hi_lpm : float
+        The highest [L/min].
+    steps : int
+        The most orbits of the continuation.
+
+    Returns
+    -------
+    list of Orbit
+        The settled cycle and the branch followed from it; [] where the release comes to
+        rest or the cycle is not stable.
+
+    Examples
+    --------
+    The dsrv's default Hopf point is supercritical: released next to it on the stable side,
+    the valve comes to rest.
+
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> from rom.valves.dsrv.valve import DSRV
+    >>> from rom.dynamics.hopf import HopfPoint
+    >>> from rom.dynamics.settled import stable_branch
+    >>> h = HopfPoint(11.67, 430.0, -0.05, "gains stability")
+    >>> stable_branch(DSRV, DsrvDesign(), h, [], 5.0, 20.0)
+    []
+    """
     if unstable:
         end = unstable[-1].flow_lpm
     else:  # no branch from the Hopf point: look on the side where the equilibrium is stable
@@ -138,7 +360,32 @@ def fold_between(unstable: list[Orbit], stable: list[Orbit], points: int = 3) ->
     (from a settled run) meet: the vertex of the flow as a parabola in the period through
     the last `points` orbits of each (at a fold the flow is extremal along the branch, and
     the period runs through it smoothly). Without an unstable branch (its start next to the
-    Hopf point failed), the stable branch's last flow; None without a stable branch."""
+    Hopf point failed), the stable branch's last flow; None without a stable branch.
+
+    Parameters
+    ----------
+    unstable : list of Orbit
+        The unstable branch, from the Hopf point.
+    stable : list of Orbit
+        The stable branch, from the settled cycle.
+    points : int
+        The orbits of each branch's end the parabola goes through.
+
+    Returns
+    -------
+    float or None
+        The fold's flow [L/min].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.dynamics.orbits import Orbit
+    >>> from rom.dynamics.settled import fold_between
+    >>> def o(q):
+    ...     return Orbit(q, 2e-3, np.zeros(3), np.ones(3), 0.1, 0, 0, 0)
+    >>> fold_between([], [o(9.0), o(9.5)]), fold_between([], [])
+    (9.5, None)
+    """
     if len(stable) >= 2 and len(unstable) < 2:  # only the stable branch: where it ended
         return float(stable[-1].flow_lpm)
     if len(unstable) < 2 or len(stable) < 2:
