@@ -200,7 +200,31 @@ DEFAULT_PARAMETERS = tuple(DEFAULT_SPECS)
 
 
 def default_specs(valve: str = "poppet") -> dict[str, str]:
-    """The default priors of a valve type (rom.valves: its `priors`)."""
+    """The default priors of a valve type (rom.valves: its `priors`).
+
+    Parameters
+    ----------
+    valve : str
+        The valve type; the poppet's set adds the level offset ``level_offset_db``.
+
+    Returns
+    -------
+    dict of str to str
+        {parameter: prior spec text}, e.g. ``"uniform(0.5, 0.9)"``.
+
+    Raises
+    ------
+    ValveTypeError
+        An unknown valve type.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import default_specs
+    >>> default_specs()["discharge_coeff"]
+    'uniform(0.5, 0.9)'
+    >>> "level_offset_db" in default_specs()
+    True
+    """
     from rom.valves import valve_type
 
     vt = None if valve == "poppet" else valve_type(valve)
@@ -216,11 +240,61 @@ _SPEC = re.compile(r"^\s*(?P<kind>[a-z]+)\s*\((?P<args>[^)]*)\)\s*"
 
 
 def valid_names(valve: str = "poppet") -> tuple[str, ...]:
+    """The names that can be calibrated: the valve type's numeric design fields (and, for the
+    poppet, the level offset ``level_offset_db``).
+
+    Parameters
+    ----------
+    valve : str
+        The valve type.
+
+    Returns
+    -------
+    tuple of str
+        The names, in the schema's order.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import valid_names
+    >>> names = valid_names()
+    >>> "seat_diameter_mm" in names, names[-1]
+    (True, 'level_offset_db')
+    """
     numeric = [n for n, f in _fields(valve).items() if isinstance(f.default, (int, float))]
     return (*numeric, OFFSET) if valve == "poppet" else tuple(numeric)
 
 
 def check_name(name, valve: str = "poppet") -> str:
+    """Check that a name can be calibrated.
+
+    Parameters
+    ----------
+    name : str
+        A parameter name.
+    valve : str
+        The valve type.
+
+    Returns
+    -------
+    str
+        The name, unchanged.
+
+    Raises
+    ------
+    PriorError
+        Not a numeric design field of the valve type (nor the level offset); the message
+        suggests near names and lists the default set.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import check_name
+    >>> check_name("discharge_coeff")
+    'discharge_coeff'
+    >>> check_name("discharge_cooef")
+    Traceback (most recent call last):
+    ...
+    studies.calibration.priors.PriorError: calibration parameter ...
+    """
     if name not in valid_names(valve):
         raise PriorError(f"calibration parameter {with_suggestions([name], valid_names(valve))}"
                          f" is not a numeric design field of the {valve}"
@@ -237,7 +311,44 @@ def _number(name: str, what: str, v) -> float:
 
 def make_prior(name: str, kind: str, lo=None, hi=None, loc=None, scale=None,
                p_zero=0.0, valve: str = "poppet") -> Prior:
-    """A checked Prior: bounds inside the field's valid range, loc inside the bounds."""
+    """A checked Prior: bounds inside the field's valid range, loc inside the bounds.
+
+    Parameters
+    ----------
+    name : str
+        The parameter (see `valid_names`).
+    kind : {"uniform", "normal", "lognormal"}
+        The distribution.
+    lo, hi : float, optional
+        The bounds; a uniform needs both. Normal default: mean +- 4 sd; lognormal default:
+        median e^(+-4 sd_log); both clipped to the field's valid range.
+    loc : float, optional
+        Normal: the mean; lognormal: the median (positive). Not used by a uniform.
+    scale : float, optional
+        Normal: the sd; lognormal: the sd of the log; positive. Not used by a uniform.
+    p_zero : float
+        Uniform only: the probability of exactly lo, in [0, 1).
+    valve : str
+        The valve type whose parameter it is.
+
+    Returns
+    -------
+    Prior
+        The prior.
+
+    Raises
+    ------
+    PriorError
+        An unknown parameter or kind, a missing or non-finite number, a non-positive spread,
+        bounds outside the valid range or not lo < hi, loc outside the bounds, or a p_zero
+        outside [0, 1) or on a prior that is not uniform.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import make_prior
+    >>> make_prior("discharge_coeff", "normal", loc=0.7, scale=0.05).describe()
+    'normal(mean 0.7, sd 0.05) on [0.5, 0.9]'
+    """
     check_name(name, valve)
     if kind not in KINDS:
         raise PriorError(f"prior of {name}: kind {kind!r} unknown; valid: {list(KINDS)}")
@@ -320,6 +431,34 @@ def parse_prior(text: str, valve: str = "poppet") -> Prior:
 
 
 def prior_from_text(name: str, spec: str, valve: str = "poppet") -> Prior:
+    """Read a parameter's prior from its spec text (the part after ``name=``).
+
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    spec : str
+        ``"uniform(lo, hi[, p_zero=q])"``, ``"normal(mean, sd)[lo, hi]"`` or
+        ``"lognormal(median, sd_log)[lo, hi]"`` (the brackets optional).
+    valve : str
+        The valve type whose parameter it is.
+
+    Returns
+    -------
+    Prior
+        The prior (checked by `make_prior`).
+
+    Raises
+    ------
+    PriorError
+        Text of another form, numbers that are not numbers, or what `make_prior` rejects.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import prior_from_text
+    >>> prior_from_text("air_fraction_pct", "uniform(0, 2, p_zero=0.2)").p_zero
+    0.2
+    """
     m = _SPEC.match(spec)
     if not m:
         raise PriorError(f"prior of {name}: {spec!r} is not KIND(a, b)[lo, hi] with KIND one "
@@ -352,6 +491,38 @@ def prior_from_text(name: str, spec: str, valve: str = "poppet") -> Prior:
 
 
 def prior_from_table(name: str, table, valve: str = "poppet") -> Prior:
+    """Read a parameter's prior from a TOML table (or its spec text).
+
+    Parameters
+    ----------
+    name : str
+        The parameter.
+    table : dict or str
+        Keys ``prior`` (the kind, default ``"uniform"``), ``bounds = [lo, hi]``, ``mean`` and
+        ``sd`` (normal), ``median`` and ``sd_log`` (lognormal), ``p_zero``; or spec text as
+        `prior_from_text` reads it.
+    valve : str
+        The valve type whose parameter it is.
+
+    Returns
+    -------
+    Prior
+        The prior (checked by `make_prior`).
+
+    Raises
+    ------
+    PriorError
+        Not a table, an unknown key, bounds that are not ``[lo, hi]``, or what `make_prior`
+        rejects.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import prior_from_table
+    >>> p = prior_from_table("discharge_coeff", {"prior": "normal", "mean": 0.7, "sd": 0.05,
+    ...                                          "bounds": [0.5, 0.9]})
+    >>> p.kind, p.lo, p.hi
+    ('normal', 0.5, 0.9)
+    """
     if isinstance(table, str):
         return prior_from_text(name, table, valve)
     if not isinstance(table, dict):
@@ -372,6 +543,38 @@ def prior_from_table(name: str, table, valve: str = "poppet") -> Prior:
 
 
 def read_prior_file(path, valve: str = "poppet") -> dict[str, Prior]:
+    r"""Read the priors of a TOML file: one table per parameter, optionally under
+    ``[parameters]`` (docs/calibration.md).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+    valve : str
+        The valve type whose parameters they are.
+
+    Returns
+    -------
+    dict of str to Prior
+        {parameter: prior}, in the file's order.
+
+    Raises
+    ------
+    PriorError
+        A file that cannot be read or parsed, no tables, or a bad table (the message names
+        the file).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from studies.calibration.priors import read_prior_file
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     f = pathlib.Path(d) / "priors.toml"
+    ...     _ = f.write_text('[parameters.discharge_coeff]\nprior = "uniform"\n'
+    ...                      'bounds = [0.6, 0.8]\n')
+    ...     read_prior_file(f)["discharge_coeff"].describe()
+    'uniform(0.6, 0.8)'
+    """
     path = Path(path)
     raw = read_toml(path, PriorError, "prior file")
     table = raw.get("parameters", raw)
@@ -389,7 +592,33 @@ def read_prior_file(path, valve: str = "poppet") -> dict[str, Prior]:
 
 def as_priors(priors, valve: str = "poppet") -> dict[str, Prior]:
     """{name: Prior} from None, a TOML path, a dict (Prior, spec text or table), or a list
-    of 'name=...' specs and TOML paths (names of the valve type's fields)."""
+    of 'name=...' specs and TOML paths (names of the valve type's fields).
+
+    Parameters
+    ----------
+    priors : None, str, pathlib.Path, dict or list
+        The priors in any of those forms; None gives none.
+    valve : str
+        The valve type whose parameters they are.
+
+    Returns
+    -------
+    dict of str to Prior
+        {parameter: prior}, in the order given.
+
+    Raises
+    ------
+    PriorError
+        An unknown parameter or a bad spec, table or file.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import as_priors
+    >>> as_priors(["discharge_coeff=uniform(0.6, 0.8)"])["discharge_coeff"].hi
+    0.8
+    >>> as_priors(None)
+    {}
+    """
     if priors is None:
         return {}
     if isinstance(priors, (str, Path)) and str(priors).endswith(".toml"):
@@ -418,7 +647,39 @@ def parameter_table(params=None, priors=None,
                     valve: str = "poppet") -> tuple[dict[str, Prior], set[str]]:
     """(the calibrated parameters in order with their priors, the names asked for
     explicitly). params: names or 'a,b' (default: the default set plus every name given a
-    prior); priors: see as_priors. A parameter with no default prior needs one given."""
+    prior); priors: see as_priors. A parameter with no default prior needs one given.
+
+    Parameters
+    ----------
+    params : str or list of str, optional
+        The calibrated parameters, names or ``"a,b"``; None: the default set (`default_specs`)
+        plus every name given a prior.
+    priors : optional
+        Priors that replace the defaults, in any form `as_priors` reads.
+    valve : str
+        The valve type whose parameters they are.
+
+    Returns
+    -------
+    table : dict of str to Prior
+        The calibrated parameters in order with their priors.
+    explicit : set of str
+        The names asked for explicitly (given in params, or given a prior when params is
+        None).
+
+    Raises
+    ------
+    PriorError
+        No parameters, an unknown or repeated name, a prior for a name that is not
+        calibrated, or a parameter with neither a default prior nor a given one.
+
+    Examples
+    --------
+    >>> from studies.calibration.priors import parameter_table
+    >>> table, explicit = parameter_table("discharge_coeff,level_offset_db")
+    >>> list(table), sorted(explicit)
+    (['discharge_coeff', 'level_offset_db'], ['discharge_coeff', 'level_offset_db'])
+    """
     given = as_priors(priors, valve)
     specs = default_specs(valve)
     if isinstance(params, str):
