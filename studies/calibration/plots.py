@@ -14,7 +14,24 @@ CRED = "tab:blue"
 PRED = "tab:orange"
 
 
-def corner(samples: pd.DataFrame, names, path, truths: dict | None = None, bins: int = 30):
+def corner(samples: pd.DataFrame, names, path, truths: dict | None = None,
+           bins: int = 30) -> None:
+    """The corner plot of the posterior: each parameter's histogram with its 5/50/95 %
+    quantiles on the diagonal, the pairs' 2-D histograms below it.
+
+    Parameters
+    ----------
+    samples : pandas.DataFrame
+        Posterior samples, a column per parameter.
+    names : list of str
+        The parameters to plot, in order.
+    path : str or pathlib.Path
+        The PNG to write (its folder must exist).
+    truths : dict of str to float, optional
+        True values to mark in red (a synthetic test).
+    bins : int
+        Histogram bins per axis.
+    """
     d = len(names)
     fig = Figure(figsize=(2.1 * d + 1, 2.1 * d + 1), layout="constrained")
     axes = np.atleast_2d(fig.subplots(d, d, squeeze=False))
@@ -54,7 +71,23 @@ def corner(samples: pd.DataFrame, names, path, truths: dict | None = None, bins:
 def predictive(table: pd.DataFrame, output: str, path, title: str = "") -> None:
     """One measured output at every point: the measurement with its 1-sigma bar, the
     predictive median, the 90 % credible interval of the model (thick, blue) and the 90 %
-    prediction interval of a new measurement (thin, orange), side by side."""
+    prediction interval of a new measurement (thin, orange), side by side.
+
+    For ``self_excited`` the bars are the probabilities instead (``cred_lo``: the model
+    self-excited; ``pred_lo``: the rig reports it).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The predictive table (`predictive_table`): ``point_id``, ``output``, ``measured``,
+        ``sigma``, ``median``, ``cred_lo``, ``cred_hi``, ``pred_lo``, ``pred_hi``.
+    output : str
+        The output to plot.
+    path : str or pathlib.Path
+        The PNG to write (its folder must exist).
+    title : str
+        The title; default ``"posterior predictive: <output>"``.
+    """
     t = table[table["output"] == output].reset_index(drop=True)
     fig = Figure(figsize=(max(6, 0.45 * len(t) + 2), 4), layout="constrained")
     ax = fig.subplots()
@@ -82,7 +115,18 @@ def predictive(table: pd.DataFrame, output: str, path, title: str = "") -> None:
 
 def spectra(table: pd.DataFrame, path, max_points: int = 20) -> None:
     """Measured band levels of each point against the predictive (credible band filled,
-    prediction band dashed)."""
+    prediction band dashed).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The predictive table (`predictive_table`); its 1/3-octave band rows are plotted and
+        nothing is written when it has none.
+    path : str or pathlib.Path
+        The PNG to write (its folder must exist).
+    max_points : int
+        The most points (panels), the first in the table.
+    """
     from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
 
     t = table[table["output"].isin([b for b in LEVEL_OUTPUTS if b != "spl_db"])]
@@ -113,6 +157,21 @@ def spectra(table: pd.DataFrame, path, max_points: int = 20) -> None:
 
 
 def chains(chain: np.ndarray, names, burn: int, path, walkers: int = 8) -> None:
+    """The trace of each parameter's walkers, with the burn-in marked.
+
+    Parameters
+    ----------
+    chain : numpy.ndarray
+        Latent samples, shape (steps, walkers, D).
+    names : list of str
+        The D parameters.
+    burn : int
+        The burn-in, in steps (dashed line).
+    path : str or pathlib.Path
+        The PNG to write (its folder must exist).
+    walkers : int
+        How many walkers to draw (the first).
+    """
     d = len(names)
     fig = Figure(figsize=(9, 1.6 * d + 0.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(d, 1, sharex=True, squeeze=False)).ravel()

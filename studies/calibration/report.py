@@ -23,7 +23,41 @@ QUANTILES = {"q01": 0.01, "q05": 0.05, "q50": 0.5, "q95": 0.95, "q99": 0.99}
 def summary_table(problem, samples: pd.DataFrame, theta_map, chain) -> pd.DataFrame:
     """Per parameter: posterior mean, sd, 1/5/50/95/99 % quantiles, the prior's 5-95 %
     interval, the posterior-to-prior 90 % width ratio, the least-squares fit, P(at the
-    lower bound) for priors with a point mass there, and tau / ESS / R-hat."""
+    lower bound) for priors with a point mass there, and tau / ESS / R-hat.
+
+    Parameters
+    ----------
+    problem : Problem
+        The calibration problem (its ``names`` and ``priors``).
+    samples : pandas.DataFrame
+        Posterior samples, a column per parameter.
+    theta_map : array_like
+        The least-squares fit, one value per parameter.
+    chain : Chain
+        The MCMC run (its ``tau``, ``ess`` and ``rhat``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per parameter: ``parameter``, ``prior`` (in words), ``mean``, ``sd``, ``q01``,
+        ``q05``, ``q50``, ``q95``, ``q99``, ``prior_q05``, ``prior_q95``, ``width_ratio``,
+        ``least_squares``, ``tau``, ``ess``, ``rhat`` and, where a prior has a point mass,
+        ``p_at_lower``.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from types import SimpleNamespace
+    >>> from studies.calibration.priors import make_prior
+    >>> from studies.calibration.report import summary_table
+    >>> problem = SimpleNamespace(names=("discharge_coeff",),
+    ...                           priors=[make_prior("discharge_coeff", "uniform", 0.5, 0.9)])
+    >>> x = np.random.default_rng(0).normal(0.7, 0.01, 1000)
+    >>> chain = SimpleNamespace(tau=[10.0], ess=[900.0], rhat=[1.0])
+    >>> row = summary_table(problem, pd.DataFrame({"discharge_coeff": x}), [0.7], chain).iloc[0]
+    >>> round(float(row["q50"]), 2), bool(row["width_ratio"] < 0.2)
+    (0.7, True)
+    """
     rows = []
     for j, name in enumerate(problem.names):
         p = problem.priors[j]
@@ -43,11 +77,60 @@ def summary_table(problem, samples: pd.DataFrame, theta_map, chain) -> pd.DataFr
 
 
 def folder_of(name: str):
+    """The folder of a calibration, $ARTIFACTS_DIR/calibration/<name>/ with its plots/,
+    created.
+
+    Parameters
+    ----------
+    name : str
+        The calibration's name (a safe single path component).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe folder name.
+
+    Examples
+    --------
+    >>> from studies.calibration.report import folder_of
+    >>> folder_of("../elsewhere")
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidNameError: calibration name '../elsewhere' is not a valid name: ...
+    >>> folder_of("bench-1")  # doctest: +SKIP
+    PosixPath('.../artifacts/calibration/bench-1')
+    """
     return output_folder("calibration", name, "calibration name")
 
 
 def write_all(res):
-    """Every file of `res`; returns the folder."""
+    """Every file of `res`; returns the folder.
+
+    Writes samples.parquet, summary.csv, predictive.csv, heldout.csv (with held-out points),
+    surrogate_rounds.csv (with surrogate rounds), correlation.csv, calibrated.toml,
+    result.json, report.md and the plots under $ARTIFACTS_DIR/calibration/<name>/.
+
+    Parameters
+    ----------
+    res : CalibrationResult
+        A finished calibration.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+
+    Examples
+    --------
+    >>> from studies.calibration.report import write_all
+    >>> write_all(res)  # doctest: +SKIP
+    PosixPath('.../artifacts/calibration/bench-1')
+    """
     folder = folder_of(res.name)
     res.samples.to_parquet(folder / "samples.parquet", index=False)
     res.summary.to_csv(folder / "summary.csv", index=False)
@@ -100,6 +183,25 @@ def _json(res) -> dict:
 
 
 def report_lines(res) -> list[str]:
+    """The lines of a calibration's report.md: the posterior table, convergence,
+    identifiability, the physics check, held-out points and the predictive plots.
+
+    Parameters
+    ----------
+    res : CalibrationResult
+        A finished calibration.
+
+    Returns
+    -------
+    list of str
+        Markdown lines, without line ends.
+
+    Examples
+    --------
+    >>> from studies.calibration.report import report_lines
+    >>> report_lines(res)[0]  # doctest: +SKIP
+    '# Calibration bench-1'
+    """
     d, chk, ident = res.diagnostics, res.physics_check, res.identifiability
     cols = ["parameter", "mean", "sd", "q05", "q50", "q95", "q01", "q99", "width_ratio",
             "ess", "rhat"]
