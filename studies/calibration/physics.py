@@ -25,7 +25,21 @@ REGIMES = ("se", "st")  # self-excited, stable
 
 @dataclass
 class Prediction:
-    """Model predictions for W coefficient vectors at n points."""
+    """Model predictions for W coefficient vectors at n points.
+
+    Attributes
+    ----------
+    p_in : numpy.ndarray or None
+        Inlet pressure, shape (W, n), MPa; None when p_in is not measured.
+    pi_se : numpy.ndarray
+        P(model self-excited), shape (W, n); NaN where the run failed.
+    mean : dict of str to dict of str to numpy.ndarray
+        Regime (``"se"``, ``"st"``) -> output -> values (W, n); NaN: no such value.
+    err : dict of str to dict of str to numpy.ndarray
+        The same layout: the sd of the surrogate's error (empty for the physics).
+    p_in_err : numpy.ndarray or float
+        The sd of the surrogate's p_in error, MPa (0 for the physics).
+    """
 
     p_in: np.ndarray | None  # (W, n) [MPa], or None when p_in is not measured
     pi_se: np.ndarray  # (W, n) P(model self-excited)
@@ -35,13 +49,57 @@ class Prediction:
 
 
 def dynamic_outputs(outputs) -> tuple[str, ...]:
-    """The measured outputs that need the nonlinear simulation."""
+    """The measured outputs that need the nonlinear simulation.
+
+    Parameters
+    ----------
+    outputs : iterable of str
+        Measured outputs.
+
+    Returns
+    -------
+    tuple of str
+        Every output but ``p_in_mpa``, in order.
+
+    Examples
+    --------
+    >>> from studies.calibration.physics import dynamic_outputs
+    >>> dynamic_outputs(("p_in_mpa", "spl_db", "self_excited"))
+    ('spl_db', 'self_excited')
+    """
     return tuple(o for o in outputs if o != "p_in_mpa")
 
 
 def design_rows(meas: Measurements, names, theta: np.ndarray) -> pd.DataFrame:
     """K x n design rows (coefficient-vector-major): the measured points' designs with the
-    coefficients `names` set to each row of theta (K, len(names))."""
+    coefficients `names` set to each row of theta (K, len(names)).
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points (n).
+    names : sequence of str
+        The coefficients set, design fields.
+    theta : numpy.ndarray
+        Their values, shape (K, len(names)) (or one vector).
+
+    Returns
+    -------
+    pandas.DataFrame
+        K * n design rows: the points of vector 0, then of vector 1, ...
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from rom import Design
+    >>> from studies.measurements import measurements_from_frame
+    >>> from studies.calibration.physics import design_rows
+    >>> meas = measurements_from_frame(pd.DataFrame({"flow_lpm": [5.0, 7.0],
+    ...                                              "p_in_mpa": [1.0, 1.2]}), Design())
+    >>> rows = design_rows(meas, ["discharge_coeff"], np.array([[0.6], [0.8]]))
+    >>> rows["discharge_coeff"].tolist(), rows["flow_lpm"].tolist()
+    ([0.6, 0.6, 0.8, 0.8], [5.0, 7.0, 5.0, 7.0])
+    """
     theta = np.atleast_2d(theta)
     k, n = len(theta), meas.n
     rows = meas.designs.loc[np.tile(np.arange(n), k)].reset_index(drop=True)
@@ -52,7 +110,21 @@ def design_rows(meas: Measurements, names, theta: np.ndarray) -> pd.DataFrame:
 
 @dataclass
 class Runs:
-    """Physics outputs of K coefficient vectors at n points (arrays (K, n), bands (K, n, b))."""
+    """Physics outputs of K coefficient vectors at n points (arrays (K, n), bands (K, n, b)).
+
+    Attributes
+    ----------
+    theta : numpy.ndarray
+        The coefficient vectors, shape (K, d).
+    ok : numpy.ndarray
+        Shape (K, n), bool: the run succeeded.
+    values : dict of str to numpy.ndarray
+        Measured output -> the model's values, (K, n).
+    se : numpy.ndarray
+        Shape (K, n), bool: self-excited (False where not simulated).
+    seconds : float
+        The physics' wall time, s.
+    """
 
     theta: np.ndarray  # (K, d)
     ok: np.ndarray  # (K, n) the run succeeded
@@ -61,6 +133,18 @@ class Runs:
     seconds: float = 0.0
 
     def extend(self, other: Runs) -> Runs:
+        """These runs followed by `other`'s (the same points and outputs).
+
+        Parameters
+        ----------
+        other : Runs
+            More runs.
+
+        Returns
+        -------
+        Runs
+            A new Runs with K + other.k vectors; the seconds add.
+        """
         vals = {k: np.concatenate([v, other.values[k]]) for k, v in self.values.items()}
         return Runs(np.concatenate([self.theta, other.theta]),
                     np.concatenate([self.ok, other.ok]), vals,
@@ -74,7 +158,37 @@ class Runs:
 def run_physics(meas: Measurements, names, theta: np.ndarray, outputs,
                 method: str = "fast", chunk_size: int = 4096) -> Runs:
     """The physics at every point for every coefficient vector: the outputs the likelihood
-    needs (measured ones; the simulation only when a dynamic output is measured)."""
+    needs (measured ones; the simulation only when a dynamic output is measured).
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points.
+    names : sequence of str
+        The coefficients set (design fields).
+    theta : numpy.ndarray
+        Their values, shape (K, len(names)).
+    outputs : sequence of str
+        The measured outputs to predict.
+    method : {"fast", "reference"}
+        The physics' integrator (`rom.evaluate`).
+    chunk_size : int
+        Designs per `rom.evaluate` chunk.
+
+    Returns
+    -------
+    Runs
+        The K x n runs; ``p_in_mpa`` is the time-mean when simulated, else the equilibrium.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.physics import run_physics
+    >>> runs = run_physics(meas, ["discharge_coeff"], np.array([[0.6], [0.8]]),
+    ...                    ("p_in_mpa",))  # doctest: +SKIP
+    >>> runs.ok.shape  # doctest: +SKIP
+    (2, 2)
+    """
     theta = np.atleast_2d(np.asarray(theta, dtype=float))
     rows = design_rows(meas, names, theta)
     simulate = bool(dynamic_outputs(outputs))
@@ -101,7 +215,30 @@ def run_physics(meas: Measurements, names, theta: np.ndarray, outputs,
 
 def runs_prediction(runs: Runs, outputs) -> Prediction:
     """The physics as a Prediction: the regime it lands in has probability 1 (a failed run
-    has NaN values, which the likelihood reads as impossible)."""
+    has NaN values, which the likelihood reads as impossible).
+
+    Parameters
+    ----------
+    runs : Runs
+        Physics runs.
+    outputs : sequence of str
+        The measured outputs.
+
+    Returns
+    -------
+    Prediction
+        With no surrogate error; ``tone_freq_hz`` only in the self-excited regime.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.physics import Runs, runs_prediction
+    >>> runs = Runs(np.zeros((1, 1)), np.ones((1, 2), bool),
+    ...             {"p_in_mpa": np.array([[1.9, 2.0]])}, np.zeros((1, 2), bool))
+    >>> pred = runs_prediction(runs, ("p_in_mpa",))
+    >>> pred.p_in.tolist(), pred.pi_se.tolist()
+    ([[1.9, 2.0]], [[0.0, 0.0]])
+    """
     se = runs.se.astype(float)
     se[~runs.ok] = np.nan
     mean: dict[str, dict[str, np.ndarray]] = {r: {} for r in REGIMES}
@@ -118,13 +255,46 @@ def runs_prediction(runs: Runs, outputs) -> Prediction:
 
 
 class PhysicsModel:
-    """The physics route: each call runs every point for every walker (one batch)."""
+    """The physics route: each call runs every point for every walker (one batch).
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points.
+    names : sequence of str
+        The calibrated coefficients (design fields; no level offset).
+    outputs : sequence of str
+        The measured outputs.
+    method : {"fast", "reference"}
+        The physics' integrator.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.physics import PhysicsModel
+    >>> model = PhysicsModel(meas, ["discharge_coeff"], ("p_in_mpa",))  # doctest: +SKIP
+    >>> model.predict(np.array([[0.7]])).p_in.shape  # doctest: +SKIP
+    (1, 2)
+    """
 
     def __init__(self, meas: Measurements, names, outputs, method: str = "fast"):
         self.meas, self.names, self.outputs, self.method = meas, tuple(names), outputs, method
         self.calls, self.designs, self.seconds = 0, 0, 0.0
 
     def predict(self, theta: np.ndarray) -> Prediction:
+        """The physics at every point for each coefficient vector (counted in ``calls``,
+        ``designs`` and ``seconds``).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Coefficient vectors, shape (W, len(names)).
+
+        Returns
+        -------
+        Prediction
+            The physics' prediction (`runs_prediction`).
+        """
         runs = run_physics(self.meas, self.names, theta, self.outputs, self.method)
         self.calls += 1
         self.designs += runs.ok.size

@@ -290,7 +290,41 @@ def posterior_designs(samples, design=None, n: int | None = 200, seed: int = 0) 
 
 def predict_points(samples: pd.DataFrame, names, meas: Measurements, outputs, n: int, rng,
                    method: str, model_error: dict, regime_error: float) -> pd.DataFrame:
-    """The physics at n posterior draws at every point of `meas`: the predictive table."""
+    """The physics at n posterior draws at every point of `meas`: the predictive table.
+
+    Parameters
+    ----------
+    samples : pandas.DataFrame
+        Posterior samples, a column per parameter.
+    names : sequence of str
+        The calibrated parameters (the level offset, if among them, shifts the levels).
+    meas : Measurements
+        The points.
+    outputs : sequence of str
+        The outputs to predict.
+    n : int
+        Posterior draws, without replacement (at most every sample).
+    rng : numpy.random.Generator
+        The random source.
+    method : {"fast", "reference"}
+        The physics' integrator.
+    model_error : dict of str to float
+        Per output, the model error's sd added to the prediction interval (output's unit).
+    regime_error : float
+        The probability that the rig misreports self-excitation, in [0, 1].
+
+    Returns
+    -------
+    pandas.DataFrame
+        The predictive table (`predictive_table`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.result import predict_points
+    >>> table = predict_points(samples, ["discharge_coeff"], meas, ("p_in_mpa",), 50,
+    ...                        np.random.default_rng(0), "fast", {}, 0.05)  # doctest: +SKIP
+    """
     phys = [c for c in names if c != OFFSET]
     pick = rng.choice(len(samples), size=min(n, len(samples)), replace=False)
     draws = samples.iloc[pick]
@@ -306,7 +340,39 @@ def predictive_table(meas: Measurements, outputs, runs: Runs, offset, model_erro
     uncertainty only) and the 5-95 % prediction interval of a new measurement (plus its
     sigma and the model error), the predictive median, and where measured the measurement,
     z = (median - measured) / sigma and whether |z| <= 2. self_excited: the posterior
-    probability that the model oscillates, and of the rig reporting it."""
+    probability that the model oscillates, and of the rig reporting it.
+
+    Parameters
+    ----------
+    meas : Measurements
+        The points (their measured values and sigmas).
+    outputs : sequence of str
+        The outputs to tabulate.
+    runs : Runs
+        The physics at the posterior draws.
+    offset : numpy.ndarray, optional
+        The draws' level offsets, dB, added to the level outputs; None: no offset.
+    model_error : dict of str to float
+        Per output, the model error's sd (output's unit).
+    regime_error : float
+        The probability that the rig misreports self-excitation, in [0, 1].
+    rng : numpy.random.Generator
+        Draws the measurement noise of the prediction interval.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per output and point: ``point_id``, ``row``, ``output``, ``measured``,
+        ``sigma``, ``p_self_excited``, ``median``, ``cred_lo``, ``cred_hi``, ``pred_lo``,
+        ``pred_hi``, ``n_model`` and, where measured, ``z`` and ``within_2sigma``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.result import predictive_table
+    >>> table = predictive_table(meas, ("p_in_mpa",), runs, None, {}, 0.05,
+    ...                          np.random.default_rng(0))  # doctest: +SKIP
+    """
     pred = runs_prediction(runs, outputs)
     k = runs.k
     off = np.zeros(k) if offset is None else np.asarray(offset, float)
@@ -357,7 +423,29 @@ def predictive_table(meas: Measurements, outputs, runs: Runs, offset, model_erro
 
 def heldout_summary(table: pd.DataFrame) -> dict:
     """The fraction of held-out measured values whose predictive median lies within 2 sigma
-    (self_excited: equals the measurement), overall and per output."""
+    (self_excited: equals the measurement), overall and per output.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A predictive table (`predictive_table`) of the held-out points.
+
+    Returns
+    -------
+    dict
+        ``values`` (how many measured values), ``within_2sigma`` (a fraction) and
+        ``by_output`` ({output: fraction}); only ``values`` (0) when none is measured.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from studies.calibration.result import heldout_summary
+    >>> table = pd.DataFrame({"output": ["p_in_mpa", "p_in_mpa", "spl_db"],
+    ...                       "measured": [1.0, 1.1, np.nan],
+    ...                       "within_2sigma": [True, False, np.nan]})
+    >>> heldout_summary(table)
+    {'values': 2, 'within_2sigma': 0.5, 'by_output': {'p_in_mpa': 0.5}}
+    """
     t = table[table["measured"].notna()]
     if t.empty:
         return {"values": 0}
@@ -369,7 +457,35 @@ def heldout_summary(table: pd.DataFrame) -> dict:
 
 def posterior_frame(problem, chain, rng) -> pd.DataFrame:
     """The chain's post-burn-in, thinned samples as parameter values (at most
-    MAX_SAMPLES), with their log posterior."""
+    MAX_SAMPLES), with their log posterior.
+
+    Parameters
+    ----------
+    problem : Problem
+        The calibration problem (its ``names`` and ``values``, latent to parameter values).
+    chain : Chain
+        The MCMC run.
+    rng : numpy.random.Generator
+        Picks the samples kept when there are more than MAX_SAMPLES.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A column per parameter and ``log_posterior``, a row per sample.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> from studies.calibration.result import posterior_frame
+    >>> from studies.calibration.sampler import Chain
+    >>> chain = Chain(np.full((10, 4, 1), 0.7), np.zeros((10, 4)), 2, 1, np.ones(1),
+    ...               np.ones(1), np.ones(1), 0.3, False, 0.0)
+    >>> problem = SimpleNamespace(names=("discharge_coeff",), values=lambda u: u)
+    >>> frame = posterior_frame(problem, chain, np.random.default_rng(0))
+    >>> frame.shape, list(frame.columns)
+    ((32, 2), ['discharge_coeff', 'log_posterior'])
+    """
     flat, lp = chain.flat()
     if len(flat) > MAX_SAMPLES:
         keep = rng.choice(len(flat), MAX_SAMPLES, replace=False)
@@ -382,7 +498,67 @@ def posterior_frame(problem, chain, rng) -> pd.DataFrame:
 def finish(*, meas, held, base, problem, chain, samples, check, pred_table, theta_map, jac,
            cost, runs, history, notes, opt, model_error, timing, t_start, name, write,
            rng) -> CalibrationResult:
-    """Summary, held-out predictive, identifiability, design, files."""
+    """Summary, held-out predictive, identifiability, design, files.
+
+    The calibrated design is the base with each physical parameter's posterior median
+    (rounded for an integer field).
+
+    Parameters
+    ----------
+    meas : Measurements
+        The calibration points.
+    held : Measurements or None
+        Held-out points, predicted at ``opt["check_runs"]`` posterior draws.
+    base : Design
+        The design the calibrated coefficients go into.
+    problem : Problem
+        The calibration problem.
+    chain : Chain
+        The MCMC run.
+    samples : pandas.DataFrame
+        The posterior samples (`posterior_frame`).
+    check : dict
+        The physics check (`physics_check`); gains ``heldout``.
+    pred_table : pandas.DataFrame
+        The predictive table of the calibration points.
+    theta_map : numpy.ndarray
+        The least-squares fit.
+    jac : numpy.ndarray
+        Its Jacobian (prior-width-scaled coordinates).
+    cost : float
+        Its least-squares cost.
+    runs : Runs or None
+        The physics runs of the surrogate route (counted in the diagnostics).
+    history : list or None
+        The surrogate's rounds.
+    notes : list of str
+        What the run noticed.
+    opt : dict
+        The run's settings (``check_runs``, ``method``, ``regime_error``, ...).
+    model_error : dict of str to float
+        The model errors used.
+    timing : dict
+        Timings, s; gains ``total_s``.
+    t_start : float
+        The run's start, `time.perf_counter` seconds.
+    name : str or None
+        The calibration's name; None: ``calibration-<local time>``.
+    write : bool
+        Write the files (`write_all`).
+    rng : numpy.random.Generator
+        The random source of the held-out predictive.
+
+    Returns
+    -------
+    CalibrationResult
+        The result, with its ``folder`` when written.
+
+    Examples
+    --------
+    >>> from studies.calibration import calibrate
+    >>> calibrate("rig.csv", name="bench-1")  # doctest: +SKIP
+    CalibrationResult(bench-1: ... samples; medians ...)
+    """
     from studies.calibration import identifiability, report
 
     names = problem.names
