@@ -54,7 +54,34 @@ def fitted_outputs(meas: Measurements, bands: str) -> tuple[tuple[str, ...], boo
     """The measured outputs the likelihood reads, and whether the bands are tempered (each
     point's bands together weigh as one value). 'auto': with spl_db measured the bands are
     only compared (their surrogate errors are large and correlated: an overconfident
-    posterior, measured), without it they are tempered; 'compare', 'tempered', 'fit'."""
+    posterior, measured), without it they are tempered; 'compare', 'tempered', 'fit'.
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points.
+    bands : {"auto", "compare", "tempered", "fit"}
+        How the 1/3-octave band levels enter ("compare": left out of the fit, only compared
+        in the predictive; "fit": each band a value of its own).
+
+    Returns
+    -------
+    outputs : tuple of str
+        The outputs fitted.
+    tempered : bool
+        Whether the bands are tempered.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom import Design
+    >>> from studies.measurements import measurements_from_frame
+    >>> from studies.calibration.core import fitted_outputs
+    >>> meas = measurements_from_frame(pd.DataFrame({"flow_lpm": [5.0, 7.0],
+    ...                                              "p_in_mpa": [1.0, 1.2]}), Design())
+    >>> fitted_outputs(meas, "auto")
+    (('p_in_mpa',), False)
+    """
     have = [o for o in meas.outputs if o.startswith("toct_")]
     if not have or bands == "fit":
         return meas.outputs, False
@@ -64,7 +91,17 @@ def fitted_outputs(meas: Measurements, bands: str) -> tuple[tuple[str, ...], boo
 
 
 class Problem:
-    """The posterior in latent coordinates (physics coefficients, then the offset)."""
+    """The posterior in latent coordinates (physics coefficients, then the offset).
+
+    Parameters
+    ----------
+    table : dict of str to Prior
+        The calibrated parameters in order with their priors (`parameter_table`).
+    lik : Likelihood
+        The likelihood of the measured data.
+    model : PhysicsModel or Surrogate
+        Predicts the measured outputs of coefficient vectors (its ``predict``).
+    """
 
     def __init__(self, table: dict, lik: Likelihood, model):
         self.table, self.lik, self.model = table, lik, model
@@ -77,18 +114,69 @@ class Problem:
         self.box_lo = np.array([p.lo for p in self.priors])
 
     def values(self, u: np.ndarray) -> np.ndarray:
+        """Parameter values of latent points (a point mass maps to its lower bound).
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Latent points, shape (W, D) or (D,).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (W, D).
+        """
         u = np.atleast_2d(u)
         return np.column_stack([p.value(u[:, j]) for j, p in enumerate(self.priors)])
 
     def split(self, theta: np.ndarray):
+        """Parameter vectors split into the physics coefficients and the level offset.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Parameter values, shape (W, D) or (D,).
+
+        Returns
+        -------
+        phys : numpy.ndarray
+            Shape (W, len(phys)).
+        offset : numpy.ndarray or None
+            Shape (W,), dB; None when the offset is not calibrated.
+        """
         theta = np.atleast_2d(theta)
         d = len(self.phys)
         return theta[:, :d], (theta[:, d] if self.has_offset else None)
 
     def log_prior(self, u: np.ndarray) -> np.ndarray:
+        """The log prior of latent points, up to a constant.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Latent points, shape (W, D).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (W,); -inf outside the bounds.
+        """
         return np.sum([p.logpdf(u[:, j]) for j, p in enumerate(self.priors)], axis=0)
 
     def log_prob(self, u: np.ndarray) -> np.ndarray:
+        """The log posterior of latent points, up to a constant: the model is run only where
+        the prior is finite.
+
+        Parameters
+        ----------
+        u : numpy.ndarray
+            Latent points, shape (W, D).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (W,); -inf outside the support or where the likelihood is not finite.
+        """
         lp = self.log_prior(u)
         out = np.full(len(u), -np.inf)
         ok = np.isfinite(lp)
@@ -99,6 +187,19 @@ class Problem:
         return out
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
+        """The whitened residuals of one parameter vector for the least-squares start: the
+        likelihood's (NaN as 10 sigmas), then one per normal or lognormal prior.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Parameter values, shape (D,) or (1, D).
+
+        Returns
+        -------
+        numpy.ndarray
+            The residual vector.
+        """
         phys, off = self.split(theta)
         r = self.lik.residuals(self.model.predict(phys), 0.0 if off is None else off[0])
         prior_r = []

@@ -31,6 +31,19 @@ OUTLIER_WIDTH = 10.0  # the outlier density is at least this many sigmas wide
 
 @dataclass
 class Observed:
+    """One measured output at the n points, with the broad density its outliers follow.
+
+    Attributes
+    ----------
+    y : numpy.ndarray
+        The measured values, shape (n,); NaN: not measured.
+    s : numpy.ndarray
+        Their measurement sigmas, shape (n,), the output's unit.
+    center : float
+        The outlier density: a normal around the data's median ...
+    width : float
+        ... this wide (the data's range, at least OUTLIER_WIDTH median sigmas).
+    """
     y: np.ndarray  # (n,) NaN: not measured
     s: np.ndarray  # (n,) measurement sigma
     center: float  # the outlier density: a normal around the data's median ...
@@ -41,6 +54,13 @@ class Observed:
         return np.isfinite(self.y)
 
     def log_outlier(self) -> np.ndarray:
+        """The log outlier density at each measured value.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (n,); NaN where not measured.
+        """
         z = (self.y - self.center) / self.width
         return -0.5 * z * z - math.log(self.width) - 0.5 * LOG_2PI
 
@@ -55,7 +75,28 @@ def _observed(y, s) -> Observed:
 
 
 class Likelihood:
-    """log p(data | predictions, level offset), vectorized over walkers."""
+    """log p(data | predictions, level offset), vectorized over walkers.
+
+    Calling it with a `Prediction` (W walkers) and the walkers' level offsets (W,) in dB (None:
+    0) gives the (W,) log-likelihood.
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points.
+    model_error : dict of str to float
+        Per output, the model error's sd added to each measurement's variance (the output's
+        unit).
+    outlier_fraction : float
+        The weight of the broad outlier density, in [0, 1); 0: none.
+    regime_error : float
+        The probability that the rig reports the other regime, in (0, 1).
+    outputs : sequence of str, optional
+        The measured outputs read; default all of `meas`.
+    tempered : bool
+        Each point's band levels together weigh as one value (their log-likelihood over their
+        count).
+    """
 
     def __init__(self, meas: Measurements, model_error: dict, outlier_fraction: float = 0.05,
                  regime_error: float = 0.05, outputs=None, tempered: bool = False):
@@ -140,7 +181,20 @@ class Likelihood:
     def residuals(self, pred: Prediction, offset: float = 0.0) -> np.ndarray:
         """Whitened residuals of one walker for a least-squares fit: the continuous outputs
         against the model in the regime the rig observed (the likelier one where it did not),
-        and the regime itself as (observed - P(self-excited)) / 0.4."""
+        and the regime itself as (observed - P(self-excited)) / 0.4.
+
+        Parameters
+        ----------
+        pred : Prediction
+            The model's prediction; its first walker is used.
+        offset : float
+            The level offset, dB, added to the level outputs.
+
+        Returns
+        -------
+        numpy.ndarray
+            The residuals of the measured values, in sigmas (NaN where the model has no value).
+        """
         out = []
         if self.p_in is not None:
             s = np.sqrt(self.p_in.s**2 + self.model_error.get("p_in_mpa", 0.0) ** 2
@@ -174,7 +228,42 @@ class Likelihood:
 def physics_check(problem, samples, meas, opt, model_error, rng):
     """The physics at check_runs posterior draws: the posterior predictive at the measured
     points and, on the surrogate route, the surrogate's error there and the efficiency of
-    importance weights physics / surrogate likelihood (1: the surrogate changes nothing)."""
+    importance weights physics / surrogate likelihood (1: the surrogate changes nothing).
+
+    Parameters
+    ----------
+    problem : Problem
+        The calibration problem (its likelihood and model).
+    samples : pandas.DataFrame
+        The posterior samples.
+    meas : Measurements
+        The measured points.
+    opt : dict
+        The run's settings: ``check_runs`` (draws), ``method`` and ``regime_error``.
+    model_error : dict of str to float
+        Per output, the model error's sd.
+    rng : numpy.random.Generator
+        Picks the draws and the predictive's noise.
+
+    Returns
+    -------
+    check : dict
+        ``physics_runs``, ``draws``, ``failed_runs`` and, on the surrogate route,
+        ``surrogate_rms_over_sigma``, ``surrogate_worst_point``, ``regime_misclassified`` and
+        ``importance_efficiency`` (in [0, 1]; under 0.3 is logged as a warning).
+    table : pandas.DataFrame
+        The posterior predictive at the measured points (`predictive_table`).
+    runs : Runs
+        The physics runs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.calibration.likelihood import physics_check
+    >>> check, table, runs = physics_check(problem, samples, meas,
+    ...     {"check_runs": 100, "method": "fast", "regime_error": 0.05}, {},
+    ...     np.random.default_rng(0))  # doctest: +SKIP
+    """
     n = min(opt["check_runs"], len(samples))
     pick = rng.choice(len(samples), n, replace=False)
     draws = samples.iloc[pick]
