@@ -19,6 +19,38 @@ BOUND_ZONE = 0.02  # a 5 %/95 % quantile this close (of the width) to a bound: h
 
 
 def analyze(problem, theta_map, jac, samples: pd.DataFrame, summary: pd.DataFrame) -> dict:
+    """What the data tell about each parameter: the singular values and weak directions of
+    the Jacobian, the posterior correlations, each parameter's status and the sentences that
+    say it.
+
+    Parameters
+    ----------
+    problem : Problem
+        The calibration problem (its ``names`` and ``priors``).
+    theta_map : numpy.ndarray
+        The least-squares fit.
+    jac : numpy.ndarray
+        The Jacobian of the whitened residuals at it, in prior-width-scaled coordinates (the
+        rows of the normal and lognormal priors last; they are dropped).
+    samples : pandas.DataFrame
+        The posterior samples.
+    summary : pandas.DataFrame
+        The posterior summary (`summary_table`).
+
+    Returns
+    -------
+    dict
+        ``singular_values`` (descending), ``directions`` (per singular value, ascending: the
+        parameters' weights in it), ``correlated_pairs`` (|correlation| > CORRELATED),
+        ``status`` ({parameter: "identified", "weakly identified", "not identified (prior)" or
+        "held by a bound"}), ``sentences`` (str) and ``correlation`` (a DataFrame).
+
+    Examples
+    --------
+    >>> from studies.calibration.identifiability import analyze
+    >>> analyze(problem, theta_map, jac, samples, summary)["status"]  # doctest: +SKIP
+    {'discharge_coeff': 'identified', ...}
+    """
     names = list(problem.names)
     n_prior_rows = sum(p.kind != "uniform" for p in problem.priors)
     j = np.asarray(jac, float)
@@ -103,7 +135,49 @@ def _combo_text(combo: dict) -> str:
 
 def check_data(meas, table: dict, explicit: set) -> tuple[dict, list[str]]:
     """The parameters the data can inform, and a note per default parameter left out. A
-    parameter asked for explicitly without data is a PriorError."""
+    parameter asked for explicitly without data is a PriorError.
+
+    The level offset needs a measured level; a coefficient needs a dynamic output, or, with
+    p_in only, an equilibrium p_in that moves with it (run at the prior's median and 90 %
+    quantile).
+
+    Parameters
+    ----------
+    meas : Measurements
+        The measured points.
+    table : dict of str to Prior
+        The parameters asked for with their priors (`parameter_table`).
+    explicit : set of str
+        The names asked for explicitly.
+
+    Returns
+    -------
+    keep : dict of str to Prior
+        The parameters the data can inform, in order.
+    notes : list of str
+        One per default parameter left out.
+
+    Raises
+    ------
+    PriorError
+        A parameter that the file gives per point (a test condition), an explicit parameter
+        without data, or no parameter left.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom import Design
+    >>> from studies.measurements import measurements_from_frame
+    >>> from studies.calibration.priors import parameter_table
+    >>> from studies.calibration.identifiability import check_data
+    >>> meas = measurements_from_frame(pd.DataFrame({"flow_lpm": [5.0, 7.0],
+    ...                                              "p_in_mpa": [1.0, 1.2]}), Design())
+    >>> table, explicit = parameter_table("level_offset_db")
+    >>> check_data(meas, table, explicit)
+    Traceback (most recent call last):
+    ...
+    studies.calibration.priors.PriorError: no data for parameter level_offset_db: ...
+    """
     from studies.calibration.physics import dynamic_outputs
     from studies.measurements import LEVEL_OUTPUTS
 

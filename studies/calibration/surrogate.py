@@ -123,7 +123,19 @@ class _Classifier:
 
 class Surrogate:
     """The surrogate of `outputs` at n points over the box [lo, hi] of the physics
-    coefficients."""
+    coefficients.
+
+    Parameters
+    ----------
+    n : int
+        The measured points.
+    outputs : sequence of str
+        The measured outputs it predicts.
+    lo, hi : numpy.ndarray
+        The box of the physics coefficients, shape (d,); inputs are scaled to it.
+    sigma : dict of str to numpy.ndarray
+        Per output, the (n,) measurement sigmas: the floor of a constant fit's error.
+    """
 
     def __init__(self, n: int, outputs, lo: np.ndarray, hi: np.ndarray, sigma: dict):
         self.n, self.outputs = n, tuple(outputs)
@@ -136,11 +148,36 @@ class Surrogate:
         self.p_in_err: np.ndarray | float = 0.0
 
     def scale(self, theta: np.ndarray) -> np.ndarray:
+        """Coefficient vectors scaled to the box ([lo, hi] -> [0, 1]).
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Shape (W, d) or (d,).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (W, d).
+        """
         return (np.atleast_2d(theta) - self.lo) / (self.hi - self.lo)
 
     def fit(self, runs: Runs, optimize: bool = True) -> Surrogate:
         """Fit every point's models on `runs` (warm-started from the previous fit; with
-        optimize=False its kernel hyperparameters are kept)."""
+        optimize=False its kernel hyperparameters are kept).
+
+        Parameters
+        ----------
+        runs : Runs
+            Physics runs (failed runs are left out).
+        optimize : bool
+            Optimize the GP kernels' hyperparameters (False: reuse the previous fit's).
+
+        Returns
+        -------
+        Surrogate
+            Itself, fitted.
+        """
         self.optimize = optimize
         x_all = self.scale(runs.theta)
         old = self.gps
@@ -214,6 +251,19 @@ class Surrogate:
         return p_in, pi, mean, noise
 
     def predict(self, theta: np.ndarray) -> Prediction:
+        """The surrogate's prediction at coefficient vectors, with its error: the fits' own
+        noise, or the larger out-of-sample error once `set_errors` has run.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray
+            Coefficient vectors, shape (W, d).
+
+        Returns
+        -------
+        Prediction
+            p_in, P(self-excited) and the regimes' means with their sds.
+        """
         p_in, pi, mean, noise = self._raw(theta)
         err = noise if self.errors is None else {
             r: {o: np.maximum(self.errors[r].get(o, noise[r][o]), noise[r][o])
@@ -223,7 +273,19 @@ class Surrogate:
     def check(self, runs: Runs) -> dict:
         """Out-of-sample errors against physics runs the surrogate was not fitted on: per
         regime and output the rms error at each point (NaN where no run fell in that regime
-        there), p_in's, and the regime's misclassification rate."""
+        there), p_in's, and the regime's misclassification rate.
+
+        Parameters
+        ----------
+        runs : Runs
+            Physics runs not in the training set.
+
+        Returns
+        -------
+        dict
+            ``rms`` ({regime: {output: (n,) rms error}}), ``regime`` (``misclassified`` and
+            ``brier``, with a dynamic output) and ``p_in_rms`` ((n,), MPa, with p_in).
+        """
         p_in, pi, mean, _ = self._raw(runs.theta)
         res: dict = {"regime": {}, "rms": {r: {} for r in REGIMES}}
         if p_in is not None:
@@ -246,7 +308,13 @@ class Surrogate:
 
     def set_errors(self, check: dict) -> None:
         """Use the out-of-sample errors of `check` as the surrogate's error in the
-        likelihood (a point without runs in a regime takes that output's pooled error)."""
+        likelihood (a point without runs in a regime takes that output's pooled error).
+
+        Parameters
+        ----------
+        check : dict
+            What `check` gave.
+        """
         errors = {r: {} for r in REGIMES}
         for r in REGIMES:
             for o, rms in check["rms"][r].items():
