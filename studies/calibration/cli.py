@@ -22,6 +22,13 @@ default priors: """ + "; ".join(f"{k} {v}" for k, v in DEFAULT_SPECS.items()) + 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments of ``poppet calibrate`` (the epilog lists the default priors).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The command's parser; gains the arguments and its epilog.
+    """
     parser.epilog = EXAMPLES  # with the default priors: replaces the Command's examples
     parser.add_argument("measured", help="measurement file (CSV, docs/measurements.md)")
     parser.add_argument("--base", help="the design absent columns come from: a design file "
@@ -94,7 +101,38 @@ def _base(text):
 
 
 def run(args) -> int:
-    """Run the calibration of the parsed `args`; print the summary; 0, 1 or 2."""
+    """Run the calibration of the parsed `args`; print the summary; 0 or 1.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The arguments of `add_arguments`.
+
+    Returns
+    -------
+    int
+        0, or 1 when the chain has fewer than 50 effective samples or the physics check's
+        importance efficiency is under 0.05.
+
+    Raises
+    ------
+    PriorError
+        Too few walkers (< 8), steps (< 100) or rounds (< 0), a ``--sigma`` or
+        ``--model-error`` that is not OUTPUT=NUMBER (or not a measured output with a sigma), a
+        bad ``--base``, or what `calibrate` raises.
+    MeasurementError
+        A measurement file that cannot be read.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.calibration.cli import add_arguments, run
+    >>> parser = argparse.ArgumentParser()
+    >>> add_arguments(parser)
+    >>> run(parser.parse_args(["rig.csv", "--params", "discharge_coeff"]))  # doctest: +SKIP
+    calibration calibration-...: ... points, ... posterior samples, ...
+    0
+    """
     from rom.console import text_table
     from studies.calibration.core import calibrate
     from studies.measurements import MEASURED_OUTPUTS
