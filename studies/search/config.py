@@ -25,7 +25,30 @@ _SPEC = "[spec]"
 
 class SearchConfig(Section):
     """The design search (`poppet search`): the worst noise over the envelope minimized under
-    [spec]; `--base FILE --vary a,b` is a retrofit."""
+    [spec]; `--base FILE --vary a,b` is a retrofit.
+
+    Parameters
+    ----------
+    **fields
+        Any [search] key by name, each with its default, meaning, unit and valid range (what
+        `poppet config` prints): e.g. ``n_trials`` (Optuna trials, >= 1), ``parameters`` (the
+        searched design fields), ``ranges`` ({field: (lo, hi)}, lo < hi), the envelope's
+        ``flow_lpm`` (L/min) and ``fluid_temp_c`` (degC), ``objective`` (``"oaspl"`` or
+        ``"band:LO-HI"``), ``top_k``, ``min_yield`` (in [0, 1]).
+
+    Raises
+    ------
+    ConfigError
+        A value of the wrong type or outside its range, an unknown or envelope parameter, an
+        empty range or an objective of another form (the message names key and valid values).
+
+    Examples
+    --------
+    >>> from studies.search.config import SearchConfig
+    >>> sc = SearchConfig().replace(n_trials=50, objective="band:200-800")
+    >>> sc.n_trials, sc.objective
+    (50, 'band:200-800')
+    """
 
     section: ClassVar[str] = "search"
     order: ClassVar[int] = 40
@@ -162,7 +185,23 @@ class SearchConfig(Section):
         """A searched parameter must be a sampled range of [space]: the surrogate knows only
         those. The default list leaves out what [space] holds fixed (a value, not a range);
         a list given explicitly must hold. (Another valve type's search is
-        studies.valve_search's: none of this.)"""
+        studies.valve_search's: none of this.)
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config (its [dataset] and [space]).
+
+        Returns
+        -------
+        SearchConfig or None
+            A copy with the default list cut to the sampled ranges, or None when nothing changes.
+
+        Raises
+        ------
+        ConfigError
+            A parameter given explicitly that is not a sampled range of [space].
+        """
         if cfg.dataset.valve != "poppet":
             return None
         bad = [p for p in self.parameters if p not in cfg.space.ranges]
@@ -182,7 +221,19 @@ class SearchConfig(Section):
 
     def problem_key(self, extra: dict | None = None) -> str:
         """What decides the objective landscape (with the spec's limits in `extra`): a study
-        resumes only under the same key."""
+        resumes only under the same key.
+
+        Parameters
+        ----------
+        extra : dict, optional
+            More of what decides it (the spec's limits, the installation ...).
+
+        Returns
+        -------
+        str
+            16 hex digits of a SHA-256 of the settings, less those that do not change the
+            landscape (study name, trials, storage, top_k, the verification's settings).
+        """
         keep = {k: v for k, v in self.model_dump().items()
                 if k not in ("study", "n_trials", "storage", "top_k", "min_distance",
                              "robustness_samples", "append_verified", "min_yield",
@@ -194,7 +245,33 @@ class SearchConfig(Section):
 
 def search_config(cfg, overrides: dict | None = None) -> SearchConfig:
     """[search] of the config with `overrides` (None values ignored), checked against the
-    trained design space: a searched parameter must be a sampled range of [space]."""
+    trained design space: a searched parameter must be a sampled range of [space].
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config.
+    overrides : dict, optional
+        [search] keys to replace (command-line options); a None value keeps the config's.
+
+    Returns
+    -------
+    SearchConfig
+        The section with the overrides.
+
+    Raises
+    ------
+    ConfigError
+        An override that is not valid, or a searched parameter that [space] does not sample.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from studies.search.config import search_config
+    >>> sc = search_config(load_config(), {"n_trials": 50, "seed": None})  # doctest: +SKIP
+    >>> sc.n_trials, sc.seed  # doctest: +SKIP
+    (50, 0)
+    """
     changes = {k: v for k, v in (overrides or {}).items() if v is not None}
     sc = cfg.search.replace(**changes) if changes else cfg.search
     sc.cross_check(cfg)

@@ -23,15 +23,59 @@ _BAND = re.compile(r"^band:\s*([0-9.]+)\s*-\s*([0-9.]+)$")
 
 @dataclass(frozen=True)
 class Objective:
+    """The noise a search minimizes (`parse_objective` reads one from text).
+
+    Attributes
+    ----------
+    text : str
+        ``"oaspl"`` or ``"band:LO-HI"`` (Hz), normalized.
+    bands : tuple of int or None
+        The nominal centres of the bands summed, Hz; None: the OASPL proxy.
+
+    Examples
+    --------
+    >>> from studies.search.objective import Objective
+    >>> Objective("oaspl").bands is None
+    True
+    """
     text: str
     bands: tuple | None = None  # nominal centres; None = the OASPL
 
     def predicted(self, wb, query: pd.DataFrame) -> pd.DataFrame:
         """wb.predict of the query with what this objective needs (the spectrum model for a
-        band)."""
+        band).
+
+        Parameters
+        ----------
+        wb : Workbench
+            A loaded surrogate.
+        query : pandas.DataFrame
+            Design rows.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The surrogate's prediction of each row (``<target>_mean``, ``<target>_std``, ...).
+        """
         return wb.predict(query, warn=False, with_design=False, spectrum=self.bands is not None)
 
     def from_prediction(self, pred: pd.DataFrame, wb) -> np.ndarray:
+        """The objective's level of each row of a surrogate prediction.
+
+        Parameters
+        ----------
+        pred : pandas.DataFrame
+            What `predicted` gave.
+        wb : Workbench
+            The surrogate (which noise target it has: ``oaspl_worst_db`` or
+            ``oaspl_proxy_db``).
+
+        Returns
+        -------
+        numpy.ndarray
+            dB(A) per row: the OASPL proxy, or the bands' A-weighted level with the background
+            added once.
+        """
         if self.bands is None:
             noise = "oaspl_worst_db" if "oaspl_worst_db" in wb.targets else "oaspl_proxy_db"
             return pred[f"{noise}_mean"].to_numpy(float)
@@ -41,6 +85,18 @@ class Objective:
         return broadband_db(levels, BACKGROUND_DB)
 
     def from_physics(self, rows: pd.DataFrame) -> np.ndarray:
+        """The objective's level of each physics row (the simulated bands for a band).
+
+        Parameters
+        ----------
+        rows : pandas.DataFrame
+            `rom.evaluate` rows (``oaspl_worst_db`` or the band columns).
+
+        Returns
+        -------
+        numpy.ndarray
+            dB(A) per row.
+        """
         if self.bands is None:
             return rows["oaspl_worst_db"].to_numpy(float)
         return broadband_db(rows[list(self._columns())].to_numpy(float), BACKGROUND_DB)
@@ -50,7 +106,34 @@ class Objective:
 
 
 def parse_objective(text: str, error=ValueError) -> Objective:
-    """"oaspl" or "band:LO-HI" (Hz); anything else is an `error` naming the valid forms."""
+    """"oaspl" or "band:LO-HI" (Hz); anything else is an `error` naming the valid forms.
+
+    Parameters
+    ----------
+    text : str
+        The objective (case and spaces ignored).
+    error : type
+        The exception class raised for text of another form (ValueError in a config
+        validator, ConfigError elsewhere).
+
+    Returns
+    -------
+    Objective
+        The objective; a band's ``bands`` are the nominal centres within [LO, HI].
+
+    Raises
+    ------
+    ValueError
+        (or `error`) Text of another form, LO >= HI, or no band centre within [LO, HI].
+
+    Examples
+    --------
+    >>> from studies.search.objective import parse_objective
+    >>> parse_objective("band:200-800").bands
+    (200, 250, 315, 400, 500, 630, 800)
+    >>> parse_objective("OASPL").text
+    'oaspl'
+    """
     t = str(text).strip().lower()
     if t == "oaspl":
         return Objective("oaspl")

@@ -30,7 +30,27 @@ PENALTY_DB = 200.0  # objective of a candidate not scored (out of the static spe
 
 @dataclass(frozen=True)
 class Problem:
-    """The search's settings, its resolved spec, the base design and the searched ranges."""
+    """The search's settings, its resolved spec, the base design and the searched ranges.
+
+    Attributes
+    ----------
+    sc : SearchConfig
+        The [search] settings (parameters, envelope, objective).
+    limits : SpecLimits
+        The resolved [spec] limits.
+    base : Design
+        The design the unsearched parameters come from.
+    bounds : dict of str to (float, float)
+        Searched parameter -> (lo, hi), the trained ranges (the parameter's unit).
+    tolerances : dict
+        The [tolerances] table: the random installation runs' and the yield's.
+    box : InstallationBox
+        The installation the design must hold over.
+    inner : pandas.DataFrame
+        The installation's risk set, a row per installation.
+    installation_settings : InstallationConfig
+        The [installation] section.
+    """
 
     sc: SearchConfig
     limits: SpecLimits
@@ -53,7 +73,23 @@ class Problem:
     def static(self, geometries: pd.DataFrame, limits: SpecLimits | None = None,
                with_text: bool = False) -> pd.DataFrame:
         """The static spec of every geometry at every static corner of the installation
-        (the regulation band moves with the tank pressure; rom.spec.robust)."""
+        (the regulation band moves with the tank pressure; studies.spec.robust).
+
+        Parameters
+        ----------
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+        limits : SpecLimits, optional
+            The limits; default `search_limits` (narrowed by static_margin_pct).
+        with_text : bool
+            Add each failure in words.
+
+        Returns
+        -------
+        pandas.DataFrame
+            A row per geometry: ``static_ok``, ``p_in_min_mpa``, ``p_in_max_mpa`` and the other
+            static figures of `robust_static`.
+        """
         return robust_static(self.designs(geometries), self.sc.envelope,
                              limits or self.search_limits, self.box, with_text)
 
@@ -68,7 +104,18 @@ class Problem:
                        crack_lo_mpa=lim.crack_lo_mpa + dc, crack_hi_mpa=lim.crack_hi_mpa - dc)
 
     def designs(self, geometries: pd.DataFrame) -> pd.DataFrame:
-        """Full design rows: the base design with the searched parameters of each row."""
+        """Full design rows: the base design with the searched parameters of each row.
+
+        Parameters
+        ----------
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+
+        Returns
+        -------
+        pandas.DataFrame
+            A full design row per geometry, index 0..n-1.
+        """
         g = geometries.reset_index(drop=True)
         rows = design_rows(self.base).loc[[0] * len(g)].reset_index(drop=True)
         for k in self.sc.parameters:
@@ -76,12 +123,36 @@ class Problem:
         return rows
 
     def envelope_frame(self, geometries: pd.DataFrame) -> pd.DataFrame:
-        """Every geometry at every envelope point, candidate-major, with `candidate`."""
+        """Every geometry at every envelope point, candidate-major, with `candidate`.
+
+        Parameters
+        ----------
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Design rows with the envelope point's columns and ``candidate`` (the geometry's row).
+        """
         rows = at_points(self.designs(geometries), self.sc.envelope.points())
         return rows.rename(columns={"design_index": "candidate"})
 
     def constraints(self, scores: pd.DataFrame) -> pd.DataFrame:
-        """Optuna constraint values per candidate (feasible when every one is <= 0)."""
+        """Optuna constraint values per candidate (feasible when every one is <= 0).
+
+        Parameters
+        ----------
+        scores : pandas.DataFrame
+            What `score` gives (the static figures, ``max_p_hard``, ``min_margin``, and
+            ``opening_violation`` when checked).
+
+        Returns
+        -------
+        pandas.DataFrame
+            A column per constraint (the static ones, ``p_hard``, ``opening``, and ``margin``
+            when [spec] require_stable); NaN as 1000.
+        """
         s = self.limits.spec
         c = pd.DataFrame(static_constraints(scores, self.search_limits), index=scores.index)
         c["p_hard"] = scores["max_p_hard"].to_numpy(float) - s.p_hard_max
@@ -94,7 +165,21 @@ class Problem:
     def instability(self, geometries: pd.DataFrame) -> np.ndarray:
         """The exact linear analysis' cheap stand-in for the noise: the mean shortfall of the
         margin below INSTABILITY_MARGIN over the envelope's (flow, temperature) points (0
-        for a design comfortably stable everywhere); what the prescreen ranks by."""
+        for a design comfortably stable everywhere); what the prescreen ranks by.
+
+        The points are taken at the installation's inlet-volume and bulk-modulus corners; a
+        point without a margin counts 1.
+
+        Parameters
+        ----------
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+
+        Returns
+        -------
+        numpy.ndarray
+            The mean shortfall per geometry, >= 0.
+        """
         from rom.evaluation import evaluate
 
         pts = self.sc.envelope.steady_points()
@@ -112,7 +197,22 @@ class Problem:
     def score(self, wb, geometries: pd.DataFrame) -> pd.DataFrame:
         """The static spec of every geometry (exact), and the surrogate's objective, minimum
         margin and P(hard) over the envelope for the statically feasible ones (the others
-        get PENALTY_DB: the surrogate is the expensive part)."""
+        get PENALTY_DB: the surrogate is the expensive part).
+
+        Parameters
+        ----------
+        wb : Workbench
+            A loaded surrogate.
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+
+        Returns
+        -------
+        pandas.DataFrame
+            `static`'s columns plus ``objective_db`` (dB(A)), ``min_margin``, ``max_p_hard``,
+            ``p_in_spread_mpa``, ``scored``, ``opening_violation``, ``violation`` (the sum of the
+            positive constraint values) and ``feasible``.
+        """
         static = self.static(geometries)
         n = len(geometries)
         objective = np.full(n, PENALTY_DB)
@@ -137,7 +237,18 @@ class Problem:
         """The opening transient of each geometry (the physics: one 100 ms run at rated flow,
         cheap against the envelope) as a constraint value: the larger relative excess of the
         overshoot and the settling time over the spec's limits narrowed by
-        static_margin_pct (1 where it does not settle; 0 when the spec checks none)."""
+        static_margin_pct (1 where it does not settle; 0 when the spec checks none).
+
+        Parameters
+        ----------
+        geometries : pandas.DataFrame
+            The searched parameters, a row per candidate.
+
+        Returns
+        -------
+        numpy.ndarray
+            One value per geometry; <= 0 passes.
+        """
         lim = self.limits
         if not lim.spec.transient or not np.isfinite(lim.overshoot_max_pct):
             return np.zeros(len(geometries))
@@ -179,13 +290,55 @@ class Problem:
 
 
 def quantile_over_points(values: np.ndarray, q: float) -> np.ndarray:
-    """Quantile along axis 1 (q = 1: the max); NaN anywhere gives NaN."""
+    """Quantile along axis 1 (q = 1: the max); NaN anywhere gives NaN.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        Shape (designs, points).
+    q : float
+        The quantile, in (0, 1].
+
+    Returns
+    -------
+    numpy.ndarray
+        One value per design.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.search.problem import quantile_over_points
+    >>> quantile_over_points(np.array([[1.0, 3.0, 2.0]]), 1.0).tolist()
+    [3.0]
+    >>> quantile_over_points(np.array([[1.0, 3.0, 2.0]]), 0.5).tolist()
+    [2.0]
+    """
     return np.quantile(values, q, axis=1) if q < 1 else values.max(axis=1)
 
 
 def baseline_designs(base: Design) -> dict[str, Design]:
     """The designs every search is measured against: the nominal 1.8 mm valve, the paper's
-    2.5 mm one, and the search's base design when it is another."""
+    2.5 mm one, and the search's base design when it is another.
+
+    Parameters
+    ----------
+    base : Design
+        The search's base design.
+
+    Returns
+    -------
+    dict of str to Design
+        ``nominal_1.8mm``, ``baseline_2.5mm`` and, when it is neither, ``base``.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.search.problem import baseline_designs
+    >>> list(baseline_designs(Design()))
+    ['nominal_1.8mm', 'baseline_2.5mm']
+    >>> list(baseline_designs(Design(seat_diameter_mm=6.0)))[-1]
+    'base'
+    """
     out = {"nominal_1.8mm": Design(), "baseline_2.5mm": Design(orifice_diameter_mm=2.5)}
     if base != Design() and base not in out.values():
         out["base"] = base

@@ -14,7 +14,30 @@ from studies.spec.verdict import physics_rows, verdicts
 
 def verify_physics(designs: pd.DataFrame, problem: Problem, **evaluate_options):
     """Per design (full design rows): its verified figures (studies.spec.verdict, with the
-    search's objective) and the physics rows over the envelope (with `candidate`)."""
+    search's objective) and the physics rows over the envelope (with `candidate`).
+
+    Parameters
+    ----------
+    designs : pandas.DataFrame
+        Full design rows (`Problem.designs`).
+    problem : Problem
+        The search problem (its envelope, limits, installation box and objective).
+    **evaluate_options
+        Passed to `rom.evaluate` (``method="reference"`` for LSODA, ...).
+
+    Returns
+    -------
+    figures : list of dict
+        Per design, the verdict's figures plus ``objective_db`` (the objective's quantile over
+        the envelope, dB(A); None when a point failed).
+    rows : pandas.DataFrame
+        The physics rows, design-major over the envelope's points.
+
+    Examples
+    --------
+    >>> from studies.search.verify import verify_physics
+    >>> figures, rows = verify_physics(problem.designs(geometries), problem)  # doctest: +SKIP
+    """
     from studies.spec.robust import robust_static
 
     sc = problem.sc
