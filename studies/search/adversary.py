@@ -60,7 +60,49 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
                       scheduler: str = "", seed: int = 0, **evaluate_options) -> list[dict]:
     """Per design (full rows): the physics' worst noise over the installation box and the
     envelope's box, where it is, and the self-/hard-excited counts over every point run;
-    `points` holds every physics point (the installation, operating point and noise)."""
+    `points` holds every physics point (the installation, operating point and noise).
+
+    The noise searched is the OASPL proxy (``oaspl_worst_db``), whatever the search's
+    objective.
+
+    Parameters
+    ----------
+    wb : Workbench or None
+        The surrogate that ranks the candidate points; None ranks none (the corners' first
+        operating points and the cloud's first points are run).
+    designs : pandas.DataFrame
+        Full design rows.
+    problem : Problem
+        The search problem (its installation box and settings, envelope and tolerances).
+    random_samples : int
+        Random installations with manufacturing tolerances added per design (0: none).
+    scheduler : str
+        A Dask scheduler address for the physics; '' runs here.
+    seed : int
+        Seeds the cloud, the random installations and the tolerance draws.
+    **evaluate_options
+        Passed to `rom.evaluate`.
+
+    Returns
+    -------
+    list of dict
+        Per design: ``runs``, ``searched_runs``, ``random_runs``, ``failed``, ``worst_db``,
+        ``searched_worst_db``, ``random_worst_db`` (dB; None without a run that succeeded),
+        ``worst_at`` ({variable: value}), ``self_excited``, ``hard_excited`` (run counts) and
+        ``points`` (a DataFrame of every physics point, ``random`` marking the random ones).
+
+    Raises
+    ------
+    DatasetError
+        The Dask scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> from studies.search.adversary import adversarial_worst
+    >>> worst = adversarial_worst(wb, problem.designs(geometries), problem,
+    ...                           random_samples=64)  # doctest: +SKIP
+    >>> worst[0]["worst_db"]  # doctest: +SKIP
+    """
     ic, box = problem.installation_settings, problem.box
     ops = _op_box(problem)
     dims = {**box.ranges, **ops}

@@ -16,7 +16,28 @@ from studies.spec.verdict import failing_counts, requirement_verdicts
 
 
 def binding_requirement(failures: list[list[str]]) -> str:
-    """The requirement most candidates fail, by the words of their failure sentences."""
+    """The requirement most candidates fail, by the words of their failure sentences.
+
+    Parameters
+    ----------
+    failures : list of list of str
+        Each candidate's failure sentences (the noise limit, "quiet", is not counted: it is
+        the objective).
+
+    Returns
+    -------
+    str
+        ``"<requirement> (<k> of <n> candidates fail it)"``, or ``"none"``.
+
+    Examples
+    --------
+    >>> from studies.search.recommend import binding_requirement
+    >>> binding_requirement([["cracking pressure 2.1 MPa below 2.2"], ["cracking ..."],
+    ...                      ["p_in 1.9 MPa above 1.8"]])
+    'cracking pressure (2 of 3 candidates fail it)'
+    >>> binding_requirement([[]])
+    'none'
+    """
     counts = failing_counts(failures, skip=("quiet",))  # quiet is the objective
     if not counts:
         return "none"
@@ -37,7 +58,33 @@ def _robust_rank(c: dict) -> tuple:
 
 
 def ranked_feasible(candidates: list[dict], first_trial=None) -> list[dict]:
-    """The verified-feasible candidates, best first (`first_trial` ahead of the rest)."""
+    """The verified-feasible candidates, best first (`first_trial` ahead of the rest).
+
+    Best: never hard-excited over the installation, then the lowest worst noise over it, then
+    the lowest verified objective; a candidate not searched over the installation comes last.
+
+    Parameters
+    ----------
+    candidates : list of dict
+        Verified candidates (``trial`` and ``verified``, with ``feasible``,
+        ``objective_db`` and, when searched, ``installation``).
+    first_trial : int, optional
+        The trial put first when it is feasible (the drawing's).
+
+    Returns
+    -------
+    list of dict
+        The feasible candidates, ranked.
+
+    Examples
+    --------
+    >>> from studies.search.recommend import ranked_feasible
+    >>> c = [{"trial": t, "verified": {"feasible": True, "objective_db": 70.0,
+    ...                                "installation": {"worst_db": w}}}
+    ...      for t, w in ((1, 80.0), (2, 75.0))]
+    >>> [x["trial"] for x in ranked_feasible(c)], [x["trial"] for x in ranked_feasible(c, 1)]
+    ([2, 1], [1, 2])
+    """
     ok = sorted((c for c in candidates if c["verified"]["feasible"]), key=_robust_rank)
     return sorted(ok, key=lambda c: c["trial"] != first_trial)
 
@@ -45,7 +92,37 @@ def ranked_feasible(candidates: list[dict], first_trial=None) -> list[dict]:
 def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem,
               chosen_trial: int | None = None):
     """(recommended design, its verified figures, compromise, message); chosen_trial: that
-    feasible candidate instead of the best-ranked (the drawing's)."""
+    feasible candidate instead of the best-ranked (the drawing's).
+
+    Parameters
+    ----------
+    candidates : list of dict
+        The verified candidates.
+    trials : pandas.DataFrame
+        The study's trials (``violation``: the message when nothing was scored).
+    problem : Problem
+        The search problem.
+    chosen_trial : int, optional
+        Recommend that feasible candidate instead of the best-ranked.
+
+    Returns
+    -------
+    design : Design or None
+        The recommended geometry in the base design; None when no candidate is feasible.
+    verified : dict or None
+        Its verified figures with ``trial``.
+    compromise : dict or None
+        With no feasible candidate: the one with the fewest failures (None when there were
+        no candidates).
+    message : str
+        The recommendation, or the binding requirement, in words.
+
+    Examples
+    --------
+    >>> from studies.search.recommend import recommend
+    >>> design, verified, compromise, message = recommend(candidates, trials,
+    ...                                                   problem)  # doctest: +SKIP
+    """
     sc, n_pts = problem.sc, problem.sc.envelope.n
     ok = [c for c in candidates if c["verified"]["feasible"]]
     if not ok:

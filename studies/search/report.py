@@ -20,6 +20,36 @@ log = logging.getLogger(__name__)
 
 def write_outputs(result, study, trials: pd.DataFrame, problem, rows: pd.DataFrame,
                   base_rows: pd.DataFrame) -> Path:
+    """Write a search's files under $ARTIFACTS_DIR/search/<study>/: result.json, trials.csv,
+    verified_rows.parquet, recommended.toml, drawing.csv and yield_samples.csv (with a
+    drawing), report.md and the plots.
+
+    Parameters
+    ----------
+    result : SearchResult
+        The finished search.
+    study : optuna.Study
+        Its study (the parameter importances).
+    trials : pandas.DataFrame
+        The study's trials (`trials_frame`).
+    problem : Problem
+        The search problem.
+    rows : pandas.DataFrame
+        The physics rows of the verified candidates (with ``candidate``).
+    base_rows : pandas.DataFrame
+        The physics rows of the baseline designs.
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+
+    Examples
+    --------
+    >>> from studies.search.report import write_outputs
+    >>> write_outputs(result, study, trials, problem, rows, base_rows)  # doctest: +SKIP
+    PosixPath('.../artifacts/search/...')
+    """
     sc = problem.sc
     folder = artifacts_dir() / "search" / result.study
     plots = folder / "plots"

@@ -22,7 +22,22 @@ TABLE_COLUMNS = ["design", "verdict", "worst_installation_db", "worst_oaspl_db",
 
 class SearchInfeasible(WorkbenchError, RuntimeError):
     """No design met the spec and constraints (predicted, or verified); the message names the
-    binding requirement, and `.result` holds the search with its best compromise."""
+    binding requirement, and `.result` holds the search with its best compromise.
+
+    Parameters
+    ----------
+    message : str
+        What failed and the binding requirement.
+    result : SearchResult, optional
+        The search, with its best compromise.
+
+    Examples
+    --------
+    >>> from studies.search.result import SearchInfeasible
+    >>> err = SearchInfeasible("no verified design holds the spec")
+    >>> err.result is None, isinstance(err, RuntimeError)
+    (True, True)
+    """
 
     def __init__(self, message: str, result=None):
         super().__init__(message)

@@ -26,7 +26,32 @@ def _designs(result) -> list[tuple[str, dict]]:
 
 
 def installation_section(result, problem, plots: Path) -> list[str]:
-    """Markdown lines, and plots/noise_vs_installation.png."""
+    """Markdown lines, and plots/noise_vs_installation.png.
+
+    The report's section on the worst case over the installation: one table row per design
+    verified there (the baselines and the recommendation or best compromise) and, when there
+    are physics points, the plot of the noise against each installation variable.
+
+    Parameters
+    ----------
+    result : SearchResult
+        The finished search.
+    problem : Problem
+        The search problem (its installation box and risk set).
+    plots : pathlib.Path
+        The folder the plot is written to.
+
+    Returns
+    -------
+    list of str
+        Markdown lines, without line ends.
+
+    Examples
+    --------
+    >>> from studies.search.robust_report import installation_section
+    >>> installation_section(result, problem, folder / "plots")[0]  # doctest: +SKIP
+    '## Over the installation (`[installation]`)'
+    """
     designs = _designs(result)
     box = problem.box
     lines = ["## Over the installation (`[installation]`)", "",
