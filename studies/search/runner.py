@@ -30,7 +30,36 @@ log = logging.getLogger(__name__)
 
 def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -> pd.DataFrame:
     """Greedy: the best trials, each at least min_distance (unit cube, inf-norm) from those
-    already taken."""
+    already taken.
+
+    Parameters
+    ----------
+    trials : pandas.DataFrame
+        The trials, best first, with a column per searched parameter.
+    sc : SearchConfig
+        The search settings (``parameters``, ``min_distance``).
+    bounds : dict of str to (float, float)
+        The searched ranges, which scale the unit cube.
+    k : int
+        The most trials taken.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The picked trials, in order (index 0..k-1).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.search.config import SearchConfig
+    >>> from studies.search.runner import distinct_top
+    >>> sc = SearchConfig(parameters=("orifice_diameter_mm", "seat_diameter_mm"))
+    >>> trials = pd.DataFrame({"number": [3, 7, 9], "orifice_diameter_mm": [1.8, 1.81, 2.2],
+    ...                        "seat_diameter_mm": [5.0, 5.0, 5.5]})
+    >>> bounds = {"orifice_diameter_mm": (1.4, 2.6), "seat_diameter_mm": (4.0, 6.0)}
+    >>> [int(n) for n in distinct_top(trials, sc, bounds, 10)["number"]]
+    [3, 9]
+    """
     picked, units = [], []
     lo = np.array([bounds[p][0] for p in sc.parameters])
     span = np.array([bounds[p][1] - bounds[p][0] for p in sc.parameters])
@@ -47,7 +76,41 @@ def distinct_top(trials: pd.DataFrame, sc: SearchConfig, bounds: dict, k: int) -
 
 def checked_settings(sc: SearchConfig, spec: SpecConfig, constraints) -> tuple:
     """(sc, spec) with `constraints` applied: keys of [search] or [spec], each checked by its
-    section's schema (a ConfigError names the key, the value and what is valid)."""
+    section's schema (a ConfigError names the key, the value and what is valid).
+
+    Parameters
+    ----------
+    sc : SearchConfig
+        The [search] settings.
+    spec : SpecConfig
+        The [spec] settings.
+    constraints : dict or None
+        Keys of either section with their values; None changes nothing.
+
+    Returns
+    -------
+    sc : SearchConfig
+        With the [search] keys applied.
+    spec : SpecConfig
+        With the [spec] keys applied.
+
+    Raises
+    ------
+    SearchError
+        Not a dict, or a key of neither section ("did you mean").
+    ConfigError
+        A value the section's schema rejects.
+
+    Examples
+    --------
+    >>> from studies.search.config import SearchConfig
+    >>> from studies.spec import SpecConfig
+    >>> from studies.search.runner import checked_settings
+    >>> sc, spec = checked_settings(SearchConfig(), SpecConfig(),
+    ...                             {"n_trials": 50, "require_stable": True})
+    >>> sc.n_trials, spec.require_stable
+    (50, True)
+    """
     if constraints is None:
         return sc, spec
     if not isinstance(constraints, dict):
@@ -71,7 +134,42 @@ def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
     trained space), the spec resolved on its reference, the trained ranges, the installation
     ([installation], or an InstallationConfig or a dict of its keys) resolved on them.
     reference: 'base' (the base design's limits: a retrofit's default), 'nominal', a design
-    file, or None ([spec] reference)."""
+    file, or None ([spec] reference).
+
+    Parameters
+    ----------
+    wb : Workbench
+        The loaded surrogate (its trained ranges and fixed values).
+    sc : SearchConfig
+        The [search] settings.
+    spec : SpecConfig
+        The [spec] settings.
+    base : Design, dict or path, optional
+        The base design; default [search] base, else the nominal.
+    tolerances : dict, optional
+        The [tolerances] table; default the config's.
+    installation : InstallationConfig or dict, optional
+        The installation; default the config's [installation].
+    reference : str, optional
+        Whose figures the relative limits are taken on (see above).
+
+    Returns
+    -------
+    Problem
+        The search problem.
+
+    Raises
+    ------
+    SearchError
+        A searched parameter held fixed in training, a base design outside the trained space,
+        [search] ranges outside it or of an unsearched parameter, a spec that cannot be
+        resolved, or a bad installation.
+
+    Examples
+    --------
+    >>> from studies.search.runner import make_problem
+    >>> problem = make_problem(wb, sc, spec)  # doctest: +SKIP
+    """
     ranges = wb.trained_ranges
     missing = [p for p in sc.parameters if p not in ranges]
     if missing:
@@ -112,7 +210,32 @@ def make_problem(wb, sc: SearchConfig, spec: SpecConfig, base=None,
 
 def installation_config(installation) -> InstallationConfig:
     """[installation] of the config (None), an InstallationConfig, or a dict of its keys
-    (checked by its schema: a ConfigError names the key and what is valid)."""
+    (checked by its schema: a ConfigError names the key and what is valid).
+
+    Parameters
+    ----------
+    installation : None, InstallationConfig or dict
+        The installation.
+
+    Returns
+    -------
+    InstallationConfig
+        The section (an InstallationConfig given is returned as is).
+
+    Raises
+    ------
+    SearchError
+        Neither None, an InstallationConfig nor a dict.
+    ConfigError
+        A key or value the schema rejects.
+
+    Examples
+    --------
+    >>> from studies.search.runner import installation_config
+    >>> ic = installation_config({})
+    >>> installation_config(ic) is ic
+    True
+    """
     if installation is None:
         from rom.config import load_config
 
@@ -127,7 +250,26 @@ def installation_config(installation) -> InstallationConfig:
 
 def study_key(problem: Problem) -> str:
     """What decides a study's landscape: [search], the spec's limits and the base design; a
-    study resumes only under the same key."""
+    study resumes only under the same key.
+
+    The installation box and its risk set are part of it too.
+
+    Parameters
+    ----------
+    problem : Problem
+        The search problem.
+
+    Returns
+    -------
+    str
+        16 hex digits (`SearchConfig.problem_key`).
+
+    Examples
+    --------
+    >>> from studies.search.runner import study_key
+    >>> study_key(problem)  # doctest: +SKIP
+    '5200bb52d0045a3b'
+    """
     return problem.sc.problem_key({"limits": [r["limit"] for r in problem.limits.rows()],
                                    "base": problem.base.changes(),
                                    "spec": problem.limits.spec.model_dump(),

@@ -22,15 +22,79 @@ class SearchError(WorkbenchError, ValueError):
 
 
 def studies_dir() -> Path:
+    """The folder of the study journals, $ARTIFACTS_DIR/studies/ (not created here).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder, absolute.
+
+    Examples
+    --------
+    >>> from studies.search.study import studies_dir
+    >>> studies_dir().name
+    'studies'
+    """
     return artifacts_dir() / "studies"
 
 
 def journal_path(name: str) -> Path:
+    """The JournalStorage file of a study, $ARTIFACTS_DIR/studies/<name>.log.
+
+    Parameters
+    ----------
+    name : str
+        The study's name (a safe single path component).
+
+    Returns
+    -------
+    pathlib.Path
+        The journal file (not created here).
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe file name.
+
+    Examples
+    --------
+    >>> from studies.search.study import journal_path
+    >>> journal_path("quiet-1").name
+    'quiet-1.log'
+    """
     return studies_dir() / f"{safe_name(name, 'study name')}.log"
 
 
 def study_lock(name: str):
-    """One search per study at a time (the journal's RUNNING trials are then known stale)."""
+    """One search per study at a time (the journal's RUNNING trials are then known stale).
+
+    Parameters
+    ----------
+    name : str
+        The study's name.
+
+    Returns
+    -------
+    contextlib.AbstractContextManager
+        Holds $ARTIFACTS_DIR/studies/.<name>.lock while entered.
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe file name (at the call).
+    LockedError
+        Another process holds the study (on entering; the message names it).
+
+    Examples
+    --------
+    >>> from studies.search.study import study_lock
+    >>> study_lock("../other")
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidNameError: study name '../other' is not a valid name: ...
+    >>> with study_lock("quiet-1"):  # doctest: +SKIP
+    ...     pass
+    """
     return writer_lock(studies_dir() / f".{safe_name(name, 'study name')}.lock",
                        f"study {name!r}")
 
@@ -38,7 +102,40 @@ def study_lock(name: str):
 def open_study(name: str, sc: SearchConfig, key: str, storage: str = "",
                extra_attrs: dict | None = None):
     """Create or resume the study; a study made for another problem is refused. Trials left
-    RUNNING by a search that died are marked FAIL (call it holding `study_lock`)."""
+    RUNNING by a search that died are marked FAIL (call it holding `study_lock`).
+
+    Parameters
+    ----------
+    name : str
+        The study's name.
+    sc : SearchConfig
+        The search settings (``seed`` of the TPE sampler; two objectives with
+        ``multi_objective``).
+    key : str
+        The problem key (`study_key`), stored in a new study and compared with a resumed one.
+    storage : str
+        An Optuna storage URL; '' is the JournalStorage file `journal_path`.
+    extra_attrs : dict, optional
+        User attributes stored in a new study.
+
+    Returns
+    -------
+    optuna.Study
+        The study.
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe file name.
+    SearchError
+        A storage or journal that cannot be opened, or a study of another problem key.
+
+    Examples
+    --------
+    >>> from studies.search.study import open_study, study_lock
+    >>> with study_lock("quiet-1"):  # doctest: +SKIP
+    ...     study = open_study("quiet-1", sc, study_key(problem))
+    """
     import optuna
     from optuna.storages import JournalStorage
 
@@ -94,7 +191,32 @@ def _fail_stale_trials(study) -> int:
 def run_trials(wb, study, problem, progress: bool | None = None) -> int:
     """Run trials until the study holds sc.n_trials finished ones (a resumed study continues);
     returns how many ran now. A search of sweep_max_parameters parameters or fewer is a grid
-    sweep instead, scored in one batch and stored as the study's trials."""
+    sweep instead, scored in one batch and stored as the study's trials.
+
+    A new study starts with the best prescreened candidates (``prescreen`` > 0).
+
+    Parameters
+    ----------
+    wb : Workbench
+        The surrogate that scores the trials.
+    study : optuna.Study
+        The study (`open_study`).
+    problem : Problem
+        The search problem.
+    progress : bool, optional
+        None: a bar on a terminal, progress lines otherwise; False: silent.
+
+    Returns
+    -------
+    int
+        Trials run now (the grid's points for a sweep; 0 when the study already holds them).
+
+    Examples
+    --------
+    >>> from studies.search.study import run_trials
+    >>> run_trials(wb, study, problem, progress=False)  # doctest: +SKIP
+    200
+    """
     import optuna
 
     sc, bounds = problem.sc, problem.bounds
@@ -217,7 +339,28 @@ def _enqueue_prescreened(wb, study, problem) -> None:
 
 
 def trials_frame(study, sc: SearchConfig) -> pd.DataFrame:
-    """The completed trials: parameters, objective(s), the stored figures, feasibility."""
+    """The completed trials: parameters, objective(s), the stored figures, feasibility.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study.
+    sc : SearchConfig
+        The search settings (not read).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per completed trial: ``trial``, the searched parameters, ``objective_db``
+        (dB(A)), ``p_in_spread_mpa`` (NaN unless multi-objective), the USER_ATTRS figures,
+        ``in_static_spec`` and ``feasible`` (every constraint <= 0).
+
+    Examples
+    --------
+    >>> from studies.search.study import trials_frame
+    >>> trials_frame(study, sc).columns[:2].tolist()  # doctest: +SKIP
+    ['trial', 'orifice_diameter_mm']
+    """
     import optuna
 
     rows = []
