@@ -27,7 +27,20 @@ class ValveSearchError(WorkbenchError, RuntimeError):
 class ValveSpecConfig:
     """The spec of each valve type other than the poppet (the poppet's is [spec]): a table
     per type, e.g. [valve_spec.dsrv] set_pressure_mpa = 10; its keys are the type's
-    spec_defaults (`poppet config` prints them), the rest keep their defaults."""
+    spec_defaults (`poppet config` prints them), the rest keep their defaults.
+
+    Parameters
+    ----------
+    tables : dict of str to dict of str to float
+        {valve type: {spec key: value}}, the values given (`parse` checks them).
+
+    Examples
+    --------
+    >>> from studies.valve_search import ValveSpecConfig
+    >>> spec = ValveSpecConfig.parse({"dsrv": {"set_pressure_mpa": 10}})
+    >>> spec.for_valve("dsrv")["set_pressure_mpa"], spec.to_dict()
+    (10.0, {'dsrv': {'set_pressure_mpa': 10.0}})
+    """
 
     section: ClassVar[str] = "valve_spec"
     order: ClassVar[int] = 41
@@ -37,6 +50,24 @@ class ValveSpecConfig:
 
     @classmethod
     def parse(cls, raw: dict | None) -> ValveSpecConfig:
+        """The section from its raw TOML table, checked.
+
+        Parameters
+        ----------
+        raw : dict or None
+            {valve type: {spec key: number}}; None: no tables.
+
+        Returns
+        -------
+        ValveSpecConfig
+            The section, values as floats.
+
+        Raises
+        ------
+        ConfigError
+            A table for the poppet, an unknown valve type or key, a value that is not a table, or
+            a value that is not a finite number >= 0.
+        """
         from rom.valves import ValveTypeError, valve_type
 
         tables = {}
@@ -62,14 +93,51 @@ class ValveSpecConfig:
         return cls(tables)
 
     def for_valve(self, name: str) -> dict[str, float]:
+        """A valve type's spec: its spec_defaults with the values given.
+
+        Parameters
+        ----------
+        name : str
+            A registered valve type.
+
+        Returns
+        -------
+        dict of str to float
+            {spec key: value} (``set_pressure_mpa`` in MPa, ``rated_flow_lpm`` in L/min, ...).
+
+        Raises
+        ------
+        ValveTypeError
+            An unknown valve type.
+        """
         from rom.valves import valve_type
 
         return {**valve_type(name).spec_defaults, **self.tables.get(name, {})}
 
     def to_dict(self) -> dict:
+        """The values given, as plain tables (what TOML and JSON hold).
+
+        Returns
+        -------
+        dict of str to dict of str to float
+            {valve type: {spec key: value}}.
+        """
         return {k: dict(v) for k, v in self.tables.items()}
 
     def cross_check(self, cfg) -> None:
+        """Check the spec of the config's [dataset] valve type (nothing for the poppet): a
+        ``min_flow_lpm`` must lie in (0, rated_flow_lpm).
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config.
+
+        Raises
+        ------
+        ConfigError
+            A min_flow_lpm outside (0, rated_flow_lpm).
+        """
         valve = cfg.dataset.valve
         if valve == "poppet":
             return
@@ -80,6 +148,14 @@ class ValveSpecConfig:
 
     @classmethod
     def documented(cls) -> list[tuple[str, Any, str]]:
+        """Every registered valve type but the poppet with its default spec, for the generated
+        config text.
+
+        Returns
+        -------
+        list of (str, dict, str)
+            (valve type, its spec_defaults, a one-line description) per type.
+        """
         from rom.valves import valve_names, valve_type
 
         return [(name, dict(valve_type(name).spec_defaults), f"the {name}'s spec")
@@ -98,7 +174,52 @@ def valve_search(cfg, n_trials: int | None = None, name: str = "", progress=None
                  root=None) -> dict:
     """The search of cfg's [dataset] valve type on its champion model ([training]
     model_name); returns the result dict (recommended design, its verification, the
-    default design's, the output folder)."""
+    default design's, the output folder).
+
+    Runs [search] n_trials Optuna trials on the surrogate, verifies the best three distinct
+    feasible candidates with the physics, and writes the files (`write_result`) under
+    $ARTIFACTS_DIR/search/<name>/.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config ([dataset] valve, [training] model_name, [search] seed, top_k,
+        min_distance, [valve_spec]).
+    n_trials : int, optional
+        Optuna trials; default [search] n_trials.
+    name : str
+        The output folder's name; '' is ``search-<valve>-<local time>``.
+    progress : bool, optional
+        None: a bar on a terminal, progress lines otherwise; False: silent.
+    root : pathlib.Path, optional
+        The folder holding models/ (the registry); default $ARTIFACTS_DIR.
+
+    Returns
+    -------
+    dict
+        ``valve``, ``spec``, ``trials`` (DataFrame), ``fields``, ``derived``,
+        ``default_design``, ``on_bounds``, ``ranges``, ``recommended`` (the design),
+        ``trial``, ``verification``, ``default`` (the default design's verification),
+        ``folder``, ``model`` and ``candidates`` ((trial, verdict, worst stable-from flow in
+        L/min, first failure) per verified candidate).
+
+    Raises
+    ------
+    RegistryError
+        The model has no champion.
+    ValveSearchError
+        The champion learned another valve type, or no trial met the spec.
+    ValveTypeError
+        An unknown valve type in [dataset].
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from studies.valve_search import valve_search
+    >>> cfg = load_config(overrides=["dataset.valve='dsrv'"])  # doctest: +SKIP
+    >>> valve_search(cfg, n_trials=50)["verification"]["verdict"]  # doctest: +SKIP
+    'PASS'
+    """
     import optuna
 
     from rom.console import Progress
