@@ -179,6 +179,23 @@ def test_the_seam_registry_dispatch_and_design_files(tmp_path):
     del out
 
 
+def test_partial_rows_run_options_and_params_are_checked_as_the_poppets():
+    from rom.valves.dsrv.ramp import ramp_windows
+    from rom.valves.dsrv.run import design_frame
+    from rom.valves.dsrv.valve import DSRV
+
+    mixed = design_frame([DsrvDesign(flow_lpm=30.0), {"flow_lpm": 5.0}])  # defaults per row
+    assert mixed.notna().all().all() and list(mixed["flow_lpm"]) == [30.0, 5.0]
+    with pytest.raises(rom.WorkbenchError, match=r"t_end_s=0.0 is outside .*0.002, 10\] s"):
+        rom.evaluate(DsrvDesign(), t_end_s=0.0)
+    with pytest.raises(rom.WorkbenchError, match=r"fs_hz=10.0 is outside"):
+        rom.valves.dsrv.run.evaluate(DsrvDesign(), fs_hz=10.0)
+    with pytest.raises(rom.WorkbenchError, match="lo_lpm='5' must be a finite number"):
+        ramp_windows(DSRV, DsrvDesign(), "5", 20.0, 500.0)
+    with pytest.raises(rom.InvalidDesignError, match="flow_lpm=-1 is outside"):
+        DSRV.params({"flow_lpm": -1.0})
+
+
 def test_a_model_trained_on_the_poppet_refuses_dsrv_designs(wb):
     with pytest.raises(ValveTypeError, match="trained on 'poppet'.*'dsrv'"):
         wb.predict(DsrvDesign())

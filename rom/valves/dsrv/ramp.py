@@ -71,9 +71,12 @@ def ramp_windows(valve, design, lo_lpm: float, hi_lpm: float, rate_lpm_s: float,
     >>> list(w["leg"])  # doctest: +SKIP
     ['up', 'up', 'down', 'down']
     """
-    if not 0 < lo_lpm < hi_lpm or rate_lpm_s <= 0:
-        from rom.errors import InvalidOptionError
+    from rom.errors import InvalidOptionError, number_option
 
+    lo_lpm, hi_lpm, rate_lpm_s = (number_option(k, v, 0, lo_open=True, unit=u) for k, v, u in
+                                  (("lo_lpm", lo_lpm, "L/min"), ("hi_lpm", hi_lpm, "L/min"),
+                                   ("rate_lpm_s", rate_lpm_s, "L/min/s")))
+    if not lo_lpm < hi_lpm:
         raise InvalidOptionError(f"a ramp needs 0 < lo ({lo_lpm:g}) < hi ({hi_lpm:g}) L/min "
                                  f"and a rate > 0 ({rate_lpm_s:g} L/min/s)")
     p = valve.params(design.replace(flow_lpm=lo_lpm))

@@ -94,12 +94,10 @@ def design_frame(designs) -> pd.DataFrame:
     """
     if isinstance(designs, pd.DataFrame):
         frame = designs.copy()
-    elif isinstance(designs, dict):
-        frame = pd.DataFrame([designs])
-    else:
+    else:  # each row its own defaults: a partial dict beside a design is not NaN
         items = designs if isinstance(designs, (list, tuple)) else [designs]
-        frame = pd.DataFrame([d.to_dict() if hasattr(d, "to_dict") else dict(d)
-                              for d in items])
+        frame = pd.DataFrame([{**FIELD_DEFAULTS, **(d.to_dict() if hasattr(d, "to_dict")
+                                                    else dict(d))} for d in items])
     from rom.design import UnknownParameterError
     from rom.valves.dsrv.design import _unknown
 
@@ -216,7 +214,8 @@ def evaluate(designs, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float 
     Raises
     ------
     InvalidOptionError
-        An unknown `method`.
+        An unknown `method`, or `t_end_s` outside [0.002, 10] s or `fs_hz` outside
+        [1 kHz, 2 MHz].
     UnknownParameterError
         A column that is not a dsrv field.
 
@@ -230,10 +229,12 @@ def evaluate(designs, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float 
     0      20.0             0.036     ok
     1       5.0            -0.031     ok
     """
-    from rom.errors import InvalidOptionError
+    from rom.errors import InvalidOptionError, number_option
 
     if method not in ("fast", "reference"):
         raise InvalidOptionError(f"method={method!r} must be 'fast' or 'reference'")
+    t_end_s = number_option("t_end_s", t_end_s, 0.002, 10, unit="s")
+    fs_hz = number_option("fs_hz", fs_hz, 1_000, 2e6, unit="Hz")
     frame = design_frame(designs)
     msgs = validation_messages({k: frame[k].to_numpy() for k in DESIGN_COLUMNS})
     n = len(frame)

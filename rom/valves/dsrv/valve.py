@@ -52,8 +52,6 @@ class DsrvValve:
                      "learning_curve": [500, 1000, 2000, 3000]},
         "search": {"n_trials": 1000}}
     envelope = {"flow_lpm": (5.0, 10.0, 20.0, 40.0, 60.0), "fluid_temp_c": (20.0, 60.0)}
-    # a relief valve's spec: it cracks at its set pressure and holds the accumulation
-    # (overpressure at rated flow) under a limit; stable over the flow range
     # a relief valve's spec: it cracks at its set pressure (within set_pressure_pct) and holds
     # the accumulation (overpressure at rated flow) under a limit; the search widens its
     # stable flow range between min_flow_lpm and the rated flow
@@ -163,7 +161,7 @@ class DsrvValve:
         return _design.DsrvDesign.from_dict(values)
 
     def params(self, designs) -> _model.DsrvParams:
-        """The SI parameters of designs (not validated: give valid designs).
+        """The SI parameters of valid designs (an invalid one is refused, as the poppet's).
 
         Parameters
         ----------
@@ -179,9 +177,17 @@ class DsrvValve:
         ------
         UnknownParameterError
             A column that is not a dsrv field.
+        InvalidDesignError
+            A design with a field out of its range (the first such message).
         """
+        from rom.design import InvalidDesignError
+
         frame = _run.design_frame(designs)
-        return _model.params_of({k: frame[k].to_numpy() for k in _design.DESIGN_COLUMNS})
+        cols = {k: frame[k].to_numpy() for k in _design.DESIGN_COLUMNS}
+        bad = [m for m in _design.validation_messages(cols) if m]
+        if bad:
+            raise InvalidDesignError(bad[0])
+        return _model.params_of(cols)
 
     def rhs(self, t, y, params):
         """dy/dt of the model (model.rhs).
