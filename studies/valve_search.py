@@ -365,12 +365,10 @@ def write_result(r: dict) -> None:
 
 
 def _plot(folder, rec: pd.DataFrame, nom: pd.DataFrame) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: the process's backend stays as it is
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    ax = fig.subplots()
     for table, label, style in ((rec, "recommended", "-"), (nom, "default", "--")):
         worst = table.groupby("flow_lpm")["x_pp_mm"].max()
         ax.plot(worst.index, worst.to_numpy(), style, marker="o", ms=3, label=label)
@@ -381,7 +379,6 @@ def _plot(folder, rec: pd.DataFrame, nom: pd.DataFrame) -> None:
     ax.legend()
     fig.tight_layout()
     fig.savefig(folder / "plots" / "swing.png", dpi=110)
-    plt.close(fig)
 
 
 def _trials_frame(study) -> pd.DataFrame:

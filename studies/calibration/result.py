@@ -52,7 +52,9 @@ class CalibrationResult:
     predictive : pandas.DataFrame
         The posterior predictive of each measured point beside the measurement.
     identifiability : dict
-        Per parameter, how far the posterior narrowed from its prior.
+        What the data can tell (`studies.calibration.identifiability.analyze`): the
+        singular values and directions of the scaled Jacobian, the correlated pairs, a
+        status, its sentences and the posterior correlation matrix.
     design, base : Design
         The calibrated design (the posterior medians in the base) and the base.
     measurements : Measurements
