@@ -23,7 +23,46 @@ from rom.valves.poppet import DEFAULT_SPACE
 
 
 class DatasetConfig(Section):
-    """The dataset `poppet dataset` writes (make dataset N=... SEED=... NAME=...)."""
+    """The dataset `poppet dataset` writes (make dataset N=... SEED=... NAME=...).
+
+    Parameters
+    ----------
+    name : str
+        Dataset name, a safe file name: the folder ``$ARTIFACTS_DIR/datasets/<name>/``.
+    n : int
+        Training designs, 1 to 10 000 000.
+    holdout_fraction : float
+        Holdout size as a fraction of ``n``, in [0, 1), drawn with its own seed.
+    seed : int
+        Sampling seed of the training designs, 0 to 2**32 - 1.
+    holdout_seed : int
+        Sampling seed of the holdout, 0 to 2**32 - 1.
+    chunk_size : int
+        Designs per task and per Parquet part, 1 to 1 000 000.
+    scheduler : str
+        '' for a LocalCluster on this machine, or the address of an existing Dask scheduler
+        ('tcp://host:port').
+    workers : int
+        LocalCluster worker processes, 0 to 1024; 0 is one per core.
+    in_process : bool
+        True runs without Dask at all.
+    valve : str
+        Valve type (``rom.valves``): its fields, space and outputs; its own defaults of the
+        other sections apply beneath a config's.
+
+    Raises
+    ------
+    ConfigError
+        From ``DatasetConfig.parse``: a value of the wrong type or outside its range, an
+        unknown valve type, an unsafe name, a scheduler that is not an address.
+
+    Examples
+    --------
+    >>> from data_gen.config import DatasetConfig
+    >>> cfg = DatasetConfig.parse({"n": 200, "name": "demo"})
+    >>> cfg.n, cfg.chunk_size, cfg.valve
+    (200, 500, 'poppet')
+    """
 
     section: ClassVar[str] = "dataset"
     order: ClassVar[int] = 10
@@ -47,7 +86,23 @@ class DatasetConfig(Section):
 
     @classmethod
     def defaults_for(cls, raw: dict) -> dict:
-        """The sections' defaults of the valve type that raw's [dataset] valve names."""
+        """The sections' defaults of the valve type that raw's [dataset] valve names.
+
+        Parameters
+        ----------
+        raw : dict
+            The raw (unvalidated) config, all sections.
+
+        Returns
+        -------
+        dict
+            Section name -> {key: default} of that valve type (empty for the poppet).
+
+        Raises
+        ------
+        ConfigError
+            An unknown [dataset] valve.
+        """
         return valve_of_config(raw).config_defaults
 
     @field_validator("valve")
@@ -76,7 +131,29 @@ class DatasetConfig(Section):
 
 
 def valve_of_config(raw: dict):
-    """The rom.valves type a raw config's [dataset] valve names (the poppet by default)."""
+    """The rom.valves type a raw config's [dataset] valve names (the poppet by default).
+
+    Parameters
+    ----------
+    raw : dict
+        The raw (unvalidated) config, all sections; anything else gives the poppet.
+
+    Returns
+    -------
+    ValveModel
+        The valve type (``rom.valves.valve_type``).
+
+    Raises
+    ------
+    ConfigError
+        A [dataset] valve that is not a registered valve type.
+
+    Examples
+    --------
+    >>> from data_gen.config import valve_of_config
+    >>> valve_of_config({}).name
+    'poppet'
+    """
     from rom.valves import DEFAULT_VALVE, ValveTypeError, valve_type
 
     ds = raw.get("dataset") if isinstance(raw, dict) else None
@@ -88,7 +165,28 @@ def valve_of_config(raw: dict):
 
 
 class SimulationConfig(Section):
-    """How every design of a dataset is simulated (rom.evaluate)."""
+    """How every design of a dataset is simulated (rom.evaluate).
+
+    Parameters
+    ----------
+    method : {"fast", "reference"}
+        "fast": the compiled ROS34PW2; "reference": scipy's LSODA.
+    t_end_s : float
+        End of the run from rest [s], 0.002 to 10; the metrics are taken over its second half.
+    free_run_s : float
+        Length of the ripple-free continuation that decides ``self_excited`` [s], 0.02 to 10.
+
+    Raises
+    ------
+    ConfigError
+        From ``SimulationConfig.parse``: a value of the wrong type or outside its range.
+
+    Examples
+    --------
+    >>> from data_gen.config import SimulationConfig
+    >>> SimulationConfig.parse({"t_end_s": 0.1}).method
+    'fast'
+    """
 
     section: ClassVar[str] = "simulation"
     order: ClassVar[int] = 11
@@ -101,6 +199,18 @@ class SimulationConfig(Section):
                            ge=0.02, le=10)
 
     def cross_check(self, cfg) -> None:
+        """Check the run options against the loaded config's [dataset] chunk_size.
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config (``rom.config.load_config``).
+
+        Raises
+        ------
+        ConfigError
+            Run options that ``rom.evaluation.check_run_options`` refuses.
+        """
         from rom.evaluation import check_run_options
         from rom.physics.acoustics import SAMPLE_RATE_HZ
 
@@ -113,7 +223,21 @@ class SimulationConfig(Section):
 
 @dataclass(frozen=True)
 class ParamRange:
-    """A sampled parameter: uniform on [lo, hi], or log-uniform."""
+    """A sampled parameter: uniform on [lo, hi], or log-uniform.
+
+    Attributes
+    ----------
+    lo, hi : float
+        The ends of the range, in the parameter's unit.
+    log : bool
+        True samples log-uniformly (needs lo > 0).
+
+    Examples
+    --------
+    >>> from data_gen.config import ParamRange
+    >>> ParamRange(2.0, 12.0)
+    ParamRange(lo=2.0, hi=12.0, log=False)
+    """
 
     lo: float
     hi: float
@@ -128,7 +252,24 @@ class DesignSpace:
     """The design space: per public parameter a range { lo, hi, log = false } or a fixed
     value; what a config lists replaces that parameter's default (a partial table such as
     `{ lo = 1.5 }` changes that end of the default range), parameters in neither keep their
-    nominal value (docs/physics.md §9)."""
+    nominal value (docs/physics.md §9).
+
+    Attributes
+    ----------
+    ranges : dict of str to ParamRange
+        The sampled parameters and their ranges.
+    fixed : dict of str to float
+        The parameters held at a fixed value.
+    valve : str
+        The valve type whose fields these are (``rom.valves``).
+
+    Examples
+    --------
+    >>> from data_gen.config import DesignSpace
+    >>> space = DesignSpace.parse({"flow_lpm": {"lo": 3.0, "hi": 9.0}, "seat_diameter_mm": 5.0})
+    >>> space.ranges["flow_lpm"], space.fixed["seat_diameter_mm"]
+    (ParamRange(lo=3.0, hi=9.0, log=False), 5.0)
+    """
 
     ranges: dict[str, ParamRange] = field(default_factory=dict)
     fixed: dict[str, Any] = field(default_factory=dict)
@@ -142,6 +283,13 @@ class DesignSpace:
         return list(self.ranges)
 
     def to_dict(self) -> dict[str, Any]:
+        """The space as a [space] table.
+
+        Returns
+        -------
+        dict
+            Per parameter ``{"lo", "hi", "log"}`` for a range, or the fixed value.
+        """
         out: dict[str, Any] = {k: dataclasses.asdict(r) for k, r in self.ranges.items()}
         out.update(self.fixed)
         return out
@@ -150,7 +298,25 @@ class DesignSpace:
     def parse(cls, raw: dict | None, config: dict | None = None) -> DesignSpace:
         """The valve type's default space (the [dataset] valve of `config`, the whole raw
         config) with the raw [space] table's entries over it, parameter by parameter (a range
-        samples it, a value fixes it)."""
+        samples it, a value fixes it).
+
+        Parameters
+        ----------
+        raw : dict or None
+            The [space] table; None keeps the default space.
+        config : dict, optional
+            The whole raw config, read for its [dataset] valve (default: the poppet).
+
+        Returns
+        -------
+        DesignSpace
+            The merged and checked space.
+
+        Raises
+        ------
+        ConfigError
+            A [space] that is not a table, or an entry that ``parse_space`` refuses.
+        """
         if raw is not None and not isinstance(raw, dict):
             raise ConfigError(f"[space] must be a table of parameters, got {raw!r}")
         valve = valve_of_config(config or {})
@@ -168,10 +334,25 @@ class DesignSpace:
         return parse_space(merged, valve)
 
     def cross_check(self, cfg) -> None:
+        """No checks against the other sections (``parse`` already read [dataset] valve).
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config (unused).
+        """
         pass
 
     @classmethod
     def documented(cls) -> list[tuple[str, Any, str]]:
+        """The poppet's default space, for the config reference.
+
+        Returns
+        -------
+        list of (str, object, str)
+            Per parameter: its name, its default range (dict) or value, and a description
+            ("sampled: ..." or "fixed: ...", with its unit).
+        """
         out = []
         for k, v in DEFAULT_SPACE.items():  # the poppet's (the default valve type)
             f = FIELD_BY_NAME[k]
@@ -182,7 +363,33 @@ class DesignSpace:
 
 def parse_space(table: dict[str, Any], valve=None) -> DesignSpace:
     """Build and check the design space of valve type `valve` (default: the poppet): names,
-    lo <= hi, values its design accepts."""
+    lo <= hi, values its design accepts.
+
+    Parameters
+    ----------
+    table : dict
+        Per parameter a range ``{lo, hi[, log]}`` (numbers in its unit) or a fixed number.
+    valve : ValveModel, optional
+        The valve type (``rom.valves.valve_type``); None is the poppet.
+
+    Returns
+    -------
+    DesignSpace
+        The space; parameters not in `table` are neither sampled nor fixed here.
+
+    Raises
+    ------
+    ConfigError
+        Not a table, an unknown parameter, a malformed range, lo > hi, a log range with
+        lo <= 0, or a value (an end of a range) that the nominal design refuses.
+
+    Examples
+    --------
+    >>> from data_gen.config import parse_space
+    >>> space = parse_space({"flow_lpm": {"lo": 2.0, "hi": 9.0}, "fluid_temp_c": 40.0})
+    >>> space.names, space.fixed
+    (['flow_lpm'], {'fluid_temp_c': 40.0})
+    """
     if valve is None:
         from rom.valves import valve_type
 
