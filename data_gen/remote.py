@@ -27,7 +27,42 @@ def evaluate_on(frame: pd.DataFrame, scheduler: str = "", block: int = 50,
                 **evaluate_options) -> pd.DataFrame:
     """evaluate(frame, **evaluate_options), rows in order: here when `scheduler` is '', else
     in blocks of `block` rows on the Dask scheduler at that address (DatasetError when it
-    cannot be reached)."""
+    cannot be reached).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Design rows, as ``rom.evaluate`` takes them.
+    scheduler : str
+        '' runs here; else the Dask scheduler's address ('tcp://host:port').
+    block : int
+        Rows per task on the scheduler; a frame of at most `block` rows runs here.
+    **evaluate_options
+        Passed to ``rom.evaluate`` (method, t_end_s, simulate, ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``rom.evaluate``'s rows, in the order of `frame`, on a fresh 0..n-1 index.
+
+    Raises
+    ------
+    DatasetError
+        The scheduler cannot be reached.
+    InvalidOptionError, UnknownParameterError
+        From ``rom.evaluate``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from data_gen.remote import evaluate_on
+    >>> rows = evaluate_on(pd.DataFrame({"flow_lpm": [3.0, 9.0]}), simulate=False)
+    >>> rows[["flow_lpm", "stability_margin", "status"]].round(3)
+       flow_lpm  stability_margin status
+    0       3.0            -0.188     ok
+    1       9.0             0.135     ok
+    >>> evaluate_on(big_frame, scheduler="tcp://10.0.0.5:8786")  # doctest: +SKIP
+    """
     if not scheduler or len(frame) <= block:
         return evaluate(frame, **evaluate_options)
     from dask.distributed import Client

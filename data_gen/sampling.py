@@ -18,7 +18,38 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
     Columns: sample_id ("<prefix>-<seed>-<i>"), then every design column (fixed and nominal
     values filled in). The same (space, n, seed) always gives the same frame.
     optimization=None skips qmc's space-filling optimization (it grows fast with n: use None
-    for candidate pools of many thousands)."""
+    for candidate pools of many thousands).
+
+    Parameters
+    ----------
+    space : DesignSpace
+        The sampled ranges and fixed values (``DesignSpace.parse``).
+    n : int
+        Number of designs.
+    seed : int
+        Seed of the hypercube.
+    prefix : str
+        First part of every sample_id (e.g. "train", "holdout").
+    optimization : {"random-cd", "lloyd"} or None
+        qmc's space-filling optimization; None draws a plain Latin hypercube.
+
+    Returns
+    -------
+    pandas.DataFrame
+        n rows: ``sample_id`` then the valve type's design columns; an integer parameter is
+        rounded.
+
+    Examples
+    --------
+    >>> from data_gen.config import DesignSpace
+    >>> from data_gen.sampling import sample_designs
+    >>> space = DesignSpace.parse({"flow_lpm": {"lo": 3.0, "hi": 9.0}})
+    >>> df = sample_designs(space, 3, seed=0, prefix="train")
+    >>> list(df["sample_id"])
+    ['train-0-000000', 'train-0-000001', 'train-0-000002']
+    >>> bool(df["flow_lpm"].between(3.0, 9.0).all())
+    True
+    """
     schema = schema_of(space.valve)
     names = space.names
     frame = pd.DataFrame({k: [v] * n for k, v in space.fixed.items()}, index=range(n))
@@ -41,7 +72,29 @@ def sample_designs(space: DesignSpace, n: int, seed: int, prefix: str,
 
 
 def design_frame(frame: pd.DataFrame, valve: str = "poppet") -> pd.DataFrame:
-    """Exactly the design columns of valve type `valve`, in order, the rest at nominal."""
+    """Exactly the design columns of valve type `valve`, in order, the rest at nominal.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Rows with some of the design columns (other columns are dropped).
+    valve : str
+        The valve type (``rom.valves``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The design columns of that valve type, on frame's index; a missing column holds
+        its nominal value.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from data_gen.sampling import design_frame
+    >>> df = design_frame(pd.DataFrame({"flow_lpm": [7.0], "note": ["x"]}))
+    >>> float(df.loc[0, "flow_lpm"]), "note" in df.columns, "seat_diameter_mm" in df.columns
+    (7.0, False, True)
+    """
     schema = schema_of(valve)
     out = pd.DataFrame(index=frame.index)
     for k in schema.design_columns:
