@@ -67,7 +67,29 @@ NOT_OURS = ("remove it (or restore the manifest.json that lists it); `poppet dat
 
 class DatasetStore:
     """One dataset folder: parts/<split>-<chunk>.parquet, parts/<split>-x-<tag>.parquet and
-    manifest.json."""
+    manifest.json.
+
+    Parameters
+    ----------
+    name : str
+        The dataset's name, a safe file name.
+    root : path-like, optional
+        The folder that holds the datasets; None is ``$ARTIFACTS_DIR/datasets``.
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe file name.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from data_gen.store import DatasetStore
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     store = DatasetStore("demo", root=tmp)
+    ...     store.exists(), store.part_path("train", 3).name, store.part_files()
+    (False, 'train-00003.parquet', [])
+    """
 
     def __init__(self, name: str = "default", root: Path | None = None):
         self.name = safe_name(name, "dataset name")
@@ -79,7 +101,23 @@ class DatasetStore:
     def writing(self, wait_s: float = 0.0):
         """The dataset's one-writer lock (refused when held after wait_s seconds), then the
         temporary files of writers that died are removed and their announced extra parts
-        settled."""
+        settled.
+
+        Parameters
+        ----------
+        wait_s : float
+            How long to wait for a writer that holds the lock [s]; 0 refuses at once.
+
+        Returns
+        -------
+        contextmanager of DatasetStore
+            This store, while the lock is held.
+
+        Raises
+        ------
+        LockedError
+            Another writer still holds the lock after `wait_s`.
+        """
         with writer_lock(self.path.parent / f".{self.name}.lock", f"dataset {self.name!r}",
                          wait_s):
             remove_stale_temps(self.path)
@@ -92,12 +130,45 @@ class DatasetStore:
         return self.path / "manifest.json"
 
     def part_path(self, split: str, chunk: int) -> Path:
+        """The path of a planned chunk's part file.
+
+        Parameters
+        ----------
+        split : {"train", "holdout"}
+            The split.
+        chunk : int
+            The chunk's number (0 first).
+
+        Returns
+        -------
+        pathlib.Path
+            ``parts/<split>-<chunk:05d>.parquet``.
+        """
         return self.parts / f"{split}-{chunk:05d}.parquet"
 
     def exists(self) -> bool:
+        """Whether the dataset has a manifest.
+
+        Returns
+        -------
+        bool
+            True when manifest.json exists.
+        """
         return self.manifest_path.exists()
 
     def read_manifest(self) -> dict[str, Any]:
+        """The manifest.
+
+        Returns
+        -------
+        dict
+            manifest.json's contents.
+
+        Raises
+        ------
+        DatasetError
+            No manifest, or one that cannot be read as JSON.
+        """
         if not self.manifest_path.exists():
             where = "" if self.root else f" ({artifacts_origin()})"
             raise DatasetError(f"no dataset {self.name!r}: looked for {self.manifest_path}"
@@ -105,33 +176,116 @@ class DatasetStore:
         return read_json(self.manifest_path, DatasetError)
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
+        """Write manifest.json atomically (hold ``writing()``).
+
+        Parameters
+        ----------
+        manifest : dict
+            The whole manifest.
+        """
         write_json_atomic(self.manifest_path, manifest)
 
     def part_files(self) -> list[str]:
-        """The names of the Parquet files in parts/ (temporary dot-files excluded)."""
+        """The names of the Parquet files in parts/ (temporary dot-files excluded).
+
+        Returns
+        -------
+        list of str
+            File names, sorted; empty when there is no parts/ folder.
+        """
         if not self.parts.is_dir():
             return []
         return sorted(p.name for p in self.parts.glob("*.parquet") if not p.name.startswith("."))
 
     def file_sha256(self, file: str) -> str:
+        """The sha256 of a part file.
+
+        Parameters
+        ----------
+        file : str
+            The file's name in parts/.
+
+        Returns
+        -------
+        str
+            Its hex digest.
+        """
         return sha256_of(self.parts / file)
 
     def file_rows(self, file: str) -> int:
-        """Rows of a part file by its footer (0 when it cannot be read)."""
+        """Rows of a part file by its footer (0 when it cannot be read).
+
+        Parameters
+        ----------
+        file : str
+            The file's name in parts/.
+
+        Returns
+        -------
+        int
+            Its row count.
+        """
         try:
             return pq.read_metadata(self.parts / file).num_rows
         except Exception:
             return 0
 
     def done_chunks(self, split: str) -> set[int]:
-        """Chunks of the planned Latin hypercube on disk (not the extra parts)."""
+        """Chunks of the planned Latin hypercube on disk (not the extra parts).
+
+        Parameters
+        ----------
+        split : {"train", "holdout"}
+            The split.
+
+        Returns
+        -------
+        set of int
+            The chunk numbers whose part files are in parts/ (listed or not).
+        """
         kinds = [part_kind(f) for f in self.part_files()]
         return {k[2] for k in kinds if k and k[0] == "planned" and k[1] == split}
 
     def extra_part_path(self, split: str, tag: str) -> Path:
+        """The path of an extra part.
+
+        Parameters
+        ----------
+        split : str
+            The split ("train" for every extra part written).
+        tag : str
+            The part's tag, a safe file name (e.g. a nightly round's id).
+
+        Returns
+        -------
+        pathlib.Path
+            ``parts/<split>-x-<tag>.parquet``.
+
+        Raises
+        ------
+        InvalidNameError
+            A tag that is not a safe file name.
+        """
         return self.parts / f"{split}-x-{safe_name(tag, 'part tag')}.parquet"
 
     def space(self, manifest: dict) -> Space:
+        """The design space the manifest records, for data_gen.verify.
+
+        Parameters
+        ----------
+        manifest : dict
+            The dataset's manifest.
+
+        Returns
+        -------
+        Space
+            Its config's [space] with the schema of its valve type.
+
+        Raises
+        ------
+        DatasetError
+            The manifest records no usable [space].
+        """
         try:
             return Space(manifest["config"]["space"], schema_of(manifest.get("valve", "poppet")))
         except (KeyError, TypeError, ValueError) as exc:
@@ -140,7 +294,22 @@ class DatasetStore:
 
     # ---- writing ------------------------------------------------------------------------
     def write_part(self, split: str, chunk: int, df: pd.DataFrame) -> Path:
-        """A planned chunk (recorded in the manifest when the run finishes: finish_manifest)."""
+        """A planned chunk (recorded in the manifest when the run finishes: finish_manifest).
+
+        Parameters
+        ----------
+        split : {"train", "holdout"}
+            The split.
+        chunk : int
+            The chunk's number.
+        df : pandas.DataFrame
+            Its rows (``evaluate_chunk``'s).
+
+        Returns
+        -------
+        pathlib.Path
+            The part file written (atomically).
+        """
         path = self.part_path(split, chunk)
         atomic_write_bytes(path, table_bytes(df))
         return path
@@ -151,7 +320,23 @@ class DatasetStore:
         lock): a chunk the old manifest lists must still match its hash; an unrecorded one (a
         run killed before it finished, a manifest older than hashes) must be the plan's chunk
         (`frames`: its sample ids and design values) and pass the checks; an extra part keeps
-        its entry once it passes them (its hash recorded). Anything else: DatasetError."""
+        its entry once it passes them (its hash recorded). Anything else: DatasetError.
+
+        Parameters
+        ----------
+        old : dict or None
+            The manifest on disk before this run (None: there was none).
+        manifest : dict
+            The new manifest; its ``parts``, ``extra_parts`` and ``format`` are set here.
+        frames : dict of str to pandas.DataFrame
+            The plan per split (``plan``): sample ids and design values.
+
+        Raises
+        ------
+        DatasetError
+            A file that is not listed and not the plan's chunk, a changed part, a part that
+            fails the checks.
+        """
         old = old or {}
         legacy = old.get("format") is None
         recorded = {} if legacy else {e["file"]: e for e in entries(old.get("parts"))}
@@ -203,7 +388,32 @@ class DatasetStore:
                skip_unrecorded: bool = False) -> list[dict]:
         """The manifest's entries of `split` (file, split, rows[, chunk, sha256]), in file
         order. strict: a file in parts/ the manifest does not list is a DatasetError;
-        skip_unrecorded: except the planned chunks of an unfinished run (not read)."""
+        skip_unrecorded: except the planned chunks of an unfinished run (not read).
+
+        Parameters
+        ----------
+        manifest : dict
+            The dataset's manifest.
+        split : {"train", "holdout"}
+            The split.
+        extras : bool
+            Include the extra parts.
+        strict : bool
+            Refuse a file in parts/ that the manifest does not list.
+        skip_unrecorded : bool
+            With `strict`, pass over the unrecorded planned chunks of an unfinished run.
+
+        Returns
+        -------
+        list of dict
+            The entries; an extra part's has ``"extra": True``.
+
+        Raises
+        ------
+        DatasetError
+            A manifest of another format, an unlisted file (strict), an entry whose file
+            name says another split or kind.
+        """
         legacy = manifest.get("format") is None
         if not legacy and manifest.get("format") != MANIFEST_FORMAT:
             raise DatasetError(f"{self.manifest_path} has format {manifest.get('format')!r}; "
@@ -248,7 +458,28 @@ class DatasetStore:
 
     def read_part(self, manifest: dict, entry: dict, space: Space | None = None) -> pd.DataFrame:
         """One listed part, checked: present, its sha256 (format 2), its row count, and
-        data_gen.verify (a planned chunk also against its planned sample ids)."""
+        data_gen.verify (a planned chunk also against its planned sample ids).
+
+        Parameters
+        ----------
+        manifest : dict
+            The dataset's manifest.
+        entry : dict
+            One of ``listed``'s entries.
+        space : Space, optional
+            The design space to check against; None reads it from the manifest.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The part's rows.
+
+        Raises
+        ------
+        DatasetError
+            A missing, changed or unreadable file, a wrong row count, rows that fail the
+            checks.
+        """
         path = self.parts / entry["file"]
         extra = entry.get("extra", False)
         redo = NOT_OURS if extra else RECOMPUTE
@@ -286,7 +517,29 @@ class DatasetStore:
     def read_split(self, split: str, extras: bool = True, manifest: dict | None = None,
                    skip_unrecorded: bool = False) -> pd.DataFrame:
         """The listed parts of a split, each checked; extras=False gives the planned
-        hypercube's parts only."""
+        hypercube's parts only.
+
+        Parameters
+        ----------
+        split : {"train", "holdout"}
+            The split.
+        extras : bool
+            Include the extra parts.
+        manifest : dict, optional
+            The manifest, if already read.
+        skip_unrecorded : bool
+            Pass over the unrecorded planned chunks of an unfinished run.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The rows of every listed part, on a fresh index (empty when none is listed).
+
+        Raises
+        ------
+        DatasetError
+            No manifest, or a part that ``listed`` or ``read_part`` refuses.
+        """
         manifest = self.read_manifest() if manifest is None else manifest
         entries = self.listed(manifest, split, extras, skip_unrecorded=skip_unrecorded)
         if manifest.get("format") is None and entries:
@@ -302,7 +555,29 @@ class DatasetStore:
 
 
 def table_bytes(df: pd.DataFrame) -> bytes:
-    """A frame as Parquet bytes, with the units in the schema metadata."""
+    """A frame as Parquet bytes, with the units in the schema metadata.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The rows (its index is dropped); its ``valve`` column picks the units (default: the
+        poppet's).
+
+    Returns
+    -------
+    bytes
+        The Parquet file; the schema metadata's ``units`` holds column -> unit as JSON.
+
+    Examples
+    --------
+    >>> import io, json
+    >>> import pandas as pd
+    >>> import pyarrow.parquet as pq
+    >>> from data_gen.store import table_bytes
+    >>> data = table_bytes(pd.DataFrame({"flow_lpm": [7.0]}))
+    >>> json.loads(pq.read_schema(io.BytesIO(data)).metadata[b"units"])
+    {'flow_lpm': 'L/min'}
+    """
     table = pa.Table.from_pandas(df, preserve_index=False)
     meta = dict(table.schema.metadata or {})
     valve = str(df["valve"].iloc[0]) if "valve" in df.columns and len(df) else "poppet"
@@ -314,18 +589,64 @@ def table_bytes(df: pd.DataFrame) -> bytes:
 
 
 def entries(value) -> list[dict]:
-    """The well-formed entries of a manifest list (a dict with a str `file` each)."""
+    """The well-formed entries of a manifest list (a dict with a str `file` each).
+
+    Parameters
+    ----------
+    value : object
+        A manifest value, a list of entries if well formed.
+
+    Returns
+    -------
+    list of dict
+        Its entries that are dicts with a str ``file``; empty when `value` is not a list.
+
+    Examples
+    --------
+    >>> from data_gen.store import entries
+    >>> entries([{"file": "train-00000.parquet"}, {"file": 3}, "x"])
+    [{'file': 'train-00000.parquet'}]
+    """
     if not isinstance(value, list):
         return []
     return [e for e in value if isinstance(e, dict) and isinstance(e.get("file"), str)]
 
 
 def others(value, file: str) -> list[dict]:
+    """The well-formed entries of a manifest list except those of one file.
+
+    Parameters
+    ----------
+    value : object
+        A manifest value (see ``entries``).
+    file : str
+        The file name to leave out.
+
+    Returns
+    -------
+    list of dict
+        ``entries(value)`` without `file`'s.
+
+    Examples
+    --------
+    >>> from data_gen.store import others
+    >>> others([{"file": "a"}, {"file": "b"}], "a")
+    [{'file': 'b'}]
+    """
     return [e for e in entries(value) if e["file"] != file]
 
 
 def settle_pending(store: DatasetStore) -> None:
-    """Finish the extra-part writes a killed writer announced (called under the lock)."""
+    """Finish the extra-part writes a killed writer announced (called under the lock).
+
+    A pending part whose file is there with the announced hash is listed; any other is
+    forgotten. A damaged manifest is left alone.
+
+    Parameters
+    ----------
+    store : DatasetStore
+        The dataset, its lock held.
+    """
     try:
         manifest = store.read_manifest() if store.exists() else {}
     except DatasetError:
@@ -349,6 +670,16 @@ def settle_pending(store: DatasetStore) -> None:
 
 
 def count_rows(manifest: dict, split: str) -> None:
+    """Set ``manifest["rows"][split]`` to the rows its listed parts hold (in place; a
+    manifest older than the current format keeps its count).
+
+    Parameters
+    ----------
+    manifest : dict
+        The manifest, changed in place.
+    split : {"train", "holdout"}
+        The split to count.
+    """
     rows = manifest.setdefault("rows", {})
     if manifest.get("format") == MANIFEST_FORMAT:
         rows[split] = sum(int(e.get("rows", 0)) for key in ("parts", "extra_parts")
