@@ -13,6 +13,43 @@ from typing import Any
 
 @dataclass(frozen=True)
 class DatasetSchema:
+    """The columns of a dataset of one valve type (build it with ``schema_of``).
+
+    Attributes
+    ----------
+    valve : str
+        The valve type (``rom.valves``).
+    design_columns : tuple of str
+        Every design column: the numeric fields, then the text ones.
+    numeric : tuple of str
+        The numeric design fields.
+    options : tuple of str
+        The text design fields (the poppet's fluid and flow_force).
+    field_by_name : dict
+        ``rom.design.FieldSpec`` (unit, valid range, default) per numeric field.
+    nominal : dict
+        The nominal design's value per design column.
+    required : tuple of str
+        The columns every part must hold.
+    known : frozenset of str
+        Every column a part may hold.
+    text : tuple of str
+        The text columns.
+    bools : tuple of str
+        The flag (bool) outputs.
+    nullable : frozenset of str
+        The columns that may be NaN in an ok row by definition.
+    validate : callable
+        ``validation_messages(cols)``: per row '' or why the design is invalid.
+
+    Examples
+    --------
+    >>> from data_gen.valve_schema import schema_of
+    >>> schema = schema_of("poppet")
+    >>> schema.valve, schema.options, "flow_lpm" in schema.design_columns
+    ('poppet', ('fluid', 'flow_force'), True)
+    """
+
     valve: str
     design_columns: tuple[str, ...]
     numeric: tuple[str, ...]  # the numeric design fields
@@ -50,7 +87,31 @@ def schema_of(valve: str = "poppet") -> DatasetSchema:
 
 
 def units_for(columns, valve: str = "poppet") -> dict[str, str]:
-    """The unit of each column of a dataset of valve type `valve`."""
+    """The unit of each column of a dataset of valve type `valve`.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        Column names.
+    valve : str
+        The valve type (``rom.valves``).
+
+    Returns
+    -------
+    dict of str to str
+        Column -> unit ('' for a column the valve type does not know).
+
+    Raises
+    ------
+    ValveTypeError
+        A valve type that is not registered.
+
+    Examples
+    --------
+    >>> from data_gen.valve_schema import units_for
+    >>> units_for(["flow_lpm", "fluid_temp_c", "sample_id"])
+    {'flow_lpm': 'L/min', 'fluid_temp_c': 'degC', 'sample_id': 'id'}
+    """
     if valve == "poppet":
         from rom.schema import units_of
 

@@ -29,7 +29,26 @@ NULLABLE = _POPPET.nullable
 
 def part_kind(file: str) -> tuple[str, str, int | str] | None:
     """("planned", split, chunk) or ("extra", split, tag) from a part's file name; None when the
-    name is neither."""
+    name is neither.
+
+    Parameters
+    ----------
+    file : str
+        A part's file name (no folder).
+
+    Returns
+    -------
+    tuple or None
+        ``("planned", split, chunk)`` with an int chunk, ``("extra", split, tag)``, or None.
+
+    Examples
+    --------
+    >>> from data_gen.verify import part_kind
+    >>> part_kind("train-00003.parquet"), part_kind("train-x-round1.parquet")
+    (('planned', 'train', 3), ('extra', 'train', 'round1'))
+    >>> part_kind("notes.parquet") is None
+    True
+    """
     m = PLANNED_PART.fullmatch(file)
     if m:
         return "planned", m.group(1), int(m.group(2))
@@ -41,12 +60,59 @@ def part_kind(file: str) -> tuple[str, str, int | str] | None:
 
 def sample_ids(prefix: str, seed: int, start: int, stop: int) -> list[str]:
     """The sample ids "<prefix>-<seed>-<i:06d>" of samples start..stop-1 (data_gen.sampling
-    names its designs so, and a loaded chunk must carry its planned ones)."""
+    names its designs so, and a loaded chunk must carry its planned ones).
+
+    Parameters
+    ----------
+    prefix : str
+        The split ("train", "holdout") or another prefix.
+    seed : int
+        The sampling seed.
+    start, stop : int
+        The first sample's index, and one past the last.
+
+    Returns
+    -------
+    list of str
+        One id per sample.
+
+    Examples
+    --------
+    >>> from data_gen.verify import sample_ids
+    >>> sample_ids("train", 0, 3, 5)
+    ['train-0-000003', 'train-0-000004']
+    """
     return [f"{prefix}-{seed}-{i:06d}" for i in range(start, stop)]
 
 
 def chunk_ids(split: str, seed: int, chunk: int, chunk_size: int, planned: int) -> list[str]:
-    """The sample ids of a planned chunk."""
+    """The sample ids of a planned chunk.
+
+    Parameters
+    ----------
+    split : str
+        The split ("train" or "holdout"), the ids' prefix.
+    seed : int
+        The split's sampling seed.
+    chunk : int
+        The chunk's number (0 first).
+    chunk_size : int
+        Designs per chunk.
+    planned : int
+        Designs planned in the split (the last chunk may be shorter).
+
+    Returns
+    -------
+    list of str
+        The chunk's sample ids.
+
+    Examples
+    --------
+    >>> from data_gen.verify import chunk_ids
+    >>> ids = chunk_ids("train", 0, 2, 500, 1200)
+    >>> len(ids), ids[0]
+    (200, 'train-0-001000')
+    """
     start = chunk * chunk_size
     return sample_ids(split, seed, start, min(start + chunk_size, planned))
 
@@ -54,7 +120,30 @@ def chunk_ids(split: str, seed: int, chunk: int, chunk_size: int, planned: int) 
 class Space:
     """The recorded design space of a manifest: [lo, hi] per sampled parameter, a value per
     fixed one (the nominal for parameters the space does not list), of the valve type whose
-    `schema` it is (data_gen.valve_schema; default: the poppet's)."""
+    `schema` it is (data_gen.valve_schema; default: the poppet's).
+
+    Parameters
+    ----------
+    space : dict
+        The recorded [space] table: ``{lo, hi[, log]}`` or a value per parameter.
+    schema : DatasetSchema
+        The valve type's schema (``data_gen.valve_schema.schema_of``).
+
+    Raises
+    ------
+    ValueError
+        Not a table, a name that is not a design column, a malformed range or value
+        (``DatasetStore.space`` reports it as a DatasetError).
+
+    Examples
+    --------
+    >>> from data_gen.verify import Space
+    >>> space = Space({"flow_lpm": {"lo": 3.0, "hi": 9.0}})
+    >>> space.outside("flow_lpm", [2.0, 5.0]).tolist()
+    [True, False]
+    >>> space.text("flow_lpm")
+    "the dataset's [space] range [3, 9]"
+    """
 
     def __init__(self, space: Any, schema: DatasetSchema = _POPPET):
         if not isinstance(space, dict):
@@ -81,7 +170,20 @@ class Space:
                 raise ValueError(f"the recorded [space] value of {name} is {spec!r}")
 
     def outside(self, name: str, values: np.ndarray) -> np.ndarray:
-        """Mask of values of parameter `name` outside the space (NaN is outside)."""
+        """Mask of values of parameter `name` outside the space (NaN is outside).
+
+        Parameters
+        ----------
+        name : str
+            A design column.
+        values : array-like
+            Its values (in its unit; text for a text field).
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            True where a value is outside its range, or differs from its fixed value.
+        """
         if name in self.ranges:
             lo, hi = self.ranges[name]
             tol = 1e-9 * max(abs(lo), abs(hi), 1.0)
@@ -96,6 +198,18 @@ class Space:
             return ~(np.abs(v - float(fixed)) <= 1e-9 * max(abs(float(fixed)), 1.0))
 
     def text(self, name: str) -> str:
+        """What the space allows of parameter `name`, for messages.
+
+        Parameters
+        ----------
+        name : str
+            A design column.
+
+        Returns
+        -------
+        str
+            "the dataset's [space] range [lo, hi]" or "the dataset's fixed value v".
+        """
         if name in self.ranges:
             lo, hi = self.ranges[name]
             return f"the dataset's [space] range [{lo:g}, {hi:g}]"
@@ -113,7 +227,27 @@ def _is_text(s: pd.Series) -> bool:
 
 def column_problem(df: pd.DataFrame, schema: DatasetSchema = _POPPET) -> str:
     """'' when the frame has the dataset's columns with their dtypes (those of `schema`, the
-    valve type's); else the first problem."""
+    valve type's); else the first problem.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A part's rows.
+    schema : DatasetSchema
+        The valve type's schema (default: the poppet's).
+
+    Returns
+    -------
+    str
+        '' or the first problem: duplicated, unknown or missing columns, a wrong dtype.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from data_gen.verify import column_problem
+    >>> column_problem(pd.DataFrame({"flow_lpn": [7.0]}))
+    "unknown column(s) ['flow_lpn'] (not in the poppet dataset schema, data_gen.valve_schema)"
+    """
     dup = df.columns[df.columns.duplicated()].unique().tolist()
     if dup:
         return f"duplicated column(s) {dup}"
@@ -146,7 +280,34 @@ def row_problems(df: pd.DataFrame, space: Space) -> np.ndarray:
     """Per row, '' or why it does not belong in the dataset: a design value outside the
     recorded space, a design that is not a valid Design (rows recorded as invalid_design
     excepted), a non-finite output in an ok row, a non-bool flag in an ok row. The frame must
-    pass column_problem first."""
+    pass column_problem first.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A part's rows, with the dataset's columns.
+    space : Space
+        The dataset's recorded design space.
+
+    Returns
+    -------
+    numpy.ndarray of str
+        Per row '' or its first problem.
+
+    Examples
+    --------
+    Linear-analysis rows (their simulation outputs NaN) do not belong in a dataset:
+
+    >>> import rom
+    >>> from data_gen.verify import Space, row_problems, sample_ids
+    >>> rows = rom.evaluate([rom.Design(flow_lpm=3.0), rom.Design(flow_lpm=9.0)],
+    ...                     simulate=False)
+    >>> rows.insert(0, "sample_id", sample_ids("train", 0, 0, 2))
+    >>> for why in row_problems(rows, Space({"flow_lpm": {"lo": 2.0, "hi": 8.0}})):
+    ...     print(why)
+    x_pp_mm=nan in an ok row is not finite
+    flow_lpm=9.0 is outside the dataset's [space] range [2, 8]
+    """
     n = len(df)
     msgs = np.full(n, "", dtype=object)
 
@@ -181,7 +342,31 @@ def row_problems(df: pd.DataFrame, space: Space) -> np.ndarray:
 
 def part_problem(df: pd.DataFrame, space: Space, ids: list[str] | None = None) -> str:
     """'' or the first problem of a whole part: its columns, then (with `ids`, a planned
-    chunk's sample ids) its sample ids, then its rows."""
+    chunk's sample ids) its sample ids, then its rows.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A part's rows.
+    space : Space
+        The dataset's recorded design space (and its schema).
+    ids : list of str, optional
+        A planned chunk's sample ids, in order; None skips that check (an extra part).
+
+    Returns
+    -------
+    str
+        '' or the first problem (for rows: the first bad row, and how many are bad).
+
+    Examples
+    --------
+    >>> import rom
+    >>> from data_gen.verify import Space, part_problem, sample_ids
+    >>> rows = rom.evaluate([rom.Design(flow_lpm=3.0)], simulate=False)
+    >>> rows.insert(0, "sample_id", sample_ids("train", 0, 0, 1))
+    >>> part_problem(rows, Space({}), ids=["train-0-000001"])
+    "its sample ids are not the planned chunk's (1 rows, 1 planned; row 0: ..."
+    """
     problem = column_problem(df, space.schema)
     if problem:
         return problem
@@ -203,7 +388,32 @@ def part_problem(df: pd.DataFrame, space: Space, ids: list[str] | None = None) -
 
 def plan_mismatch(df: pd.DataFrame, want: pd.DataFrame,
                   schema: DatasetSchema = _POPPET) -> str:
-    """'' when the design columns of `df` are the planned ones of `want` (same length)."""
+    """'' when the design columns of `df` are the planned ones of `want` (same length).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A part's rows.
+    want : pandas.DataFrame
+        The plan's rows of that chunk, as many.
+    schema : DatasetSchema
+        The valve type's schema (default: the poppet's).
+
+    Returns
+    -------
+    str
+        '' or the first differing value (numbers compared to a relative 1e-12).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from data_gen.sampling import design_frame
+    >>> from data_gen.verify import plan_mismatch
+    >>> want = design_frame(pd.DataFrame({"flow_lpm": [3.0, 9.0]}))
+    >>> got = want.assign(flow_lpm=[3.0, 8.0])
+    >>> plan_mismatch(got, want)
+    'row 1: flow_lpm=8.0 where the plan has 9.0'
+    """
     for k in schema.design_columns:
         a, b = df[k].to_numpy(), want[k].to_numpy()
         if k in schema.options:
