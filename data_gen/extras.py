@@ -34,7 +34,48 @@ def write_extra_part(store: DatasetStore, split: str, tag: str, df: pd.DataFrame
     their own part, listed with its hash; rows whose sample_id the split already holds are
     dropped (a re-run never duplicates), and so are rows that do not belong in this
     dataset (outside its [space], invalid, non-finite ok outputs: a warning says how many
-    and why). Returns the part written, or None when nothing was new. Hold `writing()`."""
+    and why). Returns the part written, or None when nothing was new. Hold `writing()`.
+
+    Parameters
+    ----------
+    store : DatasetStore
+        The dataset, its lock held.
+    split : str
+        The split; only "train" takes extra rows.
+    tag : str
+        The part's tag, a safe file name (``parts/<split>-x-<tag>.parquet``); a part of that
+        tag already there is not rewritten.
+    df : pandas.DataFrame
+        Dataset rows (``sample_id``, the design columns, the outputs, ``status``,
+        ``message``).
+
+    Returns
+    -------
+    pathlib.Path or None
+        The part written, or None (nothing new, or the tag's part already there).
+
+    Raises
+    ------
+    DatasetError
+        The holdout split, no manifest, or rows without the dataset's columns.
+    InvalidNameError
+        A tag that is not a safe file name.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import pandas as pd
+    >>> from data_gen.extras import write_extra_part
+    >>> from data_gen.store import DatasetError, DatasetStore
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     try:
+    ...         write_extra_part(DatasetStore("demo", root=tmp), "holdout", "r1", pd.DataFrame())
+    ...     except DatasetError as exc:
+    ...         print(exc)
+    the holdout split is frozen: extra rows go to 'train' only
+    >>> with store.writing():  # doctest: +SKIP
+    ...     path = write_extra_part(store, "train", "round-001", rows)
+    """
     if split == "holdout":
         raise DatasetError("the holdout split is frozen: extra rows go to 'train' only")
     path = store.extra_part_path(split, tag)
@@ -71,7 +112,34 @@ def write_extra_part(store: DatasetStore, split: str, tag: str, df: pd.DataFrame
 
 def register_extra(store: DatasetStore, split: str, path: Path, source: str, **info) -> None:
     """Record where an extra part came from (atomic rewrite); idempotent per file. The
-    part must be one write_extra_part wrote (listed, or announced with its hash)."""
+    part must be one write_extra_part wrote (listed, or announced with its hash).
+
+    Parameters
+    ----------
+    store : DatasetStore
+        The dataset, its lock held.
+    split : str
+        The part's split.
+    path : path-like
+        The part (``write_extra_part``'s result).
+    source : str
+        Where its rows came from (e.g. "nightly", "search").
+    **info
+        Further fields of its manifest entry (JSON values).
+
+    Raises
+    ------
+    DatasetError
+        A part that was not written (no new row belonged), or one this dataset's writer did
+        not write.
+
+    Examples
+    --------
+    >>> with store.writing():  # doctest: +SKIP
+    ...     path = write_extra_part(store, "train", "round-001", rows)
+    ...     if path is not None:
+    ...         register_extra(store, "train", path, "nightly", round=1)
+    """
     manifest = store.read_manifest()
     name = Path(path).name
     listed = {e.get("file"): e for e in entries(manifest.get("extra_parts"))}
@@ -93,7 +161,31 @@ def register_extra(store: DatasetStore, split: str, path: Path, source: str, **i
 
 
 def sample_ids(store: DatasetStore, manifest: dict, split: str) -> set[str]:
-    """The sample ids the split's listed parts hold (read without the checks)."""
+    """The sample ids the split's listed parts hold (read without the checks).
+
+    Parameters
+    ----------
+    store : DatasetStore
+        The dataset.
+    manifest : dict
+        Its manifest.
+    split : str
+        The split.
+
+    Returns
+    -------
+    set of str
+        The ids; a listed part that is missing adds none.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from data_gen.extras import sample_ids
+    >>> from data_gen.store import DatasetStore
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     sample_ids(DatasetStore("demo", root=tmp), {}, "train")
+    set()
+    """
     ids: set[str] = set()
     for e in store.listed(manifest, split, strict=False):
         path = store.parts / e["file"]

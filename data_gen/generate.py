@@ -35,7 +35,28 @@ log = logging.getLogger(__name__)
 
 
 def fingerprint(cfg: Config) -> str:
-    """What decides the rows: sizes, seeds, chunking, space and simulation settings."""
+    """What decides the rows: sizes, seeds, chunking, space and simulation settings.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config (``rom.config.load_config``).
+
+    Returns
+    -------
+    str
+        16 hex digits of the sha256 of those settings (and of the valve type, if not the
+        poppet); a resumed run must have the same.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import fingerprint
+    >>> a = fingerprint(load_config(overrides=["dataset.n=40"]))
+    >>> b = fingerprint(load_config(overrides=["dataset.n=40", "dataset.name=other"]))
+    >>> len(a), a == b
+    (16, True)
+    """
     ds = cfg.dataset
     key = {"n": ds.n, "holdout_fraction": ds.holdout_fraction, "seed": ds.seed,
            "holdout_seed": ds.holdout_seed, "chunk_size": ds.chunk_size,
@@ -46,7 +67,27 @@ def fingerprint(cfg: Config) -> str:
 
 
 def plan(cfg: Config) -> dict[str, pd.DataFrame]:
-    """All samples of both splits, drawn up front (a resumed run draws the same ones)."""
+    """All samples of both splits, drawn up front (a resumed run draws the same ones).
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config: its [dataset] sizes and seeds, and its [space].
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        "train" (n designs) and "holdout" (round(n * holdout_fraction) designs), each as
+        ``data_gen.sampling.sample_designs`` gives them.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import plan
+    >>> frames = plan(load_config(overrides=["dataset.n=8"]))
+    >>> len(frames["train"]), len(frames["holdout"]), frames["holdout"]["sample_id"][0]
+    (8, 2, 'holdout-1000-000000')
+    """
     ds = cfg.dataset
     n_hold = int(round(ds.n * ds.holdout_fraction))
     return {"train": sample_designs(cfg.space, ds.n, ds.seed, "train"),
@@ -67,7 +108,34 @@ def simulate_rows(frame: pd.DataFrame, sim: SimulationConfig,
                   solver_options: dict | None = None, valve: str = "poppet") -> pd.DataFrame:
     """Dataset rows of designs `frame` (a sample_id column and the design columns): sample_id,
     the design columns and every output, with the simulation settings of `sim`; designs of
-    another valve type than the poppet go to that type's evaluate (t_end_s and method)."""
+    another valve type than the poppet go to that type's evaluate (t_end_s and method).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A ``sample_id`` column and the valve type's design columns.
+    sim : SimulationConfig
+        The [simulation] settings.
+    solver_options : dict, optional
+        Passed to ``rom.evaluate`` (the poppet's only).
+    valve : str
+        The valve type (``rom.valves``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``sample_id``, the design columns and every output, one row per design, on a fresh
+        index; a failed design carries its status and NaN outputs.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import plan, simulate_rows
+    >>> cfg = load_config(overrides=["dataset.n=4"])
+    >>> rows = simulate_rows(plan(cfg)["train"], cfg.simulation)  # doctest: +SKIP
+    >>> rows["status"].tolist()  # doctest: +SKIP
+    ['ok', 'ok', 'ok', 'ok']
+    """
     if valve != "poppet":
         from rom.valves import valve_type
 
@@ -84,7 +152,30 @@ def simulate_rows(frame: pd.DataFrame, sim: SimulationConfig,
 def evaluate_chunk(frame: pd.DataFrame, sim: SimulationConfig,
                    valve: str = "poppet") -> pd.DataFrame:
     """One task: the physics for a chunk of designs (runs on a worker; no file access).
-    On a Dask worker the compiled integrator uses the worker's threads, not every core."""
+    On a Dask worker the compiled integrator uses the worker's threads, not every core.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A ``sample_id`` column and the design columns.
+    sim : SimulationConfig
+        The [simulation] settings.
+    valve : str
+        The valve type (``rom.valves``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``simulate_rows``'s rows with ``eval_seconds``, the wall time per design [s].
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import evaluate_chunk, plan
+    >>> cfg = load_config(overrides=["dataset.n=4"])
+    >>> evaluate_chunk(plan(cfg)["train"], cfg.simulation).columns[-1]  # doctest: +SKIP
+    'eval_seconds'
+    """
     t0 = time.perf_counter()
     threads = _worker_threads()
     options = {"threads": threads} if sim.method == "fast" and threads else None
@@ -99,6 +190,27 @@ BLOCK_SIZE = 50
 
 
 def blocks(frame: pd.DataFrame, size: int = BLOCK_SIZE) -> list[pd.DataFrame]:
+    """A frame cut into consecutive blocks of rows (the tasks of a chunk).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The rows.
+    size : int
+        Rows per block; the last may be shorter.
+
+    Returns
+    -------
+    list of pandas.DataFrame
+        The blocks, in order, on the frame's index.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from data_gen.generate import blocks
+    >>> [len(b) for b in blocks(pd.DataFrame({"flow_lpm": range(7)}), 3)]
+    [3, 3, 1]
+    """
     return [frame.iloc[s:s + size] for s in range(0, len(frame), size)]
 
 
@@ -171,7 +283,27 @@ class _Executor:
 def warm_kernels(cfg: Config) -> float:
     """Compile the simulation kernels once, here, before the workers start: they then load
     them from numba's cache instead of each compiling them at once (and the progress bar's
-    first estimate is not the compilation's). Returns the seconds it took."""
+    first estimate is not the compilation's). Returns the seconds it took.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config: its [simulation] method and [dataset] valve.
+
+    Returns
+    -------
+    float
+        Wall time [s]; 0.0 for the reference method (nothing to compile).
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import warm_kernels
+    >>> warm_kernels(load_config(overrides=['simulation.method="reference"']))
+    0.0
+    >>> warm_kernels(load_config())  # doctest: +SKIP
+    1.2...
+    """
     if cfg.simulation.method != "fast":
         return 0.0
     from rom.design import Design
@@ -201,7 +333,49 @@ def generate(cfg: Config, overwrite: bool = False, progress: bool | None = None,
     checks of data_gen.verify) refuses the overwrite before anything is deleted.
 
     One writer per dataset: a second run on the same name is refused (`LockedError`, naming
-    the holder) while the first runs; temporary files of a writer that died are removed."""
+    the holder) while the first runs; temporary files of a writer that died are removed.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config: [dataset], [simulation] and [space].
+    overwrite : bool
+        Replace the dataset of that name (see above).
+    progress : bool, optional
+        Show the progress bar; None decides by whether stderr is a terminal.
+    root : path-like, optional
+        The folder that holds the datasets; None is ``$ARTIFACTS_DIR/datasets``.
+    drop_extras : bool
+        With `overwrite`, delete the extra parts too.
+
+    Returns
+    -------
+    dict
+        The manifest: name, valve, fingerprint, complete, config, seeds, planned,
+        chunk_size, parts and extra_parts (with their sha256), rows, counts_by_status,
+        stable_fraction, schema (column -> unit), last_run.
+
+    Raises
+    ------
+    LockedError
+        Another writer holds the dataset.
+    DatasetConflict
+        A dataset of that name made with another config (without `overwrite`), or an
+        overwrite refused (not a dataset, another name, extra parts that do not fit).
+    DatasetError
+        A part on disk that does not belong, an unreachable Dask scheduler.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rom.config import load_config
+    >>> from data_gen.generate import generate
+    >>> cfg = load_config(overrides=["dataset.n=4", "dataset.in_process=true"])
+    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    ...     manifest = generate(cfg, root=tmp, progress=False)
+    ...     manifest["complete"], manifest["rows"]
+    (True, {'train': 4, 'holdout': 1})
+    """
     store = DatasetStore(cfg.dataset.name, root)
     with store.writing():
         fresh = _remove_dataset(store, cfg, drop_extras) if overwrite else None
@@ -317,7 +491,38 @@ def _generate_locked(cfg: Config, store: DatasetStore, progress: bool | None,
 
 def finish_manifest(store: DatasetStore, manifest: dict, n_computed: int, wall: float,
                     frames: dict[str, pd.DataFrame]) -> dict:
-    """Record the chunks this run wrote (checked against the plan `frames`) and the counts."""
+    """Record the chunks this run wrote (checked against the plan `frames`) and the counts.
+
+    Parameters
+    ----------
+    store : DatasetStore
+        The dataset, its lock held.
+    manifest : dict
+        The run's manifest, updated in place and written.
+    n_computed : int
+        Designs this run computed.
+    wall : float
+        This run's wall time [s].
+    frames : dict of str to pandas.DataFrame
+        The plan (``plan``).
+
+    Returns
+    -------
+    dict
+        The manifest, with complete, rows, counts_by_status, stable_fraction, schema and
+        last_run.
+
+    Raises
+    ------
+    DatasetError
+        A part that does not match the plan or fails the checks.
+
+    Examples
+    --------
+    ``generate`` calls it at the end of a run:
+
+    >>> manifest = finish_manifest(store, manifest, 4, 2.0, frames)  # doctest: +SKIP
+    """
     store.record_parts(manifest, manifest, frames)
     counts, stable, rows, planned_rows = {}, {}, {}, {}
     columns = []
@@ -348,7 +553,46 @@ def load_dataset(name: str = "default", split: str = "train", root: Path | None 
     sha256 and row count, its columns and dtypes, design values that are valid designs inside
     the recorded [space], finite outputs in ok rows (data_gen.store, data_gen.verify); a file
     the manifest does not list refuses the load. Anything wrong is a DatasetError naming the
-    part and the problem. allow_incomplete: an unfinished dataset reads the parts recorded."""
+    part and the problem. allow_incomplete: an unfinished dataset reads the parts recorded.
+
+    Parameters
+    ----------
+    name : str
+        The dataset's name.
+    split : {"train", "holdout"}
+        The split.
+    root : path-like, optional
+        The folder that holds the datasets; None is ``$ARTIFACTS_DIR/datasets``.
+    allow_incomplete : bool
+        Read an unfinished dataset's recorded parts instead of refusing it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``sample_id``, the design columns, the outputs, ``status``, ``message`` and
+        ``eval_seconds`` (NaN in extra parts); one row per design.
+
+    Raises
+    ------
+    InvalidOptionError
+        A split that is not "train" or "holdout".
+    DatasetError
+        No such dataset, a damaged or unlisted part, missing rows (an interrupted run, without
+        `allow_incomplete`), duplicated sample ids.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from data_gen.generate import load_dataset
+    >>> from data_gen.store import DatasetError
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     try:
+    ...         load_dataset("demo", root=tmp)
+    ...     except DatasetError as exc:
+    ...         print(str(exc)[:17])
+    no dataset 'demo'
+    >>> df = load_dataset("default", split="holdout")  # doctest: +SKIP
+    """
     if split not in SPLITS:
         from rom.errors import InvalidOptionError
 
