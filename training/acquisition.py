@@ -14,6 +14,30 @@ from rom.surrogate.model import Surrogate
 
 
 def acquisition_scores(sur: Surrogate, pool: pd.DataFrame) -> pd.DataFrame:
+    """The two scores of every candidate design, from the surrogate's predictions.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The champion (its predictive std per target).
+    pool : pandas.DataFrame
+        Candidate designs (design columns).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per candidate, on a fresh index: ``spread`` (sum over the targets of the
+        std over its median across the pool; -inf where not finite), ``boundary_z``
+        (|margin mean| / margin std; +inf where not finite) and ``usable`` (both finite).
+
+    Examples
+    --------
+    >>> from rom.surrogate.registry import load_champion
+    >>> from training.acquisition import acquisition_scores
+    >>> scores = acquisition_scores(load_champion("default"), pool)  # doctest: +SKIP
+    >>> list(scores.columns)  # doctest: +SKIP
+    ['spread', 'boundary_z', 'usable']
+    """
     pred = sur.predict(pool, warn=False, with_design=False)
     spread = np.zeros(len(pool))
     for t in sur.targets:
@@ -30,7 +54,33 @@ def acquisition_scores(sur: Surrogate, pool: pd.DataFrame) -> pd.DataFrame:
 
 def select_designs(sur: Surrogate, pool: pd.DataFrame, n: int,
                    boundary_fraction: float = 0.5) -> pd.DataFrame:
-    """n rows of `pool` (its order kept in the result's index), chosen by the two rules."""
+    """n rows of `pool` (its order kept in the result's index), chosen by the two rules.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The champion.
+    pool : pandas.DataFrame
+        Candidate designs.
+    n : int
+        Designs to pick; the whole pool when n >= its size.
+    boundary_fraction : float
+        Share of the picks by the smallest ``boundary_z``, in [0, 1]; the rest by the
+        largest ``spread``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The chosen rows of `pool`, in pool order, its index kept.
+
+    Examples
+    --------
+    >>> from rom.surrogate.registry import load_champion
+    >>> from training.acquisition import select_designs
+    >>> picks = select_designs(load_champion("default"), pool, 500)  # doctest: +SKIP
+    >>> len(picks)  # doctest: +SKIP
+    500
+    """
     if n >= len(pool):
         return pool
     s = acquisition_scores(sur, pool)

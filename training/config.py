@@ -22,7 +22,19 @@ SMALLER_BETTER = {"rmse", "mae", "band_rmse", "brier"}
 
 def all_targets() -> set[str]:
     """The regression targets any registered valve type offers (train() checks the
-    dataset's own)."""
+    dataset's own).
+
+    Returns
+    -------
+    set of str
+        The union of every valve type's ``targets``.
+
+    Examples
+    --------
+    >>> from training.config import all_targets
+    >>> {"stability_margin", "oaspl_proxy_db"} <= all_targets()
+    True
+    """
     from rom.valves import valve_names, valve_type
 
     return {t for name in valve_names() for t in valve_type(name).targets}
@@ -34,6 +46,30 @@ CHAMPION_INPUTS = tuple(k for k in INPUT_KINDS if k != "limit_cycle")
 
 
 def parse_variant(text: str) -> tuple[str, str]:
+    """Split a variant ``"<estimator>:<inputs>"`` and check both parts.
+
+    Parameters
+    ----------
+    text : str
+        The variant, e.g. "ensemble:released" or "gp:params".
+
+    Returns
+    -------
+    tuple of (str, str)
+        The estimator (``rom.surrogate.model.ESTIMATORS``) and the inputs
+        (``CHAMPION_INPUTS``).
+
+    Raises
+    ------
+    ConfigError
+        An unknown estimator or inputs, or the spectrum model's ``limit_cycle`` inputs.
+
+    Examples
+    --------
+    >>> from training.config import parse_variant
+    >>> parse_variant("gp:params")
+    ('gp', 'params')
+    """
     est, _, inputs = str(text).partition(":")
     if inputs == "limit_cycle":
         raise ConfigError(f"[training] variant {text!r}: 'limit_cycle' are the spectrum "
@@ -47,7 +83,65 @@ def parse_variant(text: str) -> tuple[str, str]:
 
 class TrainingConfig(Section):
     """The surrogates `poppet train` fits: the champion is `estimator:inputs`; every variant
-    of `compare` is fitted and scored on the same holdout."""
+    of `compare` is fitted and scored on the same holdout.
+
+    Parameters
+    ----------
+    model_name : str
+        Registry name, a safe file name: ``$ARTIFACTS_DIR/models/<model_name>/``.
+    dataset : str
+        Dataset to train on; '' is the [dataset] name.
+    targets : tuple of str
+        Regression targets of some valve type, no repeats, the first ``stability_margin``
+        (the stable label is always added).
+    estimator : str
+        The champion's estimator: "ensemble" or "gp".
+    inputs : str
+        The champion's inputs: "params", "hybrid" or "released".
+    compare : tuple of str
+        Variants ``estimator:inputs`` fitted and compared on the holdout.
+    learning_curve : tuple of int
+        Training sizes of the champion variant's learning curve, each >= 20 rows.
+    seed : int
+        Seed of the fits, 0 to 2**32 - 1.
+    device : str
+        Torch device: "auto" (CUDA when present), "cpu", "cuda" or "cuda:N".
+    members : int
+        Deep-ensemble members, 1 to ``rom.surrogate.bounds.MAX_MEMBERS``.
+    hidden : tuple of int
+        Hidden layer widths, 1 to ``MAX_LAYERS`` layers of 1 to ``MAX_WIDTH`` units.
+    epochs : int
+        Maximum epochs, 1 to 100 000.
+    patience : int
+        Early-stopping patience [epochs], 1 to 100 000.
+    batch_size : int
+        Minibatch size [rows], 1 to 1 000 000.
+    lr : float
+        Adam learning rate, in (0, 1].
+    weight_decay : float
+        Adam weight decay, in [0, 1].
+    gp_max_points : int
+        GP training points kept (a subset beyond), 10 to ``MAX_GP_POINTS``.
+    gp_max_iter : int
+        GP hyperparameter optimiser iterations, 1 to 10 000.
+    band_halfwidth : float
+        The band ``|margin| <= band_halfwidth`` that decides designs, in (0, 1].
+    spectrum : bool
+        Also fit the 1/3-octave spectrum model.
+
+    Raises
+    ------
+    ConfigError
+        From ``TrainingConfig.parse``: a value of the wrong type or outside its range, an
+        unknown target, variant or device, an unsafe name.
+
+    Examples
+    --------
+    >>> from training.config import TrainingConfig
+    >>> tc = TrainingConfig.parse({"estimator": "gp", "inputs": "params"})
+    >>> tc.variant(), tc.targets[0]
+    ('gp:params', 'stability_margin')
+    """
 
     section: ClassVar[str] = "training"
     order: ClassVar[int] = 20
@@ -87,6 +181,13 @@ class TrainingConfig(Section):
     spectrum: bool = _f(True, "also fit the 1/3-octave spectrum model", "bool")
 
     def variant(self) -> str:
+        """The champion's variant.
+
+        Returns
+        -------
+        str
+            ``"<estimator>:<inputs>"``.
+        """
         return f"{self.estimator}:{self.inputs}"
 
     @field_validator("model_name")
@@ -150,7 +251,30 @@ class TrainingConfig(Section):
 
 
 def metric_direction(key: str) -> int:
-    """+1 when larger is better, -1 when smaller is better; a clear error otherwise."""
+    """+1 when larger is better, -1 when smaller is better; a clear error otherwise.
+
+    Parameters
+    ----------
+    key : str
+        A holdout metric ``"<target>.<metric>"``: a poppet regression target, "stable" or
+        "p_hard", and one of r2, accuracy, balanced_accuracy, rmse, mae, band_rmse, brier.
+
+    Returns
+    -------
+    int
+        +1 or -1.
+
+    Raises
+    ------
+    ConfigError
+        A key of another form, target or metric.
+
+    Examples
+    --------
+    >>> from training.config import metric_direction
+    >>> metric_direction("oaspl_proxy_db.r2"), metric_direction("stable.brier")
+    (1, -1)
+    """
     target, _, metric = str(key).partition(".")
     if metric in LARGER_BETTER | SMALLER_BETTER and (target in REGRESSION_TARGETS
                                                       or target in ("stable", "p_hard")):
@@ -162,7 +286,37 @@ def metric_direction(key: str) -> int:
 
 class NightlyConfig(Section):
     """One retraining round (`poppet nightly`): grow the data where the champion is least
-    sure, train a challenger, promote it only when no gate regresses."""
+    sure, train a challenger, promote it only when no gate regresses.
+
+    Parameters
+    ----------
+    n : int
+        New designs per round, 1 to 1 000 000.
+    pool : int
+        Fresh LHS candidates scored by the champion, ``n`` to 10 000 000.
+    boundary_fraction : float
+        Share of the picks by closeness to the stability boundary (the rest by predictive
+        spread), in [0, 1].
+    seed : int
+        Round k draws its pool with ``seed + k``, 0 to 2**32 - 1.
+    main_metric : str
+        Holdout metric ``"<target>.<metric>"`` that must not get worse.
+    tolerances : dict of str to float
+        Allowed regression (>= 0, in the metric's units) of each gated holdout metric.
+
+    Raises
+    ------
+    ConfigError
+        From ``NightlyConfig.parse``: a value of the wrong type or outside its range, a pool
+        smaller than n, an unknown metric, a negative tolerance.
+
+    Examples
+    --------
+    >>> from training.config import NightlyConfig
+    >>> nc = NightlyConfig.parse({"n": 100})
+    >>> nc.n, nc.pool, nc.main_metric
+    (100, 20000, 'oaspl_proxy_db.rmse')
+    """
 
     section: ClassVar[str] = "nightly"
     order: ClassVar[int] = 21
@@ -194,12 +348,55 @@ class NightlyConfig(Section):
 
 
 def training_config(cfg) -> TrainingConfig:
-    """[training] of a loaded config."""
+    """[training] of a loaded config.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config (``rom.config.load_config``).
+
+    Returns
+    -------
+    TrainingConfig
+        Its [training] section.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from training.config import training_config
+    >>> training_config(load_config()).variant()
+    'ensemble:released'
+    """
     return cfg.training
 
 
 def nightly_config(cfg, n: int | None = None) -> NightlyConfig:
-    """[nightly] of a loaded config, with `n` (a --n) checked by the same schema."""
+    """[nightly] of a loaded config, with `n` (a --n) checked by the same schema.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config (``rom.config.load_config``).
+    n : int, optional
+        New designs per round instead of the config's.
+
+    Returns
+    -------
+    NightlyConfig
+        Its [nightly] section, with `n` if given.
+
+    Raises
+    ------
+    ConfigError
+        An `n` that the section refuses (below 1, above the pool).
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from training.config import nightly_config
+    >>> nightly_config(load_config(), n=50).n
+    50
+    """
     return cfg.nightly if n is None else cfg.nightly.replace(n=n)
 
 

@@ -18,6 +18,31 @@ from training.registry import dataset_hash
 
 @dataclass
 class TrainData:
+    """The rows a training fits and scores, and where they came from.
+
+    Attributes
+    ----------
+    train, holdout : pandas.DataFrame
+        The ok rows of each split, on a fresh index.
+    excluded : dict
+        The failed rows left out: split -> {status: count}.
+    dataset : str
+        The dataset's name.
+    dataset_hash : str
+        Its content hash (``training.registry.dataset_hash``).
+    space : dict
+        Its recorded [space] table.
+    valve : str
+        The valve type of its designs (``rom.valves``).
+
+    Examples
+    --------
+    >>> from training.data import load_training_data  # doctest: +SKIP
+    >>> data = load_training_data(cfg, cfg.training)  # doctest: +SKIP
+    >>> data.valve, len(data.holdout) > 0  # doctest: +SKIP
+    ('poppet', True)
+    """
+
     train: pd.DataFrame  # ok rows
     holdout: pd.DataFrame  # ok rows
     excluded: dict  # failed rows left out, by split and status
@@ -29,6 +54,38 @@ class TrainData:
 
 
 def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None) -> TrainData:
+    """The ok rows of both splits of the dataset [training] names, its targets checked.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config (its [dataset] name when ``tc.dataset`` is '').
+    tc : TrainingConfig
+        The [training] section.
+    root : path-like, optional
+        The folder that holds the datasets; None is ``$ARTIFACTS_DIR/datasets``.
+
+    Returns
+    -------
+    TrainData
+        The rows, what was left out, and the dataset's name, hash, space and valve type.
+
+    Raises
+    ------
+    DatasetError
+        No such dataset, a damaged one, or a split without ok rows.
+    ConfigError
+        A target that is not an output of the dataset's valve type.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from training.data import load_training_data
+    >>> cfg = load_config()
+    >>> data = load_training_data(cfg, cfg.training)  # doctest: +SKIP
+    >>> data.excluded  # doctest: +SKIP
+    {'train': {}, 'holdout': {}}
+    """
     name = tc.dataset or cfg.dataset.name
     manifest = DatasetStore(name, root).read_manifest()
     frames, excluded = {}, {}
@@ -46,7 +103,35 @@ def load_training_data(cfg: Config, tc: TrainingConfig, root: Path | None = None
 
 
 def check_targets(targets, valve: str, columns, dataset: str) -> None:
-    """ConfigError unless every target is an output of the dataset's valve type."""
+    """ConfigError unless every target is an output of the dataset's valve type.
+
+    Parameters
+    ----------
+    targets : sequence of str
+        The [training] targets.
+    valve : str
+        The dataset's valve type (``rom.valves``).
+    columns : collection of str
+        The dataset's columns.
+    dataset : str
+        The dataset's name, for the message.
+
+    Raises
+    ------
+    ConfigError
+        A target that the valve type does not offer, or that the dataset lacks.
+    ValveTypeError
+        A valve type that is not registered.
+
+    Examples
+    --------
+    >>> from training.data import check_targets
+    >>> check_targets(["stability_margin"], "poppet", ["stability_margin"], "demo")
+    >>> check_targets(["freq_hz"], "poppet", ["stability_margin"], "demo")
+    Traceback (most recent call last):
+    ...
+    rom.errors.ConfigError: [training] targets ['freq_hz'] are not outputs of dataset 'demo' ...
+    """
     from rom.errors import ConfigError
     from rom.valves import valve_type
 

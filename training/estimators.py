@@ -17,7 +17,39 @@ ESTIMATOR_ARGS = {
 
 
 def make_estimator(estimator: str, tc: TrainingConfig, progress: bool | None = None):
-    """An unfitted estimator of kind `estimator` ("ensemble" | "gp") with tc's settings."""
+    """An unfitted estimator of kind `estimator` ("ensemble" | "gp") with tc's settings.
+
+    Parameters
+    ----------
+    estimator : {"ensemble", "gp"}
+        The kind: the deep ensemble or the Gaussian process (``rom.surrogate``).
+    tc : TrainingConfig
+        The [training] section (members, hidden, epochs, ... or gp_max_points, gp_max_iter,
+        and seed).
+    progress : bool, optional
+        Show the ensemble's progress bar; None decides by whether stderr is a terminal.
+
+    Returns
+    -------
+    Estimator
+        An unfitted ``MLPEnsemble`` or ``GPSurrogate``.
+
+    Raises
+    ------
+    WorkbenchError
+        An unknown kind.
+
+    Examples
+    --------
+    >>> from training.config import TrainingConfig
+    >>> from training.estimators import make_estimator
+    >>> type(make_estimator("gp", TrainingConfig.parse({}))).__name__  # doctest: +SKIP
+    'GPSurrogate'
+    >>> make_estimator("forest", TrainingConfig.parse({}))
+    Traceback (most recent call last):
+    ...
+    rom.errors.WorkbenchError: estimator 'forest' is not one of ['ensemble', 'gp']
+    """
     from rom.surrogate.estimator import estimator_class
 
     return estimator_class(estimator)(**ESTIMATOR_ARGS[estimator](tc, progress))
