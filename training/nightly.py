@@ -44,7 +44,27 @@ class NightlyLocked(LockedError):
 
 
 def metric_value(metrics: dict, key: str) -> float:
-    """The metric, or NaN when the model does not predict that target."""
+    """The metric, or NaN when the model does not predict that target.
+
+    Parameters
+    ----------
+    metrics : dict
+        Holdout metrics: target -> {metric: value} (``training.scoring.surrogate_metrics``).
+    key : str
+        ``"<target>.<metric>"``.
+
+    Returns
+    -------
+    float
+        The value, NaN when absent.
+
+    Examples
+    --------
+    >>> from training.nightly import metric_value
+    >>> metrics = {"stable": {"accuracy": 0.95}}
+    >>> metric_value(metrics, "stable.accuracy"), metric_value(metrics, "freq_hz.r2")
+    (0.95, nan)
+    """
     target, _, metric = key.partition(".")
     value = metrics.get(target, {}).get(metric)
     return float("nan") if value is None else float(value)
@@ -52,7 +72,39 @@ def metric_value(metrics: dict, key: str) -> float:
 
 def decide(champion: dict, challenger: dict, nc: NightlyConfig) -> dict:
     """Promote only if no gated metric regresses beyond its tolerance and the main metric does
-    not get worse (holdout metrics of both)."""
+    not get worse (holdout metrics of both).
+
+    A gated metric that neither model has is passed over.
+
+    Parameters
+    ----------
+    champion, challenger : dict
+        Holdout metrics of each: target -> {metric: value}.
+    nc : NightlyConfig
+        The [nightly] tolerances and main metric.
+
+    Returns
+    -------
+    dict
+        ``promote`` (bool), ``checks`` (per metric: metric, champion, challenger, tolerance,
+        passed; the main metric's with ``main``) and ``reason``.
+
+    Raises
+    ------
+    ConfigError
+        A metric key that ``metric_direction`` refuses.
+
+    Examples
+    --------
+    >>> from training.config import NightlyConfig
+    >>> from training.nightly import decide
+    >>> nc = NightlyConfig.parse({"tolerances": {"stable.accuracy": 0.005}})
+    >>> champion = {"stable": {"accuracy": 0.95}, "oaspl_proxy_db": {"rmse": 1.0}}
+    >>> challenger = {"stable": {"accuracy": 0.948}, "oaspl_proxy_db": {"rmse": 1.1}}
+    >>> d = decide(champion, challenger, nc)
+    >>> d["promote"], d["reason"]
+    (False, 'not promoted: oaspl_proxy_db.rmse regressed')
+    """
     checks, ok = [], True
     for key, tol in nc.tolerances.items():
         sign = metric_direction(key)
@@ -76,14 +128,73 @@ def decide(champion: dict, challenger: dict, nc: NightlyConfig) -> dict:
 
 # ---- bookkeeping --------------------------------------------------------------------------
 def nightly_dir(name: str) -> Path:
+    """The folder of a model's nightly rounds.
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$ARTIFACTS_DIR/models/<name>/nightly``.
+
+    Raises
+    ------
+    InvalidNameError
+        A name that is not a safe file name.
+
+    Examples
+    --------
+    >>> from training.nightly import nightly_dir
+    >>> nightly_dir("default").parts[-3:]
+    ('models', 'default', 'nightly')
+    """
     return model_dir(name) / "nightly"
 
 
 def history_path(name: str) -> Path:
+    """The file of a model's nightly decisions, one JSON line per round.
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+
+    Returns
+    -------
+    pathlib.Path
+        ``nightly_dir(name) / "history.jsonl"``.
+
+    Examples
+    --------
+    >>> from training.nightly import history_path
+    >>> history_path("default").name
+    'history.jsonl'
+    """
     return nightly_dir(name) / "history.jsonl"
 
 
 def read_history(name: str) -> list[dict]:
+    """A model's nightly decisions, oldest first (a damaged line is skipped with a warning).
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+
+    Returns
+    -------
+    list of dict
+        One entry per decided round (``run_round``'s); empty when there is no history.
+
+    Examples
+    --------
+    >>> from training.nightly import read_history
+    >>> read_history("no-such-model")
+    []
+    """
     path = history_path(name)
     if not path.exists():
         return []
@@ -110,7 +221,28 @@ def round_lock(name: str):
     """An exclusive, non-blocking lock on models/<name>/nightly.lock (released by the OS when
     the process dies): a second concurrent round is refused, naming the holder. Whoever gets
     it removes the temporary files a killed round left (round-<k>/.state.json.*.tmp, and any
-    .*.tmp of the nightly folder), as the dataset and registry locks do."""
+    .*.tmp of the nightly folder), as the dataset and registry locks do.
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+
+    Returns
+    -------
+    contextmanager
+        Held for the ``with`` block.
+
+    Raises
+    ------
+    NightlyLocked
+        Another round holds the lock.
+
+    Examples
+    --------
+    >>> with round_lock("default"):  # doctest: +SKIP
+    ...     pass
+    """
     with writer_lock(model_dir(name) / "nightly.lock", f"nightly retraining of {name!r}",
                      error=NightlyLocked):
         base = nightly_dir(name)
@@ -137,7 +269,42 @@ def run_round(cfg: Config, n: int | None = None, progress: bool | None = None,
               _crash_before: str | None = None) -> dict:
     """One nightly round (or the rest of an interrupted one); returns its history entry.
 
-    _crash_before: a step name at which to stop with an exception (tests of interruption)."""
+    _crash_before: a step name at which to stop with an exception (tests of interruption).
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config: [training] (model_name, dataset), [nightly], [simulation], [space].
+    n : int, optional
+        New designs this round instead of [nightly] n.
+    progress : bool, optional
+        Show progress bars; None decides by whether stderr is a terminal.
+    _crash_before : str, optional
+        "write_part", "train", "decide" or "promote"; raises RuntimeError there (tests only).
+
+    Returns
+    -------
+    dict
+        The round's history entry: round, time, champion, challenger, train_rows, new_rows,
+        decision (``decide``'s) and metrics (holdout and new points of both models).
+
+    Raises
+    ------
+    NightlyLocked
+        Another round is running.
+    ConfigError
+        The model has no champion, or an `n` the [nightly] section refuses.
+    DatasetError, RegistryError
+        A missing or damaged dataset or model version.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from training.nightly import run_round
+    >>> entry = run_round(load_config(), n=200)  # doctest: +SKIP
+    >>> entry["decision"]["promote"]  # doctest: +SKIP
+    True
+    """
     tc = training_config(cfg)
     nc = nightly_config(cfg, n)
     name = tc.model_name
@@ -262,6 +429,25 @@ def _decide_step(name, dataset, state, k, nc, tc) -> dict:
 
 
 def write_nightly_report(name: str) -> Path:
+    """Write the nightly report of a model: the last decision's checks and every round's
+    holdout metrics (report.md, and rounds.png when there are rounds).
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+
+    Returns
+    -------
+    pathlib.Path
+        ``nightly_dir(name) / "report.md"``.
+
+    Examples
+    --------
+    >>> from training.nightly import write_nightly_report
+    >>> write_nightly_report("default").name  # doctest: +SKIP
+    'report.md'
+    """
     from rom.console import markdown_table
     from training.plots import nightly_rounds
 
