@@ -13,7 +13,30 @@ from rom.surrogate.estimator import Z90
 
 
 def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path: Path) -> Path:
-    """Top row: predicted against simulated, with 90 % error bars; bottom: residual / std."""
+    """Top row: predicted against simulated, with 90 % error bars; bottom: residual / std.
+
+    Parameters
+    ----------
+    pred : pandas.DataFrame
+        ``Surrogate.predict`` columns: ``<target>_mean`` and ``<target>_std`` per target.
+    truth : pandas.DataFrame
+        The dataset rows, in the same order.
+    targets : sequence of str
+        The targets, one column of panels each.
+    path : path-like
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        `path`.
+
+    Examples
+    --------
+    >>> from training.plots import parity_and_residuals
+    >>> parity_and_residuals(pred, holdout, ["stability_margin"], "parity.png")  # doctest: +SKIP
+    'parity.png'
+    """
     fig = Figure(figsize=(4 * len(targets), 7.5), layout="constrained")
     axes = fig.subplots(2, len(targets), squeeze=False)
     for j, t in enumerate(targets):
@@ -48,7 +71,30 @@ def parity_and_residuals(pred: pd.DataFrame, truth: pd.DataFrame, targets, path:
 
 
 def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> Path:
-    """Holdout metrics against training size."""
+    """Holdout metrics against training size.
+
+    Parameters
+    ----------
+    rows : list of dict
+        One per training size: ``n_train`` and any of "stability_margin R2",
+        "oaspl_proxy_db R2", "stable acc" (one panel each).
+    path : path-like
+        The PNG to write.
+    gates : dict, optional
+        Metric -> gate, drawn as a dashed line on its panel.
+
+    Returns
+    -------
+    pathlib.Path
+        `path`.
+
+    Examples
+    --------
+    >>> from training.plots import learning_curve
+    >>> rows = [{"n_train": 500, "stable acc": 0.90}, {"n_train": 1000, "stable acc": 0.93}]
+    >>> learning_curve(rows, "curve.png", gates={"stable acc": 0.92})  # doctest: +SKIP
+    'curve.png'
+    """
     df = pd.DataFrame(rows)
     cols = [c for c in ("stability_margin R2", "oaspl_proxy_db R2", "stable acc")
             if c in df.columns]
@@ -70,7 +116,27 @@ def learning_curve(rows: list[dict], path: Path, gates: dict | None = None) -> P
 
 
 def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
-    """Holdout metrics of champion and challenger across nightly rounds."""
+    """Holdout metrics of champion and challenger across nightly rounds.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        One row per round (``write_nightly_report``'s table): ``round``, ``promoted``, and
+        the champion's and challenger's margin band RMSE, stable accuracy and OASPL RMSE.
+    path : path-like
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        `path`.
+
+    Examples
+    --------
+    >>> from training.plots import nightly_rounds
+    >>> nightly_rounds(rounds, "rounds.png")  # doctest: +SKIP
+    'rounds.png'
+    """
     pairs = [("margin RMSE |m|<0.1", "champion margin RMSE |m|<0.1",
               "challenger margin RMSE |m|<0.1"),
              ("stable acc", "champion stable acc", "challenger stable acc"),
@@ -91,7 +157,30 @@ def nightly_rounds(df: pd.DataFrame, path: Path) -> Path:
 
 def reliability(table: pd.DataFrame, path: Path, title: str = "p_hard") -> Path:
     """Reliability (calibration) diagram: observed frequency against mean predicted
-    probability per bin, marker area by count."""
+    probability per bin, marker area by count.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        ``training.scoring.reliability_table``'s bins: n, mean predicted, observed.
+    path : path-like
+        The PNG to write.
+    title : str
+        The probability's name, for the labels.
+
+    Returns
+    -------
+    pathlib.Path
+        `path`.
+
+    Examples
+    --------
+    >>> from training.plots import reliability
+    >>> from training.scoring import reliability_table
+    >>> table = reliability_table([False, True, True, False], [0.05, 0.95, 0.85, 0.15])
+    >>> reliability(table, "reliability.png")  # doctest: +SKIP
+    'reliability.png'
+    """
     fig = Figure(figsize=(4.8, 4.5), layout="constrained")
     ax = fig.subplots()
     ax.plot([0, 1], [0, 1], "k--", lw=1, label="perfectly calibrated")

@@ -30,6 +30,19 @@ PACKAGES = ("numpy", "scipy", "pandas", "scikit-learn", "torch", "pyarrow", "opt
 
 
 def package_versions() -> dict[str, str]:
+    """The versions of Python and of the packages a model depends on (``PACKAGES``).
+
+    Returns
+    -------
+    dict of str to str
+        "python" and each package -> its version, or "not installed".
+
+    Examples
+    --------
+    >>> from training.registry import PACKAGES, package_versions
+    >>> sorted(package_versions()) == sorted(["python", *PACKAGES])
+    True
+    """
     out = {"python": sys.version.split()[0]}
     for p in PACKAGES:
         try:
@@ -41,7 +54,37 @@ def package_versions() -> dict[str, str]:
 
 def dataset_hash(name: str, root: Path | None = None) -> str:
     """sha256 over the part files the dataset's manifest lists (names and contents), in name
-    order: the data a model was trained on (load_dataset reads exactly those)."""
+    order: the data a model was trained on (load_dataset reads exactly those).
+
+    Parameters
+    ----------
+    name : str
+        The dataset's name.
+    root : path-like, optional
+        The folder that holds the datasets; None is ``$ARTIFACTS_DIR/datasets``.
+
+    Returns
+    -------
+    str
+        16 hex digits.
+
+    Raises
+    ------
+    DatasetError
+        No manifest, or one that ``DatasetStore.listed`` refuses.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from data_gen.store import DatasetError
+    >>> from training.registry import dataset_hash
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     try:
+    ...         dataset_hash("demo", root=tmp)
+    ...     except DatasetError as exc:
+    ...         print(str(exc)[:17])
+    no dataset 'demo'
+    """
     import hashlib
 
     store = DatasetStore(name, root)
@@ -54,6 +97,20 @@ def dataset_hash(name: str, root: Path | None = None) -> str:
 
 
 def new_version_id() -> str:
+    """A new model version id: the UTC time and 6 random hex digits.
+
+    Returns
+    -------
+    str
+        ``"YYYYmmddTHHMMSS-xxxxxx"``.
+
+    Examples
+    --------
+    >>> import re
+    >>> from training.registry import new_version_id
+    >>> bool(re.fullmatch(r"[0-9]{8}T[0-9]{6}-[0-9a-f]{6}", new_version_id()))
+    True
+    """
     return time.strftime("%Y%m%dT%H%M%S", time.gmtime()) + "-" + secrets.token_hex(3)
 
 
@@ -61,7 +118,36 @@ def new_version_id() -> str:
 def registry_writing(name: str, root: Path | None = None, wait_s: float = LOCK_WAIT_S):
     """One writer per model registry; then what writers that died left is removed: the
     unfinished version folders (versions/.tmp-*) and the temporary files of the champion
-    pointer (.champion.json.*.tmp)."""
+    pointer (.champion.json.*.tmp).
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+    root : path-like, optional
+        The folder that holds ``models/``; None is ``$ARTIFACTS_DIR``.
+    wait_s : float
+        How long to wait for another writer [s] before refusing.
+
+    Returns
+    -------
+    contextmanager of pathlib.Path
+        The model's folder, while the lock is held.
+
+    Raises
+    ------
+    LockedError
+        Another writer still holds the lock after `wait_s`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from training.registry import registry_writing
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     with registry_writing("demo", root=tmp) as base:
+    ...         base.parts[-2:]
+    ('models', 'demo')
+    """
     base = model_dir(name, root)
     with writer_lock(base / ".registry.lock", f"model registry {name!r}", wait_s):
         for stale in (base / "versions").glob(".tmp-*"):
@@ -73,7 +159,38 @@ def registry_writing(name: str, root: Path | None = None, wait_s: float = LOCK_W
 def register(name: str, surrogate: Surrogate, manifest: dict, write_extra=None,
              root: Path | None = None) -> str:
     """Write a new version of model `name`; returns its id. `write_extra(folder)` may add
-    reports and plots (not hashed). Nothing is visible under versions/ until complete."""
+    reports and plots (not hashed). Nothing is visible under versions/ until complete.
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+    surrogate : Surrogate
+        The fitted surrogate (its files are saved and hashed).
+    manifest : dict
+        What the version records (dataset, config, seeds, variant, ...); the version id,
+        time, code and package versions, estimator, inputs, targets and file hashes are
+        added.
+    write_extra : callable, optional
+        ``write_extra(folder)`` writes further files into the version's folder.
+    root : path-like, optional
+        The folder that holds ``models/``; None is ``$ARTIFACTS_DIR``.
+
+    Returns
+    -------
+    str
+        The new version's id (``new_version_id``).
+
+    Raises
+    ------
+    LockedError
+        Another writer holds the registry.
+
+    Examples
+    --------
+    >>> from training.registry import register
+    >>> vid = register("default", surrogate, {"variant": "ensemble:released"})  # doctest: +SKIP
+    """
     with registry_writing(name, root):
         return _register_locked(name, surrogate, manifest, write_extra, root)
 
@@ -101,7 +218,46 @@ def _register_locked(name, surrogate, manifest, write_extra, root) -> str:
 
 
 def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) -> dict:
-    """Make `vid` the champion (atomic replace of champion.json); returns the new pointer."""
+    """Make `vid` the champion (atomic replace of champion.json); returns the new pointer.
+
+    Parameters
+    ----------
+    name : str
+        The model's registry name.
+    vid : str
+        The version to promote; it must be registered.
+    reason : str
+        Why, recorded in the pointer.
+    root : path-like, optional
+        The folder that holds ``models/``; None is ``$ARTIFACTS_DIR``.
+    **info
+        Further fields of the pointer (JSON values, e.g. ``round=3``).
+
+    Returns
+    -------
+    dict
+        The pointer: version, promoted (UNIX time), reason, previous (the former champion's
+        version or None), and `info`.
+
+    Raises
+    ------
+    RegistryError
+        No such version.
+    LockedError
+        Another writer holds the registry.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from rom.errors import RegistryError
+    >>> from training.registry import promote
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     try:
+    ...         promote("demo", "20260101T000000-abcdef", "test", root=tmp)
+    ...     except RegistryError as exc:
+    ...         print(str(exc)[:40])
+    cannot promote '20260101T000000-abcdef'
+    """
     from rom.surrogate.model import RegistryError
     from rom.surrogate.registry import real_version_dir, version_dir
 
