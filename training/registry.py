@@ -255,7 +255,7 @@ def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) 
     ...     try:
     ...         promote("demo", "20260101T000000-abcdef", "test", root=tmp)
     ...     except RegistryError as exc:
-    ...         print(str(exc)[:40])
+    ...         print(str(exc)[:39])
     cannot promote '20260101T000000-abcdef'
     """
     from rom.surrogate.model import RegistryError
