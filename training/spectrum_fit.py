@@ -24,12 +24,54 @@ BAND_GATES_DB = {"self-excited": 2.5, "stable": 1.0}
 
 
 def has_spectrum_columns(df: pd.DataFrame) -> bool:
+    """Whether dataset rows hold what the spectrum model learns: every 1/3-octave band
+    column, ``tone_freq_hz`` and ``ripple_line_db`` (older datasets lack them).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Dataset rows.
+
+    Returns
+    -------
+    bool
+        True when all those columns are there.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from training.spectrum_fit import has_spectrum_columns
+    >>> has_spectrum_columns(pd.DataFrame({"flow_lpm": [7.0]}))
+    False
+    """
     return all(c in df.columns for c in (*BAND_COLUMNS, "tone_freq_hz", "ripple_line_db"))
 
 
 def fit_spectrum(train: pd.DataFrame, space: dict, tc, progress=None) -> SpectrumModel | None:
     """The spectrum model on the training rows (limit_cycle inputs, the [training] ensemble
-    settings); None, with a warning, when the rows are too few for one of its parts."""
+    settings); None, with a warning, when the rows are too few for one of its parts.
+
+    Parameters
+    ----------
+    train : pandas.DataFrame
+        The ok training rows, with the spectrum columns (``has_spectrum_columns``).
+    space : dict
+        The dataset's recorded [space] table (the features' scaling).
+    tc : TrainingConfig
+        The [training] section (the ensemble settings and seed).
+    progress : bool, optional
+        Show the ensembles' progress bars; None decides by whether stderr is a terminal.
+
+    Returns
+    -------
+    SpectrumModel or None
+        The fitted model, or None.
+
+    Examples
+    --------
+    >>> from training.spectrum_fit import fit_spectrum
+    >>> model = fit_spectrum(data.train, data.space, cfg.training)  # doctest: +SKIP
+    """
     from training.estimators import make_estimator
 
     spec = FeatureSpec.from_space("limit_cycle", space)
@@ -55,7 +97,32 @@ def _rmse(a, b) -> float:
 def spectrum_metrics(model: SpectrumModel, holdout: pd.DataFrame,
                      champion_pred: pd.DataFrame) -> dict:
     """{"rows": per target and source: RMSE all / self-excited / stable, 90 % coverage;
-    "per_band": RMSE of each band per source; "chosen": the model's choice}."""
+    "per_band": RMSE of each band per source; "chosen": the model's choice}.
+
+    The headline targets (``HEADLINE``) also get a row for the champion's direct
+    regression, where `champion_pred` has them.
+
+    Parameters
+    ----------
+    model : SpectrumModel
+        The fitted spectrum model.
+    holdout : pandas.DataFrame
+        The ok holdout rows.
+    champion_pred : pandas.DataFrame
+        The champion's predictions on `holdout` (``<target>_mean``, ``<target>_std``).
+
+    Returns
+    -------
+    dict
+        ``rows`` (list of dict: target, source, chosen, RMSE, RMSE self-excited, RMSE stable,
+        RMSE stable not hard-excited [dB], cov90), ``per_band`` (source -> RMSE per band
+        [dB]), ``chosen``, ``n_self_excited``, ``n_stable``, ``n_hard_excited``.
+
+    Examples
+    --------
+    >>> from training.spectrum_fit import spectrum_metrics
+    >>> metrics = spectrum_metrics(model, data.holdout, pred)  # doctest: +SKIP
+    """
     x, _, usable, _ = model.features.transform(holdout)
     res = model.predict_sources(x[usable], holdout["ripple_freq_hz"].to_numpy(float)[usable])
     h = holdout[usable]
@@ -88,7 +155,26 @@ def spectrum_metrics(model: SpectrumModel, holdout: pd.DataFrame,
 
 
 def per_band_plot(metrics: dict, path: Path) -> Path:
-    """RMSE of every 1/3-octave band on the holdout, structured against direct."""
+    """RMSE of every 1/3-octave band on the holdout, structured against direct.
+
+    Parameters
+    ----------
+    metrics : dict
+        ``spectrum_metrics``'s result (its ``per_band``).
+    path : path-like
+        The PNG to write.
+
+    Returns
+    -------
+    pathlib.Path
+        `path`.
+
+    Examples
+    --------
+    >>> from training.spectrum_fit import per_band_plot
+    >>> per_band_plot(metrics, "spectrum_bands.png")  # doctest: +SKIP
+    'spectrum_bands.png'
+    """
     fig = Figure(figsize=(9, 4), layout="constrained")
     ax = fig.subplots()
     x = np.arange(len(NOMINAL_HZ))
@@ -103,6 +189,33 @@ def per_band_plot(metrics: dict, path: Path) -> Path:
 
 
 def report_lines(metrics: dict, plot_name: str) -> list[str]:
+    """The report's spectrum section: the holdout table, the band_200_800_db gates
+    (``BAND_GATES_DB``) met or not per source, and the per-band plot.
+
+    Parameters
+    ----------
+    metrics : dict
+        ``spectrum_metrics``'s result.
+    plot_name : str
+        The per-band plot's file name in the report's plots/ folder.
+
+    Returns
+    -------
+    list of str
+        Markdown lines.
+
+    Examples
+    --------
+    >>> from training.spectrum_fit import report_lines
+    >>> rows = [{"target": "band_200_800_db", "source": s, "RMSE self-excited": 2.0,
+    ...          "RMSE stable": 1.2} for s in ("structured", "direct")]
+    >>> lines = report_lines({"rows": rows, "n_self_excited": 10, "n_stable": 30,
+    ...                       "n_hard_excited": 2}, "spectrum_bands.png")
+    >>> lines[0]
+    '## Spectrum model (holdout)'
+    >>> [line for line in lines if line.startswith("- ")][1]
+    '- band_200_800_db structured, stable designs: RMSE 1.20 dB (target <= 1.0): NOT met'
+    """
     from rom.console import markdown_table
 
     table = pd.DataFrame(metrics["rows"])
