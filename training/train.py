@@ -45,7 +45,43 @@ STUDENT_GATES = {"stability_margin R2": 0.99, "stable acc": 0.98, "oaspl_proxy_d
 
 def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfig,
                   progress: bool | None = None, valve: str = "poppet") -> Surrogate:
-    """Fit one variant ("<estimator>:<inputs>") on dataset rows `df` of valve type `valve`."""
+    """Fit one variant ("<estimator>:<inputs>") on dataset rows `df` of valve type `valve`.
+
+    Rows whose features or targets are not finite are left out; the classifier learns
+    ``hard_excited`` where the rows have it.
+
+    Parameters
+    ----------
+    variant : str
+        ``"<estimator>:<inputs>"`` (``training.config.parse_variant``).
+    df : pandas.DataFrame
+        The ok dataset rows.
+    space : dict
+        The dataset's recorded [space] table (the features' scaling).
+    tc : TrainingConfig
+        The [training] section (targets, estimator settings, seed).
+    progress : bool, optional
+        Show the ensemble's progress bar; None decides by whether stderr is a terminal.
+    valve : str
+        The valve type of the rows (``rom.valves``).
+
+    Returns
+    -------
+    Surrogate
+        The fitted surrogate.
+
+    Raises
+    ------
+    ConfigError
+        An unknown variant.
+    DatasetError
+        Fewer than 10 usable rows.
+
+    Examples
+    --------
+    >>> from training.train import fit_surrogate
+    >>> sur = fit_surrogate("gp:params", data.train, data.space, cfg.training)  # doctest: +SKIP
+    """
     estimator, inputs = parse_variant(variant)
     spec = FeatureSpec.from_space(inputs, space, valve)
     x, _, usable, _ = spec.transform(df)
@@ -64,12 +100,59 @@ def fit_surrogate(variant: str, df: pd.DataFrame, space: dict, tc: TrainingConfi
 
 
 def evaluate_surrogate(sur: Surrogate, df: pd.DataFrame, tc: TrainingConfig):
+    """A surrogate's metrics on dataset rows (the holdout), and its predictions.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The fitted surrogate.
+    df : pandas.DataFrame
+        The ok dataset rows to score on.
+    tc : TrainingConfig
+        The [training] section (its band_halfwidth).
+
+    Returns
+    -------
+    tuple of (dict, pandas.DataFrame)
+        ``training.scoring.surrogate_metrics``'s result, and ``Surrogate.predict``'s frame.
+
+    Examples
+    --------
+    >>> from training.train import evaluate_surrogate
+    >>> metrics, pred = evaluate_surrogate(sur, data.holdout, cfg.training)  # doctest: +SKIP
+    """
     pred = sur.predict(df, warn=False, with_design=False)
     return surrogate_metrics(pred, df, sur.targets, tc.band_halfwidth), pred
 
 
 def gate_report(row: dict, targets) -> list[str]:
-    """Lines saying which acceptance gates a comparison row meets."""
+    """Lines saying which acceptance gates a comparison row meets.
+
+    The gates are ``GATES_MIN``, ``GATES_MAX`` (those the row has) and ``COVERAGE_WINDOW``
+    for each target's cov90.
+
+    Parameters
+    ----------
+    row : dict
+        A comparison row (``training.scoring.flat_row``).
+    targets : sequence of str
+        The regression targets; the row must have each one's "cov90".
+
+    Returns
+    -------
+    list of str
+        One line per gate: the value, the gate, "met" or "NOT met".
+
+    Examples
+    --------
+    >>> from training.train import gate_report
+    >>> row = {"stable acc": 0.98, "stability_margin R2": 0.93, "stability_margin cov90": 0.9}
+    >>> for line in gate_report(row, ["stability_margin"]):
+    ...     print(line)
+    stable acc = 0.9800 (gate >= 0.97): met
+    stability_margin R2 = 0.9300 (gate >= 0.95): NOT met
+    stability_margin 90 % coverage = 0.900 (gate 0.85..0.95): met
+    """
     lines = []
     exact = not np.isfinite(row.get("stability_margin cov90", 0.0))  # the exact margin
     for k, g, sign in [*((k, g, ">=") for k, g in GATES_MIN.items()),
@@ -93,7 +176,36 @@ def gate_report(row: dict, targets) -> list[str]:
 
 def n_to_meet(curve: list[dict], metric: str, gate: float, larger_better: bool = True):
     """Power-law extrapolation of the learning curve: the N at which `metric` meets `gate`
-    (error = 1 - R2 or 1 - acc, or the RMSE itself, taken as a * N^-b). None if not falling."""
+    (error = 1 - R2 or 1 - acc, or the RMSE itself, taken as a * N^-b). None if not falling.
+
+    Parameters
+    ----------
+    curve : list of dict
+        The learning curve: ``n_train`` and the metric per point.
+    metric : str
+        The metric's column (e.g. "stability_margin R2").
+    gate : float
+        The value to reach.
+    larger_better : bool
+        True for R2 and accuracy (the error is 1 - value), False for an RMSE.
+
+    Returns
+    -------
+    int or None
+        The first measured N that meets the gate, else the extrapolated N; None with fewer
+        than two finite points, a curve that does not fall, or N beyond 1e12.
+
+    Examples
+    --------
+    >>> from training.train import n_to_meet
+    >>> curve = [{"n_train": 500, "stability_margin R2": 0.90},
+    ...          {"n_train": 1000, "stability_margin R2": 0.93},
+    ...          {"n_train": 2000, "stability_margin R2": 0.96}]
+    >>> n_to_meet(curve, "stability_margin R2", 0.95)
+    2000
+    >>> n_to_meet(curve, "stability_margin R2", 0.99) > 2000
+    True
+    """
     pts = [(r["n_train"], r[metric]) for r in curve if np.isfinite(r.get(metric, np.nan))]
     if len(pts) < 2:
         return None
@@ -113,7 +225,46 @@ def n_to_meet(curve: list[dict], metric: str, gate: float, larger_better: bool =
 
 def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
           promote_if_first: bool = True) -> dict:
-    """Fit, evaluate, register; returns a summary (version, promoted, comparison rows)."""
+    """Fit, evaluate, register; returns a summary (version, promoted, comparison rows).
+
+    Every [training] compare variant and the champion's are fitted on the training split and
+    scored on the holdout; the champion variant's learning curve, screening student and
+    spectrum model follow; the champion variant is registered with its report.
+
+    Parameters
+    ----------
+    cfg : Config
+        The loaded config ([training], [dataset]).
+    root : path-like, optional
+        The folder that holds ``datasets/`` and ``models/``; None is ``$ARTIFACTS_DIR``.
+    progress : bool, optional
+        Show progress bars; None decides by whether stderr is a terminal.
+    promote_if_first : bool
+        Promote the new version when the model has no champion yet.
+
+    Returns
+    -------
+    dict
+        version, promoted, variant, comparison (one ``flat_row`` per variant, with fit_s),
+        metrics (the champion variant's holdout metrics), dataset, model_name, folder.
+
+    Raises
+    ------
+    DatasetError
+        No such dataset, a damaged one, too few usable rows.
+    ConfigError
+        A target that the dataset's valve type does not offer.
+    LockedError
+        Another writer holds the registry.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from training.train import train
+    >>> summary = train(load_config())  # doctest: +SKIP
+    >>> summary["variant"]  # doctest: +SKIP
+    'ensemble:released'
+    """
     tc = training_config(cfg)
     if tc.device != "auto" and tc.device != "cpu":  # before the data: a missing GPU fails now
         from rom.surrogate.ensemble import pick_device
@@ -174,7 +325,29 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
 
 def student_variant(champion_variant: str) -> str | None:
     """The screening student's variant of a champion: its estimator on `hybrid` inputs, for
-    inputs that run the nonlinear model (released, limit_cycle); None otherwise."""
+    inputs that run the nonlinear model (released, limit_cycle); None otherwise.
+
+    Parameters
+    ----------
+    champion_variant : str
+        The champion's ``"<estimator>:<inputs>"``.
+
+    Returns
+    -------
+    str or None
+        ``"<estimator>:hybrid"``, or None for params and hybrid inputs.
+
+    Raises
+    ------
+    ConfigError
+        A variant that ``parse_variant`` refuses.
+
+    Examples
+    --------
+    >>> from training.train import student_variant
+    >>> student_variant("ensemble:released"), student_variant("gp:params")
+    ('ensemble:hybrid', None)
+    """
     estimator, inputs = parse_variant(champion_variant)
     return None if inputs in ("params", "hybrid") else f"{estimator}:hybrid"
 
@@ -183,7 +356,31 @@ def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
                    comparison: list[dict]) -> dict | None:
     """Give a champion whose inputs run the nonlinear model (released, limit_cycle) its
     screening student: the same estimator on `hybrid` inputs, fitted in the comparison, if its
-    holdout figures pass STUDENT_GATES. Returns what the manifest records (None: none)."""
+    holdout figures pass STUDENT_GATES. Returns what the manifest records (None: none).
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The champion; its ``student`` is set when the student passes.
+    champion_variant : str
+        The champion's variant.
+    fitted : dict
+        Variant -> (Surrogate, holdout metrics) of the variants fitted.
+    comparison : list of dict
+        Their comparison rows (``flat_row``).
+
+    Returns
+    -------
+    dict or None
+        The student's variant and its holdout figures of the gates (and its
+        "oaspl_worst_db RMSE near stable"), or None.
+
+    Examples
+    --------
+    >>> from training.train import attach_student
+    >>> attach_student(sur, "ensemble:released", fitted, comparison)  # doctest: +SKIP
+    {'variant': 'ensemble:hybrid', ...}
+    """
     name = student_variant(champion_variant)
     if name is None or name not in fitted:
         return None
@@ -203,7 +400,33 @@ def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
 def fit_student(sur: Surrogate, champion_variant: str, train_df: pd.DataFrame,
                 holdout: pd.DataFrame, space: dict, tc: TrainingConfig, progress) -> dict | None:
     """attach_student for a surrogate fitted alone (the nightly challenger): fit the hybrid
-    variant on the same rows, score it on the holdout, gate and attach it."""
+    variant on the same rows, score it on the holdout, gate and attach it.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The surrogate that gets the student.
+    champion_variant : str
+        Its variant.
+    train_df, holdout : pandas.DataFrame
+        The ok training and holdout rows.
+    space : dict
+        The dataset's recorded [space] table.
+    tc : TrainingConfig
+        The [training] section.
+    progress : bool or None
+        Show progress bars; None decides by whether stderr is a terminal.
+
+    Returns
+    -------
+    dict or None
+        ``attach_student``'s result; None also when the variant has no student.
+
+    Examples
+    --------
+    >>> from training.train import fit_student
+    >>> fit_student(sur, "ensemble:released", train_df, holdout, space, tc, None)  # doctest: +SKIP
+    """
     name = student_variant(champion_variant)
     if name is None:
         return None
@@ -221,7 +444,29 @@ def _headline(m: dict) -> dict:
 
 def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress) -> dict:
     """Holdout metrics of the ensemble variants at increasing training sizes (first N rows of
-    the Latin hypercube order); the full-size point reuses the fitted model."""
+    the Latin hypercube order); the full-size point reuses the fitted model.
+
+    Parameters
+    ----------
+    data : TrainData
+        The training and holdout rows.
+    tc : TrainingConfig
+        The [training] section (its learning_curve sizes, capped at the training rows).
+    fitted : dict
+        Variant -> (Surrogate, holdout metrics) of the variants fitted on all rows.
+    progress : bool or None
+        Show progress bars; None decides by whether stderr is a terminal.
+
+    Returns
+    -------
+    dict
+        Ensemble variant -> list of ``flat_row`` rows, each with ``n_train``.
+
+    Examples
+    --------
+    >>> from training.train import learning_curves
+    >>> curves = learning_curves(data, cfg.training, fitted, None)  # doctest: +SKIP
+    """
     curves = {}
     ensembles = [c for c in fitted if c.startswith("ensemble:")]
     sizes = sorted({min(int(k), len(data.train)) for k in tc.learning_curve})
@@ -245,6 +490,35 @@ def learning_curves(data: TrainData, tc: TrainingConfig, fitted: dict, progress)
 def write_report(folder: Path, tc: TrainingConfig, data: TrainData, comparison: list[dict],
                  curves: dict, champion_variant: str, pred: pd.DataFrame,
                  spectrum: dict | None = None, student: dict | None = None) -> None:
+    """Write a version's training report into its folder: report.md, comparison.csv,
+    metrics.json and the plots (parity, learning curves, p_hard reliability, spectrum).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The version's folder.
+    tc : TrainingConfig
+        The [training] section.
+    data : TrainData
+        The rows trained and scored on.
+    comparison : list of dict
+        One ``flat_row`` per variant.
+    curves : dict
+        ``learning_curves``'s result.
+    champion_variant : str
+        The registered variant.
+    pred : pandas.DataFrame
+        Its predictions on the holdout.
+    spectrum : dict, optional
+        ``spectrum_metrics``'s result, if a spectrum model was fitted.
+    student : dict, optional
+        ``attach_student``'s result, if a student was attached.
+
+    Examples
+    --------
+    >>> write_report(folder, tc, data, comparison, curves, "ensemble:released",
+    ...              pred)  # doctest: +SKIP
+    """
     from rom.console import markdown_table
     from training.plots import learning_curve, parity_and_residuals, reliability
     from training.scoring import reliability_table
