@@ -473,7 +473,8 @@ def write_nightly_report(name: str) -> Path:
         lines += [f"Round {last['round']}: {last['decision']['reason']}.", "",
                   markdown_table(pd.DataFrame(last["decision"]["checks"])), ""]
     lines += ["## All rounds (holdout metrics)", "", markdown_table(df) if len(df) else "none",
-              "", "![metrics across rounds](rounds.png)", ""]
+              ""] + (["![metrics across rounds](rounds.png)", ""] if len(df) else [])
+    base.mkdir(parents=True, exist_ok=True)  # a model with no round yet: "none"
     path = base / "report.md"
     path.write_text("\n".join(lines))
     return path
