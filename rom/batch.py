@@ -32,7 +32,34 @@ _NOMINAL = Design().to_dict()
 
 def check_frame_columns(df: pd.DataFrame, allowed=PASSTHROUGH_COLUMNS) -> None:
     """Duplicated columns, or columns that are neither design parameters nor `allowed`, are an
-    error (a misspelt column would otherwise silently take the nominal value)."""
+    error (a misspelt column would otherwise silently take the nominal value).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A frame of designs, one row each.
+    allowed : collection of str
+        Non-design columns that are tolerated (default: the output columns of evaluate and the
+        bookkeeping columns of a dataset).
+
+    Raises
+    ------
+    InvalidDesignError
+        A column appears more than once.
+    UnknownParameterError
+        A column is neither a design parameter nor in `allowed` (the message suggests the
+        closest design parameter).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.batch import check_frame_columns
+    >>> check_frame_columns(pd.DataFrame({"flow_lpm": [7.0]}))
+    >>> check_frame_columns(pd.DataFrame({"flow_lmp": [7.0]}))
+    Traceback (most recent call last):
+    ...
+    rom.design.UnknownParameterError: unknown column(s)...: 'flow_lmp' (did you mean 'flow_lpm'?)...
+    """
     dup = df.columns[df.columns.duplicated()].unique().tolist()
     if dup:
         raise InvalidDesignError(f"the frame has duplicated column(s) {dup}: each design "
@@ -50,7 +77,34 @@ def design_frame(designs) -> pd.DataFrame:
     """A DataFrame with exactly the design columns, in order; missing columns take the nominal.
 
     Output columns of an earlier evaluate() are ignored; unknown columns or keys are an error.
-    The frame keeps the input frame's index."""
+    The frame keeps the input frame's index.
+
+    Parameters
+    ----------
+    designs : Design, dict, list or pandas.DataFrame
+        A Design, a dict of overrides of the nominal, a list of those, or a frame of design
+        columns.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per design, one column per design parameter (DESIGN_COLUMNS, in their units).
+
+    Raises
+    ------
+    UnknownParameterError
+        An unknown column or key.
+    DesignTypeError
+        `designs` is not one of the accepted forms.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import design_frame
+    >>> df = design_frame([Design(), Design(flow_lpm=3.0)])
+    >>> df.shape, df["flow_lpm"].tolist()
+    ((2, 33), [7.0, 3.0])
+    """
     if isinstance(designs, pd.DataFrame):
         check_frame_columns(designs)
         df = pd.DataFrame(index=designs.index)
@@ -64,7 +118,26 @@ def design_frame(designs) -> pd.DataFrame:
 class DesignColumns(dict):
     """design name -> array; `validated` is True when every row came from a Design (which
     validates itself on construction); `type_messages` holds, per row, why a cell is not a
-    value of its column's type ('' where all cells are), for `prepare` to report."""
+    value of its column's type ('' where all cells are), for `prepare` to report.
+
+    Attributes
+    ----------
+    validated : bool
+        Every row is known to be valid (no need to validate again).
+    type_messages : numpy.ndarray or None
+        Per row, why a cell is not of its column's type ('' where all are); None when the
+        columns did not come from a frame.
+    index : pandas.Index or None
+        The index of the frame the columns came from (None: 0..n-1).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import design_columns
+    >>> cols = design_columns([Design(), Design(flow_lpm=3.0)])
+    >>> cols.validated, cols["flow_lpm"].tolist()
+    (True, [7.0, 3.0])
+    """
 
     validated: bool = False
     type_messages: np.ndarray | None = None
@@ -76,7 +149,19 @@ class DesignColumns(dict):
         values were checked alone (an Envelope's are): no cross-field rule of
         rom.design.validation_messages couples an operating field with a geometric one,
         except the fluid's temperature range, and a point's temperature is checked against
-        the narrowest fluid range (skydrol_ld4's, 0-100 degC) before it is kept."""
+        the narrowest fluid range (skydrol_ld4's, 0-100 degC) before it is kept.
+
+        Parameters
+        ----------
+        points : pandas.DataFrame or dict
+            Design columns of K points (e.g. flow_lpm, fluid_temp_c), K values each; they replace
+            those columns of every design.
+
+        Returns
+        -------
+        DesignColumns
+            n K rows: design 0 at every point, then design 1, ...
+        """
         pts = {k: np.asarray(points[k]) for k in points}
         k = len(next(iter(pts.values())))
         n = len(self[NUMERIC_FIELDS[0]])
@@ -88,7 +173,13 @@ class DesignColumns(dict):
 
     def copy(self) -> DesignColumns:
         """A copy that keeps what was checked (a plain dict(...) copy forgets it, and then
-        `prepare` validates again: safe, only slower and with less precise messages)."""
+        `prepare` validates again: safe, only slower and with less precise messages).
+
+        Returns
+        -------
+        DesignColumns
+            Copies of the arrays, with the same `validated`, `type_messages` and `index`.
+        """
         out = DesignColumns({k: v.copy() for k, v in self.items()})
         out.validated, out.type_messages, out.index = (self.validated, self.type_messages,
                                                        self.index)
@@ -108,7 +199,35 @@ def _points_valid(pts: dict) -> bool:
 def checked_columns(designs) -> DesignColumns:
     """The design columns of `designs` (any accepted form), validated once; an invalid row
     is an InvalidDesignError naming it. The result carries the proof (`validated`), so
-    evaluate() and its expansions at envelope points do not validate again."""
+    evaluate() and its expansions at envelope points do not validate again.
+
+    Parameters
+    ----------
+    designs : Design, dict, list or pandas.DataFrame
+        Designs in any form that `design_columns` accepts.
+
+    Returns
+    -------
+    DesignColumns
+        The columns, with `validated` True.
+
+    Raises
+    ------
+    InvalidDesignError
+        A row is invalid (the message names the row, the field and the range).
+    UnknownParameterError
+        A frame has an unknown column.
+    DesignTypeError
+        `designs` is not one of the accepted forms.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.batch import checked_columns
+    >>> cols = checked_columns(pd.DataFrame({"flow_lpm": [5.0, 7.0]}))
+    >>> cols.validated, cols["flow_lpm"].tolist()
+    (True, [5.0, 7.0])
+    """
     cols = design_columns(designs)
     if not cols.validated:
         batch = prepare(cols, strict=True)
@@ -119,7 +238,36 @@ def checked_columns(designs) -> DesignColumns:
 
 def design_columns(designs) -> DesignColumns:
     """The design columns as arrays (numeric fields float, options object), the fast form of
-    design_frame for queries: no DataFrame is built for a Design, a dict or a list."""
+    design_frame for queries: no DataFrame is built for a Design, a dict or a list.
+
+    Parameters
+    ----------
+    designs : Design, dict, list, DesignColumns or pandas.DataFrame
+        A Design, a dict of overrides of the nominal, a list of those, a frame of design
+        columns, or columns already in this form (returned as they are).
+
+    Returns
+    -------
+    DesignColumns
+        One array per design parameter; `validated` is True where every row came from a Design.
+
+    Raises
+    ------
+    DesignTypeError
+        `designs`, or an item of the list, is not one of the accepted forms.
+    UnknownParameterError
+        A dict or a frame names an unknown parameter.
+    InvalidDesignError
+        A dict of overrides is invalid (a Design validates itself).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import design_columns
+    >>> cols = design_columns({"flow_lpm": 3.0})
+    >>> cols["flow_lpm"].tolist(), cols["fluid"].tolist()
+    ([3.0], ['skydrol_ld4'])
+    """
     if isinstance(designs, DesignColumns):
         return designs
     if isinstance(designs, pd.DataFrame):
@@ -194,7 +342,29 @@ def _frame_columns(df: pd.DataFrame) -> DesignColumns:
 
 @dataclass
 class DesignBatch:
-    """Validated designs: the columns, per-row validity messages, and SI params of valid rows."""
+    """Validated designs: the columns, per-row validity messages, and SI params of valid rows.
+
+    Attributes
+    ----------
+    columns : dict of str to numpy.ndarray
+        The design columns of every row, valid or not.
+    messages : numpy.ndarray
+        Per row, why it is invalid ('' for a valid row).
+    valid : numpy.ndarray
+        Boolean mask of the valid rows.
+    params : ModelParams
+        The SI model parameters of the valid rows only.
+    index : pandas.Index or None
+        The input frame's index (None: 0..n-1).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> batch = prepare([Design(), {"flow_lpm": 3.0}])
+    >>> batch.valid.tolist(), batch.frame.shape
+    ([True, True], (2, 33))
+    """
 
     columns: dict[str, np.ndarray]
     messages: np.ndarray  # "" for valid rows
@@ -208,7 +378,44 @@ class DesignBatch:
 
 
 def prepare(designs, strict: bool = False) -> DesignBatch:
-    """Validate designs; with strict=True the first invalid row raises InvalidDesignError."""
+    """Validate designs; with strict=True the first invalid row raises InvalidDesignError.
+
+    Parameters
+    ----------
+    designs : Design, dict, list, DesignColumns or pandas.DataFrame
+        Designs in any form that `design_columns` accepts.
+    strict : bool
+        Raise on the first invalid row; by default invalid rows are only marked in the
+        result's `valid` and `messages`.
+
+    Returns
+    -------
+    DesignBatch
+        The columns, per-row messages and validity, and the SI `params` of the valid rows.
+
+    Raises
+    ------
+    InvalidDesignError
+        With `strict`, a row is invalid (the message names the row).
+    UnknownParameterError
+        A frame or a dict names an unknown parameter.
+    DesignTypeError
+        `designs` is not one of the accepted forms.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.batch import prepare
+    >>> batch = prepare(pd.DataFrame({"flow_lpm": [7.0, -1.0]}))
+    >>> batch.valid.tolist(), batch.messages[1]
+    ([True, False], 'flow_lpm=-1 is outside the valid range (0, 1000] L/min')
+    >>> batch.params.Q0  # m^3/s, of the valid row only
+    array([0.000116...])
+    >>> prepare(pd.DataFrame({"flow_lpm": [-1.0]}), strict=True)
+    Traceback (most recent call last):
+    ...
+    rom.design.InvalidDesignError: design row 0: flow_lpm=-1 is outside the valid range ...
+    """
     cols = designs if isinstance(designs, dict) and _is_columns(designs) else \
         design_columns(designs)
     n = len(cols[NUMERIC_FIELDS[0]])
