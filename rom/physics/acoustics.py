@@ -23,7 +23,24 @@ WELCH_SEGMENT_S = 0.05  # 20 Hz resolution
 
 
 def a_weighting_db(f_hz):
-    """A-weighting A(f) [dB] = 20 log10 R_A(f) + 2.00 (IEC 61672-1)."""
+    """A-weighting A(f) [dB] = 20 log10 R_A(f) + 2.00 (IEC 61672-1).
+
+    Parameters
+    ----------
+    f_hz : float or array_like
+        Frequencies [Hz], any shape; 0 Hz gives -inf.
+
+    Returns
+    -------
+    numpy.ndarray or float
+        A(f) [dB], the shape of `f_hz` (0 dB at 1 kHz).
+
+    Examples
+    --------
+    >>> from rom.physics.acoustics import a_weighting_db
+    >>> a_weighting_db([100.0, 1000.0]).round(2)
+    array([-19.14,   0.  ])
+    """
     f2 = np.asarray(f_hz, dtype=float) ** 2
     with np.errstate(divide="ignore"):
         ra = (12194.0**2 * f2**2) / ((f2 + 20.6**2) * np.sqrt((f2 + 107.7**2) * (f2 + 737.9**2))
@@ -35,7 +52,33 @@ def psd(signal, fs_hz: float):
     """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis:
     exactly scipy.signal.welch(window="hann", nperseg=WELCH_SEGMENT_S fs, noverlap=nperseg//2,
     detrend="constant", scaling="density") (tested), done directly: scipy's general path costs
-    5x more on a batch."""
+    5x more on a batch.
+
+    Parameters
+    ----------
+    signal : array_like
+        Samples along the last axis (e.g. (n, samples) pressures [Pa]); the segment is
+        shortened to the signal when the signal is shorter than WELCH_SEGMENT_S.
+    fs_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    f : numpy.ndarray
+        Frequencies [Hz] of the bins, 0 to fs_hz / 2 (resolution 1 / WELCH_SEGMENT_S = 20 Hz).
+    pxx : numpy.ndarray
+        PSD [unit^2/Hz], the leading shape of `signal` with the bins on the last axis.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import psd
+    >>> fs = 50_000.0
+    >>> p3 = 100.0 * np.sin(2 * np.pi * 500.0 * np.arange(10_000) / fs)[None, :]  # Pa
+    >>> f, pxx = psd(p3, fs)
+    >>> pxx.shape, float(f[1]), float(f[pxx[0].argmax()])
+    ((1, 1251), 20.0, 500.0)
+    """
     x = np.asarray(signal, dtype=float)
     nper = min(int(round(WELCH_SEGMENT_S * fs_hz)), x.shape[-1])
     step = nper - nper // 2
@@ -62,7 +105,29 @@ def _hann(nper: int, fs_hz: float):
 
 
 def parseval_ratio(signal, fs_hz: float):
-    """sum(PSD) df / variance: 1 for a PSD that holds the signal's power."""
+    """sum(PSD) df / variance: 1 for a PSD that holds the signal's power.
+
+    Parameters
+    ----------
+    signal : array_like
+        Samples along the last axis.
+    fs_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    numpy.ndarray
+        The ratio per signal (the leading shape of `signal`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import parseval_ratio
+    >>> fs = 50_000.0
+    >>> x = np.sin(2 * np.pi * 500.0 * np.arange(10_000) / fs)[None, :]
+    >>> parseval_ratio(x, fs).round(3)
+    array([1.])
+    """
     f, pxx = psd(signal, fs_hz)
     return pxx.sum(axis=-1) * (f[1] - f[0]) / np.var(signal, axis=-1)
 
@@ -70,7 +135,38 @@ def parseval_ratio(signal, fs_hz: float):
 def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: float,
                   weighted: bool = True):
     """A-weighted level [dB re 20 uPa] of a pressure PSD [Pa^2/Hz] over band_hz, minus the
-    transmission loss, power-summed with the background."""
+    transmission loss, power-summed with the background.
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Frequencies [Hz] of the PSD bins (as `psd` returns them).
+    pxx : numpy.ndarray
+        Pressure PSD [Pa^2/Hz], bins on the last axis.
+    band_hz : tuple of float
+        (low, high) edges [Hz] of the band, both included.
+    transmission_loss_db : float
+        Fluid-to-air transmission loss [dB] subtracted from the fluid-borne level.
+    background_db : float
+        Background level [dB] power-summed with the result.
+    weighted : bool
+        Apply the A-weighting (default); False sums the bins unweighted.
+
+    Returns
+    -------
+    numpy.ndarray
+        The level [dB], the leading shape of `pxx`; never below `background_db`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import OASPL_BAND_HZ, band_level_db, psd
+    >>> fs = 50_000.0
+    >>> p3 = 100.0 * np.sin(2 * np.pi * 500.0 * np.arange(10_000) / fs)[None, :]  # Pa
+    >>> f, pxx = psd(p3, fs)
+    >>> band_level_db(f, pxx, OASPL_BAND_HZ, 100.0, 40.0).round(2)
+    array([40.25])
+    """
     if f[0] == 0 and f[-1] == (len(f) - 1) * f[1]:  # psd()'s grid k df: bins, weights cached
         sel, w = _band_weights(float(f[1]), len(f), tuple(band_hz), weighted)
     else:
@@ -94,7 +190,28 @@ def _band_weights(df_hz: float, n_bins: int, band_hz: tuple, weighted: bool):
 
 
 def count_impacts(x, x_max):
-    """Contacts (entries into x < 0 or x > X) along the last axis; x_max broadcast [m]."""
+    """Contacts (entries into x < 0 or x > X) along the last axis; x_max broadcast [m].
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Spool positions [m], (n, samples); a sample in contact at the start counts as one.
+    x_max : float or array_like
+        The stroke limit X [m], one per row of `x` (broadcast).
+
+    Returns
+    -------
+    numpy.ndarray
+        Number of contacts per row (int).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import count_impacts
+    >>> x = np.array([[0.1, -0.1, -0.2, 0.1, 0.2, 0.1, -0.3]]) * 1e-3
+    >>> count_impacts(x, [0.15e-3])
+    array([3])
+    """
     contact = (x < 0) | (x > np.asarray(x_max)[..., None])
     return (contact[..., 1:] & ~contact[..., :-1]).sum(axis=-1) + contact[..., 0]
 
@@ -106,7 +223,48 @@ def window_metrics(x, p2, p3, x_max, fs_hz: float,
     """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4.
     p3_psd: psd(p3, fs_hz) when the caller has it already (it is not computed again);
     p1: the inlet pressure, for its time mean and peak-to-peak (what a bench's gauge and
-    its pulsation transducer read)."""
+    its pulsation transducer read).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Spool position [m], (n, samples).
+    p2 : numpy.ndarray
+        Spool-top chamber pressure [Pa], (n, samples).
+    p3 : numpy.ndarray
+        Return-chamber pressure [Pa], (n, samples): the source of the acoustic proxies.
+    x_max : array_like
+        Stroke limit [m] per row, for the impact count.
+    fs_hz : float
+        Sample rate [Hz].
+    transmission_loss_db : float
+        Fluid-to-air transmission loss [dB].
+    background_db : float
+        Background level [dB] power-summed with the proxies.
+    p3_psd : tuple of numpy.ndarray, optional
+        (f, pxx) = psd(p3, fs_hz), when already computed.
+    p1 : numpy.ndarray, optional
+        Inlet pressure [Pa], (n, samples); adds p_in_mean_mpa and p_in_pp_mpa.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Per row: x_pp_mm, impacts, p2_rms_kpa, p3_rms_kpa, oaspl_proxy_db, band_200_800_db
+        [dB(A)], peak_freq_hz (the largest p3 PSD bin from 20 Hz), and with `p1`
+        p_in_mean_mpa and p_in_pp_mpa.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import window_metrics
+    >>> fs = 50_000.0
+    >>> t = np.arange(10_000) / fs
+    >>> x = (0.5 + 0.01 * np.sin(2 * np.pi * 500.0 * t))[None, :] * 1e-3  # m
+    >>> p = (5e5 + 100.0 * np.sin(2 * np.pi * 500.0 * t))[None, :]  # Pa
+    >>> m = window_metrics(x, p, p, [1e-3], fs)
+    >>> m["impacts"], m["peak_freq_hz"], m["x_pp_mm"].round(3)
+    (array([0]), array([500.]), array([0.02]))
+    """
     f, pxx = psd(p3, fs_hz) if p3_psd is None else p3_psd
     audible = f >= OASPL_BAND_HZ[0]
     peak = f[audible][np.argmax(pxx[..., audible], axis=-1)]
@@ -139,7 +297,32 @@ def self_excited(x_free, fs_hz: float):
 
     Apparent damping ratio zeta = -ln(rms_late / rms_early) / (2 pi f dt), with f from the
     zero crossings; self-excited when zeta < 1 % and the late rms is above 0.5 um.
-    Returns (flag, zeta_free)."""
+    Returns (flag, zeta_free).
+
+    Parameters
+    ----------
+    x_free : numpy.ndarray
+        Spool position [m], (n, samples), of the free run; at least MIN_FREE_RUN_S long.
+    fs_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    flag : numpy.ndarray
+        Boolean per row: the oscillation is sustained.
+    zeta_free : numpy.ndarray
+        The apparent damping ratio per row (1.0 where it is not finite).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import self_excited
+    >>> t = np.arange(2500) / 50_000.0  # the 0.05 s free run
+    >>> x = 1e-5 * np.sin(2 * np.pi * 800.0 * t)
+    >>> flag, zeta = self_excited(np.stack([x, x * np.exp(-200.0 * t)]), 50_000.0)
+    >>> flag, float(zeta[1].round(3))
+    (array([ True, False]), 0.072)
+    """
     seg = int(round(_SEG_S * fs_hz))
     early, late = x_free[..., :seg], x_free[..., -seg:]
     rms_e = early.std(axis=-1)
