@@ -20,7 +20,31 @@ def _walther_coeffs(t1_c: float, nu1_cst: float, t2_c: float, nu2_cst: float):
 
 @dataclass(frozen=True)
 class Fluid:
-    """A fluid: Walther segments [(T_upper_c, A, B), ...] sorted by T, density law."""
+    """A fluid: Walther segments [(T_upper_c, A, B), ...] sorted by T, density law.
+
+    Attributes
+    ----------
+    name : str
+        The fluid's name (a value of the design field `fluid`).
+    valid_temp_c : tuple of float
+        (low, high) temperatures [degC] within which the viscosity law holds.
+    walther : tuple of (float, float, float)
+        Walther segments (T_upper_c, A, B) of log10 log10(nu_cSt + 0.7) = A - B log10 T[K],
+        sorted by T_upper_c; the last one covers the rest of the range.
+    rho_ref_kg_m3 : float
+        Density [kg/m^3] at `rho_ref_temp_c`.
+    rho_ref_temp_c : float
+        Reference temperature [degC] of the density.
+    expansion_per_k : float
+        Linear thermal expansion coefficient [1/K] of the density law (0: constant density).
+
+    Examples
+    --------
+    >>> from rom.physics.fluid import FLUIDS
+    >>> oil = FLUIDS["mil_prf_5606"]
+    >>> oil.valid_temp_c, oil.nu_cst([-40.0, 40.0, 100.0]).round(2)
+    ((-40.0, 100.0), array([495. ,  13.5,   5.1]))
+    """
 
     name: str
     valid_temp_c: tuple[float, float]
@@ -30,7 +54,23 @@ class Fluid:
     expansion_per_k: float
 
     def nu_cst(self, temp_c):
-        """Kinematic viscosity [cSt] at temp_c [degC] (ASTM D341)."""
+        """Kinematic viscosity [cSt] at temp_c [degC] (ASTM D341).
+
+        Parameters
+        ----------
+        temp_c : float or array_like
+            Temperature [degC], within `valid_temp_c`.
+
+        Returns
+        -------
+        numpy.ndarray or float
+            Kinematic viscosity [cSt] (mm^2/s), the shape of `temp_c`.
+
+        Raises
+        ------
+        ValueError
+            A temperature is outside `valid_temp_c`.
+        """
         t = np.asarray(temp_c, dtype=float)
         lo, hi = self.valid_temp_c
         if np.any((t < lo) | (t > hi)):
@@ -45,16 +85,59 @@ class Fluid:
         return 10 ** (10 ** (a - b * np.log10(t + KELVIN))) - 0.7
 
     def rho(self, temp_c):
-        """Density [kg/m^3]."""
+        """Density [kg/m^3].
+
+        Parameters
+        ----------
+        temp_c : float or array_like
+            Temperature [degC] (not checked against `valid_temp_c`).
+
+        Returns
+        -------
+        numpy.ndarray or float
+            rho_ref (1 - expansion (T - T_ref)) [kg/m^3], the shape of `temp_c`.
+        """
         t = np.asarray(temp_c, dtype=float)
         return self.rho_ref_kg_m3 * (1 - self.expansion_per_k * (t - self.rho_ref_temp_c))
 
     def nu(self, temp_c):
-        """Kinematic viscosity [m^2/s]."""
+        """Kinematic viscosity [m^2/s].
+
+        Parameters
+        ----------
+        temp_c : float or array_like
+            Temperature [degC], within `valid_temp_c`.
+
+        Returns
+        -------
+        numpy.ndarray or float
+            Kinematic viscosity [m^2/s], the shape of `temp_c`.
+
+        Raises
+        ------
+        ValueError
+            A temperature is outside `valid_temp_c`.
+        """
         return self.nu_cst(temp_c) * 1e-6
 
     def mu(self, temp_c):
-        """Dynamic viscosity [Pa s], mu = rho nu."""
+        """Dynamic viscosity [Pa s], mu = rho nu.
+
+        Parameters
+        ----------
+        temp_c : float or array_like
+            Temperature [degC], within `valid_temp_c`.
+
+        Returns
+        -------
+        numpy.ndarray or float
+            Dynamic viscosity [Pa s], the shape of `temp_c`.
+
+        Raises
+        ------
+        ValueError
+            A temperature is outside `valid_temp_c`.
+        """
         return self.rho(temp_c) * self.nu(temp_c)
 
 

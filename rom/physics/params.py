@@ -20,7 +20,70 @@ COULOMB_VELOCITY_M_S = 1e-4  # smoothing of sign(v) in the Coulomb friction: tan
 
 @dataclass
 class ModelParams:
-    """SI parameters of n designs (all arrays of shape (n,))."""
+    """SI parameters of n designs (all arrays of shape (n,)).
+
+    Attributes
+    ----------
+    A1, As, Aor : numpy.ndarray
+        Seat area pi d1^2/4, spool piston area pi d3^2/4 (Eq. 35's A3) and total return
+        orifice area n_or pi d_or^2/4 (Eq. 8's A3) [m^2].
+    d1, d_or : numpy.ndarray
+        Seat and orifice diameters [m].
+    sa, ca : numpy.ndarray
+        sin(alpha) and cos(alpha) of the cone half angle.
+    m : numpy.ndarray
+        Moving mass [kg].
+    K : numpy.ndarray
+        Spring rate [N/m].
+    x0 : numpy.ndarray
+        Spring preload [m].
+    X : numpy.ndarray
+        Stroke limit [m].
+    cv : numpy.ndarray
+        Viscous friction mu pi d3 L2 / h [N s/m] (Eq. 14).
+    L : numpy.ndarray
+        Damping length [m] (Eq. 33).
+    V1, V2, V3 : numpy.ndarray
+        Inlet, spool-top and return chamber volumes [m^3].
+    Gret : numpy.ndarray
+        Laminar return-line conductance pi d^4/(128 mu l) [m^3/(s Pa)] (Eq. 10).
+    Q0 : numpy.ndarray
+        Mean supply flow [m^3/s].
+    pt : numpy.ndarray
+        Tank pressure [Pa].
+    rho, nu, mu : numpy.ndarray
+        Density [kg/m^3], kinematic [m^2/s] and dynamic [Pa s] viscosity.
+    E : numpy.ndarray
+        Bulk modulus of the pure fluid [Pa].
+    eps : numpy.ndarray
+        Supply ripple amplitude [-] (a fraction of Q0).
+    wr : numpy.ndarray
+        Ripple angular frequency [rad/s].
+    cd_seat, cd_or : numpy.ndarray
+        Cd_max of the seat and of the orifices.
+    lam_c : numpy.ndarray
+        Critical flow number.
+    kj : numpy.ndarray
+        Jet force coefficient.
+    kc : numpy.ndarray
+        Contact stiffness [N/m].
+    cc : numpy.ndarray
+        Contact damping 2 zeta_c sqrt(k_c m) [N s/m].
+    Fc : numpy.ndarray
+        Coulomb friction [N].
+    a0 : numpy.ndarray
+        Air volume fraction at atmospheric pressure [-].
+    paper_force : numpy.ndarray
+        Boolean: the design's flow_force is "paper" (Eq. 26).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> p = prepare([Design(), Design(flow_lpm=3.0)]).params
+    >>> p.n, (p.Q0 * 60e3).round(6), p.d1
+    (2, array([7., 3.]), array([0.005, 0.005]))
+    """
 
     A1: np.ndarray  # seat area pi d1^2/4 [m^2]
     As: np.ndarray  # spool piston area pi d3^2/4 [m^2] (Eq. 35's A3)
@@ -67,26 +130,87 @@ class ModelParams:
         return self.As - self.A1
 
     def scalar(self, i: int) -> ModelParams:
-        """Design i with Python scalars in every field: the cheap form for one-design solvers."""
+        """Design i with Python scalars in every field: the cheap form for one-design solvers.
+
+        Parameters
+        ----------
+        i : int
+            Index of the design.
+
+        Returns
+        -------
+        ModelParams
+            The same fields holding Python floats (and a bool) instead of arrays.
+        """
         return ModelParams(**{f.name: getattr(self, f.name)[i].item() for f in fields(self)})
 
     def take(self, idx) -> ModelParams:
-        """The parameters of a subset of designs."""
+        """The parameters of a subset of designs.
+
+        Parameters
+        ----------
+        idx : int array, bool mask or slice
+            The designs to keep (numpy indexing of every field).
+
+        Returns
+        -------
+        ModelParams
+            The selected designs.
+        """
         return ModelParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     @staticmethod
     def concat(parts: list[ModelParams]) -> ModelParams:
-        """The designs of several batches as one batch (in order)."""
+        """The designs of several batches as one batch (in order).
+
+        Parameters
+        ----------
+        parts : list of ModelParams
+            The batches to join.
+
+        Returns
+        -------
+        ModelParams
+            One batch of all their designs.
+        """
         return ModelParams(**{f.name: np.concatenate([getattr(q, f.name) for q in parts])
                               for f in fields(ModelParams)})
 
     def without_ripple(self) -> ModelParams:
-        """The same designs with the supply ripple off (Qin = Q0): free runs, released runs."""
+        """The same designs with the supply ripple off (Qin = Q0): free runs, released runs.
+
+        Returns
+        -------
+        ModelParams
+            A copy with `eps` set to 0.
+        """
         return replace(self, eps=np.zeros(self.n))
 
 
 def model_params(cols: Mapping[str, np.ndarray]) -> ModelParams:
-    """Convert validated design columns (public names, engineering units) to SI."""
+    """Convert validated design columns (public names, engineering units) to SI.
+
+    Parameters
+    ----------
+    cols : Mapping of str to numpy.ndarray
+        Validated design columns (as rom.batch.design_columns gives them), one value per
+        design; `fluid` defaults to skydrol_ld4 and `flow_force` to jet when absent. The
+        values are not checked here (rom.batch.prepare validates and then calls this).
+
+    Returns
+    -------
+    ModelParams
+        The SI parameters, one entry per design.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import design_columns
+    >>> from rom.physics.params import model_params
+    >>> p = model_params(design_columns(Design(seat_diameter_mm=4.0)))
+    >>> p.d1, p.A1.round(10)  # m, m^2
+    (array([0.004]), array([1.25664e-05]))
+    """
     c = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in cols.items()
          if k not in ("fluid", "flow_force")}
     n = len(c["orifice_diameter_mm"])
