@@ -21,7 +21,28 @@ _LO_FRACTION = 1e-7  # lower end of the bracket, as a fraction of the stroke
 
 @dataclass
 class EquilibriumBatch:
-    """Equilibria of n designs (SI arrays)."""
+    """Equilibria of n designs (SI arrays).
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        Opening [m].
+    p1, p2, p3 : numpy.ndarray
+        Inlet, spool-top and return chamber pressures [Pa].
+    on_stop : numpy.ndarray
+        Boolean: resting on the stroke limit.
+    converged : numpy.ndarray
+        Boolean: the equilibrium was found (the other entries are not meaningful otherwise).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> eq = solve_equilibrium(prepare([Design(), Design(flow_lpm=3.0)]).params, compiled=False)
+    >>> (eq.x * 1e3).round(4), eq.converged, eq.y.shape
+    (array([0.4518, 0.1916]), array([ True,  True]), (2, 5))
+    """
 
     x: np.ndarray  # [m]
     p1: np.ndarray  # [Pa]
@@ -31,7 +52,18 @@ class EquilibriumBatch:
     converged: np.ndarray  # bool
 
     def take(self, idx) -> EquilibriumBatch:
-        """The equilibria of designs `idx` (a mask or indices)."""
+        """The equilibria of designs `idx` (a mask or indices).
+
+        Parameters
+        ----------
+        idx : int array, bool mask or slice
+            The designs to keep.
+
+        Returns
+        -------
+        EquilibriumBatch
+            The selected equilibria.
+        """
         return EquilibriumBatch(self.x[idx], self.p1[idx], self.p2[idx], self.p3[idx],
                                 self.on_stop[idx], self.converged[idx])
 
@@ -60,10 +92,35 @@ def solve_equilibrium(p: ModelParams, max_iter: int = 200, rtol: float = 4e-16,
                       compiled: bool = True) -> EquilibriumBatch:
     """Equilibria of the designs `p`; `converged` flags the ones found.
 
-    compiled: run the numba version (rom.physics.compiled.equilibrium), the same
-    algorithm one design at
-    a time; False runs this numpy one (vectorized over designs), the definition it is tested
-    against."""
+    compiled: run the numba version (rom.physics.compiled.equilibrium), the same algorithm
+    one design at a time; False runs this numpy one (vectorized over designs), the definition
+    it is tested against.
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs.
+    max_iter : int
+        Most Newton (or bisection) steps.
+    rtol : float
+        Relative tolerance on the opening.
+    compiled : bool
+        Run the numba version (default); False runs the numpy one.
+
+    Returns
+    -------
+    EquilibriumBatch
+        Opening and pressures per design, with `on_stop` and `converged`.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> eq = solve_equilibrium(prepare(Design()).params, compiled=False)
+    >>> (eq.x * 1e3).round(4), (eq.p1 / 1e6).round(3), eq.converged
+    (array([0.4518]), array([1.902]), array([ True]))
+    """
     if compiled:
         from rom.physics.compiled.equilibrium import solve_equilibrium_compiled
 

@@ -21,7 +21,33 @@ STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])  # x [m], v [m/s], p [Pa]: 1 
 def bulk_modulus(pr, p: ModelParams):
     """Effective bulk modulus E_e(p) [Pa] and dE_e/dp [-].
 
-    1/E_e = (1 - a)/E + a/(1.4 p), a = a0 (p_atm/p)^(1/1.4); constant E when a0 = 0."""
+    1/E_e = (1 - a)/E + a/(1.4 p), a = a0 (p_atm/p)^(1/1.4); constant E when a0 = 0.
+
+    Parameters
+    ----------
+    pr : numpy.ndarray
+        Chamber pressure [Pa] (floored at 1 kPa in the air term).
+    p : ModelParams
+        The designs (E, a0).
+
+    Returns
+    -------
+    e : numpy.ndarray
+        Effective bulk modulus [Pa].
+    e_p : numpy.ndarray or float
+        dE_e/dp [-] (0.0 when no design holds air).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.model import bulk_modulus
+    >>> p = prepare([Design(), Design(air_fraction_pct=1.0)]).params
+    >>> e, e_p = bulk_modulus(np.array([1e6, 1e6]), p)
+    >>> (e / 1e6).round(1)  # MPa: air at 1 MPa softens the fluid
+    array([1400. ,  475.1])
+    """
     if not np.any(p.a0 > 0):
         return p.E, 0.0
     pa = np.maximum(pr, 1e3)
@@ -37,7 +63,39 @@ def flow_force(sf, dp, p: ModelParams):
     """Steady flow force F_jet (closing) [N] and its partials in x and dp.
 
     Default: F_jet = k_jet 2 Cd(lam) A(x) dp cos(a) = k_jet cos(a) rho u Q12.
-    Option "paper", Eq. (26): F_F = k_jet rho Q12^2 (1/A1 - sin(a)/Aor)."""
+    Option "paper", Eq. (26): F_F = k_jet rho Q12^2 (1/A1 - sin(a)/Aor).
+
+    Parameters
+    ----------
+    sf : SeatFlow
+        The seat flow at the opening (rom.physics.flows.seat_flow).
+    dp : numpy.ndarray
+        Pressure drop p1 - p2 [Pa] (unused: `sf` holds what the force needs).
+    p : ModelParams
+        The designs (flow_force "paper" where `paper_force`).
+
+    Returns
+    -------
+    g : numpy.ndarray
+        Flow force [N], positive closing.
+    g_x : numpy.ndarray
+        dF/dx [N/m].
+    g_p : numpy.ndarray
+        dF/d(dp) [m^2].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.flows import seat_flow
+    >>> from rom.physics.model import flow_force
+    >>> p = prepare(Design()).params
+    >>> dp = np.array([1.19e6])
+    >>> g, g_x, g_p = flow_force(seat_flow(np.array([0.45e-3]), dp, p), dp, p)
+    >>> bool(g[0] > 0)
+    True
+    """
     kjc = p.kj * p.ca
     g = kjc * p.rho * sf.u * sf.q
     g_x = kjc * p.rho * sf.u * sf.q_x
@@ -54,7 +112,37 @@ def flow_force(sf, dp, p: ModelParams):
 def stop_force(x, v, p: ModelParams):
     """Penalty contact at the seat (x < 0) and the stroke limit (x > X) [N], with partials.
 
-    F_stop = -k_c delta - 2 zeta_c sqrt(k_c m) v while penetrating by delta."""
+    F_stop = -k_c delta - 2 zeta_c sqrt(k_c m) v while penetrating by delta.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Spool position [m].
+    v : numpy.ndarray
+        Spool velocity [m/s].
+    p : ModelParams
+        The designs (X, kc, cc).
+
+    Returns
+    -------
+    f : numpy.ndarray
+        Contact force [N] (0 away from the seat and the stop).
+    f_x : numpy.ndarray
+        dF/dx [N/m].
+    f_v : numpy.ndarray
+        dF/dv [N s/m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.model import stop_force
+    >>> p = prepare([Design(), Design()]).params
+    >>> f, f_x, f_v = stop_force(np.array([-1e-6, 1e-4]), np.zeros(2), p)
+    >>> f.round(3)  # N: 1 um into the seat pushes it open
+    array([20.,  0.])
+    """
     on_seat = x < 0
     on_stop = x > p.X
     contact = on_seat | on_stop
@@ -69,7 +157,43 @@ def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
     """dy/dt (5, n) of the 5-state model; with jacobian=True also d(dy/dt)/dy, (5, 5, n).
 
     t [s] (scalar), y (5, n); qin [m^3/s] overrides the supply Q0 (1 + eps sin w_r t)
-    (equilibrium: qin = Q0; a flow profile: rom.physics.supply)."""
+    (equilibrium: qin = Q0; a flow profile: rom.physics.supply).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    y : numpy.ndarray
+        States (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], shape (5, n).
+    p : ModelParams
+        The n designs.
+    qin : numpy.ndarray, optional
+        Supply flow [m^3/s] per design; default the rippled supply at `t`.
+    jacobian : bool
+        Also return the analytic Jacobian.
+
+    Returns
+    -------
+    dy : numpy.ndarray
+        dy/dt, shape (5, n).
+    jac : numpy.ndarray
+        With `jacobian` only: d(dy/dt)/dy, shape (5, 5, n).
+
+    Examples
+    --------
+    At the equilibrium every derivative is close to zero:
+
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> from rom.physics.model import vector_field
+    >>> p = prepare(Design()).params
+    >>> y = solve_equilibrium(p, compiled=False).y.T.copy()
+    >>> dy, jac = vector_field(0.0, y, p, qin=p.Q0, jacobian=True)
+    >>> dy.shape, jac.shape, bool(abs(dy[1, 0]) < 1e-3)
+    ((5, 1), (5, 5, 1), True)
+    """
     x, v, p1, p2, p3 = y
     if qin is None:
         qin = supply_flow(t, p)
