@@ -31,7 +31,31 @@ RELEASED_COLUMNS = ("released_x_pp_mm", "released_impacts", "released_oaspl_db",
 
 
 def released_state(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
-    """x = X (the stroke limit), v = 0, p1..p3 at their equilibrium values: (n, 5)."""
+    """x = X (the stroke limit), v = 0, p1..p3 at their equilibrium values: (n, 5).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs (X).
+    eq : EquilibriumBatch
+        Their equilibria.
+
+    Returns
+    -------
+    numpy.ndarray
+        Initial states (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], shape (n, 5).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.attractors import released_state
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> p = prepare(Design()).params
+    >>> y0 = released_state(p, solve_equilibrium(p, compiled=False))
+    >>> y0.shape, float(y0[0, 0]) == float(p.X[0])
+    ((1, 5), True)
+    """
     y = eq.y.copy()
     y[:, 0] = p.X
     y[:, 1] = 0.0
@@ -42,7 +66,44 @@ def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: flo
                       fs_hz: float, record_from: float | None = None):
     """The ripple-off run released from the stroke limit, to 3/4 t_end (recorded from
     `record_from`, default t_end/2); the x peak-to-peak it sustains [m] (over its last
-    SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X)."""
+    SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs (run with the ripple off).
+    eq : EquilibriumBatch
+        Their equilibria (the chamber pressures of the released state).
+    run_fn : callable
+        An integrator, run_fn(p, y0, t0, t1, fs_hz, record_from=...) -> rom.solvers.Run
+        (e.g. rom.solvers.integrator("fast")).
+    t_end_s : float
+        The evaluation's run length [s]; the run ends at RELEASED_FREE_END t_end_s.
+    fs_hz : float
+        Output sample rate [Hz].
+    record_from : float, optional
+        First recorded time [s] (default t_end_s / 2).
+
+    Returns
+    -------
+    run : rom.solvers.Run
+        The recorded run.
+    sustained : numpy.ndarray
+        x peak-to-peak [m] over the end of the run, per design.
+    hard : numpy.ndarray
+        Boolean per design: `sustained` is above HARD_X_PP_FRACTION of the stroke.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.attractors import released_free_run
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> from rom.solvers import integrator
+    >>> p = prepare(Design()).params
+    >>> run, sustained, hard = released_free_run(  # doctest: +SKIP
+    ...     p, solve_equilibrium(p), integrator("fast"), 0.2, 50_000.0)
+    """
     t1 = RELEASED_FREE_END * t_end_s
     run = run_fn(p.without_ripple(), released_state(p, eq), 0.0, t1, fs_hz,
                  record_from=t_end_s / 2 if record_from is None else record_from)
@@ -59,7 +120,45 @@ def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: floa
     released_x_pp_mm: the ripple-off run's sustained x peak-to-peak (its last 10 ms);
     released_impacts: its contacts over [t_end/2, 3/4 t_end];
     released_oaspl_db / released_band_db / released_p_in_*: the ripple-on run over
-    [t_end/2, t_end]."""
+    [t_end/2, t_end].
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs (all linearly stable).
+    eq : EquilibriumBatch
+        Their equilibria.
+    run_fn : callable
+        An integrator, run_fn(p, y0, t0, t1, fs_hz, record_from=...) -> rom.solvers.Run.
+    t_end_s : float
+        The evaluation's run length [s].
+    fs_hz : float
+        Output sample rate [Hz].
+    transmission_loss_db : float
+        Fluid-to-air transmission loss [dB].
+    background_db : float
+        Background level [dB].
+
+    Returns
+    -------
+    cols : dict of str to numpy.ndarray
+        RELEASED_COLUMNS and hard_excited, per design.
+    status : numpy.ndarray
+        Per design "ok" or the failure code of the first failed run (object array).
+    message : numpy.ndarray
+        Per design '' or the failure, prefixed "run released from the stroke limit: ".
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.attractors import released_outputs
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> from rom.solvers import integrator
+    >>> p = prepare(Design()).params
+    >>> cols, status, message = released_outputs(  # doctest: +SKIP
+    ...     p, solve_equilibrium(p), integrator("fast"), 0.2, 50_000.0, 100.0, 40.0)
+    """
     free, sustained, hard = released_free_run(p, eq, run_fn, t_end_s, fs_hz)
     forced = run_fn(p, released_state(p, eq), 0.0, t_end_s, fs_hz, record_from=t_end_s / 2)
     y = forced.y
