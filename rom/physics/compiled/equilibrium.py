@@ -129,7 +129,38 @@ PARALLEL_FROM = 1024  # designs; below, waking the thread pool costs more than i
 
 
 def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float):
-    """(x, p1, p2, p3, converged) arrays of the designs `p` (ModelParams)."""
+    """(x, p1, p2, p3, converged) arrays of the designs `p` (ModelParams).
+
+    The numba copy of rom.physics.equilibrium.solve_equilibrium (compiled=False), one design
+    at a time, on parallel threads from PARALLEL_FROM designs.
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs.
+    lo_fraction : float
+        Lower end of the bracket, as a fraction of the stroke.
+    max_iter : int
+        Most Newton (or bisection) steps.
+    rtol : float
+        Relative tolerance on the opening.
+
+    Returns
+    -------
+    x, p1, p2, p3 : numpy.ndarray
+        Opening [m] and chamber pressures [Pa] per design.
+    converged : numpy.ndarray
+        Boolean per design: the equilibrium was found.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.compiled.equilibrium import solve_equilibrium_compiled
+    >>> x, p1, p2, p3, ok = solve_equilibrium_compiled(prepare(Design()).params, 1e-7, 200, 4e-16)
+    >>> (x * 1e3).round(4), ok
+    (array([0.4518]), array([ True]))
+    """
     out = np.empty((p.n, 5))
     run = _parallel if p.n >= PARALLEL_FROM else _serial
     run(pack_params(p), lo_fraction, max_iter, rtol, out)
@@ -152,7 +183,35 @@ def _jacobians_parallel(params, y, out):
 
 def jacobians_compiled(p, y: np.ndarray) -> np.ndarray:
     """(n, 5, 5) Jacobians of the designs `p` at states y (n, 5), at t = 0 (the supply at its
-    mean: sin(0) = 0), from the scalar kernel (tested against rom.physics.model)."""
+    mean: sin(0) = 0), from the scalar kernel (tested against rom.physics.model).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The n designs.
+    y : numpy.ndarray
+        States (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], shape (n, 5).
+
+    Returns
+    -------
+    numpy.ndarray
+        Jacobians d(dy/dt)/dy, SI, shape (n, 5, 5).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.compiled.equilibrium import jacobians_compiled
+    >>> from rom.physics.equilibrium import solve_equilibrium
+    >>> from rom.physics.model import vector_field
+    >>> p = prepare(Design()).params
+    >>> y = solve_equilibrium(p, compiled=False).y
+    >>> jac = jacobians_compiled(p, y)
+    >>> _, ref = vector_field(0.0, y.T.copy(), p, qin=p.Q0, jacobian=True)
+    >>> jac.shape, bool(np.allclose(jac, np.moveaxis(ref, -1, 0), rtol=1e-9, atol=1e-3))
+    ((1, 5, 5), True)
+    """
     out = np.empty((p.n, 5, 5))
     run = _jacobians_parallel if p.n >= PARALLEL_FROM else _jacobians_serial
     run(pack_params(p), np.ascontiguousarray(y, dtype=float), out)

@@ -25,7 +25,27 @@ _VC = COULOMB_VELOCITY_M_S
 
 
 def pack_params(p: ModelParams) -> np.ndarray:
-    """(N_PARAMS, n) float array of the designs, rows in PARAM_ORDER."""
+    """(n, N_PARAMS) float array of the designs, one row per design, columns in PARAM_ORDER.
+
+    Parameters
+    ----------
+    p : ModelParams
+        The n designs (paper_force packed as 0.0 / 1.0).
+
+    Returns
+    -------
+    numpy.ndarray
+        C-contiguous float array, shape (n, len(PARAM_ORDER)).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.compiled.model import PARAM_ORDER, pack_params
+    >>> q = pack_params(prepare([Design(), Design(flow_lpm=3.0)]).params)
+    >>> q.shape == (2, len(PARAM_ORDER)), (q[:, PARAM_ORDER.index("Q0")] * 60e3).round(6)
+    (True, array([7., 3.]))
+    """
     return np.ascontiguousarray(np.stack([np.asarray(getattr(p, f), dtype=float)
                                           for f in PARAM_ORDER]).T)
 
