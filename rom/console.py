@@ -20,7 +20,20 @@ log = logging.getLogger("rom.progress")
 
 def configure_logging(level: int = logging.INFO) -> None:
     """One format for everything on stderr: the workbench's loggers, Dask's and Optuna's
-    (Optuna's own handler is replaced by propagation to the root logger)."""
+    (Optuna's own handler is replaced by propagation to the root logger).
+
+    Parameters
+    ----------
+    level : int
+        Level of the root logger (a `logging` level, default INFO); the root's earlier
+        handlers are removed.
+
+    Examples
+    --------
+    >>> import logging
+    >>> from rom.console import configure_logging
+    >>> configure_logging(logging.WARNING)  # doctest: +SKIP
+    """
     root = logging.getLogger()
     for h in list(root.handlers):
         root.removeHandler(h)
@@ -58,6 +71,30 @@ def _cell(v, floatfmt: str) -> str:
 
 
 def markdown_table(df: pd.DataFrame, floatfmt: str = ".4g") -> str:
+    """A Markdown (GitHub pipe) table of a frame, without its index.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The table; its columns are the header.
+    floatfmt : str
+        Format spec of float cells (other cells are str()).
+
+    Returns
+    -------
+    str
+        The table, one line per row, no trailing newline.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.console import markdown_table
+    >>> print(markdown_table(pd.DataFrame({"design": ["a", "b"], "margin": [0.02055, -0.1878]})))
+    | design | margin |
+    |---|---|
+    | a | 0.02055 |
+    | b | -0.1878 |
+    """
     head = "| " + " | ".join(map(str, df.columns)) + " |"
     rule = "|" + "|".join("---" for _ in df.columns) + "|"
     rows = ["| " + " | ".join(_cell(v, floatfmt) for v in row) + " |"
@@ -66,7 +103,32 @@ def markdown_table(df: pd.DataFrame, floatfmt: str = ".4g") -> str:
 
 
 def text_table(df: pd.DataFrame, floatfmt: str = ".4g", indent: str = "  ") -> str:
-    """Aligned plain-text table (for terminal summaries): numbers right, text left."""
+    """Aligned plain-text table (for terminal summaries): numbers right, text left.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        The table; its columns are the header (the index is not shown).
+    floatfmt : str
+        Format spec of float cells (other cells are str()).
+    indent : str
+        Prefix of every line.
+
+    Returns
+    -------
+    str
+        Header, a rule of dashes and one line per row, no trailing newline.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom.console import text_table
+    >>> print(text_table(pd.DataFrame({"design": ["a", "b"], "margin": [0.02055, -0.1878]})))
+      design   margin
+      ------  -------
+      a       0.02055
+      b       -0.1878
+    """
     cells = [[_cell(v, floatfmt) for v in row] for row in df.itertuples(index=False)]
     cols = [str(c) for c in df.columns]
     width = [max([len(c), *(len(r[j]) for r in cells)]) for j, c in enumerate(cols)]
@@ -90,7 +152,31 @@ class Progress:
     """A tqdm bar on a terminal; elsewhere (cron, a log file) an INFO line every
     `interval_s` and one at the end, with the rate and the time left.
 
-    enabled: None = automatic (bar on a terminal, lines otherwise), False = silent."""
+    enabled: None = automatic (bar on a terminal, lines otherwise), False = silent.
+
+    Parameters
+    ----------
+    total : int or None
+        Number of items expected (None: unknown, no percentage or time left).
+    desc : str
+        What is counted, the start of every line.
+    unit : str
+        Name of one item.
+    enabled : bool or None
+        None: a bar on a terminal, log lines otherwise; True: always a bar; False: silent.
+    interval_s : float
+        Seconds between two log lines (without a bar).
+    stream : file-like, optional
+        Where the bar goes, and whose isatty() decides (default sys.stderr).
+
+    Examples
+    --------
+    >>> from rom.console import Progress
+    >>> with Progress(3, "designs", enabled=False) as bar:
+    ...     bar.update(3)
+    >>> bar.n
+    3
+    """
 
     def __init__(self, total: int | None, desc: str, unit: str = "it",
                  enabled: bool | None = None, interval_s: float = 15.0, stream=None):
@@ -109,6 +195,15 @@ class Progress:
                             dynamic_ncols=True)
 
     def update(self, n: int = 1, postfix: str = "") -> None:
+        """Count `n` more items done.
+
+        Parameters
+        ----------
+        n : int
+            Items done since the last update.
+        postfix : str
+            Text shown after the count (kept until a new one is given).
+        """
         self.n += n
         self.postfix = postfix or self.postfix
         if self.bar is not None:
@@ -159,7 +254,30 @@ class Command:
     """A `poppet` subcommand an application declares (entry point group
     `poppet_workbench.commands`): its name, one-line help, examples, how it adds its
     arguments to an argparse parser, and what it runs (returning the exit code). The CLI
-    adds --config/--set to every one."""
+    adds --config/--set to every one.
+
+    Attributes
+    ----------
+    name : str
+        The subcommand's name (`poppet NAME`).
+    help : str
+        One-line help, also the subcommand's description.
+    arguments : callable
+        arguments(parser): adds the subcommand's options to its argparse parser.
+    run : callable
+        run(args) -> int: runs the subcommand with the parsed arguments, returns the exit code.
+    examples : str
+        Usage examples shown after the help (empty: none).
+
+    Examples
+    --------
+    >>> from rom.console import Command
+    >>> hello = Command("hello", "print a greeting", arguments=lambda parser: None,
+    ...                 run=lambda args: print("hello") or 0)
+    >>> hello.run(None)
+    hello
+    0
+    """
 
     name: str
     help: str
