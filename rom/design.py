@@ -34,6 +34,39 @@ class DesignTypeError(InvalidDesignError, TypeError):
 
 @dataclass(frozen=True)
 class FieldSpec:
+    """One numeric design field: default, valid range, unit, symbol and description.
+
+    Attributes
+    ----------
+    name : str
+        The field's name (a Design attribute and a design column).
+    default : float
+        The nominal design's value.
+    lo : float
+        Lower end of the valid range.
+    hi : float
+        Upper end of the valid range (included).
+    lo_open : bool
+        `lo` itself is excluded.
+    unit : str
+        The unit ("-" for a dimensionless field).
+    symbol : str
+        The symbol in docs/physics.md.
+    description : str
+        What the field is.
+    integer : bool
+        Only whole numbers are valid.
+    reason : str
+        Why the range ends where it does, when it is not obvious ('' otherwise).
+
+    Examples
+    --------
+    >>> from rom.design import FIELD_BY_NAME
+    >>> spec = FIELD_BY_NAME["seat_diameter_mm"]
+    >>> spec.default, spec.symbol, spec.range_text()
+    (5.0, 'd1', '(0, 100] mm')
+    """
+
     name: str
     default: float
     lo: float
@@ -46,7 +79,13 @@ class FieldSpec:
     reason: str = ""  # why the range ends where it does, when it is not obvious
 
     def range_text(self) -> str:
-        """'[lo, hi] unit', and the reason for the range where there is one."""
+        """'[lo, hi] unit', and the reason for the range where there is one.
+
+        Returns
+        -------
+        str
+            E.g. '(0, 1000] L/min', or '[0.01, 10000] g (a lighter spool ...)'.
+        """
         left = "(" if self.lo_open else "["
         return (f"{left}{self.lo:g}, {self.hi:g}] {self.unit}"
                 + (f" ({self.reason})" if self.reason else ""))
@@ -129,6 +168,31 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
 
     Returns an object array of messages, "" where the row is valid; each message names the
     field, the value and what is valid.
+
+    Parameters
+    ----------
+    cols : Mapping of str to array_like
+        Every design column (DESIGN_COLUMNS), numeric fields as floats, options as strings.
+        Besides each field's range, the cross-field rules are checked: the spool wider than
+        the seat, the stroke below where the seat area stops growing, the return volume
+        above twice the swept volume, and the temperature within the fluid's range.
+
+    Returns
+    -------
+    numpy.ndarray
+        One message per row (object array), '' for a valid row; the first failing check
+        names the row.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.batch import design_columns
+    >>> from rom.design import validation_messages
+    >>> cols = dict(design_columns([Design(), Design()]))
+    >>> cols["flow_lpm"] = np.array([7.0, -1.0])
+    >>> validation_messages(cols).tolist()
+    ['', 'flow_lpm=-1 is outside the valid range (0, 1000] L/min']
     """
     n = len(np.atleast_1d(cols[NUMERIC_FIELDS[0]]))
     msgs = np.full(n, "", dtype=object)
@@ -466,7 +530,26 @@ Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a
 
 def number_message(name: str, value: Any) -> str:
     """'' if `value` is a real number (not a bool, complex or string) that fits a float;
-    otherwise the message naming the field, the value and the valid range."""
+    otherwise the message naming the field, the value and the valid range.
+
+    Parameters
+    ----------
+    name : str
+        A numeric design field (a key of FIELD_BY_NAME).
+    value : object
+        The value given for it.
+
+    Returns
+    -------
+    str
+        '' for a real number, else the message (the range is not checked here).
+
+    Examples
+    --------
+    >>> from rom.design import number_message
+    >>> number_message("flow_lpm", 7), number_message("flow_lpm", True)
+    ('', 'flow_lpm=True is not a real number (bool); valid range (0, 1000] L/min')
+    """
     if isinstance(value, (bool, np.bool_)) or not isinstance(
             value, (int, float, np.integer, np.floating)):
         return (f"{name}={value!r} is not a real number ({type(value).__name__}); "
@@ -480,6 +563,24 @@ def number_message(name: str, value: Any) -> str:
 
 
 def unknown_text(unknown) -> str:
+    """The message for unknown design parameter names: each with its closest valid name.
+
+    Parameters
+    ----------
+    unknown : iterable
+        The unknown names (sorted by str in the message).
+
+    Returns
+    -------
+    str
+        The names, their suggestions and the list of valid names.
+
+    Examples
+    --------
+    >>> from rom.design import unknown_text
+    >>> unknown_text({"flow_lmp"})
+    "unknown design parameter(s): 'flow_lmp' (did you mean 'flow_lpm'?); valid names: [...]"
+    """
     names = with_suggestions(sorted(unknown, key=str), DESIGN_COLUMNS)
     return f"unknown design parameter(s): {names}; valid names: {list(DESIGN_COLUMNS)}"
 
