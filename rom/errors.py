@@ -70,7 +70,48 @@ def _is_real(value: Any) -> bool:
 def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
                   integer: bool = False, lo_open: bool = False, unit: str = "") -> float | int:
     """`value` as a float (int when `integer`) if it is a finite real number in [lo, hi]
-    ((lo, hi] when lo_open); otherwise InvalidOptionError."""
+    ((lo, hi] when lo_open); otherwise InvalidOptionError.
+
+    Parameters
+    ----------
+    name : str
+        The option's name, for the message.
+    value : object
+        The value given (an int, a float or a numpy real scalar; never a bool or a string).
+    lo : float
+        Lower end of the valid range (included unless `lo_open`).
+    hi : float
+        Upper end of the valid range (included; default unbounded).
+    integer : bool
+        Only whole numbers are valid; the result is then an int.
+    lo_open : bool
+        `lo` itself is excluded.
+    unit : str
+        Unit (or any text) shown after the range in the message.
+
+    Returns
+    -------
+    float or int
+        The checked value.
+
+    Raises
+    ------
+    InvalidOptionError
+        `value` is not a real number, not finite, not whole when `integer`, or outside the
+        range; the message names the option, the value and the range.
+
+    Examples
+    --------
+    >>> from rom.errors import number_option
+    >>> number_option("fs_hz", 50_000, 20_000, 2e6, unit="Hz")
+    50000.0
+    >>> number_option("chunk_size", 3.0, 1, integer=True)
+    3
+    >>> number_option("fs_hz", 10, 20_000, 2e6, unit="Hz")
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidOptionError: fs_hz=10 is outside the valid range [20000, 2e+06] Hz
+    """
     left = "(" if lo_open else "["
     valid = f"{left}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
     kind = "a whole number" if integer else "a finite number"
@@ -90,7 +131,35 @@ def number_option(name: str, value: Any, lo: float, hi: float = math.inf, *,
 
 def seed_option(seed: Any, name: str = "seed") -> int:
     """A random seed: a whole number in [0, 2**32 - 1] (numpy's range), else
-    InvalidOptionError."""
+    InvalidOptionError.
+
+    Parameters
+    ----------
+    seed : object
+        The seed given (an integral number, not a bool).
+    name : str
+        The option's name, for the message.
+
+    Returns
+    -------
+    int
+        The seed.
+
+    Raises
+    ------
+    InvalidOptionError
+        `seed` is not a whole number in [0, 2**32 - 1].
+
+    Examples
+    --------
+    >>> from rom.errors import seed_option
+    >>> seed_option(42)
+    42
+    >>> seed_option(-1)
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidOptionError: seed=-1 must be a whole number from 0 to 4294967295 (2**32 - 1)
+    """
     import numbers
 
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) \
@@ -101,7 +170,29 @@ def seed_option(seed: Any, name: str = "seed") -> int:
 
 
 def closest_name(name: str, names: Iterable[str]) -> str | None:
-    """The valid name a typo most likely meant (case-insensitive first)."""
+    """The valid name a typo most likely meant (case-insensitive first).
+
+    Parameters
+    ----------
+    name : str
+        The name given.
+    names : iterable of str
+        The valid names.
+
+    Returns
+    -------
+    str or None
+        The valid name that matches ignoring case, else the closest by difflib (cutoff 0.6),
+        else None.
+
+    Examples
+    --------
+    >>> from rom.errors import closest_name
+    >>> closest_name("FLOW_LPM", ["flow_lpm"]), closest_name("flow_lmp", ["flow_lpm"])
+    ('flow_lpm', 'flow_lpm')
+    >>> closest_name("zzz", ["flow_lpm"]) is None
+    True
+    """
     names = list(names)
     lower = {n.lower(): n for n in names}
     if str(name).lower() in lower:
@@ -114,7 +205,26 @@ SUGGESTED = 5  # unknown names listed (each with its closest valid one)
 
 
 def with_suggestions(names: Iterable[object], valid: Iterable[str]) -> str:
-    """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one."""
+    """"'a' (did you mean 'b'?), 'c'": each unknown name with its closest valid one.
+
+    Parameters
+    ----------
+    names : iterable
+        The unknown names; only the first SUGGESTED are listed, the rest counted.
+    valid : iterable of str
+        The valid names.
+
+    Returns
+    -------
+    str
+        The names, comma-separated, each with its suggestion where there is one.
+
+    Examples
+    --------
+    >>> from rom.errors import with_suggestions
+    >>> with_suggestions(["flow_lmp", "zzz"], ["flow_lpm", "seat_diameter_mm"])
+    "'flow_lmp' (did you mean 'flow_lpm'?), 'zzz'"
+    """
     names, valid = list(names), list(valid)
     parts = []
     for k in names[:SUGGESTED]:  # the first few: a file of 100,000 keys is refused fast
