@@ -108,7 +108,24 @@ OUTPUT_UNITS: dict[str, str] = {k: v[0] for k, v in {**OUTPUT_SCHEMA, **TRANSIEN
 
 
 def units_of(columns: Iterable[str]) -> dict[str, str]:
-    """Unit of each column: design parameters from the field table, outputs from here."""
+    """Unit of each column: design parameters from the field table, outputs from here.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        Column names (design parameters, outputs or bookkeeping columns).
+
+    Returns
+    -------
+    dict of str to str
+        Column -> unit ('' for a column that is not known).
+
+    Examples
+    --------
+    >>> from rom.schema import units_of
+    >>> units_of(["flow_lpm", "x_eq_mm", "status", "note"])
+    {'flow_lpm': 'L/min', 'x_eq_mm': 'mm', 'status': 'code', 'note': ''}
+    """
     from rom.design import FIELD_BY_NAME
 
     return {c: FIELD_BY_NAME[c].unit if c in FIELD_BY_NAME else OUTPUT_UNITS.get(c, "")
@@ -142,7 +159,20 @@ def describe_outputs() -> str:
 
 def outputs_markdown() -> str:
     """docs/outputs.md (generated: `poppet describe outputs --markdown > docs/outputs.md`; a
-    test keeps the file equal to this)."""
+    test keeps the file equal to this).
+
+    Returns
+    -------
+    str
+        The Markdown page: the output columns' table, then the design parameters' table
+        (`parameters_markdown`).
+
+    Examples
+    --------
+    >>> from rom.schema import outputs_markdown
+    >>> print(outputs_markdown().splitlines()[0])
+    # Outputs and design parameters
+    """
     lines = ["# Outputs and design parameters", "",
              "Generated from `rom/schema.py` and `rom/design.py` by "
              "`poppet describe outputs --markdown > docs/outputs.md`; do not edit by hand "
@@ -158,7 +188,20 @@ def outputs_markdown() -> str:
 
 
 def parameters_markdown() -> str:
-    """The design parameters as a Markdown table (docs/outputs.md)."""
+    """The design parameters as a Markdown table (docs/outputs.md).
+
+    Returns
+    -------
+    str
+        One row per design parameter: symbol, unit, nominal, valid range, role, meaning; the
+        option fields (fluid, flow_force) last.
+
+    Examples
+    --------
+    >>> from rom.schema import parameters_markdown
+    >>> print(parameters_markdown().splitlines()[2])
+    | `orifice_diameter_mm` | d_or | mm | 1.8 | (0, 20] | design | diameter of each return orifice |
+    """
     from rom.design import FIELDS, OPTION_FIELDS, ROLE_OF
 
     lines = ["| parameter | symbol | unit | nominal | valid range | role | meaning |",

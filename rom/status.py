@@ -19,7 +19,19 @@ STATUS: dict[str, str] = {
 
 
 def describe() -> str:
-    """The codes and what each means, for the schema's documentation."""
+    """The codes and what each means, for the schema's documentation.
+
+    Returns
+    -------
+    str
+        "'code': meaning" for every status code, joined by '; '.
+
+    Examples
+    --------
+    >>> from rom.status import describe
+    >>> describe().split("; ")[0]
+    "'ok': the row was evaluated"
+    """
     return "; ".join(f"'{k}': {v}" for k, v in STATUS.items())
 
 
