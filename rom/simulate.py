@@ -24,7 +24,28 @@ STATES: tuple[tuple[str, str, float], ...] = (
 class Trajectory:
     """Sampled trajectory of one design. `t` [s] and `states` (T, 5) in SI (x [m], v [m/s],
     p1, p2, p3 [Pa]) are what the solvers work in; the named accessors (`x_mm`,
-    `v_mm_per_s`, `p1_mpa` ... `p3_mpa`, `t_ms`) and `to_frame()` are in the public units."""
+    `v_mm_per_s`, `p1_mpa` ... `p3_mpa`, `t_ms`) and `to_frame()` are in the public units.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], (T,).
+    states : numpy.ndarray
+        States (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], (T, 5).
+    status : str
+        "ok" or a failure code of rom.status.
+    message : str
+        Why the run failed ('' when it did not).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.simulate import Trajectory
+    >>> run = Trajectory(np.array([0.0, 1e-3]), np.array([[0, 0, 5e5, 5e5, 5e5],
+    ...                                                   [1e-4, 0, 1.9e6, 6e5, 5e5]]), "ok", "")
+    >>> run.x_mm, run.to_frame().columns.tolist()
+    (array([0. , 0.1]), ['t_ms', 'x_mm', 'v_mm_per_s', 'p1_mpa', 'p2_mpa', 'p3_mpa'])
+    """
 
     t: NDArray[np.float64]
     states: NDArray[np.float64]
@@ -56,7 +77,14 @@ class Trajectory:
         return self.states[:, 4] / 1e6
 
     def to_frame(self) -> pd.DataFrame:
-        """t_ms and the five named states in mm, mm/s and MPa (units in .attrs["units"])."""
+        """t_ms and the five named states in mm, mm/s and MPa (units in .attrs["units"]).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sample: t_ms [ms], x_mm [mm], v_mm_per_s [mm/s], p1_mpa, p2_mpa,
+            p3_mpa [MPa].
+        """
         df = pd.DataFrame({"t_ms": self.t_ms, **{name: self.states[:, j] * k for j, (name, _, k)
                                                  in enumerate(STATES)}})
         df.attrs["units"] = {"t_ms": "ms", **{name: unit for name, unit, _ in STATES}}
@@ -94,7 +122,7 @@ def simulate(design: Design, t_end_s: float = 0.2, method: str = "fast",
     Returns
     -------
     Trajectory
-        The samples `t` [s] and states `y` (SI), `status` and `message`; `.to_frame()` gives
+        The samples `t` [s] and `states` (SI), `status` and `message`; `.to_frame()` gives
         the states in mm, mm/s and MPa.
 
     Raises
