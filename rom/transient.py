@@ -34,14 +34,45 @@ TRANSIENT_COLUMNS = ("overshoot_pct", "rise_ms", "settling_ms", "settled", "p1_p
 @dataclass
 class StepRun:
     """A flow step of n designs: the figures (a frame, one row per design) and the sampled
-    traces t [s] (T,), y (n, T, 5) in SI (x, v, p1, p2, p3), from the step's start."""
+    traces t [s] (T,), y (n, T, 5) in SI (x, v, p1, p2, p3), from the step's start.
+
+    Attributes
+    ----------
+    figures : pandas.DataFrame
+        One row per design: its design columns, flow_from_lpm, flow_to_lpm, overshoot_pct,
+        rise_ms, settling_ms, settled, p1_peak_mpa, p1_from_mpa, p1_to_mpa, status, message.
+    t : numpy.ndarray
+        Sample times [s] from the step's start, (T,).
+    y : numpy.ndarray
+        States [m, m/s, Pa, Pa, Pa], (n, T, 5); NaN for a design that was not run.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.transient import opening_transient
+    >>> run = opening_transient(Design())  # doctest: +SKIP
+    >>> run.figures[["overshoot_pct", "settling_ms", "status"]]  # doctest: +SKIP
+    >>> run.trace(0).columns.tolist()  # doctest: +SKIP
+    ['t_ms', 'x_mm', 'p1_mpa', 'p2_mpa', 'p3_mpa']
+    """
 
     figures: pd.DataFrame
     t: np.ndarray
     y: np.ndarray
 
     def trace(self, i: int = 0) -> pd.DataFrame:
-        """Design i's trace in public units: t_ms, x_mm, p1_mpa, p2_mpa, p3_mpa."""
+        """Design i's trace in public units: t_ms, x_mm, p1_mpa, p2_mpa, p3_mpa.
+
+        Parameters
+        ----------
+        i : int
+            Row of the design in `figures`.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per sample: t_ms [ms], x_mm [mm], p1_mpa, p2_mpa, p3_mpa [MPa].
+        """
         y = self.y[i]
         return pd.DataFrame({"t_ms": self.t * 1e3, "x_mm": y[:, 0] * 1e3,
                              "p1_mpa": y[:, 2] / 1e6, "p2_mpa": y[:, 3] / 1e6,
@@ -51,7 +82,39 @@ class StepRun:
 def steady_start(p_a: ModelParams, run_fn, fs_hz: float):
     """The steady state at flow A of designs p_a (ripple as in p_a): the equilibrium, or the
     state after LIMIT_CYCLE_SETTLE_S from a nudged equilibrium where A is linearly unstable;
-    (states (n, 5), p1_eq (n,), ok (n,))."""
+    (states (n, 5), p1_eq (n,), ok (n,)).
+
+    Parameters
+    ----------
+    p_a : ModelParams
+        The designs at flow A (their Q0).
+    run_fn : callable
+        An integrator, run_fn(p, y0, t0, t1, fs_hz, record_from=...) -> rom.solvers.Run;
+        called only for the linearly unstable designs.
+    fs_hz : float
+        Sample rate [Hz] of that settling run.
+
+    Returns
+    -------
+    states : numpy.ndarray
+        Start states (x, v, p1, p2, p3) [m, m/s, Pa, Pa, Pa], (n, 5).
+    p1_eq : numpy.ndarray
+        Equilibrium inlet pressure [Pa] at A, (n,).
+    ok : numpy.ndarray
+        Boolean per design: an equilibrium was found (and the settling run succeeded).
+
+    Examples
+    --------
+    A linearly stable design starts from its equilibrium, without a run:
+
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.solvers import integrator
+    >>> from rom.transient import steady_start
+    >>> y0, p1_eq, ok = steady_start(prepare(Design()).params, integrator("fast"), 50_000.0)
+    >>> y0.shape, (p1_eq / 1e6).round(3), ok
+    ((1, 5), array([1.902]), array([ True]))
+    """
     lin = linearize(p_a)
     y0 = lin.eq.y.copy()
     ok = lin.eq.converged.copy()
@@ -70,7 +133,49 @@ def steady_start(p_a: ModelParams, run_fn, fs_hz: float):
 def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float, run_fn,
                  fs_hz: float = SAMPLE_RATE_HZ):
     """The step of designs `p` (ripple as in p) from mean flow q_from to q_to (n,) [m^3/s]
-    within rise_s, run for duration_s: (figure columns, status, message, the Run)."""
+    within rise_s, run for duration_s: (figure columns, status, message, the Run).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs (their own Q0 is replaced by `q_to`).
+    q_from : array_like
+        Mean flow before the step [m^3/s], (n,); 0 starts from rest on the seat.
+    q_to : array_like
+        Mean flow after the step [m^3/s], (n,).
+    rise_s : float
+        Duration of the linear ramp [s].
+    duration_s : float
+        Length of the run from the step's start [s].
+    run_fn : callable
+        An integrator, run_fn(p, y0, t0, t1, fs_hz, record_from=..., profile=...) ->
+        rom.solvers.Run.
+    fs_hz : float
+        Sample rate [Hz].
+
+    Returns
+    -------
+    cols : dict of str to numpy.ndarray
+        overshoot_pct, rise_ms, settling_ms, settled, p1_peak_mpa, p1_from_mpa, p1_to_mpa per
+        design (NaN, settled False, where the row failed).
+    status : numpy.ndarray
+        "ok", "no_equilibrium" (at q_to) or the run's failure code, per design.
+    message : numpy.ndarray
+        '' or why the row failed.
+    run : rom.solvers.Run
+        The run of the step.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.physics.supply import LPM
+    >>> from rom.solvers import integrator
+    >>> from rom.transient import step_columns
+    >>> p = prepare(Design()).params.without_ripple()
+    >>> cols, status, message, run = step_columns(  # doctest: +SKIP
+    ...     p, [0.0], [7.0 * LPM], 1e-3, 0.1, integrator("fast"))
+    """
     p_b = replace(p, Q0=np.asarray(q_to, dtype=float))
     eq_b = linearize(p_b).eq
     q_from = np.asarray(q_from, dtype=float)
@@ -105,7 +210,56 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
     flow_lpm) within rise_ms; duration_ms of p1 from the start of the step.
 
     ripple=False (default) switches the supply ripple off for the whole run. A design that
-    is invalid, has no equilibrium or fails in the solver is a row with its status."""
+    is invalid, has no equilibrium or fails in the solver is a row with its status.
+
+    Parameters
+    ----------
+    designs : Design, dict, list or pandas.DataFrame
+        The designs, in any form rom.batch.prepare accepts.
+    flow_from_lpm : float or sequence of float
+        Mean flow before the step [L/min], in [0, 1000]: one for all designs or one per
+        design; 0 starts from rest on the seat, above 0 from the steady state at that flow.
+    flow_to_lpm : float or sequence of float, optional
+        Mean flow after the step [L/min], in [0, 1000]; default each design's flow_lpm.
+    rise_ms : float
+        Duration of the linear ramp [ms], in [0, 1e4], shorter than `duration_ms`.
+    duration_ms : float
+        Length of the run from the step's start [ms], in [1, 1e5].
+    ripple : bool
+        Keep the designs' supply ripple on during the run.
+    method : {"fast", "reference"}
+        The compiled integrator, or scipy's LSODA.
+    fs_hz : float
+        Sample rate [Hz], in [1000, 2e6].
+    solver_options : dict, optional
+        Keyword options of the integrator `method` (rom.solvers.solver_options).
+
+    Returns
+    -------
+    StepRun
+        The figures (one row per design: overshoot_pct, rise_ms, settling_ms, settled,
+        p1_peak_mpa, p1_from_mpa, p1_to_mpa, status, message) and the traces.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option is out of range or of the wrong type, rise_ms is not shorter than
+        duration_ms, or the flows are not one or one per design.
+    UnknownParameterError
+        A design names an unknown parameter.
+    DesignTypeError
+        `designs` is not one of the accepted forms.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.transient import flow_step
+    >>> run = flow_step(Design(), flow_from_lpm=5.0, flow_to_lpm=7.0)  # doctest: +SKIP
+    >>> flow_step(Design(), rise_ms=5.0, duration_ms=2.0)
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidOptionError: rise_ms=5.0 must be shorter than duration_ms=2.0
+    """
     rise_s = number_option("rise_ms", rise_ms, 0, 1e4, unit="ms") / 1e3
     duration_s = number_option("duration_ms", duration_ms, 1, 1e5, unit="ms") / 1e3
     if rise_s >= duration_s:
@@ -166,7 +320,39 @@ def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
                       **options) -> StepRun:
     """The paper's step test (0 -> 8 mA): from rest on the seat, the supply ramps from 0 to
     each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
-    An independent run: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms."""
+    An independent run: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms.
+
+    Parameters
+    ----------
+    designs : Design, dict, list or pandas.DataFrame
+        The designs, in any form rom.batch.prepare accepts.
+    rise_ms : float
+        Duration of the ramp from 0 [ms], shorter than `duration_ms`.
+    duration_ms : float
+        Length of the run [ms], in [1, 1e5].
+    method : {"fast", "reference"}
+        The compiled integrator, or scipy's LSODA.
+    **options
+        `fs_hz` and `solver_options` of `flow_step`.
+
+    Returns
+    -------
+    StepRun
+        The figures (one row per design) and the traces, as `flow_step` returns them.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option is out of range or of the wrong type.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.transient import opening_transient
+    >>> run = opening_transient(Design())  # doctest: +SKIP
+    >>> run.figures.loc[0, "status"]  # doctest: +SKIP
+    'ok'
+    """
     return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, **options)
 
 
