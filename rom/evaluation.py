@@ -44,7 +44,31 @@ Columns = dict[str, NDArray[Any]]
 Rows = tuple[Columns, NDArray[Any], NDArray[Any]]  # columns, status, message
 
 def linear_outputs(p: ModelParams) -> tuple[Columns, LinearBatch]:
-    """Equilibrium, linear stability and paper-ROM columns of designs `p` (batched)."""
+    """Equilibrium, linear stability and paper-ROM columns of designs `p` (batched).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs.
+
+    Returns
+    -------
+    cols : dict of str to numpy.ndarray
+        x_eq_mm, p_in_mpa, on_stop, cracking_pressure_mpa, stroke_reserve, margin_mode,
+        stability_margin, freq_hz, sigma_max_per_s, paper_k2_n_per_m, paper_xi,
+        paper_omega_hz, paper_criterion_ok (docs/outputs.md), one entry per design.
+    lin : LinearBatch
+        The linearization they come from (with its equilibria).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import prepare
+    >>> from rom.evaluation import linear_outputs
+    >>> cols, lin = linear_outputs(prepare(Design()).params)
+    >>> cols["x_eq_mm"].round(4), cols["stability_margin"].round(4)
+    (array([0.4518]), array([0.0206]))
+    """
     lin = linearize(p)
     eq = lin.eq
     rom37 = paper_rom_batch(p, eq)
@@ -124,7 +148,39 @@ def _transient_outputs(p: ModelParams, rows: NDArray[np.int64], out: Columns,
 
 def check_run_options(t_end_s: float, fs_hz: float, chunk_size: int = 1024,
                       free_run_s: float = FREE_RUN_S) -> tuple[float, float, int, float]:
-    """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one)."""
+    """The run options of evaluate/simulate, checked (InvalidOptionError names the bad one).
+
+    Parameters
+    ----------
+    t_end_s : float
+        Length of the run [s], in [0.002, 10].
+    fs_hz : float
+        Sample rate [Hz], in [20000, 2e6] (above twice the 10 kHz top of the noise band).
+    chunk_size : int
+        Designs per chunk, a whole number in [1, 1e6].
+    free_run_s : float
+        Length of the ripple-free continuation [s], in [MIN_FREE_RUN_S, 10].
+
+    Returns
+    -------
+    tuple of (float, float, int, float)
+        (t_end_s, fs_hz, chunk_size, free_run_s), checked.
+
+    Raises
+    ------
+    InvalidOptionError
+        An option is not a number or is outside its range (the message names it).
+
+    Examples
+    --------
+    >>> from rom.evaluation import check_run_options
+    >>> check_run_options(0.2, 50_000)
+    (0.2, 50000.0, 1024, 0.05)
+    >>> check_run_options(0.2, 10_000.0)
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidOptionError: fs_hz=10000.0 is outside the valid range [20000, 2e+06] Hz ...
+    """
     fs_hz = number_option("fs_hz", fs_hz, 20_000, 2e6, unit="Hz (above twice the 10 kHz "
                           "top of the noise band)")
     t_end_s = number_option("t_end_s", t_end_s, 0.002, 10, unit="s")
