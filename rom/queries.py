@@ -22,7 +22,28 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """Equilibrium of one design."""
+    """Equilibrium of one design.
+
+    Attributes
+    ----------
+    x_mm : float
+        Opening [mm].
+    p1_mpa : float
+        Inlet chamber pressure [MPa].
+    p2_mpa : float
+        Spool-top chamber pressure [MPa].
+    p3_mpa : float
+        Return chamber pressure [MPa].
+    on_stop : bool
+        The spool rests on its stroke limit.
+
+    Examples
+    --------
+    >>> from rom import Design, equilibrium
+    >>> eq = equilibrium(Design(flow_lpm=3.0))
+    >>> round(eq.x_mm, 4), eq.on_stop
+    (0.1916, False)
+    """
 
     x_mm: float
     p1_mpa: float
@@ -38,7 +59,34 @@ class Equilibrium:
 
 @dataclass(frozen=True)
 class LinearStability:
-    """Linear stability of one design."""
+    """Linear stability of one design.
+
+    Attributes
+    ----------
+    margin : float
+        Least damping ratio -Re(lambda)/|lambda| over the eigenvalues (positive: stable).
+    freq_hz : float
+        Frequency [Hz] of the mode that sets the margin.
+    sigma_max_per_s : float
+        Largest real part of the eigenvalues [1/s].
+    eigenvalues : numpy.ndarray
+        The eigenvalues [1/s] (complex).
+    stable : bool
+        margin > 0.
+    x_eq_mm : float
+        Equilibrium opening [mm].
+    p_in_mpa : float
+        Equilibrium inlet pressure [MPa].
+    on_stop : bool
+        The equilibrium rests on the stroke limit.
+
+    Examples
+    --------
+    >>> from rom import Design, linear_stability
+    >>> lin = linear_stability(Design())
+    >>> lin.stable, round(lin.freq_hz, 1), len(lin.eigenvalues)
+    (True, 556.0, 5)
+    """
 
     margin: float
     freq_hz: float
@@ -51,7 +99,14 @@ class LinearStability:
 
     def modes(self) -> pd.DataFrame:
         """The eigenvalues as a table: real part [1/s], frequency [Hz], damping ratio, least
-        damped first."""
+        damped first.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns real_per_s [1/s], freq_hz [Hz] (|Im| / 2 pi) and damping_ratio [-], one row
+            per eigenvalue (units in .attrs["units"]).
+        """
         lam = np.asarray(self.eigenvalues)
         mag = np.abs(lam)
         zeta = np.where(mag > 0, -lam.real / np.where(mag > 0, mag, 1.0), 0.0)
@@ -75,7 +130,28 @@ class NoEquilibriumError(WorkbenchError, ValueError):
 
 @dataclass(frozen=True)
 class PaperRom:
-    """The paper's second-order ROM, Eq. (37)."""
+    """The paper's second-order ROM, Eq. (37).
+
+    Attributes
+    ----------
+    k2_n_per_m : float
+        Effective stiffness K2 = K + flow-force stiffness [N/m].
+    ct_ns_per_m : float
+        Damping coefficient c_t [N s/m].
+    xi : float
+        Damping ratio c_t / (2 sqrt(m K2)).
+    omega_hz : float
+        Natural frequency sqrt(K2/m) / 2 pi [Hz].
+    criterion_ok : bool
+        The paper's stability criterion Aor < A1 sin(alpha) holds.
+
+    Examples
+    --------
+    >>> from rom import Design, paper_rom
+    >>> r = paper_rom(Design())
+    >>> round(r.omega_hz, 1), r.criterion_ok
+    (161.7, False)
+    """
 
     k2_n_per_m: float
     ct_ns_per_m: float
@@ -214,6 +290,8 @@ def paper_rom(design: Design) -> PaperRom:
 
     Raises
     ------
+    InvalidDesignError
+        The design is invalid.
     NoEquilibriumError
         No opening balances the forces at the mean flow.
 
