@@ -79,7 +79,38 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
     know them, and a file that gives them cannot calibrate them; coefficients() keeps them
     apart), the operating point, the figures a rig measures (spl_db: the OASPL proxy, no
     microphone offset), the design's label as the note. Steps at zero flow (a closed valve,
-    0 mA) are not operating points and are left out."""
+    0 mA) are not operating points and are left out.
+
+    Parameters
+    ----------
+    steps : pandas.DataFrame
+        The staircase's steps (`Staircase.steps`).
+    designs : list of Design
+        The rig's valves, indexed by the steps' design column.
+    labels : list of str, optional
+        A label per design, written as the note; default no note.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per step at a positive flow: point_id, note, the changed design fields,
+        flow_lpm, fluid_temp_c, p_in_mpa, tone_freq_hz (NaN when not self-excited),
+        self_excited (0/1), spl_db and the toct_* bands (NaN at the floor).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom import Design
+    >>> from rom.physics.bands import BAND_COLUMNS
+    >>> from studies.rig.bench import as_measurements
+    >>> steps = pd.DataFrame({"design": 0, "step": [0, 1], "flow_lpm": [0.0, 7.0],
+    ...                       "p_in_mpa": [0.0, 1.2], "tone_freq_hz": [float("nan"), 310.0],
+    ...                       "self_excited": [False, True], "oaspl_proxy_db": [40.0, 70.0],
+    ...                       **{c: 50.0 for c in BAND_COLUMNS}})
+    >>> m = as_measurements(steps, [Design(seat_diameter_mm=5.5)], ["big seat"])
+    >>> m[["point_id", "note", "seat_diameter_mm", "flow_lpm", "self_excited"]].values.tolist()
+    [['d0-step1', 'big seat', 5.5, 7.0, 1]]
+    """
     from rom.design import ROLE_OF
     from rom.physics.bands import BAND_COLUMNS
 
@@ -102,7 +133,32 @@ def as_measurements(steps: pd.DataFrame, designs: list[Design],
 def coefficients(designs: list[Design], labels: list[str]) -> str:
     """The model coefficients the rig's valves had where they differ from nominal (what a
     calibration of measurements.csv should find), as TOML: a table per design label; ''
-    when every valve has the nominal ones."""
+    when every valve has the nominal ones.
+
+    Parameters
+    ----------
+    designs : list of Design
+        The rig's valves.
+    labels : list of str
+        A label per design: the TOML tables' names.
+
+    Returns
+    -------
+    str
+        The TOML text (with a comment header), or ``""``.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.bench import coefficients
+    >>> coefficients([Design()], ["nominal"])
+    ''
+    >>> print(coefficients([Design(discharge_coeff=0.65)], ["tuned"]))
+    # The rig's model coefficients ...
+    ["tuned"]
+    discharge_coeff = 0.65
+    <BLANKLINE>
+    """
     import json
 
     from rom.design import ROLE_OF

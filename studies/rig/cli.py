@@ -103,7 +103,27 @@ def _ramp_other(design, args) -> int:
 
 def key_columns(figures):
     """What the console shows of a rig table: the label first, the figures without the
-    designs' own fields (they are in the report and the CSV) and the 1/3-octave bands."""
+    designs' own fields (they are in the report and the CSV) and the 1/3-octave bands.
+
+    Parameters
+    ----------
+    figures : pandas.DataFrame
+        A rig table (`RigResult.figures`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Its columns less the toct_* bands and the design fields (flow_lpm kept), label first.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.rig.cli import key_columns
+    >>> f = pd.DataFrame({"flow_lpm": [7.0], "seat_diameter_mm": [5.0], "toct_1000_db": [50.0],
+    ...                   "p_in_mpa": [1.1], "label": ["nominal"]})
+    >>> list(key_columns(f).columns)
+    ['label', 'flow_lpm', 'p_in_mpa']
+    """
     from rom.design import DESIGN_COLUMNS
 
     drop = [c for c in figures.columns if c.startswith("toct_")

@@ -15,7 +15,55 @@ from rom.config.section import key as _f
 
 class RigConfig(Section):
     """The virtual test rig (`poppet rig staircase|ramp|step|paper`): the paper's steady-flow
-    staircase, ramps and steps, simulated."""
+    staircase, ramps and steps, simulated.
+
+    Attributes
+    ----------
+    command_ma : tuple of float
+        Servo command breakpoints of the command -> flow map [|mA|]: at least two, increasing
+        from >= 0.
+    command_flow_lpm : tuple of float
+        The supply flow at each breakpoint [L/min]: as many values, >= 0, not decreasing.
+    staircase_ma : tuple of float
+        The steady-flow test's commands [mA], held in turn.
+    dwell_s : float
+        How long each staircase step is held [s], in [0.1, 600]; figures over its second half.
+    ramp_rates_ma_per_s : tuple of float
+        The dynamic-flow test's ramp rates [mA/s].
+    ramp_ma : tuple of float
+        A ramp's round trip [mA]: from the first command to the second and back.
+    step_ma : tuple of float
+        The step test [mA]: from the first command to the second.
+    step_rise_ms : float
+        Rise time of the step's flow [ms], in [0, 1e4].
+    step_duration_ms : float
+        How long the step is recorded [ms], in [1, 1e5].
+    fluid_temp_c : float
+        Fluid temperature of the paper procedures [degC], in [0, 100].
+    orifices_mm : tuple of float
+        `poppet rig paper`: the paper's four pistons' orifice diameters [mm].
+    window_s : float
+        Short-time window of the ramps' noise and self-excitation [s], in [0.02, 10].
+    hop_s : float
+        Hop between windows [s], in [0.005, 10] and not over `window_s`.
+    method : {"fast", "reference"}
+        The integrator (the reference is slow: short ramps only).
+
+    Raises
+    ------
+    ConfigError
+        From `RigConfig.parse` (the config file's [rig] table): a value outside its range, a
+        map whose breakpoints and flows differ in number or do not increase, hop_s > window_s.
+
+    Examples
+    --------
+    >>> from studies.rig.config import RigConfig
+    >>> rc = RigConfig.parse({"command_flow_lpm": [0.0, 10.0]})
+    >>> rc.dwell_s, rc.command_flow_lpm
+    (0.5, (0.0, 10.0))
+    >>> rc.flow_lpm([-8.0, 4.0]).tolist()
+    [10.0, 5.0]
+    """
 
     section: ClassVar[str] = "rig"
     order: ClassVar[int] = 45
@@ -65,7 +113,18 @@ class RigConfig(Section):
 
     def flow_lpm(self, command_ma) -> np.ndarray:
         """The supply flow [L/min] of servo commands [mA] (the sign is the direction: the
-        compensator sees |mA|); beyond the table, its end values."""
+        compensator sees |mA|); beyond the table, its end values.
+
+        Parameters
+        ----------
+        command_ma : float or array_like
+            Servo commands [mA], either sign.
+
+        Returns
+        -------
+        numpy.ndarray
+            The supply flow [L/min] of each command, interpolated linearly in the map.
+        """
         return np.interp(np.abs(np.asarray(command_ma, dtype=float)), self.command_ma,
                          self.command_flow_lpm)
 

@@ -13,7 +13,24 @@ LEG_COLOURS = {"down": "C0", "up": "C3"}
 
 
 def spectrogram(run, design: int, path, title: str = "") -> None:
-    """The A-weighted p3 PSD of every window (dB, proxy), the supply flow on the right."""
+    """The A-weighted p3 PSD of every window (dB, proxy), the supply flow on the right.
+
+    Parameters
+    ----------
+    run : RigRun
+        The run (`studies.rig.run.run_profile`).
+    design : int
+        The design's index in the run.
+    path : str or Path
+        The image file to write (its format from the suffix).
+    title : str
+        The plot's title; default "spectrogram of p3".
+
+    Examples
+    --------
+    >>> from studies.rig import plots
+    >>> plots.spectrogram(ramp.run, 0, "spectrogram.png")  # doctest: +SKIP
+    """
     w = run.windows[run.windows["design"] == design]
     spec = run.spectrogram[design]
     fig = Figure(figsize=(9, 4.5), layout="constrained")
@@ -33,7 +50,24 @@ def spectrogram(run, design: int, path, title: str = "") -> None:
 
 def hysteresis(ramp, design: int, path, title: str = "") -> None:
     """x_pp (top) and the short-time OASPL proxy (bottom) against flow, a colour per leg;
-    the onset and quench flows marked."""
+    the onset and quench flows marked.
+
+    Parameters
+    ----------
+    ramp : Ramp
+        The ramp (`studies.rig.procedures.ramp`).
+    design : int
+        The design's index in the ramp.
+    path : str or Path
+        The image file to write.
+    title : str
+        The plot's title; default the rate, onset and quench flows.
+
+    Examples
+    --------
+    >>> from studies.rig import plots
+    >>> plots.hysteresis(ramp, 0, "hysteresis.png")  # doctest: +SKIP
+    """
     w = ramp.run.windows[ramp.run.windows["design"] == design]
     leg = np.full(len(w), ramp.legs[-1][2], dtype=object)
     for a, b, name in ramp.legs:
@@ -62,7 +96,33 @@ def hysteresis(ramp, design: int, path, title: str = "") -> None:
 
 def staircase(steps: pd.DataFrame, labels: list[str], path, measured=None) -> None:
     """p_in (top) and the OASPL proxy (bottom) of each step against its flow, a line per
-    design; open markers where self-excited; measured points (and their 2 sigma) over them."""
+    design; open markers where self-excited; measured points (and their 2 sigma) over them.
+
+    Parameters
+    ----------
+    steps : pandas.DataFrame
+        The staircase's steps (`Staircase.steps`): design, step, flow_lpm, p_in_mpa,
+        oaspl_proxy_db, self_excited.
+    labels : list of str
+        A label per design.
+    path : str or Path
+        The image file to write.
+    measured : Measurements, optional
+        Measured points (`studies.measurements`) drawn with 2-sigma bars.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pandas as pd
+    >>> from studies.rig import plots
+    >>> steps = pd.DataFrame({"design": 0, "step": [0, 1], "flow_lpm": [4.0, 8.0],
+    ...                       "p_in_mpa": [1.0, 1.2], "oaspl_proxy_db": [60.0, 65.0],
+    ...                       "self_excited": [False, True]})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     plots.staircase(steps, ["nominal"], os.path.join(tmp, "staircase.png"))
+    ...     os.listdir(tmp)
+    ['staircase.png']
+    """
     fig = Figure(figsize=(7.5, 6.5), layout="constrained")
     a, b = fig.subplots(2, 1, sharex=True)
     for d, g in steps.groupby("design"):
@@ -95,7 +155,22 @@ def _measured(a, b, m) -> None:
 
 
 def step(run, labels: list[str], path) -> None:
-    """p1(t) of each design's step with its 2 % settling band."""
+    """p1(t) of each design's step with its 2 % settling band.
+
+    Parameters
+    ----------
+    run : StepRun
+        The step (`studies.rig.procedures.step`).
+    labels : list of str
+        A label per design.
+    path : str or Path
+        The image file to write.
+
+    Examples
+    --------
+    >>> from studies.rig import plots
+    >>> plots.step(run, ["nominal"], "step.png")  # doctest: +SKIP
+    """
     fig = Figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()
     for i, label in enumerate(labels):

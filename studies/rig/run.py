@@ -25,10 +25,28 @@ CHUNK_S = 0.5  # integrated at a time
 
 @dataclass
 class RigRun:
-    """windows: one row per design and window (design, t_s at the window's end, flow_lpm of
-    the profile there, the window figures); traces: the states decimated (design, t_s, x_mm,
-    p1_mpa, p3_mpa, flow_lpm); spectrogram (n, windows, freqs) A-weighted p3 PSD [dB] with
-    `freqs_hz`; status/message per design."""
+    """windows: one row per design and window (design, t_s at the window's centre, flow_lpm
+    of the profile there, the window figures); traces: the states decimated (design, t_s,
+    x_mm, p1_mpa, p3_mpa, flow_lpm); spectrogram (n, windows, freqs) A-weighted p3 PSD [dB]
+    with `freqs_hz`; status/message per design.
+
+    Attributes
+    ----------
+    windows : pandas.DataFrame
+        One row per design and window: design, t_s (the window's centre), flow_lpm, p_in_mpa,
+        p_in_pp_mpa, x_pp_mm, osc_rms_um, osc_freq_hz, self_excited, oaspl_proxy_db,
+        band_200_800_db, then the other window figures (`studies.rig.signals.window_figures`).
+    traces : pandas.DataFrame
+        The states decimated: design, t_s, flow_lpm, x_mm, p1_mpa, p3_mpa.
+    spectrogram : numpy.ndarray
+        (n, windows, freqs) A-weighted p3 PSD [dB], 20 Hz to 5 kHz.
+    freqs_hz : numpy.ndarray
+        The spectrogram's frequencies [Hz].
+    status : numpy.ndarray
+        Per design: ``"ok"`` or ``"diverged"``.
+    message : numpy.ndarray
+        Per design: the integrator's message where it failed, else ``""``.
+    """
 
     windows: pd.DataFrame
     traces: pd.DataFrame
@@ -39,7 +57,28 @@ class RigRun:
 
 
 def profile_flow_lpm(profile: FlowProfile, t) -> np.ndarray:
-    """The profile's mean flow [L/min] of each design at times t (n, k)."""
+    """The profile's mean flow [L/min] of each design at times t (n, k).
+
+    Parameters
+    ----------
+    profile : FlowProfile
+        The supply-flow profile of n designs (`rom.physics.supply`).
+    t : array_like
+        Times [s]: (n, k), one row per design, or (k,) shared by all.
+
+    Returns
+    -------
+    numpy.ndarray
+        (n, k) flows [L/min], interpolated linearly in the profile's breakpoints.
+
+    Examples
+    --------
+    >>> from rom.physics.supply import LPM, FlowProfile
+    >>> from studies.rig.run import profile_flow_lpm
+    >>> prof = FlowProfile.shared([0.0, 1.0], [0.0, 10.0 * LPM], 1)
+    >>> profile_flow_lpm(prof, [0.0, 0.5, 2.0]).round(6).tolist()
+    [[0.0, 5.0, 10.0]]
+    """
     t = np.atleast_2d(t)
     return np.stack([np.interp(t[i] if len(t) > 1 else t[0], profile.t[i], profile.q[i])
                      for i in range(profile.n)]) / LPM
@@ -50,7 +89,55 @@ def run_profile(designs, profile: FlowProfile, t_end_s: float, y0=None, ripple: 
                 method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ, solver_options=None,
                 progress: bool | None = None, label: str = "rig") -> RigRun:
     """Drive `designs` (valid ones: rom.batch.prepare) with `profile` from y0 (default: at
-    rest on the seat) for t_end_s; ripple=False switches the supply ripple off."""
+    rest on the seat) for t_end_s; ripple=False switches the supply ripple off.
+
+    Parameters
+    ----------
+    designs : Design, dict, DataFrame or a list of designs
+        The valves, n of them (`rom.batch.prepare`, strict).
+    profile : FlowProfile
+        The supply-flow profile, one row per design.
+    t_end_s : float
+        How long to run [s], integrated in chunks of `CHUNK_S`.
+    y0 : array_like, optional
+        (n, 5) initial states [SI]; default at rest on the seat.
+    ripple : bool
+        The pump's flow ripple on.
+    window_s, hop_s : float
+        The sliding window and the hop between windows [s].
+    decimate_hz : float
+        The traces' sample rate [Hz] (approximately: a whole-sample stride).
+    method : str
+        The integrator, ``"fast"`` or ``"reference"`` (`rom.solvers.integrator`).
+    fs_hz : float
+        The simulation's sample rate [Hz].
+    solver_options : dict, optional
+        Keyword options passed on to the integrator.
+    progress : bool, optional
+        Show a progress bar; default when on a terminal.
+    label : str
+        The progress bar's label.
+
+    Returns
+    -------
+    RigRun
+        The window figures, decimated traces, spectrogram and status per design; a design
+        whose run diverged keeps NaN from there on.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.physics.supply import LPM, FlowProfile
+    >>> from studies.rig.run import run_profile
+    >>> prof = FlowProfile.shared([0.0, 1.0], [7.0 * LPM, 7.0 * LPM], 1)
+    >>> run_profile([Design(flow_lpm=7.0)], prof, 1.0).status  # doctest: +SKIP
+    array(['ok'], dtype=object)
+    """
     batch = prepare(designs, strict=True)
     p = batch.params if ripple else batch.params.without_ripple()
     run_fn = functools.partial(integrator(method), **(solver_options or {}))

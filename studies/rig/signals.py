@@ -37,7 +37,37 @@ SPECTROGRAM_MAX_HZ = 5000.0
 def oscillation_rms(x, fs_hz: float, ripple_hz, x_psd=None) -> tuple[np.ndarray, np.ndarray]:
     """(rms [m] of x away from the ripple lines, its strongest frequency [Hz]) per design;
     x (n, T) [m], ripple_hz (n,) (0 or NaN: no ripple); x_psd: the PSD of the detrended x,
-    when the caller has it."""
+    when the caller has it.
+
+    Parameters
+    ----------
+    x : array_like
+        (n, T) spool positions [m].
+    fs_hz : float
+        Their sample rate [Hz].
+    ripple_hz : array_like
+        (n,) ripple frequency [Hz] per design; 0 or NaN: no ripple.
+    x_psd : tuple of numpy.ndarray, optional
+        (frequencies, PSD) of the linearly detrended x; default computed here.
+
+    Returns
+    -------
+    rms : numpy.ndarray
+        (n,) rms [m] of the motion above 40 Hz and away from the ripple's first three
+        harmonics.
+    peak : numpy.ndarray
+        (n,) the frequency [Hz] of that motion's largest PSD bin.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.rig.signals import oscillation_rms
+    >>> t = np.arange(5000) / 50000.0
+    >>> x = 1e-4 * np.sin(2 * np.pi * 300 * t)[None, :]
+    >>> rms, peak = oscillation_rms(x, 50000.0, np.array([0.0]))
+    >>> round(float(rms[0]) * 1e6, 1), float(peak[0])
+    (70.7, 300.0)
+    """
     f, pxx = psd(detrend(x, axis=-1, type="linear"), fs_hz) if x_psd is None else x_psd
     keep = f >= DRIFT_HZ
     r = np.nan_to_num(np.asarray(ripple_hz, dtype=float))[:, None]
@@ -56,7 +86,44 @@ def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
     oaspl_proxy_db, band_200_800_db, the 27 toct_* bands, osc_rms_um and osc_freq_hz (the
     motion away from the ripple lines), tone_freq_hz (the largest line of the spool motion,
     refined: a limit cycle's fundamental), self_excited; and the A-weighted p3 PSD (the
-    spectrogram's column) with its frequencies."""
+    spectrogram's column) with its frequencies.
+
+    Parameters
+    ----------
+    y : array_like
+        (n, T, 5) states [SI]: x, its velocity, p1, p2, p3; a design with a non-finite sample
+        gets NaN figures (self_excited False).
+    fs_hz : float
+        The sample rate [Hz].
+    x_max : array_like
+        (n,) the stroke [m].
+    ripple_hz : array_like
+        (n,) the ripple frequency [Hz].
+    ripple_on : array_like of bool
+        (n,) whether the ripple drives the design (its lines are left out of the motion).
+    transmission_loss_db : float
+        The housing's transmission loss [dB] taken off the p3 levels.
+    background_db : float
+        The background level [dB] of the OASPL proxy.
+
+    Returns
+    -------
+    figures : dict of str to numpy.ndarray
+        The figures above, (n,) each.
+    spectrum : tuple of numpy.ndarray
+        (frequencies [Hz] from 20 Hz to 5 kHz, (n, freqs) A-weighted p3 PSD [dB]).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.rig.signals import window_figures
+    >>> y = np.zeros((1, 5000, 5))
+    >>> y[0, :, 0] = 1e-3
+    >>> figs, (f, spec) = window_figures(y, 50000.0, np.array([2e-3]), np.array([0.0]),
+    ...                                  np.array([False]))
+    >>> bool(figs["self_excited"][0]), float(figs["x_pp_mm"][0])
+    (False, 0.0)
+    """
     dead = ~np.isfinite(y).all(axis=(1, 2))  # a design whose run failed: NaN figures
     if dead.any():
         y = np.where(dead[:, None, None], 0.0, y)
