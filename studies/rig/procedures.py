@@ -58,7 +58,17 @@ def _start(designs, flow_lpm: float, ripple: bool, method: str, fs_hz: float):
 
 @dataclass
 class Staircase:
-    """steps: one row per design and step (the rig's reading of it); run: the whole RigRun."""
+    """steps: one row per design and step (the rig's reading of it); run: the whole RigRun.
+
+    Attributes
+    ----------
+    steps : pandas.DataFrame
+        One row per design and step: design, step, flow_lpm, p_in_mpa, p_in_pp_mpa,
+        oaspl_proxy_db, band_200_800_db, x_pp_mm, self_excited, tone_freq_hz (NaN when not
+        self-excited) and the toct_* bands [dB].
+    run : RigRun
+        The whole run: its windows, traces and spectrogram.
+    """
 
     steps: pd.DataFrame
     run: RigRun
@@ -70,7 +80,47 @@ def staircase(designs, flows_lpm, dwell_s: float = 0.5, rise_s: float = 0.02,
     """Each flow of `flows_lpm` held for dwell_s (reached within rise_s), one continuous run
     from the steady state at the first flow. Per step, over the second half of its dwell:
     mean inlet pressure, OASPL proxy and 1/3-octave bands (windows power-averaged), x_pp
-    (largest), self-excited (most windows), the oscillation's frequency."""
+    (largest), self-excited (most windows), the oscillation's frequency.
+
+    Parameters
+    ----------
+    designs : Design, list of Design or DataFrame
+        The valves on the rig.
+    flows_lpm : float or array_like
+        The flows held in turn [L/min], each in [0, 1000].
+    dwell_s : float
+        How long each flow is held [s], from two windows up to 600.
+    rise_s : float
+        The time to reach the next flow [s], in [0, dwell_s / 2].
+    ripple : bool
+        The pump's flow ripple on.
+    method : str
+        The integrator, ``"fast"`` or ``"reference"``.
+    fs_hz : float
+        The simulation's sample rate [Hz].
+    progress : bool, optional
+        Show a progress bar; default when on a terminal.
+    window_s : float
+        The short-time window [s], in [0.02, 10]; the hop is half of it.
+
+    Returns
+    -------
+    Staircase
+        The steps' figures and the run.
+
+    Raises
+    ------
+    InvalidOptionError
+        A flow, time or window out of range, or no steady state at the first flow.
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.procedures import staircase
+    >>> staircase([Design()], [4.0, 8.0]).steps[["flow_lpm", "p_in_mpa"]]  # doctest: +SKIP
+    """
     flows = _flows(flows_lpm, "flows_lpm")
     window_s = number_option("window_s", window_s, 0.02, 10, unit="s")
     dwell_s = number_option("dwell_s", dwell_s, 2 * window_s, 600,
@@ -115,7 +165,21 @@ def _steps(w: pd.DataFrame, flows, dwell_s: float, window_s: float) -> pd.DataFr
 @dataclass
 class Ramp:
     """windows and events (onset / quench, per leg) of a ramp run; figures: per design the
-    first onset on the way down, the last quench on the way up, the hysteresis width."""
+    first onset on the way down, the last quench on the way up, the hysteresis width.
+
+    Attributes
+    ----------
+    run : RigRun
+        The round trip's windows, traces and spectrogram.
+    events : pandas.DataFrame
+        The onsets and quenches (`studies.rig.transitions.transitions`).
+    figures : pandas.DataFrame
+        A row per design: design, rate_lpm_per_s, onset_lpm, quench_lpm, width_lpm.
+    rate_lpm_per_s : float
+        The ramp's rate [L/min per s].
+    legs : list of (float, float, str)
+        (t_start [s], t_end [s], ``"down"`` or ``"up"``) of the two legs.
+    """
 
     run: RigRun
     events: pd.DataFrame
@@ -127,7 +191,45 @@ class Ramp:
 def ramp(designs, flow_a_lpm: float, flow_b_lpm: float, rate_lpm_per_s: float,
          ripple: bool = True, method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
          progress: bool | None = None, **window_options) -> Ramp:
-    """Flow from A to B and back at rate_lpm_per_s, from the steady state at A."""
+    """Flow from A to B and back at rate_lpm_per_s, from the steady state at A.
+
+    Parameters
+    ----------
+    designs : Design, list of Design or DataFrame
+        The valves on the rig.
+    flow_a_lpm, flow_b_lpm : float
+        The flows A and B [L/min], each in [0, 1000] and not equal.
+    rate_lpm_per_s : float
+        The ramp's rate [L/min per s], in (0.001, 1e4].
+    ripple : bool
+        The pump's flow ripple on.
+    method : str
+        The integrator, ``"fast"`` or ``"reference"``.
+    fs_hz : float
+        The simulation's sample rate [Hz].
+    progress : bool, optional
+        Show a progress bar; default when on a terminal.
+    **window_options
+        window_s, hop_s, decimate_hz or solver_options for `studies.rig.run.run_profile`.
+
+    Returns
+    -------
+    Ramp
+        The run, its onset / quench events, and per design the hysteresis figures.
+
+    Raises
+    ------
+    InvalidOptionError
+        A flow or rate out of range, A = B, or no steady state at A.
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.procedures import ramp
+    >>> ramp([Design()], 8.0, 1.0, 4.0).figures  # doctest: +SKIP
+    """
     a, b = (float(v) for v in _flows([flow_a_lpm, flow_b_lpm], "flow_a_lpm, flow_b_lpm"))
     if a == b:
         raise InvalidOptionError(f"a ramp needs two flows, got A = B = {a:g} L/min")
@@ -151,7 +253,40 @@ def hysteresis_slow_limit(designs, flow_a_lpm: float, flow_b_lpm: float,
                           tol_lpm: float = WIDTH_TOL_LPM, **ramp_options) -> pd.DataFrame:
     """The ramp repeated with the rate halved until every design's hysteresis width changes
     by less than tol_lpm (or max_halvings): one row per design and rate, `converged` on the
-    last rate of a design that met the tolerance."""
+    last rate of a design that met the tolerance.
+
+    Parameters
+    ----------
+    designs : Design, list of Design or DataFrame
+        The valves on the rig.
+    flow_a_lpm, flow_b_lpm : float
+        The ramp's flows A and B [L/min].
+    rate_lpm_per_s : float
+        The first rate [L/min per s].
+    max_halvings : int
+        At most this many halvings of the rate.
+    tol_lpm : float
+        The change of the width [L/min] under which a design has converged.
+    **ramp_options
+        ripple, method, fs_hz, progress and window options for `ramp`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        `Ramp.figures` of every rate, concatenated, with change_lpm (the width's change
+        from the previous rate, NaN at the first) and converged.
+
+    Raises
+    ------
+    InvalidOptionError
+        As `ramp`.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.procedures import hysteresis_slow_limit
+    >>> hysteresis_slow_limit([Design()], 8.0, 1.0, max_halvings=2)  # doctest: +SKIP
+    """
     rows, last = [], None
     rate = rate_lpm_per_s
     for _ in range(max_halvings + 1):
@@ -171,13 +306,68 @@ def hysteresis_slow_limit(designs, flow_a_lpm: float, flow_b_lpm: float,
 def step(designs, flow_a_lpm: float, flow_b_lpm: float, rise_ms: float = 1.0,
          duration_ms: float = 100.0, ripple: bool = False, method: str = "fast") -> StepRun:
     """Flow from A to B within rise_ms (ripple off by default), from the steady state at A
-    (at rest on the seat when A = 0): overshoot, rise and settling time (rom.transient)."""
+    (at rest on the seat when A = 0): overshoot, rise and settling time (rom.transient).
+
+    Parameters
+    ----------
+    designs : Design, list of Design or DataFrame
+        The valves on the rig.
+    flow_a_lpm, flow_b_lpm : float
+        The flows before and after the step [L/min].
+    rise_ms : float
+        The step's rise time [ms], in [0, 1e4] and shorter than duration_ms.
+    duration_ms : float
+        How long the step is recorded [ms], in [1, 1e5].
+    ripple : bool
+        The pump's flow ripple on.
+    method : str
+        The integrator, ``"fast"`` or ``"reference"``.
+
+    Returns
+    -------
+    StepRun
+        The figures (a row per design: overshoot_pct, rise_ms, settling_ms, settled,
+        p1_peak_mpa, p1_from_mpa, p1_to_mpa, status) and the sampled traces.
+
+    Raises
+    ------
+    InvalidOptionError
+        A time out of range, or a bad flow.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.procedures import step
+    >>> step([Design()], 0.0, 7.0).figures["overshoot_pct"]  # doctest: +SKIP
+    """
     return flow_step(designs, flow_a_lpm, flow_b_lpm, rise_ms, duration_ms, ripple, method)
 
 
 def hopf_flows(design, lo_lpm: float = 0.5, hi_lpm: float = 12.0, n: int = 400) -> list[float]:
     """The flows where the exact linearization's margin changes sign (linear interpolation on
-    an n-point grid), ignoring on-stop points (their margin is the contact's)."""
+    an n-point grid), ignoring on-stop points (their margin is the contact's).
+
+    Parameters
+    ----------
+    design : Design
+        The valve.
+    lo_lpm, hi_lpm : float
+        The flow range searched [L/min].
+    n : int
+        The grid's number of points.
+
+    Returns
+    -------
+    list of float
+        The flows [L/min] where the margin changes sign, ascending; empty when it does not.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.rig.procedures import hopf_flows
+    >>> [round(q, 1) for q in hopf_flows(Design())]  # doctest: +SKIP
+    [6.6]
+    """
     q = np.linspace(lo_lpm, hi_lpm, n)
     rows = design_rows(design).loc[[0] * n].reset_index(drop=True).assign(flow_lpm=q)
     lin = evaluate(rows, simulate=False)
