@@ -74,13 +74,40 @@ COMMAND_GROUP = "poppet_workbench.commands"
 
 def application_commands() -> list:
     """The subcommands the applications declare (entry points COMMAND_GROUP, each a
-    rom.console.Command), in their registration order."""
+    rom.console.Command), in their registration order.
+
+    Returns
+    -------
+    list of rom.console.Command
+        The loaded commands (importing each application's module).
+
+    Examples
+    --------
+    >>> from poppet.cli import application_commands
+    >>> "rig" in [c.name for c in application_commands()]
+    True
+    """
     from importlib.metadata import entry_points
 
     return [ep.load() for ep in entry_points(group=COMMAND_GROUP)]
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `poppet` argument parser: the global options, the core subcommands and those the
+    applications declare (`application_commands`), each with its help and examples.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser; a parsed subcommand's `fn` is the function that runs it.
+
+    Examples
+    --------
+    >>> from poppet.cli import build_parser
+    >>> args = build_parser().parse_args(["describe", "design"])
+    >>> args.command, args.what, args.fn.__name__
+    ('describe', 'design', 'describe')
+    """
     from rom import __version__
 
     ap = argparse.ArgumentParser(
@@ -175,6 +202,30 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run `poppet` (the console script): parse the arguments, set up logging, run the
+    subcommand and turn its errors into a message on stderr and an exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``poppet``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code: 0 done, 1 failed or infeasible (a WorkbenchError that is not a
+        ValueError, an OSError), 2 bad usage or input (a WorkbenchError that is a
+        ValueError), 3 locked (LockedError), 130 interrupted. Argparse exits with 2 itself
+        on an unknown option (SystemExit).
+
+    Examples
+    --------
+    From the shell: ``poppet describe design``.
+
+    >>> from poppet.cli import main
+    >>> main(["where"])  # doctest: +SKIP
+    0
+    """
     from rom.console import configure_logging
 
     args = build_parser().parse_args(argv)

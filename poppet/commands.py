@@ -29,6 +29,36 @@ def _progress(args) -> bool | None:
 
 
 def dataset(args) -> int:
+    """`poppet dataset`: simulate the Latin hypercube into a Parquet dataset (resumable), then
+    print its splits' rows, stable fraction and statuses.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: config (a TOML file or None) and set (SECTION.KEY=VALUE
+        overrides), and the dedicated options n, seed, workers, name, scheduler,
+        in_process, overwrite and no_progress.
+
+    Returns
+    -------
+    int
+        The exit code: 0 when the dataset is complete, 1 when not.
+
+    Raises
+    ------
+    ConfigError
+        A bad config file or override.
+    DatasetError
+        A dataset that cannot be written (another config under the same name, a lock).
+
+    Examples
+    --------
+    From the shell: ``poppet dataset --n 200 --name small --in-process``.
+
+    >>> from poppet.cli import main
+    >>> main(["dataset", "--n", "200", "--name", "small", "--in-process"])  # doctest: +SKIP
+    0
+    """
     from data_gen.generate import generate
     from rom.config import load_config
 
@@ -57,6 +87,35 @@ def dataset(args) -> int:
 
 
 def train(args) -> int:
+    """`poppet train`: fit, evaluate and register the surrogates; print the comparison and
+    whether the new version was promoted.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: config (a TOML file or None) and set (SECTION.KEY=VALUE
+        overrides), and no_progress.
+
+    Returns
+    -------
+    int
+        The exit code: 0 when the model was registered.
+
+    Raises
+    ------
+    ConfigError
+        A bad config file or override.
+    DatasetError
+        The training dataset is missing or incomplete.
+
+    Examples
+    --------
+    From the shell: ``poppet train``.
+
+    >>> from poppet.cli import main
+    >>> main(["train"])  # doctest: +SKIP
+    0
+    """
     from rom.config import load_config
     from training.train import train as run_train
 
@@ -76,6 +135,40 @@ def train(args) -> int:
 
 
 def search(args) -> int:
+    """`poppet search`: the Optuna design search on the surrogate, re-verified with the
+    physics; print the recommendation, where it lies on a bound, and its files. A config
+    whose dataset.valve is not the poppet runs that valve type's search.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: config (a TOML file or None) and set (SECTION.KEY=VALUE
+        overrides), and trials, storage, study, multi_objective, base, vary,
+        no_append, objective, reference, scheduler and no_progress.
+
+    Returns
+    -------
+    int
+        The exit code: 0 with a recommendation; 1 without one; 2 when --base, --vary or
+        --multi-objective is given for another valve type's search.
+
+    Raises
+    ------
+    ConfigError
+        A bad config file or override.
+    SearchError
+        A bad search setting (objective, parameters, study).
+    RegistryError
+        No registered model of the configured name.
+
+    Examples
+    --------
+    From the shell: ``poppet search --trials 100 --multi-objective --study pareto``.
+
+    >>> from poppet.cli import main
+    >>> main(["search", "--trials", "200"])  # doctest: +SKIP
+    0
+    """
     from rom import Workbench
     from rom.config import load_config
     from studies.search import SearchInfeasible, optimize, search_config
@@ -155,6 +248,35 @@ def _valve_search(cfg, args) -> int:
 
 
 def nightly(args) -> int:
+    """`poppet nightly`: one retraining round (grow the data, train a challenger, gated
+    promotion); print the decision and each metric's verdict.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: config (a TOML file or None) and set (SECTION.KEY=VALUE
+        overrides), and n (new designs this round) and no_progress.
+
+    Returns
+    -------
+    int
+        The exit code: 0 when the round ran, promoted or not.
+
+    Raises
+    ------
+    ConfigError
+        A bad config file or override.
+    NightlyLocked
+        Another round is running (exit code 3 from `poppet.cli.main`).
+
+    Examples
+    --------
+    From the shell (cron): ``poppet nightly --n 500``.
+
+    >>> from poppet.cli import main
+    >>> main(["nightly", "--n", "500"])  # doctest: +SKIP
+    0
+    """
     from rom.config import load_config
     from training.config import training_config
     from training.nightly import nightly_dir, run_round
@@ -176,6 +298,28 @@ def nightly(args) -> int:
 
 
 def paper(args) -> int:
+    """`poppet paper`: reproduce the paper's observations; print the summary and where the
+    figures are.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: out (the output folder, default $ARTIFACTS_DIR/paper) and
+        method (``"fast"`` or ``"reference"``).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+
+    Examples
+    --------
+    From the shell: ``poppet paper --method reference --out /tmp/paper``.
+
+    >>> from poppet.cli import main
+    >>> main(["paper"])  # doctest: +SKIP
+    0
+    """
     from studies.paper import reproduce
 
     out = reproduce(Path(args.out) if args.out else None, args.method)
@@ -192,6 +336,32 @@ def _bench_script() -> tuple[Path | None, list[Path]]:
 
 
 def bench(args) -> int:
+    """`poppet bench`: run a source checkout's benchmarks/run_all.py (of the current folder,
+    else of the package's checkout) in a subprocess.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: args (passed on to the script; a ``--`` is dropped).
+
+    Returns
+    -------
+    int
+        The exit code: the script's.
+
+    Raises
+    ------
+    WorkbenchError
+        No benchmarks/run_all.py (an installed package, not a checkout).
+
+    Examples
+    --------
+    From the shell: ``poppet bench``.
+
+    >>> from poppet.cli import main
+    >>> main(["bench"])  # doctest: +SKIP
+    0
+    """
     from rom.errors import WorkbenchError
 
     script, looked = _bench_script()
@@ -204,6 +374,36 @@ def bench(args) -> int:
 
 
 def config(args) -> int:
+    """`poppet config`: print the embedded default config (every key with its default, unit
+    and meaning) or, with a config file, overrides or json, the resolved values as JSON;
+    either way the config is validated.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: config (a TOML file or None) and set (SECTION.KEY=VALUE
+        overrides), and json.
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+
+    Raises
+    ------
+    ConfigError
+        A bad config file or override (an unknown key, a value out of range).
+
+    Examples
+    --------
+    From the shell: ``poppet config --set dataset.n=100``.
+
+    >>> import argparse
+    >>> from poppet.commands import config
+    >>> config(argparse.Namespace(config=None, set=["dataset.n=100"], json=False))
+    ... # doctest: +SKIP
+    {...
+    """
     from rom.config import default_config_text, load_config
 
     cfg = load_config(args.config, args.set)  # validates either way: a typo is an error
@@ -215,6 +415,30 @@ def config(args) -> int:
 
 
 def describe(args) -> int:
+    """`poppet describe design|outputs`: print the design parameters (unit, nominal, valid
+    range, meaning) or the output columns of evaluate() and the dataset.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: what (``"design"`` or ``"outputs"``) and markdown (the
+        outputs as Markdown, as docs/outputs.md).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+
+    Examples
+    --------
+    From the shell: ``poppet describe outputs --markdown > docs/outputs.md``.
+
+    >>> import argparse
+    >>> from poppet.commands import describe
+    >>> describe(argparse.Namespace(what="design", markdown=False))
+    parameter ... orifice_diameter_mm ...
+    0
+    """
     if args.what == "design":
         from rom.design import Design
 
@@ -231,6 +455,30 @@ def describe(args) -> int:
 
 
 def where(args) -> int:
+    """`poppet where`: print the artifacts folder, how it was chosen ($ARTIFACTS_DIR or
+    ./artifacts of the current folder), and whether each of its sub-folders exists.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (none are read).
+
+    Returns
+    -------
+    int
+        The exit code: 0.
+
+    Examples
+    --------
+    From the shell: ``ARTIFACTS_DIR=/data/poppet poppet where``.
+
+    >>> import argparse
+    >>> from poppet.commands import where
+    >>> where(argparse.Namespace())
+    artifacts: ... (from ...)
+    ...datasets ...
+    0
+    """
     from rom.artifacts import artifacts_dir
 
     env = os.environ.get("ARTIFACTS_DIR")
