@@ -436,7 +436,7 @@ def describe(args) -> int:
     >>> import argparse
     >>> from poppet.commands import describe
     >>> describe(argparse.Namespace(what="design", markdown=False))
-    parameter ... orifice_diameter_mm ...
+      parameter ... orifice_diameter_mm ...
     0
     """
     if args.what == "design":
