@@ -24,7 +24,29 @@ ROW_COLUMNS = ["quantity", "value", "low", "high", "unit", "source", "value_text
 
 @dataclass(frozen=True)
 class Limits:
-    """The spec's numbers the explorer shows (the default [spec] on the nominal reference)."""
+    """The spec's numbers the explorer shows (the default [spec] on the nominal reference).
+
+    Attributes
+    ----------
+    rated_flow_lpm : float
+        The rated flow [L/min].
+    rated_temp_c : float
+        The rated fluid temperature [degC].
+    p_in_lo_mpa, p_in_hi_mpa : float
+        The regulation band of the inlet pressure [MPa].
+    p_hard_max : float
+        The largest P(hard excitation) the spec allows.
+    env_flows : tuple of float
+        The operating envelope's flows [L/min].
+    env_temps : tuple of float
+        The operating envelope's fluid temperatures [degC].
+
+    Examples
+    --------
+    >>> from studies.explorer.predictions import Limits
+    >>> Limits(7.0, 40.0, 1.6, 2.2, 0.2, (2.0, 7.0, 12.0), (40.0,)).rated_flow_lpm
+    7.0
+    """
 
     rated_flow_lpm: float
     rated_temp_c: float
@@ -54,7 +76,37 @@ class Predictions:
     """rows: one row per shown quantity (index: its key), the numbers (value, low, high: the
     +-std or 5-95 % interval) and their text as the page shows it; spectrum: freq_hz, mean,
     p05, p95 per 1/3-octave band (None without a spectrum model); outside: a sentence per
-    parameter beyond the trained space."""
+    parameter beyond the trained space.
+
+    Attributes
+    ----------
+    design : Design
+        The design predicted.
+    rows : pandas.DataFrame
+        Indexed by key (margin, margin_rom, p_stable, p_hard, noise, band, p_in_rated, ...):
+        quantity, value, low, high, unit, source, value_text, spread_text, flag.
+    spectrum : pandas.DataFrame or None
+        band, freq_hz, mean, p05, p95 [dB] per 1/3-octave band (`spectrum_frame`).
+    outside : tuple of str
+        A sentence per parameter outside the trained space (`outside_domain`).
+    notes : tuple of str
+        What the page should say of missing figures (no model, no spectrum model).
+    learned : bool
+        From a model (False: the exact figures only).
+    noise_column : str
+        The output of `rom.evaluate` the noise row predicts.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.predictions import Limits, predict
+    >>> lim = Limits(7.0, 40.0, 1.6, 2.2, 0.2, (2.0, 7.0, 12.0), (40.0,))
+    >>> pred = predict(None, Design(flow_lpm=7.0), lim)
+    >>> list(pred.rows.index), pred.learned
+    (['margin_rom', 'p_in_rated'], False)
+    >>> round(pred.value("p_in_rated"), 2), pred.text("p_in_rated")
+    (1.9, '1.899')
+    """
 
     design: Design
     rows: pd.DataFrame
@@ -69,15 +121,68 @@ class Predictions:
         return not self.outside
 
     def value(self, key: str) -> float:
+        """The number of one row.
+
+        Parameters
+        ----------
+        key : str
+            The row's key (e.g. ``"margin"``, ``"p_in_rated"``).
+
+        Returns
+        -------
+        float
+            Its value, in the row's unit.
+
+        Raises
+        ------
+        KeyError
+            No row of that key.
+        """
         return float(self.rows.loc[key, "value"])
 
     def text(self, key: str) -> str:
-        """The value and its spread as one string, as the page shows them."""
+        """The value and its spread as one string, as the page shows them.
+
+        Parameters
+        ----------
+        key : str
+            The row's key.
+
+        Returns
+        -------
+        str
+            E.g. ``"0.05 ± 0.01"`` or ``"72.1 [70.3, 74]"``.
+
+        Raises
+        ------
+        KeyError
+            No row of that key.
+        """
         r = self.rows.loc[key]
         return f"{r['value_text']} {r['spread_text']}".strip()
 
 
 def fmt(v: float, digits: int = 4) -> str:
+    """A number as the page shows it: `digits` significant digits, "n/a" for None or NaN.
+
+    Parameters
+    ----------
+    v : float or None
+        The number.
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+        The text.
+
+    Examples
+    --------
+    >>> from studies.explorer.predictions import fmt
+    >>> fmt(3.14159), fmt(float("nan")), fmt(1234567.0, 3)
+    ('3.142', 'n/a', '1.23e+06')
+    """
     if v is None or not np.isfinite(v):
         return "n/a"
     return f"{v:.{digits}g}"
@@ -98,7 +203,28 @@ def _row(quantity, value, low=math.nan, high=math.nan, unit="", source="", sprea
 
 
 def outside_domain(wb, design: Design) -> tuple[str, ...]:
-    """A sentence per parameter where `design` leaves what the model was trained on."""
+    """A sentence per parameter where `design` leaves what the model was trained on.
+
+    Parameters
+    ----------
+    wb : Workbench or None
+        The model; None: nothing is outside.
+    design : Design
+        The design.
+
+    Returns
+    -------
+    tuple of str
+        "k = v outside the trained [lo, hi]" per trained range left, and "k = v where the
+        model only saw v0" per field held fixed in training and changed.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.predictions import outside_domain
+    >>> outside_domain(None, Design(orifice_diameter_mm=2.2))
+    ()
+    """
     if wb is None:
         return ()
     out = []
@@ -117,7 +243,28 @@ def outside_domain(wb, design: Design) -> tuple[str, ...]:
 
 
 def rated_inlet_pressure(design: Design, limits: Limits) -> float:
-    """p_in [MPa] at the spec's rated flow and temperature (the exact equilibrium)."""
+    """p_in [MPa] at the spec's rated flow and temperature (the exact equilibrium).
+
+    Parameters
+    ----------
+    design : Design
+        The design (its own flow and temperature are replaced by the rated ones).
+    limits : Limits
+        The spec's numbers: rated_flow_lpm, rated_temp_c.
+
+    Returns
+    -------
+    float
+        The steady inlet pressure [MPa].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.predictions import Limits, rated_inlet_pressure
+    >>> lim = Limits(7.0, 40.0, 1.6, 2.2, 0.2, (2.0, 7.0, 12.0), (40.0,))
+    >>> round(rated_inlet_pressure(Design(), lim), 2)
+    1.9
+    """
     from studies.spec.datasheet import pq_curves
 
     curve = pq_curves({"design": design}, [limits.rated_temp_c], [limits.rated_flow_lpm])
@@ -125,7 +272,28 @@ def rated_inlet_pressure(design: Design, limits: Limits) -> float:
 
 
 def spectrum_frame(row: pd.Series) -> pd.DataFrame | None:
-    """The predicted 1/3-octave bands of one prediction row: freq_hz, mean, p05, p95."""
+    """The predicted 1/3-octave bands of one prediction row: freq_hz, mean, p05, p95.
+
+    Parameters
+    ----------
+    row : pandas.Series
+        One row of `Workbench.predict` (its toct_*hz_db_mean, _p05 and _p95 columns).
+
+    Returns
+    -------
+    pandas.DataFrame or None
+        band (its label), freq_hz, mean, p05, p95 [dB] by frequency (NaN for a missing
+        percentile); None when the row has no band.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.explorer.predictions import spectrum_frame
+    >>> row = pd.Series({"toct_250hz_db_mean": 50.0, "toct_250hz_db_p05": 48.0,
+    ...                  "toct_250hz_db_p95": 52.0, "toct_31p5hz_db_mean": 40.0})
+    >>> spectrum_frame(row)[["band", "freq_hz", "mean", "p95"]].values.tolist()
+    [['31.5 Hz', 31.5, 40.0, nan], ['250 Hz', 250.0, 50.0, 52.0]]
+    """
     bands = []
     for col in row.index:
         m = BAND_COLUMN.match(col)
@@ -141,7 +309,33 @@ def spectrum_frame(row: pd.Series) -> pd.DataFrame | None:
 
 
 def predict(wb, design: Design, limits: Limits | None = None) -> Predictions:
-    """The explorer's figures of `design` from model `wb` (None: the exact ROM ones only)."""
+    """The explorer's figures of `design` from model `wb` (None: the exact ROM ones only).
+
+    Parameters
+    ----------
+    wb : Workbench or None
+        The model; None: the exact ROM's margin and the rated inlet pressure only.
+    design : Design
+        A poppet design.
+    limits : Limits, optional
+        The spec's numbers; default `spec_limits()` (the default [spec]).
+
+    Returns
+    -------
+    Predictions
+        Rows margin (+- std), margin_rom, p_stable, p_hard, noise, band (those the model
+        predicts) and p_in_rated, flagged against the spec; the spectrum; what lies outside
+        the trained space.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.predictions import Limits, predict
+    >>> lim = Limits(7.0, 40.0, 1.6, 2.2, 0.2, (2.0, 7.0, 12.0), (40.0,))
+    >>> predict(None, Design(), lim).rows.loc["p_in_rated", "flag"]
+    ''
+    >>> predict(wb, Design(orifice_diameter_mm=2.2)).rows  # doctest: +SKIP
+    """
     limits = limits or spec_limits()
     rows: dict[str, dict] = {}
     notes = []

@@ -26,7 +26,33 @@ class Verification:
     """verdict: PASS or FAIL over the envelope; failures: one sentence per failed requirement;
     point: quantity, predicted, simulated, unit at the design's own operating point; envelope:
     figure, value over the envelope; spectrum: the simulated 1/3-octave bands (freq_hz,
-    level_db) at the design's point."""
+    level_db) at the design's point.
+
+    Attributes
+    ----------
+    design : Design
+        The design verified.
+    verdict : str
+        ``"PASS"`` or ``"FAIL"`` over the envelope.
+    failures : tuple of str
+        One sentence per failed requirement.
+    point : pandas.DataFrame
+        quantity, predicted, simulated, unit at the design's operating point (`point_table`).
+    envelope : pandas.DataFrame
+        figure, value over the envelope (`envelope_table`).
+    spectrum : pandas.DataFrame
+        freq_hz, level_db: the simulated 1/3-octave bands at the design's point.
+    points : int
+        The number of envelope points simulated.
+    seconds : float
+        The wall time of the verification [s].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.verify import verify
+    >>> verify(Design()).headline()  # doctest: +SKIP
+    """
 
     design: Design
     verdict: str
@@ -38,7 +64,14 @@ class Verification:
     seconds: float
 
     def headline(self) -> str:
-        """'FAIL over 45 envelope points (1.4 s): worst OASPL proxy 95.5 dB ... > 75.5 dB'."""
+        """The verdict in one line: the verdict, the number of envelope points, the time
+        taken and the failures.
+
+        Returns
+        -------
+        str
+            E.g. 'FAIL over 45 envelope points (1.4 s): worst OASPL proxy ...'.
+        """
         head = f"{self.verdict} over {self.points} envelope points ({self.seconds:.1f} s)"
         return head + (": " + "; ".join(self.failures) if self.failures else "")
 
@@ -51,7 +84,29 @@ def _yes(v) -> str:
 
 def point_table(pred: Predictions | None, sim: pd.Series, p_in_rated_sim: float
                 ) -> pd.DataFrame:
-    """Predicted (as on the page) and simulated figures at the design's operating point."""
+    """Predicted (as on the page) and simulated figures at the design's operating point.
+
+    Parameters
+    ----------
+    pred : Predictions or None
+        The page's predictions of the design; None: every predicted cell "n/a".
+    sim : pandas.Series
+        The design's row of `rom.evaluate` (simulated).
+    p_in_rated_sim : float
+        The simulated inlet pressure at rated flow [MPa].
+
+    Returns
+    -------
+    pandas.DataFrame
+        quantity, predicted, simulated, unit (text): margin, exact margin, stable, hard
+        excitation, noise, cockpit band, inlet pressure at rated flow.
+
+    Examples
+    --------
+    >>> from rom import Design, evaluate
+    >>> from studies.explorer.verify import point_table
+    >>> point_table(None, evaluate(Design()).iloc[0], 1.9)  # doctest: +SKIP
+    """
     rows = pred.rows if pred is not None else pd.DataFrame(columns=["value_text"])
 
     def predicted(key):
@@ -76,7 +131,28 @@ def point_table(pred: Predictions | None, sim: pd.Series, p_in_rated_sim: float
 
 
 def envelope_table(summary: dict) -> pd.DataFrame:
-    """The envelope figures of a check, as rows of text."""
+    """The envelope figures of a check, as rows of text.
+
+    Parameters
+    ----------
+    summary : dict
+        A check's summary (`studies.analyses.check`): verdict, worst_oaspl_db, worst_point,
+        the self-, hard-excited and on-stop point counts, min_valve_margin, the inlet
+        pressure range, stroke reserve, cracking pressure, failed_points, and optionally
+        overshoot_pct and settling_ms.
+
+    Returns
+    -------
+    pandas.DataFrame
+        figure, value (text).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.analyses import check
+    >>> from studies.explorer.verify import envelope_table
+    >>> envelope_table(check(Design(), None, write=False).summary)  # doctest: +SKIP
+    """
     s = summary
     rows = [("verdict", s["verdict"]),
             ("worst OASPL proxy [dB(A)]", f"{fmt(s['worst_oaspl_db'], 3)} at "
@@ -95,6 +171,26 @@ def envelope_table(summary: dict) -> pd.DataFrame:
 
 
 def simulated_spectrum(sim: pd.Series) -> pd.DataFrame:
+    """The simulated 1/3-octave bands of one row of `rom.evaluate`.
+
+    Parameters
+    ----------
+    sim : pandas.Series
+        The row (its toct_*hz_db columns).
+
+    Returns
+    -------
+    pandas.DataFrame
+        freq_hz, level_db [dB], by frequency.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.explorer.verify import simulated_spectrum
+    >>> row = pd.Series({"toct_250hz_db": 50.0, "toct_31p5hz_db": 40.0, "p_in_mpa": 1.9})
+    >>> simulated_spectrum(row).values.tolist()
+    [[31.5, 40.0], [250.0, 50.0]]
+    """
     bands = [(float(m.group(1).replace("p", ".")), float(sim[c]))
              for c in sim.index if (m := SIM_BAND.match(c))]
     return pd.DataFrame(sorted(bands), columns=["freq_hz", "level_db"])
@@ -109,7 +205,31 @@ def _number(v) -> float:
 
 def verify(design: Design, pred: Predictions | None = None) -> Verification:
     """The physics of `design`: over the envelope with the spec's verdict, and at its own
-    operating point beside `pred` (the page's predictions of the same design)."""
+    operating point beside `pred` (the page's predictions of the same design).
+
+    Parameters
+    ----------
+    design : Design
+        A poppet design.
+    pred : Predictions, optional
+        The page's predictions of it; default none (the predicted column "n/a").
+
+    Returns
+    -------
+    Verification
+        The verdict, failures, point and envelope tables and the simulated spectrum.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.verify import verify
+    >>> verify(Design()).verdict  # doctest: +SKIP
+    """
     t0 = time.perf_counter()
     result = check(design, None, write=False)
     summary = result.summary
