@@ -21,7 +21,28 @@ MAP_GRID = 41
 
 def limits_of(vt) -> Limits:
     """The type's spec as the page draws it: the rated point, and a band from the set
-    pressure's lower tolerance to its upper tolerance plus the allowed accumulation."""
+    pressure's lower tolerance to its upper tolerance plus the allowed accumulation.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+
+    Returns
+    -------
+    Limits
+        The rated flow, the envelope's median temperature as the rated one, the band
+        [MPa], p_hard_max 1 (no P(hard) criterion), the envelope's flows and temperatures.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> lim = other.limits_of(vt)
+    >>> lim.rated_flow_lpm, round(lim.p_in_lo_mpa, 2), round(lim.p_in_hi_mpa, 2)
+    (60.0, 7.2, 10.56)
+    """
     s, env = vt.spec_defaults, vt.envelope
     set_p, tol = s["set_pressure_mpa"], s["set_pressure_pct"] / 100
     temps = tuple(float(t) for t in env["fluid_temp_c"])
@@ -35,7 +56,34 @@ def _exact(vt, design, **at) -> pd.Series:
 
 
 def predict(vt, wb, design, limits: Limits) -> Predictions:
-    """The figures of `design`: learned (a model of its type) and exact."""
+    """The figures of `design`: learned (a model of its type) and exact.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+    wb : Workbench or None
+        A model of the type; None: the exact figures only.
+    design : Design
+        A design of the type.
+    limits : Limits
+        The type's spec as drawn (`limits_of`).
+
+    Returns
+    -------
+    Predictions
+        Rows margin, p_stable, x_pp_mm, p_in_pp_mpa (those a model predicts), margin_rom,
+        freq, hopf, cracking, accumulation_rated, p_in_rated; no spectrum.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> pred = other.predict(vt, None, vt.design(), other.limits_of(vt))
+    >>> list(pred.rows.index)
+    ['margin_rom', 'freq', 'hopf', 'cracking', 'accumulation_rated', 'p_in_rated']
+    """
     rows: dict[str, dict] = {}
     notes = []
     ex = _exact(vt, design)
@@ -102,7 +150,34 @@ def _axis(vt, name, design, ranges) -> np.ndarray:
 
 def margin_map(vt, design, x: str, y: str, ranges) -> MapData:
     """The exact linearization's margin over x and y (NaN on the stroke limit), its zero
-    line interpolated along x in each row."""
+    line interpolated along x in each row.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+    design : Design
+        The base design.
+    x, y : str
+        The map's parameters.
+    ranges : dict of str to (float, float)
+        The axes' ranges (`views.axis_range`); a parameter without one spans 0.5 to 1.5
+        times the design's value.
+
+    Returns
+    -------
+    MapData
+        `MAP_GRID` points a side, source "rom".
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> m = other.margin_map(vt, vt.design(), "seat_diameter_mm", "poppet_mass_g", {})
+    >>> m.margin.shape
+    (41, 41)
+    """
     xs, ys = _axis(vt, x, design, ranges), _axis(vt, y, design, ranges)
     gx, gy = np.meshgrid(xs, ys)
     base = design.to_dict()
@@ -124,6 +199,26 @@ def margin_map(vt, design, x: str, y: str, ranges) -> MapData:
 
 
 def hard_band(vt) -> HardBand:
+    """No P(hard) band: another type's hard excitation and chatter are in its physics check.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+
+    Returns
+    -------
+    HardBand
+        An empty band with a note saying so.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> other.hard_band(vt).p_hard is None
+    True
+    """
     empty = np.array([])
     return HardBand(empty, empty, None, 1.0, f"a {vt.name}'s hard excitation and chatter "
                     "are in its physics check (verify with physics)")
@@ -131,7 +226,32 @@ def hard_band(vt) -> HardBand:
 
 def pq_data(vt, design, saved: dict, limits: Limits) -> pd.DataFrame:
     """The steady reservoir pressure over flow: the design at every envelope temperature
-    ('current'), each saved design at the rated temperature."""
+    ('current'), each saved design at the rated temperature.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+    design : Design
+        The current design.
+    saved : dict of str to Design
+        The saved designs by slot.
+    limits : Limits
+        The type's spec as drawn: 40 flows up to the envelope's largest.
+
+    Returns
+    -------
+    pandas.DataFrame
+        design, flow_lpm, fluid_temp_c, p_in_mpa [MPa], on_stop.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> other.pq_data(vt, vt.design(), {}, other.limits_of(vt)).shape
+    (80, 5)
+    """
     flows = np.linspace(max(limits.env_flows) / 60, max(limits.env_flows), 40)
     parts = []
     for label, d, temps in [("current", design, limits.env_temps),
@@ -148,7 +268,29 @@ def pq_data(vt, design, saved: dict, limits: Limits) -> pd.DataFrame:
 
 def verify(vt, design, pred: Predictions | None) -> Verification:
     """The type's own check over its envelope, and the runs at the design's point beside
-    the page's figures."""
+    the page's figures.
+
+    Parameters
+    ----------
+    vt : ValveType
+        The valve type (`rom.valves.valve_type`, e.g. the dsrv).
+    design : Design
+        A design of the type.
+    pred : Predictions or None
+        The page's figures of it (`predict`); None: "n/a".
+
+    Returns
+    -------
+    Verification
+        The type's verdict and failures, the point and envelope tables; no spectrum.
+
+    Examples
+    --------
+    >>> from rom.valves import valve_type
+    >>> from studies.explorer import other
+    >>> vt = valve_type("dsrv")
+    >>> other.verify(vt, vt.design(), None).verdict  # doctest: +SKIP
+    """
     t0 = time.perf_counter()
     res = vt.check(design)
     sim = vt.evaluate([design]).iloc[0]
