@@ -51,7 +51,19 @@ MAX_FILE_BYTES = 1_000_000
 
 @dataclass(frozen=True)
 class Saved:
-    """A design saved in a slot, with what the page knew of it then."""
+    """A design saved in a slot, with what the page knew of it then.
+
+    Attributes
+    ----------
+    slot : str
+        ``"A"``, ``"B"`` or ``"C"``.
+    design : Design
+        The design saved.
+    predictions : Predictions
+        Its predictions when saved.
+    verification : Verification or None
+        Its verification when saved (None: not verified then).
+    """
 
     slot: str
     design: Design
@@ -92,7 +104,37 @@ SHARED = {"predictions": _Cache(256), "maps": _Cache(64), "verified": _Cache(64)
 
 
 class Explorer:
-    """The state of one explorer page and everything it shows (see the module docstring)."""
+    """The state of one explorer page and everything it shows (see the module docstring).
+
+    Parameters
+    ----------
+    model : str, Workbench or None
+        A registered model's name (its champion is loaded), a loaded model, or None (the
+        exact ROM and the physics only). A name that does not load leaves no model and its
+        message in `model_error`.
+    design : Design, optional
+        The starting design; default the valve type's nominal.
+    device : str
+        Where the model runs: ``"cpu"``, ``"cuda"`` or ``"auto"``.
+    valve : str, optional
+        The valve type (`rom.valves`); default the design's, else the poppet.
+
+    Raises
+    ------
+    ExplorerError
+        A loaded model of another valve type, or a design of another type than `valve`.
+    ValveTypeError
+        An unknown valve type.
+
+    Examples
+    --------
+    >>> from studies.explorer.explorer import Explorer
+    >>> ex = Explorer(None)  # doctest: +SKIP
+    >>> ex.set_value("orifice_diameter_mm", 2.2).orifice_diameter_mm  # doctest: +SKIP
+    2.2
+    >>> list(ex.predictions().rows.index)  # doctest: +SKIP
+    ['margin_rom', 'p_in_rated']
+    """
 
     def __init__(self, model="default", design: Design | None = None, device: str = "cpu",
                  valve: str | None = None):
@@ -156,7 +198,18 @@ class Explorer:
         return models.model_label(self.wb)
 
     def load_model(self, name: str) -> None:
-        """Switch to model `name`; on an error the current one stays and the error is raised."""
+        """Switch to model `name`; on an error the current one stays and the error is raised.
+
+        Parameters
+        ----------
+        name : str
+            The registered model's name.
+
+        Raises
+        ------
+        ExplorerError
+            The model does not load, or was trained on another valve type.
+        """
         wb = self._checked(models.load_model(name, self.device))
         self.wb, self.model_error = wb, ""
         self._configure()  # the caches' keys hold the model's name and version
@@ -164,11 +217,46 @@ class Explorer:
     # ---- the design ----------------------------------------------------------------------
     def set_value(self, name: str, value) -> Design:
         """One parameter of the current design; an out-of-range value is an ExplorerError
-        (the design is kept), a value beyond the trained range is applied and flagged."""
+        (the design is kept), a value beyond the trained range is applied and flagged.
+
+        Parameters
+        ----------
+        name : str
+            The design field.
+        value : float, int or str
+            Its new value (`studies.explorer.params.with_value`).
+
+        Returns
+        -------
+        Design
+            The new current design.
+
+        Raises
+        ------
+        ExplorerError
+            An unknown field or a value outside its valid range.
+        """
         self.design = with_value(self.design, name, value)
         return self.design
 
     def set_design(self, design: Design) -> Design:
+        """Make `design` the current one.
+
+        Parameters
+        ----------
+        design : Design
+            A design of the explorer's valve type.
+
+        Returns
+        -------
+        Design
+            The design.
+
+        Raises
+        ------
+        ExplorerError
+            Not a design of the explorer's valve type.
+        """
         kind = getattr(design, "valve", "poppet" if isinstance(design, Design) else None)
         if kind != self.valve:
             raise ExplorerError(f"not a {self.valve} design: {design!r}")
@@ -176,16 +264,51 @@ class Explorer:
         return design
 
     def starting_points(self) -> dict[str, Design]:
+        """The one-click starting points of the valve type (`model.starting_points`).
+
+        Returns
+        -------
+        dict of str to Design
+            The designs by label.
+        """
         return models.starting_points(self.valve)
 
     def start_from(self, label: str) -> Design:
+        """Make a starting point the current design.
+
+        Parameters
+        ----------
+        label : str
+            Its label (a key of `starting_points`).
+
+        Returns
+        -------
+        Design
+            The new current design.
+
+        Raises
+        ------
+        ExplorerError
+            No starting point of that label.
+        """
         points = self.starting_points()
         if label not in points:
             raise ExplorerError(f"no starting point {label!r}; there are {list(points)}")
         return self.set_design(points[label])
 
     def outside(self, design: Design | None = None) -> dict[str, str]:
-        """{parameter: sentence} where the design leaves what the model was trained on."""
+        """{parameter: sentence} where the design leaves what the model was trained on.
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        dict of str to str
+            Empty without a model or inside the trained space.
+        """
         pred = self.predictions(design)
         return {s.split(" ", 1)[0]: s for s in pred.outside}
 
@@ -194,6 +317,18 @@ class Explorer:
         return self.design if design is None else design
 
     def predictions(self, design: Design | None = None) -> Predictions:
+        """The live figures of the design (cached by model and design).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        Predictions
+            `studies.explorer.predictions.predict` (another type: `other.predict`).
+        """
         design = self._current(design)
         if self.valve != "poppet":
             return self._predictions.get((self.model_key, design), lambda: other.predict(
@@ -207,6 +342,18 @@ class Explorer:
         return [s.name for s in self.specs if s.lo < s.hi]
 
     def set_axes(self, x: str, y: str) -> None:
+        """The map's axes.
+
+        Parameters
+        ----------
+        x, y : str
+            Two different parameters of `axis_choices`.
+
+        Raises
+        ------
+        ExplorerError
+            A parameter without a range to map, or x = y.
+        """
         for what, name in (("x", x), ("y", y)):
             if name not in self.axis_choices:
                 raise ExplorerError(f"map {what}: {name!r} has no range to map; choose one of "
@@ -216,7 +363,18 @@ class Explorer:
         self.x, self.y = x, y
 
     def set_map_source(self, source: str) -> None:
-        """What the map shows: "rom" (the exact ROM's margin) or "surrogate" (its mean)."""
+        """What the map shows: "rom" (the exact ROM's margin) or "surrogate" (its mean).
+
+        Parameters
+        ----------
+        source : {"rom", "surrogate"}
+            The map's source.
+
+        Raises
+        ------
+        ExplorerError
+            An unknown source, or "surrogate" without a model or for another valve type.
+        """
         if source not in MAP_SOURCES:
             raise ExplorerError(f"map source {source!r}: choose one of {list(MAP_SOURCES)}")
         if source == "surrogate" and (self.wb is None or self.valve != "poppet"):
@@ -228,7 +386,20 @@ class Explorer:
     def margin_map(self, design: Design | None = None, x: str | None = None,
                    y: str | None = None) -> MapData:
         """The stability map of the current source (cached: moving the design along x or y
-        only moves its marker)."""
+        only moves its marker).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+        x, y : str, optional
+            The map's parameters; default the page's axes.
+
+        Returns
+        -------
+        MapData
+            The margin over x and y (`views.margin_map`).
+        """
         design, x, y = self._current(design), x or self.x, y or self.y
         source = self.map_source
         key = (source, self.model_key, *map_key(design, x, y, self.ranges))
@@ -240,7 +411,20 @@ class Explorer:
 
     def hard_band(self, design: Design | None = None, x: str | None = None,
                   y: str | None = None) -> HardBand:
-        """The surrogate's P(hard) over the same map (coarser; where it was trained)."""
+        """The surrogate's P(hard) over the same map (coarser; where it was trained).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+        x, y : str, optional
+            The map's parameters; default the page's axes.
+
+        Returns
+        -------
+        HardBand
+            The band, or none with its note (`views.hard_band`).
+        """
         design, x, y = self._current(design), x or self.x, y or self.y
         key = ("hard", self.model_key, *map_key(design, x, y, self.ranges))
         if self.valve != "poppet":
@@ -250,21 +434,56 @@ class Explorer:
 
     def map_cached(self, design: Design | None = None, x: str | None = None,
                    y: str | None = None) -> tuple[bool, bool]:
-        """Whether the map and the P(hard) band of these axes are already computed."""
+        """Whether the map and the P(hard) band of these axes are already computed.
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+        x, y : str, optional
+            The map's parameters; default the page's axes.
+
+        Returns
+        -------
+        (bool, bool)
+            The map cached, the band cached.
+        """
         design, x, y = self._current(design), x or self.x, y or self.y
         key = (self.model_key, *map_key(design, x, y, self.ranges))
         return (self._maps.peek((self.map_source, *key)) is not None,
                 self._maps.peek(("hard", *key)) is not None)
 
     def pq(self, design: Design | None = None) -> pd.DataFrame:
-        """The p-Q characteristic of the design and the saved ones (exact equilibrium)."""
+        """The p-Q characteristic of the design and the saved ones (exact equilibrium).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        pandas.DataFrame
+            design, flow_lpm, fluid_temp_c, p_in_mpa, on_stop (`views.pq_data`).
+        """
         saved = {slot: s.design for slot, s in self.saved.items()}
         if self.valve != "poppet":
             return other.pq_data(self.vt, self._current(design), saved, self.limits)
         return pq_data(self._current(design), saved, self.limits)
 
     def verify(self, design: Design | None = None) -> Verification:
-        """The physics over the envelope (seconds; the page runs it in the background)."""
+        """The physics over the envelope (seconds; the page runs it in the background).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        Verification
+            The verdict and tables (cached by model and design).
+        """
         design = self._current(design)
         pred = self.predictions(design)
         key = (self.model_key, design)
@@ -273,11 +492,39 @@ class Explorer:
         return self._verified.get(key, lambda: verify(design, pred))
 
     def verification(self, design: Design | None = None) -> Verification | None:
-        """The verification of the design if it has run (None otherwise)."""
+        """The verification of the design if it has run (None otherwise).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        Verification or None
+            The cached verification.
+        """
         return self._verified.peek((self.model_key, self._current(design)))
 
     # ---- saved designs -------------------------------------------------------------------
     def save(self, slot: str) -> Saved:
+        """Save the current design, its predictions and verification in a slot.
+
+        Parameters
+        ----------
+        slot : str
+            ``"A"``, ``"B"`` or ``"C"`` (a saved one is replaced).
+
+        Returns
+        -------
+        Saved
+            What was saved.
+
+        Raises
+        ------
+        ExplorerError
+            An unknown slot.
+        """
         if slot not in SLOTS:
             raise ExplorerError(f"slot {slot!r}: choose one of {list(SLOTS)}")
         saved = Saved(slot, self.design, self.predictions(), self.verification())
@@ -286,7 +533,14 @@ class Explorer:
 
     def comparison(self) -> pd.DataFrame:
         """The saved designs side by side: a column per slot; rows: what differs from the
-        nominal, the predicted figures (as the page shows them), in domain, the verdict."""
+        nominal, the predicted figures (as the page shows them), in domain, the verdict.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Text, a column per saved slot ("n/a" where a slot lacks a row); empty when
+            nothing is saved.
+        """
         if not self.saved:
             return pd.DataFrame()
         cols = {}
@@ -305,7 +559,18 @@ class Explorer:
 
     # ---- design files --------------------------------------------------------------------
     def design_file(self, design: Design | None = None) -> bytes:
-        """The design as TOML (exactly `Design.to_toml`)."""
+        """The design as TOML (exactly `Design.to_toml`).
+
+        Parameters
+        ----------
+        design : Design, optional
+            The design; default the current one.
+
+        Returns
+        -------
+        bytes
+            The file's content, its note naming the model.
+        """
         with tempfile.TemporaryDirectory() as tmp:
             path = self._current(design).to_toml(Path(tmp) / "design.toml",
                                                    note=f"saved by poppet explore "
@@ -314,7 +579,26 @@ class Explorer:
 
     def load_design_file(self, data: bytes, filename: str = "design.toml") -> Design:
         """Read an uploaded design file (what `Design.to_toml` writes) and make it current;
-        an ExplorerError naming the file and what is wrong otherwise."""
+        an ExplorerError naming the file and what is wrong otherwise.
+
+        Parameters
+        ----------
+        data : bytes
+            The file's content (at most `MAX_FILE_BYTES`).
+        filename : str
+            Its name as uploaded (only the last part is used, in messages).
+
+        Returns
+        -------
+        Design
+            The new current design.
+
+        Raises
+        ------
+        ExplorerError
+            An empty or too large file, one that does not load as a design, or a design of
+            another valve type.
+        """
         name = Path(str(filename or "design.toml")).name
         if not data:
             raise ExplorerError(f"design file {name} is empty")

@@ -25,7 +25,7 @@ def limits_of(vt) -> Limits:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
 
     Returns
@@ -60,7 +60,7 @@ def predict(vt, wb, design, limits: Limits) -> Predictions:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
     wb : Workbench or None
         A model of the type; None: the exact figures only.
@@ -154,7 +154,7 @@ def margin_map(vt, design, x: str, y: str, ranges) -> MapData:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
     design : Design
         The base design.
@@ -203,7 +203,7 @@ def hard_band(vt) -> HardBand:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
 
     Returns
@@ -230,7 +230,7 @@ def pq_data(vt, design, saved: dict, limits: Limits) -> pd.DataFrame:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
     design : Design
         The current design.
@@ -272,7 +272,7 @@ def verify(vt, design, pred: Predictions | None) -> Verification:
 
     Parameters
     ----------
-    vt : ValveType
+    vt : ValveModel
         The valve type (`rom.valves.valve_type`, e.g. the dsrv).
     design : Design
         A design of the type.
