@@ -57,7 +57,26 @@ EMPTY_CELLS = {"left": [], "right": [], "bottom": [], "top": []}
 class MapFigure:
     """The margin (exact ROM or surrogate) over two parameters (red: unstable, blue: stable,
     grey: on a stop), the margin = 0 boundary, the P(hard) band in orange, the current design
-    (x) and the saved ones (A, B, C)."""
+    (x) and the saved ones (A, B, C).
+
+    Parameters
+    ----------
+    width, height : int
+        The figure's size [px].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.render import MapFigure
+    >>> from studies.explorer.views import margin_map
+    >>> fig = MapFigure()
+    >>> m = margin_map(Design(), "orifice_diameter_mm", "spool_mass_g",
+    ...                ranges={"orifice_diameter_mm": (1.0, 3.0), "spool_mass_g": (4.0, 12.0)},
+    ...                grid=5)
+    >>> fig.update(m)
+    >>> fig.figure.xaxis.axis_label, fig.figure.title.text
+    ('orifice_diameter_mm', 'stability margin (exact ROM)')
+    """
 
     def __init__(self, width: int = 560, height: int = 460):
         self.mapper = LinearColorMapper(palette=MARGIN_PALETTE, low=-0.3, high=0.3,
@@ -95,7 +114,15 @@ class MapFigure:
         self.figure = f
 
     def update(self, data: MapData, band: HardBand | None = None) -> None:
-        """A new map (new axes or base design): the images, boundary, ranges and labels."""
+        """A new map (new axes or base design): the images, boundary, ranges and labels.
+
+        Parameters
+        ----------
+        data : MapData
+            The map.
+        band : HardBand, optional
+            Its P(hard) band; None: still being computed.
+        """
         f = self.figure
         finite = np.abs(data.margin[np.isfinite(data.margin)])
         lim = float(np.percentile(finite, 95)) if finite.size else 0.3  # a few extremes aside
@@ -112,7 +139,13 @@ class MapFigure:
         self.update_band(band)
 
     def update_band(self, band: HardBand | None) -> None:
-        """The P(hard) band (None: still being computed)."""
+        """The P(hard) band (None: still being computed).
+
+        Parameters
+        ----------
+        band : HardBand or None
+            The band; one without P(hard) shows "none" in the legend.
+        """
         if band is None or band.hard is None:
             self.hard.data = dict(EMPTY_CELLS)
             self.hard_item.label = {"value": "P(hard) band: " + ("computing" if band is None
@@ -122,7 +155,15 @@ class MapFigure:
         self.hard_item.label = {"value": f"P(hard) > {band.threshold:g} (surrogate)"}
 
     def mark(self, x: float, y: float, saved: dict[str, tuple[float, float]]) -> None:
-        """The current design's marker and the saved designs' letters."""
+        """The current design's marker and the saved designs' letters.
+
+        Parameters
+        ----------
+        x, y : float
+            The current design's values of the map's parameters.
+        saved : dict of str to (float, float)
+            {slot: (x, y)} of the saved designs.
+        """
         self.point.data = {"x": [x], "y": [y]}
         slots = sorted(saved)
         self.saved.data = {"x": [saved[s][0] for s in slots], "y": [saved[s][1] for s in slots],
@@ -131,7 +172,21 @@ class MapFigure:
 
 class SpectrumFigure:
     """The predicted 1/3-octave spectrum (mean, 5-95 % bars) of the current design, the saved
-    designs' means, and the simulated bands once the design is verified."""
+    designs' means, and the simulated bands once the design is verified.
+
+    Parameters
+    ----------
+    width, height : int
+        The figure's size [px].
+
+    Examples
+    --------
+    >>> from studies.explorer.render import SpectrumFigure
+    >>> fig = SpectrumFigure()
+    >>> fig.update(None, {})
+    >>> fig.figure.title.text
+    'no predicted spectrum (the model has no spectrum model)'
+    """
 
     def __init__(self, width: int = 560, height: int = 330):
         f = figure(width=width, height=height, x_axis_type="log", x_range=Range1d(20, 12500),
@@ -163,6 +218,17 @@ class SpectrumFigure:
 
     def update(self, pred: Predictions | None, saved: dict[str, Predictions],
                simulated: pd.DataFrame | None = None) -> None:
+        """Draw the current design's predicted spectrum, the saved ones' and the simulated.
+
+        Parameters
+        ----------
+        pred : Predictions or None
+            The current design's predictions (its `spectrum`; None: none).
+        saved : dict of str to Predictions
+            The saved designs' predictions by slot.
+        simulated : pandas.DataFrame, optional
+            The simulated bands (freq_hz, level_db) of a verification.
+        """
         s = pred.spectrum if pred is not None else None
         self.current.data = ({"f": [], "mean": [], "p05": [], "p95": []} if s is None else
                              {"f": s["freq_hz"].to_numpy(), "mean": s["mean"].to_numpy(),
@@ -189,7 +255,27 @@ class SpectrumFigure:
 class PQFigure:
     """p_in over flow from the exact equilibrium, a line per envelope temperature for the
     current design, the saved designs at the rated temperature, the regulation band of the
-    spec over the envelope's flows, crosses where the spool is on its stop."""
+    spec over the envelope's flows, crosses where the spool is on its stop.
+
+    Parameters
+    ----------
+    limits : Limits
+        The spec's numbers: the band, the envelope's flows and temperatures, the rated point.
+    width, height : int
+        The figure's size [px].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.explorer.predictions import Limits
+    >>> from studies.explorer.render import PQFigure
+    >>> from studies.explorer.views import pq_data
+    >>> lim = Limits(7.0, 40.0, 1.6, 2.2, 0.2, (2.0, 7.0, 12.0), (40.0,))
+    >>> fig = PQFigure(lim)
+    >>> fig.update(pq_data(Design(), {}, lim), rated_p_in=1.9)
+    >>> fig.rated.data
+    {'q': [7.0], 'p': [1.9]}
+    """
 
     def __init__(self, limits: Limits, width: int = 560, height: int = 430):
         f = figure(width=width, height=height, tools="pan,wheel_zoom,reset,save",
@@ -225,6 +311,16 @@ class PQFigure:
         self.figure = f
 
     def update(self, curves: pd.DataFrame, rated_p_in: float | None = None) -> None:
+        """Draw the curves: the current design's per temperature, its on-stop points, the
+        saved designs'.
+
+        Parameters
+        ----------
+        curves : pandas.DataFrame
+            design, flow_lpm, fluid_temp_c, p_in_mpa, on_stop (`views.pq_data`).
+        rated_p_in : float, optional
+            The inlet pressure at the rated point [MPa]; None or NaN: no marker.
+        """
         cur = curves[curves["design"] == "current"]
         for t, src in self.lines.items():
             g = cur[cur["fluid_temp_c"] == t]
@@ -252,7 +348,25 @@ class FigureTabs:
     """The page's three figures in tabs, each built the first time its tab is shown: a page
     holds one figure's objects, not three, so a new session costs the server less.
     `map_parts` are the map's controls (above it) and its note (below); `on_open(key)` draws
-    the current data into a figure just built; `guard(fn, *args)` runs a tab change."""
+    the current data into a figure just built; `guard(fn, *args)` runs a tab change.
+
+    Parameters
+    ----------
+    limits : Limits
+        The spec's numbers for the p-Q figure.
+    map_parts : list
+        The map tab's Panel objects: its controls, then its note (last).
+    on_open : callable
+        ``on_open(key)`` with key ``"map"``, ``"spectrum"`` or ``"pq"``, after a figure is
+        built.
+    guard : callable
+        ``guard(fn, *args)``: runs the tab change (the page's error handling).
+
+    Examples
+    --------
+    >>> from studies.explorer.render import FigureTabs
+    >>> tabs = FigureTabs(limits, [], page.on_open, page.guard)  # doctest: +SKIP
+    """
 
     def __init__(self, limits: Limits, map_parts: list, on_open, guard):
         self.limits, self.map_parts, self.on_open = limits, map_parts, on_open
@@ -264,7 +378,13 @@ class FigureTabs:
         self.tabs.param.watch(lambda event: guard(self.open, event.new), "active")
 
     def open(self, index: int | None = None) -> None:
-        """Build the figure of tab `index` (default: the active one) if it is not yet."""
+        """Build the figure of tab `index` (default: the active one) if it is not yet.
+
+        Parameters
+        ----------
+        index : int, optional
+            The tab: 0 the map, 1 the spectrum, 2 the p-Q characteristic.
+        """
         index = self.tabs.active if index is None else index
         key, box = list(FIGURE_TABS)[index], self.boxes[index]
         if box.objects:
@@ -288,7 +408,35 @@ FLAG_STYLE = {"background": "#fff3e0", "border-left": "3px solid #ff8c00"}
 class ParamControl:
     """One design parameter on the page: a slider over its trained range and a box beside it
     that takes any value (beyond the slider: flagged as extrapolated); a box alone for a
-    parameter held fixed in training, a choice for an option. `on_change(name, value)`."""
+    parameter held fixed in training, a choice for an option. `on_change(name, value)`.
+
+    Parameters
+    ----------
+    name : str
+        The design field.
+    value : float, int or str
+        Its current value.
+    on_change : callable
+        ``on_change(name, value)`` when the user changes it.
+    spec : ParamSpec, optional
+        The field's range and step (a numeric field).
+    choices : sequence of str, optional
+        The allowed values of an option field (a select instead of a slider).
+
+    Examples
+    --------
+    >>> from studies.explorer.params import parameter_specs
+    >>> from studies.explorer.render import ParamControl
+    >>> spec = parameter_specs({"orifice_diameter_mm": (1.0, 3.0)})[0]
+    >>> changes = []
+    >>> c = ParamControl("orifice_diameter_mm", 1.8, lambda n, v: changes.append(v), spec)
+    >>> c.box.value = 3.5
+    >>> changes, c.slider.value
+    ([3.5], 1.8)
+    >>> c.show(3.5)
+    >>> c.slider.value, changes
+    (3.0, [3.5])
+    """
 
     def __init__(self, name: str, value, on_change, spec=None, choices=None):
         self.name, self.spec, self.on_change = name, spec, on_change
@@ -325,7 +473,13 @@ class ParamControl:
             self.on_change(self.name, event.new)
 
     def show(self, value) -> None:
-        """Show `value` without calling back (the slider at its nearest end beyond its range)."""
+        """Show `value` without calling back (the slider at its nearest end beyond its range).
+
+        Parameters
+        ----------
+        value : float, int or str
+            The value.
+        """
         self._syncing = True
         try:
             self.box.value = value
@@ -335,6 +489,13 @@ class ParamControl:
             self._syncing = False
 
     def flag(self, outside: bool) -> None:
+        """Mark the control as extrapolated (its label and colour), or clear the mark.
+
+        Parameters
+        ----------
+        outside : bool
+            Whether the value lies outside what the model was trained on.
+        """
         label = f"{self.name} (extrapolated)" if outside else self.name
         first = self.slider if self.slider is not None else self.box
         if first.label != label:
