@@ -37,7 +37,19 @@ def _reraise(exc: BaseException):
 
 
 class ExplorerPage:
-    """One browser tab: `layout` is what Panel serves."""
+    """One browser tab: `layout` is what Panel serves.
+
+    Parameters
+    ----------
+    vm : Explorer
+        The tab's view-model: the page shows its state and sends it every action.
+
+    Examples
+    --------
+    >>> from studies.explorer.app import ExplorerPage
+    >>> from studies.explorer.explorer import Explorer
+    >>> ExplorerPage(Explorer(None)).layout  # doctest: +SKIP
+    """
 
     def __init__(self, vm: Explorer):
         self.vm = vm

@@ -25,6 +25,23 @@ EXAMPLES = """examples:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare `poppet explore`'s options on a parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The parser: --model, --valve, --port, --host, --design and --no-browser are added.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.explorer.cli import add_arguments
+    >>> p = argparse.ArgumentParser()
+    >>> add_arguments(p)
+    >>> a = p.parse_args(["--port", "0", "--no-browser"])
+    >>> a.port, a.host, a.no_browser
+    (0, '127.0.0.1', True)
+    """
     parser.add_argument("--model", default=None, metavar="NAME",
                         help="registered model whose champion predicts (default: 'default', "
                         "a dsrv's 'dsrv'); without one the page still shows the exact ROM "
@@ -45,6 +62,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    """Serve the explorer until Ctrl-C (`poppet explore`), opening it in the browser unless
+    no_browser.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options (`add_arguments`): model, valve, port, host, design, no_browser.
+
+    Returns
+    -------
+    int
+        The exit code: 0 stopped, 1 cannot serve (the port taken), 2 bad input (a design
+        file, valve type or port).
+
+    Examples
+    --------
+    From the shell: ``poppet explore --model small --port 0 --no-browser``.
+
+    >>> from studies.explorer.cli import main
+    >>> main(["--port", "0", "--no-browser"])  # doctest: +SKIP
+    0
+    """
     from rom.valves import valve_of, valve_type
     from studies.explorer.params import ExplorerError
     from studies.explorer.server import ExplorerServer
@@ -97,6 +136,26 @@ def run(args) -> int:
 
 
 def main(argv=None) -> int:
+    """`python -m studies.explorer.cli`: parse the options, log to stderr, `run`.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The options; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code of `run`.
+
+    Examples
+    --------
+    From the shell: ``python -m studies.explorer.cli --port 0 --no-browser``.
+
+    >>> from studies.explorer.cli import main
+    >>> main(["--valve", "dsrv", "--no-browser"])  # doctest: +SKIP
+    0
+    """
     parser = argparse.ArgumentParser(prog="poppet explore", description=HELP, epilog=EXAMPLES,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)

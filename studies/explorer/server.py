@@ -23,6 +23,24 @@ MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 
 
 def free_port(address: str = "127.0.0.1") -> int:
+    """A TCP port free on `address` now (the system's pick; another program may take it).
+
+    Parameters
+    ----------
+    address : str
+        The local address to bind.
+
+    Returns
+    -------
+    int
+        The port.
+
+    Examples
+    --------
+    >>> from studies.explorer.server import free_port
+    >>> 0 < free_port() < 65536
+    True
+    """
     with socket.socket() as s:
         s.bind((address, 0))
         return int(s.getsockname()[1])
@@ -36,7 +54,36 @@ class ExplorerServer:
         server.stop()
 
     model: a registered model's name, or a loaded Workbench (a test's). A name that does not
-    load is retried per tab and its error shown there: the exact ROM and physics still work."""
+    load is retried per tab and its error shown there: the exact ROM and physics still work.
+
+    Parameters
+    ----------
+    model : str or Workbench
+        A registered model's name, or a loaded model.
+    design : Design, optional
+        Every new tab's starting design; default the valve type's nominal.
+    port : int
+        The port, in [0, 65535]; 0: a free one (`free_port`).
+    address : str
+        The address served (127.0.0.1: this machine only).
+    device : str
+        Where the model runs: ``"cpu"``, ``"cuda"`` or ``"auto"``.
+    valve : str, optional
+        The valve type; default the design's, else the poppet.
+
+    Raises
+    ------
+    ExplorerError
+        A port outside [0, 65535].
+
+    Examples
+    --------
+    >>> from studies.explorer.server import ExplorerServer
+    >>> ExplorerServer(model=None, port=5006).url
+    'http://127.0.0.1:5006/'
+    >>> server = ExplorerServer(model="default", port=0).start()  # doctest: +SKIP
+    >>> server.stop()  # doctest: +SKIP
+    """
 
     def __init__(self, model="default", design: Design | None = None, port: int = 5006,
                  address: str = "127.0.0.1", device: str = "cpu", valve: str | None = None):
@@ -66,7 +113,13 @@ class ExplorerServer:
 
     def workbench(self):
         """The model the tabs share (loaded once), or None when it does not load (each new
-        tab retries, and shows why it failed)."""
+        tab retries, and shows why it failed).
+
+        Returns
+        -------
+        Workbench or None
+            The shared model.
+        """
         with self._lock:
             if self._wb is None and isinstance(self.model, str):
                 try:
@@ -77,7 +130,14 @@ class ExplorerServer:
             return self._wb
 
     def page(self):
-        """The layout of one new tab (Panel calls this per session)."""
+        """The layout of one new tab (Panel calls this per session).
+
+        Returns
+        -------
+        panel.viewable.Viewable
+            The page's layout (`ExplorerPage.layout`), or an alert saying why the page could
+            not be built.
+        """
         import panel as pn
 
         from studies.explorer.app import ExplorerPage
@@ -119,7 +179,25 @@ class ExplorerServer:
         loop.start()
 
     def start(self, timeout: float = 60.0) -> ExplorerServer:
-        """Start serving (returns once the port is bound); an OSError if it cannot be."""
+        """Start serving (returns once the port is bound); an OSError if it cannot be.
+
+        Parameters
+        ----------
+        timeout : float
+            How long to wait for the server to bind [s].
+
+        Returns
+        -------
+        ExplorerServer
+            This server, serving at `url`.
+
+        Raises
+        ------
+        OSError
+            The port is taken, or the address is not this machine's.
+        TimeoutError
+            The server did not start within `timeout`.
+        """
         self._thread = threading.Thread(target=self._run, name="explorer-server", daemon=True)
         self._thread.start()
         if not self._ready.wait(timeout):
