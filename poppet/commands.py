@@ -49,7 +49,9 @@ def dataset(args) -> int:
     ConfigError
         A bad config file or override.
     DatasetError
-        A dataset that cannot be written (another config under the same name, a lock).
+        An unreachable Dask scheduler, or --overwrite refused (DatasetConflict).
+    LockedError
+        Another process writes the same dataset (exit code 3 from `poppet.cli.main`).
 
     Examples
     --------
@@ -155,9 +157,9 @@ def search(args) -> int:
     Raises
     ------
     ConfigError
-        A bad config file or override.
+        A bad config file, override or search option (a parameter not sampled in [space]).
     SearchError
-        A bad search setting (objective, parameters, study).
+        A study that cannot be opened, or one stored for another problem.
     RegistryError
         No registered model of the configured name.
 
