@@ -317,10 +317,10 @@ def _flows(name: str, value, n: int) -> np.ndarray:
 
 def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
                       duration_ms: float = OPENING_DURATION_MS, method: str = "fast",
-                      **options) -> StepRun:
+                      fs_hz: float = SAMPLE_RATE_HZ,
+                      solver_options: dict | None = None) -> StepRun:
     """The paper's step test (0 -> 8 mA): from rest on the seat, the supply ramps from 0 to
     each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
-    An independent run: the nominal at 7 L/min, 40 degC overshoots 164 % and settles in 64 ms.
 
     Parameters
     ----------
@@ -332,8 +332,10 @@ def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
         Length of the run [ms], in [1, 1e5].
     method : {"fast", "reference"}
         The compiled integrator, or scipy's LSODA.
-    **options
-        `fs_hz` and `solver_options` of `flow_step`.
+    fs_hz : float
+        The traces' sample rate [Hz] (`flow_step`'s).
+    solver_options : dict, optional
+        The integrator's options (`flow_step`'s).
 
     Returns
     -------
@@ -353,7 +355,8 @@ def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
     >>> run.figures.loc[0, "status"]  # doctest: +SKIP
     'ok'
     """
-    return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, **options)
+    return flow_step(designs, 0.0, None, rise_ms, duration_ms, False, method, fs_hz,
+                     solver_options)
 
 
 __all__ = ["OPENING_RISE_MS", "OPENING_DURATION_MS", "LIMIT_CYCLE_SETTLE_S", "TRANSIENT_COLUMNS",
