@@ -551,7 +551,8 @@ class Explorer:
             for key in COMPARED:
                 if key in s.predictions.rows.index:
                     col[s.predictions.rows.loc[key, "quantity"]] = s.predictions.text(key)
-            col["in the trained space"] = "yes" if s.predictions.in_domain else "no"
+            col["in the trained space"] = ("no model" if not s.predictions.learned else
+                                           "yes" if s.predictions.in_domain else "no")
             v = s.verification or self.verification(s.design)
             col["verdict (physics)"] = v.verdict if v else "not verified"
             cols[slot] = col

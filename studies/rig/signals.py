@@ -80,7 +80,8 @@ def oscillation_rms(x, fs_hz: float, ripple_hz, x_psd=None) -> tuple[np.ndarray,
 
 def window_figures(y, fs_hz: float, x_max, ripple_hz, ripple_on,
                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
-                   background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
+                   background_db: float = BACKGROUND_DB
+                   ) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray]]:
     """The figures of one window of states y (n, T, 5) [SI]: p_in_mpa (mean p1), p_in_pp_mpa
     (its peak-to-peak), x_pp_mm,
     oaspl_proxy_db, band_200_800_db, the 27 toct_* bands, osc_rms_um and osc_freq_hz (the
