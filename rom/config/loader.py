@@ -41,7 +41,26 @@ def sections() -> dict[str, type]:
 @dataclass(frozen=True)
 class Config:
     """Every section of a loaded config, validated: `cfg.dataset`, `cfg.search`, ... (or
-    `cfg.section(name)`); `raw` is what the file and the overrides said."""
+    `cfg.section(name)`); `raw` is what the file and the overrides said.
+
+    Made by `load_config`; frozen, though a section's `cross_check` may replace its entry.
+
+    Attributes
+    ----------
+    values : dict of str to Section
+        Each section's validated schema object, by section name.
+    raw : dict
+        The tables the file and the ``--set`` overrides gave, before defaults.
+    source : str
+        The config file's path, or "<embedded defaults>" when none was read.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> cfg = load_config(overrides=["dataset.n=200"])
+    >>> cfg.dataset.n, cfg.section("dataset").n, cfg.raw
+    (200, 200, {'dataset': {'n': 200}})
+    """
 
     values: dict[str, Any]
     raw: dict[str, Any]
@@ -54,15 +73,54 @@ class Config:
         raise AttributeError(f"the config has no section {name!r}; sections: {list(values)}")
 
     def section(self, name: str):
+        """The validated section called `name` (as ``cfg.<name>``).
+
+        Parameters
+        ----------
+        name : str
+            The section's name ("dataset", "search", ...).
+
+        Returns
+        -------
+        Section
+            Its schema object.
+        """
         return self.values[name]
 
     def to_dict(self) -> dict[str, Any]:
+        """Every section as plain values (tuples as lists), by section name.
+
+        Returns
+        -------
+        dict of str to dict
+            What JSON and TOML hold (`Section.to_dict` of each).
+        """
         return {k: v.to_dict() for k, v in self.values.items()}
 
 
 def default_config_text() -> str:
     """The documented defaults of every key of every section, as TOML (generated from the
-    schemas: what `poppet config` prints, a file to copy and edit)."""
+    schemas: what `poppet config` prints, a file to copy and edit).
+
+    Returns
+    -------
+    str
+        The TOML text: a commented header, then each section's table with every key, its
+        default and its meaning [unit] as a comment.
+
+    Raises
+    ------
+    ConfigError
+        No config sections are registered (the package is not installed), or an entry point
+        loads a class of another section.
+
+    Examples
+    --------
+    >>> import tomllib
+    >>> from rom.config import default_config_text
+    >>> tomllib.loads(default_config_text())["dataset"]["valve"]
+    'poppet'
+    """
     lines = ["# The poppet workbench's configuration: every key with its default, unit and",
              "# meaning (generated from the section schemas). Save it, edit it, pass it with",
              "# --config my.toml; override single keys with --set section.key=value",
@@ -121,7 +179,24 @@ def split_assignments(text: str) -> list[str]:
     """Split `SET="a.b=1 c.d={ lo = 1, hi = 2 }"` into its `section.key=value` assignments.
 
     A value may contain spaces (an inline table, a list); a new assignment starts only at a
-    dotted key followed by '='. ';' also separates."""
+    dotted key followed by '='. ';' also separates.
+
+    Parameters
+    ----------
+    text : str
+        The assignments as one string (what ``make ... SET="..."`` passes).
+
+    Returns
+    -------
+    list of str
+        The ``section.key=value`` assignments, stripped, in order.
+
+    Examples
+    --------
+    >>> from rom.config import split_assignments
+    >>> split_assignments("dataset.n=200 space.x={ lo = 1, hi = 2 }; search.n_trials=50")
+    ['dataset.n=200', 'space.x={ lo = 1, hi = 2 }', 'search.n_trials=50']
+    """
     parts = _ASSIGNMENT_START.split(text.strip(" \t\n;"))
     return [p.strip(" \t\n;") for p in parts if p.strip(" \t\n;")]
 
@@ -155,7 +230,39 @@ def _under(defaults: dict, raw: dict) -> dict:
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:
     """Read the TOML config (default: every section's defaults), apply --set overrides,
-    validate every section by its schema, then the checks across sections."""
+    validate every section by its schema, then the checks across sections.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path, optional
+        The TOML file; None (or "") uses every section's defaults.
+    overrides : list of str, optional
+        ``section.key=value`` assignments applied over the file (a value parsed as TOML, else
+        taken as a string), in order.
+
+    Returns
+    -------
+    Config
+        Every registered section, validated.
+
+    Raises
+    ------
+    ConfigError
+        The file is missing, unreadable, too large or not TOML; an override is malformed; a
+        section is unknown or not a table; a key is unknown or its value invalid; a check
+        across sections fails.
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> cfg = load_config(overrides=["dataset.n=200"])
+    >>> cfg.dataset.n, cfg.source
+    (200, '<embedded defaults>')
+    >>> load_config(overrides=["dataset.nn=200"])
+    Traceback (most recent call last):
+    ...
+    rom.errors.ConfigError: unknown key 'nn' (did you mean 'n'?) in [dataset]; ...
+    """
     raw, source = _read(path)
     for assignment in overrides or []:
         _apply_set(raw, assignment)

@@ -13,14 +13,64 @@ from rom.errors import ConfigError, with_suggestions
 
 def key(default, description: str, unit: str = "-", **bounds):
     """A section key: its default, its one-line meaning and its unit (what `poppet config`
-    prints), and pydantic's bounds (ge, le, gt, ...)."""
+    prints), and pydantic's bounds (ge, le, gt, ...).
+
+    Parameters
+    ----------
+    default : object
+        The key's default value.
+    description : str
+        Its one-line meaning.
+    unit : str
+        Its unit, printed as "[unit]" ("-", "bool" and "name" are not printed).
+    **bounds
+        Passed to ``pydantic.Field``: ``ge``, ``gt``, ``le``, ``lt``, ...
+
+    Returns
+    -------
+    pydantic.fields.FieldInfo
+        The field, for a `Section` subclass's class body.
+
+    Examples
+    --------
+    >>> from rom.config import Section
+    >>> from rom.config.section import key
+    >>> class Demo(Section):
+    ...     section = "demo"
+    ...     n: int = key(10, "designs", "count", ge=1)
+    >>> Demo.documented()
+    [('n', 10, 'designs [count]')]
+    """
     return Field(default, description=description, json_schema_extra={"unit": unit}, **bounds)
 
 
 class Section(BaseModel):
     """A config section: frozen, strict (no "1" -> 1, no bool for a number), finite floats,
     unknown keys refused. Lists from TOML become tuples. `moved` maps a key that lives
-    elsewhere now to its new home, for the error message."""
+    elsewhere now to its new home, for the error message.
+
+    Subclasses set the class variables ``section`` (the table's name), ``moved`` and
+    ``order`` (where the section stands in `poppet config`), and declare their keys with `key`.
+
+    Parameters
+    ----------
+    **fields
+        The section's keys (those its subclass declares), validated.
+
+    Examples
+    --------
+    >>> from rom.config import Section
+    >>> from rom.config.section import key
+    >>> class Demo(Section):
+    ...     section = "demo"
+    ...     n: int = key(10, "designs", "count", ge=1)
+    >>> Demo.parse({"n": 3}).n
+    3
+    >>> Demo.parse({"n": "3"})
+    Traceback (most recent call last):
+    ...
+    rom.errors.ConfigError: [demo] n = '3': Input should be a valid integer ...
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False,
                               validate_default=True)
@@ -35,7 +85,25 @@ class Section(BaseModel):
 
     @classmethod
     def parse(cls, raw: dict | None = None, **overrides):
-        """The section from a raw table (and keyword overrides), or ConfigError."""
+        """The section from a raw table (and keyword overrides), or ConfigError.
+
+        Parameters
+        ----------
+        raw : dict, optional
+            The section's TOML table.
+        **overrides
+            Keys that replace the table's; a None value is ignored.
+
+        Returns
+        -------
+        Section
+            The validated section (an instance of the subclass).
+
+        Raises
+        ------
+        ConfigError
+            `raw` is not a table, a key is unknown or a value invalid (all named in one message).
+        """
         values = dict(raw or {})
         values.update({k: v for k, v in overrides.items() if v is not None})
         if not isinstance(raw or {}, dict):
@@ -48,22 +116,66 @@ class Section(BaseModel):
             raise ConfigError(f"[{cls.section}]: {exc}") from None
 
     def replace(self, **changes):
-        """A copy with `changes`, validated like the config (ConfigError)."""
+        """A copy with `changes`, validated like the config (ConfigError).
+
+        Parameters
+        ----------
+        **changes
+            The keys to change and their new values.
+
+        Returns
+        -------
+        Section
+            The new section; this one is unchanged.
+
+        Raises
+        ------
+        ConfigError
+            A key is unknown or a value invalid.
+        """
         return type(self).parse({**self.model_dump(), **changes})
 
     def cross_check(self, cfg) -> Section | None:
         """Checks against the other sections of the loaded config (ConfigError); none by
         default. A section may return a copy of itself that replaces it (a default that
-        follows another section's values)."""
+        follows another section's values).
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config, every section parsed.
+
+        Returns
+        -------
+        Section or None
+            A copy that replaces this section in `cfg`, or None to keep it.
+
+        Raises
+        ------
+        ConfigError
+            In a subclass: a value that conflicts with another section.
+        """
         return None
 
     def to_dict(self) -> dict:
-        """Plain values (tuples as lists): what JSON and TOML hold."""
+        """Plain values (tuples as lists): what JSON and TOML hold.
+
+        Returns
+        -------
+        dict
+            Every key of the section with its value.
+        """
         return _plain(self.model_dump())
 
     @classmethod
     def documented(cls) -> list[tuple[str, Any, str]]:
-        """(key, default, "meaning [unit]") of every key, for the generated config text."""
+        """(key, default, "meaning [unit]") of every key, for the generated config text.
+
+        Returns
+        -------
+        list of tuple of (str, object, str)
+            One tuple per key, in declaration order; the default as a plain value.
+        """
         out = []
         for name, f in cls.model_fields.items():
             extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
@@ -107,7 +219,38 @@ def _valid_text(cls, key: str) -> str:
 
 
 def section_error(cls, exc: ValidationError, values: dict) -> str:
-    """One message for all of a section's errors: key, value, what is valid."""
+    """One message for all of a section's errors: key, value, what is valid.
+
+    Parameters
+    ----------
+    cls : type of Section
+        The section's schema class.
+    exc : pydantic.ValidationError
+        What validating `values` raised.
+    values : dict
+        The values validated.
+
+    Returns
+    -------
+    str
+        The errors joined with "; ": an unknown key with its closest valid one (or where a
+        moved key lives now), else the key, its value, pydantic's message and the valid
+        type and range.
+
+    Examples
+    --------
+    >>> import pydantic
+    >>> from rom.config import Section
+    >>> from rom.config.section import key, section_error
+    >>> class Demo(Section):
+    ...     section = "demo"
+    ...     n: int = key(10, "designs", "count", ge=1)
+    >>> try:
+    ...     Demo(n=0)
+    ... except pydantic.ValidationError as exc:
+    ...     section_error(Demo, exc, {"n": 0})
+    '[demo] n = 0: Input should be greater than or equal to 1 (valid: int >= 1 [count])'
+    """
     msgs = []
     for err in exc.errors():
         loc = err.get("loc", ())

@@ -17,7 +17,24 @@ _TOKENS = re.compile(r'"""|\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]
 
 def nesting_depth(text: str) -> int:
     """The deepest nesting of [ ] and { } outside strings and comments (a table header
-    [a] counts 1, [[a]] 2)."""
+    [a] counts 1, [[a]] 2).
+
+    Parameters
+    ----------
+    text : str
+        TOML text (a whole file, or one ``--set`` value).
+
+    Returns
+    -------
+    int
+        The deepest nesting found; 0 for none.
+
+    Examples
+    --------
+    >>> from rom.config.toml_text import nesting_depth
+    >>> nesting_depth('x = [[1, 2], { a = "[[[" }]  # [[[')
+    2
+    """
     depth = deepest = 0
     in_multi = None
     for m in _TOKENS.finditer(text):
@@ -36,8 +53,41 @@ def nesting_depth(text: str) -> int:
 
 
 def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict[str, Any]:
-    """The TOML document in `data`, refused as an `error` naming `source` when it is larger
-    than MAX_TOML_BYTES, nests deeper than MAX_TOML_DEPTH or is not UTF-8 TOML."""
+    r"""The TOML document in `data`, refused as an `error` naming `source` when it is larger
+    than MAX_TOML_BYTES, nests deeper than MAX_TOML_DEPTH or is not UTF-8 TOML.
+
+    A UTF-8 byte-order mark at the start is dropped.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's bytes.
+    source : str
+        What the bytes are ("config file my.toml"), for the message.
+    error : type of Exception
+        The error class raised (a WorkbenchError subclass, e.g. ConfigError).
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    WorkbenchError
+        (`error`) Too large, nested too deep, not UTF-8, or not valid TOML.
+
+    Examples
+    --------
+    >>> from rom.config.toml_text import bounded_toml
+    >>> from rom.errors import ConfigError
+    >>> bounded_toml(b"\xef\xbb\xbf[run]\nseed = 1\n", "demo", ConfigError)
+    {'run': {'seed': 1}}
+    >>> bounded_toml(b"x = " + b"[" * 40 + b"]" * 40, "demo", ConfigError)
+    Traceback (most recent call last):
+    ...
+    rom.errors.ConfigError: demo: arrays or tables nested 40 deep; at most 32 are read
+    """
     import tomllib
 
     if len(data) > MAX_TOML_BYTES:
@@ -60,6 +110,30 @@ def bounded_toml(data: bytes, source: str, error: type[Exception]) -> dict[str, 
 
 
 def toml_value(v: object) -> str:
+    """The TOML text of a plain value: str, bool, int, float (nan and inf too), a list or
+    tuple, or a dict (an inline table), nested.
+
+    Parameters
+    ----------
+    v : object
+        The value.
+
+    Returns
+    -------
+    str
+        Its TOML form, which tomllib reads back to the same value (tuples as lists).
+
+    Raises
+    ------
+    TypeError
+        A value of another type (None, an object): not a WorkbenchError, a programming error.
+
+    Examples
+    --------
+    >>> from rom.config.toml_text import toml_value
+    >>> toml_value({"lo": 1.0, "hi": float("inf"), "names": ("a", "b"), "on": True})
+    '{ lo = 1.0, hi = inf, names = ["a", "b"], on = true }'
+    """
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
