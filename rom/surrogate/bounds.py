@@ -29,7 +29,35 @@ def _whole(where: str, key: str, value: object, hi: int) -> int:
 def check_architecture(hyper: Mapping[str, Any], state: Mapping[str, Any]) -> None:
     """A RegistryError unless every size of `hyper` (the ensemble's hyperparameters in
     model.json) is a whole number in its range and the layer shapes they imply are those of
-    `state` (the tensors of weights.pt)."""
+    `state` (the tensors of weights.pt).
+
+    Parameters
+    ----------
+    hyper : dict
+        The hyperparameters: ``n_members`` (1 to MAX_MEMBERS), ``hidden`` (1 to MAX_LAYERS
+        widths, each 1 to MAX_WIDTH), ``n_features_in`` (1 to MAX_FEATURES) and ``n_targets``
+        (1 to MAX_TARGETS).
+    state : dict
+        The tensors by name (``layers.<i>.weight``, ``head.weight``), read before the model is
+        allocated; only their ``shape`` is looked at.
+
+    Raises
+    ------
+    RegistryError
+        A size outside its range, or a tensor missing or of another shape.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.bounds import check_architecture
+    >>> hyper = {"n_members": 2, "hidden": [8], "n_features_in": 3, "n_targets": 1}
+    >>> state = {"layers.0.weight": np.zeros((2, 3, 8)), "head.weight": np.zeros((2, 8, 3))}
+    >>> check_architecture(hyper, state)
+    >>> check_architecture({**hyper, "hidden": [200000]}, state)
+    Traceback (most recent call last):
+    ...
+    rom.errors.RegistryError: model.json: hidden[0]=200000 must be a whole number in [1, 4096]; ...
+    """
     where = "model.json"
     if not isinstance(hyper, dict):
         raise RegistryError(f"{where}: the hyperparameters must be an object, got "
@@ -55,7 +83,34 @@ def check_architecture(hyper: Mapping[str, Any], state: Mapping[str, Any]) -> No
 
 
 def npz_shapes(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """(shape, dtype) of every array of an .npz, read from the headers only."""
+    """(shape, dtype) of every array of an .npz, read from the headers only.
+
+    Parameters
+    ----------
+    path : pathlib.Path or str
+        The .npz file.
+
+    Returns
+    -------
+    dict of str to tuple of (tuple of int, numpy.dtype)
+        Each array's name (without ".npy") with its shape and dtype.
+
+    Raises
+    ------
+    zipfile.BadZipFile
+        The file is not a zip archive (`check_gp_arrays` turns it into a RegistryError).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from rom.surrogate.bounds import npz_shapes
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "a.npz", x=np.zeros((4, 2)))
+    ...     npz_shapes(Path(d) / "a.npz")
+    {'x': ((4, 2), dtype('float64'))}
+    """
     out = {}
     with zipfile.ZipFile(path) as zf:
         for info in zf.infolist():
@@ -70,7 +125,35 @@ def npz_shapes(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
 
 def check_gp_arrays(path: Path) -> None:
     """A RegistryError unless gp.npz holds the GP's arrays with bounded, consistent shapes
-    (at most MAX_GP_POINTS training points), judged from the headers before reading."""
+    (at most MAX_GP_POINTS training points), judged from the headers before reading.
+
+    Parameters
+    ----------
+    path : pathlib.Path or str
+        The gp.npz file: ``x_mean``, ``x_scale`` (d,), ``x_train`` (n, d), ``y_train`` (n, t)
+        and ``theta`` (t, at most d + 3), all numeric.
+
+    Raises
+    ------
+    RegistryError
+        Not a valid .npz, an array missing or not numeric, or shapes out of bounds or
+        inconsistent.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> from rom.surrogate.bounds import check_gp_arrays
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     np.savez(Path(d) / "gp.npz", x_mean=np.zeros(2), x_scale=np.ones(2),
+    ...              x_train=np.zeros((5, 2)), y_train=np.zeros((5, 1)), theta=np.zeros((1, 4)))
+    ...     check_gp_arrays(Path(d) / "gp.npz")
+    ...     check_gp_arrays(Path(d) / "missing.npz")
+    Traceback (most recent call last):
+    ...
+    rom.errors.RegistryError: ... is not a valid .npz of arrays (...)
+    """
     try:
         shapes = npz_shapes(path)
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
