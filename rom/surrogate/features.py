@@ -41,7 +41,37 @@ def rom_features(params, released: bool = False,
                  spectral: bool = False) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The ROM feature columns of validated designs (and, with `released`, the released-run
     ones) and a mask of designs whose equilibrium converged.
-    growth_rate_rom = asinh(sigma_max / 100 s^-1) keeps the huge real poles tame."""
+    growth_rate_rom = asinh(sigma_max / 100 s^-1) keeps the huge real poles tame.
+
+    Parameters
+    ----------
+    params : rom.batch params
+        Validated design parameters (``rom.batch.prepare(...).params``).
+    released : bool
+        Also the ``released_*`` columns: two short nonlinear runs from the stroke limit
+        (`rom.surrogate.released.released_features`).
+    spectral : bool
+        Also the spectrum inputs (the ripple-on run extended to the self-excited designs);
+        implies the released columns.
+
+    Returns
+    -------
+    feats : dict of str to numpy.ndarray
+        ROM_FEATURES (stability_margin_rom [-], freq_khz_rom [kHz], growth_rate_rom,
+        x_eq_mm_rom [mm], p_in_mpa_rom [MPa], on_stop_rom (0/1), ripple_level_rom_db [dB],
+        x_ripple_log_mm_rom [log10 mm]), plus the released or spectral ones when asked.
+    converged : numpy.ndarray of bool
+        True where the equilibrium converged.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.batch import design_columns, prepare
+    >>> from rom.surrogate.features import rom_features
+    >>> feats, converged = rom_features(prepare(design_columns([Design(flow_lpm=7.0)])).params)
+    >>> round(float(feats["x_eq_mm_rom"][0]), 3), bool(converged[0])
+    (0.452, True)
+    """
     lin = linearize(params)
     forced = ripple_response(params, lin)
     f_r = params.wr / (2 * np.pi)
@@ -62,7 +92,36 @@ def rom_features(params, released: bool = False,
 
 @dataclass(frozen=True)
 class FeatureSpec:
-    """Which inputs a surrogate reads, and the design domain it was trained on."""
+    """Which inputs a surrogate reads, and the design domain it was trained on.
+
+    Attributes
+    ----------
+    kind : {"params", "hybrid", "released", "limit_cycle"}
+        The inputs (INPUT_KINDS); another valve type than the poppet takes "params" or
+        "hybrid" only.
+    design_names : tuple of str
+        The sampled design columns, in order (the first columns of X).
+    ranges : dict of str to (float, float)
+        The trained [lo, hi] of each design name, in its column's unit.
+    fixed : dict
+        Design values held fixed in training (a query elsewhere is an extrapolation).
+    valve : str
+        The valve type it reads (``rom.valves``).
+
+    Raises
+    ------
+    FeatureError
+        `kind` is not one of INPUT_KINDS, or not one another valve type offers.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.surrogate.features import FeatureSpec
+    >>> spec = FeatureSpec("hybrid", ("flow_lpm",), {"flow_lpm": (2.0, 12.0)})
+    >>> x, rom, usable, in_domain = spec.transform([Design(flow_lpm=7.0), Design(flow_lpm=15.0)])
+    >>> x.shape, usable.tolist(), in_domain.tolist()
+    ((2, 9), [True, True], [True, False])
+    """
 
     kind: str
     design_names: tuple[str, ...]  # the sampled design columns, in order
@@ -78,7 +137,13 @@ class FeatureSpec:
                              f"{self.valve} model takes one of {OTHER_VALVE_KINDS}")
 
     def valve_model(self):
-        """The rom.valves type it reads."""
+        """The rom.valves type it reads.
+
+        Returns
+        -------
+        object
+            The valve type (``rom.valves.valve_type(self.valve)``).
+        """
         from rom.valves import valve_type
 
         return valve_type(self.valve)
@@ -97,19 +162,66 @@ class FeatureSpec:
                 "limit_cycle": ROM_FEATURES + RELEASED_FEATURES + SPECTRAL_FEATURES}[self.kind]
 
     def to_dict(self) -> dict:
+        """The spec as plain JSON values (features.json of a version folder).
+
+        Returns
+        -------
+        dict
+            kind, design_names, ranges (lists), fixed and valve.
+        """
         return {"kind": self.kind, "design_names": list(self.design_names),
                 "ranges": {k: list(v) for k, v in self.ranges.items()}, "fixed": self.fixed,
                 "valve": self.valve}
 
     @classmethod
     def from_dict(cls, d: dict) -> FeatureSpec:
+        """The spec from `to_dict`'s form.
+
+        Parameters
+        ----------
+        d : dict
+            kind, design_names and ranges; fixed and valve optional.
+
+        Returns
+        -------
+        FeatureSpec
+            The spec.
+
+        Raises
+        ------
+        FeatureError
+            An unknown kind, or one the valve type does not offer.
+        """
         return cls(d["kind"], tuple(d["design_names"]),
                    {k: (float(v[0]), float(v[1])) for k, v in d["ranges"].items()},
                    dict(d.get("fixed", {})), str(d.get("valve", "poppet")))
 
     @classmethod
     def from_space(cls, kind: str, space_dict: dict, valve: str = "poppet") -> FeatureSpec:
-        """From a dataset manifest's space: {name: {lo, hi, log} | value}."""
+        """From a dataset manifest's space: {name: {lo, hi, log} | value}.
+
+        The ranged names are the design names; every other design value (the valve type's
+        nominal, or the space's fixed value) is held fixed.
+
+        Parameters
+        ----------
+        kind : str
+            The inputs (INPUT_KINDS).
+        space_dict : dict
+            The dataset's design space: a range {lo, hi, log} or a fixed value per name.
+        valve : str
+            The valve type of the designs.
+
+        Returns
+        -------
+        FeatureSpec
+            The spec.
+
+        Raises
+        ------
+        FeatureError
+            An unknown kind, or one the valve type does not offer.
+        """
         from rom.valves import valve_type
 
         ranges = {k: (float(v["lo"]), float(v["hi"])) for k, v in space_dict.items()
@@ -124,7 +236,26 @@ class FeatureSpec:
         of those, or a DataFrame whose missing design columns take the nominal value. A cell
         that is not a valid value (NaN, a string, out of range) makes its row invalid (NaN
         predictions, the reason in `invalid_reason`), never a value. Designs of another valve
-        type than the model's (rom.valves) are refused: ValveTypeError says which."""
+        type than the model's (rom.valves) are refused: ValveTypeError says which.
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            The query.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Every design column of the valve type, one value per design (``rom.batch``'s
+            DesignColumns for the poppet).
+
+        Raises
+        ------
+        ValveTypeError
+            Designs of another valve type.
+        UnknownParameterError
+            A column or key that is not a design parameter.
+        """
         from rom.valves import require_valve
 
         require_valve(designs, self.valve, f"this model (trained on {self.valve!r} designs)")
@@ -135,7 +266,19 @@ class FeatureSpec:
     def physics_inputs(self, designs):
         """(feature dict, converged mask) of the valid designs, every kind's physics inputs at
         once (the `limit_cycle` runs): one computation that `transform(..., shared=)` of any
-        kind reuses (Workbench.predict(spectrum=True) featurizes once for both models)."""
+        kind reuses (Workbench.predict(spectrum=True) featurizes once for both models).
+
+        Parameters
+        ----------
+        designs : dict or DataFrame
+            Design columns (`query_columns`) or a query `design_columns` reads.
+
+        Returns
+        -------
+        tuple of (dict of str to numpy.ndarray, numpy.ndarray)
+            `rom_features` with spectral inputs of the valid designs, and their converged mask;
+            ({}, empty mask) when no design is valid.
+        """
         cols = designs if isinstance(designs, dict) else design_columns(designs)
         batch = prepare(cols)
         if not batch.valid.any():
@@ -145,13 +288,40 @@ class FeatureSpec:
     def transform(self, designs, shared=None):
         """(X (n, k) float, rom feature dict, usable mask, in_domain mask) of designs (a
         DataFrame or design_columns). Rows that fail Design validation or have no equilibrium
-        are not usable (X is NaN). shared: physics_inputs() of the same designs."""
+        are not usable (X is NaN). shared: physics_inputs() of the same designs.
+
+        Parameters
+        ----------
+        designs : dict or DataFrame
+            Design columns (`query_columns`) or a query `design_columns` reads.
+        shared : tuple, optional
+            `physics_inputs` of the same designs, to reuse instead of computing them again.
+
+        Returns
+        -------
+        tuple
+            X (n, k) float in the order of `names`, the ROM feature dict (NaN where invalid),
+            the usable mask and the in_domain mask (both (n,) bool).
+        """
         return self.featurize(designs, shared)[:4]
 
     def featurize(self, designs, shared=None):
         """transform(), plus per row why it cannot be predicted or is an extrapolation ('' where
         neither): the validation message, no equilibrium, a non-finite physics feature, or the
-        first parameter outside the trained domain."""
+        first parameter outside the trained domain.
+
+        Parameters
+        ----------
+        designs : dict or DataFrame
+            Design columns (`query_columns`) or a query `design_columns` reads.
+        shared : tuple, optional
+            `physics_inputs` of the same designs, to reuse.
+
+        Returns
+        -------
+        tuple
+            `transform`'s four items, then the reason per row (object array of str).
+        """
         if self.valve != "poppet":
             return self._featurize_other(designs)
         cols = designs if isinstance(designs, dict) else design_columns(designs)
@@ -221,7 +391,20 @@ class FeatureSpec:
         return self._finish(x, rom, usable, reason, cols)
 
     def outside_text(self, cols: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
-        """Per row of `rows` (a mask), the first parameter outside the trained domain."""
+        """Per row of `rows` (a mask), the first parameter outside the trained domain.
+
+        Parameters
+        ----------
+        cols : dict of str to numpy.ndarray
+            Design columns.
+        rows : numpy.ndarray of bool
+            The rows to describe.
+
+        Returns
+        -------
+        numpy.ndarray of str
+            One text per selected row ("extrapolation: ..."), '' where the row is in the domain.
+        """
         idx = np.flatnonzero(rows)
         out = np.full(len(idx), "", dtype=object)
         for k, (lo, hi) in self.ranges.items():
@@ -246,7 +429,18 @@ class FeatureSpec:
 
     def in_domain(self, cols: dict[str, np.ndarray]) -> np.ndarray:
         """True where every trained column lies in its trained range and the fixed values match
-        (one comparison over the stacked columns: a single query costs microseconds)."""
+        (one comparison over the stacked columns: a single query costs microseconds).
+
+        Parameters
+        ----------
+        cols : dict of str to numpy.ndarray
+            Design columns.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+            (n,): in the trained domain (ranges with a relative tolerance of 1e-9).
+        """
         names = list(self.ranges)
         lo, hi = (np.array([self.ranges[k][i] for k in names]) for i in (0, 1))
         tol = 1e-9 * np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1.0)

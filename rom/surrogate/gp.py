@@ -21,16 +21,40 @@ log = logging.getLogger(__name__)
 
 
 class GPSurrogate(BaseEstimator):
-    kind = "gp"
-    feature_names = None  # set before fit for readable logs (not saved)
-    target_names = None
-    files = ("gp.npz",)  # what save() writes into a version folder
-
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
 
     With labels (0/1), one more GP regresses the label and predict_proba is its mean clipped
     to [0, 1] (a GP regression of a class label: not calibrated by construction; the training
-    report measures its Brier score and reliability like the ensemble's)."""
+    report measures its Brier score and reliability like the ensemble's).
+
+    Parameters
+    ----------
+    max_points : int
+        The most training rows fitted (a seeded subsample of the rest is left out).
+    nu : float
+        The Matern smoothness (2.5: Matern 5/2).
+    n_restarts : int
+        Extra optimizer starts from random hyperparameters, per target.
+    max_iter : int
+        L-BFGS-B iterations of each hyperparameter fit.
+    seed : int
+        Seed of the subsample and the restarts.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.gp import GPSurrogate
+    >>> X = np.linspace(2.0, 12.0, 11)[:, None]
+    >>> gp = GPSurrogate().fit(X, 0.05 * (X - 5.0))
+    >>> mean, std = gp.predict(np.array([[7.0]]), return_std=True)
+    >>> round(float(mean[0, 0]), 3), bool(std[0, 0] < 0.01)
+    (0.1, True)
+    """
+
+    kind = "gp"
+    feature_names = None  # set before fit for readable logs (not saved)
+    target_names = None
+    files = ("gp.npz",)  # what save() writes into a version folder
 
     def __init__(self, max_points: int = 1000, nu: float = 2.5, n_restarts: int = 0,
                  max_iter: int = 60, seed: int = 0):
@@ -41,6 +65,27 @@ class GPSurrogate(BaseEstimator):
         self.seed = seed
 
     def fit(self, X, Y, labels=None) -> GPSurrogate:
+        """Fit one GP per target column (and one for the labels), on standardized inputs.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+        Y : array_like
+            Targets, shape (n, t) or (n,).
+        labels : array_like, optional
+            0/1 labels, shape (n,), for `predict_proba`.
+
+        Returns
+        -------
+        GPSurrogate
+            self, fitted.
+
+        Raises
+        ------
+        FitError
+            X, Y or the labels are not all finite.
+        """
         X = np.asarray(X, dtype=float)
         Y = np.asarray(Y, dtype=float)
         if Y.ndim == 1:
@@ -90,18 +135,59 @@ class GPSurrogate(BaseEstimator):
 
     # ---- persistence as plain arrays (no pickle: a model folder cannot run code) ---------
     def save(self, folder: Path) -> tuple[list[str], dict]:
+        """Write gp.npz (`to_arrays`) into `folder`.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            A version folder (must exist).
+
+        Returns
+        -------
+        tuple of (list of str, dict)
+            ["gp.npz"] and the constructor's parameters (model.json's hyperparameters).
+        """
         np.savez(Path(folder) / "gp.npz", **self.to_arrays())
         return ["gp.npz"], self.get_params()
 
     @classmethod
     def load(cls, folder: Path, hyperparameters: dict, device: str = "auto") -> GPSurrogate:
+        """Read gp.npz of a version folder, its array shapes checked before reading.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            The version folder.
+        hyperparameters : dict
+            The constructor's parameters (`save`'s second item).
+        device : str
+            Unused (the GP runs on the CPU); for the estimator contract.
+
+        Returns
+        -------
+        GPSurrogate
+            The fitted GP (`from_arrays`).
+
+        Raises
+        ------
+        RegistryError
+            gp.npz is not a valid .npz, lacks an array, or its shapes are out of bounds or
+            inconsistent.
+        """
         check_gp_arrays(Path(folder) / "gp.npz")  # sizes from the headers, before reading
         with np.load(Path(folder) / "gp.npz", allow_pickle=False) as arrays:
             return cls.from_arrays(hyperparameters, arrays)
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The learned state as arrays: scaling, the (standardized) training inputs, each
-        target's training values and fitted log-hyperparameters (kernel theta)."""
+        target's training values and fitted log-hyperparameters (kernel theta).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            x_mean, x_scale (d,), x_train (n, d), y_train (n, t [+ 1 label]), theta (one row per
+            GP) and has_labels.
+        """
         return {"x_mean": self.x_mean_, "x_scale": self.x_scale_,
                 "x_train": self.gps_[0].X_train_,
                 "y_train": np.stack([gp.y_train_ * gp._y_train_std + gp._y_train_mean
@@ -112,7 +198,25 @@ class GPSurrogate(BaseEstimator):
     @classmethod
     def from_arrays(cls, params: dict, arrays) -> GPSurrogate:
         """Rebuild from `to_arrays`: the kernel at its fitted hyperparameters, refactorized
-        (Cholesky only, no optimization), so predictions equal the saved model's."""
+        (Cholesky only, no optimization), so predictions equal the saved model's.
+
+        Parameters
+        ----------
+        params : dict
+            The constructor's parameters.
+        arrays : mapping of str to numpy.ndarray
+            What `to_arrays` returned (or the loaded gp.npz).
+
+        Returns
+        -------
+        GPSurrogate
+            The fitted GP.
+
+        Raises
+        ------
+        RegistryError
+            The arrays' shapes do not fit together.
+        """
         self = cls(**{k: v for k, v in params.items() if k != "proba_target"})
         self.x_mean_ = np.asarray(arrays["x_mean"], dtype=float)
         self.x_scale_ = np.asarray(arrays["x_scale"], dtype=float)
@@ -146,6 +250,20 @@ class GPSurrogate(BaseEstimator):
         return res.x, res.fun
 
     def predict(self, X, return_std: bool = False):
+        """The predictive mean (and standard deviation) of each target.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+        return_std : bool
+            Also return the standard deviation.
+
+        Returns
+        -------
+        numpy.ndarray or tuple of numpy.ndarray
+            The mean (n, t), or (mean, std) when `return_std`.
+        """
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
         out = [gp.predict(xs, return_std=True) for gp in self.gps_[:self.n_targets_]]
         mu = np.stack([o[0] for o in out], axis=1)
@@ -153,6 +271,23 @@ class GPSurrogate(BaseEstimator):
         return (mu, sd) if return_std else mu
 
     def predict_proba(self, X) -> np.ndarray:
+        """The label GP's mean clipped to [0, 1]: P(label = 1).
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+
+        Returns
+        -------
+        numpy.ndarray
+            Probabilities, shape (n,).
+
+        Raises
+        ------
+        RegistryError
+            The GP was fitted without labels.
+        """
         if not self.has_labels_:
             raise RegistryError("this GP was fitted without labels")
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
@@ -161,7 +296,31 @@ class GPSurrogate(BaseEstimator):
 
 def kernel_summary(kernel, feature_names=None, shown: int = 6) -> str:
     """A fitted kernel in words: amplitude, noise, and the shortest length scales (the most
-    relevant standardized inputs) by name; scales at the upper bound count as irrelevant."""
+    relevant standardized inputs) by name; scales at the upper bound count as irrelevant.
+
+    Parameters
+    ----------
+    kernel : sklearn.gaussian_process.kernels.Kernel
+        A fitted kernel (``gp.kernel_``) of the form constant * Matern + white.
+    feature_names : list of str, optional
+        Names of the inputs; x0, x1, ... when None.
+    shown : int
+        How many of the shortest length scales are named.
+
+    Returns
+    -------
+    str
+        The summary, for the training log.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.gaussian_process.kernels import ConstantKernel, Matern, WhiteKernel
+    >>> from rom.surrogate.gp import kernel_summary
+    >>> k = ConstantKernel(4.0) * Matern(length_scale=np.array([0.5, 3.0])) + WhiteKernel(1e-3)
+    >>> kernel_summary(k, ["flow_lpm", "fluid_temp_c"])
+    'amplitude 2, noise 0.001; shortest length scales (standardized inputs): flow_lpm 0.5, ...'
+    """
     params = kernel.get_params()
     ls = next((np.atleast_1d(v) for k, v in params.items() if k.endswith("length_scale")
                and not k.endswith("_bounds")), np.array([]))
