@@ -44,6 +44,34 @@ class InvalidQueryWarning(UserWarning):
 
 
 def read_json(path: Path) -> dict:
+    """The JSON object at `path` (a registry file); any failure is a RegistryError naming it.
+
+    Parameters
+    ----------
+    path : pathlib.Path or str
+        The JSON file.
+
+    Returns
+    -------
+    dict
+        The parsed object.
+
+    Raises
+    ------
+    RegistryError
+        The file is missing, unreadable, not valid JSON or not an object.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rom.surrogate.model import read_json
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     read_json(Path(d) / "model.json")
+    Traceback (most recent call last):
+    ...
+    rom.errors.RegistryError: .../model.json is missing
+    """
     return _read_json(path, RegistryError)
 
 
@@ -52,7 +80,40 @@ STUDENT_DIR = "student"  # the screening student's folder inside a version folde
 
 @dataclass
 class Surrogate:
-    """features + estimator; `targets` are the estimator's regression columns, in order."""
+    """features + estimator; `targets` are the estimator's regression columns, in order.
+
+    Attributes
+    ----------
+    features : FeatureSpec
+        The inputs it reads and its trained domain.
+    estimator : Estimator
+        The fitted estimator (`MLPEnsemble` or `GPSurrogate`).
+    kind : {"ensemble", "gp"}
+        The estimator's kind.
+    targets : tuple of str
+        The regression targets, in the estimator's column order; "stability_margin" among them.
+    spectrum : SpectrumModel, optional
+        The spectrum model, when trained with one.
+    student : Surrogate, optional
+        The screening student (hybrid inputs, no nonlinear runs), when trained with one.
+
+    Examples
+    --------
+    A tiny GP on the flow alone (a trained model comes from `rom.surrogate.registry`):
+
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.surrogate.features import FeatureSpec
+    >>> from rom.surrogate.gp import GPSurrogate
+    >>> from rom.surrogate.model import Surrogate
+    >>> X = np.linspace(2.0, 12.0, 11)[:, None]
+    >>> gp = GPSurrogate().fit(X, 0.05 * (X - 5.0))
+    >>> spec = FeatureSpec("params", ("flow_lpm",), {"flow_lpm": (2.0, 12.0)})
+    >>> sur = Surrogate(spec, gp, "gp", ("stability_margin",))
+    >>> p = sur.predict([Design(flow_lpm=7.0)], with_design=False)
+    >>> round(float(p["stability_margin_mean"][0]), 3), float(p["p_stable"][0]), p.attrs["grade"]
+    (0.1, 1.0, {})
+    """
 
     features: FeatureSpec
     estimator: object
@@ -76,7 +137,35 @@ class Surrogate:
 
         Rows that cannot be featurized (invalid design, no equilibrium) are NaN, with the
         reason in invalid_reason ('' where the row is fine; the out-of-domain text where the
-        prediction is an extrapolation)."""
+        prediction is an extrapolation).
+
+        Parameters
+        ----------
+        designs : Design, dict, list of those, or DataFrame
+            The query (`FeatureSpec.query_columns`).
+        warn : bool
+            Warn (OutOfDomainWarning, InvalidQueryWarning) about extrapolated or invalid rows.
+        with_design : bool
+            Put the design columns first.
+        spectrum : bool
+            Also the spectrum model's columns, with the worst-case levels from them.
+        fidelity : {"full", "screen"}
+            "screen": the screening student answers (no nonlinear runs).
+        label : str
+            What the model is called in the errors.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per design; ``.attrs["units"]`` and ``.attrs["grade"]`` by column.
+
+        Raises
+        ------
+        InvalidOptionError
+            `fidelity` is not "full" or "screen", or spectrum=True with fidelity="screen".
+        RegistryError
+            The model has no screening student or no spectrum model that the options ask for.
+        """
         from rom.surrogate.prediction import predict
 
         return predict(self, designs, warn=warn, with_design=with_design, spectrum=spectrum,
@@ -84,13 +173,35 @@ class Surrogate:
 
     def exact_targets(self) -> dict[str, tuple[str, float]]:
         """EXACT_TARGETS among this model's targets whose ROM column is one of its inputs
-        (`hybrid`, `released`, `limit_cycle`): predicted as that column, with std 0."""
+        (`hybrid`, `released`, `limit_cycle`): predicted as that column, with std 0.
+
+        Returns
+        -------
+        dict of str to (str, float)
+            target -> (its input column, factor to the target's unit).
+        """
         return {t: v for t, v in EXACT_TARGETS.items()
                 if t in self.targets and v[0] in self.features.physics_names}
 
     def predict_columns(self, cols, warn: bool = True, shared=None) -> dict[str, np.ndarray]:
         """predict() on design columns (features.query_columns), as a dict of arrays;
-        shared: features.physics_inputs() of the same designs, computed once elsewhere."""
+        shared: features.physics_inputs() of the same designs, computed once elsewhere.
+
+        Parameters
+        ----------
+        cols : dict of str to numpy.ndarray
+            Design columns (`FeatureSpec.query_columns`).
+        warn : bool
+            Warn about extrapolated (OutOfDomainWarning) and invalid (InvalidQueryWarning) rows.
+        shared : tuple, optional
+            `FeatureSpec.physics_inputs` of the same designs.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            <target>_mean and <target>_std of every target, p_stable, p_hard (when learned),
+            stability_margin_rom, p_in_mpa_rom, in_domain and invalid_reason; NaN where unusable.
+        """
         x, rom, usable, in_domain, reason = self.features.featurize(cols, shared)
         n = len(x)
         out = {}
@@ -141,7 +252,20 @@ class Surrogate:
 
     # ---- the files of a version folder ---------------------------------------------------
     def save(self, folder: Path) -> list[str]:
-        """Write model.json, features.json and the weights; returns the file names."""
+        """Write model.json, features.json and the weights; returns the file names.
+
+        The spectrum model's files and the student's (under student/) are written too.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            The version folder (created when missing).
+
+        Returns
+        -------
+        list of str
+            The file names written, relative to `folder` (what the manifest hashes).
+        """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         meta = {"estimator": self.kind, "targets": list(self.targets),
@@ -161,7 +285,28 @@ class Surrogate:
     @classmethod
     def load(cls, folder: Path, file_hashes: dict[str, str] | None = None,
              device: str = "auto") -> Surrogate:
-        """Read a version folder; with file_hashes (from its manifest) each file is checked."""
+        """Read a version folder; with file_hashes (from its manifest) each file is checked.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            The version folder.
+        file_hashes : dict of str to str, optional
+            file name -> sha256 (the manifest's ``files``); None checks nothing.
+        device : str
+            Where a torch estimator runs: "auto", "cpu" or "cuda".
+
+        Returns
+        -------
+        Surrogate
+            The surrogate, with its spectrum model and student when the version has them.
+
+        Raises
+        ------
+        RegistryError
+            A listed file missing or changed; model.json or features.json invalid; an estimator,
+            spectrum model or student that cannot be loaded or does not fit the feature spec.
+        """
         folder = Path(folder)
         for name, digest in (file_hashes or {}).items():
             path = folder / name

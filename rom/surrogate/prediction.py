@@ -32,7 +32,59 @@ def predict(sur, designs, warn: bool = True, with_design: bool = True,
             ) -> pd.DataFrame:
     """The prediction frame of surrogate `sur` (rom.surrogate.model.Surrogate): see
     Workbench.predict for the columns, the query forms, spectrum and fidelity. One prepared
-    batch (features.query_columns) and one set of nonlinear runs serve every learner."""
+    batch (features.query_columns) and one set of nonlinear runs serve every learner.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The model.
+    designs : Design, dict, list of those, or DataFrame
+        The query.
+    warn : bool
+        Warn about extrapolated or invalid rows.
+    with_design : bool
+        Put the design columns first (integer fields as int64 where all finite).
+    spectrum : bool
+        Also the spectrum model's columns; the worst-case levels then come from them
+        (`worst_from_rest`).
+    fidelity : {"full", "screen"}
+        "screen": the screening student answers.
+    label : str
+        What the model is called in the errors.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per design (`Surrogate.predict`), with ``.attrs["units"]`` and
+        ``.attrs["grade"]`` (`grades`).
+
+    Raises
+    ------
+    InvalidOptionError
+        `fidelity` is not "full" or "screen", or spectrum=True with fidelity="screen".
+    RegistryError
+        fidelity="screen" without a screening student, or spectrum=True without a spectrum
+        model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom import Design
+    >>> from rom.surrogate.features import FeatureSpec
+    >>> from rom.surrogate.gp import GPSurrogate
+    >>> from rom.surrogate.model import Surrogate
+    >>> from rom.surrogate.prediction import predict
+    >>> X = np.linspace(2.0, 12.0, 11)[:, None]
+    >>> sur = Surrogate(FeatureSpec("params", ("flow_lpm",), {"flow_lpm": (2.0, 12.0)}),
+    ...                 GPSurrogate().fit(X, 0.05 * (X - 5.0)), "gp", ("stability_margin",))
+    >>> p = predict(sur, [Design(flow_lpm=7.0)])
+    >>> p["flow_lpm"].tolist(), p.attrs["units"]["p_stable"]
+    ([7.0], 'probability')
+    >>> predict(sur, [Design(flow_lpm=7.0)], fidelity="screen")
+    Traceback (most recent call last):
+    ...
+    rom.errors.RegistryError: this model has no screening student ...
+    """
     if fidelity not in ("full", "screen"):
         raise InvalidOptionError(f"fidelity={fidelity!r} must be 'full' or 'screen'")
     cols = sur.features.query_columns(designs)
@@ -81,7 +133,33 @@ def predict(sur, designs, warn: bool = True, with_design: bool = True,
 def grades(sur, pred, columns, fidelity: str, spectrum: bool) -> dict[str, str]:
     """{column: why it is screening grade}; empty: the best ones. Never the weak source
     silently: the student's learned columns (not the exact ones), the champion's direct band
-    regression without spectrum=True."""
+    regression without spectrum=True.
+
+    Parameters
+    ----------
+    sur : Surrogate
+        The model that answered.
+    pred : dict
+        The prediction columns.
+    columns : sequence of str
+        The frame's columns.
+    fidelity : {"full", "screen"}
+        Which learner answered.
+    spectrum : bool
+        Whether the spectrum model answered the band columns.
+
+    Returns
+    -------
+    dict of str to str
+        column -> SCREENING_GRADE, WORST_BAND_GRADE or STUDENT_GRADE.
+
+    Examples
+    --------
+    >>> from rom.surrogate.prediction import grades
+    >>> sorted(grades(None, {}, ["band_200_800_db_mean", "band_worst_db_std", "p_stable"],
+    ...               "full", False))
+    ['band_200_800_db_mean', 'band_worst_db_std']
+    """
     if fidelity == "screen":
         exact = sur.student.exact_targets()
         return {c: STUDENT_GRADE for c in pred
@@ -98,7 +176,25 @@ def worst_from_rest(pred: dict) -> None:
     """The worst-case levels of predict(spectrum=True), in place, from the spectrum model's
     levels from rest: the worst attractor is never quieter than the one reached from rest,
     and on a self-excited valve it is that one. So worst = p rest + (1 - p) max(worst, rest),
-    p = p_self_excited, with the mixture's std (the training report measures both)."""
+    p = p_self_excited, with the mixture's std (the training report measures both).
+
+    Parameters
+    ----------
+    pred : dict of str to numpy.ndarray
+        The prediction columns, changed in place: oaspl_worst_db and band_worst_db (mean and
+        std) where p_self_excited and the levels are finite; nothing without p_self_excited.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.prediction import worst_from_rest
+    >>> pred = {"p_self_excited": np.array([1.0, 0.0]),
+    ...         "oaspl_worst_db_mean": np.array([90.0, 90.0]), "oaspl_worst_db_std": np.ones(2),
+    ...         "oaspl_proxy_db_mean": np.array([80.0, 80.0]), "oaspl_proxy_db_std": np.ones(2)}
+    >>> worst_from_rest(pred)
+    >>> pred["oaspl_worst_db_mean"].tolist()
+    [80.0, 90.0]
+    """
     p = pred.get("p_self_excited")
     for worst, rest in WORST_OF_REST.items():
         if p is None or not all(f"{c}_{s}" in pred for c in (worst, rest)
@@ -119,7 +215,29 @@ def frame_of(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
     """pd.DataFrame(columns, index) of predict()'s columns (1-D arrays of one length), without
     pandas' per-column checks (half the time of a single query). Object columns (strings)
     take the dtype a Series infers, as the constructor does. The one private pandas path
-    (DataFrame._from_arrays), with the public constructor where a pandas lacks it."""
+    (DataFrame._from_arrays), with the public constructor where a pandas lacks it.
+
+    Parameters
+    ----------
+    columns : dict of str to numpy.ndarray
+        The columns, in order.
+    index : sequence, optional
+        The row index; a RangeIndex when None.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The frame.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.prediction import frame_of
+    >>> frame_of({"a": np.array([1.0, 2.0]), "b": np.array(["x", "y"], dtype=object)})
+         a  b
+    0  1.0  x
+    1  2.0  y
+    """
     n = len(next(iter(columns.values())))
     arrays = list(columns.values())
     if not all(isinstance(v, np.ndarray) and v.shape == (n,) for v in arrays) or (
@@ -136,7 +254,28 @@ def frame_of(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
 
 
 def prediction_units(columns, valve: str = "poppet") -> dict[str, str]:
-    """Units of predict()'s columns: a target's mean and std share the target's unit."""
+    """Units of predict()'s columns: a target's mean and std share the target's unit.
+
+    Parameters
+    ----------
+    columns : iterable of str
+        The column names.
+    valve : str
+        The valve type whose outputs name the units.
+
+    Returns
+    -------
+    dict of str to str
+        column -> unit; "probability" for p_* columns, "bool" for in_domain; columns of no
+        known unit are left out.
+
+    Examples
+    --------
+    >>> from rom.surrogate.prediction import prediction_units
+    >>> units = prediction_units(["stability_margin_std", "p_in_mpa_rom", "p_stable", "in_domain"])
+    >>> list(units.values())
+    ['-', 'MPa', 'probability', 'bool']
+    """
     units = {}
     if valve != "poppet":
         from rom.valves import valve_type
