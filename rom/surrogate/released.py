@@ -47,7 +47,28 @@ SPECTRAL_FEATURES = ("released_f0_log_khz",
 
 def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str, np.ndarray]:
     """The `released` inputs from `spectral` ones (the same runs, design by design): the
-    ripple-on columns zeroed where the released inputs never run it (margin <= 0)."""
+    ripple-on columns zeroed where the released inputs never run it (margin <= 0).
+
+    Parameters
+    ----------
+    feats : dict of str to numpy.ndarray
+        Feature columns with the spectral inputs (`released_features(..., spectral=True)`).
+    margin : numpy.ndarray
+        The linear stability margin of each design [-].
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        A copy of `feats` with the ``released_*_on`` columns 0 where margin <= 0 (or NaN).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.released import RELEASED_FEATURES, released_view
+    >>> feats = {k: np.ones(2) for k in RELEASED_FEATURES}
+    >>> released_view(feats, np.array([-0.05, 0.05]))["released_band_on"].tolist()
+    [0.0, 1.0]
+    """
     out = dict(feats)
     quiet = ~(np.asarray(margin) > 0)
     for k in RELEASED_FEATURES:
@@ -58,7 +79,38 @@ def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str,
 
 def swing_features(x, t, t_end: float, x_max, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """(sustain, decay) of runs ending at t_end from their recorded x (n, T) at times t:
-    x peak-to-peak of the last 5 ms / X, and the log ratio of it to the 5 ms before."""
+    x peak-to-peak of the last 5 ms / X, and the log ratio of it to the 5 ms before.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Recorded poppet positions [m], shape (n, T).
+    t : numpy.ndarray
+        Their times [s], shape (T,).
+    t_end : float
+        End of the runs [s].
+    x_max : float or numpy.ndarray
+        The stroke limit X [m] (per design).
+    fs_hz : float
+        The sample rate of the record [Hz].
+
+    Returns
+    -------
+    sustain : numpy.ndarray
+        Peak-to-peak / X over the last 5 ms, shape (n,).
+    decay : numpy.ndarray
+        log((sustain + 1e-4) / (the 5 ms before + 1e-4)): near 0 sustained, negative decaying.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.released import swing_features
+    >>> t = np.arange(0.0, 0.08, 2e-5)
+    >>> x = 1e-4 * np.sin(2 * np.pi * 500 * t)[None, :]  # 0.2 mm peak-to-peak, 1 mm stroke
+    >>> sustain, decay = swing_features(x, t, 0.08, 1e-3, 50_000.0)
+    >>> round(float(sustain[0]), 3), round(float(decay[0]), 3)
+    (0.2, 0.0)
+    """
     late, recent = (int(np.searchsorted(t, t_end - w - 0.5 / fs_hz)) for w in (0.005, 0.01))
     a_late = x[:, late:].max(axis=1) - x[:, late:].min(axis=1)
     a_prev = x[:, recent:late].max(axis=1) - x[:, recent:late].min(axis=1)
@@ -67,7 +119,31 @@ def swing_features(x, t, t_end: float, x_max, fs_hz: float) -> tuple[np.ndarray,
 
 def level_features(p3_psd) -> tuple[np.ndarray, np.ndarray]:
     """(oaspl, band) inputs of the ripple-on runs from the PSD of their p3 tail: the OASPL and
-    200-800 Hz proxies (window_metrics' own), (level - 60 dB) / 10."""
+    200-800 Hz proxies (window_metrics' own), (level - 60 dB) / 10.
+
+    Parameters
+    ----------
+    p3_psd : tuple of (numpy.ndarray, numpy.ndarray)
+        (frequencies [Hz], PSD (n, F) [Pa^2/Hz]) of the return-line pressure, as
+        ``rom.physics.acoustics.psd`` gives.
+
+    Returns
+    -------
+    oaspl : numpy.ndarray
+        (OASPL proxy [dB] - 60) / 10, shape (n,).
+    band : numpy.ndarray
+        (200-800 Hz proxy [dB] - 60) / 10, shape (n,).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.physics.acoustics import psd
+    >>> from rom.surrogate.released import level_features
+    >>> t = np.arange(0.0, 0.04, 2e-5)
+    >>> oaspl, band = level_features(psd(1e4 * np.sin(2 * np.pi * 500 * t)[None, :], 50_000.0))
+    >>> bool(np.isclose(oaspl, band).all())  # a 500 Hz tone: all of it in the band
+    True
+    """
     return tuple((band_level_db(*p3_psd, band, TRANSMISSION_LOSS_DB, BACKGROUND_DB) - 60.0)
                  / 10.0 for band in (OASPL_BAND_HZ, BAND_200_800_HZ))
 
@@ -78,7 +154,35 @@ RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (10 MB
 def released_features(p: ModelParams, lin: LinearBatch,
                       spectral: bool = False) -> dict[str, np.ndarray]:
     """The RELEASED_FEATURES columns of designs `p` (zeros outside the margin band), with
-    `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too)."""
+    `spectral` also the SPECTRAL_FEATURES (the ripple-on run then covers margin < 0 too).
+
+    Parameters
+    ----------
+    p : ModelParams
+        The designs' model parameters (``rom.batch.prepare(...).params``).
+    lin : LinearBatch
+        Their linearization (``rom.physics.stability.linearize(p)``).
+    spectral : bool
+        Also the SPECTRAL_FEATURES, the ripple-on run extended to margin < RELEASED_BAND.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Each feature column, shape (n,); 0 for a design outside the band, without
+        equilibrium, or whose run diverged.
+
+    Examples
+    --------
+    A design well inside the stable side (margin above RELEASED_BAND) runs nothing:
+
+    >>> from rom import Design
+    >>> from rom.batch import design_columns, prepare
+    >>> from rom.physics.stability import linearize
+    >>> from rom.surrogate.released import released_features
+    >>> p = prepare(design_columns([Design(flow_lpm=9.0)])).params
+    >>> sorted({float(v[0]) for v in released_features(p, linearize(p)).values()})
+    [0.0]
+    """
     out = _zeros(p.n, spectral)
     near = np.flatnonzero(lin.eq.converged & (lin.margin < RELEASED_BAND)
                           & ((lin.margin > 0) | spectral))
