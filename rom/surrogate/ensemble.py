@@ -27,7 +27,33 @@ log = logging.getLogger(__name__)
 
 def pick_device(device: str = "auto") -> torch.device:
     """CUDA when present (device="auto"), else CPU; a CUDA device this machine does not
-    have is an InvalidOptionError naming what it has."""
+    have is an InvalidOptionError naming what it has.
+
+    Parameters
+    ----------
+    device : str
+        "auto", "cpu", "cuda" or "cuda:N" (any torch device name).
+
+    Returns
+    -------
+    torch.device
+        The device.
+
+    Raises
+    ------
+    InvalidOptionError
+        Not a torch device, or a CUDA device this machine does not have.
+
+    Examples
+    --------
+    >>> from rom.surrogate.ensemble import pick_device
+    >>> pick_device("cpu")
+    device(type='cpu')
+    >>> pick_device("cuda:99")
+    Traceback (most recent call last):
+    ...
+    rom.errors.InvalidOptionError: device='cuda:99': this machine has ...
+    """
     from rom.errors import InvalidOptionError
 
     if device == "auto":
@@ -91,7 +117,28 @@ class _EnsembleNet(nn.Module):
 
 def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
     """(a, b) minimizing the log loss of sigmoid(a logit + b) against 0/1 labels (Platt 1999,
-    with his smoothed targets so that a split without positives stays finite)."""
+    with his smoothed targets so that a split without positives stays finite).
+
+    Parameters
+    ----------
+    logit : numpy.ndarray
+        The classifier's logits, shape (n,).
+    label : numpy.ndarray
+        The 0/1 labels, shape (n,).
+
+    Returns
+    -------
+    tuple of (float, float)
+        (a, b); (1.0, 0.0) when the minimization does not give finite values.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.ensemble import platt_scaling
+    >>> a, b = platt_scaling(np.array([-2.0, -1.0, 1.0, 2.0]), np.array([0, 0, 1, 1]))
+    >>> round(a, 2), round(b, 2)
+    (0.67, 0.0)
+    """
     from scipy.optimize import minimize
 
     logit = np.asarray(logit, float)
@@ -110,17 +157,54 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
 
 
 class MLPEnsemble(BaseEstimator):
-    kind = "ensemble"
-    feature_names = None  # set before fit for readable logs (not saved)
-    target_names = None
-    files = ("weights.pt",)  # what save() writes into a version folder
-
     """Deep ensemble regressor with a classification head.
 
     fit(X, Y, labels=None): X (n, d); Y (n, t) regression targets; labels (n,) 0/1 or None.
     predict(X, return_std=False) -> mean (n, t) [and std (n, t)];
-    predict_proba(X) -> P(label = 1) (n,), the mean of the members' sigmoids.
+    predict_proba(X) -> P(label = 1) (n,), the members' mean logit, Platt-calibrated.
+
+    Parameters
+    ----------
+    n_members : int
+        Members of the ensemble.
+    hidden : tuple of int
+        Widths of the hidden layers (SiLU).
+    epochs : int
+        Most training epochs.
+    batch_size : int
+        Minibatch rows per member.
+    lr : float
+        AdamW learning rate (cosine schedule down to 0.02 of it).
+    weight_decay : float
+        AdamW weight decay.
+    patience : int
+        Epochs without validation improvement after which training stops.
+    val_fraction : float
+        Share of the rows held out for early stopping and calibration.
+    class_weight : float
+        Weight of the positive class in the classifier's loss.
+    seed : int
+        Seed of the split, the initialization and the minibatch order.
+    device : str
+        Where it trains and runs: "auto", "cpu", "cuda" (`pick_device`).
+    progress : bool, optional
+        Show a progress bar: False never, None where tqdm decides (a terminal).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.ensemble import MLPEnsemble
+    >>> est = MLPEnsemble(n_members=2, hidden=(16,), epochs=30, device="cpu", progress=False)
+    >>> est.get_params()["hidden"]
+    (16,)
+    >>> X = np.linspace(0.0, 1.0, 40)[:, None]
+    >>> mean, std = est.fit(X, 2.0 * X).predict(X[:1], return_std=True)  # doctest: +SKIP
     """
+
+    kind = "ensemble"
+    feature_names = None  # set before fit for readable logs (not saved)
+    target_names = None
+    files = ("weights.pt",)  # what save() writes into a version folder
 
     def __init__(self, n_members: int = 5, hidden: tuple[int, ...] = (128, 128, 128),
                  epochs: int = 400, batch_size: int = 128, lr: float = 2e-3,
@@ -143,7 +227,27 @@ class MLPEnsemble(BaseEstimator):
     # ---- fitting -------------------------------------------------------------------------
     def fit(self, X, Y, labels=None) -> MLPEnsemble:
         """Train the members at once with early stopping on a validation split, then
-        calibrate the 90 % interval and (with labels) the classifier on that split."""
+        calibrate the 90 % interval and (with labels) the classifier on that split.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+        Y : array_like
+            Regression targets, shape (n, t) or (n,).
+        labels : array_like, optional
+            0/1 labels, shape (n,), for `predict_proba`.
+
+        Returns
+        -------
+        MLPEnsemble
+            self, fitted.
+
+        Raises
+        ------
+        FitError
+            X or Y is not all finite.
+        """
         X = np.asarray(X, dtype=np.float32)
         Y = np.asarray(Y, dtype=np.float32)
         if Y.ndim == 1:
@@ -325,17 +429,58 @@ class MLPEnsemble(BaseEstimator):
         return 1 / (1 + np.exp(-(a * logit.mean(0) + b)))
 
     def predict(self, X, return_std: bool = False):
+        """The mixture's mean (and calibrated standard deviation) of each target.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+        return_std : bool
+            Also return the standard deviation.
+
+        Returns
+        -------
+        numpy.ndarray or tuple of numpy.ndarray
+            The mean (n, t), or (mean, std) when `return_std`.
+        """
         mu, sd = self._predict_scaled(X)
         return (mu, sd) if return_std else mu
 
     def predict_with_proba(self, X):
         """(mean, std, P(label = 1)) from one forward pass (predict(return_std=True) and
-        predict_proba together run the members twice)."""
+        predict_proba together run the members twice).
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            mean (n, t), std (n, t) and P(label = 1) (n,).
+        """
         members = self._members(X)
         return (*self._predict_scaled(X, members), self._proba(members[3]))
 
     def predict_proba(self, X) -> np.ndarray:
-        """P(label = 1): the members' mean logit, Platt-calibrated on the validation split."""
+        """P(label = 1): the members' mean logit, Platt-calibrated on the validation split.
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+
+        Returns
+        -------
+        numpy.ndarray
+            Probabilities, shape (n,).
+
+        Raises
+        ------
+        RegistryError
+            The ensemble was fitted without labels.
+        """
         if not self.has_labels_:
             raise RegistryError("this ensemble was fitted without labels")
         return self._proba(self._members(X)[3])
@@ -343,7 +488,22 @@ class MLPEnsemble(BaseEstimator):
     def sample(self, X, n_samples: int, rng) -> np.ndarray:
         """(S, n, t) draws of the calibrated predictive distribution: a member, then a Gaussian
         with its variance; deviations from the ensemble mean scaled by the calibration, so the
-        draws' spread is the calibrated std (correlated across targets through the member)."""
+        draws' spread is the calibrated std (correlated across targets through the member).
+
+        Parameters
+        ----------
+        X : array_like
+            Inputs, shape (n, d).
+        n_samples : int
+            Draws S per input.
+        rng : numpy.random.Generator
+            The random source.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (S, n, t).
+        """
         mean, var, _, _ = self._members(X)
         scale = self.net_.std_calibration.cpu().numpy().astype(float)
         mu = mean.mean(0)
@@ -354,7 +514,18 @@ class MLPEnsemble(BaseEstimator):
 
     # ---- persistence ---------------------------------------------------------------------
     def save(self, folder) -> tuple[list[str], dict]:
-        """weights.pt (tensors only, read back with weights_only=True) + hyperparameters."""
+        """weights.pt (tensors only, read back with weights_only=True) + hyperparameters.
+
+        Parameters
+        ----------
+        folder : pathlib.Path or str
+            A version folder (must exist).
+
+        Returns
+        -------
+        tuple of (list of str, dict)
+            ["weights.pt"] and `hyperparameters` (for model.json).
+        """
         from pathlib import Path
 
         torch.save(self.state_dict(), Path(folder) / "weights.pt")
@@ -362,22 +533,81 @@ class MLPEnsemble(BaseEstimator):
 
     @classmethod
     def load(cls, folder, hyperparameters: dict, device: str = "auto") -> MLPEnsemble:
+        """Read weights.pt of a version folder (tensors only) and rebuild the ensemble.
+
+        Parameters
+        ----------
+        folder : pathlib.Path or str
+            The version folder.
+        hyperparameters : dict
+            What `hyperparameters` returned (from model.json).
+        device : str
+            Where it runs: "auto", "cpu" or "cuda".
+
+        Returns
+        -------
+        MLPEnsemble
+            The fitted ensemble (`from_state`).
+
+        Raises
+        ------
+        RegistryError
+            Sizes out of range, or tensors that do not match them.
+        """
         from pathlib import Path
 
         state = torch.load(Path(folder) / "weights.pt", map_location="cpu", weights_only=True)
         return cls.from_state(hyperparameters, state, device=device)
 
     def hyperparameters(self) -> dict:
+        """The constructor's arguments (less progress) with the fitted sizes, for model.json.
+
+        Returns
+        -------
+        dict
+            get_params() plus hidden (a list), n_features_in, n_targets, has_labels and n_epochs.
+        """
         params = {k: v for k, v in self.get_params().items() if k != "progress"}
         return {**params, "hidden": list(self.hidden),
                 "n_features_in": self.n_features_in_, "n_targets": self.n_targets_,
                 "has_labels": self.has_labels_, "n_epochs": self.n_epochs_}
 
     def state_dict(self) -> dict:
+        """The network's tensors (weights, scalers, calibrations), on the CPU.
+
+        Returns
+        -------
+        dict of str to torch.Tensor
+            What weights.pt holds.
+        """
         return {k: v.detach().cpu() for k, v in self.net_.state_dict().items()}
 
     @classmethod
     def from_state(cls, hyper: dict, state: dict, device: str = "auto") -> MLPEnsemble:
+        """Rebuild a fitted ensemble from `hyperparameters` and `state_dict`, the sizes checked
+        before anything is allocated.
+
+        Parameters
+        ----------
+        hyper : dict
+            What `hyperparameters` returned.
+        state : dict of str to torch.Tensor
+            What `state_dict` returned.
+        device : str
+            Where it runs: "auto", "cpu" or "cuda".
+
+        Returns
+        -------
+        MLPEnsemble
+            The fitted ensemble.
+
+        Raises
+        ------
+        RegistryError
+            Sizes out of range, or tensors of other shapes (`check_architecture`).
+        InvalidOptionError
+            A device this machine does not have.
+        """
         check_architecture(hyper, state)  # model.json's sizes, before anything is allocated
         keys = ("n_members", "hidden", "epochs", "batch_size", "lr", "weight_decay", "patience",
                 "val_fraction", "class_weight", "seed")
