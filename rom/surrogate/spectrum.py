@@ -47,18 +47,100 @@ MIN_PART_ROWS = 8  # fewer self-excited (or quiet) training rows: no spectrum mo
 
 def f0_ref_log10_hz(features: FeatureSpec, x) -> np.ndarray:
     """log10 [Hz] of the short limit-cycle run's fundamental (0 outside its band: the
-    ensemble then learns the fundamental itself)."""
+    ensemble then learns the fundamental itself).
+
+    Parameters
+    ----------
+    features : FeatureSpec
+        The `limit_cycle` spec that made `x`.
+    x : numpy.ndarray
+        Feature rows, shape (n, k) in the order of ``features.names``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,): released_f0_log_khz + 3 where the run was made, else 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.features import FeatureSpec
+    >>> from rom.surrogate.spectrum import f0_ref_log10_hz
+    >>> spec = FeatureSpec("limit_cycle", ("flow_lpm",), {"flow_lpm": (2.0, 12.0)})
+    >>> x = np.zeros((2, len(spec.names)))
+    >>> x[0, spec.names.index("released_f0_log_khz")] = np.log10(0.5)  # a 500 Hz cycle
+    >>> f0_ref_log10_hz(spec, x).round(3).tolist()
+    [2.699, 0.0]
+    """
     j = features.names.index("released_f0_log_khz")
     return np.where(x[:, j] != 0, x[:, j] + 3.0, 0.0)
 
 
 def line_ref_db(features: FeatureSpec, x) -> np.ndarray:
-    """The ripple line of the linear forced response (the hybrid inputs' feature)."""
+    """The ripple line of the linear forced response (the hybrid inputs' feature).
+
+    Parameters
+    ----------
+    features : FeatureSpec
+        A spec whose inputs hold ripple_level_rom_db (`hybrid` and above).
+    x : numpy.ndarray
+        Feature rows, shape (n, k) in the order of ``features.names``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,): the ripple_level_rom_db column [dB].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rom.surrogate.features import FeatureSpec
+    >>> from rom.surrogate.spectrum import line_ref_db
+    >>> spec = FeatureSpec("hybrid", ("flow_lpm",), {"flow_lpm": (2.0, 12.0)})
+    >>> x = np.zeros((1, len(spec.names)))
+    >>> x[0, spec.names.index("ripple_level_rom_db")] = 62.0
+    >>> line_ref_db(spec, x).tolist()
+    [62.0]
+    """
     return x[:, features.names.index("ripple_level_rom_db")]
 
 
 @dataclass
 class SpectrumModel:
+    """The spectrum model of a version: the structured parts (`tonal`, `quiet`) and the direct
+    band regression, and which of the two answers each target.
+
+    Made by `fit` (training) or `load` (a version folder).
+
+    Attributes
+    ----------
+    features : FeatureSpec
+        The `limit_cycle` inputs it reads.
+    tonal : MLPEnsemble
+        The self-excited parts: fundamental, three harmonic levels, the remainder per band.
+    quiet : MLPEnsemble
+        The other designs' parts: the ripple line and the remainder per band.
+    direct : MLPEnsemble
+        The band levels, band_200_800_db and oaspl_proxy_db, with the P(self-excited)
+        classifier.
+    choice : dict of str to str
+        target -> "structured" or "direct", chosen on the selection split.
+    selection : dict
+        target -> {source: RMSE [dB] on the selection split}.
+    n_samples : int
+        Draws per design of the structured branch.
+    seed : int
+        Seed of the selection split and of the draws.
+    background_db : float
+        The background level B [dB] summed into the broadband levels.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.surrogate.registry import load_champion
+    >>> sur, _ = load_champion()  # doctest: +SKIP
+    >>> sur.predict([Design(flow_lpm=7.0)], spectrum=True)  # doctest: +SKIP
+    """
     features: FeatureSpec
     tonal: MLPEnsemble
     quiet: MLPEnsemble
@@ -75,7 +157,34 @@ class SpectrumModel:
             seed: int = 0, log=None) -> SpectrumModel:
         """Fit on featurized dataset rows (x = features.transform(df)[0], NaN rows skipped);
         `new_ensemble()` makes an unfitted MLPEnsemble. SELECT_FRACTION of the rows is held
-        back to choose the source of each target."""
+        back to choose the source of each target.
+
+        Parameters
+        ----------
+        features : FeatureSpec
+            The `limit_cycle` spec of `x`.
+        x : numpy.ndarray
+            Feature rows of `df`, shape (n, k).
+        df : pandas.DataFrame
+            The dataset rows: self_excited, ripple_freq_hz, the LEVEL_TARGETS and the tone and
+            ripple-line columns.
+        new_ensemble : callable
+            Returns an unfitted MLPEnsemble (called three times).
+        seed : int
+            Seed of the selection split and of the draws.
+        log : logging.Logger, optional
+            Where the progress is logged.
+
+        Returns
+        -------
+        SpectrumModel
+            The fitted model, its choice made.
+
+        Raises
+        ------
+        FitError
+            Fewer than MIN_PART_ROWS usable self-excited (or quiet) rows.
+        """
         ok = np.isfinite(x).all(axis=1) & np.isfinite(df[list(LEVEL_TARGETS)].to_numpy(float)
                                                        ).all(axis=1)
         se = df["self_excited"].fillna(False).astype(bool).to_numpy()
@@ -119,7 +228,24 @@ class SpectrumModel:
     # ---- prediction ----------------------------------------------------------------------
     def predict_sources(self, x, ripple_hz, chunk: int = 4096) -> dict:
         """{source: {target: (mean, std, p05, p95)}} and "p_self_excited", "tone_freq_hz"
-        on usable feature rows x (n, k) at ripple frequencies (n,)."""
+        on usable feature rows x (n, k) at ripple frequencies (n,).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            Finite feature rows, shape (n, k).
+        ripple_hz : float or numpy.ndarray
+            The pump ripple frequency [Hz] of each row.
+        chunk : int
+            Rows per batch of draws.
+
+        Returns
+        -------
+        dict
+            "structured" and "direct", each {target: (mean, std, p05, p95)} in dB (the
+            structured mean is the median of the draws); "p_self_excited" (n,) and
+            "tone_freq_hz" (n,) [Hz], NaN where P(self-excited) < 0.5.
+        """
         n = len(x)
         ripple_hz = np.broadcast_to(np.asarray(ripple_hz, float), (n,))
         out = {s: {t: tuple(np.full(n, np.nan) for _ in range(4)) for t in LEVEL_TARGETS}
@@ -160,7 +286,27 @@ class SpectrumModel:
         """<target>_mean/_std/_p05/_p95 of every LEVEL_TARGETS column (from the chosen
         source, or `source` for all), p_self_excited and tone_freq_hz_mean (the limit cycle's
         fundamental where P(self-excited) >= 0.5, else NaN) for design columns; NaN where not
-        usable."""
+        usable.
+
+        Parameters
+        ----------
+        cols : dict of str to numpy.ndarray
+            Design columns (`FeatureSpec.query_columns`).
+        source : {"chosen", "structured", "direct"}
+            Which source answers; "chosen" takes each target's `choice`.
+        shared : tuple, optional
+            `FeatureSpec.physics_inputs` of the same designs.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            The columns, one value per design.
+
+        Raises
+        ------
+        InvalidOptionError
+            `source` is not one of the choices.
+        """
         if source not in ("chosen", *SOURCES):
             raise InvalidOptionError(f"source={source!r} must be 'chosen' or one of {SOURCES}")
         x, _, usable, _ = self.features.transform(cols, shared)
@@ -182,7 +328,18 @@ class SpectrumModel:
 
     # ---- files ---------------------------------------------------------------------------
     def save(self, folder: Path) -> list[str]:
-        """spectrum_<part>.pt (tensors only) and spectrum.json in the version folder."""
+        """spectrum_<part>.pt (tensors only) and spectrum.json in the version folder.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            The version folder (must exist).
+
+        Returns
+        -------
+        list of str
+            The file names written.
+        """
         import torch
 
         folder = Path(folder)
@@ -200,6 +357,27 @@ class SpectrumModel:
 
     @classmethod
     def load(cls, folder: Path, device: str = "auto") -> SpectrumModel:
+        """Read a spectrum model that `save` wrote.
+
+        Parameters
+        ----------
+        folder : pathlib.Path
+            The version folder.
+        device : str
+            Where the ensembles run: "auto", "cpu" or "cuda".
+
+        Returns
+        -------
+        SpectrumModel
+            The model.
+
+        Raises
+        ------
+        RegistryError
+            An ensemble's sizes out of range or not those of its tensors (other failures, a
+            missing or invalid file, are not WorkbenchErrors here: `Surrogate.load` turns them
+            into a RegistryError).
+        """
         import torch
 
         folder = Path(folder)
