@@ -19,7 +19,37 @@ def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
             input_name: str = "flow_lpm") -> np.ndarray:
     """FMPy's CVode run of the FMU at `path`: the inlet input (`input_name`: flow_lpm, or
     p_in_mpa of a pressure-inlet FMU) a constant or [(t, value), ...] (linear in between);
-    start: parameter start values. The structured result array."""
+    start: parameter start values. The structured result array.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The .fmu.
+    stop_s : float
+        End of the run [s].
+    flow : float or list of (float, float), optional
+        The inlet input: a constant, or (t [s], value) points; None leaves its start value.
+    start : dict, optional
+        Start values of parameters by name (e.g. ``{"ripple_pct": 0.0}``).
+    outputs : sequence of str
+        The variables recorded.
+    rtol : float
+        CVode's relative tolerance.
+    input_name : str
+        The inlet input's name: "flow_lpm" [L/min], or "p_in_mpa" [MPa] of a pressure-inlet FMU.
+
+    Returns
+    -------
+    numpy.ndarray
+        FMPy's structured result: "time" [s] and each output, sampled at FS_HZ.
+
+    Examples
+    --------
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import fmu_run
+    >>> fmu = export_fmu("nominal", "valve.fmu")  # doctest: +SKIP
+    >>> fmu_run(fmu, 0.05, 7.0)["p_in_mpa"][-1]  # doctest: +SKIP
+    """
     from fmpy import simulate_fmu
 
     inputs = None
@@ -33,7 +63,29 @@ def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
 
 def opening_step(path, design: Design) -> dict:
     """0 -> the design's flow in 1 ms from rest, ripple off, 100 ms: the FMU's figures and
-    p1 trace against the reference integrator's."""
+    p1 trace against the reference integrator's.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The flow-inlet .fmu of `design`.
+    design : Design
+        The design.
+
+    Returns
+    -------
+    dict of str to float
+        overshoot_ref_pct and overshoot_fmu_pct [%], settling_ref_ms and settling_fmu_ms [ms],
+        and rms_over_span: the RMS of the p1 difference over the reference's p1 span [-].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import opening_step
+    >>> fmu = export_fmu(Design(flow_lpm=7.0), "valve.fmu")  # doctest: +SKIP
+    >>> opening_step(fmu, Design(flow_lpm=7.0))["rms_over_span"]  # doctest: +SKIP
+    """
     from rom.transient import flow_step
 
     d = design.replace(ripple_pct=0.0)
@@ -64,7 +116,36 @@ def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,
     """The FMU's time-mean inlet pressure over the last 20 ms of a run from rest at each
     constant flow (ripple off) against the reference integrator's same run (reference=True)
     and the exact equilibrium (a still valve: the same number; a self-excited one: its
-    limit cycle's mean, which the equilibrium is not)."""
+    limit cycle's mean, which the equilibrium is not).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The flow-inlet .fmu of `design`.
+    design : Design
+        The design (its flow is replaced by each of `flows`).
+    flows : sequence of float
+        The supply flows [L/min].
+    stop_s : float
+        Length of each run [s].
+    reference : bool
+        Also run the reference integrator; False compares with the equilibrium only.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per flow: flow_lpm, p_in_equilibrium_mpa, p_in_fmu_mpa [MPa], x_pp_tail_mm
+        [mm], p_in_reference_mpa [MPa] (with `reference`) and rel_error (FMU against the
+        reference, else against the equilibrium) [-].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import steady
+    >>> fmu = export_fmu("nominal", "valve.fmu")  # doctest: +SKIP
+    >>> steady(fmu, Design(), flows=(7.0,))[["flow_lpm", "rel_error"]]  # doctest: +SKIP
+    """
     from rom.simulate import simulate
 
     rows = []
@@ -87,7 +168,30 @@ def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,
 
 def limit_cycle(path, design: Design, stop_s: float = 0.2) -> dict:
     """A self-excited design from rest at its flow: x peak-to-peak and the fundamental over
-    the second half, the FMU against rom.simulate(method="reference")."""
+    the second half, the FMU against rom.simulate(method="reference").
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The flow-inlet .fmu of `design`.
+    design : Design
+        A self-excited design.
+    stop_s : float
+        Length of the runs [s].
+
+    Returns
+    -------
+    dict of str to float
+        x_pp_ref_mm and x_pp_fmu_mm [mm], freq_ref_hz and freq_fmu_hz [Hz].
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import limit_cycle
+    >>> fmu = export_fmu(Design(flow_lpm=3.0), "valve.fmu")  # doctest: +SKIP
+    >>> limit_cycle(fmu, Design(flow_lpm=3.0))  # doctest: +SKIP
+    """
     from rom.simulate import simulate
 
     ref = simulate(design, t_end_s=stop_s, method="reference", fs_hz=FS_HZ)
@@ -118,7 +222,39 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     and bulk modulus (no air), and gives the FMU p1 at every evaluation, as a circuit
     simulator does. The same system as the flow-inlet FMU and rom.simulate, so it checks the
     pressure variant end to end. flow: a constant or [(t, L/min), ...]. (t [s], p1 [Pa],
-    x [m]) on a grid of fs_hz."""
+    x [m]) on a grid of fs_hz.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The pressure-inlet .fmu of `design`.
+    design : Design
+        The design: its inlet volume, bulk modulus and tank pressure (the start of p1).
+    flow : float or list of (float, float)
+        The supply flow [L/min]: a constant or (t [s], flow) points.
+    stop_s : float
+        End of the run [s].
+    fs_hz : float
+        Sample rate of the result [Hz].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        t [s], p1 [Pa] and x [m].
+
+    Raises
+    ------
+    ExportInputError
+        The design has air (air_fraction_pct > 0): the host's bulk modulus is constant.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import host_volume_run
+    >>> fmu = export_fmu("nominal", "valve.fmu", inlet="pressure")  # doctest: +SKIP
+    >>> t, p1, x = host_volume_run(fmu, Design(), 7.0, 0.05)  # doctest: +SKIP
+    """
     import ctypes
 
     from scipy.integrate import solve_ivp
@@ -158,7 +294,26 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
 
 def model_exchange_instance(path):
     """FMPy's FMU2Model of the FMU at `path`, instantiated, initialized and in continuous-time
-    mode (a host loop that integrates it itself), and its value references by name."""
+    mode (a host loop that integrates it itself), and its value references by name.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The .fmu (extracted to a temporary folder by FMPy).
+
+    Returns
+    -------
+    tuple of (fmpy.fmi2.FMU2Model, dict of str to int)
+        The instance (the caller terminates and frees it) and the value references.
+
+    Examples
+    --------
+    >>> from rom.export import export_fmu
+    >>> from rom.export.compare import model_exchange_instance
+    >>> fmu, refs = model_exchange_instance(export_fmu("nominal", "valve.fmu"))  # doctest: +SKIP
+    >>> refs["flow_lpm"]  # doctest: +SKIP
+    10
+    """
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Model
 

@@ -46,7 +46,31 @@ def layout(inlet: str = "flow") -> dict:
     - flow: the supply flow [L/min] in, the inlet pressure out; the inlet chamber (its
       volume and compressibility) is the valve's: five states;
     - pressure: the inlet pressure [MPa] in (a pipe model's end), the flow the valve draws
-      out; the inlet chamber belongs to the host's pipe: four states (x, v, p2, p3)."""
+      out; the inlet chamber belongs to the host's pipe: four states (x, v, p2, p3).
+
+    Parameters
+    ----------
+    inlet : {"flow", "pressure"}
+        The inlet variant (INLETS).
+
+    Returns
+    -------
+    dict
+        inlet; state_index (into STATES) and states; nx; the value references vr_in, vr_tank
+        and vr_out (the first output); input and outputs as (name, unit, description).
+
+    Raises
+    ------
+    ExportInputError
+        `inlet` is not one of INLETS.
+
+    Examples
+    --------
+    >>> from rom.export.fmu import layout
+    >>> lay = layout("pressure")
+    >>> lay["nx"], lay["vr_in"], [name for name, _, _ in lay["outputs"]][:2]
+    (4, 8, ['q_in_lpm', 'x_mm'])
+    """
     if inlet not in INLETS:
         raise ExportInputError(f"inlet={inlet!r}: the FMU's inlet input is one of "
                                f"{list(INLETS)}")
@@ -90,7 +114,35 @@ def _fmi_headers() -> Path:
 def header(design: Design, guid: str, inlet: str = "flow") -> str:
     """poppet_model.h: the field and parameter indices, the design's start values, the
     fluid tables (rom.physics.fluid), the inlet variant's layout (layout()) and the
-    declarations."""
+    declarations.
+
+    Parameters
+    ----------
+    design : Design
+        The poppet design whose values are the start values.
+    guid : str
+        The FMU's GUID (MODEL_GUID), as in its model description.
+    inlet : {"flow", "pressure"}
+        The inlet variant.
+
+    Returns
+    -------
+    str
+        The C header text.
+
+    Raises
+    ------
+    ExportInputError
+        `inlet` is not one of INLETS.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export.fmu import header
+    >>> text = header(Design(flow_lpm=7.0), "{demo}")
+    >>> "#define NX 5" in text, "#define IN_START 7.0" in text
+    (True, True)
+    """
     d = design.to_dict()
     lay = layout(inlet)
     nx = lay["nx"]
@@ -157,7 +209,39 @@ def _input_start(design: Design, inlet: str) -> float:
 
 
 def model_description(design: Design, guid: str, label: str, inlet: str = "flow") -> str:
-    """modelDescription.xml (FMI 2.0, Model Exchange) of one inlet variant (layout())."""
+    """modelDescription.xml (FMI 2.0, Model Exchange) of one inlet variant (layout()).
+
+    Parameters
+    ----------
+    design : Design
+        The poppet design: the parameters' and inputs' start values.
+    guid : str
+        The FMU's GUID.
+    label : str
+        The model's name in the description.
+    inlet : {"flow", "pressure"}
+        The inlet variant.
+
+    Returns
+    -------
+    str
+        The XML text: units, default experiment (0 to 0.2 s), states and derivatives,
+        inputs, outputs, the design parameters (value references from 100) and the fluid and
+        flow-force options (200, 201).
+
+    Raises
+    ------
+    ExportInputError
+        `inlet` is not one of INLETS.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.export.fmu import model_description
+    >>> xml = model_description(Design(), "{demo}", "nominal")
+    >>> 'fmiVersion="2.0"' in xml, 'name="seat_diameter_mm"' in xml
+    (True, True)
+    """
     from rom.artifacts import package_version
 
     d = design.to_dict()
@@ -257,17 +341,75 @@ def _real(name, vr, causality, variability, unit, desc, start=None, initial=None
 
 
 def library_name() -> str:
+    """The compiled model's file name on this platform (.so, .dylib or .dll).
+
+    Returns
+    -------
+    str
+        MODEL_NAME with the platform's shared-library suffix.
+
+    Examples
+    --------
+    >>> from rom.export.fmu import library_name
+    >>> library_name().startswith("poppet_valve.")
+    True
+    """
     ext = {"Windows": ".dll", "Darwin": ".dylib"}.get(platform.system(), ".so")
     return MODEL_NAME + ext
 
 
 def platform_folder() -> str:
+    """The FMI binaries/ folder name of this platform: linux64, darwin64 or win64.
+
+    Returns
+    -------
+    str
+        The folder name.
+
+    Examples
+    --------
+    >>> from rom.export.fmu import platform_folder
+    >>> platform_folder() in ("linux64", "darwin64", "win64")
+    True
+    """
     system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}[platform.system()]
     return f"{system}64"
 
 
 def build_sources(design: Design, folder: Path, guid: str, inlet: str = "flow") -> Path:
-    """The FMU's sources/ (the model, the wrapper, the generated header) in `folder`."""
+    """The FMU's sources/ (the model, the wrapper, the generated header) in `folder`.
+
+    Parameters
+    ----------
+    design : Design
+        The poppet design.
+    folder : pathlib.Path
+        Where the sources go (created when missing).
+    guid : str
+        The FMU's GUID.
+    inlet : {"flow", "pressure"}
+        The inlet variant.
+
+    Returns
+    -------
+    pathlib.Path
+        `folder`.
+
+    Raises
+    ------
+    ExportInputError
+        `inlet` is not one of INLETS.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rom import Design
+    >>> from rom.export.fmu import build_sources
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     sorted(p.name for p in build_sources(Design(), Path(d) / "sources", "{demo}").iterdir())
+    ['fmu_me.c', 'poppet_model.c', 'poppet_model.h']
+    """
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("poppet_model.c", "fmu_me.c"):
         shutil.copy(C_DIR / name, folder / name)
@@ -276,7 +418,38 @@ def build_sources(design: Design, folder: Path, guid: str, inlet: str = "flow") 
 
 
 def compile_library(sources: Path, out: Path, cc: str | None = None) -> Path:
-    """gcc (or $CC) -O2 -shared of the sources with the FMI headers into `out`."""
+    """gcc (or $CC) -O2 -shared of the sources with the FMI headers into `out`.
+
+    Parameters
+    ----------
+    sources : pathlib.Path
+        The folder `build_sources` wrote.
+    out : pathlib.Path
+        The shared library to write (its folder created when missing).
+    cc : str, optional
+        The C compiler; default $CC, else gcc, else cc.
+
+    Returns
+    -------
+    pathlib.Path
+        `out`.
+
+    Raises
+    ------
+    ExportError
+        No C compiler found, or the compiler failed (its stderr in the message).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rom import Design
+    >>> from rom.export.fmu import build_sources, compile_library, library_name
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     src = build_sources(Design(), Path(d) / "sources", "{demo}")
+    ...     compile_library(src, Path(d) / library_name()).exists()  # doctest: +SKIP
+    True
+    """
     import os
 
     cc = cc or os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
