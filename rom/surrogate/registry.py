@@ -340,6 +340,7 @@ def load_champion(name: str = "default", root: Path | None = None,
     Traceback (most recent call last):
     ...
     rom.errors.RegistryError: model 'default' has no champion: ...
+    >>> from rom import Design
     >>> sur, manifest = load_champion()  # doctest: +SKIP
     >>> sur.predict([Design(flow_lpm=7.0)])  # doctest: +SKIP
     """
