@@ -34,7 +34,31 @@ DEFAULT_RESOLUTION = {
 def resolutions(raw: dict | None = None) -> dict[str, float]:
     """The resolution of every design field: the defaults with `raw` ({field: step}, from
     [tolerances] <field>.resolution) over them; a step that is not positive, or a field that
-    is not a design field, is a ConfigError naming it."""
+    is not a design field, is a ConfigError naming it.
+
+    Parameters
+    ----------
+    raw : dict, optional
+        ``{field: step}`` in the field's unit; default none (the defaults only).
+
+    Returns
+    -------
+    dict of str to float
+        The drawing step of every field of `DEFAULT_RESOLUTION` and of `raw`.
+
+    Raises
+    ------
+    ConfigError
+        A field that is not a valve maker's design field, or a step that is not a positive
+        finite number.
+
+    Examples
+    --------
+    >>> from studies.tolerances import resolutions
+    >>> steps = resolutions({"seat_diameter_mm": 0.005})
+    >>> steps["seat_diameter_mm"], steps["spool_mass_g"]
+    (0.005, 0.1)
+    """
     out = dict(DEFAULT_RESOLUTION)
     for name, step in (raw or {}).items():
         if ROLE_OF.get(name) != "design":
@@ -51,7 +75,35 @@ def resolutions(raw: dict | None = None) -> dict[str, float]:
 
 def parse_tolerances(tolerances, error=ConfigError) -> dict[str, dict]:
     """{parameter: {"abs" | "rel": value, "dist": "uniform" | "normal"}}, checked (a bare
-    number is an absolute tolerance); anything else is an `error` naming it."""
+    number is an absolute tolerance); anything else is an `error` naming it.
+
+    Parameters
+    ----------
+    tolerances : dict
+        ``{parameter: {"abs": x} | {"rel": r} | x}``, optionally with ``"dist"``; ``abs`` in
+        the parameter's unit, at most its range's width (a whole number for a count);
+        ``rel`` a fraction in (0, 1).
+    error : type
+        The exception class raised for a bad entry.
+
+    Returns
+    -------
+    dict of str to dict
+        ``{parameter: {"abs" | "rel": float, "dist": str}}``; ``dist`` defaults to
+        ``"uniform"``.
+
+    Raises
+    ------
+    ConfigError
+        (or `error`) An empty table, an unknown or non-numeric parameter, not exactly one
+        of abs and rel, a value out of range, or an unknown distribution.
+
+    Examples
+    --------
+    >>> from studies.tolerances import parse_tolerances
+    >>> parse_tolerances({"seat_diameter_mm": 0.02})
+    {'seat_diameter_mm': {'abs': 0.02, 'dist': 'uniform'}}
+    """
     if not isinstance(tolerances, dict) or not tolerances:
         raise error("the tolerance table is empty: give at least one parameter, e.g. "
                     "{'orifice_diameter_mm': {'abs': 0.02}}")
@@ -96,7 +148,24 @@ def parse_tolerances(tolerances, error=ConfigError) -> dict[str, dict]:
 class ToleranceTable:
     """Manufacturing tolerances: abs (in the parameter's unit) or rel (a fraction of the
     value); dist uniform (on +-tol) or normal (sigma = tol/3); entries replace the defaults
-    parameter by parameter."""
+    parameter by parameter.
+
+    Parameters
+    ----------
+    table : dict
+        ``{parameter: {"abs" | "rel": value, "dist": str}}`` as `parse_tolerances` gives;
+        default the poppet's `DEFAULT_TOLERANCES`.
+    resolution : dict
+        ``{field: drawing step}`` (studies.drawing); `parse` fills in every field of
+        `DEFAULT_RESOLUTION`.
+
+    Examples
+    --------
+    >>> from studies.tolerances import ToleranceTable
+    >>> t = ToleranceTable.parse({"seat_diameter_mm": {"abs": 0.03, "resolution": 0.02}})
+    >>> t.table["seat_diameter_mm"], t.resolution["seat_diameter_mm"]
+    ({'abs': 0.03, 'dist': 'uniform'}, 0.02)
+    """
 
     table: dict = field(default_factory=lambda: dict(DEFAULT_TOLERANCES))
     resolution: dict = field(default_factory=dict)  # {field: drawing step}, studies.drawing
@@ -106,7 +175,24 @@ class ToleranceTable:
     @classmethod
     def parse(cls, raw: dict | None) -> ToleranceTable:
         """The default table with the raw [tolerances] entries over it, parameter by
-        parameter."""
+        parameter.
+
+        Parameters
+        ----------
+        raw : dict or None
+            The [tolerances] section: per parameter its entry as `parse_tolerances` takes
+            it, and optionally ``resolution`` (the drawing step); None: the defaults.
+
+        Returns
+        -------
+        ToleranceTable
+            The checked table and resolutions.
+
+        Raises
+        ------
+        ConfigError
+            A section that is not a table, or a bad entry or resolution.
+        """
         if raw is not None and not isinstance(raw, dict):
             raise ConfigError(f"[tolerances] must be a table of parameters, got {raw!r}")
         entries, steps = {}, {}
@@ -120,9 +206,23 @@ class ToleranceTable:
         return cls(parse_tolerances({**DEFAULT_TOLERANCES, **entries}), resolutions(steps))
 
     def cross_check(self, cfg) -> None:
-        pass
+        """Nothing to check against the rest of the config.
+
+        Parameters
+        ----------
+        cfg : Config
+            The loaded config (unused).
+        """
 
     def to_dict(self) -> dict:
+        """The section as a config writes it.
+
+        Returns
+        -------
+        dict
+            ``{parameter: {"abs" | "rel": value, "dist": str, "resolution": step}}``
+            (``resolution`` where one is given).
+        """
         out = {k: dict(v) for k, v in self.table.items()}
         for k, step in self.resolution.items():
             out.setdefault(k, {})["resolution"] = step
@@ -130,19 +230,75 @@ class ToleranceTable:
 
     @classmethod
     def documented(cls) -> list:
+        """The default entries with a description each.
+
+        Returns
+        -------
+        list of tuple
+            ``(parameter, entry, description)``, the description naming the unit of abs.
+        """
         return [(k, v, f"{FIELD_BY_NAME[k].description}; abs in {FIELD_BY_NAME[k].unit}"
                  if "abs" in v else f"{FIELD_BY_NAME[k].description}; rel: a fraction")
                 for k, v in DEFAULT_TOLERANCES.items()]
 
 
 def half_width(design: Design, name: str, spec: dict) -> float:
+    """The tolerance's half-width in the parameter's unit: abs, or rel times the value.
+
+    Parameters
+    ----------
+    design : Design
+        The design whose value a relative tolerance scales.
+    name : str
+        The parameter.
+    spec : dict
+        Its entry, ``{"abs": x}`` or ``{"rel": r}``.
+
+    Returns
+    -------
+    float
+        The half-width, in the parameter's unit.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.tolerances import half_width
+    >>> round(half_width(Design(seat_diameter_mm=5.0), "seat_diameter_mm", {"rel": 0.01}), 6)
+    0.05
+    """
     return spec["abs"] if "abs" in spec else spec["rel"] * abs(getattr(design, name))
 
 
 def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFrame:
     """n perturbed copies of `design` (uniform on +-tol, or normal with sigma = tol/3),
     clipped to each parameter's admissible range (a whole-number parameter, orifice_count,
-    in whole steps); the ranges are those of the design's valve type (rom.valves)."""
+    in whole steps); the ranges are those of the design's valve type (rom.valves).
+
+    Parameters
+    ----------
+    design : Design
+        The nominal design.
+    table : dict
+        The tolerances, as `parse_tolerances` gives them.
+    n : int
+        The number of copies.
+    seed : int
+        The random generator's seed.
+
+    Returns
+    -------
+    pandas.DataFrame
+        `n` rows, every design column; the toleranced parameters perturbed.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.tolerances import sample_designs
+    >>> s = sample_designs(Design(seat_diameter_mm=5.0),
+    ...                    {"seat_diameter_mm": {"abs": 0.02, "dist": "uniform"}}, 4, seed=0)
+    >>> len(s), bool(s["seat_diameter_mm"].between(4.98, 5.02).all())
+    (4, True)
+    """
     from rom.valves import valve_type
 
     fields = valve_type(getattr(design, "valve", "poppet")).field_by_name
@@ -159,14 +315,57 @@ def sample_designs(design: Design, table: dict, n: int, seed: int) -> pd.DataFra
 
 
 def clip_to_field(values, f) -> np.ndarray:
-    """Values clipped to the field's admissible range (whole steps for a count)."""
+    """Values clipped to the field's admissible range (whole steps for a count).
+
+    Parameters
+    ----------
+    values : array_like of float
+        The values.
+    f : Field
+        The field (``rom.design.FIELD_BY_NAME[name]``); an open lower bound is kept just
+        above.
+
+    Returns
+    -------
+    numpy.ndarray
+        The clipped values, rounded for an integer field.
+
+    Examples
+    --------
+    >>> from rom.design import FIELD_BY_NAME
+    >>> from studies.tolerances import clip_to_field
+    >>> clip_to_field([0.2, 2.6, 99.0], FIELD_BY_NAME["orifice_count"]).tolist()
+    [1.0, 3.0, 32.0]
+    """
     lo = f.lo + (1e-9 * max(abs(f.lo), 1.0) if f.lo_open else 0.0)
     v = np.clip(np.asarray(values, dtype=float), lo, f.hi)
     return np.clip(np.round(v), np.ceil(lo), np.floor(f.hi)) if f.integer else v
 
 
 def leaves_range(design, name: str, spec: dict) -> bool:
-    """Whether the tolerance box of `name` around the design leaves the field's range."""
+    """Whether the tolerance box of `name` around the design leaves the field's range.
+
+    Parameters
+    ----------
+    design : Design
+        The design (its valve type's ranges apply).
+    name : str
+        The parameter.
+    spec : dict
+        Its tolerance entry, ``{"abs": x}`` or ``{"rel": r}``.
+
+    Returns
+    -------
+    bool
+        True where value -+ half-width passes a bound (or touches an open lower bound).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.tolerances import leaves_range
+    >>> leaves_range(Design(), "seat_diameter_mm", {"abs": 0.02})
+    False
+    """
     from rom.valves import valve_type
 
     f = valve_type(getattr(design, "valve", "poppet")).field_by_name[name]
