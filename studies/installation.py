@@ -45,7 +45,45 @@ class InstallationConfig(Section):
     """The customer's installation (what the valve maker does not choose) and the risk
     measure over it; the search's answer must hold at every installation declared here.
     Each variable: [] = the trained space's range (the design's own value where training
-    held it fixed), [v] a fixed value, [lo, hi] uniform, [lo, mode, hi] triangular."""
+    held it fixed), [v] a fixed value, [lo, hi] uniform, [lo, mode, hi] triangular.
+
+    Attributes
+    ----------
+    inlet_volume_cm3 : tuple of float
+        Upstream chamber and line volume, cm3.
+    bulk_modulus_mpa : tuple of float
+        Effective bulk modulus, MPa.
+    air_fraction_pct : tuple of float
+        Entrained air, %.
+    tank_pressure_mpa : tuple of float
+        Tank (back) pressure, MPa; the regulation band moves with it.
+    ripple_pct : tuple of float
+        Pump flow ripple amplitude, %.
+    ripple_freq_hz : tuple of float
+        Pump flow ripple frequency, Hz.
+    return_line_diameter_mm : tuple of float
+        Return line bore, mm.
+    return_line_length_m : tuple of float
+        Return line length, m.
+    risk : str
+        The risk measure of the noise over the installation: ``"worst"`` (default),
+        ``"mean"``, ``"cvar:A"`` (mean of the worst 1-A) or ``"quantile:A"``, 0 < A < 1.
+    samples : int
+        Installation draws (Latin hypercube) for a risk other than worst, 2 to 4096.
+    adversarial_points : int
+        Physics runs per verified candidate at the surrogate's worst points, 0 to 10000.
+    candidates : int
+        Verified in-spec candidates whose worst case the physics searches, 1 to 200.
+    refine_rounds : int
+        Rounds of local refinement around the worst physics points, 0 to 10.
+
+    Examples
+    --------
+    >>> from studies.installation import InstallationConfig
+    >>> ic = InstallationConfig.parse({"tank_pressure_mpa": [0.0, 0.3], "risk": "cvar:0.9"})
+    >>> ic.tank_pressure_mpa, ic.risk, ic.samples
+    ((0.0, 0.3), 'cvar:0.9', 16)
+    """
 
     section: ClassVar[str] = "installation"
     order: ClassVar[int] = 35
@@ -98,7 +136,22 @@ class InstallationConfig(Section):
 
 @dataclass(frozen=True)
 class Risk:
-    """A risk measure over installation samples (axis 1 of an array)."""
+    """A risk measure over installation samples (axis 1 of an array).
+
+    Attributes
+    ----------
+    kind : str
+        ``"worst"``, ``"mean"``, ``"cvar"`` or ``"quantile"``.
+    alpha : float
+        The level of cvar and quantile, 0 < alpha < 1 (`parse_risk` checks it).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.installation import Risk
+    >>> Risk("cvar", 0.5).reduce(np.array([[1.0, 2.0, 3.0, 4.0]])).tolist()
+    [3.5]
+    """
 
     kind: str  # worst | mean | cvar | quantile
     alpha: float = 1.0
@@ -108,7 +161,19 @@ class Risk:
         return self.kind if self.kind in ("worst", "mean") else f"{self.kind}:{self.alpha:g}"
 
     def reduce(self, values: np.ndarray) -> np.ndarray:
-        """The measure along axis 1 (NaN anywhere gives NaN)."""
+        """The measure along axis 1 (NaN anywhere gives NaN).
+
+        Parameters
+        ----------
+        values : numpy.ndarray
+            Shape (designs, installations).
+
+        Returns
+        -------
+        numpy.ndarray
+            One value per row: the maximum, the mean, the alpha quantile, or the mean of the
+            worst ``ceil((1 - alpha) * n)`` values (cvar).
+        """
         v = np.asarray(values, dtype=float)
         if self.kind == "worst":
             return v.max(axis=1)
@@ -121,7 +186,32 @@ class Risk:
 
 
 def parse_risk(text: str, error=ValueError) -> Risk:
-    """'worst', 'mean', 'cvar:A' or 'quantile:A' (0 < A < 1); anything else an `error`."""
+    """'worst', 'mean', 'cvar:A' or 'quantile:A' (0 < A < 1); anything else an `error`.
+
+    Parameters
+    ----------
+    text : str
+        The measure (case and surrounding spaces ignored).
+    error : type
+        The exception class raised for bad text; default ValueError (the config's
+        validator turns it into a ConfigError).
+
+    Returns
+    -------
+    Risk
+        The measure.
+
+    Raises
+    ------
+    ValueError
+        (or `error`) Text of none of these forms, or A outside (0, 1).
+
+    Examples
+    --------
+    >>> from studies.installation import parse_risk
+    >>> parse_risk("CVaR:0.9"), parse_risk("worst").text
+    (Risk(kind='cvar', alpha=0.9), 'worst')
+    """
     t = str(text).strip().lower()
     if t in ("worst", "mean"):
         return Risk(t)
@@ -135,7 +225,26 @@ def parse_risk(text: str, error=ValueError) -> Risk:
 @dataclass(frozen=True)
 class InstallationBox:
     """The resolved installation: per variable a range (lo, hi) with an optional mode, or a
-    fixed value; and the risk measure."""
+    fixed value; and the risk measure.
+
+    Attributes
+    ----------
+    ranges : dict
+        ``{variable: (lo, hi)}`` of the varied installation variables, in their units.
+    modes : dict
+        ``{variable: mode}`` of the triangular ones.
+    fixed : dict
+        ``{variable: value}`` of the fixed ones.
+    risk : Risk
+        The measure a search takes over the installations; default the worst case.
+
+    Examples
+    --------
+    >>> from studies.installation import InstallationBox
+    >>> box = InstallationBox({"tank_pressure_mpa": (0.0, 0.5), "ripple_pct": (1.0, 5.0)})
+    >>> box.describe(), len(box.corners())  # 4 corners and the centre
+    ('tank pressure 0-0.5 MPa, ripple 1-5 %', 5)
+    """
 
     ranges: dict = field(default_factory=dict)  # name -> (lo, hi)
     modes: dict = field(default_factory=dict)  # name -> mode (triangular)
@@ -147,7 +256,18 @@ class InstallationBox:
         return list(self.ranges)
 
     def corners(self, centre: bool = True) -> pd.DataFrame:
-        """Every corner of the box (2^k rows) and its centre, fixed values included."""
+        """Every corner of the box (2^k rows) and its centre, fixed values included.
+
+        Parameters
+        ----------
+        centre : bool
+            Add the centre as a last row.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per installation, a column per ranged and fixed variable.
+        """
         rows = [dict(zip(self.ranges, c)) for c in itertools.product(*self.ranges.values())]
         if centre and self.ranges:
             rows.append({k: 0.5 * (lo + hi) for k, (lo, hi) in self.ranges.items()})
@@ -155,7 +275,18 @@ class InstallationBox:
 
     def grid(self, levels: dict[str, tuple]) -> pd.DataFrame:
         """A full grid: per ranged variable the values at levels[name], fractions of its
-        range (0 = lo, 1 = hi; both ends when not given)."""
+        range (0 = lo, 1 = hi; both ends when not given).
+
+        Parameters
+        ----------
+        levels : dict of str to tuple of float
+            Per ranged variable its fractions of the range.
+
+        Returns
+        -------
+        pandas.DataFrame
+            The full grid, one row per installation, fixed values included.
+        """
         axes = {k: tuple(lo + f * (hi - lo) for f in levels.get(k, (0.0, 1.0)))
                 for k, (lo, hi) in self.ranges.items()}
         rows = [dict(zip(axes, c)) for c in itertools.product(*axes.values())]
@@ -163,7 +294,20 @@ class InstallationBox:
 
     def sample(self, n: int, seed: int = 0) -> pd.DataFrame:
         """n draws of the declared distributions (a scrambled Latin hypercube: uniform on a
-        range, triangular where a mode is given)."""
+        range, triangular where a mode is given).
+
+        Parameters
+        ----------
+        n : int
+            The number of draws.
+        seed : int
+            The Latin hypercube's seed.
+
+        Returns
+        -------
+        pandas.DataFrame
+            `n` rows, a column per ranged and fixed variable.
+        """
         from scipy.stats import qmc, triang
 
         if not self.ranges:
@@ -180,14 +324,39 @@ class InstallationBox:
 
     def inner(self, seed: int = 0, samples: int = 16) -> pd.DataFrame:
         """The installations a search takes its risk over on the surrogate: the INNER_LEVELS
-        grid for the worst case, `samples` draws of the distributions otherwise."""
+        grid for the worst case, `samples` draws of the distributions otherwise.
+
+        Parameters
+        ----------
+        seed : int
+            The draws' seed (not used for the worst case).
+        samples : int
+            The number of draws (not used for the worst case).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per installation, fixed values included.
+        """
         return self.grid(INNER_LEVELS) if self.risk.kind == "worst" else \
             self.sample(samples, seed)
 
     def static_corners(self, base: Design) -> pd.DataFrame:
         """The corners of the variables that move an equilibrium (STATIC_VARIABLES), the
         rest at `base`'s values: where the static spec is checked (a tank pressure range
-        alone, without air, needs none: the bands ride on it exactly)."""
+        alone, without air, needs none: the bands ride on it exactly).
+
+        Parameters
+        ----------
+        base : Design
+            The design whose values fill the variables not ranged here.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per corner (a single row where none is needed), a column per
+            installation variable.
+        """
         ranged = {k: v for k, v in self.ranges.items() if k in STATIC_VARIABLES}
         if set(ranged) == {"tank_pressure_mpa"} and not self.fixed.get("air_fraction_pct"):
             # p1 - p_t does not depend on p_t at a constant bulk modulus (exact; tested):
@@ -207,6 +376,14 @@ class InstallationBox:
         return frame.reset_index(drop=True)
 
     def describe(self) -> str:
+        """The box in words.
+
+        Returns
+        -------
+        str
+            Each range with its unit, and the risk measure unless it is the worst case; or
+            the one fixed installation.
+        """
         if not self.ranges:
             return "one fixed installation: " + point_text(self.fixed, "g")
         parts = [f"{_label(k)} {lo:g}-{hi:g} {FIELD_BY_NAME[k].unit}"
@@ -214,6 +391,13 @@ class InstallationBox:
         return ", ".join(parts) + (f" ({self.risk.text})" if self.risk.kind != "worst" else "")
 
     def to_dict(self) -> dict:
+        """The box as plain data (for a report's JSON).
+
+        Returns
+        -------
+        dict
+            ``ranges`` (lists), ``modes``, ``fixed`` and ``risk`` (its text).
+        """
         return {"ranges": {k: list(v) for k, v in self.ranges.items()}, "modes": self.modes,
                 "fixed": self.fixed, "risk": self.risk.text}
 
@@ -223,7 +407,41 @@ def installation_box(ic: InstallationConfig, trained: dict[str, tuple[float, flo
                      fixed_values: dict | None = None) -> InstallationBox:
     """The installation of `ic` resolved: an empty entry takes the trained range (or `base`'s
     value where training held it fixed); a declared range must lie inside the trained one
-    (the surrogate would extrapolate), and a variable training held fixed cannot vary."""
+    (the surrogate would extrapolate), and a variable training held fixed cannot vary.
+
+    Parameters
+    ----------
+    ic : InstallationConfig
+        The declared installation.
+    trained : dict of str to tuple of float
+        The trained space's ``(lo, hi)`` per variable.
+    base : Design
+        The design whose values the variables neither declared nor trained take.
+    error : type
+        The exception class raised for a declaration outside the trained space.
+    fixed_values : dict, optional
+        The values training held variables at, where they differ from `base`'s.
+
+    Returns
+    -------
+    InstallationBox
+        The ranges, modes, fixed values and the parsed risk measure.
+
+    Raises
+    ------
+    ValueError
+        (or `error`) A declared value outside the trained range, or a variable training
+        held fixed declared at another value.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.installation import InstallationConfig, installation_box
+    >>> box = installation_box(InstallationConfig(), {"tank_pressure_mpa": (0.0, 0.5)},
+    ...                        Design())
+    >>> box.ranges
+    {'tank_pressure_mpa': (0.0, 0.5)}
+    """
     ranges, modes, fixed = {}, {}, {}
     for k in INSTALLATION_VARIABLES:
         v = getattr(ic, k)
@@ -261,12 +479,50 @@ def _label(name: str) -> str:
 
 
 def point_text(values: dict, fmt: str = ".4g") -> str:
-    """'inlet volume 15 cm3, flow 2 L/min, ...': a point of the installation and envelope."""
+    """'inlet volume 15 cm3, flow 2 L/min, ...': a point of the installation and envelope.
+
+    Parameters
+    ----------
+    values : dict of str to float
+        Design field values by name.
+    fmt : str
+        The format of each value.
+
+    Returns
+    -------
+    str
+        Each field's label, value and unit, joined by ``", "``.
+
+    Examples
+    --------
+    >>> from studies.installation import point_text
+    >>> point_text({"flow_lpm": 7.0, "inlet_volume_cm3": 15.0})
+    'flow 7 L/min, inlet volume 15 cm3'
+    """
     return ", ".join(f"{_label(k)} {v:{fmt}} {FIELD_BY_NAME[k].unit}" for k, v in values.items())
 
 
 def role_error(name: str) -> str:
-    """Why `name` cannot be a searched parameter ('' when it can)."""
+    """Why `name` cannot be a searched parameter ('' when it can).
+
+    Parameters
+    ----------
+    name : str
+        A design field (an unknown name counts as a design field).
+
+    Returns
+    -------
+    str
+        The field's role and where it is set instead; empty for a design field.
+
+    Examples
+    --------
+    >>> from studies.installation import role_error
+    >>> role_error("seat_diameter_mm")
+    ''
+    >>> print(role_error("flow_lpm"))
+    flow_lpm is an operating variable, not the valve maker's choice: ...
+    """
     role = ROLE_OF.get(name, "design")
     if role == "design":
         return ""
