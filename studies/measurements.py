@@ -65,7 +65,41 @@ class MeasurementError(WorkbenchError, ValueError):
 
 @dataclass
 class Measurements:
-    """Measured operating points: design rows, measured outputs and their sigmas, labels."""
+    """Measured operating points: design rows, measured outputs and their sigmas, labels.
+
+    Attributes
+    ----------
+    designs : pandas.DataFrame
+        Every design column, one row per point (index 0..n-1).
+    values : pandas.DataFrame
+        The measured outputs the file gives (`MEASURED_OUTPUTS`, units in `UNITS`); NaN:
+        not measured.
+    sigmas : pandas.DataFrame
+        One standard deviation of each output but ``self_excited``, in its unit.
+    point_id : pandas.Series
+        The points' labels (str).
+    note : pandas.Series
+        The points' notes (str, empty where none).
+    conditions : tuple of str
+        The design columns the file gives.
+    sigma_given : tuple of str
+        The outputs whose sigma came from the file.
+    source : str
+        Where the data came from (a file's path, or ``"frame"``).
+    extra : dict
+        Further data a caller attaches.
+    valve : str
+        The valve type of the designs (rom.valves).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.measurements import measurements_from_frame
+    >>> m = measurements_from_frame(pd.DataFrame({"point_id": ["a", "b"],
+    ...     "flow_lpm": [7.0, 9.5], "p_in_mpa": [4.1, 4.2], "spl_db": [70.0, None]}))
+    >>> m.n, m.outputs, m.count("spl_db")
+    (2, ('p_in_mpa', 'spl_db'), 1)
+    """
 
     designs: pd.DataFrame  # every design column, one row per point (index 0..n-1)
     values: pd.DataFrame  # the measured outputs present in the file (NaN: not measured)
@@ -89,10 +123,33 @@ class Measurements:
                      if o in self.values.columns and self.values[o].notna().any())
 
     def count(self, output: str) -> int:
+        """How many points measured `output`.
+
+        Parameters
+        ----------
+        output : str
+            A measured output's name.
+
+        Returns
+        -------
+        int
+            The number of its non-empty values (0 for an output the data lacks).
+        """
         return int(self.values[output].notna().sum()) if output in self.values else 0
 
     def take(self, rows) -> Measurements:
-        """The points at positions `rows` (renumbered 0..k-1)."""
+        """The points at positions `rows` (renumbered 0..k-1).
+
+        Parameters
+        ----------
+        rows : array_like of int
+            Positions (0-based) of the points to keep.
+
+        Returns
+        -------
+        Measurements
+            Those points, with the same conditions, source and valve type.
+        """
         rows = np.asarray(rows)
 
         def pick(df):
@@ -103,7 +160,23 @@ class Measurements:
                             self.sigma_given, self.source, dict(self.extra), self.valve)
 
     def select(self, point_ids) -> tuple[Measurements, Measurements]:
-        """(the points whose point_id is in `point_ids`, the rest); unknown ids are an error."""
+        """(the points whose point_id is in `point_ids`, the rest); unknown ids are an error.
+
+        Parameters
+        ----------
+        point_ids : iterable
+            The labels to pick (compared as str).
+
+        Returns
+        -------
+        selected, rest : Measurements
+            The points named, and the others.
+
+        Raises
+        ------
+        MeasurementError
+            A label no point has.
+        """
         ids = [str(p) for p in point_ids]
         unknown = [p for p in ids if p not in set(self.point_id)]
         if unknown:
@@ -114,7 +187,14 @@ class Measurements:
 
     def to_frame(self) -> pd.DataFrame:
         """The file's columns: point_id, the conditions, the outputs with the sigmas that
-        came from the file, the note."""
+        came from the file, the note.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``point_id``, the conditions, each output with values (and ``<output>_sigma``
+            where the file gave one), and ``note`` where any point has one.
+        """
         out = pd.DataFrame({"point_id": self.point_id})
         for c in self.conditions:
             out[c] = self.designs[c]
@@ -127,7 +207,14 @@ class Measurements:
         return out
 
     def long(self) -> pd.DataFrame:
-        """One row per measured value: point, output, value, sigma (for tables and plots)."""
+        """One row per measured value: point, output, value, sigma (for tables and plots).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``row``, ``point_id``, ``output``, ``measured`` and ``sigma`` (NaN for
+            ``self_excited``), output by output.
+        """
         rows = []
         for o in self.outputs:
             for i in np.flatnonzero(self.values[o].notna().to_numpy()):
@@ -142,7 +229,42 @@ def read_measurements(path, base: Design | None = None,
                       default_sigma: dict | None = None) -> Measurements:
     """The measurement file at `path`, validated (MeasurementError names what is wrong).
     `base`: the design absent fields come from (default the nominal); `default_sigma`:
-    {output: sigma} overriding DEFAULT_SIGMA where a file has no sigma column."""
+    {output: sigma} overriding DEFAULT_SIGMA where a file has no sigma column.
+
+    Parameters
+    ----------
+    path : str or path
+        The CSV file (docs/measurements.md).
+    base : Design, optional
+        The design the file's absent fields come from, and whose valve type names the
+        columns; default the nominal.
+    default_sigma : dict, optional
+        ``{output: sigma}`` (positive, in the output's unit) for outputs without a sigma
+        column.
+
+    Returns
+    -------
+    Measurements
+        The points; `source` is the path.
+
+    Raises
+    ------
+    MeasurementError
+        A missing, empty or unreadable file, a duplicated or unknown column, a value that is
+        not a number or out of its range, or a point with no measured output.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from studies.measurements import read_measurements
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = os.path.join(tmp, "rig.csv")
+    ...     with open(path, "w") as fh:
+    ...         _ = fh.write("point_id,flow_lpm,p_in_mpa\\na,7,4.1\\nb,9.5,4.2\\n")
+    ...     m = read_measurements(path)
+    >>> m.n, m.sigmas["p_in_mpa"].tolist()  # the default sigma of p_in_mpa
+    (2, [0.01, 0.01])
+    """
     path = Path(path)
     try:
         frame = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
@@ -169,7 +291,42 @@ def measurements_from_frame(frame: pd.DataFrame, base: Design | None = None,
                             default_sigma: dict | None = None, source: str = "frame",
                             first_line: int | None = None) -> Measurements:
     """The same validation as read_measurements, for a frame in the file's columns (cells
-    may be strings, as read from the CSV, or numbers)."""
+    may be strings, as read from the CSV, or numbers).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The file's columns, one row per point.
+    base : Design, optional
+        The design absent fields come from; default the nominal.
+    default_sigma : dict, optional
+        ``{output: sigma}`` overriding `DEFAULT_SIGMA`.
+    source : str
+        The data's name in messages and in the result.
+    first_line : int, optional
+        The file line of the first row, for messages; default: name rows by position.
+
+    Returns
+    -------
+    Measurements
+        The validated points (a plausibility warning is logged for a poppet's odd values).
+
+    Raises
+    ------
+    MeasurementError
+        An unknown or duplicated column or point_id, an invalid value, or a point with no
+        measured output.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.measurements import measurements_from_frame
+    >>> m = measurements_from_frame(pd.DataFrame({"flow_lpm": ["7", "9.5"],
+    ...                                           "p_in_mpa": ["4.1", "4.2"],
+    ...                                           "spl_db": ["70", ""]}))
+    >>> m.point_id.tolist(), m.count("spl_db"), m.conditions
+    (['1', '2'], 1, ('flow_lpm',))
+    """
     base = base or Design()
     schema = _schema(base)
     valve, columns, _, _, measured_outputs = schema
@@ -239,7 +396,39 @@ def write_measurements(frame, path, base: Design | None = None) -> Path:
     """Write a frame of derived figures (or a Measurements) as a measurement file. The frame
     holds the file's columns (design fields, outputs, <output>_sigma, point_id, note;
     `_`-prefixed columns are dropped); it is validated as read_measurements would, and design
-    columns equal to `base` (default nominal) on every row are left out."""
+    columns equal to `base` (default nominal) on every row are left out.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame or Measurements
+        The points.
+    path : str or path
+        The CSV file to write (atomically; replaced if it exists).
+    base : Design, optional
+        The design the frame is validated against; default the nominal.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Raises
+    ------
+    MeasurementError
+        A `frame` of another type, or one `measurements_from_frame` refuses.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pandas as pd
+    >>> from studies.measurements import write_measurements
+    >>> frame = pd.DataFrame({"point_id": ["a"], "flow_lpm": [9.5], "p_in_mpa": [4.1]})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     print(write_measurements(frame, os.path.join(tmp, "m.csv")).read_text())
+    point_id,flow_lpm,p_in_mpa
+    a,9.5,4.1
+    <BLANKLINE>
+    """
     from rom.artifacts import atomic_write_bytes
 
     if isinstance(frame, Measurements):
@@ -389,7 +578,35 @@ def _design_rows(frame: pd.DataFrame, conditions, base: Design, where,
 
 
 def as_measurements(measured, base: Design | None = None, default_sigma=None) -> Measurements:
-    """A Measurements as it is, or the measurement file at `measured` read."""
+    """A Measurements as it is, or the measurement file at `measured` read.
+
+    Parameters
+    ----------
+    measured : Measurements, str or path
+        The data, or its file.
+    base : Design, optional
+        For a file: the design its absent fields come from; default the nominal.
+    default_sigma : dict, optional
+        For a file: ``{output: sigma}`` overriding `DEFAULT_SIGMA`.
+
+    Returns
+    -------
+    Measurements
+        The points.
+
+    Raises
+    ------
+    MeasurementError
+        A file `read_measurements` refuses.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.measurements import as_measurements, measurements_from_frame
+    >>> m = measurements_from_frame(pd.DataFrame({"p_in_mpa": [4.1]}))
+    >>> as_measurements(m) is m
+    True
+    """
     if isinstance(measured, Measurements):
         return measured
     return read_measurements(Path(measured), base, default_sigma)
