@@ -34,7 +34,39 @@ def _slip(value: float, plausible, units: dict, target: str) -> str:
 
 def plausibility_warnings(values: pd.DataFrame, designs: pd.DataFrame, where) -> list[str]:
     """Every implausible measured value (one sentence per column, naming the point, the
-    value and the likely unit slip), also issued as MeasurementWarning."""
+    value and the likely unit slip), also issued as MeasurementWarning.
+
+    Parameters
+    ----------
+    values : pandas.DataFrame
+        Measured outputs (``p_in_mpa``, ``tone_freq_hz``, ``spl_db``, ``toct_<f>hz_db``;
+        others are not judged), one row per point.
+    designs : pandas.DataFrame
+        The full design row of each point (its cracking and tank pressures bound p_in).
+    where : callable
+        ``where(i)``: the text naming row `i` in the messages.
+
+    Returns
+    -------
+    list of str
+        One sentence per implausible column (its first bad point; empty when all are
+        plausible): p_in outside tank pressure to 5x the cracking pressure, a level outside
+        `LEVEL_DB` dB(A), a tone outside `TONE_HZ` Hz.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import pandas as pd
+    >>> from rom import Design
+    >>> from studies.common import design_rows
+    >>> from studies.plausibility import plausibility_warnings
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     out = plausibility_warnings(pd.DataFrame({"p_in_mpa": [18.53]}),
+    ...                                 design_rows([Design()]), lambda i: f"row {i}")
+    >>> print(out[0])
+    row 0: p_in_mpa = 18.53 is ...x the valve's cracking pressure ...: is this bar? (1.853 MPa)
+    """
     from rom.physics.function import cracking_pressure
     from rom.physics.params import model_params
 
@@ -81,7 +113,26 @@ def plausibility_warnings(values: pd.DataFrame, designs: pd.DataFrame, where) ->
 
 def unit_hint(column: str) -> str:
     """A unit-aware suggestion for an unknown column ('' when none): a pressure in bar,
-    kPa, Pa or psi is p_in_mpa, a frequency in kHz tone_freq_hz, a level spl_db."""
+    kPa, Pa or psi is p_in_mpa, a frequency in kHz tone_freq_hz, a level spl_db.
+
+    Parameters
+    ----------
+    column : str
+        The unknown column's name (its unit read from the last ``_`` part).
+
+    Returns
+    -------
+    str
+        The advice, starting ``"; "`` (to follow a message), or ``""``.
+
+    Examples
+    --------
+    >>> from studies.plausibility import unit_hint
+    >>> print(unit_hint("pressure_bar"))
+    ; a pressure in bar? the file's column is 'p_in_mpa' (MPa: convert, 1 bar = 0.1 MPa).
+    >>> unit_hint("operator")
+    ''
+    """
     c = column.strip().lower()
     unit = c.rsplit("_", 1)[-1] if "_" in c else ""
     if unit in _PRESSURE and unit != "mpa" or (unit == "mpa" and "p_in" not in c):

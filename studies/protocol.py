@@ -18,7 +18,31 @@ class Model(Protocol):
     fixed_values: {parameter: value} held fixed in training (outside: extrapolation);
     has_spectrum: whether predict(spectrum=True) works;
     kind: a short description ("ensemble, released inputs");
-    predict(designs, warn, with_design, spectrum) -> DataFrame of predictions."""
+    predict(designs, warn, with_design, spectrum) -> DataFrame of predictions.
+
+    Attributes
+    ----------
+    name : str
+        The registry name.
+    version : str
+        The registry version.
+    targets : tuple of str
+        The regression targets.
+    trained_ranges : dict of str to tuple of float
+        ``{parameter: (lo, hi)}`` of the trained design space.
+    fixed_values : dict of str to float
+        ``{parameter: value}`` held fixed in training.
+    has_spectrum : bool
+        Whether ``predict(spectrum=True)`` works.
+    kind : str
+        A short description.
+
+    Examples
+    --------
+    >>> from studies.protocol import Model
+    >>> isinstance(object(), Model)  # a stand-in needs every attribute
+    False
+    """
 
     name: str
     version: str
@@ -39,7 +63,26 @@ class Model(Protocol):
     def kind(self) -> str: ...
 
     def predict(self, designs, warn: bool = True, with_design: bool = True,
-                spectrum: bool = False) -> pd.DataFrame: ...
+                spectrum: bool = False) -> pd.DataFrame:
+        """Predictions at designs.
+
+        Parameters
+        ----------
+        designs : Design, list of Design or pandas.DataFrame
+            The designs.
+        warn : bool
+            Warn about designs outside the trained space.
+        with_design : bool
+            Include the design columns in the result.
+        spectrum : bool
+            Also predict the spectrum (where `has_spectrum`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per design: ``<target>_mean`` and ``<target>_std`` per target (and the
+            design columns where `with_design`).
+        """
 
 
 __all__ = ["Model"]
