@@ -30,7 +30,41 @@ def static_check(designs, env: Envelope, limits: SpecLimits, with_text: bool = T
     """One row per design: the regulation band over the envelope's (flow, temperature)
     points, the stroke reserve at rated flow (every envelope temperature), the cracking
     pressure, the pressure override (p_in at the top flow minus p_crack, worst temperature),
-    the on-stop points, the verdicts, and the failures as sentences (`failures`, a list)."""
+    the on-stop points, the verdicts, and the failures as sentences (`failures`, a list).
+
+    Parameters
+    ----------
+    designs : Design, list of Design or pandas.DataFrame
+        The designs.
+    env : Envelope
+        The operating envelope (its flows and temperatures).
+    limits : SpecLimits
+        The spec's limits.
+    with_text : bool
+        Add the ``failures`` column (the search leaves it out).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per design, the columns of `STATIC_COLUMNS`: ``p_in_min_mpa``,
+        ``p_in_max_mpa``, ``p_in_rated_mpa``, ``cracking_pressure_mpa``, ``override_mpa``
+        (MPa), ``stroke_reserve_rated`` (-), ``on_stop_points``, the flags
+        ``regulation_ok``, ``reserve_ok``, ``cracking_ok``, ``static_ok``; and ``failures``.
+        An invalid design or one without equilibrium reads NaN and fails.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(2.0, 12.0), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> from studies.spec.check import static_check
+    >>> row = static_check([Design()], env, limits).iloc[0]
+    >>> bool(row["static_ok"]), row["failures"]  # the reference holds its own spec
+    (True, [])
+    """
     frame = design_rows(designs)
     n = len(frame)
     steady = env.steady_points()
@@ -114,7 +148,35 @@ def _static_failures(i, p_st, steady, reserve, temps, crack, limits) -> list[str
 
 def static_constraints(static: pd.DataFrame, limits: SpecLimits) -> dict[str, np.ndarray]:
     """The static spec as constraint values (feasible when <= 0), each scaled to a fraction
-    of its limit so that the search sees how far out a design is."""
+    of its limit so that the search sees how far out a design is.
+
+    Parameters
+    ----------
+    static : pandas.DataFrame
+        A `static_check` result.
+    limits : SpecLimits
+        The spec's limits.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``regulation`` (as a fraction of the reference's rated p_in), ``stroke_reserve``
+        and ``cracking`` (as a fraction of the reference's cracking pressure), one value per
+        design; 1000 where the figure is not finite.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(2.0, 12.0), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> from studies.spec.check import static_check, static_constraints
+    >>> g = static_constraints(static_check([Design()], env, limits, with_text=False), limits)
+    >>> sorted(g), bool(max(v[0] for v in g.values()) <= 0)
+    (['cracking', 'regulation', 'stroke_reserve'], True)
+    """
     p_ref = limits.p_in_ref_mpa
     reg = np.fmax(static["p_in_max_mpa"] - limits.p_in_hi_mpa,
                   limits.p_in_lo_mpa - static["p_in_min_mpa"]).to_numpy(float) / p_ref
@@ -128,7 +190,35 @@ def static_constraints(static: pd.DataFrame, limits: SpecLimits) -> dict[str, np
 
 def transient_check(designs, limits: SpecLimits, method: str = "fast") -> pd.DataFrame:
     """The opening transient of each design at rated flow and temperature against the
-    limits: overshoot_pct, settling_ms, settled, transient_ok and the failures."""
+    limits: overshoot_pct, settling_ms, settled, transient_ok and the failures.
+
+    Parameters
+    ----------
+    designs : Design, list of Design or pandas.DataFrame
+        The designs (their flow and temperature are replaced by the rated ones).
+    limits : SpecLimits
+        The spec's limits (overshoot and settling limits from the reference's transient).
+    method : str
+        The integrator, ``"fast"`` or ``"reference"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per design: ``overshoot_pct`` (%), ``settling_ms`` (ms), ``settled``,
+        ``rise_ms`` (ms), ``p1_peak_mpa`` (MPa), ``transient_ok`` and
+        ``transient_failures`` (a list of sentences).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> from studies.spec.check import transient_check
+    >>> limits = resolve(SpecConfig(), Design())  # runs the reference's transient
+    >>> t = transient_check([Design()], limits)
+    >>> t.columns.tolist()[:3], len(t)
+    (['overshoot_pct', 'settling_ms', 'settled'], 1)
+    """
     frame = design_rows(designs).assign(flow_lpm=limits.rated_flow_lpm,
                                         fluid_temp_c=limits.rated_temp_c)
     f = opening_transient(frame, method=method).figures

@@ -22,7 +22,32 @@ _SHIFTED = ("p_in_min_mpa", "p_in_max_mpa", "p_in_rated_mpa", "cracking_pressure
 
 def shifted_limits(limits: SpecLimits, tank_pressure_mpa: float) -> SpecLimits:
     """The bands of `limits` moved to a tank pressure (they are stated at the
-    reference's)."""
+    reference's).
+
+    Parameters
+    ----------
+    limits : SpecLimits
+        The limits, stated at the reference's tank pressure.
+    tank_pressure_mpa : float
+        The tank pressure to move them to, MPa.
+
+    Returns
+    -------
+    SpecLimits
+        The regulation and cracking bands shifted by the difference of tank pressures.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> from studies.spec.robust import shifted_limits
+    >>> limits = resolve(SpecConfig(transient=False), Design())
+    >>> up = shifted_limits(limits, Design().tank_pressure_mpa + 0.2)
+    >>> round(up.p_in_lo_mpa - limits.p_in_lo_mpa, 9), round(up.crack_hi_mpa
+    ...                                                    - limits.crack_hi_mpa, 9)
+    (0.2, 0.2)
+    """
     d = float(tank_pressure_mpa) - limits.reference.tank_pressure_mpa
     return replace(limits, p_in_lo_mpa=limits.p_in_lo_mpa + d,
                    p_in_hi_mpa=limits.p_in_hi_mpa + d, crack_lo_mpa=limits.crack_lo_mpa + d,
@@ -34,7 +59,41 @@ def robust_static(designs, env: Envelope, limits: SpecLimits, box,
     """static_check at every static corner of `box` (studies.installation), combined: the
     extremes of the pressures (referred to the reference's tank pressure), the least stroke
     reserve, and a requirement met only where it is met at every corner; a failure sentence
-    names the corner."""
+    names the corner.
+
+    Parameters
+    ----------
+    designs : Design, list of Design or pandas.DataFrame
+        The designs.
+    env : Envelope
+        The operating envelope.
+    limits : SpecLimits
+        The limits, stated at the reference's tank pressure.
+    box : InstallationBox
+        The installation; its `static_corners` are judged.
+    with_text : bool
+        Add the ``failures`` column.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The columns of `static_check`, one row per design, combined over the corners.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> from studies.installation import InstallationBox
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> from studies.spec.robust import robust_static
+    >>> env = Envelope(flow_lpm=(2.0, 12.0), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> box = InstallationBox({"return_line_length_m": (0.5, 2.0)})
+    >>> out = robust_static([Design()], env, limits, box)
+    >>> len(out), "static_ok" in out
+    (1, True)
+    """
     frame = design_rows(designs)
     corners = box.static_corners(limits.reference)
     parts = []
