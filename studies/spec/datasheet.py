@@ -28,7 +28,36 @@ TABLE = [("cracking_pressure_mpa", "cracking pressure [MPa]"),
 
 def pq_curves(designs: dict[str, Design], temps, flows=PQ_FLOWS_LPM) -> pd.DataFrame:
     """The steady p_in [MPa] and whether the spool is on its stop, over flow, per design and
-    temperature (the exact equilibrium)."""
+    temperature (the exact equilibrium).
+
+    Parameters
+    ----------
+    designs : dict of str to Design
+        The designs by label.
+    temps : iterable of float
+        Fluid temperatures, degC.
+    flows : array_like of float
+        Flow rates, L/min; default `PQ_FLOWS_LPM`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``design`` (label), ``flow_lpm``, ``fluid_temp_c``, ``p_in_mpa`` (NaN where
+        the equilibrium did not converge) and ``on_stop``.
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.datasheet import pq_curves
+    >>> c = pq_curves({"nominal": Design()}, temps=[40.0], flows=[2.0, 7.0])
+    >>> len(c), bool(c["p_in_mpa"].is_monotonic_increasing)
+    (2, True)
+    """
     pts = pd.DataFrame([(q, t) for t in temps for q in flows],
                        columns=["flow_lpm", "fluid_temp_c"])
     cols, index = points_columns(list(designs.values()), pts)  # validated once
@@ -42,7 +71,19 @@ def pq_curves(designs: dict[str, Design], temps, flows=PQ_FLOWS_LPM) -> pd.DataF
 
 def plot_pq(curves: pd.DataFrame, limits: SpecLimits, env_flows, path) -> None:
     """A panel per design: p_in over flow, a curve per temperature, the regulation band over
-    the envelope's flows shaded; crosses where the spool sits on its stroke limit."""
+    the envelope's flows shaded; crosses where the spool sits on its stroke limit.
+
+    Parameters
+    ----------
+    curves : pandas.DataFrame
+        A `pq_curves` result.
+    limits : SpecLimits
+        The spec's limits (the band and the reference's cracking pressure).
+    env_flows : sequence of float
+        The envelope's flows, L/min (the band's extent).
+    path : str or path
+        The image file to write (PNG).
+    """
     labels = list(dict.fromkeys(curves["design"]))
     fig = Figure(figsize=(4.0 * len(labels), 3.8), layout="constrained")
     axes = fig.subplots(1, len(labels), sharey=True, squeeze=False)[0]
@@ -68,7 +109,32 @@ def plot_pq(curves: pd.DataFrame, limits: SpecLimits, env_flows, path) -> None:
 
 
 def transient_traces(designs: dict[str, Design], limits: SpecLimits) -> dict:
-    """The opening transient of each design at rated flow and temperature: its trace."""
+    """The opening transient of each design at rated flow and temperature: its trace.
+
+    Parameters
+    ----------
+    designs : dict of str to Design
+        The designs by label.
+    limits : SpecLimits
+        The spec's limits (the rated flow and temperature).
+
+    Returns
+    -------
+    dict
+        ``{label: (trace, figures)}``: the trace (a frame with ``t_ms``, ``p1_mpa``,
+        ``x_mm``, ...) and the transient's figures (a Series).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.datasheet import transient_traces
+    >>> from studies.spec.limits import resolve
+    >>> limits = resolve(SpecConfig(transient=False), Design())
+    >>> trace, figures = transient_traces({"nominal": Design()}, limits)["nominal"]
+    >>> {"t_ms", "p1_mpa", "x_mm"} <= set(trace.columns), figures["status"]
+    (True, 'ok')
+    """
     frame = design_rows(list(designs.values())).assign(flow_lpm=limits.rated_flow_lpm,
                                                        fluid_temp_c=limits.rated_temp_c)
     run = opening_transient(frame)
@@ -77,7 +143,17 @@ def transient_traces(designs: dict[str, Design], limits: SpecLimits) -> dict:
 
 def plot_transient(traces: dict, limits: SpecLimits, path) -> None:
     """p1 (top) and x (bottom) of the opening transient, a line per design, each design's 2 %
-    settling band around its own p1_eq."""
+    settling band around its own p1_eq.
+
+    Parameters
+    ----------
+    traces : dict
+        A `transient_traces` result.
+    limits : SpecLimits
+        The spec's limits (named in the title).
+    path : str or path
+        The image file to write (PNG).
+    """
     fig = Figure(figsize=(8, 5.5), layout="constrained")
     a, b = fig.subplots(2, 1, sharex=True)
     for j, (label, (tr, f)) in enumerate(traces.items()):
@@ -100,14 +176,68 @@ def plot_transient(traces: dict, limits: SpecLimits, path) -> None:
 
 
 def datasheet_table(figures: dict[str, dict]) -> pd.DataFrame:
-    """The datasheet figures of each design (columns) as rows."""
+    """The datasheet figures of each design (columns) as rows.
+
+    Parameters
+    ----------
+    figures : dict of str to dict
+        Each design's verdict figures by label (`studies.spec.verdict.verdicts`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        A row per figure of `TABLE` (by its name), a column per design; None where a
+        design's figures lack one.
+
+    Examples
+    --------
+    >>> from studies.spec.datasheet import datasheet_table
+    >>> t = datasheet_table({"a": {"cracking_pressure_mpa": 1.72, "in_spec": True}})
+    >>> t.loc["cracking pressure [MPa]", "a"], t.shape
+    (1.72, (8, 1))
+    """
     return pd.DataFrame({label: {name: f.get(key) for key, name in TABLE}
                          for label, f in figures.items()})
 
 
 def draw(designs: dict[str, Design], figures: dict[str, dict], limits: SpecLimits, env,
          folder) -> list[str]:
-    """The datasheet plots of `designs` into folder/plots/; the report lines that show them."""
+    """The datasheet plots of `designs` into folder/plots/; the report lines that show them.
+
+    Parameters
+    ----------
+    designs : dict of str to Design
+        The designs by label.
+    figures : dict of str to dict
+        Their verdict figures by label (the table).
+    limits : SpecLimits
+        The spec's limits; the transient plot is drawn where ``limits.spec.transient``.
+    env : Envelope
+        The envelope (its temperatures and flows).
+    folder : pathlib.Path
+        The report's folder; ``plots/`` is created in it.
+
+    Returns
+    -------
+    list of str
+        Markdown lines: the heading, the images and the figures' table.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.datasheet import draw
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(2.0, 12.0), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    ...     lines = draw({"nominal": Design()}, {"nominal": {}}, limits, env, Path(tmp))
+    >>> lines[0]  # doctest: +SKIP
+    '## Datasheet'
+    """
     plots = folder / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     temps = sorted(set(env.fluid_temp_c))

@@ -17,7 +17,41 @@ from studies.spec.limits import SpecLimits
 
 
 def physics_rows(designs: pd.DataFrame, env, **evaluate_options) -> pd.DataFrame:
-    """evaluate() of every design (full rows) at every envelope point, with `candidate`."""
+    """evaluate() of every design (full rows) at every envelope point, with `candidate`.
+
+    Parameters
+    ----------
+    designs : pandas.DataFrame
+        Full design rows (`studies.common.design_rows`).
+    env : Envelope
+        The operating envelope.
+    **evaluate_options
+        Passed to `rom.evaluate` (``method``, ``t_end_s``, ...).
+
+    Returns
+    -------
+    pandas.DataFrame
+        `rom.evaluate`'s columns, design-major (``env.n`` rows per design), and
+        ``candidate`` (the design's row in `designs`).
+
+    Raises
+    ------
+    InvalidDesignError
+        A design value outside its valid range.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope, design_rows
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,), ripple_freq_hz=(600.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> from studies.spec.verdict import physics_rows
+    >>> rows = physics_rows(design_rows([Design()]), env)
+    >>> len(rows), rows["candidate"].tolist(), rows["status"].tolist()
+    (1, [0], ['ok'])
+    """
     from rom.evaluation import evaluate
 
     cols, index = points_columns(designs, env.points())  # validated once
@@ -34,7 +68,47 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
     `feasible` (in spec, never hard-excited, every point simulated, and stable where the
     spec requires it) and `passed` (feasible and quiet). `static`: the static check to use
     (default: static_check at the designs' own installation; a robust search gives its
-    check over the installation, studies.spec.robust)."""
+    check over the installation, studies.spec.robust).
+
+    Parameters
+    ----------
+    designs : pandas.DataFrame
+        Full design rows.
+    rows : pandas.DataFrame
+        Their physics rows at every envelope point, design-major (`physics_rows`).
+    env : Envelope
+        The envelope of `rows`.
+    limits : SpecLimits
+        The spec's limits.
+    transient : bool
+        Check the opening transient (where ``limits.spec.transient``).
+    method : str
+        The transient's integrator, ``"fast"`` or ``"reference"``.
+    static : pandas.DataFrame, optional
+        The static check to use instead of `static_check`.
+
+    Returns
+    -------
+    list of dict
+        One per design: the worst noise (``worst_oaspl_db``, dB) and its point, margins,
+        excited, on-stop and failed point counts, the static and dynamic figures (MPa), the
+        transient's (``overshoot_pct``, ``settling_ms``, ``settled``), and ``in_spec``,
+        ``feasible``, ``quiet``, ``passed`` and ``failures``.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope, design_rows
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,), ripple_freq_hz=(600.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> from studies.spec.verdict import physics_rows, verdicts
+    >>> designs = design_rows([Design()])
+    >>> f = verdicts(designs, physics_rows(designs, env), env, limits)[0]
+    >>> f["in_spec"], f["quiet"], f["failures"]  # no noise limit resolved: quiet is None
+    (True, None, [])
+    """
     n_pts = env.n
     ok = (rows["status"] == "ok").to_numpy().reshape(-1, n_pts)
     noise = rows["oaspl_worst_db"].to_numpy(float).reshape(-1, n_pts)
@@ -104,7 +178,24 @@ def verdicts(designs: pd.DataFrame, rows: pd.DataFrame, env, limits: SpecLimits,
 
 
 def apply_noise_limit(figures: list[dict] | dict, limit_db: float) -> None:
-    """Judge verdicts made before the noise limit was known (in place)."""
+    """Judge verdicts made before the noise limit was known (in place).
+
+    Parameters
+    ----------
+    figures : dict or list of dict
+        `verdicts` figures; ``quiet``, ``passed`` and the noise failure are replaced.
+    limit_db : float
+        The limit on the worst OASPL proxy, dB; NaN leaves the figures as they are.
+
+    Examples
+    --------
+    >>> from studies.spec.verdict import apply_noise_limit
+    >>> f = {"worst_oaspl_db": 80.0, "worst_point": "7 L/min, 40 degC, 600 Hz",
+    ...      "feasible": True, "failures": []}
+    >>> apply_noise_limit(f, 75.0)
+    >>> f["passed"], f["failures"]
+    (False, ['worst OASPL proxy 80.0 dB at 7 L/min, 40 degC, 600 Hz > 75.0 dB'])
+    """
     for f in figures if isinstance(figures, list) else [figures]:
         if f.get("worst_oaspl_db") is None or not np.isfinite(limit_db):
             continue
@@ -131,7 +222,27 @@ def requirement_verdicts(f: dict) -> dict[str, str]:
     """One vocabulary for every report: PASS or FAIL per requirement of one design's
     verdict figures (read from its failure sentences; 'n/a' for a noise limit not
     resolved), and `verdict`: PASS ("meets spec") only when every requirement, the noise
-    included, passes."""
+    included, passes.
+
+    Parameters
+    ----------
+    f : dict
+        One design's `verdicts` figures (``failures``, ``quiet``, ``passed``).
+
+    Returns
+    -------
+    dict of str to str
+        ``"PASS"``, ``"FAIL"`` (or ``"n/a"`` for quiet) per requirement of
+        `REQUIREMENT_WORDS`, and ``verdict``.
+
+    Examples
+    --------
+    >>> from studies.spec.verdict import requirement_verdicts
+    >>> v = requirement_verdicts({"failures": ["cracking pressure 2.1 MPa > 1.9 MPa"],
+    ...                           "quiet": None, "passed": False})
+    >>> v["cracking pressure"], v["regulation"], v["quiet"], v["verdict"]
+    ('FAIL', 'PASS', 'n/a', 'FAIL')
+    """
     out = {name: "FAIL" if any(s.startswith(words) for s in f.get("failures", [])) else
            "PASS" for name, words in REQUIREMENT_WORDS}
     if f.get("quiet") is None:
@@ -142,7 +253,27 @@ def requirement_verdicts(f: dict) -> dict[str, str]:
 
 def failing_counts(failures: list[list[str]], skip=()) -> Counter:
     """How many of the failure lists (one per design) fail each requirement, by the words
-    their sentences begin with (REQUIREMENT_WORDS); `skip`: requirements not counted."""
+    their sentences begin with (REQUIREMENT_WORDS); `skip`: requirements not counted.
+
+    Parameters
+    ----------
+    failures : list of list of str
+        The failure sentences of each design.
+    skip : iterable of str
+        Requirement labels not counted.
+
+    Returns
+    -------
+    collections.Counter
+        ``{requirement: number of designs failing it}``.
+
+    Examples
+    --------
+    >>> from studies.spec.verdict import failing_counts
+    >>> dict(failing_counts([["p_in 2.3 MPa at 12 L/min, 40 degC > 2.2 MPa"],
+    ...                      ["cracking pressure 2.1 MPa > 1.9 MPa"], []]))
+    {'regulation': 1, 'cracking pressure': 1}
+    """
     counts: Counter = Counter()
     for fails in failures:
         counts.update({label for label, words in REQUIREMENT_WORDS if label not in skip
