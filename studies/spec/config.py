@@ -12,7 +12,54 @@ from rom.config.section import key as _f
 
 class SpecConfig(Section):
     """What a design must do to be a working valve (docs/physics.md §6), read by the search and
-    every analysis; relative limits are taken on the reference design."""
+    every analysis; relative limits are taken on the reference design.
+
+    Attributes
+    ----------
+    reference : str
+        The design relative limits are taken on: ``"nominal"`` or a design file (.toml).
+    rated_flow_lpm : float
+        Rated flow, L/min, in (0, 100].
+    rated_temp_c : float
+        Rated temperature, degC, 0 to 100.
+    regulation_pct : float
+        Half-width of the regulation band, % of the reference's rated p_in, in (0, 100].
+    p_in_min_mpa, p_in_max_mpa : float
+        Absolute bounds of the band instead, MPa (0: from regulation_pct).
+    stroke_reserve_min : float
+        Least ``1 - x_eq / stroke`` at rated flow, in [0, 1).
+    cracking_pct : float
+        Half-width of the cracking-pressure band, % of the reference's, in (0, 100].
+    transient : bool
+        Check the opening transient where the physics verifies.
+    overshoot_max_pct : float
+        Most opening overshoot, % (0: no worse than the reference's).
+    settling_ratio_max : float
+        Most settling time, times the reference's.
+    noise_limit_db : float
+        Absolute limit on the worst OASPL proxy, dB (0: relative).
+    noise_below_reference_db : float
+        The relative limit: this far under the reference's worst, dB.
+    dynamic_regulation : bool
+        Also require the time-mean p_in of both attractors in the band.
+    pulsation_max_mpa : float
+        Most inlet pulsation (peak-to-peak), MPa (0: no worse than the reference's).
+    impacts_max : int
+        Most seat and stop impacts per window (-1: no more than the reference's).
+    p_hard_max : float
+        Most predicted probability of hard excitation, 0 to 1.
+    require_stable : bool
+        Also require the linear margin above `m_min` at every point.
+    m_min : float
+        The margin `require_stable` asks for, -1 to 1.
+
+    Examples
+    --------
+    >>> from studies.spec.config import SpecConfig
+    >>> spec = SpecConfig.parse({"regulation_pct": 10.0})
+    >>> spec.regulation_pct, spec.rated_flow_lpm, spec.reference
+    (10.0, 7.0, 'nominal')
+    """
 
     section: ClassVar[str] = "spec"
     order: ClassVar[int] = 30
@@ -75,7 +122,25 @@ class SpecConfig(Section):
 
 
 def spec_config(cfg) -> SpecConfig:
-    """[spec] of a loaded config."""
+    """[spec] of a loaded config.
+
+    Parameters
+    ----------
+    cfg : Config
+        A loaded config.
+
+    Returns
+    -------
+    SpecConfig
+        Its [spec] section.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from studies.spec.config import SpecConfig, spec_config
+    >>> spec_config(SimpleNamespace(spec=SpecConfig())).noise_below_reference_db
+    20.0
+    """
     return cfg.spec
 
 

@@ -21,7 +21,44 @@ from studies.spec.config import SpecConfig
 
 @dataclass(frozen=True)
 class SpecLimits:
-    """Numbers of the spec (MPa, %, ms, dB); NaN where a figure is not asked for."""
+    """Numbers of the spec (MPa, %, ms, dB); NaN where a figure is not asked for.
+
+    Attributes
+    ----------
+    spec : SpecConfig
+        The [spec] they were resolved from.
+    reference : Design
+        The reference design the relative limits are taken on.
+    reference_label : str
+        Its name in reports (``"nominal"``, ``"base"`` or the file's stem).
+    p_in_ref_mpa : float
+        The reference's steady inlet pressure at rated flow and temperature, MPa.
+    p_in_lo_mpa, p_in_hi_mpa : float
+        The regulation band, MPa.
+    crack_ref_mpa : float
+        The reference's cracking pressure, MPa.
+    crack_lo_mpa, crack_hi_mpa : float
+        The cracking-pressure band, MPa.
+    overshoot_ref_pct : float
+        The reference's opening overshoot, %.
+    settling_ref_ms : float
+        The reference's opening settling time, ms.
+    noise_ref_db : float
+        The reference's worst OASPL proxy over the envelope, dB.
+    pulsation_ref_mpa : float
+        Its worst inlet pulsation (p_in peak-to-peak), MPa.
+    impacts_ref : float
+        Its most impacts in a window.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> limits = resolve(SpecConfig(transient=False), Design())
+    >>> round(limits.p_in_lo_mpa / limits.p_in_ref_mpa, 6)  # -15 % of the reference's
+    0.85
+    """
 
     spec: SpecConfig
     reference: Design
@@ -70,17 +107,46 @@ class SpecLimits:
             self.impacts_ref
 
     def with_noise_reference(self, worst_db: float) -> SpecLimits:
+        """The limits with the reference's worst noise set.
+
+        Parameters
+        ----------
+        worst_db : float
+            The reference's worst OASPL proxy over the envelope, dB.
+
+        Returns
+        -------
+        SpecLimits
+            A copy with `noise_ref_db` set (a relative noise limit follows from it).
+        """
         return replace(self, noise_ref_db=float(worst_db))
 
     def with_reference_figures(self, figures: dict) -> SpecLimits:
         """The limits taken on the reference's physics over the envelope
-        (reference_figures): its worst noise, pulsation and impacts."""
+        (reference_figures): its worst noise, pulsation and impacts.
+
+        Parameters
+        ----------
+        figures : dict
+            ``noise_db`` (dB), ``pulsation_mpa`` (MPa) and ``impacts``.
+
+        Returns
+        -------
+        SpecLimits
+            A copy with `noise_ref_db`, `pulsation_ref_mpa` and `impacts_ref` set.
+        """
         return replace(self, noise_ref_db=figures["noise_db"],
                        pulsation_ref_mpa=figures["pulsation_mpa"],
                        impacts_ref=figures["impacts"])
 
     def rows(self) -> list[dict]:
-        """The requirements as a table: requirement, limit, from (how it was derived)."""
+        """The requirements as a table: requirement, limit, from (how it was derived).
+
+        Returns
+        -------
+        list of dict
+            One per requirement asked for: ``requirement``, ``limit`` and ``from`` (text).
+        """
         s = self.spec
         ref = self.reference_label
         band = ("absolute" if s.p_in_min_mpa or s.p_in_max_mpa else
@@ -134,7 +200,35 @@ class SpecLimits:
 
 def reference_of(spec: SpecConfig, base=None) -> tuple[Design, str]:
     """The reference design and its label: spec.reference when it names a file, else `base`
-    (given when the caller judges by its base design: a retrofit), else the nominal."""
+    (given when the caller judges by its base design: a retrofit), else the nominal.
+
+    Parameters
+    ----------
+    spec : SpecConfig
+        The [spec] (its ``reference``).
+    base : Design, dict or path, optional
+        The caller's base design.
+
+    Returns
+    -------
+    design : Design
+        The reference.
+    label : str
+        The file's stem, ``"base"`` (a base other than the nominal) or ``"nominal"``.
+
+    Raises
+    ------
+    InvalidDesignError
+        A reference file or base with an invalid value.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import reference_of
+    >>> reference_of(SpecConfig(), Design(seat_diameter_mm=4.5))[1]
+    'base'
+    """
     if spec.reference != "nominal":
         from pathlib import Path
 
@@ -146,6 +240,28 @@ def reference_of(spec: SpecConfig, base=None) -> tuple[Design, str]:
 
 
 def rated(design: Design, spec: SpecConfig) -> Design:
+    """`design` at the spec's rated flow and temperature.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    spec : SpecConfig
+        The [spec] (``rated_flow_lpm``, ``rated_temp_c``).
+
+    Returns
+    -------
+    Design
+        A copy with ``flow_lpm`` and ``fluid_temp_c`` replaced.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import rated
+    >>> rated(Design(), SpecConfig(rated_flow_lpm=9.0)).flow_lpm
+    9.0
+    """
     return design.replace(flow_lpm=spec.rated_flow_lpm, fluid_temp_c=spec.rated_temp_c)
 
 
@@ -153,7 +269,43 @@ def resolve(spec: SpecConfig, base=None, env: Envelope | None = None, transient:
             noise: bool = False, **evaluate_options) -> SpecLimits:
     """The limits of `spec` on its reference (see reference_of). transient: run the
     reference's opening transient (when spec.transient); noise: the reference's worst noise
-    over `env` through the physics (when the noise limit is relative)."""
+    over `env` through the physics (when the noise limit is relative).
+
+    Parameters
+    ----------
+    spec : SpecConfig
+        The [spec].
+    base : Design, dict or path, optional
+        The caller's base design (`reference_of`).
+    env : Envelope, optional
+        The envelope of the reference's noise; None: no noise figures.
+    transient : bool
+        Run the reference's opening transient (where ``spec.transient``).
+    noise : bool
+        Run the reference's physics over `env` for its worst noise, pulsation and impacts.
+    **evaluate_options
+        Passed to `rom.evaluate` (``method`` also picks the transient's integrator).
+
+    Returns
+    -------
+    SpecLimits
+        The limits (NaN for the figures not run).
+
+    Raises
+    ------
+    SpecError
+        The reference has no equilibrium at the rated point, or its opening transient does
+        not settle.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> limits = resolve(SpecConfig(transient=False), Design())
+    >>> limits.reference_label, limits.p_in_lo_mpa < limits.p_in_ref_mpa < limits.p_in_hi_mpa
+    ('nominal', True)
+    """
     ref, label = reference_of(spec, base)
     p_ref = float(evaluate(rated(ref, spec), simulate=False)["p_in_mpa"].iloc[0])
     if not np.isfinite(p_ref):
@@ -184,13 +336,61 @@ def _reference_transient(design: Design, method: str = "fast") -> tuple[float, f
 
 
 def reference_noise_db(design: Design, env: Envelope, **evaluate_options) -> float:
-    """The worst OASPL proxy (both attractors) of `design` over the envelope (physics)."""
+    """The worst OASPL proxy (both attractors) of `design` over the envelope (physics).
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    env : Envelope
+        The envelope.
+    **evaluate_options
+        Passed to `rom.evaluate`.
+
+    Returns
+    -------
+    float
+        The worst OASPL proxy, dB.
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,), ripple_freq_hz=(600.0,))
+    >>> from studies.spec.limits import reference_noise_db
+    >>> isinstance(reference_noise_db(Design(), env), float)
+    True
+    """
     return reference_figures(design, env, **evaluate_options)["noise_db"]
 
 
 def reference_figures(design: Design, env: Envelope, **evaluate_options) -> dict:
     """The physics of `design` over the envelope: its worst noise (noise_db, both
-    attractors), its worst inlet pulsation (pulsation_mpa) and most impacts in a window."""
+    attractors), its worst inlet pulsation (pulsation_mpa) and most impacts in a window.
+
+    Parameters
+    ----------
+    design : Design
+        The design.
+    env : Envelope
+        The envelope.
+    **evaluate_options
+        Passed to `rom.evaluate` (the result is cached per design, envelope and options).
+
+    Returns
+    -------
+    dict
+        ``noise_db`` (dB), ``pulsation_mpa`` (MPa) and ``impacts`` (float).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from studies.common import Envelope
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,), ripple_freq_hz=(600.0,))
+    >>> from studies.spec.limits import reference_figures
+    >>> sorted(reference_figures(Design(), env))
+    ['impacts', 'noise_db', 'pulsation_mpa']
+    """
     return dict(_reference_figures(design, env, tuple(sorted(evaluate_options.items()))))
 
 
