@@ -13,6 +13,22 @@ from studies.common import DESIGN_HELP, parse_design_arg
 
 
 def envelope_options(p: argparse.ArgumentParser) -> None:
+    """Add the envelope's options (--flow, --temp, --ripple) and --name to a parser.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.analyses.cli import envelope_of_args, envelope_options
+    >>> p = argparse.ArgumentParser()
+    >>> envelope_options(p)
+    >>> p.parse_args(["--temp", "40"]).temp
+    [40.0]
+    """
     p.add_argument("--flow", type=float, nargs="+", metavar="LPM",
                    help="envelope flows (default: the search envelope)")
     p.add_argument("--temp", type=float, nargs="+", metavar="DEGC", help="envelope temperatures")
@@ -22,24 +38,115 @@ def envelope_options(p: argparse.ArgumentParser) -> None:
 
 
 def envelope_of_args(args):
+    """The envelope the options give, for `envelope_of`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``flow``, ``temp`` and ``ripple``.
+
+    Returns
+    -------
+    dict or None
+        ``{"flow_lpm": [...], ...}`` of the options given; None when none is (the
+        config's search envelope).
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.analyses.cli import envelope_of_args, envelope_options
+    >>> p = argparse.ArgumentParser()
+    >>> envelope_options(p)
+    >>> envelope_of_args(p.parse_args(["--flow", "7", "9.5"]))
+    {'flow_lpm': [7.0, 9.5]}
+    >>> envelope_of_args(p.parse_args([])) is None
+    True
+    """
     env = {k: v for k, v in (("flow_lpm", args.flow), ("fluid_temp_c", args.temp),
                              ("ripple_freq_hz", args.ripple)) if v}
     return env or None
 
 
 def load(args):
+    """The config the command's --config and --set give.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``config`` (a path or None) and ``set`` (a list of
+        ``section.key=value`` overrides).
+
+    Returns
+    -------
+    Config
+        The loaded, validated config.
+
+    Raises
+    ------
+    ConfigError
+        An unreadable config file or an invalid section, key or value.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.analyses.cli import load
+    >>> cfg = load(argparse.Namespace(config=None, set=["spec.regulation_pct=10"]))
+    >>> cfg.spec.regulation_pct
+    10.0
+    """
     from rom.config import load_config
 
     return load_config(args.config, args.set)
 
 
 def model(cfg):
+    """The trained model the config names ([training] model_name), from the registry.
+
+    Parameters
+    ----------
+    cfg : Config
+        A loaded config.
+
+    Returns
+    -------
+    Workbench
+        The loaded model.
+
+    Raises
+    ------
+    WorkbenchError
+        No model of that name is registered (from `Workbench.load`).
+
+    Examples
+    --------
+    >>> from rom.config import load_config
+    >>> from studies.analyses.cli import model
+    >>> wb = model(load_config())  # doctest: +SKIP
+    """
     from rom import Workbench
 
     return Workbench.load(cfg.training.model_name)
 
 
 def print_result(r) -> None:
+    """Print an analysis' result: its table of designs (compare, datasheet) with each
+    design's failures, else its summary; extrapolation warnings and the report's path.
+
+    Parameters
+    ----------
+    r : AnalysisResult
+        The result.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from studies.analyses.cli import print_result
+    >>> from studies.analyses.common import AnalysisResult
+    >>> print_result(AnalysisResult("check", {"verdict": "PASS"}, pd.DataFrame()))
+      figure   value
+      -------  -----
+      verdict  PASS
+    """
     if r.kind in ("compare", "datasheet"):  # a table of designs, their failures named
         table = r.table.drop(columns=["failures"], errors="ignore")
         print(text_table(table, ".4g"))
@@ -59,6 +166,22 @@ def print_result(r) -> None:
 
 
 def posterior_options(p) -> None:
+    """Add --posterior and --posterior-draws to a parser.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.analyses.cli import posterior_options
+    >>> p = argparse.ArgumentParser()
+    >>> posterior_options(p)
+    >>> p.parse_args([]).posterior_draws
+    50
+    """
     p.add_argument("--posterior", metavar="SAMPLES.parquet", help="a calibration's posterior "
                    "(calibration/<name>/samples.parquet): verdicts become probabilities over "
                    "plausible valves, through the physics")
@@ -66,7 +189,23 @@ def posterior_options(p) -> None:
                    help="posterior draws (default 50)")
 
 
-def valve_option(p):
+def valve_option(p) -> None:
+    """Add --valve (the valve type, rom.valves) to a parser.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from studies.analyses.cli import valve_option
+    >>> p = argparse.ArgumentParser()
+    >>> valve_option(p)
+    >>> p.parse_args(["--valve", "dsrv"]).valve
+    'dsrv'
+    """
     p.add_argument("--valve", metavar="TYPE", help="the valve type (rom.valves: poppet, dsrv); "
                    "'nominal' and key=value overrides are then that type's (default: the "
                    "type the design says, else the poppet)")
