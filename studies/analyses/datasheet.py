@@ -30,7 +30,48 @@ def datasheet(designs, envelope=None, labels=None, transient: bool = False,
     figures over the envelope's (flow, temperature) points and the static verdict against
     [spec] (regulation band, stroke reserve, cracking pressure), failures named; the p-Q
     curves (exact equilibrium, 0.25-12 L/min, every envelope temperature) in `extra['pq']`.
-    transient: also the opening transient (physics) against the spec."""
+    transient: also the opening transient (physics) against the spec.
+
+    Parameters
+    ----------
+    designs : Design, dict, path or list of them
+        The designs.
+    envelope : Envelope or dict, optional
+        The envelope's (flow, temperature) points; default the config's search envelope.
+    labels : list of str, optional
+        The designs' labels; default each design's own (file stem or changes).
+    transient : bool
+        Also run the opening transient at rated flow and temperature.
+    name : str, optional
+        The report's folder name under ``$ARTIFACTS_DIR/analyses/``; default
+        ``datasheet-<local time>``.
+    write : bool
+        Write the report (report.md, datasheet.csv, pq.csv, plots/); False computes only.
+    cfg : Config, optional
+        A loaded config for [spec] and [search]; default the embedded one.
+
+    Returns
+    -------
+    AnalysisResult
+        ``summary``: ``designs``, ``passing`` (the labels with a PASS) and
+        ``p_in_band_mpa`` (the band, MPa); ``table``: one row per design, the `COLUMNS`
+        (pressures in MPa), with the transient's ``overshoot_pct`` and ``settling_ms``
+        when asked, and ``failures``; ``extra["pq"]``: the p-Q curves.
+
+    Raises
+    ------
+    AnalysisError
+        A bad argument (a non-bool `transient`, no designs, labels of another count, a bad
+        envelope) or a spec that cannot be resolved.
+
+    Examples
+    --------
+    >>> from studies.analyses.datasheet import datasheet
+    >>> r = datasheet([{}, {"seat_diameter_mm": 4.5}], envelope={"fluid_temp_c": [40.0]},
+    ...               write=False)
+    >>> r.summary["designs"], r.table["verdict"].iloc[0]
+    (['nominal', 'seat_diameter_mm=4.5'], 'PASS')
+    """
     from studies.spec import datasheet as sheet
     from studies.spec import static_check, transient_check
 
