@@ -247,7 +247,19 @@ def _criteria(env, limits) -> str:
 
 def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float) -> None:
     """Margin (top) and worst noise (bottom) over flow, a panel per temperature (worst over
-    ripple frequency), a line per design; open markers: self- or hard-excited."""
+    ripple frequency), a line per design; open markers: self- or hard-excited.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        The physics rows of every design at every envelope point, with ``design`` (label).
+    env : Envelope
+        The envelope (a panel per temperature).
+    path : str or path
+        The image file to write (PNG).
+    limit_db : float
+        The noise limit drawn, dB (NaN: none).
+    """
     temps = list(env.fluid_temp_c)
     fig = Figure(figsize=(4.2 * len(temps), 6.5), layout="constrained")
     axes = fig.subplots(2, len(temps), sharey="row", squeeze=False)
@@ -281,7 +293,19 @@ def plot_envelope(rows: pd.DataFrame, env, path, limit_db: float) -> None:
 
 def plot_spectra(designs, labels, rows, path) -> None:
     """A-weighted p3 PSD of each design at its worst envelope point (run from rest, the
-    window of the metrics)."""
+    window of the metrics).
+
+    Parameters
+    ----------
+    designs : list of Design
+        The designs (each simulated again, 0.2 s, at its worst point).
+    labels : list of str
+        Their labels.
+    rows : pandas.DataFrame
+        Their physics rows at every envelope point, with ``design_index``.
+    path : str or path
+        The image file to write (PNG).
+    """
     from rom.physics.acoustics import a_weighting_db, psd
     from rom.simulate import simulate
 

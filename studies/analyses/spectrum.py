@@ -127,7 +127,19 @@ def _warning(pred, in_domain: bool, simulate: bool) -> str:
 
 
 def plot_spectrum(table: pd.DataFrame, summary: dict, path) -> None:
-    """Band levels: predicted with their 5-95 % interval, and simulated."""
+    """Band levels: predicted with their 5-95 % interval, and simulated.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The spectrum's table: a row per band with ``predicted_db``, ``p05_db``, ``p95_db``
+        (and ``simulated_db`` where the physics ran).
+    summary : dict
+        The spectrum's summary (``band_200_800_db_predicted``, ``oaspl_proxy_db_predicted``,
+        ...).
+    path : str or path
+        The image file to write (PNG).
+    """
     fig = Figure(figsize=(8, 4.2), layout="constrained")
     ax = fig.subplots()
     x = np.arange(len(table))

@@ -11,6 +11,22 @@ from studies.analyses.common import write_report
 
 
 def report(folder, summary, table, env, limits) -> None:
+    """Write the tolerance analysis' report.md: the yield and how it was estimated, the
+    out-of-spec counts, the spread, the worst corner, the verification and the table.
+
+    Parameters
+    ----------
+    folder : pathlib.Path or None
+        The report's folder; None writes nothing.
+    summary : dict
+        The analysis' summary (``yield``, ``yield_ci95``, ``samples``, ...).
+    table : dict
+        The tolerances, ``{parameter: {"abs" | "rel": value, "dist": str}}``.
+    env : Envelope
+        The envelope of the analysis.
+    limits : SpecLimits
+        The spec's limits.
+    """
     tol = pd.DataFrame([{"parameter": k, "tolerance": (f"+-{v['abs']:g}" if "abs" in v
                                                        else f"+-{100 * v['rel']:g} %"),
                          "distribution": v["dist"] + (" (sigma = tol/3)" if v["dist"] ==
@@ -67,6 +83,18 @@ def _finite(values) -> np.ndarray:
 
 
 def plot(samples: pd.DataFrame, limits, path) -> None:
+    """Histograms of the samples' cracking pressure, rated p_in and worst predicted noise,
+    the spec's limits dashed.
+
+    Parameters
+    ----------
+    samples : pandas.DataFrame
+        The samples (``cracking_pressure_mpa``, ``p_in_rated_mpa``, ``worst_noise_db``).
+    limits : SpecLimits
+        The spec's limits.
+    path : str or path
+        The image file to write (PNG).
+    """
     fig = Figure(figsize=(13, 3.8), layout="constrained")
     a, b, c = fig.subplots(1, 3)
     a.hist(_finite(samples["cracking_pressure_mpa"]), bins=40)
