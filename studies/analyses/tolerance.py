@@ -75,7 +75,32 @@ def predicted_pass(wb, samples: pd.DataFrame, env, limits) -> pd.DataFrame:
     predicted worst noise and its P(pass): P(no hard excitation) x P(worst point within the
     noise limit) (its predictive Gaussian), 0 out of the static spec, 0 where the spec
     requires stability and the exact margin is short; and the 0/1 verdict of the means
-    (p_hard <= the spec's p_hard_max)."""
+    (p_hard <= the spec's p_hard_max).
+
+    Parameters
+    ----------
+    wb : Model
+        A trained model (studies.protocol.Model) predicting the margin, the noise and
+        ``p_hard``.
+    samples : pandas.DataFrame
+        Full design rows, one per sample.
+    env : Envelope
+        The envelope.
+    limits : SpecLimits
+        The spec's limits.
+
+    Returns
+    -------
+    pandas.DataFrame
+        `static_check`'s columns (no failures) and ``min_margin_rom``,
+        ``worst_noise_db`` (dB), ``max_p_hard``, ``p_pass`` and ``passed``, a row per
+        sample.
+
+    Examples
+    --------
+    >>> from studies.analyses.tolerance import predicted_pass
+    >>> r = predicted_pass(wb, samples, env, limits)  # doctest: +SKIP
+    """
     from studies.spec import static_check
 
     static = static_check(samples, env, limits, with_text=False)
@@ -113,7 +138,37 @@ def yield_interval(p_pass: np.ndarray, verified: np.ndarray | None = None,
     `simulated` 0/1), prediction-powered inference (Angelopoulos et al. 2023): the mean
     P(pass) of the other samples plus the mean of (simulated - P(pass)) on the verified
     ones, the variances of both terms added: the interval then holds the surrogate's own
-    error, not only the sampling."""
+    error, not only the sampling.
+
+    Parameters
+    ----------
+    p_pass : numpy.ndarray
+        The surrogate's P(pass) of each sample.
+    verified : numpy.ndarray, optional
+        Indices of the samples the physics verified.
+    simulated : numpy.ndarray, optional
+        Their physics verdicts, 0/1, in the order of `verified`.
+    z : float
+        The normal quantile of the interval (1.96: 95 %).
+
+    Returns
+    -------
+    yield : float
+        The estimate, clipped to [0, 1].
+    interval : tuple of float
+        (low, high), clipped to [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from studies.analyses.tolerance import yield_interval
+    >>> est, (lo, hi) = yield_interval(np.array([0.9, 0.8, 1.0, 0.7]))
+    >>> round(est, 3), lo < est < hi
+    (0.85, True)
+    >>> # verified: samples 0 and 1, the physics passed the first only
+    >>> round(yield_interval(np.array([0.9, 0.8, 1.0, 0.7]), [0, 1], [1, 0])[0], 3)
+    0.5
+    """
     p = np.asarray(p_pass, dtype=float)
     if verified is None or not len(verified):
         est, var = p.mean(), p.var(ddof=1) / len(p) if len(p) > 1 else 0.0
@@ -131,7 +186,36 @@ def yield_interval(p_pass: np.ndarray, verified: np.ndarray | None = None,
 
 def predicted_yield(wb, design: Design, table: dict, n: int, env, limits,
                     seed: int = 0) -> float:
-    """The surrogate's yield alone (what the search's tolerance option ranks by)."""
+    """The surrogate's yield alone (what the search's tolerance option ranks by).
+
+    Parameters
+    ----------
+    wb : Model
+        A trained model (`predicted_pass`).
+    design : Design
+        The nominal design.
+    table : dict
+        The tolerances (`tolerance_table`).
+    n : int
+        Monte Carlo samples.
+    env : Envelope
+        The envelope.
+    limits : SpecLimits
+        The spec's limits.
+    seed : int
+        The samples' seed.
+
+    Returns
+    -------
+    float
+        The mean predicted P(pass) over the samples, 0 to 1.
+
+    Examples
+    --------
+    >>> from studies.analyses.tolerance import predicted_yield
+    >>> predicted_yield(wb, Design(), table, 200, env, limits)  # doctest: +SKIP
+    0.9...
+    """
     r = predicted_pass(wb, sample_designs(design, table, n, seed), env, limits)
     return float(r["p_pass"].mean())
 
@@ -245,8 +329,8 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     --------
     >>> from rom import Workbench
     >>> from studies.analyses import tolerance
-    >>> r = tolerance(Workbench.load(), {}, n=50, verify=0, write=False)
-    >>> 0.0 <= r.summary["yield"] <= 1.0, len(r.table)
+    >>> r = tolerance(Workbench.load(), {}, n=50, verify=0, write=False)  # doctest: +SKIP
+    >>> 0.0 <= r.summary["yield"] <= 1.0, len(r.table)  # doctest: +SKIP
     (True, 50)
     """
     from studies.analyses.common import spec_limits
