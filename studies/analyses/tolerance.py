@@ -98,8 +98,18 @@ def predicted_pass(wb, samples: pd.DataFrame, env, limits) -> pd.DataFrame:
 
     Examples
     --------
+    >>> from rom import Design, Workbench
+    >>> from studies.common import Envelope
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> table = {"seat_diameter_mm": {"abs": 0.01, "dist": "uniform"}}
     >>> from studies.analyses.tolerance import predicted_pass
-    >>> r = predicted_pass(wb, samples, env, limits)  # doctest: +SKIP
+    >>> from studies.tolerances import sample_designs
+    >>> r = predicted_pass(Workbench.load(), sample_designs(Design(), table, 4, 0), env, limits)
+    >>> len(r), bool(r["p_pass"].between(0.0, 1.0).all())
+    (4, True)
     """
     from studies.spec import static_check
 
@@ -212,9 +222,16 @@ def predicted_yield(wb, design: Design, table: dict, n: int, env, limits,
 
     Examples
     --------
+    >>> from rom import Design, Workbench
+    >>> from studies.common import Envelope
+    >>> from studies.spec.config import SpecConfig
+    >>> from studies.spec.limits import resolve
+    >>> env = Envelope(flow_lpm=(7.0,), fluid_temp_c=(40.0,))
+    >>> limits = resolve(SpecConfig(transient=False), Design(), env)
+    >>> table = {"seat_diameter_mm": {"abs": 0.01, "dist": "uniform"}}
     >>> from studies.analyses.tolerance import predicted_yield
-    >>> predicted_yield(wb, Design(), table, 200, env, limits)  # doctest: +SKIP
-    0.9...
+    >>> 0.0 <= predicted_yield(Workbench.load(), Design(), table, 20, env, limits) <= 1.0
+    True
     """
     r = predicted_pass(wb, sample_designs(design, table, n, seed), env, limits)
     return float(r["p_pass"].mean())
@@ -329,8 +346,8 @@ def tolerance(wb, design, tolerances=None, n: int | None = None, envelope=None,
     --------
     >>> from rom import Workbench
     >>> from studies.analyses import tolerance
-    >>> r = tolerance(Workbench.load(), {}, n=50, verify=0, write=False)  # doctest: +SKIP
-    >>> 0.0 <= r.summary["yield"] <= 1.0, len(r.table)  # doctest: +SKIP
+    >>> r = tolerance(Workbench.load(), {}, n=50, verify=0, write=False)
+    >>> 0.0 <= r.summary["yield"] <= 1.0, len(r.table)
     (True, 50)
     """
     from studies.analyses.common import spec_limits
