@@ -14,7 +14,35 @@ from rom.errors import InvalidOptionError
 def design_for(arg, valve_name: str | None):
     """The design a command argument names, of the type `valve_name` when given (`nominal`
     is that type's default design; overrides `k=v,...` are its fields) or of the type the
-    argument itself says (a design file's or a `valve=` entry)."""
+    argument itself says (a design file's or a `valve=` entry).
+
+    Parameters
+    ----------
+    arg : str
+        The command's design argument (`studies.common.parse_design_arg`).
+    valve_name : str or None
+        The --valve type; None: the type the argument says.
+
+    Returns
+    -------
+    Design, other valve type's design, or dict
+        The design; a poppet's overrides stay a dict of overrides of the nominal.
+
+    Raises
+    ------
+    InvalidOptionError
+        --valve names another type than the design file's.
+    InvalidDesignError
+        An unknown field or a value outside its range.
+
+    Examples
+    --------
+    >>> from studies.analyses.other_valve import design_for
+    >>> design_for("nominal", "dsrv").valve
+    'dsrv'
+    >>> design_for("seat_diameter_mm=4.5", None)
+    {'seat_diameter_mm': 4.5}
+    """
     from rom.design import Design
     from rom.valves import valve_of, valve_type
     from studies.common import as_design, parse_design_arg
@@ -37,7 +65,30 @@ def design_for(arg, valve_name: str | None):
 
 def check_other(design, flows, temps, name: str | None) -> int:
     """The type's own check (its envelope, or flows/temps), the table per point and the
-    verdict, report in analyses/<name>/; 1 when it fails."""
+    verdict, report in analyses/<name>/; 1 when it fails.
+
+    Parameters
+    ----------
+    design : design of a valve type
+        The design (its ``valve`` names the type).
+    flows : sequence of float or None
+        Flows, L/min; None: the type's envelope.
+    temps : sequence of float or None
+        Temperatures, degC; None: the type's envelope.
+    name : str or None
+        The report's folder name; default ``check-<type>``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 when the check passes, 1 when it fails.
+
+    Examples
+    --------
+    >>> from studies.analyses.other_valve import check_other, design_for
+    >>> check_other(design_for("nominal", "dsrv"), None, None, "demo")  # doctest: +SKIP
+    0
+    """
     from rom.valves import valve_type
     from studies.common import output_folder
 
@@ -74,7 +125,43 @@ def map_other(design, x: str, y: str, source: str, grid, x_range=None, y_range=N
     """The stability map of two fields of a non-poppet design: the exact linearization's
     margin on the grid (source "rom"), with the closed form's boundary where the type has one
     (`routh_hurwitz_rom`), or the runs' verdicts (source "physics": self-excited, seat
-    impacts, hard excitation). Writes map.csv, map.png and report.md."""
+    impacts, hard excitation). Writes map.csv, map.png and report.md.
+
+    Parameters
+    ----------
+    design : design of a valve type
+        The base design (the other fields).
+    x, y : str
+        The fields on the axes.
+    source : str
+        ``"rom"`` (the exact linearization) or ``"physics"`` (the runs).
+    grid : int or tuple of int
+        Points per axis, or (nx, ny).
+    x_range, y_range : tuple of float, optional
+        (lo, hi) of each axis in the field's unit; default the type's default space (a
+        log axis where hi/lo > 20).
+    name : str, optional
+        The report's folder name; default ``map-<type>-<x>-<y>``.
+
+    Returns
+    -------
+    dict
+        ``table`` (x, y, ``stability_margin``, ``freq_hz``, and ``routh_hurwitz`` or the
+        runs' verdicts), ``folder``, ``stable_share`` and ``agreement`` (margin and closed
+        form; NaN without one).
+
+    Raises
+    ------
+    InvalidOptionError
+        A field the type lacks, an axis without a default range, invalid designs on the
+        grid, or an unknown source.
+
+    Examples
+    --------
+    >>> from studies.analyses.other_valve import design_for, map_other
+    >>> d = design_for("nominal", "dsrv")
+    >>> r = map_other(d, "spring_rate_n_per_mm", "flow_lpm", "rom", 20)  # doctest: +SKIP
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -146,7 +233,41 @@ def tolerance_other(design, n: int = 64, seed: int = 0, name: str | None = None,
     """Manufacturing yield of a non-poppet design: n builds drawn within the type's
     tolerances, every one through the physics over the envelope (one batched evaluate), each
     judged as the type's check judges (set pressure, accumulation, stable, no chatter, no
-    hard excitation). Writes samples.csv and report.md."""
+    hard excitation). Writes samples.csv and report.md.
+
+    Parameters
+    ----------
+    design : design of a valve type
+        The nominal design.
+    n : int
+        Builds drawn, at least 1.
+    seed : int
+        The draws' seed.
+    name : str, optional
+        The report's folder name; default ``tolerance-<type>``.
+    flows : sequence of float, optional
+        Flows, L/min (the rated flow is added); default the type's envelope.
+    temps : sequence of float, optional
+        Temperatures, degC; default the type's envelope.
+
+    Returns
+    -------
+    dict
+        ``samples`` (per build its toleranced fields, figures and a flag per requirement
+        and ``pass``), ``yield`` ({requirement: fraction}) and ``folder``.
+
+    Raises
+    ------
+    InvalidOptionError
+        `n` not a whole number >= 1.
+
+    Examples
+    --------
+    >>> from studies.analyses.other_valve import design_for, tolerance_other
+    >>> r = tolerance_other(design_for("nominal", "dsrv"), n=8)  # doctest: +SKIP
+    >>> 0.0 <= r["yield"]["pass"] <= 1.0  # doctest: +SKIP
+    True
+    """
     from rom.valves import valve_type
     from studies.common import output_folder
     from studies.tolerances import sample_designs
@@ -202,7 +323,37 @@ def ramp_other(design, lo_lpm: float | None, hi_lpm: float | None, rates=(1.0, 0
     each rate; per rate the up leg's quench, the down leg's onset, the gap between them and
     the impacts; beside them the linearization's Hopf flows and (continuation) each Hopf
     point's criticality and the fold of cycles. Default flows: the Hopf flows +-30 % (the
-    envelope where there are none). Writes ramps.csv, report.md and plots/ramps.png."""
+    envelope where there are none). Writes ramps.csv, report.md and plots/ramps.png.
+
+    Parameters
+    ----------
+    design : design of a valve type
+        The design (a type with ``ramp_windows``).
+    lo_lpm, hi_lpm : float or None
+        The ramp's ends, L/min; None: from the Hopf flows.
+    rates : sequence of float
+        Ramp rates, L/min/s.
+    name : str, optional
+        The report's folder name under ``rig/``; default ``ramp-<type>``.
+    continuation : bool
+        Also continue the Hopf points (criticality, fold of cycles).
+
+    Returns
+    -------
+    dict
+        ``table`` (a row per rate), ``theory`` (the Hopf points), ``windows`` (the legs'
+        windows) and ``folder``.
+
+    Raises
+    ------
+    InvalidOptionError
+        A valve type without a rig ramp.
+
+    Examples
+    --------
+    >>> from studies.analyses.other_valve import design_for, ramp_other
+    >>> r = ramp_other(design_for("nominal", "dsrv"), None, None)  # doctest: +SKIP
+    """
     import matplotlib
 
     matplotlib.use("Agg")
