@@ -326,6 +326,34 @@ def summary_text(table: pd.DataFrame, sweep: pd.DataFrame, margin_map,
 
 
 def reproduce(out: Path | None = None, method: str = "fast") -> Path:
+    """Reproduce the paper's results: the 1.0-3.0 mm orifice sweep, p2(t), the spectra, the
+    1/3-octave levels, the stability map and the released runs, as CSV, PNG and summary.md.
+
+    Parameters
+    ----------
+    out : pathlib.Path, optional
+        The output folder (created); default ``$ARTIFACTS_DIR/paper``.
+    method : str
+        The integrator, ``"fast"`` or ``"reference"``.
+
+    Returns
+    -------
+    pathlib.Path
+        The output folder.
+
+    Raises
+    ------
+    OutputError
+        The folder cannot be created.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from studies.paper import reproduce
+    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    ...     print((reproduce(tmp) / "summary.md").exists())
+    True
+    """
     out = Path(out) if out else artifacts_dir() / "paper"
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -381,6 +409,30 @@ def _bistable_example(sweep: pd.DataFrame, margin_map) -> tuple[float, float] | 
 
 
 def main(argv=None) -> int:
+    """``python -m studies.paper [--out DIR] [--method fast|reference]``: `reproduce`, then
+    print the summary.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status, 0.
+
+    Raises
+    ------
+    OutputError
+        The output folder cannot be created.
+
+    Examples
+    --------
+    >>> from studies.paper import main
+    >>> main(["--out", "/tmp/paper"])  # doctest: +SKIP
+    0
+    """
     ap = argparse.ArgumentParser(prog="python -m studies.paper", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=None)
