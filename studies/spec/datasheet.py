@@ -233,10 +233,10 @@ def draw(designs: dict[str, Design], figures: dict[str, dict], limits: SpecLimit
     >>> from studies.spec.limits import resolve
     >>> env = Envelope(flow_lpm=(2.0, 12.0), fluid_temp_c=(40.0,))
     >>> limits = resolve(SpecConfig(transient=False), Design(), env)
-    >>> with tempfile.TemporaryDirectory() as tmp:  # doctest: +SKIP
+    >>> with tempfile.TemporaryDirectory() as tmp:
     ...     lines = draw({"nominal": Design()}, {"nominal": {}}, limits, env, Path(tmp))
-    >>> lines[0]  # doctest: +SKIP
-    '## Datasheet'
+    >>> lines[:3]
+    ['## Datasheet', '', '![p-Q characteristic](plots/pq_characteristic.png)']
     """
     plots = folder / "plots"
     plots.mkdir(parents=True, exist_ok=True)
