@@ -37,7 +37,7 @@ class Envelope:
     bulk_modulus_mpa : tuple of float
         Effective bulk moduli, MPa; empty (the default): the design's own value.
     ripple_pct : tuple of float
-        Ripple amplitudes, % of the mean flow; empty (the default): the design's own value.
+        Supply flow ripple amplitudes, %; empty (the default): the design's own value.
 
     Examples
     --------

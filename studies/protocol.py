@@ -80,8 +80,9 @@ class Model(Protocol):
         Returns
         -------
         pandas.DataFrame
-            One row per design: ``<target>_mean`` and ``<target>_std`` per target (and the
-            design columns where `with_design`).
+            One row per design: the design columns where `with_design`, then
+            ``<target>_mean`` and ``<target>_std`` per target (and what else the model
+            gives, e.g. ``p_hard`` and ``stability_margin_rom`` of a Workbench).
         """
 
 
