@@ -76,3 +76,19 @@ def test_a_map_range_of_strings_is_refused_not_converted():
                                             "two numbers"):
         stability_map("cone_half_angle_deg", "orifice_diameter_mm", grid=3,
                       x_range=("1", "2"), write=False)
+
+
+def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
+    """A flow out of range in the p-Q curves was a pandas length error; a duplicate of what
+    opening_transient fills was a bare TypeError; a model with no nightly round had no report."""
+    from rom.transient import opening_transient
+    from studies.spec.datasheet import pq_curves
+    from training.nightly import write_nightly_report
+
+    with pytest.raises(InvalidDesignError, match=r"flow_lpm=0 is outside .*\(0, 1000\]"):
+        pq_curves({"nominal": Design()}, temps=[40.0], flows=[0.0, 7.0])
+    with pytest.raises(TypeError, match="unexpected keyword argument 'ripple'"):
+        opening_transient(Design(), ripple=True)  # a Python call error, not a silent overwrite
+    monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
+    text = write_nightly_report("default").read_text()
+    assert "none" in text and "rounds.png" not in text

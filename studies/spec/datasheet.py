@@ -48,7 +48,7 @@ def pq_curves(designs: dict[str, Design], temps, flows=PQ_FLOWS_LPM) -> pd.DataF
     Raises
     ------
     InvalidDesignError
-        A design value outside its valid range.
+        A design value, a flow or a temperature outside its valid range.
 
     Examples
     --------
@@ -61,7 +61,7 @@ def pq_curves(designs: dict[str, Design], temps, flows=PQ_FLOWS_LPM) -> pd.DataF
     pts = pd.DataFrame([(q, t) for t in temps for q in flows],
                        columns=["flow_lpm", "fluid_temp_c"])
     cols, index = points_columns(list(designs.values()), pts)  # validated once
-    eq = solve_equilibrium(prepare(cols).params)
+    eq = solve_equilibrium(prepare(cols, strict=True).params)  # a bad point names itself
     labels = list(designs)
     return pd.DataFrame({"design": [labels[i] for i in index],
                          "flow_lpm": cols["flow_lpm"], "fluid_temp_c": cols["fluid_temp_c"],
