@@ -3,20 +3,16 @@ parameters (each one of its signature), what it returns and, for a function, an 
 a class's public methods the same. A name added to the page without them fails here.
 
 Past the page, every public definition (each function and class in a module's `__all__`,
-and their public methods) is held to the same form, save the names in
-tests/numpydoc_baseline.txt: those not yet documented. That list only shrinks: a new public
-name must come documented, and a listed name that now passes must leave the list
-(`UPDATE_NUMPYDOC_BASELINE=1 pytest tests/test_api_docs.py`, which refuses to add names)."""
+and their public methods) is held to the same form: a new public name must come documented.
+"""
 import importlib
 import inspect
-import os
 import re
 from pathlib import Path
 
 import pytest
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "api.md"
-BASELINE = Path(__file__).with_name("numpydoc_baseline.txt")
 ENTRIES = re.findall(r"^::: ([\w.]+)$", PAGE.read_text(), flags=re.M)
 
 
@@ -135,19 +131,8 @@ def public_definitions() -> dict[str, list[str]]:
     return out
 
 
-def test_every_public_name_is_numpydoc_or_in_the_shrinking_baseline():
+def test_every_public_name_is_numpydoc():
     found = public_definitions()
-    lacking = {name for name, p in found.items() if p}
-    listed = set(BASELINE.read_text().split()) if BASELINE.exists() else set()
-    if os.environ.get("UPDATE_NUMPYDOC_BASELINE"):
-        assert lacking <= listed or not BASELINE.exists(), \
-            f"refused: new names lack numpydoc: {sorted(lacking - listed)}"
-        BASELINE.write_text("".join(f"{n}\n" for n in sorted(lacking)))
-        listed = lacking
-    new = sorted(lacking - listed)
-    assert not new, "new public names without numpydoc:\n" + "\n".join(
-        f"{p}" for n in new for p in found[n])
-    done = sorted(listed - lacking)
-    assert not done, ("documented (or gone) now, so off the baseline: run "
-                      f"UPDATE_NUMPYDOC_BASELINE=1 pytest tests/test_api_docs.py: {done[:20]}")
+    lacking = [p for name in sorted(found) for p in found[name]]
+    assert not lacking, "public names without numpydoc:\n" + "\n".join(lacking)
     assert len(found) > 800  # the walk saw the whole surface
