@@ -131,37 +131,43 @@ def test_the_physics_floor_knows_nothing_of_a_design():
             assert not bad, f"{mod} reaches up to {bad}"
 
 
-NUMPYDOC_HEADER = re.compile(r"^[ \t]*(Parameters|Returns|Yields|Raises|Attributes|Examples|"
-                             r"See Also|Notes)\n[ \t]*-{3,}\n", re.M)
+def docstrings(text: str) -> list[tuple[int, int]]:
+    """The (first, last) line numbers of the module's, classes' and functions' docstrings."""
+    out = []
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                out.append((body[0].lineno, body[0].end_lineno or body[0].lineno))
+    return out
+
+
+def code_lines(text: str) -> list[str]:
+    """A module's lines less its docstrings: its code and comments. The API contract asks
+    for a numpydoc docstring on every public name; documentation is not what the size limit
+    (MAX_LINES) or the poppet-name count is about."""
+    spans = docstrings(text)
+    return [line for i, line in enumerate(text.splitlines(), 1)
+            if not any(a <= i <= b for a, b in spans)]
 
 
 def sized_lines(path: Path) -> int:
-    """A module's lines, less its docstrings' numpydoc reference sections (Parameters,
-    Returns, Raises, Attributes, Examples, ...: the API contract asks for them on every
-    public name, and they are not code): the size the MAX_LINES limit is about."""
-    import ast
-
-    text = path.read_text()
-    n = len(text.splitlines())
-    for node in ast.walk(ast.parse(text)):
-        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
-            doc = ast.get_docstring(node, clean=False)
-            if doc and (m := NUMPYDOC_HEADER.search(doc)):
-                n -= doc[m.start():].count("\n")
-    return n
+    """The size the MAX_LINES limit is about: the module's lines, docstrings aside."""
+    return len(code_lines(path.read_text()))
 
 
-def test_the_size_leaves_out_numpydoc_sections_only(tmp_path):
+def test_the_size_leaves_out_docstrings_only(tmp_path):
     body = "def f(x):\n    \"\"\"One line.\n\n    Parameters\n    ----------\n    x : int\n" \
-           "        A number.\n    \"\"\"\n    return x\n"
+           "        A number.\n    \"\"\"\n    # a comment\n\n    return x\n"
     (tmp_path / "m.py").write_text(body)
-    assert len(body.splitlines()) == 9 and sized_lines(tmp_path / "m.py") == 5
+    assert len(body.splitlines()) == 11 and sized_lines(tmp_path / "m.py") == 4
 
 
 def test_modules_and_folders_stay_small():
     long = {str(p.relative_to(ROOT)): n for p in modules().values()
             if (n := sized_lines(p)) > MAX_LINES}
-    assert not long, f"modules over {MAX_LINES} lines (numpydoc sections aside): {long}"
+    assert not long, f"modules over {MAX_LINES} lines (docstrings aside): {long}"
     folders: dict[Path, int] = {}
     for p in modules().values():
         folders[p.parent] = folders.get(p.parent, 0) + 1
@@ -223,13 +229,13 @@ if __name__ == "__main__":
 
 
 # The poppet's own design-field names (those the dsrv valve does not share) written out in
-# modules outside the poppet's packages. The seam moves them into the poppet's valve type;
-# the count only shrinks (lower it when a change takes names out).
-POPPET_NAME_CEILING = 130
+# the code of modules outside the poppet's packages (docstrings aside: an example may use a
+# poppet design). The seam moves them into the poppet's valve type; the count only shrinks
+# (lower it when a change takes names out).
+POPPET_NAME_CEILING = 118
 
 
 def test_the_poppet_specific_names_outside_the_poppet_do_not_grow():
-    import re
 
     from rom.design import FIELDS
     from rom.valves.dsrv.design import FIELDS as DSRV_FIELDS
@@ -242,7 +248,7 @@ def test_the_poppet_specific_names_outside_the_poppet_do_not_grow():
     for path in ROOT.glob("*/**/*.py"):
         rel = path.relative_to(ROOT).as_posix()
         if rel.split("/")[0] in PACKAGES and not rel.startswith(own):
-            if k := len(pat.findall(path.read_text())):
+            if k := len(pat.findall("\n".join(code_lines(path.read_text())))):
                 count[rel] = k
     total = sum(count.values())
     worst = sorted(count.items(), key=lambda kv: -kv[1])[:5]
