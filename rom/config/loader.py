@@ -22,7 +22,7 @@ SECTION_GROUP = "poppet_workbench.config_sections"
 
 
 @functools.cache
-def sections() -> dict[str, type]:
+def sections() -> dict[str, Any]:
     """Every declared section: name -> its schema class (a Section, or a class with the same
     parse/to_dict/documented face), in `poppet config` order."""
     found = {}
@@ -66,13 +66,13 @@ class Config:
     raw: dict[str, Any]
     source: str = "<embedded defaults>"
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         values = self.__dict__.get("values", {})
         if name in values:
             return values[name]
         raise AttributeError(f"the config has no section {name!r}; sections: {list(values)}")
 
-    def section(self, name: str):
+    def section(self, name: str) -> Any:
         """The validated section called `name` (as ``cfg.<name>``).
 
         Parameters
@@ -134,7 +134,7 @@ def default_config_text() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _doc_lines(cls) -> list[str]:
+def _doc_lines(cls: type) -> list[str]:
     doc = (cls.__doc__ or "").strip().split("\n\n")[0]
     return [" ".join(doc.split())] if doc else []
 
@@ -201,7 +201,7 @@ def split_assignments(text: str) -> list[str]:
     return [p.strip(" \t\n;") for p in parts if p.strip(" \t\n;")]
 
 
-def _read(path) -> tuple[dict, str]:
+def _read(path: str | Path | None) -> tuple[dict[str, Any], str]:
     if not path:
         return {}, "<embedded defaults>"
     path = Path(path)
@@ -219,7 +219,7 @@ def _read(path) -> tuple[dict, str]:
     return bounded_toml(data, f"config file {path}", ConfigError), str(path)
 
 
-def _under(defaults: dict, raw: dict) -> dict:
+def _under(defaults: dict[str, Any], raw: dict[str, Any]) -> dict[str, Any]:
     """raw with `defaults` filled in beneath it, section by section (raw's keys win)."""
     out = {k: dict(v) if isinstance(v, dict) else v for k, v in raw.items()}
     for name, values in defaults.items():

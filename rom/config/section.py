@@ -4,14 +4,17 @@ what is valid. Each package declares its own section as a `Section` subclass."""
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Self, cast
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from rom.errors import ConfigError, with_suggestions
 
+if TYPE_CHECKING:
+    from rom.config.loader import Config
 
-def key(default, description: str, unit: str = "-", **bounds):
+
+def key(default: Any, description: str, unit: str = "-", **bounds: Any) -> Any:
     """A section key: its default, its one-line meaning and its unit (what `poppet config`
     prints), and pydantic's bounds (ge, le, gt, ...).
 
@@ -84,7 +87,7 @@ class Section(BaseModel):
         return _tuples(values) if isinstance(values, dict) else values
 
     @classmethod
-    def parse(cls, raw: dict | None = None, **overrides):
+    def parse(cls, raw: dict[str, Any] | None = None, **overrides: Any) -> Self:
         """The section from a raw table (and keyword overrides), or ConfigError.
 
         Parameters
@@ -115,7 +118,7 @@ class Section(BaseModel):
         except TypeError as exc:  # a non-string key
             raise ConfigError(f"[{cls.section}]: {exc}") from None
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Self:
         """A copy with `changes`, validated like the config (ConfigError).
 
         Parameters
@@ -135,7 +138,7 @@ class Section(BaseModel):
         """
         return type(self).parse({**self.model_dump(), **changes})
 
-    def cross_check(self, cfg) -> Section | None:
+    def cross_check(self, cfg: Config) -> Section | None:
         """Checks against the other sections of the loaded config (ConfigError); none by
         default. A section may return a copy of itself that replaces it (a default that
         follows another section's values).
@@ -157,7 +160,7 @@ class Section(BaseModel):
         """
         return None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain values (tuples as lists): what JSON and TOML hold.
 
         Returns
@@ -165,7 +168,7 @@ class Section(BaseModel):
         dict
             Every key of the section with its value.
         """
-        return _plain(self.model_dump())
+        return cast(dict[str, Any], _plain(self.model_dump()))
 
     @classmethod
     def documented(cls) -> list[tuple[str, Any, str]]:
@@ -186,7 +189,7 @@ class Section(BaseModel):
         return out
 
 
-def _plain(v):
+def _plain(v: Any) -> Any:
     if isinstance(v, (tuple, list)):
         return [_plain(x) for x in v]
     if isinstance(v, dict):
@@ -194,13 +197,13 @@ def _plain(v):
     return v
 
 
-def _tuples(values: dict) -> dict:
+def _tuples(values: dict[str, Any]) -> dict[str, Any]:
     """TOML lists as tuples, inside inline tables too."""
     return {k: tuple(v) if isinstance(v, list) else _tuples(v) if isinstance(v, dict) else v
             for k, v in values.items()}
 
 
-def _valid_text(cls, key: str) -> str:
+def _valid_text(cls: type[Section], key: str) -> str:
     f = cls.model_fields.get(key)
     if f is None:
         return ""
@@ -218,7 +221,7 @@ def _valid_text(cls, key: str) -> str:
     return f"{kind}{rng}{f' [{unit}]' if unit and unit != '-' else ''}"
 
 
-def section_error(cls, exc: ValidationError, values: dict) -> str:
+def section_error(cls: type[Section], exc: ValidationError, values: dict[str, Any]) -> str:
     """One message for all of a section's errors: key, value, what is valid.
 
     Parameters
