@@ -12,9 +12,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from rom.errors import InvalidNameError, LockedError, WorkbenchError
 
@@ -139,7 +140,7 @@ def package_version() -> str:
         return "0+unknown"
 
 
-def code_version() -> dict[str, str]:
+def code_version() -> dict[str, str | bool]:
     """Provenance of what produced an artifact: git revision (and whether rom/ or data_gen/
     had local changes), package version, Python.
 
@@ -255,7 +256,7 @@ def read_json(path: Path, error: type[WorkbenchError] = WorkbenchError,
 
 
 def read_toml(path: Path, error: type[WorkbenchError] = WorkbenchError,
-              what: str = "file") -> dict:
+              what: str = "file") -> dict[str, Any]:
     r"""The TOML document at `path`; any failure is an `error` naming `what` and the file.
 
     Parameters
@@ -340,7 +341,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def _json_default(o):
+def _json_default(o: Any) -> Any:
     if hasattr(o, "item"):
         return o.item()
     if isinstance(o, (set, tuple)):
@@ -413,7 +414,7 @@ def remove_stale_temps(folder: Path, pattern: str = ".*.tmp") -> list[Path]:
 
 @contextmanager
 def writer_lock(path: Path, what: str, wait_s: float = 0.0,
-                error: type[LockedError] = LockedError):
+                error: type[LockedError] = LockedError) -> Iterator[None]:
     """Hold an exclusive lock on `path` (released by the OS when the process dies).
 
     wait_s = 0: refuse at once if another process holds it; otherwise wait up to wait_s.
@@ -470,14 +471,14 @@ def writer_lock(path: Path, what: str, wait_s: float = 0.0,
 try:
     import fcntl
 
-    def _try_lock(fh) -> bool:
+    def _try_lock(fh: IO[str]) -> bool:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
             return True
         except BlockingIOError:
             return False
 
-    def _release(fh) -> None:
+    def _release(fh: IO[str]) -> None:
         try:
             fcntl.flock(fh, fcntl.LOCK_UN)
         except (OSError, ValueError):
@@ -485,7 +486,7 @@ try:
 except ImportError:  # Windows: the filelock package does the same there
     _filelocks: dict[int, Any] = {}
 
-    def _try_lock(fh) -> bool:
+    def _try_lock(fh: IO[str]) -> bool:
         from filelock import FileLock, Timeout
 
         lock = FileLock(fh.name + ".os")
@@ -496,13 +497,13 @@ except ImportError:  # Windows: the filelock package does the same there
         _filelocks[id(fh)] = lock
         return True
 
-    def _release(fh) -> None:
+    def _release(fh: IO[str]) -> None:
         lock = _filelocks.pop(id(fh), None)
         if lock is not None:
             lock.release()
 
 
-def _acquire(fh, path: Path, what: str, wait_s: float, error: type[LockedError]) -> None:
+def _acquire(fh: IO[str], path: Path, what: str, wait_s: float, error: type[LockedError]) -> None:
     deadline = time.monotonic() + max(wait_s, 0.0)
     while not _try_lock(fh):
         if time.monotonic() >= deadline:

@@ -5,6 +5,10 @@ dependency (`pip install fmpy`)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, cast
+
 import numpy as np
 import pandas as pd
 
@@ -14,8 +18,10 @@ from rom.physics.function import step_figures
 FS_HZ = 100_000.0
 
 
-def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
-            outputs=("p_in_mpa", "x_mm"), rtol: float = 1e-8,
+def fmu_run(path: str | Path, stop_s: float,
+            flow: float | Sequence[tuple[float, float]] | None = None,
+            start: dict[str, float] | None = None,
+            outputs: Sequence[str] = ("p_in_mpa", "x_mm"), rtol: float = 1e-8,
             input_name: str = "flow_lpm") -> np.ndarray:
     """FMPy's CVode run of the FMU at `path`: the inlet input (`input_name`: flow_lpm, or
     p_in_mpa of a pressure-inlet FMU) a constant or [(t, value), ...] (linear in between);
@@ -54,14 +60,16 @@ def fmu_run(path, stop_s: float, flow=None, start: dict | None = None,
 
     inputs = None
     if flow is not None:
-        pts = [(0.0, float(flow)), (stop_s, float(flow))] if np.isscalar(flow) else flow
+        pts = ([(0.0, float(cast(float, flow))), (stop_s, float(cast(float, flow)))]
+               if np.isscalar(flow) else flow)
         inputs = np.array(pts, dtype=[("time", float), (input_name, float)])
-    return simulate_fmu(str(path), stop_time=stop_s, input=inputs, start_values=start or {},
-                        output=list(outputs), output_interval=1.0 / FS_HZ, solver="CVode",
-                        relative_tolerance=rtol)
+    return cast(np.ndarray, simulate_fmu(
+        str(path), stop_time=stop_s, input=inputs, start_values=start or {},
+        output=list(outputs), output_interval=1.0 / FS_HZ, solver="CVode",
+        relative_tolerance=rtol))
 
 
-def opening_step(path, design: Design) -> dict:
+def opening_step(path: str | Path, design: Design) -> dict[str, float]:
     """0 -> the design's flow in 1 ms from rest, ripple off, 100 ms: the FMU's figures and
     p1 trace against the reference integrator's.
 
@@ -111,8 +119,8 @@ def _equilibrium_pa(d: Design) -> float:
     return equilibrium(d).p1_mpa * 1e6
 
 
-def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,
-           reference: bool = True) -> pd.DataFrame:
+def steady(path: str | Path, design: Design, flows: Sequence[float] = (3.0, 7.0, 11.0),
+           stop_s: float = 0.2, reference: bool = True) -> pd.DataFrame:
     """The FMU's time-mean inlet pressure over the last 20 ms of a run from rest at each
     constant flow (ripple off) against the reference integrator's same run (reference=True)
     and the exact equilibrium (a still valve: the same number; a self-excited one: its
@@ -166,7 +174,7 @@ def steady(path, design: Design, flows=(3.0, 7.0, 11.0), stop_s: float = 0.2,
     return pd.DataFrame(rows)
 
 
-def limit_cycle(path, design: Design, stop_s: float = 0.2) -> dict:
+def limit_cycle(path: str | Path, design: Design, stop_s: float = 0.2) -> dict[str, float]:
     """A self-excited design from rest at its flow: x peak-to-peak and the fundamental over
     the second half, the FMU against rom.simulate(method="reference").
 
@@ -204,7 +212,7 @@ def limit_cycle(path, design: Design, stop_s: float = 0.2) -> dict:
     return out
 
 
-def _fundamental(t, x) -> float:
+def _fundamental(t: np.ndarray, x: np.ndarray) -> float:
     """The largest spectral peak of x (Hann window, zero-padded 8x, parabolic refinement)."""
     x = (x - x.mean()) * np.hanning(len(x))
     n = 8 * len(x)
@@ -216,7 +224,9 @@ def _fundamental(t, x) -> float:
     return float(f[k] + shift * (f[1] - f[0]))
 
 
-def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS_HZ):
+def host_volume_run(path: str | Path, design: Design,
+                    flow: float | Sequence[tuple[float, float]], stop_s: float,
+                    fs_hz: float = FS_HZ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A pressure-inlet FMU (export_fmu(..., inlet="pressure")) behind a host's volume: the
     host integrates the inlet chamber, dp1/dt = E/V1 (Q(t) - q_in), with the design's volume
     and bulk modulus (no air), and gives the FMU p1 at every evaluation, as a circuit
@@ -268,10 +278,11 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     xs, dx = np.zeros(4), np.zeros(4)
     xs_p, dx_p = (a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (xs, dx))
     fmu.getContinuousStates(xs_p, 4)
-    pts = np.array([(0.0, float(flow)), (stop_s, float(flow))] if np.isscalar(flow) else flow)
+    pts = np.array([(0.0, float(cast(float, flow))), (stop_s, float(cast(float, flow)))]
+                   if np.isscalar(flow) else flow)
     e_over_v = design.bulk_modulus_mpa * 1e6 / (design.inlet_volume_cm3 * 1e-6)
 
-    def f(t, s):
+    def f(t: float, s: np.ndarray) -> np.ndarray:
         fmu.setTime(t)
         xs[:] = s[:4]
         fmu.setContinuousStates(xs_p, 4)
@@ -292,7 +303,7 @@ def host_volume_run(path, design: Design, flow, stop_s: float, fs_hz: float = FS
     return sol.t, sol.y[4], sol.y[0]
 
 
-def model_exchange_instance(path):
+def model_exchange_instance(path: str | Path) -> tuple[Any, dict[str, int]]:
     """FMPy's FMU2Model of the FMU at `path`, instantiated, initialized and in continuous-time
     mode (a host loop that integrates it itself), and its value references by name.
 

@@ -16,7 +16,9 @@ import subprocess
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import escape
 
 from rom.design import FIELDS, OPTION_FIELDS, Design
@@ -39,7 +41,7 @@ BODY_OUTPUTS = (("x_mm", "mm", "spool opening"), ("v_mm_per_s", "mm/s", "spool v
                 ("q_tank_lpm", "L/min", "flow to tank through the return line"))
 
 
-def layout(inlet: str = "flow") -> dict:
+def layout(inlet: str = "flow") -> dict[str, Any]:
     """The FMU's variables of one inlet variant, value references by construction: the
     host's states (0..nx-1), their derivatives (nx..2nx-1), the inlet input, the tank
     pressure, the outputs.
@@ -148,7 +150,7 @@ def header(design: Design, guid: str, inlet: str = "flow") -> str:
     nx = lay["nx"]
     fluids = list(FLUIDS.values())
     seg = max(len(f.walther) for f in fluids)
-    def row(values) -> str:
+    def row(values: Iterable[float]) -> str:
         return "{" + ", ".join(repr(float(v)) for v in values) + "}"
 
     walther = ", ".join("{" + ", ".join(row(w) for w in f.walther + (f.walther[-1],)
@@ -322,8 +324,9 @@ def _exp(e: str) -> str:
     return digits or "1"
 
 
-def _real(name, vr, causality, variability, unit, desc, start=None, initial=None,
-          nominal=None, derivative=None) -> str:
+def _real(name: str, vr: int, causality: str, variability: str, unit: str, desc: str,
+          start: float | None = None, initial: str | None = None,
+          nominal: float | None = None, derivative: int | None = None) -> str:
     attrs = [f'name="{escape(name)}"', f'valueReference="{vr}"', f'causality="{causality}"',
              f'variability="{variability}"']
     if initial:
@@ -469,7 +472,7 @@ def compile_library(sources: Path, out: Path, cc: str | None = None) -> Path:
     return out
 
 
-def export_fmu(design, path, label: str | None = None, binaries: bool = True,
+def export_fmu(design: Any, path: str | Path, label: str | None = None, binaries: bool = True,
                inlet: str = "flow") -> Path:
     """Write a design as an FMI 2.0 Model Exchange FMU.
 
