@@ -80,7 +80,8 @@ def test_a_map_range_of_strings_is_refused_not_converted():
 
 def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
     """A flow out of range in the p-Q curves was a pandas length error; a duplicate of what
-    opening_transient fills was a bare TypeError; a model with no nightly round had no report."""
+    opening_transient fills was a bare TypeError; a model with no nightly round had no report;
+    a section that is not a table was a bare TypeError."""
     from rom.transient import opening_transient
     from studies.spec.datasheet import pq_curves
     from training.nightly import write_nightly_report
@@ -92,3 +93,8 @@ def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
     monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
     text = write_nightly_report("default").read_text()
     assert "none" in text and "rounds.png" not in text
+    from data_gen.config import DatasetConfig
+    from rom.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"\[dataset\] must be a table of keys, got 5"):
+        DatasetConfig.parse(5)  # was a bare TypeError from dict(5)

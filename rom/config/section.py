@@ -107,10 +107,10 @@ class Section(BaseModel):
         ConfigError
             `raw` is not a table, a key is unknown or a value invalid (all named in one message).
         """
-        values = dict(raw or {})
-        values.update({k: v for k, v in overrides.items() if v is not None})
         if not isinstance(raw or {}, dict):
             raise ConfigError(f"[{cls.section}] must be a table of keys, got {raw!r}")
+        values = dict(raw or {})
+        values.update({k: v for k, v in overrides.items() if v is not None})
         try:
             return cls(**values)
         except ValidationError as exc:
