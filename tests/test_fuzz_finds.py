@@ -98,3 +98,7 @@ def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
 
     with pytest.raises(ConfigError, match=r"\[dataset\] must be a table of keys, got 5"):
         DatasetConfig.parse(5)  # was a bare TypeError from dict(5)
+    from rom.config import load_config
+
+    with pytest.raises(ConfigError, match=r"no section 'serach' \(did you mean 'search'\?\)"):
+        load_config().section("serach")  # was a bare KeyError

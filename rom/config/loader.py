@@ -84,7 +84,15 @@ class Config:
         -------
         Section
             Its schema object.
+
+        Raises
+        ------
+        ConfigError
+            No section of that name (the message lists them).
         """
+        if name not in self.values:
+            raise ConfigError(f"the config has no section {with_suggestions([name], self.values)}"
+                              f"; sections: {list(self.values)}")
         return self.values[name]
 
     def to_dict(self) -> dict[str, Any]:

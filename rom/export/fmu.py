@@ -369,14 +369,22 @@ def platform_folder() -> str:
     str
         The folder name.
 
+    Raises
+    ------
+    ExportError
+        Another operating system (FMI 2.0 names no folder for it).
+
     Examples
     --------
     >>> from rom.export.fmu import platform_folder
     >>> platform_folder() in ("linux64", "darwin64", "win64")
     True
     """
-    system = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}[platform.system()]
-    return f"{system}64"
+    folders = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}
+    if platform.system() not in folders:
+        raise ExportError(f"no FMI binaries folder for {platform.system()!r}: binaries are "
+                          f"built for {sorted(folders)}; export with binaries=False")
+    return f"{folders[platform.system()]}64"
 
 
 def build_sources(design: Design, folder: Path, guid: str, inlet: str = "flow") -> Path:
