@@ -3,8 +3,9 @@ the nominal, or a DataFrame of design columns; produce validated columns."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -19,8 +20,8 @@ from rom.design import (
     UnknownParameterError,
     number_message,
     validation_messages,
-    with_suggestions,
 )
+from rom.errors import with_suggestions
 from rom.physics.params import ModelParams, model_params
 from rom.schema import BOOKKEEPING_SCHEMA, OUTPUT_COLUMNS
 
@@ -30,7 +31,8 @@ PASSTHROUGH_COLUMNS = frozenset(OUTPUT_COLUMNS) | frozenset(BOOKKEEPING_SCHEMA)
 _NOMINAL = Design().to_dict()
 
 
-def check_frame_columns(df: pd.DataFrame, allowed=PASSTHROUGH_COLUMNS) -> None:
+def check_frame_columns(df: pd.DataFrame,
+                        allowed: Collection[str] = PASSTHROUGH_COLUMNS) -> None:
     """Duplicated columns, or columns that are neither design parameters nor `allowed`, are an
     error (a misspelt column would otherwise silently take the nominal value).
 
@@ -73,7 +75,7 @@ def check_frame_columns(df: pd.DataFrame, allowed=PASSTHROUGH_COLUMNS) -> None:
             "ignored); drop other columns first")
 
 
-def design_frame(designs) -> pd.DataFrame:
+def design_frame(designs: Any) -> pd.DataFrame:
     """A DataFrame with exactly the design columns, in order; missing columns take the nominal.
 
     Output columns of an earlier evaluate() are ignored; unknown columns or keys are an error.
@@ -115,7 +117,7 @@ def design_frame(designs) -> pd.DataFrame:
     return pd.DataFrame({k: cols[k] for k in DESIGN_COLUMNS})
 
 
-class DesignColumns(dict):
+class DesignColumns(dict[str, np.ndarray]):
     """design name -> array; `validated` is True when every row came from a Design (which
     validates itself on construction); `type_messages` holds, per row, why a cell is not a
     value of its column's type ('' where all cells are), for `prepare` to report.
@@ -143,7 +145,7 @@ class DesignColumns(dict):
     type_messages: np.ndarray | None = None
     index: pd.Index | None = None
 
-    def at_points(self, points) -> DesignColumns:
+    def at_points(self, points: Any) -> DesignColumns:
         """Every design (row) at every point (a frame or dict of design columns, K values
         each), design-major: n K rows. The proof of validation is kept when each point's
         values were checked alone (an Envelope's are): no cross-field rule of
@@ -186,7 +188,7 @@ class DesignColumns(dict):
         return out
 
 
-def _points_valid(pts: dict) -> bool:
+def _points_valid(pts: dict[str, np.ndarray]) -> bool:
     """Each point's values valid on their own, temperatures within every fluid's range."""
     if any(k in OPTION_FIELDS for k in pts):
         return False
@@ -196,7 +198,7 @@ def _points_valid(pts: dict) -> bool:
     return bool((validation_messages(cols) == "").all())
 
 
-def checked_columns(designs) -> DesignColumns:
+def checked_columns(designs: Any) -> DesignColumns:
     """The design columns of `designs` (any accepted form), validated once; an invalid row
     is an InvalidDesignError naming it. The result carries the proof (`validated`), so
     evaluate() and its expansions at envelope points do not validate again.
@@ -236,7 +238,7 @@ def checked_columns(designs) -> DesignColumns:
     return cols
 
 
-def design_columns(designs) -> DesignColumns:
+def design_columns(designs: Any) -> DesignColumns:
     """The design columns as arrays (numeric fields float, options object), the fast form of
     design_frame for queries: no DataFrame is built for a Design, a dict or a list.
 
@@ -377,7 +379,7 @@ class DesignBatch:
         return pd.DataFrame({k: self.columns[k] for k in DESIGN_COLUMNS}, index=self.index)
 
 
-def prepare(designs, strict: bool = False) -> DesignBatch:
+def prepare(designs: Any, strict: bool = False) -> DesignBatch:
     """Validate designs; with strict=True the first invalid row raises InvalidDesignError.
 
     Parameters
@@ -432,7 +434,7 @@ def prepare(designs, strict: bool = False) -> DesignBatch:
     return DesignBatch(cols, msgs, valid, model_params(sub), getattr(cols, "index", None))
 
 
-def _is_columns(d: dict) -> bool:
+def _is_columns(d: dict[str, Any]) -> bool:
     """A dict already in design_columns form (every column an array)."""
     return all(isinstance(d.get(k), np.ndarray) for k in DESIGN_COLUMNS)
 

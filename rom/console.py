@@ -3,11 +3,13 @@ draws as a bar and a log file gets as periodic lines, and the one log format."""
 
 from __future__ import annotations
 
+import argparse
 import logging
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, TextIO
 
 import pandas as pd
 
@@ -64,7 +66,7 @@ def quiet_noisy_loggers() -> None:
         logging.getLogger(name).setLevel(logging.WARNING)
 
 
-def _cell(v, floatfmt: str) -> str:
+def _cell(v: object, floatfmt: str) -> str:
     if isinstance(v, float):
         return format(v, floatfmt)
     return str(v)
@@ -135,7 +137,7 @@ def text_table(df: pd.DataFrame, floatfmt: str = ".4g", indent: str = "  ") -> s
     numeric = [pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c])
                for c in df.columns]
 
-    def line(vals):
+    def line(vals: list[str]) -> str:
         return indent + "  ".join(v.rjust(w) if num else v.ljust(w)
                                   for v, w, num in zip(vals, width, numeric)).rstrip()
 
@@ -179,7 +181,8 @@ class Progress:
     """
 
     def __init__(self, total: int | None, desc: str, unit: str = "it",
-                 enabled: bool | None = None, interval_s: float = 15.0, stream=None):
+                 enabled: bool | None = None, interval_s: float = 15.0,
+                 stream: TextIO | None = None) -> None:
         self.total, self.desc, self.unit = total, desc, unit
         self.n = 0
         self.t0 = self._last = time.perf_counter()
@@ -187,7 +190,7 @@ class Progress:
         self.postfix = ""
         stream = stream or sys.stderr
         self.silent = enabled is False
-        self.bar = None
+        self.bar: Any = None  # a tqdm bar (tqdm is untyped)
         if not self.silent and (enabled or _is_terminal(stream)):
             from tqdm.auto import tqdm
 
@@ -238,13 +241,13 @@ class Progress:
     def __enter__(self) -> Progress:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def _is_terminal(stream) -> bool:
+def _is_terminal(stream: Any) -> bool:
     try:
-        return stream.isatty()
+        return bool(stream.isatty())
     except (AttributeError, ValueError):
         return False
 
@@ -281,8 +284,8 @@ class Command:
 
     name: str
     help: str
-    arguments: Callable
-    run: Callable
+    arguments: Callable[[argparse.ArgumentParser], object]
+    run: Callable[[argparse.Namespace], int]
     examples: str = ""
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -91,8 +91,9 @@ class FieldSpec:
                 + (f" ({self.reason})" if self.reason else ""))
 
 
-def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, integer=False,
-       reason=""):
+def _f(name: str, default: float, lo: float, hi: float, unit: str, symbol: str,
+       description: str, lo_open: bool = True, integer: bool = False,
+       reason: str = "") -> FieldSpec:
     return FieldSpec(name, default, lo, hi, lo_open, unit, symbol, description, integer,
                      reason)
 
@@ -197,7 +198,7 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     n = len(np.atleast_1d(cols[NUMERIC_FIELDS[0]]))
     msgs = np.full(n, "", dtype=object)
 
-    def flag(bad: np.ndarray, text_of) -> None:
+    def flag(bad: np.ndarray, text_of: Callable[..., str]) -> None:
         if not bad.any():
             return
         for i in np.flatnonzero(bad & (msgs == "")):
@@ -314,7 +315,7 @@ class Design:
     flow_force: str = "jet"
 
     def __post_init__(self) -> None:
-        cols = {}
+        cols: dict[str, list[Any]] = {}
         for k in NUMERIC_FIELDS:
             value = getattr(self, k)
             if msg := number_message(k, value):
@@ -413,7 +414,7 @@ class Design:
                                                  enumerate(r[:8])).rstrip()
                          for r in [head, *rows])
 
-    def to_toml(self, path, note: str = "") -> Path:
+    def to_toml(self, path: str | Path, note: str = "") -> Path:
         """Write the values that differ from the nominal to a design file (TOML).
 
         Parameters
@@ -447,7 +448,7 @@ class Design:
         return write_design(self, path, note)
 
     @classmethod
-    def from_toml(cls, path) -> Design:
+    def from_toml(cls, path: str | Path) -> Any:
         """Read a design file (what `to_toml` and the search write).
 
         Parameters
@@ -479,7 +480,7 @@ class Design:
         return f"Design({args})"
 
     @classmethod
-    def from_dict(cls, values: Mapping[str, Any]) -> Design:
+    def from_dict(cls, values: Mapping[str, Any]) -> Any:
         """Build a design from a mapping of field names.
 
         Parameters
@@ -519,13 +520,14 @@ _dataclass_init = Design.__init__
 
 
 @functools.wraps(_dataclass_init)
-def _checked_init(self, *args, **kwargs):
+def _checked_init(self: Design, *args: Any, **kwargs: Any) -> None:
     if unknown := set(kwargs) - set(DESIGN_COLUMNS):
         raise UnknownParameterError(unknown_text(unknown))
     _dataclass_init(self, *args, **kwargs)
 
 
-Design.__init__ = _checked_init  # an unknown keyword gets "did you mean", not a bare TypeError
+# an unknown keyword gets "did you mean", not a bare TypeError (a deliberate method patch)
+Design.__init__ = _checked_init  # type: ignore[method-assign]
 
 
 def number_message(name: str, value: Any) -> str:
@@ -562,7 +564,7 @@ def number_message(name: str, value: Any) -> str:
     return ""
 
 
-def unknown_text(unknown) -> str:
+def unknown_text(unknown: Iterable[object]) -> str:
     """The message for unknown design parameter names: each with its closest valid name.
 
     Parameters

@@ -9,9 +9,12 @@ The 2 % band is taken on p1_eq(B) - p1_eq(A) (p_t from rest)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from rom.batch import prepare
@@ -24,6 +27,9 @@ from rom.physics.supply import LPM, FlowProfile
 from rom.solvers import integrator, rest_state
 from rom.solvers import solver_options as check_solver_options
 from rom.status import INVALID_DESIGN, NO_EQUILIBRIUM, OK
+
+if TYPE_CHECKING:
+    from rom.solvers.run import Run
 
 OPENING_RISE_MS = 1.0
 OPENING_DURATION_MS = 100.0
@@ -79,7 +85,8 @@ class StepRun:
                              "p3_mpa": y[:, 4] / 1e6})
 
 
-def steady_start(p_a: ModelParams, run_fn, fs_hz: float):
+def steady_start(p_a: ModelParams, run_fn: Callable[..., Any],
+                 fs_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The steady state at flow A of designs p_a (ripple as in p_a): the equilibrium, or the
     state after LIMIT_CYCLE_SETTLE_S from a nudged equilibrium where A is linearly unstable;
     (states (n, 5), p1_eq (n,), ok (n,)).
@@ -130,8 +137,9 @@ def steady_start(p_a: ModelParams, run_fn, fs_hz: float):
     return y0, lin.eq.p1, ok
 
 
-def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float, run_fn,
-                 fs_hz: float = SAMPLE_RATE_HZ):
+def step_columns(p: ModelParams, q_from: npt.ArrayLike, q_to: npt.ArrayLike, rise_s: float,
+                 duration_s: float, run_fn: Callable[..., Any], fs_hz: float = SAMPLE_RATE_HZ
+                 ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, Run]:
     """The step of designs `p` (ripple as in p) from mean flow q_from to q_to (n,) [m^3/s]
     within rise_s, run for duration_s: (figure columns, status, message, the Run).
 
@@ -202,10 +210,11 @@ def step_columns(p: ModelParams, q_from, q_to, rise_s: float, duration_s: float,
     return cols, status.astype(object), message.astype(object), run
 
 
-def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPENING_RISE_MS,
+def flow_step(designs: Any, flow_from_lpm: npt.ArrayLike = 0.0,
+              flow_to_lpm: npt.ArrayLike | None = None, rise_ms: float = OPENING_RISE_MS,
               duration_ms: float = OPENING_DURATION_MS, ripple: bool = False,
               method: str = "fast", fs_hz: float = SAMPLE_RATE_HZ,
-              solver_options: dict | None = None) -> StepRun:
+              solver_options: dict[str, Any] | None = None) -> StepRun:
     """The supply flow steps from flow_from_lpm to flow_to_lpm (default: each design's own
     flow_lpm) within rise_ms; duration_ms of p1 from the start of the step.
 
@@ -303,7 +312,7 @@ def flow_step(designs, flow_from_lpm=0.0, flow_to_lpm=None, rise_ms: float = OPE
     return StepRun(frame, t, y_all)
 
 
-def _flows(name: str, value, n: int) -> np.ndarray:
+def _flows(name: str, value: Any, n: int) -> np.ndarray:
     """A flow [L/min] for every one of n designs: one real number in [0, 1000], or one per
     design (a bool, a string or a complex number is refused, never converted)."""
     many = isinstance(value, (list, tuple, np.ndarray, pd.Series)) and np.ndim(value) > 0
@@ -315,10 +324,10 @@ def _flows(name: str, value, n: int) -> np.ndarray:
     return np.broadcast_to(q, (n,)).copy() if len(q) == 1 else q
 
 
-def opening_transient(designs, rise_ms: float = OPENING_RISE_MS,
+def opening_transient(designs: Any, rise_ms: float = OPENING_RISE_MS,
                       duration_ms: float = OPENING_DURATION_MS, method: str = "fast",
                       fs_hz: float = SAMPLE_RATE_HZ,
-                      solver_options: dict | None = None) -> StepRun:
+                      solver_options: dict[str, Any] | None = None) -> StepRun:
     """The paper's step test (0 -> 8 mA): from rest on the seat, the supply ramps from 0 to
     each design's flow_lpm in rise_ms (1 ms), ripple off, for duration_ms (100 ms).
 

@@ -17,9 +17,12 @@ its `autonomous(design)` (rom.valves.ValveModel)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import brentq
 
 
@@ -64,11 +67,12 @@ class HopfPoint:
         return "subcritical" if self.lyapunov > 0 else "supercritical"
 
 
-def _margin(valve, design, flow_lpm: float) -> float:
-    return valve.linear_stability(design.replace(flow_lpm=float(flow_lpm))).margin
+def _margin(valve: Any, design: Any, flow_lpm: float) -> float:
+    return float(valve.linear_stability(design.replace(flow_lpm=float(flow_lpm))).margin)
 
 
-def margins_along_flow(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121):
+def margins_along_flow(valve: Any, design: Any, lo_lpm: float, hi_lpm: float,
+                       points: int = 121) -> tuple[np.ndarray, np.ndarray]:
     """(flows, margins) of the exact linearization on an even grid of the flow.
 
     Parameters
@@ -104,8 +108,9 @@ def margins_along_flow(valve, design, lo_lpm: float, hi_lpm: float, points: int 
     return grid, np.array([_margin(valve, design, q) for q in grid])
 
 
-def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
-                xtol_lpm: float = 1e-9, along=None) -> list[HopfPoint]:
+def hopf_points(valve: Any, design: Any, lo_lpm: float, hi_lpm: float, points: int = 121,
+                xtol_lpm: float = 1e-9, along: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> list[HopfPoint]:
     """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
     first Lyapunov coefficient; along: margins_along_flow's result, when the caller has it.
 
@@ -142,7 +147,7 @@ def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
     """
     grid, m = along if along is not None else margins_along_flow(valve, design, lo_lpm,
                                                                  hi_lpm, points)
-    out = []
+    out: list[HopfPoint] = []
     for i in np.flatnonzero(np.sign(m[:-1]) * np.sign(m[1:]) < 0):
         q = brentq(lambda f: _margin(valve, design, f), grid[i], grid[i + 1], xtol=xtol_lpm)
         d = design.replace(flow_lpm=float(q))
@@ -153,7 +158,7 @@ def hopf_points(valve, design, lo_lpm: float, hi_lpm: float, points: int = 121,
     return out
 
 
-def _near_stop(ls, stroke_mm: float, within: float = 0.01) -> bool:
+def _near_stop(ls: Any, stroke_mm: float, within: float = 0.01) -> bool:
     """The equilibrium of linear stability `ls` rests on a stop, or lies within 1 % of the
     stroke of one (where the differences of the Lyapunov coefficient reach into the
     contact)."""
@@ -161,7 +166,7 @@ def _near_stop(ls, stroke_mm: float, within: float = 0.01) -> bool:
                 or ls.x_eq_mm > (1 - within) * stroke_mm)
 
 
-def lyapunov(valve, design, h: float = 1e-3) -> float:
+def lyapunov(valve: Any, design: Any, h: float = 1e-3) -> float:
     """The first Lyapunov coefficient of the design's vector field at its equilibrium (the
     design should sit on a Hopf point), in states scaled by the valve's nominal sizes.
 
@@ -189,8 +194,9 @@ def lyapunov(valve, design, h: float = 1e-3) -> float:
     """
     f, y_eq, scale, _ = valve.autonomous(design)
 
-    def g(z):  # the field in scaled states z = (y - y_eq) / scale, time in 1/omega units
-        return f(y_eq + z * scale) / scale
+    # the field in scaled states z = (y - y_eq) / scale, time in 1/omega units
+    def g(z: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return cast(npt.NDArray[np.float64], f(y_eq + z * scale) / scale)
 
     n = len(y_eq)
     a = np.empty((n, n))
@@ -208,7 +214,8 @@ def lyapunov(valve, design, h: float = 1e-3) -> float:
     q = q / np.linalg.norm(q)
     p = p / np.conj(np.vdot(p, q))  # <p, q> = conj(p) . q = 1
 
-    def b(u, v):  # B(u, v) by the polarization of central differences, complex arguments
+    # B(u, v) by the polarization of central differences, complex arguments
+    def b(u: np.ndarray, v: np.ndarray) -> npt.NDArray[np.complex128]:
         return (_second(g, u + v, h) - _second(g, u - v, h)) / 4
 
     qb = np.conj(q)
@@ -220,12 +227,13 @@ def lyapunov(valve, design, h: float = 1e-3) -> float:
     return float(val.real / (2 * w))
 
 
-def _second(g, u, h):
+def _second(g: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]], u: np.ndarray,
+            h: float) -> npt.NDArray[np.complex128]:
     """The second differential B(u, u) of g at 0 for a complex direction u (real and
     imaginary parts by linearity of the quadratic form's polarization)."""
     ur, ui = u.real, u.imag
 
-    def quad(v):
+    def quad(v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return (g(h * v) - 2 * g(np.zeros_like(v)) + g(-h * v)) / h ** 2
 
     # B(ur + i ui, ur + i ui) = B(ur, ur) - B(ui, ui) + 2i B(ur, ui)
@@ -233,14 +241,16 @@ def _second(g, u, h):
     return quad(ur) - quad(ui) + 2j * cross
 
 
-def _third_qqqbar(g, q, h):
+def _third_qqqbar(g: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
+                  q: np.ndarray, h: float) -> npt.NDArray[np.complex128]:
     """C(q, q, q~) of g at 0, q = x + i y: C_xxx + C_xyy + i (C_xxy + C_yyy) for the real
     symmetric trilinear form C, each term by the polarization of C(v, v, v) (Kuznetsov's
     (3.24)-style expansion), and C(v, v, v) by central differences along v."""
-    def cube(v):
+    def cube(v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return (g(2 * h * v) - 2 * g(h * v) + 2 * g(-h * v) - g(-2 * h * v)) / (2 * h ** 3)
 
-    def c3(a, b, c):
+    def c3(a: npt.NDArray[np.float64], b: npt.NDArray[np.float64],
+           c: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return (cube(a + b + c) - cube(a + b - c) - cube(a - b + c) + cube(a - b - c)) / 24
 
     x, y = q.real, q.imag

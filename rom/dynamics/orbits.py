@@ -12,10 +12,22 @@ turns back along the branch (a Floquet multiplier crosses +1 there)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+import numpy.typing as npt
 from scipy.integrate import solve_ivp
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    from rom.dynamics.hopf import HopfPoint
+
+    # (the vector field f(y), the equilibrium, the Jacobian jac(y)): a valve type's autonomous
+    VectorField: TypeAlias = tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
+                                   Callable[[np.ndarray], np.ndarray]]
 
 
 @dataclass
@@ -60,7 +72,7 @@ class Orbit:
     p_in_max_mpa: float
     p_in_mean_mpa: float
     converged: bool = True
-    trace: np.ndarray = field(default=None, repr=False)  # (T, k) states over one period
+    trace: np.ndarray | None = field(default=None, repr=False)  # (T, k) states over one period
     grazing: bool = False  # the orbit reaches the seat or the stroke limit (a contact)
     p3_pp_mpa: float = float("nan")  # the return chamber's swing (the noise source), where
     # the valve type has one (the poppet's fifth state)
@@ -106,13 +118,14 @@ class Shooter:
     True
     """
 
-    def __init__(self, valve, design, rtol: float = 1e-9, method: str = "LSODA"):
+    def __init__(self, valve: Any, design: Any, rtol: float = 1e-9,
+                 method: str = "LSODA") -> None:
         self.valve, self.design, self.rtol, self.method = valve, design, rtol, method
         self.stroke_m = float(valve.params(design).X[0])
-        self.scale = valve.autonomous(design)[2]
-        self._cache = {}
+        self.scale: npt.NDArray[np.float64] = valve.autonomous(design)[2]
+        self._cache: dict[float, VectorField] = {}
 
-    def field(self, flow_lpm: float):
+    def field(self, flow_lpm: float) -> VectorField:
         """(f, y_eq, J) of the design at this flow (the last few kept).
 
         Parameters
@@ -134,7 +147,8 @@ class Shooter:
             self._cache[key] = (f, y_eq, jac)
         return self._cache[key]
 
-    def flow_map(self, y0, period_s: float, flow_lpm: float, dense: bool = False):
+    def flow_map(self, y0: np.ndarray, period_s: float, flow_lpm: float,
+                 dense: bool = False) -> Any:
         """One run over period_s from y0. A run that needs more than MAX_EVALUATIONS of the
         field (a Newton guess far off any orbit, e.g. past a fold) is a RuntimeError: the
         corrector then shortens its step instead of waiting.
@@ -163,7 +177,7 @@ class Shooter:
         f, _, jac = self.field(flow_lpm)
         count = [0]
 
-        def rhs(t, y):
+        def rhs(t: float, y: np.ndarray) -> np.ndarray:
             count[0] += 1
             if count[0] > MAX_EVALUATIONS:
                 raise RuntimeError(f"more than {MAX_EVALUATIONS} evaluations in one period")
@@ -176,7 +190,8 @@ class Shooter:
             raise RuntimeError(sol.message)
         return sol
 
-    def residual(self, y0s, period_s, flow_lpm, y_ref, f_ref):
+    def residual(self, y0s: np.ndarray, period_s: float, flow_lpm: float, y_ref: np.ndarray,
+                 f_ref: np.ndarray) -> np.ndarray:
         """(phi_T(y0) - y0 scaled, phase condition) for scaled y0s.
 
         Parameters
@@ -206,7 +221,8 @@ class Shooter:
         end = self.flow_map(y0, period_s, flow_lpm).y[:, -1]
         return np.concatenate([(end - y0) / self.scale, [np.dot(y0s - y_ref, f_ref)]])
 
-    def monodromy(self, y0, period_s, flow_lpm, h: float = 1e-5) -> np.ndarray:
+    def monodromy(self, y0: np.ndarray, period_s: float, flow_lpm: float,
+                  h: float = 1e-5) -> np.ndarray:
         """The monodromy matrix (scaled states) by central differences of the flow map.
 
         Parameters
@@ -240,7 +256,8 @@ class Shooter:
             m[:, j] = (up - dn) / (2 * h) / self.scale  # scaled states
         return m
 
-    def orbit(self, y0, period_s, flow_lpm, converged=True) -> Orbit:
+    def orbit(self, y0: np.ndarray, period_s: float, flow_lpm: float,
+              converged: bool = True) -> Orbit:
         """The orbit through y0: one period sampled, its figures and Floquet multipliers
         (`variational` off the contacts, `monodromy` on them).
 
@@ -279,7 +296,7 @@ class Shooter:
                      float(y[:, 2].max() / 1e6), float(_mean(t, y[:, 2]) / 1e6), converged, y,
                      grazing, float(np.ptp(y[:, 4]) / 1e6) if y.shape[1] >= 5 else np.nan)
 
-    def variational(self, y0, period_s, flow_lpm) -> np.ndarray:
+    def variational(self, y0: np.ndarray, period_s: float, flow_lpm: float) -> np.ndarray:
         """The monodromy matrix (scaled states) from the variational equations
         dPhi/dt = J(y) Phi, Phi(0) = I, integrated with the orbit.
 
@@ -305,12 +322,13 @@ class Shooter:
         f, _, jac = self.field(flow_lpm)
         n = len(y0)
 
-        def rhs(t, z):
+        def rhs(t: float, z: np.ndarray) -> np.ndarray:
             j = jac(z[:n])
             return np.concatenate([f(z[:n]), (j @ z[n:].reshape(n, n)).ravel()])
 
-        def rhs_jac(t, z):  # the cross terms (second derivatives) left out: the solver's
-            j = jac(z[:n])   # Newton matrix only
+        # the cross terms (second derivatives) left out: the solver's Newton matrix only
+        def rhs_jac(t: float, z: np.ndarray) -> np.ndarray:
+            j = jac(z[:n])
             return np.block([[j, np.zeros((n, n * n))],
                              [np.zeros((n * n, n)), np.kron(j, np.eye(n))]])
 
@@ -320,11 +338,11 @@ class Shooter:
                         rtol=self.rtol, atol=atol)
         if not sol.success:
             raise RuntimeError(sol.message)
-        phi = sol.y[n:, -1].reshape(n, n)
+        phi: npt.NDArray[np.float64] = sol.y[n:, -1].reshape(n, n)
         return phi * self.scale[None, :] / self.scale[:, None]
 
 
-def _mean(t, v):
+def _mean(t: np.ndarray, v: np.ndarray) -> float:
     return float(np.trapezoid(v, t) / (t[-1] - t[0]))
 
 
@@ -336,7 +354,9 @@ MAX_EVALUATIONS = 100_000  # of the field in one period's run (about 3,000 on an
 HALVINGS = 6  # of a failed continuation step (a fold needs steps far shorter than ds)
 
 
-def _newton(fun, z, jac_step, tol=1e-9, max_iter=8, floor=1e-6):
+def _newton(fun: Callable[[np.ndarray], np.ndarray], z: np.ndarray, jac_step: np.ndarray,
+            tol: float = 1e-9, max_iter: int = 8,
+            floor: float = 1e-6) -> tuple[np.ndarray, bool]:
     """Newton with a finite-difference Jacobian (the unknowns are few): (z, converged).
     The flow map's own error (about 1e-7 in scaled units at rtol 1e-9) is the residual's
     floor: a residual under `floor` whose Newton step is as small as that error has
@@ -369,8 +389,9 @@ def _newton(fun, z, jac_step, tol=1e-9, max_iter=8, floor=1e-6):
         return z, False
 
 
-def continue_cycles(valve, design, hopf, ds: float = 0.05, steps: int = 60,
-                    flow_range=(0.5, 30.0), amplitude0: float = 0.02,
+def continue_cycles(valve: Any, design: Any, hopf: HopfPoint, ds: float = 0.05,
+                    steps: int = 60, flow_range: tuple[float, float] = (0.5, 30.0),
+                    amplitude0: float = 0.02,
                     ds_max: float = 0.6) -> list[Orbit]:
     """The branch of cycles born at `hopf` (a rom.dynamics.hopf.HopfPoint), by
     pseudo-arclength continuation in (scaled orbit, period, flow): the orbits, in order.
@@ -424,8 +445,8 @@ def continue_cycles(valve, design, hopf, ds: float = 0.05, steps: int = 60,
     return follow(sh, u, tangent, amplitude0, ds, steps, flow_range, ds_max)
 
 
-def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_range,
-           ds_max: float) -> list[Orbit]:
+def follow(sh: Shooter, u: np.ndarray, tangent: np.ndarray, ds0: float, ds: float, steps: int,
+           flow_range: tuple[float, float], ds_max: float) -> list[Orbit]:
     """Pseudo-arclength continuation from u = (scaled orbit start, period [ms], flow) along
     `tangent`, the first step ds0 long: the orbits, in order (continue_cycles from a Hopf
     point, rom.dynamics.settled from a settled run's cycle).
@@ -479,7 +500,8 @@ def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_rang
         f_ref = sh.field(pred[-1])[0](pred[:n] * sh.scale) / sh.scale
         f_ref = f_ref / np.linalg.norm(f_ref)
 
-        def arc(w, pred=pred, tangent=tangent, y_ref=y_ref, f_ref=f_ref):
+        def arc(w: np.ndarray, pred: np.ndarray = pred, tangent: np.ndarray = tangent,
+                y_ref: np.ndarray = y_ref, f_ref: np.ndarray = f_ref) -> np.ndarray:
             r = sh.residual(w[:n], w[n] / 1e3, w[-1], y_ref, f_ref)
             return np.concatenate([r, [np.dot(w - pred, tangent)]])
 
@@ -488,7 +510,7 @@ def follow(sh: Shooter, u, tangent, ds0: float, ds: float, steps: int, flow_rang
         # solution of the same equations, not the branch's next orbit
         # nor is a corrector that lands farther from its prediction than the step is long:
         # it jumped to another branch
-        ok = ok and 0.7 < w[n] / u[n] < 1.4 and np.linalg.norm(w - pred) <= ds_now
+        ok = bool(ok and 0.7 < w[n] / u[n] < 1.4 and np.linalg.norm(w - pred) <= ds_now)
         if not ok:  # a shorter step, up to HALVINGS times
             tries += 1
             if tries > HALVINGS:
@@ -536,7 +558,8 @@ def branch_end(orbits: list[Orbit], steps: int) -> str:
     if len(orbits) >= steps:
         return "step budget"
     return (f"stalled at {last.flow_lpm:.3f} L/min (x pp {last.x_pp_mm:.3f} mm of a "
-            f"{1e3 * last.trace[:, 0].max():.3f} mm peak): the orbit is closing in on a stop")
+            f"{1e3 * cast(np.ndarray, last.trace)[:, 0].max():.3f} mm peak): the orbit is "
+            "closing in on a stop")
 
 
 def folds(orbits: list[Orbit]) -> list[float]:
@@ -563,7 +586,7 @@ def folds(orbits: list[Orbit]) -> list[float]:
     [10.0]
     """
     q = np.array([o.flow_lpm for o in orbits])
-    out = []
+    out: list[float] = []
     for i in range(1, len(q) - 1):
         if (q[i] - q[i - 1]) * (q[i + 1] - q[i]) < 0:
             amp = np.array([orbits[j].x_pp_mm for j in (i - 1, i, i + 1)])

@@ -9,10 +9,16 @@ fold is the flow above which a kicked valve stops ringing: the rig's quench."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
 from scipy.integrate import solve_ivp
 
 from rom.dynamics.orbits import FD_STEP, Orbit, Shooter, _newton, follow
+
+if TYPE_CHECKING:
+    from rom.dynamics.hopf import HopfPoint
 
 SETTLE_S = 0.08  # the released run's length before its last period is taken as the guess
 SETTLE_RTOL = 1e-6  # the settling run's tolerance (the shooting's is 1e-9)
@@ -20,7 +26,7 @@ STILL = 0.01  # a run whose last periods swing less than 1 % of the stroke found
 
 
 def settled_run(sh: Shooter, flow_lpm: float, settle_s: float = SETTLE_S,
-                rtol: float = SETTLE_RTOL, t_eval=None):
+                rtol: float = SETTLE_RTOL, t_eval: np.ndarray | None = None) -> Any:
     """The ripple-off run released from the stroke limit (x = X, v = 0, the chambers at their
     equilibrium) over settle_s: scipy's solution object (dense, or at t_eval).
 
@@ -102,7 +108,8 @@ def period_guess(t: np.ndarray, x: np.ndarray) -> tuple[float, float] | None:
     return float(np.median(np.diff(tc))), float(tc[-1])
 
 
-def settled_cycle(valve, design, flow_lpm: float, settle_s: float = SETTLE_S) -> Orbit | None:
+def settled_cycle(valve: Any, design: Any, flow_lpm: float,
+                  settle_s: float = SETTLE_S) -> Orbit | None:
     """The cycle a run released from the stroke limit settles on at this flow, solved for by
     shooting (an exact periodic orbit with its Floquet multipliers); None where the run comes
     to rest (no second attractor reached from the stop).
@@ -150,7 +157,8 @@ def settled_cycle(valve, design, flow_lpm: float, settle_s: float = SETTLE_S) ->
     return shoot_at(sh, sol.sol(t_last), period, flow_lpm)
 
 
-def shoot_at(sh: Shooter, start, period_s: float, flow_lpm: float) -> Orbit | None:
+def shoot_at(sh: Shooter, start: npt.ArrayLike, period_s: float,
+             flow_lpm: float) -> Orbit | None:
     """The periodic orbit at this flow from a guess (a state on or near it, a period), by
     Newton on the scaled start and the period with the phase plane through the guess; None
     where Newton fails.
@@ -189,7 +197,7 @@ def shoot_at(sh: Shooter, start, period_s: float, flow_lpm: float) -> Orbit | No
     f_ref = f(start) / sh.scale
     f_ref = f_ref / np.linalg.norm(f_ref)
 
-    def residual(w):
+    def residual(w: np.ndarray) -> np.ndarray:
         return sh.residual(w[:n], w[n] / 1e3, flow_lpm, y_ref, f_ref)
 
     w, ok = _newton(residual, np.concatenate([y_ref, [period_s * 1e3]]),
@@ -199,8 +207,10 @@ def shoot_at(sh: Shooter, start, period_s: float, flow_lpm: float) -> Orbit | No
     return sh.orbit(w[:n] * sh.scale, w[n] / 1e3, flow_lpm)
 
 
-def continue_from(valve, design, orbit: Orbit, direction: float = 1.0, ds: float = 0.05,
-                  steps: int = 20, flow_range=(0.5, 30.0), ds_max: float = 0.3) -> list[Orbit]:
+def continue_from(valve: Any, design: Any, orbit: Orbit, direction: float = 1.0,
+                  ds: float = 0.05, steps: int = 20,
+                  flow_range: tuple[float, float] = (0.5, 30.0),
+                  ds_max: float = 0.3) -> list[Orbit]:
     """The branch through `orbit` followed in the flow (direction +1: growing flow first) by
     pseudo-arclength continuation; past a fold of cycles it comes back along the other
     branch (rom.dynamics.orbits.folds locates the turn).
@@ -253,8 +263,8 @@ def continue_from(valve, design, orbit: Orbit, direction: float = 1.0, ds: float
     return []
 
 
-def long_run_cycle(valve, design, flow_lpm: float, t_end_s: float = 0.3,
-                   fs_hz: float = 200_000.0) -> dict:
+def long_run_cycle(valve: Any, design: Any, flow_lpm: float, t_end_s: float = 0.3,
+                   fs_hz: float = 200_000.0) -> dict[str, float]:
     """What waiting finds: a run released from the stroke limit over t_end_s at the
     reference tolerance; over its last third, the period by the mean's upward crossings and
     the x peak-to-peak. The check of settled_cycle and of the continuation.
@@ -299,8 +309,8 @@ def long_run_cycle(valve, design, flow_lpm: float, t_end_s: float = 0.3,
             "x_pp_mm": float(np.ptp(x) * 1e3)}
 
 
-def stable_branch(valve, design, hopf, unstable: list[Orbit], lo_lpm: float, hi_lpm: float,
-                  steps: int = 20) -> list[Orbit]:
+def stable_branch(valve: Any, design: Any, hopf: HopfPoint, unstable: list[Orbit],
+                  lo_lpm: float, hi_lpm: float, steps: int = 20) -> list[Orbit]:
     """At a subcritical Hopf point: the large stable cycle that a release from the stroke
     limit settles on, midway along the unstable branch born there, followed toward that
     branch's end (where the two meet at the fold of cycles). [] when the release comes to
