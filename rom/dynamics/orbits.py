@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -557,9 +557,9 @@ def branch_end(orbits: list[Orbit], steps: int) -> str:
         return f"grazing: the orbit reaches a stop at {last.flow_lpm:.3f} L/min"
     if len(orbits) >= steps:
         return "step budget"
-    return (f"stalled at {last.flow_lpm:.3f} L/min (x pp {last.x_pp_mm:.3f} mm of a "
-            f"{1e3 * cast(np.ndarray, last.trace)[:, 0].max():.3f} mm peak): the orbit is "
-            "closing in on a stop")
+    peak = "" if last.trace is None else f" of a {1e3 * last.trace[:, 0].max():.3f} mm peak"
+    return (f"stalled at {last.flow_lpm:.3f} L/min (x pp {last.x_pp_mm:.3f} mm{peak}): the "
+            "orbit is closing in on a stop")
 
 
 def folds(orbits: list[Orbit]) -> list[float]:
