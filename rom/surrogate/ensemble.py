@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import copy
 import logging
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, Literal, cast, overload
 
 import numpy as np
+import numpy.typing as npt
 import torch
 from scipy.special import expit
 from sklearn.base import BaseEstimator
@@ -21,6 +24,14 @@ from torch import nn
 from rom.errors import FitError, RegistryError
 from rom.surrogate.bounds import check_architecture
 from rom.surrogate.estimator import Z90
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    # the numpy copy of the weights: the state dict, and (weight, bias) per layer
+    _NumpyWeights = tuple[dict[str, np.ndarray], list[tuple[np.ndarray, np.ndarray]]]
+    # the members' means, variances, probabilities and logits, (M, n[, t]) each
+    _Members = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 log = logging.getLogger(__name__)
 
@@ -74,22 +85,30 @@ def pick_device(device: str = "auto") -> torch.device:
 
 
 class _EnsembleLinear(nn.Module):
-    def __init__(self, members: int, n_in: int, n_out: int, gen: torch.Generator):
+    def __init__(self, members: int, n_in: int, n_out: int, gen: torch.Generator) -> None:
         super().__init__()
         bound = 1 / np.sqrt(n_in)
         self.weight = nn.Parameter((torch.rand(members, n_in, n_out, generator=gen) * 2 - 1)
                                    * bound * np.sqrt(3))
         self.bias = nn.Parameter(torch.zeros(members, 1, n_out))
 
-    def forward(self, x):  # x (M, B, n_in)
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # x (M, B, n_in)
         return torch.baddbmm(self.bias, x, self.weight)
 
 
 class _EnsembleNet(nn.Module):
     """M MLPs side by side; buffers hold the input and target scalers."""
 
+    # the buffers (register_buffer), declared for the type checker
+    x_mean: torch.Tensor
+    x_scale: torch.Tensor
+    y_mean: torch.Tensor
+    y_scale: torch.Tensor
+    std_calibration: torch.Tensor
+    proba_calibration: torch.Tensor
+
     def __init__(self, members: int, n_in: int, n_targets: int, hidden: tuple[int, ...],
-                 seed: int):
+                 seed: int) -> None:
         super().__init__()
         gen = torch.Generator().manual_seed(seed)
         sizes = [n_in, *hidden]
@@ -105,7 +124,8 @@ class _EnsembleNet(nn.Module):
         # Platt scaling of the classifier: p = sigmoid(a * mean member logit + b)
         self.register_buffer("proba_calibration", torch.tensor([1.0, 0.0]))
 
-    def forward(self, x):  # x (M, B, n_in), already scaled
+    def forward(self, x: torch.Tensor  # x (M, B, n_in), already scaled
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         h = x
         for layer in self.layers:
             h = nn.functional.silu(layer(h))
@@ -146,7 +166,7 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
     n_pos, n_neg = y.sum(), len(y) - y.sum()
     t = np.where(y > 0.5, (n_pos + 1) / (n_pos + 2), 1 / (n_neg + 2))
 
-    def loss(ab):
+    def loss(ab: np.ndarray) -> float:
         z = ab[0] * logit + ab[1]
         return float(np.sum(np.logaddexp(0, z) - t * z))
 
@@ -156,7 +176,7 @@ def platt_scaling(logit: np.ndarray, label: np.ndarray) -> tuple[float, float]:
     return (float(a), float(b)) if np.isfinite(res.x).all() else (1.0, 0.0)
 
 
-class MLPEnsemble(BaseEstimator):
+class MLPEnsemble(BaseEstimator):  # type: ignore[misc]  # sklearn is untyped (Any base)
     """Deep ensemble regressor with a classification head.
 
     fit(X, Y, labels=None): X (n, d); Y (n, t) regression targets; labels (n,) 0/1 or None.
@@ -202,15 +222,15 @@ class MLPEnsemble(BaseEstimator):
     """
 
     kind = "ensemble"
-    feature_names = None  # set before fit for readable logs (not saved)
-    target_names = None
+    feature_names: Sequence[str] | None = None  # set before fit for readable logs (not saved)
+    target_names: Sequence[str] | None = None
     files = ("weights.pt",)  # what save() writes into a version folder
 
     def __init__(self, n_members: int = 5, hidden: tuple[int, ...] = (128, 128, 128),
                  epochs: int = 400, batch_size: int = 128, lr: float = 2e-3,
                  weight_decay: float = 1e-5, patience: int = 40, val_fraction: float = 0.15,
                  class_weight: float = 1.0, seed: int = 0, device: str = "auto",
-                 progress: bool | None = None):
+                 progress: bool | None = None) -> None:
         self.n_members = n_members
         self.hidden = hidden
         self.epochs = epochs
@@ -225,7 +245,8 @@ class MLPEnsemble(BaseEstimator):
         self.progress = progress
 
     # ---- fitting -------------------------------------------------------------------------
-    def fit(self, X, Y, labels=None) -> MLPEnsemble:
+    def fit(self, X: npt.ArrayLike, Y: npt.ArrayLike,
+            labels: npt.ArrayLike | None = None) -> MLPEnsemble:
         """Train the members at once with early stopping on a validation split, then
         calibrate the 90 % interval and (with labels) the classifier on that split.
 
@@ -254,7 +275,8 @@ class MLPEnsemble(BaseEstimator):
             Y = Y[:, None]
         if not (np.isfinite(X).all() and np.isfinite(Y).all()):
             raise FitError("MLPEnsemble.fit: X and Y must be finite (drop failed rows first)")
-        self._np_ = None  # the numpy copy of the weights, made on first small prediction
+        # the numpy copy of the weights, made on first small prediction
+        self._np_: _NumpyWeights | None = None
         has_labels = labels is not None
         lab = (np.asarray(labels, dtype=np.float32) if has_labels
                else np.zeros(len(X), np.float32))
@@ -271,7 +293,7 @@ class MLPEnsemble(BaseEstimator):
         self._calibrate(X[val], Y[val], lab[val] if has_labels else None)
         return self
 
-    def _scaled_net(self, X, Y) -> _EnsembleNet:
+    def _scaled_net(self, X: np.ndarray, Y: np.ndarray) -> _EnsembleNet:
         """A fresh network with the input and target scalers of the training rows."""
         net = _EnsembleNet(self.n_members, X.shape[1], Y.shape[1], tuple(self.hidden),
                            self.seed)
@@ -283,7 +305,8 @@ class MLPEnsemble(BaseEstimator):
             getattr(net, name).copy_(torch.as_tensor(v))
         return net.to(pick_device(self.device))
 
-    def _train(self, net, X, Y, lab, tr, val, has_labels) -> int:
+    def _train(self, net: _EnsembleNet, X: np.ndarray, Y: np.ndarray, lab: np.ndarray,
+               tr: np.ndarray, val: np.ndarray, has_labels: bool) -> int:
         """AdamW with a cosine schedule; each member keeps its best validation state and stops
         with the others after `patience` epochs without improvement. Returns the epochs run."""
         dev = net.x_mean.device
@@ -304,7 +327,7 @@ class MLPEnsemble(BaseEstimator):
         from tqdm.auto import tqdm
         bar = tqdm(range(self.epochs), desc="ensemble", unit="epoch", leave=False,
                    disable=True if self.progress is False else None)
-        self.history_ = []
+        self.history_: list[float] = []
         n_epochs = 0
         for _ in bar:
             n_epochs += 1
@@ -315,7 +338,7 @@ class MLPEnsemble(BaseEstimator):
                 idx = order[:, s * self.batch_size:(s + 1) * self.batch_size]  # (M, B)
                 loss = self._loss(net, xs[idx], ys[idx], ls[idx], has_labels).sum()
                 opt.zero_grad(set_to_none=True)
-                loss.backward()
+                loss.backward()  # type: ignore[no-untyped-call]  # torch leaves it unannotated
                 opt.step()
             sched.step()
             net.eval()
@@ -339,7 +362,8 @@ class MLPEnsemble(BaseEstimator):
         net.load_state_dict(best_state)
         return n_epochs
 
-    def _calibrate(self, X_val, Y_val, lab_val) -> None:
+    def _calibrate(self, X_val: np.ndarray, Y_val: np.ndarray,
+                   lab_val: np.ndarray | None) -> None:
         """Scale the std so that the 90 % interval covers 90 % of the validation split; Platt-
         scale the classifier on it."""
         net = self.net_
@@ -355,7 +379,8 @@ class MLPEnsemble(BaseEstimator):
             a, b = platt_scaling(self._members(X_val)[3].mean(0), lab_val)
             net.proba_calibration.copy_(torch.tensor([a, b], dtype=torch.float32))
 
-    def _loss(self, net, x, y, lab, has_labels, score=False):
+    def _loss(self, net: _EnsembleNet, x: torch.Tensor, y: torch.Tensor, lab: torch.Tensor,
+              has_labels: bool, score: bool = False) -> torch.Tensor:
         """Per-member mean Gaussian NLL, or squared error with score=True (+ BCE with the
         positive class weighted by class_weight), shape (M,)."""
         mean, log_var, logit = net(x)
@@ -367,12 +392,12 @@ class MLPEnsemble(BaseEstimator):
             weight = 1.0 + (self.class_weight - 1.0) * lab
             nll = nll + nn.functional.binary_cross_entropy_with_logits(
                 logit, lab, weight=weight, reduction="none").mean(dim=1)
-        return nll
+        return cast(torch.Tensor, nll)  # net(x) is Any to the type checker (nn.Module)
 
     # ---- prediction ----------------------------------------------------------------------
     SMALL_BATCH = 256  # rows up to which prediction runs in numpy (no torch dispatch/threads)
 
-    def _members(self, X, chunk: int = 8192):
+    def _members(self, X: npt.ArrayLike, chunk: int = 8192) -> _Members:
         """Member means, variances and probabilities (numpy, (M, n, t)), in row chunks."""
         X = np.asarray(X, dtype=np.float32)
         if len(X) <= self.SMALL_BATCH:
@@ -380,7 +405,7 @@ class MLPEnsemble(BaseEstimator):
         net = self.net_
         dev = net.x_mean.device
         x_all = torch.as_tensor(X, device=dev)
-        outs = []
+        outs: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
         with torch.inference_mode():
             for s in range(0, len(x_all), chunk):
                 x = ((x_all[s:s + chunk] - net.x_mean) / net.x_scale).expand(
@@ -389,7 +414,7 @@ class MLPEnsemble(BaseEstimator):
         mean, log_var, logit = (torch.cat(o, dim=1).cpu().numpy() for o in zip(*outs))
         return self._unscale(mean, log_var, logit)
 
-    def _members_numpy(self, X):
+    def _members_numpy(self, X: np.ndarray) -> _Members:
         """The same forward pass in numpy: a single query costs microseconds, not a torch
         dispatch per layer, and is not slowed by intra-op threads on a busy machine."""
         if getattr(self, "_np_", None) is None:
@@ -397,7 +422,7 @@ class MLPEnsemble(BaseEstimator):
             n_layers = len(self.net_.layers)
             self._np_ = (sd, [(sd[f"layers.{i}.weight"], sd[f"layers.{i}.bias"])
                               for i in range(n_layers)] + [(sd["head.weight"], sd["head.bias"])])
-        sd, layers = self._np_
+        sd, layers = cast("_NumpyWeights", self._np_)  # made just above when missing
         h = ((X - sd["x_mean"]) / sd["x_scale"])[None]
         for w, b in layers[:-1]:
             h = h @ w + b
@@ -408,7 +433,8 @@ class MLPEnsemble(BaseEstimator):
         return self._unscale(out[..., :t], np.clip(out[..., t:2 * t], -12.0, 6.0),
                              out[..., 2 * t])
 
-    def _unscale(self, mean, log_var, logit):
+    def _unscale(self, mean: np.ndarray, log_var: np.ndarray,
+                 logit: np.ndarray) -> _Members:
         """(means, variances, member probabilities, member logits), all (M, n[, t])."""
         net = self.net_
         ys = net.y_scale.cpu().numpy()
@@ -417,18 +443,31 @@ class MLPEnsemble(BaseEstimator):
         return ((mean * ys + ym).astype(float), (np.exp(log_var) * ys**2).astype(float),
                 expit(logit), logit)
 
-    def _predict_scaled(self, X, members=None):
+    def _predict_scaled(self, X: npt.ArrayLike,
+                        members: _Members | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(mean, calibrated std) of the members' mixture (`members`: _members(X) already)."""
         mean, var, _, _ = self._members(X) if members is None else members
         total = var.mean(0) + mean.var(0)
         return mean.mean(0), np.sqrt(total) * self.net_.std_calibration.cpu().numpy()
 
-    def _proba(self, logit) -> np.ndarray:
+    def _proba(self, logit: np.ndarray) -> np.ndarray:
         """Platt-calibrated P(label = 1) of the members' logits (M, n)."""
         a, b = self.net_.proba_calibration.cpu().numpy().astype(float)
-        return 1 / (1 + np.exp(-(a * logit.mean(0) + b)))
+        return cast(np.ndarray, 1 / (1 + np.exp(-(a * logit.mean(0) + b))))
 
-    def predict(self, X, return_std: bool = False):
+    @overload
+    def predict(self, X: npt.ArrayLike, return_std: Literal[False] = ...) -> np.ndarray: ...
+
+    @overload
+    def predict(self, X: npt.ArrayLike,
+                return_std: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def predict(self, X: npt.ArrayLike,
+                return_std: bool) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
+
+    def predict(self, X: npt.ArrayLike,
+                return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """The mixture's mean (and calibrated standard deviation) of each target.
 
         Parameters
@@ -446,7 +485,7 @@ class MLPEnsemble(BaseEstimator):
         mu, sd = self._predict_scaled(X)
         return (mu, sd) if return_std else mu
 
-    def predict_with_proba(self, X):
+    def predict_with_proba(self, X: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(mean, std, P(label = 1)) from one forward pass (predict(return_std=True) and
         predict_proba together run the members twice).
 
@@ -463,7 +502,7 @@ class MLPEnsemble(BaseEstimator):
         members = self._members(X)
         return (*self._predict_scaled(X, members), self._proba(members[3]))
 
-    def predict_proba(self, X) -> np.ndarray:
+    def predict_proba(self, X: npt.ArrayLike) -> np.ndarray:
         """P(label = 1): the members' mean logit, Platt-calibrated on the validation split.
 
         Parameters
@@ -485,7 +524,7 @@ class MLPEnsemble(BaseEstimator):
             raise RegistryError("this ensemble was fitted without labels")
         return self._proba(self._members(X)[3])
 
-    def sample(self, X, n_samples: int, rng) -> np.ndarray:
+    def sample(self, X: npt.ArrayLike, n_samples: int, rng: np.random.Generator) -> np.ndarray:
         """(S, n, t) draws of the calibrated predictive distribution: a member, then a Gaussian
         with its variance; deviations from the ensemble mean scaled by the calibration, so the
         draws' spread is the calibrated std (correlated across targets through the member).
@@ -510,10 +549,10 @@ class MLPEnsemble(BaseEstimator):
         m = rng.integers(0, mean.shape[0], size=(n_samples, mean.shape[1]))
         rows = np.arange(mean.shape[1])
         z = rng.standard_normal((n_samples, *mu.shape))
-        return mu + scale * (mean[m, rows] - mu + np.sqrt(var[m, rows]) * z)
+        return cast(np.ndarray, mu + scale * (mean[m, rows] - mu + np.sqrt(var[m, rows]) * z))
 
     # ---- persistence ---------------------------------------------------------------------
-    def save(self, folder) -> tuple[list[str], dict]:
+    def save(self, folder: Path | str) -> tuple[list[str], dict[str, Any]]:
         """weights.pt (tensors only, read back with weights_only=True) + hyperparameters.
 
         Parameters
@@ -532,7 +571,8 @@ class MLPEnsemble(BaseEstimator):
         return ["weights.pt"], self.hyperparameters()
 
     @classmethod
-    def load(cls, folder, hyperparameters: dict, device: str = "auto") -> MLPEnsemble:
+    def load(cls, folder: Path | str, hyperparameters: dict[str, Any],
+             device: str = "auto") -> MLPEnsemble:
         """Read weights.pt of a version folder (tensors only) and rebuild the ensemble.
 
         Parameters
@@ -559,7 +599,7 @@ class MLPEnsemble(BaseEstimator):
         state = torch.load(Path(folder) / "weights.pt", map_location="cpu", weights_only=True)
         return cls.from_state(hyperparameters, state, device=device)
 
-    def hyperparameters(self) -> dict:
+    def hyperparameters(self) -> dict[str, Any]:
         """The constructor's arguments (less progress) with the fitted sizes, for model.json.
 
         Returns
@@ -572,7 +612,7 @@ class MLPEnsemble(BaseEstimator):
                 "n_features_in": self.n_features_in_, "n_targets": self.n_targets_,
                 "has_labels": self.has_labels_, "n_epochs": self.n_epochs_}
 
-    def state_dict(self) -> dict:
+    def state_dict(self) -> dict[str, torch.Tensor]:
         """The network's tensors (weights, scalers, calibrations), on the CPU.
 
         Returns
@@ -583,7 +623,8 @@ class MLPEnsemble(BaseEstimator):
         return {k: v.detach().cpu() for k, v in self.net_.state_dict().items()}
 
     @classmethod
-    def from_state(cls, hyper: dict, state: dict, device: str = "auto") -> MLPEnsemble:
+    def from_state(cls, hyper: dict[str, Any], state: dict[str, torch.Tensor],
+                   device: str = "auto") -> MLPEnsemble:
         """Rebuild a fitted ensemble from `hyperparameters` and `state_dict`, the sizes checked
         before anything is allocated.
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import importlib
 from pathlib import Path
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, cast, runtime_checkable
 
 import numpy as np
 
@@ -92,7 +92,7 @@ class Estimator(Protocol):
             Probabilities in [0, 1], shape (n,).
         """
 
-    def get_params(self, deep: bool = True) -> dict:
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
         """The constructor's arguments (sklearn.base.BaseEstimator's).
 
         Parameters
@@ -106,7 +106,7 @@ class Estimator(Protocol):
             Argument name to value.
         """
 
-    def set_params(self, **params) -> Any:
+    def set_params(self, **params: Any) -> Any:
         """Set constructor arguments (sklearn.base.BaseEstimator's).
 
         Parameters
@@ -120,7 +120,7 @@ class Estimator(Protocol):
             The estimator itself.
         """
 
-    def save(self, folder: Path) -> tuple[list[str], dict]:
+    def save(self, folder: Path) -> tuple[list[str], dict[str, Any]]:
         """Write the fitted estimator's plain data (no pickle) into `folder`.
 
         Parameters
@@ -135,7 +135,7 @@ class Estimator(Protocol):
         """
 
     @classmethod
-    def load(cls, folder: Path, hyperparameters: dict, device: str = "auto") -> Any:
+    def load(cls, folder: Path, hyperparameters: dict[str, Any], device: str = "auto") -> Any:
         """Read an estimator that `save` wrote.
 
         Parameters
@@ -164,7 +164,7 @@ ESTIMATORS: dict[str, str] = {"ensemble": "rom.surrogate.ensemble:MLPEnsemble",
                               "gp": "rom.surrogate.gp:GPSurrogate"}
 
 
-def estimator_class(kind: str) -> type:
+def estimator_class(kind: str) -> type[Estimator]:
     """The estimator class of `kind` (ESTIMATORS), imported on use.
 
     Parameters
@@ -191,7 +191,7 @@ def estimator_class(kind: str) -> type:
     if kind not in ESTIMATORS:
         raise WorkbenchError(f"estimator {kind!r} is not one of {sorted(ESTIMATORS)}")
     module, _, name = ESTIMATORS[kind].partition(":")
-    return getattr(importlib.import_module(module), name)
+    return cast("type[Estimator]", getattr(importlib.import_module(module), name))
 
 
 __all__ = ["Estimator", "Z90", "ESTIMATORS", "estimator_class"]

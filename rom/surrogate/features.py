@@ -8,6 +8,7 @@ trained-domain check."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from rom.surrogate.released import (
     released_features,
     released_view,
 )
+
+if TYPE_CHECKING:
+    from rom.physics.params import ModelParams
 
 INPUT_KINDS = ("params", "hybrid", "released", "limit_cycle")
 OTHER_VALVE_KINDS = ("params", "hybrid")  # what another valve type's own physics offers
@@ -37,7 +41,7 @@ class FeatureError(WorkbenchError, ValueError):
     """Query inputs cannot be turned into surrogate features; the message says which column."""
 
 
-def rom_features(params, released: bool = False,
+def rom_features(params: ModelParams, released: bool = False,
                  spectral: bool = False) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The ROM feature columns of validated designs (and, with `released`, the released-run
     ones) and a mask of designs whose equilibrium converged.
@@ -126,17 +130,17 @@ class FeatureSpec:
     kind: str
     design_names: tuple[str, ...]  # the sampled design columns, in order
     ranges: dict[str, tuple[float, float]]  # trained [lo, hi] of each design name
-    fixed: dict[str, object] = field(default_factory=dict)  # design values held fixed in training
+    fixed: dict[str, Any] = field(default_factory=dict)  # design values held fixed in training
     valve: str = "poppet"  # the valve type it reads (rom.valves)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.kind not in INPUT_KINDS:
             raise FeatureError(f"inputs={self.kind!r} must be one of {INPUT_KINDS}")
         if self.valve != "poppet" and self.kind not in OTHER_VALVE_KINDS:
             raise FeatureError(f"inputs={self.kind!r} read the poppet's nonlinear runs; a "
                              f"{self.valve} model takes one of {OTHER_VALVE_KINDS}")
 
-    def valve_model(self):
+    def valve_model(self) -> Any:
         """The rom.valves type it reads.
 
         Returns
@@ -161,7 +165,7 @@ class FeatureSpec:
                 "released": ROM_FEATURES + RELEASED_FEATURES,
                 "limit_cycle": ROM_FEATURES + RELEASED_FEATURES + SPECTRAL_FEATURES}[self.kind]
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """The spec as plain JSON values (features.json of a version folder).
 
         Returns
@@ -174,7 +178,7 @@ class FeatureSpec:
                 "valve": self.valve}
 
     @classmethod
-    def from_dict(cls, d: dict) -> FeatureSpec:
+    def from_dict(cls, d: dict[str, Any]) -> FeatureSpec:
         """The spec from `to_dict`'s form.
 
         Parameters
@@ -197,7 +201,8 @@ class FeatureSpec:
                    dict(d.get("fixed", {})), str(d.get("valve", "poppet")))
 
     @classmethod
-    def from_space(cls, kind: str, space_dict: dict, valve: str = "poppet") -> FeatureSpec:
+    def from_space(cls, kind: str, space_dict: dict[str, Any],
+                   valve: str = "poppet") -> FeatureSpec:
         """From a dataset manifest's space: {name: {lo, hi, log} | value}.
 
         The ranged names are the design names; every other design value (the valve type's
@@ -231,7 +236,7 @@ class FeatureSpec:
         fixed.update({k: v for k, v in space_dict.items() if not isinstance(v, dict)})
         return cls(kind, tuple(ranges), ranges, fixed, valve)
 
-    def query_columns(self, designs) -> dict[str, np.ndarray]:
+    def query_columns(self, designs: Any) -> dict[str, np.ndarray]:
         """Design columns of a query, by evaluate's rule: a Design, a dict of overrides, a list
         of those, or a DataFrame whose missing design columns take the nominal value. A cell
         that is not a valid value (NaN, a string, out of range) makes its row invalid (NaN
@@ -260,10 +265,10 @@ class FeatureSpec:
 
         require_valve(designs, self.valve, f"this model (trained on {self.valve!r} designs)")
         if self.valve != "poppet":
-            return self.valve_model().columns(designs)
+            return cast("dict[str, np.ndarray]", self.valve_model().columns(designs))
         return design_columns(designs)
 
-    def physics_inputs(self, designs):
+    def physics_inputs(self, designs: Any) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """(feature dict, converged mask) of the valid designs, every kind's physics inputs at
         once (the `limit_cycle` runs): one computation that `transform(..., shared=)` of any
         kind reuses (Workbench.predict(spectrum=True) featurizes once for both models).
@@ -285,7 +290,8 @@ class FeatureSpec:
             return {}, np.zeros(0, dtype=bool)
         return rom_features(batch.params, spectral=True)
 
-    def transform(self, designs, shared=None):
+    def transform(self, designs: Any, shared: tuple[dict[str, np.ndarray], np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray]:
         """(X (n, k) float, rom feature dict, usable mask, in_domain mask) of designs (a
         DataFrame or design_columns). Rows that fail Design validation or have no equilibrium
         are not usable (X is NaN). shared: physics_inputs() of the same designs.
@@ -305,7 +311,8 @@ class FeatureSpec:
         """
         return self.featurize(designs, shared)[:4]
 
-    def featurize(self, designs, shared=None):
+    def featurize(self, designs: Any, shared: tuple[dict[str, np.ndarray], np.ndarray] | None = None
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
         """transform(), plus per row why it cannot be predicted or is an extrapolation ('' where
         neither): the validation message, no equilibrium, a non-finite physics feature, or the
         first parameter outside the trained domain.
@@ -350,7 +357,9 @@ class FeatureSpec:
                 x[:, len(self.design_names) + j] = rom[k]
         return self._finish(x, rom, usable, reason, cols)
 
-    def _finish(self, x, rom, usable, reason, cols):
+    def _finish(self, x: np.ndarray, rom: dict[str, np.ndarray], usable: np.ndarray,
+                reason: np.ndarray, cols: dict[str, np.ndarray]
+                ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
         """featurize()'s end: rows with a non-finite input are not usable (they say which);
         the trained-domain check and its reason."""
         finite = np.isfinite(x)
@@ -365,7 +374,8 @@ class FeatureSpec:
             reason[outside] = self.outside_text(cols, outside)
         return x, rom, usable, in_domain, reason
 
-    def _featurize_other(self, designs):
+    def _featurize_other(self, designs: Any) -> tuple[
+            np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
         """featurize() for another valve type: its columns, its validation, its hybrid
         features (always computed: the exact margin and p_in columns of a prediction)."""
         valve = self.valve_model()
@@ -454,7 +464,7 @@ class FeatureSpec:
                     ok &= cols[k].astype(str) == fixed
                 else:
                     ok &= np.abs(cols[k] - float(fixed)) <= 1e-9 * abs(float(fixed))
-        return ok
+        return cast(np.ndarray, ok)
 
 
 __all__ = ["INPUT_KINDS", "OTHER_VALVE_KINDS", "ROM_FEATURES", "NO_EQUILIBRIUM", "FeatureError",

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import logging
 import warnings
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any, Literal, cast, overload
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import ConvergenceWarning
@@ -20,7 +23,7 @@ from rom.surrogate.bounds import check_gp_arrays
 log = logging.getLogger(__name__)
 
 
-class GPSurrogate(BaseEstimator):
+class GPSurrogate(BaseEstimator):  # type: ignore[misc]  # sklearn is untyped (Any base)
     """fit(X, Y, labels=None) -> self; predict(X, return_std=False); predict_proba(X).
 
     With labels (0/1), one more GP regresses the label and predict_proba is its mean clipped
@@ -57,14 +60,15 @@ class GPSurrogate(BaseEstimator):
     files = ("gp.npz",)  # what save() writes into a version folder
 
     def __init__(self, max_points: int = 1000, nu: float = 2.5, n_restarts: int = 0,
-                 max_iter: int = 60, seed: int = 0):
+                 max_iter: int = 60, seed: int = 0) -> None:
         self.max_points = max_points
         self.max_iter = max_iter
         self.nu = nu
         self.n_restarts = n_restarts
         self.seed = seed
 
-    def fit(self, X, Y, labels=None) -> GPSurrogate:
+    def fit(self, X: npt.ArrayLike, Y: npt.ArrayLike,
+            labels: npt.ArrayLike | None = None) -> GPSurrogate:
         """Fit one GP per target column (and one for the labels), on standardized inputs.
 
         Parameters
@@ -102,7 +106,7 @@ class GPSurrogate(BaseEstimator):
         self.x_scale_ = np.where(X[idx].std(0) > 1e-12, X[idx].std(0), 1.0)
         xs = (X[idx] - self.x_mean_) / self.x_scale_
         d = X.shape[1]
-        self.gps_ = []
+        self.gps_: list[GaussianProcessRegressor] = []
         for j in range(Y.shape[1]):
             label = self.has_labels_ and j == Y.shape[1] - 1
             gp = GaussianProcessRegressor(self._kernel(d, label), normalize_y=True,
@@ -125,7 +129,7 @@ class GPSurrogate(BaseEstimator):
         names = self.target_names or ()
         return names[j] if j < len(names) else f"target {j}"
 
-    def _kernel(self, d: int, label: bool = False):
+    def _kernel(self, d: int, label: bool = False) -> Any:
         """ARD Matern + white noise; for the 0/1 label the noise is capped at 0.1 of the
         label's variance (an all-noise fit is the likelihood's easy way out of a step)."""
         return (ConstantKernel(1.0, (1e-3, 1e3))
@@ -134,7 +138,7 @@ class GPSurrogate(BaseEstimator):
                 + WhiteKernel(1e-3, (1e-8, 0.1 if label else 1.0)))
 
     # ---- persistence as plain arrays (no pickle: a model folder cannot run code) ---------
-    def save(self, folder: Path) -> tuple[list[str], dict]:
+    def save(self, folder: Path) -> tuple[list[str], dict[str, Any]]:
         """Write gp.npz (`to_arrays`) into `folder`.
 
         Parameters
@@ -147,11 +151,13 @@ class GPSurrogate(BaseEstimator):
         tuple of (list of str, dict)
             ["gp.npz"] and the constructor's parameters (model.json's hyperparameters).
         """
-        np.savez(Path(folder) / "gp.npz", **self.to_arrays())
+        # numpy's stubs type **kwds as if a key could be allow_pickle (bool)
+        np.savez(Path(folder) / "gp.npz", **self.to_arrays())  # type: ignore[arg-type]
         return ["gp.npz"], self.get_params()
 
     @classmethod
-    def load(cls, folder: Path, hyperparameters: dict, device: str = "auto") -> GPSurrogate:
+    def load(cls, folder: Path, hyperparameters: dict[str, Any],
+             device: str = "auto") -> GPSurrogate:
         """Read gp.npz of a version folder, its array shapes checked before reading.
 
         Parameters
@@ -196,7 +202,8 @@ class GPSurrogate(BaseEstimator):
                 "has_labels": np.array(self.has_labels_)}
 
     @classmethod
-    def from_arrays(cls, params: dict, arrays) -> GPSurrogate:
+    def from_arrays(cls, params: Mapping[str, Any],
+                    arrays: Mapping[str, npt.ArrayLike]) -> GPSurrogate:
         """Rebuild from `to_arrays`: the kernel at its fitted hyperparameters, refactorized
         (Cholesky only, no optimization), so predictions equal the saved model's.
 
@@ -242,14 +249,27 @@ class GPSurrogate(BaseEstimator):
         self.n_fit_ = len(xs)
         return self
 
-    def _optimizer(self, obj_func, initial_theta, bounds):
+    def _optimizer(self, obj_func: Callable[..., Any], initial_theta: np.ndarray,
+                   bounds: Any) -> tuple[np.ndarray, float]:
         """L-BFGS-B on the log marginal likelihood, capped at max_iter iterations (the ARD
         length scales of 20+ inputs otherwise take minutes per target)."""
         res = minimize(obj_func, initial_theta, method="L-BFGS-B", jac=True, bounds=bounds,
                        options={"maxiter": self.max_iter})
         return res.x, res.fun
 
-    def predict(self, X, return_std: bool = False):
+    @overload
+    def predict(self, X: npt.ArrayLike, return_std: Literal[False] = ...) -> np.ndarray: ...
+
+    @overload
+    def predict(self, X: npt.ArrayLike,
+                return_std: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def predict(self, X: npt.ArrayLike,
+                return_std: bool) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
+
+    def predict(self, X: npt.ArrayLike,
+                return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """The predictive mean (and standard deviation) of each target.
 
         Parameters
@@ -270,7 +290,7 @@ class GPSurrogate(BaseEstimator):
         sd = np.stack([o[1] for o in out], axis=1)
         return (mu, sd) if return_std else mu
 
-    def predict_proba(self, X) -> np.ndarray:
+    def predict_proba(self, X: npt.ArrayLike) -> np.ndarray:
         """The label GP's mean clipped to [0, 1]: P(label = 1).
 
         Parameters
@@ -291,10 +311,11 @@ class GPSurrogate(BaseEstimator):
         if not self.has_labels_:
             raise RegistryError("this GP was fitted without labels")
         xs = (np.asarray(X, dtype=float) - self.x_mean_) / self.x_scale_
-        return np.clip(self.gps_[-1].predict(xs), 0.0, 1.0)
+        return cast(np.ndarray, np.clip(self.gps_[-1].predict(xs), 0.0, 1.0))
 
 
-def kernel_summary(kernel, feature_names=None, shown: int = 6) -> str:
+def kernel_summary(kernel: Any, feature_names: Sequence[str] | None = None,
+                   shown: int = 6) -> str:
     """A fitted kernel in words: amplitude, noise, and the shortest length scales (the most
     relevant standardized inputs) by name; scales at the upper bound count as irrelevant.
 

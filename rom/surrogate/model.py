@@ -7,6 +7,7 @@ import logging
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import pandas as pd
@@ -20,6 +21,10 @@ from rom.surrogate.estimator import ESTIMATORS as ESTIMATOR_TABLE
 from rom.surrogate.estimator import estimator_class
 from rom.surrogate.features import FeatureSpec
 from rom.valves.poppet import TARGETS as POPPET_TARGETS
+
+if TYPE_CHECKING:
+    from rom.surrogate.estimator import Estimator
+    from rom.surrogate.spectrum import SpectrumModel
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +48,7 @@ class InvalidQueryWarning(UserWarning):
     """Some designs of a query cannot be predicted (invalid, no equilibrium): NaN rows."""
 
 
-def read_json(path: Path) -> dict:
+def read_json(path: Path) -> dict[str, Any]:
     """The JSON object at `path` (a registry file); any failure is a RegistryError naming it.
 
     Parameters
@@ -72,7 +77,7 @@ def read_json(path: Path) -> dict:
     ...
     rom.errors.RegistryError: .../model.json is missing
     """
-    return _read_json(path, RegistryError)
+    return cast("dict[str, Any]", _read_json(path, RegistryError))
 
 
 STUDENT_DIR = "student"  # the screening student's folder inside a version folder
@@ -116,15 +121,15 @@ class Surrogate:
     """
 
     features: FeatureSpec
-    estimator: object
+    estimator: Estimator
     kind: str  # "ensemble" | "gp"
     targets: tuple[str, ...]
-    spectrum: object = None  # rom.surrogate.spectrum.SpectrumModel, when trained with one
+    spectrum: SpectrumModel | None = None  # the spectrum model, when trained with one
     # a screening student: the same estimator on inputs without nonlinear runs (`hybrid`),
     # trained with the champion and gated on the holdout (training.train.STUDENT_GATES)
     student: Surrogate | None = None
 
-    def predict(self, designs, warn: bool = True, with_design: bool = True,
+    def predict(self, designs: Any, warn: bool = True, with_design: bool = True,
                 spectrum: bool = False, fidelity: str = "full",
                 label: str = "this model") -> pd.DataFrame:
         """The design columns (with_design), <target>_mean, <target>_std, p_stable, p_hard
@@ -183,7 +188,9 @@ class Surrogate:
         return {t: v for t, v in EXACT_TARGETS.items()
                 if t in self.targets and v[0] in self.features.physics_names}
 
-    def predict_columns(self, cols, warn: bool = True, shared=None) -> dict[str, np.ndarray]:
+    def predict_columns(self, cols: dict[str, np.ndarray], warn: bool = True,
+                        shared: tuple[dict[str, np.ndarray], np.ndarray] | None = None
+                        ) -> dict[str, np.ndarray]:
         """predict() on design columns (features.query_columns), as a dict of arrays;
         shared: features.physics_inputs() of the same designs, computed once elsewhere.
 
@@ -204,7 +211,7 @@ class Surrogate:
         """
         x, rom, usable, in_domain, reason = self.features.featurize(cols, shared)
         n = len(x)
-        out = {}
+        out: dict[str, np.ndarray] = {}
         mu = np.full((n, len(self.targets)), np.nan)
         sd = np.full((n, len(self.targets)), np.nan)
         prob = np.full(n, np.nan)
@@ -218,6 +225,7 @@ class Surrogate:
                 mu[usable], sd[usable] = self.estimator.predict(x[usable], return_std=True)
                 if has_hard:
                     p_hard[usable] = self.estimator.predict_proba(x[usable])
+            k: str | int  # an input column here, a count of designs below
             for t, (k, factor) in self.exact_targets().items():
                 j = self.targets.index(t)
                 mu[usable, j] = rom[k][usable] * factor
@@ -268,7 +276,7 @@ class Surrogate:
         """
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        meta = {"estimator": self.kind, "targets": list(self.targets),
+        meta: dict[str, Any] = {"estimator": self.kind, "targets": list(self.targets),
                 "class_target": CLASS_TARGET}
         written, meta["hyperparameters"] = self.estimator.save(folder)
         files = ["model.json", "features.json", *written]

@@ -5,12 +5,18 @@ worst-case mixture of the spectrum model's levels, the units and the grade of ea
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any, cast
+
 import numpy as np
 import pandas as pd
 
 from rom.design import DESIGN_COLUMNS, FIELD_BY_NAME, FIELDS
 from rom.errors import InvalidOptionError, RegistryError
 from rom.schema import OUTPUT_UNITS
+
+if TYPE_CHECKING:
+    from rom.surrogate.model import Surrogate
 
 INTEGER_FIELDS = tuple(f.name for f in FIELDS if f.integer)
 SCREENING_GRADE = ("screening grade: the champion's direct regression, weak on self-excited "
@@ -27,7 +33,7 @@ STUDENT_GRADE = ("screening grade: the screening student (hybrid inputs, no nonl
 WORST_OF_REST = {"oaspl_worst_db": "oaspl_proxy_db", "band_worst_db": "band_200_800_db"}
 
 
-def predict(sur, designs, warn: bool = True, with_design: bool = True,
+def predict(sur: Surrogate, designs: Any, warn: bool = True, with_design: bool = True,
             spectrum: bool = False, fidelity: str = "full", label: str = "this model"
             ) -> pd.DataFrame:
     """The prediction frame of surrogate `sur` (rom.surrogate.model.Surrogate): see
@@ -130,7 +136,8 @@ def predict(sur, designs, warn: bool = True, with_design: bool = True,
     return out
 
 
-def grades(sur, pred, columns, fidelity: str, spectrum: bool) -> dict[str, str]:
+def grades(sur: Surrogate | None, pred: Mapping[str, np.ndarray], columns: Iterable[str],
+           fidelity: str, spectrum: bool) -> dict[str, str]:
     """{column: why it is screening grade}; empty: the best ones. Never the weak source
     silently: the student's learned columns (not the exact ones), the champion's direct band
     regression without spectrum=True.
@@ -161,7 +168,8 @@ def grades(sur, pred, columns, fidelity: str, spectrum: bool) -> dict[str, str]:
     ['band_200_800_db_mean', 'band_worst_db_std']
     """
     if fidelity == "screen":
-        exact = sur.student.exact_targets()
+        # predict() checked that the student exists (fidelity='screen' needs one)
+        exact = cast("Surrogate", cast("Surrogate", sur).student).exact_targets()
         return {c: STUDENT_GRADE for c in pred
                 if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
                 or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}
@@ -172,7 +180,7 @@ def grades(sur, pred, columns, fidelity: str, spectrum: bool) -> dict[str, str]:
     return out
 
 
-def worst_from_rest(pred: dict) -> None:
+def worst_from_rest(pred: dict[str, np.ndarray]) -> None:
     """The worst-case levels of predict(spectrum=True), in place, from the spectrum model's
     levels from rest: the worst attractor is never quieter than the one reached from rest,
     and on a self-excited valve it is that one. So worst = p rest + (1 - p) max(worst, rest),
@@ -211,7 +219,7 @@ def worst_from_rest(pred: dict) -> None:
         pred[f"{worst}_std"] = np.where(ok, mix_sd, sw)
 
 
-def frame_of(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
+def frame_of(columns: dict[str, np.ndarray], index: Any = None) -> pd.DataFrame:
     """pd.DataFrame(columns, index) of predict()'s columns (1-D arrays of one length), without
     pandas' per-column checks (half the time of a single query). Object columns (strings)
     take the dtype a Series infers, as the constructor does. The one private pandas path
@@ -247,13 +255,14 @@ def frame_of(columns: dict[str, np.ndarray], index=None) -> pd.DataFrame:
            else index if isinstance(index, pd.Index) else pd.Index(index))
     arrays = [pd.Series(v, copy=False).array if v.dtype == object else v for v in arrays]
     try:
-        return pd.DataFrame._from_arrays(arrays, columns=pd.Index(list(columns)), index=idx,
-                                         verify_integrity=False)
+        # DataFrame._from_arrays is private: pandas' stubs lack it
+        return cast(pd.DataFrame, pd.DataFrame._from_arrays(  # type: ignore[attr-defined]
+            arrays, columns=pd.Index(list(columns)), index=idx, verify_integrity=False))
     except (AttributeError, TypeError):  # a pandas without this constructor path
         return pd.DataFrame(columns, index=index)
 
 
-def prediction_units(columns, valve: str = "poppet") -> dict[str, str]:
+def prediction_units(columns: Iterable[str], valve: str = "poppet") -> dict[str, str]:
     """Units of predict()'s columns: a target's mean and std share the target's unit.
 
     Parameters
@@ -276,7 +285,8 @@ def prediction_units(columns, valve: str = "poppet") -> dict[str, str]:
     >>> list(units.values())
     ['-', 'MPa', 'probability', 'bool']
     """
-    units = {}
+    units: dict[str, str] = {}
+    known: Mapping[str, str]
     if valve != "poppet":
         from rom.valves import valve_type
 

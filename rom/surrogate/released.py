@@ -21,6 +21,8 @@ self-excited holdout (0.5 dB at p90); 40-50 ms runs do not settle (2.4-3.7 dB)."
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from rom.physics.acoustics import (
@@ -36,6 +38,9 @@ from rom.physics.attractors import released_state
 from rom.physics.bands import BAND_FLOOR_DB, NOMINAL_HZ, band_levels_db, fundamental_hz
 from rom.physics.params import ModelParams
 from rom.physics.stability import LinearBatch
+
+if TYPE_CHECKING:
+    from rom.physics.equilibrium import EquilibriumBatch
 
 RELEASED_FEATURES = ("released_sustain_off", "released_decay_off", "released_sustain_on",
                      "released_decay_on", "released_oaspl_on", "released_band_on")
@@ -77,7 +82,8 @@ def released_view(feats: dict[str, np.ndarray], margin: np.ndarray) -> dict[str,
     return out
 
 
-def swing_features(x, t, t_end: float, x_max, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+def swing_features(x: np.ndarray, t: np.ndarray, t_end: float, x_max: float | np.ndarray,
+                   fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """(sustain, decay) of runs ending at t_end from their recorded x (n, T) at times t:
     x peak-to-peak of the last 5 ms / X, and the log ratio of it to the 5 ms before.
 
@@ -117,7 +123,7 @@ def swing_features(x, t, t_end: float, x_max, fs_hz: float) -> tuple[np.ndarray,
     return a_late / x_max, np.log((a_late / x_max + 1e-4) / (a_prev / x_max + 1e-4))
 
 
-def level_features(p3_psd) -> tuple[np.ndarray, np.ndarray]:
+def level_features(p3_psd: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """(oaspl, band) inputs of the ripple-on runs from the PSD of their p3 tail: the OASPL and
     200-800 Hz proxies (window_metrics' own), (level - 60 dB) / 10.
 
@@ -144,8 +150,9 @@ def level_features(p3_psd) -> tuple[np.ndarray, np.ndarray]:
     >>> bool(np.isclose(oaspl, band).all())  # a 500 Hz tone: all of it in the band
     True
     """
-    return tuple((band_level_db(*p3_psd, band, TRANSMISSION_LOSS_DB, BACKGROUND_DB) - 60.0)
-                 / 10.0 for band in (OASPL_BAND_HZ, BAND_200_800_HZ))
+    return cast("tuple[np.ndarray, np.ndarray]", tuple(
+        (band_level_db(*p3_psd, band, TRANSMISSION_LOSS_DB, BACKGROUND_DB) - 60.0)
+        / 10.0 for band in (OASPL_BAND_HZ, BAND_200_800_HZ)))
 
 
 RUN_CHUNK = 64  # designs per kernel call: their recorded runs stay small (10 MB), not GBs
@@ -193,7 +200,8 @@ def released_features(p: ModelParams, lin: LinearBatch,
     return _finite(out)
 
 
-def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, np.ndarray]:
+def _runs(p: ModelParams, margin: np.ndarray, eq: EquilibriumBatch,
+          spectral: bool) -> dict[str, np.ndarray]:
     """released_features() of designs that all lie in the band (0 < margin < RELEASED_BAND,
     or below it with `spectral`): both runs of every design in one kernel call (a single
     query's two runs in parallel); recording from the ripple-on run's start changes no sample
@@ -223,7 +231,7 @@ def _runs(p: ModelParams, margin: np.ndarray, eq, spectral: bool) -> dict[str, n
         out[f"released_sustain_{suffix}"][band], out[f"released_decay_{suffix}"][band] = \
             swing_features(x, t, t1, p.X[band], fs)
         if ripple:
-            p3_psd = psd(y[:, :, 4], fs)
+            p3_psd: tuple[np.ndarray, np.ndarray] = psd(y[:, :, 4], fs)
             out["released_oaspl_on"][band], out["released_band_on"][band] = \
                 level_features(p3_psd)
             if spectral:
@@ -239,7 +247,7 @@ def _zeros(n: int, spectral: bool) -> dict[str, np.ndarray]:
     return {k: np.zeros(n) for k in RELEASED_FEATURES + (SPECTRAL_FEATURES if spectral else ())}
 
 
-def _finite(out: dict) -> dict:
+def _finite(out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for v in out.values():
         v[~np.isfinite(v)] = 0.0  # a diverged run
     return out

@@ -17,8 +17,11 @@ ensembles never saw (`choice`); the training report has both on the holdout."""
 from __future__ import annotations
 
 import json
+import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -45,7 +48,7 @@ SELECT_FRACTION = 0.15
 MIN_PART_ROWS = 8  # fewer self-excited (or quiet) training rows: no spectrum model
 
 
-def f0_ref_log10_hz(features: FeatureSpec, x) -> np.ndarray:
+def f0_ref_log10_hz(features: FeatureSpec, x: np.ndarray) -> np.ndarray:
     """log10 [Hz] of the short limit-cycle run's fundamental (0 outside its band: the
     ensemble then learns the fundamental itself).
 
@@ -76,7 +79,7 @@ def f0_ref_log10_hz(features: FeatureSpec, x) -> np.ndarray:
     return np.where(x[:, j] != 0, x[:, j] + 3.0, 0.0)
 
 
-def line_ref_db(features: FeatureSpec, x) -> np.ndarray:
+def line_ref_db(features: FeatureSpec, x: np.ndarray) -> np.ndarray:
     """The ripple line of the linear forced response (the hybrid inputs' feature).
 
     Parameters
@@ -145,16 +148,18 @@ class SpectrumModel:
     tonal: MLPEnsemble
     quiet: MLPEnsemble
     direct: MLPEnsemble
-    choice: dict  # target -> "structured" | "direct"
-    selection: dict = field(default_factory=dict)  # target -> {source: RMSE on selection}
+    choice: dict[str, str]  # target -> "structured" | "direct"
+    # target -> {source: RMSE on selection}
+    selection: dict[str, dict[str, float]] = field(default_factory=dict)
     n_samples: int = 64
     seed: int = 0
     background_db: float = BACKGROUND_DB
 
     # ---- fitting -------------------------------------------------------------------------
     @classmethod
-    def fit(cls, features: FeatureSpec, x: np.ndarray, df: pd.DataFrame, new_ensemble,
-            seed: int = 0, log=None) -> SpectrumModel:
+    def fit(cls, features: FeatureSpec, x: np.ndarray, df: pd.DataFrame,
+            new_ensemble: Callable[[], MLPEnsemble], seed: int = 0,
+            log: logging.Logger | None = None) -> SpectrumModel:
         """Fit on featurized dataset rows (x = features.transform(df)[0], NaN rows skipped);
         `new_ensemble()` makes an unfitted MLPEnsemble. SELECT_FRACTION of the rows is held
         back to choose the source of each target.
@@ -192,8 +197,9 @@ class SpectrumModel:
         select = np.zeros(len(df), bool)
         select[perm[:int(round(SELECT_FRACTION * len(df)))]] = True
         fit_rows = ok & ~select
-        parts = {}
+        parts: dict[str, MLPEnsemble] = {}
         f0_ref, line_ref = f0_ref_log10_hz(features, x), line_ref_db(features, x)
+        targets: Callable[[pd.DataFrame, np.ndarray], np.ndarray]  # each part's targets
         for name, rows, targets in (
                 ("tonal", fit_rows & se, lambda d, r: tonal_targets(d, f0_ref[r])),
                 ("quiet", fit_rows & ~se, lambda d, r: quiet_targets(d, line_ref[r]))):
@@ -222,11 +228,12 @@ class SpectrumModel:
             truth = df.loc[sel, t].to_numpy(float)
             rmse = {s: float(np.sqrt(np.mean((both[s][t][0] - truth) ** 2))) for s in SOURCES}
             model.selection[t] = rmse
-            model.choice[t] = min(rmse, key=rmse.get)
+            model.choice[t] = min(rmse, key=cast("Callable[[str], float]", rmse.get))
         return model
 
     # ---- prediction ----------------------------------------------------------------------
-    def predict_sources(self, x, ripple_hz, chunk: int = 4096) -> dict:
+    def predict_sources(self, x: np.ndarray, ripple_hz: float | np.ndarray,
+                        chunk: int = 4096) -> dict[str, Any]:
         """{source: {target: (mean, std, p05, p95)}} and "p_self_excited", "tone_freq_hz"
         on usable feature rows x (n, k) at ripple frequencies (n,).
 
@@ -248,8 +255,9 @@ class SpectrumModel:
         """
         n = len(x)
         ripple_hz = np.broadcast_to(np.asarray(ripple_hz, float), (n,))
-        out = {s: {t: tuple(np.full(n, np.nan) for _ in range(4)) for t in LEVEL_TARGETS}
-               for s in SOURCES}
+        out: dict[str, Any] = {
+            s: {t: tuple(np.full(n, np.nan) for _ in range(4)) for t in LEVEL_TARGETS}
+            for s in SOURCES}
         p_se = np.full(n, np.nan)
         f0 = np.full(n, np.nan)
         rng = np.random.default_rng(self.seed)
@@ -281,8 +289,9 @@ class SpectrumModel:
         out["tone_freq_hz"] = np.where(p_se >= 0.5, f0, np.nan)  # none for a quiet valve
         return out
 
-    def predict_columns(self, cols: dict, source: str = "chosen",
-                        shared=None) -> dict[str, np.ndarray]:
+    def predict_columns(self, cols: dict[str, np.ndarray], source: str = "chosen",
+                        shared: tuple[dict[str, np.ndarray], np.ndarray] | None = None
+                        ) -> dict[str, np.ndarray]:
         """<target>_mean/_std/_p05/_p95 of every LEVEL_TARGETS column (from the chosen
         source, or `source` for all), p_self_excited and tone_freq_hz_mean (the limit cycle's
         fundamental where P(self-excited) >= 0.5, else NaN) for design columns; NaN where not
@@ -312,7 +321,8 @@ class SpectrumModel:
         x, _, usable, _ = self.features.transform(cols, shared)
         n = len(x)
         res = self.predict_sources(x[usable], np.asarray(cols["ripple_freq_hz"], float)[usable])
-        out = {}
+        out: dict[str, np.ndarray] = {}
+        k: int | str  # a column of the result below, then a key of it
         for t in LEVEL_TARGETS:
             src = self.choice.get(t, "structured") if source == "chosen" else source
             for k, suffix in enumerate(("mean", "std", "p05", "p95")):
@@ -343,6 +353,8 @@ class SpectrumModel:
         import torch
 
         folder = Path(folder)
+        files: list[str]
+        hyper: dict[str, Any]
         files, hyper = [], {}
         for part in PARTS:
             est = getattr(self, part)

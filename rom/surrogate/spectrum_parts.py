@@ -14,7 +14,10 @@ bands within 0.1 dB where the line dominates (tested)."""
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from rom.errors import InvalidOptionError
@@ -34,7 +37,7 @@ BIN_HZ = 1.0 / WELCH_SEGMENT_S  # the Welch resolution of the stored spectra
 _OFFSETS = np.arange(-2, 3)  # a line's level is the power of its +-2 bins
 
 
-def hann_line_weights(delta) -> np.ndarray:
+def hann_line_weights(delta: npt.ArrayLike) -> np.ndarray:
     """(..., 5) share of a sinusoid's power in the bins -2..2 around the nearest one, for a
     frequency `delta` bins off it (|delta| <= 0.5): the Hann kernel |W(k - delta)|^2.
 
@@ -57,10 +60,11 @@ def hann_line_weights(delta) -> np.ndarray:
     nu = _OFFSETS - np.asarray(delta, float)[..., None]
     w = 0.5 * np.sinc(nu) + 0.25 * np.sinc(nu - 1) + 0.25 * np.sinc(nu + 1)
     w = w * w
-    return w / w.sum(axis=-1, keepdims=True)
+    return cast(np.ndarray, w / w.sum(axis=-1, keepdims=True))
 
 
-def line_powers(freqs_hz, levels_db, bin_hz: float = BIN_HZ) -> np.ndarray:
+def line_powers(freqs_hz: npt.ArrayLike, levels_db: npt.ArrayLike,
+                bin_hz: float = BIN_HZ) -> np.ndarray:
     """(..., 27) power (10^(L/10)) of the lines (..., k) spread over the bands of their +-2
     bins; lines outside 25 Hz - 10 kHz or not finite add nothing.
 
@@ -104,7 +108,8 @@ def line_powers(freqs_hz, levels_db, bin_hz: float = BIN_HZ) -> np.ndarray:
 REST_BELOW_DB = 20.0  # a remainder this far under its band's level changes it by <= 0.04 dB
 
 
-def remainder_db(levels_db, freqs_hz, line_levels_db) -> np.ndarray:
+def remainder_db(levels_db: npt.ArrayLike, freqs_hz: npt.ArrayLike,
+                 line_levels_db: npt.ArrayLike) -> np.ndarray:
     """(..., 27) broadband remainder of band levels once the lines are taken out, but not
     below the band level - REST_BELOW_DB: under a line the remainder is noise of no
     consequence, and a regression target that jumps to the floor there would cost accuracy.
@@ -135,13 +140,14 @@ def remainder_db(levels_db, freqs_hz, line_levels_db) -> np.ndarray:
     levels = np.asarray(levels_db, float)
     rest = 10 ** (levels / 10) - line_powers(freqs_hz, line_levels_db)
     rest_db = 10 * np.log10(np.maximum(rest, 10 ** (BAND_FLOOR_DB / 10)))
-    return np.maximum(rest_db, levels - REST_BELOW_DB)
+    return cast(np.ndarray, np.maximum(rest_db, levels - REST_BELOW_DB))
 
 
 LEVEL_RANGE_DB = (-100.0, 250.0)  # composed draws are clipped to it (a wild ensemble draw)
 
 
-def compose_db(rest_db, freqs_hz, line_levels_db) -> np.ndarray:
+def compose_db(rest_db: npt.ArrayLike, freqs_hz: npt.ArrayLike,
+               line_levels_db: npt.ArrayLike) -> np.ndarray:
     """(..., 27) band levels of a remainder plus lines (the inverse of remainder_db).
 
     Inputs are clipped to LEVEL_RANGE_DB; the levels are floored at BAND_FLOOR_DB.
@@ -171,10 +177,10 @@ def compose_db(rest_db, freqs_hz, line_levels_db) -> np.ndarray:
     rest = np.clip(np.asarray(rest_db, float), *LEVEL_RANGE_DB)
     lines = np.clip(np.asarray(line_levels_db, float), *LEVEL_RANGE_DB)
     power = 10 ** (rest / 10) + line_powers(freqs_hz, lines)
-    return np.maximum(10 * np.log10(power), BAND_FLOOR_DB)
+    return cast(np.ndarray, np.maximum(10 * np.log10(power), BAND_FLOOR_DB))
 
 
-def band_nominals(lo_hz: float, hi_hz: float) -> tuple:
+def band_nominals(lo_hz: float, hi_hz: float) -> tuple[float, ...]:
     """The nominal centres in [lo_hz, hi_hz]; a ValueError names the valid range when none.
 
     Parameters
@@ -207,7 +213,8 @@ def band_nominals(lo_hz: float, hi_hz: float) -> tuple:
     return sel
 
 
-def level_targets(levels_db, background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
+def level_targets(levels_db: np.ndarray,
+                  background_db: float = BACKGROUND_DB) -> dict[str, np.ndarray]:
     """LEVEL_TARGETS of band levels (..., 27): the bands, the cockpit band and the OASPL.
 
     Parameters
@@ -260,7 +267,7 @@ def band_levels(df: pd.DataFrame) -> np.ndarray:
     return df[list(BAND_COLUMNS)].to_numpy(float)
 
 
-def harmonic_freqs(f0_hz) -> np.ndarray:
+def harmonic_freqs(f0_hz: npt.ArrayLike) -> np.ndarray:
     """(..., 3): f0, 2 f0, 3 f0.
 
     Parameters
@@ -279,10 +286,10 @@ def harmonic_freqs(f0_hz) -> np.ndarray:
     >>> harmonic_freqs(500.0).tolist()
     [500.0, 1000.0, 1500.0]
     """
-    return np.asarray(f0_hz, float)[..., None] * np.arange(1, 4)
+    return cast(np.ndarray, np.asarray(f0_hz, float)[..., None] * np.arange(1, 4))
 
 
-def tonal_targets(df: pd.DataFrame, f0_ref_log10_hz=0.0) -> np.ndarray:
+def tonal_targets(df: pd.DataFrame, f0_ref_log10_hz: float | np.ndarray = 0.0) -> np.ndarray:
     """TONAL_TARGETS of self-excited dataset rows (n, 31); the fundamental as log10 f0 minus
     a reference (the short limit-cycle run's, rom.surrogate.released).
 
@@ -316,7 +323,7 @@ def tonal_targets(df: pd.DataFrame, f0_ref_log10_hz=0.0) -> np.ndarray:
     return np.column_stack([np.log10(f0) - f0_ref_log10_hz, lines, rest])
 
 
-def quiet_targets(df: pd.DataFrame, line_ref_db=0.0) -> np.ndarray:
+def quiet_targets(df: pd.DataFrame, line_ref_db: float | np.ndarray = 0.0) -> np.ndarray:
     """QUIET_TARGETS of dataset rows that do not oscillate by themselves (n, 28); the ripple
     line minus a reference (the linear forced response's, rom.physics.ripple).
 
@@ -350,7 +357,7 @@ def quiet_targets(df: pd.DataFrame, line_ref_db=0.0) -> np.ndarray:
     return np.column_stack([line - line_ref_db, rest])
 
 
-def compose_tonal(y, f0_ref_log10_hz=0.0) -> np.ndarray:
+def compose_tonal(y: np.ndarray, f0_ref_log10_hz: float | np.ndarray = 0.0) -> np.ndarray:
     """Band levels (..., 27) of TONAL_TARGETS values (..., 31).
 
     Parameters
@@ -377,7 +384,8 @@ def compose_tonal(y, f0_ref_log10_hz=0.0) -> np.ndarray:
     return compose_db(y[..., 4:], harmonic_freqs(f0), y[..., 1:4])
 
 
-def compose_quiet(y, ripple_hz, line_ref_db=0.0) -> np.ndarray:
+def compose_quiet(y: np.ndarray, ripple_hz: npt.ArrayLike,
+                  line_ref_db: npt.ArrayLike = 0.0) -> np.ndarray:
     """Band levels (..., 27) of QUIET_TARGETS values (..., 28) at ripple frequencies (n,).
 
     Parameters
