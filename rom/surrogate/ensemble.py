@@ -498,7 +498,14 @@ class MLPEnsemble(BaseEstimator):  # type: ignore[misc]  # sklearn is untyped (A
         -------
         tuple of numpy.ndarray
             mean (n, t), std (n, t) and P(label = 1) (n,).
+
+        Raises
+        ------
+        RegistryError
+            The ensemble was fitted without labels (as `predict_proba`).
         """
+        if not self.has_labels_:
+            raise RegistryError("this ensemble was fitted without labels")
         members = self._members(X)
         return (*self._predict_scaled(X, members), self._proba(members[3]))
 

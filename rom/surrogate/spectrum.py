@@ -364,7 +364,9 @@ class SpectrumModel:
         meta = {"features": self.features.to_dict(), "choice": self.choice,
                 "selection": self.selection, "n_samples": self.n_samples, "seed": self.seed,
                 "background_db": self.background_db, "hyperparameters": hyper}
-        (folder / "spectrum.json").write_text(json.dumps(meta, indent=1))
+        from rom.artifacts import write_json_atomic
+
+        write_json_atomic(folder / "spectrum.json", meta)  # as the registry's other files
         return [*files, "spectrum.json"]
 
     @classmethod
