@@ -10,8 +10,12 @@ All arrays are batched over designs; SI units.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rom.physics.params import ModelParams
 
 _Z_SMALL = 1e-8
 
@@ -21,7 +25,8 @@ def _tanh_over_z(z: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.where(z > _Z_SMALL, t / np.maximum(z, _Z_SMALL), 1.0)
 
 
-def seat_area(x, d1, sa, ca):
+def seat_area(x: np.ndarray | float, d1: np.ndarray | float, sa: np.ndarray | float,
+              ca: np.ndarray | float) -> np.ndarray:
     """Frustum seat flow area A(x) = pi x sin(a) (d1 - x sin(a) cos(a)) [m^2], 0 for x <= 0.
 
     Eq. (4), with the 1/2 that the paper's print drops (sin 2a / 2 = sin a cos a).
@@ -90,7 +95,7 @@ class SeatFlow:
     z: np.ndarray
 
 
-def seat_flow(x, dp, p) -> SeatFlow:
+def seat_flow(x: np.ndarray, dp: np.ndarray, p: ModelParams) -> SeatFlow:
     """Seat flow of designs `p` (ModelParams) at opening x [m] and pressure drop dp [Pa].
 
     Parameters
@@ -140,7 +145,7 @@ def seat_flow(x, dp, p) -> SeatFlow:
     return SeatFlow(q, q_x, q_p, q_xx, q_xp, u, a, t, s, z)
 
 
-def orifice_flow(dp, p):
+def orifice_flow(dp: np.ndarray, p: ModelParams) -> tuple[np.ndarray, np.ndarray]:
     """Return-orifice flow Q23 [m^3/s] and dQ23/d(dp) for dp = p2 - p3 [Pa] (Eq. 8).
 
     Parameters
@@ -176,7 +181,8 @@ def orifice_flow(dp, p):
     return q, q_p
 
 
-def jet_velocity_for_flow(q, cd_area, k, iters: int = 60):
+def jet_velocity_for_flow(q: np.ndarray, cd_area: np.ndarray, k: np.ndarray,
+                          iters: int = 60) -> np.ndarray:
     """Velocity u > 0 with cd_area * u * tanh(k u) = q > 0 (inverse orifice law).
 
     Newton on s = ln u: phi(s) = s + ln tanh(k e^s) is increasing and concave, so Newton
@@ -220,7 +226,7 @@ def jet_velocity_for_flow(q, cd_area, k, iters: int = 60):
             s = s + step
             if np.all(np.abs(step) < 1e-14):
                 break
-    return np.exp(s)
+    return cast(np.ndarray, np.exp(s))
 
 
 __all__ = ["seat_area", "SeatFlow", "seat_flow", "orifice_flow", "jet_velocity_for_flow"]

@@ -4,13 +4,16 @@ density, dynamic viscosity. SI out: nu [m^2/s], rho [kg/m^3], mu [Pa s]."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 KELVIN = 273.15
 
 
-def _walther_coeffs(t1_c: float, nu1_cst: float, t2_c: float, nu2_cst: float):
+def _walther_coeffs(t1_c: float, nu1_cst: float, t2_c: float,
+                    nu2_cst: float) -> tuple[float, float]:
     """(A, B) of log10 log10(nu + 0.7) = A - B log10 T[K] through two points."""
     w1, w2 = (np.log10(np.log10(nu + 0.7)) for nu in (nu1_cst, nu2_cst))
     l1, l2 = np.log10(t1_c + KELVIN), np.log10(t2_c + KELVIN)
@@ -53,7 +56,7 @@ class Fluid:
     rho_ref_temp_c: float
     expansion_per_k: float
 
-    def nu_cst(self, temp_c):
+    def nu_cst(self, temp_c: npt.ArrayLike) -> npt.NDArray[np.float64] | float:
         """Kinematic viscosity [cSt] at temp_c [degC] (ASTM D341).
 
         Parameters
@@ -82,9 +85,10 @@ class Fluid:
         for t_up, a_i, b_i in reversed(self.walther[:-1]):
             a = np.where(t <= t_up, a_i, a)
             b = np.where(t <= t_up, b_i, b)
-        return 10 ** (10 ** (a - b * np.log10(t + KELVIN))) - 0.7
+        return cast("npt.NDArray[np.float64] | float",
+                    10 ** (10 ** (a - b * np.log10(t + KELVIN))) - 0.7)
 
-    def rho(self, temp_c):
+    def rho(self, temp_c: npt.ArrayLike) -> npt.NDArray[np.float64] | float:
         """Density [kg/m^3].
 
         Parameters
@@ -98,9 +102,10 @@ class Fluid:
             rho_ref (1 - expansion (T - T_ref)) [kg/m^3], the shape of `temp_c`.
         """
         t = np.asarray(temp_c, dtype=float)
-        return self.rho_ref_kg_m3 * (1 - self.expansion_per_k * (t - self.rho_ref_temp_c))
+        return cast("npt.NDArray[np.float64] | float",
+                    self.rho_ref_kg_m3 * (1 - self.expansion_per_k * (t - self.rho_ref_temp_c)))
 
-    def nu(self, temp_c):
+    def nu(self, temp_c: npt.ArrayLike) -> npt.NDArray[np.float64] | float:
         """Kinematic viscosity [m^2/s].
 
         Parameters
@@ -120,7 +125,7 @@ class Fluid:
         """
         return self.nu_cst(temp_c) * 1e-6
 
-    def mu(self, temp_c):
+    def mu(self, temp_c: npt.ArrayLike) -> npt.NDArray[np.float64] | float:
         """Dynamic viscosity [Pa s], mu = rho nu.
 
         Parameters

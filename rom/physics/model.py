@@ -8,9 +8,11 @@ its compiled scalar copy in rom.physics.compiled.model.
 
 from __future__ import annotations
 
+from typing import Literal, overload
+
 import numpy as np
 
-from rom.physics.flows import orifice_flow, seat_flow
+from rom.physics.flows import SeatFlow, orifice_flow, seat_flow
 from rom.physics.params import COULOMB_VELOCITY_M_S, GAMMA_AIR, P_ATM, ModelParams
 from rom.physics.supply import supply_flow
 
@@ -18,7 +20,7 @@ N_STATES = 5
 STATE_SCALE = np.array([1e-3, 1.0, 1e6, 1e6, 1e6])  # x [m], v [m/s], p [Pa]: 1 mm, 1 m/s, 1 MPa
 
 
-def bulk_modulus(pr, p: ModelParams):
+def bulk_modulus(pr: np.ndarray, p: ModelParams) -> tuple[np.ndarray, np.ndarray | float]:
     """Effective bulk modulus E_e(p) [Pa] and dE_e/dp [-].
 
     1/E_e = (1 - a)/E + a/(1.4 p), a = a0 (p_atm/p)^(1/1.4); constant E when a0 = 0.
@@ -59,7 +61,8 @@ def bulk_modulus(pr, p: ModelParams):
     return 1 / inv, -inv_p / inv**2
 
 
-def flow_force(sf, dp, p: ModelParams):
+def flow_force(sf: SeatFlow, dp: np.ndarray,
+               p: ModelParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Steady flow force F_jet (closing) [N] and its partials in x and dp.
 
     Default: F_jet = k_jet 2 Cd(lam) A(x) dp cos(a) = k_jet cos(a) rho u Q12.
@@ -109,7 +112,8 @@ def flow_force(sf, dp, p: ModelParams):
     return g, g_x, g_p
 
 
-def stop_force(x, v, p: ModelParams):
+def stop_force(x: np.ndarray, v: np.ndarray,
+               p: ModelParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Penalty contact at the seat (x < 0) and the stroke limit (x > X) [N], with partials.
 
     F_stop = -k_c delta - 2 zeta_c sqrt(k_c m) v while penetrating by delta.
@@ -153,7 +157,23 @@ def stop_force(x, v, p: ModelParams):
     return f, f_x, f_v
 
 
-def vector_field(t, y, p: ModelParams, qin=None, jacobian: bool = False):
+@overload
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+                 jacobian: Literal[False] = False) -> np.ndarray: ...
+
+
+@overload
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None, *,
+                 jacobian: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@overload
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+                 jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
+
+
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+                 jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """dy/dt (5, n) of the 5-state model; with jacobian=True also d(dy/dt)/dy, (5, 5, n).
 
     t [s] (scalar), y (5, n); qin [m^3/s] overrides the supply Q0 (1 + eps sin w_r t)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
+from typing import cast
 
 import numpy as np
 
@@ -122,12 +123,12 @@ class ModelParams:
 
     @property
     def n(self) -> int:
-        return self.A1.shape[0]
+        return int(self.A1.shape[0])
 
     @property
     def Aa(self) -> np.ndarray:
         """Annulus As - A1 on which p2 acts [m^2]."""
-        return self.As - self.A1
+        return cast(np.ndarray, self.As - self.A1)
 
     def scalar(self, i: int) -> ModelParams:
         """Design i with Python scalars in every field: the cheap form for one-design solvers.
@@ -144,7 +145,7 @@ class ModelParams:
         """
         return ModelParams(**{f.name: getattr(self, f.name)[i].item() for f in fields(self)})
 
-    def take(self, idx) -> ModelParams:
+    def take(self, idx: int | np.ndarray | slice) -> ModelParams:
         """The parameters of a subset of designs.
 
         Parameters

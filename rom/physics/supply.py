@@ -9,9 +9,12 @@ transient (a 1 ms ramp from zero), the rig's staircases, ramps and steps are pro
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from rom.errors import InvalidOptionError
 from rom.physics.params import ModelParams
@@ -49,7 +52,7 @@ class FlowProfile:
     t: np.ndarray
     q: np.ndarray
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         t, q = np.asarray(self.t, dtype=float), np.asarray(self.q, dtype=float)
         if t.ndim != 2 or t.shape != q.shape or t.shape[1] < 1:
             raise InvalidOptionError(f"a flow profile needs t and q of one shape (n, K >= 1), "
@@ -66,7 +69,7 @@ class FlowProfile:
 
     @property
     def n(self) -> int:
-        return self.t.shape[0]
+        return int(self.t.shape[0])
 
     @classmethod
     def constant(cls, p: ModelParams) -> FlowProfile:
@@ -85,7 +88,8 @@ class FlowProfile:
         return cls(np.zeros((p.n, 1)), np.asarray(p.Q0, dtype=float)[:, None])
 
     @classmethod
-    def shared(cls, t_s, q_m3_s, n: int) -> FlowProfile:
+    def shared(cls, t_s: Sequence[float] | np.ndarray, q_m3_s: Sequence[float] | np.ndarray,
+               n: int) -> FlowProfile:
         """One profile (breakpoints t_s [s], flows q_m3_s [m^3/s]) for all n designs.
 
         Parameters
@@ -107,7 +111,8 @@ class FlowProfile:
         return cls(t.copy(), q.copy())
 
     @classmethod
-    def ramp(cls, q_from, q_to, t_start_s: float, t_rise_s: float) -> FlowProfile:
+    def ramp(cls, q_from: npt.ArrayLike, q_to: npt.ArrayLike, t_start_s: float,
+             t_rise_s: float) -> FlowProfile:
         """Q from q_from (n,) to q_to (n,) [m^3/s] linearly over [t_start, t_start + t_rise].
 
         Parameters
@@ -132,7 +137,7 @@ class FlowProfile:
         t = np.tile([t_start_s, t_start_s + t_rise_s], (n, 1))
         return cls(t, np.stack([q_from, q_to], axis=1))
 
-    def take(self, idx) -> FlowProfile:
+    def take(self, idx: int | np.ndarray | slice) -> FlowProfile:
         """The profiles of designs `idx`.
 
         Parameters
@@ -213,7 +218,8 @@ def profile_for(p: ModelParams, profile: FlowProfile | None) -> FlowProfile:
     return profile
 
 
-def supply_flow(t, p: ModelParams, mean=None):
+def supply_flow(t: float | np.ndarray, p: ModelParams,
+                mean: np.ndarray | None = None) -> np.ndarray:
     """Qin(t) = Q (1 + eps sin(2 pi f_r t)) [m^3/s], Q = `mean` (default Q0).
 
     Parameters
@@ -241,7 +247,7 @@ def supply_flow(t, p: ModelParams, mean=None):
     array([1.02])
     """
     q = p.Q0 if mean is None else mean
-    return q * (1 + p.eps * np.sin(p.wr * t))
+    return cast(np.ndarray, q * (1 + p.eps * np.sin(p.wr * t)))
 
 
 __all__ = ["LPM", "FlowProfile", "profile_for", "supply_flow"]
