@@ -6,9 +6,12 @@ fluid-to-air transmission loss, power-summed with the background level.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
+from typing import cast, overload
 
 import numpy as np
+import numpy.typing as npt
 import scipy.fft
 from scipy.signal import get_window
 
@@ -22,7 +25,15 @@ BAND_200_800_HZ = (200.0 / 2 ** (1 / 6), 800.0 * 2 ** (1 / 6))
 WELCH_SEGMENT_S = 0.05  # 20 Hz resolution
 
 
-def a_weighting_db(f_hz):
+@overload
+def a_weighting_db(f_hz: float) -> np.float64: ...
+
+
+@overload
+def a_weighting_db(f_hz: np.ndarray | Sequence[float]) -> npt.NDArray[np.float64]: ...
+
+
+def a_weighting_db(f_hz: npt.ArrayLike) -> npt.NDArray[np.float64] | np.float64:
     """A-weighting A(f) [dB] = 20 log10 R_A(f) + 2.00 (IEC 61672-1).
 
     Parameters
@@ -45,10 +56,10 @@ def a_weighting_db(f_hz):
     with np.errstate(divide="ignore"):
         ra = (12194.0**2 * f2**2) / ((f2 + 20.6**2) * np.sqrt((f2 + 107.7**2) * (f2 + 737.9**2))
                                      * (f2 + 12194.0**2))
-        return 20 * np.log10(ra) + 2.00
+        return cast("npt.NDArray[np.float64] | np.float64", 20 * np.log10(ra) + 2.00)
 
 
-def psd(signal, fs_hz: float):
+def psd(signal: npt.ArrayLike, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """One-sided Welch PSD [unit^2/Hz] of the fluctuation (mean removed), along the last axis:
     exactly scipy.signal.welch(window="hann", nperseg=WELCH_SEGMENT_S fs, noverlap=nperseg//2,
     detrend="constant", scaling="density") (tested), done directly: scipy's general path costs
@@ -95,7 +106,7 @@ def psd(signal, fs_hz: float):
 
 
 @lru_cache(maxsize=16)
-def _hann(nper: int, fs_hz: float):
+def _hann(nper: int, fs_hz: float) -> tuple[np.ndarray, np.ndarray, float]:
     """The Welch window of psd(), its spectrum and the density normalization (cached: a
     single query's PSD otherwise spends half its time building them)."""
     win = get_window("hann", nper)
@@ -104,7 +115,7 @@ def _hann(nper: int, fs_hz: float):
     return win, spec, fs_hz * (win * win).sum()
 
 
-def parseval_ratio(signal, fs_hz: float):
+def parseval_ratio(signal: np.ndarray | Sequence[float], fs_hz: float) -> np.ndarray:
     """sum(PSD) df / variance: 1 for a PSD that holds the signal's power.
 
     Parameters
@@ -129,11 +140,12 @@ def parseval_ratio(signal, fs_hz: float):
     array([1.])
     """
     f, pxx = psd(signal, fs_hz)
-    return pxx.sum(axis=-1) * (f[1] - f[0]) / np.var(signal, axis=-1)
+    return cast(np.ndarray, pxx.sum(axis=-1) * (f[1] - f[0]) / np.var(signal, axis=-1))
 
 
-def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: float,
-                  weighted: bool = True):
+def band_level_db(f: np.ndarray, pxx: np.ndarray, band_hz: Sequence[float],
+                  transmission_loss_db: float, background_db: float,
+                  weighted: bool = True) -> np.ndarray:
     """A-weighted level [dB re 20 uPa] of a pressure PSD [Pa^2/Hz] over band_hz, minus the
     transmission loss, power-summed with the background.
 
@@ -167,6 +179,7 @@ def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: f
     >>> band_level_db(f, pxx, OASPL_BAND_HZ, 100.0, 40.0).round(2)
     array([40.25])
     """
+    w: np.ndarray | float
     if f[0] == 0 and f[-1] == (len(f) - 1) * f[1]:  # psd()'s grid k df: bins, weights cached
         sel, w = _band_weights(float(f[1]), len(f), tuple(band_hz), weighted)
     else:
@@ -175,11 +188,12 @@ def band_level_db(f, pxx, band_hz, transmission_loss_db: float, background_db: f
     power = (pxx[..., sel] * w).sum(axis=-1) * (f[1] - f[0])
     with np.errstate(divide="ignore"):
         level = 10 * np.log10(power / P_REF_PA**2) - transmission_loss_db
-    return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))
+    return cast(np.ndarray, 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10)))
 
 
 @lru_cache(maxsize=64)
-def _band_weights(df_hz: float, n_bins: int, band_hz: tuple, weighted: bool):
+def _band_weights(df_hz: float, n_bins: int, band_hz: tuple[float, ...],
+                  weighted: bool) -> tuple[np.ndarray, np.ndarray]:
     """The PSD bins of band_hz on the grid k df (k < n_bins) and their A-weights (cached)."""
     f = np.arange(n_bins) * df_hz
     sel = (f >= band_hz[0]) & (f <= band_hz[1])
@@ -189,7 +203,7 @@ def _band_weights(df_hz: float, n_bins: int, band_hz: tuple, weighted: bool):
     return sel, w
 
 
-def count_impacts(x, x_max):
+def count_impacts(x: np.ndarray, x_max: npt.ArrayLike) -> np.ndarray:
     """Contacts (entries into x < 0 or x > X) along the last axis; x_max broadcast [m].
 
     Parameters
@@ -213,13 +227,15 @@ def count_impacts(x, x_max):
     array([3])
     """
     contact = (x < 0) | (x > np.asarray(x_max)[..., None])
-    return (contact[..., 1:] & ~contact[..., :-1]).sum(axis=-1) + contact[..., 0]
+    return cast(np.ndarray, (contact[..., 1:] & ~contact[..., :-1]).sum(axis=-1) + contact[..., 0])
 
 
-def window_metrics(x, p2, p3, x_max, fs_hz: float,
+def window_metrics(x: np.ndarray, p2: np.ndarray, p3: np.ndarray, x_max: npt.ArrayLike,
+                   fs_hz: float,
                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
                    background_db: float = BACKGROUND_DB,
-                   p3_psd=None, p1=None) -> dict[str, np.ndarray]:
+                   p3_psd: tuple[np.ndarray, np.ndarray] | None = None,
+                   p1: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Metrics over a sampled window; arrays (n, samples) in SI; returns columns of §4.
     p3_psd: psd(p3, fs_hz) when the caller has it already (it is not computed again);
     p1: the inlet pressure, for its time mean and peak-to-peak (what a bench's gauge and
@@ -292,7 +308,7 @@ SELF_EXCITED_ZETA = 0.01  # decay slower than a 1 %-damped mode counts as sustai
 SELF_EXCITED_FLOOR_M = 0.5e-6  # rms spool motion below this is a still valve
 
 
-def self_excited(x_free, fs_hz: float):
+def self_excited(x_free: np.ndarray, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Whether the motion x_free (n, samples) [m] of the ripple-free continuation is sustained.
 
     Apparent damping ratio zeta = -ln(rms_late / rms_early) / (2 pi f dt), with f from the

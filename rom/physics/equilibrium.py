@@ -51,7 +51,7 @@ class EquilibriumBatch:
     on_stop: np.ndarray  # bool: resting on the stroke limit
     converged: np.ndarray  # bool
 
-    def take(self, idx) -> EquilibriumBatch:
+    def take(self, idx: int | np.ndarray | slice) -> EquilibriumBatch:
         """The equilibria of designs `idx` (a mask or indices).
 
         Parameters
@@ -73,7 +73,8 @@ class EquilibriumBatch:
         return np.stack([self.x, np.zeros_like(self.x), self.p1, self.p2, self.p3], axis=1)
 
 
-def _balance(x, p: ModelParams, p2, p3):
+def _balance(x: np.ndarray, p: ModelParams, p2: np.ndarray,
+             p3: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Force residual F(x) [N] and dF/dx [N/m] along the steady flow path."""
     area = seat_area(x, p.d1, p.sa, p.ca)
     kappa = 4 * p.sa / (p.nu * p.lam_c)

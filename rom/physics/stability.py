@@ -7,10 +7,13 @@ physics feature for the noise targets, exact for a stable design in the small-ri
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from rom.physics.acoustics import BACKGROUND_DB, P_REF_PA, TRANSMISSION_LOSS_DB, a_weighting_db
 from rom.physics.equilibrium import EquilibriumBatch, solve_equilibrium
@@ -89,7 +92,7 @@ class LinearBatch:
     sigma_max_per_s: np.ndarray  # max Re
 
 
-def margins_from_eigenvalues(lam: np.ndarray):
+def margins_from_eigenvalues(lam: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(margin, freq_hz, sigma_max) from eigenvalues (n, k): zeta_i = -Re/|.|, margin = min.
 
     Parameters
@@ -252,8 +255,9 @@ def ripple_response(p: ModelParams, lin: LinearBatch) -> dict[str, np.ndarray]:
     return {"x_amp_m": amp_x, "p3_amp_pa": amp_p3}
 
 
-def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = TRANSMISSION_LOSS_DB,
-                    background_db: float = BACKGROUND_DB):
+def ripple_level_db(p3_amp_pa: npt.ArrayLike, f_hz: np.ndarray | Sequence[float] | float,
+                    transmission_loss_db: float = TRANSMISSION_LOSS_DB,
+                    background_db: float = BACKGROUND_DB) -> np.ndarray:
     """A-weighted level of a p3 sinusoid of amplitude p3_amp_pa at f_hz, as the OASPL proxy
     computes it (rms^2 = a^2/2, minus transmission loss, power-summed with the background).
 
@@ -283,7 +287,7 @@ def ripple_level_db(p3_amp_pa, f_hz, transmission_loss_db: float = TRANSMISSION_
     with np.errstate(divide="ignore"):
         level = (10 * np.log10(np.asarray(p3_amp_pa) ** 2 / 2 / P_REF_PA**2)
                  + a_weighting_db(f_hz) - transmission_loss_db)
-    return 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10))
+    return cast(np.ndarray, 10 * np.log10(10 ** (level / 10) + 10 ** (background_db / 10)))
 
 
 __all__ = ["THREADED_EIGVALS_FROM", "eigvals_batched", "LinearBatch", "margins_from_eigenvalues",
