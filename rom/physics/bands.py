@@ -7,7 +7,11 @@ rule of the broadband proxies too, so band_200_800_db is exactly the power sum o
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 
 from rom.physics.acoustics import P_REF_PA, a_weighting_db
 
@@ -73,7 +77,7 @@ def band_index(f_hz: np.ndarray) -> np.ndarray:
     return np.where(inside, k, -1)
 
 
-def band_powers(f, pxx, weighted: bool = True) -> np.ndarray:
+def band_powers(f: np.ndarray, pxx: np.ndarray, weighted: bool = True) -> np.ndarray:
     """(..., 27) power [Pa^2] of each band: the PSD bins whose centres it holds, A-weighted.
 
     Parameters
@@ -112,7 +116,8 @@ def band_powers(f, pxx, weighted: bool = True) -> np.ndarray:
     return out
 
 
-def band_levels_db(f, pxx, transmission_loss_db: float, weighted: bool = True) -> np.ndarray:
+def band_levels_db(f: np.ndarray, pxx: np.ndarray, transmission_loss_db: float,
+                   weighted: bool = True) -> np.ndarray:
     """(..., 27) levels [dB re 20 uPa] minus the transmission loss; -inf for a band that holds
     no PSD bin (below about 2.3 x the Welch resolution) or no power.
 
@@ -144,10 +149,12 @@ def band_levels_db(f, pxx, transmission_loss_db: float, weighted: bool = True) -
     ((1, 27), 27.72)
     """
     with np.errstate(divide="ignore"):
-        return 10 * np.log10(band_powers(f, pxx, weighted) / P_REF_PA**2) - transmission_loss_db
+        return cast(np.ndarray, 10 * np.log10(band_powers(f, pxx, weighted) / P_REF_PA**2)
+                    - transmission_loss_db)
 
 
-def broadband_db(levels_db, background_db: float, bands=None) -> np.ndarray:
+def broadband_db(levels_db: npt.ArrayLike, background_db: float,
+                 bands: Sequence[float] | None = None) -> np.ndarray:
     """Power sum of band levels (all, or the nominal centres in `bands`) with the background
     added once: how oaspl_proxy_db and band_200_800_db relate to the bands.
 
@@ -177,10 +184,12 @@ def broadband_db(levels_db, background_db: float, bands=None) -> np.ndarray:
     levels = np.asarray(levels_db, dtype=float)
     if bands is not None:
         levels = levels[..., [NOMINAL_HZ.index(b) for b in bands]]
-    return 10 * np.log10((10 ** (levels / 10)).sum(axis=-1) + 10 ** (background_db / 10))
+    return cast(np.ndarray,
+                10 * np.log10((10 ** (levels / 10)).sum(axis=-1) + 10 ** (background_db / 10)))
 
 
-def line_level_db(f, pxx, f_line, transmission_loss_db: float) -> np.ndarray:
+def line_level_db(f: np.ndarray, pxx: np.ndarray, f_line: npt.ArrayLike,
+                  transmission_loss_db: float) -> np.ndarray:
     """A-weighted level [dB re 20 uPa] minus the transmission loss of the spectral line at
     f_line (per design; NaN where not finite or beyond the PSD): the power of the Welch bins
     within +-2 bins of it.
@@ -226,7 +235,8 @@ def line_level_db(f, pxx, f_line, transmission_loss_db: float) -> np.ndarray:
     return np.where((centre >= 1) & (centre < len(f)), level, np.nan)
 
 
-def fundamental_hz(x, fs_hz: float, x_psd=None) -> np.ndarray:
+def fundamental_hz(x: np.ndarray, fs_hz: float,
+                   x_psd: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Frequency of the largest peak of the spool motion's PSD (20 Hz and up), refined by a
     parabola through the log PSD of its three bins: the limit cycle's fundamental.
     x_psd: psd(x, fs_hz), when the caller has it.
@@ -263,11 +273,12 @@ def fundamental_hz(x, fs_hz: float, x_psd=None) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         a, b, c = (np.log(pxx[rows, k + o]) for o in (-1, 0, 1))
         shift = np.clip(0.5 * (a - c) / (a - 2 * b + c), -0.5, 0.5)
-    return f[k] + np.where(np.isfinite(shift), shift, 0.0) * (f[1] - f[0])
+    return cast(np.ndarray, f[k] + np.where(np.isfinite(shift), shift, 0.0) * (f[1] - f[0]))
 
 
-def spectrum_columns(x, p3_psd, fs_hz: float, ripple_hz, transmission_loss_db: float,
-                     self_excited) -> dict[str, np.ndarray]:
+def spectrum_columns(x: np.ndarray, p3_psd: tuple[np.ndarray, np.ndarray], fs_hz: float,
+                     ripple_hz: npt.ArrayLike, transmission_loss_db: float,
+                     self_excited: npt.ArrayLike) -> dict[str, np.ndarray]:
     """From the spool motion x and the window's p3 PSD (f, pxx) = psd(p3, fs_hz): the
     1/3-octave band levels (floored at BAND_FLOOR_DB), the limit cycle's fundamental and its
     first harmonics' levels (self-excited designs; NaN otherwise), and the level of the ripple
