@@ -16,12 +16,18 @@ False, the worst noise is that of the run from rest."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from rom.physics.acoustics import count_impacts, window_metrics
 from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.params import ModelParams
 from rom.status import OK
+
+if TYPE_CHECKING:
+    from rom.solvers.run import Run
 
 HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones < 0.15 mm
 SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)
@@ -62,8 +68,9 @@ def released_state(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
     return y
 
 
-def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: float,
-                      fs_hz: float, record_from: float | None = None):
+def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., Run],
+                      t_end_s: float, fs_hz: float, record_from: float | None = None
+                      ) -> tuple[Run, np.ndarray, np.ndarray]:
     """The ripple-off run released from the stroke limit, to 3/4 t_end (recorded from
     `record_from`, default t_end/2); the x peak-to-peak it sustains [m] (over its last
     SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X).
@@ -113,8 +120,10 @@ def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: flo
     return run, sustained, sustained > HARD_X_PP_FRACTION * p.X
 
 
-def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn, t_end_s: float,
-                     fs_hz: float, transmission_loss_db: float, background_db: float):
+def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., Run],
+                     t_end_s: float, fs_hz: float, transmission_loss_db: float,
+                     background_db: float
+                     ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
     """The two released runs of designs `p` (all linearly stable): columns, status, message.
 
     released_x_pp_mm: the ripple-off run's sustained x peak-to-peak (its last 10 ms);
