@@ -7,6 +7,7 @@ per-operation overhead on one-element arrays about 400 times (1 ms of a 2 ms que
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit, prange
@@ -37,9 +38,12 @@ from rom.physics.compiled.model import (
     vector_field_1,
 )
 
+if TYPE_CHECKING:
+    from rom.physics.params import ModelParams
+
 
 @njit(cache=True, error_model="numpy")
-def _jet_velocity(q, cd_area, k):
+def _jet_velocity(q: float, cd_area: float, k: float) -> float:
     """u > 0 with cd_area u tanh(k u) = q (rom.physics.flows.jet_velocity_for_flow)."""
     c = q / cd_area
     s = math.log(max(c, math.sqrt(c / max(k, 1e-300))))
@@ -56,7 +60,7 @@ def _jet_velocity(q, cd_area, k):
 
 
 @njit(cache=True, error_model="numpy")
-def _balance(x, q, p2, p3):
+def _balance(x: float, q: np.ndarray, p2: float, p3: float) -> tuple[float, float, float]:
     """Force residual F(x), dF/dx and dp along the steady flow path
     (rom.physics.equilibrium._balance)."""
     xs = max(x, 0.0)
@@ -74,7 +78,8 @@ def _balance(x, q, p2, p3):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_one(q, lo_fraction, max_iter, rtol, out):
+def _solve_one(q: np.ndarray, lo_fraction: float, max_iter: int, rtol: float,
+               out: np.ndarray) -> None:
     """out = (x, p1, p2, p3, converged) of the design with packed parameters q: the bracket
     and safeguarded Newton of rom.physics.equilibrium.solve_equilibrium."""
     xm = q[XMAX]
@@ -114,13 +119,15 @@ def _solve_one(q, lo_fraction, max_iter, rtol, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _serial(params, lo_fraction, max_iter, rtol, out):
+def _serial(params: np.ndarray, lo_fraction: float, max_iter: int, rtol: float,
+            out: np.ndarray) -> None:
     for i in range(params.shape[0]):
         _solve_one(params[i], lo_fraction, max_iter, rtol, out[i])
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _parallel(params, lo_fraction, max_iter, rtol, out):
+def _parallel(params: np.ndarray, lo_fraction: float, max_iter: int, rtol: float,
+              out: np.ndarray) -> None:
     for i in prange(params.shape[0]):
         _solve_one(params[i], lo_fraction, max_iter, rtol, out[i])
 
@@ -128,7 +135,9 @@ def _parallel(params, lo_fraction, max_iter, rtol, out):
 PARALLEL_FROM = 1024  # designs; below, waking the thread pool costs more than it saves
 
 
-def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float):
+def solve_equilibrium_compiled(p: ModelParams, lo_fraction: float, max_iter: int, rtol: float
+                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          np.ndarray]:
     """(x, p1, p2, p3, converged) arrays of the designs `p` (ModelParams).
 
     The numba copy of rom.physics.equilibrium.solve_equilibrium (compiled=False), one design
@@ -168,20 +177,20 @@ def solve_equilibrium_compiled(p, lo_fraction: float, max_iter: int, rtol: float
 
 
 @njit(cache=True, error_model="numpy")
-def _jacobians_serial(params, y, out):
+def _jacobians_serial(params: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     dy = np.empty(5)
     for i in range(params.shape[0]):
         vector_field_1(0.0, y[i], params[i], params[i][Q0], dy, out[i], True)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _jacobians_parallel(params, y, out):
+def _jacobians_parallel(params: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
     for i in prange(params.shape[0]):
         dy = np.empty(5)
         vector_field_1(0.0, y[i], params[i], params[i][Q0], dy, out[i], True)
 
 
-def jacobians_compiled(p, y: np.ndarray) -> np.ndarray:
+def jacobians_compiled(p: ModelParams, y: np.ndarray) -> np.ndarray:
     """(n, 5, 5) Jacobians of the designs `p` at states y (n, 5), at t = 0 (the supply at its
     mean: sin(0) = 0), from the scalar kernel (tested against rom.physics.model).
 

@@ -3,11 +3,12 @@ I - gamma h J is diagonally dominant at the steps used), for the numba kernels."
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _lu5(w):
+def _lu5(w: np.ndarray) -> None:
     """In-place LU of W (5, 5) without pivoting: W = I - g h J is dominated by its diagonal
     for the steps used."""
     for k in range(4):
@@ -20,7 +21,7 @@ def _lu5(w):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _solve5(w, b):
+def _solve5(w: np.ndarray, b: np.ndarray) -> None:
     for i in range(1, 5):
         for j in range(i):
             b[i] -= w[i, j] * b[j]

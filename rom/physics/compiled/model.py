@@ -51,7 +51,7 @@ def pack_params(p: ModelParams) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _bulk(pr, q):
+def _bulk(pr: float, q: np.ndarray) -> tuple[float, float]:
     """E_e(p) and dE_e/dp (rom.physics.model.bulk_modulus)."""
     a0 = q[A0]
     if a0 <= 0.0:
@@ -67,7 +67,9 @@ def _bulk(pr, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def seat_flow_1(x, dp, q):
+def seat_flow_1(x: float, dp: float, q: np.ndarray
+                ) -> tuple[float, float, float, float, float, float, float, float, float,
+                           float, float, float]:
     """Seat flow Q12 and its partials in x and dp (rom.physics.flows.seat_flow, Eq. 3-5), with the
     pieces the flow force and the second partials reuse:
     (qs, qs_x, qs_p, u, xs, kappa, area, a_x, z, th, s, sgn)."""
@@ -89,7 +91,8 @@ def seat_flow_1(x, dp, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
+def flow_force_1(qs: float, qs_x: float, qs_p: float, u: float, area: float, z: float,
+                 th: float, s: float, q: np.ndarray) -> tuple[float, float, float]:
     """Steady flow force F_jet [N] and its partials in x and dp (rom.physics.model.flow_force)."""
     if q[PAPER] > 0.5:  # Eq. (26)
         geo = q[KJ] * q[RHO] * (1 / q[A1] - q[SA] / q[AOR])
@@ -100,7 +103,7 @@ def flow_force_1(qs, qs_x, qs_p, u, area, z, th, s, q):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def profile_segment(t, pt, k):
+def profile_segment(t: float, pt: np.ndarray, k: int) -> int:
     """The segment of a flow profile (breakpoint times pt, K of them) that holds t, searched
     forward from segment k: the largest j >= k with pt[j] <= t (0 before the first)."""
     last = pt.shape[0] - 1
@@ -110,7 +113,7 @@ def profile_segment(t, pt, k):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def profile_value(t, pt, pq, k):
+def profile_value(t: float, pt: np.ndarray, pq: np.ndarray, k: int) -> tuple[float, float]:
     """Mean flow Q(t) [m^3/s] and dQ/dt of the piecewise-linear profile (pt, pq) on its
     segment k (rom.physics.supply.FlowProfile): constant outside the breakpoints."""
     if k >= pt.shape[0] - 1 or t < pt[0]:
@@ -123,7 +126,8 @@ def profile_value(t, pt, pq, k):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def vector_field_1(t, y, q, q_mean, dy, jac, want_jac):
+def vector_field_1(t: float, y: np.ndarray, q: np.ndarray, q_mean: float, dy: np.ndarray,
+                   jac: np.ndarray, want_jac: bool) -> None:
     """dy/dt of one design (rom.physics.model.vector_field) into dy (5,); the Jacobian
     into jac (5, 5) when want_jac. y (5,), q: the design's packed parameters, q_mean: the
     mean supply flow at t [m^3/s] (q[Q0], or a flow profile's value)."""
@@ -213,7 +217,8 @@ def vector_field_1(t, y, q, q_mean, dy, jac, want_jac):
 
 
 @njit(cache=True, error_model="numpy")
-def field_and_jacobian_1(t, y, q, q_mean, dy, jac):
+def field_and_jacobian_1(t: float, y: np.ndarray, q: np.ndarray, q_mean: float, dy: np.ndarray,
+                         jac: np.ndarray) -> None:
     """vector_field_1 with its Jacobian, behind a call (not inlined) for the integrator
     kernels: each inlined copy of the model adds about 10 s to a kernel's first compile (an
     inlined f and J in every stage: 54 s; f and J behind calls: 23 s), and the call costs
@@ -222,7 +227,8 @@ def field_and_jacobian_1(t, y, q, q_mean, dy, jac):
 
 
 @njit(cache=True, error_model="numpy")
-def field_1(t, y, q, q_mean, dy, jac):
+def field_1(t: float, y: np.ndarray, q: np.ndarray, q_mean: float, dy: np.ndarray,
+            jac: np.ndarray) -> None:
     """vector_field_1 without its Jacobian (jac is not written), behind a call."""
     vector_field_1(t, y, q, q_mean, dy, jac, False)
 
