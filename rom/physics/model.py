@@ -158,21 +158,21 @@ def stop_force(x: np.ndarray, v: np.ndarray,
 
 
 @overload
-def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | float | None = None,
                  jacobian: Literal[False] = False) -> np.ndarray: ...
 
 
 @overload
-def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None, *,
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | float | None = None, *,
                  jacobian: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @overload
-def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | float | None = None,
                  jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
 
 
-def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | None = None,
+def vector_field(t: float, y: np.ndarray, p: ModelParams, qin: np.ndarray | float | None = None,
                  jacobian: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """dy/dt (5, n) of the 5-state model; with jacobian=True also d(dy/dt)/dy, (5, 5, n).
 

@@ -219,7 +219,7 @@ def profile_for(p: ModelParams, profile: FlowProfile | None) -> FlowProfile:
 
 
 def supply_flow(t: float | np.ndarray, p: ModelParams,
-                mean: np.ndarray | None = None) -> np.ndarray:
+                mean: np.ndarray | float | None = None) -> np.ndarray | float:
     """Qin(t) = Q (1 + eps sin(2 pi f_r t)) [m^3/s], Q = `mean` (default Q0).
 
     Parameters
@@ -247,7 +247,7 @@ def supply_flow(t: float | np.ndarray, p: ModelParams,
     array([1.02])
     """
     q = p.Q0 if mean is None else mean
-    return cast(np.ndarray, q * (1 + p.eps * np.sin(p.wr * t)))
+    return cast("np.ndarray | float", q * (1 + p.eps * np.sin(p.wr * t)))
 
 
 __all__ = ["LPM", "FlowProfile", "profile_for", "supply_flow"]

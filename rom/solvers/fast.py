@@ -11,6 +11,8 @@ benchmarks/bench_simulator.py measures both against the reference (scipy LSODA).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
 
@@ -148,7 +150,9 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     steps = np.zeros(p.n, dtype=np.int64)
     previous = numba.get_num_threads()
     if threads is not None:
-        numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        # numba.config sets NUMBA_NUM_THREADS through globals() at import: mypy cannot see it
+        numba.set_num_threads(max(1, min(
+            int(threads), numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     try:
         dt = 1.0 / fs_hz
         if free:
@@ -169,7 +173,7 @@ def integrate_fast(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs_hz: 
     return Run(t[keep], out, status, message, steps / max(len(t) - 1, 1))
 
 
-def refined_options(options: dict | None = None) -> dict:
+def refined_options(options: dict[str, Any] | None = None) -> dict[str, Any]:
     """Solver options of the fast integrator with every step halved: the step-halving check.
     Halving h cuts the local error estimate about 2^(q+1) x for an estimate of order q (ros2:
     first order, tol / 4; ros34pw2: second order, tol / 8), and the step bounds halve.

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -72,13 +74,14 @@ def integrate_reference(p: ModelParams, y0: np.ndarray, t0: float, t1: float, fs
         pi = p.scalar(i)
         ti, qi = prof.t[i], prof.q[i]
 
-        def qin(tt, pi=pi, ti=ti, qi=qi):
+        def qin(tt: float, pi: ModelParams = pi, ti: np.ndarray = ti,
+                qi: np.ndarray = qi) -> np.ndarray | float:
             return supply_flow(tt, pi, float(np.interp(tt, ti, qi)))
 
-        def fun(tt, yy, pi=pi):
+        def fun(tt: float, yy: np.ndarray, pi: ModelParams = pi) -> np.ndarray:
             return vector_field(tt, yy, pi, qin=qin(tt))
 
-        def jac(tt, yy, pi=pi):
+        def jac(tt: float, yy: np.ndarray, pi: ModelParams = pi) -> np.ndarray:
             return vector_field(tt, yy, pi, qin=qin(tt), jacobian=True)[1]
 
         try:
@@ -95,7 +98,9 @@ class _Failed(Exception):
     pass
 
 
-def _segmented(fun, jac, y0, t0, t1, t_rec, kinks) -> np.ndarray:
+def _segmented(fun: Callable[[float, np.ndarray], np.ndarray],
+               jac: Callable[[float, np.ndarray], np.ndarray], y0: np.ndarray, t0: float,
+               t1: float, t_rec: np.ndarray, kinks: np.ndarray) -> np.ndarray:
     """LSODA from t0 to t1 in segments between the kinks; the states at t_rec (T, 5)."""
     edges = np.concatenate([[t0], kinks, [t1]])
     out = np.full((len(t_rec), N_STATES), np.nan)

@@ -20,8 +20,10 @@ GAMMA_ROS2 = 1 + 1 / math.sqrt(2)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ros2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, m_min, m_max,
-               jacobian_every, scale, tol, out, alive, steps):
+def ros2_batch(params: np.ndarray, prof_t: np.ndarray, prof_q: np.ndarray, y0: np.ndarray,
+               t0: float, dt: float, n_samples: int, first: int, m_min: int, m_max: int,
+               jacobian_every: int, scale: np.ndarray, tol: float, out: np.ndarray,
+               alive: np.ndarray, steps: np.ndarray) -> None:
     """ROS2 for every design i (prange), m steps of dt/m per output interval dt:
     W k1 = f(t, y); W k2 = f(t + h, y + h k1) - 2 k1; y+ = y + h (3 k1 + k2)/2, W = I - g h J,
     J refreshed every `jacobian_every` steps and at each interval's start.

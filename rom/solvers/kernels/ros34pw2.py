@@ -48,7 +48,8 @@ SHRINK_MIN = 0.2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _hermite(s, h, ya, fa, yb, fb, dst):
+def _hermite(s: float, h: float, ya: np.ndarray, fa: np.ndarray, yb: np.ndarray,
+             fb: np.ndarray, dst: np.ndarray) -> None:
     """Cubic Hermite at fraction s of a step of length h from (ya, fa) to (yb, fb)."""
     s2 = s * s
     s3 = s2 * s
@@ -61,17 +62,19 @@ def _hermite(s, h, ya, fa, yb, fb, dst):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _dp1_dt(t, p1, q, q_mean, slope):
+def _dp1_dt(t: float, p1: float, q: np.ndarray, q_mean: float, slope: float) -> float:
     """d/dt of dp1/dt at fixed state: E_e(p1) / V1 * dQin/dt, Qin = Q(t) (1 + eps sin w t)
     with Q(t) = q_mean and dQ/dt = slope on the profile's segment."""
     e1, _ = _bulk(p1, q)
     w = q[WR]
-    return e1 / q[V1] * (slope * (1 + q[EPS] * math.sin(w * t))
+    # numpy's stubs type q[i] as Any; no float() here: the body must stay numba-compilable
+    return e1 / q[V1] * (slope * (1 + q[EPS] * math.sin(w * t))  # type: ignore[no-any-return]
                          + q_mean * q[EPS] * w * math.cos(w * t))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stage(w, jac, rhs, h, comb, gsum_h2_ft2, out):
+def _stage(w: np.ndarray, jac: np.ndarray, rhs: np.ndarray, h: float, comb: np.ndarray,
+           gsum_h2_ft2: float, out: np.ndarray) -> None:
     """out = W^-1 (h rhs + h J comb + gsum_h2_ft2 e_p1), W already LU-factored."""
     for a in range(5):
         s = 0.0
@@ -83,8 +86,10 @@ def _stage(w, jac, rhs, h, comb, gsum_h2_ft2, out):
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def ros34pw2_batch(params, prof_t, prof_q, y0, t0, dt, n_samples, first, h_min, h_max,
-                   h_start, scale, tol, out, alive, steps):
+def ros34pw2_batch(params: np.ndarray, prof_t: np.ndarray, prof_q: np.ndarray,
+                   y0: np.ndarray, t0: float, dt: float, n_samples: int, first: int,
+                   h_min: float, h_max: float, h_start: float, scale: np.ndarray, tol: float,
+                   out: np.ndarray, alive: np.ndarray, steps: np.ndarray) -> None:
     """ROS34PW2 for every design i (prange) from t0 over n_samples output samples dt apart.
     The error estimate (max over states of |y+ - yhat+| / (tol * scale)) decides: above 1 the
     step is redone shorter (unless h is at h_min, then it is kept); the next h is
