@@ -10,10 +10,20 @@ is the default type. This module imports no valve: a type is loaded when first a
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from importlib.metadata import entry_points
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from rom.errors import WorkbenchError, with_suggestions
+
+if TYPE_CHECKING:
+    from importlib.metadata import EntryPoint
+
+    import numpy as np
+    import numpy.typing as npt
+    import pandas as pd
+
+    from rom.design import FieldSpec
 
 GROUP = "poppet_workbench.valves"
 DEFAULT_VALVE = "poppet"
@@ -52,22 +62,22 @@ class ValveModel(Protocol):
     description: str
     states: tuple[str, ...]  # the state vector's entries, with units
     design_class: type  # the frozen design dataclass
-    fields: tuple  # rom.design.FieldSpec per numeric field
-    field_by_name: dict
+    fields: tuple[FieldSpec, ...]  # rom.design.FieldSpec per numeric field
+    field_by_name: dict[str, FieldSpec]
     roles: dict[str, str]  # field -> design | installation | operating | coefficient
     outputs: dict[str, tuple[str, str]]  # output column -> (unit, meaning)
     default_space: dict[str, Any]  # the sampled (dataset) ranges: {lo, hi[, log]} or a value
     envelope: dict[str, tuple[float, ...]]  # the operating points a design is judged over
     spec_defaults: dict[str, Any]
-    tolerances: dict[str, dict]
-    priors: dict[str, dict]  # calibration priors of the coefficients
+    tolerances: dict[str, dict[str, Any]]
+    priors: dict[str, str]  # calibration priors of the coefficients
     design_columns: tuple[str, ...]  # every design column (numeric fields, then options)
     option_fields: dict[str, tuple[str, tuple[str, ...]]]  # text field -> (default, allowed)
     targets: tuple[str, ...]  # what its surrogates learn; the first is stability_margin
     class_target: str  # the bool output its classifier learns (p_hard)
-    config_defaults: dict[str, dict]  # config sections' defaults for it (a config wins)
+    config_defaults: dict[str, dict[str, Any]]  # config sections' defaults for it (a config wins)
 
-    def columns(self, designs) -> dict:
+    def columns(self, designs: Any) -> dict[str, np.ndarray]:
         """The design columns of a query, defaults filled.
 
         Parameters
@@ -82,7 +92,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def validation_messages(self, cols) -> Any:
+    def validation_messages(self, cols: Mapping[str, Any]) -> np.ndarray:
         """Why each row of a query is not a valid design.
 
         Parameters
@@ -98,7 +108,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def design(self, **values) -> Any:
+    def design(self, **values: Any) -> Any:
         """A design of this type.
 
         Parameters
@@ -113,7 +123,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def design_from_dict(self, values) -> Any:
+    def design_from_dict(self, values: Mapping[str, Any]) -> Any:
         """A design of this type from a mapping (a design file's, a frame row's).
 
         Parameters
@@ -128,7 +138,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def rhs(self, t: float, y, params) -> Any:
+    def rhs(self, t: float, y: npt.ArrayLike, params: Any) -> np.ndarray:
         """The right-hand side of the model's ODE, dy/dt.
 
         Parameters
@@ -147,7 +157,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def jacobian(self, t: float, y, params) -> Any:
+    def jacobian(self, t: float, y: npt.ArrayLike, params: Any) -> np.ndarray:
         """The exact Jacobian of `rhs` with respect to the state.
 
         Parameters
@@ -162,7 +172,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def equilibrium(self, design) -> Any:
+    def equilibrium(self, design: Any) -> Any:
         """The steady state of a design at its operating point.
 
         Parameters
@@ -177,7 +187,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def linear_stability(self, design) -> Any:
+    def linear_stability(self, design: Any) -> Any:
         """The eigenvalues of the Jacobian at the equilibrium.
 
         Parameters
@@ -193,7 +203,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def simulate(self, design, **options) -> Any:
+    def simulate(self, design: Any, **options: Any) -> Any:
         """A time run of the nonlinear model from rest.
 
         Parameters
@@ -210,7 +220,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def evaluate(self, designs, **options) -> Any:
+    def evaluate(self, designs: Any, **options: Any) -> pd.DataFrame:
         """Every output of this type for a batch of designs: one row per design.
 
         Parameters
@@ -229,7 +239,7 @@ class ValveModel(Protocol):
 
 
 @functools.cache
-def _registered() -> dict[str, Any]:
+def _registered() -> dict[str, EntryPoint]:
     return {ep.name: ep for ep in entry_points(group=GROUP)}
 
 
@@ -268,15 +278,17 @@ def valve_type(name: str) -> ValveModel:
         raise ValveTypeError(f"valve={name!r} is not a registered valve type "
                              f"({with_suggestions([str(name)], list(eps))} is unknown); "
                              f"registered: {list(valve_names())}")
-    return eps[name].load()
+    valve: ValveModel = eps[name].load()
+    return valve
 
 
-def valve_of(designs) -> str:
+def valve_of(designs: Any) -> str:
     """The valve type of designs: a design object's `valve`, a frame's or a dict's `valve`
     column (one type per call: a mix is a ValveTypeError), the poppet otherwise."""
     import numpy as np
     import pandas as pd
 
+    kinds: Any  # an array or a list of the type names
     if isinstance(designs, pd.DataFrame):
         if "valve" not in designs.columns:
             return DEFAULT_VALVE
@@ -289,14 +301,14 @@ def valve_of(designs) -> str:
                       str(getattr(d, "valve", DEFAULT_VALVE)) for d in designs}
                      or [DEFAULT_VALVE])
     else:
-        return getattr(designs, "valve", DEFAULT_VALVE)
+        return str(getattr(designs, "valve", DEFAULT_VALVE))
     if len(kinds) > 1:
         raise ValveTypeError(f"designs of several valve types in one call: {sorted(kinds)}; "
                              "give each type its own call")
     return str(kinds[0]) if len(kinds) else DEFAULT_VALVE
 
 
-def require_valve(designs, expected: str, what: str) -> None:
+def require_valve(designs: Any, expected: str, what: str) -> None:
     """ValveTypeError unless `designs` are of valve type `expected` (e.g. a model trained on
     the poppet asked about a dsrv)."""
     got = valve_of(designs)

@@ -5,9 +5,20 @@ tolerances, calibration priors) is defined here."""
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from rom.batch import DesignColumns
+    from rom.design import Design, FieldSpec
+    from rom.physics.params import ModelParams
+    from rom.queries import Equilibrium, LinearStability
+    from rom.simulate import Trajectory
 
 # The sampled design space of a dataset ({lo, hi} ranges; a number holds a field fixed).
 DEFAULT_SPACE: dict[str, Any] = {
@@ -66,23 +77,23 @@ class PoppetValve:
     priors = PRIORS
     targets = TARGETS
     class_target = "hard_excited"
-    config_defaults: dict[str, dict] = {}  # the sections' own defaults are the poppet's
+    config_defaults: dict[str, dict[str, Any]] = {}  # the sections' own defaults are the poppet's
     # its surrogate inputs beyond the design columns are rom.surrogate.features' own (they
     # include nonlinear runs released from the stop); another type gives hybrid_features()
 
     @property
-    def design_columns(self):
+    def design_columns(self) -> tuple[str, ...]:
         from rom.design import DESIGN_COLUMNS
 
         return DESIGN_COLUMNS
 
     @property
-    def option_fields(self):
+    def option_fields(self) -> dict[str, tuple[str, tuple[str, ...]]]:
         from rom.design import OPTION_FIELDS
 
         return OPTION_FIELDS
 
-    def columns(self, designs):
+    def columns(self, designs: Any) -> DesignColumns:
         """The design columns of a query, defaults filled (rom.batch.design_columns).
 
         Parameters
@@ -104,7 +115,7 @@ class PoppetValve:
 
         return design_columns(designs)
 
-    def validation_messages(self, cols):
+    def validation_messages(self, cols: Mapping[str, Any]) -> np.ndarray:
         """Why each row of design columns is not a valid design (rom.design).
 
         Parameters
@@ -122,36 +133,36 @@ class PoppetValve:
         return validation_messages(cols)
 
     @property
-    def design_class(self):
+    def design_class(self) -> type[Design]:
         from rom.design import Design
 
         return Design
 
     @property
-    def fields(self):
+    def fields(self) -> tuple[FieldSpec, ...]:
         from rom.design import FIELDS
 
         return FIELDS
 
     @property
-    def field_by_name(self):
+    def field_by_name(self) -> dict[str, FieldSpec]:
         from rom.design import FIELD_BY_NAME
 
         return FIELD_BY_NAME
 
     @property
-    def roles(self):
+    def roles(self) -> dict[str, str]:
         from rom.design import ROLE_OF
 
         return ROLE_OF
 
     @property
-    def outputs(self):
+    def outputs(self) -> dict[str, tuple[str, str]]:
         from rom.schema import OUTPUT_SCHEMA
 
         return OUTPUT_SCHEMA
 
-    def design(self, **values):
+    def design(self, **values: Any) -> Design:
         """A poppet design.
 
         Parameters
@@ -171,7 +182,7 @@ class PoppetValve:
         """
         return self.design_class(**values)
 
-    def design_from_dict(self, values):
+    def design_from_dict(self, values: Mapping[str, Any]) -> Design:
         """A poppet design from a mapping (a design file's, a frame row's).
 
         Parameters
@@ -191,7 +202,7 @@ class PoppetValve:
         """
         return self.design_class.from_dict({k: v for k, v in values.items() if k != "valve"})
 
-    def params(self, designs):
+    def params(self, designs: Any) -> ModelParams:
         """The SI model parameters of valid designs.
 
         Parameters
@@ -213,7 +224,7 @@ class PoppetValve:
 
         return prepare(designs, strict=True).params
 
-    def rhs(self, t, y, params):
+    def rhs(self, t: float, y: npt.ArrayLike, params: ModelParams) -> np.ndarray:
         """dy/dt of the full model (rom.physics.model.vector_field).
 
         Parameters
@@ -232,9 +243,9 @@ class PoppetValve:
         """
         from rom.physics.model import vector_field
 
-        return vector_field(t, np.asarray(y, float).T, params).T
+        return cast("np.ndarray", vector_field(t, np.asarray(y, float).T, params).T)
 
-    def jacobian(self, t, y, params):
+    def jacobian(self, t: float, y: npt.ArrayLike, params: ModelParams) -> np.ndarray:
         """The exact Jacobian of `rhs`.
 
         Parameters
@@ -253,10 +264,12 @@ class PoppetValve:
         """
         from rom.physics.model import vector_field
 
-        return np.moveaxis(vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1],
-                           -1, 0)
+        return cast("np.ndarray", np.moveaxis(
+            vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1], -1, 0))
 
-    def autonomous(self, design):
+    def autonomous(self, design: Design) -> tuple[Callable[[npt.ArrayLike], np.ndarray],
+                                                   np.ndarray, np.ndarray,
+                                                   Callable[[npt.ArrayLike], np.ndarray]]:
         """(f(y) -> dy/dt of one state vector (5,) with the ripple off, the equilibrium
         y_eq (5,), the states' scale, J(y) -> the exact Jacobian (5, 5)): the vector field
         the dynamics work on, on the compiled scalar copy of the model.
@@ -286,18 +299,18 @@ class PoppetValve:
         q0 = float(p.Q0[0])
         dy, jac = np.zeros(5), np.zeros((5, 5))
 
-        def f(y):
+        def f(y: npt.ArrayLike) -> np.ndarray:
             vector_field_1(0.0, np.asarray(y, float), q, q0, dy, jac, False)
             return dy.copy()
 
-        def j(y):
+        def j(y: npt.ArrayLike) -> np.ndarray:
             vector_field_1(0.0, np.asarray(y, float), q, q0, dy, jac, True)
             return jac.copy()
 
         x = float(p.X[0])
         return f, eq.y[0], np.array([x, x * float(np.sqrt(p.K[0] / p.m[0])), 1e6, 1e6, 1e6]), j
 
-    def equilibrium(self, design):
+    def equilibrium(self, design: Design) -> Equilibrium:
         """The steady state of a design (rom.queries.equilibrium).
 
         Parameters
@@ -314,7 +327,7 @@ class PoppetValve:
 
         return equilibrium(design)
 
-    def linear_stability(self, design):
+    def linear_stability(self, design: Design) -> LinearStability:
         """The linearization at the equilibrium (rom.queries.linear_stability).
 
         Parameters
@@ -331,7 +344,7 @@ class PoppetValve:
 
         return linear_stability(design)
 
-    def simulate(self, design, **options):
+    def simulate(self, design: Design, **options: Any) -> Trajectory:
         """A time run of the full model (rom.simulate.simulate).
 
         Parameters
@@ -350,7 +363,7 @@ class PoppetValve:
 
         return simulate(design, **options)
 
-    def evaluate(self, designs, **options):
+    def evaluate(self, designs: Any, **options: Any) -> pd.DataFrame:
         """Every output for a batch of designs (rom.evaluate).
 
         Parameters

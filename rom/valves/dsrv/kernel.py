@@ -9,13 +9,19 @@ the states every `every` steps. Checked against scipy's Radau (tests/test_dsrv.p
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
+if TYPE_CHECKING:
+    from rom.valves.dsrv.model import DsrvParams
+
 
 @numba.njit(cache=True, inline="always")
-def _f(x, v, p, D, m, c, k, x0, X, V, E, a, Q, kc, cc):
+def _f(x: float, v: float, p: float, D: float, m: float, c: float, k: float, x0: float,
+       X: float, V: float, E: float, a: float, Q: float, kc: float,
+       cc: float) -> tuple[float, float, float]:
     fc = 0.0
     if x < 0.0:
         fc = -kc * x - cc * v
@@ -27,7 +33,8 @@ def _f(x, v, p, D, m, c, k, x0, X, V, E, a, Q, kc, cc):
 
 
 @numba.njit(parallel=True, cache=True)
-def rk4_runs(pars, y0, dt, n_steps, every, record_from):
+def rk4_runs(pars: np.ndarray, y0: np.ndarray, dt: np.ndarray, n_steps: int, every: int,
+             record_from: int) -> np.ndarray:
     """pars (n, 14): D m c k x0 X V E a Q kc cc (SI), the pump flow's rate of change dQ/dt
     [m3/s2] (a ramp: Q + dQ/dt t; 0 holds it) and a spare; y0 (n, 3); dt (n,).
     Returns the sampled states (n, samples, 3) from step `record_from` on."""
@@ -62,7 +69,7 @@ def rk4_runs(pars, y0, dt, n_steps, every, record_from):
     return out
 
 
-def pack(p, q_rate_m3_s2: float = 0.0) -> np.ndarray:
+def pack(p: DsrvParams, q_rate_m3_s2: float = 0.0) -> np.ndarray:
     """The kernel's parameter rows of DsrvParams p (a flow ramp of q_rate_m3_s2).
 
     Parameters
@@ -95,7 +102,8 @@ def pack(p, q_rate_m3_s2: float = 0.0) -> np.ndarray:
 STEP_RATE = 0.3  # h times the fastest rate: RK4 is stable to 2.8, accurate well below
 
 
-def rk4_step_s(p, fs_hz: float, p_max) -> tuple[np.ndarray, np.ndarray]:
+def rk4_step_s(p: DsrvParams, fs_hz: float,
+               p_max: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The step (STEP_RATE over the fastest rate: the contact's frequency, the contact's
     damping, the reservoir's pressure mode at p_max) as an integer fraction `sub` (at least
     4) of the sampling interval: (step [s], sub).
@@ -133,8 +141,8 @@ def rk4_step_s(p, fs_hz: float, p_max) -> tuple[np.ndarray, np.ndarray]:
     return 1.0 / (fs_hz * sub), sub
 
 
-def run(p, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 0.0,
-        q_rate_m3_s2: float = 0.0):
+def run(p: DsrvParams, y0: np.ndarray, t_end_s: float, fs_hz: float, record_from_s: float = 0.0,
+        q_rate_m3_s2: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Every design of p from y0 (n, 3) to t_end_s: (t (T,), states (n, T, 3)). Designs run
     at a common step: the finest any of them needs. q_rate_m3_s2: the pump flow ramps from
     p.Q at this rate (0: held).

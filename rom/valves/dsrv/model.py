@@ -11,9 +11,12 @@ boundary are Licsko, Champneys & Hos (2009)'s, with x_r = x0."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from rom.physics.fluid import FLUIDS
 
@@ -61,38 +64,38 @@ class DsrvParams:
     (1, 20.0)
     """
 
-    D: np.ndarray
-    m: np.ndarray
-    c: np.ndarray
-    k: np.ndarray
-    x0: np.ndarray
-    X: np.ndarray
-    V: np.ndarray
-    E: np.ndarray
-    Cd: np.ndarray
-    Q: np.ndarray
-    rho: np.ndarray
-    kc: np.ndarray
-    zc: np.ndarray
+    D: npt.NDArray[np.float64]
+    m: npt.NDArray[np.float64]
+    c: npt.NDArray[np.float64]
+    k: npt.NDArray[np.float64]
+    x0: npt.NDArray[np.float64]
+    X: npt.NDArray[np.float64]
+    V: npt.NDArray[np.float64]
+    E: npt.NDArray[np.float64]
+    Cd: npt.NDArray[np.float64]
+    Q: npt.NDArray[np.float64]
+    rho: npt.NDArray[np.float64]
+    kc: npt.NDArray[np.float64]
+    zc: npt.NDArray[np.float64]
 
     @property
     def n(self) -> int:
         return len(self.D)
 
     @property
-    def A(self) -> np.ndarray:
+    def A(self) -> npt.NDArray[np.float64]:
         return math.pi / 4 * self.D ** 2
 
     @property
-    def a(self) -> np.ndarray:
+    def a(self) -> npt.NDArray[np.float64]:
         """Qv = a x sqrt(p): a = C_d pi D sqrt(2 / rho)."""
         return self.Cd * math.pi * self.D * np.sqrt(2.0 / self.rho)
 
     @property
-    def cc(self) -> np.ndarray:
+    def cc(self) -> npt.NDArray[np.float64]:
         return 2 * self.zc * np.sqrt(self.kc * self.m)
 
-    def take(self, idx) -> DsrvParams:
+    def take(self, idx: npt.ArrayLike | slice) -> DsrvParams:
         """The parameters of some designs.
 
         Parameters
@@ -107,7 +110,7 @@ class DsrvParams:
         """
         return DsrvParams(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
-    def with_flow(self, q_m3s) -> DsrvParams:
+    def with_flow(self, q_m3s: npt.ArrayLike) -> DsrvParams:
         """The same designs at another pump flow.
 
         Parameters
@@ -124,7 +127,7 @@ class DsrvParams:
                              "Q": np.broadcast_to(np.asarray(q_m3s, float), self.D.shape)})
 
 
-def params_of(cols) -> DsrvParams:
+def params_of(cols: Mapping[str, Any]) -> DsrvParams:
     """SI parameters of design columns (public names and units; validated).
 
     Parameters
@@ -214,7 +217,7 @@ def cracking_pressure(p: DsrvParams) -> np.ndarray:
     return p.k * p.x0 / p.A
 
 
-def open_lift(q, delta) -> np.ndarray:
+def open_lift(q: npt.ArrayLike, delta: npt.ArrayLike) -> np.ndarray:
     """y* >= 0 with y* sqrt(y* + delta) = q (the open equilibrium, nondimensional): Newton on
     y^3 + delta y^2 - q^2 from above, where the cubic is convex and increasing, so it
     converges monotonically.
@@ -239,7 +242,7 @@ def open_lift(q, delta) -> np.ndarray:
     2.0
     """
     q, delta = np.asarray(q, float), np.asarray(delta, float)
-    y = q ** (2 / 3) + q / np.sqrt(delta)
+    y: np.ndarray = q ** (2 / 3) + q / np.sqrt(delta)
     for _ in range(100):
         h = y ** 3 + delta * y ** 2 - q ** 2
         step = h / np.where(y > 0, 3 * y ** 2 + 2 * delta * y, 1.0)
@@ -310,7 +313,7 @@ def equilibrium(p: DsrvParams) -> DsrvEquilibrium:
                            on_stop)
 
 
-def rhs(t, y, p: DsrvParams) -> np.ndarray:
+def rhs(t: float, y: np.ndarray, p: DsrvParams) -> np.ndarray:
     """dy/dt of states y (n, 3) = (x, v, p) [SI].
 
     Parameters
@@ -346,7 +349,7 @@ def rhs(t, y, p: DsrvParams) -> np.ndarray:
     return np.stack([v, dv, dp], axis=1)
 
 
-def jacobian(t, y, p: DsrvParams) -> np.ndarray:
+def jacobian(t: float, y: np.ndarray, p: DsrvParams) -> np.ndarray:
     """d rhs / dy (n, 3, 3), exact wherever the right-hand side is smooth (off x = 0, X and
     p = 0).
 
@@ -422,7 +425,8 @@ def least_damped(eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
         eigenvalues.real.max(axis=1)
 
 
-def linearize(p: DsrvParams, eq: DsrvEquilibrium | None = None):
+def linearize(p: DsrvParams, eq: DsrvEquilibrium | None = None
+              ) -> tuple[DsrvEquilibrium, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(equilibrium, eigenvalues (n, 3), margin, freq_hz, sigma_max_per_s) of the exact
     linearization at the equilibrium.
 
@@ -454,7 +458,8 @@ def linearize(p: DsrvParams, eq: DsrvEquilibrium | None = None):
     return eq, lam, margin, freq, sigma
 
 
-def routh_hopf(kappa, beta, delta, y) -> tuple[np.ndarray, np.ndarray]:
+def routh_hopf(kappa: float | np.ndarray, beta: float | np.ndarray, delta: float | np.ndarray,
+               y: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The closed form at the open equilibrium of lift y (nondimensional): H =
     (kappa + beta f_p)(1 + kappa beta f_p) - beta (f_p + f_y) (stable where H > 0) and the
     crossing frequency omega^2 = 1 + kappa beta f_p (in units of omega0).
