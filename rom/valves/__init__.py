@@ -61,18 +61,35 @@ class ValveModel(Protocol):
     name: str  # the type's name: a design file's and a frame's `valve`
     description: str
     states: tuple[str, ...]  # the state vector's entries, with units
-    design_class: type  # the frozen design dataclass
-    fields: tuple[FieldSpec, ...]  # rom.design.FieldSpec per numeric field
-    field_by_name: dict[str, FieldSpec]
-    roles: dict[str, str]  # field -> design | installation | operating | coefficient
-    outputs: dict[str, tuple[str, str]]  # output column -> (unit, meaning)
+
+    # read-only members (properties: the poppet's are, importing rom.design when first read)
+    @property
+    def design_class(self) -> type[Any]: ...  # the frozen design dataclass
+
+    @property
+    def fields(self) -> tuple[FieldSpec, ...]: ...  # rom.design.FieldSpec per numeric field
+
+    @property
+    def field_by_name(self) -> dict[str, FieldSpec]: ...
+
+    @property
+    def roles(self) -> dict[str, str]: ...  # field -> design | installation | operating | ...
+
+    @property
+    def outputs(self) -> dict[str, tuple[str, str]]: ...  # output column -> (unit, meaning)
+
     default_space: dict[str, Any]  # the sampled (dataset) ranges: {lo, hi[, log]} or a value
     envelope: dict[str, tuple[float, ...]]  # the operating points a design is judged over
     spec_defaults: dict[str, Any]
     tolerances: dict[str, dict[str, Any]]
     priors: dict[str, str]  # calibration priors of the coefficients
-    design_columns: tuple[str, ...]  # every design column (numeric fields, then options)
-    option_fields: dict[str, tuple[str, tuple[str, ...]]]  # text field -> (default, allowed)
+
+    @property
+    def design_columns(self) -> tuple[str, ...]: ...  # every design column (numeric, options)
+
+    @property
+    def option_fields(self) -> dict[str, tuple[str, tuple[str, ...]]]: ...  # -> (default, allowed)
+
     targets: tuple[str, ...]  # what its surrogates learn; the first is stability_margin
     class_target: str  # the bool output its classifier learns (p_hard)
     config_defaults: dict[str, dict[str, Any]]  # config sections' defaults for it (a config wins)
@@ -203,7 +220,7 @@ class ValveModel(Protocol):
         """
         ...
 
-    def simulate(self, design: Any, **options: Any) -> Any:
+    def simulate(self, design: Any, *args: Any, **options: Any) -> Any:
         """A time run of the nonlinear model from rest.
 
         Parameters

@@ -69,13 +69,13 @@ PRIORS = {
 class PoppetValve:
     name = "poppet"
     description = "direct-acting cone poppet valve with return orifices through the spool"
-    states = ("x [m]", "v [m/s]", "p1 [Pa]", "p2 [Pa]", "p3 [Pa]")
+    states: tuple[str, ...] = ("x [m]", "v [m/s]", "p1 [Pa]", "p2 [Pa]", "p3 [Pa]")
     default_space = DEFAULT_SPACE
     envelope = ENVELOPE
     spec_defaults = SPEC_DEFAULTS
     tolerances = DEFAULT_TOLERANCES
     priors = PRIORS
-    targets = TARGETS
+    targets: tuple[str, ...] = TARGETS
     class_target = "hard_excited"
     config_defaults: dict[str, dict[str, Any]] = {}  # the sections' own defaults are the poppet's
     # its surrogate inputs beyond the design columns are rom.surrogate.features' own (they

@@ -5,17 +5,25 @@ on the seat (impacts counted), no second attractor released from the stop."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from rom.valves.dsrv.run import evaluate
+
+if TYPE_CHECKING:
+    from rom.valves.dsrv.design import DsrvDesign
+    from rom.valves.dsrv.valve import DsrvValve
 
 POINT_COLUMNS = ["flow_lpm", "fluid_temp_c", "p_in_mpa", "accumulation_pct", "x_eq_mm",
                  "stability_margin", "freq_hz", "self_excited", "x_pp_mm", "impacts",
                  "p_in_mean_mpa", "p_in_pp_mpa", "hard_excited", "status"]
 
 
-def relief_check(design, valve, flows_lpm=None, temps_c=None, set_pressure_mpa: float = 0.0,
-                 spec: dict | None = None, **options) -> dict:
+def relief_check(design: DsrvDesign, valve: DsrvValve, flows_lpm: Iterable[float] | None = None,
+                 temps_c: Iterable[float] | None = None, set_pressure_mpa: float = 0.0,
+                 spec: Mapping[str, Any] | None = None, **options: Any) -> dict[str, Any]:
     """Per envelope point the physics (POINT_COLUMNS), the Hopf flows at each temperature,
     and the verdicts: accumulation at rated flow within the spec's limit, set pressure within
     its band of `set_pressure_mpa` (when given), stable, no chatter and no hard excitation
@@ -109,7 +117,8 @@ def relief_check(design, valve, flows_lpm=None, temps_c=None, set_pressure_mpa: 
             "summary": _summary(crack, acc, rated, hopf, words, failures)}
 
 
-def _summary(crack, acc, rated, hopf, words, failures) -> str:
+def _summary(crack: float, acc: float, rated: float, hopf: Mapping[float, list[dict[str, Any]]],
+             words: Mapping[str, str], failures: Sequence[str]) -> str:
     h = "; ".join(f"{t:g} degC: " + (", ".join(f"{x['flow_lpm']:.2f} L/min ({x['kind']}, "
                                                 f"{x['freq_hz']:.0f} Hz)" for x in hs)
                                      or "none") for t, hs in hopf.items())

@@ -5,8 +5,9 @@ valid ranges and roles, validation by columns, and the frozen `DsrvDesign`."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,8 @@ from rom.physics.fluid import FLUIDS
 VALVE = "dsrv"
 
 
-def _f(name, default, lo, hi, unit, symbol, description, lo_open=True, reason=""):
+def _f(name: str, default: float, lo: float, hi: float, unit: str, symbol: str,
+       description: str, lo_open: bool = True, reason: str = "") -> FieldSpec:
     return FieldSpec(name, default, lo, hi, lo_open, unit, symbol, description, False, reason)
 
 
@@ -79,6 +81,7 @@ def validation_messages(cols: Mapping[str, Any]) -> np.ndarray:
     """
     n = len(np.atleast_1d(cols[NUMERIC_FIELDS[0]]))
     msgs = np.full(n, "", dtype=object)
+    i: int | np.signedinteger[Any]  # the loops below bind it
     for spec in FIELDS:
         v = np.broadcast_to(np.atleast_1d(np.asarray(cols[spec.name], dtype=float)), (n,))
         with np.errstate(invalid="ignore"):
@@ -174,7 +177,8 @@ class DsrvDesign:
         for k in NUMERIC_FIELDS:
             if msg := number_message(k, getattr(self, k)):
                 raise InvalidDesignError(msg)
-        cols = {k: [float(getattr(self, k))] for k in NUMERIC_FIELDS}
+        cols: dict[str, list[float | str]] = {k: [float(getattr(self, k))]
+                                              for k in NUMERIC_FIELDS}
         cols["fluid"] = [self.fluid]
         if msg := validation_messages(cols)[0]:
             raise InvalidDesignError(msg)
@@ -254,7 +258,7 @@ class DsrvDesign:
             raise UnknownParameterError(_unknown(unknown))
         return cls(**values)
 
-    def to_toml(self, path, note: str = ""):
+    def to_toml(self, path: str | Path, note: str = "") -> Path:
         """Write the values that differ from the default to a design file (TOML).
 
         Parameters
@@ -284,7 +288,7 @@ class DsrvDesign:
         return f"DsrvDesign({args})"
 
 
-def _unknown(names) -> str:
+def _unknown(names: Iterable[str]) -> str:
     return (f"unknown {VALVE} design parameter(s): "
             f"{with_suggestions(sorted(names), DESIGN_COLUMNS)}; valid names: "
             f"{list(DESIGN_COLUMNS)}")

@@ -4,6 +4,9 @@ surrogate's physics inputs, all from one exact 3x3 linearization per design."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 import pandas as pd
 
@@ -31,7 +34,7 @@ HYBRID_FEATURES = ("stability_margin_rom", "freq_khz_rom", "growth_rate_rom", "x
                    "log_beta_rom", "log_delta_rom", "log_q_rom", "routh_hurwitz_rom")
 
 
-def design_columns(designs) -> dict[str, np.ndarray]:
+def design_columns(designs: Any) -> dict[str, np.ndarray]:
     """The design columns (numeric float, `fluid` object) of dsrv designs in any query form;
     missing columns take the default design's value; unknown columns are an error.
 
@@ -96,7 +99,7 @@ def design_columns(designs) -> dict[str, np.ndarray]:
     return cols
 
 
-def hybrid_features(cols) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def hybrid_features(cols: Mapping[str, Any]) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """HYBRID_FEATURES of valid design columns, and a mask of rows with a finite equilibrium.
 
     Parameters

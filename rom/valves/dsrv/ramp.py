@@ -6,6 +6,8 @@ seat in every cycle (past grazing), it chatters, and the impacts say so."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 import pandas as pd
 
@@ -13,12 +15,16 @@ from rom.physics.acoustics import count_impacts
 from rom.valves.dsrv.kernel import run
 from rom.valves.dsrv.model import equilibrium
 
+if TYPE_CHECKING:
+    from rom.valves.dsrv.design import DsrvDesign
+    from rom.valves.dsrv.valve import DsrvValve
+
 LOUD = 0.01  # a window swings over 1 % of the stroke
 
 
-def ramp_windows(valve, design, lo_lpm: float, hi_lpm: float, rate_lpm_s: float,
-                 fs_hz: float = 20_000.0, window_s: float = 0.02, settle_s: float = 0.2,
-                 kick: float = 1e-4) -> pd.DataFrame:
+def ramp_windows(valve: DsrvValve, design: DsrvDesign, lo_lpm: float, hi_lpm: float,
+                 rate_lpm_s: float, fs_hz: float = 20_000.0, window_s: float = 0.02,
+                 settle_s: float = 0.2, kick: float = 1e-4) -> pd.DataFrame:
     """Per window of both legs (up: lo -> hi, then down: hi -> lo, after settle_s at lo from
     the equilibrium nudged by 2 % of the stroke): leg, flow_lpm (mid-window), x_pp_mm,
     impacts, p_in_mean_mpa, loud.
@@ -105,7 +111,7 @@ def ramp_windows(valve, design, lo_lpm: float, hi_lpm: float, rate_lpm_s: float,
     return df
 
 
-def transitions(windows: pd.DataFrame) -> dict:
+def transitions(windows: pd.DataFrame) -> dict[str, Any]:
     """Per leg, the flows where the valve falls quiet (quench) or starts to swing (onset),
     as the mid-flow between the two windows, and the hysteresis: the gap between the up
     leg's quench and the down leg's onset (0 where they meet: no hysteresis).
@@ -134,7 +140,7 @@ def transitions(windows: pd.DataFrame) -> dict:
     >>> r["up"], r["down"], r["hysteresis_lpm"]
     ([{'flow_lpm': 15.0, 'kind': 'quench'}], [{'flow_lpm': 15.0, 'kind': 'onset'}], 0.0)
     """
-    out = {}
+    out: dict[str, Any] = {}
     for leg in ("up", "down"):
         w = windows[windows["leg"] == leg].reset_index(drop=True)
         loud = w["loud"].to_numpy()

@@ -10,6 +10,8 @@ time-mean and peak-to-peak reservoir pressure, the tone."""
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
@@ -19,6 +21,8 @@ from rom.physics.acoustics import count_impacts
 from rom.status import OK
 from rom.valves.dsrv.design import DESIGN_COLUMNS, FIELD_DEFAULTS, validation_messages
 from rom.valves.dsrv.model import (
+    DsrvEquilibrium,
+    DsrvParams,
     cracking_pressure,
     groups,
     jacobian,
@@ -65,7 +69,7 @@ OUTPUTS = {
 }
 
 
-def design_frame(designs) -> pd.DataFrame:
+def design_frame(designs: Any) -> pd.DataFrame:
     """Designs as a frame of every dsrv column (defaults filled in).
 
     Parameters
@@ -111,7 +115,7 @@ def design_frame(designs) -> pd.DataFrame:
     return frame[["valve", *DESIGN_COLUMNS]]
 
 
-def simulate_params(p, y0: np.ndarray, t_end_s: float, fs_hz: float = FS_HZ,
+def simulate_params(p: DsrvParams, y0: np.ndarray, t_end_s: float, fs_hz: float = FS_HZ,
                     rtol: float = 1e-7) -> tuple[np.ndarray, np.ndarray, str]:
     """One design (p of length 1) from y0 (3,): the sampled times (T,), states (T, 3) and
     '' or the solver's failure.
@@ -150,11 +154,11 @@ def simulate_params(p, y0: np.ndarray, t_end_s: float, fs_hz: float = FS_HZ,
     >>> y.shape, err
     ((51, 3), '')
     """
-    def f(t, y):
-        return rhs(t, y[None, :], p)[0]
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, rhs(t, y[None, :], p)[0])
 
-    def jac(t, y):
-        return jacobian(t, y[None, :], p)[0]
+    def jac(t: float, y: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, jacobian(t, y[None, :], p)[0])
 
     t_eval = np.minimum(np.arange(0.0, t_end_s + 0.5 / fs_hz, 1.0 / fs_hz), t_end_s)
     scale = np.array([p.X[0], p.X[0] * np.sqrt(p.k[0] / p.m[0]), max(p.k[0] * p.x0[0]
@@ -166,7 +170,7 @@ def simulate_params(p, y0: np.ndarray, t_end_s: float, fs_hz: float = FS_HZ,
     return sol.t, sol.y.T, ""
 
 
-def _window(t, y, t_end_s, X):
+def _window(t: np.ndarray, y: np.ndarray, t_end_s: float, X: float) -> dict[str, float]:
     w = t >= t_end_s / 2
     x, pr = y[w, 0], y[w, 2]
     return {"x_pp_mm": (x.max() - x.min()) * 1e3, "impacts": int(count_impacts(x, X)),
@@ -174,7 +178,7 @@ def _window(t, y, t_end_s, X):
             "tone_freq_hz": _tone(x, t[w])}
 
 
-def _tone(x, t) -> float:
+def _tone(x: np.ndarray, t: np.ndarray) -> float:
     """Frequency of a sustained swing: the mean spacing of its upward mean crossings."""
     xc = x - x.mean()
     up = np.flatnonzero((xc[:-1] < 0) & (xc[1:] >= 0))
@@ -183,7 +187,7 @@ def _tone(x, t) -> float:
     return float((len(up) - 1) / (t[up[-1]] - t[up[0]]))
 
 
-def evaluate(designs, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float = FS_HZ,
+def evaluate(designs: Any, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float = FS_HZ,
              hard_excitation: bool = True, method: str = "fast") -> pd.DataFrame:
     """The design columns (with `valve`) and OUTPUTS, a row per design; an invalid row gets
     its status and message and NaN outputs. method: "fast" (the compiled RK4, all designs
@@ -266,13 +270,15 @@ def evaluate(designs, simulate: bool = True, t_end_s: float = 0.2, fs_hz: float 
     return result
 
 
-def _runs(p, eq, margin, rows, out, t_end_s, fs_hz, hard_excitation, method) -> None:
+def _runs(p: DsrvParams, eq: DsrvEquilibrium, margin: np.ndarray, rows: np.ndarray,
+          out: dict[str, np.ndarray], t_end_s: float, fs_hz: float, hard_excitation: bool,
+          method: str) -> None:
     """The run from the nudged equilibrium of every row, and the released run of the
     linearly stable ones, over [t_end/2, t_end]."""
     y0 = eq.y + np.stack([0.02 * p.X, np.zeros(p.n), np.zeros(p.n)], axis=1)
     runs = _batch(p, y0, t_end_s, fs_hz, method)
     stable = np.flatnonzero(margin > 0) if hard_excitation else np.zeros(0, int)
-    released = {}
+    released: dict[Any, tuple[np.ndarray, np.ndarray, str]] = {}
     if len(stable):
         sub = p.take(stable)
         y_rel = np.stack([sub.X, np.zeros(sub.n), eq.p[stable]], axis=1)
@@ -301,7 +307,8 @@ def _runs(p, eq, margin, rows, out, t_end_s, fs_hz, hard_excitation, method) -> 
             out["hard_excited"][i] = bool(r["x_pp_mm"] > 0.3 * p.X[j] * 1e3)
 
 
-def _batch(p, y0, t_end_s, fs_hz, method) -> list[tuple]:
+def _batch(p: DsrvParams, y0: np.ndarray, t_end_s: float, fs_hz: float,
+           method: str) -> list[tuple[np.ndarray, np.ndarray, str]]:
     """[(t, states (T, 3), error)] per design: the compiled RK4 (fast) or scipy's Radau
     (reference), recorded from t_end/2."""
     if method == "reference":

@@ -10,18 +10,26 @@ frame of the grid (the surrogate's, or the physics' own columns); `verify` runs 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import pandas as pd
 
 from rom.valves.dsrv.model import cracking_pressure, params_of
+
+if TYPE_CHECKING:
+    from rom.valves.dsrv.design import DsrvDesign
+    from rom.valves.dsrv.valve import DsrvValve
 
 GRID_FLOWS = 16  # log-spaced flows from min_flow_lpm to rated_flow_lpm
 INSTALLATION = ("reservoir_volume_cm3",)
 DERIVED = ("spring_preload_mm",)  # set by derive(), not searched
 
 
-def derive(design: dict, spec: dict, ranges: dict) -> tuple[dict, dict]:
+def derive(design: Mapping[str, Any], spec: Mapping[str, Any],
+           ranges: Mapping[str, tuple[float, float]]) -> tuple[dict[str, Any], dict[str, float]]:
     """The preload that cracks the valve at the spec's set pressure, k x0 = p_set A, as the
     assembler sets it (shims) for the seat and spring the search chose; and its constraint:
     the preload inside its trained range (<= 0 there, in % of the range).
@@ -58,7 +66,7 @@ def derive(design: dict, spec: dict, ranges: dict) -> tuple[dict, dict]:
     return out, {"preload_outside_range_pct": float(excess)}
 
 
-def flows_lpm(spec: dict) -> np.ndarray:
+def flows_lpm(spec: Mapping[str, Any]) -> np.ndarray:
     """The grid's flows: GRID_FLOWS log-spaced from the spec's lowest to its rated flow.
 
     Parameters
@@ -81,7 +89,8 @@ def flows_lpm(spec: dict) -> np.ndarray:
     return np.geomspace(spec["min_flow_lpm"], spec["rated_flow_lpm"], GRID_FLOWS)
 
 
-def installation_grid(ranges: dict[str, tuple[float, float]], fixed: dict) -> list[dict]:
+def installation_grid(ranges: dict[str, tuple[float, float]],
+                      fixed: Mapping[str, Any]) -> list[dict[str, float]]:
     """The installations a design is judged over: per installation field the ends of its
     trained range and their geometric mean (its fixed value when the dataset held it).
 
@@ -104,7 +113,7 @@ def installation_grid(ranges: dict[str, tuple[float, float]], fixed: dict) -> li
     ...  installation_grid({"reservoir_volume_cm3": (10.0, 1000.0)}, {})]
     [10.0, 100.0, 1000.0]
     """
-    out = [{}]
+    out: list[dict[str, float]] = [{}]
     for k in INSTALLATION:
         if k in ranges:
             lo, hi = ranges[k]
@@ -115,7 +124,8 @@ def installation_grid(ranges: dict[str, tuple[float, float]], fixed: dict) -> li
     return out
 
 
-def grid(designs: list[dict], spec: dict, temps_c, installations: list[dict]) -> pd.DataFrame:
+def grid(designs: list[dict[str, Any]], spec: Mapping[str, Any], temps_c: Sequence[float],
+         installations: list[dict[str, Any]]) -> pd.DataFrame:
     """One row per (design, installation, temperature, flow); `candidate` numbers the
     design.
 
@@ -151,7 +161,7 @@ def grid(designs: list[dict], spec: dict, temps_c, installations: list[dict]) ->
     return pd.DataFrame(rows)
 
 
-def set_pressure_mpa(design: dict) -> float:
+def set_pressure_mpa(design: Mapping[str, Any]) -> float:
     """k x0 / A of one design (its fields as a dict; the default design's elsewhere).
 
     Parameters
@@ -176,8 +186,9 @@ def set_pressure_mpa(design: dict) -> float:
     return float(cracking_pressure(params_of(cols))[0] / 1e6)
 
 
-def score(points: pd.DataFrame, p_stable, p_hard, x_pp_mm, accumulation_pct,
-          spec: dict, max_stroke_mm: float) -> dict:
+def score(points: pd.DataFrame, p_stable: npt.ArrayLike, p_hard: npt.ArrayLike,
+          x_pp_mm: npt.ArrayLike, accumulation_pct: npt.ArrayLike, spec: Mapping[str, Any],
+          max_stroke_mm: float) -> dict[str, float]:
     """One candidate's figures from its grid points (one frame, `points`) and per point the
     predicted P(stable), P(hard excitation), lift peak-to-peak and accumulation.
 
@@ -238,7 +249,7 @@ def score(points: pd.DataFrame, p_stable, p_hard, x_pp_mm, accumulation_pct,
             "accumulation_excess_pct": acc - spec["accumulation_max_pct"]}
 
 
-def stable_range_lpm(hopf: list[dict], lo_lpm: float, hi_lpm: float,
+def stable_range_lpm(hopf: list[dict[str, Any]], lo_lpm: float, hi_lpm: float,
                      stable_at_lo: bool) -> tuple[float, float] | None:
     """The widest flow interval inside [lo, hi] with a stable equilibrium, from the ordered
     Hopf flows and the verdict at lo; None when there is none.
@@ -267,6 +278,7 @@ def stable_range_lpm(hopf: list[dict], lo_lpm: float, hi_lpm: float,
     """
     edges = [lo_lpm, *[h["flow_lpm"] for h in hopf if lo_lpm < h["flow_lpm"] < hi_lpm],
              hi_lpm]
+    best: tuple[float, float] | None
     best, stable = None, stable_at_lo
     for a, b in zip(edges[:-1], edges[1:]):
         if stable and (best is None or b / a > best[1] / best[0]):
@@ -275,7 +287,8 @@ def stable_range_lpm(hopf: list[dict], lo_lpm: float, hi_lpm: float,
     return best
 
 
-def verify(design, valve, spec: dict, installations: list[dict], temps_c) -> dict:
+def verify(design: DsrvDesign, valve: DsrvValve, spec: Mapping[str, Any],
+           installations: list[dict[str, Any]], temps_c: Sequence[float]) -> dict[str, Any]:
     """The physics of one design at every installation: the relief check over the grid's
     flows and the temperatures (runs from the equilibrium and released from the stop,
     impacts counted), the exact Hopf flows and the stable flow range, the verdicts.

@@ -3,7 +3,12 @@ answered from its design, model and runs."""
 
 from __future__ import annotations
 
+import types
+from collections.abc import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, cast
+
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import brentq
 
 from rom.valves.dsrv import design as _design
@@ -11,12 +16,17 @@ from rom.valves.dsrv import features as _features
 from rom.valves.dsrv import model as _model
 from rom.valves.dsrv import run as _run
 
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from rom.queries import Equilibrium, LinearStability
+
 
 class DsrvValve:
     name = "dsrv"
     description = ("direct spring-operated relief valve on a compressible reservoir "
                    "(Licsko, Champneys & Hos 2009)")
-    states = ("x [m]", "v [m/s]", "p [Pa]")
+    states: tuple[str, ...] = ("x [m]", "v [m/s]", "p [Pa]")
     design_class = _design.DsrvDesign
     fields = _design.FIELDS
     field_by_name = _design.FIELD_BY_NAME
@@ -35,7 +45,8 @@ class DsrvValve:
                      "reservoir_volume_cm3": {"lo": 10.0, "hi": 200.0, "log": True},
                      "flow_lpm": {"lo": 2.0, "hi": 60.0}, "fluid_temp_c": {"lo": 0.0, "hi": 80.0}}
     # what the surrogates learn (the first is the margin: the stable label reads it)
-    targets = ("stability_margin", "x_pp_mm", "p_in_pp_mpa", "accumulation_pct", "freq_hz")
+    targets: tuple[str, ...] = ("stability_margin", "x_pp_mm", "p_in_pp_mpa", "accumulation_pct",
+                                "freq_hz")
     class_target = "hard_excited"
     # outputs NaN in an ok row by definition: the closed form on the stop, the tone of a
     # quiet row, the released run of a linearly unstable one (not run)
@@ -44,7 +55,7 @@ class DsrvValve:
     hybrid_names = _features.HYBRID_FEATURES
     # the sections' defaults for this valve (a config's own values win): its dataset and
     # model names (beside the poppet's), the inputs its physics offers, a smaller dataset
-    config_defaults = {
+    config_defaults: dict[str, dict[str, Any]] = {
         "dataset": {"name": "dsrv", "n": 3000},
         "training": {"model_name": "dsrv", "inputs": "hybrid",
                      "compare": ["ensemble:params", "ensemble:hybrid"],
@@ -64,7 +75,7 @@ class DsrvValve:
     priors = {"discharge_coeff": "uniform(0.5, 0.9)",
               "damping_n_s_per_m": "lognormal(50, 1.0)"}
 
-    def columns(self, designs) -> dict:
+    def columns(self, designs: Any) -> dict[str, np.ndarray]:
         """The design columns of a query, defaults filled (features.design_columns).
 
         Parameters
@@ -86,7 +97,7 @@ class DsrvValve:
         """
         return _features.design_columns(designs)
 
-    def validation_messages(self, cols):
+    def validation_messages(self, cols: Mapping[str, Any]) -> np.ndarray:
         """Why each row of design columns is not a valid design.
 
         Parameters
@@ -101,7 +112,8 @@ class DsrvValve:
         """
         return _design.validation_messages(cols)
 
-    def hybrid_features(self, cols):
+    def hybrid_features(self, cols: Mapping[str, Any]
+                        ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """The surrogate's physics inputs (HYBRID_FEATURES) of valid design columns.
 
         Parameters
@@ -118,7 +130,7 @@ class DsrvValve:
         """
         return _features.hybrid_features(cols)
 
-    def design(self, **values):
+    def design(self, **values: Any) -> _design.DsrvDesign:
         """A dsrv design.
 
         Parameters
@@ -138,7 +150,7 @@ class DsrvValve:
         """
         return _design.DsrvDesign(**values)
 
-    def design_from_dict(self, values):
+    def design_from_dict(self, values: Mapping[str, Any]) -> _design.DsrvDesign:
         """A dsrv design from a mapping (a design file's, a frame row's).
 
         Parameters
@@ -160,7 +172,7 @@ class DsrvValve:
         """
         return _design.DsrvDesign.from_dict(values)
 
-    def params(self, designs) -> _model.DsrvParams:
+    def params(self, designs: Any) -> _model.DsrvParams:
         """The SI parameters of valid designs (an invalid one is refused, as the poppet's).
 
         Parameters
@@ -189,7 +201,7 @@ class DsrvValve:
             raise InvalidDesignError(bad[0])
         return _model.params_of(cols)
 
-    def rhs(self, t, y, params):
+    def rhs(self, t: float, y: npt.ArrayLike, params: _model.DsrvParams) -> np.ndarray:
         """dy/dt of the model (model.rhs).
 
         Parameters
@@ -208,7 +220,7 @@ class DsrvValve:
         """
         return _model.rhs(t, np.atleast_2d(y), params)
 
-    def jacobian(self, t, y, params):
+    def jacobian(self, t: float, y: npt.ArrayLike, params: _model.DsrvParams) -> np.ndarray:
         """The exact Jacobian of `rhs` (model.jacobian).
 
         Parameters
@@ -227,7 +239,9 @@ class DsrvValve:
         """
         return _model.jacobian(t, np.atleast_2d(y), params)
 
-    def autonomous(self, design):
+    def autonomous(self, design: _design.DsrvDesign) -> tuple[
+            Callable[[np.ndarray], np.ndarray], np.ndarray, np.ndarray,
+            Callable[[np.ndarray], np.ndarray]]:
         """(f(y) -> dy/dt of one state (3,), the equilibrium (3,), the states' scale, the
         exact Jacobian J(y) (3, 3)): model.rhs and model.jacobian for one design, in scalar
         arithmetic (the shooting calls them thousands of times per period).
@@ -256,13 +270,13 @@ class DsrvValve:
             "D", "m", "c", "k", "x0", "X", "V", "E", "a", "Q", "kc", "cc"))
         area, ev = math.pi / 4 * D * D, E / V
 
-        def f(y):
+        def f(y: np.ndarray) -> np.ndarray:
             x, v, pr = float(y[0]), float(y[1]), float(y[2])
             fc = (-kc * x - cc * v) if x < 0 else ((-kc * (x - X) - cc * v) if x > X else 0.0)
             qv = a * x * math.sqrt(pr) if (x > 0 and pr > 0) else 0.0
             return np.array([v, (-c * v - k * (x + x0) + area * pr + fc) / m, ev * (Q - qv)])
 
-        def j(y):
+        def j(y: np.ndarray) -> np.ndarray:
             x, pr = float(y[0]), max(float(y[2]), 0.0)
             contact = x < 0 or x > X
             sq = math.sqrt(pr)
@@ -277,7 +291,7 @@ class DsrvValve:
         scale = np.array([X, X * math.sqrt(k / m), float(_model.cracking_pressure(p)[0])])
         return f, eq.y[0], scale, j
 
-    def equilibrium(self, design):
+    def equilibrium(self, design: _design.DsrvDesign) -> Equilibrium:
         """The steady state of a design at its flow.
 
         Parameters
@@ -297,7 +311,7 @@ class DsrvValve:
         return Equilibrium(float(eq.x[0] * 1e3), float(eq.p[0] / 1e6), float("nan"),
                            float("nan"), bool(eq.on_stop[0]))
 
-    def linear_stability(self, design):
+    def linear_stability(self, design: _design.DsrvDesign) -> LinearStability:
         """The exact linearization at the equilibrium.
 
         Parameters
@@ -318,7 +332,9 @@ class DsrvValve:
                                bool(margin[0] > 0), float(eq.x[0] * 1e3),
                                float(eq.p[0] / 1e6), bool(eq.on_stop[0]))
 
-    def simulate(self, design, t_end_s: float = 0.2, fs_hz: float = _run.FS_HZ, y0=None):
+    def simulate(self, design: _design.DsrvDesign, t_end_s: float = 0.2,
+                 fs_hz: float = _run.FS_HZ, y0: npt.ArrayLike | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """(t [s], states (T, 3) [SI]) from y0 (default: the equilibrium nudged by 2 % of
         the stroke).
 
@@ -353,7 +369,7 @@ class DsrvValve:
             raise _run.DsrvRunError(f"dsrv run failed: {err}")
         return t, y
 
-    def evaluate(self, designs, **options):
+    def evaluate(self, designs: Any, **options: Any) -> pd.DataFrame:
         """Every dsrv output for a batch of designs (rom.valves.dsrv.run.evaluate).
 
         Parameters
@@ -377,8 +393,9 @@ class DsrvValve:
         """
         return _run.evaluate(designs, **options)
 
-    def check(self, design, flows_lpm=None, temps_c=None, set_pressure_mpa: float | None = None,
-              spec: dict | None = None, **options) -> dict:
+    def check(self, design: _design.DsrvDesign, flows_lpm: Iterable[float] | None = None,
+              temps_c: Iterable[float] | None = None, set_pressure_mpa: float | None = None,
+              spec: Mapping[str, Any] | None = None, **options: Any) -> dict[str, Any]:
         """The relief-valve check over the envelope (rom.valves.dsrv.check) against `spec`
         (default: spec_defaults; set_pressure_mpa = 0 leaves the set pressure unchecked).
 
@@ -410,7 +427,8 @@ class DsrvValve:
         return relief_check(design, self, flows_lpm, temps_c, set_pressure_mpa, spec,
                             **options)
 
-    def ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options):
+    def ramp_windows(self, design: _design.DsrvDesign, lo_lpm: float, hi_lpm: float,
+                     rate_lpm_s: float, **options: Any) -> pd.DataFrame:
         """The rig's up-and-down flow ramp, in windows (rom.valves.dsrv.ramp).
 
         Parameters
@@ -440,7 +458,7 @@ class DsrvValve:
 
         return ramp_windows(self, design, lo_lpm, hi_lpm, rate_lpm_s, **options)
 
-    def ramp_transitions(self, windows) -> dict:
+    def ramp_transitions(self, windows: pd.DataFrame) -> dict[str, Any]:
         """The quench and onset flows of a ramp, and its hysteresis (ramp.transitions).
 
         Parameters
@@ -457,7 +475,7 @@ class DsrvValve:
 
         return transitions(windows)
 
-    def search_problem(self):
+    def search_problem(self) -> types.ModuleType:
         """The relief-valve question of a search (rom.valves.dsrv.search).
 
         Returns
@@ -469,8 +487,8 @@ class DsrvValve:
 
         return search
 
-    def hopf_flows_lpm(self, design, lo_lpm: float = 0.01, hi_lpm: float | None = None,
-                       points: int = 400) -> list[dict]:
+    def hopf_flows_lpm(self, design: _design.DsrvDesign, lo_lpm: float = 0.01,
+                       hi_lpm: float | None = None, points: int = 400) -> list[dict[str, Any]]:
         """The flows where the linearization's margin changes sign (Hopf points) between
         lo and hi (default: the flow that opens the valve fully), each with the crossing
         frequency [Hz] and whether the equilibrium gains or loses stability as the
@@ -499,8 +517,8 @@ class DsrvValve:
             y = g["Y"][0]
             hi_lpm = float(y * np.sqrt(y + g["delta"][0]) * g["Q_r"][0] * 6e4)
 
-        def margin(q_lpm):
-            return _model.linearize(p.with_flow(np.array([q_lpm / 6e4])))[2][0]
+        def margin(q_lpm: float) -> float:
+            return cast(float, _model.linearize(p.with_flow(np.array([q_lpm / 6e4])))[2][0])
 
         grid = np.geomspace(lo_lpm, hi_lpm, points)
         m = _model.linearize(p.take(np.zeros(points, int)).with_flow(grid / 6e4))[2]
