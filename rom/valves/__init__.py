@@ -63,20 +63,20 @@ class ValveModel(Protocol):
     states: tuple[str, ...]  # the state vector's entries, with units
 
     # read-only members (properties: the poppet's are, importing rom.design when first read)
-    @property
-    def design_class(self) -> type[Any]: ...  # the frozen design dataclass
+    @property  # the frozen design dataclass
+    def design_class(self) -> type[Any]: ...
 
-    @property
-    def fields(self) -> tuple[FieldSpec, ...]: ...  # rom.design.FieldSpec per numeric field
+    @property  # rom.design.FieldSpec per numeric field
+    def fields(self) -> tuple[FieldSpec, ...]: ...
 
     @property
     def field_by_name(self) -> dict[str, FieldSpec]: ...
 
-    @property
-    def roles(self) -> dict[str, str]: ...  # field -> design | installation | operating | ...
+    @property  # field -> design | installation | operating | coefficient
+    def roles(self) -> dict[str, str]: ...
 
-    @property
-    def outputs(self) -> dict[str, tuple[str, str]]: ...  # output column -> (unit, meaning)
+    @property  # output column -> (unit, meaning)
+    def outputs(self) -> dict[str, tuple[str, str]]: ...
 
     default_space: dict[str, Any]  # the sampled (dataset) ranges: {lo, hi[, log]} or a value
     envelope: dict[str, tuple[float, ...]]  # the operating points a design is judged over
@@ -84,11 +84,11 @@ class ValveModel(Protocol):
     tolerances: dict[str, dict[str, Any]]
     priors: dict[str, str]  # calibration priors of the coefficients
 
-    @property
-    def design_columns(self) -> tuple[str, ...]: ...  # every design column (numeric, options)
+    @property  # every design column (numeric fields, then options)
+    def design_columns(self) -> tuple[str, ...]: ...
 
-    @property
-    def option_fields(self) -> dict[str, tuple[str, tuple[str, ...]]]: ...  # -> (default, allowed)
+    @property  # text field -> (default, allowed)
+    def option_fields(self) -> dict[str, tuple[str, tuple[str, ...]]]: ...
 
     targets: tuple[str, ...]  # what its surrogates learn; the first is stability_margin
     class_target: str  # the bool output its classifier learns (p_hard)
