@@ -2,7 +2,7 @@
 (.ci/mypy-baseline.txt: errors per file). It fails when a file has more errors than its
 baseline, or errors where the baseline has none; the baseline only shrinks
 (`--update` rewrites it after a fix). The modules pyproject.toml puts under the --strict
-flags ([[tool.mypy.overrides]]: the rom face) must have no error at all."""
+flags ([[tool.mypy.overrides]]: all of rom) must have no error at all."""
 
 import re
 import subprocess
@@ -37,10 +37,14 @@ def strict_modules() -> list[str]:
     for o in cfg.get("tool", {}).get("mypy", {}).get("overrides", []):
         if o.get("disallow_untyped_defs"):
             for m in o["module"]:
+                if m.endswith(".*"):  # a package's every module
+                    files += [str(f.relative_to(ROOT)) for f in
+                              sorted((ROOT / m[:-2].replace(".", "/")).rglob("*.py"))]
+                    continue
                 path = ROOT / (m.replace(".", "/") + ".py")
                 files.append(str((path if path.exists() else ROOT / m.replace(".", "/")
                                   / "__init__.py").relative_to(ROOT)))
-    return files
+    return sorted(set(files))
 
 
 def main() -> int:

@@ -14,11 +14,8 @@ from rom.artifacts import safe_name
 from rom.config.loader import KEY_PATH
 from rom.config.section import Section
 from rom.config.section import key as _f
-from rom.design import (
-    FIELD_BY_NAME,
-    closest_name,
-)
-from rom.errors import ConfigError
+from rom.design import FIELD_BY_NAME
+from rom.errors import ConfigError, closest_name
 from rom.valves.poppet import DEFAULT_SPACE
 
 

@@ -132,7 +132,7 @@ def envelope_from(envelope, base: Envelope | None = None, error=ConfigError) -> 
     >>> env.flow_lpm, env.fluid_temp_c
     ((7.0,), (0.0, 40.0, 80.0))
     """
-    from rom.design import with_suggestions
+    from rom.errors import with_suggestions
 
     if isinstance(envelope, Envelope):
         return envelope

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from rom.design import DESIGN_COLUMNS, Design, closest_name
-from rom.errors import WorkbenchError, with_suggestions
+from rom.design import DESIGN_COLUMNS, Design
+from rom.errors import WorkbenchError, closest_name, with_suggestions
 from rom.physics.bands import BAND_COLUMNS
 
 log = logging.getLogger(__name__)

@@ -12,8 +12,8 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, ROLE_OF, Design, with_suggestions
-from rom.errors import ConfigError
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, ROLE_OF, Design
+from rom.errors import ConfigError, with_suggestions
 from rom.valves.poppet import DEFAULT_TOLERANCES
 
 DISTRIBUTIONS = ("uniform", "normal")

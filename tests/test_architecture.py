@@ -40,12 +40,28 @@ def _resolve(name: str, mods) -> str | None:
     return name or None
 
 
-def import_graph() -> dict[str, set[str]]:
+def _type_only(tree: ast.AST) -> set[int]:
+    """The ids of the nodes under `if TYPE_CHECKING:`: imports for annotations only, which
+    never run."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return out
+
+
+def import_graph(type_only: bool = True) -> dict[str, set[str]]:
+    """module -> the modules it imports; type_only=False leaves out the imports under
+    `if TYPE_CHECKING:` (they name a type, and cannot make an import circle)."""
     mods = modules()
     graph: dict[str, set[str]] = {m: set() for m in mods}
     for mod, path in mods.items():
         is_pkg = path.name == "__init__.py"
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        skip = set() if type_only else _type_only(tree)
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
             names = []
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
@@ -112,8 +128,10 @@ def cycles(graph) -> list[list[str]]:
 
 def test_the_import_graph_has_no_circles():
     """(The allowed upward arrows are taken out first: the lazy re-export of Workbench from
-    rom and the shims are the documented exceptions.)"""
-    graph = {a: {b for b in ts if (a, b) not in ALLOWED_UP} for a, ts in import_graph().items()}
+    rom and the shims are the documented exceptions. An import for annotations only, under
+    `if TYPE_CHECKING:`, may close a circle; it may not point up a floor.)"""
+    graph = {a: {b for b in ts if (a, b) not in ALLOWED_UP}
+             for a, ts in import_graph(type_only=False).items()}
     assert cycles(graph) == []
 
 

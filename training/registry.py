@@ -258,7 +258,7 @@ def promote(name: str, vid: str, reason: str, root: Path | None = None, **info) 
     ...         print(str(exc)[:39])
     cannot promote '20260101T000000-abcdef'
     """
-    from rom.surrogate.model import RegistryError
+    from rom.errors import RegistryError
     from rom.surrogate.registry import real_version_dir, version_dir
 
     if real_version_dir(name, vid, root) is None:

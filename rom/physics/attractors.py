@@ -17,7 +17,7 @@ False, the worst noise is that of the run from rest."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -26,8 +26,16 @@ from rom.physics.equilibrium import EquilibriumBatch
 from rom.physics.params import ModelParams
 from rom.status import OK
 
-if TYPE_CHECKING:
-    from rom.solvers.run import Run
+
+class RecordedRun(Protocol):
+    """What the physics reads of an integrator's run (rom.solvers.Run is one; the solvers sit
+    above this floor and come in as run_fn)."""
+
+    t: np.ndarray  # (T,) [s]
+    y: np.ndarray  # (n, T, 5) SI states
+    status: np.ndarray  # per design: "ok" or a failure code
+    message: np.ndarray  # per design: "" or what went wrong
+
 
 HARD_X_PP_FRACTION = 0.3  # sustained orbits measured: 0.5-1.4 mm; decaying ones < 0.15 mm
 SUSTAINED_SEGMENT_S = 0.01  # the last 10 ms of the ripple-off run decide (several periods)
@@ -68,9 +76,9 @@ def released_state(p: ModelParams, eq: EquilibriumBatch) -> np.ndarray:
     return y
 
 
-def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., Run],
+def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., RecordedRun],
                       t_end_s: float, fs_hz: float, record_from: float | None = None
-                      ) -> tuple[Run, np.ndarray, np.ndarray]:
+                      ) -> tuple[RecordedRun, np.ndarray, np.ndarray]:
     """The ripple-off run released from the stroke limit, to 3/4 t_end (recorded from
     `record_from`, default t_end/2); the x peak-to-peak it sustains [m] (over its last
     SUSTAINED_SEGMENT_S, at most the recorded window) and the verdict (above 30 % of X).
@@ -120,7 +128,7 @@ def released_free_run(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[...
     return run, sustained, sustained > HARD_X_PP_FRACTION * p.X
 
 
-def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., Run],
+def released_outputs(p: ModelParams, eq: EquilibriumBatch, run_fn: Callable[..., RecordedRun],
                      t_end_s: float, fs_hz: float, transmission_loss_db: float,
                      background_db: float
                      ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:

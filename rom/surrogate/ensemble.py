@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     _NumpyWeights = tuple[dict[str, np.ndarray], list[tuple[np.ndarray, np.ndarray]]]
     # the members' means, variances, probabilities and logits, (M, n[, t]) each
     _Members = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    _MeanStd = tuple[np.ndarray, np.ndarray]
 
 log = logging.getLogger(__name__)
 
@@ -457,14 +458,10 @@ class MLPEnsemble(BaseEstimator):  # type: ignore[misc]  # sklearn is untyped (A
 
     @overload
     def predict(self, X: npt.ArrayLike, return_std: Literal[False] = ...) -> np.ndarray: ...
-
     @overload
-    def predict(self, X: npt.ArrayLike,
-                return_std: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
-
+    def predict(self, X: npt.ArrayLike, return_std: Literal[True]) -> _MeanStd: ...
     @overload
-    def predict(self, X: npt.ArrayLike,
-                return_std: bool) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
+    def predict(self, X: npt.ArrayLike, return_std: bool) -> np.ndarray | _MeanStd: ...
 
     def predict(self, X: npt.ArrayLike,
                 return_std: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:

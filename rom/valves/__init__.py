@@ -261,7 +261,19 @@ def _registered() -> dict[str, EntryPoint]:
 
 
 def valve_names() -> tuple[str, ...]:
-    """The registered valve types."""
+    """The registered valve types.
+
+    Returns
+    -------
+    tuple of str
+        Their names, sorted (the entry points of the group `GROUP`).
+
+    Examples
+    --------
+    >>> from rom.valves import valve_names
+    >>> {"poppet", "dsrv"} <= set(valve_names())
+    True
+    """
     return tuple(sorted(_registered()))
 
 
@@ -301,7 +313,36 @@ def valve_type(name: str) -> ValveModel:
 
 def valve_of(designs: Any) -> str:
     """The valve type of designs: a design object's `valve`, a frame's or a dict's `valve`
-    column (one type per call: a mix is a ValveTypeError), the poppet otherwise."""
+    column (one type per call: a mix is a ValveTypeError), the poppet otherwise.
+
+    Parameters
+    ----------
+    designs : design, dict, list of those, or pandas.DataFrame
+        The designs, in any form `rom.evaluate` takes.
+
+    Returns
+    -------
+    str
+        The type's registered name (`DEFAULT_VALVE` where nothing names one).
+
+    Raises
+    ------
+    ValveTypeError
+        Designs of more than one type.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from rom import Design
+    >>> from rom.valves import valve_of
+    >>> from rom.valves.dsrv.design import DsrvDesign
+    >>> valve_of(Design()), valve_of([DsrvDesign()]), valve_of(pd.DataFrame({"flow_lpm": [7.0]}))
+    ('poppet', 'dsrv', 'poppet')
+    >>> valve_of([Design(), DsrvDesign()])
+    Traceback (most recent call last):
+    ...
+    rom.valves.ValveTypeError: designs of several valve types in one call: ['dsrv', 'poppet']...
+    """
     import numpy as np
     import pandas as pd
 
@@ -327,8 +368,37 @@ def valve_of(designs: Any) -> str:
 
 def require_valve(designs: Any, expected: str, what: str) -> None:
     """ValveTypeError unless `designs` are of valve type `expected` (e.g. a model trained on
-    the poppet asked about a dsrv)."""
+    the poppet asked about a dsrv).
+
+    Parameters
+    ----------
+    designs : design, dict, list of those, or pandas.DataFrame
+        The designs (`valve_of`).
+    expected : str
+        The valve type they must be.
+    what : str
+        What asks, for the message (e.g. "model 'default'").
+
+    Raises
+    ------
+    ValveTypeError
+        The designs are of another type (or of several).
+
+    Examples
+    --------
+    >>> from rom import Design
+    >>> from rom.valves import require_valve
+    >>> require_valve(Design(), "poppet", "this model")
+    >>> require_valve(Design(), "dsrv", "this model")
+    Traceback (most recent call last):
+    ...
+    rom.valves.ValveTypeError: this model is for valve type 'dsrv'; these designs are 'poppet'
+    """
     got = valve_of(designs)
     if got != expected:
         raise ValveTypeError(f"{what} is for valve type {expected!r}; these designs are "
                              f"{got!r}")
+
+
+__all__ = ["GROUP", "DEFAULT_VALVE", "ValveTypeError", "ValveModel", "valve_names", "valve_type",
+           "valve_of", "require_valve"]

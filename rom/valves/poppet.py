@@ -200,7 +200,9 @@ class PoppetValve:
         InvalidDesignError
             An unknown field or an invalid value.
         """
-        return self.design_class.from_dict({k: v for k, v in values.items() if k != "valve"})
+        # no "valve" key: from_dict gives the poppet's Design
+        return cast(Design, self.design_class.from_dict(
+            {k: v for k, v in values.items() if k != "valve"}))
 
     def params(self, designs: Any) -> ModelParams:
         """The SI model parameters of valid designs.
@@ -243,7 +245,7 @@ class PoppetValve:
         """
         from rom.physics.model import vector_field
 
-        return cast("np.ndarray", vector_field(t, np.asarray(y, float).T, params).T)
+        return vector_field(t, np.asarray(y, float).T, params).T
 
     def jacobian(self, t: float, y: npt.ArrayLike, params: ModelParams) -> np.ndarray:
         """The exact Jacobian of `rhs`.
@@ -264,8 +266,8 @@ class PoppetValve:
         """
         from rom.physics.model import vector_field
 
-        return cast("np.ndarray", np.moveaxis(
-            vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1], -1, 0))
+        return np.moveaxis(
+            vector_field(t, np.asarray(y, float).T, params, jacobian=True)[1], -1, 0)
 
     def autonomous(self, design: Design) -> tuple[Callable[[npt.ArrayLike], np.ndarray],
                                                    np.ndarray, np.ndarray,

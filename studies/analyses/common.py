@@ -12,8 +12,8 @@ import pandas as pd
 from pydantic import Field
 
 from rom.config.section import Section
-from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design, with_suggestions
-from rom.errors import WorkbenchError
+from rom.design import FIELD_BY_NAME, NUMERIC_FIELDS, Design
+from rom.errors import WorkbenchError, with_suggestions
 from studies.common import as_design as common_as_design
 from studies.common import at_points, design_rows, envelope_from, output_folder, timestamped
 

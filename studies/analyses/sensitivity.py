@@ -42,7 +42,7 @@ def _targets(wb, targets) -> list[str]:
     targets = [targets] if isinstance(targets, str) else list(targets)
     if not targets:
         raise AnalysisError(f"targets is empty; choose from {valid}")
-    from rom.design import with_suggestions
+    from rom.errors import with_suggestions
 
     bad = [t for t in targets if t not in valid]
     if bad:

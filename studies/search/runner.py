@@ -116,7 +116,7 @@ def checked_settings(sc: SearchConfig, spec: SpecConfig, constraints) -> tuple:
     if not isinstance(constraints, dict):
         raise SearchError(f"constraints must be a dict of [search] or [spec] settings, got "
                           f"{type(constraints).__name__}")
-    from rom.design import with_suggestions
+    from rom.errors import with_suggestions
 
     s_keys, p_keys = set(SearchConfig.model_fields), set(SpecConfig.model_fields)
     bad = sorted(set(constraints) - s_keys - p_keys)
