@@ -201,7 +201,7 @@ class PoppetValve:
             An unknown field or an invalid value.
         """
         # no "valve" key: from_dict gives the poppet's Design
-        return cast(Design, self.design_class.from_dict(
+        return cast("Design", self.design_class.from_dict(
             {k: v for k, v in values.items() if k != "valve"}))
 
     def params(self, designs: Any) -> ModelParams:
