@@ -256,6 +256,8 @@ def host_volume_run(path: str | Path, design: Design,
     ------
     ExportInputError
         The design has air (air_fraction_pct > 0): the host's bulk modulus is constant.
+    ExportError
+        The host's integrator failed.
 
     Examples
     --------
@@ -300,6 +302,10 @@ def host_volume_run(path: str | Path, design: Design,
     finally:
         fmu.terminate()
         fmu.freeInstance()
+    if not sol.success:
+        from rom.export.fmu import ExportError
+
+        raise ExportError(f"the host-volume run of {path} failed: {sol.message}")
     return sol.t, sol.y[4], sol.y[0]
 
 
@@ -325,12 +331,17 @@ def model_exchange_instance(path: str | Path) -> tuple[Any, dict[str, int]]:
     >>> refs["flow_lpm"]  # doctest: +SKIP
     10
     """
+    import shutil
+    import weakref
+
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Model
 
     md = read_model_description(str(path))
-    fmu = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)),
+    folder = extract(str(path))
+    fmu = FMU2Model(guid=md.guid, unzipDirectory=folder,
                     modelIdentifier=md.modelExchange.modelIdentifier, instanceName="valve")
+    weakref.finalize(fmu, shutil.rmtree, folder, True)  # the extracted copy goes with it
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
