@@ -19,11 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import brentq
+
+if TYPE_CHECKING:
+    from rom.valves import ValveModel
 
 
 @dataclass(frozen=True)
@@ -67,11 +70,11 @@ class HopfPoint:
         return "subcritical" if self.lyapunov > 0 else "supercritical"
 
 
-def _margin(valve: Any, design: Any, flow_lpm: float) -> float:
+def _margin(valve: ValveModel, design: Any, flow_lpm: float) -> float:
     return float(valve.linear_stability(design.replace(flow_lpm=float(flow_lpm))).margin)
 
 
-def margins_along_flow(valve: Any, design: Any, lo_lpm: float, hi_lpm: float,
+def margins_along_flow(valve: ValveModel, design: Any, lo_lpm: float, hi_lpm: float,
                        points: int = 121) -> tuple[np.ndarray, np.ndarray]:
     """(flows, margins) of the exact linearization on an even grid of the flow.
 
@@ -108,7 +111,7 @@ def margins_along_flow(valve: Any, design: Any, lo_lpm: float, hi_lpm: float,
     return grid, np.array([_margin(valve, design, q) for q in grid])
 
 
-def hopf_points(valve: Any, design: Any, lo_lpm: float, hi_lpm: float, points: int = 121,
+def hopf_points(valve: ValveModel, design: Any, lo_lpm: float, hi_lpm: float, points: int = 121,
                 xtol_lpm: float = 1e-9, along: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> list[HopfPoint]:
     """The Hopf points of `design` between lo and hi [L/min], each with its frequency and
@@ -166,7 +169,7 @@ def _near_stop(ls: Any, stroke_mm: float, within: float = 0.01) -> bool:
                 or ls.x_eq_mm > (1 - within) * stroke_mm)
 
 
-def lyapunov(valve: Any, design: Any, h: float = 1e-3) -> float:
+def lyapunov(valve: ValveModel, design: Any, h: float = 1e-3) -> float:
     """The first Lyapunov coefficient of the design's vector field at its equilibrium (the
     design should sit on a Hopf point), in states scaled by the valve's nominal sizes.
 

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from typing import TypeAlias
 
     from rom.dynamics.hopf import HopfPoint
+    from rom.valves import ValveModel
 
     # (the vector field f(y), the equilibrium, the Jacobian jac(y)): a valve type's autonomous
     VectorField: TypeAlias = tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
@@ -118,7 +119,7 @@ class Shooter:
     True
     """
 
-    def __init__(self, valve: Any, design: Any, rtol: float = 1e-9,
+    def __init__(self, valve: ValveModel, design: Any, rtol: float = 1e-9,
                  method: str = "LSODA") -> None:
         self.valve, self.design, self.rtol, self.method = valve, design, rtol, method
         self.stroke_m = float(valve.params(design).X[0])
@@ -389,7 +390,7 @@ def _newton(fun: Callable[[np.ndarray], np.ndarray], z: np.ndarray, jac_step: np
         return z, False
 
 
-def continue_cycles(valve: Any, design: Any, hopf: HopfPoint, ds: float = 0.05,
+def continue_cycles(valve: ValveModel, design: Any, hopf: HopfPoint, ds: float = 0.05,
                     steps: int = 60, flow_range: tuple[float, float] = (0.5, 30.0),
                     amplitude0: float = 0.02,
                     ds_max: float = 0.6) -> list[Orbit]:

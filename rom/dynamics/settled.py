@@ -19,6 +19,7 @@ from rom.dynamics.orbits import FD_STEP, Orbit, Shooter, _newton, follow
 
 if TYPE_CHECKING:
     from rom.dynamics.hopf import HopfPoint
+    from rom.valves import ValveModel
 
 SETTLE_S = 0.08  # the released run's length before its last period is taken as the guess
 SETTLE_RTOL = 1e-6  # the settling run's tolerance (the shooting's is 1e-9)
@@ -108,7 +109,7 @@ def period_guess(t: np.ndarray, x: np.ndarray) -> tuple[float, float] | None:
     return float(np.median(np.diff(tc))), float(tc[-1])
 
 
-def settled_cycle(valve: Any, design: Any, flow_lpm: float,
+def settled_cycle(valve: ValveModel, design: Any, flow_lpm: float,
                   settle_s: float = SETTLE_S) -> Orbit | None:
     """The cycle a run released from the stroke limit settles on at this flow, solved for by
     shooting (an exact periodic orbit with its Floquet multipliers); None where the run comes
@@ -207,7 +208,7 @@ def shoot_at(sh: Shooter, start: npt.ArrayLike, period_s: float,
     return sh.orbit(w[:n] * sh.scale, w[n] / 1e3, flow_lpm)
 
 
-def continue_from(valve: Any, design: Any, orbit: Orbit, direction: float = 1.0,
+def continue_from(valve: ValveModel, design: Any, orbit: Orbit, direction: float = 1.0,
                   ds: float = 0.05, steps: int = 20,
                   flow_range: tuple[float, float] = (0.5, 30.0),
                   ds_max: float = 0.3) -> list[Orbit]:
@@ -263,7 +264,7 @@ def continue_from(valve: Any, design: Any, orbit: Orbit, direction: float = 1.0,
     return []
 
 
-def long_run_cycle(valve: Any, design: Any, flow_lpm: float, t_end_s: float = 0.3,
+def long_run_cycle(valve: ValveModel, design: Any, flow_lpm: float, t_end_s: float = 0.3,
                    fs_hz: float = 200_000.0) -> dict[str, float]:
     """What waiting finds: a run released from the stroke limit over t_end_s at the
     reference tolerance; over its last third, the period by the mean's upward crossings and
@@ -309,7 +310,7 @@ def long_run_cycle(valve: Any, design: Any, flow_lpm: float, t_end_s: float = 0.
             "x_pp_mm": float(np.ptp(x) * 1e3)}
 
 
-def stable_branch(valve: Any, design: Any, hopf: HopfPoint, unstable: list[Orbit],
+def stable_branch(valve: ValveModel, design: Any, hopf: HopfPoint, unstable: list[Orbit],
                   lo_lpm: float, hi_lpm: float, steps: int = 20) -> list[Orbit]:
     """At a subcritical Hopf point: the large stable cycle that a release from the stroke
     limit settles on, midway along the unstable branch born there, followed toward that

@@ -10,7 +10,7 @@ is the default type. This module imports no valve: a type is loaded when first a
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -152,6 +152,49 @@ class ValveModel(Protocol):
         -------
         design_class
             The design.
+        """
+        ...
+
+    def params(self, designs: Any) -> Any:
+        """The SI model parameters of valid designs: what `rhs` and `jacobian` take.
+
+        Parameters
+        ----------
+        designs : design, dict, list of those, or DataFrame
+            The designs.
+
+        Returns
+        -------
+        object
+            The type's batched parameters, one entry per design.
+
+        Raises
+        ------
+        InvalidDesignError
+            An invalid design.
+        """
+        ...
+
+    def autonomous(self, design: Any) -> tuple[Callable[[np.ndarray], np.ndarray], np.ndarray,
+                                               np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+        """One design's autonomous field, the ripple off: what the continuation
+        (`rom.dynamics`) shoots periodic orbits of.
+
+        Parameters
+        ----------
+        design : design_class
+            The design, at its flow.
+
+        Returns
+        -------
+        f : callable
+            ``f(y) -> dy/dt`` of one state vector.
+        y_eq : numpy.ndarray
+            The equilibrium.
+        scale : numpy.ndarray
+            Each state's scale (the shooting works in scaled states).
+        jac : callable
+            ``jac(y)``, the exact Jacobian of `f`.
         """
         ...
 
