@@ -163,6 +163,39 @@ def test_the_adversary_finds_an_interior_worst_case(monkeypatch):
     assert fake_physics(rand, "")["oaspl_worst_db"].max() < found["worst_db"]
 
 
+def test_the_adversary_searches_the_searchs_objective(monkeypatch):
+    """With objective = band:200-800, the physics' worst case is the cockpit band's, read from
+    the simulated bands as the verification reads it, not the OASPL's: on a landscape whose
+    band peaks where the OASPL does not, it finds the band's peak."""
+    import studies.search.adversary as adv
+    from rom.physics.bands import BAND_COLUMNS, NOMINAL_HZ
+    from rom.surrogate.spectrum_parts import COCKPIT_BANDS_HZ
+    from studies.search.problem import Problem
+
+    cockpit = [BAND_COLUMNS[NOMINAL_HZ.index(f)] for f in COCKPIT_BANDS_HZ]
+
+    def fake_physics(frame, scheduler, **options):
+        band = 80.0 - 40.0 * ((frame["inlet_volume_cm3"] - 11.0) / 11.0) ** 2
+        loud = 95.0 - 40.0 * ((frame["inlet_volume_cm3"] - 5.0) / 11.0) ** 2
+        return frame.assign(oaspl_worst_db=loud, status="ok", self_excited=False,
+                            hard_excited=False, **{c: band for c in cockpit})
+
+    monkeypatch.setattr(adv, "_physics", fake_physics)
+    box = InstallationBox({"inlet_volume_cm3": TRAINED["inlet_volume_cm3"]})
+    ic = InstallationConfig(adversarial_points=0, refine_rounds=5)
+    found = {}
+    for objective in ("oaspl", "band:200-800"):
+        sc = SearchConfig(flow_lpm=(7.0,), fluid_temp_c=(40.0,), objective=objective)
+        prob = Problem(sc, None, Design(), {}, {}, box, box.grid({}), ic)
+        found[objective] = adv.adversarial_worst(None, pd.DataFrame([Design().to_dict()]),
+                                                 prob)[0]
+    assert found["band:200-800"]["objective"] == "band:200-800"
+    assert abs(found["band:200-800"]["worst_at"]["inlet_volume_cm3"] - 11.0) < 0.5
+    assert abs(found["oaspl"]["worst_at"]["inlet_volume_cm3"] - 5.0) < 0.5
+    pts = found["band:200-800"]["points"]
+    assert pts["objective_db"].max() == pytest.approx(found["band:200-800"]["worst_db"])
+
+
 def test_a_narrowed_installation_changes_the_answer(wb):
     """The same retrofit sweep over the trained installation and over a narrowed one (the
     customer's V1 6-10 cm3, E 1400 MPa): other objectives, other studies, and a worst case

@@ -23,8 +23,9 @@ STARTS = 5  # worst physics points refined locally
 FIRST_STEP = 0.25  # of each range, halved every round
 
 
-def _noise(rows: pd.DataFrame) -> np.ndarray:
-    v = rows["oaspl_worst_db"].to_numpy(float)
+def _noise(rows: pd.DataFrame, obj) -> np.ndarray:
+    """The search objective's level of physics rows [dB(A)]; NaN where a run failed."""
+    v = obj.from_physics(rows) if len(rows) else np.zeros(0)
     return np.where(rows["status"].eq("ok").to_numpy(), v, np.nan)
 
 
@@ -62,8 +63,10 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
     envelope's box, where it is, and the self-/hard-excited counts over every point run;
     `points` holds every physics point (the installation, operating point and noise).
 
-    The noise searched is the OASPL proxy (``oaspl_worst_db``), whatever the search's
-    objective.
+    The noise searched on the physics is the search's objective (``[search] objective``:
+    the OASPL proxy, or a band's level from the simulated bands), as the verification reads
+    it. The surrogate ranks the candidate points by its OASPL proxy (its band levels would
+    need the spectrum model's runs for thousands of points); the physics then judges them.
 
     Parameters
     ----------
@@ -86,10 +89,12 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
     Returns
     -------
     list of dict
-        Per design: ``runs``, ``searched_runs``, ``random_runs``, ``failed``, ``worst_db``,
-        ``searched_worst_db``, ``random_worst_db`` (dB; None without a run that succeeded),
-        ``worst_at`` ({variable: value}), ``self_excited``, ``hard_excited`` (run counts) and
-        ``points`` (a DataFrame of every physics point, ``random`` marking the random ones).
+        Per design: ``objective`` (the level searched: ``"oaspl"`` or ``"band:LO-HI"``),
+        ``runs``, ``searched_runs``, ``random_runs``, ``failed``, ``worst_db``,
+        ``searched_worst_db``, ``random_worst_db`` (that level in dB(A); None without a run
+        that succeeded), ``worst_at`` ({variable: value}), ``self_excited``, ``hard_excited``
+        (run counts) and ``points`` (a DataFrame of every physics point with its
+        ``objective_db``, ``random`` marking the random ones).
 
     Raises
     ------
@@ -103,6 +108,9 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
     ...                           random_samples=64)  # doctest: +SKIP
     >>> worst[0]["worst_db"]  # doctest: +SKIP
     """
+    from studies.search.objective import parse_objective
+
+    obj = parse_objective(problem.sc.objective)
     ic, box = problem.installation_settings, problem.box
     ops = _op_box(problem)
     dims = {**box.ranges, **ops}
@@ -133,7 +141,7 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
         ran.append(_physics(_with(d, start), scheduler, **evaluate_options))
         for r in range(ic.refine_rounds):
             done = pd.concat(ran, ignore_index=True)
-            best = done.iloc[np.argsort(-np.nan_to_num(_noise(done), nan=-1e9))[:STARTS]]
+            best = done.iloc[np.argsort(-np.nan_to_num(_noise(done, obj), nan=-1e9))[:STARTS]]
             step = FIRST_STEP / 2 ** r
             moves = []
             for _, b in best.iterrows():
@@ -145,13 +153,13 @@ def adversarial_worst(wb, designs: pd.DataFrame, problem, random_samples: int = 
             trial = _new(pd.DataFrame(moves), ran, dims)
             if len(trial):
                 ran.append(_physics(_with(d, trial), scheduler, **evaluate_options))
-                pattern = _new(_combined(best, ran[-1], dims), ran, dims)
+                pattern = _new(_combined(best, ran[-1], dims, obj), ran, dims)
                 if len(pattern):
                     ran.append(_physics(_with(d, pattern), scheduler, **evaluate_options))
         searched = pd.concat(ran, ignore_index=True)
         rand = _physics(_tolerant(d, samples, problem, seed), scheduler,
                         **evaluate_options) if len(samples) else searched.iloc[:0]
-        out.append(_summary(searched, rand, dims))
+        out.append(_summary(searched, rand, dims, obj))
     return out
 
 
@@ -163,20 +171,21 @@ def _new(points: pd.DataFrame, ran: list, dims: dict) -> pd.DataFrame:
     return points[keep].drop_duplicates().reset_index(drop=True)
 
 
-def _combined(starts: pd.DataFrame, tried: pd.DataFrame, dims: dict) -> pd.DataFrame:
+def _combined(starts: pd.DataFrame, tried: pd.DataFrame, dims: dict, obj) -> pd.DataFrame:
     """Per start, the pattern step: every coordinate moved the way its single move raised
     the noise (clipped into the box)."""
     cols = list(dims)
-    noise = _noise(tried)
+    noise = _noise(tried, obj)
+    start_noise = _noise(starts, obj)
     x = tried[cols].to_numpy(float)
     out = []
-    for _, b in starts.iterrows():
+    for i, (_, b) in enumerate(starts.iterrows()):
         s0 = b[cols].to_numpy(float)
         m = s0.copy()
         for j in range(len(cols)):
             near = np.flatnonzero((np.abs(np.delete(x - s0, j, axis=1)) < 1e-12).all(axis=1)
                                   & (np.abs(x[:, j] - s0[j]) > 1e-12))
-            if near.size and np.nanmax(noise[near]) > float(b["oaspl_worst_db"]):
+            if near.size and np.nanmax(noise[near]) > start_noise[i]:
                 m[j] = x[near[int(np.nanargmax(noise[near]))], j]
         out.append(dict(zip(cols, m)))
     return pd.DataFrame(out).drop_duplicates()
@@ -206,14 +215,15 @@ def _tolerant(design: dict, samples: pd.DataFrame, problem, seed: int) -> pd.Dat
     return s
 
 
-def _summary(searched: pd.DataFrame, rand: pd.DataFrame, dims: dict) -> dict:
+def _summary(searched: pd.DataFrame, rand: pd.DataFrame, dims: dict, obj) -> dict:
     both = pd.concat([searched, rand], ignore_index=True)
-    noise = _noise(both)
+    noise = _noise(both, obj)
     ok = np.isfinite(noise)
     cols = list(dims)
     worst = both.iloc[int(np.nanargmax(noise))] if ok.any() else None
     n_search = len(searched)
     return {
+        "objective": obj.text,
         "runs": int(len(both)), "searched_runs": int(n_search), "random_runs": int(len(rand)),
         "failed": int((~ok).sum()),
         "worst_db": float(np.nanmax(noise)) if ok.any() else None,
@@ -225,7 +235,8 @@ def _summary(searched: pd.DataFrame, rand: pd.DataFrame, dims: dict) -> dict:
         "self_excited": int(both["self_excited"].fillna(False).astype(bool).sum()),
         "hard_excited": int(both["hard_excited"].fillna(False).astype(bool).sum()),
         "points": both[cols + ["oaspl_worst_db", "self_excited", "hard_excited",
-                               "status"]].assign(random=np.arange(len(both)) >= n_search),
+                               "status"]].assign(objective_db=noise,
+                                                 random=np.arange(len(both)) >= n_search),
     }
 
 

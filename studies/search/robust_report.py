@@ -70,7 +70,7 @@ def installation_section(result, problem, plots: Path) -> list[str]:
     rows = [{"design": n, "worst over the installation dB": f["installation"]["worst_db"],
              "where": point_text(f["installation"]["worst_at"]),
              "worst of the random samples dB": f["installation"]["random_worst_db"],
-             "at the nominal installation dB": f.get("worst_oaspl_db"),
+             "worst OASPL at the nominal installation dB": f.get("worst_oaspl_db"),
              "hard-excited runs": f["installation"]["hard_excited"],
              "self-excited runs": f["installation"]["self_excited"],
              "physics runs": f["installation"]["runs"]} for n, f in designs]
@@ -93,7 +93,8 @@ def _plot(designs, box, path: Path) -> bool:
     axes = np.atleast_1d(fig.subplots(rows, cols, sharey=True, squeeze=False)).ravel()
     for ax, k in zip(axes, names):
         for j, (label, p) in enumerate(pts):
-            x, y = p[k].to_numpy(float), p["oaspl_worst_db"].to_numpy(float)
+            y_col = "objective_db" if "objective_db" in p.columns else "oaspl_worst_db"
+            x, y = p[k].to_numpy(float), p[y_col].to_numpy(float)
             ax.scatter(x, y, s=6, color=f"C{j}", alpha=0.5, label=label)
             i = int(np.nanargmax(y)) if np.isfinite(y).any() else None
             if i is not None:
@@ -102,7 +103,9 @@ def _plot(designs, box, path: Path) -> bool:
         ax.grid(alpha=0.3)
     for ax in axes[len(names):]:
         ax.set_visible(False)
-    axes[0].set_ylabel("OASPL proxy, worse attractor [dB(A)]")
+    what = designs[0][1].get("installation", {}).get("objective", "oaspl")
+    axes[0].set_ylabel("OASPL proxy, worse attractor [dB(A)]" if what == "oaspl" else
+                       f"{what} level [dB(A)]")
     axes[0].legend(fontsize=7)
     fig.suptitle("the physics over the installation (stars: each design's worst)", fontsize=10)
     fig.savefig(path, dpi=110)
