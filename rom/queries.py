@@ -284,9 +284,9 @@ def paper_rom(design: Design) -> PaperRom:
     Returns
     -------
     PaperRom
-        Its damping ratio `xi`, natural frequency `omega_hz`, flow-force stiffness
-        `k2_n_per_m`, damping coefficient `ct_ns_per_m`, and the paper's criterion
-        A_or < A1 sin(alpha).
+        Its damping ratio `xi`, natural frequency `omega_hz`, effective stiffness
+        `k2_n_per_m` (spring plus flow-force stiffness), damping coefficient `ct_ns_per_m`,
+        and the paper's criterion A_or < A1 sin(alpha).
 
     Raises
     ------

@@ -167,7 +167,8 @@ def step_columns(p: ModelParams, q_from: npt.ArrayLike, q_to: npt.ArrayLike, ris
         overshoot_pct, rise_ms, settling_ms, settled, p1_peak_mpa, p1_from_mpa, p1_to_mpa per
         design (NaN, settled False, where the row failed).
     status : numpy.ndarray
-        "ok", "no_equilibrium" (at q_to) or the run's failure code, per design.
+        "ok", "no_equilibrium" (at q_to, or no steady state at q_from) or the run's failure
+        code, per design.
     message : numpy.ndarray
         '' or why the row failed.
     run : rom.solvers.Run
@@ -190,11 +191,12 @@ def step_columns(p: ModelParams, q_from: npt.ArrayLike, q_to: npt.ArrayLike, ris
     y0 = rest_state(p_b)
     p1_a = p_b.pt.copy()
     ok = eq_b.converged.copy()
+    start_ok = np.ones(len(ok), dtype=bool)  # the start flow's steady state was found
     moving = np.flatnonzero(q_from > 0)
     if moving.size:
         ya, p1a, oka = steady_start(replace(p.take(moving), Q0=q_from[moving]), run_fn, fs_hz)
-        y0[moving], p1_a[moving] = ya, p1a
-        ok[moving] &= oka
+        y0[moving], p1_a[moving], start_ok[moving] = ya, p1a, oka
+        ok &= start_ok
     y0 = np.where(np.isfinite(y0), y0, rest_state(p_b))
     run = run_fn(p_b, y0, 0.0, duration_s, fs_hz,
                  profile=FlowProfile.ramp(q_from, p_b.Q0, 0.0, rise_s))
@@ -204,9 +206,10 @@ def step_columns(p: ModelParams, q_from: npt.ArrayLike, q_to: npt.ArrayLike, ris
     cols = {c: (v & ok) if c == "settled" else np.where(ok, v, np.nan) for c, v in f.items()}
     cols["p1_from_mpa"] = np.where(ok, p1_a / 1e6, np.nan)
     cols["p1_to_mpa"] = np.where(eq_b.converged, eq_b.p1 / 1e6, np.nan)
-    status = np.where(ok, OK, np.where(eq_b.converged, run.status, NO_EQUILIBRIUM))
-    message = np.where(ok, "", np.where(eq_b.converged, run.message,
-                                        "no opening balances the forces at the final flow"))
+    status = np.where(ok, OK, np.where(eq_b.converged & start_ok, run.status, NO_EQUILIBRIUM))
+    message = np.where(ok, "", np.where(
+        ~eq_b.converged, "no opening balances the forces at the final flow",
+        np.where(start_ok, run.message, "no steady state at the start flow")))
     return cols, status.astype(object), message.astype(object), run
 
 

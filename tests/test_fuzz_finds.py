@@ -81,7 +81,8 @@ def test_a_map_range_of_strings_is_refused_not_converted():
 def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
     """A flow out of range in the p-Q curves was a pandas length error; a duplicate of what
     opening_transient fills was a bare TypeError; a model with no nightly round had no report;
-    a section that is not a table was a bare TypeError."""
+    a section that is not a table was a bare TypeError; a step from a flow with no steady
+    state read "ok" with NaN figures."""
     from rom.transient import opening_transient
     from studies.spec.datasheet import pq_curves
     from training.nightly import write_nightly_report
@@ -90,6 +91,11 @@ def test_what_writing_the_numpydoc_found(tmp_path, monkeypatch):
         pq_curves({"nominal": Design()}, temps=[40.0], flows=[0.0, 7.0])
     with pytest.raises(TypeError, match="unexpected keyword argument 'ripple'"):
         opening_transient(Design(), ripple=True)  # a Python call error, not a silent overwrite
+    from rom.transient import flow_step
+
+    bad_start = flow_step(Design(), flow_from_lpm=900.0, flow_to_lpm=7.0, rise_ms=0.5,
+                          duration_ms=2.0).figures.iloc[0]  # no steady state at 900 L/min
+    assert bad_start["status"] == "no_equilibrium" and "start flow" in bad_start["message"]
     monkeypatch.setenv("ARTIFACTS_DIR", str(tmp_path))
     text = write_nightly_report("default").read_text()
     assert "none" in text and "rounds.png" not in text

@@ -205,8 +205,9 @@ def bifurcation(design: Any, lo_lpm: float, hi_lpm: float, steps: int = 40,
 
     The equilibrium branch and its stability from the exact linearization; its Hopf points,
     with the first Lyapunov coefficient and the criticality; from each, the branch of periodic
-    orbits (pseudo-arclength continuation of the collocated cycle), with its folds and why it
-    ended. A branch that ends unstable is bounded by a stable one found from a settled run.
+    orbits (pseudo-arclength continuation of the cycle by single shooting), with its folds
+    and why it ended. A branch that ends unstable is bounded by a stable one found from a
+    settled run.
 
     Parameters
     ----------

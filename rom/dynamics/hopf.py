@@ -197,7 +197,7 @@ def lyapunov(valve: ValveModel, design: Any, h: float = 1e-3) -> float:
     """
     f, y_eq, scale, _ = valve.autonomous(design)
 
-    # the field in scaled states z = (y - y_eq) / scale, time in 1/omega units
+    # the field in scaled states z = (y - y_eq) / scale (time is not scaled)
     def g(z: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return cast(npt.NDArray[np.float64], f(y_eq + z * scale) / scale)
 

@@ -5,8 +5,8 @@ the monodromy matrix (the variational equations off the contacts, central differ
 the flow map on them: Shooter.orbit).
 
 Unknowns z = (y0 scaled, T [ms], Q [L/min]); equations: phi_T(y0) - y0 = 0 (scaled), the
-phase condition (y0 - y_ref) . f(y_ref) = 0 (y0 on the plane through the previous orbit's
-start, across its flow) and, in continuation, the pseudo-arclength condition. The branch
+phase condition (y0 - y_ref) . f(y_ref) = 0 (y0 on the plane through the predicted start,
+across the flow there) and, in continuation, the pseudo-arclength condition. The branch
 is followed in the flow from a Hopf point (rom.dynamics.hopf): a fold of cycles is where Q
 turns back along the branch (a Floquet multiplier crosses +1 there)."""
 

@@ -119,7 +119,8 @@ def band_powers(f: np.ndarray, pxx: np.ndarray, weighted: bool = True) -> np.nda
 def band_levels_db(f: np.ndarray, pxx: np.ndarray, transmission_loss_db: float,
                    weighted: bool = True) -> np.ndarray:
     """(..., 27) levels [dB re 20 uPa] minus the transmission loss; -inf for a band that holds
-    no PSD bin (below about 2.3 x the Welch resolution) or no power.
+    no PSD bin (a band narrower than a bin: at 20 Hz resolution the 25, 31.5 and 50 Hz
+    bands) or no power.
 
     Parameters
     ----------

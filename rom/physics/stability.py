@@ -190,8 +190,8 @@ def paper_rom_batch(p: ModelParams, eq: EquilibriumBatch) -> dict[str, np.ndarra
     Returns
     -------
     dict of str to numpy.ndarray
-        k2_n_per_m [N/m], ct_ns_per_m [N s/m], xi [-] and omega_hz [Hz] (NaN where K2 <= 0),
-        criterion_ok (bool: Aor < A1 sin(alpha)).
+        k2_n_per_m [N/m], ct_ns_per_m [N s/m], xi [-] and omega_hz [Hz] (xi and omega_hz NaN
+        where K2 <= 0), criterion_ok (bool: Aor < A1 sin(alpha)).
 
     Examples
     --------

@@ -78,8 +78,8 @@ def solver_options(method: str, options: object) -> dict[str, Any]:
     Raises
     ------
     InvalidOptionError
-        An unknown method, `options` not a dict, a key in RESERVED or a key that is not an
-        option of the integrator.
+        An unknown method (when options are given), `options` not a dict, a key in RESERVED
+        or a key that is not an option of the integrator.
 
     Examples
     --------

@@ -33,7 +33,7 @@ class GPSurrogate(BaseEstimator):  # type: ignore[misc]  # sklearn is untyped (A
     Parameters
     ----------
     max_points : int
-        The most training rows fitted (a seeded subsample of the rest is left out).
+        The most training rows fitted: a seeded subsample of that many, the rest left out.
     nu : float
         The Matern smoothness (2.5: Matern 5/2).
     n_restarts : int

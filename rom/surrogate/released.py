@@ -130,7 +130,7 @@ def level_features(p3_psd: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, n
     Parameters
     ----------
     p3_psd : tuple of (numpy.ndarray, numpy.ndarray)
-        (frequencies [Hz], PSD (n, F) [Pa^2/Hz]) of the return-line pressure, as
+        (frequencies [Hz], PSD (n, F) [Pa^2/Hz]) of the return-chamber pressure p3, as
         ``rom.physics.acoustics.psd`` gives.
 
     Returns

@@ -206,14 +206,14 @@ class ValveModel(Protocol):
         t : float
             Time [s].
         y : numpy.ndarray
-            The state (`states`).
+            The states of the n designs in `params`, (n, k) (`states`).
         params : object
-            The model's parameters of one design (its SI form).
+            The model's batched SI parameters (`params`).
 
         Returns
         -------
         numpy.ndarray
-            dy/dt.
+            dy/dt, (n, k).
         """
         ...
 
@@ -228,7 +228,7 @@ class ValveModel(Protocol):
         Returns
         -------
         numpy.ndarray
-            d(dy/dt)/dy, square.
+            d(dy/dt)/dy, (n, k, k).
         """
         ...
 
@@ -258,8 +258,8 @@ class ValveModel(Protocol):
         Returns
         -------
         object
-            The stability margin (minus the largest real part over the modulus of the
-            least-damped mode), its frequency and the eigenvalues.
+            The stability margin (the least damping ratio, the minimum over the
+            eigenvalues of -Re(lambda) / |lambda|), its frequency and the eigenvalues.
         """
         ...
 

@@ -205,7 +205,8 @@ def evaluate(designs: Any, simulate: bool = True, t_end_s: float = 0.2, fs_hz: f
         The runs' sample rate [Hz].
     hard_excitation : bool
         Also the run released from the stroke limit of every linearly stable row
-        (``hard_excited``, ``released_*``); False leaves them NaN.
+        (``hard_excited``, ``released_*``); False skips those runs: ``released_*`` NaN,
+        ``hard_excited`` False.
     method : {"fast", "reference"}
         The integrator of the runs.
 
