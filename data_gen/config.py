@@ -35,7 +35,8 @@ class DatasetConfig(Section):
     holdout_seed : int
         Sampling seed of the holdout, 0 to 2**32 - 1.
     chunk_size : int
-        Designs per task and per Parquet part, 1 to 1 000 000.
+        Designs per Parquet part (the unit a resumed run redoes), 1 to 1 000 000; each part
+        is computed as tasks of ``BLOCK_SIZE`` designs.
     scheduler : str
         '' for a LocalCluster on this machine, or the address of an existing Dask scheduler
         ('tcp://host:port').
@@ -70,7 +71,7 @@ class DatasetConfig(Section):
                                  "seed", "-", ge=0, lt=1)
     seed: int = _f(0, "sampling seed of the training designs", "-", ge=0, le=2**32 - 1)
     holdout_seed: int = _f(1000, "sampling seed of the holdout", "-", ge=0, le=2**32 - 1)
-    chunk_size: int = _f(500, "designs per task and Parquet part", "count", ge=1,
+    chunk_size: int = _f(500, "designs per Parquet part (what a resumed run redoes)", "count", ge=1,
                          le=1_000_000)
     scheduler: str = _f("", "'' = a LocalCluster on this machine; 'tcp://host:port' = an "
                         "existing Dask scheduler", "URL")

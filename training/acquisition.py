@@ -34,7 +34,8 @@ def acquisition_scores(sur: Surrogate, pool: pd.DataFrame) -> pd.DataFrame:
     --------
     >>> from rom.surrogate.registry import load_champion
     >>> from training.acquisition import acquisition_scores
-    >>> scores = acquisition_scores(load_champion("default"), pool)  # doctest: +SKIP
+    >>> sur, _ = load_champion("default")  # doctest: +SKIP
+    >>> scores = acquisition_scores(sur, pool)  # doctest: +SKIP
     >>> list(scores.columns)  # doctest: +SKIP
     ['spread', 'boundary_z', 'usable']
     """
@@ -77,7 +78,8 @@ def select_designs(sur: Surrogate, pool: pd.DataFrame, n: int,
     --------
     >>> from rom.surrogate.registry import load_champion
     >>> from training.acquisition import select_designs
-    >>> picks = select_designs(load_champion("default"), pool, 500)  # doctest: +SKIP
+    >>> sur, _ = load_champion("default")  # doctest: +SKIP
+    >>> picks = select_designs(sur, pool, 500)  # doctest: +SKIP
     >>> len(picks)  # doctest: +SKIP
     500
     """

@@ -101,7 +101,8 @@ class TrainingConfig(Section):
     compare : tuple of str
         Variants ``estimator:inputs`` fitted and compared on the holdout.
     learning_curve : tuple of int
-        Training sizes of the champion variant's learning curve, each >= 20 rows.
+        Training sizes of the learning curves (of every ensemble variant fitted), each >= 20
+        rows.
     seed : int
         Seed of the fits, 0 to 2**32 - 1.
     device : str
@@ -160,7 +161,7 @@ class TrainingConfig(Section):
                                   "'gp:params', 'gp:hybrid' for the Gaussian process: about "
                                   "200 s each on 2 cores)", "estimator:inputs")
     learning_curve: tuple[int, ...] = _f((500, 1000, 2000, 4000), "training sizes of the "
-                                         "champion variant's learning curve", "rows")
+                                         "ensemble variants' learning curves", "rows")
     seed: int = _f(0, "seed of the fits", "-", ge=0, le=2**32 - 1)
     device: str = _f("auto", "torch device: 'auto' (CUDA when present), 'cpu', 'cuda', "
                      "'cuda:N'", "name")

@@ -228,8 +228,8 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
     """Fit, evaluate, register; returns a summary (version, promoted, comparison rows).
 
     Every [training] compare variant and the champion's are fitted on the training split and
-    scored on the holdout; the champion variant's learning curve, screening student and
-    spectrum model follow; the champion variant is registered with its report.
+    scored on the holdout; the ensemble variants' learning curves, the champion's screening
+    student and spectrum model follow; the champion variant is registered with its report.
 
     Parameters
     ----------
@@ -325,7 +325,7 @@ def train(cfg: Config, root: Path | None = None, progress: bool | None = None,
 
 def student_variant(champion_variant: str) -> str | None:
     """The screening student's variant of a champion: its estimator on `hybrid` inputs, for
-    inputs that run the nonlinear model (released, limit_cycle); None otherwise.
+    released inputs (the only champion inputs that run the nonlinear model); None otherwise.
 
     Parameters
     ----------
@@ -354,7 +354,7 @@ def student_variant(champion_variant: str) -> str | None:
 
 def attach_student(sur: Surrogate, champion_variant: str, fitted: dict,
                    comparison: list[dict]) -> dict | None:
-    """Give a champion whose inputs run the nonlinear model (released, limit_cycle) its
+    """Give a champion whose inputs run the nonlinear model (released inputs) its
     screening student: the same estimator on `hybrid` inputs, fitted in the comparison, if its
     holdout figures pass STUDENT_GATES. Returns what the manifest records (None: none).
 

@@ -146,9 +146,9 @@ def map_other(design, x: str, y: str, source: str, grid, x_range=None, y_range=N
     Returns
     -------
     dict
-        ``table`` (x, y, ``stability_margin``, ``freq_hz``, and ``routh_hurwitz`` or the
-        runs' verdicts), ``folder``, ``stable_share`` and ``agreement`` (margin and closed
-        form; NaN without one).
+        ``table`` (x, y, ``stability_margin``, ``freq_hz``, ``routh_hurwitz`` and, with the
+        physics, the runs' verdicts), ``folder``, ``stable_share`` and ``agreement`` (margin
+        and closed form; NaN without one).
 
     Raises
     ------

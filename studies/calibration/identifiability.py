@@ -43,7 +43,7 @@ def analyze(problem, theta_map, jac, samples: pd.DataFrame, summary: pd.DataFram
         ``singular_values`` (descending), ``directions`` (per singular value, ascending: the
         parameters' weights in it), ``correlated_pairs`` (|correlation| > CORRELATED),
         ``status`` ({parameter: "identified", "weakly identified", "not identified (prior)" or
-        "held by a bound"}), ``sentences`` (str) and ``correlation`` (a DataFrame).
+        "held by a bound"}), ``sentences`` (list of str) and ``correlation`` (a DataFrame).
 
     Examples
     --------

@@ -401,8 +401,9 @@ def parse_prior(text: str, valve: str = "poppet") -> Prior:
     ----------
     text : str
         ``"name=uniform(lo, hi[, p_zero=q])"``, ``"name=normal(mean, sd)[lo, hi]"`` or
-        ``"name=lognormal(median, sd_log)[lo, hi]"``; the bounds default to the parameter's
-        valid range.
+        ``"name=lognormal(median, sd_log)[lo, hi]"``. Without ``[lo, hi]`` a normal is bounded
+        at mean +- 4 sd and a lognormal at median e^(+-4 sd_log), clipped to the parameter's
+        valid range; a uniform's bounds are its two numbers.
     valve : str
         The valve type whose parameter it is.
 

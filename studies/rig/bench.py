@@ -290,8 +290,8 @@ def rig_ramp(designs, flow_a_lpm: float | None = None, flow_b_lpm: float | None 
     Returns
     -------
     RigResult
-        A row per (design, leg): onset or quench flow, the hysteresis, the exact Hopf flow
-        and, with `continuation`, the fold of cycles.
+        A row per design: its onset and quench flows, the width between them, the exact
+        Hopf flows and, with `continuation`, the fold of cycles.
 
     Raises
     ------

@@ -41,7 +41,8 @@ class Problem:
     base : Design
         The design the unsearched parameters come from.
     bounds : dict of str to (float, float)
-        Searched parameter -> (lo, hi), the trained ranges (the parameter's unit).
+        Searched parameter -> (lo, hi): the trained ranges, or the narrower [search] ranges
+        where given (the parameter's unit).
     tolerances : dict
         The [tolerances] table: the random installation runs' and the yield's.
     box : InstallationBox

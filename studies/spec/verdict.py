@@ -221,8 +221,8 @@ REQUIREMENT_WORDS = (("regulation", ("p_in", "no equilibrium")),
 def requirement_verdicts(f: dict) -> dict[str, str]:
     """One vocabulary for every report: PASS or FAIL per requirement of one design's
     verdict figures (read from its failure sentences; 'n/a' for a noise limit not
-    resolved), and `verdict`: PASS ("meets spec") only when every requirement, the noise
-    included, passes.
+    resolved), and `verdict`: PASS ("meets spec") only when every requirement passes, the
+    noise included where a noise limit is resolved ('n/a' does not fail).
 
     Parameters
     ----------
