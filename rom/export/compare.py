@@ -18,6 +18,14 @@ from rom.physics.function import step_figures
 FS_HZ = 100_000.0
 
 
+def _profile(flow: Any, stop_s: float) -> Any:
+    """A constant inlet value as the two points of a held profile; a profile as it is."""
+    if not np.isscalar(flow):
+        return flow
+    q = float(cast(float, flow))
+    return [(0.0, q), (stop_s, q)]
+
+
 def fmu_run(path: str | Path, stop_s: float,
             flow: float | Sequence[tuple[float, float]] | None = None,
             start: dict[str, float] | None = None,
@@ -60,9 +68,7 @@ def fmu_run(path: str | Path, stop_s: float,
 
     inputs = None
     if flow is not None:
-        pts = ([(0.0, float(cast(float, flow))), (stop_s, float(cast(float, flow)))]
-               if np.isscalar(flow) else flow)
-        inputs = np.array(pts, dtype=[("time", float), (input_name, float)])
+        inputs = np.array(_profile(flow, stop_s), dtype=[("time", float), (input_name, float)])
     return cast(np.ndarray, simulate_fmu(
         str(path), stop_time=stop_s, input=inputs, start_values=start or {},
         output=list(outputs), output_interval=1.0 / FS_HZ, solver="CVode",
@@ -280,8 +286,7 @@ def host_volume_run(path: str | Path, design: Design,
     xs, dx = np.zeros(4), np.zeros(4)
     xs_p, dx_p = (a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in (xs, dx))
     fmu.getContinuousStates(xs_p, 4)
-    pts = np.array([(0.0, float(cast(float, flow))), (stop_s, float(cast(float, flow)))]
-                   if np.isscalar(flow) else flow)
+    pts = np.array(_profile(flow, stop_s))
     e_over_v = design.bulk_modulus_mpa * 1e6 / (design.inlet_volume_cm3 * 1e-6)
 
     def f(t: float, s: np.ndarray) -> np.ndarray:

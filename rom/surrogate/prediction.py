@@ -169,7 +169,7 @@ def grades(sur: Surrogate | None, pred: Mapping[str, np.ndarray], columns: Itera
     """
     if fidelity == "screen":
         # predict() checked that the student exists (fidelity='screen' needs one)
-        exact = cast("Surrogate", cast("Surrogate", sur).student).exact_targets()
+        exact = cast("Surrogate", sur.student if sur else None).exact_targets()
         return {c: STUDENT_GRADE for c in pred
                 if (c.endswith(("_mean", "_std")) and c.rsplit("_", 1)[0] not in exact)
                 or c == "p_hard" or (c == "p_stable" and "stability_margin" not in exact)}

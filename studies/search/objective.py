@@ -41,6 +41,17 @@ class Objective:
     text: str
     bands: tuple | None = None  # nominal centres; None = the OASPL
 
+    @property
+    def label(self) -> str:
+        """What the level is called in reports: "OASPL proxy" or "band:LO-HI level".
+
+        Returns
+        -------
+        str
+            The label.
+        """
+        return "OASPL proxy" if self.bands is None else f"{self.text} level"
+
     def predicted(self, wb, query: pd.DataFrame) -> pd.DataFrame:
         """wb.predict of the query with what this objective needs (the spectrum model for a
         band).

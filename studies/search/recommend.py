@@ -142,8 +142,7 @@ def recommend(candidates: list[dict], trials: pd.DataFrame, problem: Problem,
     robust = v.get("installation")
     unsearched = ("" if robust else "; its worst case over the installation was NOT searched "
                   "(none of the candidates searched there passed)")
-    searched = "OASPL proxy" if robust and robust.get("objective", "oaspl") == "oaspl" else \
-        f"{(robust or {}).get('objective')} level"
+    searched = parse_objective((robust or {}).get("objective", "oaspl")).label
     rob = (f"; over the installation ({problem.box.describe()}) worst {searched} "
            f"{robust['worst_db']:.1f} dB at {point_text(robust['worst_at'])} ({robust['runs']} "
            f"physics runs: corners, the surrogate's worst points, local refinement and "

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from rom.console import markdown_table
 from rom.design import FIELD_BY_NAME
 from studies.installation import point_text
+from studies.search.objective import parse_objective
 
 
 def _designs(result) -> list[tuple[str, dict]]:
@@ -103,9 +104,9 @@ def _plot(designs, box, path: Path) -> bool:
         ax.grid(alpha=0.3)
     for ax in axes[len(names):]:
         ax.set_visible(False)
-    what = designs[0][1].get("installation", {}).get("objective", "oaspl")
-    axes[0].set_ylabel("OASPL proxy, worse attractor [dB(A)]" if what == "oaspl" else
-                       f"{what} level [dB(A)]")
+    what = parse_objective(designs[0][1].get("installation", {}).get("objective", "oaspl"))
+    axes[0].set_ylabel("OASPL proxy, worse attractor [dB(A)]" if what.bands is None else
+                       f"{what.label} [dB(A)]")
     axes[0].legend(fontsize=7)
     fig.suptitle("the physics over the installation (stars: each design's worst)", fontsize=10)
     fig.savefig(path, dpi=110)
