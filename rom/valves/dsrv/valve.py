@@ -196,9 +196,11 @@ class DsrvValve:
 
         frame = _run.design_frame(designs)
         cols = {k: frame[k].to_numpy() for k in _design.DESIGN_COLUMNS}
-        bad = [m for m in _design.validation_messages(cols) if m]
-        if bad:
-            raise InvalidDesignError(bad[0])
+        items = designs if isinstance(designs, (list, tuple)) else [designs]
+        if not all(isinstance(d, _design.DsrvDesign) for d in items):  # those checked themselves
+            bad = [m for m in _design.validation_messages(cols) if m]
+            if bad:
+                raise InvalidDesignError(bad[0])
         return _model.params_of(cols)
 
     def rhs(self, t: float, y: npt.ArrayLike, params: _model.DsrvParams) -> np.ndarray:
